@@ -1,0 +1,1 @@
+"""Plant side of the Stewart-platform stabiliser: parameters, kinematics, plants."""

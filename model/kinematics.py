@@ -1,0 +1,197 @@
+"""Kinematics shared by the plants and the controller: rotations, legs, Jacobian, FK.
+
+Conventions (DESIGN.md): quaternions scalar first ``q = [eta, eps]``; Euler angles
+``r = [alpha, beta, gamma]`` with ``R = Rz(gamma) Ry(beta) Rx(alpha)``; leg vector
+``L_i = R_T T_i + p_T - R_B B_i - p_B`` (eq. 5) with ``n_i = L_i / |L_i|`` pointing from
+the base anchor to the top anchor.
+
+Jacobian frames, decided once: the angular columns use **world-frame** angular
+velocities, so ``dl/dt = J [v_T; w_T; v_B; w_B]`` with every vector in the world frame.
+Consequently the torque handed to ``J_T^{-T}`` is the world torque ``R_T u_tau``
+(``u_tau`` is body-frame, eq. 3). Eq. (7) of the paper writes ``S(omega) R T`` with a
+body-frame omega, which is only right for a world-frame one, and eq. (10) carries the
+wrong sign on the base columns: differentiating eq. (5) gives ``-n_i`` and
+``-(R_B B_i x n_i)`` there (tests/test_kinematics.py checks against finite differences).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from model.parameters import StewartParameters
+
+__all__ = [
+    "KinematicsError",
+    "cross",
+    "euler_to_rot",
+    "forward_kinematics",
+    "jacobian",
+    "leg_forces",
+    "leg_lengths",
+    "leg_vectors",
+    "quat_multiply",
+    "quat_to_rot",
+    "rot_to_euler",
+    "rot_to_quat",
+    "skew",
+    "top_jacobian",
+]
+
+ArrayLike = np.ndarray | tuple | list
+
+
+class KinematicsError(ValueError):
+    """A pose the mechanism cannot take, or a forward-kinematics solve that failed."""
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b along the last axis; several times faster than ``np.cross`` on small arrays."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
+    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1], axis=-1)
+
+
+def skew(x: ArrayLike) -> np.ndarray:
+    """S(x) with ``S(x) y = x cross y`` (paper footnote 1)."""
+    x1, x2, x3 = x
+    return np.array([[0.0, -x3, x2], [x3, 0.0, -x1], [-x2, x1, 0.0]])
+
+
+def quat_to_rot(q: ArrayLike) -> np.ndarray:
+    """Rotation matrix of a scalar-first unit quaternion, eq. (6): I + 2 eta S(eps) + 2 S(eps)^2."""
+    q = np.asarray(q, dtype=float)
+    S = skew(q[1:])
+    return np.eye(3) + 2.0 * q[0] * S + 2.0 * S @ S
+
+
+def rot_to_quat(R: np.ndarray) -> np.ndarray:
+    """Scalar-first unit quaternion with eta >= 0 of a rotation matrix (Shepperd's method)."""
+    tr = np.trace(R)
+    d = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
+    k = int(np.argmax(d))
+    if k == 0:
+        s = 2.0 * np.sqrt(1.0 + tr)
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+    else:
+        i, j, m = [(0, 1, 2), (1, 2, 0), (2, 0, 1)][k - 1]
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[m, m])
+        q = np.empty(4)
+        q[0] = (R[m, j] - R[j, m]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + m] = (R[m, i] + R[i, m]) / s
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0 else -q
+
+
+def quat_multiply(a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """Hamilton product ``a * b`` of scalar-first quaternions (R(a b) = R(a) R(b))."""
+    a0, av = a[0], np.asarray(a[1:], dtype=float)
+    b0, bv = b[0], np.asarray(b[1:], dtype=float)
+    return np.concatenate([[a0 * b0 - av @ bv], a0 * bv + b0 * av + cross(av, bv)])
+
+
+def euler_to_rot(r: ArrayLike) -> np.ndarray:
+    """R = Rz(gamma) Ry(beta) Rx(alpha) for ``r = [alpha, beta, gamma]`` [rad]."""
+    a, b, c = r
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    Rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+    Ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+    Rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def rot_to_euler(R: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`euler_to_rot` for |beta| < pi/2: ``[alpha, beta, gamma]`` [rad]."""
+    beta = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
+    alpha = np.arctan2(R[2, 1], R[2, 2])
+    gamma = np.arctan2(R[1, 0], R[0, 0])
+    return np.array([alpha, beta, gamma])
+
+
+def leg_vectors(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:
+    """[m] 6 x 3 leg vectors L_i of eq. (5), world frame."""
+    top = params.top_anchors @ quat_to_rot(q_T).T + np.asarray(p_T, dtype=float)
+    base = params.base_anchors @ quat_to_rot(q_B).T + np.asarray(p_B, dtype=float)
+    return top - base
+
+
+def leg_lengths(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:
+    """[m] the six leg lengths |L_i| (inverse kinematics, eq. 5)."""
+    return np.linalg.norm(leg_vectors(params, p_T, q_T, p_B, q_B), axis=1)
+
+
+def jacobian(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:
+    """6 x 12 Jacobian with ``dl/dt = J [v_T; w_T; v_B; w_B]``, all world frame (eq. 9-10, base signs corrected)."""
+    L = leg_vectors(params, p_T, q_T, p_B, q_B)
+    n = L / np.linalg.norm(L, axis=1)[:, None]
+    a_T = params.top_anchors @ quat_to_rot(q_T).T
+    a_B = params.base_anchors @ quat_to_rot(q_B).T
+    return np.hstack([n, cross(a_T, n), -n, -cross(a_B, n)])
+
+
+def top_jacobian(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:
+    """6 x 6 top-platform part J_T (world-frame angular columns)."""
+    return jacobian(params, p_T, q_T, p_B, q_B)[:, :6]
+
+
+def leg_forces(params: StewartParameters, u_F: ArrayLike, u_tau_body: ArrayLike, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:
+    """[N] ``f = J_T^{-T} [u_F; R_T u_tau]``: leg forces producing the world force u_F and body torque u_tau."""
+    J = top_jacobian(params, p_T, q_T, p_B, q_B)
+    w = np.concatenate([np.asarray(u_F, dtype=float), quat_to_rot(q_T) @ np.asarray(u_tau_body, dtype=float)])
+    return np.linalg.solve(J.T, w)
+
+
+def _exp_so3(phi: np.ndarray) -> np.ndarray:
+    angle = np.linalg.norm(phi)
+    if angle < 1e-12:
+        return np.eye(3) + skew(phi)
+    K = skew(phi / angle)
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def forward_kinematics(
+    params: StewartParameters,
+    lengths: ArrayLike,
+    p_B: ArrayLike = (0.0, 0.0, 0.0),
+    q_B: ArrayLike = (1.0, 0.0, 0.0, 0.0),
+    guess: tuple[ArrayLike, ArrayLike] | None = None,
+    tol: float = 1e-12,
+    max_iter: int = 30,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Top pose ``(p_T, q_T)`` whose legs have ``lengths``, by Newton's method.
+
+    The step uses J_T (world angular columns) and updates the rotation on the left,
+    ``R <- exp(S(dphi)) R``, so each iteration is exact to first order. ``guess`` defaults
+    to the home pose carried by the base. Raises :class:`KinematicsError` when the
+    iteration does not converge (pose outside the workspace) or the Jacobian is singular.
+    """
+    lengths = np.asarray(lengths, dtype=float)
+    if lengths.shape != (6,) or not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+        raise KinematicsError(f"leg lengths must be 6 positive finite numbers, got {lengths}")
+    R_B = quat_to_rot(q_B)
+    if guess is None:
+        p = np.asarray(p_B, dtype=float) + R_B @ np.asarray(params.home_position)
+        R = R_B.copy()
+    else:
+        p, R = np.asarray(guess[0], dtype=float).copy(), quat_to_rot(guess[1])
+    for _ in range(max_iter):
+        q = rot_to_quat(R)
+        residual = leg_lengths(params, p, q, p_B, q_B) - lengths
+        if np.max(np.abs(residual)) < tol:
+            return p, q
+        J = top_jacobian(params, p, q, p_B, q_B)
+        if np.linalg.cond(J) > 1e8:
+            raise KinematicsError(f"forward kinematics hit a singular Jacobian (cond {np.linalg.cond(J):.3g}) for lengths {lengths}")
+        dx = np.linalg.solve(J, -residual)
+        p = p + dx[:3]
+        R = _exp_so3(dx[3:]) @ R
+    raise KinematicsError(
+        f"forward kinematics did not converge in {max_iter} iterations for leg lengths {np.round(lengths, 6)} m "
+        f"(residual {np.max(np.abs(residual)):.3g} m): the pose is outside the workspace or far from the guess"
+    )

@@ -1,0 +1,244 @@
+"""The one parameter object of the Stewart platform.
+
+Every number that describes the mechanism or the controller design lives here: the
+plant, the LMI synthesis, the FMU's parameter start values and the URDF are all
+generated from a :class:`StewartParameters` instance. Defaults are the paper's Table I
+plus the documented choices of ``DESIGN.md`` (base ring, leg masses, damping, stroke,
+force limit). All values are SI (m, kg, s, rad, N).
+
+Load overrides from YAML/JSON with :func:`load_parameters`; validation errors name the
+field and the value.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+__all__ = [
+    "ControllerDesign",
+    "LegParameters",
+    "ParameterError",
+    "Payload",
+    "StewartParameters",
+    "TopPlatform",
+    "load_parameters",
+]
+
+
+class ParameterError(ValueError):
+    """A parameter set that cannot describe a working platform (names the field)."""
+
+
+Vec3 = tuple[float, float, float]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+def _check_inertia(name: str, diag: Vec3, allow_zero: bool) -> Vec3:
+    lo = 0.0 if allow_zero else 1e-300
+    if any(not math.isfinite(x) or x < lo for x in diag):
+        raise ValueError(f"{name} must be {'non-negative' if allow_zero else 'positive'} and finite, got {diag}")
+    a, b, c = diag
+    tol = 1e-12 * max(a + b + c, 1e-300)
+    if a + b < c - tol or b + c < a - tol or a + c < b - tol:
+        raise ValueError(f"{name} {diag} violates the triangle inequality (I_i <= I_j + I_k)")
+    return diag
+
+
+class TopPlatform(_Frozen):
+    """Top platform (the end effector) of paper Table I."""
+
+    mass: float = Field(1.36, gt=0, description="[kg] design mass m")
+    inertia: Vec3 = Field((1.705e-4, 1.705e-4, 3.408e-4), description="[kg m^2] principal inertia I_m about the centre")
+    radius: float = Field(0.125, gt=0, description="[m] anchor ring radius r_T")
+    anchor_gap: float = Field(math.pi / 2, gt=0, lt=2 * math.pi / 3, description="[rad] gap a_T between paired anchors")
+    thickness: float = Field(0.010, gt=0, description="[m] visual plate thickness")
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia(cls, v: Vec3) -> Vec3:
+        return _check_inertia("top.inertia", v, allow_zero=False)
+
+
+class BasePlatform(_Frozen):
+    """Base (ship-deck) ring. Not in the paper: a co-author's later work uses r_B/r_T = 1.4, a_B = pi/6."""
+
+    radius: float = Field(0.175, gt=0, description="[m] anchor ring radius r_B")
+    anchor_gap: float = Field(math.pi / 6, gt=0, lt=2 * math.pi / 3, description="[rad] gap a_B between paired anchors")
+    thickness: float = Field(0.012, gt=0, description="[m] visual plate thickness")
+
+
+class LegParameters(_Frozen):
+    """U-P-S legs: cylinder on the universal joint, piston on the prismatic actuator.
+
+    Masses and CoM fractions are DESIGN.md defaults; the thin-rod inertias use a rod of
+    ``rod_length_fraction`` times the home leg length. Damping, stroke and force limit are
+    our choices for a lab-scale hexapod (small electric linear actuators).
+    """
+
+    cylinder_mass: float = Field(0.20, gt=0, description="[kg]")
+    piston_mass: float = Field(0.10, gt=0, description="[kg]")
+    cylinder_com_fraction: float = Field(0.25, gt=0, lt=1, description="CoM of the cylinder from the base anchor, in home leg lengths")
+    piston_com_fraction: float = Field(0.75, gt=0, lt=1, description="CoM of the piston from the base anchor, in home leg lengths (at home)")
+    rod_length_fraction: float = Field(0.5, gt=0, le=1, description="thin-rod length for the inertias, in home leg lengths")
+    damping: float = Field(2.0, ge=0, description="[N s/m] viscous damping of the prismatic actuator")
+    stroke: float = Field(0.060, gt=0, description="[m] usable stroke either side of the home length")
+    force_limit: float = Field(200.0, gt=0, description="[N] actuator force limit |f_i|")
+    cylinder_radius: float = Field(0.014, gt=0, description="[m] visual radius of the cylinder")
+    piston_radius: float = Field(0.008, gt=0, description="[m] visual radius of the piston rod")
+
+
+class Payload(_Frozen):
+    """Added load unknown to the controller (paper: +6.5 kg). Point mass at the top centre by default."""
+
+    mass: float = Field(0.0, ge=0, description="[kg]")
+    offset: Vec3 = Field((0.0, 0.0, 0.0), description="[m] CoM offset in the top frame")
+    inertia: Vec3 = Field((0.0, 0.0, 0.0), description="[kg m^2] principal inertia about its own CoM")
+    ramp_time: float = Field(0.0, ge=0, description="[s] time over which the payload is ramped in (0 = at once)")
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia(cls, v: Vec3) -> Vec3:
+        return _check_inertia("payload.inertia", v, allow_zero=True)
+
+
+class ControllerDesign(_Frozen):
+    """Design choices of the decoupled controller (Theorem 1 and eq. 22).
+
+    ``K`` is the synthesised 3 x 21 translation gain (eq. 20, ``K = Y Q^-1``); ``None``
+    means "read it from the committed synthesis result" (``fmu/gains.json``).
+    """
+
+    sample_period: float = Field(0.01, gt=0, description="[s] T")
+    sigma_r: float | None = Field(None, gt=0, description="[rad/s] resonant frequency; None = sigma_p")
+    alpha: float = Field(0.3, gt=0, description="[1/s] D-region half-plane Re(s) < -alpha")
+    rho: float = Field(15.0, gt=0, description="[rad/s] D-region disk radius")
+    theta: float = Field(math.radians(45.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
+    k1: float = Field(0.5, gt=0, description="[N m] quaternion gain of eq. (22)")
+    k2: float = Field(0.05, gt=0, description="[N m s] angular-rate gain of eq. (22)")
+    gravity_feedforward: bool = True
+    jacobian_cond_max: float = Field(1.0e3, gt=1, description="largest 1-norm condition number of J_T accepted")
+    K: tuple[tuple[float, ...], ...] | None = None
+
+    @field_validator("K")
+    @classmethod
+    def _k_shape(cls, v: Any) -> Any:
+        if v is not None:
+            arr = np.asarray(v, dtype=float)
+            if arr.shape != (3, 21) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"controller.K must be a finite 3 x 21 matrix, got shape {arr.shape}")
+        return v
+
+
+class StewartParameters(_Frozen):
+    """Everything that describes the platform and its controller design."""
+
+    gravity: float = Field(9.85, gt=0, description="[m/s^2] g (paper's value); gravity is (0, 0, -g)")
+    sigma_p: float = Field(0.4 * math.pi, gt=0, description="[rad/s] disturbance fundamental frequency")
+    home_position: Vec3 = Field((0.0, 0.0, 0.180), description="[m] p0, top centre relative to the base centre")
+    top: TopPlatform = TopPlatform()
+    base: BasePlatform = BasePlatform()
+    legs: LegParameters = LegParameters()
+    payload: Payload = Payload()
+    controller: ControllerDesign = ControllerDesign()
+
+    @model_validator(mode="after")
+    def _reachable_home(self) -> StewartParameters:
+        from model import kinematics  # local: kinematics imports this module
+
+        l0 = self.home_leg_lengths
+        if np.any(l0 <= 2 * self.legs.stroke):
+            raise ValueError(f"legs.stroke {self.legs.stroke} m leaves no positive leg length at the home pose (l0 = {l0.min():.4f} m)")
+        J = kinematics.top_jacobian(self, self.home_position, (1.0, 0.0, 0.0, 0.0), (0, 0, 0), (1.0, 0.0, 0.0, 0.0))
+        cond = np.linalg.cond(J)
+        if not np.isfinite(cond) or cond > 1e6:
+            raise ValueError(f"home Jacobian J_T is singular (cond = {cond:.3g}): check top/base radius and anchor_gap")
+        return self
+
+    # ---- derived quantities (computed, never stored) --------------------------------
+    @cached_property
+    def top_anchors(self) -> np.ndarray:
+        """[m] 6 x 3 anchors T_i in the top frame (DESIGN.md anchor formula)."""
+        return _anchors(self.top.radius, self.top.anchor_gap)
+
+    @cached_property
+    def base_anchors(self) -> np.ndarray:
+        """[m] 6 x 3 anchors B_i in the base frame."""
+        return _anchors(self.base.radius, self.base.anchor_gap)
+
+    @cached_property
+    def home_leg_lengths(self) -> np.ndarray:
+        """[m] leg lengths at the home pose with the base at the origin."""
+        L = self.top_anchors + np.asarray(self.home_position) - self.base_anchors
+        return np.linalg.norm(L, axis=1)
+
+    @property
+    def sigma_r(self) -> float:
+        """[rad/s] resonant frequency of the internal model (sigma_p unless set)."""
+        return self.controller.sigma_r if self.controller.sigma_r is not None else self.sigma_p
+
+    def with_updates(self, updates: dict[str, Any]) -> StewartParameters:
+        """A copy with nested overrides, e.g. ``{"payload": {"mass": 6.5}}``, validated."""
+        merged = _deep_merge(self.model_dump(), updates)
+        return _validate(merged, source="overrides")
+
+
+def _anchors(radius: float, gap: float) -> np.ndarray:
+    angles = []
+    for i in (1, 3, 5):
+        lam = i * math.pi / 3 - gap / 2
+        angles += [lam, lam + gap]
+    a = np.asarray(angles)
+    return radius * np.column_stack([np.cos(a), np.sin(a), np.zeros(6)])
+
+
+def _deep_merge(base: dict[str, Any], updates: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in updates.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _validate(data: dict[str, Any], source: str) -> StewartParameters:
+    try:
+        return StewartParameters.model_validate(data)
+    except ValidationError as exc:
+        lines = []
+        for err in exc.errors():
+            field = ".".join(str(p) for p in err["loc"]) or "(root)"
+            value = err.get("input")
+            lines.append(f"  {field} = {value!r}: {err['msg']}")
+        raise ParameterError(f"invalid parameters in {source}:\n" + "\n".join(lines)) from None
+
+
+def load_parameters(path: str | Path) -> StewartParameters:
+    """Read a YAML or JSON parameter file (nested overrides of the defaults)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
+    if path.suffix == ".json":
+        data = json.loads(text)
+    else:
+        import yaml
+
+        try:
+            data = yaml.safe_load(text) or {}
+        except yaml.YAMLError as exc:
+            raise ParameterError(f"{path}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ParameterError(f"{path}: expected a mapping of parameter fields, got {type(data).__name__}")
+    return _validate(_deep_merge(StewartParameters().model_dump(), data), source=str(path))

@@ -1,0 +1,95 @@
+"""The interface every plant offers to the co-simulation master.
+
+A plant holds its state at time ``t``; the master reads :meth:`Plant.outputs`, computes
+leg forces, and calls :meth:`Plant.step` to integrate ``[t, t + H]`` with the forces
+held. ``lock_legs`` switches to the paper's uncontrolled baseline (legs held at a
+length), ``lock_legs(None)`` back to force control.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from model.parameters import StewartParameters
+
+__all__ = ["EndStopMonitor", "Plant", "PlantInputError", "PlantOutputs", "check_forces", "check_step"]
+
+
+class PlantInputError(ValueError):
+    """Bad input handed to a plant (names the argument and the value)."""
+
+
+@dataclass(frozen=True)
+class PlantOutputs:
+    """What a plant reports at time t. Vectors in the world frame unless stated.
+
+    top_q and base_q are scalar-first; top_omega is in the top's body frame;
+    deck_wrench is ``[F; tau]`` exerted by the mechanism on the deck, torque about the
+    base origin; end_stop marks legs beyond +-stroke now; end_stop_hits counts entries
+    into an end stop since the start; closure_residual [m] is the largest loop-closure
+    gap (0 on the rigid plant, whose legs are ideal).
+    """
+
+    t: float
+    top_p: np.ndarray
+    top_q: np.ndarray
+    top_v: np.ndarray
+    top_omega: np.ndarray
+    base_p: np.ndarray
+    base_q: np.ndarray
+    leg_lengths: np.ndarray
+    leg_rates: np.ndarray
+    closure_residual: float
+    deck_wrench: np.ndarray
+    energy: float
+    jacobian_cond: float
+    end_stop: np.ndarray
+    end_stop_hits: int
+
+
+class Plant(Protocol):
+    """A Stewart-platform plant, swappable in the master (``multibody`` or ``rigid``)."""
+
+    params: StewartParameters
+    t: float
+
+    def outputs(self) -> PlantOutputs: ...
+
+    def step(self, forces: np.ndarray, H: float) -> None: ...
+
+    def lock_legs(self, lengths: np.ndarray | None) -> None: ...
+
+
+def check_forces(forces: object) -> np.ndarray:
+    """The leg forces as a float array of shape (6,), or a :class:`PlantInputError`."""
+    f = np.asarray(forces, dtype=float)
+    if f.shape != (6,):
+        raise PlantInputError(f"forces: expected shape (6,), got {f.shape}")
+    if not np.all(np.isfinite(f)):
+        raise PlantInputError(f"forces: non-finite leg force(s) {f.tolist()}")
+    return f
+
+
+def check_step(H: float) -> float:
+    """The communication step as a positive finite float, or a :class:`PlantInputError`."""
+    if not (isinstance(H, int | float) and np.isfinite(H) and H > 0):
+        raise PlantInputError(f"H: the step must be a positive finite number of seconds, got {H!r}")
+    return float(H)
+
+
+class EndStopMonitor:
+    """Counts entries of each leg into its end stop (|l - l0| > stroke)."""
+
+    def __init__(self, params: StewartParameters) -> None:
+        self._l0 = params.home_leg_lengths
+        self._stroke = params.legs.stroke
+        self.active = np.zeros(6, dtype=bool)
+        self.hits = 0
+
+    def update(self, lengths: np.ndarray) -> None:
+        now = np.abs(lengths - self._l0) > self._stroke
+        self.hits += int(np.count_nonzero(now & ~self.active))
+        self.active = now
