@@ -58,7 +58,7 @@ def euler_rates_to_world(r: np.ndarray, dr: np.ndarray, ddr: np.ndarray) -> tupl
 
     omega = dg e_z + db Rz e_y + da Rz Ry e_x; alpha is its exact time derivative.
     """
-    a, b, g = r
+    _, b, g = r
     da, db, dg = dr
     dda, ddb, ddg = ddr
     cg, sg, cb, sb = math.cos(g), math.sin(g), math.cos(b), math.sin(b)

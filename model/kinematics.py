@@ -140,7 +140,9 @@ def top_jacobian(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B:
     return jacobian(params, p_T, q_T, p_B, q_B)[:, :6]
 
 
-def leg_forces(params: StewartParameters, u_F: ArrayLike, u_tau_body: ArrayLike, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:
+def leg_forces(
+    params: StewartParameters, u_F: ArrayLike, u_tau_body: ArrayLike, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike
+) -> np.ndarray:
     """[N] ``f = J_T^{-T} [u_F; R_T u_tau]``: leg forces producing the world force u_F and body torque u_tau."""
     J = top_jacobian(params, p_T, q_T, p_B, q_B)
     w = np.concatenate([np.asarray(u_F, dtype=float), quat_to_rot(q_T) @ np.asarray(u_tau_body, dtype=float)])

@@ -88,7 +88,7 @@ class LegParameters(_Frozen):
     cylinder_mass: float = Field(0.20, gt=0, description="[kg]")
     piston_mass: float = Field(0.10, gt=0, description="[kg]")
     cylinder_com_fraction: float = Field(0.25, gt=0, lt=1, description="CoM of the cylinder from the base anchor, in home leg lengths")
-    piston_com_fraction: float = Field(0.75, gt=0, lt=1, description="CoM of the piston from the base anchor, in home leg lengths (at home)")
+    piston_com_fraction: float = Field(0.75, gt=0, lt=1, description="piston CoM from the base anchor at home, in home leg lengths")
     rod_length_fraction: float = Field(0.5, gt=0, le=1, description="thin-rod length for the inertias, in home leg lengths")
     damping: float = Field(2.0, ge=0, description="[N s/m] viscous damping of the prismatic actuator")
     stroke: float = Field(0.060, gt=0, description="[m] usable stroke either side of the home length")

@@ -109,7 +109,9 @@ class RigidPlant:
         )
 
     # ---- dynamics -------------------------------------------------------------------
-    def accelerations(self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def accelerations(
+        self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray, forces: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Eq. (3) about the top centre: (world acceleration of the centre, body angular acceleration)."""
         base = self.base_motion(t)
         J = kin.jacobian(self.params, p, q, base.p, base.q)

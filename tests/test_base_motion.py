@@ -1,0 +1,75 @@
+"""Base motion: eq. (25), its twist and acceleration against finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from model import kinematics as kin
+from model.base_motion import BaseMotion, PaperWaves, TabulatedBaseMotion
+
+
+def _world_omega_fd(motion: BaseMotion, t: float, h: float = 1e-5) -> np.ndarray:
+    """World angular velocity from dR/dt R^T by central differences."""
+    dR = (motion(t + h).R - motion(t - h).R) / (2 * h)
+    W = dR @ motion(t).R.T
+    return np.array([W[2, 1], W[0, 2], W[1, 0]])
+
+
+@pytest.mark.parametrize("motion", [PaperWaves(), PaperWaves(start=1.0, ramp_time=4.0)], ids=["steady", "ramped"])
+def test_twist_and_acceleration_match_finite_differences(motion: PaperWaves) -> None:
+    """v, omega, a, alpha are the exact derivatives of the pose (world frame)."""
+    h = 1e-5
+    for t in np.linspace(1.3, 23.0, 17):
+        b = motion(t)
+        assert np.allclose(b.v, (motion(t + h).p - motion(t - h).p) / (2 * h), atol=1e-8)
+        assert np.allclose(b.a, (motion(t + h).v - motion(t - h).v) / (2 * h), atol=1e-7)
+        assert np.allclose(b.omega, _world_omega_fd(motion, t), atol=1e-8)
+        assert np.allclose(b.alpha, (motion(t + h).omega - motion(t - h).omega) / (2 * h), atol=1e-7)
+
+
+def test_paper_disturbance_values_and_period() -> None:
+    """eq. (25): 5 mm heave at sigma_p, Euler angles 0.125/0.25/0.1 rad at 0.5/1/0.2 sigma_p; period 50 s."""
+    w = PaperWaves()
+    t = 1.7
+    wp = 0.4 * np.pi * t
+    b = w(t)
+    assert np.allclose(b.p, [0, 0, 0.005 * np.sin(wp)])
+    assert np.allclose(kin.rot_to_euler(b.R), [0.125 * np.sin(0.5 * wp), 0.25 * np.sin(wp), 0.1 * np.sin(0.2 * wp)])
+    later = w(t + 50.0)
+    assert np.allclose(later.p, b.p, atol=1e-12) and np.allclose(later.q, b.q, atol=1e-12)
+    assert not np.allclose(w(t + 25.0).q, b.q, atol=1e-3)
+
+
+def test_ramp_starts_at_rest() -> None:
+    """Before start the base is still; the C2 ramp starts with zero velocity and acceleration."""
+    w = PaperWaves(start=2.0, ramp_time=3.0)
+    for t in (0.0, 1.99, 2.0 + 1e-9):
+        b = w(t)
+        assert np.allclose(b.v, 0, atol=1e-6) and np.allclose(b.omega, 0, atol=1e-6)
+        assert np.allclose(b.a, 0, atol=1e-3) and np.allclose(b.alpha, 0, atol=1e-3)
+
+
+def test_tabulated_motion_reproduces_smooth_table(tmp_path) -> None:
+    """A CSV of the paper's poses gives back the analytic pose and twist (spline accuracy)."""
+    w = PaperWaves()
+    ts = np.arange(0.0, 12.0, 0.02)
+    rows = [[t, *w(t).p, *kin.rot_to_euler(w(t).R)] for t in ts]
+    path = tmp_path / "base.csv"
+    np.savetxt(path, rows, delimiter=",", header="t,x,y,z,alpha,beta,gamma", comments="")
+    tab = TabulatedBaseMotion.from_csv(path)
+    for t in (3.01, 6.5, 9.77):
+        assert np.allclose(tab(t).p, w(t).p, atol=1e-9)
+        assert np.allclose(tab(t).R, w(t).R, atol=1e-8)
+        assert np.allclose(tab(t).omega, w(t).omega, atol=1e-5)
+
+
+def test_tabulated_motion_bad_files(tmp_path) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y,z,alpha,beta\n0,0,0,0,0,0\n")
+    with pytest.raises(ValueError, match=r"bad.csv: missing column\(s\) \['gamma'\]"):
+        TabulatedBaseMotion.from_csv(bad)
+    with pytest.raises(ValueError, match="cannot read base-motion CSV"):
+        TabulatedBaseMotion.from_csv(tmp_path / "none.csv")
+    with pytest.raises(ValueError, match="strictly increasing"):
+        TabulatedBaseMotion(np.array([0, 1, 1, 2.0]), np.zeros((4, 6)))

@@ -1,0 +1,61 @@
+"""The parameter object: defaults, derived values and clear errors naming the field."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from model.parameters import ParameterError, StewartParameters, load_parameters
+
+
+def test_defaults_are_the_papers_table_and_design_choices() -> None:
+    p = StewartParameters()
+    assert p.gravity == 9.85 and p.top.mass == 1.36 and p.controller.sample_period == 0.01
+    assert p.top.inertia == (1.705e-4, 1.705e-4, 3.408e-4)
+    assert p.top.radius == 0.125 and math.isclose(p.top.anchor_gap, math.pi / 2)
+    assert p.base.radius == 0.175 and math.isclose(p.base.anchor_gap, math.pi / 6)
+    assert math.isclose(p.sigma_p, 0.4 * math.pi) and p.sigma_r == p.sigma_p
+    assert p.legs.stroke >= 0.055
+
+
+@pytest.mark.parametrize(
+    ("updates", "field"),
+    [
+        ({"top": {"mass": -1.0}}, "top.mass"),
+        ({"legs": {"piston_mass": 0.0}}, "legs.piston_mass"),
+        ({"top": {"inertia": [1e-4, 1e-4, 3e-4]}}, "top.inertia"),
+        ({"payload": {"inertia": [1.0, 0.1, 0.1]}}, "payload.inertia"),
+        ({"legs": {"damping": float("nan")}}, "legs.damping"),
+        ({"top": {"massa": 2.0}}, "top.massa"),
+    ],
+)
+def test_bad_values_name_the_field(updates: dict, field: str) -> None:
+    """Issue 2 test 7: non-positive masses, triangle-inequality violations, NaN, typos -> ParameterError naming it."""
+    with pytest.raises(ParameterError) as err:
+        StewartParameters().with_updates(updates)
+    assert field in str(err.value)
+
+
+def test_unreachable_home_and_singular_home_jacobian() -> None:
+    """Legs that cannot reach home, and a degenerate anchor layout, are rejected at construction."""
+    with pytest.raises(ParameterError, match="stroke"):
+        StewartParameters().with_updates({"legs": {"stroke": 0.15}})
+    # all top anchors on one point: J_T loses its rotation columns
+    with pytest.raises(ParameterError, match="singular"):
+        StewartParameters().with_updates({"top": {"radius": 1e-9}})
+
+
+def test_parameter_file_errors_name_the_file(tmp_path) -> None:
+    good = tmp_path / "p.yaml"
+    good.write_text("payload:\n  mass: 6.5\n")
+    assert load_parameters(good).payload.mass == 6.5
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("legs:\n  cylinder_mass: -0.2\n")
+    with pytest.raises(ParameterError, match=r"bad.yaml[\s\S]*legs.cylinder_mass = -0.2"):
+        load_parameters(bad)
+    with pytest.raises(ParameterError, match="cannot read parameter file"):
+        load_parameters(tmp_path / "missing.yaml")
+    (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
+    with pytest.raises(ParameterError, match="expected a mapping"):
+        load_parameters(tmp_path / "list.yaml")
