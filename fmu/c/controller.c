@@ -1,0 +1,231 @@
+/* The decoupled controller at T; see controller.h and fmu/CONTROLLER.md. */
+#include "controller.h"
+
+#include <math.h>
+
+#define N CONTROLLER_LEGS
+
+static int all_finite(const double *x, int n) {
+    int i;
+    for (i = 0; i < n; i++) {
+        if (!isfinite(x[i])) return 0;
+    }
+    return 1;
+}
+
+static int inputs_finite(const ControllerInputs *in) {
+    return all_finite(in->top_p, 3) && all_finite(in->top_q, 4) && all_finite(in->top_v, 3) && all_finite(in->top_omega, 3) &&
+           all_finite(in->base_p, 3) && all_finite(in->base_q, 4) && all_finite(in->ref_p, 3);
+}
+
+/* Unit quaternion from q, or 0 when | |q| - 1 | > CONTROLLER_QUAT_TOL. */
+static int normalised_quaternion(const double q[4], double unit[4], double *norm) {
+    int i;
+    *norm = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (!(fabs(*norm - 1.0) <= CONTROLLER_QUAT_TOL)) return 0;
+    for (i = 0; i < 4; i++) unit[i] = q[i] / *norm;
+    return 1;
+}
+
+/* Eq. (6): R = I + 2 eta S(eps) + 2 S(eps)^2 for a unit scalar-first quaternion. */
+static void quat_to_rot(const double q[4], double R[3][3]) {
+    const double w = q[0], x = q[1], y = q[2], z = q[3];
+    R[0][0] = 1.0 - 2.0 * (y * y + z * z);
+    R[0][1] = 2.0 * (x * y - w * z);
+    R[0][2] = 2.0 * (x * z + w * y);
+    R[1][0] = 2.0 * (x * y + w * z);
+    R[1][1] = 1.0 - 2.0 * (x * x + z * z);
+    R[1][2] = 2.0 * (y * z - w * x);
+    R[2][0] = 2.0 * (x * z - w * y);
+    R[2][1] = 2.0 * (y * z + w * x);
+    R[2][2] = 1.0 - 2.0 * (x * x + y * y);
+}
+
+static void mat_vec(double R[3][3], const double v[3], double out[3]) {
+    int i;
+    for (i = 0; i < 3; i++) out[i] = R[i][0] * v[0] + R[i][1] * v[1] + R[i][2] * v[2];
+}
+
+static void cross(const double a[3], const double b[3], double out[3]) {
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+/* Rows [n_i^T, ((R_T T_i) x n_i)^T] with L_i = R_T T_i + p - R_B B_i - p_B (eq. 5, 9-10, world
+ * angular columns). Returns 0 if a leg has zero length. */
+static int top_jacobian(const ControllerParams *p, double R_T[3][3], double R_B[3][3], const ControllerInputs *in,
+                        double J[N][N]) {
+    int i, k;
+    for (i = 0; i < N; i++) {
+        double a_T[3], a_B[3], L[3], n[3], m[3], len;
+        mat_vec(R_T, p->anchor_top[i], a_T);
+        mat_vec(R_B, p->anchor_base[i], a_B);
+        for (k = 0; k < 3; k++) L[k] = a_T[k] + in->top_p[k] - a_B[k] - in->base_p[k];
+        len = sqrt(L[0] * L[0] + L[1] * L[1] + L[2] * L[2]);
+        if (!(len > 0.0)) return 0;
+        for (k = 0; k < 3; k++) n[k] = L[k] / len;
+        cross(a_T, n, m);
+        for (k = 0; k < 3; k++) {
+            J[i][k] = n[k];
+            J[i][3 + k] = m[k];
+        }
+    }
+    return 1;
+}
+
+/* In-place LU with partial pivoting of A (N x N); 0 if a pivot vanishes. */
+static int lu_factor(double A[N][N], int piv[N]) {
+    int i, j, k;
+    for (k = 0; k < N; k++) {
+        int best = k;
+        for (i = k + 1; i < N; i++) {
+            if (fabs(A[i][k]) > fabs(A[best][k])) best = i;
+        }
+        piv[k] = best;
+        if (!(A[best][k] != 0.0) || !isfinite(A[best][k])) return 0;
+        if (best != k) {
+            for (j = 0; j < N; j++) {
+                double t = A[k][j];
+                A[k][j] = A[best][j];
+                A[best][j] = t;
+            }
+        }
+        for (i = k + 1; i < N; i++) {
+            double l = A[i][k] / A[k][k];
+            A[i][k] = l;
+            for (j = k + 1; j < N; j++) A[i][j] -= l * A[k][j];
+        }
+    }
+    return 1;
+}
+
+static void lu_solve(double LU[N][N], const int piv[N], double b[N]) {
+    int i, j;
+    for (i = 0; i < N; i++) {
+        double t = b[i];
+        b[i] = b[piv[i]];
+        b[piv[i]] = t;
+    }
+    for (i = 1; i < N; i++) {
+        for (j = 0; j < i; j++) b[i] -= LU[i][j] * b[j];
+    }
+    for (i = N - 1; i >= 0; i--) {
+        for (j = i + 1; j < N; j++) b[i] -= LU[i][j] * b[j];
+        b[i] /= LU[i][i];
+    }
+}
+
+/* ||A||_inf = max row sum of |A|. With A = J_T^T: ||J_T||_1 = ||A||_inf, ||J_T^-1||_1 = ||A^-1||_inf. */
+static double norm_inf(double A[N][N]) {
+    double best = 0.0;
+    int i, j;
+    for (i = 0; i < N; i++) {
+        double s = 0.0;
+        for (j = 0; j < N; j++) s += fabs(A[i][j]);
+        if (s > best) best = s;
+    }
+    return best;
+}
+
+ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
+                                   ControllerOutputs *out, ControllerSample *sample) {
+    double q_T[4], q_B[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
+    int piv[N], i, j;
+    double sign_eta, cond, fmax_abs;
+
+    if (!inputs_finite(in)) return CONTROLLER_NONFINITE_INPUT;
+    /* step 1: quaternions renormalised within tolerance */
+    if (!normalised_quaternion(in->top_q, q_T, &sample->norm_top_q)) return CONTROLLER_BAD_TOP_QUATERNION;
+    if (!normalised_quaternion(in->base_q, q_B, &sample->norm_base_q)) return CONTROLLER_BAD_BASE_QUATERNION;
+
+    /* steps 2-4: u_F = K x_a (+ gravity feedforward), x_a in eq. (16) order */
+    for (j = 0; j < 3; j++) {
+        sample->e[j] = in->ref_p[j] - in->top_p[j];
+        x_a[j] = in->top_p[j] - in->ref_p[j];
+        x_a[3 + j] = in->top_v[j];
+    }
+    for (j = 0; j < CONTROLLER_STATES; j++) x_a[6 + j] = state->x[j];
+    for (i = 0; i < 3; i++) {
+        double s = 0.0;
+        for (j = 0; j < CONTROLLER_AUGMENTED; j++) s += p->K[i][j] * x_a[j];
+        out->u_F[i] = s;
+    }
+    if (p->gravity_feedforward) out->u_F[2] += p->m_design * p->g;
+
+    /* step 5: eq. (22), body torque, sgn(0) = +1 */
+    sign_eta = q_T[0] >= 0.0 ? 1.0 : -1.0;
+    for (j = 0; j < 3; j++) out->u_tau[j] = -p->k1 * sign_eta * q_T[1 + j] - p->k2 * in->top_omega[j];
+
+    /* step 6: J_T and its 1-norm condition number, through an LU of A = J_T^T */
+    quat_to_rot(q_T, R_T);
+    quat_to_rot(q_B, R_B);
+    if (!top_jacobian(p, R_T, R_B, in, J)) {
+        sample->cond = INFINITY;
+        return CONTROLLER_SINGULAR_JACOBIAN;
+    }
+    for (i = 0; i < N; i++) {
+        for (j = 0; j < N; j++) A[i][j] = J[j][i];
+    }
+    {
+        double norm_A = norm_inf(A);
+        if (!lu_factor(A, piv)) {
+            sample->cond = INFINITY;
+            return CONTROLLER_SINGULAR_JACOBIAN;
+        }
+        for (j = 0; j < N; j++) {
+            double col[N];
+            for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
+            lu_solve(A, piv, col);
+            for (i = 0; i < N; i++) Ainv[i][j] = col[i];
+        }
+        cond = norm_A * norm_inf(Ainv);
+    }
+    sample->cond = cond;
+    if (!isfinite(cond)) return CONTROLLER_SINGULAR_JACOBIAN;
+    if (cond > p->cond_max) return CONTROLLER_ILL_CONDITIONED_JACOBIAN;
+
+    /* step 7: f = J_T^{-T} [u_F; R_T u_tau] */
+    for (j = 0; j < 3; j++) w[j] = out->u_F[j];
+    mat_vec(R_T, out->u_tau, w + 3);
+    lu_solve(A, piv, w);
+
+    /* step 8: direction-preserving saturation */
+    fmax_abs = 0.0;
+    sample->worst_leg = 0;
+    for (i = 0; i < N; i++) {
+        if (fabs(w[i]) > fmax_abs) {
+            fmax_abs = fabs(w[i]);
+            sample->worst_leg = i;
+        }
+    }
+    sample->scale = fmax_abs / p->f_max;
+    sample->saturated = sample->scale > 1.0;
+    if (sample->saturated) {
+        for (i = 0; i < N; i++) w[i] /= sample->scale;
+        for (j = 0; j < 3; j++) {
+            out->u_F[j] /= sample->scale;
+            out->u_tau[j] /= sample->scale;
+        }
+    }
+    for (i = 0; i < N; i++) out->f[i] = w[i];
+    return CONTROLLER_OK;
+}
+
+void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample) {
+    const double gain = sample->saturated ? 0.0 : 1.0; /* anti-windup: drop the input terms */
+    int axis, h;
+    for (h = 1; h <= 2; h++) {
+        const double wr = h * p->sigma_r;
+        const double c = cos(wr * p->T), s = sin(wr * p->T);
+        for (axis = 0; axis < 3; axis++) {
+            double *x = state->x + 4 * axis + 2 * (h - 1);
+            const double e = gain * sample->e[axis];
+            const double x1 = c * x[0] + (s / wr) * x[1] + ((1.0 - c) / (wr * wr)) * e;
+            const double x2 = -wr * s * x[0] + c * x[1] + (s / wr) * e;
+            x[0] = x1;
+            x[1] = x2;
+        }
+    }
+    for (axis = 0; axis < 3; axis++) state->x[12 + axis] += gain * p->T * sample->e[axis];
+}

@@ -1,0 +1,82 @@
+/*
+ * The decoupled Stewart-platform controller at the sample period T (fmu/CONTROLLER.md).
+ *
+ * Pure math, no FMI: translation state feedback with resonant and integral states
+ * (eq. 14-16, 20), quaternion PD rotation law (eq. 22), leg forces through the top
+ * Jacobian (eq. 10, world-frame angular columns, base signs corrected), and
+ * direction-preserving saturation. SI units throughout (m, kg, s, rad, N, N m).
+ */
+#ifndef STEWART_CONTROLLER_H
+#define STEWART_CONTROLLER_H
+
+#define CONTROLLER_LEGS 6
+#define CONTROLLER_AUGMENTED 21 /* eq. (16): x1 (6), resonant (12), integrators (3) */
+#define CONTROLLER_STATES 15    /* the controller's own states: resonant (12), integrators (3) */
+#define CONTROLLER_QUAT_TOL 1e-3 /* | |q| - 1 | above this is an error, below it q is renormalised */
+
+typedef struct {
+    double T;                 /* [s] sample period */
+    double K[3][CONTROLLER_AUGMENTED]; /* translation gain, eq. (20) */
+    double sigma_r;           /* [rad/s] resonant frequency; modes at sigma_r and 2 sigma_r */
+    double k1;                /* [N m] quaternion gain, eq. (22) */
+    double k2;                /* [N m s] angular-rate gain, eq. (22) */
+    double m_design;          /* [kg] design mass for the gravity feedforward */
+    double g;                 /* [m/s^2] gravity */
+    int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
+    double f_max;             /* [N] actuator force limit */
+    double cond_max;          /* largest accepted 1-norm condition number of J_T */
+    double anchor_top[CONTROLLER_LEGS][3];  /* [m] T_i in the top frame */
+    double anchor_base[CONTROLLER_LEGS][3]; /* [m] B_i in the base frame */
+} ControllerParams;
+
+typedef struct {
+    double top_p[3];     /* [m] world */
+    double top_q[4];     /* scalar first */
+    double top_v[3];     /* [m/s] world */
+    double top_omega[3]; /* [rad/s] body */
+    double base_p[3];    /* [m] world */
+    double base_q[4];    /* scalar first */
+    double ref_p[3];     /* [m] world */
+} ControllerInputs;
+
+typedef struct {
+    double f[CONTROLLER_LEGS]; /* [N] leg forces, positive extends the leg */
+    double u_F[3];             /* [N] world force */
+    double u_tau[3];           /* [N m] body torque */
+} ControllerOutputs;
+
+/* Order (eq. 16): per axis x, y, z the resonant pair at sigma_r then the pair at 2 sigma_r
+ * (indices 4j .. 4j+3), then the three integrators (12 .. 14). */
+typedef struct {
+    double x[CONTROLLER_STATES];
+} ControllerState;
+
+/* What one sample leaves for the state update and for diagnostics. */
+typedef struct {
+    double e[3];        /* [m] translation error r - p held over the next period */
+    int saturated;      /* forces were scaled down to f_max */
+    double scale;       /* s = max |f_i| / f_max before scaling */
+    int worst_leg;      /* 0-based leg with the largest |f_i| */
+    double cond;        /* 1-norm condition number of J_T */
+    double norm_top_q;  /* |top.q| as given */
+    double norm_base_q; /* |base.q| as given */
+} ControllerSample;
+
+typedef enum {
+    CONTROLLER_OK = 0,
+    CONTROLLER_NONFINITE_INPUT,
+    CONTROLLER_BAD_TOP_QUATERNION,
+    CONTROLLER_BAD_BASE_QUATERNION,
+    CONTROLLER_SINGULAR_JACOBIAN,
+    CONTROLLER_ILL_CONDITIONED_JACOBIAN
+} ControllerResult;
+
+/* Outputs at a sample instant from the inputs there and the current state (steps 1-8). */
+ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
+                                   ControllerOutputs *out, ControllerSample *sample);
+
+/* One period T of the resonant and integral states with e held (exact discretisation of
+ * eq. 14-15); at a saturated sample the input terms are dropped (anti-windup). */
+void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample);
+
+#endif

@@ -1,0 +1,682 @@
+/*
+ * Generic FMI 2.0 Co-Simulation glue for a sampled-data model; see fmi2_glue.h.
+ *
+ * Timing: the model samples at t_k = t_start + k T. The communication time is kept as
+ * integers, t = t_start + (k + m / n_sub) T, so nothing drifts. A step H = N T runs N
+ * samples on the held inputs; a step H = T / N holds the outputs until the next sample
+ * instant (the period's sample and state update are done when the step leaves t_k).
+ * A communication point or step size off that grid returns fmi2Discard and, as FMI 2.0
+ * prescribes, leaves the instance in stepFailed: fmi2SetFMUstate (a state saved before the
+ * step) or fmi2Reset continue from there. fmi2Error leaves it in the error state.
+ * Every entry point checks the FMI state machine first.
+ */
+#include "fmi2_glue.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#define GRID_TOLERANCE 1e-9 /* relative to T, for communication points and step sizes */
+#define MAX_SUBDIVISION 1000000
+
+enum {
+    ST_INSTANTIATED = 1 << 0,
+    ST_INIT = 1 << 1,
+    ST_STEP_COMPLETE = 1 << 2,
+    ST_STEP_FAILED = 1 << 3,
+    ST_TERMINATED = 1 << 4,
+    ST_ERROR = 1 << 5
+};
+#define ST_ANY (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
+#define ST_INITIALISED (ST_INIT | ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
+#define ST_SETTABLE (ST_INSTANTIATED | ST_INIT | ST_STEP_COMPLETE)
+
+/* Everything an FMU state snapshot holds. */
+typedef struct {
+    int machine;
+    double start_time;     /* [s] */
+    long long k;           /* sample periods completed since start_time */
+    int m, n_sub;          /* position m / n_sub inside the current period (steps T / n_sub) */
+    int outputs_valid;     /* outputs belong to the inputs at the current sample instant */
+    int multi_step_warned; /* the H = N T warning is logged once */
+    ModelData data;
+} InstanceState;
+
+struct ModelInstance {
+    char *name;
+    fmi2CallbackFunctions cb;
+    int log_on[LOG_NUMBER_OF_CATEGORIES];
+    InstanceState s;
+};
+
+#define SERIAL_MAGIC "FMI2GLUE"
+#define SERIAL_GUID_BYTES 64
+#define SERIAL_SIZE (8 + SERIAL_GUID_BYTES + sizeof(InstanceState))
+
+/* ---- logging and state machine ----------------------------------------------------- */
+
+void fmu_log(const ModelInstance *inst, fmi2Status status, LogCategory category, const char *fmt, ...) {
+    char message[2048];
+    va_list args;
+    if (inst == NULL || inst->cb.logger == NULL) return;
+    if (status < fmi2Discard && !inst->log_on[category] && !inst->log_on[LOG_ALL]) return;
+    va_start(args, fmt);
+    vsnprintf(message, sizeof message, fmt, args);
+    va_end(args);
+    inst->cb.logger(inst->cb.componentEnvironment, inst->name, status, MODEL_LOG_CATEGORIES[category], "%s", message);
+}
+
+ModelData *fmu_data(ModelInstance *inst) { return &inst->s.data; }
+
+double fmu_time(const ModelInstance *inst) {
+    const InstanceState *s = &inst->s;
+    return s->start_time + ((double)s->k + (double)s->m / (double)s->n_sub) * model_sample_period(&s->data);
+}
+
+static const char *machine_name(int machine) {
+    switch (machine) {
+    case ST_INSTANTIATED: return "instantiated";
+    case ST_INIT: return "initializationMode";
+    case ST_STEP_COMPLETE: return "stepComplete";
+    case ST_STEP_FAILED: return "stepFailed";
+    case ST_TERMINATED: return "terminated";
+    default: return "error";
+    }
+}
+
+/* Entry check: a valid instance in one of the allowed states. */
+static int entry(ModelInstance *inst, const char *function, int allowed) {
+    if (inst == NULL) return 0;
+    if (inst->s.machine & allowed) {
+        fmu_log(inst, fmi2OK, LOG_FMI_CALLS, "%s", function);
+        return 1;
+    }
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s must not be called in state %s", function, machine_name(inst->s.machine));
+    inst->s.machine = ST_ERROR;
+    return 0;
+}
+
+/* The FMI consequence of a returned status: fmi2Error leaves the instance in the error state. */
+static fmi2Status finish(ModelInstance *inst, fmi2Status status) {
+    if (status >= fmi2Error) inst->s.machine = ST_ERROR;
+    return status;
+}
+
+static void set_start_values(InstanceState *s) {
+    size_t i;
+    for (i = 0; i < MODEL_NUMBER_OF_VARIABLES; i++) {
+        const ModelVariable *v = &MODEL_VARIABLES[i];
+        char *field = (char *)&s->data + v->offset;
+        if (v->type == VARIABLE_REAL) {
+            memcpy(field, &v->start, sizeof(double));
+        } else {
+            const int b = v->start != 0.0;
+            memcpy(field, &b, sizeof(int));
+        }
+    }
+    model_reset_states(&s->data);
+    s->start_time = 0.0;
+    s->k = 0;
+    s->m = 0;
+    s->n_sub = 1;
+    s->outputs_valid = 0;
+    s->multi_step_warned = 0;
+}
+
+/* Sample at the current instant if the inputs changed since the last sample. */
+static fmi2Status ensure_outputs(ModelInstance *inst) {
+    fmi2Status status;
+    if (inst->s.outputs_valid || inst->s.m != 0 || !(inst->s.machine & (ST_INIT | ST_STEP_COMPLETE))) return fmi2OK;
+    status = model_sample(inst);
+    if (status <= fmi2Warning) inst->s.outputs_valid = 1;
+    return status;
+}
+
+/* ---- inquiry, logging, creation ------------------------------------------------------ */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[]) {
+    ModelInstance *inst = (ModelInstance *)c;
+    size_t i;
+    int j;
+    if (!entry(inst, "fmi2SetDebugLogging", ST_ANY)) return fmi2Error;
+    if (nCategories == 0) {
+        for (j = 0; j < LOG_NUMBER_OF_CATEGORIES; j++) inst->log_on[j] = loggingOn != fmi2False;
+        return fmi2OK;
+    }
+    for (i = 0; i < nCategories; i++) {
+        int found = -1;
+        for (j = 0; j < LOG_NUMBER_OF_CATEGORIES && categories != NULL && categories[i] != NULL; j++) {
+            if (strcmp(categories[i], MODEL_LOG_CATEGORIES[j]) == 0) found = j;
+        }
+        if (found < 0) {
+            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SetDebugLogging: unknown log category \"%s\" (see <LogCategories> in modelDescription.xml)",
+                    (categories != NULL && categories[i] != NULL) ? categories[i] : "(null)");
+            return finish(inst, fmi2Error);
+        }
+        inst->log_on[found] = loggingOn != fmi2False;
+    }
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID, fmi2String fmuResourceLocation,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean loggingOn) {
+    ModelInstance *inst;
+    const int named = instanceName != NULL && instanceName[0] != '\0';
+    const char *name = named ? instanceName : "?";
+    int j;
+    (void)fmuResourceLocation;
+    (void)visible;
+    if (functions == NULL || functions->allocateMemory == NULL || functions->freeMemory == NULL) {
+        if (functions != NULL && functions->logger != NULL)
+            functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                              "fmi2Instantiate: the callbacks allocateMemory and freeMemory are required");
+        return NULL;
+    }
+    if (fmuType != fmi2CoSimulation || fmuGUID == NULL || strcmp(fmuGUID, MODEL_GUID) != 0 || !named) {
+        if (functions->logger != NULL)
+            functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                              "fmi2Instantiate: expected fmuType = fmi2CoSimulation, fmuGUID = %s and a non-empty instanceName "
+                              "but got fmuType = %d, fmuGUID = %s, instanceName = \"%s\"",
+                              MODEL_GUID, (int)fmuType, fmuGUID != NULL ? fmuGUID : "(null)", instanceName != NULL ? instanceName : "(null)");
+        return NULL;
+    }
+    inst = (ModelInstance *)functions->allocateMemory(1, sizeof(ModelInstance));
+    if (inst == NULL) return NULL;
+    inst->name = (char *)functions->allocateMemory(strlen(name) + 1, 1);
+    if (inst->name == NULL) {
+        functions->freeMemory(inst);
+        return NULL;
+    }
+    strcpy(inst->name, name);
+    inst->cb = *functions;
+    for (j = 0; j < LOG_NUMBER_OF_CATEGORIES; j++) inst->log_on[j] = loggingOn != fmi2False;
+    set_start_values(&inst->s);
+    inst->s.machine = ST_INSTANTIATED;
+    return inst;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (inst == NULL) return;
+    inst->cb.freeMemory(inst->name);
+    inst->cb.freeMemory(inst);
+}
+
+/* ---- initialisation, termination, reset ---------------------------------------------- */
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
+                               fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    ModelInstance *inst = (ModelInstance *)c;
+    (void)toleranceDefined;
+    (void)tolerance;
+    (void)stopTimeDefined;
+    (void)stopTime;
+    if (!entry(inst, "fmi2SetupExperiment", ST_INSTANTIATED)) return fmi2Error;
+    if (!isfinite(startTime)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SetupExperiment: startTime = %g is not finite", startTime);
+        return finish(inst, fmi2Error);
+    }
+    inst->s.start_time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2EnterInitializationMode", ST_INSTANTIATED)) return fmi2Error;
+    inst->s.machine = ST_INIT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2ExitInitializationMode", ST_INIT)) return fmi2Error;
+    inst->s.machine = ST_STEP_COMPLETE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2Terminate", ST_STEP_COMPLETE | ST_STEP_FAILED)) return fmi2Error;
+    inst->s.machine = ST_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2Reset", ST_ANY)) return fmi2Error;
+    set_start_values(&inst->s);
+    inst->s.machine = ST_INSTANTIATED;
+    fmu_log(inst, fmi2OK, LOG_EVENTS, "fmi2Reset: start values restored, internal states cleared");
+    return fmi2OK;
+}
+
+/* ---- get and set ----------------------------------------------------------------------- */
+
+/* The variable behind vr if it exists and has the given type, else log and NULL. */
+static const ModelVariable *variable(ModelInstance *inst, const char *function, fmi2ValueReference vr, VariableType type) {
+    const ModelVariable *v;
+    if (vr >= MODEL_NUMBER_OF_VARIABLES) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: unknown value reference %u", function, (unsigned)vr);
+        return NULL;
+    }
+    v = &MODEL_VARIABLES[vr];
+    if (v->type != type) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: variable %s (value reference %u) is a %s", function, v->name, (unsigned)vr,
+                v->type == VARIABLE_REAL ? "Real" : "Boolean");
+        return NULL;
+    }
+    return v;
+}
+
+/* FMI rules for setting v now: inputs while stepping, parameters (fixed) only before initialisation ends. */
+static int settable(ModelInstance *inst, const char *function, const ModelVariable *v) {
+    if (v->causality == CAUSALITY_OUTPUT) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: %s is an output and cannot be set", function, v->name);
+        return 0;
+    }
+    if (v->causality == CAUSALITY_PARAMETER && !(inst->s.machine & (ST_INSTANTIATED | ST_INIT))) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "%s: %s is a fixed parameter and can only be set before fmi2ExitInitializationMode (state %s, t = %.16g)", function,
+                v->name, machine_name(inst->s.machine), fmu_time(inst));
+        return 0;
+    }
+    return 1;
+}
+
+static void mark_changed(ModelInstance *inst, const ModelVariable *v) {
+    /* between sample instants the outputs are held whatever the inputs do */
+    if (v->causality == CAUSALITY_PARAMETER || inst->s.m == 0) inst->s.outputs_valid = 0;
+}
+
+static fmi2Status get_values(ModelInstance *inst, const char *function, const fmi2ValueReference vr[], size_t nvr, VariableType type,
+                             fmi2Real *reals, fmi2Boolean *booleans) {
+    size_t i;
+    if (nvr > 0 && vr == NULL) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: vr is NULL", function);
+        return finish(inst, fmi2Error);
+    }
+    for (i = 0; i < nvr; i++) {
+        const ModelVariable *v = variable(inst, function, vr[i], type);
+        const char *field;
+        if (v == NULL) return finish(inst, fmi2Error);
+        if (v->causality == CAUSALITY_OUTPUT) {
+            const fmi2Status status = ensure_outputs(inst);
+            if (status >= fmi2Error) return finish(inst, status);
+        }
+        field = (const char *)&inst->s.data + v->offset;
+        if (type == VARIABLE_REAL) {
+            memcpy(&reals[i], field, sizeof(double));
+        } else {
+            int b;
+            memcpy(&b, field, sizeof(int));
+            booleans[i] = b ? fmi2True : fmi2False;
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2GetReal", ST_INITIALISED)) return fmi2Error;
+    return get_values(inst, "fmi2GetReal", vr, nvr, VARIABLE_REAL, value, NULL);
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2GetBoolean", ST_INITIALISED)) return fmi2Error;
+    return get_values(inst, "fmi2GetBoolean", vr, nvr, VARIABLE_BOOLEAN, NULL, value);
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    ModelInstance *inst = (ModelInstance *)c;
+    size_t i;
+    if (!entry(inst, "fmi2SetReal", ST_SETTABLE)) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        const ModelVariable *v = variable(inst, "fmi2SetReal", vr[i], VARIABLE_REAL);
+        if (v == NULL || !settable(inst, "fmi2SetReal", v)) return finish(inst, fmi2Error);
+        if (!isfinite(value[i])) {
+            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SetReal: %s = %g is not finite", v->name, value[i]);
+            return finish(inst, fmi2Error);
+        }
+        if (v->has_lower && (v->lower_strict ? !(value[i] > v->lower) : !(value[i] >= v->lower))) {
+            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SetReal: %s = %.16g must be %s %.16g", v->name, value[i],
+                    v->lower_strict ? ">" : ">=", v->lower);
+            return finish(inst, fmi2Error);
+        }
+        memcpy((char *)&inst->s.data + v->offset, &value[i], sizeof(double));
+        mark_changed(inst, v);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    ModelInstance *inst = (ModelInstance *)c;
+    size_t i;
+    if (!entry(inst, "fmi2SetBoolean", ST_SETTABLE)) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        const ModelVariable *v = variable(inst, "fmi2SetBoolean", vr[i], VARIABLE_BOOLEAN);
+        int b;
+        if (v == NULL || !settable(inst, "fmi2SetBoolean", v)) return finish(inst, fmi2Error);
+        b = value[i] != fmi2False;
+        memcpy((char *)&inst->s.data + v->offset, &b, sizeof(int));
+        mark_changed(inst, v);
+    }
+    return fmi2OK;
+}
+
+static fmi2Status no_such_type(fmi2Component c, const char *function, size_t nvr, int allowed) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, function, allowed)) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: this FMU has no variables of that type", function);
+    return finish(inst, fmi2Error);
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    (void)vr;
+    (void)value;
+    return no_such_type(c, "fmi2GetInteger", nvr, ST_INITIALISED);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    (void)vr;
+    (void)value;
+    return no_such_type(c, "fmi2GetString", nvr, ST_INITIALISED);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    (void)vr;
+    (void)value;
+    return no_such_type(c, "fmi2SetInteger", nvr, ST_SETTABLE);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    (void)vr;
+    (void)value;
+    return no_such_type(c, "fmi2SetString", nvr, ST_SETTABLE);
+}
+
+/* ---- FMU state --------------------------------------------------------------------------- */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2GetFMUstate", ST_ANY)) return fmi2Error;
+    if (FMUstate == NULL) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2GetFMUstate: FMUstate is NULL");
+        return finish(inst, fmi2Error);
+    }
+    if (*FMUstate == NULL) *FMUstate = inst->cb.allocateMemory(1, sizeof(InstanceState));
+    if (*FMUstate == NULL) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2GetFMUstate: out of memory");
+        return finish(inst, fmi2Error);
+    }
+    memcpy(*FMUstate, &inst->s, sizeof(InstanceState));
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2SetFMUstate", ST_ANY)) return fmi2Error;
+    if (FMUstate == NULL) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SetFMUstate: FMUstate is NULL");
+        return finish(inst, fmi2Error);
+    }
+    memcpy(&inst->s, FMUstate, sizeof(InstanceState));
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2FreeFMUstate", ST_ANY)) return fmi2Error;
+    if (FMUstate != NULL && *FMUstate != NULL) {
+        inst->cb.freeMemory(*FMUstate);
+        *FMUstate = NULL;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    ModelInstance *inst = (ModelInstance *)c;
+    (void)FMUstate;
+    if (!entry(inst, "fmi2SerializedFMUstateSize", ST_ANY)) return fmi2Error;
+    if (size == NULL) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SerializedFMUstateSize: size is NULL");
+        return finish(inst, fmi2Error);
+    }
+    *size = SERIAL_SIZE;
+    return fmi2OK;
+}
+
+/* Layout: magic (8), GUID (64, NUL padded), the InstanceState bytes (this binary only). */
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    ModelInstance *inst = (ModelInstance *)c;
+    char guid[SERIAL_GUID_BYTES];
+    if (!entry(inst, "fmi2SerializeFMUstate", ST_ANY)) return fmi2Error;
+    if (FMUstate == NULL || serializedState == NULL || size < SERIAL_SIZE) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SerializeFMUstate: need a state and a buffer of %u bytes, got %u bytes",
+                (unsigned)SERIAL_SIZE, (unsigned)size);
+        return finish(inst, fmi2Error);
+    }
+    memset(guid, 0, sizeof guid);
+    strncpy(guid, MODEL_GUID, sizeof guid - 1);
+    memcpy(serializedState, SERIAL_MAGIC, 8);
+    memcpy(serializedState + 8, guid, SERIAL_GUID_BYTES);
+    memcpy(serializedState + 8 + SERIAL_GUID_BYTES, FMUstate, sizeof(InstanceState));
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate) {
+    ModelInstance *inst = (ModelInstance *)c;
+    InstanceState restored;
+    if (!entry(inst, "fmi2DeSerializeFMUstate", ST_ANY)) return fmi2Error;
+    if (serializedState == NULL || FMUstate == NULL || size != SERIAL_SIZE || memcmp(serializedState, SERIAL_MAGIC, 8) != 0 ||
+        strncmp(serializedState + 8, MODEL_GUID, SERIAL_GUID_BYTES) != 0) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "fmi2DeSerializeFMUstate: not a state of this FMU (expected %u bytes starting with %s and GUID %s, got %u bytes)",
+                (unsigned)SERIAL_SIZE, SERIAL_MAGIC, MODEL_GUID, (unsigned)size);
+        return finish(inst, fmi2Error);
+    }
+    memcpy(&restored, serializedState + 8 + SERIAL_GUID_BYTES, sizeof restored);
+    if (!(restored.machine & ST_ANY) || restored.n_sub < 1 || restored.m < 0 || restored.m >= restored.n_sub) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2DeSerializeFMUstate: corrupt state (machine %d, step %d / %d)", restored.machine,
+                restored.m, restored.n_sub);
+        return finish(inst, fmi2Error);
+    }
+    if (*FMUstate == NULL) *FMUstate = inst->cb.allocateMemory(1, sizeof(InstanceState));
+    if (*FMUstate == NULL) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2DeSerializeFMUstate: out of memory");
+        return finish(inst, fmi2Error);
+    }
+    memcpy(*FMUstate, &restored, sizeof restored);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[],
+                                        fmi2Real dvUnknown[]) {
+    ModelInstance *inst = (ModelInstance *)c;
+    (void)vUnknown_ref;
+    (void)nUnknown;
+    (void)vKnown_ref;
+    (void)nKnown;
+    (void)dvKnown;
+    (void)dvUnknown;
+    if (!entry(inst, "fmi2GetDirectionalDerivative", ST_INITIALISED)) return fmi2Error;
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2GetDirectionalDerivative: not provided (providesDirectionalDerivative = false)");
+    return finish(inst, fmi2Error);
+}
+
+/* ---- co-simulation -------------------------------------------------------------------------- */
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+                                       const fmi2Real value[]) {
+    ModelInstance *inst = (ModelInstance *)c;
+    (void)vr;
+    (void)order;
+    (void)value;
+    if (!entry(inst, "fmi2SetRealInputDerivatives", ST_SETTABLE)) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SetRealInputDerivatives: inputs are sampled, not interpolated (canInterpolateInputs = false)");
+    return finish(inst, fmi2Error);
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+                                        fmi2Real value[]) {
+    ModelInstance *inst = (ModelInstance *)c;
+    (void)vr;
+    (void)order;
+    (void)value;
+    if (!entry(inst, "fmi2GetRealOutputDerivatives", ST_INITIALISED)) return fmi2Error;
+    if (nvr == 0) return fmi2OK;
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2GetRealOutputDerivatives: not provided (maxOutputDerivativeOrder = 0)");
+    return finish(inst, fmi2Error);
+}
+
+/* Classify H as n T (*multiple = n >= 1) or T / n (*fraction = n >= 2); 0 if neither. */
+static int classify_step(double H, double T, long long *multiple, int *fraction) {
+    const double tol = GRID_TOLERANCE * T;
+    *multiple = 0;
+    *fraction = 0;
+    if (!(H > 0.0) || !isfinite(H)) return 0;
+    if (H >= T - tol) {
+        const double n = floor(H / T + 0.5);
+        if (n < 1.0 || n > 1e15 || fabs(H - n * T) > tol) return 0;
+        *multiple = (long long)n;
+        return 1;
+    } else {
+        const double n = floor(T / H + 0.5);
+        if (n < 2.0 || n > MAX_SUBDIVISION || fabs(H - T / n) > tol) return 0;
+        *fraction = (int)n;
+        return 1;
+    }
+}
+
+static fmi2Status discard(ModelInstance *inst) {
+    inst->s.machine = ST_STEP_FAILED;
+    return fmi2Discard;
+}
+
+/* One sample period from the current sample instant: sample (if not done), advance. */
+static fmi2Status run_period(ModelInstance *inst) {
+    fmi2Status status = ensure_outputs(inst);
+    if (status >= fmi2Error) return status;
+    return model_advance(inst);
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    ModelInstance *inst = (ModelInstance *)c;
+    InstanceState *s;
+    double T, now;
+    long long multiple, i;
+    int fraction;
+    fmi2Status status = fmi2OK, period_status;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!entry(inst, "fmi2DoStep", ST_STEP_COMPLETE)) return fmi2Error;
+    s = &inst->s;
+    T = model_sample_period(&s->data);
+    now = fmu_time(inst);
+    if (!(fabs(currentCommunicationPoint - now) <= GRID_TOLERANCE * T)) {
+        fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD, "fmi2DoStep: Expected currentCommunicationPoint = %.16g but was %.16g", now,
+                currentCommunicationPoint);
+        return discard(inst);
+    }
+    if (!classify_step(communicationStepSize, T, &multiple, &fraction) || (s->m != 0 && fraction != s->n_sub)) {
+        if (s->m != 0)
+            fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
+                    "fmi2DoStep: at t = %.16g (between sample instants) expected communicationStepSize = %.16g (T / %d) until the next "
+                    "sample instant but was %.16g",
+                    now, T / s->n_sub, s->n_sub, communicationStepSize);
+        else
+            fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
+                    "fmi2DoStep: communicationStepSize = %.16g is off the sample grid: expected N T or T / N with T = %.16g (tolerance %g T)",
+                    communicationStepSize, T, GRID_TOLERANCE);
+        return discard(inst);
+    }
+    if (fraction > 0) {
+        if (s->m == 0) {
+            status = run_period(inst);
+            if (status >= fmi2Error) return finish(inst, status);
+            s->n_sub = fraction;
+        }
+        s->m += 1;
+        if (s->m == s->n_sub) {
+            s->m = 0;
+            s->n_sub = 1;
+            s->k += 1;
+            s->outputs_valid = 0;
+        }
+        return status;
+    }
+    if (multiple > 1 && !s->multi_step_warned) {
+        fmu_log(inst, fmi2Warning, LOG_STATUS_WARNING,
+                "fmi2DoStep: communicationStepSize = %.16g is %lld sample periods: the controller runs %lld samples on inputs held over the step",
+                communicationStepSize, multiple, multiple);
+        s->multi_step_warned = 1;
+        status = fmi2Warning;
+    }
+    for (i = 0; i < multiple; i++) {
+        period_status = run_period(inst);
+        if (period_status >= fmi2Error) return finish(inst, period_status);
+        if (period_status > status) status = period_status;
+        s->k += 1;
+        s->outputs_valid = 0;
+    }
+    return status;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2CancelStep", ST_ANY)) return fmi2Error;
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2CancelStep: fmi2DoStep never returns fmi2Pending (canRunAsynchronuously = false)");
+    return finish(inst, fmi2Error);
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    ModelInstance *inst = (ModelInstance *)c;
+    (void)s;
+    (void)value;
+    if (!entry(inst, "fmi2GetStatus", ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)) return fmi2Error;
+    return fmi2Discard; /* only meaningful after fmi2Pending, which never happens */
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2GetRealStatus", ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)) return fmi2Error;
+    if (s != fmi2LastSuccessfulTime || value == NULL) return fmi2Discard;
+    *value = fmu_time(inst);
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    ModelInstance *inst = (ModelInstance *)c;
+    (void)s;
+    (void)value;
+    if (!entry(inst, "fmi2GetIntegerStatus", ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)) return fmi2Error;
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2GetBooleanStatus", ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)) return fmi2Error;
+    if (s != fmi2Terminated || value == NULL) return fmi2Discard;
+    *value = fmi2False; /* the controller never asks to end the simulation */
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    ModelInstance *inst = (ModelInstance *)c;
+    (void)s;
+    (void)value;
+    if (!entry(inst, "fmi2GetStringStatus", ST_STEP_COMPLETE | ST_STEP_FAILED | ST_TERMINATED)) return fmi2Error;
+    return fmi2Discard;
+}
+
+/* Model-exchange entry points are not provided: this is a Co-Simulation-only FMU. */

@@ -1,0 +1,233 @@
+"""The FMU's variables and its ``modelDescription.xml``, generated from the parameter object.
+
+One table (:func:`fmu_variables`) is the source of truth for the FMI interface: the XML
+written here and the C variable table written by :mod:`fmu.build` both come from it, so
+value references, names and start values cannot drift apart (``tests/test_fmu_build.py``
+still cross-checks the built binary against the XML).
+
+Value references are the positions in the table (0-based); FMI indices in
+``<ModelStructure>`` are 1-based positions in ``<ModelVariables>``. Names follow
+DESIGN.md "Conventions": ``top.q[1]`` is eta, ``K[i,j]`` is row i (force axis x, y, z),
+column j (augmented state, eq. 16 order) of the gain of eq. (20).
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from fmu.gains import translation_gain
+from model.parameters import StewartParameters
+
+__all__ = [
+    "LOG_CATEGORIES",
+    "MODEL_IDENTIFIER",
+    "FmuVariable",
+    "fmu_variables",
+    "model_description_xml",
+]
+
+MODEL_IDENTIFIER = "StewartController"
+
+LOG_CATEGORIES: tuple[tuple[str, str], ...] = (
+    ("logEvents", "sample-grid changes, resets"),
+    ("logSaturation", "start and end of each leg-force saturation episode"),
+    ("logStatusWarning", "warnings, e.g. a communication step of several sample periods"),
+    ("logStatusDiscard", "rejected communication points or step sizes (always logged)"),
+    ("logStatusError", "errors (always logged): bad inputs, parameters, Jacobian, FMI call sequence"),
+    ("logFmiCalls", "every FMI function call"),
+    ("logAll", "all of the above"),
+)
+
+_UNITS: dict[str, dict[str, int]] = {
+    "s": {"s": 1},
+    "m": {"m": 1},
+    "kg": {"kg": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad/s": {"rad": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N.m.s": {"kg": 1, "m": 2, "s": -1},
+}
+
+Causality = Literal["parameter", "input", "output"]
+
+
+@dataclass(frozen=True)
+class FmuVariable:
+    """One scalar FMI variable and where the C code keeps it.
+
+    ``field`` is the member of the C ``ModelData`` struct (``params.K``) and ``element``
+    the flat (row-major) index inside it; ``lower`` with ``lower_strict`` is the range the
+    FMU enforces on fmi2SetReal (a value outside it is an fmi2Error naming the variable).
+    """
+
+    name: str
+    vr: int
+    type: Literal["Real", "Boolean"]
+    causality: Causality
+    field: str
+    element: int
+    start: float | None
+    unit: str | None
+    description: str
+    lower: float | None = None
+    lower_strict: bool = False
+
+
+class _Table:
+    def __init__(self) -> None:
+        self.rows: list[FmuVariable] = []
+
+    def add(self, name: str, causality: Causality, field: str, values: Sequence[float] | np.ndarray | None, count: int, unit: str | None,
+            description: str, *, shape: tuple[int, ...] | None = None, kind: Literal["Real", "Boolean"] = "Real",
+            lower: float | None = None, lower_strict: bool = False) -> None:
+        flat = None if values is None else np.asarray(values, dtype=float).ravel()
+        for element in range(count):
+            if shape is None:
+                full = name
+            elif len(shape) == 1:
+                full = f"{name}[{element + 1}]"
+            else:
+                full = f"{name}[{element // shape[1] + 1},{element % shape[1] + 1}]"
+            start = None if flat is None else float(flat[element])
+            row = FmuVariable(full, len(self.rows), kind, causality, field, element, start, unit, description, lower, lower_strict)
+            self.rows.append(row)
+
+
+def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> list[FmuVariable]:
+    """All scalar variables in value-reference order: parameters, inputs, outputs.
+
+    Start values come from ``params`` and the 3 x 21 gain ``K`` (default
+    :func:`fmu.gains.translation_gain`).
+    """
+    K = translation_gain(params) if K is None else np.asarray(K, dtype=float)
+    if K.shape != (3, 21) or not np.all(np.isfinite(K)):
+        raise ValueError(f"K must be a finite 3 x 21 matrix, got shape {K.shape}")
+    c = params.controller
+    home = np.asarray(params.home_position, dtype=float)
+    identity = (1.0, 0.0, 0.0, 0.0)
+    t = _Table()
+    t.add("T", "parameter", "params.T", [c.sample_period], 1, "s", "sample period of the controller", lower=0.0, lower_strict=True)
+    t.add("K", "parameter", "params.K", K, 63, None,
+          "translation gain K = Y Q^-1 of eq. (20): row = force axis x, y, z; column = augmented state of eq. (16) "
+          "[p - r (3), v (3), resonant x, y, z (4 each), integrators (3)]", shape=(3, 21))
+    t.add("sigma_r", "parameter", "params.sigma_r", [params.sigma_r], 1, "rad/s",
+          "resonant frequency; internal-model modes at sigma_r and 2 sigma_r", lower=0.0, lower_strict=True)
+    t.add("k1", "parameter", "params.k1", [c.k1], 1, "N.m", "quaternion gain of eq. (22)", lower=0.0)
+    t.add("k2", "parameter", "params.k2", [c.k2], 1, "N.m.s", "angular-rate gain of eq. (22)", lower=0.0)
+    t.add("m_design", "parameter", "params.m_design", [params.top.mass], 1, "kg",
+          "design mass of the top platform (gravity feedforward)", lower=0.0)
+    t.add("g", "parameter", "params.g", [params.gravity], 1, "m/s2", "gravity; the world z axis points up", lower=0.0)
+    t.add("gravity_feedforward", "parameter", "params.gravity_feedforward", [1.0 if c.gravity_feedforward else 0.0], 1, None,
+          "add m_design g e_z to u_F", kind="Boolean")
+    t.add("f_max", "parameter", "params.f_max", [params.legs.force_limit], 1, "N",
+          "actuator force limit: above it f, u_F and u_tau are scaled down together (direction preserved)", lower=0.0, lower_strict=True)
+    t.add("cond_max", "parameter", "params.cond_max", [c.jacobian_cond_max], 1, None,
+          "largest accepted 1-norm condition number of J_T; above it the FMU reports an error", lower=1.0)
+    t.add("anchor.top", "parameter", "params.anchor_top", params.top_anchors, 18, "m",
+          "leg anchors T_i in the top-platform frame (row i = leg)", shape=(6, 3))
+    t.add("anchor.base", "parameter", "params.anchor_base", params.base_anchors, 18, "m", "leg anchors B_i in the base frame (row i = leg)",
+          shape=(6, 3))
+    t.add("top.p", "input", "inputs.top_p", home, 3, "m", "top-platform centre, world frame", shape=(3,))
+    t.add("top.q", "input", "inputs.top_q", identity, 4, None,
+          "top-platform attitude, unit quaternion, scalar first (q[1] = eta)", shape=(4,))
+    t.add("top.v", "input", "inputs.top_v", np.zeros(3), 3, "m/s", "top-platform velocity, world frame", shape=(3,))
+    t.add("top.omega", "input", "inputs.top_omega", np.zeros(3), 3, "rad/s", "top-platform angular velocity, body frame", shape=(3,))
+    t.add("base.p", "input", "inputs.base_p", np.zeros(3), 3, "m", "base (deck) origin, world frame", shape=(3,))
+    t.add("base.q", "input", "inputs.base_q", identity, 4, None, "base attitude, unit quaternion, scalar first", shape=(4,))
+    t.add("ref.p", "input", "inputs.ref_p", home, 3, "m", "reference position r of the top-platform centre, world frame", shape=(3,))
+    t.add("f", "output", "outputs.f", None, 6, "N", "leg forces f = J_T^-T [u_F; R_T u_tau] (positive extends the leg)", shape=(6,))
+    t.add("u_F", "output", "outputs.u_F", None, 3, "N", "translation force on the top platform, world frame", shape=(3,))
+    t.add("u_tau", "output", "outputs.u_tau", None, 3, "N.m", "torque on the top platform of eq. (22), body frame", shape=(3,))
+    return t.rows
+
+
+def _number(x: float) -> str:
+    return repr(float(x)) if math.isfinite(x) else str(x)
+
+
+def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_files: Sequence[str], sample_period: float) -> str:
+    """The text of ``modelDescription.xml`` (FMI 2.0, Co-Simulation only).
+
+    ModelStructure: every output depends on every input. ``f`` depends on the whole pose
+    through J_T; ``u_F`` (which otherwise needs only ``top.p``, ``top.v``, ``ref.p``) and
+    ``u_tau`` (``top.q``, ``top.omega``) depend on all inputs through the common
+    saturation scale ``max |f_i| / f_max``. As initial unknowns the outputs also depend on
+    every parameter.
+    """
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0",
+        "modelName": MODEL_IDENTIFIER,
+        "guid": guid,
+        "description": "Decoupled Stewart-platform controller: LMI state feedback with resonant and integral states for translation, "
+                       "quaternion PD law for rotation, leg forces through the top Jacobian (sampled at T)",
+        "generationTool": "stewart-stabiliser fmu.build",
+        "variableNamingConvention": "structured",
+        "numberOfEventIndicators": "0",
+    })
+    cs = ET.SubElement(root, "CoSimulation", {
+        "modelIdentifier": MODEL_IDENTIFIER,
+        "needsExecutionTool": "false",
+        "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false",
+        "maxOutputDerivativeOrder": "0",
+        "canRunAsynchronuously": "false",
+        "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canNotUseMemoryManagementFunctions": "false",
+        "canGetAndSetFMUstate": "true",
+        "canSerializeFMUstate": "true",
+        "providesDirectionalDerivative": "false",
+    })
+    files = ET.SubElement(cs, "SourceFiles")
+    for name in source_files:
+        ET.SubElement(files, "File", {"name": name})
+
+    units = ET.SubElement(root, "UnitDefinitions")
+    for name, exponents in _UNITS.items():
+        unit = ET.SubElement(units, "Unit", {"name": name})
+        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in exponents.items()})
+
+    categories = ET.SubElement(root, "LogCategories")
+    for name, description in LOG_CATEGORIES:
+        ET.SubElement(categories, "Category", {"name": name, "description": description})
+
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "10.0", "stepSize": _number(sample_period)})
+
+    model_variables = ET.SubElement(root, "ModelVariables")
+    for v in variables:
+        attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description, "causality": v.causality}
+        attrs["variability"] = {"parameter": "fixed", "input": "continuous", "output": "discrete"}[v.causality]
+        if v.causality == "output":
+            attrs["initial"] = "calculated"
+        sv = ET.SubElement(model_variables, "ScalarVariable", attrs)
+        type_attrs: dict[str, str] = {}
+        if v.start is not None:
+            type_attrs["start"] = ("true" if v.start else "false") if v.type == "Boolean" else _number(v.start)
+        if v.unit is not None:
+            type_attrs["unit"] = v.unit
+        if v.lower is not None and not v.lower_strict:
+            type_attrs["min"] = _number(v.lower)
+        ET.SubElement(sv, v.type, type_attrs)
+
+    index = {v.vr: i + 1 for i, v in enumerate(variables)}
+    inputs = [str(index[v.vr]) for v in variables if v.causality == "input"]
+    knowns = [str(index[v.vr]) for v in variables if v.causality in ("parameter", "input")]
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs_el = ET.SubElement(structure, "Outputs")
+    initial_el = ET.SubElement(structure, "InitialUnknowns")
+    for v in variables:
+        if v.causality != "output":
+            continue
+        ET.SubElement(outputs_el, "Unknown", {"index": str(index[v.vr]), "dependencies": " ".join(inputs),
+                                              "dependenciesKind": " ".join(["dependent"] * len(inputs))})
+        ET.SubElement(initial_el, "Unknown", {"index": str(index[v.vr]), "dependencies": " ".join(knowns),
+                                              "dependenciesKind": " ".join(["dependent"] * len(knowns))})
+    ET.indent(root, space="  ")
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -1,0 +1,155 @@
+"""Speed of the plants: ``python -m model.bench``.
+
+For each plant (rigid; multibody with force-controlled legs; multibody with locked legs) it
+runs the paper's base motion (eq. 25) for ``--seconds`` of simulated time in 10 ms
+communication steps, each with one ``outputs()`` read (what the co-simulation master does),
+and prints microseconds per communication step and the real-time factor. It also prints the
+cost of the pieces a multibody step is made of: one ``pinocchio.constraintDynamics`` call,
+one evaluation of the base motion, one ``outputs()``. ``--sweep`` adds integrators and
+substeps against a fine reference (accuracy vs cost).
+
+Leg forces: on the multibody plant the legs are servoed to the lengths that hold the top at
+home (so they move with the waves); on the rigid plant (whose tiny top inertia makes such a
+law unstable at 10 ms) the forces give the top its weight back. Neither is the project's
+controller: this measures the plants, not the loop.
+
+Times are CPU seconds of this process (``time.process_time``), the best of ``--repeat``
+runs, so that other jobs on a shared machine count less; wall-clock figures are beside them."""
+
+from __future__ import annotations
+
+import argparse
+import time
+import timeit
+from collections.abc import Callable
+
+import numpy as np
+
+from model import kinematics as kin
+from model.base_motion import PaperWaves
+from model.multibody import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEP, INTEGRATORS, MultibodyPlant
+from model.parameters import StewartParameters
+from model.plant import Plant
+from model.rigid import RigidPlant
+
+H = 0.01
+"""[s] communication step of the co-simulation (the controller's T)."""
+
+
+def pd_forces(params: StewartParameters, plant: Plant, feedforward: np.ndarray) -> np.ndarray:
+    """[N] leg forces of legs servoed to the lengths that keep the top at home over the moving base (a stand-in controller).
+
+    ``f = f_ff - k (l - l_home) - d dl/dt`` with k = 300 N/m, d = 5 N s/m: stable when sampled at 10 ms on the multibody
+    plant (largest leg-space inverse mass about 8 /kg: d T / m_eff ~ 0.4).
+    """
+    out = plant.outputs()
+    target = kin.leg_lengths(params, params.home_position, (1.0, 0.0, 0.0, 0.0), out.base_p, out.base_q)
+    return feedforward - 300.0 * (out.leg_lengths - target) - 5.0 * out.leg_rates
+
+
+def gravity_forces(params: StewartParameters, plant: Plant) -> np.ndarray:
+    """[N] leg forces giving the rigid top exactly its weight back (it then stays put whatever the base does)."""
+    out = plant.outputs()
+    weight = [0.0, 0.0, params.top.mass * params.gravity]
+    return kin.leg_forces(params, weight, [0.0, 0.0, 0.0], out.top_p, out.top_q, out.base_p, out.base_q)
+
+
+def run(make: Callable[[], Plant], seconds: float, locked: bool, params: StewartParameters) -> tuple[float, float, Plant]:
+    """(CPU us per step, wall us per step, plant) for ``seconds`` of 10 ms steps, each with one outputs() read."""
+    plant = make()
+    n = round(seconds / H)
+    multibody = isinstance(plant, MultibodyPlant)
+    ff = plant.holding_forces() if multibody else None
+    if locked:
+        plant.lock_legs(params.home_leg_lengths)
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    for _ in range(n):
+        if locked:
+            plant.outputs()
+            forces = np.zeros(6)
+        else:
+            forces = pd_forces(params, plant, ff) if multibody else gravity_forces(params, plant)
+        plant.step(forces, H)
+    return (time.process_time() - cpu0) / n * 1e6, (time.perf_counter() - wall0) / n * 1e6, plant
+
+
+def best(make: Callable[[], Plant], seconds: float, locked: bool, params: StewartParameters, repeat: int) -> tuple[float, float, Plant]:
+    runs = [run(make, seconds, locked, params) for _ in range(repeat)]
+    cpu = min(r[0] for r in runs)
+    wall = min(r[1] for r in runs)
+    return cpu, wall, runs[-1][2]
+
+
+def _micro(f: Callable[[], object], number: int = 200, repeat: int = 7) -> float:
+    """CPU microseconds per call of f, best of ``repeat``."""
+    return min(timeit.repeat(f, timer=time.process_time, number=number, repeat=repeat)) / number * 1e6
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per run (default 5)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per plant, best kept (default 3)")
+    parser.add_argument("--substep", type=float, default=DEFAULT_SUBSTEP, help=f"multibody substep [s] (default {DEFAULT_SUBSTEP})")
+    parser.add_argument("--integrator", choices=INTEGRATORS, default=DEFAULT_INTEGRATOR)
+    parser.add_argument("--sweep", action="store_true", help="also sweep integrators and substeps (accuracy vs cost, closed loop)")
+    args = parser.parse_args(argv)
+    params = StewartParameters()
+    waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=1.0)
+
+    print(f"communication step {H * 1e3:.0f} ms, {args.seconds:g} s simulated per run, CPU time best of {args.repeat}")
+    cpu, wall, _ = best(lambda: RigidPlant(params, waves), args.seconds, False, params, args.repeat)
+    print(f"rigid (RK4, substep 1 ms): {cpu:8.1f} us/step (wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}")
+
+    def make_mb(substep: float = args.substep, integrator: str = args.integrator) -> MultibodyPlant:
+        return MultibodyPlant(params, waves, substep=substep, integrator=integrator)
+
+    for locked in (False, True):
+        cpu, wall, plant = best(make_mb, args.seconds, locked, params, args.repeat)
+        mode = "legs locked" if locked else "force-controlled legs"
+        print(f"multibody ({args.integrator}, substep {args.substep * 1e3:g} ms, {mode}): {cpu:8.1f} us/step (wall {wall:.1f}), "
+              f"real-time factor: {H * 1e6 / cpu:.1f}, closure residual {plant.outputs().closure_residual:.2e} m")
+
+    plant = make_mb()
+    plant.step(np.zeros(6), H)
+    mech = plant._full
+    q, v, tau = plant.q.copy(), plant.v.copy(), np.zeros(mech.model.nv)
+    t_cd = _micro(lambda: mech.acceleration(q, v, tau), 1000)
+    t_base = _micro(lambda: waves(1.2345), 500)
+    t_eval = _micro(lambda: plant._derivative(1.2345, q.copy(), v.copy()), 500)
+    t_out = _micro(plant.outputs, 200)
+    print(f"one constraintDynamics call (nv = {mech.model.nv}, {mech.data.lambda_c.size} constraint rows): {t_cd:.1f} us")
+    print(f"one base-motion evaluation (PaperWaves): {t_base:.1f} us; one full dynamics evaluation (base, forces, solve): {t_eval:.1f} us")
+    print(f"one outputs() (incl. one constraintDynamics for the deck wrench): {t_out:.1f} us")
+    if args.sweep:
+        sweep(params, waves, args.seconds, args.repeat)
+
+
+def sweep(params: StewartParameters, waves: PaperWaves, seconds: float, repeat: int) -> None:
+    """Cost and accuracy per integrator and substep, closed loop (servoed legs), against RK4 at 0.5 ms."""
+
+    def closed_loop(integrator: str, substep: float) -> tuple[MultibodyPlant, float, float]:
+        plant = MultibodyPlant(params, waves, substep=substep, integrator=integrator)
+        ff = plant.holding_forces()
+        res = 0.0
+        cpu0 = time.process_time()
+        for _ in range(round(seconds / H)):
+            plant.step(pd_forces(params, plant, ff), H)
+            res = max(res, plant.outputs().closure_residual)
+        return plant, (time.process_time() - cpu0) / round(seconds / H) * 1e6, res
+
+    ref = closed_loop("rk4", 5e-4)[0].outputs()
+    print("sweep, closed loop: integrator, substep, us/step (incl. the law's outputs()), RTF, top position / attitude error, "
+          "max closure residual")
+    cases = [("rk4", 0.01), ("rk4", 0.005), ("rk4", 0.0025), ("rk2", 0.005), ("rk2", 0.0025), ("euler", 0.002), ("euler", 0.001)]
+    for integrator, substep in cases:
+        runs = [closed_loop(integrator, substep) for _ in range(repeat)]
+        out = runs[-1][0].outputs()
+        cpu = min(r[1] for r in runs)
+        err_p = np.linalg.norm(out.top_p - ref.top_p)
+        err_q = np.linalg.norm(out.top_q - ref.top_q)
+        print(f"  {integrator:5s} {substep * 1e3:5.2f} ms {cpu:8.1f} us/step RTF {H * 1e6 / cpu:6.1f}  "
+              f"err {err_p:.1e} m {err_q:.1e}  residual {runs[-1][2]:.1e} m")
+
+
+if __name__ == "__main__":
+    main()

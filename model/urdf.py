@@ -1,0 +1,219 @@
+"""URDF of the Stewart platform, generated from :class:`model.parameters.StewartParameters`.
+
+``python -m model.urdf`` writes ``urdf/stewart.urdf`` for the default parameters (committed;
+``tests/test_urdf.py`` keeps it equal to what :func:`urdf_string` returns).
+:class:`model.multibody.MultibodyPlant` builds its Pinocchio model from :func:`urdf_string`
+of its own parameters, so plant and drawing share one description.
+
+Tree (URDF is a tree, the mechanism is not)::
+
+    world --floating base_joint--> base --revolute leg{i}_u1 (x)--> leg{i}_cross
+          --revolute leg{i}_u2 (y)--> leg{i}_cylinder --prismatic leg{i}_prismatic (z)--> leg{i}_piston
+          --fixed--> leg{i}_tip
+    world --floating top_joint--> top --fixed--> top_anchor_{i}
+    base --fixed--> base_anchor_{i}                                   (i = 1..6)
+
+Both floating joints have an identity origin, so their configuration is the world pose of
+the base and of the top centre (the neutral configuration therefore draws the top inside
+the base: use a plant's configuration to draw the mechanism). Each leg starts at a frame
+in the base at B_i whose z axis is the home leg direction and whose x axis is horizontal
+(:func:`leg_frame`); the universal joint is two revolute joints (x, then the cross's y; limits +-pi/2, informative) through
+a massless ``leg{i}_cross`` link, so any URDF tool can read it; the prismatic joint slides
+along z, its value is the leg extension ``l_i - l0_i`` and ``leg{i}_tip`` sits at ``z = l0_i``.
+
+Loop closures (URDF cannot express them; this is the one place they are declared): for
+every leg i, the origin of frame ``leg{i}_tip`` coincides with the origin of frame
+``top_anchor_{i}`` (a spherical joint: 3 position rows, orientation free). Six closures,
+18 rows; with the base's 6D prescribed-motion constraint the mechanism keeps mobility 6.
+:func:`closure_frame_pairs` returns these names; the plant builds its constraints from it.
+
+Inertials: top = the paper's m and I_m about the centre; cylinder and piston = thin rods of
+``rod_length_fraction * l0`` (zero axial inertia: the universal joint cannot spin a leg about
+its axis) with CoMs at ``cylinder_com_fraction * l0`` and ``piston_com_fraction * l0`` from B_i
+(piston at home). The base is the deck, whose motion is prescribed; it carries the stand-in
+mass :data:`BASE_MASS` that the plant removes from the deck wrench and the energy.
+
+Visuals: plates are discs of the anchor radius plus :data:`PLATE_MARGIN`; the visual cylinder
+and piston are each ``VISUAL_LENGTH_FRACTION * (l0 - stroke)`` long, the cylinder from B_i up,
+the piston from the tip down, so they overlap over the whole stroke ``l0 +- stroke`` and
+neither pokes past the other end at the shortest leg.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+import numpy as np
+
+from model.kinematics import rot_to_euler
+from model.parameters import StewartParameters
+
+__all__ = [
+    "BASE_MASS",
+    "DEFAULT_PATH",
+    "PLATE_MARGIN",
+    "VISUAL_LENGTH_FRACTION",
+    "closure_frame_pairs",
+    "leg_frame",
+    "urdf_string",
+    "visual_lengths",
+    "write_urdf",
+]
+
+DEFAULT_PATH = Path(__file__).resolve().parent.parent / "urdf" / "stewart.urdf"
+BASE_MASS = 1.0
+"""[kg] stand-in mass of the deck link (prescribed motion: it never acts on the mechanism)."""
+PLATE_MARGIN = 0.015
+"""[m] visual plate radius beyond the anchor ring."""
+VISUAL_LENGTH_FRACTION = 0.95
+"""visual cylinder and piston length as a fraction of the shortest leg ``l0 - stroke``."""
+PRISMATIC_VELOCITY_LIMIT = 1.0
+"""[m/s] URDF needs a velocity limit on the prismatic joint; informative only (not enforced)."""
+
+_LEGS = range(1, 7)
+# a universal joint's cross turns less than a quarter turn; passive (no effort), limits informative only
+_UJOINT_LIMIT = f'    <limit lower="{-math.pi / 2!r}" upper="{math.pi / 2!r}" effort="0" velocity="{PRISMATIC_VELOCITY_LIMIT!r}"/>\n'
+
+
+def closure_frame_pairs() -> list[tuple[str, str]]:
+    """The six loop closures as (piston-tip frame, top-anchor frame) names, legs 1..6."""
+    return [(f"leg{i}_tip", f"top_anchor_{i}") for i in _LEGS]
+
+
+def leg_frame(params: StewartParameters, leg: int) -> np.ndarray:
+    """Rotation (base frame) of leg ``leg``'s (0-based) joint frame: z = home leg direction, x horizontal."""
+    L = params.top_anchors[leg] + np.asarray(params.home_position) - params.base_anchors[leg]
+    z = L / np.linalg.norm(L)
+    x = np.cross([0.0, 0.0, 1.0], z)
+    if np.linalg.norm(x) < 1e-9:  # a vertical leg: any horizontal x will do
+        x = np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def visual_lengths(params: StewartParameters) -> np.ndarray:
+    """[m] visual cylinder (= piston) length per leg; raises ValueError if no length can overlap over the stroke."""
+    l0 = params.home_leg_lengths
+    s = params.legs.stroke
+    length = VISUAL_LENGTH_FRACTION * (l0 - s)
+    # overlap at the longest leg needs cylinder + piston > l0 + stroke
+    if np.any(2 * length <= l0 + s):
+        raise ValueError(
+            f"legs.stroke = {s} m is too long for home leg lengths {np.round(l0, 4)} m: visual cylinder and piston "
+            f"(each {VISUAL_LENGTH_FRACTION} (l0 - stroke)) cannot overlap at l0 + stroke"
+        )
+    return length
+
+
+def _f(x: float) -> str:
+    return repr(float(x)) if x != 0 else "0"
+
+
+def _vec(v: np.ndarray | tuple[float, ...]) -> str:
+    return " ".join(_f(x) for x in v)
+
+
+def _origin(xyz: np.ndarray | tuple[float, ...] = (0, 0, 0), R: np.ndarray | None = None) -> str:
+    rpy = (0.0, 0.0, 0.0) if R is None else rot_to_euler(R)  # URDF rpy: R = Rz(y) Ry(p) Rx(r), as rot_to_euler
+    return f'<origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>'
+
+
+def _inertial(mass: float, com: tuple[float, ...], diag: tuple[float, float, float]) -> str:
+    ixx, iyy, izz = diag
+    return (
+        f'    <inertial>\n      {_origin(com)}\n      <mass value="{_f(mass)}"/>\n'
+        f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0" izz="{_f(izz)}"/>\n    </inertial>\n'
+    )
+
+
+def _cylinder_visual(radius: float, length: float, z_centre: float, material: str) -> str:
+    return (
+        f'    <visual>\n      {_origin((0, 0, z_centre))}\n'
+        f'      <geometry><cylinder radius="{_f(radius)}" length="{_f(length)}"/></geometry>\n'
+        f'      <material name="{material}"/>\n    </visual>\n'
+    )
+
+
+def _link(name: str, body: str = "") -> str:
+    return f'  <link name="{name}">\n{body}  </link>\n' if body else f'  <link name="{name}"/>\n'
+
+
+def _joint(name: str, kind: str, parent: str, child: str, origin: str, extra: str = "") -> str:
+    return (f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+            f'    {origin}\n{extra}  </joint>\n')
+
+
+def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
+    i = leg + 1
+    l0 = float(params.home_leg_lengths[leg])
+    legs = params.legs
+    rod = legs.rod_length_fraction * l0
+    out = _joint(f"leg{i}_u1", "revolute", "base", f"leg{i}_cross", _origin(params.base_anchors[leg], leg_frame(params, leg)),
+                 '    <axis xyz="1 0 0"/>\n' + _UJOINT_LIMIT)
+    out += _link(f"leg{i}_cross")
+    out += _joint(f"leg{i}_u2", "revolute", f"leg{i}_cross", f"leg{i}_cylinder", _origin(), '    <axis xyz="0 1 0"/>\n' + _UJOINT_LIMIT)
+    i_cyl = legs.cylinder_mass * rod**2 / 12
+    out += _link(f"leg{i}_cylinder", _inertial(legs.cylinder_mass, (0, 0, legs.cylinder_com_fraction * l0), (i_cyl, i_cyl, 0.0))
+                 + _cylinder_visual(legs.cylinder_radius, vis_length, vis_length / 2, "cylinder"))
+    limit = (f'    <axis xyz="0 0 1"/>\n    <limit lower="{_f(-legs.stroke)}" upper="{_f(legs.stroke)}" effort="{_f(legs.force_limit)}" '
+             f'velocity="{_f(PRISMATIC_VELOCITY_LIMIT)}"/>\n    <dynamics damping="{_f(legs.damping)}"/>\n')
+    out += _joint(f"leg{i}_prismatic", "prismatic", f"leg{i}_cylinder", f"leg{i}_piston", _origin(), limit)
+    i_pis = legs.piston_mass * rod**2 / 12
+    out += _link(f"leg{i}_piston", _inertial(legs.piston_mass, (0, 0, legs.piston_com_fraction * l0), (i_pis, i_pis, 0.0))
+                 + _cylinder_visual(legs.piston_radius, vis_length, l0 - vis_length / 2, "piston"))
+    out += _joint(f"leg{i}_tip_joint", "fixed", f"leg{i}_piston", f"leg{i}_tip", _origin((0, 0, l0)))
+    out += _link(f"leg{i}_tip")
+    return out
+
+
+def urdf_string(params: StewartParameters) -> str:
+    """The mechanism's URDF (see the module docstring for the tree, the closures and the visuals)."""
+    vis = visual_lengths(params)
+    top, base = params.top, params.base
+    floating = "    <!-- floating: configuration = world pose -->\n"
+    out = '<?xml version="1.0"?>\n<!-- generated by `python -m model.urdf` from model.parameters defaults; do not edit -->\n'
+    out += '<robot name="stewart_platform">\n'
+    out += '  <material name="deck"><color rgba="0.35 0.38 0.42 1"/></material>\n'
+    out += '  <material name="top"><color rgba="0.85 0.55 0.15 1"/></material>\n'
+    out += '  <material name="cylinder"><color rgba="0.25 0.45 0.75 1"/></material>\n'
+    out += '  <material name="piston"><color rgba="0.82 0.82 0.85 1"/></material>\n'
+    out += _link("world")
+    out += _joint("base_joint", "floating", "world", "base", _origin(), floating)
+    base_inertia = BASE_MASS * (3 * (base.radius + PLATE_MARGIN) ** 2 + base.thickness**2) / 12
+    base_axial = BASE_MASS * (base.radius + PLATE_MARGIN) ** 2 / 2
+    out += _link("base", _inertial(BASE_MASS, (0, 0, -base.thickness / 2), (base_inertia, base_inertia, base_axial))
+                 + _cylinder_visual(base.radius + PLATE_MARGIN, base.thickness, -base.thickness / 2, "deck"))
+    for leg in range(6):
+        out += _joint(f"base_anchor_{leg + 1}_joint", "fixed", "base", f"base_anchor_{leg + 1}", _origin(params.base_anchors[leg]))
+        out += _link(f"base_anchor_{leg + 1}")
+    for leg in range(6):
+        out += _leg(params, leg, float(vis[leg]))
+    out += _joint("top_joint", "floating", "world", "top", _origin(), floating)
+    out += _link("top", _inertial(top.mass, (0, 0, 0), top.inertia)
+                 + _cylinder_visual(top.radius + PLATE_MARGIN, top.thickness, top.thickness / 2, "top"))
+    for leg in range(6):
+        out += _joint(f"top_anchor_{leg + 1}_joint", "fixed", "top", f"top_anchor_{leg + 1}", _origin(params.top_anchors[leg]))
+        out += _link(f"top_anchor_{leg + 1}")
+    out += "</robot>\n"
+    return out
+
+
+def write_urdf(params: StewartParameters | None = None, path: str | Path = DEFAULT_PATH) -> Path:
+    """Write :func:`urdf_string` of ``params`` (default parameters if None) to ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(urdf_string(params if params is not None else StewartParameters()))
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="Write the Stewart platform URDF for the default parameters.")
+    parser.add_argument("--output", "-o", type=Path, default=DEFAULT_PATH, help=f"output file (default {DEFAULT_PATH})")
+    args = parser.parse_args(argv)
+    print(f"wrote {write_urdf(path=args.output)}")
+
+
+if __name__ == "__main__":
+    main()

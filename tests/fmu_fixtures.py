@@ -1,0 +1,189 @@
+"""Fixtures and a thin fmpy wrapper shared by the tests of the C FMU (tests/test_fmu_*.py).
+
+The FMU is built once per session into a temporary directory. Its gain K is the committed
+synthesis (``fmu/gains.json``) when present; otherwise a per-axis LQR gain on the 7-state
+axis model of eq. (16), so the tests do not depend on the synthesis having been run (the
+FMU's behaviour is checked for whatever K it carries).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from collections.abc import Mapping, Sequence
+from ctypes import byref
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg
+from fmpy import read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+from fmpy.logging import addLoggerProxy
+
+from fmu.build import build_fmu
+from fmu.gains import GainsError, translation_gain
+from model.parameters import StewartParameters
+
+INPUT_GROUPS = {"top.p": 3, "top.q": 4, "top.v": 3, "top.omega": 3, "base.p": 3, "base.q": 4, "ref.p": 3}
+OUTPUT_GROUPS = {"f": 6, "u_F": 3, "u_tau": 3}
+
+
+def lqr_gain(params: StewartParameters) -> np.ndarray:
+    """A stabilising 3 x 21 K for development: LQR on one axis [p - r, v, resonant (4), integrator]."""
+    m, w = params.top.mass, params.sigma_r
+    A = np.zeros((7, 7))
+    B = np.zeros((7, 1))
+    A[0, 1], B[1, 0] = 1.0, 1.0 / m
+    for k, h in enumerate((1, 2)):
+        i = 2 + 2 * k
+        A[i, i + 1], A[i + 1, i], A[i + 1, 0] = 1.0, -((h * w) ** 2), -1.0  # driven by e = -(p - r)
+    A[6, 0] = -1.0
+    Q, R = np.diag([1e4, 1e2, 1e2, 1e2, 1e2, 1e2, 1e3]), np.array([[1e-2]])
+    k = -np.linalg.solve(R, B.T @ scipy.linalg.solve_continuous_are(A, B, Q, R))[0]
+    K = np.zeros((3, 21))
+    for j in range(3):
+        K[j, j], K[j, 3 + j], K[j, 6 + 4 * j : 10 + 4 * j], K[j, 18 + j] = k[0], k[1], k[2:6], k[6]
+    return K
+
+
+@dataclass(frozen=True)
+class BuiltFmu:
+    path: Path
+    unzipdir: Path
+    params: StewartParameters
+    K: np.ndarray
+
+    @property
+    def model_description(self):  # fmpy's ModelDescription
+        return read_model_description(str(self.path))
+
+
+_SESSION_FMU: list[BuiltFmu] = []
+
+
+def session_fmu(tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
+    """The FMU for the default parameters, built once per session (each test module wraps this in its fixture)."""
+    if _SESSION_FMU:
+        return _SESSION_FMU[0]
+    params = StewartParameters()
+    try:
+        K = translation_gain(params)
+    except GainsError:
+        K = lqr_gain(params)
+    root = tmp_path_factory.mktemp("fmu")
+    path = build_fmu(params, root / "StewartController.fmu", K=K)
+    unzipdir = root / "extracted"
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(unzipdir)
+    _SESSION_FMU.append(BuiltFmu(path, unzipdir, params, K))
+    return _SESSION_FMU[0]
+
+
+class _LogRouter:
+    """One set of fmi2 callbacks for the whole process, routing messages by instance name.
+
+    fmpy's logger proxy (which formats the variadic message) keeps a single Python logger
+    per process, so per-instance callbacks would all end up in the last one registered.
+    """
+
+    def __init__(self) -> None:
+        self.targets: dict[str, list[tuple[int, str, str]]] = {}
+        self._logger = fmi2CallbackLoggerTYPE(self._log)
+        self.callbacks = fmi2CallbackFunctions()
+        self.callbacks.logger = self._logger
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(self.callbacks))
+
+    def _log(self, env, name, status, category, message) -> None:  # ctypes callback
+        target = self.targets.get(name.decode())
+        if target is not None:
+            target.append((int(status), category.decode(), message.decode()))
+
+
+_ROUTER: _LogRouter | None = None
+
+
+@dataclass
+class LogCapture:
+    """The (status, category, message) records the FMU logged for one instance name."""
+
+    name: str
+    records: list[tuple[int, str, str]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        global _ROUTER
+        if _ROUTER is None:
+            _ROUTER = _LogRouter()
+        _ROUTER.targets[self.name] = self.records
+        self.callbacks = _ROUTER.callbacks
+
+    def messages(self, category: str | None = None) -> list[str]:
+        return [m for _, c, m in self.records if category is None or c == category]
+
+
+class ControllerFmu:
+    """One instance of the controller FMU through fmpy, with its log captured."""
+
+    def __init__(self, fmu: BuiltFmu, name: str = "controller", logging_on: bool = False, guid: str | None = None,
+                 library: Path | None = None) -> None:
+        md = fmu.model_description
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.log = LogCapture(name)
+        self.slave = FMU2Slave(guid=guid or md.guid, unzipDirectory=str(fmu.unzipdir), modelIdentifier=md.coSimulation.modelIdentifier,
+                               instanceName=name, libraryPath=None if library is None else str(library))
+        self.slave.instantiate(callbacks=self.log.callbacks, loggingOn=logging_on)
+        self.T = fmu.params.controller.sample_period
+
+    def start(self, parameters: Mapping[str, float] | None = None, start_time: float = 0.0) -> ControllerFmu:
+        self.slave.setupExperiment(startTime=start_time)
+        for name, value in (parameters or {}).items():
+            self.set({name: value})
+        self.slave.enterInitializationMode()
+        self.slave.exitInitializationMode()
+        return self
+
+    def set(self, values: Mapping[str, float | Sequence[float]]) -> None:
+        """Set scalars (``"T"``) or groups (``"top.q": [1, 0, 0, 0]``)."""
+        vrs, vals = [], []
+        for name, value in values.items():
+            arr = np.atleast_1d(np.asarray(value, dtype=float))
+            names = [name] if name in self.vr else [f"{name}[{i + 1}]" for i in range(arr.size)]
+            vrs += [self.vr[n] for n in names]
+            vals += [float(x) for x in arr]
+        self.slave.setReal(vrs, vals)
+
+    def get(self, name: str, n: int | None = None) -> np.ndarray:
+        names = [name] if name in self.vr else [f"{name}[{i + 1}]" for i in range(n or OUTPUT_GROUPS[name])]
+        return np.array(self.slave.getReal([self.vr[x] for x in names]))
+
+    def outputs(self) -> dict[str, np.ndarray]:
+        return {name: self.get(name) for name in OUTPUT_GROUPS}
+
+    def all_outputs(self) -> np.ndarray:
+        """f, u_F, u_tau in one fmi2GetReal call."""
+        vrs = [self.vr[f"{g}[{i + 1}]"] for g, n in OUTPUT_GROUPS.items() for i in range(n)]
+        return np.array(self.slave.getReal(vrs))
+
+    def step(self, t: float, H: float) -> None:
+        self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+
+    def free(self) -> None:
+        self.slave.freeInstance()
+
+
+def home_inputs(params: StewartParameters) -> dict[str, np.ndarray]:
+    """The inputs' start values: top at home, base at the origin, reference = home."""
+    home = np.asarray(params.home_position, dtype=float)
+    unit = np.array([1.0, 0.0, 0.0, 0.0])
+    return {"top.p": home, "top.q": unit, "top.v": np.zeros(3), "top.omega": np.zeros(3), "base.p": np.zeros(3), "base.q": unit,
+            "ref.p": home.copy()}
