@@ -120,11 +120,18 @@ class ControllerDesign(_Frozen):
 
     sample_period: float = Field(0.01, gt=0, description="[s] T")
     sigma_r: float | None = Field(None, gt=0, description="[rad/s] resonant frequency; None = sigma_p")
-    alpha: float = Field(0.3, gt=0, description="[1/s] D-region half-plane Re(s) < -alpha")
-    rho: float = Field(15.0, gt=0, description="[rad/s] D-region disk radius")
-    theta: float = Field(math.radians(45.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
+    # Design choice (rationale in fmu/synthesis.py and fmu/verification.py docstrings): the robust
+    # (polytopic) LMI over the whole payload range is infeasible with a 45 deg sector; 70 deg with
+    # an 80 rad/s disk holds 1.36-10.1 kg, keeps the sampled loop stable to ~35 kg, and is stiff
+    # enough that a sudden 6.5 kg payload sags less than with the paper-like nominal design.
+    alpha: float = Field(0.5, gt=0, description="[1/s] D-region half-plane Re(s) < -alpha")
+    rho: float = Field(80.0, gt=0, description="[rad/s] D-region disk radius")
+    theta: float = Field(math.radians(70.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
+    # k2 is capped by the bare top (I_m with T = 10 ms: unstable above ~0.034 N m s), k1 by the
+    # damping of the heavy mechanism-with-legs end (zeta ~ 0.2 at 55 I_m): see fmu/verification.py.
     k1: float = Field(0.5, gt=0, description="[N m] quaternion gain of eq. (22)")
-    k2: float = Field(0.05, gt=0, description="[N m s] angular-rate gain of eq. (22)")
+    k2: float = Field(0.02, gt=0, description="[N m s] angular-rate gain of eq. (22)")
+    design_payload: float = Field(6.5, ge=0, description="[kg] added mass the robust design must hold (paper section IV-B: 6.5 kg)")
     gravity_feedforward: bool = True
     jacobian_cond_max: float = Field(1.0e3, gt=1, description="largest 1-norm condition number of J_T accepted")
     K: tuple[tuple[float, ...], ...] | None = None

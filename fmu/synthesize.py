@@ -1,0 +1,185 @@
+"""``python -m fmu.synthesize [--robust | --nominal] [--full]``: design K, verify it, write fmu/gains.json.
+
+Both the nominal design (at the top's mass) and the robust one (polytopic, at the vertices of
+``fmu.effective_inertia.mass_range``) are solved per axis and compared; the selected one
+(robust by default) is verified (fmu.verification) and written in the format of
+:mod:`fmu.gains`: ``K`` (3 x 21), ``mu``, ``region``, ``masses``, ``solver`` and the report.
+``--full`` also solves the paper's 21-state LMI (~7-15 s) and reports its agreement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from fmu.effective_inertia import inertia_range, legs_effective_inertia, mass_range
+from fmu.gains import GAINS_FILE
+from fmu.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
+from fmu.verification import RotationCheck, TranslationCheck, closed_loop, largest_stable, rotation_check, translation_check
+from model.parameters import StewartParameters
+
+__all__ = ["design_report", "main"]
+
+
+def _largest_mass_in_region(K: np.ndarray, params: StewartParameters, region: DRegion, start: float) -> float:
+    """Largest mass up to which every closed-loop eigenvalue stays in the D-region (bisection)."""
+
+    def worst(m: float) -> float:
+        inside = region.contains(np.linalg.eigvals(closed_loop(K, m, params.sigma_r)[0]), tol=1e-6)
+        return 0.0 if inside.all() else 2.0  # "radius" < 1 means inside
+
+    return largest_stable(worst, start, 100 * start)
+
+
+def _summary(name: str, res: SynthesisResult, check: TranslationCheck, params: StewartParameters) -> dict:
+    d_hold = _largest_mass_in_region(res.K, params, res.region, max(res.masses))
+    return {
+        "design": name,
+        "form": res.form,
+        "masses": list(res.masses),
+        "mu": res.mu,
+        "solve_time_s": res.solve_time,
+        "status": res.status,
+        "K_max_abs": float(np.abs(res.K).max()),
+        "K_norm2": float(np.linalg.norm(res.K, 2)),
+        "eig_real_min": check.eig_real_min,
+        "eig_real_max": check.eig_real_max,
+        "eig_radius_max": check.eig_radius_max,
+        "hinf_at_m_sweep": check.hinf_sweep,
+        "hinf_at_m_hamiltonian": check.hinf_hamiltonian,
+        "sampled_radius_max": check.sampled_radius_max,
+        "sampled_radius_max_with_leg_damping": check.sampled_radius_max_damped,
+        "slowest_sampled_decay_per_s": check.slowest_decay,
+        "D_region_held_up_to_kg": d_hold,
+        "sampled_stable_up_to_kg": check.largest_stable_mass,
+        "sampled_stable_up_to_kg_with_leg_damping": check.largest_stable_mass_damped,
+        "problems": check.problems,
+    }
+
+
+def _print_design(s: dict, m_range: tuple[float, float]) -> None:
+    pad = " " * 11
+    masses = ", ".join(f"{m:.3f}" for m in s["masses"])
+    solve = f"solve {s['solve_time_s'] * 1e3:.0f} ms ({s['status']})"
+    print(f"  {s['design']:>8} ({s['form']}, masses {masses} kg): mu = {s['mu']:.4f}, {solve}")
+    print(f"{pad}|K|max = {s['K_max_abs']:.1f}, ||K||2 = {s['K_norm2']:.1f}; "
+          f"eigenvalues Re in [{s['eig_real_min']:.3f}, {s['eig_real_max']:.3f}], |s| <= {s['eig_radius_max']:.2f}")
+    print(f"{pad}H-inf F_ext -> z1 at the top's mass: {s['hinf_at_m_sweep']:.4f} (sweep) / {s['hinf_at_m_hamiltonian']:.4f} (Hamiltonian)")
+    print(f"{pad}sampled (T, ZOH) over {m_range[0]:.2f}-{m_range[1]:.2f} kg: spectral radius <= {s['sampled_radius_max']:.5f} "
+          f"({s['sampled_radius_max_with_leg_damping']:.5f} with leg damping), slowest decay {s['slowest_sampled_decay_per_s']:.3f} 1/s")
+    print(f"{pad}holds: D-region up to {s['D_region_held_up_to_kg']:.2f} kg, sampled stability up to "
+          f"{s['sampled_stable_up_to_kg']:.2f} kg ({s['sampled_stable_up_to_kg_with_leg_damping']:.2f} kg with leg damping)")
+    for p in s["problems"]:
+        print(f"{pad}PROBLEM: {p}")
+
+
+def _print_rotation(r: dict) -> None:
+    print(f"Rotation k1 = {r['k1']:g} N m, k2 = {r['k2']:g} N m s over I = {r['inertias'][0]:.3e}-{r['inertias'][1]:.3e} kg m^2:")
+    print(f"  spectral radius <= {r['radius_max']:.5f} ({r['radius_max_damped']:.5f} with leg damping), "
+          f"damping ratio >= {r['damping_ratio_min']:.3f} ({r['damping_ratio_min_damped']:.3f} with leg damping), "
+          f"slowest decay {r['slowest_decay']:.3f} 1/s")
+    print(f"  stable for I in [{r['smallest_stable_inertia']:.3e}, {r['largest_stable_inertia']:.3e}] kg m^2; "
+          f"gain margin at I_min x{r['gain_margin_at_min']:.2f}")
+    for p in r["problems"]:
+        print(f"  PROBLEM: {p}")
+
+
+def design_report(params: StewartParameters, robust: bool = True, full: bool = False) -> tuple[SynthesisResult, dict]:
+    """Solve nominal and robust designs, verify, and return (the selected result, the report dict)."""
+    m_range = mass_range(params)
+    region = DRegion.from_params(params)
+    designs: dict[str, tuple[SynthesisResult, TranslationCheck]] = {}
+    for name, masses in (("nominal", (params.top.mass,)), ("robust", m_range)):
+        try:
+            res = synthesize(params, masses=masses, region=region)
+        except SynthesisInfeasibleError as exc:
+            print(f"  {name}: {exc}")
+            continue
+        designs[name] = (res, translation_check(params, res.K, result=res, masses=m_range))
+    chosen = "robust" if robust else "nominal"
+    if chosen not in designs:
+        raise SynthesisInfeasibleError(f"the {chosen} design is infeasible with the {region.describe()}")
+    summaries = {name: _summary(name, r, c, params) for name, (r, c) in designs.items()}
+    report: dict = {
+        "selected": chosen,
+        "region": region.as_dict(),
+        "sigma_r": params.sigma_r,
+        "T": params.controller.sample_period,
+        "mass_range_verified_kg": list(m_range),
+        "legs_effective_mass_kg": legs_effective_inertia(params).mass,
+        "designs": summaries,
+    }
+    if full:
+        res_f = synthesize(params, masses=designs[chosen][0].masses, region=region, form="full")
+        report["full_form"] = {
+            "mu": res_f.mu,
+            "solve_time_s": res_f.solve_time,
+            "status": res_f.status,
+            "mu_relative_difference": abs(res_f.mu - designs[chosen][0].mu) / designs[chosen][0].mu,
+        }
+    rot: RotationCheck = rotation_check(params)
+    report["rotation"] = asdict(rot) | {"inertia_range_verified_kg_m2": list(inertia_range(params))}
+    return designs[chosen][0], report
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m fmu.synthesize", description=__doc__.splitlines()[0])
+    group = ap.add_mutually_exclusive_group()
+    group.add_argument("--robust", dest="robust", action="store_true", default=True, help="polytopic design over the mass range (default)")
+    group.add_argument("--nominal", dest="robust", action="store_false", help="design at the top's mass only")
+    ap.add_argument("--full", action="store_true", help="also solve the paper's 21-state LMI and compare")
+    ap.add_argument("--output", type=Path, default=GAINS_FILE, help=f"where to write the gains (default {GAINS_FILE})")
+    args = ap.parse_args(argv)
+
+    params = StewartParameters()
+    t0 = time.perf_counter()
+    m_range = mass_range(params)
+    print(f"Theorem 1 LMIs, {DRegion.from_params(params).describe()}, "
+          f"sigma_r = {params.sigma_r:.4f} rad/s, T = {params.controller.sample_period} s")
+    try:
+        res, report = design_report(params, robust=args.robust, full=args.full)
+    except SynthesisInfeasibleError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    for s in report["designs"].values():
+        _print_design(s, m_range)
+    if "full_form" in report:
+        f = report["full_form"]
+        print(f"  full 21-state form: mu = {f['mu']:.4f} (relative difference {f['mu_relative_difference']:.1e}), "
+              f"solve {f['solve_time_s']:.2f} s")
+    _print_rotation(report["rotation"])
+    problems = report["designs"][report["selected"]]["problems"] + report["rotation"]["problems"]
+    data = {
+        "K": res.K.tolist(),
+        "mu": res.mu,
+        "region": res.region.as_dict(),
+        "masses": list(res.masses),
+        "form": res.form,
+        "solver": res.solver,
+        "sigma_r": res.sigma_r,
+        "k1": params.controller.k1,
+        "k2": params.controller.k2,
+        "report": report,
+    }
+    args.output.write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
+    print(f"wrote {args.output} ({report['selected']} design) in {time.perf_counter() - t0:.1f} s")
+    return 1 if problems else 0
+
+
+def _json_default(x: object) -> object:
+    if isinstance(x, np.ndarray | np.generic):
+        return x.tolist()
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

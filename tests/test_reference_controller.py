@@ -1,0 +1,254 @@
+"""The Python reference controller (fmu.reference): CONTROLLER.md's algorithm in closed loop."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fmu.reference import ControllerInputError, ControllerInputs, ReferenceController
+from fmu.verification import sampled_translation_matrix
+from model import kinematics as kin
+from model.base_motion import StillBase
+from model.parameters import StewartParameters
+from model.rigid import RigidPlant
+
+UNIT_Q = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def params() -> StewartParameters:
+    return StewartParameters()
+
+
+def _inputs(params: StewartParameters, dp=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), q=UNIT_Q, omega=(0.0, 0.0, 0.0), **over) -> ControllerInputs:
+    home = np.asarray(params.home_position)
+    fields = dict(top_p=home + np.asarray(dp), top_q=np.asarray(q, dtype=float), top_v=np.asarray(v, dtype=float),
+                  top_omega=np.asarray(omega, dtype=float), base_p=np.zeros(3), base_q=UNIT_Q.copy(), ref_p=home.copy())
+    fields.update(over)
+    return ControllerInputs(**fields)
+
+
+class PointMass:
+    """Translation-only test plant: m x'' = u_F + F_ext(t) - m g e_z, RK4 with u_F held over T.
+
+    Rotation stays at identity (the reference's u_tau is zero then); good for the disturbance
+    cases, where the rigid plant's rotation would only add a decoupled, decaying transient.
+    """
+
+    def __init__(self, mass: float, gravity: float, force=lambda t: np.zeros(3), substeps: int = 2) -> None:
+        self.m, self.g, self.force, self.n = mass, gravity, force, substeps
+        self.t, self.x, self.v = 0.0, np.zeros(3), np.zeros(3)
+
+    def step(self, u: np.ndarray, T: float) -> None:
+        h = T / self.n
+        grav = np.array([0.0, 0.0, -self.m * self.g])
+
+        def acc(t: float) -> np.ndarray:
+            return (u + self.force(t) + grav) / self.m
+
+        for _ in range(self.n):
+            t, x, v = self.t, self.x, self.v
+            k1x, k1v = v, acc(t)
+            k2x, k2v = v + h / 2 * k1v, acc(t + h / 2)
+            k3x, k3v = v + h / 2 * k2v, acc(t + h / 2)
+            k4x, k4v = v + h * k3v, acc(t + h)
+            self.x = x + h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x)
+            self.v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            self.t += h
+
+
+def _run_point_mass(params, ctrl, plant, duration: float, ref=(0.0, 0.0, 0.0)):
+    T = params.controller.sample_period
+    n = round(duration / T)
+    err = np.empty((n, 3))
+    states = np.empty((n, 15))
+    saturated = np.zeros(n, dtype=bool)
+    ref_p = np.asarray(params.home_position) + np.asarray(ref)
+    for k in range(n):
+        out = ctrl.sample(_inputs(params, dp=plant.x, v=plant.v, ref_p=ref_p))
+        err[k] = ref_p - (np.asarray(params.home_position) + plant.x)
+        states[k] = ctrl.state
+        saturated[k] = out.saturated
+        plant.step(out.u_F, T)
+        ctrl.advance()
+    return err, states, saturated
+
+
+# ---- the reference implements the loop that fmu.verification analyses --------------------------
+def test_reference_loop_equals_the_verified_sampled_matrix(params):
+    """States of controller + ZOH double integrator (no gravity) follow the 21 x 21 expm-built transition exactly."""
+    p = params.with_updates({"controller": {"gravity_feedforward": False}})
+    ctrl = ReferenceController(p)
+    m = 4.0
+    Phi = sampled_translation_matrix(ctrl.K, m, p)
+    plant = PointMass(m, 0.0)
+    plant.x, plant.v = np.array([0.01, -0.02, 0.005]), np.array([0.0, 0.1, -0.05])
+    x_a = np.concatenate([plant.x, plant.v, np.zeros(15)])
+    for _ in range(200):
+        u = ctrl.sample(_inputs(p, dp=plant.x, v=plant.v)).u_F
+        plant.step(u, p.controller.sample_period)
+        ctrl.advance()
+        x_a = Phi @ x_a
+    np.testing.assert_allclose(np.concatenate([plant.x, plant.v, ctrl.state]), x_a, rtol=1e-9, atol=1e-12)
+
+
+# ---- disturbance rejection (internal model) --------------------------------------------------------
+def _rejection(params, force, plant_mass: float, periods: int, gravity: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Per axis: (peak error over the first sigma_p period, peak error over the last one) of ``periods``."""
+    p = params if gravity else params.with_updates({"controller": {"gravity_feedforward": False}})
+    plant = PointMass(plant_mass, p.gravity if gravity else 0.0, force)
+    period = 2 * math.pi / p.sigma_p
+    err, _, _ = _run_point_mass(p, ReferenceController(p), plant, periods * period)
+    n_period = round(period / p.controller.sample_period)
+    return np.abs(err[:n_period]).max(axis=0), np.abs(err[-n_period:]).max(axis=0)
+
+
+def test_translation_rejects_constant_and_resonant_disturbances(params):
+    """x: constant force, y: sinusoid at sigma_p, z: at 2 sigma_p, with the unknown 6.5 kg on (the axes are decoupled):
+    error after 10 periods < 1e-3 of its initial peak on every axis."""
+    w = params.sigma_p
+
+    def force(t: float) -> np.ndarray:
+        return np.array([2.0, 1.5 * math.sin(w * t + 0.3), 3.0 * math.sin(2 * w * t - 0.7)])  # [N]
+
+    peak, residual = _rejection(params, force, params.top.mass + 6.5, periods=11)
+    assert np.all(peak > 1e-4)  # the disturbance did push the platform
+    assert np.all(residual < 1e-3 * peak), (residual, peak)
+
+
+def test_ramped_payload_under_gravity_is_rejected(params):
+    """The 6.5 kg payload ramped in over 10 s against gravity (feed-forward for 1.36 kg only): the integrators take it."""
+    g, m_pl = params.gravity, 6.5
+
+    def force(t: float) -> np.ndarray:  # the plant has the full mass; this lifts the part of its weight not yet "on"
+        return np.array([0.0, 0.0, m_pl * g * (1.0 - min(t / 10.0, 1.0))])
+
+    peak, residual = _rejection(params, force, params.top.mass + m_pl, periods=8, gravity=True)
+    assert peak[2] < params.legs.stroke  # stays inside the actuators' stroke
+    assert residual[2] < 1e-3 * peak[2]
+
+
+def test_a_frequency_outside_the_internal_model_is_not_rejected(params):
+    """The check can fail: a sinusoid at 1.5 sigma_p leaves a steady residual well above 1e-3 of the peak."""
+    w = 1.5 * params.sigma_p
+    peak, residual = _rejection(params, lambda t: np.array([2.0 * math.sin(w * t), 0.0, 0.0]), params.top.mass + 6.5, periods=6)
+    assert residual[0] > 1e-2 * peak[0]
+
+
+# ---- rotation through the real Jacobian path -------------------------------------------------------
+def test_quaternion_law_brings_a_30_degree_tilt_to_rest_on_the_rigid_plant(params):
+    """RigidPlant (f = J_T^-T [u_F; R u_tau], leg damping, gravity), still base: 30 deg tilt -> rest at home."""
+    T = params.controller.sample_period
+    plant = RigidPlant(params, base_motion=StillBase(), substep=T / 2)
+    axis = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
+    half = math.radians(30.0) / 2
+    plant.q = np.concatenate([[math.cos(half)], math.sin(half) * axis])
+    ctrl = ReferenceController(params)
+    tilt = []
+    for _ in range(round(6.0 / T)):
+        o = plant.outputs()
+        out = ctrl.sample(ControllerInputs(o.top_p, o.top_q, o.top_v, o.top_omega, o.base_p, o.base_q, np.asarray(params.home_position)))
+        plant.step(out.f, T)
+        ctrl.advance()
+        tilt.append(2 * math.asin(min(1.0, np.linalg.norm(plant.q[1:]))))
+    o = plant.outputs()
+    assert max(tilt[:10]) > math.radians(25)
+    assert tilt[-1] < 1e-3 and np.linalg.norm(o.top_omega) < 1e-2
+    assert np.linalg.norm(o.top_p - params.home_position) < 2e-3
+
+
+def test_quaternion_sign_ambiguity_gives_the_same_torque(params):
+    """Eq. (22) with sgn(eta): q and -q (the same rotation) command the same u_tau and leg forces."""
+    ctrl = ReferenceController(params)
+    q = np.array([math.cos(0.2), math.sin(0.2), 0.0, 0.0])
+    a = ctrl.sample(_inputs(params, q=q, omega=(0.1, -0.2, 0.3)))
+    b = ctrl.sample(_inputs(params, q=-q, omega=(0.1, -0.2, 0.3)))
+    np.testing.assert_allclose(a.u_tau, b.u_tau, atol=1e-15)
+    np.testing.assert_allclose(a.f, b.f, rtol=1e-12)
+    np.testing.assert_allclose(a.u_tau, -params.controller.k1 * q[1:] - params.controller.k2 * np.array([0.1, -0.2, 0.3]))
+
+
+def test_leg_forces_produce_the_commanded_wrench(params):
+    """J_T^T f reproduces [u_F; R u_tau] at a tilted, displaced pose with a moved base (the Jacobian path)."""
+    ctrl = ReferenceController(params)
+    q = kin.rot_to_quat(kin.euler_to_rot([0.1, -0.05, 0.2]))
+    q_B = kin.rot_to_quat(kin.euler_to_rot([0.05, 0.1, 0.0]))
+    inp = _inputs(params, dp=(0.01, -0.005, 0.003), q=q, omega=(0.2, 0.0, -0.1), base_p=np.array([0.0, 0.0, 0.004]), base_q=q_B)
+    out = ctrl.sample(inp)
+    J = kin.top_jacobian(params, inp.top_p, q, inp.base_p, q_B)
+    np.testing.assert_allclose(J.T @ out.f, np.concatenate([out.u_F, kin.quat_to_rot(q) @ out.u_tau]), rtol=1e-10, atol=1e-10)
+
+
+# ---- anti-windup ------------------------------------------------------------------------------
+class _NoAntiWindup(ReferenceController):
+    """The same controller integrating through saturation (what conditional integration prevents)."""
+
+    def advance(self) -> None:
+        self._saturated = False
+        super().advance()
+
+
+def _resonant_energy(params, states: np.ndarray) -> np.ndarray:
+    """w^2 x1^2 + x2^2 of each resonant pair: invariant while a pair rotates freely."""
+    w = np.tile(np.repeat([1.0, 2.0], 2) * params.sigma_r, 3)
+    e = (np.where(np.arange(12) % 2 == 0, w, 1.0) * states[:, :12]) ** 2
+    return e[:, 0::2] + e[:, 1::2]
+
+
+def test_anti_windup_holds_integrators_and_resonators_during_saturation(params):
+    """Force limit 0.5 N, 40 mm step: saturated samples leave xi exactly held and the resonant energy unchanged;
+    without the scheme the integrators wind up, saturation lasts far longer and the overshoot grows."""
+    p = params.with_updates({"legs": {"force_limit": 0.5}, "controller": {"gravity_feedforward": False}})
+    step = (0.04, 0.0, 0.0)
+    runs = {}
+    for name, cls in (("aw", ReferenceController), ("none", _NoAntiWindup)):
+        runs[name] = _run_point_mass(p, cls(p), PointMass(p.top.mass, 0.0), 15.0, ref=step)
+    err, states, sat = runs["aw"]
+    assert sat[:40].all() and 40 < sat.sum() < 0.5 * sat.size  # saturated at first, not for ever
+    held = np.flatnonzero(sat[:-1])
+    np.testing.assert_array_equal(states[held + 1, 12:], states[held, 12:])
+    E = _resonant_energy(p, states)
+    np.testing.assert_allclose(E[held + 1], E[held], rtol=1e-9, atol=1e-18)
+    err_n, states_n, sat_n = runs["none"]
+    assert sat_n.sum() > 3 * sat.sum()
+    assert np.abs(states_n[:, 12]).max() > 10 * np.abs(states[:, 12]).max()
+    assert -err_n[:, 0].min() > 10 * -err[:, 0].min()  # overshoot beyond the reference
+    assert np.abs(err[-100:, 0]).max() < 1e-3 * step[0]  # the scheme still converges
+
+
+# ---- bad inputs -------------------------------------------------------------------------------
+def test_bad_inputs_name_the_variable(params):
+    """NaN, a far-from-unit quaternion and a singular J_T raise ControllerInputError naming the FMU variable."""
+    ctrl = ReferenceController(params)
+    with pytest.raises(ControllerInputError, match=r"top\.v\[2\] = nan"):
+        ctrl.sample(_inputs(params, v=(0.0, math.nan, 0.0)))
+    with pytest.raises(ControllerInputError, match=r"base\.q = .*norm 1\.01"):
+        ctrl.sample(_inputs(params, base_q=np.array([1.01, 0.0, 0.0, 0.0])))
+    with pytest.raises(ControllerInputError, match=r"ref\.p: expected 3 values"):
+        ctrl.sample(_inputs(params, ref_p=np.zeros(2)))
+    with pytest.raises(ControllerInputError, match=r"J_T is singular or ill-conditioned at top\.p"):
+        ctrl.sample(_inputs(params, top_p=np.zeros(3)))  # top in the base plane: no leg can push vertically
+    with pytest.raises(ControllerInputError, match="K: expected"):
+        ReferenceController(params, K=np.zeros((3, 20)))
+
+
+def test_nearly_unit_quaternion_is_renormalised(params):
+    """|q| within 1e-3 of one is accepted and gives exactly the outputs of the normalised quaternion."""
+    ctrl = ReferenceController(params)
+    q = np.array([math.cos(0.1), 0.0, math.sin(0.1), 0.0])
+    a = ctrl.sample(_inputs(params, q=q * 1.0009))
+    b = ctrl.sample(_inputs(params, q=q))
+    np.testing.assert_allclose(a.f, b.f, rtol=1e-13)
+
+
+def test_advance_before_sample_is_an_error(params):
+    ctrl = ReferenceController(params)
+    with pytest.raises(RuntimeError, match="sample"):
+        ctrl.advance()
+    ctrl.sample(_inputs(params, dp=(0.001, 0, 0)))
+    ctrl.advance()
+    assert np.any(ctrl.state)
+    ctrl.reset()
+    assert not np.any(ctrl.state)

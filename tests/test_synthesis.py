@@ -1,0 +1,228 @@
+"""Theorem 1 synthesis and its solver-independent verification (fmu.synthesis, fmu.verification, fmu.effective_inertia)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fmu import effective_inertia as ei
+from fmu.gains import load_gains_file
+from fmu.synthesis import DRegion, SynthesisInfeasibleError, assemble_axis_gain, augmented_axis, augmented_system, axis_indices, synthesize
+from fmu.verification import (
+    closed_loop,
+    hinf_norm_hamiltonian,
+    hinf_norm_sweep,
+    lmi_max_eigenvalues,
+    rotation_check,
+    sampled_rotation_matrix,
+    spectral_radius,
+    translation_check,
+)
+from model import kinematics as kin
+from model.parameters import StewartParameters
+
+PAPER_REGION = DRegion(alpha=0.5, rho=30.0, theta=math.radians(45.0))
+
+
+def _assert_same_spectrum(a: np.ndarray, b: np.ndarray, rtol: float) -> None:
+    """Same multiset of eigenvalues (conjugate pairs and repeats make a plain sort unreliable)."""
+    for part in (np.real, lambda z: np.abs(np.imag(z))):
+        np.testing.assert_allclose(np.sort(part(a)), np.sort(part(b)), rtol=rtol, atol=rtol * np.abs(b).max())
+
+
+@pytest.fixture(scope="module")
+def params() -> StewartParameters:
+    return StewartParameters()
+
+
+@pytest.fixture(scope="module")
+def paper_nominal(params):
+    return synthesize(params, region=PAPER_REGION)
+
+
+@pytest.fixture(scope="module")
+def robust(params):
+    return synthesize(params, masses=ei.mass_range(params))
+
+
+def test_augmented_system_is_three_copies_of_the_axis_system(params):
+    """The paper's 21-state form (written block by block) permutes into three decoupled 7-state axes."""
+    A, Bu, Bphi, C = augmented_system(2.0, params.sigma_r)
+    a, bu, bphi, c = augmented_axis(2.0, params.sigma_r)
+    for j in range(3):
+        idx = axis_indices(j)
+        others = [i for i in range(21) if i not in idx]
+        np.testing.assert_array_equal(A[np.ix_(idx, idx)], a)
+        assert not np.any(A[np.ix_(idx, others)]) and not np.any(A[np.ix_(others, idx)])
+        np.testing.assert_array_equal(Bu[idx, j], bu[:, 0])
+        np.testing.assert_array_equal(Bphi[idx, j], bphi[:, 0])
+        np.testing.assert_array_equal(C[np.ix_([j, 3 + j], idx)], c)
+    # the open-loop resonant poles are the internal model: +-j sigma_r and +-j 2 sigma_r
+    ev = np.linalg.eigvals(a[2:6, 2:6])
+    np.testing.assert_allclose(np.sort(np.abs(ev.imag)), np.repeat([1, 2], 2) * params.sigma_r, rtol=1e-12)
+
+
+def test_hinf_methods_agree_on_a_known_resonance():
+    """Sweep and Hamiltonian bisection both give the peak 1/(2 zeta sqrt(1 - zeta^2)) of 1/(s^2 + 2 zeta s + 1)."""
+    zeta = 0.05
+    A = np.array([[0.0, 1.0], [-1.0, -2 * zeta]])
+    B = np.array([[0.0], [1.0]])
+    C = np.array([[1.0, 0.0]])
+    exact = 1 / (2 * zeta * math.sqrt(1 - zeta**2))
+    assert hinf_norm_sweep(A, B, C) == pytest.approx(exact, rel=1e-6)
+    assert hinf_norm_hamiltonian(A, B, C) == pytest.approx(exact, rel=1e-5)
+
+
+def test_per_axis_lmi_reproduces_the_papers_mu(paper_nominal):
+    """alpha = 0.5, rho = 30, theta = 45 deg at 1.36 kg gives mu = 0.0342 (DESIGN.md) in well under a second."""
+    assert paper_nominal.mu == pytest.approx(0.0342, abs=2e-4)
+    assert paper_nominal.status == "optimal"
+
+
+def test_per_axis_solution_solves_the_full_21_state_lmis(paper_nominal, robust):
+    """The per-axis (Q, Y), placed block-diagonally, makes every LMI of eq. (20) negative definite in the paper's form."""
+    for res in (paper_nominal, robust):
+        worst = lmi_max_eigenvalues(res)
+        assert len(worst) == 1 + 4 * len(res.masses)
+        assert max(worst.values()) < 0, worst
+
+
+def test_nominal_verification_eigs_hinf(params, paper_nominal):
+    """Eigenvalues of A_a + B_u K in D; H-inf F_ext -> z1 by two other methods <= mu; the 21-state eigenvalues are the axis ones x3."""
+    A_cl, B, C = closed_loop(paper_nominal.K, params.top.mass, params.sigma_r)
+    ev = np.linalg.eigvals(A_cl)
+    assert PAPER_REGION.contains(ev).all()
+    a, bu, _, _ = augmented_axis(params.top.mass, params.sigma_r)
+    ev_axis = np.linalg.eigvals(a + bu @ paper_nominal.K[:1, axis_indices(0)])
+    _assert_same_spectrum(ev, np.repeat(ev_axis, 3), rtol=1e-6)
+    h_sweep, h_ham = hinf_norm_sweep(A_cl, B, C), hinf_norm_hamiltonian(A_cl, B, C)
+    assert h_sweep == pytest.approx(h_ham, rel=1e-4)
+    assert h_ham <= paper_nominal.mu * (1 + 1e-6)
+
+
+def test_paper_nominal_design_fails_the_sampled_check_at_the_heavy_end(params, paper_nominal):
+    """The check can fail: the nominal alpha=0.5/rho=30 design loses sampled stability near 9.5 kg, inside [1.36, 10.1] kg."""
+    check = translation_check(params, paper_nominal.K, result=paper_nominal, n_masses=12)
+    assert check.sampled_radius_max > 1.0
+    assert 9.0 < check.largest_stable_mass < 10.0
+    assert any("unstable" in p for p in check.problems)
+
+
+def test_robust_default_design_passes_every_check(params, robust):
+    """The shipped design (default region, polytopic over mass_range): D-region, H-inf <= mu, sampled stable with margin."""
+    check = translation_check(params, robust.K, result=robust, n_masses=15)
+    assert check.problems == []
+    assert check.eig_in_region and check.eig_real_max < -params.controller.alpha
+    assert check.sampled_radius_max < 1.0 and check.sampled_radius_max_damped < 1.0
+    assert check.largest_stable_mass > 2 * check.masses[1]
+    assert check.hinf_hamiltonian <= robust.mu
+
+
+def test_committed_gains_match_a_fresh_robust_synthesis(params, robust):
+    """fmu/gains.json holds the robust design for the current defaults (regenerate with python -m fmu.synthesize)."""
+    data = load_gains_file()
+    np.testing.assert_allclose(np.asarray(data["K"]), robust.K, rtol=1e-4, atol=1e-3 * np.abs(robust.K).max())
+    assert data["masses"] == pytest.approx(list(ei.mass_range(params)))
+    assert data["region"]["alpha"] == params.controller.alpha and data["region"]["rho"] == params.controller.rho
+
+
+def test_infeasible_regions_are_named(params):
+    """An empty intersection and a polytopic design that cannot keep a 45 deg sector both name the regions at fault."""
+    with pytest.raises(SynthesisInfeasibleError, match=r"half-plane Re\(s\) < -60 lies outside the disk"):
+        synthesize(params, region=DRegion(alpha=60.0, rho=50.0, theta=math.radians(45)))
+    with pytest.raises(SynthesisInfeasibleError, match=r"conic sector half-angle 45 deg cannot be met"):
+        synthesize(params, masses=(1.36, 10.1), region=DRegion(alpha=0.5, rho=50.0, theta=math.radians(45)))
+
+
+def test_bad_synthesis_arguments(params):
+    with pytest.raises(ValueError, match="masses"):
+        synthesize(params, masses=(1.36, -2.0))
+    with pytest.raises(ValueError, match=r"region\.theta"):
+        synthesize(params, region=DRegion(theta=2.0))
+
+
+def test_assembled_gain_applies_the_axis_gain_to_each_axis():
+    k = np.arange(1.0, 8.0)
+    K = assemble_axis_gain(k)
+    x = np.random.default_rng(0).normal(size=21)
+    np.testing.assert_allclose(K @ x, [k @ x[axis_indices(j)] for j in range(3)])
+
+
+# ---- rotation -----------------------------------------------------------------------------
+def test_rotation_gains_hold_the_inertia_range(params):
+    """Default k1, k2: the sampled rotation loop is stable from I_m to the legs+payload inertia with margin."""
+    check = rotation_check(params)
+    assert check.problems == []
+    assert check.inertias[1] / check.inertias[0] > 20
+    assert check.gain_margin_at_min > 1.5
+    assert check.smallest_stable_inertia < 0.7 * check.inertias[0]
+
+
+def test_too_much_rate_gain_destabilises_the_bare_top(params):
+    """The check can fail: k2 = 0.05 N m s is unstable at I_m with T = 10 ms (k2 T / I ~ 3)."""
+    assert spectral_radius(sampled_rotation_matrix(params.top.inertia[0], params.controller.k1, 0.05, 0.01)) > 1.0
+    bad = params.with_updates({"controller": {"k2": 0.05}})
+    assert rotation_check(bad).problems
+
+
+# ---- effective inertia -----------------------------------------------------------------
+def _leg_kinetic_energy_fd(params: StewartParameters, twist: np.ndarray, h: float = 1e-6) -> float:
+    """Kinetic energy of the six legs from finite differences of the cylinder/piston CoM and leg direction."""
+    p0 = np.asarray(params.home_position)
+    l0 = params.home_leg_lengths
+    lg = params.legs
+    rod = lg.rod_length_fraction * l0
+
+    def state(s: float):
+        p = p0 + s * twist[:3]
+        phi = s * twist[3:]
+        ang = np.linalg.norm(phi)
+        q = np.array([1.0, 0, 0, 0]) if ang == 0 else np.concatenate([[math.cos(ang / 2)], math.sin(ang / 2) * phi / ang])
+        L = kin.leg_vectors(params, p, q, np.zeros(3), [1, 0, 0, 0])
+        lengths = np.linalg.norm(L, axis=1)
+        n = L / lengths[:, None]
+        B = params.base_anchors
+        c_cyl = B + (lg.cylinder_com_fraction * l0)[:, None] * n
+        c_pis = B + (lengths - (1 - lg.piston_com_fraction) * l0)[:, None] * n
+        return n, c_cyl, c_pis
+
+    (n_m, cc_m, cp_m), (n_p, cc_p, cp_p) = state(-h), state(h)
+    dn = (n_p - n_m) / (2 * h)  # |dn/dt| is the leg's swing rate
+    vc, vp = (cc_p - cc_m) / (2 * h), (cp_p - cp_m) / (2 * h)
+    I_rod = rod**2 / 12
+    swing2 = np.sum(dn**2, axis=1)
+    return float(0.5 * np.sum(lg.cylinder_mass * (np.sum(vc**2, axis=1) + I_rod * swing2)
+                              + lg.piston_mass * (np.sum(vp**2, axis=1) + I_rod * swing2)))
+
+
+def test_legs_effective_inertia_matches_finite_difference_kinetic_energy(params):
+    """1/2 x'^T M_legs x' equals the legs' kinetic energy computed from finite differences of their motion."""
+    M = ei.legs_effective_inertia(params).matrix
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        twist = rng.normal(size=6) * np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0])
+        assert 0.5 * twist @ M @ twist == pytest.approx(_leg_kinetic_energy_fd(params, twist), rel=1e-6)
+    np.testing.assert_allclose(M, M.T, atol=1e-15)
+
+
+def test_ranges_follow_the_parameters(params):
+    """Mass range [m, 1.2 (m + 6.5 + legs)]; legs add 20-35x I_m; heavier legs widen both ranges."""
+    legs = ei.legs_effective_inertia(params)
+    lo, hi = ei.mass_range(params)
+    assert lo == params.top.mass and hi == pytest.approx(1.2 * (1.36 + 6.5 + legs.mass))
+    assert 20 < legs.inertia[0] / params.top.inertia[0] < 35
+    heavy = params.with_updates({"legs": {"piston_mass": 0.2}})
+    assert ei.mass_range(heavy)[1] > hi and ei.inertia_range(heavy)[1] > ei.inertia_range(params)[1]
+
+
+# ---- the paper's full form ----------------------------------------------------------------
+@pytest.mark.slow
+def test_full_21_state_solve_agrees_with_per_axis(params, paper_nominal):
+    """The paper's 21-state LMI (slow: ~7-15 s with Clarabel) gives the same mu and closed-loop eigenvalues."""
+    full = synthesize(params, region=PAPER_REGION, form="full")
+    assert full.mu == pytest.approx(paper_nominal.mu, rel=1e-3)
+    ev_full = np.linalg.eigvals(closed_loop(full.K, params.top.mass, params.sigma_r)[0])
+    ev_axis = np.linalg.eigvals(closed_loop(paper_nominal.K, params.top.mass, params.sigma_r)[0])
+    _assert_same_spectrum(ev_full, ev_axis, rtol=2e-2)
