@@ -1,0 +1,187 @@
+"""The controller as an FMI 2.0 co-simulation FMU, driven through fmpy's ``FMU2Slave``.
+
+:class:`FMUController` implements the master's :class:`cosim.master.Controller` interface
+for any FMU with the controller's variable names (DESIGN.md "Conventions"), so another
+controller FMU with the same interface drops in. FMI status codes above warning become
+:class:`cosim.master.ControllerError` with the FMU's last log messages attached.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+from collections import deque
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from cosim.master import Command, ControllerError, Measurement
+from model.plant import Plant
+
+__all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface"]
+
+# FMU input variables (DESIGN.md "Conventions"): base name -> number of elements, in the order of Measurement.vector()
+INPUT_LAYOUT: tuple[tuple[str, int], ...] = (
+    ("top.p", 3), ("top.q", 4), ("top.v", 3), ("top.omega", 3), ("base.p", 3), ("base.q", 4), ("ref.p", 3),
+)
+FORCE_OUTPUT = ("f", 6)
+OPTIONAL_OUTPUTS = (("u_F", 3), ("u_tau", 3))
+
+
+class FMUController:
+    """An FMI 2.0 co-simulation FMU driven through fmpy's ``FMU2Slave``.
+
+    Known only by variable names: inputs ``top.p[1..3]``, ``top.q[1..4]``, ``top.v[1..3]``,
+    ``top.omega[1..3]``, ``base.p[1..3]``, ``base.q[1..4]``, ``ref.p[1..3]``; output
+    ``f[1..6]`` and, if present, ``u_F[1..3]``, ``u_tau[1..3]``. ``parameters`` sets
+    parameter start values by name before initialisation. Values go through preallocated
+    ctypes arrays on fmpy's ``fmi2SetReal``/``fmi2GetReal`` (which still check the status).
+    Any status above warning becomes a :class:`ControllerError` carrying the FMU's log.
+    """
+
+    def __init__(self, path: str | Path, parameters: dict[str, float | bool] | None = None, instance_name: str = "controller") -> None:
+        from fmpy import extract, read_model_description
+
+        self.path = Path(path)
+        self.model_description = read_model_description(str(self.path))
+        self._variables = {v.name: v for v in self.model_description.modelVariables}
+        self.parameters = dict(parameters or {})
+        check_fmu_interface(self.model_description, self.parameters, self.path)
+        self._unzipdir = extract(str(self.path))
+        self._instance_name = instance_name
+        self._fmu = None
+        self.log: deque[str] = deque(maxlen=500)
+        self._in_vr = self._vrs([f"{base}[{i}]" for base, n in INPUT_LAYOUT for i in range(1, n + 1)])
+        outs = [FORCE_OUTPUT] + [o for o in OPTIONAL_OUTPUTS if f"{o[0]}[1]" in self._variables]
+        self._has_wrench = len(outs) == 3
+        self._out_vr = self._vrs([f"{base}[{i}]" for base, n in outs for i in range(1, n + 1)])
+        self._in_values = (ctypes.c_double * len(self._in_vr))()
+        self._out_values = (ctypes.c_double * len(self._out_vr))()
+        self._in_view = np.ctypeslib.as_array(self._in_values)
+        self._out_view = np.ctypeslib.as_array(self._out_values)
+        self._nan3 = np.full(3, np.nan)
+
+    def _vrs(self, names: list[str]) -> ctypes.Array:
+        return (ctypes.c_uint * len(names))(*[self._variables[n].valueReference for n in names])
+
+    def _logger(self, component: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] if 0 <= status <= 5 else str(status)
+        self.log.append(f"[{label}] [{(category or b'').decode(errors='replace')}] {(message or b'').decode(errors='replace')}")
+
+    def _call(self, what: str, fn: Callable[[], object]) -> object:
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            return fn()
+        except FMICallException as exc:
+            raise ControllerError(f"{self.path.name}: {what}: {exc}", status=exc.status, log=list(self.log)) from None
+
+    def start(self, plant: Plant, t0: float) -> None:
+        from ctypes import byref
+
+        from fmpy import calloc as fmpy_calloc
+        from fmpy import free as fmpy_free
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+        from fmpy.logging import addLoggerProxy
+
+        md = self.model_description
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy_calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy_free)
+        addLoggerProxy(byref(self._callbacks))  # formats the FMU's printf-style messages
+        self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                              instanceName=self._instance_name)
+        fmu = self._fmu
+        # logging off except the error, warning and saturation categories: per-call logging would cost a Python callback per call
+        self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=self._callbacks, loggingOn=False))
+        categories = [c.name for c in md.logCategories if any(k in c.name.lower() for k in ("error", "warning", "saturation"))]
+        if categories:
+            self._call("fmi2SetDebugLogging", lambda: fmu.setDebugLogging(True, categories))
+        self._call("fmi2SetupExperiment", lambda: fmu.setupExperiment(startTime=t0))
+        for name, value in self.parameters.items():
+            self._set_parameter(name, value)
+        self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
+        self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
+        self._set_real = fmu.fmi2SetReal
+        self._get_real = fmu.fmi2GetReal
+        self._do_step = fmu.fmi2DoStep
+
+    def _set_parameter(self, name: str, value: float | bool) -> None:
+        v = self._variables[name]
+        fmu = self._fmu
+        if v.type == "Boolean":
+            self._call(f"set parameter {name} = {value!r}", lambda: fmu.setBoolean([v.valueReference], [bool(value)]))
+        elif v.type == "Integer":
+            self._call(f"set parameter {name} = {value!r}", lambda: fmu.setInteger([v.valueReference], [int(value)]))
+        else:
+            self._call(f"set parameter {name} = {value!r}", lambda: fmu.setReal([v.valueReference], [float(value)]))
+
+    def outputs(self, measured: Measurement) -> Command:
+        self._in_view[:] = measured.vector()
+        c = self._fmu.component
+        self._call("fmi2SetReal(inputs)", lambda: self._set_real(c, self._in_vr, len(self._in_vr), self._in_values))
+        self._call("fmi2GetReal(outputs)", lambda: self._get_real(c, self._out_vr, len(self._out_vr), self._out_values))
+        out = self._out_view.copy()
+        if self._has_wrench:
+            return Command(out[:6], out[6:9], out[9:12])
+        return Command(out[:6], self._nan3, self._nan3)
+
+    def advance(self, t: float, H: float) -> None:
+        c = self._fmu.component
+        self._call(f"fmi2DoStep(t = {t:.16g}, H = {H:.16g})", lambda: self._do_step(c, t, H, 1))
+
+    def probe(self, t0: float = 0.0) -> None:
+        """Instantiate, set the parameter overrides, initialise, and free again: bad values fail here, before a run."""
+        try:
+            self.start(None, t0)  # type: ignore[arg-type]  (start does not touch the plant)
+        finally:
+            self._free_instance()
+
+    def _free_instance(self) -> None:
+        from fmpy.fmi1 import FMICallException
+
+        if self._fmu is not None:
+            for fn in (self._fmu.terminate, self._fmu.freeInstance):
+                try:
+                    fn()
+                except (FMICallException, OSError):
+                    pass
+            self._fmu = None
+
+    def close(self) -> None:
+        """Terminate and free the instance (best effort after an error), remove the extracted FMU."""
+        self._free_instance()
+        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+
+def check_fmu_interface(md: object, parameters: dict[str, float | bool], path: Path) -> None:
+    """Raise a ValueError naming what is missing or wrong in the FMU's interface or the parameter overrides."""
+    import difflib
+
+    variables = {v.name: v for v in md.modelVariables}
+    if md.fmiVersion != "2.0" or md.coSimulation is None:
+        raise ValueError(f"{path}: need an FMI 2.0 co-simulation FMU, got fmiVersion {md.fmiVersion} "
+                         f"{'with' if md.coSimulation else 'without'} CoSimulation")
+    need = [(f"{b}[{i}]", "input") for b, n in INPUT_LAYOUT for i in range(1, n + 1)]
+    need += [(f"{FORCE_OUTPUT[0]}[{i}]", "output") for i in range(1, FORCE_OUTPUT[1] + 1)]
+    missing = [f"{n} ({c})" for n, c in need if n not in variables or variables[n].causality != c]
+    if missing:
+        raise ValueError(f"{path}: the FMU lacks the controller interface variables {missing}")
+    for name, value in parameters.items():
+        v = variables.get(name)
+        if v is None:
+            close = difflib.get_close_matches(name, [n for n, x in variables.items() if x.causality == "parameter"], n=3)
+            raise ValueError(f"controller.parameters.{name} = {value!r}: the FMU has no such variable"
+                             + (f" (did you mean {', '.join(close)}?)" if close else ""))
+        if v.causality != "parameter":
+            raise ValueError(f"controller.parameters.{name} = {value!r}: '{name}' is an {v.causality}, not a parameter")
+        if isinstance(value, bool) != (v.type == "Boolean") and v.type != "Real":
+            raise ValueError(f"controller.parameters.{name} = {value!r}: the variable is of type {v.type}")

@@ -1,0 +1,336 @@
+"""The co-simulation master: a plant and a controller exchanging values every H seconds.
+
+At each communication point ``t_k = k H`` (an integer counter, no accumulated sum):
+
+1. read the plant's outputs at ``t_k``;
+2. hand them (through the optional measurement delay and noise) to the controller as inputs;
+3. get the leg forces (through the optional actuator lag);
+4. the plant integrates ``[t_k, t_k + H]`` with those forces held;
+5. the controller advances: ``fmi2DoStep(t_k, H)``.
+
+The loop is thin: the controller is any object with the :class:`Controller` interface
+(:class:`cosim.fmu_controller.FMUController` talks to an FMI 2.0 co-simulation FMU known
+only through its modelDescription variable names; :class:`LockedLegs` is the uncontrolled
+baseline),
+recording is an observer called once per step, and every setting is in one
+:class:`MasterSettings`. A controller or plant failure stops the run cleanly: the
+:class:`RunResult` says why, and everything recorded so far is kept.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from model import kinematics as kin
+from model.parameters import StewartParameters
+from model.plant import Plant, PlantInputError, PlantOutputs
+
+__all__ = [
+    "RUN_STOPPING_ERRORS",
+    "ActuatorLag",
+    "Command",
+    "Controller",
+    "ControllerError",
+    "LockedLegs",
+    "MasterSettings",
+    "Measurement",
+    "MeasurementChannel",
+    "NoiseLevels",
+    "RunResult",
+    "StepSample",
+    "run_cosimulation",
+]
+
+
+
+class ControllerError(RuntimeError):
+    """The controller refused a step (FMI status discard/error/fatal); ``log`` holds the FMU's last messages."""
+
+    def __init__(self, message: str, status: int | None = None, log: list[str] | None = None) -> None:
+        self.status = status
+        self.log = list(log or [])
+        tail = "\n".join(f"  | {line}" for line in self.log[-10:])
+        super().__init__(message + (f"\nFMU log (last {min(len(self.log), 10)} messages):\n{tail}" if self.log else ""))
+
+
+# ---- what flows between plant and controller -------------------------------------------
+@dataclass(frozen=True)
+class Measurement:
+    """Controller inputs: top and base pose (world, scalar-first q), top twist (v world, omega body), reference."""
+
+    top_p: np.ndarray
+    top_q: np.ndarray
+    top_v: np.ndarray
+    top_omega: np.ndarray
+    base_p: np.ndarray
+    base_q: np.ndarray
+    ref_p: np.ndarray
+
+    @classmethod
+    def from_plant(cls, y: PlantOutputs, ref_p: np.ndarray) -> Measurement:
+        return cls(y.top_p, y.top_q, y.top_v, y.top_omega, y.base_p, y.base_q, ref_p)
+
+    def vector(self) -> np.ndarray:
+        """The 23 controller inputs in the order of ``cosim.fmu_controller.INPUT_LAYOUT``."""
+        return np.concatenate([self.top_p, self.top_q, self.top_v, self.top_omega, self.base_p, self.base_q, self.ref_p])
+
+
+@dataclass(frozen=True)
+class Command:
+    """Controller outputs: leg forces [N]; u_F [N] (world) and u_tau [N m] (body) when the controller reports them (else NaN)."""
+
+    f: np.ndarray
+    u_F: np.ndarray
+    u_tau: np.ndarray
+
+
+@dataclass(frozen=True)
+class StepSample:
+    """What the observer sees at ``t_k``: plant outputs, the measured inputs, the command, the force applied over the step."""
+
+    k: int
+    t: float
+    plant: PlantOutputs
+    measured: Measurement
+    command: Command
+    applied: np.ndarray
+
+
+class Controller(Protocol):
+    """What the master needs from a controller."""
+
+    def start(self, plant: Plant, t0: float) -> None: ...
+
+    def outputs(self, measured: Measurement) -> Command: ...
+
+    def advance(self, t: float, H: float) -> None: ...
+
+    def close(self) -> None: ...
+
+
+# ---- realism --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class NoiseLevels:
+    """Standard deviations of Gaussian noise on the controller's inputs (0 = none). Rotations are body-frame small angles."""
+
+    top_position_m: float = 0.0
+    top_rotation_rad: float = 0.0
+    top_velocity_m_s: float = 0.0
+    top_angular_velocity_rad_s: float = 0.0
+    base_position_m: float = 0.0
+    base_rotation_rad: float = 0.0
+
+    @property
+    def any(self) -> bool:
+        return any(v > 0.0 for v in self.__dict__.values())
+
+
+def _perturb_rotation(q: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """q * exp(dphi / 2) with dphi ~ N(0, sigma^2 I) in the body frame; stays a unit quaternion."""
+    dphi = rng.normal(0.0, sigma, 3)
+    angle = float(np.linalg.norm(dphi))
+    dq = np.concatenate([[math.cos(angle / 2)], (math.sin(angle / 2) / angle if angle > 0 else 0.5) * dphi])
+    out = kin.quat_multiply(q, dq)
+    return out / np.linalg.norm(out)
+
+
+class MeasurementChannel:
+    """The path from plant outputs to controller inputs: a delay of whole steps, then seeded Gaussian noise.
+
+    Until ``delay_steps`` outputs have been seen, the first one is repeated (the controller
+    sees the initial state, as a sensor pipeline filled at start-up would deliver).
+    """
+
+    def __init__(self, delay_steps: int = 0, noise: NoiseLevels | None = None, seed: int = 0) -> None:
+        if delay_steps < 0:
+            raise ValueError(f"delay_steps: must be >= 0, got {delay_steps}")
+        self.delay_steps = int(delay_steps)
+        self.noise = noise or NoiseLevels()
+        self._rng = np.random.default_rng(seed)
+        self._buffer: deque[Measurement] = deque(maxlen=self.delay_steps + 1)
+
+    def __call__(self, m: Measurement) -> Measurement:
+        if not self._buffer:
+            self._buffer.extend([m] * (self.delay_steps + 1))
+        else:
+            self._buffer.append(m)
+        out = self._buffer[0]
+        return self._noisy(out) if self.noise.any else out
+
+    def _noisy(self, m: Measurement) -> Measurement:
+        n, rng = self.noise, self._rng
+
+        def jitter(x: np.ndarray, s: float) -> np.ndarray:
+            return x + rng.normal(0.0, s, x.shape) if s > 0 else x
+
+        return Measurement(
+            top_p=jitter(m.top_p, n.top_position_m),
+            top_q=_perturb_rotation(m.top_q, n.top_rotation_rad, rng) if n.top_rotation_rad > 0 else m.top_q,
+            top_v=jitter(m.top_v, n.top_velocity_m_s),
+            top_omega=jitter(m.top_omega, n.top_angular_velocity_rad_s),
+            base_p=jitter(m.base_p, n.base_position_m),
+            base_q=_perturb_rotation(m.base_q, n.base_rotation_rad, rng) if n.base_rotation_rad > 0 else m.base_q,
+            ref_p=m.ref_p,
+        )
+
+
+class ActuatorLag:
+    """First-order lag ``tau df/dt = f_cmd - f`` between the controller's force and the plant's.
+
+    Discretised exactly for a command held over the step (zero-order hold): the lag state
+    goes ``f <- f_cmd + (f - f_cmd) exp(-H / tau)``, and the plant, which takes one force
+    held over the step, gets the *mean* of the exact response over the step,
+    ``f_cmd + (f - f_cmd) (tau / H) (1 - exp(-H / tau))``, so the impulse it receives is
+    exact. ``tau = 0`` passes the command through. The lag starts at the first command.
+    """
+
+    def __init__(self, tau: float) -> None:
+        if not (math.isfinite(tau) and tau >= 0):
+            raise ValueError(f"tau: actuator time constant must be >= 0 s, got {tau}")
+        self.tau = float(tau)
+        self._f: np.ndarray | None = None
+
+    def __call__(self, f_cmd: np.ndarray, H: float) -> np.ndarray:
+        if self.tau == 0.0:
+            return f_cmd
+        if self._f is None:
+            self._f = f_cmd.copy()
+        decay = math.exp(-H / self.tau)
+        mean = f_cmd + (self._f - f_cmd) * (self.tau / H) * (1.0 - decay)
+        self._f = f_cmd + (self._f - f_cmd) * decay
+        return mean
+
+
+# ---- controllers ----------------------------------------------------------------------
+class LockedLegs:
+    """The paper's uncontrolled baseline: the legs locked at their home length, no forces."""
+
+    def __init__(self, params: StewartParameters) -> None:
+        self._lengths = params.home_leg_lengths
+        self._nan3 = np.full(3, np.nan)
+
+    def start(self, plant: Plant, t0: float) -> None:
+        plant.lock_legs(self._lengths)
+
+    def outputs(self, measured: Measurement) -> Command:
+        return Command(np.zeros(6), self._nan3, self._nan3)
+
+    def advance(self, t: float, H: float) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+# ---- the loop -------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MasterSettings:
+    """Everything the loop needs besides the plant and the controller.
+
+    ``H`` [s] communication step; ``steps`` number of steps (the run covers ``[t0, t0 + steps H]``);
+    ``ref_p`` [m] the reference position handed to the controller; realism as above.
+    """
+
+    H: float
+    steps: int
+    ref_p: tuple[float, float, float]
+    t0: float = 0.0
+    measurement_delay_steps: int = 0
+    noise: NoiseLevels = field(default_factory=NoiseLevels)
+    noise_seed: int = 0
+    actuator_time_constant: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.H) and self.H > 0):
+            raise ValueError(f"H: the communication step must be a positive number of seconds, got {self.H!r}")
+        if self.steps < 0:
+            raise ValueError(f"steps: must be >= 0, got {self.steps!r}")
+
+
+@dataclass
+class RunResult:
+    """How the loop ended: ``completed`` or why not, how far it got, and where the wall time went [s]."""
+
+    completed: bool
+    stop_reason: str
+    steps_done: int
+    t_end: float
+    wall_time: float
+    timings: dict[str, float]
+    controller_log: list[str]
+
+    simulated: float
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second of the loop."""
+        return self.simulated / self.wall_time if self.wall_time > 0 else math.inf
+
+
+# Failures that end a run cleanly (anything else is a bug and propagates)
+RUN_STOPPING_ERRORS: tuple[type[BaseException], ...] = (ControllerError, PlantInputError, kin.KinematicsError, FloatingPointError)
+
+
+def run_cosimulation(
+    plant: Plant,
+    controller: Controller,
+    settings: MasterSettings,
+    observer: Callable[[StepSample], None] | None = None,
+    progress: Callable[[int, float], None] | None = None,
+) -> RunResult:
+    """Run ``settings.steps`` communication steps (ordering in the module docstring).
+
+    ``observer`` is called at every ``t_k`` with the step's :class:`StepSample`;
+    ``progress(k, t_k)`` after every step. Errors in :data:`RUN_STOPPING_ERRORS` (and
+    Ctrl-C) stop the loop; the returned :class:`RunResult` says why.
+    """
+    H, t0 = settings.H, settings.t0
+    ref = np.asarray(settings.ref_p, dtype=float)
+    channel = MeasurementChannel(settings.measurement_delay_steps, settings.noise, settings.noise_seed)
+    lag = ActuatorLag(settings.actuator_time_constant)
+    timings = {"plant": 0.0, "controller": 0.0, "recording": 0.0}
+    clock = time.perf_counter
+    wall0 = clock()
+    k = 0
+    reason = "completed"
+    try:
+        controller.start(plant, t0)
+        for k in range(settings.steps):
+            t = t0 + k * H
+            a = clock()
+            y = plant.outputs()
+            b = clock()
+            measured = channel(Measurement.from_plant(y, ref))
+            command = controller.outputs(measured)
+            applied = lag(command.f, H)
+            c = clock()
+            plant.step(applied, H)
+            d = clock()
+            controller.advance(t, H)
+            e = clock()
+            if observer is not None:
+                observer(StepSample(k, t, y, measured, command, applied))
+            timings["plant"] += (b - a) + (d - c)
+            timings["controller"] += (c - b) + (e - d)
+            timings["recording"] += clock() - e
+            if progress is not None:
+                progress(k, t)
+        else:
+            k = settings.steps
+    except RUN_STOPPING_ERRORS as exc:
+        reason = f"stopped at t = {t0 + k * H:.4f} s: {type(exc).__name__}: {exc}"
+    except KeyboardInterrupt:
+        reason = f"interrupted by the user at t = {t0 + k * H:.4f} s"
+    finally:
+        log = list(getattr(controller, "log", []))
+        controller.close()
+    wall = clock() - wall0
+    timings["other"] = max(wall - sum(timings.values()), 0.0)
+    return RunResult(reason == "completed", reason, k, t0 + k * H, wall, timings, log, k * H)

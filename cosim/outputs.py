@@ -1,0 +1,120 @@
+"""The run folder: timeseries.csv, uncontrolled_baseline.csv, summary.json, controller_log.txt, animation.
+
+Column names carry their SI unit (``e_x_m``, ``f1_N``, ``top_wx_rad_s``); quaternions are
+scalar first (``_q_eta``, ``_q_eps1..3``); Euler angles ``[alpha, beta, gamma]`` with
+``R = Rz(gamma) Ry(beta) Rx(alpha)``; ``e = ref - p`` is the controller's translation error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import sys
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.metrics import Baseline
+from cosim.recorder import RunRecord, to_euler
+
+__all__ = ["library_versions", "timeseries_table", "write_baseline_csv", "write_controller_log", "write_summary", "write_timeseries"]
+
+_Q = ("q_eta", "q_eps1", "q_eps2", "q_eps3")
+_EULER = ("alpha_rad", "beta_rad", "gamma_rad")
+
+
+def _cols(prefix: str, names: tuple[str, ...] | list[str]) -> list[str]:
+    return [f"{prefix}{n}" for n in names]
+
+
+def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """Header and (N, columns) data of timeseries.csv."""
+    legs = range(1, 7)
+    blocks: list[tuple[list[str], np.ndarray]] = [
+        (["t_s"], record.t[:, None]),
+        (_cols("base_", ["x_m", "y_m", "z_m"]), record.base_p),
+        (_cols("base_", _Q), record.base_q),
+        (_cols("base_", _EULER), to_euler(record.base_q)),
+        (_cols("top_", ["x_m", "y_m", "z_m"]), record.top_p),
+        (_cols("top_", _Q), record.top_q),
+        (["e_x_m", "e_y_m", "e_z_m"], np.asarray(ref_p)[None, :] - record.top_p),
+        (_cols("top_", _EULER), to_euler(record.top_q)),
+        (_cols("top_", ["vx_m_s", "vy_m_s", "vz_m_s"]), record.top_v),
+        (_cols("top_", ["wx_rad_s", "wy_rad_s", "wz_rad_s"]), record.top_omega),
+        ([f"leg{i}_length_m" for i in legs], record.leg_lengths),
+        ([f"leg{i}_rate_m_s" for i in legs], record.leg_rates),
+        ([f"f{i}_cmd_N" for i in legs], record.f_cmd),
+        ([f"f{i}_N" for i in legs], record.f_applied),
+        (["u_F_x_N", "u_F_y_N", "u_F_z_N"], record.u_F),
+        (["u_tau_x_Nm", "u_tau_y_Nm", "u_tau_z_Nm"], record.u_tau),
+        (["closure_residual_m"], record.closure_residual[:, None]),
+        (["jacobian_cond"], record.jacobian_cond[:, None]),
+        (["end_stop_hits"], record.end_stop_hits[:, None]),
+        (["deck_Fx_N", "deck_Fy_N", "deck_Fz_N", "deck_tx_Nm", "deck_ty_Nm", "deck_tz_Nm"], record.deck_wrench),
+        (["energy_J"], record.energy[:, None]),
+    ]
+    header = [name for names, _ in blocks for name in names]
+    if not len(record):
+        return header, np.empty((0, len(header)))
+    data = np.hstack([np.asarray(a, dtype=float).reshape(len(record), -1) for _, a in blocks])
+    return header, data
+
+
+def write_timeseries(path: Path, record: RunRecord, ref_p: np.ndarray) -> Path:
+    """timeseries.csv: one header row, one row per communication point (world frame unless the name says body)."""
+    header, data = timeseries_table(record, ref_p)
+    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    return path
+
+
+def write_baseline_csv(path: Path, baseline: Baseline, ref_p: np.ndarray) -> Path:
+    """uncontrolled_baseline.csv: forward kinematics of the home leg lengths (legs locked) on the same base motion."""
+    header = ["t_s", "e_x_m", "e_y_m", "e_z_m", *_cols("top_", _EULER)]
+    data = np.hstack([baseline.t[:, None], np.asarray(ref_p)[None, :] - baseline.top_p, to_euler(baseline.top_q)])
+    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    return path
+
+
+def write_controller_log(path: Path, lines: list[str]) -> Path | None:
+    """controller_log.txt with the FMU's messages (only written when there are any)."""
+    if not lines:
+        return None
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of python and the libraries a result depends on."""
+    out = {"python": platform.python_version(), "platform": sys.platform}
+    for dist in ("numpy", "scipy", "pin", "fmpy", "pydantic", "matplotlib", "meshcat", "stewart-stabiliser"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def _jsonable(x: Any) -> Any:
+    """NaN and infinities become null (JSON has neither); numpy scalars and arrays become Python values."""
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return _jsonable(x.item())
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+def write_summary(path: Path, summary: dict[str, Any]) -> Path:
+    """summary.json (NaN written as null)."""
+    path.write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False) + "\n")
+    return path

@@ -1,0 +1,381 @@
+"""Run a scenario: ``python cosim/run.py SCENARIO.yaml [--out DIR] [--duration S] [--no-animation]``.
+
+Also the console script ``stewart-run``. Validates the scenario (and builds the controller
+FMU with ``fmu.build.ensure_fmu`` if it is missing or stale) before anything is written,
+runs the master with a progress bar, then writes the run folder (default
+``runs/<scenario name>/``): timeseries.csv, uncontrolled_baseline.csv, summary.json, the
+Fig. 3-5 PNGs and animation.html, and prints a one-screen summary. A scenario with
+``compare: [rigid, multibody]`` runs once per plant into sub-folders and adds
+comparison.json / comparison.png.
+
+Exit status: 0 run completed, 1 run stopped early (partial outputs written, summary says
+why), 2 the scenario or its setup is invalid (nothing written).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+if __package__ in (None, ""):  # run as a script path: make the repo importable, keep cosim/ itself off sys.path
+    _here = Path(__file__).resolve().parent
+    sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _here]
+    try:
+        import cosim  # noqa: F401  (installed editable)
+    except ImportError:
+        sys.path.insert(0, str(_here.parent))
+
+import argparse
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cosim.fmu_controller import FMUController
+from cosim.master import Controller, ControllerError, LockedLegs, MasterSettings, NoiseLevels, RunResult, run_cosimulation
+from cosim.metrics import Baseline, compute_metrics, locked_leg_baseline
+from cosim.outputs import library_versions, write_baseline_csv, write_controller_log, write_summary, write_timeseries
+from cosim.recorder import Recorder, RunRecord, to_euler
+from cosim.scenario import ResolvedScenario, ScenarioError, load_scenario, resolve
+from model.plant import Plant
+
+__all__ = ["PreparedRun", "RunOutcome", "main", "prepare", "run_prepared", "run_scenario_file"]
+
+BASELINE_SPACING = 0.1  # [s] the kinematic baseline is evaluated every 0.1 s (500 points per 50 s window; FK costs ~1 ms)
+OUTPUT_FILES = ("timeseries.csv", "uncontrolled_baseline.csv", "summary.json", "controller_log.txt", "animation.html",
+                "fig3_uncontrolled.png", "fig4_controlled.png", "fig5_leg_forces.png", "comparison.json", "comparison.png")
+
+
+@dataclass
+class PreparedRun:
+    """A run with every object built and checked, nothing written yet."""
+
+    spec: ResolvedScenario
+    plant: Plant
+    controller: Controller
+    settings: MasterSettings
+    fmu_path: Path | None
+
+
+@dataclass
+class RunOutcome:
+    """What a finished (or stopped) run produced."""
+
+    folder: Path
+    result: RunResult
+    record: RunRecord
+    metrics: dict[str, Any]
+    summary: dict[str, Any]
+    files: list[Path] = field(default_factory=list)
+
+
+# ---- preparing (validation and construction; writes nothing) -------------------------------
+def _make_plant(spec: ResolvedScenario) -> Plant:
+    cfg = spec.scenario.plant
+    kwargs = {} if cfg.substep is None else {"substep": cfg.substep}
+    if cfg.type == "rigid":
+        from model.rigid import RigidPlant
+
+        return RigidPlant(spec.params, spec.base_motion, **kwargs)
+    try:
+        from model.multibody import MultibodyPlant
+    except ImportError as exc:
+        raise ScenarioError(f"{spec.source}: plant.type = 'multibody': the multibody plant (model/multibody.py) cannot be imported: {exc}; "
+                            "use plant.type: rigid") from None
+    return MultibodyPlant(spec.params, spec.base_motion, **kwargs)
+
+
+def _fmu_path(spec: ResolvedScenario) -> Path:
+    if spec.fmu_path is not None:
+        return spec.fmu_path
+    try:
+        from fmu.build import ensure_fmu
+    except ImportError as exc:
+        raise ScenarioError(f"{spec.source}: controller.fmu is not set and the FMU builder (fmu/build.py) cannot be imported: {exc}; "
+                            "give controller.fmu the path of a built StewartController.fmu") from None
+    try:
+        return Path(ensure_fmu(spec.params))
+    except Exception as exc:  # the builder's own error (no compiler, missing gains.json, ...) is the message
+        raise ScenarioError(f"{spec.source}: building the controller FMU failed: {type(exc).__name__}: {exc}") from None
+
+
+def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
+    cfg = spec.scenario.controller
+    if cfg.type == "uncontrolled":
+        return LockedLegs(spec.params), None
+    path = _fmu_path(spec)
+    try:
+        controller = FMUController(path, cfg.parameters, instance_name=spec.name)
+    except ValueError as exc:
+        raise ScenarioError(f"{spec.source}: {exc}") from None
+    try:
+        controller.probe()
+    except ControllerError as exc:
+        controller.close()
+        raise ScenarioError(f"{spec.source}: controller.parameters = {cfg.parameters!r}: the FMU refused them: {exc}") from None
+    return controller, path
+
+
+def prepare(spec: ResolvedScenario) -> PreparedRun:
+    """Build plant, controller and master settings for one run (raises :class:`ScenarioError`)."""
+    sc = spec.scenario
+    noise = sc.realism.noise
+    settings = MasterSettings(
+        H=sc.master.communication_step,
+        steps=spec.steps,
+        ref_p=tuple(spec.params.home_position),
+        measurement_delay_steps=sc.realism.measurement_delay_steps,
+        noise=NoiseLevels(**noise.model_dump(exclude={"seed"})),
+        noise_seed=noise.seed,
+        actuator_time_constant=sc.realism.actuator_time_constant,
+    )
+    plant = _make_plant(spec)
+    controller, path = _make_controller(spec)
+    return PreparedRun(spec, plant, controller, settings, path)
+
+
+def load(path: str | Path, duration: float | None = None, animation: bool | None = None) -> ResolvedScenario:
+    """Load, override (``--duration``, ``--no-animation``) and resolve a scenario file."""
+    scenario = load_scenario(path, {"duration": duration} if duration is not None else None)
+    if animation is False:
+        scenario = scenario.model_copy(update={"outputs": scenario.outputs.model_copy(update={"animation": False})})
+    return resolve(scenario, path)
+
+
+# ---- running ----------------------------------------------------------------------------
+class _Progress:
+    """tqdm bar over simulated time with the real-time factor; updated once per simulated second."""
+
+    def __init__(self, run: PreparedRun, enabled: bool) -> None:
+        from tqdm import tqdm
+
+        H = run.settings.H
+        self._every = max(1, round(1.0 / H))
+        self._H = H
+        self._t0 = time.perf_counter()
+        fmt = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]"
+        self._bar = tqdm(total=round(run.settings.steps * H, 6), unit="s", desc=f"{run.spec.name} [{run.spec.scenario.plant.type}]",
+                         disable=not enabled, bar_format=fmt)
+
+    def __call__(self, k: int, t: float) -> None:
+        if (k + 1) % self._every == 0:
+            self._bar.update(self._every * self._H)
+            wall = time.perf_counter() - self._t0
+            self._bar.set_postfix_str(f"{(k + 1) * self._H / wall:.1f}x real time")
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def _clear(folder: Path) -> None:
+    for name in OUTPUT_FILES:
+        (folder / name).unlink(missing_ok=True)
+
+
+def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOutcome:
+    """Run the master, compute the metrics, write the run folder."""
+    spec, sc = run.spec, run.spec.scenario
+    folder.mkdir(parents=True, exist_ok=True)
+    _clear(folder)
+    recorder = Recorder(run.settings.steps)
+    bar = _Progress(run, progress)
+    try:
+        result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar)
+    finally:
+        bar.close()
+    record = recorder.record()
+    timings: dict[str, float] = {f"loop_{k}": v for k, v in result.timings.items()}
+
+    a = time.perf_counter()
+    stride = max(1, round(BASELINE_SPACING / run.settings.H))
+    baseline = locked_leg_baseline(spec.params, spec.base_motion, record.t[::stride]) if len(record) else None
+    ref_p = np.asarray(run.settings.ref_p)
+    metrics = compute_metrics(record, run.settings.H, ref_p, spec.sigma_p, spec.window_period, spec.settled_at, baseline)
+    metrics["real_time_factor"] = result.real_time_factor
+    timings["baseline_and_metrics"] = time.perf_counter() - a
+
+    files = _write_files(run, folder, record, baseline, result, timings)
+    summary = {
+        "scenario_name": spec.name,
+        "scenario_file": str(spec.source),
+        "plant": sc.plant.type,
+        "controller": sc.controller.type,
+        "fmu": str(run.fmu_path) if run.fmu_path else None,
+        "completed": result.completed,
+        "stop_reason": result.stop_reason,
+        "steps_done": result.steps_done,
+        "t_end_s": result.t_end,
+        "wall_time_s": result.wall_time,
+        "real_time_factor": result.real_time_factor,
+        "timings_s": timings,
+        "metrics": metrics,
+        "scenario": sc.model_dump(mode="json"),
+        "parameters": spec.params.model_dump(mode="json"),
+        "versions": library_versions(),
+        "files": [f.name for f in files] + ["summary.json"],
+    }
+    files.append(write_summary(folder / "summary.json", summary))
+    return RunOutcome(folder, result, record, metrics, summary, files)
+
+
+def _write_files(run: PreparedRun, folder: Path, record: RunRecord, baseline: Baseline | None, result: RunResult,
+                 timings: dict[str, float]) -> list[Path]:
+    sc, params = run.spec.scenario, run.spec.params
+    ref_p = np.asarray(run.settings.ref_p)
+    a = time.perf_counter()
+    files = [write_timeseries(folder / "timeseries.csv", record, ref_p)]
+    if baseline is not None:
+        files.append(write_baseline_csv(folder / "uncontrolled_baseline.csv", baseline, ref_p))
+    log = write_controller_log(folder / "controller_log.txt", result.controller_log)
+    files += [log] if log else []
+    timings["write_csv"] = time.perf_counter() - a
+    if sc.outputs.plots and len(record):
+        a = time.perf_counter()
+        from cosim import plots  # matplotlib's import is part of the plotting time
+
+        title = f"{run.spec.name}: {sc.plant.type} plant"
+        if sc.controller.type == "uncontrolled":
+            files.append(plots.plot_states(record.t, ref_p - record.top_p, to_euler(record.top_q),
+                                           f"{title}, legs locked (uncontrolled)", folder / "fig3_uncontrolled.png"))
+        else:
+            if baseline is not None:
+                files.append(plots.plot_states(baseline.t, ref_p - baseline.top_p, to_euler(baseline.top_q),
+                                               "legs locked at home length on the same base motion (kinematic baseline)",
+                                               folder / "fig3_uncontrolled.png"))
+            files.append(plots.plot_states(record.t, ref_p - record.top_p, to_euler(record.top_q), f"{title}, controlled",
+                                           folder / "fig4_controlled.png"))
+            files.append(plots.plot_leg_forces(record.t, record.f_cmd, f"{title}: leg forces", folder / "fig5_leg_forces.png"))
+        timings["plots"] = time.perf_counter() - a
+    if sc.outputs.animation and len(record) > 1:
+        a = time.perf_counter()
+        try:
+            from cosim.animation import write_animation
+        except ImportError as exc:
+            timings["animation_skipped"] = 0.0
+            print(f"animation skipped: cosim/animation.py cannot be imported ({exc})", file=sys.stderr)
+        else:
+            files.append(Path(write_animation(params, record.t, record.base_p, record.base_q, record.top_p, record.top_q,
+                                              folder / "animation.html", fps=sc.outputs.fps)))
+        timings["animation"] = time.perf_counter() - a
+    return files
+
+
+# ---- comparison -------------------------------------------------------------------------------
+def write_comparison(folder: Path, outcomes: dict[str, RunOutcome], ref_p: np.ndarray) -> list[Path]:
+    """comparison.json (each run's headline metrics and the run-to-run differences) and comparison.png."""
+    from cosim import plots
+
+    names = list(outcomes)
+    n = min(len(o.record) for o in outcomes.values())
+    headline = ("translation_error", "rotation", "leg_force", "translation_attenuation", "rotation_attenuation",
+                "end_stop_hits", "max_closure_residual_m", "real_time_factor")
+    data: dict[str, Any] = {"runs": {k: {h: o.metrics.get(h) for h in headline} for k, o in outcomes.items()}, "differences": {}}
+    ref, rest = outcomes[names[0]].record, names[1:]
+    for other in rest:
+        rec = outcomes[other].record
+        de = rec.top_p[:n] - ref.top_p[:n]
+        # relative rotation between the two runs' top orientations: angle of q_ref^-1 q_other
+        dot = np.abs(np.sum(ref.top_q[:n] * rec.top_q[:n], axis=1))
+        dtheta = 2.0 * np.arccos(np.clip(dot, -1.0, 1.0))
+        df = rec.f_cmd[:n] - ref.f_cmd[:n]
+        data["differences"][f"{other}_minus_{names[0]}"] = {
+            "samples": int(n),
+            "position_rms_m": float(np.sqrt(np.mean(np.sum(de**2, axis=1)))) if n else None,
+            "position_peak_m": float(np.max(np.linalg.norm(de, axis=1))) if n else None,
+            "rotation_rms_rad": float(np.sqrt(np.mean(dtheta**2))) if n else None,
+            "rotation_peak_rad": float(np.max(dtheta)) if n else None,
+            "leg_force_rms_N": float(np.sqrt(np.mean(df**2))) if n else None,
+            "leg_force_peak_N": float(np.max(np.abs(df))) if n else None,
+        }
+    files = [write_summary(folder / "comparison.json", data)]
+    if n:
+        series = {k: (o.record.t, ref_p - o.record.top_p, to_euler(o.record.top_q), o.record.f_cmd) for k, o in outcomes.items()}
+        files.append(plots.plot_comparison(series, folder / "comparison.png"))
+    return files
+
+
+def run_scenario_file(path: str | Path, out: Path | None = None, duration: float | None = None, animation: bool | None = None,
+                      progress: bool = True) -> list[RunOutcome]:
+    """Validate and run a scenario file (one outcome, or one per plant with ``compare``)."""
+    spec = load(path, duration, animation)
+    folder = Path(out) if out is not None else Path("runs") / spec.name
+    kinds = spec.scenario.compare or [spec.scenario.plant.type]
+    specs = [spec.for_plant(k) for k in kinds] if spec.scenario.compare else [spec]
+    prepared = []
+    try:
+        for s in specs:  # build everything before writing anything
+            prepared.append(prepare(s))
+    except BaseException:
+        for p in prepared:
+            p.controller.close()
+        raise
+    if not spec.scenario.compare:
+        return [run_prepared(prepared[0], folder, progress)]
+    outcomes = {}
+    for kind, p in zip(kinds, prepared, strict=True):
+        outcomes[kind] = run_prepared(p, folder / kind, progress)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_comparison(folder, outcomes, np.asarray(spec.params.home_position))
+    return list(outcomes.values())
+
+
+# ---- the command line ------------------------------------------------------------------------
+def _fmt(x: Any, scale: float = 1.0, unit: str = "", digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "n/a"
+    return f"{x * scale:.{digits}g}{unit}"
+
+
+def summary_text(outcome: RunOutcome) -> str:
+    """The one-screen summary printed at the end of a run."""
+    s, m = outcome.summary, outcome.metrics
+    tm = s["timings_s"]
+    loop = sum(v for k, v in tm.items() if k.startswith("loop_")) or 1.0
+    w, tr, rot, lf = m["window"], m["translation_error"], m["rotation"], m["leg_force"]
+    lines = [
+        f"{s['scenario_name']}: {s['plant']} plant, controller {s['controller']}: "
+        + ("completed" if s["completed"] else f"STOPPED EARLY ({s['stop_reason']})"),
+        f"  simulated {s['t_end_s']:.2f} s in {s['wall_time_s']:.1f} s: {_fmt(s['real_time_factor'], digits=3)}x real time "
+        f"(plant {100 * tm['loop_plant'] / loop:.0f}%, controller {100 * tm['loop_controller'] / loop:.0f}%, "
+        f"recording {100 * tm['loop_recording'] / loop:.0f}%)",
+        (f"  metric window: {w['count']} x {w['period_s']:.4g} s from t = {w['start_s']:.2f} s" if w["complete"]
+         else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
+              "time-domain figures over what there is, no spectral split"),
+        f"  translation error: RMS {_fmt(tr['rms_m'], 1e3, ' mm')}, peak {_fmt(tr['peak_m'], 1e3, ' mm')}"
+        + (f"; at 0 / sigma_p / 2 sigma_p: max {_fmt(tr['internal_model_components_max_m'], 1e3, ' mm')}, "
+           f"residual RMS {_fmt(tr['residual_rms_m'], 1e3, ' mm')}" if "residual_rms_m" in tr else ""),
+        f"  rotation: RMS {_fmt(rot['rms_rad'], unit=' rad')}, peak {_fmt(rot['peak_rad'], unit=' rad')}; "
+        f"attenuation vs legs locked: rotation {_fmt(m.get('rotation_attenuation'))}x, "
+        f"translation {_fmt(m.get('translation_attenuation'))}x",
+        f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
+        f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}",
+        f"  end-stop hits {m['end_stop_hits']}; max cond(J_T) {_fmt(m['max_jacobian_cond'])}; "
+        f"max closure residual {_fmt(m['max_closure_residual_m'], unit=' m')}",
+        f"  outputs: {outcome.folder}",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point ``stewart-run``."""
+    parser = argparse.ArgumentParser(prog="stewart-run", description="Run a Stewart-platform co-simulation scenario.")
+    parser.add_argument("scenario", type=Path, help="scenario YAML file (see cosim/scenarios/)")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default runs/<scenario name>/)")
+    parser.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+    parser.add_argument("--no-animation", action="store_true", help="skip animation.html")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    try:
+        outcomes = run_scenario_file(args.scenario, args.out, args.duration, False if args.no_animation else None,
+                                     progress=not args.no_progress)
+    except ScenarioError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for o in outcomes:
+        print(summary_text(o))
+    return 0 if all(o.result.completed for o in outcomes) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""The scenario schema: shipped files resolve; bad files give errors naming file, field and value."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from cosim.scenario import ScenarioError, load_scenario, resolve, window_period
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
+SHIPPED = sorted(SCENARIOS.glob("*.yaml"))
+
+
+def _write(tmp_path: Path, text: str, name: str = "bad.yaml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def _error(path: Path) -> str:
+    with pytest.raises(ScenarioError) as info:
+        resolve(load_scenario(path), path)
+    return str(info.value)
+
+
+def test_all_four_scenarios_are_shipped() -> None:
+    """The brief's four scenario files exist."""
+    names = {p.stem for p in SHIPPED}
+    assert {"paper_uncontrolled", "paper_controlled_multibody", "paper_controlled_rigid", "compare_rigid_multibody"} <= names
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_shipped_scenarios_resolve_with_two_whole_windows(path: Path) -> None:
+    """Paper scenarios: payload ramped in and waves started before settling, then >= 2 whole 50 s windows."""
+    spec = resolve(load_scenario(path), path)
+    assert spec.window_period == pytest.approx(50.0, rel=1e-12)
+    assert spec.params.payload.mass == 6.5
+    waves = spec.scenario.base_motion
+    assert spec.params.payload.ramp_time <= waves.start, "payload must be in before the waves start"
+    assert spec.settled_at >= waves.start + waves.ramp_time
+    assert spec.scenario.duration - spec.settled_at >= 100.0
+    assert spec.steps * spec.scenario.master.communication_step == pytest.approx(spec.scenario.duration)
+
+
+def test_window_period_is_the_lcm_of_component_periods() -> None:
+    """Eq. (25)'s 5, 10, 25 s components repeat after 50 s; 2 sigma_p and 2/3 sigma_p need 5 s and 15 s."""
+    sigma = 0.4 * math.pi
+    assert window_period(sigma, [0.5, 1.0, 0.2]) == pytest.approx(50.0)
+    assert window_period(sigma, []) == pytest.approx(5.0)
+    assert window_period(sigma, [2.0]) == pytest.approx(5.0)
+    assert window_period(sigma, [2.0 / 3.0]) == pytest.approx(15.0)
+    with pytest.raises(ValueError, match="not a ratio of small integers"):
+        window_period(sigma, [math.sqrt(2)])
+
+
+def test_unknown_key_is_rejected_with_file_and_field(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 1.0\nplant: {type: rigid, substeps: 0.001}\n")
+    msg = _error(path)
+    assert str(path) in msg and "plant.substeps = 0.001" in msg and "unknown key" in msg
+
+
+def test_unknown_key_inside_the_base_motion_union(tmp_path: Path) -> None:
+    """The tagged union's tag does not leak into the field path."""
+    path = _write(tmp_path, "duration: 1.0\nbase_motion: {type: paper, amplitude_mm: 3}\n")
+    msg = _error(path)
+    assert "base_motion.amplitude_mm = 3" in msg
+
+
+def test_wrong_plant_type(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 1.0\nplant: {type: rigd}\n")
+    msg = _error(path)
+    assert f"{path}: plant.type = 'rigd'" in msg and "multibody" in msg
+
+
+def test_wrong_value_type(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: soon\n")
+    assert "duration = 'soon'" in _error(path)
+
+
+def test_negative_duration(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: -5\n")
+    msg = _error(path)
+    assert "duration = -5" in msg and "greater than 0" in msg
+
+
+def test_missing_duration(tmp_path: Path) -> None:
+    path = _write(tmp_path, "plant: {type: rigid}\n")
+    assert "duration: required field is missing" in _error(path)
+
+
+def test_missing_fmu_file(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 1.0\ncontroller: {type: fmu, fmu: nowhere/StewartController.fmu}\n")
+    msg = _error(path)
+    assert "controller.fmu = 'nowhere/StewartController.fmu': file not found" in msg
+
+
+def test_bad_parameter_override_names_the_nested_field(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 1.0\nplant: {parameters: {payload: {mass: -1.0}}}\n")
+    msg = _error(path)
+    assert "plant.parameters.payload.mass = -1.0" in msg
+
+
+def test_missing_csv_base_motion(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 1.0\nbase_motion: {type: csv, path: waves.csv}\n")
+    assert "base_motion.path = 'waves.csv'" in _error(path)
+
+
+def test_csv_base_motion_relative_to_the_scenario_file(tmp_path: Path) -> None:
+    (tmp_path / "waves.csv").write_text("t,x,y,z,alpha,beta,gamma\n" + "".join(f"{k},0,0,{0.001 * k},0,0,0\n" for k in range(5)))
+    path = _write(tmp_path, "duration: 1.0\nbase_motion: {type: csv, path: waves.csv}\n")
+    spec = resolve(load_scenario(path), path)
+    assert spec.base_motion(2.0).p[2] == pytest.approx(0.002)
+
+
+def test_duration_must_be_whole_steps(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 1.005\nmaster: {communication_step: 0.01}\n")
+    assert "duration = 1.005" in _error(path)
+
+
+def test_step_must_fit_the_controller_sample_period(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 0.3\nmaster: {communication_step: 0.015}\n")
+    assert "master.communication_step = 0.015" in _error(path)
+
+
+def test_not_yaml_and_not_a_mapping(tmp_path: Path) -> None:
+    assert "not valid YAML" in _error(_write(tmp_path, "duration: [1.0\n"))
+    assert "expected a mapping" in _error(_write(tmp_path, "- 1\n- 2\n"))
+
+
+def test_duration_override() -> None:
+    """--duration replaces the file's duration and is validated like it."""
+    path = SCENARIOS / "paper_controlled_rigid.yaml"
+    assert resolve(load_scenario(path, {"duration": 0.5}), path).steps == 50
+    with pytest.raises(ScenarioError, match="duration = -1"):
+        load_scenario(path, {"duration": -1})
