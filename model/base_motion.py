@@ -13,17 +13,16 @@ velocity jump (the constrained multibody base would otherwise see an impulse).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
-from model.kinematics import cross, euler_to_rot, rot_to_quat
+from model.kinematics import quat_to_rot
 
 __all__ = ["BaseKinematics", "BaseMotion", "PaperWaves", "StillBase", "TabulatedBaseMotion", "euler_rates_to_world"]
-
-_EX, _EY, _EZ = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -40,10 +39,9 @@ class BaseKinematics:
     a: np.ndarray
     alpha: np.ndarray
 
-    @property
+    @cached_property
     def R(self) -> np.ndarray:
-        from model.kinematics import quat_to_rot
-
+        """Rotation matrix of q (computed once per instance: the plants ask for it several times)."""
         return quat_to_rot(self.q)
 
 
@@ -53,22 +51,53 @@ class BaseMotion(Protocol):
     def __call__(self, t: float) -> BaseKinematics: ...
 
 
+_Vec = tuple[float, float, float]
+
+
+def _euler_kinematics(r: _Vec, dr: _Vec, ddr: _Vec) -> tuple[tuple[float, float, float, float], _Vec, _Vec]:
+    """Plain-float core of :func:`euler_rates_to_world`: (scalar-first q with eta >= 0, world omega, world alpha).
+
+    The quaternion is the closed form of ``qz(g) qy(b) qx(a)``; omega = dg e_z + db Rz e_y + da Rz Ry e_x and
+    alpha its exact time derivative (written out per component: numpy's per-call cost dominates at this size).
+    """
+    a, b, g = r
+    da, db, dg = dr
+    dda, ddb, ddg = ddr
+    cg, sg, cb, sb = math.cos(g), math.sin(g), math.cos(b), math.sin(b)
+    ch, sh = math.cos(0.5 * a), math.sin(0.5 * a)
+    cbh, sbh, cgh, sgh = math.cos(0.5 * b), math.sin(0.5 * b), math.cos(0.5 * g), math.sin(0.5 * g)
+    q = (ch * cbh * cgh + sh * sbh * sgh, sh * cbh * cgh - ch * sbh * sgh, ch * sbh * cgh + sh * cbh * sgh, ch * cbh * sgh - sh * sbh * cgh)
+    if q[0] < 0.0:
+        q = (-q[0], -q[1], -q[2], -q[3])
+    # ey1 = Rz e_y = (-sg, cg, 0), ex2 = Rz Ry e_x = (cg cb, sg cb, -sb); w_z = dg e_z, w_zy = w_z + db ey1
+    e1x, e1y = -sg, cg
+    e2x, e2y, e2z = cg * cb, sg * cb, -sb
+    wx, wy, wz = db * e1x, db * e1y, dg  # w_zy
+    omega = (wx + da * e2x, wy + da * e2y, wz + da * e2z)
+    # alpha = ddg e_z + ddb ey1 + db (w_z x ey1) + dda ex2 + da (w_zy x ex2); w_z x ey1 = dg (-e1y, e1x, 0)
+    alpha = (
+        ddb * e1x - db * dg * e1y + dda * e2x + da * (wy * e2z - wz * e2y),
+        ddb * e1y + db * dg * e1x + dda * e2y + da * (wz * e2x - wx * e2z),
+        ddg + dda * e2z + da * (wx * e2y - wy * e2x),
+    )
+    return q, omega, alpha
+
+
 def euler_rates_to_world(r: np.ndarray, dr: np.ndarray, ddr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rotation, world angular velocity and acceleration of ``R = Rz(g) Ry(b) Rx(a)``.
 
     omega = dg e_z + db Rz e_y + da Rz Ry e_x; alpha is its exact time derivative.
     """
-    _, b, g = r
-    da, db, dg = dr
-    dda, ddb, ddg = ddr
-    cg, sg, cb, sb = math.cos(g), math.sin(g), math.cos(b), math.sin(b)
-    ey1 = np.array([-sg, cg, 0.0])  # Rz e_y
-    ex2 = np.array([cg * cb, sg * cb, -sb])  # Rz Ry e_x
-    w_z = dg * _EZ
-    w_zy = w_z + db * ey1
-    omega = w_zy + da * ex2
-    alpha = ddg * _EZ + ddb * ey1 + db * cross(w_z, ey1) + dda * ex2 + da * cross(w_zy, ex2)
-    return euler_to_rot(r), omega, alpha
+    q, omega, alpha = _euler_kinematics(tuple(map(float, r)), tuple(map(float, dr)), tuple(map(float, ddr)))
+    return quat_to_rot(q), np.array(omega), np.array(alpha)
+
+
+def _kinematics(p: _Vec, r: _Vec, dp: _Vec, dr: _Vec, ddp: _Vec, ddr: _Vec) -> BaseKinematics:
+    """BaseKinematics from position and Euler angles with their first two derivatives (plain floats in)."""
+    q, omega, alpha = _euler_kinematics(r, dr, ddr)
+    # one array, six views: a single numpy construction instead of six
+    x = np.array((*p, *q, *dp, *omega, *ddp, *alpha))
+    return BaseKinematics(x[0:3], x[3:7], x[7:10], x[10:13], x[13:16], x[16:19])
 
 
 def _smoothstep(x: float) -> tuple[float, float, float]:
@@ -90,6 +119,7 @@ class PaperWaves:
     Each of the six components is ``A_k env(t) sin(c_k sigma_p (t - start))``.
     ``translation_amplitude`` [m] and ``rotation_amplitude`` [rad] are (x, y, z) and
     (alpha, beta, gamma); ``*_ratio`` are the frequency multiples c_k of sigma_p.
+    Evaluated in plain floats (about 10 us a call; the plants call it at every Runge-Kutta node).
     """
 
     sigma_p: float = 0.4 * math.pi
@@ -100,28 +130,36 @@ class PaperWaves:
     start: float = 0.0
     ramp_time: float = 0.0
     position_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    _components: tuple[tuple[float, float], ...] = field(init=False, repr=False, compare=False)
 
-    def _signals(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        amp = np.array(self.translation_amplitude + self.rotation_amplitude)
-        w = self.sigma_p * np.array(self.translation_ratio + self.rotation_ratio)
+    def __post_init__(self) -> None:
+        amp = (*self.translation_amplitude, *self.rotation_amplitude)
+        ratio = (*self.translation_ratio, *self.rotation_ratio)
+        object.__setattr__(self, "_components", tuple((float(A), float(self.sigma_p * c)) for A, c in zip(amp, ratio, strict=True)))
+
+    def _signals(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        """The six components (x y z alpha beta gamma) and their first two time derivatives."""
         tau = t - self.start
         if tau <= 0.0:
-            return np.zeros(6), np.zeros(6), np.zeros(6)
+            return [0.0] * 6, [0.0] * 6, [0.0] * 6
         if self.ramp_time > 0.0:
             e, de, dde = _smoothstep(tau / self.ramp_time)
             de, dde = de / self.ramp_time, dde / self.ramp_time**2
         else:
             e, de, dde = 1.0, 0.0, 0.0
-        s, c = np.sin(w * tau), np.cos(w * tau)
-        x = amp * e * s
-        dx = amp * (de * s + e * w * c)
-        ddx = amp * (dde * s + 2 * de * w * c - e * w * w * s)
+        x, dx, ddx = [], [], []
+        for A, w in self._components:
+            s, c = math.sin(w * tau), math.cos(w * tau)
+            x.append(A * e * s)
+            dx.append(A * (de * s + e * w * c))
+            ddx.append(A * (dde * s + 2 * de * w * c - e * w * w * s))
         return x, dx, ddx
 
     def __call__(self, t: float) -> BaseKinematics:
-        x, dx, ddx = self._signals(t)
-        R, omega, alpha = euler_rates_to_world(x[3:], dx[3:], ddx[3:])
-        return BaseKinematics(np.asarray(self.position_offset) + x[:3], rot_to_quat(R), dx[:3], omega, ddx[:3], alpha)
+        x, dx, ddx = self._signals(float(t))
+        o = self.position_offset
+        p = (o[0] + x[0], o[1] + x[1], o[2] + x[2])
+        return _kinematics(p, tuple(x[3:]), tuple(dx[:3]), tuple(dx[3:]), tuple(ddx[:3]), tuple(ddx[3:]))
 
 
 @dataclass(frozen=True)
@@ -181,5 +219,5 @@ class TabulatedBaseMotion:
             dx = ddx = np.zeros(6)
         else:
             dx, ddx = self._spline(tc, 1), self._spline(tc, 2)
-        R, omega, alpha = euler_rates_to_world(x[3:], dx[3:], ddx[3:])
-        return BaseKinematics(x[:3].copy(), rot_to_quat(R), dx[:3].copy(), omega, ddx[:3].copy(), alpha)
+        x, dx, ddx = x.tolist(), dx.tolist(), ddx.tolist()
+        return _kinematics(tuple(x[:3]), tuple(x[3:]), tuple(dx[:3]), tuple(dx[3:]), tuple(ddx[:3]), tuple(ddx[3:]))

@@ -14,11 +14,14 @@ law unstable at 10 ms) the forces give the top its weight back. Neither is the p
 controller: this measures the plants, not the loop.
 
 Times are CPU seconds of this process (``time.process_time``), the best of ``--repeat``
-runs, so that other jobs on a shared machine count less; wall-clock figures are beside them."""
+runs, so that other jobs on a shared machine count less; wall-clock figures are beside them,
+and the machine's load average is printed with them (CPU time still grows when other jobs
+share the cores' caches)."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 import timeit
 from collections.abc import Callable
@@ -30,28 +33,34 @@ from model.base_motion import PaperWaves
 from model.multibody import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEP, INTEGRATORS, MultibodyPlant
 from model.parameters import StewartParameters
 from model.plant import Plant
+from model.rigid import DEFAULT_SUBSTEP as RIGID_SUBSTEP
 from model.rigid import RigidPlant
 
 H = 0.01
 """[s] communication step of the co-simulation (the controller's T)."""
 
 
-def pd_forces(params: StewartParameters, plant: Plant, feedforward: np.ndarray) -> np.ndarray:
+SERVO_GAINS = {"multibody": (300.0, 5.0), "rigid": (30.0, 0.5)}
+"""[N/m, N s/m] leg servo (k, d) per plant, stable when sampled at 10 ms: on the multibody plant the largest leg-space
+inverse mass is about 8 /kg (d T / m_eff ~ 0.4); the rigid plant's bare top is ~20x lighter in leg space."""
+
+
+def pd_forces(params: StewartParameters, plant: Plant, feedforward: np.ndarray, gains: tuple[float, float]) -> np.ndarray:
     """[N] leg forces of legs servoed to the lengths that keep the top at home over the moving base (a stand-in controller).
 
-    ``f = f_ff - k (l - l_home) - d dl/dt`` with k = 300 N/m, d = 5 N s/m: stable when sampled at 10 ms on the multibody
-    plant (largest leg-space inverse mass about 8 /kg: d T / m_eff ~ 0.4).
+    ``f = f_ff - k (l - l_home) - d dl/dt`` with ``(k, d) = gains``.
     """
     out = plant.outputs()
     target = kin.leg_lengths(params, params.home_position, (1.0, 0.0, 0.0, 0.0), out.base_p, out.base_q)
-    return feedforward - 300.0 * (out.leg_lengths - target) - 5.0 * out.leg_rates
+    k, d = gains
+    return feedforward - k * (out.leg_lengths - target) - d * out.leg_rates
 
 
-def gravity_forces(params: StewartParameters, plant: Plant) -> np.ndarray:
-    """[N] leg forces giving the rigid top exactly its weight back (it then stays put whatever the base does)."""
-    out = plant.outputs()
+def gravity_forces(params: StewartParameters) -> np.ndarray:
+    """[N] leg forces carrying the rigid top's weight at home."""
     weight = [0.0, 0.0, params.top.mass * params.gravity]
-    return kin.leg_forces(params, weight, [0.0, 0.0, 0.0], out.top_p, out.top_q, out.base_p, out.base_q)
+    identity = [1.0, 0.0, 0.0, 0.0]
+    return kin.leg_forces(params, weight, [0.0, 0.0, 0.0], params.home_position, identity, [0.0, 0.0, 0.0], identity)
 
 
 def run(make: Callable[[], Plant], seconds: float, locked: bool, params: StewartParameters) -> tuple[float, float, Plant]:
@@ -59,7 +68,8 @@ def run(make: Callable[[], Plant], seconds: float, locked: bool, params: Stewart
     plant = make()
     n = round(seconds / H)
     multibody = isinstance(plant, MultibodyPlant)
-    ff = plant.holding_forces() if multibody else None
+    ff = plant.holding_forces() if multibody else gravity_forces(params)
+    gains = SERVO_GAINS["multibody" if multibody else "rigid"]
     if locked:
         plant.lock_legs(params.home_leg_lengths)
     cpu0, wall0 = time.process_time(), time.perf_counter()
@@ -68,7 +78,7 @@ def run(make: Callable[[], Plant], seconds: float, locked: bool, params: Stewart
             plant.outputs()
             forces = np.zeros(6)
         else:
-            forces = pd_forces(params, plant, ff) if multibody else gravity_forces(params, plant)
+            forces = pd_forces(params, plant, ff, gains)
         plant.step(forces, H)
     return (time.process_time() - cpu0) / n * 1e6, (time.perf_counter() - wall0) / n * 1e6, plant
 
@@ -78,6 +88,14 @@ def best(make: Callable[[], Plant], seconds: float, locked: bool, params: Stewar
     cpu = min(r[0] for r in runs)
     wall = min(r[1] for r in runs)
     return cpu, wall, runs[-1][2]
+
+
+def _load() -> str:
+    """The 1/5/15-minute load averages (how many jobs shared the cores while this ran)."""
+    try:
+        return " ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "unknown"
 
 
 def _micro(f: Callable[[], object], number: int = 200, repeat: int = 7) -> float:
@@ -91,14 +109,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs per plant, best kept (default 3)")
     parser.add_argument("--substep", type=float, default=DEFAULT_SUBSTEP, help=f"multibody substep [s] (default {DEFAULT_SUBSTEP})")
     parser.add_argument("--integrator", choices=INTEGRATORS, default=DEFAULT_INTEGRATOR)
+    parser.add_argument("--rigid-substep", type=float, default=RIGID_SUBSTEP, help=f"rigid-plant RK4 substep [s] (default {RIGID_SUBSTEP})")
     parser.add_argument("--sweep", action="store_true", help="also sweep integrators and substeps (accuracy vs cost, closed loop)")
     args = parser.parse_args(argv)
     params = StewartParameters()
     waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=1.0)
 
-    print(f"communication step {H * 1e3:.0f} ms, {args.seconds:g} s simulated per run, CPU time best of {args.repeat}")
-    cpu, wall, _ = best(lambda: RigidPlant(params, waves), args.seconds, False, params, args.repeat)
-    print(f"rigid (RK4, substep 1 ms): {cpu:8.1f} us/step (wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}")
+    print(f"communication step {H * 1e3:.0f} ms, {args.seconds:g} s simulated per run, CPU time best of {args.repeat}, "
+          f"load average {_load()}")
+    cpu, wall, _ = best(lambda: RigidPlant(params, waves, substep=args.rigid_substep), args.seconds, False, params, args.repeat)
+    print(f"rigid (RK4, substep {args.rigid_substep * 1e3:g} ms): {cpu:8.1f} us/step (wall {wall:.1f}), "
+          f"real-time factor: {H * 1e6 / cpu:.1f}")
 
     def make_mb(substep: float = args.substep, integrator: str = args.integrator) -> MultibodyPlant:
         return MultibodyPlant(params, waves, substep=substep, integrator=integrator)
@@ -119,7 +140,8 @@ def main(argv: list[str] | None = None) -> None:
     t_out = _micro(plant.outputs, 200)
     print(f"one constraintDynamics call (nv = {mech.model.nv}, {mech.data.lambda_c.size} constraint rows): {t_cd:.1f} us")
     print(f"one base-motion evaluation (PaperWaves): {t_base:.1f} us; one full dynamics evaluation (base, forces, solve): {t_eval:.1f} us")
-    print(f"one outputs() (incl. one constraintDynamics for the deck wrench): {t_out:.1f} us")
+    print(f"one outputs() (incl. one constraintDynamics for the deck wrench, reused by the next step): {t_out:.1f} us")
+    print(f"load average at the end: {_load()}")
     if args.sweep:
         sweep(params, waves, args.seconds, args.repeat)
 
@@ -133,7 +155,7 @@ def sweep(params: StewartParameters, waves: PaperWaves, seconds: float, repeat: 
         res = 0.0
         cpu0 = time.process_time()
         for _ in range(round(seconds / H)):
-            plant.step(pd_forces(params, plant, ff), H)
+            plant.step(pd_forces(params, plant, ff, SERVO_GAINS["multibody"]), H)
             res = max(res, plant.outputs().closure_residual)
         return plant, (time.process_time() - cpu0) / round(seconds / H) * 1e6, res
 

@@ -51,9 +51,15 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b along the last axis; several times faster than ``np.cross`` on small arrays."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
-    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1], axis=-1)
+    if a.shape == b.shape == (3,):  # plain floats: one array construction
+        a1, a2, a3 = a.tolist()
+        b1, b2, b3 = b.tolist()
+        return np.array((a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1))
+    # (a_y b_z - a_z b_y, a_z b_x - a_x b_z, a_x b_y - a_y b_x) with the components cyclically permuted by take()
+    return a.take(_NEXT, axis=-1) * b.take(_PREV, axis=-1) - a.take(_PREV, axis=-1) * b.take(_NEXT, axis=-1)
+
+
+_NEXT, _PREV = np.array([1, 2, 0]), np.array([2, 0, 1])
 
 
 def skew(x: ArrayLike) -> np.ndarray:
@@ -64,9 +70,13 @@ def skew(x: ArrayLike) -> np.ndarray:
 
 def quat_to_rot(q: ArrayLike) -> np.ndarray:
     """Rotation matrix of a scalar-first unit quaternion, eq. (6): I + 2 eta S(eps) + 2 S(eps)^2."""
-    q = np.asarray(q, dtype=float)
-    S = skew(q[1:])
-    return np.eye(3) + 2.0 * q[0] * S + 2.0 * S @ S
+    w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else (float(c) for c in q)
+    # eq. (6) written out (S^2 = eps eps^T - |eps|^2 I): one array construction instead of a dozen numpy calls
+    return np.array((
+        1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
+        2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
+        2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y),
+    )).reshape(3, 3)
 
 
 def rot_to_quat(R: np.ndarray) -> np.ndarray:

@@ -38,17 +38,19 @@ Pinocchio's ``[x, y, z, w]`` quaternions stay inside this module.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg import lapack
 
 from model import kinematics as kin
 from model.base_motion import BaseKinematics, BaseMotion, PaperWaves
 from model.parameters import StewartParameters
 from model.payload import payload_fraction, top_with_payload
-from model.plant import EndStopMonitor, PlantInputError, PlantOutputs, check_forces, check_step
+from model.plant import EndStopMonitor, PlantInputError, PlantOutputs, check_forces, check_step, split_step
 from model.urdf import closure_frame_pairs, urdf_string
 
 __all__ = ["BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]
@@ -63,9 +65,9 @@ LegForceHook = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """``hook(t, leg_lengths, leg_rates) -> extra leg forces [N]``, evaluated at every dynamics evaluation."""
 
 # Butcher tableaux (a rows, b weights, c nodes) of the explicit methods offered
-_TABLEAUX = {
-    "rk4": ([[], [0.5], [0.0, 0.5], [0.0, 0.0, 1.0]], [1 / 6, 1 / 3, 1 / 3, 1 / 6], [0.0, 0.5, 0.5, 1.0]),
-    "rk2": ([[], [0.5]], [0.0, 1.0], [0.0, 0.5]),
+_STAGES = {
+    "rk4": (((0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6), (0.0, 0.5, 0.5, 1.0)),
+    "rk2": (((0.5,),), (0.0, 1.0), (0.0, 0.5)),
 }
 INTEGRATORS = ("rk4", "rk2", "euler")
 
@@ -93,27 +95,42 @@ class _Joints:
 
 
 class _BaseState:
-    """The prescribed base at one instant in Pinocchio's terms (free-flyer q, body twist, spatial acceleration)."""
+    """The prescribed base at one instant in Pinocchio's terms (free-flyer q, body twist, spatial acceleration).
 
-    __slots__ = ("R", "acceleration", "kin", "q", "v")
+    Also holds what depends on that instant only, so that every Runge-Kutta stage and the outputs at the same
+    node share it: ``payload_share`` (set by the plant) and the base's own inertial terms (:meth:`inertial_terms`).
+    """
+
+    __slots__ = ("R", "_inertial", "acceleration", "kin", "payload_share", "q", "v")
 
     def __init__(self, base: BaseKinematics) -> None:
-        R = kin.quat_to_rot(base.q)
-        Rt = R.T
+        R = base.R
         self.kin = base
         self.R = R
         self.q = np.empty(7)
         self.q[:3] = base.p
         self.q[3:6] = base.q[1:]
         self.q[6] = base.q[0]
-        self.v = np.empty(6)
-        self.v[:3] = Rt @ base.v
-        self.v[3:] = Rt @ base.omega
+        self.v = (np.concatenate([base.v, base.omega]).reshape(2, 3) @ R).reshape(6)  # (R^T v, R^T omega)
         # the 6D LOCAL constraint prescribes the spatial acceleration in the base frame: (R^T (a - w x v), R^T alpha)
-        acc = np.empty(6)
-        acc[:3] = Rt @ (base.a - _cross3(base.omega, base.v))
-        acc[3:] = Rt @ base.alpha
-        self.acceleration = pin.Motion(acc)
+        acc = np.concatenate([base.a - _cross3(base.omega, base.v), base.alpha]).reshape(2, 3) @ R
+        self.acceleration = pin.Motion(acc.reshape(6))
+        self.payload_share = 0.0
+        self._inertial: tuple[pin.Inertia, np.ndarray, float] | None = None
+
+    def inertial_terms(self, inertia: pin.Inertia, gravity: np.ndarray) -> tuple[np.ndarray, float]:
+        """The base's own Newton-Euler wrench (body frame) ``I (a - a_g) + v x* I v`` and its kinetic + potential energy [J].
+
+        Computed once per node for the first ``inertia`` asked (the base body is the same in every mechanism of a plant).
+        """
+        if self._inertial is None:
+            v_b = pin.Motion(self.v)
+            a_g = pin.Motion(np.concatenate([self.R.T @ gravity, np.zeros(3)]))
+            wrench = (inertia * (self.acceleration - a_g) + v_b.cross(inertia * v_b)).vector
+            com = self.kin.p + self.R @ inertia.lever
+            energy = 0.5 * v_b.dot(inertia * v_b) - inertia.mass * float(gravity @ com)
+            self._inertial = (inertia, wrench, energy)
+        return self._inertial[1], self._inertial[2]
 
 
 def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -128,6 +145,7 @@ class _Mechanism:
 
     def __init__(self, model: pin.Model, params: StewartParameters, baumgarte: tuple[float, float]) -> None:
         model.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity, 0.0, 0.0, 0.0]))
+        self.gravity = np.array([0.0, 0.0, -params.gravity])
         self.model = model
         self.data = model.createData()
         self.joints = self._index(model)
@@ -152,7 +170,12 @@ class _Mechanism:
             self.datas.append(cm.createData())
         pin.initConstraintDynamics(model, self.data, self.models, self.datas)
         self.settings = pin.ProximalSettings()  # defaults: mu = 0, one iteration = the exact KKT solve
+        self.closure_datas = list(self.datas)[1:]
+        self.n_rows = 6 + 3 * len(self.closure_datas)
+        self.solves = 0  # counts factorisations of data.constraint_chol (a reused one must still be the last)
         self._payload_k = None
+        self.prismatic_v = _as_slice(self.joints.prismatic_v)
+        self.prismatic_q = _as_slice(self.joints.prismatic_q)
 
     @staticmethod
     def _index(model: pin.Model) -> _Joints:
@@ -167,9 +190,10 @@ class _Mechanism:
         return _Joints(base, top, q_slice(base), v_slice(base), q_slice(top), v_slice(top),
                        np.array([model.idx_vs[j] for j in prism], dtype=int), np.array([model.idx_qs[j] for j in prism], dtype=int))
 
-    def set_payload(self, params: StewartParameters, t: float) -> None:
-        """Top inertia with the payload share at t (eq. of model.payload); only rebuilt when the share changes."""
-        k = payload_fraction(params, t) if params.payload.mass > 0 else 0.0
+    def set_payload(self, params: StewartParameters, t: float, k: float | None = None) -> None:
+        """Top inertia with the payload share at t (``k``, when known, is that share); only rebuilt when the share changes."""
+        if k is None:
+            k = payload_fraction(params, t) if params.payload.mass > 0 else 0.0
         if k == self._payload_k:
             return
         body = top_with_payload(params, t)
@@ -185,7 +209,31 @@ class _Mechanism:
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations from the constrained dynamics; constraint forces left in ``data.lambda_c``."""
+        self.solves += 1
         return pin.constraintDynamics(self.model, self.data, q, v, tau, self.models, self.datas, self.settings)
+
+    def acceleration_change(self, dtau: np.ndarray) -> np.ndarray:
+        """Change of the joint accelerations for a change ``dtau`` of the joint forces, same (q, v), from the last solve.
+
+        The constrained dynamics are affine in tau: the KKT matrix factored by the last :meth:`acceleration` call
+        (``data.constraint_chol``) maps ``[0; dtau]`` to ``[-dlambda; da]``, exactly (one back-substitution, ~3 us).
+        """
+        rhs = np.zeros(self.n_rows + self.model.nv)
+        rhs[self.n_rows:] = dtau
+        return self.data.constraint_chol.solve(rhs)[self.n_rows:]
+
+    def closure_gap(self) -> float:
+        """[m] largest tip-to-anchor distance at the state of the last :meth:`acceleration` call (its constraint data)."""
+        return max(math.sqrt(x * x + y * y + z * z) for x, y, z in (d.c1Mc2.translation.tolist() for d in self.closure_datas))
+
+
+def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
+    """Equally spaced indices as a slice (a view instead of a fancy-indexing copy), otherwise the indices themselves."""
+    if idx.size >= 2 and np.all(np.diff(idx) == idx[1] - idx[0]) and idx[1] > idx[0]:
+        return slice(int(idx[0]), int(idx[-1]) + 1, int(idx[1] - idx[0]))
+    if idx.size == 1:
+        return slice(int(idx[0]), int(idx[0]) + 1)
+    return idx
 
 
 class MultibodyPlant:
@@ -215,17 +263,14 @@ class MultibodyPlant:
         self._full = _Mechanism(pin.buildModelFromXML(urdf_string(params)), params, self._baumgarte)
         self._mech = self._full
         self._l0 = self._tip_offsets()
-        model = self._full.model
-        u1 = [model.getJointId(f"leg{i}_u1") for i in range(1, 7)]
-        self._leg_origin = np.array([model.jointPlacements[j].translation for j in u1])  # B_i, base frame
-        self._leg_rotation = np.array([model.jointPlacements[j].rotation for j in u1])  # leg frame in the base frame
-        self._u_q = np.array([model.idx_qs[j] for j in u1])  # q of (u1, u2, prismatic) are consecutive
         self._damping = params.legs.damping
+        self._has_payload = params.payload.mass > 0
         self._forces = np.zeros(6)
         self._locked: np.ndarray | None = None
         self._keep_q = self._keep_v = None
         self._stops = EndStopMonitor(params)
         self._base_cache: dict[float, _BaseState] = {}
+        self._last_eval: tuple | None = None  # (state key, mechanism, solve count, tau, accelerations) of the outputs() solve
         base = self._base(self.t).kin
         p_T = base.p + base.R @ np.asarray(params.home_position)
         twist = self._carried_twist(base, p_T)
@@ -236,16 +281,17 @@ class MultibodyPlant:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
         self._forces = check_forces(forces)
         H = check_step(H)
-        n = max(1, int(np.ceil(H / self.substep - 1e-9)))
-        h = H / n
+        n, h = split_step(H, self.substep)
         t_end = self.t + H
+        a0 = self._reused_acceleration()
         q, v = self._active_state()
         for k in range(n):
             t1 = t_end if k == n - 1 else self.t + h
-            q, v = self._substep(q, v, self.t, h, t1)
+            q, v = self._substep(q, v, self.t, h, t1, a0)
+            a0 = None
             self.t = t1
             if self._locked is None:
-                self._stops.update(self._l0 + q[self._full.joints.prismatic_q])
+                self._stops.update(self._l0 + q[self._full.prismatic_q])
         self._store_state(q, v)
 
     def lock_legs(self, lengths: np.ndarray | None) -> None:
@@ -274,31 +320,34 @@ class MultibodyPlant:
         self._stops.update(self._l0 + self.q[j.prismatic_q])
 
     def outputs(self) -> PlantOutputs:
-        j = self._full.joints
+        """The plant's outputs at t; its one dynamics solve (for the deck wrench) is reused by the next step's first stage."""
+        full = self._full
         q, v = self.q, self.v
         base = self._base(self.t)
-        p_T, q_T = self.top_pose()
-        R_T = kin.quat_to_rot(q_T)
         wrench = self._reactions()
+        x = q[full.joints.top_q]
+        p_T, q_T = x[:3].copy(), _wxyz(x[3:])
+        R_T = kin.quat_to_rot(q_T)
+        v_top = v[full.joints.top_v]
         # J_T of model.kinematics.top_jacobian (world angular columns), from the rotations already at hand
         a_T = self.params.top_anchors @ R_T.T
         L = a_T + (p_T - base.kin.p) - self.params.base_anchors @ base.R.T
         n = L / np.sqrt(np.einsum("ij,ij->i", L, L))[:, None]
-        J_T = np.hstack([n, np.cross(a_T, n)])
+        J_T = np.hstack([n, kin.cross(a_T, n)])
         return PlantOutputs(
             t=self.t,
             top_p=p_T,
             top_q=q_T,
-            top_v=R_T @ v[j.top_v][:3],
-            top_omega=v[j.top_v][3:].copy(),
+            top_v=R_T @ v_top[:3],
+            top_omega=v_top[3:].copy(),
             base_p=base.kin.p.copy(),
             base_q=base.kin.q.copy(),
-            leg_lengths=self._l0 + q[j.prismatic_q],
-            leg_rates=v[j.prismatic_v].copy(),
-            closure_residual=self._closure_gap(R_T, p_T, base),
+            leg_lengths=self._l0 + q[full.prismatic_q],
+            leg_rates=v[full.prismatic_v].copy(),
+            closure_residual=self._mech.closure_gap(),  # at the state of the solve in _reactions
             deck_wrench=wrench,
             energy=self.energy(),
-            jacobian_cond=float(np.linalg.cond(J_T)),
+            jacobian_cond=_cond(J_T),
             end_stop=self._stops.active.copy(),
             end_stop_hits=self._stops.hits,
         )
@@ -367,14 +416,14 @@ class MultibodyPlant:
     def energy(self) -> float:
         """[J] kinetic + gravity potential energy of top, legs and payload (the base excluded)."""
         mech = self._full
-        mech.set_payload(self.params, self.t)
-        model, data, j = mech.model, mech.data, mech.joints
-        v_b = pin.Motion(self.v[j.base_v])
-        ke = pin.computeKineticEnergy(model, data, self.q, self.v) - 0.5 * v_b.dot(mech.base_inertia * v_b)
-        oMb = pin.XYZQUATToSE3(self.q[j.base_q])
-        base_pe = -mech.base_inertia.mass * model.gravity.linear @ (oMb * mech.base_inertia.lever)
-        pe = pin.computePotentialEnergy(model, data, self.q) - base_pe
-        return float(ke + pe)
+        base = self._base(self.t)
+        mech.set_payload(self.params, self.t, base.payload_share)
+        model, data = mech.model, mech.data
+        # the base's part, from the prescribed base (the state's base coordinates are set from it at every node)
+        _, base_energy = base.inertial_terms(mech.base_inertia, mech.gravity)
+        ke = pin.computeKineticEnergy(model, data, self.q, self.v)
+        pe = pin.computePotentialEnergy(model, data, self.q)
+        return float(ke + pe - base_energy)
 
     def accelerations(self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray,
                       forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -386,7 +435,7 @@ class MultibodyPlant:
         base = self._base(t)
         qq, vv = self.assemble(base.kin, p, q, v, omega)
         mech = self._full
-        mech.set_payload(self.params, t)
+        mech.set_payload(self.params, t, base.payload_share)
         mech.set_base(qq, vv, base)
         a = mech.acceleration(qq, vv, self._tau(mech, t, qq, vv, forces))
         j = mech.joints
@@ -422,17 +471,19 @@ class MultibodyPlant:
         return np.linalg.solve(J[:, :6], -J[:, 6:] @ np.concatenate([base.v, base.omega]))
 
     def _base(self, t: float) -> _BaseState:
-        """The base at t, cached: a Runge-Kutta substep asks for the same instants several times."""
+        """The base at t, cached: a Runge-Kutta step asks for the same instants several times, outputs() once more."""
         state = self._base_cache.get(t)
         if state is None:
             if len(self._base_cache) > 8:
                 self._base_cache.clear()
             state = self._base_cache[t] = _BaseState(self.base_motion(t))
+            state.payload_share = payload_fraction(self.params, t) if self._has_payload else 0.0
         return state
 
     def _active_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) of the active mechanism; the full model's are the state arrays themselves (never written in place)."""
         if self._locked is None:
-            return self.q.copy(), self.v.copy()
+            return self.q, self.v
         return self.q[self._keep_q], self.v[self._keep_v]
 
     def _store_state(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -445,48 +496,74 @@ class MultibodyPlant:
     def _tau(self, mech: _Mechanism, t: float, q: np.ndarray, v: np.ndarray, forces: np.ndarray) -> np.ndarray:
         tau = np.zeros(mech.model.nv)
         if self._locked is None or mech is self._full:
-            j = mech.joints
-            rates = v[j.prismatic_v]
+            rates = v[mech.prismatic_v]
             f = forces - self._damping * rates
             if self.leg_force_hook is not None:
-                f = f + np.asarray(self.leg_force_hook(t, self._l0 + q[j.prismatic_q], rates), dtype=float)
-            tau[j.prismatic_v] = f
+                f = f + np.asarray(self.leg_force_hook(t, self._l0 + q[mech.prismatic_q], rates), dtype=float)
+            tau[mech.prismatic_v] = f
         return tau
 
     def _derivative(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Joint accelerations at (t, q, v); writes the prescribed base state into q and v first."""
         mech = self._mech
-        mech.set_payload(self.params, t)
-        mech.set_base(q, v, self._base(t))
+        base = self._base(t)
+        mech.set_payload(self.params, t, base.payload_share)
+        mech.set_base(q, v, base)
         return mech.acceleration(q, v, self._tau(mech, t, q, v, self._forces))
 
-    def _substep(self, q0: np.ndarray, v0: np.ndarray, t: float, h: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
-        """One Runge-Kutta (Munthe-Kaas on the top free-flyer) or semi-implicit Euler step from t to t1 = t + h."""
+    def _state_key(self) -> tuple:
+        """Identifies the current state by value (so that a state changed in place is never mistaken for the old one)."""
+        return self.t, self.q.tobytes(), self.v.tobytes()
+
+    def _reused_acceleration(self) -> np.ndarray | None:
+        """The accelerations at the current state and forces from the outputs() solve there, or None if there is none.
+
+        Same (t, q, v), other leg forces: the dynamics are affine in tau, so one back-substitution with the factored
+        KKT matrix gives them exactly (:meth:`_Mechanism.acceleration_change`). Only valid while that factorisation
+        is the mechanism's last one.
+        """
+        last, self._last_eval = self._last_eval, None
+        if last is None:
+            return None
+        key, mech, solves, tau, a = last
+        if mech is not self._mech or mech.solves != solves or key != self._state_key():
+            return None
+        q, v = self._active_state()
+        dtau = self._tau(mech, self.t, q, v, self._forces) - tau
+        if not dtau.any():
+            return a
+        return a + mech.acceleration_change(dtau)
+
+    def _substep(self, q0: np.ndarray, v0: np.ndarray, t: float, h: float, t1: float,
+                 a0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """One Runge-Kutta (Munthe-Kaas on the top free-flyer) or semi-implicit Euler step from t to t1 = t + h.
+
+        ``a0``, when given, is the derivative at (t, q0, v0) already known (from the outputs() solve).
+        q0 and v0 are not modified (beyond their base coordinates, rewritten with the same prescribed values).
+        """
         mech = self._mech
         model, top_v = mech.model, mech.joints.top_v
+        if a0 is None:
+            a0 = self._derivative(t, q0, v0)
         if self.integrator == "euler":
-            a = self._derivative(t, q0, v0)
-            v1 = v0 + h * a
+            v1 = v0 + h * a0
             q1 = pin.integrate(model, q0, h * v1)
             mech.set_base(q1, v1, self._base(t1))
             return q1, v1
-        A, b, c = _TABLEAUX[self.integrator]
-        du, dv = [], []  # stage derivatives of the Lie-algebra increment u and of v
-        for i, row in enumerate(A):
-            if row:
-                u = h * sum(a_ij * du[k] for k, a_ij in enumerate(row) if a_ij)
-                vi = v0 + h * sum(a_ij * dv[k] for k, a_ij in enumerate(row) if a_ij)
-                qi = pin.integrate(model, q0, u)
-            else:
-                u, qi, vi = None, q0.copy(), v0.copy()
-            ai = self._derivative(t1 if c[i] == 1.0 else t + c[i] * h, qi, vi)
-            if u is not None:
-                # Munthe-Kaas: the top's body velocity is v = Jexp6(u) u' (the other coordinates are Euclidean)
-                vi[top_v] = np.linalg.solve(pin.Jexp6(u[top_v]), vi[top_v])
+        rows, b, c = _STAGES[self.integrator]
+        du, dv = [v0], [a0]  # stage derivatives of the Lie-algebra increment u and of v
+        for row, ci in zip(rows, c[1:], strict=True):
+            u = _combine(du, row, h)
+            vi = v0 + _combine(dv, row, h)
+            qi = pin.integrate(model, q0, u)
+            ai = self._derivative(t1 if ci == 1.0 else t + ci * h, qi, vi)
+            # Munthe-Kaas: the top's body velocity is v = Jexp6(u) u' (pin.Jlog6(exp6(u)), its inverse in theory,
+            # loses 8 digits at |u| ~ 1e-3, a typical increment here)
+            vi[top_v] = np.linalg.solve(pin.Jexp6(u[top_v]), vi[top_v])
             du.append(vi)
             dv.append(ai)
-        q1 = pin.integrate(model, q0, h * sum(bi * x for bi, x in zip(b, du, strict=True) if bi))
-        v1 = v0 + h * sum(bi * x for bi, x in zip(b, dv, strict=True) if bi)
+        q1 = pin.integrate(model, q0, _combine(du, b, h))
+        v1 = v0 + _combine(dv, b, h)
         mech.set_base(q1, v1, self._base(t1))
         return q1, v1
 
@@ -495,22 +572,29 @@ class MultibodyPlant:
 
         The wrench follows from the base's Newton-Euler equations in its own frame, with the constraint force f_c the
         world applies to it: f_mech = I_B (a_B - a_g) + v_B x* I_B v_B - f_c (the base's own inertia and weight removed).
+        The solve is kept for the next step's first stage (:meth:`_reused_acceleration`).
         """
         mech = self._mech
         q, v = self._active_state()
-        self._derivative(self.t, q, v)
-        f_c = pin.Force(mech.data.lambda_c[:6].copy())
+        key = self._state_key()
+        a = self._derivative(self.t, q, v)
+        self._last_eval = (key, mech, mech.solves, self._tau(mech, self.t, q, v, self._forces), a)
         base = self._base(self.t)
-        v_b = pin.Motion(base.v)
-        a_g = pin.Motion(np.concatenate([base.R.T @ mech.model.gravity.linear, np.zeros(3)]))
-        f_mech = mech.base_inertia * (base.acceleration - a_g) + v_b.cross(mech.base_inertia * v_b) - f_c
-        return np.concatenate([base.R @ f_mech.linear, base.R @ f_mech.angular])
+        own, _ = base.inertial_terms(self._full.base_inertia, mech.gravity)
+        f_mech = (own - mech.data.lambda_c[:6]).reshape(2, 3)
+        return (f_mech @ base.R.T).reshape(6)
 
-    def _closure_gap(self, R_T: np.ndarray, p_T: np.ndarray, base: _BaseState) -> float:
-        """[m] largest tip-to-anchor distance from the joint coordinates (vectorised; :meth:`closure_residual` uses Pinocchio's frames)."""
-        x = self.q[self._u_q[:, None] + np.arange(3)]  # (6, 3): u1 angle a, u2 angle b, extension d
-        sa, ca, sb, cb = np.sin(x[:, 0]), np.cos(x[:, 0]), np.sin(x[:, 1]), np.cos(x[:, 1])
-        axis = np.einsum("kij,kj->ki", self._leg_rotation, np.column_stack([sb, -sa * cb, ca * cb]))  # Rx(a) Ry(b) e_z
-        tip = (self._leg_origin + (self._l0 + x[:, 2])[:, None] * axis) @ base.R.T + base.kin.p
-        gap = tip - (self.params.top_anchors @ R_T.T + p_T)
-        return float(np.sqrt(np.max(np.einsum("ij,ij->i", gap, gap))))
+
+def _combine(x: list[np.ndarray], weights: tuple[float, ...], h: float) -> np.ndarray:
+    """h * sum_k weights[k] x[k] over the nonzero weights (the stage sums of a Runge-Kutta method)."""
+    out = None
+    for w, xk in zip(weights, x, strict=False):
+        if w:
+            out = w * xk if out is None else out + w * xk
+    return h * out
+
+
+def _cond(J: np.ndarray) -> float:
+    """2-norm condition number of a square matrix (LAPACK's singular values directly: np.linalg.cond costs ~5x more here)."""
+    s = lapack.dgesdd(J, compute_uv=0)[1]
+    return float(s[0] / s[-1]) if s[-1] > 0 else math.inf

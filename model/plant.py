@@ -8,6 +8,7 @@ length), ``lock_legs(None)`` back to force control.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -15,7 +16,7 @@ import numpy as np
 
 from model.parameters import StewartParameters
 
-__all__ = ["EndStopMonitor", "Plant", "PlantInputError", "PlantOutputs", "check_forces", "check_step"]
+__all__ = ["EndStopMonitor", "Plant", "PlantInputError", "PlantOutputs", "check_forces", "check_step", "split_step"]
 
 
 class PlantInputError(ValueError):
@@ -78,6 +79,12 @@ def check_step(H: float) -> float:
     if not (isinstance(H, int | float) and np.isfinite(H) and H > 0):
         raise PlantInputError(f"H: the step must be a positive finite number of seconds, got {H!r}")
     return float(H)
+
+
+def split_step(H: float, substep: float) -> tuple[int, float]:
+    """The fewest equal substeps of at most ``substep`` [s] that cover ``H``: (count, length)."""
+    n = max(1, math.ceil(H / substep - 1e-9))
+    return n, H / n
 
 
 class EndStopMonitor:

@@ -4,8 +4,12 @@ The legs only transmit their forces: the wrench on the top is ``J_T^T f`` (eq. 4
 the world-frame angular columns of :mod:`model.kinematics`, so its angular part is a
 world torque about the top centre and the body torque is ``R_T^T`` of it. With a
 payload the top's centre of mass moves off the centre; the Newton-Euler equations are
-then written about the centre (they reduce to eq. 3 when the offset is zero). Viscous
-leg damping ``-c dl/dt`` acts along each leg like the actuator force.
+then written about the centre (they reduce to eq. 3 when the offset is zero).
+
+Eq. (3) has no actuator dynamics, so neither has this plant: ``params.legs.damping`` is
+ignored here (the legs' viscous damping is leg dynamics, modelled by the multibody plant).
+This keeps the paper's premise (DESIGN.md): the controller's ``J_T^-T`` uses the same pose,
+so the waves reach the top only through the zero-order hold.
 """
 
 from __future__ import annotations
@@ -13,18 +17,39 @@ from __future__ import annotations
 import numpy as np
 
 from model import kinematics as kin
-from model.base_motion import BaseMotion, PaperWaves
+from model.base_motion import BaseKinematics, BaseMotion, PaperWaves
 from model.parameters import StewartParameters
 from model.payload import top_with_payload
-from model.plant import EndStopMonitor, PlantInputError, PlantOutputs, check_forces, check_step
+from model.plant import EndStopMonitor, PlantInputError, PlantOutputs, check_forces, check_step, split_step
 
-__all__ = ["RigidPlant"]
+__all__ = ["DEFAULT_SUBSTEP", "RigidPlant"]
+
+DEFAULT_SUBSTEP = 1e-2
+"""[s] default RK4 substep. With the forces held and no leg damping the equations are not stiff: closed loop with the
+reference controller over 4 s of waves, 10 ms stays within 5e-10 m and 1.5e-7 (quaternion) of a 0.25 ms run."""
+
+
+class _Node:
+    """What the equations need at one instant, independent of the top's state: base anchors, top inertia."""
+
+    __slots__ = ("a_B", "base", "com", "inertia", "inertia_com_inv", "mass")
+
+    def __init__(self, params: StewartParameters, base: BaseKinematics, t: float) -> None:
+        self.base = base
+        self.a_B = params.base_anchors @ base.R.T  # world base anchors relative to p_B
+        body = top_with_payload(params, t)
+        self.mass, self.com, self.inertia = body.mass, body.com, body.inertia
+        Sc = kin.skew(body.com)
+        # the inertia about the centre of mass (eq. 3 about the centre, block-eliminated: see RigidPlant.accelerations)
+        self.inertia_com_inv = np.linalg.inv(body.inertia + body.mass * Sc @ Sc)
 
 
 def _quat_rate(q: np.ndarray, omega_body: np.ndarray) -> np.ndarray:
-    """Eq. (2): dq/dt = 1/2 [-eps^T; eta I + S(eps)] omega."""
-    eta, eps = q[0], q[1:]
-    return 0.5 * np.concatenate([[-eps @ omega_body], eta * omega_body + kin.cross(eps, omega_body)])
+    """Eq. (2): dq/dt = 1/2 [-eps^T; eta I + S(eps)] omega (plain floats: a dozen numpy calls cost more here)."""
+    e0, e1, e2, e3 = q.tolist()
+    w1, w2, w3 = omega_body.tolist()
+    return np.array((-0.5 * (e1 * w1 + e2 * w2 + e3 * w3), 0.5 * (e0 * w1 + e2 * w3 - e3 * w2),
+                     0.5 * (e0 * w2 + e3 * w1 - e1 * w3), 0.5 * (e0 * w3 + e1 * w2 - e2 * w1)))
 
 
 class RigidPlant:
@@ -35,7 +60,8 @@ class RigidPlant:
     leg forces held; the quaternion is renormalised after each substep.
     """
 
-    def __init__(self, params: StewartParameters, base_motion: BaseMotion | None = None, substep: float = 1e-3, t0: float = 0.0) -> None:
+    def __init__(self, params: StewartParameters, base_motion: BaseMotion | None = None, substep: float = DEFAULT_SUBSTEP,
+                 t0: float = 0.0) -> None:
         self.params = params
         self.base_motion = base_motion if base_motion is not None else PaperWaves(sigma_p=params.sigma_p)
         self.substep = check_step(substep)
@@ -50,6 +76,7 @@ class RigidPlant:
         self._locked: np.ndarray | None = None
         self._forces = np.zeros(6)
         self._stops = EndStopMonitor(params)
+        self._nodes: dict[float, _Node] = {}
 
     # ---- Plant interface ------------------------------------------------------------
     def lock_legs(self, lengths: np.ndarray | None) -> None:
@@ -67,8 +94,7 @@ class RigidPlant:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
         self._forces = check_forces(forces)
         H = check_step(H)
-        n = max(1, int(np.ceil(H / self.substep - 1e-9)))
-        h = H / n
+        n, h = split_step(H, self.substep)
         t_end = self.t + H
         if self._locked is not None:
             self.t = t_end
@@ -80,11 +106,10 @@ class RigidPlant:
             self._stops.update(self._leg_lengths())
 
     def outputs(self) -> PlantOutputs:
-        base = self.base_motion(self.t)
+        base = self._node(self.t).base
         J = kin.jacobian(self.params, self.p, self.q, base.p, base.q)
         R = kin.quat_to_rot(self.q)
         rates = J @ np.concatenate([self.v, R @ self.omega, base.v, base.omega])
-        f_eff = self._forces - self.params.legs.damping * rates
         body = top_with_payload(self.params, self.t)
         com_w = self.p + R @ body.com
         v_com = self.v + kin.cross(R @ self.omega, R @ body.com)
@@ -101,7 +126,7 @@ class RigidPlant:
             leg_lengths=self._leg_lengths(),
             leg_rates=rates,
             closure_residual=0.0,
-            deck_wrench=J[:, 6:].T @ f_eff,
+            deck_wrench=J[:, 6:].T @ self._forces,
             energy=float(energy),
             jacobian_cond=float(np.linalg.cond(J[:, :6])),
             end_stop=self._stops.active.copy(),
@@ -112,25 +137,48 @@ class RigidPlant:
     def accelerations(
         self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray, forces: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Eq. (3) about the top centre: (world acceleration of the centre, body angular acceleration)."""
-        base = self.base_motion(t)
-        J = kin.jacobian(self.params, p, q, base.p, base.q)
-        R = kin.quat_to_rot(q)
-        rates = J @ np.concatenate([v, R @ omega, base.v, base.omega])
-        wrench = J[:, :6].T @ (forces - self.params.legs.damping * rates)
-        body = top_with_payload(self.params, t)
-        M, c, I_O = body.mass, body.com, body.inertia
-        F = wrench[:3] + M * self._g
-        tau = R.T @ wrench[3:] + kin.cross(c, R.T @ (M * self._g))
-        Sc = kin.skew(c)
-        A = np.block([[M * np.eye(3), -M * R @ Sc], [M * Sc @ R.T, I_O]])
-        rhs = np.concatenate([F - M * R @ kin.cross(omega, kin.cross(omega, c)), tau - kin.cross(omega, I_O @ omega)])
-        acc = np.linalg.solve(A, rhs)
-        return acc[:3], acc[3:]
+        """Eq. (3) about the top centre: (world acceleration of the centre, body angular acceleration).
+
+        With M the mass, c the centre of mass (body frame), I_O the inertia about the centre, F and tau the world force
+        and body torque about the centre (legs, gravity), the Newton-Euler equations about the centre are
+
+            M a - M R S(c) dw = F - M R (w x (w x c)),    M S(c) R^T a + I_O dw = tau - w x I_O w.
+
+        Eliminating ``b = R^T a`` from the first gives ``(I_O + M S(c)^2) dw = tau - w x I_O w - c x r1`` with
+        ``r1 = R^T F - M w x (w x c)``, the inertia about the centre of mass, then ``a = R (r1 / M + c x dw)``.
+        """
+        node = self._node(t)
+        return self._accelerations(node, np.asarray(p, dtype=float), kin.quat_to_rot(q), np.asarray(v, dtype=float),
+                                   np.asarray(omega, dtype=float), np.asarray(forces, dtype=float))
+
+    def _accelerations(self, node: _Node, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
+                       forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        base = node.base
+        a_T = self.params.top_anchors @ R.T  # world top anchors relative to p
+        L = a_T + (p - base.p) - node.a_B  # eq. (5)
+        n = L / np.sqrt(np.einsum("ij,ij->i", L, L))[:, None]
+        J_w = kin.cross(a_T, n)  # angular columns of J_T (world)
+        f = forces
+        M, c, I_O = node.mass, node.com, node.inertia
+        Mg = M * self._g
+        F = f @ n + Mg  # J_T^T f: world force ...
+        tau = (f @ J_w + kin.cross(R @ c, Mg)) @ R  # ... and torque about the centre, in the body frame
+        r1 = F @ R - M * kin.cross(omega, kin.cross(omega, c))
+        dw = node.inertia_com_inv @ (tau - kin.cross(omega, I_O @ omega) - kin.cross(c, r1))
+        return R @ (r1 / M + kin.cross(c, dw)), dw
+
+    def _node(self, t: float) -> _Node:
+        """Base motion and top inertia at t, cached: RK4 evaluates each instant more than once (t + h is the next t)."""
+        node = self._nodes.get(t)
+        if node is None:
+            if len(self._nodes) > 8:
+                self._nodes.clear()
+            node = self._nodes[t] = _Node(self.params, self.base_motion(t), t)
+        return node
 
     def _deriv(self, t: float, y: np.ndarray) -> np.ndarray:
         p, q, v, w = y[:3], y[3:7], y[7:10], y[10:]
-        a, dw = self.accelerations(t, p, q, v, w, self._forces)
+        a, dw = self._accelerations(self._node(t), p, kin.quat_to_rot(q), v, w, self._forces)
         return np.concatenate([v, _quat_rate(q, w), a, dw])
 
     def _rk4(self, h: float) -> None:
@@ -153,5 +201,5 @@ class RigidPlant:
         self.omega = kin.quat_to_rot(self.q).T @ twist[3:]
 
     def _leg_lengths(self) -> np.ndarray:
-        base = self.base_motion(self.t)
+        base = self._node(self.t).base
         return kin.leg_lengths(self.params, self.p, self.q, base.p, base.q)

@@ -73,3 +73,13 @@ def test_tabulated_motion_bad_files(tmp_path) -> None:
         TabulatedBaseMotion.from_csv(tmp_path / "none.csv")
     with pytest.raises(ValueError, match="strictly increasing"):
         TabulatedBaseMotion(np.array([0, 1, 1, 2.0]), np.zeros((4, 6)))
+
+
+def test_closed_form_quaternion_matches_the_rotation() -> None:
+    """The plain-float quaternion (qz qy qx) agrees with the Euler rotation matrix converted by rot_to_quat."""
+    w = PaperWaves(rotation_amplitude=(1.0, 1.2, 3.0), ramp_time=2.0)
+    for t in np.linspace(0.1, 60.0, 97):
+        r, _, _ = w._signals(t)
+        q = w(t).q
+        assert q[0] >= 0.0 and abs(np.linalg.norm(q) - 1.0) < 1e-15
+        np.testing.assert_allclose(q, kin.rot_to_quat(kin.euler_to_rot(r[3:])), rtol=0, atol=1e-14)

@@ -303,3 +303,21 @@ def test_bad_inputs_are_named(params: StewartParameters) -> None:
         MultibodyPlant(params, StillBase(), integrator="rk45")
     with pytest.raises(PlantInputError, match="H"):
         MultibodyPlant(params, StillBase(), substep=0.0)
+
+
+def test_reusing_the_outputs_solve_changes_nothing(params: StewartParameters) -> None:
+    """step() reuses the constraint solve of outputs() at the same state (other forces: one back-substitution).
+
+    Two plants, same forces; one reads outputs() before every step, the other never: the states must agree to round-off.
+    """
+    waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=1.0)
+    read, unread = MultibodyPlant(params, waves, t0=0.5), MultibodyPlant(params, waves, t0=0.5)
+    f0 = read.holding_forces()
+    for k in range(20):
+        forces = f0 + np.sin(np.arange(6) + k)  # a new force every step: the reused solve must be corrected
+        read.outputs()
+        read.step(forces, 0.01)
+        unread.step(forces, 0.01)
+    assert np.linalg.norm(read.v) > 1e-3  # it moved
+    np.testing.assert_allclose(read.q, unread.q, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(read.v, unread.v, rtol=0, atol=1e-11)

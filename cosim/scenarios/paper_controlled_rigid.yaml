@@ -1,8 +1,7 @@
 # Paper Fig. 4 and 5 on the paper's rigid-body plant, eq. (3): the same timeline as
 # paper_controlled_multibody.yaml (payload ramped in over 30 s, waves from 40 s, windows
-# 70-170 s). The rigid plant keeps its default RK4 substep (1 ms): the legs' viscous damping
-# on the paper's tiny top inertia makes the rotation stiff (rate ~1e3 1/s), and 2.5 ms is at
-# RK4's stability limit.
+# 70-170 s). The rigid plant has massless, undamped legs (eq. 3) and keeps its default RK4
+# substep (10 ms: the forces are held and nothing is stiff).
 description: "Paper eq. (25) base motion, +6.5 kg, decoupled controller FMU, rigid plant of eq. (3) (Fig. 4, 5)"
 duration: 170.0
 plant:
