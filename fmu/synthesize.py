@@ -1,10 +1,12 @@
-"""``python -m fmu.synthesize [--robust | --nominal] [--full]``: design K, verify it, write fmu/gains.json.
+"""``python -m fmu.synthesize [--robust | --nominal] [--full] [--rotation-table]``: design K, verify it, write fmu/gains.json.
 
 Both the nominal design (at the top's mass) and the robust one (polytopic, at the vertices of
 ``fmu.effective_inertia.mass_range``) are solved per axis and compared; the selected one
 (robust by default) is verified (fmu.verification) and written in the format of
 :mod:`fmu.gains`: ``K`` (3 x 21), ``mu``, ``region``, ``masses``, ``solver`` and the report.
 ``--full`` also solves the paper's 21-state LMI (~7-15 s) and reports its agreement.
+``--rotation-table`` prints the rotation figures of candidate (k1, k2) pairs around the
+defaults (the table in fmu/verification.py's docstring) and writes nothing.
 """
 
 from __future__ import annotations
@@ -22,10 +24,20 @@ import numpy as np
 from fmu.effective_inertia import inertia_range, legs_effective_inertia, mass_range
 from fmu.gains import GAINS_FILE
 from fmu.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
-from fmu.verification import RotationCheck, TranslationCheck, closed_loop, largest_stable, rotation_check, translation_check
+from fmu.verification import (
+    ROTATION_DAMPING_RATIO,
+    ROTATION_RADIUS_MAX,
+    RotationCheck,
+    TranslationCheck,
+    closed_loop,
+    largest_stable,
+    rotation_check,
+    rotation_table,
+    translation_check,
+)
 from model.parameters import StewartParameters
 
-__all__ = ["design_report", "main"]
+__all__ = ["ROTATION_CANDIDATES", "design_report", "main", "print_rotation_table"]
 
 
 def _largest_mass_in_region(K: np.ndarray, params: StewartParameters, region: DRegion, start: float) -> float:
@@ -81,14 +93,40 @@ def _print_design(s: dict, m_range: tuple[float, float]) -> None:
 
 
 def _print_rotation(r: dict) -> None:
-    print(f"Rotation k1 = {r['k1']:g} N m, k2 = {r['k2']:g} N m s over I = {r['inertias'][0]:.3e}-{r['inertias'][1]:.3e} kg m^2:")
-    print(f"  spectral radius <= {r['radius_max']:.5f} ({r['radius_max_damped']:.5f} with leg damping), "
-          f"damping ratio >= {r['damping_ratio_min']:.3f} ({r['damping_ratio_min_damped']:.3f} with leg damping), "
+    kap = ", ".join(f"{x:.2f}" for x in r["held_load_stiffness"])
+    print(f"Rotation k1 = {r['k1']:g} N m, k2 = {r['k2']:g} N m s (static stiffness {r['static_stiffness']:g} N m/rad), "
+          f"held load kappa x, y, z = {kap} N m/rad at {r['masses'][1]:.2f} kg:")
+    print(f"  rigid plant (bare top, no damping, {r['masses'][0]:.2f}-{r['masses'][1]:.2f} kg): spectral radius <= {r['radius_rigid']:.4f} "
+          f"(required {ROTATION_RADIUS_MAX}; {r['radius_rigid_no_load']:.4f} without the held load), "
+          f"gain margin x{r['gain_margin_rigid']:.3f}")
+    print(f"  I = {r['inertias'][0]:.3e}-{r['inertias'][1]:.3e} kg m^2 with leg damping: spectral radius <= {r['radius_max_damped']:.5f}, "
+          f"damping ratio at the heavy end {r['damping_ratio_heavy']:.3f} (required {ROTATION_DAMPING_RATIO}), "
           f"slowest decay {r['slowest_decay']:.3f} 1/s")
-    print(f"  stable for I in [{r['smallest_stable_inertia']:.3e}, {r['largest_stable_inertia']:.3e}] kg m^2; "
-          f"gain margin at I_min x{r['gain_margin_at_min']:.2f}")
+    print(f"  without leg damping: spectral radius <= {r['radius_max']:.5f}, "
+          f"damping ratio at the heavy end {r['damping_ratio_heavy_undamped']:.3f}")
+    att = ", ".join(f"{a:.1f}" for a in r["attenuation_at_sigma_p"])
+    inertia = ", ".join(f"{x:.3e}" for x in r["mechanism_inertia"])
+    coupling = ", ".join(f"{x:.4f}" for x in r["base_coupling"])
+    print(f"  base drag at sigma_p (I_eff = {inertia} kg m^2, c_TB = {coupling} N m s): attenuation x, y, z = {att}")
     for p in r["problems"]:
         print(f"  PROBLEM: {p}")
+
+
+# [(k1 N m, k2 N m s)]: B2's pair, the previous 0.5 / 0.02, the chosen one and its neighbours
+ROTATION_CANDIDATES = [(0.5, 0.02), (1.6, 0.022), (0.3, 0.033), (0.5, 0.033), (0.8, 0.033), (0.9, 0.033), (1.0, 0.033), (1.0, 0.034),
+                       (1.2, 0.034), (1.4, 0.034), (0.8, 0.031), (0.8, 0.034)]
+
+
+def print_rotation_table(params: StewartParameters, candidates: list[tuple[float, float]] = ROTATION_CANDIDATES) -> None:
+    """One line of :func:`fmu.verification.rotation_check` figures per candidate (k1 [N m], k2 [N m s])."""
+    print(f"Rotation candidates (required: rigid plant's spectral radius <= {ROTATION_RADIUS_MAX} with the held load, "
+          f"damping ratio >= {ROTATION_DAMPING_RATIO} at the heavy end with leg damping):")
+    print("    k1      k2   rho rigid (no load)  margin  rho range damped  zeta heavy (damped / undamped)  attenuation x/y, z  ok")
+    for r in rotation_table(params, candidates):
+        ok = "yes" if not r.problems else "no"
+        print(f"  {r.k1:4.2f}  {r.k2:.4f}   {r.radius_rigid:.4f} ({r.radius_rigid_no_load:.4f})   {r.gain_margin_rigid:5.3f}   "
+              f"{r.radius_max_damped:.4f}            {r.damping_ratio_heavy:.3f} / {r.damping_ratio_heavy_undamped:6.3f}"
+              f"                {r.attenuation_at_sigma_p[1]:5.1f}, {r.attenuation_at_sigma_p[2]:5.1f}   {ok}")
 
 
 def design_report(params: StewartParameters, robust: bool = True, full: bool = False) -> tuple[SynthesisResult, dict]:
@@ -136,9 +174,13 @@ def main(argv: list[str] | None = None) -> int:
     group.add_argument("--nominal", dest="robust", action="store_false", help="design at the top's mass only")
     ap.add_argument("--full", action="store_true", help="also solve the paper's 21-state LMI and compare")
     ap.add_argument("--output", type=Path, default=GAINS_FILE, help=f"where to write the gains (default {GAINS_FILE})")
+    ap.add_argument("--rotation-table", action="store_true", help="print the rotation figures of candidate (k1, k2) and exit")
     args = ap.parse_args(argv)
 
     params = StewartParameters()
+    if args.rotation_table:
+        print_rotation_table(params)
+        return 0
     t0 = time.perf_counter()
     m_range = mass_range(params)
     print(f"Theorem 1 LMIs, {DRegion.from_params(params).describe()}, "

@@ -11,19 +11,65 @@
   ``expm`` (not with the closed-form cos/sin of the reference controller). Stable means
   spectral radius < 1 for every mass in ``fmu.effective_inertia.mass_range``; the margin is
   the largest stable mass found by bisection.
-* The same for rotation: eq. (22) linearised (``eps ~ theta / 2``) gives
-  ``I theta'' = -(k1/2) theta - k2 theta' (- d theta')`` sampled at T with ZOH, over I from the
-  smallest I_m axis to ``fmu.effective_inertia.inertia_range``'s upper end.
+* The same for rotation, with the held load: eq. (22) linearised (``eps ~ theta / 2``) gives
+  ``I theta'' = kappa (theta - theta_k) - (k1/2) theta_k - k2 theta'_k (- d theta')`` sampled at T
+  with ZOH (:func:`sampled_rotation_matrix`), over I from each axis' I_m to
+  ``fmu.effective_inertia.inertia_range``'s upper end and the supported mass from m to
+  m + design_payload.
 
-Rotation gains (the defaults k1 = 0.5 N m, k2 = 0.02 N m s)
------------------------------------------------------------
-The rate gain is capped by the bare top: with I = 1.705e-4 kg m^2 and T = 10 ms the sampled
-rate loop ``k2 T / I`` goes unstable near k2 = 0.034 N m s (the previous default 0.05 had a
-spectral radius of 1.96 there). k2 = 0.02 keeps a gain margin of 1.7 at I_m (with no leg
-damping, the worst case). The stiffness is then capped by the heavy end, the mechanism with
-legs (~9.4e-3 kg m^2 with the 20 % margin, 55 I_m): ``zeta = k2 / (2 sqrt(k1/2 I))`` falls as
-k1 grows; k1 = 0.5 keeps zeta ~ 0.2 there without any leg damping (the legs' own damping,
-0.035-0.075 N m s, raises it to ~0.5) and a static stiffness k1/2 = 0.25 N m/rad.
+Rotation gains (the defaults k1 = 1.1 N m, k2 = 0.0335 N m s)
+---------------------------------------------------------------
+The held load. The leg forces carrying the weight are computed at the sample pose and held for T;
+when the top turns by dtheta within the hold, the same forces produce an extra torque kappa dtheta
+(:mod:`fmu.geometric_stiffness`, ``d(J_T^T f)/dx`` at fixed f): kappa = 0.0889 m x weight about z,
+0.0181 m about x/y, i.e. 6.89 and 1.40 N m/rad at 7.86 kg (top + 6.5 kg). On the rigid plant of
+eq. (3) (bare top, I_z = 3.408e-4 kg m^2, massless undamped legs) that is ``kappa T^2 / I_z = 2.0``,
+and roughly a negative rate gain ``kappa T / 2`` (0.034 N m s about z). Hence a two-sided window
+for k2 on the bare top carrying the payload: z needs k2 >~ 0.032 N m s to beat the held load,
+x/y (I_m = 1.705e-4) go unstable above ~0.0345 (``k2 T / I < 2``, Jury). B2's 1.6 / 0.022 (chosen
+without the held load) is inside no such window: its rigid loop has spectral radius 1.20, and
+cosim/scenarios/paper_controlled_rigid.yaml diverged in yaw at t = 21 s.
+
+Requirements (:func:`rotation_check`): the rigid loaded loop (bare top per axis, no damping, any
+mass in [m, m + design_payload]) has spectral radius <= :data:`ROTATION_RADIUS_MAX` = 0.97; every
+inertia up to the heavy end is stable with the held load and each axis' leg damping; the damping
+ratio there is >= :data:`ROTATION_DAMPING_RATIO` = 0.1. The heavy inertias are the multibody
+mechanism's (legs), which come with the legs' damping, so that bound counts it: *without* any
+damping the held load makes the heavy z axis slightly unstable (damping ratio ~ -0.02) for every
+scalar pair (z needs k2 > kappa T / 2 + k1 T / 4 ~ 0.037, x/y's bare top caps it at 0.0345) —
+that would take a per-axis rate gain or compensating the held load in the controller.
+
+What the loop must reject on the mechanism: the base's roll/pitch (eq. 25, up to 0.25 rad at
+sigma_p) drags the top through the legs' viscous damping, ``c_TB omega_B`` with c_TB = 0.090 N m s
+(:func:`base_rotation_coupling`); B2's one-axis model (:func:`rotation_attenuation`, I_eff = I_m +
+legs = 4.6e-3 kg m^2) gives the attenuation ~ ``k1 / (2 c_TB sigma_p)``: the static stiffness k1/2.
+
+Candidates (``python -m fmu.synthesize --rotation-table``): rigid = worst spectral radius of the
+rigid loaded loop (without the held-load term in brackets), margin = factor on (k1, k2) it stands,
+zeta = damping ratio at the heavy end with leg damping / without, model = roll/pitch attenuation at
+sigma_p, measured = paper_controlled_multibody.yaml ("rotation attenuation vs legs locked"):
+
+=====  ======  ===============  ======  ===============  =====  ========
+k1     k2      rigid (no load)  margin  zeta heavy       model  measured
+=====  ======  ===============  ======  ===============  =====  ========
+0.5    0.020   1.196 (0.869)    --      0.203 / -0.160   2.4    2.0
+1.6    0.022   1.202 (0.687)    --      0.109 / -0.094   7.1    6.7
+0.5    0.033   0.952 (0.933)    1.046   0.339 / -0.026   2.4    2.3
+0.8    0.031   1.007 (0.870)    --      0.245 / -0.043   3.7
+0.8    0.033   0.966 (0.931)    1.046   0.262 / -0.026   3.7
+1.0    0.033   0.975 (0.930)    1.046   0.231 / -0.027   4.5
+1.1    0.0335  0.969 (0.962)    1.030   0.222 / -0.024   4.9    5.05
+1.2    0.034   0.967 (0.994)    1.015   0.214 / -0.022   5.4
+1.4    0.034   0.972 (0.994)    1.015   0.195 / -0.023   6.2
+=====  ======  ===============  ======  ===============  =====  ========
+
+Choice: k2 = 0.0335 N m s, inside the window [~0.032, ~0.0345] with ~4 % either side, then the
+stiffest k1 meeting the 0.97 bound at that k2: k1 = 1.1 N m (k1/2 = 0.55 N m/rad; 1.21 gives 0.974).
+Pushing k2 to 0.034 allows k1 ~ 1.2-1.3 but sits 1.5 % from the x/y bare-top limit (no-load radius
+0.994). Measured: the rigid scenario completes with rotation attenuation 135x (61x with 0.5 / 0.033),
+the multibody one 5.05x (B2's 1.6 / 0.022 gave 6.7x there but cannot hold the rigid plant). A PD
+law at T = 10 ms with the held load cannot be both: more attenuation on the mechanism needs the
+base rate (feed-forward) or compensating kappa, not a gain.
 """
 
 from __future__ import annotations
@@ -35,24 +81,33 @@ import numpy as np
 from scipy.linalg import block_diag, expm
 from scipy.optimize import minimize_scalar
 
-from fmu.effective_inertia import inertia_range, leg_damping_matrix, mass_range
+from fmu.effective_inertia import inertia_range, leg_damping_matrix, legs_effective_inertia, mass_range
 from fmu.synthesis import EPS, DRegion, SynthesisResult, augmented_system
+from model import kinematics as kin
 from model.parameters import StewartParameters
 
 __all__ = [
+    "ROTATION_DAMPING_RATIO",
+    "ROTATION_RADIUS_MAX",
     "RotationCheck",
     "TranslationCheck",
+    "base_rotation_coupling",
     "closed_loop",
     "hinf_norm_hamiltonian",
     "hinf_norm_sweep",
     "largest_stable",
     "lmi_max_eigenvalues",
+    "rotation_attenuation",
     "rotation_check",
+    "rotation_table",
     "sampled_rotation_matrix",
     "sampled_translation_matrix",
     "spectral_radius",
     "translation_check",
 ]
+
+ROTATION_RADIUS_MAX = 0.97  # largest spectral radius of the rigid plant's loop (bare top, no damping, held load, any mass)
+ROTATION_DAMPING_RATIO = 0.1  # smallest damping ratio at the heavy end (held load, leg damping)
 
 
 # ---- continuous loop ---------------------------------------------------------------------
@@ -171,12 +226,18 @@ def sampled_translation_matrix(K: np.ndarray, mass: float, params: StewartParame
     return Phi + Gam @ np.asarray(K, dtype=float)
 
 
-def sampled_rotation_matrix(inertia: float, k1: float, k2: float, T: float, damping: float = 0.0) -> np.ndarray:
-    """2 x 2 transition over T of ``I theta'' = u - d theta'`` with ``u_k = -(k1/2) theta_k - k2 theta'_k`` held (eq. 22 linearised)."""
-    A = np.array([[0.0, 1.0], [0.0, -damping / inertia]])
+def sampled_rotation_matrix(inertia: float, k1: float, k2: float, T: float, damping: float = 0.0, kappa: float = 0.0) -> np.ndarray:
+    """2 x 2 transition over T of one rotation axis with the leg forces held (eq. 22 linearised).
+
+    ``I theta'' = kappa (theta - theta_k) - (k1/2) theta_k - k2 theta'_k - d theta'``: the torque
+    commanded at the sample plus the held-load term, ``kappa`` [N m/rad] the geometric stiffness of
+    the loaded legs (:mod:`fmu.geometric_stiffness`). Exact ZOH with kappa inside the continuous
+    part, ``A = [[0, 1], [kappa/I, -d/I]]``, and the held input ``u_k = -(kappa + k1/2) theta_k - k2 theta'_k``.
+    """
+    A = np.array([[0.0, 1.0], [kappa / inertia, -damping / inertia]])
     B = np.array([[0.0], [1.0 / inertia]])
     Phi, Gam = _zoh(A, B, T)
-    return Phi - Gam @ np.array([[0.5 * k1, k2]])
+    return Phi - Gam @ np.array([[kappa + 0.5 * k1, k2]])
 
 
 def spectral_radius(M: np.ndarray) -> float:
@@ -298,58 +359,152 @@ def translation_check(
     )
 
 
+def base_rotation_coupling(params: StewartParameters, pose: tuple | None = None) -> np.ndarray:
+    """[N m s] per axis (x, y, z), the torque on the top per unit base angular rate through the legs' damping.
+
+    With the top held (translation and rotation), a base turning at ``w_B`` about its centre
+    stretches the legs at ``J_B [0; w_B]`` (:func:`model.kinematics.jacobian`), and the
+    damping force ``-c l_dot`` acts on the top as ``-c J_T^T J_B [0; w_B]``: the diagonal of
+    that rotational block, sign chosen so a positive value drags the top along with the base.
+    """
+    identity = [1.0, 0.0, 0.0, 0.0]
+    p_T, q_T, p_B, q_B = (np.asarray(params.home_position, dtype=float), identity, np.zeros(3), identity) if pose is None else pose
+    J = kin.jacobian(params, p_T, q_T, p_B, q_B)
+    return -params.legs.damping * np.diag(J[:, 3:6].T @ J[:, 9:12])
+
+
+def rotation_attenuation(inertia: float, k1: float, k2: float, damping: float, coupling: float, w: float) -> float:
+    """``|theta_B / theta_T|`` at ``w`` [rad/s] of the one-axis rotation loop dragged by the base.
+
+    ``I theta'' = -(k1/2) theta - (k2 + d) theta' + c_TB omega_B`` (eq. 22 linearised,
+    ``eps ~ theta / 2``; continuous: the hold's delay is ~wT/2 rad of phase, negligible at
+    sigma_p), so ``theta_B / theta_T = (I s^2 + (k2 + d) s + k1/2) / (c_TB s)`` at ``s = j w``.
+    Units: kg m^2, N m, N m s, N m s, N m s, rad/s.
+    """
+    s = 1j * w
+    return float(abs(inertia * s * s + (k2 + damping) * s + 0.5 * k1) / abs(coupling * s))
+
+
 @dataclass
 class RotationCheck:
-    """Figures of the sampled rotation loop over an inertia range; ``problems`` empty when it passes."""
+    """Figures of the sampled rotation loop with the held load; ``problems`` empty when it passes.
+
+    "Rigid" is the plant of eq. (3): bare top (I_m per axis), no leg damping, carrying any mass in
+    ``[m, m + design_payload]``. "Range" is every inertia from I_m to :func:`inertia_range`'s end.
+    """
 
     inertias: tuple[float, float]
+    masses: tuple[float, float]  # [kg] supported mass range (the held load scales with it)
     k1: float
     k2: float
-    radius_max: float
-    radius_max_damped: float
-    damping_ratio_min: float
-    damping_ratio_min_damped: float
-    slowest_decay: float  # [1/s], no leg damping
-    largest_stable_inertia: float
-    smallest_stable_inertia: float
-    gain_margin_at_min: float  # factor on (k1, k2) until the smallest inertia goes unstable
+    held_load_per_weight: tuple[float, float, float]  # [m] kappa / (m g) per axis, :mod:`fmu.geometric_stiffness`
+    held_load_stiffness: tuple[float, float, float]  # [N m/rad] kappa per axis at the heaviest mass
+    radius_rigid: float  # worst over axes and masses, bare top, no damping, held load: <= ROTATION_RADIUS_MAX
+    radius_rigid_no_load: float  # the same loop without the held-load term (the model before it was found)
+    radius_max_damped: float  # range, held load, each axis' leg damping
+    radius_max: float  # range, held load, no damping (the heavy undamped mechanism: not designed for, reported)
+    radius_at_min: float  # smallest inertia, no load, no damping
+    damping_ratio_heavy: float  # at the heavy end, held load, each axis' leg damping: >= ROTATION_DAMPING_RATIO
+    damping_ratio_heavy_undamped: float  # the same without leg damping (negative: unstable)
+    slowest_decay: float  # [1/s] range, held load, leg damping
+    gain_margin_rigid: float  # factor on (k1, k2) until the rigid loaded loop goes unstable
+    static_stiffness: float  # [N m/rad] k1/2
+    mechanism_inertia: tuple[float, float, float]  # [kg m^2] I_m (+ payload) + legs per axis, no margin
+    base_coupling: tuple[float, float, float]  # [N m s] base rate -> top torque, :func:`base_rotation_coupling`
+    attenuation_at_sigma_p: tuple[float, float, float]  # |theta_B / theta_T| per axis, :func:`rotation_attenuation`
     problems: list[str] = field(default_factory=list)
 
 
-def rotation_check(params: StewartParameters, inertias: tuple[float, float] | None = None, n: int = 40) -> RotationCheck:
-    """Sampled rotation loop (eq. 22 linearised, ZOH at T) over ``inertias`` (default :func:`inertia_range`)."""
+def _worst(radius: callable, axes: range, values: np.ndarray) -> tuple[float, int, float]:
+    """max over axes j and values v of radius(j, v), with the (j, v) where it is reached."""
+    best = (-math.inf, 0, math.nan)
+    for j in axes:
+        for v in values:
+            r = radius(j, v)
+            if r > best[0]:
+                best = (r, j, float(v))
+    return best
+
+
+def rotation_check(params: StewartParameters, inertias: tuple[float, float] | None = None, n: int = 30, n_masses: int = 6) -> RotationCheck:
+    """Sampled rotation loop with the held load (eq. 22 linearised, ZOH at T) over inertias and supported masses.
+
+    Problems: the rigid plant's loop (bare top, no leg damping, any mass up to m + design_payload)
+    with a spectral radius above :data:`ROTATION_RADIUS_MAX`; instability anywhere in the inertia
+    range with the legs' damping; a damping ratio below :data:`ROTATION_DAMPING_RATIO` at the heavy
+    end (held load, leg damping). The kappa of each axis is ``c_j m g``
+    (:func:`fmu.geometric_stiffness.holding_stiffness_per_weight`), worst over ``m``.
+    """
+    from fmu.geometric_stiffness import holding_stiffness_per_weight
+    from model.payload import top_with_payload
+
     c = params.controller
     T, k1, k2 = c.sample_period, c.k1, c.k2
     I_lo, I_hi = inertias if inertias is not None else inertia_range(params)
-    grid = np.geomspace(I_lo, I_hi, n)
-    d_rot = float(np.min(np.diag(leg_damping_matrix(params))[3:]))  # the least-damped axis
-    mats = [sampled_rotation_matrix(inertia, k1, k2, T) for inertia in grid]
-    mats_d = [sampled_rotation_matrix(inertia, k1, k2, T, d_rot) for inertia in grid]
-    radii = [spectral_radius(M) for M in mats]
+    I_axis = np.maximum(np.asarray(params.top.inertia, dtype=float), I_lo)
+    m_lo, m_hi = params.top.mass, params.top.mass + max(c.design_payload, params.payload.mass)
+    per_weight = holding_stiffness_per_weight(params)
+    masses = np.linspace(m_lo, m_hi, n_masses)
+    d_axes = np.diag(leg_damping_matrix(params))[3:]
+    axes = range(3)
+
+    def kappa(j: int, m: float) -> float:
+        return float(per_weight[j] * m * params.gravity)
+
+    def rigid(j: int, m: float, g: float = 1.0) -> np.ndarray:
+        return sampled_rotation_matrix(I_axis[j], g * k1, g * k2, T, 0.0, kappa(j, m))
+
+    def over_range(j: int, damping: float) -> list[np.ndarray]:
+        return [sampled_rotation_matrix(inertia, k1, k2, T, damping, kappa(j, m))
+                for inertia in np.geomspace(I_axis[j], I_hi, n) for m in masses]
+
+    r_rigid, j_r, m_r = _worst(lambda j, m: spectral_radius(rigid(j, m)), axes, masses)
+    r_no_load = max(spectral_radius(sampled_rotation_matrix(I_axis[j], k1, k2, T)) for j in axes)
+    mats_d = [M for j in axes for M in over_range(j, d_axes[j])]
+    mats = [M for j in axes for M in over_range(j, 0.0)]
+    heavy_d = [sampled_rotation_matrix(I_hi, k1, k2, T, d_axes[j], kappa(j, m)) for j in axes for m in masses]
+    heavy = [sampled_rotation_matrix(I_hi, k1, k2, T, 0.0, kappa(j, m)) for j in axes for m in masses]
     radii_d = [spectral_radius(M) for M in mats_d]
-    dz = [_decay_and_damping(M, T) for M in mats]
-    dz_d = [_decay_and_damping(M, T) for M in mats_d]
+    zeta_heavy = min(_decay_and_damping(M, T)[1] for M in heavy_d)
     problems = []
-    if max(radii) >= 1.0:
-        worst = grid[int(np.argmax(radii))]
-        problems.append(f"sampled rotation loop unstable at I = {worst:.4g} kg m^2 (spectral radius {max(radii):.6f})")
+    if r_rigid > ROTATION_RADIUS_MAX:
+        problems.append(f"rigid plant's rotation loop (axis {'xyz'[j_r]}, I = {I_axis[j_r]:.4g} kg m^2, {m_r:.3g} kg held) has "
+                        f"spectral radius {r_rigid:.4f} > {ROTATION_RADIUS_MAX}")
     if max(radii_d) >= 1.0:
-        problems.append("sampled rotation loop with leg damping unstable")
-    big = largest_stable(lambda inertia: spectral_radius(sampled_rotation_matrix(inertia, k1, k2, T)), I_lo, 1e4 * I_hi)
-    # small inertias are the sampling-critical side: search downwards in 1/I
-    small = 1.0 / largest_stable(lambda y: spectral_radius(sampled_rotation_matrix(1.0 / y, k1, k2, T)), 1.0 / I_hi, 1e4 / I_lo)
-    margin = largest_stable(lambda g: spectral_radius(sampled_rotation_matrix(I_lo, g * k1, g * k2, T)), 1.0, 1e3)
+        problems.append(f"sampled rotation loop with the held load and leg damping unstable (spectral radius {max(radii_d):.6f})")
+    if zeta_heavy < ROTATION_DAMPING_RATIO:
+        problems.append(f"damping ratio {zeta_heavy:.3f} at I = {I_hi:.4g} kg m^2 (held load, leg damping) "
+                        f"is below {ROTATION_DAMPING_RATIO}")
+    margin = largest_stable(lambda g: max(spectral_radius(rigid(j, m, g)) for j in axes for m in masses), 1.0, 1e3)
+
+    loaded = params.with_updates({"payload": {"ramp_time": 0.0}})
+    I_mech = np.diag(top_with_payload(loaded, 0.0).inertia) + legs_effective_inertia(params).inertia
+    coupling = base_rotation_coupling(params)
+    att = [rotation_attenuation(I_mech[j], k1, k2, d_axes[j], coupling[j], params.sigma_p) for j in axes]
     return RotationCheck(
         inertias=(I_lo, I_hi),
+        masses=(m_lo, m_hi),
         k1=k1,
         k2=k2,
-        radius_max=float(max(radii)),
+        held_load_per_weight=tuple(float(x) for x in per_weight),
+        held_load_stiffness=tuple(kappa(j, m_hi) for j in axes),
+        radius_rigid=r_rigid,
+        radius_rigid_no_load=float(r_no_load),
         radius_max_damped=float(max(radii_d)),
-        damping_ratio_min=float(min(z for _, z in dz)),
-        damping_ratio_min_damped=float(min(z for _, z in dz_d)),
-        slowest_decay=float(min(d for d, _ in dz)),
-        largest_stable_inertia=big,
-        smallest_stable_inertia=small,
-        gain_margin_at_min=margin,
+        radius_max=float(max(spectral_radius(M) for M in mats)),
+        radius_at_min=spectral_radius(sampled_rotation_matrix(I_lo, k1, k2, T)),
+        damping_ratio_heavy=float(zeta_heavy),
+        damping_ratio_heavy_undamped=float(min(_decay_and_damping(M, T)[1] for M in heavy)),
+        slowest_decay=float(min(_decay_and_damping(M, T)[0] for M in mats_d)),
+        gain_margin_rigid=margin,
+        static_stiffness=0.5 * k1,
+        mechanism_inertia=tuple(float(x) for x in I_mech),
+        base_coupling=tuple(float(x) for x in coupling),
+        attenuation_at_sigma_p=tuple(att),
         problems=problems,
     )
+
+
+def rotation_table(params: StewartParameters, candidates: list[tuple[float, float]]) -> list[RotationCheck]:
+    """:func:`rotation_check` for each candidate ``(k1, k2)`` [N m, N m s] on otherwise ``params``."""
+    return [rotation_check(params.with_updates({"controller": {"k1": k1, "k2": k2}})) for k1, k2 in candidates]

@@ -127,10 +127,14 @@ class ControllerDesign(_Frozen):
     alpha: float = Field(0.5, gt=0, description="[1/s] D-region half-plane Re(s) < -alpha")
     rho: float = Field(80.0, gt=0, description="[rad/s] D-region disk radius")
     theta: float = Field(math.radians(70.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
-    # k2 is capped by the bare top (I_m with T = 10 ms: unstable above ~0.034 N m s), k1 by the
-    # damping of the heavy mechanism-with-legs end (zeta ~ 0.2 at 55 I_m): see fmu/verification.py.
-    k1: float = Field(0.5, gt=0, description="[N m] quaternion gain of eq. (22)")
-    k2: float = Field(0.02, gt=0, description="[N m s] angular-rate gain of eq. (22)")
+    # The leg forces carrying the weight are held over T while the top turns: a destabilising torque
+    # kappa (theta - theta_k), kappa = 0.089 m x weight about z (6.9 N m/rad at 7.86 kg), that makes
+    # the rigid plant's bare top (I_m, no leg damping) need k2 in ~0.032-0.0345 N m s (z needs the rate
+    # gain, x/y cap it). k2 = 0.0335 sits inside that window; k1 is the stiffest with the rigid loop's
+    # spectral radius <= 0.97 at any mass up to m + 6.5 kg (0.969), damping ratio 0.22 at the heavy end
+    # with leg damping. B2's 1.6 / 0.022 diverges in yaw with the payload. Table: fmu/verification.py.
+    k1: float = Field(1.1, gt=0, description="[N m] quaternion gain of eq. (22)")
+    k2: float = Field(0.0335, gt=0, description="[N m s] angular-rate gain of eq. (22)")
     design_payload: float = Field(6.5, ge=0, description="[kg] added mass the robust design must hold (paper section IV-B: 6.5 kg)")
     gravity_feedforward: bool = True
     jacobian_cond_max: float = Field(1.0e3, gt=1, description="largest 1-norm condition number of J_T accepted")

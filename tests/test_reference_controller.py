@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fmu.reference import ControllerInputError, ControllerInputs, ReferenceController
-from fmu.verification import sampled_translation_matrix
+from fmu.verification import sampled_rotation_matrix, sampled_translation_matrix
 from model import kinematics as kin
 from model.base_motion import StillBase
 from model.parameters import StewartParameters
@@ -139,7 +139,7 @@ def test_a_frequency_outside_the_internal_model_is_not_rejected(params):
 
 # ---- rotation through the real Jacobian path -------------------------------------------------------
 def test_quaternion_law_brings_a_30_degree_tilt_to_rest_on_the_rigid_plant(params):
-    """RigidPlant (f = J_T^-T [u_F; R u_tau], leg damping, gravity), still base: 30 deg tilt -> rest at home."""
+    """RigidPlant (f = J_T^-T [u_F; R u_tau], undamped legs, gravity), still base: 30 deg tilt -> rest at home."""
     T = params.controller.sample_period
     plant = RigidPlant(params, base_motion=StillBase(), substep=T / 2)
     axis = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
@@ -148,15 +148,101 @@ def test_quaternion_law_brings_a_30_degree_tilt_to_rest_on_the_rigid_plant(param
     ctrl = ReferenceController(params)
     tilt = []
     for _ in range(round(6.0 / T)):
+        tilt.append(2 * math.asin(min(1.0, np.linalg.norm(plant.q[1:]))))
         o = plant.outputs()
         out = ctrl.sample(ControllerInputs(o.top_p, o.top_q, o.top_v, o.top_omega, o.base_p, o.base_q, np.asarray(params.home_position)))
         plant.step(out.f, T)
         ctrl.advance()
-        tilt.append(2 * math.asin(min(1.0, np.linalg.norm(plant.q[1:]))))
     o = plant.outputs()
     assert max(tilt[:10]) > math.radians(25)
     assert tilt[-1] < 1e-3 and np.linalg.norm(o.top_omega) < 1e-2
     assert np.linalg.norm(o.top_p - params.home_position) < 2e-3
+
+
+def _small_roll_error(params: StewartParameters, theta0: float = 0.01, steps: int = 30) -> tuple[float, float]:
+    """RigidPlant + ReferenceController from a ``theta0`` roll vs the 2 x 2 sampled model: (largest gap, model's last theta)."""
+    T = params.controller.sample_period
+    plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4)
+    plant.q = np.array([math.cos(theta0 / 2), math.sin(theta0 / 2), 0.0, 0.0])
+    ctrl = ReferenceController(params)
+    M = sampled_rotation_matrix(params.top.inertia[0], params.controller.k1, params.controller.k2, T)
+    x = np.array([theta0, 0.0])
+    worst = 0.0
+    for _ in range(steps):
+        o = plant.outputs()
+        worst = max(worst, abs(2 * math.asin(o.top_q[1] * np.sign(o.top_q[0])) - x[0]))
+        out = ctrl.sample(ControllerInputs(o.top_p, o.top_q, o.top_v, o.top_omega, o.base_p, o.base_q, np.asarray(params.home_position)))
+        plant.step(out.f, T)
+        ctrl.advance()
+        x = M @ x
+    return worst, float(x[0])
+
+
+def test_small_tilt_on_the_bare_top_follows_the_sampled_rotation_model(params):
+    """RigidPlant (bare top I_m, no leg damping) + eq. (22) at T: a 0.01 rad roll follows the verification's 2 x 2 sampled loop.
+
+    Two independent computations of the loop the rotation gains were chosen on (fmu/verification.py):
+    the Jacobian path (u_tau -> leg forces -> wrench -> Euler's equations, RK4) and the linearised ZOH matrix.
+    Without weight they agree to round-off; with it the leg forces carrying the weight, held over T while
+    the top turns, add a tilt-dependent torque the 2 x 2 model leaves out (a few % here, no payload).
+    """
+    weightless, last = _small_roll_error(params.with_updates({"gravity": 1e-3}))
+    assert weightless < 1e-4 * 0.01
+    assert abs(last) < 0.01 * 0.01  # and it has settled: the bare top is well damped (spectral radius ~0.57)
+    weighted, _ = _small_roll_error(params)
+    assert weighted < 0.04 * 0.01
+
+
+def _small_yaw_run(params: StewartParameters, theta0: float = 0.005, steps: int = 150) -> np.ndarray:
+    """Yaw angle [rad] of RigidPlant + ReferenceController from a ``theta0`` yaw, one value per sample."""
+    T = params.controller.sample_period
+    plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4)
+    plant.q = np.array([math.cos(theta0 / 2), 0.0, 0.0, math.sin(theta0 / 2)])
+    ctrl = ReferenceController(params)
+    yaw = np.empty(steps)
+    for k in range(steps):
+        o = plant.outputs()
+        yaw[k] = 2 * math.asin(o.top_q[3] * np.sign(o.top_q[0]))
+        out = ctrl.sample(ControllerInputs(o.top_p, o.top_q, o.top_v, o.top_omega, o.base_p, o.base_q, np.asarray(params.home_position)))
+        plant.step(out.f, T)
+        ctrl.advance()
+    return yaw
+
+
+def test_held_load_yaw_on_the_rigid_plant_follows_the_sampled_model_with_kappa(params):
+    """Bare top carrying 7.86 kg (all known to the feed-forward, so translation stays put): yaw from the Jacobian path vs
+    the 2 x 2 ZOH model with the geometric stiffness kappa (fmu.geometric_stiffness), and that model's verdicts.
+
+    With kappa the model tracks the plant; without it the model misses the loop entirely. B2's 1.6 / 0.022
+    diverges on the plant as the kappa model predicts; the defaults decay.
+    """
+    from fmu.geometric_stiffness import holding_stiffness_per_weight
+
+    T, mass = params.controller.sample_period, params.top.mass + 6.5
+    heavy = params.with_updates({"top": {"mass": mass}})
+    kappa = holding_stiffness_per_weight(heavy)[2] * mass * params.gravity
+    I_z = params.top.inertia[2]
+
+    def model(k1: float, k2: float, kap: float, steps: int) -> np.ndarray:
+        M, x, out = sampled_rotation_matrix(I_z, k1, k2, T, kappa=kap), np.array([0.005, 0.0]), []
+        for _ in range(steps):
+            out.append(x[0])
+            x = M @ x
+        return np.array(out)
+
+    c = heavy.controller
+    yaw = _small_yaw_run(heavy)
+    with_kappa, without = model(c.k1, c.k2, kappa, yaw.size), model(c.k1, c.k2, 0.0, yaw.size)
+    assert np.max(np.abs(yaw - with_kappa)) < 0.05 * 0.005
+    assert np.max(np.abs(yaw - without)) > 0.2 * 0.005
+    assert abs(yaw[-1]) < 0.1 * 0.005  # the chosen gains hold the loaded yaw
+
+    old = heavy.with_updates({"controller": {"k1": 1.6, "k2": 0.022}})
+    yaw_old = _small_yaw_run(old, steps=60)
+    assert abs(yaw_old[-1]) > 5 * 0.005  # diverges, as the kappa model says
+    small = np.flatnonzero(np.abs(yaw_old) > 0.1)[0]  # the linear model holds while the yaw is small
+    assert small > 10
+    np.testing.assert_allclose(yaw_old[:small], model(1.6, 0.022, kappa, small), atol=0.05 * np.abs(yaw_old[:small]).max())
 
 
 def test_quaternion_sign_ambiguity_gives_the_same_torque(params):

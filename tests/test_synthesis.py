@@ -6,15 +6,21 @@ import math
 
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
 from fmu import effective_inertia as ei
+from fmu import geometric_stiffness as gs
 from fmu.gains import load_gains_file
 from fmu.synthesis import DRegion, SynthesisInfeasibleError, assemble_axis_gain, augmented_axis, augmented_system, axis_indices, synthesize
 from fmu.verification import (
+    ROTATION_DAMPING_RATIO,
+    ROTATION_RADIUS_MAX,
+    base_rotation_coupling,
     closed_loop,
     hinf_norm_hamiltonian,
     hinf_norm_sweep,
     lmi_max_eigenvalues,
+    rotation_attenuation,
     rotation_check,
     sampled_rotation_matrix,
     spectral_radius,
@@ -151,13 +157,25 @@ def test_assembled_gain_applies_the_axis_gain_to_each_axis():
 
 
 # ---- rotation -----------------------------------------------------------------------------
-def test_rotation_gains_hold_the_inertia_range(params):
-    """Default k1, k2: the sampled rotation loop is stable from I_m to the legs+payload inertia with margin."""
+def test_rotation_gains_hold_the_rigid_plant_with_the_held_load(params):
+    """Default k1, k2: the rigid plant's loop (bare top, no damping, 1.36-7.86 kg held) and the damped range pass."""
     check = rotation_check(params)
     assert check.problems == []
+    assert check.masses[1] - check.masses[0] == pytest.approx(6.5)
     assert check.inertias[1] / check.inertias[0] > 20
-    assert check.gain_margin_at_min > 1.5
-    assert check.smallest_stable_inertia < 0.7 * check.inertias[0]
+    assert check.radius_rigid <= ROTATION_RADIUS_MAX
+    assert check.radius_max_damped < 0.99
+    assert check.gain_margin_rigid > 1.0
+
+
+def test_held_load_destabilises_the_previous_rotation_gains(params):
+    """The check can fail: B2's 1.6 / 0.022 is stable without the held-load term but not with it (yaw, bare top + payload)."""
+    old = rotation_check(params.with_updates({"controller": {"k1": 1.6, "k2": 0.022}}))
+    assert old.radius_rigid_no_load < 0.7
+    assert old.radius_rigid > 1.0 and old.problems
+    I_z, kappa_z = params.top.inertia[2], old.held_load_stiffness[2]
+    assert spectral_radius(sampled_rotation_matrix(I_z, 1.6, 0.022, 0.01, kappa=kappa_z)) > 1.0
+    assert spectral_radius(sampled_rotation_matrix(I_z, 1.6, 0.022, 0.01, kappa=0.0)) < 0.7
 
 
 def test_too_much_rate_gain_destabilises_the_bare_top(params):
@@ -165,6 +183,147 @@ def test_too_much_rate_gain_destabilises_the_bare_top(params):
     assert spectral_radius(sampled_rotation_matrix(params.top.inertia[0], params.controller.k1, 0.05, 0.01)) > 1.0
     bad = params.with_updates({"controller": {"k2": 0.05}})
     assert rotation_check(bad).problems
+
+
+def test_rotation_design_meets_its_stated_margins(params):
+    """The defaults' figures (fmu/verification.py docstring): held load, damping at the heavy end, the attenuation."""
+    check = rotation_check(params)
+    assert check.held_load_stiffness[2] == pytest.approx(6.9, rel=0.02)  # N m/rad about z at 7.86 kg
+    assert check.radius_rigid <= ROTATION_RADIUS_MAX
+    assert check.damping_ratio_heavy >= ROTATION_DAMPING_RATIO
+    assert check.damping_ratio_heavy > 0.2
+    assert check.static_stiffness >= 0.55
+    assert min(check.attenuation_at_sigma_p) > 4.5  # roll/pitch; 2.4 with k1 = 0.5
+
+
+def test_rotation_gains_sit_at_the_sampled_limits(params):
+    """The design is the stiffest the bound allows at its k2, and k2 sits inside a narrow window on both sides."""
+    c = params.controller
+    stiffer = rotation_check(params.with_updates({"controller": {"k1": 1.1 * c.k1}}))
+    assert stiffer.radius_rigid > ROTATION_RADIUS_MAX and stiffer.problems
+    slower = rotation_check(params.with_updates({"controller": {"k2": 0.94 * c.k2}}))  # z cannot beat the held load
+    assert slower.radius_rigid > 1.0
+    faster = rotation_check(params.with_updates({"controller": {"k2": 1.06 * c.k2}}))  # x/y bare top: b = k2 T / I > 2
+    assert faster.radius_rigid > 1.0
+
+
+def test_sampled_rotation_stability_matches_the_jury_conditions():
+    """expm-sampled PD loop vs the closed form: stable iff a > 0, b < 2, a/2 < b < a/2 + 2 (a = Kp T^2/I, b = Kd T/I)."""
+    rng = np.random.default_rng(7)
+    inertia, T = 1.705e-4, 0.01
+    disagree = []
+    for a, b in rng.uniform([0.0, 0.0], [5.0, 2.5], size=(400, 2)):
+        k1, k2 = 2 * a * inertia / T**2, b * inertia / T
+        jury = a > 0 and b < 2 and a / 2 < b < a / 2 + 2
+        rho = spectral_radius(sampled_rotation_matrix(inertia, k1, k2, T))
+        if abs(rho - 1.0) > 1e-6 and (rho < 1.0) != jury:
+            disagree.append((a, b, rho))
+    assert disagree == []
+
+
+def test_held_load_matrix_matches_a_time_run_of_the_continuous_hold():
+    """The ZOH matrix with kappa vs integrating I theta'' = kappa (theta - theta_k) + u_k over T with fine RK4 steps."""
+    inertia, T, k1, k2, kappa = 3.408e-4, 0.01, 1.1, 0.0335, 6.9
+    M = sampled_rotation_matrix(inertia, k1, k2, T, damping=0.01, kappa=kappa)
+    for x0 in ([1.0, 0.0], [0.0, 1.0]):
+        x = np.array(x0)
+
+        def f(y: np.ndarray, x0: list[float] = x0) -> np.ndarray:
+            return np.array([y[1], (kappa * (y[0] - x0[0]) - 0.5 * k1 * x0[0] - k2 * x0[1] - 0.01 * y[1]) / inertia])
+
+        h = T / 2000
+        for _ in range(2000):
+            s1 = f(x)
+            s2 = f(x + h / 2 * s1)
+            s3 = f(x + h / 2 * s2)
+            s4 = f(x + h * s3)
+            x = x + h / 6 * (s1 + 2 * s2 + 2 * s3 + s4)
+        np.testing.assert_allclose(x, M @ np.array(x0), rtol=1e-8, atol=1e-10)
+
+
+# ---- geometric stiffness of the held load ---------------------------------------------------
+def test_geometric_stiffness_matches_the_analytic_rotation_block(params):
+    """d(sum f_i r_i x n_i)/dphi = sum f_i [skew(n) skew(r) - skew(r) (1 - n n^T) skew(r) / L] vs the finite differences."""
+    m = params.top.mass + 6.5
+    f = gs.holding_forces(params, m)
+    home = np.asarray(params.home_position)
+    L = kin.leg_vectors(params, home, [1, 0, 0, 0], np.zeros(3), [1, 0, 0, 0])
+    analytic = np.zeros((3, 3))
+    for fi, Li, r in zip(f, L, params.top_anchors, strict=True):
+        length = np.linalg.norm(Li)
+        n = Li / length
+        analytic += fi * (kin.skew(n) @ kin.skew(r) - kin.skew(r) @ (np.eye(3) - np.outer(n, n)) @ kin.skew(r) / length)
+    K = gs.geometric_stiffness(params, f)
+    np.testing.assert_allclose(K[3:, 3:], analytic, atol=1e-6 * np.abs(analytic).max())
+    np.testing.assert_allclose(gs.geometric_stiffness(params, f, step=1e-3), K, atol=1e-4 * np.abs(K).max())
+    assert K[5, 5] > 5.0 and K[3, 3] > 0.5  # yaw into the turn: a negative stiffness, ~6.9 and ~1.4 N m/rad
+    np.testing.assert_allclose(K, K.T, atol=1e-6 * np.abs(K).max())  # no net torque at home: a conservative field
+
+
+def test_geometric_stiffness_scales_with_the_weight_held(params):
+    per_weight = gs.holding_stiffness_per_weight(params)
+    m = params.top.mass + 6.5
+    kappa = np.diag(gs.geometric_stiffness(params, gs.holding_forces(params, m)))[3:]
+    np.testing.assert_allclose(kappa, per_weight * m * params.gravity, rtol=1e-6)
+    assert per_weight[2] == pytest.approx(0.089, abs=0.002) and per_weight[0] == pytest.approx(0.018, abs=0.001)
+
+
+def test_geometric_stiffness_rejects_bad_input(params):
+    with pytest.raises(ValueError, match="mass"):
+        gs.holding_forces(params, -1.0)
+    with pytest.raises(ValueError, match="forces"):
+        gs.geometric_stiffness(params, np.ones(5))
+
+
+def test_base_rotation_coupling_matches_finite_differences_of_the_leg_lengths(params):
+    """-c J_T^T dl/dt with dl/dt from leg_lengths under a small base rotation (top held), vs the Jacobian figure."""
+    home, h = np.asarray(params.home_position), 1e-6
+    C = np.zeros(3)
+    for j in range(3):
+        def lengths(s: float, j: int = j) -> np.ndarray:
+            axis = np.eye(3)[j]
+            q_B = np.concatenate([[math.cos(s / 2)], math.sin(s / 2) * axis])
+            return kin.leg_lengths(params, home, [1, 0, 0, 0], np.zeros(3), q_B)
+
+        l_dot = (lengths(h) - lengths(-h)) / (2 * h)
+        J_T = kin.top_jacobian(params, home, [1, 0, 0, 0], np.zeros(3), [1, 0, 0, 0])
+        C[j] = (-params.legs.damping * J_T.T @ l_dot)[3 + j]
+    np.testing.assert_allclose(base_rotation_coupling(params), C, rtol=1e-6)
+    assert np.all(C > 0)  # the base drags the top along
+
+
+def _sampled_attenuation(params: StewartParameters, inertia: float, damping: float, coupling: float, w: float) -> float:
+    """|theta_B / theta_T| from a 40 s time run: PD torque held over T, base rate sin(w t) dragging the top through c_TB."""
+    c, T = params.controller, params.controller.sample_period
+    # state (theta, theta', cos wt, sin wt): the base rate is an oscillator, so one expm covers a sample period exactly
+    A = np.array([[0, 1, 0, 0], [0, -damping / inertia, 0, coupling / inertia], [0, 0, 0, -w], [0, 0, w, 0]])
+    E = expm(np.block([[A, np.array([[0], [1 / inertia], [0], [0]])], [np.zeros((1, 5))]]) * T)
+    Phi, Gam = E[:4, :4], E[:4, 4]
+    x = np.array([0.0, 0.0, 1.0, 0.0])
+    n = round(40.0 / T)
+    theta = np.empty(n)
+    for k in range(n):
+        theta[k] = x[0]
+        x = Phi @ x + Gam * (-0.5 * c.k1 * x[0] - c.k2 * x[1])
+    t = np.arange(n) * T
+    last = t >= 30.0  # transient gone (decay ~ (k2 + d) / 2 I ~ 10 1/s)
+    X = np.column_stack([np.sin(w * t[last]), np.cos(w * t[last]), np.ones(last.sum())])
+    fit = np.linalg.lstsq(X, theta[last], rcond=None)[0]
+    return (1.0 / w) / math.hypot(fit[0], fit[1])  # the base angle's amplitude is 1/w
+
+
+def test_rotation_attenuation_matches_a_sampled_time_simulation(params):
+    """The one-axis formula vs a time run of the sampled loop, for pitch at sigma_p and roll at sigma_p / 2 (eq. 25)."""
+    c = params.controller
+    inertia = rotation_check(params).mechanism_inertia[1]
+    d = ei.leg_damping_matrix(params)[4, 4]
+    coupling = base_rotation_coupling(params)[1]
+    found = []
+    for w in (params.sigma_p, 0.5 * params.sigma_p):
+        measured = _sampled_attenuation(params, inertia, d, coupling, w)
+        assert measured == pytest.approx(rotation_attenuation(inertia, c.k1, c.k2, d, coupling, w), rel=0.02)
+        found.append(measured)
+    assert found[1] > 1.8 * found[0]  # the comparison sees the frequency: ~ k1 / (2 c_TB w)
 
 
 # ---- effective inertia -----------------------------------------------------------------

@@ -1,0 +1,78 @@
+"""Geometric stiffness of the loaded hexapod: how the held leg forces' wrench changes with the top's pose.
+
+The controller computes the leg forces ``f = J_T^{-T} [u_F; R_T u_tau]`` (model.kinematics.leg_forces)
+at the sample pose and holds them for T. When the top moves by ``dx = [dp; dphi]`` within the
+hold, the same f act through the moved legs and produce the wrench ``J_T(x)^T f``; its derivative
+at fixed f,
+
+    K_g = d(J_T(x)^T f) / dx    [N/m, N, N m/rad]   (6 x 6, world frame, rotation applied on the left),
+
+is the hexapod's geometric stiffness under that load. Positive diagonal entries push the top further
+away (a negative mechanical stiffness): about z a loaded hexapod yaws *into* the turn, because the
+tilted legs' tension gains a tangential lever arm. The forces that matter are the ones holding the
+weight, so ``K_g`` scales with the supported mass: see :func:`holding_stiffness_per_weight`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from model import kinematics as kin
+from model.parameters import StewartParameters
+
+__all__ = ["geometric_stiffness", "holding_forces", "holding_stiffness_per_weight"]
+
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _rotation_quat(phi: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(phi))
+    if angle == 0.0:
+        return _IDENTITY.copy()
+    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) / angle * phi])
+
+
+def holding_forces(params: StewartParameters, mass: float) -> np.ndarray:
+    """[N] leg forces carrying the weight ``mass * g`` of a top centred at home (no torque), still base."""
+    if not (mass > 0 and math.isfinite(mass)):
+        raise ValueError(f"mass must be a positive finite number of kg, got {mass!r}")
+    home = np.asarray(params.home_position, dtype=float)
+    return kin.leg_forces(params, [0.0, 0.0, mass * params.gravity], [0.0, 0.0, 0.0], home, _IDENTITY, np.zeros(3), _IDENTITY)
+
+
+def geometric_stiffness(params: StewartParameters, forces: np.ndarray, step: float = 1e-5) -> np.ndarray:
+    """6 x 6 ``d(J_T^T f)/dx`` at home for fixed leg ``forces`` [N], by central differences of step ``step`` (m and rad).
+
+    Columns: top displacement dp (world) then rotation dphi (world, ``q = exp(dphi) q_home``);
+    rows: world force then world torque about the top centre.
+    """
+    f = np.asarray(forces, dtype=float)
+    if f.shape != (6,) or not np.all(np.isfinite(f)):
+        raise ValueError(f"forces must be 6 finite leg forces [N], got {forces!r}")
+    if not step > 0:
+        raise ValueError(f"step must be positive, got {step!r}")
+    home = np.asarray(params.home_position, dtype=float)
+
+    def wrench(dx: np.ndarray) -> np.ndarray:
+        q = kin.quat_multiply(_rotation_quat(dx[3:]), _IDENTITY)
+        return kin.top_jacobian(params, home + dx[:3], q, np.zeros(3), _IDENTITY).T @ f
+
+    K = np.empty((6, 6))
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = step
+        K[:, i] = (wrench(e) - wrench(-e)) / (2 * step)
+    return K
+
+
+def holding_stiffness_per_weight(params: StewartParameters) -> np.ndarray:
+    """[m] per axis (x, y, z): the rotational diagonal of :func:`geometric_stiffness` per newton of weight held.
+
+    ``kappa_j = c_j * m g``: multiply by the supported weight [N] to get N m/rad. Computed once at
+    the top's own mass; the forces, hence K_g, are linear in the weight.
+    """
+    m = params.top.mass
+    K = geometric_stiffness(params, holding_forces(params, m))
+    return np.diag(K)[3:] / (m * params.gravity)
