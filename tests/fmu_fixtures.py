@@ -1,9 +1,7 @@
 """Fixtures and a thin fmpy wrapper shared by the tests of the C FMU (tests/test_fmu_*.py).
 
-The FMU is built once per session into a temporary directory. Its gain K is the committed
-synthesis (``fmu/gains.json``) when present; otherwise a per-axis LQR gain on the 7-state
-axis model of eq. (16), so the tests do not depend on the synthesis having been run (the
-FMU's behaviour is checked for whatever K it carries).
+The FMU is built once per session into a temporary directory with the committed
+synthesis (``fmu/gains.json``).
 """
 
 from __future__ import annotations
@@ -16,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import scipy.linalg
 from fmpy import read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -30,29 +27,11 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from fmu.build import build_fmu
-from fmu.gains import GainsError, translation_gain
+from fmu.gains import translation_gain
 from model.parameters import StewartParameters
 
 INPUT_GROUPS = {"top.p": 3, "top.q": 4, "top.v": 3, "top.omega": 3, "base.p": 3, "base.q": 4, "ref.p": 3}
 OUTPUT_GROUPS = {"f": 6, "u_F": 3, "u_tau": 3}
-
-
-def lqr_gain(params: StewartParameters) -> np.ndarray:
-    """A stabilising 3 x 21 K for development: LQR on one axis [p - r, v, resonant (4), integrator]."""
-    m, w = params.top.mass, params.sigma_r
-    A = np.zeros((7, 7))
-    B = np.zeros((7, 1))
-    A[0, 1], B[1, 0] = 1.0, 1.0 / m
-    for k, h in enumerate((1, 2)):
-        i = 2 + 2 * k
-        A[i, i + 1], A[i + 1, i], A[i + 1, 0] = 1.0, -((h * w) ** 2), -1.0  # driven by e = -(p - r)
-    A[6, 0] = -1.0
-    Q, R = np.diag([1e4, 1e2, 1e2, 1e2, 1e2, 1e2, 1e3]), np.array([[1e-2]])
-    k = -np.linalg.solve(R, B.T @ scipy.linalg.solve_continuous_are(A, B, Q, R))[0]
-    K = np.zeros((3, 21))
-    for j in range(3):
-        K[j, j], K[j, 3 + j], K[j, 6 + 4 * j : 10 + 4 * j], K[j, 18 + j] = k[0], k[1], k[2:6], k[6]
-    return K
 
 
 @dataclass(frozen=True)
@@ -75,10 +54,7 @@ def session_fmu(tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
     if _SESSION_FMU:
         return _SESSION_FMU[0]
     params = StewartParameters()
-    try:
-        K = translation_gain(params)
-    except GainsError:
-        K = lqr_gain(params)
+    K = translation_gain(params)
     root = tmp_path_factory.mktemp("fmu")
     path = build_fmu(params, root / "StewartController.fmu", K=K)
     unzipdir = root / "extracted"
