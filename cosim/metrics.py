@@ -164,6 +164,10 @@ def compute_metrics(
     return metrics
 
 
+NO_DISTURBANCE = 1e-9
+"""[m] or [rad]: a baseline RMS below this means there was nothing to attenuate."""
+
+
 def _attenuation(record: RunRecord, rows: slice, ref_p: np.ndarray, baseline: Baseline | None) -> dict[str, Any]:
     """Baseline RMS over run RMS, both on the baseline's sample times inside the window (the same instants)."""
     if baseline is None or rows.stop <= rows.start:
@@ -181,6 +185,13 @@ def _attenuation(record: RunRecord, rows: slice, ref_p: np.ndarray, baseline: Ba
     return {
         "uncontrolled_baseline": {"translation_rms_m": tr_b, "translation_peak_m": _peak(np.linalg.norm(e_b, axis=1)),
                                   "rotation_rms_rad": rot_b, "rotation_peak_rad": _peak(theta_b), "samples": int(inside.sum())},
-        "translation_attenuation": tr_b / tr if tr > 0 else math.inf,
-        "rotation_attenuation": rot_b / rot if rot > 0 else math.inf,
+        "translation_attenuation": _ratio(tr_b, tr),
+        "rotation_attenuation": _ratio(rot_b, rot),
     }
+
+
+def _ratio(baseline_rms: float, run_rms: float) -> float | None:
+    """Attenuation baseline / run; None when the baseline saw no disturbance (before the waves start)."""
+    if baseline_rms <= NO_DISTURBANCE:
+        return None
+    return baseline_rms / run_rms if run_rms > 0 else math.inf

@@ -327,6 +327,11 @@ def _fmt(x: Any, scale: float = 1.0, unit: str = "", digits: int = 3) -> str:
     return f"{x * scale:.{digits}g}{unit}"
 
 
+def _times(ratio: float | None) -> str:
+    """An attenuation ratio as '135x', or 'n/a' when there was nothing to attenuate."""
+    return "n/a" if ratio is None else f"{_fmt(ratio)}x"
+
+
 def summary_text(outcome: RunOutcome) -> str:
     """The one-screen summary printed at the end of a run."""
     s, m = outcome.summary, outcome.metrics
@@ -346,10 +351,11 @@ def summary_text(outcome: RunOutcome) -> str:
         + (f"; at 0 / sigma_p / 2 sigma_p: max {_fmt(tr['internal_model_components_max_m'], 1e3, ' mm')}, "
            f"residual RMS {_fmt(tr['residual_rms_m'], 1e3, ' mm')}" if "residual_rms_m" in tr else ""),
         f"  rotation: RMS {_fmt(rot['rms_rad'], unit=' rad')}, peak {_fmt(rot['peak_rad'], unit=' rad')}; "
-        f"attenuation vs legs locked: rotation {_fmt(m.get('rotation_attenuation'))}x, "
-        f"translation {_fmt(m.get('translation_attenuation'))}x",
-        f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
-        f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}",
+        f"attenuation vs legs locked: rotation {_times(m.get('rotation_attenuation'))}, "
+        f"translation {_times(m.get('translation_attenuation'))}",
+        ("  leg forces: none commanded (legs locked; their reaction forces are not recorded)" if s["controller"] == "uncontrolled"
+         else f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
+              f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}"),
         f"  end-stop hits {m['end_stop_hits']}; max cond(J_T) {_fmt(m['max_jacobian_cond'])}; "
         f"max closure residual {_fmt(m['max_closure_residual_m'], unit=' m')}",
         f"  outputs: {outcome.folder}",
