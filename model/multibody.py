@@ -33,6 +33,12 @@ with the six prismatic joints frozen; pistons merge into cylinders), integrated 
 Outputs (:class:`model.plant.PlantOutputs`): deck wrench = the mechanism's wrench on the
 base (the base's own inertia and weight removed), world frame, torque about the base
 origin; energy = kinetic + gravity potential of top, legs and payload (base excluded).
+The base body is massless in the Pinocchio model: its motion is prescribed, so its inertia
+would only change its own constraint force, which without it is minus the deck wrench.
+
+Cost: a 10 ms step is bounded by its four constraintDynamics solves (three stages plus the
+outputs() solve the first stage reuses) and, around them, by the count of small numpy calls
+(~2-4 us each here, more than their arithmetic): hence plain floats for 3-vectors and 6 x 3 blocks.
 Pinocchio's ``[x, y, z, w]`` quaternions stay inside this module.
 """
 
@@ -98,39 +104,38 @@ class _BaseState:
     """The prescribed base at one instant in Pinocchio's terms (free-flyer q, body twist, spatial acceleration).
 
     Also holds what depends on that instant only, so that every Runge-Kutta stage and the outputs at the same
-    node share it: ``payload_share`` (set by the plant) and the base's own inertial terms (:meth:`inertial_terms`).
+    node share it: ``payload_share`` (set by the plant) and the world base anchors (:meth:`base_anchors`).
     """
 
-    __slots__ = ("R", "_inertial", "acceleration", "kin", "payload_share", "q", "v")
+    __slots__ = ("R", "_anchors", "acceleration", "kin", "payload_share", "q", "v")
 
     def __init__(self, base: BaseKinematics) -> None:
         R = base.R
         self.kin = base
         self.R = R
-        self.q = np.empty(7)
-        self.q[:3] = base.p
-        self.q[3:6] = base.q[1:]
-        self.q[6] = base.q[0]
-        self.v = (np.concatenate([base.v, base.omega]).reshape(2, 3) @ R).reshape(6)  # (R^T v, R^T omega)
-        # the 6D LOCAL constraint prescribes the spatial acceleration in the base frame: (R^T (a - w x v), R^T alpha)
-        acc = np.concatenate([base.a - _cross3(base.omega, base.v), base.alpha]).reshape(2, 3) @ R
-        self.acceleration = pin.Motion(acc.reshape(6))
+        # in plain floats: a dozen numpy calls on 3-vectors cost several times the arithmetic
+        (r11, r12, r13), (r21, r22, r23), (r31, r32, r33) = R.tolist()
+
+        def body(x: float, y: float, z: float) -> tuple[float, float, float]:  # R^T (x, y, z)
+            return r11 * x + r21 * y + r31 * z, r12 * x + r22 * y + r32 * z, r13 * x + r23 * y + r33 * z
+
+        w, x, y, z = base.q.tolist()
+        self.q = np.array((*base.p.tolist(), x, y, z, w))
+        vx, vy, vz = base.v.tolist()
+        ox, oy, oz = base.omega.tolist()
+        ax, ay, az = base.a.tolist()
+        self.v = np.array((*body(vx, vy, vz), *body(ox, oy, oz)))  # body twist (R^T v, R^T omega)
+        # the 6D LOCAL constraint prescribes the spatial acceleration in the base frame: (R^T (a - omega x v), R^T alpha)
+        spatial = body(ax - (oy * vz - oz * vy), ay - (oz * vx - ox * vz), az - (ox * vy - oy * vx))
+        self.acceleration = pin.Motion(np.array((*spatial, *body(*base.alpha.tolist()))))
         self.payload_share = 0.0
-        self._inertial: tuple[pin.Inertia, np.ndarray, float] | None = None
+        self._anchors: np.ndarray | None = None
 
-    def inertial_terms(self, inertia: pin.Inertia, gravity: np.ndarray) -> tuple[np.ndarray, float]:
-        """The base's own Newton-Euler wrench (body frame) ``I (a - a_g) + v x* I v`` and its kinetic + potential energy [J].
-
-        Computed once per node for the first ``inertia`` asked (the base body is the same in every mechanism of a plant).
-        """
-        if self._inertial is None:
-            v_b = pin.Motion(self.v)
-            a_g = pin.Motion(np.concatenate([self.R.T @ gravity, np.zeros(3)]))
-            wrench = (inertia * (self.acceleration - a_g) + v_b.cross(inertia * v_b)).vector
-            com = self.kin.p + self.R @ inertia.lever
-            energy = 0.5 * v_b.dot(inertia * v_b) - inertia.mass * float(gravity @ com)
-            self._inertial = (inertia, wrench, energy)
-        return self._inertial[1], self._inertial[2]
+    def base_anchors(self, params: StewartParameters) -> np.ndarray:
+        """[m] world positions of the base anchors B_i (6 x 3), computed once per node."""
+        if self._anchors is None:
+            self._anchors = self.kin.p + params.base_anchors @ self.R.T
+        return self._anchors
 
 
 def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -149,8 +154,10 @@ class _Mechanism:
         self.model = model
         self.data = model.createData()
         self.joints = self._index(model)
-        base_inertia = model.inertias[self.joints.base]
-        self.base_inertia = pin.Inertia(base_inertia)
+        # The base's motion is prescribed, so its own inertia only enters its 6D constraint force: without it that force
+        # is the mechanism's wrench on the deck directly, and the base drops out of the energy (no terms to remove)
+        model.inertias[self.joints.base] = pin.Inertia.Zero()
+        self.base_inertia = pin.Inertia.Zero()
         self.models = pin.StdVec_RigidConstraintModel()
         # the base's constraint is first: its force is lambda_c[:6]
         self.models.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, self.joints.base, pin.SE3.Identity(), 0,
@@ -174,6 +181,8 @@ class _Mechanism:
         self.n_rows = 6 + 3 * len(self.closure_datas)
         self.solves = 0  # counts factorisations of data.constraint_chol (a reused one must still be the last)
         self._payload_k = None
+        self._payload_params: tuple[np.ndarray, np.ndarray] | None = None
+        self.base_data = self.datas[0]
         self.prismatic_v = _as_slice(self.joints.prismatic_v)
         self.prismatic_q = _as_slice(self.joints.prismatic_q)
 
@@ -196,16 +205,17 @@ class _Mechanism:
             k = payload_fraction(params, t) if params.payload.mass > 0 else 0.0
         if k == self._payload_k:
             return
-        body = top_with_payload(params, t)
-        S = kin.skew(body.com)
-        self.model.inertias[self.joints.top] = pin.Inertia(body.mass, body.com, body.inertia + body.mass * S @ S)
+        if self._payload_params is None:
+            self._payload_params = _payload_dynamic_parameters(params)
+        bare, share = self._payload_params
+        self.model.inertias[self.joints.top] = pin.Inertia.FromDynamicParameters(bare + k * share)
         self._payload_k = k
 
     def set_base(self, q: np.ndarray, v: np.ndarray, base: _BaseState) -> None:
         """Write the prescribed base pose and body twist into (q, v); set its constraint's spatial acceleration."""
         q[self.joints.base_q] = base.q
         v[self.joints.base_v] = base.v
-        self.datas[0].contact_acceleration_desired = base.acceleration
+        self.base_data.contact_acceleration_desired = base.acceleration
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations from the constrained dynamics; constraint forces left in ``data.lambda_c``."""
@@ -225,6 +235,32 @@ class _Mechanism:
     def closure_gap(self) -> float:
         """[m] largest tip-to-anchor distance at the state of the last :meth:`acceleration` call (its constraint data)."""
         return max(math.sqrt(x * x + y * y + z * z) for x, y, z in (d.c1Mc2.translation.tolist() for d in self.closure_datas))
+
+
+def _payload_share(params: StewartParameters, t: float) -> float:
+    """:func:`model.payload.payload_fraction` in plain floats (its ``np.clip`` on one number costs ~10 us per node)."""
+    ramp = params.payload.ramp_time
+    return 1.0 if ramp <= 0.0 else min(max(t / ramp, 0.0), 1.0)
+
+
+def _payload_dynamic_parameters(params: StewartParameters) -> tuple[np.ndarray, np.ndarray]:
+    """Pinocchio dynamic parameters (m, m c, inertia about the top centre) of the top at payload share 0, and per unit share.
+
+    The body of :func:`model.payload.top_with_payload` is linear in the share k in these coordinates (mass, first
+    moment and inertia about the top centre each gain k times the payload's), so ``bare + k * share`` is that body at
+    any k without rebuilding it (one call instead of ~30 us per new share during the ramp).
+    """
+
+    def dynamic_parameters(t: float) -> np.ndarray:
+        body = top_with_payload(params, t)
+        S = kin.skew(body.com)
+        return pin.Inertia(body.mass, body.com, body.inertia + body.mass * S @ S).toDynamicParameters()
+
+    ramp = params.payload.ramp_time
+    if ramp <= 0.0:  # the whole payload from the start: the share is always 1
+        return dynamic_parameters(0.0), np.zeros(10)
+    bare = dynamic_parameters(0.0)  # share 0 at t = 0, share 1 at t = ramp
+    return bare, dynamic_parameters(ramp) - bare
 
 
 def _as_slice(idx: np.ndarray) -> slice | np.ndarray:
@@ -263,14 +299,18 @@ class MultibodyPlant:
         self._full = _Mechanism(pin.buildModelFromXML(urdf_string(params)), params, self._baumgarte)
         self._mech = self._full
         self._l0 = self._tip_offsets()
-        self._damping = params.legs.damping
+        self._damping_v = np.zeros(self._full.model.nv)
+        self._damping_v[self._full.prismatic_v] = params.legs.damping
+        self._embedded: np.ndarray | None = None  # the held leg forces as joint forces (built by _tau)
         self._has_payload = params.payload.mass > 0
         self._forces = np.zeros(6)
         self._locked: np.ndarray | None = None
         self._keep_q = self._keep_v = None
         self._stops = EndStopMonitor(params)
+        self._top_anchors = [tuple(a) for a in params.top_anchors.tolist()]
         self._base_cache: dict[float, _BaseState] = {}
         self._last_eval: tuple | None = None  # (state key, mechanism, solve count, tau, accelerations) of the outputs() solve
+        self._last_tau = np.zeros(0)  # joint forces of the last _derivative call
         base = self._base(self.t).kin
         p_T = base.p + base.R @ np.asarray(params.home_position)
         twist = self._carried_twist(base, p_T)
@@ -279,7 +319,8 @@ class MultibodyPlant:
     # ---- Plant interface ------------------------------------------------------------
     def step(self, forces: np.ndarray, H: float) -> None:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
-        self._forces = check_forces(forces)
+        self._forces = check_forces(forces).copy()  # private: _tau keys its joint-force image on this object
+        self._embedded = None
         H = check_step(H)
         n, h = split_step(H, self.substep)
         t_end = self.t + H
@@ -325,15 +366,11 @@ class MultibodyPlant:
         q, v = self.q, self.v
         base = self._base(self.t)
         wrench = self._reactions()
-        x = q[full.joints.top_q]
-        p_T, q_T = x[:3].copy(), _wxyz(x[3:])
+        px, py, pz, x, y, z, w = q[full.joints.top_q].tolist()
+        p_T, q_T = np.array((px, py, pz)), np.array((w, x, y, z))
         R_T = kin.quat_to_rot(q_T)
         v_top = v[full.joints.top_v]
-        # J_T of model.kinematics.top_jacobian (world angular columns), from the rotations already at hand
-        a_T = self.params.top_anchors @ R_T.T
-        L = a_T + (p_T - base.kin.p) - self.params.base_anchors @ base.R.T
-        n = L / np.sqrt(np.einsum("ij,ij->i", L, L))[:, None]
-        J_T = np.hstack([n, kin.cross(a_T, n)])
+        J_T = _top_jacobian(R_T, (px, py, pz), self._top_anchors, base.base_anchors(self.params))
         return PlantOutputs(
             t=self.t,
             top_p=p_T,
@@ -419,11 +456,8 @@ class MultibodyPlant:
         base = self._base(self.t)
         mech.set_payload(self.params, self.t, base.payload_share)
         model, data = mech.model, mech.data
-        # the base's part, from the prescribed base (the state's base coordinates are set from it at every node)
-        _, base_energy = base.inertial_terms(mech.base_inertia, mech.gravity)
-        ke = pin.computeKineticEnergy(model, data, self.q, self.v)
-        pe = pin.computePotentialEnergy(model, data, self.q)
-        return float(ke + pe - base_energy)
+        # the model's base body is massless (see _Mechanism), so these are the energies of everything but the base
+        return float(pin.computeMechanicalEnergy(model, data, self.q, self.v))
 
     def accelerations(self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray,
                       forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -477,7 +511,7 @@ class MultibodyPlant:
             if len(self._base_cache) > 8:
                 self._base_cache.clear()
             state = self._base_cache[t] = _BaseState(self.base_motion(t))
-            state.payload_share = payload_fraction(self.params, t) if self._has_payload else 0.0
+            state.payload_share = _payload_share(self.params, t) if self._has_payload else 0.0
         return state
 
     def _active_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -494,13 +528,20 @@ class MultibodyPlant:
             self.v[self._keep_v] = v
 
     def _tau(self, mech: _Mechanism, t: float, q: np.ndarray, v: np.ndarray, forces: np.ndarray) -> np.ndarray:
-        tau = np.zeros(mech.model.nv)
-        if self._locked is None or mech is self._full:
+        """Joint forces: leg forces minus the legs' viscous damping, plus the hook's (all zero while the legs are locked)."""
+        if self._locked is not None and mech is not self._full:
+            return np.zeros(mech.model.nv)
+        held = forces is self._forces  # the step's own copy: its joint-force image is built once per step
+        embedded = self._embedded if held else None
+        if embedded is None:
+            embedded = np.zeros(mech.model.nv)
+            embedded[mech.prismatic_v] = forces
+            if held:
+                self._embedded = embedded
+        tau = embedded - self._damping_v * v  # the damping vector is zero but on the actuator rows
+        if self.leg_force_hook is not None:
             rates = v[mech.prismatic_v]
-            f = forces - self._damping * rates
-            if self.leg_force_hook is not None:
-                f = f + np.asarray(self.leg_force_hook(t, self._l0 + q[mech.prismatic_q], rates), dtype=float)
-            tau[mech.prismatic_v] = f
+            tau[mech.prismatic_v] += np.asarray(self.leg_force_hook(t, self._l0 + q[mech.prismatic_q], rates), dtype=float)
         return tau
 
     def _derivative(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -509,7 +550,8 @@ class MultibodyPlant:
         base = self._base(t)
         mech.set_payload(self.params, t, base.payload_share)
         mech.set_base(q, v, base)
-        return mech.acceleration(q, v, self._tau(mech, t, q, v, self._forces))
+        self._last_tau = self._tau(mech, t, q, v, self._forces)
+        return mech.acceleration(q, v, self._last_tau)
 
     def _state_key(self) -> tuple:
         """Identifies the current state by value (so that a state changed in place is never mistaken for the old one)."""
@@ -550,48 +592,82 @@ class MultibodyPlant:
             q1 = pin.integrate(model, q0, h * v1)
             mech.set_base(q1, v1, self._base(t1))
             return q1, v1
-        rows, b, c = _STAGES[self.integrator]
+        stages, weights = _PLANS[self.integrator]
         du, dv = [v0], [a0]  # stage derivatives of the Lie-algebra increment u and of v
-        for row, ci in zip(rows, c[1:], strict=True):
-            u = _combine(du, row, h)
-            vi = v0 + _combine(dv, row, h)
+        for terms, ci in stages:
+            u = _stage_sum(du, terms, h)
+            vi = v0 + _stage_sum(dv, terms, h)
             qi = pin.integrate(model, q0, u)
             ai = self._derivative(t1 if ci == 1.0 else t + ci * h, qi, vi)
             # Munthe-Kaas: the top's body velocity is v = Jexp6(u) u' (pin.Jlog6(exp6(u)), its inverse in theory,
-            # loses 8 digits at |u| ~ 1e-3, a typical increment here)
-            vi[top_v] = np.linalg.solve(pin.Jexp6(u[top_v]), vi[top_v])
+            # loses 8 digits at |u| ~ 1e-3, a typical increment here); LAPACK's gesv directly, np.linalg.solve costs ~5x more
+            vi[top_v] = lapack.dgesv(pin.Jexp6(u[top_v]), vi[top_v])[2]
             du.append(vi)
             dv.append(ai)
-        q1 = pin.integrate(model, q0, _combine(du, b, h))
-        v1 = v0 + _combine(dv, b, h)
+        # the update of u and of v in one product: [b 0; 0 b] [du; dv] (a few numpy calls instead of 2 per stage)
+        increment = h * (weights @ np.array(du + dv))
+        q1 = pin.integrate(model, q0, increment[0])
+        v1 = v0 + increment[1]
         mech.set_base(q1, v1, self._base(t1))
         return q1, v1
 
     def _reactions(self) -> np.ndarray:
         """The deck wrench [N, N m] (world, torque about the base origin), from one dynamics evaluation at the current state.
 
-        The wrench follows from the base's Newton-Euler equations in its own frame, with the constraint force f_c the
-        world applies to it: f_mech = I_B (a_B - a_g) + v_B x* I_B v_B - f_c (the base's own inertia and weight removed).
+        The base's Newton-Euler equations in its own frame, with the constraint force f_c the world applies to it, give
+        f_mech = I_B (a_B - a_g) + v_B x* I_B v_B - f_c; the model's base body is massless (see _Mechanism), so
+        f_mech = -f_c (the base's own inertia and weight removed by construction).
         The solve is kept for the next step's first stage (:meth:`_reused_acceleration`).
         """
         mech = self._mech
         q, v = self._active_state()
         key = self._state_key()
         a = self._derivative(self.t, q, v)
-        self._last_eval = (key, mech, mech.solves, self._tau(mech, self.t, q, v, self._forces), a)
-        base = self._base(self.t)
-        own, _ = base.inertial_terms(self._full.base_inertia, mech.gravity)
-        f_mech = (own - mech.data.lambda_c[:6]).reshape(2, 3)
-        return (f_mech @ base.R.T).reshape(6)
+        self._last_eval = (key, mech, mech.solves, self._last_tau, a)
+        f_c = mech.data.lambda_c[:6].reshape(2, 3)
+        return -(f_c @ self._base(self.t).R.T).reshape(6)
 
 
-def _combine(x: list[np.ndarray], weights: tuple[float, ...], h: float) -> np.ndarray:
-    """h * sum_k weights[k] x[k] over the nonzero weights (the stage sums of a Runge-Kutta method)."""
-    out = None
-    for w, xk in zip(weights, x, strict=False):
-        if w:
-            out = w * xk if out is None else out + w * xk
-    return h * out
+def _stage_sum(x: list[np.ndarray], terms: tuple[tuple[int, float], ...], h: float) -> np.ndarray:
+    """h * sum_k w_k x[k] over the ``(k, w_k)`` terms (the nonzero weights of a Runge-Kutta stage)."""
+    (k, w), *rest = terms
+    out = (h * w) * x[k]
+    for k, w in rest:
+        out += (h * w) * x[k]
+    return out
+
+
+def _plan(rows: tuple[tuple[float, ...], ...], b: tuple[float, ...], c: tuple[float, ...]) -> tuple[tuple, np.ndarray]:
+    """A Butcher tableau as ((nonzero terms of row i, node c_i) per stage after the first, the update's [b 0; 0 b])."""
+
+    def terms(weights: tuple[float, ...]) -> tuple[tuple[int, float], ...]:
+        return tuple((k, w) for k, w in enumerate(weights) if w)
+
+    update = np.zeros((2, 2 * len(b)))
+    update[0, :len(b)] = update[1, len(b):] = b
+    return tuple((terms(row), ci) for row, ci in zip(rows, c[1:], strict=True)), update
+
+
+_PLANS = {name: _plan(*tableau) for name, tableau in _STAGES.items()}
+
+
+def _top_jacobian(R_T: np.ndarray, p_T: tuple[float, float, float], top_anchors: list[tuple[float, float, float]],
+                  base_anchors: np.ndarray) -> np.ndarray:
+    """J_T of :func:`model.kinematics.top_jacobian` (rows ``[n_i, (R_T a_i) x n_i]``, world angular columns).
+
+    From the top's rotation and centre, the top anchors a_i (top frame) and the world base anchors; in plain floats,
+    since on 6 x 3 arrays each numpy call costs more than the arithmetic (this is ~4x faster than the array form).
+    """
+    (r11, r12, r13), (r21, r22, r23), (r31, r32, r33) = R_T.tolist()
+    px, py, pz = p_T
+    rows = []
+    for (ax, ay, az), (bx, by, bz) in zip(top_anchors, base_anchors.tolist(), strict=True):
+        wx, wy, wz = r11 * ax + r12 * ay + r13 * az, r21 * ax + r22 * ay + r23 * az, r31 * ax + r32 * ay + r33 * az
+        lx, ly, lz = wx + px - bx, wy + py - by, wz + pz - bz
+        length = math.sqrt(lx * lx + ly * ly + lz * lz)
+        nx, ny, nz = lx / length, ly / length, lz / length
+        rows.append((nx, ny, nz, wy * nz - wz * ny, wz * nx - wx * nz, wx * ny - wy * nx))
+    return np.array(rows)
 
 
 def _cond(J: np.ndarray) -> float:

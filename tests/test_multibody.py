@@ -321,3 +321,39 @@ def test_reusing_the_outputs_solve_changes_nothing(params: StewartParameters) ->
     assert np.linalg.norm(read.v) > 1e-3  # it moved
     np.testing.assert_allclose(read.q, unread.q, rtol=0, atol=1e-13)
     np.testing.assert_allclose(read.v, unread.v, rtol=0, atol=1e-11)
+
+
+def test_payload_inertia_matches_the_payload_module(params: StewartParameters) -> None:
+    """The plant's top inertia (interpolated in dynamic parameters) is model.payload's body at every share, ramped or not."""
+    from model.multibody import _payload_share
+    from model.payload import payload_fraction, top_with_payload
+
+    for ramp in (2.0, 0.0):
+        loaded = params.with_updates({"payload": {"mass": 6.5, "offset": (0.02, -0.015, 0.03), "ramp_time": ramp}})
+        plant = MultibodyPlant(loaded, StillBase())
+        mech = plant._full
+        for t in (0.0, 0.3, 1.0, 1.7, 2.0, 5.0):
+            assert _payload_share(loaded, t) == payload_fraction(loaded, t)
+            mech.set_payload(loaded, t)
+            body = top_with_payload(loaded, t)
+            S = kin.skew(body.com)
+            expected = pin.Inertia(body.mass, body.com, body.inertia + body.mass * S @ S).matrix()
+            got = mech.model.inertias[mech.joints.top].matrix()
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13 * np.abs(expected).max())
+        assert body.mass > loaded.top.mass + 6.0  # the payload is in
+
+
+def test_forces_changed_in_place_are_seen(params: StewartParameters) -> None:
+    """A caller that reuses one force array (writing new forces into it) gets the same motion as one passing fresh arrays."""
+    waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=1.0)
+    reused, fresh = MultibodyPlant(params, waves, t0=0.5), MultibodyPlant(params, waves, t0=0.5)
+    f0 = reused.holding_forces()
+    buffer = f0.copy()
+    for k in range(10):
+        buffer[:] = f0 + np.cos(np.arange(6) * k)
+        reused.outputs()
+        fresh.outputs()
+        reused.step(buffer, 0.01)
+        fresh.step(buffer.copy(), 0.01)
+    np.testing.assert_array_equal(reused.q, fresh.q)
+    np.testing.assert_array_equal(reused.v, fresh.v)
