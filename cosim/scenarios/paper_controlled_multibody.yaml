@@ -1,8 +1,8 @@
 # Paper Fig. 4 and 5 on the leg-dynamics (Pinocchio closed-chain) plant: +6.5 kg unknown
-# to the controller, ramped in linearly over the first 30 s (with the shipped gain a 5 s
-# ramp sags the top ~0.17 m and the FMU stops on an ill-conditioned J_T; 30 s keeps the sag
-# near 47 mm), settled before the waves start at 40 s (ramped in over 5 s); then 2 whole
-# 50 s periods of eq. (25) after 25 s of settling (windows 70-170 s).
+# to the controller, ramped in linearly over the first 30 s (a 5 s ramp sags the top 76 mm,
+# past the +-60 mm stroke; 30 s keeps the sag at a 14 mm plateau), settled before the waves
+# start at 40 s (ramped in over 5 s); then 2 whole 50 s periods of eq. (25) after 25 s of
+# settling (windows 70-170 s).
 description: "Paper eq. (25) base motion, +6.5 kg, decoupled controller FMU, multibody plant (Fig. 4, 5)"
 duration: 170.0
 plant:
