@@ -15,31 +15,14 @@ weight, so ``K_g`` scales with the supported mass: see :func:`holding_stiffness_
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from model import kinematics as kin
 from model.parameters import StewartParameters
 
-__all__ = ["geometric_stiffness", "holding_forces", "holding_stiffness_per_weight"]
+__all__ = ["geometric_stiffness", "holding_stiffness_per_weight"]
 
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
-
-
-def _rotation_quat(phi: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(phi))
-    if angle == 0.0:
-        return _IDENTITY.copy()
-    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) / angle * phi])
-
-
-def holding_forces(params: StewartParameters, mass: float) -> np.ndarray:
-    """[N] leg forces carrying the weight ``mass * g`` of a top centred at home (no torque), still base."""
-    if not (mass > 0 and math.isfinite(mass)):
-        raise ValueError(f"mass must be a positive finite number of kg, got {mass!r}")
-    home = np.asarray(params.home_position, dtype=float)
-    return kin.leg_forces(params, [0.0, 0.0, mass * params.gravity], [0.0, 0.0, 0.0], home, _IDENTITY, np.zeros(3), _IDENTITY)
 
 
 def geometric_stiffness(params: StewartParameters, forces: np.ndarray, step: float = 1e-5) -> np.ndarray:
@@ -56,7 +39,7 @@ def geometric_stiffness(params: StewartParameters, forces: np.ndarray, step: flo
     home = np.asarray(params.home_position, dtype=float)
 
     def wrench(dx: np.ndarray) -> np.ndarray:
-        q = kin.quat_multiply(_rotation_quat(dx[3:]), _IDENTITY)
+        q = kin.rot_to_quat(kin.exp_so3(dx[3:]))
         return kin.top_jacobian(params, home + dx[:3], q, np.zeros(3), _IDENTITY).T @ f
 
     K = np.empty((6, 6))
@@ -74,5 +57,5 @@ def holding_stiffness_per_weight(params: StewartParameters) -> np.ndarray:
     the top's own mass; the forces, hence K_g, are linear in the weight.
     """
     m = params.top.mass
-    K = geometric_stiffness(params, holding_forces(params, m))
+    K = geometric_stiffness(params, kin.home_weight_forces(params, m))
     return np.diag(K)[3:] / (m * params.gravity)

@@ -56,19 +56,12 @@ def pd_forces(params: StewartParameters, plant: Plant, feedforward: np.ndarray, 
     return feedforward - k * (out.leg_lengths - target) - d * out.leg_rates
 
 
-def gravity_forces(params: StewartParameters) -> np.ndarray:
-    """[N] leg forces carrying the rigid top's weight at home."""
-    weight = [0.0, 0.0, params.top.mass * params.gravity]
-    identity = [1.0, 0.0, 0.0, 0.0]
-    return kin.leg_forces(params, weight, [0.0, 0.0, 0.0], params.home_position, identity, [0.0, 0.0, 0.0], identity)
-
-
 def run(make: Callable[[], Plant], seconds: float, locked: bool, params: StewartParameters) -> tuple[float, float, Plant]:
     """(CPU us per step, wall us per step, plant) for ``seconds`` of 10 ms steps, each with one outputs() read."""
     plant = make()
     n = round(seconds / H)
     multibody = isinstance(plant, MultibodyPlant)
-    ff = plant.holding_forces() if multibody else gravity_forces(params)
+    ff = plant.holding_forces() if multibody else kin.home_weight_forces(params, params.top.mass)
     gains = SERVO_GAINS["multibody" if multibody else "rigid"]
     if locked:
         plant.lock_legs(params.home_leg_lengths)

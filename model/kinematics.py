@@ -16,6 +16,7 @@ wrong sign on the base columns: differentiating eq. (5) gives ``-n_i`` and
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -27,7 +28,9 @@ __all__ = [
     "KinematicsError",
     "cross",
     "euler_to_rot",
+    "exp_so3",
     "forward_kinematics",
+    "home_weight_forces",
     "jacobian",
     "leg_forces",
     "leg_lengths",
@@ -159,7 +162,17 @@ def leg_forces(
     return np.linalg.solve(J.T, w)
 
 
-def _exp_so3(phi: np.ndarray) -> np.ndarray:
+def home_weight_forces(params: StewartParameters, mass: float) -> np.ndarray:
+    """[N] leg forces that carry the weight ``mass * g`` of a massless-leg top at home (no torque, base at rest at the origin)."""
+    if not (isinstance(mass, int | float) and math.isfinite(mass) and mass > 0):
+        raise ValueError(f"mass must be a positive finite number of kg, got {mass!r}")
+    identity = (1.0, 0.0, 0.0, 0.0)
+    return leg_forces(params, (0.0, 0.0, mass * params.gravity), (0.0, 0.0, 0.0), params.home_position, identity, (0.0, 0.0, 0.0), identity)
+
+
+def exp_so3(phi: ArrayLike) -> np.ndarray:
+    """Rotation matrix of the rotation vector ``phi`` [rad] (Rodrigues' formula)."""
+    phi = np.asarray(phi, dtype=float)
     angle = np.linalg.norm(phi)
     if angle < 1e-12:
         return np.eye(3) + skew(phi)
@@ -202,7 +215,7 @@ def forward_kinematics(
             raise KinematicsError(f"forward kinematics hit a singular Jacobian (cond {np.linalg.cond(J):.3g}) for lengths {lengths}")
         dx = np.linalg.solve(J, -residual)
         p = p + dx[:3]
-        R = _exp_so3(dx[3:]) @ R
+        R = exp_so3(dx[3:]) @ R
     raise KinematicsError(
         f"forward kinematics did not converge in {max_iter} iterations for leg lengths {np.round(lengths, 6)} m "
         f"(residual {np.max(np.abs(residual)):.3g} m): the pose is outside the workspace or far from the guess"

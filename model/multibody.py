@@ -138,13 +138,6 @@ class _BaseState:
         return self._anchors
 
 
-def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors (plain floats: several times faster than numpy's on one pair)."""
-    a1, a2, a3 = float(a[0]), float(a[1]), float(a[2])
-    b1, b2, b3 = float(b[0]), float(b[1]), float(b[2])
-    return np.array([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1])
-
-
 class _Mechanism:
     """A Pinocchio model of the mechanism with its constraints: the full one, or with the legs locked."""
 
@@ -476,7 +469,7 @@ class MultibodyPlant:
         a_top, v_top = a[j.top_v], vv[j.top_v]
         R = kin.quat_to_rot(q / np.linalg.norm(q))
         # Pinocchio's free-flyer acceleration is spatial (body frame): classical = dv + w x v
-        return R @ (a_top[:3] + _cross3(v_top[3:], v_top[:3])), a_top[3:].copy()
+        return R @ (a_top[:3] + kin.cross(v_top[3:], v_top[:3])), a_top[3:].copy()
 
     def holding_forces(self) -> np.ndarray:
         """[N] leg forces that hold the current configuration at rest (zero velocities, base still): g(q) = S f + J_c^T lambda."""

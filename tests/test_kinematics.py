@@ -73,8 +73,8 @@ def test_jacobian_matches_finite_differences_of_leg_lengths() -> None:
 
         def lengths(s: float, p_T=p_T, q_T=q_T, p_B=p_B, q_B=q_B, twist=twist) -> np.ndarray:
             # move every body along its twist for time s; world-frame angular velocity rotates on the left
-            qT = kin.rot_to_quat(kin._exp_so3(s * twist[3:6]) @ kin.quat_to_rot(q_T))
-            qB = kin.rot_to_quat(kin._exp_so3(s * twist[9:12]) @ kin.quat_to_rot(q_B))
+            qT = kin.rot_to_quat(kin.exp_so3(s * twist[3:6]) @ kin.quat_to_rot(q_T))
+            qB = kin.rot_to_quat(kin.exp_so3(s * twist[9:12]) @ kin.quat_to_rot(q_B))
             return kin.leg_lengths(P, p_T + s * twist[:3], qT, p_B + s * twist[6:9], qB)
 
         fd = (lengths(h) - lengths(-h)) / (2 * h)

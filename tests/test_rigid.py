@@ -16,8 +16,7 @@ P = StewartParameters()
 
 
 def _home_forces(params: StewartParameters) -> np.ndarray:
-    weight = top_with_payload(params, 0.0).mass * params.gravity
-    return kin.leg_forces(params, [0, 0, weight], [0, 0, 0], params.home_position, [1, 0, 0, 0], [0, 0, 0], [1, 0, 0, 0])
+    return kin.home_weight_forces(params, top_with_payload(params, 0.0).mass)
 
 
 def test_accelerations_match_newton_euler_about_the_com() -> None:

@@ -245,7 +245,7 @@ def test_held_load_matrix_matches_a_time_run_of_the_continuous_hold():
 def test_geometric_stiffness_matches_the_analytic_rotation_block(params):
     """d(sum f_i r_i x n_i)/dphi = sum f_i [skew(n) skew(r) - skew(r) (1 - n n^T) skew(r) / L] vs the finite differences."""
     m = params.top.mass + 6.5
-    f = gs.holding_forces(params, m)
+    f = kin.home_weight_forces(params, m)
     home = np.asarray(params.home_position)
     L = kin.leg_vectors(params, home, [1, 0, 0, 0], np.zeros(3), [1, 0, 0, 0])
     analytic = np.zeros((3, 3))
@@ -263,14 +263,14 @@ def test_geometric_stiffness_matches_the_analytic_rotation_block(params):
 def test_geometric_stiffness_scales_with_the_weight_held(params):
     per_weight = gs.holding_stiffness_per_weight(params)
     m = params.top.mass + 6.5
-    kappa = np.diag(gs.geometric_stiffness(params, gs.holding_forces(params, m)))[3:]
+    kappa = np.diag(gs.geometric_stiffness(params, kin.home_weight_forces(params, m)))[3:]
     np.testing.assert_allclose(kappa, per_weight * m * params.gravity, rtol=1e-6)
     assert per_weight[2] == pytest.approx(0.089, abs=0.002) and per_weight[0] == pytest.approx(0.018, abs=0.001)
 
 
 def test_geometric_stiffness_rejects_bad_input(params):
     with pytest.raises(ValueError, match="mass"):
-        gs.holding_forces(params, -1.0)
+        kin.home_weight_forces(params, -1.0)
     with pytest.raises(ValueError, match="forces"):
         gs.geometric_stiffness(params, np.ones(5))
 
