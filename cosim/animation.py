@@ -34,7 +34,7 @@ import meshcat.geometry as g
 import numpy as np
 from meshcat.animation import Animation, AnimationClip, AnimationTrack
 
-from model.kinematics import cross, quat_to_rot
+from model.kinematics import UNIT_QUATERNION_TOLERANCE, cross, quat_to_rot
 from model.parameters import StewartParameters
 
 __all__ = ["AnimationInputError", "LegVisual", "leg_poses", "leg_visual", "write_animation"]
@@ -45,7 +45,7 @@ _CAMERA_ELEVATION = math.radians(22.0)
 _CAMERA_AZIMUTH = math.radians(-40.0)
 _CAMERA_FOV = 40.0  # [deg] vertical; meshcat's 75 deg distorts at the short distance a 0.4 m mechanism needs
 _CAMERA_SPAN = 1.7  # vertical view span in mechanism diameters (0.6 m for the default 0.35 m base)
-_QUAT_TOL = 1e-3
+_QUAT_TOL = UNIT_QUATERNION_TOLERANCE
 
 _COLOURS = {"base": 0x4A5A6A, "top": 0xD08030, "cylinder": 0x3070B0, "piston": 0xC8C8C8, "joint": 0x202020}
 

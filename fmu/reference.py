@@ -27,7 +27,7 @@ from model.parameters import StewartParameters
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerInputs", "ControllerOutputs", "ReferenceController"]
 
-QUATERNION_TOLERANCE = 1e-3  # | |q| - 1 | accepted (and renormalised) at the inputs
+QUATERNION_TOLERANCE = kin.UNIT_QUATERNION_TOLERANCE  # | |q| - 1 | accepted (and renormalised) at the inputs
 
 
 class ControllerInputError(ValueError):

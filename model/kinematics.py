@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from model.parameters import StewartParameters
 
 __all__ = [
+    "UNIT_QUATERNION_TOLERANCE",
     "KinematicsError",
     "cross",
     "euler_to_rot",
@@ -44,6 +45,10 @@ __all__ = [
 ]
 
 ArrayLike = np.ndarray | tuple | list
+
+
+UNIT_QUATERNION_TOLERANCE = 1e-3
+"""DESIGN.md: a quaternion input within this of unit norm is renormalised; further off is an error."""
 
 
 class KinematicsError(ValueError):

@@ -186,3 +186,15 @@ def test_missing_compiler_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     with pytest.raises(build.FmuBuildError, match=r"no C compiler found.*set CC"):
         build.find_c_compiler()
+
+
+def test_c_quaternion_tolerance_is_the_python_one():
+    """The C sources stand alone, so their unit-quaternion tolerance is a literal: it must equal DESIGN.md's (Python) value."""
+    import re
+
+    from model.kinematics import UNIT_QUATERNION_TOLERANCE
+
+    header = (Path(build.__file__).parent / "c" / "controller.h").read_text()
+    match = re.search(r"#define CONTROLLER_QUAT_TOL\s+([0-9.eE+-]+)", header)
+    assert match is not None
+    assert float(match.group(1)) == UNIT_QUATERNION_TOLERANCE
