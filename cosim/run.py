@@ -83,7 +83,9 @@ def _make_plant(spec: ResolvedScenario) -> Plant:
     except ImportError as exc:
         raise ScenarioError(f"{spec.source}: plant.type = 'multibody': the multibody plant (model/multibody.py) cannot be imported: {exc}; "
                             "use plant.type: rigid") from None
-    return MultibodyPlant(spec.params, spec.base_motion, **kwargs)
+    if cfg.integrator is not None:
+        kwargs["integrator"] = cfg.integrator
+    return MultibodyPlant(spec.params, spec.base_motion, backend=cfg.backend, **kwargs)
 
 
 def _fmu_path(spec: ResolvedScenario) -> Path:
@@ -200,6 +202,7 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOu
         "scenario_name": spec.name,
         "scenario_file": str(spec.source),
         "plant": sc.plant.type,
+        "plant_integration": {k: getattr(run.plant, k, None) for k in ("backend", "integrator", "substep")},
         "controller": sc.controller.type,
         "fmu": str(run.fmu_path) if run.fmu_path else None,
         "completed": result.completed,

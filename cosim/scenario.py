@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion
 from model.parameters import ParameterError, StewartParameters
@@ -59,7 +59,18 @@ class PlantConfig(_Strict):
 
     type: PlantType = "multibody"
     substep: float | None = Field(None, gt=0, description="[s] plant integration substep inside H; None = the plant's default")
+    integrator: Literal["rk4", "rk3", "rk2", "euler"] | None = Field(
+        None, description="multibody plant only: Runge-Kutta method per substep; None = the plant's default (rk4)")
+    backend: Literal["auto", "compiled", "python"] = Field(
+        "auto", description="multibody plant only: integration loop in C++ (compiled), in Python, or compiled when it can be built")
     parameters: dict[str, Any] = Field(default_factory=dict, description="nested overrides, e.g. {payload: {mass: 6.5}}")
+
+    @model_validator(mode="after")
+    def _multibody_options(self) -> PlantConfig:
+        if self.type == "rigid" and (self.integrator is not None or self.backend != "auto"):
+            raise ValueError("integrator and backend are options of the multibody plant "
+                             "(the rigid plant integrates eq. 3 with RK4 in Python)")
+        return self
 
 
 class PaperWavesConfig(_Strict):

@@ -22,7 +22,7 @@ import numpy as np
 
 from model.kinematics import quat_to_rot
 
-__all__ = ["BaseKinematics", "BaseMotion", "PaperWaves", "StillBase", "TabulatedBaseMotion", "euler_rates_to_world"]
+__all__ = ["BaseKinematics", "BaseMotion", "PaperWaves", "StillBase", "TabulatedBaseMotion", "euler_rates_to_world", "sample"]
 
 
 @dataclass(frozen=True)
@@ -46,29 +46,50 @@ class BaseKinematics:
 
 
 class BaseMotion(Protocol):
-    """Anything that gives the base kinematics at time t [s]."""
+    """Anything that gives the base kinematics at time t [s].
+
+    A motion may also offer ``sample(times) -> rows`` (n x 19: p, q, v, omega, a, alpha, world frame, as
+    :func:`sample`), the same values for many instants in one vectorised call; the plants then batch their nodes.
+    """
 
     def __call__(self, t: float) -> BaseKinematics: ...
+
+
+def sample(motion: BaseMotion, times: np.ndarray) -> np.ndarray:
+    """Rows ``[p, q, v, omega, a, alpha]`` (n x 19) of ``motion`` at ``times``.
+
+    Its own ``sample`` if it has one, else one call per instant.
+    """
+    times = np.asarray(times, dtype=float)
+    vectorised = getattr(motion, "sample", None)
+    if vectorised is not None:
+        return vectorised(times)
+    rows = np.empty((times.size, 19))
+    for row, t in zip(rows, times.tolist(), strict=True):
+        b = motion(t)
+        row[:] = np.concatenate((b.p, b.q, b.v, b.omega, b.a, b.alpha))
+    return rows
 
 
 _Vec = tuple[float, float, float]
 
 
-def _euler_kinematics(r: _Vec, dr: _Vec, ddr: _Vec) -> tuple[tuple[float, float, float, float], _Vec, _Vec]:
-    """Plain-float core of :func:`euler_rates_to_world`: (scalar-first q with eta >= 0, world omega, world alpha).
+def _euler_kinematics(r: _Vec, dr: _Vec, ddr: _Vec, xp=math) -> tuple[tuple[float, float, float, float], _Vec, _Vec]:
+    """Core of :func:`euler_rates_to_world`: (scalar-first q with eta >= 0, world omega, world alpha).
 
     The quaternion is the closed form of ``qz(g) qy(b) qx(a)``; omega = dg e_z + db Rz e_y + da Rz Ry e_x and
     alpha its exact time derivative (written out per component: numpy's per-call cost dominates at this size).
+    Plain floats with ``xp = math``; arrays of instants (each component a 1-D array) with ``xp = numpy``.
     """
     a, b, g = r
     da, db, dg = dr
     dda, ddb, ddg = ddr
-    cg, sg, cb, sb = math.cos(g), math.sin(g), math.cos(b), math.sin(b)
-    ch, sh = math.cos(0.5 * a), math.sin(0.5 * a)
-    cbh, sbh, cgh, sgh = math.cos(0.5 * b), math.sin(0.5 * b), math.cos(0.5 * g), math.sin(0.5 * g)
+    cg, sg, cb, sb = xp.cos(g), xp.sin(g), xp.cos(b), xp.sin(b)
+    ch, sh = xp.cos(0.5 * a), xp.sin(0.5 * a)
+    cbh, sbh, cgh, sgh = xp.cos(0.5 * b), xp.sin(0.5 * b), xp.cos(0.5 * g), xp.sin(0.5 * g)
     q = (ch * cbh * cgh + sh * sbh * sgh, sh * cbh * cgh - ch * sbh * sgh, ch * sbh * cgh + sh * cbh * sgh, ch * cbh * sgh - sh * sbh * cgh)
-    if q[0] < 0.0:
-        q = (-q[0], -q[1], -q[2], -q[3])
+    sign = xp.copysign(1.0, q[0])  # the hemisphere eta >= 0
+    q = (sign * q[0], sign * q[1], sign * q[2], sign * q[3])
     # ey1 = Rz e_y = (-sg, cg, 0), ex2 = Rz Ry e_x = (cg cb, sg cb, -sb); w_z = dg e_z, w_zy = w_z + db ey1
     e1x, e1y = -sg, cg
     e2x, e2y, e2z = cg * cb, sg * cb, -sb
@@ -161,6 +182,23 @@ class PaperWaves:
         p = (o[0] + x[0], o[1] + x[1], o[2] + x[2])
         return _kinematics(p, tuple(x[3:]), tuple(dx[:3]), tuple(dx[3:]), tuple(ddx[:3]), tuple(ddx[3:]))
 
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` at many instants in one vectorised evaluation: rows [p, q, v, omega, a, alpha] (n x 19)."""
+        tau = np.asarray(times, dtype=float) - self.start
+        if self.ramp_time > 0.0:
+            x = np.clip(tau / self.ramp_time, 0.0, 1.0)  # the smoothstep's value and derivatives vanish at both clips
+            e = x * x * x * (10 - 15 * x + 6 * x * x)
+            de = 30 * x * x * (1 - x) ** 2 / self.ramp_time
+            dde = 60 * x * (1 - x) * (1 - 2 * x) / self.ramp_time**2
+        else:
+            e, de, dde = (tau > 0.0).astype(float), 0.0, 0.0
+        A, w = np.array(self._components).T[:, :, None]
+        s, c = np.sin(w * tau), np.cos(w * tau)
+        x, dx, ddx = A * e * s, A * (de * s + e * w * c), A * (dde * s + 2 * de * w * c - e * w * w * s)
+        q, omega, alpha = _euler_kinematics(x[3:], dx[3:], ddx[3:], xp=np)
+        p = x[:3] + np.asarray(self.position_offset)[:, None]
+        return np.column_stack((*p, *q, *dx[:3], *omega, *ddx[:3], *alpha))
+
 
 @dataclass(frozen=True)
 class StillBase:
@@ -169,6 +207,11 @@ class StillBase:
     def __call__(self, t: float) -> BaseKinematics:
         z = np.zeros(3)
         return BaseKinematics(z, np.array([1.0, 0.0, 0.0, 0.0]), z, z, z, z)
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        rows = np.zeros((np.asarray(times).size, 19))
+        rows[:, 3] = 1.0
+        return rows
 
 
 class TabulatedBaseMotion:
@@ -221,3 +264,12 @@ class TabulatedBaseMotion:
             dx, ddx = self._spline(tc, 1), self._spline(tc, 2)
         x, dx, ddx = x.tolist(), dx.tolist(), ddx.tolist()
         return _kinematics(tuple(x[:3]), tuple(x[3:]), tuple(dx[:3]), tuple(dx[3:]), tuple(ddx[:3]), tuple(ddx[3:]))
+
+    def sample(self, times: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` at many instants in one vectorised evaluation: rows [p, q, v, omega, a, alpha] (n x 19)."""
+        t = np.asarray(times, dtype=float)
+        tc = np.clip(t, self._t0, self._t1)
+        moving = (tc == t)[:, None]  # outside the table the pose is held: no velocity, no acceleration
+        x, dx, ddx = (np.where(moving, self._spline(tc, k), 0.0) if k else self._spline(tc) for k in range(3))
+        q, omega, alpha = _euler_kinematics(x[:, 3:].T, dx[:, 3:].T, ddx[:, 3:].T, xp=np)
+        return np.column_stack((*x[:, :3].T, *q, *dx[:, :3].T, *omega, *ddx[:, :3].T, *alpha))

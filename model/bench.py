@@ -3,7 +3,9 @@
 For each plant (rigid; multibody with force-controlled legs; multibody with locked legs) it
 runs the paper's base motion (eq. 25) for ``--seconds`` of simulated time in 10 ms
 communication steps, each with one ``outputs()`` read (what the co-simulation master does),
-and prints microseconds per communication step and the real-time factor. It also prints the
+and prints microseconds per communication step (the plant's ``outputs()`` + ``step()``, the
+stand-in leg law below excluded) and the real-time factor; the multibody plant with each
+backend (compiled integration loop and Python loop, :mod:`model.compiled_stepper`). It also prints the
 cost of the pieces a multibody step is made of: one ``pinocchio.constraintDynamics`` call,
 one evaluation of the base motion, one ``outputs()``. ``--sweep`` adds integrators and
 substeps against a fine reference (accuracy vs cost).
@@ -32,7 +34,7 @@ from model import kinematics as kin
 from model.base_motion import PaperWaves
 from model.multibody import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEP, INTEGRATORS, MultibodyPlant
 from model.parameters import StewartParameters
-from model.plant import Plant
+from model.plant import Plant, PlantOutputs
 from model.rigid import DEFAULT_SUBSTEP as RIGID_SUBSTEP
 from model.rigid import RigidPlant
 
@@ -45,19 +47,21 @@ SERVO_GAINS = {"multibody": (300.0, 5.0), "rigid": (30.0, 0.5)}
 inverse mass is about 8 /kg (d T / m_eff ~ 0.4); the rigid plant's bare top is ~20x lighter in leg space."""
 
 
-def pd_forces(params: StewartParameters, plant: Plant, feedforward: np.ndarray, gains: tuple[float, float]) -> np.ndarray:
+def pd_forces(params: StewartParameters, out: PlantOutputs, feedforward: np.ndarray, gains: tuple[float, float]) -> np.ndarray:
     """[N] leg forces of legs servoed to the lengths that keep the top at home over the moving base (a stand-in controller).
 
-    ``f = f_ff - k (l - l_home) - d dl/dt`` with ``(k, d) = gains``.
+    ``f = f_ff - k (l - l_home) - d dl/dt`` with ``(k, d) = gains``, from the plant's outputs ``out``.
     """
-    out = plant.outputs()
     target = kin.leg_lengths(params, params.home_position, (1.0, 0.0, 0.0, 0.0), out.base_p, out.base_q)
     k, d = gains
     return feedforward - k * (out.leg_lengths - target) - d * out.leg_rates
 
 
 def run(make: Callable[[], Plant], seconds: float, locked: bool, params: StewartParameters) -> tuple[float, float, Plant]:
-    """(CPU us per step, wall us per step, plant) for ``seconds`` of 10 ms steps, each with one outputs() read."""
+    """(CPU us per step, wall us per step, plant) for ``seconds`` of 10 ms steps, each with one outputs() read.
+
+    Only the plant's calls are timed (the stand-in law's are not); the timers' own cost (~1 us per step) is included.
+    """
     plant = make()
     n = round(seconds / H)
     multibody = isinstance(plant, MultibodyPlant)
@@ -65,15 +69,19 @@ def run(make: Callable[[], Plant], seconds: float, locked: bool, params: Stewart
     gains = SERVO_GAINS["multibody" if multibody else "rigid"]
     if locked:
         plant.lock_legs(params.home_leg_lengths)
-    cpu0, wall0 = time.process_time(), time.perf_counter()
+    cpu = wall = 0.0
+    forces = np.zeros(6)
     for _ in range(n):
-        if locked:
-            plant.outputs()
-            forces = np.zeros(6)
-        else:
-            forces = pd_forces(params, plant, ff, gains)
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        out = plant.outputs()
+        cpu1, wall1 = time.process_time(), time.perf_counter()
+        if not locked:
+            forces = pd_forces(params, out, ff, gains)
+        cpu2, wall2 = time.process_time(), time.perf_counter()
         plant.step(forces, H)
-    return (time.process_time() - cpu0) / n * 1e6, (time.perf_counter() - wall0) / n * 1e6, plant
+        cpu += (time.process_time() - cpu2) + (cpu1 - cpu0)
+        wall += (time.perf_counter() - wall2) + (wall1 - wall0)
+    return cpu / n * 1e6, wall / n * 1e6, plant
 
 
 def best(make: Callable[[], Plant], seconds: float, locked: bool, params: StewartParameters, repeat: int) -> tuple[float, float, Plant]:
@@ -114,16 +122,17 @@ def main(argv: list[str] | None = None) -> None:
     print(f"rigid (RK4, substep {args.rigid_substep * 1e3:g} ms): {cpu:8.1f} us/step (wall {wall:.1f}), "
           f"real-time factor: {H * 1e6 / cpu:.1f}")
 
-    def make_mb(substep: float = args.substep, integrator: str = args.integrator) -> MultibodyPlant:
-        return MultibodyPlant(params, waves, substep=substep, integrator=integrator)
+    def make_mb(substep: float = args.substep, integrator: str = args.integrator, backend: str = "auto") -> MultibodyPlant:
+        return MultibodyPlant(params, waves, substep=substep, integrator=integrator, backend=backend)
 
-    for locked in (False, True):
-        cpu, wall, plant = best(make_mb, args.seconds, locked, params, args.repeat)
-        mode = "legs locked" if locked else "force-controlled legs"
-        print(f"multibody ({args.integrator}, substep {args.substep * 1e3:g} ms, {mode}): {cpu:8.1f} us/step (wall {wall:.1f}), "
-              f"real-time factor: {H * 1e6 / cpu:.1f}, closure residual {plant.outputs().closure_residual:.2e} m")
+    for backend in ("auto", "python"):
+        for locked in (False, True):
+            cpu, wall, plant = best(lambda b=backend: make_mb(backend=b), args.seconds, locked, params, args.repeat)
+            mode = "legs locked" if locked else "force-controlled legs"
+            print(f"multibody ({plant.backend} loop, {args.integrator}, substep {args.substep * 1e3:g} ms, {mode}): {cpu:8.1f} us/step "
+                  f"(wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}, closure residual {plant.outputs().closure_residual:.2e} m")
 
-    plant = make_mb()
+    plant = make_mb(backend="python")
     plant.step(np.zeros(6), H)
     mech = plant._full
     q, v, tau = plant.q.copy(), plant.v.copy(), np.zeros(mech.model.nv)
@@ -131,9 +140,17 @@ def main(argv: list[str] | None = None) -> None:
     t_base = _micro(lambda: waves(1.2345), 500)
     t_eval = _micro(lambda: plant._derivative(1.2345, q.copy(), v.copy()), 500)
     t_out = _micro(plant.outputs, 200)
-    print(f"one constraintDynamics call (nv = {mech.model.nv}, {mech.data.lambda_c.size} constraint rows): {t_cd:.1f} us")
+    print(f"one constraintDynamics call from Python (nv = {mech.model.nv}, {mech.data.lambda_c.size} constraint rows): {t_cd:.1f} us")
     print(f"one base-motion evaluation (PaperWaves): {t_base:.1f} us; one full dynamics evaluation (base, forces, solve): {t_eval:.1f} us")
-    print(f"one outputs() (incl. one constraintDynamics for the deck wrench, reused by the next step): {t_out:.1f} us")
+    print(f"one outputs() (Python loop; incl. one constraintDynamics for the deck wrench, reused by the next step): {t_out:.1f} us")
+    fast = make_mb()
+    if fast.backend == "compiled":
+        fast.step(np.zeros(6), H)
+        stepper, row = fast._full.compiled, fast._base(fast.t).row
+        zeros = fast._full.zeros
+        t_c = _micro(lambda: stepper.evaluate(fast.q, fast.v, zeros, zeros, row), 1000)
+        print(f"one compiled evaluation (constraintDynamics + closure gap + energy, through ctypes): {t_c:.1f} us; "
+              f"one outputs() (compiled loop): {_micro(fast.outputs, 200):.1f} us")
     print(f"load average at the end: {_load()}")
     if args.sweep:
         sweep(params, waves, args.seconds, args.repeat)
@@ -148,14 +165,15 @@ def sweep(params: StewartParameters, waves: PaperWaves, seconds: float, repeat: 
         res = 0.0
         cpu0 = time.process_time()
         for _ in range(round(seconds / H)):
-            plant.step(pd_forces(params, plant, ff, SERVO_GAINS["multibody"]), H)
+            plant.step(pd_forces(params, plant.outputs(), ff, SERVO_GAINS["multibody"]), H)
             res = max(res, plant.outputs().closure_residual)
         return plant, (time.process_time() - cpu0) / round(seconds / H) * 1e6, res
 
     ref = closed_loop("rk4", 5e-4)[0].outputs()
     print("sweep, closed loop: integrator, substep, us/step (incl. the law's outputs()), RTF, top position / attitude error, "
           "max closure residual")
-    cases = [("rk4", 0.01), ("rk4", 0.005), ("rk4", 0.0025), ("rk2", 0.005), ("rk2", 0.0025), ("euler", 0.002), ("euler", 0.001)]
+    cases = [("rk4", 0.01), ("rk4", 0.005), ("rk4", 0.0025), ("rk3", 0.01), ("rk3", 0.005), ("rk2", 0.01), ("rk2", 0.005),
+             ("rk2", 0.0025), ("euler", 0.002), ("euler", 0.001)]
     for integrator, substep in cases:
         runs = [closed_loop(integrator, substep) for _ in range(repeat)]
         out = runs[-1][0].outputs()

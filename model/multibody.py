@@ -21,7 +21,7 @@ integrator's stability region at any substep).
 
 Integration: fixed-step Runge-Kutta on the Lie group (Munthe-Kaas form for the top
 free-flyer: the stage increment ``u`` of the top obeys ``u' = Jexp6(u)^-1 v``; the other
-coordinates are Euclidean). ``integrator`` is ``"rk4"`` (default), ``"rk2"`` (midpoint) or
+coordinates are Euclidean). ``integrator`` is ``"rk4"`` (default), ``"rk3"`` (Kutta), ``"rk2"`` (midpoint) or
 ``"euler"`` (semi-implicit). The default substep is chosen by ``python -m model.bench``.
 
 Locked legs (the paper's uncontrolled baseline): :meth:`MultibodyPlant.lock_legs` first
@@ -36,15 +36,20 @@ origin; energy = kinetic + gravity potential of top, legs and payload (base excl
 The base body is massless in the Pinocchio model: its motion is prescribed, so its inertia
 would only change its own constraint force, which without it is minus the deck wrench.
 
-Cost: a 10 ms step is bounded by its four constraintDynamics solves (three stages plus the
-outputs() solve the first stage reuses) and, around them, by the count of small numpy calls
-(~2-4 us each here, more than their arithmetic): hence plain floats for 3-vectors and 6 x 3 blocks.
+Backends: the integration loop runs in C++ (:mod:`model.compiled_stepper`, compiled on first use
+against the pin wheel) or in this module; both run the same stages on the same Pinocchio model and
+agree to rounding. Cost (``python -m model.bench``): a 10 ms step is bounded by its four
+constraintDynamics solves (three stages plus the outputs() solve the first stage reuses, ~34 us
+each) and, in the Python loop, by the count of small numpy calls around them (~2-4 us each here,
+more than their arithmetic): hence plain floats for 3-vectors and 6 x 3 blocks there. The base
+motion is evaluated in vectorised batches of nodes (:meth:`MultibodyPlant._prefetch`).
 Pinocchio's ``[x, y, z, w]`` quaternions stay inside this module.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -53,18 +58,21 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from model import kinematics as kin
-from model.base_motion import BaseKinematics, BaseMotion, PaperWaves
+from model.base_motion import BaseKinematics, BaseMotion, PaperWaves, sample
+from model.compiled_stepper import CompiledStepper, CompiledStepperError, load_library
 from model.parameters import StewartParameters
 from model.payload import payload_fraction, top_with_payload
-from model.plant import EndStopMonitor, PlantInputError, PlantOutputs, check_forces, check_step, split_step
+from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, PlantOutputs, check_forces, check_step, split_step
 from model.urdf import closure_frame_pairs, urdf_string
 
-__all__ = ["BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]
+__all__ = ["BACKENDS", "BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]
 
 DEFAULT_SUBSTEP = 1e-2
 """[s] default substep: RK4 at 10 ms tracks an RK4 0.5 ms reference to ~5e-9 m closed loop (``python -m model.bench --sweep``)."""
 DEFAULT_INTEGRATOR = "rk4"
 BAUMGARTE_STEPS_RATE = 0.2
+PREFETCH_STEPS = 200
+"""communication steps of base nodes evaluated in one batch (:meth:`MultibodyPlant._prefetch`; ~1 us a node)."""
 """default Baumgarte rate times substep: the closure error decays over ~5 substeps."""
 
 LegForceHook = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
@@ -73,9 +81,13 @@ LegForceHook = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 # Butcher tableaux (a rows, b weights, c nodes) of the explicit methods offered
 _STAGES = {
     "rk4": (((0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), (1 / 6, 1 / 3, 1 / 3, 1 / 6), (0.0, 0.5, 0.5, 1.0)),
+    "rk3": (((0.5,), (-1.0, 2.0)), (1 / 6, 2 / 3, 1 / 6), (0.0, 0.5, 1.0)),  # Kutta's third-order method
     "rk2": (((0.5,),), (0.0, 1.0), (0.0, 0.5)),
 }
-INTEGRATORS = ("rk4", "rk2", "euler")
+INTEGRATORS = ("rk4", "rk3", "rk2", "euler")
+BACKENDS = ("auto", "compiled", "python")
+"""Where the integration loop runs: ``compiled`` (:mod:`model.compiled_stepper`), ``python`` (this module), or ``auto``:
+compiled when it can be built (a warning and Python otherwise) and no ``leg_force_hook`` is set (a Python callable)."""
 
 
 def _xyzw(q_wxyz: np.ndarray) -> np.ndarray:
@@ -104,32 +116,64 @@ class _BaseState:
     """The prescribed base at one instant in Pinocchio's terms (free-flyer q, body twist, spatial acceleration).
 
     Also holds what depends on that instant only, so that every Runge-Kutta stage and the outputs at the same
-    node share it: ``payload_share`` (set by the plant) and the world base anchors (:meth:`base_anchors`).
+    node share it: ``payload_share`` (set by the plant), the world base anchors (:meth:`base_anchors`) and the
+    node's row for the compiled stepper (:attr:`row`). Each is computed on first use.
     """
 
-    __slots__ = ("R", "_anchors", "acceleration", "kin", "payload_share", "q", "v")
+    __slots__ = ("_anchors", "_pin", "_row", "kin", "payload_share")
 
     def __init__(self, base: BaseKinematics) -> None:
-        R = base.R
         self.kin = base
-        self.R = R
-        # in plain floats: a dozen numpy calls on 3-vectors cost several times the arithmetic
-        (r11, r12, r13), (r21, r22, r23), (r31, r32, r33) = R.tolist()
-
-        def body(x: float, y: float, z: float) -> tuple[float, float, float]:  # R^T (x, y, z)
-            return r11 * x + r21 * y + r31 * z, r12 * x + r22 * y + r32 * z, r13 * x + r23 * y + r33 * z
-
-        w, x, y, z = base.q.tolist()
-        self.q = np.array((*base.p.tolist(), x, y, z, w))
-        vx, vy, vz = base.v.tolist()
-        ox, oy, oz = base.omega.tolist()
-        ax, ay, az = base.a.tolist()
-        self.v = np.array((*body(vx, vy, vz), *body(ox, oy, oz)))  # body twist (R^T v, R^T omega)
-        # the 6D LOCAL constraint prescribes the spatial acceleration in the base frame: (R^T (a - omega x v), R^T alpha)
-        spatial = body(ax - (oy * vz - oz * vy), ay - (oz * vx - ox * vz), az - (ox * vy - oy * vx))
-        self.acceleration = pin.Motion(np.array((*spatial, *body(*base.alpha.tolist()))))
         self.payload_share = 0.0
         self._anchors: np.ndarray | None = None
+        self._pin: tuple[np.ndarray, np.ndarray, pin.Motion] | None = None
+        self._row: np.ndarray | None = None
+
+    @property
+    def R(self) -> np.ndarray:
+        return self.kin.R
+
+    def _pinocchio(self) -> tuple[np.ndarray, np.ndarray, pin.Motion]:
+        if self._pin is None:
+            base = self.kin
+            # in plain floats: a dozen numpy calls on 3-vectors cost several times the arithmetic
+            (r11, r12, r13), (r21, r22, r23), (r31, r32, r33) = base.R.tolist()
+
+            def body(x: float, y: float, z: float) -> tuple[float, float, float]:  # R^T (x, y, z)
+                return r11 * x + r21 * y + r31 * z, r12 * x + r22 * y + r32 * z, r13 * x + r23 * y + r33 * z
+
+            w, x, y, z = base.q.tolist()
+            vx, vy, vz = base.v.tolist()
+            ox, oy, oz = base.omega.tolist()
+            ax, ay, az = base.a.tolist()
+            # the 6D LOCAL constraint prescribes the spatial acceleration in the base frame: (R^T (a - omega x v), R^T alpha)
+            spatial = body(ax - (oy * vz - oz * vy), ay - (oz * vx - ox * vz), az - (ox * vy - oy * vx))
+            self._pin = (np.array((*base.p.tolist(), x, y, z, w)), np.array((*body(vx, vy, vz), *body(ox, oy, oz))),
+                         pin.Motion(np.array((*spatial, *body(*base.alpha.tolist())))))
+        return self._pin
+
+    @property
+    def q(self) -> np.ndarray:
+        """Base free-flyer configuration [p, x y z w]."""
+        return self._pinocchio()[0]
+
+    @property
+    def v(self) -> np.ndarray:
+        """Base body twist (R^T v, R^T omega)."""
+        return self._pinocchio()[1]
+
+    @property
+    def acceleration(self) -> pin.Motion:
+        """Spatial acceleration of the base in its own frame (what its 6D LOCAL constraint prescribes)."""
+        return self._pinocchio()[2]
+
+    @property
+    def row(self) -> np.ndarray:
+        """The node as the compiled stepper takes it (:data:`model.compiled_stepper.NODE_SIZE` numbers, world frame)."""
+        if self._row is None:
+            b = self.kin
+            self._row = np.concatenate((b.p, b.q, b.v, b.omega, b.a, b.alpha, (self.payload_share,)))
+        return self._row
 
     def base_anchors(self, params: StewartParameters) -> np.ndarray:
         """[m] world positions of the base anchors B_i (6 x 3), computed once per node."""
@@ -141,7 +185,8 @@ class _BaseState:
 class _Mechanism:
     """A Pinocchio model of the mechanism with its constraints: the full one, or with the legs locked."""
 
-    def __init__(self, model: pin.Model, params: StewartParameters, baumgarte: tuple[float, float]) -> None:
+    def __init__(self, model: pin.Model, params: StewartParameters, baumgarte: tuple[float, float], compiled: str | None = None) -> None:
+        """``compiled``: the integrator for a :class:`model.compiled_stepper.CompiledStepper` of this model, or None (Python only)."""
         model.gravity = pin.Motion(np.array([0.0, 0.0, -params.gravity, 0.0, 0.0, 0.0]))
         self.gravity = np.array([0.0, 0.0, -params.gravity])
         self.model = model
@@ -157,12 +202,13 @@ class _Mechanism:
                                                     pin.SE3.Identity(), pin.ReferenceFrame.LOCAL))
         corrector = pin.BaumgarteCorrectorParameters(*baumgarte)
         self.tip_frames, self.anchor_frames = [], []
+        closures = []
         for tip, anchor in closure_frame_pairs():
             ft, fa = model.frames[model.getFrameId(tip)], model.frames[model.getFrameId(anchor)]
             self.tip_frames.append(model.getFrameId(tip))
             self.anchor_frames.append(model.getFrameId(anchor))
-            cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, ft.parentJoint, ft.placement, fa.parentJoint, fa.placement,
-                                          pin.ReferenceFrame.LOCAL)
+            closures.append((ft.parentJoint, ft.placement, fa.parentJoint, fa.placement))
+            cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, *closures[-1], pin.ReferenceFrame.LOCAL)
             cm.setBaumgarteCorrectorParameters(corrector)
             self.models.append(cm)
         self.datas = pin.StdVec_RigidConstraintData()
@@ -178,6 +224,12 @@ class _Mechanism:
         self.base_data = self.datas[0]
         self.prismatic_v = _as_slice(self.joints.prismatic_v)
         self.prismatic_q = _as_slice(self.joints.prismatic_q)
+        self.zeros = np.zeros(model.nv)
+        self.compiled: CompiledStepper | None = None
+        if compiled is not None:
+            self.compiled = CompiledStepper(model, closures, baumgarte, self.joints.base, self.joints.top,
+                                            _payload_dynamic_parameters(params), (params.base_anchors, params.top_anchors),
+                                            _tableau(compiled))
 
     @staticmethod
     def _index(model: pin.Model) -> _Joints:
@@ -271,12 +323,14 @@ class MultibodyPlant:
     ``substep`` [s] is the fixed integration step inside a communication step; ``integrator``
     one of :data:`INTEGRATORS`; ``baumgarte_rate`` [rad/s] the closure drift-control rate
     (default ``BAUMGARTE_STEPS_RATE / substep``); ``leg_force_hook`` adds leg forces evaluated
-    at every dynamics evaluation (e.g. a conservative leg spring), on top of the held forces.
+    at every dynamics evaluation (e.g. a conservative leg spring), on top of the held forces;
+    ``backend`` one of :data:`BACKENDS` (the one in use is :attr:`backend`). Both backends run the
+    same stages on the same Pinocchio model; they agree to rounding (``tests/test_compiled_stepper.py``).
     """
 
     def __init__(self, params: StewartParameters, base_motion: BaseMotion | None = None, substep: float = DEFAULT_SUBSTEP, t0: float = 0.0,
                  *, integrator: str = DEFAULT_INTEGRATOR, baumgarte_rate: float | None = None,
-                 leg_force_hook: LegForceHook | None = None) -> None:
+                 leg_force_hook: LegForceHook | None = None, backend: str = "auto") -> None:
         self.params = params
         self.base_motion = base_motion if base_motion is not None else PaperWaves(sigma_p=params.sigma_p)
         self.substep = check_step(substep)
@@ -289,7 +343,8 @@ class MultibodyPlant:
         self._baumgarte = (rate**2, 2.0 * rate)
         self.leg_force_hook = leg_force_hook
         self.t = float(t0)
-        self._full = _Mechanism(pin.buildModelFromXML(urdf_string(params)), params, self._baumgarte)
+        self.backend = self._choose_backend(backend)
+        self._full = self._mechanism(pin.buildModelFromXML(urdf_string(params)))
         self._mech = self._full
         self._l0 = self._tip_offsets()
         self._damping_v = np.zeros(self._full.model.nv)
@@ -302,6 +357,8 @@ class MultibodyPlant:
         self._stops = EndStopMonitor(params)
         self._top_anchors = [tuple(a) for a in params.top_anchors.tolist()]
         self._base_cache: dict[float, _BaseState] = {}
+        self._base_rows: dict[float, np.ndarray] = {}  # node time -> compiled-stepper row, from the last _prefetch batch
+        self._node_blocks: dict[tuple[float, float, float], np.ndarray] = {}  # (t, h, t1) -> that substep's rows
         self._last_eval: tuple | None = None  # (state key, mechanism, solve count, tau, accelerations) of the outputs() solve
         self._last_tau = np.zeros(0)  # joint forces of the last _derivative call
         base = self._base(self.t).kin
@@ -317,15 +374,31 @@ class MultibodyPlant:
         H = check_step(H)
         n, h = split_step(H, self.substep)
         t_end = self.t + H
-        a0 = self._reused_acceleration()
-        q, v = self._active_state()
-        for k in range(n):
-            t1 = t_end if k == n - 1 else self.t + h
-            q, v = self._substep(q, v, self.t, h, t1, a0)
-            a0 = None
-            self.t = t1
-            if self._locked is None:
-                self._stops.update(self._l0 + q[self._full.prismatic_q])
+        compiled = self._mech.compiled
+        self._prefetch(H, n, h)
+        if compiled is None:
+            a0 = self._reused_acceleration()
+            q, v = self._active_state()
+        else:  # in place on copies (the state arrays are never written in place); reuse of the outputs() solve is its own
+            q, v = (x.copy() for x in self._active_state())
+            embedded, damping = self._joint_forces(self._mech)
+        t_start = self.t
+        try:
+            for k in range(n):
+                t1 = t_end if k == n - 1 else self.t + h
+                if compiled is None:
+                    q, v = self._substep(q, v, self.t, h, t1, a0)
+                    a0 = None
+                    if not (np.isfinite(q).all() and np.isfinite(v).all()):
+                        raise PlantDivergedError("the integration produced a non-finite state (leg forces or substep too large?)")
+                else:
+                    compiled.step(q, v, embedded, damping, h, self._node_rows(self.t, h, t1))
+                self.t = t1
+                if self._locked is None:
+                    self._stops.update(self._l0 + q[self._full.prismatic_q])
+        except PlantDivergedError:
+            self.t = t_start  # the state is still the one at t_start
+            raise
         self._store_state(q, v)
 
     def lock_legs(self, lengths: np.ndarray | None) -> None:
@@ -347,7 +420,7 @@ class MultibodyPlant:
         self.q, self.v = self.assemble(base, p_T, q_T, twist[:3], kin.quat_to_rot(q_T).T @ twist[3:])
         j = self._full.joints
         reduced = pin.buildReducedModel(self._full.model, [self._full.model.getJointId(f"leg{i}_prismatic") for i in range(1, 7)], self.q)
-        self._mech = _Mechanism(reduced, self.params, self._baumgarte)
+        self._mech = self._mechanism(reduced)
         self._keep_q = np.setdiff1d(np.arange(self._full.model.nq), j.prismatic_q)
         self._keep_v = np.setdiff1d(np.arange(self._full.model.nv), j.prismatic_v)
         self._locked = lengths.copy()
@@ -358,26 +431,22 @@ class MultibodyPlant:
         full = self._full
         q, v = self.q, self.v
         base = self._base(self.t)
-        wrench = self._reactions()
-        px, py, pz, x, y, z, w = q[full.joints.top_q].tolist()
-        p_T, q_T = np.array((px, py, pz)), np.array((w, x, y, z))
-        R_T = kin.quat_to_rot(q_T)
-        v_top = v[full.joints.top_v]
-        J_T = _top_jacobian(R_T, (px, py, pz), self._top_anchors, base.base_anchors(self.params))
+        wrench, closure_gap, energy, cond, top_v = self._solve_outputs(base)
+        x = q[full.joints.top_q]
         return PlantOutputs(
             t=self.t,
-            top_p=p_T,
-            top_q=q_T,
-            top_v=R_T @ v_top[:3],
-            top_omega=v_top[3:].copy(),
+            top_p=x[:3].copy(),
+            top_q=_wxyz(x[3:]),
+            top_v=top_v,
+            top_omega=v[full.joints.top_v][3:].copy(),
             base_p=base.kin.p.copy(),
             base_q=base.kin.q.copy(),
             leg_lengths=self._l0 + q[full.prismatic_q],
             leg_rates=v[full.prismatic_v].copy(),
-            closure_residual=self._mech.closure_gap(),  # at the state of the solve in _reactions
+            closure_residual=closure_gap,
             deck_wrench=wrench,
-            energy=self.energy(),
-            jacobian_cond=_cond(J_T),
+            energy=energy,
+            jacobian_cond=cond,
             end_stop=self._stops.active.copy(),
             end_stop_hits=self._stops.hits,
         )
@@ -498,14 +567,60 @@ class MultibodyPlant:
         return np.linalg.solve(J[:, :6], -J[:, 6:] @ np.concatenate([base.v, base.omega]))
 
     def _base(self, t: float) -> _BaseState:
-        """The base at t, cached: a Runge-Kutta step asks for the same instants several times, outputs() once more."""
+        """The base at t, cached: a Runge-Kutta step asks for the same instants several times, outputs() once more.
+
+        From the batch of :meth:`_prefetch` when t is one of its nodes, else one call of the base motion.
+        """
         state = self._base_cache.get(t)
         if state is None:
             if len(self._base_cache) > 8:
                 self._base_cache.clear()
-            state = self._base_cache[t] = _BaseState(self.base_motion(t))
-            state.payload_share = _payload_share(self.params, t) if self._has_payload else 0.0
+            row = self._base_rows.get(t)
+            if row is None:
+                state = _BaseState(self.base_motion(t))
+                state.payload_share = _payload_share(self.params, t) if self._has_payload else 0.0
+            else:
+                state = _BaseState(BaseKinematics(row[0:3], row[3:7], row[7:10], row[10:13], row[13:16], row[16:19]))
+                state.payload_share = float(row[19])
+                state._row = row
+            self._base_cache[t] = state
         return state
+
+    def _prefetch(self, H: float, n: int, h: float) -> None:
+        """Evaluate the base at the nodes of this step and the next :data:`PREFETCH_STEPS` in one vectorised call.
+
+        Only when this step's end node is not known yet. The node times are predicted with the float operations that
+        :meth:`step` will use, so they are the same numbers; a prediction that misses (another H) costs a new batch, never
+        a wrong base.
+        """
+        if self.t + H in self._base_rows:
+            return
+        if n == 1:  # the usual case, vectorised: np.add.accumulate adds in sequence, as step() advances t (same floats)
+            t = np.add.accumulate(np.concatenate(([self.t], np.full(PREFETCH_STEPS, H))))
+            t0, t1 = t[:-1], t[1:]
+            later = [] if self.integrator == "euler" else [t1 if ci == 1.0 else t0 + ci * h for _, ci in _PLANS[self.integrator][0]]
+            stages = [t0, *later]
+            node_times = np.column_stack([*stages, t1])
+            substeps = list(zip(zip(t0.tolist(), [h] * t0.size, t1.tolist(), strict=True), node_times.tolist(), strict=True))
+        else:
+            substeps, t = [], self.t
+            for _ in range(PREFETCH_STEPS):
+                t_end = t + H
+                for k in range(n):
+                    t1 = t_end if k == n - 1 else t + h
+                    substeps.append(((t, h, t1), self._node_times(t, h, t1)))
+                    t = t1
+        times = sorted({ti for _, nodes in substeps for ti in nodes})
+        rows = np.empty((len(times), 20))
+        rows[:, :19] = sample(self.base_motion, np.array(times))
+        ramp = self.params.payload.ramp_time
+        # as _payload_share, elementwise (same floats: one division, then the clip)
+        rows[:, 19] = (1.0 if ramp <= 0.0 else np.clip(np.array(times) / ramp, 0.0, 1.0)) if self._has_payload else 0.0
+        self._base_rows = dict(zip(times, rows, strict=True))
+        # each substep's rows as the compiled stepper takes them, gathered in one indexing operation
+        index = {ti: i for i, ti in enumerate(times)}
+        blocks = rows[np.array([[index[ti] for ti in nodes] for _, nodes in substeps])].reshape(len(substeps), -1)
+        self._node_blocks = dict(zip((key for key, _ in substeps), blocks, strict=True))
 
     def _active_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of the active mechanism; the full model's are the state arrays themselves (never written in place)."""
@@ -604,21 +719,71 @@ class MultibodyPlant:
         mech.set_base(q1, v1, self._base(t1))
         return q1, v1
 
-    def _reactions(self) -> np.ndarray:
-        """The deck wrench [N, N m] (world, torque about the base origin), from one dynamics evaluation at the current state.
+    def _solve_outputs(self, base: _BaseState) -> tuple[np.ndarray, float, float, float, np.ndarray]:
+        """(deck wrench [N, N m] (world, torque about the base origin), closure gap [m], energy [J], cond(J_T), world velocity
+        of the top centre) at the current state, base ``base``.
 
-        The base's Newton-Euler equations in its own frame, with the constraint force f_c the world applies to it, give
-        f_mech = I_B (a_B - a_g) + v_B x* I_B v_B - f_c; the model's base body is massless (see _Mechanism), so
-        f_mech = -f_c (the base's own inertia and weight removed by construction).
-        The solve is kept for the next step's first stage (:meth:`_reused_acceleration`).
+        From one dynamics evaluation. The base's Newton-Euler equations in its own frame, with the constraint force f_c
+        the world applies to it, give f_mech = I_B (a_B - a_g) + v_B x* I_B v_B - f_c; the model's base body is massless
+        (see _Mechanism), so f_mech = -f_c (the base's own inertia and weight removed by construction).
+        The solve is kept for the next step's first stage (:meth:`_reused_acceleration`, or the compiled stepper's own).
         """
         mech = self._mech
         q, v = self._active_state()
+        if mech.compiled is not None:
+            # the active mechanism's energy: with locked legs the reduced model's, the same bodies and motion as the full one
+            out = mech.compiled.evaluate(q, v, *self._joint_forces(mech), base.row)
+            return out[:6], float(out[6]), float(out[7]), float(out[8]), out[9:12]
         key = self._state_key()
         a = self._derivative(self.t, q, v)
         self._last_eval = (key, mech, mech.solves, self._last_tau, a)
         f_c = mech.data.lambda_c[:6].reshape(2, 3)
-        return -(f_c @ self._base(self.t).R.T).reshape(6)
+        px, py, pz, x, y, z, w = self.q[self._full.joints.top_q].tolist()
+        R_T = kin.quat_to_rot(np.array((w, x, y, z)))
+        cond = _cond(_top_jacobian(R_T, (px, py, pz), self._top_anchors, base.base_anchors(self.params)))
+        top_v = R_T @ self.v[self._full.joints.top_v][:3]
+        return -(f_c @ base.R.T).reshape(6), mech.closure_gap(), self.energy(), cond, top_v
+
+    def _choose_backend(self, backend: str) -> str:
+        if backend not in BACKENDS:
+            raise PlantInputError(f"backend: expected one of {BACKENDS}, got {backend!r}")
+        if backend == "python" or (backend == "auto" and self.leg_force_hook is not None):
+            return "python"
+        if backend == "compiled" and self.leg_force_hook is not None:
+            raise PlantInputError("backend: 'compiled' cannot call a leg_force_hook (a Python callable); use 'python' or 'auto'")
+        try:
+            load_library()
+        except CompiledStepperError as exc:
+            if backend == "compiled":
+                raise
+            warnings.warn(f"the compiled multibody stepper is unavailable, integrating in Python (~4x slower): {exc}", stacklevel=3)
+            return "python"
+        return "compiled"
+
+    def _mechanism(self, model: pin.Model) -> _Mechanism:
+        return _Mechanism(model, self.params, self._baumgarte, self.integrator if self.backend == "compiled" else None)
+
+    def _joint_forces(self, mech: _Mechanism) -> tuple[np.ndarray, np.ndarray]:
+        """(held leg forces as joint forces, viscous damping per joint velocity) for the compiled stepper; zero when locked."""
+        if mech is not self._full:
+            return mech.zeros, mech.zeros
+        if self._embedded is None:
+            self._embedded = np.zeros(mech.model.nv)
+            self._embedded[mech.prismatic_v] = self._forces
+        return self._embedded, self._damping_v
+
+    def _node_times(self, t: float, h: float, t1: float) -> tuple[float, ...]:
+        """The base nodes of one substep from t to t1: its stages' (as :meth:`_substep` takes them), then t1."""
+        if self.integrator == "euler":
+            return t, t1
+        return (t, *(t1 if ci == 1.0 else t + ci * h for _, ci in _PLANS[self.integrator][0]), t1)
+
+    def _node_rows(self, t: float, h: float, t1: float) -> np.ndarray:
+        """The compiled stepper's base rows for one substep (:meth:`_node_times`), from the prefetched batch when it has them."""
+        block = self._node_blocks.get((t, h, t1))
+        if block is None:
+            block = np.concatenate([self._base(ti).row for ti in self._node_times(t, h, t1)])
+        return block
 
 
 def _stage_sum(x: list[np.ndarray], terms: tuple[tuple[int, float], ...], h: float) -> np.ndarray:
@@ -642,6 +807,17 @@ def _plan(rows: tuple[tuple[float, ...], ...], b: tuple[float, ...], c: tuple[fl
 
 
 _PLANS = {name: _plan(*tableau) for name, tableau in _STAGES.items()}
+
+
+def _tableau(integrator: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """(A, b) of an integrator's Butcher tableau for the compiled stepper; None for semi-implicit Euler."""
+    if integrator == "euler":
+        return None
+    rows, b, _ = _STAGES[integrator]
+    A = np.zeros((len(b), len(b)))
+    for i, row in enumerate(rows, start=1):
+        A[i, :len(row)] = row
+    return A, np.array(b)
 
 
 def _top_jacobian(R_T: np.ndarray, p_T: tuple[float, float, float], top_anchors: list[tuple[float, float, float]],

@@ -16,11 +16,16 @@ import numpy as np
 
 from model.parameters import StewartParameters
 
-__all__ = ["EndStopMonitor", "Plant", "PlantInputError", "PlantOutputs", "check_forces", "check_step", "split_step"]
+__all__ = ["EndStopMonitor", "Plant", "PlantDivergedError", "PlantInputError", "PlantOutputs", "check_forces", "check_step", "split_step"]
 
 
 class PlantInputError(ValueError):
     """Bad input handed to a plant (names the argument and the value)."""
+
+
+class PlantDivergedError(FloatingPointError):
+    """The plant's state became non-finite during a step (leg forces or step far beyond the model's range); the state is left
+    as it was before that step."""
 
 
 @dataclass(frozen=True)
@@ -69,7 +74,8 @@ def check_forces(forces: object) -> np.ndarray:
     f = np.asarray(forces, dtype=float)
     if f.shape != (6,):
         raise PlantInputError(f"forces: expected shape (6,), got {f.shape}")
-    if not np.all(np.isfinite(f)):
+    # a NaN or inf makes the sum non-finite (one call); the elementwise test only then (finite forces can overflow the sum)
+    if not math.isfinite(f.sum()) and not np.all(np.isfinite(f)):
         raise PlantInputError(f"forces: non-finite leg force(s) {f.tolist()}")
     return f
 
@@ -91,12 +97,17 @@ class EndStopMonitor:
     """Counts entries of each leg into its end stop (|l - l0| > stroke)."""
 
     def __init__(self, params: StewartParameters) -> None:
-        self._l0 = params.home_leg_lengths
+        self._l0 = params.home_leg_lengths.tolist()
         self._stroke = params.legs.stroke
+        self._now = [False] * 6
         self.active = np.zeros(6, dtype=bool)
         self.hits = 0
 
     def update(self, lengths: np.ndarray) -> None:
-        now = np.abs(lengths - self._l0) > self._stroke
-        self.hits += int(np.count_nonzero(now & ~self.active))
-        self.active = now
+        # plain floats: called at every substep, where six numpy calls on 6-vectors cost several times the arithmetic
+        stroke, before = self._stroke, self._now
+        now = [abs(x - x0) > stroke for x, x0 in zip(lengths.tolist(), self._l0, strict=True)]
+        if now != before:
+            self.hits += sum(1 for a, b in zip(now, before, strict=True) if a and not b)
+            self._now = now
+            self.active = np.array(now)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from model import kinematics as kin
-from model.base_motion import BaseMotion, PaperWaves, TabulatedBaseMotion
+from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion, sample
 
 
 def _world_omega_fd(motion: BaseMotion, t: float, h: float = 1e-5) -> np.ndarray:
@@ -83,3 +83,34 @@ def test_closed_form_quaternion_matches_the_rotation() -> None:
         q = w(t).q
         assert q[0] >= 0.0 and abs(np.linalg.norm(q) - 1.0) < 1e-15
         np.testing.assert_allclose(q, kin.rot_to_quat(kin.euler_to_rot(r[3:])), rtol=0, atol=1e-14)
+
+
+def _rows(motion: BaseMotion, times: np.ndarray) -> np.ndarray:
+    return np.array([np.concatenate((b.p, b.q, b.v, b.omega, b.a, b.alpha)) for b in map(motion, times.tolist())])
+
+
+@pytest.mark.parametrize("motion", [
+    PaperWaves(),
+    PaperWaves(start=1.0, ramp_time=4.0, position_offset=(0.01, -0.02, 0.03)),
+    PaperWaves(translation_amplitude=(0.004, 0.003, 0.005), rotation_ratio=(2.0, 1.0, 0.5)),
+    StillBase(),
+    TabulatedBaseMotion(np.linspace(0.0, 30.0, 40), 0.01 * np.sin(np.linspace(0.0, 30.0, 40)[:, None] * np.arange(1, 7) / 5)),
+], ids=["paper", "ramped-offset", "other-amplitudes", "still", "table"])
+def test_vectorised_sample_equals_single_calls(motion: BaseMotion) -> None:
+    """The plants batch their nodes through sample(); it must give exactly what one call per instant gives.
+
+    Instants before the start, inside the ramp, on its ends, after it, and outside the table.
+    """
+    times = np.concatenate(([-1.0, 0.0, 1.0, 5.0], np.random.default_rng(3).uniform(-2.0, 40.0, 300)))
+    np.testing.assert_allclose(sample(motion, times), _rows(motion, times), rtol=0, atol=1e-15)
+
+
+def test_sample_falls_back_to_single_calls() -> None:
+    """A base motion without its own sample() (any callable of the protocol) is sampled one instant at a time."""
+    waves = PaperWaves(ramp_time=1.0)
+
+    def motion(t: float):
+        return waves(t)
+
+    times = np.linspace(0.0, 3.0, 7)
+    np.testing.assert_array_equal(sample(motion, times), _rows(waves, times))

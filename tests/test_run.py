@@ -13,7 +13,7 @@ import pytest
 
 from cosim.fmu_controller import FMUController
 from cosim.master import MasterSettings
-from cosim.run import PreparedRun, load, main, run_prepared, run_scenario_file
+from cosim.run import PreparedRun, load, main, prepare, run_prepared, run_scenario_file
 from cosim.scenario import ScenarioError
 from model import kinematics as kin
 from model.rigid import RigidPlant
@@ -71,6 +71,16 @@ def test_paper_controlled_multibody_writes_the_run_folder(tmp_path: Path) -> Non
         assert (tmp_path / name).stat().st_size > (100 if name.endswith(".csv") else 1000), name
     assert s["metrics"]["end_stop_hits"] == 0
     assert s["timings_s"]["loop_plant"] > 0 and s["timings_s"]["animation"] > 0
+    assert s["plant_integration"] == {"backend": "compiled", "integrator": "rk4", "substep": 0.01}
+
+
+def test_plant_integration_options_reach_the_plant(tmp_path: Path) -> None:
+    """plant.integrator and plant.backend of a scenario build the multibody plant with them."""
+    path = tmp_path / "rk3.yaml"
+    path.write_text("duration: 0.1\nplant: {type: multibody, integrator: rk3, backend: python, substep: 0.005}\n"
+                    "controller: {type: uncontrolled}\n")
+    run = prepare(load(path))
+    assert (run.plant.integrator, run.plant.backend, run.plant.substep) == ("rk3", "python", 0.005)
 
 
 def test_paper_controlled_rigid_forces_are_the_jacobian_map_of_the_wrench(tmp_path: Path) -> None:

@@ -74,6 +74,14 @@ def test_wrong_plant_type(tmp_path: Path) -> None:
     assert f"{path}: plant.type = 'rigd'" in msg and "multibody" in msg
 
 
+def test_multibody_options_on_the_rigid_plant_are_rejected(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 1.0\nplant: {type: rigid, integrator: rk3}\n")
+    msg = _error(path)
+    assert str(path) in msg and "plant" in msg and "multibody plant" in msg
+    path = _write(tmp_path, "duration: 1.0\nplant: {type: multibody, integrator: rk5}\n")
+    assert "plant.integrator = 'rk5'" in _error(path)
+
+
 def test_wrong_value_type(tmp_path: Path) -> None:
     path = _write(tmp_path, "duration: soon\n")
     assert "duration = 'soon'" in _error(path)
