@@ -93,25 +93,30 @@ def load_library() -> ctypes.CDLL:
 _FAILURE: CompiledStepperError | None = None
 
 
+def _compile(library: Path) -> None:
+    partial = library.with_name(f".{library.name}.{os.getpid()}.tmp")
+    print(f"compiling the multibody stepper ({SOURCE.name} -> {library}; once, about a minute)...", file=sys.stderr, flush=True)
+    try:
+        BUILD_DIR.mkdir(parents=True, exist_ok=True)
+        result = subprocess.run(_command(partial), capture_output=True, text=True, check=False)
+        if result.returncode == 0:
+            os.replace(partial, library)  # atomic: a concurrent build or reader never sees half a library
+    except OSError as exc:  # an unwritable build folder, a compiler that cannot run
+        raise CompiledStepperError(f"building {library} failed: {exc}") from None
+    if result.returncode != 0:
+        partial.unlink(missing_ok=True)
+        errors = [line for line in result.stderr.splitlines() if "error" in line][:20]
+        detail = "\n".join(errors or [result.stderr[-4000:]])
+        raise CompiledStepperError(f"compiling {SOURCE} failed ({' '.join(_command(partial))}):\n{detail}")
+
+
 @cache
 def _load() -> ctypes.CDLL:
     probe = _command(Path("OUT"))
     digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(probe).encode() + pin.__version__.encode()).hexdigest()[:16]
     library = BUILD_DIR / f"stepper-{digest}.so"
     if not library.is_file():
-        BUILD_DIR.mkdir(parents=True, exist_ok=True)
-        partial = library.with_name(f".{library.name}.{os.getpid()}.tmp")
-        print(f"compiling the multibody stepper ({SOURCE.name} -> {library}; once, about a minute)...", file=sys.stderr, flush=True)
-        try:
-            result = subprocess.run(_command(partial), capture_output=True, text=True, check=False)
-        except OSError as exc:
-            raise CompiledStepperError(f"running the C++ compiler failed: {exc}") from None
-        if result.returncode != 0:
-            partial.unlink(missing_ok=True)
-            errors = [line for line in result.stderr.splitlines() if "error" in line][:20]
-            detail = "\n".join(errors or [result.stderr[-4000:]])
-            raise CompiledStepperError(f"compiling {SOURCE} failed ({' '.join(_command(partial))}):\n{detail}")
-        os.replace(partial, library)
+        _compile(library)
     try:
         lib = ctypes.CDLL(str(library))
     except OSError as exc:

@@ -68,7 +68,8 @@ from model.urdf import closure_frame_pairs, urdf_string
 __all__ = ["BACKENDS", "BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]
 
 DEFAULT_SUBSTEP = 1e-2
-"""[s] default substep: RK4 at 10 ms tracks an RK4 0.5 ms reference to ~5e-9 m closed loop (``python -m model.bench --sweep``)."""
+"""[s] default substep: RK4 at 10 ms tracks an RK4 0.5 ms reference to ~7e-9 m over 5 s closed loop, RK3 to ~1e-7 m
+(``python -m model.bench --sweep``)."""
 DEFAULT_INTEGRATOR = "rk4"
 BAUMGARTE_STEPS_RATE = 0.2
 PREFETCH_STEPS = 200

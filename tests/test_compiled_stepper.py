@@ -7,10 +7,12 @@ that change every step, with locked legs and after releasing them.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from model import multibody
+from model import compiled_stepper, multibody
 from model.base_motion import PaperWaves, StillBase
 from model.compiled_stepper import CompiledStepperError
 from model.multibody import MultibodyPlant
@@ -126,3 +128,19 @@ def test_a_diverging_state_is_an_error_not_nans(params: StewartParameters, backe
     np.testing.assert_array_equal(plant.q, last[0])
     np.testing.assert_array_equal(plant.v, last[1])
     assert plant.t == last[2]
+
+
+def test_a_compile_error_names_the_compiler_message_and_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    bad = tmp_path / "bad.cpp"
+    bad.write_text("int main( {\n")
+    monkeypatch.setattr(compiled_stepper, "SOURCE", bad)
+    monkeypatch.setattr(compiled_stepper, "BUILD_DIR", tmp_path / "build")
+    with pytest.raises(CompiledStepperError, match=r"compiling .*bad\.cpp failed.*\n.*error"):
+        compiled_stepper._compile(tmp_path / "build" / "stepper-x.so")
+    assert list((tmp_path / "build").iterdir()) == []  # no library, no partial file
+
+
+def test_a_missing_compiler_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CXX", "no-such-compiler-xyz")
+    with pytest.raises(CompiledStepperError, match=r"no-such-compiler-xyz.*install g\+\+"):
+        compiled_stepper._command(Path("out.so"))
