@@ -177,6 +177,7 @@ def _clear(folder: Path) -> None:
 
 def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOutcome:
     """Run the master, compute the metrics, write the run folder."""
+    started = time.perf_counter()
     spec, sc = run.spec, run.spec.scenario
     folder.mkdir(parents=True, exist_ok=True)
     _clear(folder)
@@ -198,6 +199,8 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOu
     timings["baseline_and_metrics"] = time.perf_counter() - a
 
     files = _write_files(run, folder, record, baseline, result, timings)
+    elapsed = time.perf_counter() - started
+    rendering = timings.get("plots", 0.0) + timings.get("animation", 0.0)
     summary = {
         "scenario_name": spec.name,
         "scenario_file": str(spec.source),
@@ -211,6 +214,9 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOu
         "t_end_s": result.t_end,
         "wall_time_s": result.wall_time,
         "real_time_factor": result.real_time_factor,
+        # the whole run (loop, baseline, metrics, files): what a user waits for, with and without the plots and animation
+        "real_time_factor_end_to_end": {"rendering_excluded": result.simulated / max(elapsed - rendering, 1e-9),
+                                        "with_rendering": result.simulated / max(elapsed, 1e-9)},
         "timings_s": timings,
         "metrics": metrics,
         "scenario": sc.model_dump(mode="json"),
@@ -346,7 +352,8 @@ def summary_text(outcome: RunOutcome) -> str:
         + ("completed" if s["completed"] else f"STOPPED EARLY ({s['stop_reason']})"),
         f"  simulated {s['t_end_s']:.2f} s in {s['wall_time_s']:.1f} s: {_fmt(s['real_time_factor'], digits=3)}x real time "
         f"(plant {100 * tm['loop_plant'] / loop:.0f}%, controller {100 * tm['loop_controller'] / loop:.0f}%, "
-        f"recording {100 * tm['loop_recording'] / loop:.0f}%)",
+        f"recording {100 * tm['loop_recording'] / loop:.0f}%); end to end {s['real_time_factor_end_to_end']['rendering_excluded']:.1f}x, "
+        f"{s['real_time_factor_end_to_end']['with_rendering']:.1f}x with plots and animation",
         (f"  metric window: {w['count']} x {w['period_s']:.4g} s from t = {w['start_s']:.2f} s" if w["complete"]
          else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
               "time-domain figures over what there is, no spectral split"),

@@ -72,6 +72,8 @@ def test_paper_controlled_multibody_writes_the_run_folder(tmp_path: Path) -> Non
     assert s["metrics"]["end_stop_hits"] == 0
     assert s["timings_s"]["loop_plant"] > 0 and s["timings_s"]["animation"] > 0
     assert s["plant_integration"] == {"backend": "compiled", "integrator": "rk4", "substep": 0.01}
+    e2e = s["real_time_factor_end_to_end"]
+    assert 0 < e2e["with_rendering"] < e2e["rendering_excluded"] < s["real_time_factor"]  # each adds work to the loop's
 
 
 def test_plant_integration_options_reach_the_plant(tmp_path: Path) -> None:
