@@ -180,6 +180,7 @@ class CompiledStepper:
         self._q, self._v, self._embedded, self._damping, self._a = np.zeros(self.nq), *(np.zeros(self.nv) for _ in range(4))
         self._nodes = np.zeros((self.stages + 1) * NODE_SIZE)
         self._out = np.zeros(12)
+        self._loaded: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
         self._addr = {name: getattr(self, name).ctypes.data for name in ("_q", "_v", "_embedded", "_damping", "_a", "_nodes", "_out")}
 
     def __del__(self) -> None:
@@ -221,5 +222,9 @@ class CompiledStepper:
     def _load(self, q: np.ndarray, v: np.ndarray, embedded: np.ndarray, damping: np.ndarray) -> None:
         self._q[:] = q
         self._v[:] = v
-        self._embedded[:] = embedded
-        self._damping[:] = damping
+        # the joint-force arrays are new objects when they change (never rewritten in place by the plant): copy only then
+        if embedded is not self._loaded[0]:
+            self._embedded[:] = embedded
+        if damping is not self._loaded[1]:
+            self._damping[:] = damping
+        self._loaded = (embedded, damping)

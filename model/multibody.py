@@ -358,6 +358,7 @@ class MultibodyPlant:
         self._stops = EndStopMonitor(params)
         self._top_anchors = [tuple(a) for a in params.top_anchors.tolist()]
         self._base_cache: dict[float, _BaseState] = {}
+        self._split: tuple[float, int, float] = (math.nan, 1, self.substep)  # (H, n, h) of the last step
         self._base_rows: dict[float, np.ndarray] = {}  # node time -> compiled-stepper row, from the last _prefetch batch
         self._node_blocks: dict[tuple[float, float, float], np.ndarray] = {}  # (t, h, t1) -> that substep's rows
         self._last_eval: tuple | None = None  # (state key, mechanism, solve count, tau, accelerations) of the outputs() solve
@@ -373,7 +374,9 @@ class MultibodyPlant:
         self._forces = check_forces(forces).copy()  # private: _tau keys its joint-force image on this object
         self._embedded = None
         H = check_step(H)
-        n, h = split_step(H, self.substep)
+        if H != self._split[0]:
+            self._split = (H, *split_step(H, self.substep))
+        _, n, h = self._split
         t_end = self.t + H
         compiled = self._mech.compiled
         self._prefetch(H, n, h)
@@ -434,14 +437,15 @@ class MultibodyPlant:
         base = self._base(self.t)
         wrench, closure_gap, energy, cond, top_v = self._solve_outputs(base)
         x = q[full.joints.top_q]
+        b = base.row
         return PlantOutputs(
             t=self.t,
             top_p=x[:3].copy(),
             top_q=_wxyz(x[3:]),
             top_v=top_v,
             top_omega=v[full.joints.top_v][3:].copy(),
-            base_p=base.kin.p.copy(),
-            base_q=base.kin.q.copy(),
+            base_p=b[0:3].copy(),
+            base_q=b[3:7].copy(),
             leg_lengths=self._l0 + q[full.prismatic_q],
             leg_rates=v[full.prismatic_v].copy(),
             closure_residual=closure_gap,

@@ -82,7 +82,7 @@ def check_forces(forces: object) -> np.ndarray:
 
 def check_step(H: float) -> float:
     """The communication step as a positive finite float, or a :class:`PlantInputError`."""
-    if not (isinstance(H, int | float) and np.isfinite(H) and H > 0):
+    if not (isinstance(H, int | float) and math.isfinite(H) and H > 0):
         raise PlantInputError(f"H: the step must be a positive finite number of seconds, got {H!r}")
     return float(H)
 
