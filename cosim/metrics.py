@@ -6,9 +6,9 @@ that start after ``settled_at``. Over a whole number of periods the DFT puts 0, 
 2 sigma_p on exact bins, so the translation error splits exactly into those three
 components (which the internal model of eq. 14-16 should remove) and a broadband residual.
 
-The uncontrolled baseline is pure kinematics (DESIGN.md: legs locked at home length):
-forward kinematics of the home leg lengths on the same base motion
-(:func:`locked_leg_baseline`); rotation and translation attenuation are the baseline's RMS
+The uncontrolled baseline is pure kinematics (DESIGN.md: legs locked at home length): the
+top carried rigidly by the deck at its home pose, which is the forward kinematics of the home
+leg lengths on the same base motion (:func:`locked_leg_baseline`); rotation and translation attenuation are the baseline's RMS
 over the run's RMS on the same windows. All values SI (m, rad, N).
 """
 
@@ -21,8 +21,7 @@ from typing import Any
 import numpy as np
 
 from cosim.recorder import RunRecord, rotation_angle, to_euler
-from model import kinematics as kin
-from model.base_motion import BaseMotion
+from model.base_motion import BaseMotion, sample
 from model.parameters import StewartParameters
 
 __all__ = ["Baseline", "Window", "compute_metrics", "locked_leg_baseline", "metric_window", "spectral_components"]
@@ -94,16 +93,20 @@ def spectral_components(x: np.ndarray, H: float, omegas: list[float]) -> tuple[l
 
 
 def locked_leg_baseline(params: StewartParameters, base_motion: BaseMotion, t: np.ndarray) -> Baseline:
-    """Top pose with the legs locked at home length at the times ``t``: forward kinematics (warm-started)."""
-    lengths = params.home_leg_lengths
-    p = np.empty((len(t), 3))
-    q = np.empty((len(t), 4))
-    guess = None
-    for i, ti in enumerate(t):
-        b = base_motion(float(ti))
-        p[i], q[i] = kin.forward_kinematics(params, lengths, b.p, b.q, guess=guess)
-        guess = (p[i], q[i])
-    return Baseline(np.asarray(t, dtype=float), p, q)
+    """Top pose with the legs locked at home length at the times ``t``.
+
+    Constant leg lengths fix the top's pose relative to the base (forward kinematics in the base frame gets the same
+    input at every instant), and at the home lengths that pose is the home pose (p0, level): the top moves rigidly with
+    the deck, ``p = p_B + R_B p0``, ``q = q_B``. That is what forward kinematics of the home lengths on the moving base
+    gives (``tests/test_metrics.py`` compares the two), without a Newton solve per sample (~0.4 ms each).
+    """
+    t = np.asarray(t, dtype=float)
+    rows = sample(base_motion, t)
+    p_B, q_B = rows[:, 0:3], rows[:, 3:7]
+    w, u = q_B[:, :1], q_B[:, 1:]
+    p0 = np.broadcast_to(np.asarray(params.home_position, dtype=float), p_B.shape)
+    u_p0 = np.cross(u, p0)  # R_B p0 = p0 + 2 w (u x p0) + 2 u x (u x p0) for the unit quaternion (w, u)
+    return Baseline(t, p_B + p0 + 2.0 * (w * u_p0 + np.cross(u, u_p0)), q_B.copy())
 
 
 def _rms(x: np.ndarray) -> float:

@@ -112,6 +112,22 @@ def test_locked_leg_baseline_on_a_still_base_is_the_home_pose() -> None:
     np.testing.assert_allclose(b.top_q, np.tile([1.0, 0, 0, 0], (2, 1)), atol=1e-12)
 
 
+def test_locked_leg_baseline_is_the_forward_kinematics_of_the_home_lengths() -> None:
+    """The closed form (top carried rigidly at its home pose) against Newton forward kinematics on the waving base."""
+    params = StewartParameters()
+    waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=2.0)
+    t = np.sort(np.random.default_rng(5).uniform(0.0, 60.0, 25))
+    b = locked_leg_baseline(params, waves, t)
+    moved = 0.0
+    for ti, p, q in zip(t, b.top_p, b.top_q, strict=True):
+        base = waves(float(ti))
+        p_fk, q_fk = kin.forward_kinematics(params, params.home_leg_lengths, base.p, base.q)  # its own initial guess
+        np.testing.assert_allclose(p, p_fk, rtol=0, atol=1e-10)
+        assert abs(abs(float(np.dot(q, q_fk))) - 1.0) < 1e-12  # the same rotation (either sign)
+        moved = max(moved, float(np.linalg.norm(p - params.home_position)))
+    assert moved > 0.01  # the deck moved the top by centimetres
+
+
 def test_locked_leg_baseline_keeps_the_legs_at_home_length() -> None:
     """Forward kinematics on the waving base: the legs' lengths equal the home lengths (two computations agree)."""
     params = StewartParameters()
