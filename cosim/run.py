@@ -42,7 +42,7 @@ from model.plant import Plant
 
 __all__ = ["PreparedRun", "RunOutcome", "main", "prepare", "run_prepared", "run_scenario_file"]
 
-BASELINE_SPACING = 0.1  # [s] the kinematic baseline is evaluated every 0.1 s (500 points per 50 s window; FK costs ~1 ms)
+BASELINE_SPACING = 0.1  # [s] the kinematic baseline is sampled every 0.1 s (500 points per 50 s window: whole periods, a small CSV)
 OUTPUT_FILES = ("timeseries.csv", "uncontrolled_baseline.csv", "summary.json", "controller_log.txt", "animation.html",
                 "fig3_uncontrolled.png", "fig4_controlled.png", "fig5_leg_forces.png", "comparison.json", "comparison.png")
 
