@@ -101,6 +101,9 @@ def _compile(library: Path) -> None:
         result = subprocess.run(_command(partial), capture_output=True, text=True, check=False)
         if result.returncode == 0:
             os.replace(partial, library)  # atomic: a concurrent build or reader never sees half a library
+            for stale in BUILD_DIR.glob("stepper-*.so"):  # builds of earlier sources (a loaded one survives its unlink)
+                if stale != library:
+                    stale.unlink(missing_ok=True)
     except OSError as exc:  # an unwritable build folder, a compiler that cannot run
         raise CompiledStepperError(f"building {library} failed: {exc}") from None
     if result.returncode != 0:

@@ -18,11 +18,10 @@
 #include <Eigen/SVD>
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
-#include <cstring>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -146,7 +145,7 @@ __attribute__((visibility("default"))) void* stepper_create(const char* model_te
   try {
     pin::Model model;
     model.loadFromString(std::string(model_text));
-    auto* s = new Stepper(model);
+    auto s = std::make_unique<Stepper>(model);  // freed if anything below throws
     s->top_joint = static_cast<int>(top_joint);
     s->base_q = model.idx_qs[base_joint];
     s->base_v = model.idx_vs[base_joint];
@@ -172,7 +171,7 @@ __attribute__((visibility("default"))) void* stepper_create(const char* model_te
     }
     for (const auto& cm : s->constraint_models) s->constraint_datas.push_back(pin::RigidConstraintData(cm));
     pin::initConstraintDynamics(s->model, s->data, s->constraint_models, s->constraint_datas);
-    return s;
+    return s.release();
   } catch (const std::exception& e) {
     set_error(err, errlen, std::string("building the compiled stepper failed: ") + e.what());
     return nullptr;
