@@ -20,7 +20,7 @@ from cosim.master import (
 )
 from cosim.recorder import Recorder
 from model.kinematics import quat_multiply
-from model.plant import PlantOutputs
+from model.plant import PlantDivergedError, PlantOutputs
 
 
 class FakePlant:
@@ -166,6 +166,24 @@ def test_controller_error_stops_cleanly_and_keeps_what_was_recorded() -> None:
     assert "top.p[1] = nan" in result.stop_reason, "the FMU's log travels with the error"
     assert len(recorder.record()) == 5
     assert controller.closed
+
+
+def test_a_diverging_plant_stops_the_run_cleanly() -> None:
+    """PlantDivergedError (non-finite plant state) ends the run with a reason, keeping what was recorded."""
+
+    class Diverging(FakePlant):
+        def step(self, forces: np.ndarray, H: float) -> None:
+            if self.t >= 0.03 - 1e-12:
+                raise PlantDivergedError("the integration produced a non-finite state")
+            super().step(forces, H)
+
+    events: list = []
+    controller = FakeController(events)
+    recorder = Recorder(10)
+    result = run_cosimulation(Diverging(events), controller, MasterSettings(H=0.01, steps=10, ref_p=(0, 0, 0.18)), observer=recorder)
+    assert not result.completed and result.steps_done == 3
+    assert "PlantDivergedError" in result.stop_reason and "non-finite" in result.stop_reason
+    assert len(recorder.record()) >= 3 and controller.closed
 
 
 def test_settings_reject_bad_step() -> None:
