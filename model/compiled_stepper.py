@@ -10,7 +10,7 @@ cond(J_T)); the base motion stays in Python, evaluated in batches (:meth:`Multib
 
 Build: on first use, with the system C++ compiler (``$CXX``, else ``c++``/``g++``/``clang++``), the
 headers and libraries of the ``pin`` wheel (``cmeel.prefix``) and Eigen's headers (``cmeel-eigen``);
-about a minute and 2.5 GB of memory, once. The library is cached in ``build/compiled/`` under a hash
+about 1.5 minutes and 2.5 GB of memory, once. The library is cached in ``build/compiled/`` under a hash
 of the source, the compile command and the Pinocchio version, written atomically.
 :func:`load_library` raises :class:`CompiledStepperError` (why, and the compiler's output)
 when it cannot be built; the plant then falls back to its Python loop with a warning.
@@ -95,7 +95,7 @@ _FAILURE: CompiledStepperError | None = None
 
 def _compile(library: Path) -> None:
     partial = library.with_name(f".{library.name}.{os.getpid()}.tmp")
-    print(f"compiling the multibody stepper ({SOURCE.name} -> {library}; once, about a minute)...", file=sys.stderr, flush=True)
+    print(f"compiling the multibody stepper ({SOURCE.name} -> {library}; once, about 1.5 minutes)...", file=sys.stderr, flush=True)
     try:
         BUILD_DIR.mkdir(parents=True, exist_ok=True)
         result = subprocess.run(_command(partial), capture_output=True, text=True, check=False)
