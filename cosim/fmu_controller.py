@@ -16,12 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.master import Command, ControllerError, Measurement
-from model.plant import Plant
+from cosim.master import Command, ControllerError
+from model.plant import ControllerInputs, Plant
 
 __all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface"]
 
-# FMU input variables (DESIGN.md "Conventions"): base name -> number of elements, in the order of Measurement.vector()
+# FMU input variables (DESIGN.md "Conventions"): base name -> number of elements, in the order of ControllerInputs.vector()
 INPUT_LAYOUT: tuple[tuple[str, int], ...] = (
     ("top.p", 3), ("top.q", 4), ("top.v", 3), ("top.omega", 3), ("base.p", 3), ("base.q", 4), ("ref.p", 3),
 )
@@ -124,7 +124,7 @@ class FMUController:
         else:
             self._call(f"set parameter {name} = {value!r}", lambda: fmu.setReal([v.valueReference], [float(value)]))
 
-    def outputs(self, measured: Measurement) -> Command:
+    def outputs(self, measured: ControllerInputs) -> Command:
         self._in_view[:] = measured.vector()
         c = self._fmu.component
         self._call("fmi2SetReal(inputs)", lambda: self._set_real(c, self._in_vr, len(self._in_vr), self._in_values))

@@ -30,7 +30,7 @@ import numpy as np
 
 from model import kinematics as kin
 from model.parameters import StewartParameters
-from model.plant import Plant, PlantInputError, PlantOutputs
+from model.plant import ControllerInputs, Plant, PlantInputError, PlantOutputs
 
 __all__ = [
     "RUN_STOPPING_ERRORS",
@@ -40,7 +40,6 @@ __all__ = [
     "ControllerError",
     "LockedLegs",
     "MasterSettings",
-    "Measurement",
     "MeasurementChannel",
     "NoiseLevels",
     "RunResult",
@@ -60,28 +59,7 @@ class ControllerError(RuntimeError):
         super().__init__(message + (f"\nFMU log (last {min(len(self.log), 10)} messages):\n{tail}" if self.log else ""))
 
 
-# ---- what flows between plant and controller -------------------------------------------
-@dataclass(frozen=True)
-class Measurement:
-    """Controller inputs: top and base pose (world, scalar-first q), top twist (v world, omega body), reference."""
-
-    top_p: np.ndarray
-    top_q: np.ndarray
-    top_v: np.ndarray
-    top_omega: np.ndarray
-    base_p: np.ndarray
-    base_q: np.ndarray
-    ref_p: np.ndarray
-
-    @classmethod
-    def from_plant(cls, y: PlantOutputs, ref_p: np.ndarray) -> Measurement:
-        return cls(y.top_p, y.top_q, y.top_v, y.top_omega, y.base_p, y.base_q, ref_p)
-
-    def vector(self) -> np.ndarray:
-        """The 23 controller inputs in the order of ``cosim.fmu_controller.INPUT_LAYOUT``."""
-        return np.concatenate([self.top_p, self.top_q, self.top_v, self.top_omega, self.base_p, self.base_q, self.ref_p])
-
-
+# ---- what flows between controller and plant (the inputs, ControllerInputs, live beside PlantOutputs in model.plant) ----
 @dataclass(frozen=True)
 class Command:
     """Controller outputs: leg forces [N]; u_F [N] (world) and u_tau [N m] (body) when the controller reports them (else NaN)."""
@@ -98,7 +76,7 @@ class StepSample:
     k: int
     t: float
     plant: PlantOutputs
-    measured: Measurement
+    measured: ControllerInputs
     command: Command
     applied: np.ndarray
 
@@ -108,7 +86,7 @@ class Controller(Protocol):
 
     def start(self, plant: Plant, t0: float) -> None: ...
 
-    def outputs(self, measured: Measurement) -> Command: ...
+    def outputs(self, measured: ControllerInputs) -> Command: ...
 
     def advance(self, t: float, H: float) -> None: ...
 
@@ -154,9 +132,9 @@ class MeasurementChannel:
         self.delay_steps = int(delay_steps)
         self.noise = noise or NoiseLevels()
         self._rng = np.random.default_rng(seed)
-        self._buffer: deque[Measurement] = deque(maxlen=self.delay_steps + 1)
+        self._buffer: deque[ControllerInputs] = deque(maxlen=self.delay_steps + 1)
 
-    def __call__(self, m: Measurement) -> Measurement:
+    def __call__(self, m: ControllerInputs) -> ControllerInputs:
         if not self._buffer:
             self._buffer.extend([m] * (self.delay_steps + 1))
         else:
@@ -164,13 +142,13 @@ class MeasurementChannel:
         out = self._buffer[0]
         return self._noisy(out) if self.noise.any else out
 
-    def _noisy(self, m: Measurement) -> Measurement:
+    def _noisy(self, m: ControllerInputs) -> ControllerInputs:
         n, rng = self.noise, self._rng
 
         def jitter(x: np.ndarray, s: float) -> np.ndarray:
             return x + rng.normal(0.0, s, x.shape) if s > 0 else x
 
-        return Measurement(
+        return ControllerInputs(
             top_p=jitter(m.top_p, n.top_position_m),
             top_q=_perturb_rotation(m.top_q, n.top_rotation_rad, rng) if n.top_rotation_rad > 0 else m.top_q,
             top_v=jitter(m.top_v, n.top_velocity_m_s),
@@ -219,7 +197,7 @@ class LockedLegs:
     def start(self, plant: Plant, t0: float) -> None:
         plant.lock_legs(self._lengths)
 
-    def outputs(self, measured: Measurement) -> Command:
+    def outputs(self, measured: ControllerInputs) -> Command:
         return Command(np.zeros(6), self._nan3, self._nan3)
 
     def advance(self, t: float, H: float) -> None:
@@ -307,7 +285,7 @@ def run_cosimulation(
             a = clock()
             y = plant.outputs()
             b = clock()
-            measured = channel(Measurement.from_plant(y, ref))
+            measured = channel(ControllerInputs.from_plant(y, ref))
             command = controller.outputs(measured)
             applied = lag(command.f, H)
             c = clock()

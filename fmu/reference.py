@@ -24,30 +24,15 @@ import numpy as np
 
 from model import kinematics as kin
 from model.parameters import StewartParameters
+from model.plant import ControllerInputs
 
-__all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerInputs", "ControllerOutputs", "ReferenceController"]
+__all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
 
 QUATERNION_TOLERANCE = kin.UNIT_QUATERNION_TOLERANCE  # | |q| - 1 | accepted (and renormalised) at the inputs
 
 
 class ControllerInputError(ValueError):
     """An input the controller cannot use; the message names the FMU variable and its value."""
-
-
-@dataclass(frozen=True)
-class ControllerInputs:
-    """Inputs at a sample instant (FMU names ``top.p``, ...). World frame except ``top_omega`` (body).
-
-    top_p [m], top_q (scalar first), top_v [m/s], top_omega [rad/s], base_p [m], base_q, ref_p [m].
-    """
-
-    top_p: np.ndarray
-    top_q: np.ndarray
-    top_v: np.ndarray
-    top_omega: np.ndarray
-    base_p: np.ndarray
-    base_q: np.ndarray
-    ref_p: np.ndarray
 
 
 @dataclass(frozen=True)

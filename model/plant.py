@@ -16,7 +16,8 @@ import numpy as np
 
 from model.parameters import StewartParameters
 
-__all__ = ["EndStopMonitor", "Plant", "PlantDivergedError", "PlantInputError", "PlantOutputs", "check_forces", "check_step", "split_step"]
+__all__ = ["ControllerInputs", "EndStopMonitor", "Plant", "PlantDivergedError", "PlantInputError", "PlantOutputs",
+           "check_forces", "check_step", "split_step"]
 
 
 class PlantInputError(ValueError):
@@ -54,6 +55,31 @@ class PlantOutputs:
     jacobian_cond: float
     end_stop: np.ndarray
     end_stop_hits: int
+
+
+@dataclass(frozen=True)
+class ControllerInputs:
+    """What a controller is given at a sample instant (the FMU's inputs ``top.p``, ...): the plant's top and base pose
+    (world, scalar-first q), the top's twist (v world, omega body) and the reference position.
+
+    top_p [m], top_q, top_v [m/s], top_omega [rad/s], base_p [m], base_q, ref_p [m].
+    """
+
+    top_p: np.ndarray
+    top_q: np.ndarray
+    top_v: np.ndarray
+    top_omega: np.ndarray
+    base_p: np.ndarray
+    base_q: np.ndarray
+    ref_p: np.ndarray
+
+    @classmethod
+    def from_plant(cls, y: PlantOutputs, ref_p: np.ndarray) -> ControllerInputs:
+        return cls(y.top_p, y.top_q, y.top_v, y.top_omega, y.base_p, y.base_q, ref_p)
+
+    def vector(self) -> np.ndarray:
+        """The 23 inputs in the FMU's order (``cosim.fmu_controller.INPUT_LAYOUT``)."""
+        return np.concatenate([self.top_p, self.top_q, self.top_v, self.top_omega, self.base_p, self.base_q, self.ref_p])
 
 
 class Plant(Protocol):

@@ -13,14 +13,13 @@ from cosim.master import (
     Command,
     ControllerError,
     MasterSettings,
-    Measurement,
     MeasurementChannel,
     NoiseLevels,
     run_cosimulation,
 )
 from cosim.recorder import Recorder
 from model.kinematics import quat_multiply
-from model.plant import PlantDivergedError, PlantOutputs
+from model.plant import ControllerInputs, PlantDivergedError, PlantOutputs
 
 
 class FakePlant:
@@ -61,7 +60,7 @@ class FakeController:
     def start(self, plant: object, t0: float) -> None:
         self.events.append(("start", t0))
 
-    def outputs(self, measured: Measurement) -> Command:
+    def outputs(self, measured: ControllerInputs) -> Command:
         if self.k == self.fail_at:
             raise ControllerError("fmi2GetReal failed with status 3 (error)", status=3, log=self.log)
         self.events.append(("controller_outputs", float(measured.top_p[0])))
@@ -110,9 +109,9 @@ def test_measurement_delay_in_whole_steps() -> None:
     np.testing.assert_allclose(seen, expected, atol=1e-12)
 
 
-def _measurement(rng: np.random.Generator) -> Measurement:
+def _measurement(rng: np.random.Generator) -> ControllerInputs:
     q = rng.normal(size=4)
-    return Measurement(rng.normal(size=3), q / np.linalg.norm(q), rng.normal(size=3), rng.normal(size=3), rng.normal(size=3),
+    return ControllerInputs(rng.normal(size=3), q / np.linalg.norm(q), rng.normal(size=3), rng.normal(size=3), rng.normal(size=3),
                        np.array([1.0, 0, 0, 0]), np.array([0, 0, 0.18]))
 
 

@@ -7,11 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from fmu.reference import ControllerInputError, ControllerInputs, ReferenceController
+from fmu.reference import ControllerInputError, ReferenceController
 from fmu.verification import sampled_rotation_matrix, sampled_translation_matrix
 from model import kinematics as kin
 from model.base_motion import StillBase
 from model.parameters import StewartParameters
+from model.plant import ControllerInputs
 from model.rigid import RigidPlant
 
 UNIT_Q = np.array([1.0, 0.0, 0.0, 0.0])
@@ -150,7 +151,7 @@ def test_quaternion_law_brings_a_30_degree_tilt_to_rest_on_the_rigid_plant(param
     for _ in range(round(6.0 / T)):
         tilt.append(2 * math.asin(min(1.0, np.linalg.norm(plant.q[1:]))))
         o = plant.outputs()
-        out = ctrl.sample(ControllerInputs(o.top_p, o.top_q, o.top_v, o.top_omega, o.base_p, o.base_q, np.asarray(params.home_position)))
+        out = ctrl.sample(ControllerInputs.from_plant(o, np.asarray(params.home_position)))
         plant.step(out.f, T)
         ctrl.advance()
     o = plant.outputs()
@@ -171,7 +172,7 @@ def _small_roll_error(params: StewartParameters, theta0: float = 0.01, steps: in
     for _ in range(steps):
         o = plant.outputs()
         worst = max(worst, abs(2 * math.asin(o.top_q[1] * np.sign(o.top_q[0])) - x[0]))
-        out = ctrl.sample(ControllerInputs(o.top_p, o.top_q, o.top_v, o.top_omega, o.base_p, o.base_q, np.asarray(params.home_position)))
+        out = ctrl.sample(ControllerInputs.from_plant(o, np.asarray(params.home_position)))
         plant.step(out.f, T)
         ctrl.advance()
         x = M @ x
@@ -203,7 +204,7 @@ def _small_yaw_run(params: StewartParameters, theta0: float = 0.005, steps: int 
     for k in range(steps):
         o = plant.outputs()
         yaw[k] = 2 * math.asin(o.top_q[3] * np.sign(o.top_q[0]))
-        out = ctrl.sample(ControllerInputs(o.top_p, o.top_q, o.top_v, o.top_omega, o.base_p, o.base_q, np.asarray(params.home_position)))
+        out = ctrl.sample(ControllerInputs.from_plant(o, np.asarray(params.home_position)))
         plant.step(out.f, T)
         ctrl.advance()
     return yaw
