@@ -644,13 +644,11 @@ class MultibodyPlant:
         """Joint forces: leg forces minus the legs' viscous damping, plus the hook's (all zero while the legs are locked)."""
         if self._locked is not None and mech is not self._full:
             return np.zeros(mech.model.nv)
-        held = forces is self._forces  # the step's own copy: its joint-force image is built once per step
-        embedded = self._embedded if held else None
-        if embedded is None:
+        if forces is self._forces:  # the step's own copy: its joint-force image is built once per step
+            embedded = self._joint_forces(mech)[0]
+        else:
             embedded = np.zeros(mech.model.nv)
             embedded[mech.prismatic_v] = forces
-            if held:
-                self._embedded = embedded
         tau = embedded - self._damping_v * v  # the damping vector is zero but on the actuator rows
         if self.leg_force_hook is not None:
             rates = v[mech.prismatic_v]
@@ -707,11 +705,11 @@ class MultibodyPlant:
             return q1, v1
         stages, weights = _PLANS[self.integrator]
         du, dv = [v0], [a0]  # stage derivatives of the Lie-algebra increment u and of v
-        for terms, ci in stages:
+        for (terms, _), ti in zip(stages, self._node_times(t, h, t1)[1:-1], strict=True):
             u = _stage_sum(du, terms, h)
             vi = v0 + _stage_sum(dv, terms, h)
             qi = pin.integrate(model, q0, u)
-            ai = self._derivative(t1 if ci == 1.0 else t + ci * h, qi, vi)
+            ai = self._derivative(ti, qi, vi)
             # Munthe-Kaas: the top's body velocity is v = Jexp6(u) u' (pin.Jlog6(exp6(u)), its inverse in theory,
             # loses 8 digits at |u| ~ 1e-3, a typical increment here); LAPACK's gesv directly, np.linalg.solve costs ~5x more
             vi[top_v] = lapack.dgesv(pin.Jexp6(u[top_v]), vi[top_v])[2]
@@ -769,7 +767,7 @@ class MultibodyPlant:
         return _Mechanism(model, self.params, self._baumgarte, self.integrator if self.backend == "compiled" else None)
 
     def _joint_forces(self, mech: _Mechanism) -> tuple[np.ndarray, np.ndarray]:
-        """(held leg forces as joint forces, viscous damping per joint velocity) for the compiled stepper; zero when locked."""
+        """(held leg forces as joint forces, viscous damping per joint velocity), built once per step; zero when locked."""
         if mech is not self._full:
             return mech.zeros, mech.zeros
         if self._embedded is None:
@@ -778,7 +776,7 @@ class MultibodyPlant:
         return self._embedded, self._damping_v
 
     def _node_times(self, t: float, h: float, t1: float) -> tuple[float, ...]:
-        """The base nodes of one substep from t to t1: its stages' (as :meth:`_substep` takes them), then t1."""
+        """The base nodes of one substep from t to t1: one per stage (the first at t; :meth:`_substep` evaluates these), then t1."""
         if self.integrator == "euler":
             return t, t1
         return (t, *(t1 if ci == 1.0 else t + ci * h for _, ci in _PLANS[self.integrator][0]), t1)
