@@ -60,7 +60,7 @@ class PlantConfig(_Strict):
     type: PlantType = "multibody"
     substep: float | None = Field(None, gt=0, description="[s] plant integration substep inside H; None = the plant's default")
     integrator: Literal["rk4", "rk3", "rk2", "euler"] | None = Field(
-        None, description="multibody plant only: Runge-Kutta method per substep; None = the plant's default (rk4)")
+        None, description="multibody plant only: Runge-Kutta method per substep; None = the plant's default (rk3)")
     backend: Literal["auto", "compiled", "python"] = Field(
         "auto", description="multibody plant only: integration loop in C++ (compiled), in Python, or compiled when it can be built")
     parameters: dict[str, Any] = Field(default_factory=dict, description="nested overrides, e.g. {payload: {mass: 6.5}}")

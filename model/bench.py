@@ -147,10 +147,9 @@ def main(argv: list[str] | None = None) -> None:
     if fast.backend == "compiled":
         fast.step(np.zeros(6), H)
         stepper, row = fast._full.compiled, fast._base(fast.t).row
-        zeros = fast._full.zeros
-        t_c = _micro(lambda: stepper.evaluate(fast.q, fast.v, zeros, zeros, row), 1000)
+        t_c = _micro(lambda: stepper.evaluate(fast.q, fast.v, np.zeros(6), row), 1000)
         print(f"one compiled evaluation (constraintDynamics + deck wrench, closure gap, energy, cond(J_T), through ctypes): {t_c:.1f} us; "
-              f"one outputs() (compiled loop): {_micro(fast.outputs, 200):.1f} us")
+              f"one outputs() after a step (compiled loop: the step's own end evaluation, no solve): {_micro(fast.outputs, 200):.1f} us")
     print(f"load average at the end: {_load()}")
     if args.sweep:
         sweep(params, waves, args.seconds, args.repeat)

@@ -1,17 +1,19 @@
 """The multibody plant's integration loop compiled: ``model/cpp/stepper.cpp`` against the installed Pinocchio.
 
-Why: a 10 ms step of :class:`model.multibody.MultibodyPlant` is four ``constraintDynamics`` solves
-(~34 us each, in C++ as from Python) and, in Python, ~100 small numpy/Pinocchio calls around them
-(~500 of the ~640 us a step costs there). The C++ loop runs the same stages, prescribed base,
-payload ramp and Baumgarte closures on the same Pinocchio model (serialised from Python, never
-rebuilt), and computes what ``outputs()`` needs from its solve (deck wrench, closure gap, energy,
-cond(J_T)); the base motion stays in Python, evaluated in batches (:meth:`MultibodyPlant._prefetch`).
+Why: a 10 ms step of :class:`model.multibody.MultibodyPlant` is three (RK3, the default) or four (RK4)
+``constraintDynamics`` solves (~31-38 us each, in C++ as from Python) and, in the Python loop, ~100 small
+numpy/Pinocchio calls around them (~400 of the ~540 us a step costs there). The C++ loop runs a whole
+communication step in one call (:meth:`CompiledStepper.advance`): the same stages, prescribed base, payload
+ramp and Baumgarte closures on the same Pinocchio model (serialised from Python, never rebuilt), then one
+evaluation at the step's end that gives what ``outputs()`` reports (pose and twist of the top, base pose,
+deck wrench, closure gap, energy, cond(J_T)) and is reused as the next step's first stage. The base motion
+stays in Python, evaluated in batches (:meth:`MultibodyPlant._prefetch`).
 ``tests/test_compiled_stepper.py`` holds it to the Python loop step by step.
 
 Build: on first use, with the system C++ compiler (``$CXX``, else ``c++``/``g++``/``clang++``), the
 headers and libraries of the ``pin`` wheel (``cmeel.prefix``) and Eigen's headers (``cmeel-eigen``);
-about 1.5 minutes and 2.5 GB of memory, once. The library is cached in ``build/compiled/`` under a hash
-of the source, the compile command and the Pinocchio version, written atomically.
+about 2.5 minutes and 4.2 GB of memory, once. The library is cached in ``build/compiled/`` under a hash
+of the source, the compile command, the Pinocchio version and the CPU (``-march=native``), written atomically.
 :func:`load_library` raises :class:`CompiledStepperError` (why, and the compiler's output)
 when it cannot be built; the plant then falls back to its Python loop with a warning.
 """
@@ -21,6 +23,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -32,15 +35,21 @@ import pinocchio as pin
 
 from model.plant import PlantDivergedError
 
-__all__ = ["BUILD_DIR", "NODE_SIZE", "SOURCE", "CompiledStepper", "CompiledStepperError", "load_library"]
+__all__ = ["BUILD_DIR", "NODE_SIZE", "OUTPUT_SIZE", "SOURCE", "CompiledStepper", "CompiledStepperError", "load_library"]
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
 BUILD_DIR = Path(__file__).resolve().parents[1] / "build" / "compiled"
 NODE_SIZE = 20
 """numbers per base node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
+OUTPUT_SIZE = 29
+"""numbers of one evaluation (:meth:`CompiledStepper.evaluate`) before the actuators' lengths and rates."""
 _DEFINES = ("-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30", "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
-            "-DBOOST_FUSION_INVOKE_MAX_ARITY=12", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", "-DNDEBUG")
-"""Pinocchio's interface definitions (its CMake config's INTERFACE_COMPILE_DEFINITIONS) and NDEBUG (asserts off)."""
+            "-DBOOST_FUSION_INVOKE_MAX_ARITY=12", "-DNDEBUG")
+"""Pinocchio's interface definitions (its CMake config's INTERFACE_COMPILE_DEFINITIONS) and NDEBUG (asserts off).
+
+Without ``PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION``: constraintDynamics and the rest are compiled here from the headers,
+for this machine's CPU (``-O3 -march=native``), instead of linked from the wheel's generic x86-64 build; a 10 ms step costs
+~8 % less (``python -m model.bench``) for ~40 s more of the one-time compile."""
 _ERR_LEN = 1024
 
 
@@ -70,7 +79,8 @@ def _command(output: Path) -> list[str]:
     for path, what in ((include / "pinocchio", "Pinocchio's headers"), (eigen / "Eigen", "Eigen's headers (pip package cmeel-eigen)")):
         if not path.is_dir():
             raise CompiledStepperError(f"{what} not found at {path}")
-    return [_compiler(), "-std=c++17", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wno-deprecated-declarations", *_DEFINES,
+    return [_compiler(), "-std=c++17", "-O3", "-march=native", "-fPIC", "-shared", "-fvisibility=hidden", "-Wno-deprecated-declarations",
+            *_DEFINES,
             f"-I{include}", f"-I{eigen}",
             str(SOURCE), "-o", str(output), f"-L{lib}", "-lpinocchio_default", "-lboost_serialization", f"-Wl,-rpath,{lib}"]
 
@@ -95,7 +105,7 @@ _FAILURE: CompiledStepperError | None = None
 
 def _compile(library: Path) -> None:
     partial = library.with_name(f".{library.name}.{os.getpid()}.tmp")
-    print(f"compiling the multibody stepper ({SOURCE.name} -> {library}; once, about 1.5 minutes)...", file=sys.stderr, flush=True)
+    print(f"compiling the multibody stepper ({SOURCE.name} -> {library}; once, about 2.5 minutes)...", file=sys.stderr, flush=True)
     try:
         BUILD_DIR.mkdir(parents=True, exist_ok=True)
         result = subprocess.run(_command(partial), capture_output=True, text=True, check=False)
@@ -113,10 +123,20 @@ def _compile(library: Path) -> None:
         raise CompiledStepperError(f"compiling {SOURCE} failed ({' '.join(_command(partial))}):\n{detail}")
 
 
+def _cpu() -> bytes:
+    """What ``-march=native`` compiles for: the CPU's model and feature flags (a checkout moved to another CPU rebuilds)."""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return platform.processor().encode()
+    return "\n".join(sorted({line for line in lines if line.startswith(("model name", "flags"))})).encode()
+
+
 @cache
 def _load() -> ctypes.CDLL:
     probe = _command(Path("OUT"))
-    digest = hashlib.sha256(SOURCE.read_bytes() + " ".join(probe).encode() + pin.__version__.encode()).hexdigest()[:16]
+    key = SOURCE.read_bytes() + " ".join(probe).encode() + pin.__version__.encode() + _cpu()
+    digest = hashlib.sha256(key).hexdigest()[:16]
     library = BUILD_DIR / f"stepper-{digest}.so"
     if not library.is_file():
         _compile(library)
@@ -131,15 +151,20 @@ def _load() -> ctypes.CDLL:
     lib.stepper_destroy.argtypes = [vp]
     lib.stepper_destroy.restype = None
     lib.stepper_set_method.argtypes = [vp, i, dp, dp, i]
-    lib.stepper_dimensions.argtypes = [vp, ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i)]
+    lib.stepper_dimensions.argtypes = [vp, *[ctypes.POINTER(i)] * 4]
     # per-step calls take buffer addresses (plain ints): numpy's ctypes conversions cost ~3-5 us per array
-    lib.stepper_evaluate.argtypes = [vp, vp, vp, vp, vp, vp, vp, vp, cp, i]
-    lib.stepper_step.argtypes = [vp, vp, vp, vp, vp, d, vp, cp, i]
+    lib.stepper_set_actuators.argtypes = [vp, i, ip, ip, dp, dp]
+    lib.stepper_evaluate.argtypes = [vp, vp, vp, vp, vp, vp, vp, cp, i]
+    lib.stepper_advance.argtypes = [vp, vp, vp, vp, d, i, vp, vp, vp, vp, vp, vp, cp, i]
     return lib
 
 
 def _ptr(a: np.ndarray) -> ctypes._Pointer:
     return a.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
+def _long_ptr(a: np.ndarray) -> ctypes._Pointer:
+    return a.ctypes.data_as(ctypes.POINTER(ctypes.c_long))
 
 
 class CompiledStepper:
@@ -150,19 +175,21 @@ class CompiledStepper:
     ``payload``: the top's dynamic parameters at payload share 0 and per unit share (``bare + k share``).
     ``anchors``: base anchors b_i (base frame) and top anchors a_i (top frame), 6 x 3 each, for cond(J_T).
     ``tableau``: (A, b) of an explicit Runge-Kutta method, or None for semi-implicit Euler.
+    ``actuators``: the actuated joints (configuration indices, velocity indices, length offsets [m], viscous damping
+    [N s/m]): each takes the force f_i - c_i dq_i/dt and has the length offset_i + q_i; none (legs locked) when None.
     """
 
     def __init__(self, model: pin.Model, closures: list[tuple[int, pin.SE3, int, pin.SE3]], baumgarte: tuple[float, float],
                  base_joint: int, top_joint: int, payload: tuple[np.ndarray, np.ndarray], anchors: tuple[np.ndarray, np.ndarray],
-                 tableau: tuple[np.ndarray, np.ndarray] | None) -> None:
+                 tableau: tuple[np.ndarray, np.ndarray] | None,
+                 actuators: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None) -> None:
         self._lib = load_library()
         joints = np.array([j for c in closures for j in (c[0], c[2])], dtype=np.int64)
         placements = np.array([x for c in closures for x in (*pin.SE3ToXYZQUAT(c[1]), *pin.SE3ToXYZQUAT(c[3]))], dtype=float)
         pay = np.ascontiguousarray(np.concatenate(payload), dtype=float)
         anchor_array = np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float).reshape(6, 3) for a in anchors]))
         err = ctypes.create_string_buffer(_ERR_LEN)
-        joint_ptr = joints.ctypes.data_as(ctypes.POINTER(ctypes.c_long))
-        handle = self._lib.stepper_create(model.saveToString().encode(), len(closures), joint_ptr,
+        handle = self._lib.stepper_create(model.saveToString().encode(), len(closures), _long_ptr(joints),
                                           _ptr(placements), float(baumgarte[0]), float(baumgarte[1]), base_joint, top_joint, _ptr(pay),
                                           _ptr(anchor_array), err, _ERR_LEN)
         if not handle:
@@ -175,16 +202,28 @@ class CompiledStepper:
             A, b = (np.ascontiguousarray(x, dtype=float) for x in tableau)
             self._lib.stepper_set_method(handle, len(b), _ptr(A), _ptr(b), 0)
             self.stages = len(b)
-        nq, nv, rows = ctypes.c_int(), ctypes.c_int(), ctypes.c_int()
-        self._lib.stepper_dimensions(handle, ctypes.byref(nq), ctypes.byref(nv), ctypes.byref(rows))
+        q_idx, v_idx, offsets, damping = actuators if actuators is not None else (np.zeros(0, dtype=np.int64),) * 2 + (np.zeros(0),) * 2
+        q_idx, v_idx = (np.ascontiguousarray(x, dtype=np.int64) for x in (q_idx, v_idx))
+        offsets, damping = (np.ascontiguousarray(np.broadcast_to(x, q_idx.shape), dtype=float) for x in (offsets, damping))
+        self._lib.stepper_set_actuators(handle, q_idx.size, _long_ptr(q_idx), _long_ptr(v_idx), _ptr(offsets), _ptr(damping))
+        self.n_actuators = q_idx.size
+        nq, nv, rows, n_out = (ctypes.c_int() for _ in range(4))
+        self._lib.stepper_dimensions(handle, ctypes.byref(nq), ctypes.byref(nv), ctypes.byref(rows), ctypes.byref(n_out))
+        if n_out.value != OUTPUT_SIZE + 2 * self.n_actuators:  # a library of another source: refuse rather than misread it
+            raise CompiledStepperError(f"the compiled stepper gives {n_out.value} outputs, this module reads "
+                                       f"{OUTPUT_SIZE + 2 * self.n_actuators}: rebuild it")
         self.nq, self.nv, self.n_rows = nq.value, nv.value, rows.value
         self._err = err
         # persistent buffers at fixed addresses: inputs are copied in (~0.5 us each), results copied out
-        self._q, self._v, self._embedded, self._damping, self._a = np.zeros(self.nq), *(np.zeros(self.nv) for _ in range(4))
-        self._nodes = np.zeros((self.stages + 1) * NODE_SIZE)
-        self._out = np.zeros(12)
-        self._loaded: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
-        self._addr = {name: getattr(self, name).ctypes.data for name in ("_q", "_v", "_embedded", "_damping", "_a", "_nodes", "_out")}
+        self._q, self._q_end = np.zeros(self.nq), np.zeros(self.nq)
+        self._v, self._v_end, self._a = np.zeros(self.nv), np.zeros(self.nv), np.zeros(self.nv)
+        self._forces = np.zeros(self.n_actuators)
+        self._nodes = np.zeros((self.stages + 1) * NODE_SIZE)  # resized by advance() to its step's rows
+        self._lengths = np.zeros((1, self.n_actuators))
+        self._out = np.zeros(n_out.value)
+        self._loaded_forces: np.ndarray | None = None
+        self._addr = {name: getattr(self, name).ctypes.data
+                      for name in ("_q", "_v", "_forces", "_a", "_nodes", "_q_end", "_v_end", "_lengths", "_out")}
 
     def __del__(self) -> None:
         handle = getattr(self, "_handle", None)
@@ -192,42 +231,55 @@ class CompiledStepper:
             self._lib.stepper_destroy(handle)
             self._handle = None
 
-    def evaluate(self, q: np.ndarray, v: np.ndarray, embedded: np.ndarray, damping: np.ndarray, node: np.ndarray) -> np.ndarray:
-        """What outputs() needs, from one solve at (node, q, v): ``[deck wrench (6, world: force, torque about the base origin),
-        largest closure gap [m], energy [J], cond(J_T), world velocity of the top centre (3)]``; :attr:`accelerations` too."""
+    def evaluate(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, node: np.ndarray) -> np.ndarray:
+        """What outputs() needs, from one solve at (node, q, v) with the actuator forces: :data:`OUTPUT_SIZE` numbers, world
+        frame unless stated, top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body), base
+        p (3), base q (4, scalar first), deck wrench (6: force, torque about the base origin), largest closure gap [m],
+        energy [J], cond(J_T); then the actuator lengths [m] and rates [m/s]. :attr:`accelerations` too."""
         a = self._addr
-        self._load(q, v, embedded, damping)
+        self._load(q, v, forces)
         self._nodes[:NODE_SIZE] = node
-        status = self._lib.stepper_evaluate(self._handle, a["_q"], a["_v"], a["_embedded"], a["_damping"], a["_nodes"], a["_a"], a["_out"],
-                                            self._err, _ERR_LEN)
+        status = self._lib.stepper_evaluate(self._handle, a["_q"], a["_v"], a["_forces"], a["_nodes"], a["_a"], a["_out"], self._err,
+                                            _ERR_LEN)
         if status != 0:
             raise RuntimeError(self._err.value.decode())
         return self._out.copy()
 
     @property
     def accelerations(self) -> np.ndarray:
-        """Joint accelerations of the last :meth:`evaluate`."""
+        """Joint accelerations of the last :meth:`evaluate` (or of the end of the last :meth:`advance`)."""
         return self._a.copy()
 
-    def step(self, q: np.ndarray, v: np.ndarray, embedded: np.ndarray, damping: np.ndarray, h: float, nodes: np.ndarray) -> None:
-        """One substep of length h from (q, v), in place; ``nodes``: the base rows of its stages, then the end row."""
+    def advance(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, h: float, n: int,
+                nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One communication step with the actuator forces held: n substeps of length h from (q, v), then :meth:`evaluate`
+        at its end (one call).
+
+        ``nodes``: per substep, the base rows of its stages then its end row. Returns new arrays (the inputs are not
+        written): the end configuration and velocity, the actuator lengths after each substep (n x actuators) and the
+        end's outputs as :meth:`evaluate` gives them; the next step's first stage reuses that solve. Raises
+        :class:`model.plant.PlantDivergedError` when the state becomes non-finite.
+        """
         a = self._addr
-        self._load(q, v, embedded, damping)
+        if nodes.size != n * (self.stages + 1) * NODE_SIZE:  # the C++ side reads exactly that many
+            raise ValueError(f"nodes: expected {n} x {self.stages + 1} rows of {NODE_SIZE} numbers, got {nodes.size} numbers")
+        self._load(q, v, forces)
+        if self._nodes.size != nodes.size:
+            self._nodes = np.zeros(nodes.size)
+            self._lengths = np.zeros((n, self.n_actuators))
+            a["_nodes"], a["_lengths"] = self._nodes.ctypes.data, self._lengths.ctypes.data
         self._nodes[:] = nodes
-        status = self._lib.stepper_step(self._handle, a["_q"], a["_v"], a["_embedded"], a["_damping"], h, a["_nodes"], self._err, _ERR_LEN)
+        status = self._lib.stepper_advance(self._handle, a["_q"], a["_v"], a["_forces"], h, n, a["_nodes"], a["_q_end"], a["_v_end"],
+                                           a["_lengths"], a["_a"], a["_out"], self._err, _ERR_LEN)
         if status == -2:
             raise PlantDivergedError(self._err.value.decode())
         if status != 0:
             raise RuntimeError(self._err.value.decode())
-        q[:] = self._q
-        v[:] = self._v
+        return self._q_end.copy(), self._v_end.copy(), self._lengths.copy(), self._out.copy()
 
-    def _load(self, q: np.ndarray, v: np.ndarray, embedded: np.ndarray, damping: np.ndarray) -> None:
+    def _load(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray) -> None:
         self._q[:] = q
         self._v[:] = v
-        # the joint-force arrays are new objects when they change (never rewritten in place by the plant): copy only then
-        if embedded is not self._loaded[0]:
-            self._embedded[:] = embedded
-        if damping is not self._loaded[1]:
-            self._damping[:] = damping
-        self._loaded = (embedded, damping)
+        if forces is not self._loaded_forces:  # the plant's force array is a new object when it changes (never rewritten in place)
+            self._forces[:] = forces
+            self._loaded_forces = forces

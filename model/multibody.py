@@ -21,8 +21,9 @@ integrator's stability region at any substep).
 
 Integration: fixed-step Runge-Kutta on the Lie group (Munthe-Kaas form for the top
 free-flyer: the stage increment ``u`` of the top obeys ``u' = Jexp6(u)^-1 v``; the other
-coordinates are Euclidean). ``integrator`` is ``"rk4"`` (default), ``"rk3"`` (Kutta), ``"rk2"`` (midpoint) or
-``"euler"`` (semi-implicit). The default substep is chosen by ``python -m model.bench``.
+coordinates are Euclidean). ``integrator`` is ``"rk3"`` (Kutta's third-order method, the default), ``"rk4"``,
+``"rk2"`` (midpoint) or ``"euler"`` (semi-implicit). The default integrator and substep are chosen by
+``python -m model.bench`` (:data:`DEFAULT_INTEGRATOR`).
 
 Locked legs (the paper's uncontrolled baseline): :meth:`MultibodyPlant.lock_legs` first
 re-assembles the mechanism with the requested leg lengths (forward kinematics, velocity
@@ -38,10 +39,11 @@ would only change its own constraint force, which without it is minus the deck w
 
 Backends: the integration loop runs in C++ (:mod:`model.compiled_stepper`, compiled on first use
 against the pin wheel) or in this module; both run the same stages on the same Pinocchio model and
-agree to rounding. Cost (``python -m model.bench``): a 10 ms step is bounded by its four
-constraintDynamics solves (three stages plus the outputs() solve the first stage reuses, ~34 us
-each) and, in the Python loop, by the count of small numpy calls around them (~2-4 us each here,
-more than their arithmetic): hence plain floats for 3-vectors and 6 x 3 blocks there. The base
+agree to rounding. Cost (``python -m model.bench``): a 10 ms step is bounded by its constraintDynamics
+solves (one per stage, the first reusing the outputs() solve: three for RK3, four for RK4, ~31-38 us
+each) and by the count of small numpy calls around them (~0.5-4 us each here, more than their
+arithmetic): hence one C++ call per step on the compiled path (which also evaluates the outputs at
+the step's end), plain floats for 3-vectors and 6 x 3 blocks in the Python loop. The base
 motion is evaluated in vectorised batches of nodes (:meth:`MultibodyPlant._prefetch`).
 Pinocchio's ``[x, y, z, w]`` quaternions stay inside this module.
 """
@@ -68,13 +70,16 @@ from model.urdf import closure_frame_pairs, urdf_string
 __all__ = ["BACKENDS", "BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]
 
 DEFAULT_SUBSTEP = 1e-2
-"""[s] default substep: RK4 at 10 ms tracks an RK4 0.5 ms reference to ~7e-9 m over 5 s closed loop, RK3 to ~1e-7 m
-(``python -m model.bench --sweep``)."""
-DEFAULT_INTEGRATOR = "rk4"
+"""[s] default substep (one substep per 10 ms communication step)."""
+DEFAULT_INTEGRATOR = "rk3"
+"""At 10 ms, RK3 tracks an RK4 0.5 ms reference to ~1e-7 m over 5 s closed loop and RK4 to ~7e-9 m
+(``python -m model.bench --sweep``); the controlled platform's error is ~7e-5 m RMS, so either is exact for the
+paper's metrics (the main scenario prints the same figures with both). RK3 costs three solves a step instead
+of four: ~51x real time instead of ~44x (``python -m model.bench``), the issue's 50x goal."""
 BAUMGARTE_STEPS_RATE = 0.2
+"""default Baumgarte rate times substep: the closure error decays over ~5 substeps."""
 PREFETCH_STEPS = 200
 """communication steps of base nodes evaluated in one batch (:meth:`MultibodyPlant._prefetch`; ~1 us a node)."""
-"""default Baumgarte rate times substep: the closure error decays over ~5 substeps."""
 
 LegForceHook = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """``hook(t, leg_lengths, leg_rates) -> extra leg forces [N]``, evaluated at every dynamics evaluation."""
@@ -95,8 +100,11 @@ def _xyzw(q_wxyz: np.ndarray) -> np.ndarray:
     return np.array([q_wxyz[1], q_wxyz[2], q_wxyz[3], q_wxyz[0]])
 
 
+_XYZW_TO_WXYZ = np.array([3, 0, 1, 2])
+
+
 def _wxyz(q_xyzw: np.ndarray) -> np.ndarray:
-    return np.array([q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2]])
+    return q_xyzw[_XYZW_TO_WXYZ]
 
 
 @dataclass
@@ -225,12 +233,19 @@ class _Mechanism:
         self.base_data = self.datas[0]
         self.prismatic_v = _as_slice(self.joints.prismatic_v)
         self.prismatic_q = _as_slice(self.joints.prismatic_q)
-        self.zeros = np.zeros(model.nv)
+        self.no_forces = np.zeros(0)
         self.compiled: CompiledStepper | None = None
         if compiled is not None:
+            actuators = None  # the locked legs' reduced model has none
+            if self.joints.prismatic_v.size:
+                actuators = (self.joints.prismatic_q, self.joints.prismatic_v, self.tip_offsets(), params.legs.damping)
             self.compiled = CompiledStepper(model, closures, baumgarte, self.joints.base, self.joints.top,
                                             _payload_dynamic_parameters(params), (params.base_anchors, params.top_anchors),
-                                            _tableau(compiled))
+                                            _tableau(compiled), actuators)
+
+    def tip_offsets(self) -> np.ndarray:
+        """[m] per leg, the leg length at zero prismatic coordinate (tip frame height on the prismatic axis; full model)."""
+        return np.array([self.model.frames[f].placement.translation[2] for f in self.tip_frames])
 
     @staticmethod
     def _index(model: pin.Model) -> _Joints:
@@ -347,7 +362,7 @@ class MultibodyPlant:
         self.backend = self._choose_backend(backend)
         self._full = self._mechanism(pin.buildModelFromXML(urdf_string(params)))
         self._mech = self._full
-        self._l0 = self._tip_offsets()
+        self._l0 = self._full.tip_offsets()
         self._damping_v = np.zeros(self._full.model.nv)
         self._damping_v[self._full.prismatic_v] = params.legs.damping
         self._embedded: np.ndarray | None = None  # the held leg forces as joint forces (built by _tau)
@@ -360,7 +375,8 @@ class MultibodyPlant:
         self._base_cache: dict[float, _BaseState] = {}
         self._split: tuple[float, int, float] = (math.nan, 1, self.substep)  # (H, n, h) of the last step
         self._base_rows: dict[float, np.ndarray] = {}  # node time -> compiled-stepper row, from the last _prefetch batch
-        self._node_blocks: dict[tuple[float, float, float], np.ndarray] = {}  # (t, h, t1) -> that substep's rows
+        self._node_blocks: dict[tuple[float, float], np.ndarray] = {}  # (t, H) -> the rows of that step's substeps
+        self._evaluated: tuple | None = None  # (state key, mechanism, outputs) of the compiled stepper's end-of-step evaluation
         self._last_eval: tuple | None = None  # (state key, mechanism, solve count, tau, accelerations) of the outputs() solve
         self._last_tau = np.zeros(0)  # joint forces of the last _derivative call
         base = self._base(self.t).kin
@@ -377,26 +393,22 @@ class MultibodyPlant:
         if H != self._split[0]:
             self._split = (H, *split_step(H, self.substep))
         _, n, h = self._split
-        t_end = self.t + H
-        compiled = self._mech.compiled
         self._prefetch(H, n, h)
-        if compiled is None:
-            a0 = self._reused_acceleration()
-            q, v = self._active_state()
-        else:  # in place on copies (the state arrays are never written in place); reuse of the outputs() solve is its own
-            q, v = (x.copy() for x in self._active_state())
-            embedded, damping = self._joint_forces(self._mech)
+        if self._mech.compiled is not None:
+            self._step_compiled(H, n, h)
+        else:
+            self._step_python(H, n, h)
+
+    def _step_python(self, H: float, n: int, h: float) -> None:
         t_start = self.t
+        a0 = self._reused_acceleration()
+        q, v = self._active_state()
         try:
-            for k in range(n):
-                t1 = t_end if k == n - 1 else self.t + h
-                if compiled is None:
-                    q, v = self._substep(q, v, self.t, h, t1, a0)
-                    a0 = None
-                    if not (np.isfinite(q).all() and np.isfinite(v).all()):
-                        raise PlantDivergedError("the integration produced a non-finite state (leg forces or substep too large?)")
-                else:
-                    compiled.step(q, v, embedded, damping, h, self._node_rows(self.t, h, t1))
+            for t0, t1 in self._substep_spans(self.t, H, n, h):
+                q, v = self._substep(q, v, t0, h, t1, a0)
+                a0 = None
+                if not (np.isfinite(q).all() and np.isfinite(v).all()):
+                    raise PlantDivergedError("the integration produced a non-finite state (leg forces or substep too large?)")
                 self.t = t1
                 if self._locked is None:
                     self._stops.update(self._l0 + q[self._full.prismatic_q])
@@ -404,6 +416,18 @@ class MultibodyPlant:
             self.t = t_start  # the state is still the one at t_start
             raise
         self._store_state(q, v)
+
+    def _step_compiled(self, H: float, n: int, h: float) -> None:
+        """The whole step in one call of the compiled stepper, which also evaluates the end (the next outputs())."""
+        q, v = self._active_state()
+        mech = self._mech
+        q_end, v_end, lengths, out = mech.compiled.advance(q, v, self._held_forces(mech), h, n, self._step_rows(H, n, h))
+        if self._locked is None:
+            for row in lengths:  # after each substep
+                self._stops.update(row)
+        self.t += H
+        self._store_state(q_end, v_end)
+        self._evaluated = (self._state_key(), self._mech, out)
 
     def lock_legs(self, lengths: np.ndarray | None) -> None:
         """Hold the legs at ``lengths`` [m] (re-assembling the mechanism there), or release them with None."""
@@ -431,30 +455,28 @@ class MultibodyPlant:
         self._stops.update(self._l0 + self.q[j.prismatic_q])
 
     def outputs(self) -> PlantOutputs:
-        """The plant's outputs at t; its one dynamics solve (for the deck wrench) is reused by the next step's first stage."""
+        """The plant's outputs at t; its one dynamics solve (for the deck wrench) is reused by the next step's first stage.
+
+        On the compiled backend that solve is the one the last step ended with, unless the state changed since.
+        """
         full = self._full
-        q, v = self.q, self.v
-        base = self._base(self.t)
-        wrench, closure_gap, energy, cond, top_v = self._solve_outputs(base)
-        x = q[full.joints.top_q]
-        b = base.row
-        return PlantOutputs(
-            t=self.t,
-            top_p=x[:3].copy(),
-            top_q=_wxyz(x[3:]),
-            top_v=top_v,
-            top_omega=v[full.joints.top_v][3:].copy(),
-            base_p=b[0:3].copy(),
-            base_q=b[3:7].copy(),
-            leg_lengths=self._l0 + q[full.prismatic_q],
-            leg_rates=v[full.prismatic_v].copy(),
-            closure_residual=closure_gap,
-            deck_wrench=wrench,
-            energy=energy,
-            jacobian_cond=cond,
-            end_stop=self._stops.active.copy(),
-            end_stop_hits=self._stops.hits,
-        )
+        legs = None
+        if self._mech.compiled is not None:
+            o = self._compiled_evaluation()
+            pose, wrench, gap, energy, cond = (o[0:3], o[3:7], o[7:10], o[10:13], o[13:16], o[16:20]), o[20:26], o[26], o[27], o[28]
+            if self._locked is None:  # the reduced model of locked legs has no actuators to report
+                legs = o[29:35], o[35:41]
+        else:
+            base = self._base(self.t)
+            row = base.row
+            wrench, gap, energy, cond, top_v = self._solve_outputs(base)
+            x = self.q[full.joints.top_q]
+            pose = (x[:3].copy(), _wxyz(x[3:]), top_v, self.v[full.joints.top_v][3:].copy(), row[0:3].copy(), row[3:7].copy())
+        if legs is None:
+            legs = self._l0 + self.q[full.prismatic_q], self.v[full.prismatic_v].copy()
+        return PlantOutputs(self.t, *pose, *legs,
+                            closure_residual=float(gap), deck_wrench=wrench, energy=float(energy), jacobian_cond=float(cond),
+                            end_stop=self._stops.active.copy(), end_stop_hits=self._stops.hits)
 
     # ---- state and assembly ---------------------------------------------------------
     def top_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -560,11 +582,6 @@ class MultibodyPlant:
         return np.linalg.solve(np.hstack([S, Jc.T]), g)[:6]
 
     # ---- internals ------------------------------------------------------------------
-    def _tip_offsets(self) -> np.ndarray:
-        """[m] home leg length of each leg as built in the model (tip frame height on the prismatic axis)."""
-        model = self._full.model
-        return np.array([model.frames[f].placement.translation[2] for f in self._full.tip_frames])
-
     def _carried_twist(self, base: BaseKinematics, p_T: np.ndarray, q_T: np.ndarray | None = None) -> np.ndarray:
         """World twist [v; w] of the top that keeps every leg length constant while the base moves (-J_T^-1 J_B twist_B)."""
         q_T = base.q if q_T is None else q_T
@@ -604,28 +621,26 @@ class MultibodyPlant:
             t = np.add.accumulate(np.concatenate(([self.t], np.full(PREFETCH_STEPS, H))))
             t0, t1 = t[:-1], t[1:]
             later = [] if self.integrator == "euler" else [t1 if ci == 1.0 else t0 + ci * h for _, ci in _PLANS[self.integrator][0]]
-            stages = [t0, *later]
-            node_times = np.column_stack([*stages, t1])
-            substeps = list(zip(zip(t0.tolist(), [h] * t0.size, t1.tolist(), strict=True), node_times.tolist(), strict=True))
+            node_times = np.column_stack([t0, *later, t1])  # one row per step: its nodes, as _node_times gives them
+            starts = t0.tolist()
         else:
-            substeps, t = [], self.t
+            starts, rows_of_times, t = [], [], self.t
             for _ in range(PREFETCH_STEPS):
-                t_end = t + H
-                for k in range(n):
-                    t1 = t_end if k == n - 1 else t + h
-                    substeps.append(((t, h, t1), self._node_times(t, h, t1)))
-                    t = t1
-        times = sorted({ti for _, nodes in substeps for ti in nodes})
-        rows = np.empty((len(times), 20))
-        rows[:, :19] = sample(self.base_motion, np.array(times))
+                spans = self._substep_spans(t, H, n, h)
+                starts.append(t)
+                rows_of_times.append([ti for t0, t1 in spans for ti in self._node_times(t0, h, t1)])
+                t = spans[-1][1]
+            node_times = np.array(rows_of_times)
+        times, where = np.unique(node_times, return_inverse=True)
+        rows = np.empty((times.size, 20))
+        rows[:, :19] = sample(self.base_motion, times)
         ramp = self.params.payload.ramp_time
         # as _payload_share, elementwise (same floats: one division, then the clip)
-        rows[:, 19] = (1.0 if ramp <= 0.0 else np.clip(np.array(times) / ramp, 0.0, 1.0)) if self._has_payload else 0.0
-        self._base_rows = dict(zip(times, rows, strict=True))
-        # each substep's rows as the compiled stepper takes them, gathered in one indexing operation
-        index = {ti: i for i, ti in enumerate(times)}
-        blocks = rows[np.array([[index[ti] for ti in nodes] for _, nodes in substeps])].reshape(len(substeps), -1)
-        self._node_blocks = dict(zip((key for key, _ in substeps), blocks, strict=True))
+        rows[:, 19] = (1.0 if ramp <= 0.0 else np.clip(times / ramp, 0.0, 1.0)) if self._has_payload else 0.0
+        self._base_rows = dict(zip(times.tolist(), rows, strict=True))
+        # each step's rows as the compiled stepper takes them (its n substeps' in order), gathered in one indexing operation
+        blocks = rows[where.reshape(node_times.shape)].reshape(PREFETCH_STEPS, -1)
+        self._node_blocks = dict(zip(zip(starts, [H] * PREFETCH_STEPS, strict=True), blocks, strict=True))
 
     def _active_state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of the active mechanism; the full model's are the state arrays themselves (never written in place)."""
@@ -645,7 +660,7 @@ class MultibodyPlant:
         if self._locked is not None and mech is not self._full:
             return np.zeros(mech.model.nv)
         if forces is self._forces:  # the step's own copy: its joint-force image is built once per step
-            embedded = self._joint_forces(mech)[0]
+            embedded = self._embedded_forces()
         else:
             embedded = np.zeros(mech.model.nv)
             embedded[mech.prismatic_v] = forces
@@ -722,23 +737,30 @@ class MultibodyPlant:
         mech.set_base(q1, v1, self._base(t1))
         return q1, v1
 
+    def _compiled_evaluation(self) -> np.ndarray:
+        """The compiled stepper's evaluation at the current state (:meth:`model.compiled_stepper.CompiledStepper.evaluate`):
+        the one the last step ended with when the state is still that step's end, else a new one. A fresh array per call."""
+        mech = self._mech
+        evaluated = self._evaluated
+        if evaluated is not None and evaluated[1] is mech and evaluated[0] == self._state_key():
+            return evaluated[2].copy()
+        # the active mechanism's energy: with locked legs the reduced model's, the same bodies and motion as the full one
+        out = mech.compiled.evaluate(*self._active_state(), self._held_forces(mech), self._base_row(self.t))
+        self._evaluated = (self._state_key(), mech, out)
+        return out.copy()
+
     def _solve_outputs(self, base: _BaseState) -> tuple[np.ndarray, float, float, float, np.ndarray]:
-        """(deck wrench [N, N m] (world, torque about the base origin), closure gap [m], energy [J], cond(J_T), world velocity
-        of the top centre) at the current state, base ``base``.
+        """Python loop: (deck wrench [N, N m] (world, torque about the base origin), closure gap [m], energy [J], cond(J_T),
+        world velocity of the top centre) at the current state, base ``base`` (the one at t).
 
         From one dynamics evaluation. The base's Newton-Euler equations in its own frame, with the constraint force f_c
         the world applies to it, give f_mech = I_B (a_B - a_g) + v_B x* I_B v_B - f_c; the model's base body is massless
-        (see _Mechanism), so f_mech = -f_c (the base's own inertia and weight removed by construction).
-        The solve is kept for the next step's first stage (:meth:`_reused_acceleration`, or the compiled stepper's own).
+        (see _Mechanism), so f_mech = -f_c (the base's own inertia and weight removed by construction). The compiled
+        stepper computes the same from its solve. The solve is kept for the next step's first stage (:meth:`_reused_acceleration`).
         """
         mech = self._mech
-        q, v = self._active_state()
-        if mech.compiled is not None:
-            # the active mechanism's energy: with locked legs the reduced model's, the same bodies and motion as the full one
-            out = mech.compiled.evaluate(q, v, *self._joint_forces(mech), base.row)
-            return out[:6], float(out[6]), float(out[7]), float(out[8]), out[9:12]
         key = self._state_key()
-        a = self._derivative(self.t, q, v)
+        a = self._derivative(self.t, *self._active_state())
         self._last_eval = (key, mech, mech.solves, self._last_tau, a)
         f_c = mech.data.lambda_c[:6].reshape(2, 3)
         px, py, pz, x, y, z, w = self.q[self._full.joints.top_q].tolist()
@@ -766,14 +788,27 @@ class MultibodyPlant:
     def _mechanism(self, model: pin.Model) -> _Mechanism:
         return _Mechanism(model, self.params, self._baumgarte, self.integrator if self.backend == "compiled" else None)
 
-    def _joint_forces(self, mech: _Mechanism) -> tuple[np.ndarray, np.ndarray]:
-        """(held leg forces as joint forces, viscous damping per joint velocity), built once per step; zero when locked."""
-        if mech is not self._full:
-            return mech.zeros, mech.zeros
+    def _held_forces(self, mech: _Mechanism) -> np.ndarray:
+        """The held leg forces as the compiled stepper of ``mech`` takes them (none for the locked legs' reduced model)."""
+        return self._forces if mech is self._full else mech.no_forces
+
+    def _embedded_forces(self) -> np.ndarray:
+        """The held leg forces as joint forces of the full model (Python loop), built once per step."""
         if self._embedded is None:
-            self._embedded = np.zeros(mech.model.nv)
-            self._embedded[mech.prismatic_v] = self._forces
-        return self._embedded, self._damping_v
+            self._embedded = np.zeros(self._full.model.nv)
+            self._embedded[self._full.prismatic_v] = self._forces
+        return self._embedded
+
+    @staticmethod
+    def _substep_spans(t: float, H: float, n: int, h: float) -> list[tuple[float, float]]:
+        """(start, end) of the n substeps of the step from t: length h, the last ending at t + H exactly. Both loops and the
+        prefetch take their times from here, so they meet the same floats."""
+        t_end, spans = t + H, []
+        for k in range(n):
+            t1 = t_end if k == n - 1 else t + h
+            spans.append((t, t1))
+            t = t1
+        return spans
 
     def _node_times(self, t: float, h: float, t1: float) -> tuple[float, ...]:
         """The base nodes of one substep from t to t1: one per stage (the first at t; :meth:`_substep` evaluates these), then t1."""
@@ -781,11 +816,18 @@ class MultibodyPlant:
             return t, t1
         return (t, *(t1 if ci == 1.0 else t + ci * h for _, ci in _PLANS[self.integrator][0]), t1)
 
-    def _node_rows(self, t: float, h: float, t1: float) -> np.ndarray:
-        """The compiled stepper's base rows for one substep (:meth:`_node_times`), from the prefetched batch when it has them."""
-        block = self._node_blocks.get((t, h, t1))
+    def _base_row(self, t: float) -> np.ndarray:
+        """The base node at t as the compiled stepper takes it (:attr:`_BaseState.row`), from the prefetched batch when it has it."""
+        row = self._base_rows.get(t)
+        return self._base(t).row if row is None else row
+
+    def _step_rows(self, H: float, n: int, h: float) -> np.ndarray:
+        """The compiled stepper's base rows for the step from t: per substep (:meth:`_substep_spans`) its :meth:`_node_times`,
+        from the prefetched batch when it has them."""
+        block = self._node_blocks.get((self.t, H))
         if block is None:
-            block = np.concatenate([self._base(ti).row for ti in self._node_times(t, h, t1)])
+            spans = self._substep_spans(self.t, H, n, h)
+            block = np.concatenate([self._base_row(ti) for t0, t1 in spans for ti in self._node_times(t0, h, t1)])
         return block
 
 

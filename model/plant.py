@@ -100,8 +100,9 @@ def check_forces(forces: object) -> np.ndarray:
     f = np.asarray(forces, dtype=float)
     if f.shape != (6,):
         raise PlantInputError(f"forces: expected shape (6,), got {f.shape}")
-    # a NaN or inf makes the sum non-finite (one call); the elementwise test only then (finite forces can overflow the sum)
-    if not math.isfinite(f.sum()) and not np.all(np.isfinite(f)):
+    # a NaN or inf makes the sum non-finite (a plain-float sum of six numbers costs a third of numpy's); the elementwise
+    # test only then (finite forces can overflow the sum)
+    if not math.isfinite(sum(f.tolist())) and not np.all(np.isfinite(f)):
         raise PlantInputError(f"forces: non-finite leg force(s) {f.tolist()}")
     return f
 

@@ -38,7 +38,7 @@ def _assert_same(fast: MultibodyPlant, slow: MultibodyPlant, scale_v: float) -> 
     np.testing.assert_allclose(fast.v, slow.v, rtol=0, atol=1e-10 * max(scale_v, 1.0))
 
 
-@pytest.mark.parametrize(("integrator", "substep"), [("rk4", 1e-2), ("rk4", 2.5e-3), ("rk2", 5e-3), ("euler", 2e-3)])
+@pytest.mark.parametrize(("integrator", "substep"), [("rk3", 1e-2), ("rk4", 1e-2), ("rk4", 2.5e-3), ("rk2", 5e-3), ("euler", 2e-3)])
 def test_compiled_steps_equal_python_steps(params: StewartParameters, integrator: str, substep: float) -> None:
     """Servoed legs over waves and a payload ramp (new forces every step): states and outputs agree at every step."""
     fast, slow = _pair(params, integrator=integrator, substep=substep)
@@ -49,7 +49,9 @@ def test_compiled_steps_equal_python_steps(params: StewartParameters, integrator
         np.testing.assert_allclose(of.deck_wrench, os_.deck_wrench, rtol=0, atol=1e-9 * np.abs(os_.deck_wrench).max())
         assert of.energy == pytest.approx(os_.energy, rel=1e-12, abs=1e-12)
         assert of.closure_residual == pytest.approx(os_.closure_residual, rel=1e-6, abs=1e-15)
-        assert of.jacobian_cond == pytest.approx(os_.jacobian_cond, rel=1e-10)  # C++ (Eigen SVD) vs kinematics (LAPACK)
+        assert of.jacobian_cond == pytest.approx(os_.jacobian_cond, rel=1e-10)  # C++ (eigenvalues of J^T J) vs LAPACK's SVD
+        for name in ("top_p", "top_q", "top_v", "top_omega", "base_p", "base_q", "leg_lengths", "leg_rates"):  # C++ vs Python too
+            np.testing.assert_allclose(getattr(of, name), getattr(os_, name), rtol=0, atol=1e-11, err_msg=name)
         forces = f0 - 300.0 * (os_.leg_lengths - params.home_leg_lengths) - 5.0 * os_.leg_rates + 2.0 * np.sin(np.arange(6) + k)
         fast.step(forces, 0.01)
         slow.step(forces, 0.01)
@@ -74,6 +76,8 @@ def test_compiled_locked_legs_equal_python(params: StewartParameters) -> None:
         _assert_same(fast, slow, float(np.abs(slow.v).max()))
     for plant in (fast, slow):
         plant.lock_legs(None)
+    # the same state, now force-controlled (zero forces): the last step's evaluation (reduced model) must not be reused
+    np.testing.assert_allclose(fast.outputs().deck_wrench, slow.outputs().deck_wrench, rtol=1e-9)
     f = slow.holding_forces()
     for _ in range(10):
         fast.step(f, 0.01)

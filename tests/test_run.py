@@ -16,6 +16,7 @@ from cosim.master import MasterSettings
 from cosim.run import PreparedRun, load, main, prepare, run_prepared, run_scenario_file
 from cosim.scenario import ScenarioError
 from model import kinematics as kin
+from model.multibody import DEFAULT_INTEGRATOR
 from model.rigid import RigidPlant
 
 REPO = Path(__file__).resolve().parents[1]
@@ -71,7 +72,7 @@ def test_paper_controlled_multibody_writes_the_run_folder(tmp_path: Path) -> Non
         assert (tmp_path / name).stat().st_size > (100 if name.endswith(".csv") else 1000), name
     assert s["metrics"]["end_stop_hits"] == 0
     assert s["timings_s"]["loop_plant"] > 0 and s["timings_s"]["animation"] > 0
-    assert s["plant_integration"] == {"backend": "compiled", "integrator": "rk4", "substep": 0.01}
+    assert s["plant_integration"] == {"backend": "compiled", "integrator": DEFAULT_INTEGRATOR, "substep": 0.01}
     e2e = s["real_time_factor_end_to_end"]
     assert 0 < e2e["with_rendering"] < e2e["rendering_excluded"] < s["real_time_factor"]  # each adds work to the loop's
 

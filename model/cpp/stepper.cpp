@@ -1,6 +1,7 @@
 // The multibody plant's integration loop in C++: the same Runge-Kutta (Munthe-Kaas on the top
 // free-flyer) stages, prescribed base and Baumgarte closures as model/multibody.py, around the
-// same pinocchio::constraintDynamics, without Python's per-call cost between the solves.
+// same pinocchio::constraintDynamics, without Python's per-call cost between the solves. One call
+// (stepper_advance) runs a communication step and evaluates its end for the plant's outputs.
 //
 // Python (model/compiled_stepper.py) builds the Pinocchio model, serialises it to text and
 // passes it here with the constraint definitions; nothing of the mechanism is rebuilt on this
@@ -15,9 +16,10 @@
 #include <pinocchio/serialization.hpp>
 #include <pinocchio/spatial.hpp>
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <limits>
@@ -31,6 +33,7 @@ using Eigen::VectorXd;
 namespace {
 
 constexpr int kNodeSize = 20;
+constexpr int kOutSize = 29;  // evaluate()'s outputs before the actuators' (model/compiled_stepper.py: OUTPUT_SIZE)
 using ConstraintModels = std::vector<pin::RigidConstraintModel>;
 using ConstraintDatas = std::vector<pin::RigidConstraintData>;
 
@@ -51,6 +54,14 @@ struct Stepper {
   bool last_valid = false;
   VectorXd last_q, last_v, last_tau, last_a;
   std::vector<double> last_node;
+  // actuated joints (the legs' prismatic joints; none while the legs are locked): joint force f_i - c_i qdot on
+  // velocity act_v[i]; actuator length offset + q[act_q[i]]. forces: the f_i held over the current step
+  std::vector<int> act_q, act_v;
+  std::vector<double> act_offset, act_damping;
+  VectorXd forces;
+  // work vectors of substep(), sized by stepper_set_method (no allocation per step)
+  std::vector<VectorXd> du, dv;
+  VectorXd tau, u, vi, qi, dq, dvel;
   explicit Stepper(const pin::Model& m) : model(m), data(m) {}
 };
 
@@ -74,64 +85,132 @@ void apply_node(Stepper& s, const double* node, VectorXd& q, VectorXd& v) {
   s.model.inertias[s.top_joint] = pin::Inertia::FromDynamicParameters(s.payload_bare + node[19] * s.payload_share);
 }
 
-// Joint accelerations at (node, q, v) with joint forces embedded - damping .* v; writes the base into q and v.
-// Plain VectorXd arguments: the types libpinocchio_default instantiates (an Eigen::Ref would compile a slower local copy).
-const VectorXd& derivative(Stepper& s, const double* node, VectorXd& q, VectorXd& v,
-                           const VectorXd& embedded, const VectorXd& damping, VectorXd& tau) {
+// The joint forces at velocity v: the held actuator forces minus their viscous damping, zero elsewhere.
+void joint_forces(const Stepper& s, const VectorXd& v, VectorXd& tau) {
+  tau.setZero(s.model.nv);
+  for (size_t i = 0; i < s.act_v.size(); ++i) tau[s.act_v[i]] = s.forces[static_cast<Eigen::Index>(i)] - s.act_damping[i] * v[s.act_v[i]];
+}
+
+// Joint accelerations at (node, q, v) with the held forces (joint forces left in tau); writes the base into q and v.
+// Plain VectorXd arguments: one instantiation of constraintDynamics serves every call.
+const VectorXd& derivative(Stepper& s, const double* node, VectorXd& q, VectorXd& v, VectorXd& tau) {
   apply_node(s, node, q, v);
-  tau = embedded - damping.cwiseProduct(v);
+  joint_forces(s, v, tau);
   return pin::constraintDynamics(s.model, s.data, q, v, tau, s.constraint_models, s.constraint_datas, s.settings);
 }
 
-bool same_start(const Stepper& s, const VectorXd& q, const VectorXd& v, const double* node) {
-  return s.last_valid && q == s.last_q && v == s.last_v && std::equal(s.last_node.begin(), s.last_node.end(), node);
-}
-
-// One explicit Runge-Kutta (Munthe-Kaas on the top free-flyer) or semi-implicit Euler step from (q, v);
+// One explicit Runge-Kutta (Munthe-Kaas on the top free-flyer) or semi-implicit Euler step from (q, v), in place;
 // nodes: the stages' base rows then the end row. a0, when given, is the derivative at the start.
-void substep(Stepper& s, VectorXd& q, VectorXd& v, double h, const double* nodes, const VectorXd& embedded,
-             const VectorXd& damping, const VectorXd* a0) {
-  const int nv = s.model.nv, st = s.stages;
-  VectorXd tau(nv);
-  std::vector<VectorXd> du(st, VectorXd(nv)), dv(st, VectorXd(nv));
+void substep(Stepper& s, VectorXd& q, VectorXd& v, double h, const double* nodes, const VectorXd* a0) {
+  const int st = s.stages;
+  auto &du = s.du, &dv = s.dv;
   du[0] = v;
-  dv[0] = a0 != nullptr ? *a0 : derivative(s, nodes, q, du[0], embedded, damping, tau);
+  dv[0] = a0 != nullptr ? *a0 : derivative(s, nodes, q, du[0], s.tau);
   const double* end = nodes + (s.euler ? 1 : st) * kNodeSize;
   if (s.euler) {
     v += h * dv[0];
-    VectorXd q1(s.model.nq);
-    pin::integrate(s.model, q, h * v, q1);
-    q = q1;
+    pin::integrate(s.model, q, h * v, s.qi);
+    q = s.qi;
     apply_node(s, end, q, v);
     return;
   }
-  VectorXd u(nv), qi(s.model.nq);
   for (int i = 1; i < st; ++i) {
-    u.setZero();
-    VectorXd vi = v;
+    s.u.setZero();
+    s.vi = v;
     for (int k = 0; k < i; ++k) {
       const double w = s.A[i * st + k];
       if (w != 0.0) {
-        u += (h * w) * du[k];
-        vi += (h * w) * dv[k];
+        s.u += (h * w) * du[k];
+        s.vi += (h * w) * dv[k];
       }
     }
-    pin::integrate(s.model, q, u, qi);
-    dv[i] = derivative(s, nodes + i * kNodeSize, qi, vi, embedded, damping, tau);
+    pin::integrate(s.model, q, s.u, s.qi);
+    dv[i] = derivative(s, nodes + i * kNodeSize, s.qi, s.vi, s.tau);
     // Munthe-Kaas: the top's body velocity is v = Jexp6(u) u'
-    const Eigen::Matrix<double, 6, 6> J = pin::Jexp6(pin::Motion(u.segment<6>(s.top_v)));
-    vi.segment<6>(s.top_v) = J.partialPivLu().solve(vi.segment<6>(s.top_v).eval());
-    du[i] = vi;
+    const Eigen::Matrix<double, 6, 6> J = pin::Jexp6(pin::Motion(s.u.segment<6>(s.top_v)));
+    s.vi.segment<6>(s.top_v) = J.partialPivLu().solve(s.vi.segment<6>(s.top_v).eval());
+    du[i] = s.vi;
   }
-  VectorXd dq = VectorXd::Zero(nv), dvel = VectorXd::Zero(nv);
+  s.dq.setZero();
+  s.dvel.setZero();
   for (int i = 0; i < st; ++i) {
-    dq += (h * s.b[i]) * du[i];
-    dvel += (h * s.b[i]) * dv[i];
+    s.dq += (h * s.b[i]) * du[i];
+    s.dvel += (h * s.b[i]) * dv[i];
   }
-  pin::integrate(s.model, q, dq, qi);
-  q = qi;
-  v += dvel;
+  pin::integrate(s.model, q, s.dq, s.qi);
+  q = s.qi;
+  v += s.dvel;
   apply_node(s, end, q, v);
+}
+
+// 2-norm condition number of J_T (rows [n_i, (R_T a_i) x n_i], world angular columns: model.kinematics.top_jacobian),
+// from the eigenvalues of J^T J (a fraction of a 6 x 6 SVD's cost; relative error ~ eps cond^2, 1e-14 here).
+double jacobian_cond(const Stepper& s, const double* node, const VectorXd& q) {
+  const Eigen::Quaterniond qb(node[3], node[4], node[5], node[6]);
+  const Eigen::Quaterniond qt(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
+  const Eigen::Vector3d pb(node[0], node[1], node[2]), pt = q.segment<3>(s.top_q);
+  const Eigen::Matrix3d Rb = qb.toRotationMatrix(), Rt = qt.normalized().toRotationMatrix();
+  Eigen::Matrix<double, 6, 6> J;
+  for (int i = 0; i < 6; ++i) {
+    const Eigen::Vector3d w = Rt * s.top_anchors.col(i);
+    const Eigen::Vector3d n = (pt + w - pb - Rb * s.base_anchors.col(i)).normalized();
+    J.row(i) << n.transpose(), w.cross(n).transpose();
+  }
+  const Eigen::Matrix<double, 6, 6> JtJ = J.transpose() * J;
+  const Eigen::Matrix<double, 6, 1> ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(JtJ, Eigen::EigenvaluesOnly).eigenvalues();
+  return ev[0] > 0.0 ? std::sqrt(ev[5] / ev[0]) : std::numeric_limits<double>::infinity();
+}
+
+// Accelerations at (node, q, v) into a_out, and what outputs() needs from the same solve into out (kOutSize numbers,
+// world frame unless stated): top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body),
+// base p (3), base q (4, scalar first), deck wrench (6: force, torque about the base origin), largest closure gap,
+// mechanical energy, cond(J_T); then the actuators' lengths and rates. The deck wrench is minus the base's 6D
+// constraint force (the base body is massless: model/multibody.py). The factorisation is kept for the next step's
+// first stage.
+void evaluate(Stepper& s, VectorXd q, VectorXd v, const double* node, double* a_out, double* out) {
+  s.last_q = q;
+  s.last_v = v;
+  s.last_node.assign(node, node + kNodeSize);
+  s.last_a = derivative(s, node, q, v, s.last_tau);
+  s.last_valid = s.last_a.allFinite();
+  Eigen::Map<VectorXd>(a_out, s.model.nv) = s.last_a;
+  const Eigen::Quaterniond qt(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
+  Eigen::Map<Eigen::Vector3d> top_p(out), top_v(out + 7), top_omega(out + 10), deck_force(out + 20), deck_torque(out + 23);
+  top_p = q.segment<3>(s.top_q);
+  out[3] = qt.w(), out[4] = qt.x(), out[5] = qt.y(), out[6] = qt.z();
+  top_v = qt.normalized().toRotationMatrix() * v.segment<3>(s.top_v);
+  top_omega = v.segment<3>(s.top_v + 3);
+  std::copy(node, node + 7, out + 13);
+  const Eigen::Matrix3d Rb = Eigen::Quaterniond(node[3], node[4], node[5], node[6]).toRotationMatrix();
+  deck_force = -(Rb * s.data.lambda_c.segment<3>(0));
+  deck_torque = -(Rb * s.data.lambda_c.segment<3>(3));
+  double gap = 0.0;
+  for (size_t k = 1; k < s.constraint_datas.size(); ++k) gap = std::max(gap, s.constraint_datas[k].c1Mc2.translation().norm());
+  out[26] = gap;
+  out[27] = pin::computeMechanicalEnergy(s.model, s.data, q, v);
+  out[28] = jacobian_cond(s, node, q);
+  const size_t n_act = s.act_q.size();
+  for (size_t i = 0; i < n_act; ++i) {
+    out[kOutSize + i] = s.act_offset[i] + q[s.act_q[i]];
+    out[kOutSize + n_act + i] = v[s.act_v[i]];
+  }
+}
+
+// The derivative at the start of a step from (q, v, node): the last evaluate()'s when it started there (the dynamics are
+// affine in tau: [0; dtau] through its kept KKT factorisation gives [-dlambda; da] exactly), else false.
+bool reused_start(Stepper& s, const VectorXd& q, const VectorXd& v, const double* node, VectorXd& a0) {
+  if (!(s.last_valid && q == s.last_q && v == s.last_v && std::equal(s.last_node.begin(), s.last_node.end(), node))) return false;
+  const int nv = s.model.nv;
+  joint_forces(s, v, s.tau);
+  const int rows = static_cast<int>(s.data.lambda_c.size());
+  VectorXd rhs = VectorXd::Zero(rows + nv);
+  rhs.tail(nv) = s.tau - s.last_tau;
+  a0 = s.last_a;
+  if (!rhs.isZero(0.0)) {
+    s.data.constraint_chol.solveInPlace(rhs);
+    a0 += rhs.tail(nv);
+  }
+  return true;
 }
 
 }  // namespace
@@ -186,62 +265,44 @@ __attribute__((visibility("default"))) int stepper_set_method(void* handle, int 
   s->stages = s->euler ? 1 : stages;
   s->A.assign(A, A + stages * stages);
   s->b.assign(b, b + stages);
+  const int nv = s->model.nv, nq = s->model.nq;
+  s->du.assign(s->stages, VectorXd::Zero(nv));
+  s->dv.assign(s->stages, VectorXd::Zero(nv));
+  for (VectorXd* x : {&s->tau, &s->u, &s->vi, &s->dq, &s->dvel}) x->setZero(nv);
+  s->qi.setZero(nq);
   return 0;
 }
 
-__attribute__((visibility("default"))) int stepper_dimensions(void* handle, int* nq, int* nv, int* n_rows) {
+// The actuated joints: configuration and velocity indices, length offsets and viscous damping, n of each.
+__attribute__((visibility("default"))) int stepper_set_actuators(void* handle, int n, const long* q_idx, const long* v_idx,
+                                                                 const double* offset, const double* damping) {
+  auto* s = static_cast<Stepper*>(handle);
+  s->act_q.assign(q_idx, q_idx + n);
+  s->act_v.assign(v_idx, v_idx + n);
+  s->act_offset.assign(offset, offset + n);
+  s->act_damping.assign(damping, damping + n);
+  s->forces.setZero(n);
+  s->last_valid = false;
+  return 0;
+}
+
+__attribute__((visibility("default"))) int stepper_dimensions(void* handle, int* nq, int* nv, int* n_rows, int* n_out) {
   auto* s = static_cast<Stepper*>(handle);
   *nq = s->model.nq;
   *nv = s->model.nv;
   *n_rows = 6 + 3 * static_cast<int>(s->constraint_models.size() - 1);  // the base's 6D row block, then 3D closures
+  *n_out = kOutSize + 2 * static_cast<int>(s->act_q.size());
   return 0;
 }
 
-// 2-norm condition number of J_T (rows [n_i, (R_T a_i) x n_i], world angular columns: model.kinematics.top_jacobian).
-double jacobian_cond(const Stepper& s, const double* node, const VectorXd& q) {
-  const Eigen::Quaterniond qb(node[3], node[4], node[5], node[6]);
-  const Eigen::Quaterniond qt(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
-  const Eigen::Vector3d pb(node[0], node[1], node[2]), pt = q.segment<3>(s.top_q);
-  const Eigen::Matrix3d Rb = qb.toRotationMatrix(), Rt = qt.normalized().toRotationMatrix();
-  Eigen::Matrix<double, 6, 6> J;
-  for (int i = 0; i < 6; ++i) {
-    const Eigen::Vector3d w = Rt * s.top_anchors.col(i);
-    const Eigen::Vector3d n = (pt + w - pb - Rb * s.base_anchors.col(i)).normalized();
-    J.row(i) << n.transpose(), w.cross(n).transpose();
-  }
-  const Eigen::Matrix<double, 6, 1> sv = Eigen::JacobiSVD<Eigen::Matrix<double, 6, 6>>(J).singularValues();
-  return sv[5] > 0.0 ? sv[0] / sv[5] : std::numeric_limits<double>::infinity();
-}
-
-// Accelerations at (node, q, v) and what outputs() needs from the same solve: out = [deck wrench (6: force, torque about
-// the base origin, world), largest closure gap, mechanical energy, cond(J_T), world velocity of the top centre (3)].
-// The deck wrench is minus the base's 6D constraint force (the base body is massless: model/multibody.py).
-// The factorisation is kept for the next step's first stage.
-__attribute__((visibility("default"))) int stepper_evaluate(void* handle, const double* q_in, const double* v_in, const double* embedded_in,
-                                                            const double* damping_in, const double* node, double* a_out, double* out,
-                                                            char* err, int errlen) {
+// evaluate() at (node, q, v) with the actuator forces (one per actuator).
+__attribute__((visibility("default"))) int stepper_evaluate(void* handle, const double* q_in, const double* v_in, const double* forces,
+                                                            const double* node, double* a_out, double* out, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
     const int nq = s->model.nq, nv = s->model.nv;
-    VectorXd q = Eigen::Map<const VectorXd>(q_in, nq), v = Eigen::Map<const VectorXd>(v_in, nv);
-    const VectorXd embedded = Eigen::Map<const VectorXd>(embedded_in, nv), damping = Eigen::Map<const VectorXd>(damping_in, nv);
-    s->last_q = q;
-    s->last_v = v;
-    s->last_node.assign(node, node + kNodeSize);
-    s->last_a = derivative(*s, node, q, v, embedded, damping, s->last_tau);
-    s->last_valid = s->last_a.allFinite();
-    Eigen::Map<VectorXd>(a_out, nv) = s->last_a;
-    const Eigen::Matrix3d Rb = Eigen::Quaterniond(node[3], node[4], node[5], node[6]).toRotationMatrix();
-    Eigen::Map<Eigen::Vector3d> deck_force(out), deck_torque(out + 3), top_velocity(out + 9);
-    deck_force = -(Rb * s->data.lambda_c.segment<3>(0));
-    deck_torque = -(Rb * s->data.lambda_c.segment<3>(3));
-    double gap = 0.0;
-    for (size_t k = 1; k < s->constraint_datas.size(); ++k) gap = std::max(gap, s->constraint_datas[k].c1Mc2.translation().norm());
-    out[6] = gap;
-    out[7] = pin::computeMechanicalEnergy(s->model, s->data, q, v);
-    out[8] = jacobian_cond(*s, node, q);
-    const Eigen::Quaterniond qt(q[s->top_q + 6], q[s->top_q + 3], q[s->top_q + 4], q[s->top_q + 5]);
-    top_velocity = qt.normalized().toRotationMatrix() * v.segment<3>(s->top_v);
+    s->forces = Eigen::Map<const VectorXd>(forces, s->forces.size());
+    evaluate(*s, Eigen::Map<const VectorXd>(q_in, nq), Eigen::Map<const VectorXd>(v_in, nv), node, a_out, out);
     return 0;
   } catch (const std::exception& e) {
     s->last_valid = false;
@@ -250,41 +311,39 @@ __attribute__((visibility("default"))) int stepper_evaluate(void* handle, const 
   }
 }
 
-// One substep of length h from (q, v), in place. nodes: the base rows of its stages, then the end row. The first
-// stage reuses the last evaluate() when that started from this state and node.
-__attribute__((visibility("default"))) int stepper_step(void* handle, double* q_io, double* v_io, const double* embedded_in,
-                                                        const double* damping_in, double h, const double* nodes, char* err,
-                                                        int errlen) {
+// One communication step with the actuator forces held: n substeps of length h from (q, v), then evaluate() at the
+// end (the next outputs(), whose solve the next step's first stage reuses). nodes: per substep, the base rows of its
+// stages then its end row. q_out, v_out: the end state; lengths_out: the actuator lengths after each substep (n x
+// actuators, for the end stops). On -2 (a non-finite state) nothing is written and the caller keeps its state.
+__attribute__((visibility("default"))) int stepper_advance(void* handle, const double* q_in, const double* v_in, const double* forces,
+                                                           double h, int n, const double* nodes, double* q_out, double* v_out,
+                                                           double* lengths_out, double* a_out, double* out, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
-    const int nq = s->model.nq, nv = s->model.nv;
-    Eigen::Map<VectorXd> q_map(q_io, nq), v_map(v_io, nv);
-    VectorXd q = q_map, v = v_map;
-    const VectorXd embedded = Eigen::Map<const VectorXd>(embedded_in, nv), damping = Eigen::Map<const VectorXd>(damping_in, nv);
+    const int nq = s->model.nq, nv = s->model.nv, rows = (s->stages + 1) * kNodeSize;  // semi-implicit Euler: one stage
+    const size_t n_act = s->act_q.size();
+    VectorXd q = Eigen::Map<const VectorXd>(q_in, nq), v = Eigen::Map<const VectorXd>(v_in, nv);
+    s->forces = Eigen::Map<const VectorXd>(forces, static_cast<Eigen::Index>(n_act));
+    std::vector<double> lengths(n * n_act);
     VectorXd a0;
-    const bool reuse = same_start(*s, q, v, nodes);
-    s->last_valid = false;  // the stages below overwrite the factorisation
-    if (reuse) {
-      // the dynamics are affine in tau: [0; dtau] through the kept KKT factorisation gives [-dlambda; da] exactly
-      const VectorXd tau = embedded - damping.cwiseProduct(v);
-      const int rows = static_cast<int>(s->data.lambda_c.size());
-      VectorXd rhs = VectorXd::Zero(rows + nv);
-      rhs.tail(nv) = tau - s->last_tau;
-      a0 = s->last_a;
-      if (!rhs.isZero(0.0)) {
-        s->data.constraint_chol.solveInPlace(rhs);
-        a0 += rhs.tail(nv);
+    for (int k = 0; k < n; ++k) {
+      const double* block = nodes + k * rows;
+      const bool reuse = k == 0 && reused_start(*s, q, v, block, a0);
+      s->last_valid = false;  // the stages below overwrite the factorisation
+      substep(*s, q, v, h, block, reuse ? &a0 : nullptr);
+      if (!q.allFinite() || !v.allFinite()) {
+        set_error(err, errlen, "the integration produced a non-finite state (leg forces or substep too large?)");
+        return -2;
       }
+      for (size_t i = 0; i < n_act; ++i) lengths[k * n_act + i] = s->act_offset[i] + q[s->act_q[i]];
     }
-    substep(*s, q, v, h, nodes, embedded, damping, reuse ? &a0 : nullptr);
-    if (!q.allFinite() || !v.allFinite()) {
-      set_error(err, errlen, "the integration produced a non-finite state (leg forces or substep too large?)");
-      return -2;
-    }
-    q_map = q;
-    v_map = v;
+    Eigen::Map<VectorXd>(q_out, nq) = q;
+    Eigen::Map<VectorXd>(v_out, nv) = v;
+    std::copy(lengths.begin(), lengths.end(), lengths_out);
+    evaluate(*s, q, v, nodes + n * rows - kNodeSize, a_out, out);
     return 0;
   } catch (const std::exception& e) {
+    s->last_valid = false;
     set_error(err, errlen, std::string("constrained dynamics failed: ") + e.what());
     return -1;
   }
