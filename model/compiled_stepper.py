@@ -49,7 +49,7 @@ _DEFINES = ("-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30"
 
 Without ``PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION``: constraintDynamics and the rest are compiled here from the headers,
 for this machine's CPU (``-O3 -march=native``), instead of linked from the wheel's generic x86-64 build; a 10 ms step costs
-~8 % less (``python -m model.bench``) for ~40 s more of the one-time compile."""
+5-8 % less (``python -m model.bench``) for ~60 s more of the one-time compile and 4.2 GB instead of 2.5 GB of memory."""
 _ERR_LEN = 1024
 
 
