@@ -35,7 +35,8 @@ import pinocchio as pin
 
 from model.plant import PlantDivergedError
 
-__all__ = ["BUILD_DIR", "NODE_SIZE", "OUTPUT_SIZE", "SOURCE", "CompiledStepper", "CompiledStepperError", "load_library"]
+__all__ = ["BUILD_DIR", "COND", "ENERGY", "GAP", "NODE_SIZE", "OUTPUT_SIZE", "POSE", "SOURCE", "WRENCH", "CompiledStepper",
+           "CompiledStepperError", "load_library"]
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
 BUILD_DIR = Path(__file__).resolve().parents[1] / "build" / "compiled"
@@ -43,6 +44,10 @@ NODE_SIZE = 20
 """numbers per base node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
 OUTPUT_SIZE = 29
 """numbers of one evaluation (:meth:`CompiledStepper.evaluate`) before the actuators' lengths and rates."""
+POSE = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16), slice(16, 20))
+"""where an evaluation holds top p, top q, top v, top omega, base p, base q (:class:`model.plant.PlantOutputs`' order)."""
+WRENCH, GAP, ENERGY, COND = slice(20, 26), 26, 27, 28
+"""where it holds the deck wrench, the largest closure gap, the energy and cond(J_T); the actuators' lengths and rates follow."""
 _DEFINES = ("-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30", "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
             "-DBOOST_FUSION_INVOKE_MAX_ARITY=12", "-DNDEBUG")
 """Pinocchio's interface definitions (its CMake config's INTERFACE_COMPILE_DEFINITIONS) and NDEBUG (asserts off).

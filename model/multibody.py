@@ -59,6 +59,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import lapack
 
+from model import compiled_stepper as cs
 from model import kinematics as kin
 from model.base_motion import BaseKinematics, BaseMotion, PaperWaves, sample
 from model.compiled_stepper import CompiledStepper, CompiledStepperError, load_library
@@ -463,9 +464,9 @@ class MultibodyPlant:
         legs = None
         if self._mech.compiled is not None:
             o = self._compiled_evaluation()
-            pose, wrench, gap, energy, cond = (o[0:3], o[3:7], o[7:10], o[10:13], o[13:16], o[16:20]), o[20:26], o[26], o[27], o[28]
+            pose, wrench, gap, energy, cond = tuple(o[i] for i in cs.POSE), o[cs.WRENCH], o[cs.GAP], o[cs.ENERGY], o[cs.COND]
             if self._locked is None:  # the reduced model of locked legs has no actuators to report
-                legs = o[29:35], o[35:41]
+                legs = o[cs.OUTPUT_SIZE:cs.OUTPUT_SIZE + 6], o[cs.OUTPUT_SIZE + 6:cs.OUTPUT_SIZE + 12]
         else:
             base = self._base(self.t)
             row = base.row
