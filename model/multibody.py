@@ -76,7 +76,7 @@ DEFAULT_INTEGRATOR = "rk3"
 """At 10 ms, RK3 tracks an RK4 0.5 ms reference to ~1e-7 m over 5 s closed loop and RK4 to ~7e-9 m
 (``python -m model.bench --sweep``); the controlled platform's error is ~7e-5 m RMS, so either is exact for the
 paper's metrics (the main scenario prints the same figures with both). RK3 costs three solves a step instead
-of four: ~51x real time instead of ~44x (``python -m model.bench``), the issue's 50x goal."""
+of four: 55-57x real time instead of ~48x (``python -m model.bench``), past the 50x goal."""
 BAUMGARTE_STEPS_RATE = 0.2
 """default Baumgarte rate times substep: the closure error decays over ~5 substeps."""
 PREFETCH_STEPS = 200
