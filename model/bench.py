@@ -32,6 +32,7 @@ import numpy as np
 
 from model import kinematics as kin
 from model.base_motion import PaperWaves
+from model.compiled_stepper import load_library
 from model.multibody import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEP, INTEGRATORS, MultibodyPlant
 from model.parameters import StewartParameters
 from model.plant import Plant, PlantOutputs
@@ -89,6 +90,28 @@ def best(make: Callable[[], Plant], seconds: float, locked: bool, params: Stewar
     cpu = min(r[0] for r in runs)
     wall = min(r[1] for r in runs)
     return cpu, wall, runs[-1][2]
+
+
+def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartParameters) -> tuple[float, float]:
+    """(CPU us in the compiled stepper's C++ call, CPU us in all) per step of one :func:`run` with force-controlled legs.
+
+    The library's ``stepper_advance`` is wrapped with a timer for that run (the wrapper's own ~1 us counts as Python).
+    """
+    lib = load_library()
+    original, spent = lib.stepper_advance, [0.0]
+
+    def timed(*args: object) -> int:
+        t0 = time.process_time()
+        status = original(*args)
+        spent[0] += time.process_time() - t0
+        return status
+
+    lib.stepper_advance = timed
+    try:
+        total = run(make, seconds, False, params)[0]
+    finally:
+        lib.stepper_advance = original
+    return spent[0] / round(seconds / H) * 1e6, total
 
 
 def _load() -> str:
@@ -150,6 +173,9 @@ def main(argv: list[str] | None = None) -> None:
         t_c = _micro(lambda: stepper.evaluate(fast.q, fast.v, np.zeros(6), row), 1000)
         print(f"one compiled evaluation (constraintDynamics + deck wrench, closure gap, energy, cond(J_T), through ctypes): {t_c:.1f} us; "
               f"one outputs() after a step (compiled loop: the step's own end evaluation, no solve): {_micro(fast.outputs, 200):.1f} us")
+        inside, total = compiled_split(make_mb, args.seconds, params)
+        print(f"where a step of the compiled loop goes (force-controlled legs, one run): the C++ call {inside:.1f} us, "
+              f"Python around it {total - inside:.1f} us, of {total:.1f} us")
     print(f"load average at the end: {_load()}")
     if args.sweep:
         sweep(params, waves, args.seconds, args.repeat)
