@@ -159,8 +159,8 @@ def _load() -> ctypes.CDLL:
     lib.stepper_dimensions.argtypes = [vp, *[ctypes.POINTER(i)] * 4]
     # per-step calls take buffer addresses (plain ints): numpy's ctypes conversions cost ~3-5 us per array
     lib.stepper_set_actuators.argtypes = [vp, i, ip, ip, dp, dp]
-    lib.stepper_evaluate.argtypes = [vp, vp, vp, vp, vp, vp, vp, cp, i]
-    lib.stepper_advance.argtypes = [vp, vp, vp, vp, d, i, vp, vp, vp, vp, vp, vp, cp, i]
+    lib.stepper_evaluate.argtypes = [vp, vp, vp, vp, vp, vp, cp, i]
+    lib.stepper_advance.argtypes = [vp, vp, vp, vp, d, i, vp, vp, vp, vp, vp, cp, i]
     return lib
 
 
@@ -217,18 +217,18 @@ class CompiledStepper:
         if n_out.value != OUTPUT_SIZE + 2 * self.n_actuators:  # a library of another source: refuse rather than misread it
             raise CompiledStepperError(f"the compiled stepper gives {n_out.value} outputs, this module reads "
                                        f"{OUTPUT_SIZE + 2 * self.n_actuators}: rebuild it")
-        self.nq, self.nv, self.n_rows = nq.value, nv.value, rows.value
+        self.nq, self.nv = nq.value, nv.value
         self._err = err
         # persistent buffers at fixed addresses: inputs are copied in (~0.5 us each), results copied out
         self._q, self._q_end = np.zeros(self.nq), np.zeros(self.nq)
-        self._v, self._v_end, self._a = np.zeros(self.nv), np.zeros(self.nv), np.zeros(self.nv)
+        self._v, self._v_end = np.zeros(self.nv), np.zeros(self.nv)
         self._forces = np.zeros(self.n_actuators)
         self._nodes = np.zeros((self.stages + 1) * NODE_SIZE)  # resized by advance() to its step's rows
         self._lengths = np.zeros((1, self.n_actuators))
         self._out = np.zeros(n_out.value)
         self._loaded_forces: np.ndarray | None = None
         self._addr = {name: getattr(self, name).ctypes.data
-                      for name in ("_q", "_v", "_forces", "_a", "_nodes", "_q_end", "_v_end", "_lengths", "_out")}
+                      for name in ("_q", "_v", "_forces", "_nodes", "_q_end", "_v_end", "_lengths", "_out")}
 
     def __del__(self) -> None:
         handle = getattr(self, "_handle", None)
@@ -240,20 +240,14 @@ class CompiledStepper:
         """What outputs() needs, from one solve at (node, q, v) with the actuator forces: :data:`OUTPUT_SIZE` numbers, world
         frame unless stated, top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body), base
         p (3), base q (4, scalar first), deck wrench (6: force, torque about the base origin), largest closure gap [m],
-        energy [J], cond(J_T); then the actuator lengths [m] and rates [m/s]. :attr:`accelerations` too."""
+        energy [J], cond(J_T); then the actuator lengths [m] and rates [m/s]."""
         a = self._addr
         self._load(q, v, forces)
         self._nodes[:NODE_SIZE] = node
-        status = self._lib.stepper_evaluate(self._handle, a["_q"], a["_v"], a["_forces"], a["_nodes"], a["_a"], a["_out"], self._err,
-                                            _ERR_LEN)
+        status = self._lib.stepper_evaluate(self._handle, a["_q"], a["_v"], a["_forces"], a["_nodes"], a["_out"], self._err, _ERR_LEN)
         if status != 0:
             raise RuntimeError(self._err.value.decode())
         return self._out.copy()
-
-    @property
-    def accelerations(self) -> np.ndarray:
-        """Joint accelerations of the last :meth:`evaluate` (or of the end of the last :meth:`advance`)."""
-        return self._a.copy()
 
     def advance(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, h: float, n: int,
                 nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -275,7 +269,7 @@ class CompiledStepper:
             a["_nodes"], a["_lengths"] = self._nodes.ctypes.data, self._lengths.ctypes.data
         self._nodes[:] = nodes
         status = self._lib.stepper_advance(self._handle, a["_q"], a["_v"], a["_forces"], h, n, a["_nodes"], a["_q_end"], a["_v_end"],
-                                           a["_lengths"], a["_a"], a["_out"], self._err, _ERR_LEN)
+                                           a["_lengths"], a["_out"], self._err, _ERR_LEN)
         if status == -2:
             raise PlantDivergedError(self._err.value.decode())
         if status != 0:

@@ -161,19 +161,18 @@ double jacobian_cond(const Stepper& s, const double* node, const VectorXd& q) {
   return ev[0] > 0.0 ? std::sqrt(ev[5] / ev[0]) : std::numeric_limits<double>::infinity();
 }
 
-// Accelerations at (node, q, v) into a_out, and what outputs() needs from the same solve into out (kOutSize numbers,
+// The solve at (node, q, v), and what outputs() needs from it into out (kOutSize numbers,
 // world frame unless stated): top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body),
 // base p (3), base q (4, scalar first), deck wrench (6: force, torque about the base origin), largest closure gap,
 // mechanical energy, cond(J_T); then the actuators' lengths and rates. The deck wrench is minus the base's 6D
 // constraint force (the base body is massless: model/multibody.py). The factorisation is kept for the next step's
 // first stage.
-void evaluate(Stepper& s, VectorXd q, VectorXd v, const double* node, double* a_out, double* out) {
+void evaluate(Stepper& s, VectorXd q, VectorXd v, const double* node, double* out) {
   s.last_q = q;
   s.last_v = v;
   s.last_node.assign(node, node + kNodeSize);
   s.last_a = derivative(s, node, q, v, s.last_tau);
   s.last_valid = s.last_a.allFinite();
-  Eigen::Map<VectorXd>(a_out, s.model.nv) = s.last_a;
   const Eigen::Quaterniond qt(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
   Eigen::Map<Eigen::Vector3d> top_p(out), top_v(out + 7), top_omega(out + 10), deck_force(out + 20), deck_torque(out + 23);
   top_p = q.segment<3>(s.top_q);
@@ -297,12 +296,12 @@ __attribute__((visibility("default"))) int stepper_dimensions(void* handle, int*
 
 // evaluate() at (node, q, v) with the actuator forces (one per actuator).
 __attribute__((visibility("default"))) int stepper_evaluate(void* handle, const double* q_in, const double* v_in, const double* forces,
-                                                            const double* node, double* a_out, double* out, char* err, int errlen) {
+                                                            const double* node, double* out, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
     const int nq = s->model.nq, nv = s->model.nv;
     s->forces = Eigen::Map<const VectorXd>(forces, s->forces.size());
-    evaluate(*s, Eigen::Map<const VectorXd>(q_in, nq), Eigen::Map<const VectorXd>(v_in, nv), node, a_out, out);
+    evaluate(*s, Eigen::Map<const VectorXd>(q_in, nq), Eigen::Map<const VectorXd>(v_in, nv), node, out);
     return 0;
   } catch (const std::exception& e) {
     s->last_valid = false;
@@ -317,7 +316,7 @@ __attribute__((visibility("default"))) int stepper_evaluate(void* handle, const 
 // actuators, for the end stops). On -2 (a non-finite state) nothing is written and the caller keeps its state.
 __attribute__((visibility("default"))) int stepper_advance(void* handle, const double* q_in, const double* v_in, const double* forces,
                                                            double h, int n, const double* nodes, double* q_out, double* v_out,
-                                                           double* lengths_out, double* a_out, double* out, char* err, int errlen) {
+                                                           double* lengths_out, double* out, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
     const int nq = s->model.nq, nv = s->model.nv, rows = (s->stages + 1) * kNodeSize;  // semi-implicit Euler: one stage
@@ -340,7 +339,7 @@ __attribute__((visibility("default"))) int stepper_advance(void* handle, const d
     Eigen::Map<VectorXd>(q_out, nq) = q;
     Eigen::Map<VectorXd>(v_out, nv) = v;
     std::copy(lengths.begin(), lengths.end(), lengths_out);
-    evaluate(*s, q, v, nodes + n * rows - kNodeSize, a_out, out);
+    evaluate(*s, q, v, nodes + n * rows - kNodeSize, out);
     return 0;
   } catch (const std::exception& e) {
     s->last_valid = false;
