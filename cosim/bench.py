@@ -49,16 +49,20 @@ def main(argv: list[str] | None = None) -> int:
         ("writing CSV files", tm["write_csv"]),
     ]
     other = end_to_end - sum(v for _, v in rows)
-    print(f"cosim bench: {spec.name}, {args.plant} plant, {sim:.1f} s simulated, H = {run.settings.H} s ({steps} steps), "
-          f"setup {setup:.2f} s (FMU build check, plant assembly)")
+    print(
+        f"cosim bench: {spec.name}, {args.plant} plant, {sim:.1f} s simulated, H = {run.settings.H} s ({steps} steps), "
+        f"setup {setup:.2f} s (FMU build check, plant assembly)"
+    )
     print(f"{'phase':<46}{'wall [s]':>10}{'share':>8}{'us/step':>10}")
     for name, value in [*rows, ("summary.json and the rest", other)]:
         print(f"{name:<46}{value:>10.3f}{100 * value / end_to_end:>7.1f}%{1e6 * value / steps:>10.1f}")
     print(f"{'end to end (rendering excluded)':<46}{end_to_end:>10.3f}")
     print(f"real-time factor end to end (rendering excluded): {sim / end_to_end:.1f}x (goal >= 20x)")
     print(f"real-time factor of the master loop alone: {outcome.result.real_time_factor:.1f}x")
-    print(f"rendering, separately: plots {tm.get('plots', 0.0):.2f} s, animation {tm.get('animation', 0.0):.2f} s "
-          f"(real-time factor including rendering: {sim / total:.1f}x)")
+    print(
+        f"rendering, separately: plots {tm.get('plots', 0.0):.2f} s, animation {tm.get('animation', 0.0):.2f} s "
+        f"(real-time factor including rendering: {sim / total:.1f}x)"
+    )
     if not outcome.result.completed:
         print(f"WARNING: the run did not complete: {outcome.result.stop_reason}")
         return 1

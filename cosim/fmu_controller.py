@@ -23,7 +23,13 @@ __all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface"]
 
 # FMU input variables (DESIGN.md "Conventions"): base name -> number of elements, in the order of ControllerInputs.vector()
 INPUT_LAYOUT: tuple[tuple[str, int], ...] = (
-    ("top.p", 3), ("top.q", 4), ("top.v", 3), ("top.omega", 3), ("base.p", 3), ("base.q", 4), ("ref.p", 3),
+    ("top.p", 3),
+    ("top.q", 4),
+    ("top.v", 3),
+    ("top.omega", 3),
+    ("base.p", 3),
+    ("base.q", 4),
+    ("ref.p", 3),
 )
 FORCE_OUTPUT = ("f", 6)
 OPTIONAL_OUTPUTS = (("u_F", 3), ("u_tau", 3))
@@ -97,8 +103,9 @@ class FMUController:
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy_calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy_free)
         addLoggerProxy(byref(self._callbacks))  # formats the FMU's printf-style messages
-        self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
-                              instanceName=self._instance_name)
+        self._fmu = FMU2Slave(
+            guid=md.guid, unzipDirectory=self._unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self._instance_name
+        )
         fmu = self._fmu
         # logging off except the error, warning and saturation categories: per-call logging would cost a Python callback per call
         self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=self._callbacks, loggingOn=False))
@@ -168,8 +175,10 @@ def check_fmu_interface(md: object, parameters: dict[str, float | bool], path: P
 
     variables = {v.name: v for v in md.modelVariables}
     if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise ValueError(f"{path}: need an FMI 2.0 co-simulation FMU, got fmiVersion {md.fmiVersion} "
-                         f"{'with' if md.coSimulation else 'without'} CoSimulation")
+        raise ValueError(
+            f"{path}: need an FMI 2.0 co-simulation FMU, got fmiVersion {md.fmiVersion} "
+            f"{'with' if md.coSimulation else 'without'} CoSimulation"
+        )
     need = [(f"{b}[{i}]", "input") for b, n in INPUT_LAYOUT for i in range(1, n + 1)]
     need += [(f"{FORCE_OUTPUT[0]}[{i}]", "output") for i in range(1, FORCE_OUTPUT[1] + 1)]
     missing = [f"{n} ({c})" for n, c in need if n not in variables or variables[n].causality != c]
@@ -179,8 +188,10 @@ def check_fmu_interface(md: object, parameters: dict[str, float | bool], path: P
         v = variables.get(name)
         if v is None:
             close = difflib.get_close_matches(name, [n for n, x in variables.items() if x.causality == "parameter"], n=3)
-            raise ValueError(f"controller.parameters.{name} = {value!r}: the FMU has no such variable"
-                             + (f" (did you mean {', '.join(close)}?)" if close else ""))
+            raise ValueError(
+                f"controller.parameters.{name} = {value!r}: the FMU has no such variable"
+                + (f" (did you mean {', '.join(close)}?)" if close else "")
+            )
         if v.causality != "parameter":
             raise ValueError(f"controller.parameters.{name} = {value!r}: '{name}' is an {v.causality}, not a parameter")
         if isinstance(value, bool) != (v.type == "Boolean") and v.type != "Real":

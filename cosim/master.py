@@ -48,7 +48,6 @@ __all__ = [
 ]
 
 
-
 class ControllerError(RuntimeError):
     """The controller refused a step (FMI status discard/error/fatal); ``log`` holds the FMU's last messages."""
 

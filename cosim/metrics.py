@@ -40,8 +40,14 @@ class Window:
     def as_dict(self, t: np.ndarray, H: float) -> dict[str, Any]:
         if self.stop <= self.start:
             return {"complete": False, "count": 0, "period_s": self.period, "samples": 0}
-        return {"complete": self.complete, "count": self.count, "period_s": self.period, "samples": self.stop - self.start,
-                "start_s": float(t[self.start]), "end_s": float(t[self.stop - 1] + H)}
+        return {
+            "complete": self.complete,
+            "count": self.count,
+            "period_s": self.period,
+            "samples": self.stop - self.start,
+            "start_s": float(t[self.start]),
+            "end_s": float(t[self.stop - 1] + H),
+        }
 
 
 @dataclass(frozen=True)
@@ -155,10 +161,18 @@ def compute_metrics(
     metrics: dict[str, Any] = {
         "window": win.as_dict(record.t, H) | {"settled_at_s": settled_at},
         "translation_error": _translation(e, H, sigma_p, spectral=win.complete and win.stop > win.start),
-        "rotation": {"rms_rad": _rms(theta), "peak_rad": _peak(theta),
-                     "euler_rms_rad": [_rms(euler[:, k]) for k in range(3)], "euler_peak_rad": [_peak(euler[:, k]) for k in range(3)]},
-        "leg_force": {"peak_N": _peak(f), "rms_N": max((_rms(f[:, i]) for i in range(6)), default=math.nan),
-                      "rms_per_leg_N": [_rms(f[:, i]) for i in range(6)], "peak_whole_run_N": _peak(record.f_cmd)},
+        "rotation": {
+            "rms_rad": _rms(theta),
+            "peak_rad": _peak(theta),
+            "euler_rms_rad": [_rms(euler[:, k]) for k in range(3)],
+            "euler_peak_rad": [_peak(euler[:, k]) for k in range(3)],
+        },
+        "leg_force": {
+            "peak_N": _peak(f),
+            "rms_N": max((_rms(f[:, i]) for i in range(6)), default=math.nan),
+            "rms_per_leg_N": [_rms(f[:, i]) for i in range(6)],
+            "peak_whole_run_N": _peak(record.f_cmd),
+        },
         "end_stop_hits": int(record.end_stop_hits[-1]) if len(record) else 0,
         "max_jacobian_cond": float(np.nanmax(record.jacobian_cond)) if len(record) else math.nan,
         "max_closure_residual_m": float(np.nanmax(record.closure_residual)) if len(record) else math.nan,
@@ -186,8 +200,13 @@ def _attenuation(record: RunRecord, rows: slice, ref_p: np.ndarray, baseline: Ba
     tr_b, rot_b = _rms(np.linalg.norm(e_b, axis=1)), _rms(theta_b)
     tr, rot = _rms(np.linalg.norm(e, axis=1)), _rms(rotation_angle(record.top_q[at]))
     return {
-        "uncontrolled_baseline": {"translation_rms_m": tr_b, "translation_peak_m": _peak(np.linalg.norm(e_b, axis=1)),
-                                  "rotation_rms_rad": rot_b, "rotation_peak_rad": _peak(theta_b), "samples": int(inside.sum())},
+        "uncontrolled_baseline": {
+            "translation_rms_m": tr_b,
+            "translation_peak_m": _peak(np.linalg.norm(e_b, axis=1)),
+            "rotation_rms_rad": rot_b,
+            "rotation_peak_rad": _peak(theta_b),
+            "samples": int(inside.sum()),
+        },
         "translation_attenuation": _ratio(tr_b, tr),
         "rotation_attenuation": _ratio(rot_b, rot),
     }

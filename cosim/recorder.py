@@ -50,9 +50,24 @@ class RunRecord:
 
 
 _WIDTHS = {
-    "t": 0, "base_p": 3, "base_q": 4, "top_p": 3, "top_q": 4, "top_v": 3, "top_omega": 3, "leg_lengths": 6, "leg_rates": 6,
-    "f_cmd": 6, "f_applied": 6, "u_F": 3, "u_tau": 3, "closure_residual": 0, "jacobian_cond": 0, "end_stop_hits": 0,
-    "deck_wrench": 6, "energy": 0,
+    "t": 0,
+    "base_p": 3,
+    "base_q": 4,
+    "top_p": 3,
+    "top_q": 4,
+    "top_v": 3,
+    "top_omega": 3,
+    "leg_lengths": 6,
+    "leg_rates": 6,
+    "f_cmd": 6,
+    "f_applied": 6,
+    "u_F": 3,
+    "u_tau": 3,
+    "closure_residual": 0,
+    "jacobian_cond": 0,
+    "end_stop_hits": 0,
+    "deck_wrench": 6,
+    "energy": 0,
 }
 
 

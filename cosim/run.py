@@ -43,8 +43,18 @@ from model.plant import Plant
 __all__ = ["PreparedRun", "RunOutcome", "main", "prepare", "run_prepared", "run_scenario_file"]
 
 BASELINE_SPACING = 0.1  # [s] the kinematic baseline is sampled every 0.1 s (500 points per 50 s window: whole periods, a small CSV)
-OUTPUT_FILES = ("timeseries.csv", "uncontrolled_baseline.csv", "summary.json", "controller_log.txt", "animation.html",
-                "fig3_uncontrolled.png", "fig4_controlled.png", "fig5_leg_forces.png", "comparison.json", "comparison.png")
+OUTPUT_FILES = (
+    "timeseries.csv",
+    "uncontrolled_baseline.csv",
+    "summary.json",
+    "controller_log.txt",
+    "animation.html",
+    "fig3_uncontrolled.png",
+    "fig4_controlled.png",
+    "fig5_leg_forces.png",
+    "comparison.json",
+    "comparison.png",
+)
 
 
 @dataclass
@@ -81,8 +91,10 @@ def _make_plant(spec: ResolvedScenario) -> Plant:
     try:
         from model.multibody import MultibodyPlant
     except ImportError as exc:
-        raise ScenarioError(f"{spec.source}: plant.type = 'multibody': the multibody plant (model/multibody.py) cannot be imported: {exc}; "
-                            "use plant.type: rigid") from None
+        raise ScenarioError(
+            f"{spec.source}: plant.type = 'multibody': the multibody plant (model/multibody.py) cannot be imported: {exc}; "
+            "use plant.type: rigid"
+        ) from None
     if cfg.integrator is not None:
         kwargs["integrator"] = cfg.integrator
     return MultibodyPlant(spec.params, spec.base_motion, backend=cfg.backend, **kwargs)
@@ -94,8 +106,10 @@ def _fmu_path(spec: ResolvedScenario) -> Path:
     try:
         from fmu.build import ensure_fmu
     except ImportError as exc:
-        raise ScenarioError(f"{spec.source}: controller.fmu is not set and the FMU builder (fmu/build.py) cannot be imported: {exc}; "
-                            "give controller.fmu the path of a built StewartController.fmu") from None
+        raise ScenarioError(
+            f"{spec.source}: controller.fmu is not set and the FMU builder (fmu/build.py) cannot be imported: {exc}; "
+            "give controller.fmu the path of a built StewartController.fmu"
+        ) from None
     try:
         return Path(ensure_fmu(spec.params))
     except Exception as exc:  # the builder's own error (no compiler, missing gains.json, ...) is the message
@@ -157,8 +171,13 @@ class _Progress:
         self._H = H
         self._t0 = time.perf_counter()
         fmt = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]"
-        self._bar = tqdm(total=round(run.settings.steps * H, 6), unit="s", desc=f"{run.spec.name} [{run.spec.scenario.plant.type}]",
-                         disable=not enabled, bar_format=fmt)
+        self._bar = tqdm(
+            total=round(run.settings.steps * H, 6),
+            unit="s",
+            desc=f"{run.spec.name} [{run.spec.scenario.plant.type}]",
+            disable=not enabled,
+            bar_format=fmt,
+        )
 
     def __call__(self, k: int, t: float) -> None:
         if (k + 1) % self._every == 0:
@@ -215,8 +234,10 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOu
         "wall_time_s": result.wall_time,
         "real_time_factor": result.real_time_factor,
         # the whole run (loop, baseline, metrics, files): what a user waits for, with and without the plots and animation
-        "real_time_factor_end_to_end": {"rendering_excluded": result.simulated / max(elapsed - rendering, 1e-9),
-                                        "with_rendering": result.simulated / max(elapsed, 1e-9)},
+        "real_time_factor_end_to_end": {
+            "rendering_excluded": result.simulated / max(elapsed - rendering, 1e-9),
+            "with_rendering": result.simulated / max(elapsed, 1e-9),
+        },
         "timings_s": timings,
         "metrics": metrics,
         "scenario": sc.model_dump(mode="json"),
@@ -228,8 +249,9 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOu
     return RunOutcome(folder, result, record, metrics, summary, files)
 
 
-def _write_files(run: PreparedRun, folder: Path, record: RunRecord, baseline: Baseline | None, result: RunResult,
-                 timings: dict[str, float]) -> list[Path]:
+def _write_files(
+    run: PreparedRun, folder: Path, record: RunRecord, baseline: Baseline | None, result: RunResult, timings: dict[str, float]
+) -> list[Path]:
     sc, params = run.spec.scenario, run.spec.params
     ref_p = np.asarray(run.settings.ref_p)
     a = time.perf_counter()
@@ -245,15 +267,31 @@ def _write_files(run: PreparedRun, folder: Path, record: RunRecord, baseline: Ba
 
         title = f"{run.spec.name}: {sc.plant.type} plant"
         if sc.controller.type == "uncontrolled":
-            files.append(plots.plot_states(record.t, ref_p - record.top_p, to_euler(record.top_q),
-                                           f"{title}, legs locked (uncontrolled)", folder / "fig3_uncontrolled.png"))
+            files.append(
+                plots.plot_states(
+                    record.t,
+                    ref_p - record.top_p,
+                    to_euler(record.top_q),
+                    f"{title}, legs locked (uncontrolled)",
+                    folder / "fig3_uncontrolled.png",
+                )
+            )
         else:
             if baseline is not None:
-                files.append(plots.plot_states(baseline.t, ref_p - baseline.top_p, to_euler(baseline.top_q),
-                                               "legs locked at home length on the same base motion (kinematic baseline)",
-                                               folder / "fig3_uncontrolled.png"))
-            files.append(plots.plot_states(record.t, ref_p - record.top_p, to_euler(record.top_q), f"{title}, controlled",
-                                           folder / "fig4_controlled.png"))
+                files.append(
+                    plots.plot_states(
+                        baseline.t,
+                        ref_p - baseline.top_p,
+                        to_euler(baseline.top_q),
+                        "legs locked at home length on the same base motion (kinematic baseline)",
+                        folder / "fig3_uncontrolled.png",
+                    )
+                )
+            files.append(
+                plots.plot_states(
+                    record.t, ref_p - record.top_p, to_euler(record.top_q), f"{title}, controlled", folder / "fig4_controlled.png"
+                )
+            )
             files.append(plots.plot_leg_forces(record.t, record.f_cmd, f"{title}: leg forces", folder / "fig5_leg_forces.png"))
         timings["plots"] = time.perf_counter() - a
     if sc.outputs.animation and len(record) > 1:
@@ -264,8 +302,20 @@ def _write_files(run: PreparedRun, folder: Path, record: RunRecord, baseline: Ba
             timings["animation_skipped"] = 0.0
             print(f"animation skipped: cosim/animation.py cannot be imported ({exc})", file=sys.stderr)
         else:
-            files.append(Path(write_animation(params, record.t, record.base_p, record.base_q, record.top_p, record.top_q,
-                                              folder / "animation.html", fps=sc.outputs.fps)))
+            files.append(
+                Path(
+                    write_animation(
+                        params,
+                        record.t,
+                        record.base_p,
+                        record.base_q,
+                        record.top_p,
+                        record.top_q,
+                        folder / "animation.html",
+                        fps=sc.outputs.fps,
+                    )
+                )
+            )
         timings["animation"] = time.perf_counter() - a
     return files
 
@@ -277,8 +327,16 @@ def write_comparison(folder: Path, outcomes: dict[str, RunOutcome], ref_p: np.nd
 
     names = list(outcomes)
     n = min(len(o.record) for o in outcomes.values())
-    headline = ("translation_error", "rotation", "leg_force", "translation_attenuation", "rotation_attenuation",
-                "end_stop_hits", "max_closure_residual_m", "real_time_factor")
+    headline = (
+        "translation_error",
+        "rotation",
+        "leg_force",
+        "translation_attenuation",
+        "rotation_attenuation",
+        "end_stop_hits",
+        "max_closure_residual_m",
+        "real_time_factor",
+    )
     data: dict[str, Any] = {"runs": {k: {h: o.metrics.get(h) for h in headline} for k, o in outcomes.items()}, "differences": {}}
     ref, rest = outcomes[names[0]].record, names[1:]
     for other in rest:
@@ -304,8 +362,9 @@ def write_comparison(folder: Path, outcomes: dict[str, RunOutcome], ref_p: np.nd
     return files
 
 
-def run_scenario_file(path: str | Path, out: Path | None = None, duration: float | None = None, animation: bool | None = None,
-                      progress: bool = True) -> list[RunOutcome]:
+def run_scenario_file(
+    path: str | Path, out: Path | None = None, duration: float | None = None, animation: bool | None = None, progress: bool = True
+) -> list[RunOutcome]:
     """Validate and run a scenario file (one outcome, or one per plant with ``compare``)."""
     spec = load(path, duration, animation)
     folder = Path(out) if out is not None else Path("runs") / spec.name
@@ -354,18 +413,28 @@ def summary_text(outcome: RunOutcome) -> str:
         f"(plant {100 * tm['loop_plant'] / loop:.0f}%, controller {100 * tm['loop_controller'] / loop:.0f}%, "
         f"recording {100 * tm['loop_recording'] / loop:.0f}%); end to end {s['real_time_factor_end_to_end']['rendering_excluded']:.1f}x, "
         f"{s['real_time_factor_end_to_end']['with_rendering']:.1f}x with plots and animation",
-        (f"  metric window: {w['count']} x {w['period_s']:.4g} s from t = {w['start_s']:.2f} s" if w["complete"]
-         else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
-              "time-domain figures over what there is, no spectral split"),
+        (
+            f"  metric window: {w['count']} x {w['period_s']:.4g} s from t = {w['start_s']:.2f} s"
+            if w["complete"]
+            else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
+            "time-domain figures over what there is, no spectral split"
+        ),
         f"  translation error: RMS {_fmt(tr['rms_m'], 1e3, ' mm')}, peak {_fmt(tr['peak_m'], 1e3, ' mm')}"
-        + (f"; at 0 / sigma_p / 2 sigma_p: max {_fmt(tr['internal_model_components_max_m'], 1e3, ' mm')}, "
-           f"residual RMS {_fmt(tr['residual_rms_m'], 1e3, ' mm')}" if "residual_rms_m" in tr else ""),
+        + (
+            f"; at 0 / sigma_p / 2 sigma_p: max {_fmt(tr['internal_model_components_max_m'], 1e3, ' mm')}, "
+            f"residual RMS {_fmt(tr['residual_rms_m'], 1e3, ' mm')}"
+            if "residual_rms_m" in tr
+            else ""
+        ),
         f"  rotation: RMS {_fmt(rot['rms_rad'], unit=' rad')}, peak {_fmt(rot['peak_rad'], unit=' rad')}; "
         f"attenuation vs legs locked: rotation {_times(m.get('rotation_attenuation'))}, "
         f"translation {_times(m.get('translation_attenuation'))}",
-        ("  leg forces: none commanded (legs locked; their reaction forces are not recorded)" if s["controller"] == "uncontrolled"
-         else f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
-              f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}"),
+        (
+            "  leg forces: none commanded (legs locked; their reaction forces are not recorded)"
+            if s["controller"] == "uncontrolled"
+            else f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
+            f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}"
+        ),
         f"  end-stop hits {m['end_stop_hits']}; max cond(J_T) {_fmt(m['max_jacobian_cond'])}; "
         f"max closure residual {_fmt(m['max_closure_residual_m'], unit=' m')}",
         f"  outputs: {outcome.folder}",
@@ -383,8 +452,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     try:
-        outcomes = run_scenario_file(args.scenario, args.out, args.duration, False if args.no_animation else None,
-                                     progress=not args.no_progress)
+        outcomes = run_scenario_file(
+            args.scenario, args.out, args.duration, False if args.no_animation else None, progress=not args.no_progress
+        )
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

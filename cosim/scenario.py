@@ -60,16 +60,19 @@ class PlantConfig(_Strict):
     type: PlantType = "multibody"
     substep: float | None = Field(None, gt=0, description="[s] plant integration substep inside H; None = the plant's default")
     integrator: Literal["rk4", "rk3", "rk2", "euler"] | None = Field(
-        None, description="multibody plant only: Runge-Kutta method per substep; None = the plant's default (rk3)")
+        None, description="multibody plant only: Runge-Kutta method per substep; None = the plant's default (rk3)"
+    )
     backend: Literal["auto", "compiled", "python"] = Field(
-        "auto", description="multibody plant only: integration loop in C++ (compiled), in Python, or compiled when it can be built")
+        "auto", description="multibody plant only: integration loop in C++ (compiled), in Python, or compiled when it can be built"
+    )
     parameters: dict[str, Any] = Field(default_factory=dict, description="nested overrides, e.g. {payload: {mass: 6.5}}")
 
     @model_validator(mode="after")
     def _multibody_options(self) -> PlantConfig:
         if self.type == "rigid" and (self.integrator is not None or self.backend != "auto"):
-            raise ValueError("integrator and backend are options of the multibody plant "
-                             "(the rigid plant integrates eq. 3 with RK4 in Python)")
+            raise ValueError(
+                "integrator and backend are options of the multibody plant (the rigid plant integrates eq. 3 with RK4 in Python)"
+            )
         return self
 
 
@@ -254,8 +257,9 @@ def resolve(scenario: Scenario, source: str | Path) -> ResolvedScenario:
         if not fmu_path.is_file():
             raise ScenarioError(f"{source}: controller.fmu = '{scenario.controller.fmu}': file not found (looked for {fmu_path})")
     if scenario.controller.type == "uncontrolled" and scenario.controller.parameters:
-        raise ScenarioError(f"{source}: controller.parameters = {scenario.controller.parameters!r}: "
-                            "only meaningful with controller.type = 'fmu'")
+        raise ScenarioError(
+            f"{source}: controller.parameters = {scenario.controller.parameters!r}: only meaningful with controller.type = 'fmu'"
+        )
     settled_at = max(waves_settled, params.payload.ramp_time) + scenario.metrics.settling_time
     return ResolvedScenario(
         scenario=scenario,

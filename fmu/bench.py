@@ -116,8 +116,18 @@ def c_harness_timings(fmu: Path, steps: int) -> dict[str, float]:
         sources = root / "sources"
         (root / "harness.c").write_text(_HARNESS)
         exe = root / "harness"
-        cmd = [find_c_compiler(), "-std=c99", "-O2", f"-I{sources}", f"-I{fmi_headers_dir()}", str(root / "harness.c"),
-               *sorted(str(p) for p in sources.glob("*.c")), "-o", str(exe), "-lm"]
+        cmd = [
+            find_c_compiler(),
+            "-std=c99",
+            "-O2",
+            f"-I{sources}",
+            f"-I{fmi_headers_dir()}",
+            str(root / "harness.c"),
+            *sorted(str(p) for p in sources.glob("*.c")),
+            "-o",
+            str(exe),
+            "-lm",
+        ]
         subprocess.run(cmd, check=True, capture_output=True, text=True)
         lines = subprocess.run([str(exe), str(steps)], check=True, capture_output=True, text=True).stdout.split("\n")
     values = dict(line.split() for line in lines if line)
@@ -214,12 +224,16 @@ def main(argv: list[str] | None = None) -> int:
     py = fmpy_timings(fmu, max(args.steps // 5, 1000))
     print(f"FMU {fmu}")
     print(f"  controller math alone (sample + advance)           {c['controller']:8.3f} us/step")
-    print(f"  FMI cycle in C (set 23, get 12, doStep)            {c['fmi_cycle']:8.3f} us/step   goal < 5 us: "
-          f"{'met' if c['fmi_cycle'] < 5 else 'NOT met'}")
+    print(
+        f"  FMI cycle in C (set 23, get 12, doStep)            {c['fmi_cycle']:8.3f} us/step   goal < 5 us: "
+        f"{'met' if c['fmi_cycle'] < 5 else 'NOT met'}"
+    )
     print(f"  same cycle through fmpy, high layer                {py['fmpy_high']:8.3f} us/step")
     print(f"  same cycle through fmpy, low layer (ctypes arrays) {py['fmpy_low']:8.3f} us/step")
-    print(f"  fmpy overhead of one empty fmi2GetReal             {py['fmpy_empty_call']:8.3f} us/call "
-          f"(bare ctypes {py['ctypes_empty_call']:.3f} us)")
+    print(
+        f"  fmpy overhead of one empty fmi2GetReal             {py['fmpy_empty_call']:8.3f} us/call "
+        f"(bare ctypes {py['ctypes_empty_call']:.3f} us)"
+    )
     lmi = lmi_timings(args.full_lmi)
     if isinstance(lmi, str):
         print(f"  LMI synthesis: {lmi}")

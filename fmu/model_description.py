@@ -85,9 +85,21 @@ class _Table:
     def __init__(self) -> None:
         self.rows: list[FmuVariable] = []
 
-    def add(self, name: str, causality: Causality, field: str, values: Sequence[float] | np.ndarray | None, count: int, unit: str | None,
-            description: str, *, shape: tuple[int, ...] | None = None, kind: Literal["Real", "Boolean"] = "Real",
-            lower: float | None = None, lower_strict: bool = False) -> None:
+    def add(
+        self,
+        name: str,
+        causality: Causality,
+        field: str,
+        values: Sequence[float] | np.ndarray | None,
+        count: int,
+        unit: str | None,
+        description: str,
+        *,
+        shape: tuple[int, ...] | None = None,
+        kind: Literal["Real", "Boolean"] = "Real",
+        lower: float | None = None,
+        lower_strict: bool = False,
+    ) -> None:
         flat = None if values is None else np.asarray(values, dtype=float).ravel()
         for element in range(count):
             if shape is None:
@@ -115,29 +127,96 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
     identity = (1.0, 0.0, 0.0, 0.0)
     t = _Table()
     t.add("T", "parameter", "params.T", [c.sample_period], 1, "s", "sample period of the controller", lower=0.0, lower_strict=True)
-    t.add("K", "parameter", "params.K", K, 63, None,
-          "translation gain K = Y Q^-1 of eq. (20): row = force axis x, y, z; column = augmented state of eq. (16) "
-          "[p - r (3), v (3), resonant x, y, z (4 each), integrators (3)]", shape=(3, 21))
-    t.add("sigma_r", "parameter", "params.sigma_r", [params.sigma_r], 1, "rad/s",
-          "resonant frequency; internal-model modes at sigma_r and 2 sigma_r", lower=0.0, lower_strict=True)
+    t.add(
+        "K",
+        "parameter",
+        "params.K",
+        K,
+        63,
+        None,
+        "translation gain K = Y Q^-1 of eq. (20): row = force axis x, y, z; column = augmented state of eq. (16) "
+        "[p - r (3), v (3), resonant x, y, z (4 each), integrators (3)]",
+        shape=(3, 21),
+    )
+    t.add(
+        "sigma_r",
+        "parameter",
+        "params.sigma_r",
+        [params.sigma_r],
+        1,
+        "rad/s",
+        "resonant frequency; internal-model modes at sigma_r and 2 sigma_r",
+        lower=0.0,
+        lower_strict=True,
+    )
     t.add("k1", "parameter", "params.k1", [c.k1], 1, "N.m", "quaternion gain of eq. (22)", lower=0.0)
     t.add("k2", "parameter", "params.k2", [c.k2], 1, "N.m.s", "angular-rate gain of eq. (22)", lower=0.0)
-    t.add("m_design", "parameter", "params.m_design", [params.top.mass], 1, "kg",
-          "design mass of the top platform (gravity feedforward)", lower=0.0)
+    t.add(
+        "m_design",
+        "parameter",
+        "params.m_design",
+        [params.top.mass],
+        1,
+        "kg",
+        "design mass of the top platform (gravity feedforward)",
+        lower=0.0,
+    )
     t.add("g", "parameter", "params.g", [params.gravity], 1, "m/s2", "gravity; the world z axis points up", lower=0.0)
-    t.add("gravity_feedforward", "parameter", "params.gravity_feedforward", [1.0 if c.gravity_feedforward else 0.0], 1, None,
-          "add m_design g e_z to u_F", kind="Boolean")
-    t.add("f_max", "parameter", "params.f_max", [params.legs.force_limit], 1, "N",
-          "actuator force limit: above it f, u_F and u_tau are scaled down together (direction preserved)", lower=0.0, lower_strict=True)
-    t.add("cond_max", "parameter", "params.cond_max", [c.jacobian_cond_max], 1, None,
-          "largest accepted 1-norm condition number of J_T; above it the FMU reports an error", lower=1.0)
-    t.add("anchor.top", "parameter", "params.anchor_top", params.top_anchors, 18, "m",
-          "leg anchors T_i in the top-platform frame (row i = leg)", shape=(6, 3))
-    t.add("anchor.base", "parameter", "params.anchor_base", params.base_anchors, 18, "m", "leg anchors B_i in the base frame (row i = leg)",
-          shape=(6, 3))
+    t.add(
+        "gravity_feedforward",
+        "parameter",
+        "params.gravity_feedforward",
+        [1.0 if c.gravity_feedforward else 0.0],
+        1,
+        None,
+        "add m_design g e_z to u_F",
+        kind="Boolean",
+    )
+    t.add(
+        "f_max",
+        "parameter",
+        "params.f_max",
+        [params.legs.force_limit],
+        1,
+        "N",
+        "actuator force limit: above it f, u_F and u_tau are scaled down together (direction preserved)",
+        lower=0.0,
+        lower_strict=True,
+    )
+    t.add(
+        "cond_max",
+        "parameter",
+        "params.cond_max",
+        [c.jacobian_cond_max],
+        1,
+        None,
+        "largest accepted 1-norm condition number of J_T; above it the FMU reports an error",
+        lower=1.0,
+    )
+    t.add(
+        "anchor.top",
+        "parameter",
+        "params.anchor_top",
+        params.top_anchors,
+        18,
+        "m",
+        "leg anchors T_i in the top-platform frame (row i = leg)",
+        shape=(6, 3),
+    )
+    t.add(
+        "anchor.base",
+        "parameter",
+        "params.anchor_base",
+        params.base_anchors,
+        18,
+        "m",
+        "leg anchors B_i in the base frame (row i = leg)",
+        shape=(6, 3),
+    )
     t.add("top.p", "input", "inputs.top_p", home, 3, "m", "top-platform centre, world frame", shape=(3,))
-    t.add("top.q", "input", "inputs.top_q", identity, 4, None,
-          "top-platform attitude, unit quaternion, scalar first (q[1] = eta)", shape=(4,))
+    t.add(
+        "top.q", "input", "inputs.top_q", identity, 4, None, "top-platform attitude, unit quaternion, scalar first (q[1] = eta)", shape=(4,)
+    )
     t.add("top.v", "input", "inputs.top_v", np.zeros(3), 3, "m/s", "top-platform velocity, world frame", shape=(3,))
     t.add("top.omega", "input", "inputs.top_omega", np.zeros(3), 3, "rad/s", "top-platform angular velocity, body frame", shape=(3,))
     t.add("base.p", "input", "inputs.base_p", np.zeros(3), 3, "m", "base (deck) origin, world frame", shape=(3,))
@@ -162,29 +241,36 @@ def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_fi
     saturation scale ``max |f_i| / f_max``. As initial unknowns the outputs also depend on
     every parameter.
     """
-    root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0",
-        "modelName": MODEL_IDENTIFIER,
-        "guid": guid,
-        "description": "Decoupled Stewart-platform controller: LMI state feedback with resonant and integral states for translation, "
-                       "quaternion PD law for rotation, leg forces through the top Jacobian (sampled at T)",
-        "generationTool": "stewart-stabiliser fmu.build",
-        "variableNamingConvention": "structured",
-        "numberOfEventIndicators": "0",
-    })
-    cs = ET.SubElement(root, "CoSimulation", {
-        "modelIdentifier": MODEL_IDENTIFIER,
-        "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "false",
-        "maxOutputDerivativeOrder": "0",
-        "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "false",
-        "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true",
-        "providesDirectionalDerivative": "false",
-    })
+    root = ET.Element(
+        "fmiModelDescription",
+        {
+            "fmiVersion": "2.0",
+            "modelName": MODEL_IDENTIFIER,
+            "guid": guid,
+            "description": "Decoupled Stewart-platform controller: LMI state feedback with resonant and integral states for translation, "
+            "quaternion PD law for rotation, leg forces through the top Jacobian (sampled at T)",
+            "generationTool": "stewart-stabiliser fmu.build",
+            "variableNamingConvention": "structured",
+            "numberOfEventIndicators": "0",
+        },
+    )
+    cs = ET.SubElement(
+        root,
+        "CoSimulation",
+        {
+            "modelIdentifier": MODEL_IDENTIFIER,
+            "needsExecutionTool": "false",
+            "canHandleVariableCommunicationStepSize": "true",
+            "canInterpolateInputs": "false",
+            "maxOutputDerivativeOrder": "0",
+            "canRunAsynchronuously": "false",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canNotUseMemoryManagementFunctions": "false",
+            "canGetAndSetFMUstate": "true",
+            "canSerializeFMUstate": "true",
+            "providesDirectionalDerivative": "false",
+        },
+    )
     files = ET.SubElement(cs, "SourceFiles")
     for name in source_files:
         ET.SubElement(files, "File", {"name": name})
@@ -225,9 +311,15 @@ def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_fi
     for v in variables:
         if v.causality != "output":
             continue
-        ET.SubElement(outputs_el, "Unknown", {"index": str(index[v.vr]), "dependencies": " ".join(inputs),
-                                              "dependenciesKind": " ".join(["dependent"] * len(inputs))})
-        ET.SubElement(initial_el, "Unknown", {"index": str(index[v.vr]), "dependencies": " ".join(knowns),
-                                              "dependenciesKind": " ".join(["dependent"] * len(knowns))})
+        ET.SubElement(
+            outputs_el,
+            "Unknown",
+            {"index": str(index[v.vr]), "dependencies": " ".join(inputs), "dependenciesKind": " ".join(["dependent"] * len(inputs))},
+        )
+        ET.SubElement(
+            initial_el,
+            "Unknown",
+            {"index": str(index[v.vr]), "dependencies": " ".join(knowns), "dependenciesKind": " ".join(["dependent"] * len(knowns))},
+        )
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -45,8 +45,15 @@ class ControllerOutputs:
     saturated: bool
 
 
-_FIELDS = (("top_p", "top.p", 3), ("top_q", "top.q", 4), ("top_v", "top.v", 3), ("top_omega", "top.omega", 3),
-           ("base_p", "base.p", 3), ("base_q", "base.q", 4), ("ref_p", "ref.p", 3))
+_FIELDS = (
+    ("top_p", "top.p", 3),
+    ("top_q", "top.q", 4),
+    ("top_v", "top.v", 3),
+    ("top_omega", "top.omega", 3),
+    ("base_p", "base.p", 3),
+    ("base_q", "base.q", 4),
+    ("ref_p", "ref.p", 3),
+)
 
 
 def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:

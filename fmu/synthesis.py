@@ -235,11 +235,13 @@ def _region_lmis(region: DRegion, Q: cp.Expression, G: cp.Expression, n: int) ->
 
 def _bounded_real_lmi(Q: cp.Expression, G: cp.Expression, B_phi: np.ndarray, C: np.ndarray, mu2: cp.Variable) -> cp.Constraint:
     n, w, z = Q.shape[0], B_phi.shape[1], C.shape[0]
-    M = cp.bmat([
-        [G + G.T, B_phi, Q @ C.T],
-        [B_phi.T, -mu2 * np.eye(w), np.zeros((w, z))],
-        [C @ Q, np.zeros((z, w)), -np.eye(z)],
-    ])
+    M = cp.bmat(
+        [
+            [G + G.T, B_phi, Q @ C.T],
+            [B_phi.T, -mu2 * np.eye(w), np.zeros((w, z))],
+            [C @ Q, np.zeros((z, w)), -np.eye(z)],
+        ]
+    )
     return M << -EPS * np.eye(n + w + z)
 
 
@@ -277,8 +279,9 @@ def _diagnose(systems: list[tuple], region: DRegion, solver: str, solver_options
     """Name the smallest set of regions that is infeasible on its own."""
     parts = region.parts()
     if region.alpha is not None and region.rho is not None and region.alpha >= region.rho:
-        return (f"the half-plane Re(s) < -{region.alpha:g} lies outside the disk |s| < {region.rho:g} (alpha >= rho): "
-                "the intersection is empty")
+        return (
+            f"the half-plane Re(s) < -{region.alpha:g} lies outside the disk |s| < {region.rho:g} (alpha >= rho): the intersection is empty"
+        )
     for size in range(1, len(parts) + 1):
         for combo in combinations(parts, size):
             sub = DRegion(

@@ -81,29 +81,43 @@ def _print_design(s: dict, m_range: tuple[float, float]) -> None:
     masses = ", ".join(f"{m:.3f}" for m in s["masses"])
     solve = f"solve {s['solve_time_s'] * 1e3:.0f} ms ({s['status']})"
     print(f"  {s['design']:>8} ({s['form']}, masses {masses} kg): mu = {s['mu']:.4f}, {solve}")
-    print(f"{pad}|K|max = {s['K_max_abs']:.1f}, ||K||2 = {s['K_norm2']:.1f}; "
-          f"eigenvalues Re in [{s['eig_real_min']:.3f}, {s['eig_real_max']:.3f}], |s| <= {s['eig_radius_max']:.2f}")
+    print(
+        f"{pad}|K|max = {s['K_max_abs']:.1f}, ||K||2 = {s['K_norm2']:.1f}; "
+        f"eigenvalues Re in [{s['eig_real_min']:.3f}, {s['eig_real_max']:.3f}], |s| <= {s['eig_radius_max']:.2f}"
+    )
     print(f"{pad}H-inf F_ext -> z1 at the top's mass: {s['hinf_at_m_sweep']:.4f} (sweep) / {s['hinf_at_m_hamiltonian']:.4f} (Hamiltonian)")
-    print(f"{pad}sampled (T, ZOH) over {m_range[0]:.2f}-{m_range[1]:.2f} kg: spectral radius <= {s['sampled_radius_max']:.5f} "
-          f"({s['sampled_radius_max_with_leg_damping']:.5f} with leg damping), slowest decay {s['slowest_sampled_decay_per_s']:.3f} 1/s")
-    print(f"{pad}holds: D-region up to {s['D_region_held_up_to_kg']:.2f} kg, sampled stability up to "
-          f"{s['sampled_stable_up_to_kg']:.2f} kg ({s['sampled_stable_up_to_kg_with_leg_damping']:.2f} kg with leg damping)")
+    print(
+        f"{pad}sampled (T, ZOH) over {m_range[0]:.2f}-{m_range[1]:.2f} kg: spectral radius <= {s['sampled_radius_max']:.5f} "
+        f"({s['sampled_radius_max_with_leg_damping']:.5f} with leg damping), slowest decay {s['slowest_sampled_decay_per_s']:.3f} 1/s"
+    )
+    print(
+        f"{pad}holds: D-region up to {s['D_region_held_up_to_kg']:.2f} kg, sampled stability up to "
+        f"{s['sampled_stable_up_to_kg']:.2f} kg ({s['sampled_stable_up_to_kg_with_leg_damping']:.2f} kg with leg damping)"
+    )
     for p in s["problems"]:
         print(f"{pad}PROBLEM: {p}")
 
 
 def _print_rotation(r: dict) -> None:
     kap = ", ".join(f"{x:.2f}" for x in r["held_load_stiffness"])
-    print(f"Rotation k1 = {r['k1']:g} N m, k2 = {r['k2']:g} N m s (static stiffness {r['static_stiffness']:g} N m/rad), "
-          f"held load kappa x, y, z = {kap} N m/rad at {r['masses'][1]:.2f} kg:")
-    print(f"  rigid plant (bare top, no damping, {r['masses'][0]:.2f}-{r['masses'][1]:.2f} kg): spectral radius <= {r['radius_rigid']:.4f} "
-          f"(required {ROTATION_RADIUS_MAX}; {r['radius_rigid_no_load']:.4f} without the held load), "
-          f"gain margin x{r['gain_margin_rigid']:.3f}")
-    print(f"  I = {r['inertias'][0]:.3e}-{r['inertias'][1]:.3e} kg m^2 with leg damping: spectral radius <= {r['radius_max_damped']:.5f}, "
-          f"damping ratio at the heavy end {r['damping_ratio_heavy']:.3f} (required {ROTATION_DAMPING_RATIO}), "
-          f"slowest decay {r['slowest_decay']:.3f} 1/s")
-    print(f"  without leg damping: spectral radius <= {r['radius_max']:.5f}, "
-          f"damping ratio at the heavy end {r['damping_ratio_heavy_undamped']:.3f}")
+    print(
+        f"Rotation k1 = {r['k1']:g} N m, k2 = {r['k2']:g} N m s (static stiffness {r['static_stiffness']:g} N m/rad), "
+        f"held load kappa x, y, z = {kap} N m/rad at {r['masses'][1]:.2f} kg:"
+    )
+    print(
+        f"  rigid plant (bare top, no damping, {r['masses'][0]:.2f}-{r['masses'][1]:.2f} kg): spectral radius <= {r['radius_rigid']:.4f} "
+        f"(required {ROTATION_RADIUS_MAX}; {r['radius_rigid_no_load']:.4f} without the held load), "
+        f"gain margin x{r['gain_margin_rigid']:.3f}"
+    )
+    print(
+        f"  I = {r['inertias'][0]:.3e}-{r['inertias'][1]:.3e} kg m^2 with leg damping: spectral radius <= {r['radius_max_damped']:.5f}, "
+        f"damping ratio at the heavy end {r['damping_ratio_heavy']:.3f} (required {ROTATION_DAMPING_RATIO}), "
+        f"slowest decay {r['slowest_decay']:.3f} 1/s"
+    )
+    print(
+        f"  without leg damping: spectral radius <= {r['radius_max']:.5f}, "
+        f"damping ratio at the heavy end {r['damping_ratio_heavy_undamped']:.3f}"
+    )
     att = ", ".join(f"{a:.1f}" for a in r["attenuation_at_sigma_p"])
     inertia = ", ".join(f"{x:.3e}" for x in r["mechanism_inertia"])
     coupling = ", ".join(f"{x:.4f}" for x in r["base_coupling"])
@@ -113,20 +127,36 @@ def _print_rotation(r: dict) -> None:
 
 
 # [(k1 N m, k2 N m s)]: B2's pair, the previous 0.5 / 0.02, the chosen one and its neighbours
-ROTATION_CANDIDATES = [(0.5, 0.02), (1.6, 0.022), (0.3, 0.033), (0.5, 0.033), (0.8, 0.033), (0.9, 0.033), (1.0, 0.033), (1.0, 0.034),
-                       (1.2, 0.034), (1.4, 0.034), (0.8, 0.031), (0.8, 0.034)]
+ROTATION_CANDIDATES = [
+    (0.5, 0.02),
+    (1.6, 0.022),
+    (0.3, 0.033),
+    (0.5, 0.033),
+    (0.8, 0.033),
+    (0.9, 0.033),
+    (1.0, 0.033),
+    (1.0, 0.034),
+    (1.2, 0.034),
+    (1.4, 0.034),
+    (0.8, 0.031),
+    (0.8, 0.034),
+]
 
 
 def print_rotation_table(params: StewartParameters, candidates: list[tuple[float, float]] = ROTATION_CANDIDATES) -> None:
     """One line of :func:`fmu.verification.rotation_check` figures per candidate (k1 [N m], k2 [N m s])."""
-    print(f"Rotation candidates (required: rigid plant's spectral radius <= {ROTATION_RADIUS_MAX} with the held load, "
-          f"damping ratio >= {ROTATION_DAMPING_RATIO} at the heavy end with leg damping):")
+    print(
+        f"Rotation candidates (required: rigid plant's spectral radius <= {ROTATION_RADIUS_MAX} with the held load, "
+        f"damping ratio >= {ROTATION_DAMPING_RATIO} at the heavy end with leg damping):"
+    )
     print("    k1      k2   rho rigid (no load)  margin  rho range damped  zeta heavy (damped / undamped)  attenuation x/y, z  ok")
     for r in rotation_table(params, candidates):
         ok = "yes" if not r.problems else "no"
-        print(f"  {r.k1:4.2f}  {r.k2:.4f}   {r.radius_rigid:.4f} ({r.radius_rigid_no_load:.4f})   {r.gain_margin_rigid:5.3f}   "
-              f"{r.radius_max_damped:.4f}            {r.damping_ratio_heavy:.3f} / {r.damping_ratio_heavy_undamped:6.3f}"
-              f"                {r.attenuation_at_sigma_p[1]:5.1f}, {r.attenuation_at_sigma_p[2]:5.1f}   {ok}")
+        print(
+            f"  {r.k1:4.2f}  {r.k2:.4f}   {r.radius_rigid:.4f} ({r.radius_rigid_no_load:.4f})   {r.gain_margin_rigid:5.3f}   "
+            f"{r.radius_max_damped:.4f}            {r.damping_ratio_heavy:.3f} / {r.damping_ratio_heavy_undamped:6.3f}"
+            f"                {r.attenuation_at_sigma_p[1]:5.1f}, {r.attenuation_at_sigma_p[2]:5.1f}   {ok}"
+        )
 
 
 def design_report(params: StewartParameters, robust: bool = True, full: bool = False) -> tuple[SynthesisResult, dict]:
@@ -183,8 +213,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     t0 = time.perf_counter()
     m_range = mass_range(params)
-    print(f"Theorem 1 LMIs, {DRegion.from_params(params).describe()}, "
-          f"sigma_r = {params.sigma_r:.4f} rad/s, T = {params.controller.sample_period} s")
+    print(
+        f"Theorem 1 LMIs, {DRegion.from_params(params).describe()}, "
+        f"sigma_r = {params.sigma_r:.4f} rad/s, T = {params.controller.sample_period} s"
+    )
     try:
         res, report = design_report(params, robust=args.robust, full=args.full)
     except SynthesisInfeasibleError as exc:
@@ -194,8 +226,10 @@ def main(argv: list[str] | None = None) -> int:
         _print_design(s, m_range)
     if "full_form" in report:
         f = report["full_form"]
-        print(f"  full 21-state form: mu = {f['mu']:.4f} (relative difference {f['mu_relative_difference']:.1e}), "
-              f"solve {f['solve_time_s']:.2f} s")
+        print(
+            f"  full 21-state form: mu = {f['mu']:.4f} (relative difference {f['mu_relative_difference']:.1e}), "
+            f"solve {f['solve_time_s']:.2f} s"
+        )
     _print_rotation(report["rotation"])
     problems = report["designs"][report["selected"]]["problems"] + report["rotation"]["problems"]
     data = {

@@ -189,9 +189,9 @@ def lmi_max_eigenvalues(result: SynthesisResult) -> dict[str, float]:
             s, c = math.sin(reg.theta), math.cos(reg.theta)
             out["sector" + tag] = float(np.linalg.eigvalsh(np.block([[s * He, c * (G - G.T)], [c * (G.T - G), s * He]])).max())
         w, z = B_phi.shape[1], C.shape[0]
-        M = np.block([[He, B_phi, Q @ C.T],
-                      [B_phi.T, -(result.mu**2) * np.eye(w), np.zeros((w, z))],
-                      [C @ Q, np.zeros((z, w)), -np.eye(z)]])
+        M = np.block(
+            [[He, B_phi, Q @ C.T], [B_phi.T, -(result.mu**2) * np.eye(w), np.zeros((w, z))], [C @ Q, np.zeros((z, w)), -np.eye(z)]]
+        )
         out["bounded-real" + tag] = float(np.linalg.eigvalsh(M).max())
     return out
 
@@ -455,8 +455,11 @@ def rotation_check(params: StewartParameters, inertias: tuple[float, float] | No
         return sampled_rotation_matrix(I_axis[j], g * k1, g * k2, T, 0.0, kappa(j, m))
 
     def over_range(j: int, damping: float) -> list[np.ndarray]:
-        return [sampled_rotation_matrix(inertia, k1, k2, T, damping, kappa(j, m))
-                for inertia in np.geomspace(I_axis[j], I_hi, n) for m in masses]
+        return [
+            sampled_rotation_matrix(inertia, k1, k2, T, damping, kappa(j, m))
+            for inertia in np.geomspace(I_axis[j], I_hi, n)
+            for m in masses
+        ]
 
     r_rigid, j_r, m_r = _worst(lambda j, m: spectral_radius(rigid(j, m)), axes, masses)
     r_no_load = max(spectral_radius(sampled_rotation_matrix(I_axis[j], k1, k2, T)) for j in axes)
@@ -468,13 +471,16 @@ def rotation_check(params: StewartParameters, inertias: tuple[float, float] | No
     zeta_heavy = min(_decay_and_damping(M, T)[1] for M in heavy_d)
     problems = []
     if r_rigid > ROTATION_RADIUS_MAX:
-        problems.append(f"rigid plant's rotation loop (axis {'xyz'[j_r]}, I = {I_axis[j_r]:.4g} kg m^2, {m_r:.3g} kg held) has "
-                        f"spectral radius {r_rigid:.4f} > {ROTATION_RADIUS_MAX}")
+        problems.append(
+            f"rigid plant's rotation loop (axis {'xyz'[j_r]}, I = {I_axis[j_r]:.4g} kg m^2, {m_r:.3g} kg held) has "
+            f"spectral radius {r_rigid:.4f} > {ROTATION_RADIUS_MAX}"
+        )
     if max(radii_d) >= 1.0:
         problems.append(f"sampled rotation loop with the held load and leg damping unstable (spectral radius {max(radii_d):.6f})")
     if zeta_heavy < ROTATION_DAMPING_RATIO:
-        problems.append(f"damping ratio {zeta_heavy:.3f} at I = {I_hi:.4g} kg m^2 (held load, leg damping) "
-                        f"is below {ROTATION_DAMPING_RATIO}")
+        problems.append(
+            f"damping ratio {zeta_heavy:.3f} at I = {I_hi:.4g} kg m^2 (held load, leg damping) is below {ROTATION_DAMPING_RATIO}"
+        )
     margin = largest_stable(lambda g: max(spectral_radius(rigid(j, m, g)) for j in axes for m in masses), 1.0, 1e3)
 
     loaded = params.with_updates({"payload": {"ramp_time": 0.0}})

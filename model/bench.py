@@ -139,11 +139,13 @@ def main(argv: list[str] | None = None) -> None:
     params = StewartParameters()
     waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=1.0)
 
-    print(f"communication step {H * 1e3:.0f} ms, {args.seconds:g} s simulated per run, CPU time best of {args.repeat}, "
-          f"load average {_load()}")
+    print(
+        f"communication step {H * 1e3:.0f} ms, {args.seconds:g} s simulated per run, CPU time best of {args.repeat}, load average {_load()}"
+    )
     cpu, wall, _ = best(lambda: RigidPlant(params, waves, substep=args.rigid_substep), args.seconds, False, params, args.repeat)
-    print(f"rigid (RK4, substep {args.rigid_substep * 1e3:g} ms): {cpu:8.1f} us/step (wall {wall:.1f}), "
-          f"real-time factor: {H * 1e6 / cpu:.1f}")
+    print(
+        f"rigid (RK4, substep {args.rigid_substep * 1e3:g} ms): {cpu:8.1f} us/step (wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}"
+    )
 
     def make_mb(substep: float = args.substep, integrator: str = args.integrator, backend: str = "auto") -> MultibodyPlant:
         return MultibodyPlant(params, waves, substep=substep, integrator=integrator, backend=backend)
@@ -152,8 +154,10 @@ def main(argv: list[str] | None = None) -> None:
         for locked in (False, True):
             cpu, wall, plant = best(lambda b=backend: make_mb(backend=b), args.seconds, locked, params, args.repeat)
             mode = "legs locked" if locked else "force-controlled legs"
-            print(f"multibody ({plant.backend} loop, {args.integrator}, substep {args.substep * 1e3:g} ms, {mode}): {cpu:8.1f} us/step "
-                  f"(wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}, closure residual {plant.outputs().closure_residual:.2e} m")
+            print(
+                f"multibody ({plant.backend} loop, {args.integrator}, substep {args.substep * 1e3:g} ms, {mode}): {cpu:8.1f} us/step "
+                f"(wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}, closure residual {plant.outputs().closure_residual:.2e} m"
+            )
 
     plant = make_mb(backend="python")
     plant.step(np.zeros(6), H)
@@ -171,11 +175,15 @@ def main(argv: list[str] | None = None) -> None:
         fast.step(np.zeros(6), H)
         stepper, row = fast._full.compiled, fast._base(fast.t).row
         t_c = _micro(lambda: stepper.evaluate(fast.q, fast.v, np.zeros(6), row), 1000)
-        print(f"one compiled evaluation (constraintDynamics + deck wrench, closure gap, energy, cond(J_T), through ctypes): {t_c:.1f} us; "
-              f"one outputs() after a step (compiled loop: the step's own end evaluation, no solve): {_micro(fast.outputs, 200):.1f} us")
+        print(
+            f"one compiled evaluation (constraintDynamics + deck wrench, closure gap, energy, cond(J_T), through ctypes): {t_c:.1f} us; "
+            f"one outputs() after a step (compiled loop: the step's own end evaluation, no solve): {_micro(fast.outputs, 200):.1f} us"
+        )
         inside, total = compiled_split(make_mb, args.seconds, params)
-        print(f"where a step of the compiled loop goes (force-controlled legs, one run): the C++ call {inside:.1f} us, "
-              f"Python around it {total - inside:.1f} us, of {total:.1f} us")
+        print(
+            f"where a step of the compiled loop goes (force-controlled legs, one run): the C++ call {inside:.1f} us, "
+            f"Python around it {total - inside:.1f} us, of {total:.1f} us"
+        )
     print(f"load average at the end: {_load()}")
     if args.sweep:
         sweep(params, waves, args.seconds, args.repeat)
@@ -195,18 +203,32 @@ def sweep(params: StewartParameters, waves: PaperWaves, seconds: float, repeat: 
         return plant, (time.process_time() - cpu0) / round(seconds / H) * 1e6, res
 
     ref = closed_loop("rk4", 5e-4)[0].outputs()
-    print("sweep, closed loop: integrator, substep, us/step (incl. the law's outputs()), RTF, top position / attitude error, "
-          "max closure residual")
-    cases = [("rk4", 0.01), ("rk4", 0.005), ("rk4", 0.0025), ("rk3", 0.01), ("rk3", 0.005), ("rk2", 0.01), ("rk2", 0.005),
-             ("rk2", 0.0025), ("euler", 0.002), ("euler", 0.001)]
+    print(
+        "sweep, closed loop: integrator, substep, us/step (incl. the law's outputs()), RTF, top position / attitude error, "
+        "max closure residual"
+    )
+    cases = [
+        ("rk4", 0.01),
+        ("rk4", 0.005),
+        ("rk4", 0.0025),
+        ("rk3", 0.01),
+        ("rk3", 0.005),
+        ("rk2", 0.01),
+        ("rk2", 0.005),
+        ("rk2", 0.0025),
+        ("euler", 0.002),
+        ("euler", 0.001),
+    ]
     for integrator, substep in cases:
         runs = [closed_loop(integrator, substep) for _ in range(repeat)]
         out = runs[-1][0].outputs()
         cpu = min(r[1] for r in runs)
         err_p = np.linalg.norm(out.top_p - ref.top_p)
         err_q = np.linalg.norm(out.top_q - ref.top_q)
-        print(f"  {integrator:5s} {substep * 1e3:5.2f} ms {cpu:8.1f} us/step RTF {H * 1e6 / cpu:6.1f}  "
-              f"err {err_p:.1e} m {err_q:.1e}  residual {runs[-1][2]:.1e} m")
+        print(
+            f"  {integrator:5s} {substep * 1e3:5.2f} ms {cpu:8.1f} us/step RTF {H * 1e6 / cpu:6.1f}  "
+            f"err {err_p:.1e} m {err_q:.1e}  residual {runs[-1][2]:.1e} m"
+        )
 
 
 if __name__ == "__main__":

@@ -35,8 +35,20 @@ import pinocchio as pin
 
 from model.plant import PlantDivergedError
 
-__all__ = ["BUILD_DIR", "COND", "ENERGY", "GAP", "NODE_SIZE", "OUTPUT_SIZE", "POSE", "SOURCE", "WRENCH", "CompiledStepper",
-           "CompiledStepperError", "load_library"]
+__all__ = [
+    "BUILD_DIR",
+    "COND",
+    "ENERGY",
+    "GAP",
+    "NODE_SIZE",
+    "OUTPUT_SIZE",
+    "POSE",
+    "SOURCE",
+    "WRENCH",
+    "CompiledStepper",
+    "CompiledStepperError",
+    "load_library",
+]
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
 BUILD_DIR = Path(__file__).resolve().parents[1] / "build" / "compiled"
@@ -48,8 +60,13 @@ POSE = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16), sl
 """where an evaluation holds top p, top q, top v, top omega, base p, base q (:class:`model.plant.PlantOutputs`' order)."""
 WRENCH, GAP, ENERGY, COND = slice(20, 26), 26, 27, 28
 """where it holds the deck wrench, the largest closure gap, the energy and cond(J_T); the actuators' lengths and rates follow."""
-_DEFINES = ("-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30", "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
-            "-DBOOST_FUSION_INVOKE_MAX_ARITY=12", "-DNDEBUG")
+_DEFINES = (
+    "-DBOOST_MPL_LIMIT_LIST_SIZE=30",
+    "-DBOOST_MPL_LIMIT_VECTOR_SIZE=30",
+    "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS",
+    "-DBOOST_FUSION_INVOKE_MAX_ARITY=12",
+    "-DNDEBUG",
+)
 """Pinocchio's interface definitions (its CMake config's INTERFACE_COMPILE_DEFINITIONS) and NDEBUG (asserts off).
 
 Without ``PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION``: constraintDynamics and the rest are compiled here from the headers,
@@ -84,10 +101,26 @@ def _command(output: Path) -> list[str]:
     for path, what in ((include / "pinocchio", "Pinocchio's headers"), (eigen / "Eigen", "Eigen's headers (pip package cmeel-eigen)")):
         if not path.is_dir():
             raise CompiledStepperError(f"{what} not found at {path}")
-    return [_compiler(), "-std=c++17", "-O3", "-march=native", "-fPIC", "-shared", "-fvisibility=hidden", "-Wno-deprecated-declarations",
-            *_DEFINES,
-            f"-I{include}", f"-I{eigen}",
-            str(SOURCE), "-o", str(output), f"-L{lib}", "-lpinocchio_default", "-lboost_serialization", f"-Wl,-rpath,{lib}"]
+    return [
+        _compiler(),
+        "-std=c++17",
+        "-O3",
+        "-march=native",
+        "-fPIC",
+        "-shared",
+        "-fvisibility=hidden",
+        "-Wno-deprecated-declarations",
+        *_DEFINES,
+        f"-I{include}",
+        f"-I{eigen}",
+        str(SOURCE),
+        "-o",
+        str(output),
+        f"-L{lib}",
+        "-lpinocchio_default",
+        "-lboost_serialization",
+        f"-Wl,-rpath,{lib}",
+    ]
 
 
 def load_library() -> ctypes.CDLL:
@@ -184,19 +217,38 @@ class CompiledStepper:
     [N s/m]): each takes the force f_i - c_i dq_i/dt and has the length offset_i + q_i; none (legs locked) when None.
     """
 
-    def __init__(self, model: pin.Model, closures: list[tuple[int, pin.SE3, int, pin.SE3]], baumgarte: tuple[float, float],
-                 base_joint: int, top_joint: int, payload: tuple[np.ndarray, np.ndarray], anchors: tuple[np.ndarray, np.ndarray],
-                 tableau: tuple[np.ndarray, np.ndarray] | None,
-                 actuators: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None) -> None:
+    def __init__(
+        self,
+        model: pin.Model,
+        closures: list[tuple[int, pin.SE3, int, pin.SE3]],
+        baumgarte: tuple[float, float],
+        base_joint: int,
+        top_joint: int,
+        payload: tuple[np.ndarray, np.ndarray],
+        anchors: tuple[np.ndarray, np.ndarray],
+        tableau: tuple[np.ndarray, np.ndarray] | None,
+        actuators: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         self._lib = load_library()
         joints = np.array([j for c in closures for j in (c[0], c[2])], dtype=np.int64)
         placements = np.array([x for c in closures for x in (*pin.SE3ToXYZQUAT(c[1]), *pin.SE3ToXYZQUAT(c[3]))], dtype=float)
         pay = np.ascontiguousarray(np.concatenate(payload), dtype=float)
         anchor_array = np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float).reshape(6, 3) for a in anchors]))
         err = ctypes.create_string_buffer(_ERR_LEN)
-        handle = self._lib.stepper_create(model.saveToString().encode(), len(closures), _long_ptr(joints),
-                                          _ptr(placements), float(baumgarte[0]), float(baumgarte[1]), base_joint, top_joint, _ptr(pay),
-                                          _ptr(anchor_array), err, _ERR_LEN)
+        handle = self._lib.stepper_create(
+            model.saveToString().encode(),
+            len(closures),
+            _long_ptr(joints),
+            _ptr(placements),
+            float(baumgarte[0]),
+            float(baumgarte[1]),
+            base_joint,
+            top_joint,
+            _ptr(pay),
+            _ptr(anchor_array),
+            err,
+            _ERR_LEN,
+        )
         if not handle:
             raise CompiledStepperError(err.value.decode())
         self._handle = handle
@@ -215,8 +267,9 @@ class CompiledStepper:
         nq, nv, rows, n_out = (ctypes.c_int() for _ in range(4))
         self._lib.stepper_dimensions(handle, ctypes.byref(nq), ctypes.byref(nv), ctypes.byref(rows), ctypes.byref(n_out))
         if n_out.value != OUTPUT_SIZE + 2 * self.n_actuators:  # a library of another source: refuse rather than misread it
-            raise CompiledStepperError(f"the compiled stepper gives {n_out.value} outputs, this module reads "
-                                       f"{OUTPUT_SIZE + 2 * self.n_actuators}: rebuild it")
+            raise CompiledStepperError(
+                f"the compiled stepper gives {n_out.value} outputs, this module reads {OUTPUT_SIZE + 2 * self.n_actuators}: rebuild it"
+            )
         self.nq, self.nv = nq.value, nv.value
         self._err = err
         # persistent buffers at fixed addresses: inputs are copied in (~0.5 us each), results copied out
@@ -227,8 +280,9 @@ class CompiledStepper:
         self._lengths = np.zeros((1, self.n_actuators))
         self._out = np.zeros(n_out.value)
         self._loaded_forces: np.ndarray | None = None
-        self._addr = {name: getattr(self, name).ctypes.data
-                      for name in ("_q", "_v", "_forces", "_nodes", "_q_end", "_v_end", "_lengths", "_out")}
+        self._addr = {
+            name: getattr(self, name).ctypes.data for name in ("_q", "_v", "_forces", "_nodes", "_q_end", "_v_end", "_lengths", "_out")
+        }
 
     def __del__(self) -> None:
         handle = getattr(self, "_handle", None)
@@ -249,8 +303,9 @@ class CompiledStepper:
             raise RuntimeError(self._err.value.decode())
         return self._out.copy()
 
-    def advance(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, h: float, n: int,
-                nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def advance(
+        self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, h: float, n: int, nodes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One communication step with the actuator forces held: n substeps of length h from (q, v), then :meth:`evaluate`
         at its end (one call).
 
@@ -268,8 +323,21 @@ class CompiledStepper:
             self._lengths = np.zeros((n, self.n_actuators))
             a["_nodes"], a["_lengths"] = self._nodes.ctypes.data, self._lengths.ctypes.data
         self._nodes[:] = nodes
-        status = self._lib.stepper_advance(self._handle, a["_q"], a["_v"], a["_forces"], h, n, a["_nodes"], a["_q_end"], a["_v_end"],
-                                           a["_lengths"], a["_out"], self._err, _ERR_LEN)
+        status = self._lib.stepper_advance(
+            self._handle,
+            a["_q"],
+            a["_v"],
+            a["_forces"],
+            h,
+            n,
+            a["_nodes"],
+            a["_q_end"],
+            a["_v_end"],
+            a["_lengths"],
+            a["_out"],
+            self._err,
+            _ERR_LEN,
+        )
         if status == -2:
             raise PlantDivergedError(self._err.value.decode())
         if status != 0:

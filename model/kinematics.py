@@ -80,11 +80,19 @@ def quat_to_rot(q: ArrayLike) -> np.ndarray:
     """Rotation matrix of a scalar-first unit quaternion, eq. (6): I + 2 eta S(eps) + 2 S(eps)^2."""
     w, x, y, z = q.tolist() if isinstance(q, np.ndarray) else (float(c) for c in q)
     # eq. (6) written out (S^2 = eps eps^T - |eps|^2 I): one array construction instead of a dozen numpy calls
-    return np.array((
-        1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
-        2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
-        2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y),
-    )).reshape(3, 3)
+    return np.array(
+        (
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y - w * z),
+            2.0 * (x * z + w * y),
+            2.0 * (x * y + w * z),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z - w * x),
+            2.0 * (x * z - w * y),
+            2.0 * (y * z + w * x),
+            1.0 - 2.0 * (x * x + y * y),
+        )
+    ).reshape(3, 3)
 
 
 def rot_to_quat(R: np.ndarray) -> np.ndarray:

@@ -158,8 +158,11 @@ class _BaseState:
             ax, ay, az = base.a.tolist()
             # the 6D LOCAL constraint prescribes the spatial acceleration in the base frame: (R^T (a - omega x v), R^T alpha)
             spatial = body(ax - (oy * vz - oz * vy), ay - (oz * vx - ox * vz), az - (ox * vy - oy * vx))
-            self._pin = (np.array((*base.p.tolist(), x, y, z, w)), np.array((*body(vx, vy, vz), *body(ox, oy, oz))),
-                         pin.Motion(np.array((*spatial, *body(*base.alpha.tolist())))))
+            self._pin = (
+                np.array((*base.p.tolist(), x, y, z, w)),
+                np.array((*body(vx, vy, vz), *body(ox, oy, oz))),
+                pin.Motion(np.array((*spatial, *body(*base.alpha.tolist())))),
+            )
         return self._pin
 
     @property
@@ -208,8 +211,11 @@ class _Mechanism:
         self.base_inertia = pin.Inertia.Zero()
         self.models = pin.StdVec_RigidConstraintModel()
         # the base's constraint is first: its force is lambda_c[:6]
-        self.models.append(pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, self.joints.base, pin.SE3.Identity(), 0,
-                                                    pin.SE3.Identity(), pin.ReferenceFrame.LOCAL))
+        self.models.append(
+            pin.RigidConstraintModel(
+                pin.ContactType.CONTACT_6D, model, self.joints.base, pin.SE3.Identity(), 0, pin.SE3.Identity(), pin.ReferenceFrame.LOCAL
+            )
+        )
         corrector = pin.BaumgarteCorrectorParameters(*baumgarte)
         self.tip_frames, self.anchor_frames = [], []
         closures = []
@@ -240,9 +246,17 @@ class _Mechanism:
             actuators = None  # the locked legs' reduced model has none
             if self.joints.prismatic_v.size:
                 actuators = (self.joints.prismatic_q, self.joints.prismatic_v, self.tip_offsets(), params.legs.damping)
-            self.compiled = CompiledStepper(model, closures, baumgarte, self.joints.base, self.joints.top,
-                                            _payload_dynamic_parameters(params), (params.base_anchors, params.top_anchors),
-                                            _tableau(compiled), actuators)
+            self.compiled = CompiledStepper(
+                model,
+                closures,
+                baumgarte,
+                self.joints.base,
+                self.joints.top,
+                _payload_dynamic_parameters(params),
+                (params.base_anchors, params.top_anchors),
+                _tableau(compiled),
+                actuators,
+            )
 
     def tip_offsets(self) -> np.ndarray:
         """[m] per leg, the leg length at zero prismatic coordinate (tip frame height on the prismatic axis; full model)."""
@@ -258,8 +272,16 @@ class _Mechanism:
 
         base, top = model.getJointId("base_joint"), model.getJointId("top_joint")
         prism = [model.getJointId(f"leg{i}_prismatic") for i in range(1, 7) if model.existJointName(f"leg{i}_prismatic")]
-        return _Joints(base, top, q_slice(base), v_slice(base), q_slice(top), v_slice(top),
-                       np.array([model.idx_vs[j] for j in prism], dtype=int), np.array([model.idx_qs[j] for j in prism], dtype=int))
+        return _Joints(
+            base,
+            top,
+            q_slice(base),
+            v_slice(base),
+            q_slice(top),
+            v_slice(top),
+            np.array([model.idx_vs[j] for j in prism], dtype=int),
+            np.array([model.idx_qs[j] for j in prism], dtype=int),
+        )
 
     def set_payload(self, params: StewartParameters, t: float, k: float | None = None) -> None:
         """Top inertia with the payload share at t (``k``, when known, is that share); only rebuilt when the share changes."""
@@ -291,8 +313,8 @@ class _Mechanism:
         (``data.constraint_chol``) maps ``[0; dtau]`` to ``[-dlambda; da]``, exactly (one back-substitution, ~3 us).
         """
         rhs = np.zeros(self.n_rows + self.model.nv)
-        rhs[self.n_rows:] = dtau
-        return self.data.constraint_chol.solve(rhs)[self.n_rows:]
+        rhs[self.n_rows :] = dtau
+        return self.data.constraint_chol.solve(rhs)[self.n_rows :]
 
     def closure_gap(self) -> float:
         """[m] largest tip-to-anchor distance at the state of the last :meth:`acceleration` call (its constraint data)."""
@@ -345,9 +367,18 @@ class MultibodyPlant:
     same stages on the same Pinocchio model; they agree to rounding (``tests/test_compiled_stepper.py``).
     """
 
-    def __init__(self, params: StewartParameters, base_motion: BaseMotion | None = None, substep: float = DEFAULT_SUBSTEP, t0: float = 0.0,
-                 *, integrator: str = DEFAULT_INTEGRATOR, baumgarte_rate: float | None = None,
-                 leg_force_hook: LegForceHook | None = None, backend: str = "auto") -> None:
+    def __init__(
+        self,
+        params: StewartParameters,
+        base_motion: BaseMotion | None = None,
+        substep: float = DEFAULT_SUBSTEP,
+        t0: float = 0.0,
+        *,
+        integrator: str = DEFAULT_INTEGRATOR,
+        baumgarte_rate: float | None = None,
+        leg_force_hook: LegForceHook | None = None,
+        backend: str = "auto",
+    ) -> None:
         self.params = params
         self.base_motion = base_motion if base_motion is not None else PaperWaves(sigma_p=params.sigma_p)
         self.substep = check_step(substep)
@@ -466,7 +497,7 @@ class MultibodyPlant:
             o = self._compiled_evaluation()
             pose, wrench, gap, energy, cond = tuple(o[i] for i in cs.POSE), o[cs.WRENCH], o[cs.GAP], o[cs.ENERGY], o[cs.COND]
             if self._locked is None:  # the reduced model of locked legs has no actuators to report
-                legs = o[cs.OUTPUT_SIZE:cs.OUTPUT_SIZE + 6], o[cs.OUTPUT_SIZE + 6:cs.OUTPUT_SIZE + 12]
+                legs = o[cs.OUTPUT_SIZE : cs.OUTPUT_SIZE + 6], o[cs.OUTPUT_SIZE + 6 : cs.OUTPUT_SIZE + 12]
         else:
             base = self._base(self.t)
             row = base.row
@@ -475,9 +506,17 @@ class MultibodyPlant:
             pose = (x[:3].copy(), _wxyz(x[3:]), top_v, self.v[full.joints.top_v][3:].copy(), row[0:3].copy(), row[3:7].copy())
         if legs is None:
             legs = self._l0 + self.q[full.prismatic_q], self.v[full.prismatic_v].copy()
-        return PlantOutputs(self.t, *pose, *legs,
-                            closure_residual=float(gap), deck_wrench=wrench, energy=float(energy), jacobian_cond=float(cond),
-                            end_stop=self._stops.active.copy(), end_stop_hits=self._stops.hits)
+        return PlantOutputs(
+            self.t,
+            *pose,
+            *legs,
+            closure_residual=float(gap),
+            deck_wrench=wrench,
+            energy=float(energy),
+            jacobian_cond=float(cond),
+            end_stop=self._stops.active.copy(),
+            end_stop_hits=self._stops.hits,
+        )
 
     # ---- state and assembly ---------------------------------------------------------
     def top_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -494,8 +533,9 @@ class MultibodyPlant:
             raise PlantInputError("set_top_state: the legs are locked; release them with lock_legs(None) first")
         self.q, self.v = self.assemble(self._base(self.t).kin, p, q, v, omega)
 
-    def assemble(self, base: BaseKinematics, p_T: np.ndarray, q_T: np.ndarray, v_T: np.ndarray,
-                 omega_T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def assemble(
+        self, base: BaseKinematics, p_T: np.ndarray, q_T: np.ndarray, v_T: np.ndarray, omega_T: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Full-model (q, v) with the base at ``base`` and the top at the given pose and twist, all closures satisfied.
 
         Legs: each universal joint points its leg at the top anchor, the prismatic joint spans the
@@ -537,8 +577,10 @@ class MultibodyPlant:
         """[m] largest distance between a piston tip and its top anchor."""
         mech = self._full
         pin.framesForwardKinematics(mech.model, mech.data, self.q)
-        return max(float(np.linalg.norm(mech.data.oMf[a].translation - mech.data.oMf[b].translation))
-                   for a, b in zip(mech.tip_frames, mech.anchor_frames, strict=True))
+        return max(
+            float(np.linalg.norm(mech.data.oMf[a].translation - mech.data.oMf[b].translation))
+            for a, b in zip(mech.tip_frames, mech.anchor_frames, strict=True)
+        )
 
     def energy(self) -> float:
         """[J] kinetic + gravity potential energy of top, legs and payload (the base excluded)."""
@@ -549,8 +591,9 @@ class MultibodyPlant:
         # the model's base body is massless (see _Mechanism), so these are the energies of everything but the base
         return float(pin.computeMechanicalEnergy(model, data, self.q, self.v))
 
-    def accelerations(self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray,
-                      forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def accelerations(
+        self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray, forces: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """At the state (top pose, world v, body omega; legs assembled) with leg forces: (world acc of the top centre, body angular acc).
 
         Same contract as :meth:`model.rigid.RigidPlant.accelerations`; uses only Pinocchio's dynamics (damping included).
@@ -703,8 +746,9 @@ class MultibodyPlant:
             return a
         return a + mech.acceleration_change(dtau)
 
-    def _substep(self, q0: np.ndarray, v0: np.ndarray, t: float, h: float, t1: float,
-                 a0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def _substep(
+        self, q0: np.ndarray, v0: np.ndarray, t: float, h: float, t1: float, a0: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """One Runge-Kutta (Munthe-Kaas on the top free-flyer) or semi-implicit Euler step from t to t1 = t + h.
 
         ``a0``, when given, is the derivative at (t, q0, v0) already known (from the outputs() solve).
@@ -848,7 +892,7 @@ def _plan(rows: tuple[tuple[float, ...], ...], b: tuple[float, ...], c: tuple[fl
         return tuple((k, w) for k, w in enumerate(weights) if w)
 
     update = np.zeros((2, 2 * len(b)))
-    update[0, :len(b)] = update[1, len(b):] = b
+    update[0, : len(b)] = update[1, len(b) :] = b
     return tuple((terms(row), ci) for row, ci in zip(rows, c[1:], strict=True)), update
 
 
@@ -862,12 +906,13 @@ def _tableau(integrator: str) -> tuple[np.ndarray, np.ndarray] | None:
     rows, b, _ = _STAGES[integrator]
     A = np.zeros((len(b), len(b)))
     for i, row in enumerate(rows, start=1):
-        A[i, :len(row)] = row
+        A[i, : len(row)] = row
     return A, np.array(b)
 
 
-def _top_jacobian(R_T: np.ndarray, p_T: tuple[float, float, float], top_anchors: list[tuple[float, float, float]],
-                  base_anchors: np.ndarray) -> np.ndarray:
+def _top_jacobian(
+    R_T: np.ndarray, p_T: tuple[float, float, float], top_anchors: list[tuple[float, float, float]], base_anchors: np.ndarray
+) -> np.ndarray:
     """J_T of :func:`model.kinematics.top_jacobian` (rows ``[n_i, (R_T a_i) x n_i]``, world angular columns).
 
     From the top's rotation and centre, the top anchors a_i (top frame) and the world base anchors; in plain floats,

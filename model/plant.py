@@ -16,8 +16,17 @@ import numpy as np
 
 from model.parameters import StewartParameters
 
-__all__ = ["ControllerInputs", "EndStopMonitor", "Plant", "PlantDivergedError", "PlantInputError", "PlantOutputs",
-           "check_forces", "check_step", "split_step"]
+__all__ = [
+    "ControllerInputs",
+    "EndStopMonitor",
+    "Plant",
+    "PlantDivergedError",
+    "PlantInputError",
+    "PlantOutputs",
+    "check_forces",
+    "check_step",
+    "split_step",
+]
 
 
 class PlantInputError(ValueError):

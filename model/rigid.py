@@ -48,8 +48,14 @@ def _quat_rate(q: np.ndarray, omega_body: np.ndarray) -> np.ndarray:
     """Eq. (2): dq/dt = 1/2 [-eps^T; eta I + S(eps)] omega (plain floats: a dozen numpy calls cost more here)."""
     e0, e1, e2, e3 = q.tolist()
     w1, w2, w3 = omega_body.tolist()
-    return np.array((-0.5 * (e1 * w1 + e2 * w2 + e3 * w3), 0.5 * (e0 * w1 + e2 * w3 - e3 * w2),
-                     0.5 * (e0 * w2 + e3 * w1 - e1 * w3), 0.5 * (e0 * w3 + e1 * w2 - e2 * w1)))
+    return np.array(
+        (
+            -0.5 * (e1 * w1 + e2 * w2 + e3 * w3),
+            0.5 * (e0 * w1 + e2 * w3 - e3 * w2),
+            0.5 * (e0 * w2 + e3 * w1 - e1 * w3),
+            0.5 * (e0 * w3 + e1 * w2 - e2 * w1),
+        )
+    )
 
 
 class RigidPlant:
@@ -60,8 +66,9 @@ class RigidPlant:
     leg forces held; the quaternion is renormalised after each substep.
     """
 
-    def __init__(self, params: StewartParameters, base_motion: BaseMotion | None = None, substep: float = DEFAULT_SUBSTEP,
-                 t0: float = 0.0) -> None:
+    def __init__(
+        self, params: StewartParameters, base_motion: BaseMotion | None = None, substep: float = DEFAULT_SUBSTEP, t0: float = 0.0
+    ) -> None:
         self.params = params
         self.base_motion = base_motion if base_motion is not None else PaperWaves(sigma_p=params.sigma_p)
         self.substep = check_step(substep)
@@ -113,8 +120,11 @@ class RigidPlant:
         body = top_with_payload(self.params, self.t)
         com_w = self.p + R @ body.com
         v_com = self.v + kin.cross(R @ self.omega, R @ body.com)
-        energy = 0.5 * body.mass * v_com @ v_com + 0.5 * self.omega @ (
-            body.inertia - body.mass * kin.skew(body.com).T @ kin.skew(body.com)) @ self.omega - body.mass * self._g @ com_w
+        energy = (
+            0.5 * body.mass * v_com @ v_com
+            + 0.5 * self.omega @ (body.inertia - body.mass * kin.skew(body.com).T @ kin.skew(body.com)) @ self.omega
+            - body.mass * self._g @ com_w
+        )
         return PlantOutputs(
             t=self.t,
             top_p=self.p.copy(),
@@ -148,11 +158,18 @@ class RigidPlant:
         ``r1 = R^T F - M w x (w x c)``, the inertia about the centre of mass, then ``a = R (r1 / M + c x dw)``.
         """
         node = self._node(t)
-        return self._accelerations(node, np.asarray(p, dtype=float), kin.quat_to_rot(q), np.asarray(v, dtype=float),
-                                   np.asarray(omega, dtype=float), np.asarray(forces, dtype=float))
+        return self._accelerations(
+            node,
+            np.asarray(p, dtype=float),
+            kin.quat_to_rot(q),
+            np.asarray(v, dtype=float),
+            np.asarray(omega, dtype=float),
+            np.asarray(forces, dtype=float),
+        )
 
-    def _accelerations(self, node: _Node, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray,
-                       forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _accelerations(
+        self, node: _Node, p: np.ndarray, R: np.ndarray, v: np.ndarray, omega: np.ndarray, forces: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         base = node.base
         a_T = self.params.top_anchors @ R.T  # world top anchors relative to p
         L = a_T + (p - base.p) - node.a_B  # eq. (5)

@@ -130,7 +130,7 @@ def _inertial(mass: float, com: tuple[float, ...], diag: tuple[float, float, flo
 
 def _cylinder_visual(radius: float, length: float, z_centre: float, material: str) -> str:
     return (
-        f'    <visual>\n      {_origin((0, 0, z_centre))}\n'
+        f"    <visual>\n      {_origin((0, 0, z_centre))}\n"
         f'      <geometry><cylinder radius="{_f(radius)}" length="{_f(length)}"/></geometry>\n'
         f'      <material name="{material}"/>\n    </visual>\n'
     )
@@ -141,8 +141,10 @@ def _link(name: str, body: str = "") -> str:
 
 
 def _joint(name: str, kind: str, parent: str, child: str, origin: str, extra: str = "") -> str:
-    return (f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
-            f'    {origin}\n{extra}  </joint>\n')
+    return (
+        f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+        f"    {origin}\n{extra}  </joint>\n"
+    )
 
 
 def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
@@ -150,19 +152,33 @@ def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
     l0 = float(params.home_leg_lengths[leg])
     legs = params.legs
     rod = legs.rod_length_fraction * l0
-    out = _joint(f"leg{i}_u1", "revolute", "base", f"leg{i}_cross", _origin(params.base_anchors[leg], leg_frame(params, leg)),
-                 '    <axis xyz="1 0 0"/>\n' + _UJOINT_LIMIT)
+    out = _joint(
+        f"leg{i}_u1",
+        "revolute",
+        "base",
+        f"leg{i}_cross",
+        _origin(params.base_anchors[leg], leg_frame(params, leg)),
+        '    <axis xyz="1 0 0"/>\n' + _UJOINT_LIMIT,
+    )
     out += _link(f"leg{i}_cross")
     out += _joint(f"leg{i}_u2", "revolute", f"leg{i}_cross", f"leg{i}_cylinder", _origin(), '    <axis xyz="0 1 0"/>\n' + _UJOINT_LIMIT)
     i_cyl = legs.cylinder_mass * rod**2 / 12
-    out += _link(f"leg{i}_cylinder", _inertial(legs.cylinder_mass, (0, 0, legs.cylinder_com_fraction * l0), (i_cyl, i_cyl, 0.0))
-                 + _cylinder_visual(legs.cylinder_radius, vis_length, vis_length / 2, "cylinder"))
-    limit = (f'    <axis xyz="0 0 1"/>\n    <limit lower="{_f(-legs.stroke)}" upper="{_f(legs.stroke)}" effort="{_f(legs.force_limit)}" '
-             f'velocity="{_f(PRISMATIC_VELOCITY_LIMIT)}"/>\n    <dynamics damping="{_f(legs.damping)}"/>\n')
+    out += _link(
+        f"leg{i}_cylinder",
+        _inertial(legs.cylinder_mass, (0, 0, legs.cylinder_com_fraction * l0), (i_cyl, i_cyl, 0.0))
+        + _cylinder_visual(legs.cylinder_radius, vis_length, vis_length / 2, "cylinder"),
+    )
+    limit = (
+        f'    <axis xyz="0 0 1"/>\n    <limit lower="{_f(-legs.stroke)}" upper="{_f(legs.stroke)}" effort="{_f(legs.force_limit)}" '
+        f'velocity="{_f(PRISMATIC_VELOCITY_LIMIT)}"/>\n    <dynamics damping="{_f(legs.damping)}"/>\n'
+    )
     out += _joint(f"leg{i}_prismatic", "prismatic", f"leg{i}_cylinder", f"leg{i}_piston", _origin(), limit)
     i_pis = legs.piston_mass * rod**2 / 12
-    out += _link(f"leg{i}_piston", _inertial(legs.piston_mass, (0, 0, legs.piston_com_fraction * l0), (i_pis, i_pis, 0.0))
-                 + _cylinder_visual(legs.piston_radius, vis_length, l0 - vis_length / 2, "piston"))
+    out += _link(
+        f"leg{i}_piston",
+        _inertial(legs.piston_mass, (0, 0, legs.piston_com_fraction * l0), (i_pis, i_pis, 0.0))
+        + _cylinder_visual(legs.piston_radius, vis_length, l0 - vis_length / 2, "piston"),
+    )
     out += _joint(f"leg{i}_tip_joint", "fixed", f"leg{i}_piston", f"leg{i}_tip", _origin((0, 0, l0)))
     out += _link(f"leg{i}_tip")
     return out
@@ -183,16 +199,21 @@ def urdf_string(params: StewartParameters) -> str:
     out += _joint("base_joint", "floating", "world", "base", _origin(), floating)
     base_inertia = BASE_MASS * (3 * (base.radius + PLATE_MARGIN) ** 2 + base.thickness**2) / 12
     base_axial = BASE_MASS * (base.radius + PLATE_MARGIN) ** 2 / 2
-    out += _link("base", _inertial(BASE_MASS, (0, 0, -base.thickness / 2), (base_inertia, base_inertia, base_axial))
-                 + _cylinder_visual(base.radius + PLATE_MARGIN, base.thickness, -base.thickness / 2, "deck"))
+    out += _link(
+        "base",
+        _inertial(BASE_MASS, (0, 0, -base.thickness / 2), (base_inertia, base_inertia, base_axial))
+        + _cylinder_visual(base.radius + PLATE_MARGIN, base.thickness, -base.thickness / 2, "deck"),
+    )
     for leg in range(6):
         out += _joint(f"base_anchor_{leg + 1}_joint", "fixed", "base", f"base_anchor_{leg + 1}", _origin(params.base_anchors[leg]))
         out += _link(f"base_anchor_{leg + 1}")
     for leg in range(6):
         out += _leg(params, leg, float(vis[leg]))
     out += _joint("top_joint", "floating", "world", "top", _origin(), floating)
-    out += _link("top", _inertial(top.mass, (0, 0, 0), top.inertia)
-                 + _cylinder_visual(top.radius + PLATE_MARGIN, top.thickness, top.thickness / 2, "top"))
+    out += _link(
+        "top",
+        _inertial(top.mass, (0, 0, 0), top.inertia) + _cylinder_visual(top.radius + PLATE_MARGIN, top.thickness, top.thickness / 2, "top"),
+    )
     for leg in range(6):
         out += _joint(f"top_anchor_{leg + 1}_joint", "fixed", "top", f"top_anchor_{leg + 1}", _origin(params.top_anchors[leg]))
         out += _link(f"top_anchor_{leg + 1}")

@@ -110,13 +110,19 @@ class LogCapture:
 class ControllerFmu:
     """One instance of the controller FMU through fmpy, with its log captured."""
 
-    def __init__(self, fmu: BuiltFmu, name: str = "controller", logging_on: bool = False, guid: str | None = None,
-                 library: Path | None = None) -> None:
+    def __init__(
+        self, fmu: BuiltFmu, name: str = "controller", logging_on: bool = False, guid: str | None = None, library: Path | None = None
+    ) -> None:
         md = fmu.model_description
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.log = LogCapture(name)
-        self.slave = FMU2Slave(guid=guid or md.guid, unzipDirectory=str(fmu.unzipdir), modelIdentifier=md.coSimulation.modelIdentifier,
-                               instanceName=name, libraryPath=None if library is None else str(library))
+        self.slave = FMU2Slave(
+            guid=guid or md.guid,
+            unzipDirectory=str(fmu.unzipdir),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=name,
+            libraryPath=None if library is None else str(library),
+        )
         self.slave.instantiate(callbacks=self.log.callbacks, loggingOn=logging_on)
         self.T = fmu.params.controller.sample_period
 
@@ -161,5 +167,12 @@ def home_inputs(params: StewartParameters) -> dict[str, np.ndarray]:
     """The inputs' start values: top at home, base at the origin, reference = home."""
     home = np.asarray(params.home_position, dtype=float)
     unit = np.array([1.0, 0.0, 0.0, 0.0])
-    return {"top.p": home, "top.q": unit, "top.v": np.zeros(3), "top.omega": np.zeros(3), "base.p": np.zeros(3), "base.q": unit,
-            "ref.p": home.copy()}
+    return {
+        "top.p": home,
+        "top.q": unit,
+        "top.v": np.zeros(3),
+        "top.omega": np.zeros(3),
+        "base.p": np.zeros(3),
+        "base.q": unit,
+        "ref.p": home.copy(),
+    }

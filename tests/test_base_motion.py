@@ -89,13 +89,17 @@ def _rows(motion: BaseMotion, times: np.ndarray) -> np.ndarray:
     return np.array([np.concatenate((b.p, b.q, b.v, b.omega, b.a, b.alpha)) for b in map(motion, times.tolist())])
 
 
-@pytest.mark.parametrize("motion", [
-    PaperWaves(),
-    PaperWaves(start=1.0, ramp_time=4.0, position_offset=(0.01, -0.02, 0.03)),
-    PaperWaves(translation_amplitude=(0.004, 0.003, 0.005), rotation_ratio=(2.0, 1.0, 0.5)),
-    StillBase(),
-    TabulatedBaseMotion(np.linspace(0.0, 30.0, 40), 0.01 * np.sin(np.linspace(0.0, 30.0, 40)[:, None] * np.arange(1, 7) / 5)),
-], ids=["paper", "ramped-offset", "other-amplitudes", "still", "table"])
+@pytest.mark.parametrize(
+    "motion",
+    [
+        PaperWaves(),
+        PaperWaves(start=1.0, ramp_time=4.0, position_offset=(0.01, -0.02, 0.03)),
+        PaperWaves(translation_amplitude=(0.004, 0.003, 0.005), rotation_ratio=(2.0, 1.0, 0.5)),
+        StillBase(),
+        TabulatedBaseMotion(np.linspace(0.0, 30.0, 40), 0.01 * np.sin(np.linspace(0.0, 30.0, 40)[:, None] * np.arange(1, 7) / 5)),
+    ],
+    ids=["paper", "ramped-offset", "other-amplitudes", "still", "table"],
+)
 def test_vectorised_sample_equals_single_calls(motion: BaseMotion) -> None:
     """The plants batch their nodes through sample(); it must give exactly what one call per instant gives.
 

@@ -57,8 +57,15 @@ def _random_inputs(rng: np.random.Generator, params, far_reference: bool) -> Con
 
 
 def _fmu_values(x: ControllerInputs) -> dict[str, np.ndarray]:
-    return {"top.p": x.top_p, "top.q": x.top_q, "top.v": x.top_v, "top.omega": x.top_omega, "base.p": x.base_p, "base.q": x.base_q,
-            "ref.p": x.ref_p}
+    return {
+        "top.p": x.top_p,
+        "top.q": x.top_q,
+        "top.v": x.top_v,
+        "top.omega": x.top_omega,
+        "base.p": x.base_p,
+        "base.q": x.base_q,
+        "ref.p": x.ref_p,
+    }
 
 
 def _worst(fmu_out: np.ndarray, ref: ControllerOutputs) -> float:

@@ -22,7 +22,6 @@ def built_fmu(tmp_path_factory):
     return session_fmu(tmp_path_factory)
 
 
-
 def test_validate_fmu_finds_no_problems(built_fmu):
     """fmpy's validation (schema, names, ModelStructure, start values, units) passes."""
     assert validate_fmu(str(built_fmu.path)) == []
@@ -107,15 +106,23 @@ def _c_table(built_fmu, tmp_path) -> tuple[str, list[list[str]]]:
     sources = tmp_path / "sources"
     (tmp_path / "dump.c").write_text(
         '#include <stdio.h>\n#include "fmi2_glue.h"\n'
-        "int main(void) {\n    size_t i;\n    printf(\"%s\\n\", MODEL_GUID);\n"
+        'int main(void) {\n    size_t i;\n    printf("%s\\n", MODEL_GUID);\n'
         "    for (i = 0; i < MODEL_NUMBER_OF_VARIABLES; i++) {\n"
         "        const ModelVariable *v = &MODEL_VARIABLES[i];\n"
         '        printf("%u\\t%s\\t%d\\t%d\\t%.17g\\n", (unsigned)i, v->name, (int)v->type, (int)v->causality, v->start);\n'
         "    }\n    return 0;\n}\n"
     )
     exe = tmp_path / "dump"
-    cmd = [build.find_c_compiler(), "-std=c99", f"-I{sources}", f"-I{build.fmi_headers_dir()}", str(tmp_path / "dump.c"),
-           str(sources / "model_variables.c"), "-o", str(exe)]
+    cmd = [
+        build.find_c_compiler(),
+        "-std=c99",
+        f"-I{sources}",
+        f"-I{build.fmi_headers_dir()}",
+        str(tmp_path / "dump.c"),
+        str(sources / "model_variables.c"),
+        "-o",
+        str(exe),
+    ]
     subprocess.run(cmd, check=True, capture_output=True)
     lines = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.splitlines()
     return lines[0], [line.split("\t") for line in lines[1:]]

@@ -14,7 +14,6 @@ def built_fmu(tmp_path_factory):
     return session_fmu(tmp_path_factory)
 
 
-
 @pytest.fixture
 def fmu(built_fmu):
     instance = ControllerFmu(built_fmu, "errors").start()
@@ -93,8 +92,17 @@ def test_ill_conditioned_jacobian_is_an_error(built_fmu):
     relaxed.free()
 
 
-@pytest.mark.parametrize(("name", "value", "rule"), [("T", 0.0, "> 0"), ("T", -0.01, "> 0"), ("f_max", 0.0, "> 0"),
-                                                    ("cond_max", 0.5, ">= 1"), ("k1", -1.0, ">= 0"), ("sigma_r", 0.0, "> 0")])
+@pytest.mark.parametrize(
+    ("name", "value", "rule"),
+    [
+        ("T", 0.0, "> 0"),
+        ("T", -0.01, "> 0"),
+        ("f_max", 0.0, "> 0"),
+        ("cond_max", 0.5, ">= 1"),
+        ("k1", -1.0, ">= 0"),
+        ("sigma_r", 0.0, "> 0"),
+    ],
+)
 def test_parameter_out_of_range_is_an_error(built_fmu, name, value, rule):
     """T <= 0 and other impossible parameters: fmi2Error at fmi2SetReal naming the parameter and the bound."""
     fmu = ControllerFmu(built_fmu, "range")

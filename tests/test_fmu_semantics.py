@@ -14,7 +14,6 @@ def built_fmu(tmp_path_factory):
     return session_fmu(tmp_path_factory)
 
 
-
 def _disturbed(params, k: int) -> dict[str, np.ndarray]:
     """A smooth, deterministic input sequence (pose off home, moving reference, rates)."""
     inputs = home_inputs(params)

@@ -116,7 +116,7 @@ def test_forward_kinematics_inverts_inverse_kinematics() -> None:
         q_T = q_T if q_T[0] >= 0 else -q_T
         lengths = kin.leg_lengths(P, p_T, q_T, p_B, q_B)
         p, q = kin.forward_kinematics(P, lengths, p_B, q_B)
-        arms_err = (P.top_anchors @ (kin.quat_to_rot(q) - kin.quat_to_rot(q_T)).T)
+        arms_err = P.top_anchors @ (kin.quat_to_rot(q) - kin.quat_to_rot(q_T)).T
         worst = max(worst, np.max(np.abs(p - p_T)), np.max(np.abs(arms_err)))
     assert worst < 1e-10
 

@@ -34,10 +34,23 @@ class FakePlant:
     def outputs(self) -> PlantOutputs:
         self.events.append(("outputs", self.t))
         z = np.zeros(3)
-        return PlantOutputs(t=self.t, top_p=np.array([self.t, 0.0, 0.18]), top_q=np.array([1.0, 0, 0, 0]), top_v=z, top_omega=z,
-                            base_p=z, base_q=np.array([1.0, 0, 0, 0]), leg_lengths=np.zeros(6), leg_rates=np.zeros(6),
-                            closure_residual=0.0, deck_wrench=np.zeros(6), energy=0.0, jacobian_cond=1.0,
-                            end_stop=np.zeros(6, bool), end_stop_hits=0)
+        return PlantOutputs(
+            t=self.t,
+            top_p=np.array([self.t, 0.0, 0.18]),
+            top_q=np.array([1.0, 0, 0, 0]),
+            top_v=z,
+            top_omega=z,
+            base_p=z,
+            base_q=np.array([1.0, 0, 0, 0]),
+            leg_lengths=np.zeros(6),
+            leg_rates=np.zeros(6),
+            closure_residual=0.0,
+            deck_wrench=np.zeros(6),
+            energy=0.0,
+            jacobian_cond=1.0,
+            end_stop=np.zeros(6, bool),
+            end_stop_hits=0,
+        )
 
     def step(self, forces: np.ndarray, H: float) -> None:
         self.events.append(("step", self.t, forces.copy(), H))
@@ -111,8 +124,15 @@ def test_measurement_delay_in_whole_steps() -> None:
 
 def _measurement(rng: np.random.Generator) -> ControllerInputs:
     q = rng.normal(size=4)
-    return ControllerInputs(rng.normal(size=3), q / np.linalg.norm(q), rng.normal(size=3), rng.normal(size=3), rng.normal(size=3),
-                       np.array([1.0, 0, 0, 0]), np.array([0, 0, 0.18]))
+    return ControllerInputs(
+        rng.normal(size=3),
+        q / np.linalg.norm(q),
+        rng.normal(size=3),
+        rng.normal(size=3),
+        rng.normal(size=3),
+        np.array([1.0, 0, 0, 0]),
+        np.array([0, 0, 0.18]),
+    )
 
 
 def test_noise_is_seeded_and_has_the_requested_spread() -> None:

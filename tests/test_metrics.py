@@ -67,9 +67,26 @@ def test_to_euler_and_rotation_angle_match_the_kinematics_module() -> None:
 def _record(t: np.ndarray, top_p: np.ndarray, top_q: np.ndarray, f: np.ndarray) -> RunRecord:
     n = len(t)
     z3, z6 = np.zeros((n, 3)), np.zeros((n, 6))
-    return RunRecord(t=t, base_p=z3, base_q=np.tile([1.0, 0, 0, 0], (n, 1)), top_p=top_p, top_q=top_q, top_v=z3, top_omega=z3,
-                     leg_lengths=z6, leg_rates=z6, f_cmd=f, f_applied=f, u_F=z3, u_tau=z3, closure_residual=np.full(n, 1e-9),
-                     jacobian_cond=np.linspace(10, 12, n), end_stop_hits=np.zeros(n), deck_wrench=z6, energy=np.zeros(n))
+    return RunRecord(
+        t=t,
+        base_p=z3,
+        base_q=np.tile([1.0, 0, 0, 0], (n, 1)),
+        top_p=top_p,
+        top_q=top_q,
+        top_v=z3,
+        top_omega=z3,
+        leg_lengths=z6,
+        leg_rates=z6,
+        f_cmd=f,
+        f_applied=f,
+        u_F=z3,
+        u_tau=z3,
+        closure_residual=np.full(n, 1e-9),
+        jacobian_cond=np.linspace(10, 12, n),
+        end_stop_hits=np.zeros(n),
+        deck_wrench=z6,
+        energy=np.zeros(n),
+    )
 
 
 def test_compute_metrics_on_a_synthetic_run() -> None:

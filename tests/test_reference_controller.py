@@ -25,8 +25,15 @@ def params() -> StewartParameters:
 
 def _inputs(params: StewartParameters, dp=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), q=UNIT_Q, omega=(0.0, 0.0, 0.0), **over) -> ControllerInputs:
     home = np.asarray(params.home_position)
-    fields = dict(top_p=home + np.asarray(dp), top_q=np.asarray(q, dtype=float), top_v=np.asarray(v, dtype=float),
-                  top_omega=np.asarray(omega, dtype=float), base_p=np.zeros(3), base_q=UNIT_Q.copy(), ref_p=home.copy())
+    fields = dict(
+        top_p=home + np.asarray(dp),
+        top_q=np.asarray(q, dtype=float),
+        top_v=np.asarray(v, dtype=float),
+        top_omega=np.asarray(omega, dtype=float),
+        base_p=np.zeros(3),
+        base_q=UNIT_Q.copy(),
+        ref_p=home.copy(),
+    )
     fields.update(over)
     return ControllerInputs(**fields)
 

@@ -47,8 +47,10 @@ def test_paper_uncontrolled_runs(tmp_path: Path) -> None:
 def test_locked_multibody_legs_match_the_kinematic_baseline(tmp_path: Path) -> None:
     """On the waving base, the locked multibody plant and forward kinematics agree: attenuation 1 to 1e-4."""
     scenario = tmp_path / "locked.yaml"
-    scenario.write_text("duration: 3.0\nplant: {type: multibody}\nbase_motion: {type: paper, ramp_time: 1.0}\n"
-                        "controller: {type: uncontrolled}\nmetrics: {settling_time: 0.0}\noutputs: {plots: false, animation: false}\n")
+    scenario.write_text(
+        "duration: 3.0\nplant: {type: multibody}\nbase_motion: {type: paper, ramp_time: 1.0}\n"
+        "controller: {type: uncontrolled}\nmetrics: {settling_time: 0.0}\noutputs: {plots: false, animation: false}\n"
+    )
     (outcome,) = run_scenario_file(scenario, tmp_path / "out", progress=False)
     m = outcome.metrics
     assert m["rotation"]["peak_rad"] > 0.05, "the waves must have moved the top"
@@ -67,8 +69,14 @@ def test_paper_controlled_multibody_writes_the_run_folder(tmp_path: Path) -> Non
     assert {"python", "pin", "fmpy", "numpy"} <= set(s["versions"])
     assert s["parameters"]["payload"]["mass"] == 6.5
     assert s["metrics"]["window"]["complete"] is False, "0.5 s holds no whole 50 s window: flagged, not faked"
-    for name in ("timeseries.csv", "uncontrolled_baseline.csv", "fig3_uncontrolled.png", "fig4_controlled.png", "fig5_leg_forces.png",
-                 "animation.html"):
+    for name in (
+        "timeseries.csv",
+        "uncontrolled_baseline.csv",
+        "fig3_uncontrolled.png",
+        "fig4_controlled.png",
+        "fig5_leg_forces.png",
+        "animation.html",
+    ):
         assert (tmp_path / name).stat().st_size > (100 if name.endswith(".csv") else 1000), name
     assert s["metrics"]["end_stop_hits"] == 0
     assert s["timings_s"]["loop_plant"] > 0 and s["timings_s"]["animation"] > 0
@@ -80,8 +88,9 @@ def test_paper_controlled_multibody_writes_the_run_folder(tmp_path: Path) -> Non
 def test_plant_integration_options_reach_the_plant(tmp_path: Path) -> None:
     """plant.integrator and plant.backend of a scenario build the multibody plant with them."""
     path = tmp_path / "rk3.yaml"
-    path.write_text("duration: 0.1\nplant: {type: multibody, integrator: rk3, backend: python, substep: 0.005}\n"
-                    "controller: {type: uncontrolled}\n")
+    path.write_text(
+        "duration: 0.1\nplant: {type: multibody, integrator: rk3, backend: python, substep: 0.005}\ncontroller: {type: uncontrolled}\n"
+    )
     run = prepare(load(path))
     assert (run.plant.integrator, run.plant.backend, run.plant.substep) == ("rk3", "python", 0.005)
 
@@ -112,8 +121,13 @@ def test_bad_scenario_from_the_script_path_writes_nothing(tmp_path: Path) -> Non
     bad = tmp_path / "bad.yaml"
     bad.write_text("duration: 1.0\nplant: {type: rigd}\n")
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, str(REPO / "cosim" / "run.py"), str(bad), "--out", str(out)], capture_output=True, text=True,
-                          cwd=tmp_path, check=False)
+    proc = subprocess.run(
+        [sys.executable, str(REPO / "cosim" / "run.py"), str(bad), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=False,
+    )
     assert proc.returncode == 2, proc.stderr
     assert f"{bad}: plant.type = 'rigd'" in proc.stderr
     assert not out.exists()
@@ -121,10 +135,16 @@ def test_bad_scenario_from_the_script_path_writes_nothing(tmp_path: Path) -> Non
 
 def test_script_path_runs_a_scenario(tmp_path: Path) -> None:
     scenario = tmp_path / "still.yaml"
-    scenario.write_text("duration: 0.1\nplant: {type: rigid}\nbase_motion: {type: still}\ncontroller: {type: uncontrolled}\n"
-                        "outputs: {plots: false}\n")
-    proc = subprocess.run([sys.executable, str(REPO / "cosim" / "run.py"), str(scenario), "--no-animation", "--no-progress"],
-                          capture_output=True, text=True, cwd=tmp_path, check=False)
+    scenario.write_text(
+        "duration: 0.1\nplant: {type: rigid}\nbase_motion: {type: still}\ncontroller: {type: uncontrolled}\noutputs: {plots: false}\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, str(REPO / "cosim" / "run.py"), str(scenario), "--no-animation", "--no-progress"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "completed" in proc.stdout
     assert _summary(tmp_path / "runs" / "still")["steps_done"] == 10, "default folder runs/<scenario name>/"
@@ -141,9 +161,11 @@ def test_unknown_fmu_parameter_is_rejected_before_anything_is_written(tmp_path: 
 def test_fmu_parameter_override_reaches_the_fmu(tmp_path: Path) -> None:
     """f_max set by name saturates the forces at that value (and the run records it)."""
     scenario = tmp_path / "fmax.yaml"
-    scenario.write_text("duration: 0.2\nplant: {type: rigid, substep: 0.005, parameters: {payload: {mass: 6.5}}}\n"
-                        "base_motion: {type: still}\ncontroller: {type: fmu, parameters: {f_max: 3.0}}\n"
-                        "outputs: {plots: false, animation: false}\n")
+    scenario.write_text(
+        "duration: 0.2\nplant: {type: rigid, substep: 0.005, parameters: {payload: {mass: 6.5}}}\n"
+        "base_motion: {type: still}\ncontroller: {type: fmu, parameters: {f_max: 3.0}}\n"
+        "outputs: {plots: false, animation: false}\n"
+    )
     (outcome,) = run_scenario_file(scenario, tmp_path / "out", progress=False)
     assert np.max(np.abs(outcome.record.f_cmd)) == pytest.approx(3.0, rel=1e-12)
     assert any("saturation" in line.lower() for line in outcome.result.controller_log)
@@ -182,8 +204,10 @@ def test_fmu_error_stops_the_run_cleanly_with_partial_outputs(tmp_path: Path) ->
 def test_main_reports_a_stopped_run_with_exit_status_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A run the FMU stops (ill-conditioned Jacobian limit set absurdly low) exits 1 and says why."""
     scenario = tmp_path / "cond.yaml"
-    scenario.write_text("duration: 0.1\nplant: {type: rigid, substep: 0.005}\nbase_motion: {type: still}\n"
-                        "controller: {type: fmu, parameters: {cond_max: 1.5}}\noutputs: {plots: false, animation: false}\n")
+    scenario.write_text(
+        "duration: 0.1\nplant: {type: rigid, substep: 0.005}\nbase_motion: {type: still}\n"
+        "controller: {type: fmu, parameters: {cond_max: 1.5}}\noutputs: {plots: false, animation: false}\n"
+    )
     assert main([str(scenario), "--out", str(tmp_path / "out"), "--no-progress"]) == 1
     out = capsys.readouterr().out
     assert "STOPPED EARLY" in out and "cond" in out

@@ -280,6 +280,7 @@ def test_base_rotation_coupling_matches_finite_differences_of_the_leg_lengths(pa
     home, h = np.asarray(params.home_position), 1e-6
     C = np.zeros(3)
     for j in range(3):
+
         def lengths(s: float, j: int = j) -> np.ndarray:
             axis = np.eye(3)[j]
             q_B = np.concatenate([[math.cos(s / 2)], math.sin(s / 2) * axis])
@@ -352,8 +353,10 @@ def _leg_kinetic_energy_fd(params: StewartParameters, twist: np.ndarray, h: floa
     vc, vp = (cc_p - cc_m) / (2 * h), (cp_p - cp_m) / (2 * h)
     I_rod = rod**2 / 12
     swing2 = np.sum(dn**2, axis=1)
-    return float(0.5 * np.sum(lg.cylinder_mass * (np.sum(vc**2, axis=1) + I_rod * swing2)
-                              + lg.piston_mass * (np.sum(vp**2, axis=1) + I_rod * swing2)))
+    return float(
+        0.5
+        * np.sum(lg.cylinder_mass * (np.sum(vc**2, axis=1) + I_rod * swing2) + lg.piston_mass * (np.sum(vp**2, axis=1) + I_rod * swing2))
+    )
 
 
 def test_legs_effective_inertia_matches_finite_difference_kinetic_energy(params):

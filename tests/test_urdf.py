@@ -60,7 +60,7 @@ def test_legs_close_at_home_in_the_neutral_leg_configuration(model: pin.Model, p
     data = model.createData()
     q = pin.neutral(model)
     top = model.getJointId("top_joint")
-    q[model.idx_qs[top]: model.idx_qs[top] + 3] = params.home_position
+    q[model.idx_qs[top] : model.idx_qs[top] + 3] = params.home_position
     pin.framesForwardKinematics(model, data, q)
     for k, (tip, anchor) in enumerate(closure_frame_pairs()):
         p_tip = data.oMf[model.getFrameId(tip)].translation
