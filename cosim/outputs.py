@@ -1,4 +1,7 @@
-"""The run folder: timeseries.csv, uncontrolled_baseline.csv, summary.json, controller_log.txt, animation.
+"""The run folder's data files: timeseries.csv, uncontrolled_baseline.csv, controller_log.txt, summary.json.
+
+:func:`write_tables` writes a run's CSV files and controller log, :func:`write_summary` any JSON
+(summary.json, comparison.json); the figures are ``cosim.plots``, animation.html ``cosim.animation``.
 
 Column names carry their SI unit (``e_x_m``, ``f1_N``, ``top_wx_rad_s``); quaternions are
 scalar first (``_q_eta``, ``_q_eps1..3``); Euler angles ``[alpha, beta, gamma]`` with
@@ -20,7 +23,15 @@ import numpy as np
 from cosim.metrics import Baseline
 from cosim.recorder import RunRecord, to_euler
 
-__all__ = ["library_versions", "timeseries_table", "write_baseline_csv", "write_controller_log", "write_summary", "write_timeseries"]
+__all__ = [
+    "library_versions",
+    "timeseries_table",
+    "write_baseline_csv",
+    "write_controller_log",
+    "write_summary",
+    "write_tables",
+    "write_timeseries",
+]
 
 _Q = ("q_eta", "q_eps1", "q_eps2", "q_eps3")
 _EULER = ("alpha_rad", "beta_rad", "gamma_rad")
@@ -84,6 +95,15 @@ def write_controller_log(path: Path, lines: list[str]) -> Path | None:
         return None
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def write_tables(folder: Path, record: RunRecord, baseline: Baseline | None, ref_p: np.ndarray, controller_log: list[str]) -> list[Path]:
+    """A run folder's text files: timeseries.csv, uncontrolled_baseline.csv (with a baseline), controller_log.txt (with messages)."""
+    files = [write_timeseries(folder / "timeseries.csv", record, ref_p)]
+    if baseline is not None:
+        files.append(write_baseline_csv(folder / "uncontrolled_baseline.csv", baseline, ref_p))
+    log = write_controller_log(folder / "controller_log.txt", controller_log)
+    return files + ([log] if log else [])
 
 
 def library_versions() -> dict[str, str]:

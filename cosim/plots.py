@@ -1,8 +1,11 @@
 """PNG figures in the layout of the paper's Fig. 3 (uncontrolled), Fig. 4 (controlled) and Fig. 5 (leg forces).
 
 Fig. 3/4: position errors e1..e3 (``e = ref - p``, shown in mm) and the top's Euler angles
-alpha, beta, gamma [rad] against time; Fig. 5: the six leg forces [N]. Matplotlib with the
-Agg backend (no display needed).
+alpha, beta, gamma [rad] against time; Fig. 5: the six leg forces [N]. :func:`plot_run` writes
+a run folder's figures (fig3_uncontrolled.png, and for a controlled run fig4_controlled.png and
+fig5_leg_forces.png, its fig3 then being the kinematic baseline); :func:`plot_comparison` the
+runs of a ``compare`` scenario overlaid (comparison.png). Matplotlib with the Agg backend (no
+display needed).
 """
 
 from __future__ import annotations
@@ -15,7 +18,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-__all__ = ["plot_comparison", "plot_leg_forces", "plot_states"]
+from cosim.metrics import Baseline
+from cosim.recorder import RunRecord, to_euler
+
+__all__ = ["plot_comparison", "plot_leg_forces", "plot_run", "plot_states"]
 
 _E_LABELS = ("$e_1$", "$e_2$", "$e_3$")
 _ANGLE_LABELS = (r"$\alpha$", r"$\beta$", r"$\gamma$")
@@ -52,6 +58,27 @@ def plot_leg_forces(t: np.ndarray, f: np.ndarray, title: str, path: Path) -> Pat
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_run(record: RunRecord, baseline: Baseline | None, ref_p: np.ndarray, title: str, controlled: bool, folder: Path) -> list[Path]:
+    """A run folder's figures: Fig. 3 of an uncontrolled run, or Fig. 3 (the kinematic baseline), 4 and 5 of a controlled one."""
+    e, euler = ref_p - record.top_p, to_euler(record.top_q)
+    if not controlled:
+        return [plot_states(record.t, e, euler, f"{title}, legs locked (uncontrolled)", folder / "fig3_uncontrolled.png")]
+    files = []
+    if baseline is not None:
+        files.append(
+            plot_states(
+                baseline.t,
+                ref_p - baseline.top_p,
+                to_euler(baseline.top_q),
+                "legs locked at home length on the same base motion (kinematic baseline)",
+                folder / "fig3_uncontrolled.png",
+            )
+        )
+    files.append(plot_states(record.t, e, euler, f"{title}, controlled", folder / "fig4_controlled.png"))
+    files.append(plot_leg_forces(record.t, record.f_cmd, f"{title}: leg forces", folder / "fig5_leg_forces.png"))
+    return files
 
 
 def plot_comparison(runs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]], path: Path) -> Path:

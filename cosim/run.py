@@ -32,11 +32,12 @@ from typing import Any
 
 import numpy as np
 
+from cosim.comparison import write_comparison
 from cosim.fmu_controller import FMUController
 from cosim.master import Controller, ControllerError, LockedLegs, MasterSettings, NoiseLevels, RunResult, run_cosimulation
 from cosim.metrics import Baseline, compute_metrics, locked_leg_baseline
-from cosim.outputs import library_versions, write_baseline_csv, write_controller_log, write_summary, write_timeseries
-from cosim.recorder import Recorder, RunRecord, to_euler
+from cosim.outputs import library_versions, write_summary, write_tables
+from cosim.recorder import Recorder, RunRecord
 from cosim.scenario import ResolvedScenario, ScenarioError, load_scenario, resolve
 from model.plant import Plant
 
@@ -151,6 +152,19 @@ def prepare(spec: ResolvedScenario) -> PreparedRun:
     return PreparedRun(spec, plant, controller, settings, path)
 
 
+def _prepare_all(specs: list[ResolvedScenario]) -> list[PreparedRun]:
+    """Prepare every run before any is started (and close the controllers already built if one fails)."""
+    prepared: list[PreparedRun] = []
+    try:
+        for s in specs:
+            prepared.append(prepare(s))
+    except BaseException:
+        for p in prepared:
+            p.controller.close()
+        raise
+    return prepared
+
+
 def load(path: str | Path, duration: float | None = None, animation: bool | None = None) -> ResolvedScenario:
     """Load, override (``--duration``, ``--no-animation``) and resolve a scenario file."""
     scenario = load_scenario(path, {"duration": duration} if duration is not None else None)
@@ -194,21 +208,20 @@ def _clear(folder: Path) -> None:
         (folder / name).unlink(missing_ok=True)
 
 
-def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOutcome:
-    """Run the master, compute the metrics, write the run folder."""
-    started = time.perf_counter()
-    spec, sc = run.spec, run.spec.scenario
-    folder.mkdir(parents=True, exist_ok=True)
-    _clear(folder)
+def _simulate(run: PreparedRun, progress: bool) -> tuple[RunResult, RunRecord]:
+    """The master's loop, recorded."""
     recorder = Recorder(run.settings.steps)
     bar = _Progress(run, progress)
     try:
         result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar)
     finally:
         bar.close()
-    record = recorder.record()
-    timings: dict[str, float] = {f"loop_{k}": v for k, v in result.timings.items()}
+    return result, recorder.record()
 
+
+def _evaluate(run: PreparedRun, record: RunRecord, result: RunResult, timings: dict[str, float]) -> tuple[Baseline | None, dict[str, Any]]:
+    """The kinematic baseline (legs locked on the same base motion) and the metrics."""
+    spec = run.spec
     a = time.perf_counter()
     stride = max(1, round(BASELINE_SPACING / run.settings.H))
     baseline = locked_leg_baseline(spec.params, spec.base_motion, record.t[::stride]) if len(record) else None
@@ -216,11 +229,71 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOu
     metrics = compute_metrics(record, run.settings.H, ref_p, spec.sigma_p, spec.window_period, spec.settled_at, baseline)
     metrics["real_time_factor"] = result.real_time_factor
     timings["baseline_and_metrics"] = time.perf_counter() - a
+    return baseline, metrics
 
+
+def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOutcome:
+    """Run the master, compute the metrics, write the run folder."""
+    started = time.perf_counter()
+    folder.mkdir(parents=True, exist_ok=True)
+    _clear(folder)
+    result, record = _simulate(run, progress)
+    timings: dict[str, float] = {f"loop_{k}": v for k, v in result.timings.items()}
+    baseline, metrics = _evaluate(run, record, result, timings)
     files = _write_files(run, folder, record, baseline, result, timings)
-    elapsed = time.perf_counter() - started
+    summary = _summary(run, result, metrics, timings, files, time.perf_counter() - started)
+    files.append(write_summary(folder / "summary.json", summary))
+    return RunOutcome(folder, result, record, metrics, summary, files)
+
+
+# ---- writing the run folder -------------------------------------------------------------------
+def _write_files(
+    run: PreparedRun, folder: Path, record: RunRecord, baseline: Baseline | None, result: RunResult, timings: dict[str, float]
+) -> list[Path]:
+    """Everything but summary.json, each part timed into ``timings``."""
+    outputs = run.spec.scenario.outputs
+    a = time.perf_counter()
+    files = write_tables(folder, record, baseline, np.asarray(run.settings.ref_p), result.controller_log)
+    timings["write_csv"] = time.perf_counter() - a
+    if outputs.plots and len(record):
+        a = time.perf_counter()
+        files += _write_plots(run, folder, record, baseline)
+        timings["plots"] = time.perf_counter() - a
+    if outputs.animation and len(record) > 1:
+        a = time.perf_counter()
+        files += _write_animation(run, folder, record, timings)
+        timings["animation"] = time.perf_counter() - a
+    return files
+
+
+def _write_plots(run: PreparedRun, folder: Path, record: RunRecord, baseline: Baseline | None) -> list[Path]:
+    from cosim import plots  # matplotlib's import is part of the plotting time
+
+    sc = run.spec.scenario
+    title = f"{run.spec.name}: {sc.plant.type} plant"
+    return plots.plot_run(record, baseline, np.asarray(run.settings.ref_p), title, sc.controller.type != "uncontrolled", folder)
+
+
+def _write_animation(run: PreparedRun, folder: Path, record: RunRecord, timings: dict[str, float]) -> list[Path]:
+    """animation.html, or a note on stderr (and ``animation_skipped`` in the timings) when meshcat is missing."""
+    try:
+        from cosim.animation import write_animation
+    except ImportError as exc:
+        timings["animation_skipped"] = 0.0
+        print(f"animation skipped: cosim/animation.py cannot be imported ({exc})", file=sys.stderr)
+        return []
+    r, fps = record, run.spec.scenario.outputs.fps
+    path = write_animation(run.spec.params, r.t, r.base_p, r.base_q, r.top_p, r.top_q, folder / "animation.html", fps=fps)
+    return [Path(path)]
+
+
+def _summary(
+    run: PreparedRun, result: RunResult, metrics: dict[str, Any], timings: dict[str, float], files: list[Path], elapsed: float
+) -> dict[str, Any]:
+    """summary.json's content; ``elapsed`` is the whole run's wall time up to (not including) summary.json."""
+    spec, sc = run.spec, run.spec.scenario
     rendering = timings.get("plots", 0.0) + timings.get("animation", 0.0)
-    summary = {
+    return {
         "scenario_name": spec.name,
         "scenario_file": str(spec.source),
         "plant": sc.plant.type,
@@ -245,146 +318,24 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOu
         "versions": library_versions(),
         "files": [f.name for f in files] + ["summary.json"],
     }
-    files.append(write_summary(folder / "summary.json", summary))
-    return RunOutcome(folder, result, record, metrics, summary, files)
 
 
-def _write_files(
-    run: PreparedRun, folder: Path, record: RunRecord, baseline: Baseline | None, result: RunResult, timings: dict[str, float]
-) -> list[Path]:
-    sc, params = run.spec.scenario, run.spec.params
-    ref_p = np.asarray(run.settings.ref_p)
-    a = time.perf_counter()
-    files = [write_timeseries(folder / "timeseries.csv", record, ref_p)]
-    if baseline is not None:
-        files.append(write_baseline_csv(folder / "uncontrolled_baseline.csv", baseline, ref_p))
-    log = write_controller_log(folder / "controller_log.txt", result.controller_log)
-    files += [log] if log else []
-    timings["write_csv"] = time.perf_counter() - a
-    if sc.outputs.plots and len(record):
-        a = time.perf_counter()
-        from cosim import plots  # matplotlib's import is part of the plotting time
-
-        title = f"{run.spec.name}: {sc.plant.type} plant"
-        if sc.controller.type == "uncontrolled":
-            files.append(
-                plots.plot_states(
-                    record.t,
-                    ref_p - record.top_p,
-                    to_euler(record.top_q),
-                    f"{title}, legs locked (uncontrolled)",
-                    folder / "fig3_uncontrolled.png",
-                )
-            )
-        else:
-            if baseline is not None:
-                files.append(
-                    plots.plot_states(
-                        baseline.t,
-                        ref_p - baseline.top_p,
-                        to_euler(baseline.top_q),
-                        "legs locked at home length on the same base motion (kinematic baseline)",
-                        folder / "fig3_uncontrolled.png",
-                    )
-                )
-            files.append(
-                plots.plot_states(
-                    record.t, ref_p - record.top_p, to_euler(record.top_q), f"{title}, controlled", folder / "fig4_controlled.png"
-                )
-            )
-            files.append(plots.plot_leg_forces(record.t, record.f_cmd, f"{title}: leg forces", folder / "fig5_leg_forces.png"))
-        timings["plots"] = time.perf_counter() - a
-    if sc.outputs.animation and len(record) > 1:
-        a = time.perf_counter()
-        try:
-            from cosim.animation import write_animation
-        except ImportError as exc:
-            timings["animation_skipped"] = 0.0
-            print(f"animation skipped: cosim/animation.py cannot be imported ({exc})", file=sys.stderr)
-        else:
-            files.append(
-                Path(
-                    write_animation(
-                        params,
-                        record.t,
-                        record.base_p,
-                        record.base_q,
-                        record.top_p,
-                        record.top_q,
-                        folder / "animation.html",
-                        fps=sc.outputs.fps,
-                    )
-                )
-            )
-        timings["animation"] = time.perf_counter() - a
-    return files
-
-
-# ---- comparison -------------------------------------------------------------------------------
-def write_comparison(folder: Path, outcomes: dict[str, RunOutcome], ref_p: np.ndarray) -> list[Path]:
-    """comparison.json (each run's headline metrics and the run-to-run differences) and comparison.png."""
-    from cosim import plots
-
-    names = list(outcomes)
-    n = min(len(o.record) for o in outcomes.values())
-    headline = (
-        "translation_error",
-        "rotation",
-        "leg_force",
-        "translation_attenuation",
-        "rotation_attenuation",
-        "end_stop_hits",
-        "max_closure_residual_m",
-        "real_time_factor",
-    )
-    data: dict[str, Any] = {"runs": {k: {h: o.metrics.get(h) for h in headline} for k, o in outcomes.items()}, "differences": {}}
-    ref, rest = outcomes[names[0]].record, names[1:]
-    for other in rest:
-        rec = outcomes[other].record
-        de = rec.top_p[:n] - ref.top_p[:n]
-        # relative rotation between the two runs' top orientations: angle of q_ref^-1 q_other
-        dot = np.abs(np.sum(ref.top_q[:n] * rec.top_q[:n], axis=1))
-        dtheta = 2.0 * np.arccos(np.clip(dot, -1.0, 1.0))
-        df = rec.f_cmd[:n] - ref.f_cmd[:n]
-        data["differences"][f"{other}_minus_{names[0]}"] = {
-            "samples": int(n),
-            "position_rms_m": float(np.sqrt(np.mean(np.sum(de**2, axis=1)))) if n else None,
-            "position_peak_m": float(np.max(np.linalg.norm(de, axis=1))) if n else None,
-            "rotation_rms_rad": float(np.sqrt(np.mean(dtheta**2))) if n else None,
-            "rotation_peak_rad": float(np.max(dtheta)) if n else None,
-            "leg_force_rms_N": float(np.sqrt(np.mean(df**2))) if n else None,
-            "leg_force_peak_N": float(np.max(np.abs(df))) if n else None,
-        }
-    files = [write_summary(folder / "comparison.json", data)]
-    if n:
-        series = {k: (o.record.t, ref_p - o.record.top_p, to_euler(o.record.top_q), o.record.f_cmd) for k, o in outcomes.items()}
-        files.append(plots.plot_comparison(series, folder / "comparison.png"))
-    return files
-
-
+# ---- a scenario file ------------------------------------------------------------------------
 def run_scenario_file(
     path: str | Path, out: Path | None = None, duration: float | None = None, animation: bool | None = None, progress: bool = True
 ) -> list[RunOutcome]:
     """Validate and run a scenario file (one outcome, or one per plant with ``compare``)."""
     spec = load(path, duration, animation)
     folder = Path(out) if out is not None else Path("runs") / spec.name
-    kinds = spec.scenario.compare or [spec.scenario.plant.type]
-    specs = [spec.for_plant(k) for k in kinds] if spec.scenario.compare else [spec]
-    prepared = []
-    try:
-        for s in specs:  # build everything before writing anything
-            prepared.append(prepare(s))
-    except BaseException:
-        for p in prepared:
-            p.controller.close()
-        raise
-    if not spec.scenario.compare:
-        return [run_prepared(prepared[0], folder, progress)]
-    outcomes = {}
-    for kind, p in zip(kinds, prepared, strict=True):
-        outcomes[kind] = run_prepared(p, folder / kind, progress)
+    kinds = spec.scenario.compare
+    if not kinds:
+        (prepared,) = _prepare_all([spec])
+        return [run_prepared(prepared, folder, progress)]
+    runs = _prepare_all([spec.for_plant(k) for k in kinds])  # build everything before writing anything
+    outcomes = {kind: run_prepared(p, folder / kind, progress) for kind, p in zip(kinds, runs, strict=True)}
     folder.mkdir(parents=True, exist_ok=True)
-    write_comparison(folder, outcomes, np.asarray(spec.params.home_position))
+    records = {k: o.record for k, o in outcomes.items()}
+    write_comparison(folder, records, {k: o.metrics for k, o in outcomes.items()}, np.asarray(spec.params.home_position))
     return list(outcomes.values())
 
 
