@@ -2,7 +2,7 @@
 
 Runs the controlled paper scenario (``cosim/scenarios/paper_controlled_multibody.yaml``, +6.5 kg,
 eq. 25 waves) for 60 s on the multibody plant end to end, through the same code as
-``cosim/run.py``, and prints the real-time factor and where the wall time went: plant
+``cosim/run.py`` (``cosim.runner``), and prints the real-time factor and where the wall time went: plant
 (integration and outputs), FMU calls (set inputs, get forces, doStep), recording, the master's
 own overhead, the kinematic baseline and metrics, writing the CSV files; rendering (the PNGs and
 the Meshcat animation) separately. Goal: >= 20x real time end to end (rendering excluded) on one core.
@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from cosim.run import load, prepare, run_prepared
+from cosim.runner import load, prepare, run_prepared
 
 SCENARIO = Path(__file__).with_name("scenarios") / "paper_controlled_multibody.yaml"
 

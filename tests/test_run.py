@@ -13,7 +13,8 @@ import pytest
 
 from cosim.fmu_controller import FMUController
 from cosim.master import MasterSettings
-from cosim.run import PreparedRun, load, main, prepare, run_prepared, run_scenario_file
+from cosim.run import main
+from cosim.runner import PreparedRun, load, prepare, run_prepared, run_scenario_file
 from cosim.scenario import ScenarioError
 from model import kinematics as kin
 from model.multibody import DEFAULT_INTEGRATOR
