@@ -50,8 +50,11 @@ def test_compiled_steps_equal_python_steps(params: StewartParameters, integrator
         assert of.energy == pytest.approx(os_.energy, rel=1e-12, abs=1e-12)
         assert of.closure_residual == pytest.approx(os_.closure_residual, rel=1e-6, abs=1e-15)
         assert of.jacobian_cond == pytest.approx(os_.jacobian_cond, rel=1e-10)  # C++ (eigenvalues of J^T J) vs LAPACK's SVD
-        for name in ("top_p", "top_q", "top_v", "top_omega", "base_p", "base_q", "leg_lengths", "leg_rates"):  # C++ vs Python too
+        rates_atol = 1e-10 * max(float(np.abs(slow.v).max()), 1.0)  # what _assert_same holds the velocity state to
+        for name in ("top_p", "top_q", "base_p", "base_q", "leg_lengths"):  # C++ vs Python too
             np.testing.assert_allclose(getattr(of, name), getattr(os_, name), rtol=0, atol=1e-11, err_msg=name)
+        for name in ("top_v", "top_omega", "leg_rates"):
+            np.testing.assert_allclose(getattr(of, name), getattr(os_, name), rtol=0, atol=rates_atol, err_msg=name)
         forces = f0 - 300.0 * (os_.leg_lengths - params.home_leg_lengths) - 5.0 * os_.leg_rates + 2.0 * np.sin(np.arange(6) + k)
         fast.step(forces, 0.01)
         slow.step(forces, 0.01)
