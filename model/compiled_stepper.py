@@ -12,8 +12,11 @@ stays in Python, evaluated in batches (:meth:`MultibodyPlant._prefetch`).
 
 Build: on first use, with the system C++ compiler (``$CXX``, else ``c++``/``g++``/``clang++``), the
 headers and libraries of the ``pin`` wheel (``cmeel.prefix``) and Eigen's headers (``cmeel-eigen``);
-about 2.5 minutes and 4.2 GB of memory, once. The library is cached in ``build/compiled/`` under a hash
-of the source, the compile command, the Pinocchio version and the CPU (``-march=native``), written atomically.
+about 2.5 minutes and 4.2 GB of memory, once per machine. The library lives in the project's artefact cache
+(:mod:`model.artefacts`: ``$STEWART_CACHE_DIR/stepper/``, else the user cache folder) under a hash of the source,
+the compiler's ``--version``, the flags, the ``pin``/``cmeel-eigen``/``cmeel-boost`` versions and the CPU
+(``-march=native``) -- no paths, so a moved checkout or a non-editable install reuses it; concurrent processes
+compile it once (the others wait), written atomically.
 :func:`load_library` raises :class:`CompiledStepperError` (why, and the compiler's output)
 when it cannot be built; the plant then falls back to its Python loop with a warning.
 """
@@ -21,7 +24,6 @@ when it cannot be built; the plant then falls back to its Python loop with a war
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
 import platform
 import shutil
@@ -33,10 +35,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from model.artefacts import ArtefactError, cached_artefact, compiler_identity, cpu_identity, package_versions
 from model.plant import PlantDivergedError
 
 __all__ = [
-    "BUILD_DIR",
     "COND",
     "ENERGY",
     "GAP",
@@ -51,7 +53,6 @@ __all__ = [
 ]
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
-BUILD_DIR = Path(__file__).resolve().parents[1] / "build" / "compiled"
 NODE_SIZE = 20
 """numbers per base node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
 OUTPUT_SIZE = 29
@@ -95,36 +96,37 @@ def _compiler() -> str:
     raise CompiledStepperError(f"no C++ compiler found (tried {', '.join(candidates)}): install g++, or set CXX")
 
 
+_FLAGS = ("-std=c++17", "-O3", "-march=native", "-fPIC", "-shared", "-fvisibility=hidden", "-Wno-deprecated-declarations", *_DEFINES)
+_LIBS = ("-lpinocchio_default", "-lboost_serialization")
+_PACKAGES = ("pin", "cmeel-eigen", "cmeel-boost")
+"""the wheels whose headers (``cmeel.prefix/include``) and libraries the library is compiled against: their versions key it."""
+
+
 def _command(output: Path) -> list[str]:
     prefix = _prefix()
     include, eigen, lib = prefix / "include", prefix / "include" / "eigen3", prefix / "lib"
     for path, what in ((include / "pinocchio", "Pinocchio's headers"), (eigen / "Eigen", "Eigen's headers (pip package cmeel-eigen)")):
         if not path.is_dir():
             raise CompiledStepperError(f"{what} not found at {path}")
+    # the rpath is a fallback only: ``import pinocchio`` has loaded these libraries (matched by soname) before the stepper
+    return [_compiler(), *_FLAGS, f"-I{include}", f"-I{eigen}", str(SOURCE), "-o", str(output), f"-L{lib}", *_LIBS, f"-Wl,-rpath,{lib}"]
+
+
+def _key_parts() -> list[bytes | str]:
+    """What the library's bytes depend on, without a path: a moved checkout or another venv with the same wheels shares it."""
     return [
-        _compiler(),
-        "-std=c++17",
-        "-O3",
-        "-march=native",
-        "-fPIC",
-        "-shared",
-        "-fvisibility=hidden",
-        "-Wno-deprecated-declarations",
-        *_DEFINES,
-        f"-I{include}",
-        f"-I{eigen}",
-        str(SOURCE),
-        "-o",
-        str(output),
-        f"-L{lib}",
-        "-lpinocchio_default",
-        "-lboost_serialization",
-        f"-Wl,-rpath,{lib}",
+        SOURCE.read_bytes(),
+        compiler_identity(_compiler()),
+        " ".join(_FLAGS + _LIBS),
+        package_versions(*_PACKAGES),
+        pin.__version__,
+        f"{sys.platform} {platform.machine()}",
+        cpu_identity(),  # -march=native
     ]
 
 
 def load_library() -> ctypes.CDLL:
-    """The compiled stepper, built on first use (cached by a hash of source, command and Pinocchio version).
+    """The compiled stepper, built on first use (in the artefact cache, keyed by source, compiler, flags, wheels and CPU).
 
     A failure is remembered for the process too: plants made after it fall back at once instead of compiling again.
     """
@@ -142,42 +144,32 @@ _FAILURE: CompiledStepperError | None = None
 
 
 def _compile(library: Path) -> None:
-    partial = library.with_name(f".{library.name}.{os.getpid()}.tmp")
-    print(f"compiling the multibody stepper ({SOURCE.name} -> {library}; once, about 2.5 minutes)...", file=sys.stderr, flush=True)
+    """Compile :data:`SOURCE` to ``library`` (the artefact cache's temporary name); a failure leaves no file."""
+    print(
+        f"compiling the multibody stepper ({SOURCE.name} into the artefact cache {library.parent}; once, about 2.5 minutes)...",
+        file=sys.stderr,
+        flush=True,
+    )
+    command = _command(library)
     try:
-        BUILD_DIR.mkdir(parents=True, exist_ok=True)
-        result = subprocess.run(_command(partial), capture_output=True, text=True, check=False)
-        if result.returncode == 0:
-            os.replace(partial, library)  # atomic: a concurrent build or reader never sees half a library
-            for stale in BUILD_DIR.glob("stepper-*.so"):  # builds of earlier sources (a loaded one survives its unlink)
-                if stale != library:
-                    stale.unlink(missing_ok=True)
-    except OSError as exc:  # an unwritable build folder, a compiler that cannot run
+        library.parent.mkdir(parents=True, exist_ok=True)
+        result = subprocess.run(command, capture_output=True, text=True, check=False)
+    except OSError as exc:  # an unwritable folder, a compiler that cannot run
+        library.unlink(missing_ok=True)
         raise CompiledStepperError(f"building {library} failed: {exc}") from None
     if result.returncode != 0:
-        partial.unlink(missing_ok=True)
+        library.unlink(missing_ok=True)
         errors = [line for line in result.stderr.splitlines() if "error" in line][:20]
         detail = "\n".join(errors or [result.stderr[-4000:]])
-        raise CompiledStepperError(f"compiling {SOURCE} failed ({' '.join(_command(partial))}):\n{detail}")
-
-
-def _cpu() -> bytes:
-    """What ``-march=native`` compiles for: the CPU's model and feature flags (a checkout moved to another CPU rebuilds)."""
-    try:
-        lines = Path("/proc/cpuinfo").read_text().splitlines()
-    except OSError:
-        return platform.processor().encode()
-    return "\n".join(sorted({line for line in lines if line.startswith(("model name", "flags"))})).encode()
+        raise CompiledStepperError(f"compiling {SOURCE} failed ({' '.join(command)}):\n{detail}")
 
 
 @cache
 def _load() -> ctypes.CDLL:
-    probe = _command(Path("OUT"))
-    key = SOURCE.read_bytes() + " ".join(probe).encode() + pin.__version__.encode() + _cpu()
-    digest = hashlib.sha256(key).hexdigest()[:16]
-    library = BUILD_DIR / f"stepper-{digest}.so"
-    if not library.is_file():
-        _compile(library)
+    try:
+        library = cached_artefact("stepper", _key_parts(), _compile, ".so")
+    except ArtefactError as exc:  # an unwritable cache folder: the plant falls back to its Python loop
+        raise CompiledStepperError(str(exc)) from None
     try:
         lib = ctypes.CDLL(str(library))
     except OSError as exc:

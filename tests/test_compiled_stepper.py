@@ -138,7 +138,7 @@ def test_a_compile_error_names_the_compiler_message_and_leaves_nothing(tmp_path:
     bad = tmp_path / "bad.cpp"
     bad.write_text("int main( {\n")
     monkeypatch.setattr(compiled_stepper, "SOURCE", bad)
-    monkeypatch.setattr(compiled_stepper, "BUILD_DIR", tmp_path / "build")
+    monkeypatch.setenv("STEWART_CACHE_DIR", str(tmp_path / "cache"))  # nothing of this test reaches the user's cache
     with pytest.raises(CompiledStepperError, match=r"compiling .*bad\.cpp failed.*\n.*error"):
         compiled_stepper._compile(tmp_path / "build" / "stepper-x.so")
     assert list((tmp_path / "build").iterdir()) == []  # no library, no partial file
