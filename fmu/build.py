@@ -10,6 +10,12 @@ Two files of ``sources/`` are generated here from :func:`fmu.model_description.f
 that maps each value reference to a field of the C ``ModelData`` struct, with its start
 value). The GUID is a hash of all sources and the XML, so it changes whenever the code,
 a start value or the interface does; :func:`ensure_fmu` uses it to tell a stale build.
+
+Where: :func:`ensure_fmu` (and :func:`build_fmu`) without ``out`` keep the FMU in the project's artefact cache
+(:mod:`model.artefacts`: ``$STEWART_CACHE_DIR/StewartController/``, else the user cache folder), keyed by the GUID,
+the C compiler's ``--version`` and the fmpy version (its FMI headers); concurrent processes build it once. With
+``out`` they write where asked; ``python -m fmu.build`` writes :data:`DEFAULT_FMU` (``build/`` in the current folder)
+unless given ``--out``.
 """
 
 from __future__ import annotations
@@ -44,7 +50,9 @@ __all__ = [
 ]
 
 C_SOURCE_DIR = Path(__file__).with_name("c")
-DEFAULT_FMU = Path(__file__).resolve().parents[1] / "build" / f"{MODEL_IDENTIFIER}.fmu"
+DEFAULT_FMU = Path("build") / f"{MODEL_IDENTIFIER}.fmu"
+"""Where ``python -m fmu.build`` writes without ``--out`` (relative to the current folder); the co-simulation and the
+benchmarks take the FMU from the artefact cache instead (:func:`ensure_fmu` without ``out``)."""
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-fvisibility=hidden")
 _GUID_NAMESPACE = uuid.UUID("6f1f3b3e-3c1e-4b8a-9a51-5be3a7f1c0de")
 
@@ -174,10 +182,16 @@ def _compile(sources: Path, library: Path) -> None:
 
 
 def build_fmu(params: StewartParameters | None = None, out: Path | None = None, K: np.ndarray | None = None) -> Path:
-    """Generate, compile and zip the FMU; returns its path (written atomically)."""
+    """Generate, compile and zip the FMU; returns its path (written atomically).
+
+    Without ``out``: the artefact cache's FMU for these sources and start values, built if the cache has none
+    (an entry there is exactly what a build would write: its name holds the GUID, a hash of all of it).
+    """
     params = StewartParameters() if params is None else params
     K = translation_gain(params) if K is None else K
-    out = Path(DEFAULT_FMU if out is None else out).resolve()
+    if out is None:
+        return _cached_fmu(params, K)
+    out = Path(out).resolve()
     _, files = _generated(params, K)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="fmu-build-") as tmp:
@@ -210,15 +224,32 @@ def _built_guid(path: Path) -> str | None:
         return None
 
 
+def _cache_key(guid: str) -> list[str]:
+    """The artefact cache's key of the FMU with this GUID: the GUID (all sources, the XML, the flags), the compiler, fmpy."""
+    from model.artefacts import compiler_identity, package_versions
+
+    return [guid, compiler_identity(find_c_compiler()), " ".join(CFLAGS), package_versions("fmpy")]
+
+
+def _cached_fmu(params: StewartParameters, K: np.ndarray) -> Path:
+    from model.artefacts import cached_artefact
+
+    guid, _ = _generated(params, K)
+    return cached_artefact(MODEL_IDENTIFIER, _cache_key(guid), lambda path: build_fmu(params, path, K), ".fmu")
+
+
 def ensure_fmu(params: StewartParameters | None = None, out: Path | None = None) -> Path:
-    """The FMU for ``params`` at ``out``, rebuilt only if missing or stale.
+    """The FMU for ``params`` at ``out`` (default: in the artefact cache), rebuilt only if missing or stale.
 
     Stale means its GUID differs from the hash of the current C sources, the generated
     XML and start values (parameters and K), so any change to either triggers a build.
+    In the cache the GUID is part of the entry's key: a changed source or start value is another entry.
     """
     params = StewartParameters() if params is None else params
-    out = Path(DEFAULT_FMU if out is None else out).resolve()
     K = translation_gain(params)
+    if out is None:
+        return _cached_fmu(params, K)
+    out = Path(out).resolve()
     guid, _ = _generated(params, K)
     if out.is_file() and _built_guid(out) == guid:
         return out
