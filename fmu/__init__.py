@@ -1,1 +1,1 @@
-"""Controller side: LMI synthesis, Python reference controller, the C FMI 2.0 FMU."""
+"""Controller side: its design (fmu.design: LMI synthesis, verification), Python reference controller, the C FMI 2.0 FMU."""

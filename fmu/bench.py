@@ -7,7 +7,7 @@ Prints, in microseconds per communication step (goal: the FMU's own cost < 5 us)
   fmi2DoStep of T), both from a small C harness compiled against the .fmu's ``sources/``;
 - the same cycle through fmpy's high layer and through its low layer with preallocated
   ctypes arrays, and fmpy's per-call overhead (an empty fmi2GetReal);
-- the LMI solve of :func:`fmu.synthesis.synthesize` (skipped with a message if absent).
+- the LMI solve of :func:`fmu.design.synthesis.synthesize` (skipped with a message if absent).
 """
 
 from __future__ import annotations
@@ -196,9 +196,9 @@ def fmpy_timings(fmu: Path, steps: int) -> dict[str, float]:
 def lmi_timings(full: bool) -> dict[str, float] | str:
     """[s] wall time of the translation-gain synthesis (per-axis LMI; the 21-state one if ``full``)."""
     try:
-        from fmu.synthesis import synthesize
+        from fmu.design.synthesis import synthesize
     except ImportError as exc:
-        return f"skipped: fmu.synthesis is not available ({exc})"
+        return f"skipped: fmu.design.synthesis is not available ({exc})"
     from model.parameters import StewartParameters
 
     params = StewartParameters()

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fmu.gains import translation_gain
+from fmu.design.gains import translation_gain
 from fmu.model_description import LOG_CATEGORIES, MODEL_IDENTIFIER, FmuVariable, fmu_variables, model_description_xml
 from model.parameters import StewartParameters
 

@@ -21,7 +21,7 @@ from typing import Literal
 
 import numpy as np
 
-from fmu.gains import translation_gain
+from fmu.design.gains import translation_gain
 from model.parameters import StewartParameters
 
 __all__ = [
@@ -117,7 +117,7 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
     """All scalar variables in value-reference order: parameters, inputs, outputs.
 
     Start values come from ``params`` and the 3 x 21 gain ``K`` (default
-    :func:`fmu.gains.translation_gain`).
+    :func:`fmu.design.gains.translation_gain`).
     """
     K = translation_gain(params) if K is None else np.asarray(K, dtype=float)
     if K.shape != (3, 21) or not np.all(np.isfinite(K)):

@@ -85,12 +85,12 @@ class ReferenceController:
 
     ``state`` (15,) = ``[xr_x (2), xh_x (2), xr_y, xh_y, xr_z, xh_z, xi (3)]``: resonant pairs at
     sigma_r and 2 sigma_r per axis, then the three integrators (x_a[6:] of eq. 16).
-    ``K`` (3 x 21) defaults to :func:`fmu.gains.translation_gain`.
+    ``K`` (3 x 21) defaults to :func:`fmu.design.gains.translation_gain`.
     """
 
     def __init__(self, params: StewartParameters, K: np.ndarray | None = None) -> None:
         if K is None:
-            from fmu.gains import translation_gain
+            from fmu.design.gains import translation_gain
 
             K = translation_gain(params)
         K = np.asarray(K, dtype=float)

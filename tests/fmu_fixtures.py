@@ -1,7 +1,7 @@
 """Fixtures and a thin fmpy wrapper shared by the tests of the C FMU (tests/test_fmu_*.py).
 
 The FMU is built once per session into a temporary directory with the committed
-synthesis (``fmu/gains.json``).
+synthesis (``fmu/design/gains.json``).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from fmu.build import build_fmu
-from fmu.gains import translation_gain
+from fmu.design.gains import translation_gain
 from model.parameters import StewartParameters
 
 INPUT_GROUPS = {"top.p": 3, "top.q": 4, "top.v": 3, "top.omega": 3, "base.p": 3, "base.q": 4, "ref.p": 3}

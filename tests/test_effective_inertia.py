@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmu.effective_inertia import legs_effective_inertia
+from fmu.design.effective_inertia import legs_effective_inertia
 from model.base_motion import StillBase
 from model.multibody import MultibodyPlant
 from model.parameters import StewartParameters
@@ -15,7 +15,7 @@ from model.parameters import StewartParameters
 def test_kinetic_energy_argument_matches_the_multibody_model(offset: tuple[float, float, float]) -> None:
     """0.5 xi^T (M_top + M_legs) xi equals the multibody kinetic energy for random top twists xi.
 
-    fmu.effective_inertia derives M_legs from each leg's kinematics (kinetic-energy argument);
+    fmu.design.effective_inertia derives M_legs from each leg's kinematics (kinetic-energy argument);
     the multibody plant gets the same energy from Pinocchio's crba over the assembled chain.
     Two independent computations; the design's mass and inertia ranges rest on the first.
     """

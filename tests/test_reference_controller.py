@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from fmu.design.verification import sampled_rotation_matrix, sampled_translation_matrix
 from fmu.reference import ControllerInputError, ReferenceController
-from fmu.verification import sampled_rotation_matrix, sampled_translation_matrix
 from model import kinematics as kin
 from model.base_motion import StillBase
 from model.parameters import StewartParameters
@@ -84,7 +84,7 @@ def _run_point_mass(params, ctrl, plant, duration: float, ref=(0.0, 0.0, 0.0)):
     return err, states, saturated
 
 
-# ---- the reference implements the loop that fmu.verification analyses --------------------------
+# ---- the reference implements the loop that fmu.design.verification analyses -------------------
 def test_reference_loop_equals_the_verified_sampled_matrix(params):
     """States of controller + ZOH double integrator (no gravity) follow the 21 x 21 expm-built transition exactly."""
     p = params.with_updates({"controller": {"gravity_feedforward": False}})
@@ -189,7 +189,7 @@ def _small_roll_error(params: StewartParameters, theta0: float = 0.01, steps: in
 def test_small_tilt_on_the_bare_top_follows_the_sampled_rotation_model(params):
     """RigidPlant (bare top I_m, no leg damping) + eq. (22) at T: a 0.01 rad roll follows the verification's 2 x 2 sampled loop.
 
-    Two independent computations of the loop the rotation gains were chosen on (fmu/verification.py):
+    Two independent computations of the loop the rotation gains were chosen on (fmu/design/verification.py):
     the Jacobian path (u_tau -> leg forces -> wrench -> Euler's equations, RK4) and the linearised ZOH matrix.
     Without weight they agree to round-off; with it the leg forces carrying the weight, held over T while
     the top turns, add a tilt-dependent torque the 2 x 2 model leaves out (a few % here, no payload).
@@ -219,12 +219,12 @@ def _small_yaw_run(params: StewartParameters, theta0: float = 0.005, steps: int 
 
 def test_held_load_yaw_on_the_rigid_plant_follows_the_sampled_model_with_kappa(params):
     """Bare top carrying 7.86 kg (all known to the feed-forward, so translation stays put): yaw from the Jacobian path vs
-    the 2 x 2 ZOH model with the geometric stiffness kappa (fmu.geometric_stiffness), and that model's verdicts.
+    the 2 x 2 ZOH model with the geometric stiffness kappa (fmu.design.geometric_stiffness), and that model's verdicts.
 
     With kappa the model tracks the plant; without it the model misses the loop entirely. B2's 1.6 / 0.022
     diverges on the plant as the kappa model predicts; the defaults decay.
     """
-    from fmu.geometric_stiffness import holding_stiffness_per_weight
+    from fmu.design.geometric_stiffness import holding_stiffness_per_weight
 
     T, mass = params.controller.sample_period, params.top.mass + 6.5
     heavy = params.with_updates({"top": {"mass": mass}})

@@ -1,4 +1,4 @@
-"""Theorem 1 synthesis and its solver-independent verification (fmu.synthesis, fmu.verification, fmu.effective_inertia)."""
+"""Theorem 1 synthesis and its solver-independent verification (fmu.design: synthesis, verification, effective_inertia)."""
 
 from __future__ import annotations
 
@@ -8,11 +8,19 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from fmu import effective_inertia as ei
-from fmu import geometric_stiffness as gs
-from fmu.gains import load_gains_file
-from fmu.synthesis import DRegion, SynthesisInfeasibleError, assemble_axis_gain, augmented_axis, augmented_system, axis_indices, synthesize
-from fmu.verification import (
+from fmu.design import effective_inertia as ei
+from fmu.design import geometric_stiffness as gs
+from fmu.design.gains import load_gains_file
+from fmu.design.synthesis import (
+    DRegion,
+    SynthesisInfeasibleError,
+    assemble_axis_gain,
+    augmented_axis,
+    augmented_system,
+    axis_indices,
+    synthesize,
+)
+from fmu.design.verification import (
     ROTATION_DAMPING_RATIO,
     ROTATION_RADIUS_MAX,
     base_rotation_coupling,
@@ -127,7 +135,7 @@ def test_robust_default_design_passes_every_check(params, robust):
 
 
 def test_committed_gains_match_a_fresh_robust_synthesis(params, robust):
-    """fmu/gains.json holds the robust design for the current defaults (regenerate with python -m fmu.synthesize)."""
+    """fmu/design/gains.json holds the robust design for the current defaults (regenerate with python -m fmu.synthesize)."""
     data = load_gains_file()
     np.testing.assert_allclose(np.asarray(data["K"]), robust.K, rtol=1e-4, atol=1e-3 * np.abs(robust.K).max())
     assert data["masses"] == pytest.approx(list(ei.mass_range(params)))
@@ -186,7 +194,7 @@ def test_too_much_rate_gain_destabilises_the_bare_top(params):
 
 
 def test_rotation_design_meets_its_stated_margins(params):
-    """The defaults' figures (fmu/verification.py docstring): held load, damping at the heavy end, the attenuation."""
+    """The defaults' figures (fmu/design/verification.py docstring): held load, damping at the heavy end, the attenuation."""
     check = rotation_check(params)
     assert check.held_load_stiffness[2] == pytest.approx(6.9, rel=0.02)  # N m/rad about z at 7.86 kg
     assert check.radius_rigid <= ROTATION_RADIUS_MAX

@@ -1,4 +1,4 @@
-"""Where the synthesised translation gain lives: ``fmu/gains.json``.
+"""Where the synthesised translation gain lives: ``fmu/design/gains.json``.
 
 ``python -m fmu.synthesize`` writes the file from the default parameters; the FMU build,
 the Python reference controller and the master read it through :func:`translation_gain`.

@@ -35,7 +35,7 @@ becomes part of the design; mu is then the worst vertex's bound.
 Design choice (the defaults in model.parameters.ControllerDesign)
 -----------------------------------------------------------------
 Figures from ``python -m fmu.synthesize`` (ZOH at T = 10 ms; masses over
-``fmu.effective_inertia.mass_range`` = [1.36, 1.2 (1.36 + 6.5 + 0.57 legs)] = [1.36, 10.1] kg):
+``fmu.design.effective_inertia.mass_range`` = [1.36, 1.2 (1.36 + 6.5 + 0.57 legs)] = [1.36, 10.1] kg):
 
 * The paper-like nominal design (alpha = 0.5, rho = 30, theta = 45 deg at 1.36 kg, mu = 0.0342)
   loses sampled stability at ~9.5 kg: inside the payload range, too thin.
@@ -46,7 +46,7 @@ Figures from ``python -m fmu.synthesize`` (ZOH at T = 10 ms; masses over
 * Stiffness is the other side: a sudden 6.5 kg payload (64 N) on the heavy plant sags by
   ~64 N over the low-frequency stiffness; the disk radius bounds that stiffness through the light
   vertex. Robust designs at alpha = 0.5, theta = 70 deg (peak sag of a 64 N step / of a 10 s ramp,
-  simulated on the sampled loop of fmu.verification at 7.86 kg during the design study):
+  simulated on the sampled loop of fmu.design.verification at 7.86 kg during the design study):
   rho = 50: 222 / 95 mm; rho = 80: 86 / 41 mm; rho = 100: 61 / 29 mm;
   the paper-like nominal design: 92 / 38 mm.
 * Chosen: alpha = 0.5 1/s (transients decay at least like e^{-t/2}: by ~12x per 5 s period),
@@ -54,11 +54,11 @@ Figures from ``python -m fmu.synthesize`` (ZOH at T = 10 ms; masses over
   to the sampled loop, whose modes keep a damping ratio >= 0.48), theta = 70 deg (damping
   ratio >= 0.34). Robust mu = 0.024 (the worst vertex's bound; below the paper's 0.0342), the
   sampled loop stays stable up to ~35 kg, slowest sampled decay ~0.76 1/s.
-* The gain shipped in fmu/gains.json is this robust design, so the payload range is covered
-  by the LMIs themselves and checked again by fmu.verification.
+* The gain shipped in fmu/design/gains.json is this robust design, so the payload range is covered
+  by the LMIs themselves and checked again by fmu.design.verification.
 
 Rotation gains k1, k2 (eq. 22) are not LMI variables; their rationale is in
-the module docstring of fmu/verification.py.
+the module docstring of fmu/design/verification.py.
 """
 
 from __future__ import annotations
@@ -308,7 +308,7 @@ def synthesize(
     """Solve Theorem 1 and return K = Y Q^-1 (3 x 21) with the minimal mu.
 
     ``masses`` [kg]: one mass (nominal design, default ``params.top.mass``) or the vertices of
-    the polytopic design (e.g. ``fmu.effective_inertia.mass_range(params)``); ``region``
+    the polytopic design (e.g. ``fmu.design.effective_inertia.mass_range(params)``); ``region``
     defaults to ``params.controller``'s; ``form`` is ``"axis"`` (7-state per-axis LMI, the
     gain applied to every axis) or ``"full"`` (the paper's 21-state LMI).
     Raises :class:`SynthesisInfeasibleError` naming the region that cannot be met.

@@ -9,19 +9,19 @@
   states advanced over T with the error held), the plant a zero-order-hold double integrator
   ``1/(m s^2)`` per axis (optionally with the legs' viscous damping), discretised here with
   ``expm`` (not with the closed-form cos/sin of the reference controller). Stable means
-  spectral radius < 1 for every mass in ``fmu.effective_inertia.mass_range``; the margin is
+  spectral radius < 1 for every mass in ``fmu.design.effective_inertia.mass_range``; the margin is
   the largest stable mass found by bisection.
 * The same for rotation, with the held load: eq. (22) linearised (``eps ~ theta / 2``) gives
   ``I theta'' = kappa (theta - theta_k) - (k1/2) theta_k - k2 theta'_k (- d theta')`` sampled at T
   with ZOH (:func:`sampled_rotation_matrix`), over I from each axis' I_m to
-  ``fmu.effective_inertia.inertia_range``'s upper end and the supported mass from m to
+  ``fmu.design.effective_inertia.inertia_range``'s upper end and the supported mass from m to
   m + design_payload.
 
 Rotation gains (the defaults k1 = 1.1 N m, k2 = 0.0335 N m s)
 ---------------------------------------------------------------
 The held load. The leg forces carrying the weight are computed at the sample pose and held for T;
 when the top turns by dtheta within the hold, the same forces produce an extra torque kappa dtheta
-(:mod:`fmu.geometric_stiffness`, ``d(J_T^T f)/dx`` at fixed f): kappa = 0.0889 m x weight about z,
+(:mod:`fmu.design.geometric_stiffness`, ``d(J_T^T f)/dx`` at fixed f): kappa = 0.0889 m x weight about z,
 0.0181 m about x/y, i.e. 6.89 and 1.40 N m/rad at 7.86 kg (top + 6.5 kg). On the rigid plant of
 eq. (3) (bare top, I_z = 3.408e-4 kg m^2, massless undamped legs) that is ``kappa T^2 / I_z = 2.0``,
 and roughly a negative rate gain ``kappa T / 2`` (0.034 N m s about z). Hence a two-sided window
@@ -81,8 +81,8 @@ import numpy as np
 from scipy.linalg import block_diag, expm
 from scipy.optimize import minimize_scalar
 
-from fmu.effective_inertia import inertia_range, leg_damping_matrix, legs_effective_inertia, mass_range
-from fmu.synthesis import EPS, DRegion, SynthesisResult, augmented_system
+from fmu.design.effective_inertia import inertia_range, leg_damping_matrix, legs_effective_inertia, mass_range
+from fmu.design.synthesis import EPS, DRegion, SynthesisResult, augmented_system
 from model import kinematics as kin
 from model.parameters import StewartParameters
 
@@ -160,13 +160,13 @@ def hinf_norm_hamiltonian(A: np.ndarray, B: np.ndarray, C: np.ndarray, rtol: flo
 def lmi_max_eigenvalues(result: SynthesisResult) -> dict[str, float]:
     """Largest eigenvalue of each LMI of eq. (20) at the solver's (Q, Y = K Q), 21-state form, every vertex mass.
 
-    Built with numpy from :func:`fmu.synthesis.augmented_system` and the per-axis Q placed
+    Built with numpy from :func:`fmu.design.synthesis.augmented_system` and the per-axis Q placed
     block-diagonally when the design was per axis: negative values show the per-axis solution
     also solves the paper's full LMIs with the same mu.
     """
     Q = result.Q
     if Q.shape == (7, 7):
-        from fmu.synthesis import axis_indices
+        from fmu.design.synthesis import axis_indices
 
         Qf = np.zeros((21, 21))
         for j in range(3):
@@ -231,7 +231,7 @@ def sampled_rotation_matrix(inertia: float, k1: float, k2: float, T: float, damp
 
     ``I theta'' = kappa (theta - theta_k) - (k1/2) theta_k - k2 theta'_k - d theta'``: the torque
     commanded at the sample plus the held-load term, ``kappa`` [N m/rad] the geometric stiffness of
-    the loaded legs (:mod:`fmu.geometric_stiffness`). Exact ZOH with kappa inside the continuous
+    the loaded legs (:mod:`fmu.design.geometric_stiffness`). Exact ZOH with kappa inside the continuous
     part, ``A = [[0, 1], [kappa/I, -d/I]]``, and the held input ``u_k = -(kappa + k1/2) theta_k - k2 theta'_k``.
     """
     A = np.array([[0.0, 1.0], [kappa / inertia, -damping / inertia]])
@@ -397,7 +397,7 @@ class RotationCheck:
     masses: tuple[float, float]  # [kg] supported mass range (the held load scales with it)
     k1: float
     k2: float
-    held_load_per_weight: tuple[float, float, float]  # [m] kappa / (m g) per axis, :mod:`fmu.geometric_stiffness`
+    held_load_per_weight: tuple[float, float, float]  # [m] kappa / (m g) per axis, :mod:`fmu.design.geometric_stiffness`
     held_load_stiffness: tuple[float, float, float]  # [N m/rad] kappa per axis at the heaviest mass
     radius_rigid: float  # worst over axes and masses, bare top, no damping, held load: <= ROTATION_RADIUS_MAX
     radius_rigid_no_load: float  # the same loop without the held-load term (the model before it was found)
@@ -433,9 +433,9 @@ def rotation_check(params: StewartParameters, inertias: tuple[float, float] | No
     with a spectral radius above :data:`ROTATION_RADIUS_MAX`; instability anywhere in the inertia
     range with the legs' damping; a damping ratio below :data:`ROTATION_DAMPING_RATIO` at the heavy
     end (held load, leg damping). The kappa of each axis is ``c_j m g``
-    (:func:`fmu.geometric_stiffness.holding_stiffness_per_weight`), worst over ``m``.
+    (:func:`fmu.design.geometric_stiffness.holding_stiffness_per_weight`), worst over ``m``.
     """
-    from fmu.geometric_stiffness import holding_stiffness_per_weight
+    from fmu.design.geometric_stiffness import holding_stiffness_per_weight
     from model.payload import top_with_payload
 
     c = params.controller

@@ -1,12 +1,12 @@
-"""``python -m fmu.synthesize [--robust | --nominal] [--full] [--rotation-table]``: design K, verify it, write fmu/gains.json.
+"""``python -m fmu.synthesize [--robust | --nominal] [--full] [--rotation-table]``: design K, verify it, write fmu/design/gains.json.
 
 Both the nominal design (at the top's mass) and the robust one (polytopic, at the vertices of
-``fmu.effective_inertia.mass_range``) are solved per axis and compared; the selected one
-(robust by default) is verified (fmu.verification) and written in the format of
-:mod:`fmu.gains`: ``K`` (3 x 21), ``mu``, ``region``, ``masses``, ``solver`` and the report.
+``fmu.design.effective_inertia.mass_range``) are solved per axis and compared; the selected one
+(robust by default) is verified (fmu.design.verification) and written in the format of
+:mod:`fmu.design.gains`: ``K`` (3 x 21), ``mu``, ``region``, ``masses``, ``solver`` and the report.
 ``--full`` also solves the paper's 21-state LMI (~7-15 s) and reports its agreement.
 ``--rotation-table`` prints the rotation figures of candidate (k1, k2) pairs around the
-defaults (the table in fmu/verification.py's docstring) and writes nothing.
+defaults (the table in fmu/design/verification.py's docstring) and writes nothing.
 """
 
 from __future__ import annotations
@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fmu.effective_inertia import inertia_range, legs_effective_inertia, mass_range
-from fmu.gains import GAINS_FILE
-from fmu.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
-from fmu.verification import (
+from fmu.design.effective_inertia import inertia_range, legs_effective_inertia, mass_range
+from fmu.design.gains import GAINS_FILE
+from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
+from fmu.design.verification import (
     ROTATION_DAMPING_RATIO,
     ROTATION_RADIUS_MAX,
     RotationCheck,
@@ -144,7 +144,7 @@ ROTATION_CANDIDATES = [
 
 
 def print_rotation_table(params: StewartParameters, candidates: list[tuple[float, float]] = ROTATION_CANDIDATES) -> None:
-    """One line of :func:`fmu.verification.rotation_check` figures per candidate (k1 [N m], k2 [N m s])."""
+    """One line of :func:`fmu.design.verification.rotation_check` figures per candidate (k1 [N m], k2 [N m s])."""
     print(
         f"Rotation candidates (required: rigid plant's spectral radius <= {ROTATION_RADIUS_MAX} with the held load, "
         f"damping ratio >= {ROTATION_DAMPING_RATIO} at the heavy end with leg damping):"
