@@ -120,10 +120,10 @@ class ControllerDesign(_Frozen):
 
     sample_period: float = Field(0.01, gt=0, description="[s] T")
     sigma_r: float | None = Field(None, gt=0, description="[rad/s] resonant frequency; None = sigma_p")
-    # Design choice (rationale in fmu/design/synthesis.py and fmu/design/verification.py docstrings): the robust
-    # (polytopic) LMI over the whole payload range is infeasible with a 45 deg sector; 70 deg with
-    # an 80 rad/s disk holds 1.36-10.1 kg, keeps the sampled loop stable to ~35 kg, and is stiff
-    # enough that a sudden 6.5 kg payload sags less than with the paper-like nominal design.
+    # Design choice (rationale in fmu/DESIGN_NOTES.md): the robust (polytopic) LMI over the whole
+    # payload range is infeasible with a 45 deg sector; 70 deg with an 80 rad/s disk holds 1.36-10.1 kg,
+    # keeps the sampled loop stable to ~35 kg, and is stiff enough that a sudden 6.5 kg payload sags
+    # less than with the paper-like nominal design.
     alpha: float = Field(0.5, gt=0, description="[1/s] D-region half-plane Re(s) < -alpha")
     rho: float = Field(80.0, gt=0, description="[rad/s] D-region disk radius")
     theta: float = Field(math.radians(70.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
@@ -132,7 +132,7 @@ class ControllerDesign(_Frozen):
     # the rigid plant's bare top (I_m, no leg damping) need k2 in ~0.032-0.0345 N m s (z needs the rate
     # gain, x/y cap it). k2 = 0.0335 sits inside that window; k1 is the stiffest with the rigid loop's
     # spectral radius <= 0.97 at any mass up to m + 6.5 kg (0.969), damping ratio 0.22 at the heavy end
-    # with leg damping. B2's 1.6 / 0.022 diverges in yaw with the payload. Table: fmu/design/verification.py.
+    # with leg damping. B2's 1.6 / 0.022 diverges in yaw with the payload. Table: fmu/DESIGN_NOTES.md.
     k1: float = Field(1.1, gt=0, description="[N m] quaternion gain of eq. (22)")
     k2: float = Field(0.0335, gt=0, description="[N m s] angular-rate gain of eq. (22)")
     design_payload: float = Field(6.5, ge=0, description="[kg] added mass the robust design must hold (paper section IV-B: 6.5 kg)")

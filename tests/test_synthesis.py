@@ -194,7 +194,7 @@ def test_too_much_rate_gain_destabilises_the_bare_top(params):
 
 
 def test_rotation_design_meets_its_stated_margins(params):
-    """The defaults' figures (fmu/design/verification.py docstring): held load, damping at the heavy end, the attenuation."""
+    """The defaults' figures (fmu/DESIGN_NOTES.md): held load, damping at the heavy end, the attenuation."""
     check = rotation_check(params)
     assert check.held_load_stiffness[2] == pytest.approx(6.9, rel=0.02)  # N m/rad about z at 7.86 kg
     assert check.radius_rigid <= ROTATION_RADIUS_MAX

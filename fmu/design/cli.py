@@ -6,7 +6,7 @@ Both the nominal design (at the top's mass) and the robust one (polytopic, at th
 :mod:`fmu.design.gains`: ``K`` (3 x 21), ``mu``, ``region``, ``masses``, ``solver`` and the report.
 ``--full`` also solves the paper's 21-state LMI (~7-15 s) and reports its agreement.
 ``--rotation-table`` prints the rotation figures of candidate (k1, k2) pairs around the
-defaults (the table in fmu/design/verification.py's docstring) and writes nothing.
+defaults (the table in fmu/DESIGN_NOTES.md) and writes nothing.
 """
 
 from __future__ import annotations

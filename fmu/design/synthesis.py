@@ -34,31 +34,12 @@ becomes part of the design; mu is then the worst vertex's bound.
 
 Design choice (the defaults in model.parameters.ControllerDesign)
 -----------------------------------------------------------------
-Figures from ``python -m fmu.synthesize`` (ZOH at T = 10 ms; masses over
-``fmu.design.effective_inertia.mass_range`` = [1.36, 1.2 (1.36 + 6.5 + 0.57 legs)] = [1.36, 10.1] kg):
-
-* The paper-like nominal design (alpha = 0.5, rho = 30, theta = 45 deg at 1.36 kg, mu = 0.0342)
-  loses sampled stability at ~9.5 kg: inside the payload range, too thin.
-* The robust (polytopic) LMI over [1.36, 10.1] kg is infeasible with a 45 or 60 deg sector for
-  any rho <= 50: with one K the resonant modes, which tend to the open-loop +-j sigma_r and
-  +-j 2 sigma_r as the gain/mass falls, cannot be well damped at 10 kg while the light-mass
-  poles stay inside the disk. 70 deg (damping ratio >= 0.34) is feasible from rho ~ 40.
-* Stiffness is the other side: a sudden 6.5 kg payload (64 N) on the heavy plant sags by
-  ~64 N over the low-frequency stiffness; the disk radius bounds that stiffness through the light
-  vertex. Robust designs at alpha = 0.5, theta = 70 deg (peak sag of a 64 N step / of a 10 s ramp,
-  simulated on the sampled loop of fmu.design.verification at 7.86 kg during the design study):
-  rho = 50: 222 / 95 mm; rho = 80: 86 / 41 mm; rho = 100: 61 / 29 mm;
-  the paper-like nominal design: 92 / 38 mm.
-* Chosen: alpha = 0.5 1/s (transients decay at least like e^{-t/2}: by ~12x per 5 s period),
-  rho = 80 rad/s (rho T = 0.8: still inside the band where the continuous design carries over
-  to the sampled loop, whose modes keep a damping ratio >= 0.48), theta = 70 deg (damping
-  ratio >= 0.34). Robust mu = 0.024 (the worst vertex's bound; below the paper's 0.0342), the
-  sampled loop stays stable up to ~35 kg, slowest sampled decay ~0.76 1/s.
-* The gain shipped in fmu/design/gains.json is this robust design, so the payload range is covered
-  by the LMIs themselves and checked again by fmu.design.verification.
-
-Rotation gains k1, k2 (eq. 22) are not LMI variables; their rationale is in
-the module docstring of fmu/design/verification.py.
+A robust design over the payload range, alpha = 0.5 1/s, rho = 80 rad/s, theta = 70 deg: a 45 or
+60 deg sector is infeasible over [1.36, 10.1] kg, and the disk radius bounds (through the light
+vertex) the stiffness that holds a sudden payload. The gain shipped in fmu/design/gains.json is this
+design, checked again by :mod:`fmu.design.verification`. The study and its figures are in
+fmu/DESIGN_NOTES.md, "Translation"; the rotation gains k1, k2 (eq. 22, not LMI variables) in its
+"Rotation gains".
 """
 
 from __future__ import annotations

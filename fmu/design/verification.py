@@ -17,59 +17,11 @@
   ``fmu.design.effective_inertia.inertia_range``'s upper end and the supported mass from m to
   m + design_payload.
 
-Rotation gains (the defaults k1 = 1.1 N m, k2 = 0.0335 N m s)
----------------------------------------------------------------
-The held load. The leg forces carrying the weight are computed at the sample pose and held for T;
-when the top turns by dtheta within the hold, the same forces produce an extra torque kappa dtheta
-(:mod:`fmu.design.geometric_stiffness`, ``d(J_T^T f)/dx`` at fixed f): kappa = 0.0889 m x weight about z,
-0.0181 m about x/y, i.e. 6.89 and 1.40 N m/rad at 7.86 kg (top + 6.5 kg). On the rigid plant of
-eq. (3) (bare top, I_z = 3.408e-4 kg m^2, massless undamped legs) that is ``kappa T^2 / I_z = 2.0``,
-and roughly a negative rate gain ``kappa T / 2`` (0.034 N m s about z). Hence a two-sided window
-for k2 on the bare top carrying the payload: z needs k2 >~ 0.032 N m s to beat the held load,
-x/y (I_m = 1.705e-4) go unstable above ~0.0345 (``k2 T / I < 2``, Jury). B2's 1.6 / 0.022 (chosen
-without the held load) is inside no such window: its rigid loop has spectral radius 1.20, and
-cosim/scenarios/paper_controlled_rigid.yaml diverged in yaw at t = 21 s.
-
-Requirements (:func:`rotation_check`): the rigid loaded loop (bare top per axis, no damping, any
-mass in [m, m + design_payload]) has spectral radius <= :data:`ROTATION_RADIUS_MAX` = 0.97; every
-inertia up to the heavy end is stable with the held load and each axis' leg damping; the damping
-ratio there is >= :data:`ROTATION_DAMPING_RATIO` = 0.1. The heavy inertias are the multibody
-mechanism's (legs), which come with the legs' damping, so that bound counts it: *without* any
-damping the held load makes the heavy z axis slightly unstable (damping ratio ~ -0.02) for every
-scalar pair (z needs k2 > kappa T / 2 + k1 T / 4 ~ 0.037, x/y's bare top caps it at 0.0345) —
-that would take a per-axis rate gain or compensating the held load in the controller.
-
-What the loop must reject on the mechanism: the base's roll/pitch (eq. 25, up to 0.25 rad at
-sigma_p) drags the top through the legs' viscous damping, ``c_TB omega_B`` with c_TB = 0.090 N m s
-(:func:`base_rotation_coupling`); B2's one-axis model (:func:`rotation_attenuation`, I_eff = I_m +
-legs = 4.6e-3 kg m^2) gives the attenuation ~ ``k1 / (2 c_TB sigma_p)``: the static stiffness k1/2.
-
-Candidates (``python -m fmu.synthesize --rotation-table``): rigid = worst spectral radius of the
-rigid loaded loop (without the held-load term in brackets), margin = factor on (k1, k2) it stands,
-zeta = damping ratio at the heavy end with leg damping / without, model = roll/pitch attenuation at
-sigma_p, measured = paper_controlled_multibody.yaml ("rotation attenuation vs legs locked"):
-
-=====  ======  ===============  ======  ===============  =====  ========
-k1     k2      rigid (no load)  margin  zeta heavy       model  measured
-=====  ======  ===============  ======  ===============  =====  ========
-0.5    0.020   1.196 (0.869)    --      0.203 / -0.160   2.4    2.0
-1.6    0.022   1.202 (0.687)    --      0.109 / -0.094   7.1    6.7
-0.5    0.033   0.952 (0.933)    1.046   0.339 / -0.026   2.4    2.3
-0.8    0.031   1.007 (0.870)    --      0.245 / -0.043   3.7
-0.8    0.033   0.966 (0.931)    1.046   0.262 / -0.026   3.7
-1.0    0.033   0.975 (0.930)    1.046   0.231 / -0.027   4.5
-1.1    0.0335  0.969 (0.962)    1.030   0.222 / -0.024   4.9    5.05
-1.2    0.034   0.967 (0.994)    1.015   0.214 / -0.022   5.4
-1.4    0.034   0.972 (0.994)    1.015   0.195 / -0.023   6.2
-=====  ======  ===============  ======  ===============  =====  ========
-
-Choice: k2 = 0.0335 N m s, inside the window [~0.032, ~0.0345] with ~4 % either side, then the
-stiffest k1 meeting the 0.97 bound at that k2: k1 = 1.1 N m (k1/2 = 0.55 N m/rad; 1.21 gives 0.974).
-Pushing k2 to 0.034 allows k1 ~ 1.2-1.3 but sits 1.5 % from the x/y bare-top limit (no-load radius
-0.994). Measured: the rigid scenario completes with rotation attenuation 135x (61x with 0.5 / 0.033),
-the multibody one 5.05x (B2's 1.6 / 0.022 gave 6.7x there but cannot hold the rigid plant). A PD
-law at T = 10 ms with the held load cannot be both: more attenuation on the mechanism needs the
-base rate (feed-forward) or compensating kappa, not a gain.
+Why the rotation gains are k1 = 1.1 N m, k2 = 0.0335 N m s: the leg forces holding the weight,
+held over T while the top turns, act as a negative stiffness kappa (:mod:`fmu.design.geometric_stiffness`)
+that leaves k2 a narrow window on the bare top; :func:`rotation_check` states the requirements.
+The study, the candidate table (``python -m fmu.synthesize --rotation-table``) and the measured
+attenuations are in fmu/DESIGN_NOTES.md, "Rotation gains".
 """
 
 from __future__ import annotations
