@@ -9,67 +9,19 @@
   states advanced over T with the error held), the plant a zero-order-hold double integrator
   ``1/(m s^2)`` per axis (optionally with the legs' viscous damping), discretised here with
   ``expm`` (not with the closed-form cos/sin of the reference controller). Stable means
-  spectral radius < 1 for every mass in ``fmu.effective_inertia.mass_range``; the margin is
+  spectral radius < 1 for every mass in ``fmu.design.effective_inertia.mass_range``; the margin is
   the largest stable mass found by bisection.
 * The same for rotation, with the held load: eq. (22) linearised (``eps ~ theta / 2``) gives
   ``I theta'' = kappa (theta - theta_k) - (k1/2) theta_k - k2 theta'_k (- d theta')`` sampled at T
   with ZOH (:func:`sampled_rotation_matrix`), over I from each axis' I_m to
-  ``fmu.effective_inertia.inertia_range``'s upper end and the supported mass from m to
+  ``fmu.design.effective_inertia.inertia_range``'s upper end and the supported mass from m to
   m + design_payload.
 
-Rotation gains (the defaults k1 = 1.1 N m, k2 = 0.0335 N m s)
----------------------------------------------------------------
-The held load. The leg forces carrying the weight are computed at the sample pose and held for T;
-when the top turns by dtheta within the hold, the same forces produce an extra torque kappa dtheta
-(:mod:`fmu.geometric_stiffness`, ``d(J_T^T f)/dx`` at fixed f): kappa = 0.0889 m x weight about z,
-0.0181 m about x/y, i.e. 6.89 and 1.40 N m/rad at 7.86 kg (top + 6.5 kg). On the rigid plant of
-eq. (3) (bare top, I_z = 3.408e-4 kg m^2, massless undamped legs) that is ``kappa T^2 / I_z = 2.0``,
-and roughly a negative rate gain ``kappa T / 2`` (0.034 N m s about z). Hence a two-sided window
-for k2 on the bare top carrying the payload: z needs k2 >~ 0.032 N m s to beat the held load,
-x/y (I_m = 1.705e-4) go unstable above ~0.0345 (``k2 T / I < 2``, Jury). B2's 1.6 / 0.022 (chosen
-without the held load) is inside no such window: its rigid loop has spectral radius 1.20, and
-cosim/scenarios/paper_controlled_rigid.yaml diverged in yaw at t = 21 s.
-
-Requirements (:func:`rotation_check`): the rigid loaded loop (bare top per axis, no damping, any
-mass in [m, m + design_payload]) has spectral radius <= :data:`ROTATION_RADIUS_MAX` = 0.97; every
-inertia up to the heavy end is stable with the held load and each axis' leg damping; the damping
-ratio there is >= :data:`ROTATION_DAMPING_RATIO` = 0.1. The heavy inertias are the multibody
-mechanism's (legs), which come with the legs' damping, so that bound counts it: *without* any
-damping the held load makes the heavy z axis slightly unstable (damping ratio ~ -0.02) for every
-scalar pair (z needs k2 > kappa T / 2 + k1 T / 4 ~ 0.037, x/y's bare top caps it at 0.0345) —
-that would take a per-axis rate gain or compensating the held load in the controller.
-
-What the loop must reject on the mechanism: the base's roll/pitch (eq. 25, up to 0.25 rad at
-sigma_p) drags the top through the legs' viscous damping, ``c_TB omega_B`` with c_TB = 0.090 N m s
-(:func:`base_rotation_coupling`); B2's one-axis model (:func:`rotation_attenuation`, I_eff = I_m +
-legs = 4.6e-3 kg m^2) gives the attenuation ~ ``k1 / (2 c_TB sigma_p)``: the static stiffness k1/2.
-
-Candidates (``python -m fmu.synthesize --rotation-table``): rigid = worst spectral radius of the
-rigid loaded loop (without the held-load term in brackets), margin = factor on (k1, k2) it stands,
-zeta = damping ratio at the heavy end with leg damping / without, model = roll/pitch attenuation at
-sigma_p, measured = paper_controlled_multibody.yaml ("rotation attenuation vs legs locked"):
-
-=====  ======  ===============  ======  ===============  =====  ========
-k1     k2      rigid (no load)  margin  zeta heavy       model  measured
-=====  ======  ===============  ======  ===============  =====  ========
-0.5    0.020   1.196 (0.869)    --      0.203 / -0.160   2.4    2.0
-1.6    0.022   1.202 (0.687)    --      0.109 / -0.094   7.1    6.7
-0.5    0.033   0.952 (0.933)    1.046   0.339 / -0.026   2.4    2.3
-0.8    0.031   1.007 (0.870)    --      0.245 / -0.043   3.7
-0.8    0.033   0.966 (0.931)    1.046   0.262 / -0.026   3.7
-1.0    0.033   0.975 (0.930)    1.046   0.231 / -0.027   4.5
-1.1    0.0335  0.969 (0.962)    1.030   0.222 / -0.024   4.9    5.05
-1.2    0.034   0.967 (0.994)    1.015   0.214 / -0.022   5.4
-1.4    0.034   0.972 (0.994)    1.015   0.195 / -0.023   6.2
-=====  ======  ===============  ======  ===============  =====  ========
-
-Choice: k2 = 0.0335 N m s, inside the window [~0.032, ~0.0345] with ~4 % either side, then the
-stiffest k1 meeting the 0.97 bound at that k2: k1 = 1.1 N m (k1/2 = 0.55 N m/rad; 1.21 gives 0.974).
-Pushing k2 to 0.034 allows k1 ~ 1.2-1.3 but sits 1.5 % from the x/y bare-top limit (no-load radius
-0.994). Measured: the rigid scenario completes with rotation attenuation 135x (61x with 0.5 / 0.033),
-the multibody one 5.05x (B2's 1.6 / 0.022 gave 6.7x there but cannot hold the rigid plant). A PD
-law at T = 10 ms with the held load cannot be both: more attenuation on the mechanism needs the
-base rate (feed-forward) or compensating kappa, not a gain.
+Why the rotation gains are k1 = 1.1 N m, k2 = 0.0335 N m s: the leg forces holding the weight,
+held over T while the top turns, act as a negative stiffness kappa (:mod:`fmu.design.geometric_stiffness`)
+that leaves k2 a narrow window on the bare top; :func:`rotation_check` states the requirements.
+The study, the candidate table (``python -m fmu.synthesize --rotation-table``) and the measured
+attenuations are in fmu/DESIGN_NOTES.md, "Rotation gains".
 """
 
 from __future__ import annotations
@@ -81,8 +33,8 @@ import numpy as np
 from scipy.linalg import block_diag, expm
 from scipy.optimize import minimize_scalar
 
-from fmu.effective_inertia import inertia_range, leg_damping_matrix, legs_effective_inertia, mass_range
-from fmu.synthesis import EPS, DRegion, SynthesisResult, augmented_system
+from fmu.design.effective_inertia import inertia_range, leg_damping_matrix, legs_effective_inertia, mass_range
+from fmu.design.synthesis import EPS, DRegion, SynthesisResult, augmented_system
 from model import kinematics as kin
 from model.parameters import StewartParameters
 
@@ -160,13 +112,13 @@ def hinf_norm_hamiltonian(A: np.ndarray, B: np.ndarray, C: np.ndarray, rtol: flo
 def lmi_max_eigenvalues(result: SynthesisResult) -> dict[str, float]:
     """Largest eigenvalue of each LMI of eq. (20) at the solver's (Q, Y = K Q), 21-state form, every vertex mass.
 
-    Built with numpy from :func:`fmu.synthesis.augmented_system` and the per-axis Q placed
+    Built with numpy from :func:`fmu.design.synthesis.augmented_system` and the per-axis Q placed
     block-diagonally when the design was per axis: negative values show the per-axis solution
     also solves the paper's full LMIs with the same mu.
     """
     Q = result.Q
     if Q.shape == (7, 7):
-        from fmu.synthesis import axis_indices
+        from fmu.design.synthesis import axis_indices
 
         Qf = np.zeros((21, 21))
         for j in range(3):
@@ -231,7 +183,7 @@ def sampled_rotation_matrix(inertia: float, k1: float, k2: float, T: float, damp
 
     ``I theta'' = kappa (theta - theta_k) - (k1/2) theta_k - k2 theta'_k - d theta'``: the torque
     commanded at the sample plus the held-load term, ``kappa`` [N m/rad] the geometric stiffness of
-    the loaded legs (:mod:`fmu.geometric_stiffness`). Exact ZOH with kappa inside the continuous
+    the loaded legs (:mod:`fmu.design.geometric_stiffness`). Exact ZOH with kappa inside the continuous
     part, ``A = [[0, 1], [kappa/I, -d/I]]``, and the held input ``u_k = -(kappa + k1/2) theta_k - k2 theta'_k``.
     """
     A = np.array([[0.0, 1.0], [kappa / inertia, -damping / inertia]])
@@ -397,7 +349,7 @@ class RotationCheck:
     masses: tuple[float, float]  # [kg] supported mass range (the held load scales with it)
     k1: float
     k2: float
-    held_load_per_weight: tuple[float, float, float]  # [m] kappa / (m g) per axis, :mod:`fmu.geometric_stiffness`
+    held_load_per_weight: tuple[float, float, float]  # [m] kappa / (m g) per axis, :mod:`fmu.design.geometric_stiffness`
     held_load_stiffness: tuple[float, float, float]  # [N m/rad] kappa per axis at the heaviest mass
     radius_rigid: float  # worst over axes and masses, bare top, no damping, held load: <= ROTATION_RADIUS_MAX
     radius_rigid_no_load: float  # the same loop without the held-load term (the model before it was found)
@@ -433,9 +385,9 @@ def rotation_check(params: StewartParameters, inertias: tuple[float, float] | No
     with a spectral radius above :data:`ROTATION_RADIUS_MAX`; instability anywhere in the inertia
     range with the legs' damping; a damping ratio below :data:`ROTATION_DAMPING_RATIO` at the heavy
     end (held load, leg damping). The kappa of each axis is ``c_j m g``
-    (:func:`fmu.geometric_stiffness.holding_stiffness_per_weight`), worst over ``m``.
+    (:func:`fmu.design.geometric_stiffness.holding_stiffness_per_weight`), worst over ``m``.
     """
-    from fmu.geometric_stiffness import holding_stiffness_per_weight
+    from fmu.design.geometric_stiffness import holding_stiffness_per_weight
     from model.payload import top_with_payload
 
     c = params.controller
