@@ -16,16 +16,23 @@ import json
 import math
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 __all__ = [
+    "CONFIGURATIONS",
+    "DEFAULT_CONFIGURATION",
+    "RESONATORS",
+    "ControllerConfiguration",
     "ControllerDesign",
+    "FeedForward",
     "LegParameters",
+    "PaperRotation",
     "ParameterError",
     "Payload",
+    "RotationDesign",
     "StewartParameters",
     "TopPlatform",
     "load_parameters",
@@ -111,8 +118,83 @@ class Payload(_Frozen):
         return _check_inertia("payload.inertia", v, allow_zero=True)
 
 
+RESONATORS = 4
+"""resonators per rotation axis in the FMU (``rot.ratio[1..4]``); a configuration without an internal model leaves them off."""
+
+
+class PaperRotation(_Frozen):
+    """Eq. (22) alone, the same gains on every axis, designed for the paper's bare top (fmu/DESIGN_NOTES.md).
+
+    The leg forces carrying the weight are held over T while the top turns (a destabilising torque
+    about z), which leaves k2 a narrow window on the bare top with the payload; k1 is the stiffest
+    that keeps the rigid loaded loop's spectral radius <= 0.97.
+    """
+
+    kind: Literal["paper"] = "paper"
+    k1: float = Field(1.1, gt=0, description="[N m] quaternion gain of eq. (22)")
+    k2: float = Field(0.0335, gt=0, description="[N m s] angular-rate gain of eq. (22)")
+
+
+class RotationDesign(_Frozen):
+    """Rotation gains designed on the mechanism (fmu/design/rotation.py): per axis, on the top's I_m plus the
+    legs' effective inertia and the actuators' rotational damping, by pole placement of the sampled loop
+    with an internal model of the deck's rotation frequencies (eq. 25: 0.2, 0.5 and 1 sigma_p, plus the
+    harmonic 2 sigma_p). The values are the most aggressive that keep the six-axis loop inside the bound
+    over the whole uncertainty set, one sample of delay included (fmu/DESIGN_NOTES.md)."""
+
+    kind: Literal["mechanism"] = "mechanism"
+    natural_frequency: float = Field(25.0, gt=0, description="[rad/s] of the closed-loop PD pair")
+    damping_ratio: float = Field(0.9, gt=0, lt=1, description="of the closed-loop PD pair")
+    resonator_decay: float = Field(1.0, gt=0, description="[1/s] decay rate of each closed-loop resonator pair")
+    ratios: tuple[float, float, float, float] = Field((0.2, 0.5, 1.0, 2.0), description="resonator frequencies, multiples of sigma_r")
+
+    @field_validator("ratios")
+    @classmethod
+    def _ratios(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        if any(not (math.isfinite(r) and r > 0) for r in v) or len(set(v)) != len(v):
+            raise ValueError(f"ratios must be distinct positive multiples of sigma_r, got {v}")
+        return v
+
+
+class FeedForward(_Frozen):
+    """Optional feed-forward of the actuators' damping (fmu/CONTROLLER.md, step 7b): the leg rates the deck's own motion causes."""
+
+    damping: float = Field(0.0, ge=0, description="[N s/m] estimate of the actuators' viscous damping; 0 = off")
+    base_twist_source: Literal["off", "poses", "inputs"] = Field(
+        "off", description="where the deck's twist comes from: off, differences of consecutive base poses, or inputs base.v / base.omega"
+    )
+
+    @model_validator(mode="after")
+    def _source_when_on(self) -> FeedForward:
+        if self.damping > 0 and self.base_twist_source == "off":
+            raise ValueError("feed_forward.damping > 0 needs a base_twist_source ('poses' or 'inputs')")
+        return self
+
+
+class ControllerConfiguration(_Frozen):
+    """A named set of controller settings (selected by ``controller.configuration`` in a scenario)."""
+
+    description: str
+    rotation: PaperRotation | RotationDesign = Field(discriminator="kind")
+    feed_forward: FeedForward = FeedForward()
+
+
+CONFIGURATIONS: dict[str, ControllerConfiguration] = {
+    "paper": ControllerConfiguration(
+        description="the paper's controller: eq. (22) alone on the bare top (k1 = 1.1 N m, k2 = 0.0335 N m s on every axis)",
+        rotation=PaperRotation(),
+    ),
+    "mechanism": ControllerConfiguration(
+        description="designed on the mechanism: per-axis PD on the legs' effective inertia with resonators at 0.2, 0.5, 1, 2 sigma_r",
+        rotation=RotationDesign(),
+    ),
+}
+"""The shipped configurations, defined once; the FMU's start values are :data:`DEFAULT_CONFIGURATION`'s."""
+DEFAULT_CONFIGURATION = "mechanism"
+
+
 class ControllerDesign(_Frozen):
-    """Design choices of the decoupled controller (Theorem 1 and eq. 22).
+    """Design choices of the decoupled controller (Theorem 1, the rotation configurations).
 
     ``K`` is the synthesised 3 x 21 translation gain (eq. 20, ``K = Y Q^-1``); ``None``
     means "read it from the committed synthesis result" (``fmu/design/gains.json``).
@@ -127,18 +209,23 @@ class ControllerDesign(_Frozen):
     alpha: float = Field(0.5, gt=0, description="[1/s] D-region half-plane Re(s) < -alpha")
     rho: float = Field(80.0, gt=0, description="[rad/s] D-region disk radius")
     theta: float = Field(math.radians(70.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
-    # The leg forces carrying the weight are held over T while the top turns: a destabilising torque
-    # kappa (theta - theta_k), kappa = 0.089 m x weight about z (6.9 N m/rad at 7.86 kg), that makes
-    # the rigid plant's bare top (I_m, no leg damping) need k2 in ~0.032-0.0345 N m s (z needs the rate
-    # gain, x/y cap it). k2 = 0.0335 sits inside that window; k1 is the stiffest with the rigid loop's
-    # spectral radius <= 0.97 at any mass up to m + 6.5 kg (0.969), damping ratio 0.22 at the heavy end
-    # with leg damping. B2's 1.6 / 0.022 diverges in yaw with the payload. Table: fmu/DESIGN_NOTES.md.
-    k1: float = Field(1.1, gt=0, description="[N m] quaternion gain of eq. (22)")
-    k2: float = Field(0.0335, gt=0, description="[N m s] angular-rate gain of eq. (22)")
     design_payload: float = Field(6.5, ge=0, description="[kg] added mass the robust design must hold (paper section IV-B: 6.5 kg)")
     gravity_feedforward: bool = True
     jacobian_cond_max: float = Field(1.0e3, gt=1, description="largest 1-norm condition number of J_T accepted")
     K: tuple[tuple[float, ...], ...] | None = None
+    configurations: dict[str, ControllerConfiguration] = Field(default_factory=lambda: dict(CONFIGURATIONS))
+    configuration: str = Field(DEFAULT_CONFIGURATION, description="the configuration the FMU's start values take")
+
+    @model_validator(mode="after")
+    def _known_configuration(self) -> ControllerDesign:
+        if self.configuration not in self.configurations:
+            raise ValueError(f"configuration {self.configuration!r} is not one of {sorted(self.configurations)}")
+        return self
+
+    @property
+    def active(self) -> ControllerConfiguration:
+        """The selected configuration."""
+        return self.configurations[self.configuration]
 
     @field_validator("K")
     @classmethod

@@ -1,0 +1,265 @@
+"""The shipped controller checked on the linearised sampled loop of all six axes, over the uncertainty set.
+
+Plant, linearised about the top at home with the base at a given pose: the top's displacement
+``x = [dp; dphi]`` (world) obeys ``M x'' = w - D x' + K_g (x - x_s)`` with
+
+* ``M`` the top (bare I_m, mass m plus payload) plus the legs' effective inertia
+  (:func:`fmu.design.effective_inertia.legs_effective_inertia`, scaled with the leg masses), a full
+  6 x 6 matrix with its translation-rotation coupling;
+* ``D = c J_T^T J_T`` the actuators' viscous damping, also 6 x 6;
+* ``K_g`` the geometric stiffness of the leg forces holding the weight, acting on the motion since
+  the pose ``x_s`` at which the controller computed the forces (:mod:`fmu.design.geometric_stiffness`);
+* ``w = [u_F; u_tau]`` the wrench the controller commands (its ``J_T^-T`` and the plant's ``J_T^T``
+  cancel at the sample pose), held over T.
+
+Controller: exactly the FMU's sampled algorithm (fmu/CONTROLLER.md), linearised (``eps ~ dphi / 2``):
+the translation ``u_F = K x_a`` with its resonant and integral states, the rotation law of
+:mod:`fmu.design.rotation` with its resonators, all advanced over T with the errors held. Timing
+as the FMU: outputs at t_k from the inputs at t_k (no delay); the extra cases add one sample of
+measurement delay (the controller sees ``x_(k-1)``, and its ``J_T`` is that pose's, so ``x_s = x_(k-1)``)
+or a first-order actuator lag.
+
+A case is stable when the spectral radius of the closed loop's transition over T is below 1;
+the design ships when every case is at most :func:`radius_bound`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from functools import cache
+
+import numpy as np
+from scipy.linalg import block_diag
+
+from fmu.design.effective_inertia import legs_effective_inertia, mass_range
+from fmu.design.rotation import RotationGains, resonator_chain, zoh
+from fmu.design.synthesis import augmented_system
+from model import kinematics as kin
+from model.parameters import StewartParameters
+
+__all__ = [
+    "LoopCase",
+    "LoopCheck",
+    "PlantModel",
+    "check_loop",
+    "extreme_base_poses",
+    "plant_model",
+    "radius_bound",
+    "sampled_loop",
+    "spectral_radius",
+    "uncertainty_grid",
+]
+
+_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+TIMINGS = ("fmu", "delay", "lag")
+"""the FMU's own timing (outputs from the inputs at t_k), one sample of measurement delay, a first-order actuator lag."""
+
+
+@dataclass(frozen=True)
+class LoopCase:
+    """One point of the uncertainty set: supported mass [kg] (top and payload), actuator damping [N s/m],
+    leg-mass factor, base pose (name), timing (one of :data:`TIMINGS`)."""
+
+    mass: float
+    damping: float
+    leg_scale: float
+    pose: str
+    timing: str
+
+    def describe(self) -> str:
+        return f"mass {self.mass:.3g} kg, damping {self.damping:g} N s/m, legs x{self.leg_scale:g}, base {self.pose}, {self.timing}"
+
+
+@dataclass(frozen=True)
+class PlantModel:
+    """``M x'' = w - D x' + K_g (x - x_s)`` (module docstring), 6 x 6 each, world frame about the top centre."""
+
+    M: np.ndarray
+    D: np.ndarray
+    K_g: np.ndarray
+
+
+def extreme_base_poses(params: StewartParameters) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Base poses (p_B, q_B): at rest, and eq. (25)'s components all at +peak and all at -peak."""
+    amplitude_p = np.array([0.0, 0.0, 0.005])
+    amplitude_r = np.array([0.125, 0.25, 0.1])
+    poses = {"home": (np.zeros(3), _IDENTITY)}
+    for sign, name in ((1.0, "eq25+"), (-1.0, "eq25-")):
+        poses[name] = (sign * amplitude_p, kin.rot_to_quat(kin.euler_to_rot(sign * amplitude_r)))
+    return poses
+
+
+def _holding_stiffness(params: StewartParameters, pose: tuple, weight: float, step: float = 1e-6) -> np.ndarray:
+    """``d(J_T(x)^T f)/dx`` at fixed f, the forces that hold ``weight`` [N] at ``pose``; central differences."""
+    p_T, q_T, p_B, q_B = pose
+    f = np.linalg.solve(kin.top_jacobian(params, p_T, q_T, p_B, q_B).T, np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0]))
+
+    def wrench(dx: np.ndarray) -> np.ndarray:
+        q = kin.quat_multiply(kin.rot_to_quat(kin.exp_so3(dx[3:])), q_T)
+        return kin.top_jacobian(params, p_T + dx[:3], q, p_B, q_B).T @ f
+
+    K = np.empty((6, 6))
+    for i in range(6):
+        e = np.zeros(6)
+        e[i] = step
+        K[:, i] = (wrench(e) - wrench(-e)) / (2 * step)
+    return K
+
+
+def plant_model(params: StewartParameters, mass: float, damping: float, leg_scale: float, base: tuple[np.ndarray, np.ndarray]) -> PlantModel:
+    """The linearised mechanism of one case (module docstring); ``mass`` [kg] is the top with its payload."""
+    legs = params.legs
+    scaled = params.with_updates({"legs": {"cylinder_mass": legs.cylinder_mass * leg_scale, "piston_mass": legs.piston_mass * leg_scale}})
+    pose = (np.asarray(params.home_position, dtype=float), _IDENTITY, *base)
+    M = block_diag(mass * np.eye(3), np.diag(params.top.inertia)) + legs_effective_inertia(scaled, pose).matrix
+    J = kin.top_jacobian(params, *pose)
+    return PlantModel(M, damping * J.T @ J, _holding_stiffness(params, pose, mass * params.gravity))
+
+
+def _plant_transition(plant: PlantModel, T: float, lag: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Phi, Gamma_w, Gamma_g) over T: state ``[x, x' (, wrench through the lag)]``; Gamma_g takes the held-load term."""
+    Minv = np.linalg.inv(plant.M)
+    n = 18 if lag > 0 else 12
+    A = np.zeros((n, n))
+    A[:6, 6:12] = np.eye(6)
+    A[6:12, :6] = Minv @ plant.K_g
+    A[6:12, 6:12] = -Minv @ plant.D
+    direct = np.zeros((n, 6))
+    direct[6:12] = Minv
+    Phi, Gam_g = zoh(A, direct, T)
+    if lag == 0:
+        return Phi, Gam_g, Gam_g
+    A[6:12, 12:18] = Minv
+    A[12:18, 12:18] = -np.eye(6) / lag
+    through_lag = np.zeros((n, 6))
+    through_lag[12:18] = np.eye(6) / lag
+    Phi, Gam_w = zoh(A, through_lag, T)
+    _, Gam_g = zoh(A, direct, T)
+    return Phi, Gam_w, Gam_g
+
+
+def _controller_transitions(params: StewartParameters, rot: RotationGains) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(Phi_T, Gam_T, Phi_R, Gam_R): translation states (15, input e = -dp) and rotation states (input e = -eps)."""
+    T = params.controller.sample_period
+    A_a = augmented_system(params.top.mass, params.sigma_r)[0]
+    Phi_T, Gam_T = zoh(A_a[6:, 6:], -A_a[6:, :3], T)
+    Phi_r, Gam_r = zoh(*resonator_chain([r * params.sigma_r for r in rot.ratios]), T)
+    return Phi_T, Gam_T, block_diag(*[Phi_r] * 3), block_diag(*[Gam_r] * 3)
+
+
+def sampled_loop(
+    params: StewartParameters, K: np.ndarray, rot: RotationGains, plant: PlantModel, delay: int = 0, lag: float = 0.0
+) -> np.ndarray:
+    """Transition over T of the closed loop: plant (12 or 18), delayed copy (12 if ``delay``), translation (15), rotation states."""
+    if delay not in (0, 1):
+        raise ValueError(f"delay must be 0 or 1 sample, got {delay}")
+    T = params.controller.sample_period
+    Phi_p, Gam_w, Gam_g = _plant_transition(plant, T, lag)
+    Phi_T, Gam_T, Phi_R, Gam_R = _controller_transitions(params, rot)
+    nX, nD, nT, nR = Phi_p.shape[0], 12 * delay, Phi_T.shape[0], Phi_R.shape[0]
+    iD, iT, iR = nX, nX + nD, nX + nD + nT
+    n = iR + nR
+    seen = np.zeros((12, n))  # what the controller measures: [dp, v, dphi, omega] now or one sample ago
+    seen[:, (iD if delay else 0) : (iD if delay else 0) + 12] = np.eye(12)
+    dp, v, dphi, omega = seen[0:3], seen[6:9], seen[3:6], seen[9:12]
+    wrench = np.zeros((6, n))
+    wrench[:3] = K[:, :3] @ dp + K[:, 3:6] @ v
+    wrench[:3, iT:iR] = K[:, 6:]
+    wrench[3:] = -np.diag(rot.k1) @ (0.5 * dphi) - np.diag(rot.k2) @ omega
+    nr = nR // 3
+    for j in range(3):
+        wrench[3 + j, iR + j * nr : iR + (j + 1) * nr] += rot.K_res[j]
+    Z = np.zeros((n, n))
+    Z[:nX] = Gam_w @ wrench
+    Z[:nX, :nX] += Phi_p
+    Z[:nX] -= Gam_g @ (plant.K_g @ seen[[0, 1, 2, 3, 4, 5]])  # held load on x - x_s, x_s the pose J_T was computed at
+    if delay:
+        Z[iD : iD + 12, :12] = np.eye(12)
+    Z[iT:iR, iT:iR] = Phi_T
+    Z[iT:iR] -= Gam_T @ dp
+    Z[iR:, iR:] = Phi_R
+    Z[iR:] -= Gam_R @ (0.5 * dphi)
+    return Z
+
+
+def spectral_radius(Z: np.ndarray) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(Z))))
+
+
+def radius_bound(params: StewartParameters) -> float:
+    """The largest spectral radius that ships: ``exp(-alpha T)``, the decay the translation's D-region already demands."""
+    return math.exp(-params.controller.alpha * params.controller.sample_period)
+
+
+def uncertainty_grid(params: StewartParameters, n: int = 5) -> list[LoopCase]:
+    """Supported mass over the translation's ``mass_range`` x damping 0-8 N s/m x leg masses x0.5-1.5, n values each
+    (corners included, and the damping values of the shipped scenarios), at three base poses, in each timing."""
+    masses = np.linspace(*mass_range(params), n)
+    dampings = np.unique(np.concatenate([np.linspace(0.0, 8.0, n), [0.5, 2.0]]))
+    scales = np.linspace(0.5, 1.5, n)
+    poses = extreme_base_poses(params)
+    return [LoopCase(float(m), float(c), float(s), pose, timing) for timing, pose, m, c, s in
+            itertools.product(TIMINGS, poses, masses, dampings, scales)]  # fmt: skip
+
+
+@dataclass
+class LoopCheck:
+    """Spectral radius per case; ``passed`` when every one is at most ``bound``."""
+
+    bound: float
+    cases: list[LoopCase]
+    radii: np.ndarray
+    rigid_radius: float = math.nan
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        return bool(np.all(self.radii <= self.bound))
+
+    @property
+    def worst(self) -> tuple[LoopCase, float]:
+        k = int(np.argmax(self.radii))
+        return self.cases[k], float(self.radii[k])
+
+    def worst_by(self, attribute: str) -> dict[object, tuple[LoopCase, float]]:
+        """The worst case for each value of one attribute of :class:`LoopCase` (a margin per case family)."""
+        out: dict[object, tuple[LoopCase, float]] = {}
+        for case, r in zip(self.cases, self.radii, strict=True):
+            key = getattr(case, attribute)
+            if key not in out or r > out[key][1]:
+                out[key] = (case, float(r))
+        return out
+
+
+LAG = 0.005  # [s] the actuator lag case
+"""[s] the actuator time constant of the ``lag`` cases."""
+
+
+def check_loop(params: StewartParameters, K: np.ndarray, rot: RotationGains, cases: list[LoopCase] | None = None) -> LoopCheck:
+    """Spectral radius of :func:`sampled_loop` for every case (default :func:`uncertainty_grid`), and the rigid plant's."""
+    cases = uncertainty_grid(params) if cases is None else cases
+    poses = extreme_base_poses(params)
+
+    @cache
+    def model(mass: float, damping: float, scale: float, pose: str) -> PlantModel:
+        return plant_model(params, mass, damping, scale, poses[pose])
+
+    radii = np.array([
+        spectral_radius(sampled_loop(params, K, rot, model(c.mass, c.damping, c.leg_scale, c.pose),
+                                     delay=1 if c.timing == "delay" else 0, lag=LAG if c.timing == "lag" else 0.0))
+        for c in cases
+    ])  # fmt: skip
+    return LoopCheck(radius_bound(params), cases, radii, rigid_radius=rigid_radius(params, K, rot))
+
+
+def rigid_radius(params: StewartParameters, K: np.ndarray, rot: RotationGains) -> float:
+    """Worst spectral radius on the rigid plant of eq. (3) (bare top, massless undamped legs) over the supported masses."""
+    out = 0.0
+    for mass in np.linspace(*mass_range(params), 5):
+        pose = (np.asarray(params.home_position, dtype=float), _IDENTITY, np.zeros(3), _IDENTITY)
+        plant = PlantModel(block_diag(mass * np.eye(3), np.diag(params.top.inertia)), np.zeros((6, 6)),
+                           _holding_stiffness(params, pose, mass * params.gravity))  # fmt: skip
+        out = max(out, spectral_radius(sampled_loop(params, K, rot, plant)))
+    return out
