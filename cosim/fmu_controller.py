@@ -17,30 +17,23 @@ from pathlib import Path
 import numpy as np
 
 from cosim.master import Command, ControllerError
-from model.plant import ControllerInputs, Plant
+from model.plant import Plant
+from model.signals import INPUTS, OUTPUTS, ControllerInputs
 
 __all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface"]
 
-# FMU input variables (DESIGN.md "Conventions"): base name -> number of elements, in the order of ControllerInputs.vector()
-INPUT_LAYOUT: tuple[tuple[str, int], ...] = (
-    ("top.p", 3),
-    ("top.q", 4),
-    ("top.v", 3),
-    ("top.omega", 3),
-    ("base.p", 3),
-    ("base.q", 4),
-    ("ref.p", 3),
-)
-FORCE_OUTPUT = ("f", 6)
-OPTIONAL_OUTPUTS = (("u_F", 3), ("u_tau", 3))
+# FMU variable groups (model.signals, DESIGN.md "Conventions"): base name -> number of elements; inputs in the order of
+# ControllerInputs.vector(), the leg forces required, the wrench outputs used if present
+INPUT_LAYOUT: tuple[tuple[str, int], ...] = tuple((g.name, g.size) for g in INPUTS)
+FORCE_OUTPUT = (OUTPUTS[0].name, OUTPUTS[0].size)
+OPTIONAL_OUTPUTS = tuple((g.name, g.size) for g in OUTPUTS[1:])
 
 
 class FMUController:
     """An FMI 2.0 co-simulation FMU driven through fmpy's ``FMU2Slave``.
 
-    Known only by variable names: inputs ``top.p[1..3]``, ``top.q[1..4]``, ``top.v[1..3]``,
-    ``top.omega[1..3]``, ``base.p[1..3]``, ``base.q[1..4]``, ``ref.p[1..3]``; output
-    ``f[1..6]`` and, if present, ``u_F[1..3]``, ``u_tau[1..3]``. ``parameters`` sets
+    Known only by variable names: the inputs of :data:`model.signals.INPUTS` (``top.p[1..3]``,
+    ...); output ``f[1..6]`` and, if present, ``u_F[1..3]``, ``u_tau[1..3]``. ``parameters`` sets
     parameter start values by name before initialisation. Values go through preallocated
     ctypes arrays on fmpy's ``fmi2SetReal``/``fmi2GetReal`` (which still check the status).
     Any status above warning becomes a :class:`ControllerError` carrying the FMU's log.

@@ -30,7 +30,8 @@ import numpy as np
 
 from model import kinematics as kin
 from model.parameters import StewartParameters
-from model.plant import ControllerInputs, Plant, PlantInputError, PlantOutputs
+from model.plant import Plant, PlantInputError
+from model.signals import ControllerInputs, PlantOutputs
 
 __all__ = [
     "RUN_STOPPING_ERRORS",
@@ -58,7 +59,7 @@ class ControllerError(RuntimeError):
         super().__init__(message + (f"\nFMU log (last {min(len(self.log), 10)} messages):\n{tail}" if self.log else ""))
 
 
-# ---- what flows between controller and plant (the inputs, ControllerInputs, live beside PlantOutputs in model.plant) ----
+# ---- what flows between controller and plant (the inputs, ControllerInputs, and PlantOutputs live in model.signals) ----
 @dataclass(frozen=True)
 class Command:
     """Controller outputs: leg forces [N]; u_F [N] (world) and u_tau [N m] (body) when the controller reports them (else NaN)."""

@@ -20,7 +20,7 @@ __all__ = ["Recorder", "RunRecord", "rotation_angle", "to_euler"]
 class RunRecord:
     """Time series of one run, one row per communication point ``t_k`` [s].
 
-    Poses and velocities as in :class:`model.plant.PlantOutputs` (world frame, scalar-first
+    Poses and velocities as in :class:`model.signals.PlantOutputs` (world frame, scalar-first
     quaternions, ``top_omega`` body frame). ``f_cmd`` is the controller's leg force [N],
     ``f_applied`` what the plant got over ``[t_k, t_k + H]`` (differs only with an actuator lag);
     ``u_F`` [N] (world) and ``u_tau`` [N m] (body) are NaN for a controller that does not report them.

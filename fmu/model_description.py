@@ -1,9 +1,10 @@
 """The FMU's variables and its ``modelDescription.xml``, generated from the parameter object.
 
-One table (:func:`fmu_variables`) is the source of truth for the FMI interface: the XML
-written here and the C variable table written by :mod:`fmu.build` both come from it, so
-value references, names and start values cannot drift apart (``tests/test_fmu_build.py``
-still cross-checks the built binary against the XML).
+One table (:func:`fmu_variables`, its inputs and outputs from :mod:`model.signals`) is the
+source of truth for the FMI interface: the XML written here and the C variable table
+written by :mod:`fmu.build` both come from it, so value references, names and start values
+cannot drift apart (``tests/test_fmu_build.py`` still cross-checks the built binary
+against the XML).
 
 Value references are the positions in the table (0-based); FMI indices in
 ``<ModelStructure>`` are 1-based positions in ``<ModelVariables>``. Names follow
@@ -23,6 +24,7 @@ import numpy as np
 
 from fmu.gains import translation_gain
 from model.parameters import StewartParameters
+from model.signals import INPUTS, OUTPUTS
 
 __all__ = [
     "LOG_CATEGORIES",
@@ -117,14 +119,13 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
     """All scalar variables in value-reference order: parameters, inputs, outputs.
 
     Start values come from ``params`` and the 3 x 21 gain ``K`` (default
-    :func:`fmu.gains.translation_gain`).
+    :func:`fmu.gains.translation_gain`); the inputs and outputs are the groups of
+    :data:`model.signals.INPUTS` and :data:`model.signals.OUTPUTS`.
     """
     K = translation_gain(params) if K is None else np.asarray(K, dtype=float)
     if K.shape != (3, 21) or not np.all(np.isfinite(K)):
         raise ValueError(f"K must be a finite 3 x 21 matrix, got shape {K.shape}")
     c = params.controller
-    home = np.asarray(params.home_position, dtype=float)
-    identity = (1.0, 0.0, 0.0, 0.0)
     t = _Table()
     t.add("T", "parameter", "params.T", [c.sample_period], 1, "s", "sample period of the controller", lower=0.0, lower_strict=True)
     t.add(
@@ -213,18 +214,10 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         "leg anchors B_i in the base frame (row i = leg)",
         shape=(6, 3),
     )
-    t.add("top.p", "input", "inputs.top_p", home, 3, "m", "top-platform centre, world frame", shape=(3,))
-    t.add(
-        "top.q", "input", "inputs.top_q", identity, 4, None, "top-platform attitude, unit quaternion, scalar first (q[1] = eta)", shape=(4,)
-    )
-    t.add("top.v", "input", "inputs.top_v", np.zeros(3), 3, "m/s", "top-platform velocity, world frame", shape=(3,))
-    t.add("top.omega", "input", "inputs.top_omega", np.zeros(3), 3, "rad/s", "top-platform angular velocity, body frame", shape=(3,))
-    t.add("base.p", "input", "inputs.base_p", np.zeros(3), 3, "m", "base (deck) origin, world frame", shape=(3,))
-    t.add("base.q", "input", "inputs.base_q", identity, 4, None, "base attitude, unit quaternion, scalar first", shape=(4,))
-    t.add("ref.p", "input", "inputs.ref_p", home, 3, "m", "reference position r of the top-platform centre, world frame", shape=(3,))
-    t.add("f", "output", "outputs.f", None, 6, "N", "leg forces f = J_T^-T [u_F; R_T u_tau] (positive extends the leg)", shape=(6,))
-    t.add("u_F", "output", "outputs.u_F", None, 3, "N", "translation force on the top platform, world frame", shape=(3,))
-    t.add("u_tau", "output", "outputs.u_tau", None, 3, "N.m", "torque on the top platform of eq. (22), body frame", shape=(3,))
+    for g in INPUTS:
+        t.add(g.name, "input", g.c_field, g.start_values(params), g.size, g.unit, g.description, shape=(g.size,))
+    for g in OUTPUTS:
+        t.add(g.name, "output", g.c_field, None, g.size, g.unit, g.description, shape=(g.size,))
     return t.rows
 
 

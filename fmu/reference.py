@@ -24,7 +24,7 @@ import numpy as np
 
 from model import kinematics as kin
 from model.parameters import StewartParameters
-from model.plant import ControllerInputs
+from model.signals import INPUTS, ControllerInputs
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
 
@@ -45,21 +45,11 @@ class ControllerOutputs:
     saturated: bool
 
 
-_FIELDS = (
-    ("top_p", "top.p", 3),
-    ("top_q", "top.q", 4),
-    ("top_v", "top.v", 3),
-    ("top_omega", "top.omega", 3),
-    ("base_p", "base.p", 3),
-    ("base_q", "base.q", 4),
-    ("ref_p", "ref.p", 3),
-)
-
-
 def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:
     """Step 1: finite values of the right size; quaternions renormalised within the tolerance."""
     out = {}
-    for attr, name, size in _FIELDS:
+    for g in INPUTS:
+        attr, name, size = g.attr, g.name, g.size
         try:
             x = np.asarray(getattr(inputs, attr), dtype=float).reshape(-1)
         except (TypeError, ValueError):
@@ -69,7 +59,7 @@ def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:
         bad = np.flatnonzero(~np.isfinite(x))
         if bad.size:
             raise ControllerInputError(f"{name}[{bad[0] + 1}] = {x[bad[0]]} is not finite ({name} = {x.tolist()})")
-        if size == 4:
+        if g.quaternion:
             norm = float(np.linalg.norm(x))
             if abs(norm - 1.0) > QUATERNION_TOLERANCE:
                 raise ControllerInputError(

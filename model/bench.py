@@ -35,9 +35,10 @@ from model.base_motion import PaperWaves
 from model.compiled_stepper import load_library
 from model.multibody import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEP, INTEGRATORS, MultibodyPlant
 from model.parameters import StewartParameters
-from model.plant import Plant, PlantOutputs
+from model.plant import Plant
 from model.rigid import DEFAULT_SUBSTEP as RIGID_SUBSTEP
 from model.rigid import RigidPlant
+from model.signals import PlantOutputs
 
 H = 0.01
 """[s] communication step of the co-simulation (the controller's T)."""

@@ -57,7 +57,7 @@ NODE_SIZE = 20
 OUTPUT_SIZE = 29
 """numbers of one evaluation (:meth:`CompiledStepper.evaluate`) before the actuators' lengths and rates."""
 POSE = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16), slice(16, 20))
-"""where an evaluation holds top p, top q, top v, top omega, base p, base q (:class:`model.plant.PlantOutputs`' order)."""
+"""where an evaluation holds top p, top q, top v, top omega, base p, base q (:class:`model.signals.PlantOutputs`' order)."""
 WRENCH, GAP, ENERGY, COND = slice(20, 26), 26, 27, 28
 """where it holds the deck wrench, the largest closure gap, the energy and cond(J_T); the actuators' lengths and rates follow."""
 _DEFINES = (

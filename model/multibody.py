@@ -31,7 +31,7 @@ consistent with locked legs), then switches to a reduced model (``pin.buildReduc
 with the six prismatic joints frozen; pistons merge into cylinders), integrated the same way.
 ``lock_legs(None)`` returns to the full model at the current state.
 
-Outputs (:class:`model.plant.PlantOutputs`): deck wrench = the mechanism's wrench on the
+Outputs (:class:`model.signals.PlantOutputs`): deck wrench = the mechanism's wrench on the
 base (the base's own inertia and weight removed), world frame, torque about the base
 origin; energy = kinetic + gravity potential of top, legs and payload (base excluded).
 The base body is massless in the Pinocchio model: its motion is prescribed, so its inertia
@@ -65,7 +65,8 @@ from model.base_motion import BaseKinematics, BaseMotion, PaperWaves, sample
 from model.compiled_stepper import CompiledStepper, CompiledStepperError, load_library
 from model.parameters import StewartParameters
 from model.payload import payload_fraction, top_with_payload
-from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, PlantOutputs, check_forces, check_step, split_step
+from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, check_forces, check_step, split_step
+from model.signals import PlantOutputs
 from model.urdf import closure_frame_pairs, urdf_string
 
 __all__ = ["BACKENDS", "BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]

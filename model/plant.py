@@ -3,26 +3,25 @@
 A plant holds its state at time ``t``; the master reads :meth:`Plant.outputs`, computes
 leg forces, and calls :meth:`Plant.step` to integrate ``[t, t + H]`` with the forces
 held. ``lock_legs`` switches to the paper's uncontrolled baseline (legs held at a
-length), ``lock_legs(None)`` back to force control.
+length), ``lock_legs(None)`` back to force control. The signals themselves
+(:class:`model.signals.PlantOutputs`, ...) live in :mod:`model.signals`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
 from model.parameters import StewartParameters
+from model.signals import PlantOutputs
 
 __all__ = [
-    "ControllerInputs",
     "EndStopMonitor",
     "Plant",
     "PlantDivergedError",
     "PlantInputError",
-    "PlantOutputs",
     "check_forces",
     "check_step",
     "split_step",
@@ -36,59 +35,6 @@ class PlantInputError(ValueError):
 class PlantDivergedError(FloatingPointError):
     """The plant's state became non-finite during a step (leg forces or step far beyond the model's range); the state is left
     as it was before that step."""
-
-
-@dataclass(frozen=True)
-class PlantOutputs:
-    """What a plant reports at time t. Vectors in the world frame unless stated.
-
-    top_q and base_q are scalar-first; top_omega is in the top's body frame;
-    deck_wrench is ``[F; tau]`` exerted by the mechanism on the deck, torque about the
-    base origin; end_stop marks legs beyond +-stroke now; end_stop_hits counts entries
-    into an end stop since the start; closure_residual [m] is the largest loop-closure
-    gap (0 on the rigid plant, whose legs are ideal).
-    """
-
-    t: float
-    top_p: np.ndarray
-    top_q: np.ndarray
-    top_v: np.ndarray
-    top_omega: np.ndarray
-    base_p: np.ndarray
-    base_q: np.ndarray
-    leg_lengths: np.ndarray
-    leg_rates: np.ndarray
-    closure_residual: float
-    deck_wrench: np.ndarray
-    energy: float
-    jacobian_cond: float
-    end_stop: np.ndarray
-    end_stop_hits: int
-
-
-@dataclass(frozen=True)
-class ControllerInputs:
-    """What a controller is given at a sample instant (the FMU's inputs ``top.p``, ...): the plant's top and base pose
-    (world, scalar-first q), the top's twist (v world, omega body) and the reference position.
-
-    top_p [m], top_q, top_v [m/s], top_omega [rad/s], base_p [m], base_q, ref_p [m].
-    """
-
-    top_p: np.ndarray
-    top_q: np.ndarray
-    top_v: np.ndarray
-    top_omega: np.ndarray
-    base_p: np.ndarray
-    base_q: np.ndarray
-    ref_p: np.ndarray
-
-    @classmethod
-    def from_plant(cls, y: PlantOutputs, ref_p: np.ndarray) -> ControllerInputs:
-        return cls(y.top_p, y.top_q, y.top_v, y.top_omega, y.base_p, y.base_q, ref_p)
-
-    def vector(self) -> np.ndarray:
-        """The 23 inputs in the FMU's order (``cosim.fmu_controller.INPUT_LAYOUT``)."""
-        return np.concatenate([self.top_p, self.top_q, self.top_v, self.top_omega, self.base_p, self.base_q, self.ref_p])
 
 
 class Plant(Protocol):

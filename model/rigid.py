@@ -20,7 +20,8 @@ from model import kinematics as kin
 from model.base_motion import BaseKinematics, BaseMotion, PaperWaves
 from model.parameters import StewartParameters
 from model.payload import top_with_payload
-from model.plant import EndStopMonitor, PlantInputError, PlantOutputs, check_forces, check_step, split_step
+from model.plant import EndStopMonitor, PlantInputError, check_forces, check_step, split_step
+from model.signals import PlantOutputs
 
 __all__ = ["DEFAULT_SUBSTEP", "RigidPlant"]
 

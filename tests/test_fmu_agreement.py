@@ -13,7 +13,7 @@ from fmu_fixtures import ControllerFmu, session_fmu
 
 from fmu.reference import ControllerOutputs, ReferenceController
 from model.kinematics import quat_multiply, quat_to_rot, top_jacobian
-from model.plant import ControllerInputs
+from model.signals import ControllerInputs
 
 SEQUENCES = 1000
 TOLERANCE = 1e-9  # relative to |value| + 1 (N or N m)

@@ -19,7 +19,8 @@ from cosim.master import (
 )
 from cosim.recorder import Recorder
 from model.kinematics import quat_multiply
-from model.plant import ControllerInputs, PlantDivergedError, PlantOutputs
+from model.plant import PlantDivergedError
+from model.signals import ControllerInputs, PlantOutputs
 
 
 class FakePlant:

@@ -12,8 +12,8 @@ from fmu.verification import sampled_rotation_matrix, sampled_translation_matrix
 from model import kinematics as kin
 from model.base_motion import StillBase
 from model.parameters import StewartParameters
-from model.plant import ControllerInputs
 from model.rigid import RigidPlant
+from model.signals import ControllerInputs
 
 UNIT_Q = np.array([1.0, 0.0, 0.0, 0.0])
 
