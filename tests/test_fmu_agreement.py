@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fmu_fixtures import ControllerFmu, session_fmu
+from controller_fmu import ControllerFmu
 
 from fmu.reference import ControllerOutputs, ReferenceController
 from model.kinematics import quat_multiply, quat_to_rot, top_jacobian
@@ -19,24 +19,13 @@ SEQUENCES = 1000
 TOLERANCE = 1e-9  # relative to |value| + 1 (N or N m)
 
 
-@pytest.fixture(scope="session")
-def built_fmu(tmp_path_factory):
-    return session_fmu(tmp_path_factory)
-
-
-def _small_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
-    axis = rng.normal(size=3)
-    angle = rng.uniform(-max_angle, max_angle)
-    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis / np.linalg.norm(axis)])
-
-
-def _random_inputs(rng: np.random.Generator, params, far_reference: bool) -> ControllerInputs:
+def _random_inputs(rng: np.random.Generator, params, far_reference: bool, rotation) -> ControllerInputs:
     """A pose with cond_1(J_T) < 100, rates, a reference; quaternions up to 5e-4 off unit norm (renormalised by both)."""
     home = np.asarray(params.home_position)
     while True:
-        base_q = _small_rotation(rng, 0.2)
+        base_q = rotation(rng, 0.2)
         base_p = rng.uniform(-0.01, 0.01, 3)
-        top_q = quat_multiply(base_q, _small_rotation(rng, 0.3))
+        top_q = quat_multiply(base_q, rotation(rng, 0.3))
         top_p = base_p + quat_to_rot(base_q) @ home + rng.uniform(-0.03, 0.03, 3)
         if np.linalg.cond(top_jacobian(params, top_p, top_q, base_p, base_q), 1) < 100:
             break
@@ -56,25 +45,13 @@ def _random_inputs(rng: np.random.Generator, params, far_reference: bool) -> Con
     )
 
 
-def _fmu_values(x: ControllerInputs) -> dict[str, np.ndarray]:
-    return {
-        "top.p": x.top_p,
-        "top.q": x.top_q,
-        "top.v": x.top_v,
-        "top.omega": x.top_omega,
-        "base.p": x.base_p,
-        "base.q": x.base_q,
-        "ref.p": x.ref_p,
-    }
-
-
 def _worst(fmu_out: np.ndarray, ref: ControllerOutputs) -> float:
     expected = np.concatenate([ref.f, ref.u_F, ref.u_tau])
     return float(np.max(np.abs(fmu_out - expected) / (np.abs(expected) + 1.0)))
 
 
 @pytest.mark.parametrize(("divisor", "multiple", "points"), [(1, 1, 4), (2, 1, 6), (1, 5, 2)], ids=["H=T", "H=T/2", "H=5T"])
-def test_fmu_agrees_with_reference(built_fmu, divisor, multiple, points):
+def test_fmu_agrees_with_reference(built_fmu, random_rotation, divisor, multiple, points):
     """1000 random sequences per step size; every output at every communication point within 1e-9 (|value| + 1)."""
     params, K = built_fmu.params, built_fmu.K
     rng = np.random.default_rng(20240 + 10 * divisor + multiple)
@@ -89,8 +66,8 @@ def test_fmu_agrees_with_reference(built_fmu, divisor, multiple, points):
         reference.reset()
         held = None
         for k in range(points):
-            inputs = _random_inputs(rng, params, far_reference=n % 10 == 0)
-            fmu.set(_fmu_values(inputs))
+            inputs = _random_inputs(rng, params, far_reference=n % 10 == 0, rotation=random_rotation)
+            fmu.set(inputs.groups())
             at_sample = k % divisor == 0
             if at_sample:
                 held = reference.sample(inputs)

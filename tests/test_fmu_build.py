@@ -8,18 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from controller_fmu import ControllerFmu
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
-from fmu_fixtures import ControllerFmu, session_fmu
 
 from fmu import build
 from fmu.model_description import fmu_variables
 from model.kinematics import leg_forces
-
-
-@pytest.fixture(scope="session")
-def built_fmu(tmp_path_factory):
-    return session_fmu(tmp_path_factory)
 
 
 def test_validate_fmu_finds_no_problems(built_fmu):

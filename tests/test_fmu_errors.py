@@ -4,14 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from controller_fmu import ControllerFmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error, fmi2OK, fmi2Warning
-from fmu_fixtures import ControllerFmu, home_inputs, session_fmu
-
-
-@pytest.fixture(scope="session")
-def built_fmu(tmp_path_factory):
-    return session_fmu(tmp_path_factory)
 
 
 @pytest.fixture
@@ -37,13 +32,13 @@ def test_non_finite_input_is_an_error_naming_it(fmu, name, value):
     assert f"{name} = {value}" in message and "not finite" in message
 
 
-def test_error_state_refuses_stepping_until_reset(fmu, built_fmu):
+def test_error_state_refuses_stepping_until_reset(fmu, home_inputs):
     """After an error the instance is in the error state (FMI rules); fmi2Reset makes it usable again."""
     _error(lambda: fmu.set({"top.p[1]": np.nan}), fmu)
     assert "must not be called in state error" in _error(lambda: fmu.step(0.0, fmu.T), fmu)
     fmu.slave.reset()
     fmu.start()
-    fmu.set(home_inputs(built_fmu.params))
+    fmu.set(home_inputs)
     assert np.all(np.isfinite(fmu.all_outputs()))
 
 
@@ -55,13 +50,12 @@ def test_quaternion_far_from_unit_norm_is_an_error(fmu, which):
     assert message.startswith(f"{which} = [1.002, 0, 0, 0]") and "has norm 1.002" in message
 
 
-def test_quaternion_near_unit_norm_is_renormalised(built_fmu):
+def test_quaternion_near_unit_norm_is_renormalised(built_fmu, home_inputs):
     """Within 1e-3 of unit norm the quaternion is renormalised: the outputs equal those of the unit quaternion."""
-    p = built_fmu.params
     exact, scaled = ControllerFmu(built_fmu, "exact").start(), ControllerFmu(built_fmu, "scaled").start()
     q = np.array([np.cos(0.1), np.sin(0.1) * 0.6, 0.0, np.sin(0.1) * 0.8])
     for fmu, factor in ((exact, 1.0), (scaled, 1.0 + 9e-4)):
-        inputs = home_inputs(p)
+        inputs = dict(home_inputs)
         inputs["top.q"], inputs["base.q"], inputs["top.omega"] = factor * q, factor * q[[0, 2, 1, 3]], [0.1, 0.2, 0.3]
         fmu.set(inputs)
     np.testing.assert_allclose(scaled.all_outputs(), exact.all_outputs(), rtol=1e-13, atol=1e-12)
@@ -135,14 +129,14 @@ def test_unknown_value_reference_is_an_error(fmu):
     assert "unknown value reference 99999" in _error(lambda: fmu.slave.setReal([99999], [0.0]), fmu)
 
 
-def test_saturation_scales_forces_and_is_logged_once_per_episode(built_fmu):
+def test_saturation_scales_forces_and_is_logged_once_per_episode(built_fmu, home_inputs):
     """|f_i| > f_max: f, u_F, u_tau scaled by one factor (direction kept), integrators held; one message per episode."""
     p = built_fmu.params
     free_run = ControllerFmu(built_fmu, "unlimited").start()
     limited = ControllerFmu(built_fmu, "limited").start(parameters={"f_max": 50.0})
     limited.slave.setDebugLogging(True, ["logSaturation"])
     T = limited.T
-    far = home_inputs(p)
+    far = dict(home_inputs)
     far["ref.p"] = far["ref.p"] + [0.3, 0.0, 0.0]
     far["top.omega"] = [0.5, -0.5, 0.2]
     free_run.set(far)
@@ -155,7 +149,7 @@ def test_saturation_scales_forces_and_is_logged_once_per_episode(built_fmu):
         np.testing.assert_allclose(clipped[name], unlimited[name] / scale, rtol=1e-13, atol=1e-13)
     assert np.max(np.abs(clipped["f"])) == pytest.approx(50.0, rel=1e-14)
     statuses = []
-    schedule = [far] * 4 + [home_inputs(p)] * 3 + [far] * 2 + [home_inputs(p)]
+    schedule = [far] * 4 + [home_inputs] * 3 + [far] * 2 + [home_inputs]
     for k, inputs in enumerate(schedule):
         limited.set(inputs)
         limited.all_outputs()
@@ -167,7 +161,7 @@ def test_saturation_scales_forces_and_is_logged_once_per_episode(built_fmu):
     assert "after 4 samples" in ends[0] and "after 2 samples" in ends[1]
     # anti-windup: saturated samples left the integrators (and the undriven resonators) at zero,
     # so back at home the controller gives exactly the feedforward
-    limited.set(home_inputs(p))
+    limited.set(home_inputs)
     np.testing.assert_allclose(limited.get("u_F"), [0.0, 0.0, p.top.mass * p.gravity], atol=1e-12)
     free_run.free()
     limited.free()

@@ -4,19 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from controller_fmu import ControllerFmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Discard, fmi2LastSuccessfulTime
-from fmu_fixtures import ControllerFmu, home_inputs, session_fmu
 
-
-@pytest.fixture(scope="session")
-def built_fmu(tmp_path_factory):
-    return session_fmu(tmp_path_factory)
+from model import signals
 
 
 def _disturbed(params, k: int) -> dict[str, np.ndarray]:
     """A smooth, deterministic input sequence (pose off home, moving reference, rates)."""
-    inputs = home_inputs(params)
+    inputs = signals.home_inputs(params).groups()
     s = np.sin(0.7 * k + np.arange(3))
     inputs["top.p"] = inputs["top.p"] + 0.003 * s
     angle = 0.05 * np.sin(0.3 * k)
@@ -46,15 +43,15 @@ def fmu(built_fmu):
     instance.free()
 
 
-def test_outputs_follow_inputs_at_a_sample_instant(fmu, built_fmu):
+def test_outputs_follow_inputs_at_a_sample_instant(fmu, built_fmu, home_inputs):
     """Direct feedthrough: at one instant, changing an input and reading again gives the new outputs."""
     p = built_fmu.params
-    fmu.set(home_inputs(p))
+    fmu.set(home_inputs)
     at_home = fmu.all_outputs()
     fmu.set({"ref.p": np.asarray(p.home_position) + np.array([0.01, 0, 0])})
     moved = fmu.all_outputs()
     assert not np.array_equal(at_home, moved)
-    fmu.set(home_inputs(p))
+    fmu.set(home_inputs)
     np.testing.assert_array_equal(fmu.all_outputs(), at_home)
 
 

@@ -11,22 +11,15 @@ from model.parameters import StewartParameters
 P = StewartParameters()
 
 
-def random_quat(rng: np.random.Generator, max_angle: float) -> np.ndarray:
-    axis = rng.normal(size=3)
-    axis /= np.linalg.norm(axis)
-    angle = rng.uniform(-max_angle, max_angle)
-    return np.concatenate([[np.cos(angle / 2)], np.sin(angle / 2) * axis])
+def random_pose(rng: np.random.Generator, center: np.ndarray, dp: float, angle: float, rotation) -> tuple[np.ndarray, np.ndarray]:
+    return center + rng.uniform(-dp, dp, 3), rotation(rng, angle)
 
 
-def random_pose(rng: np.random.Generator, center: np.ndarray, dp: float, angle: float) -> tuple[np.ndarray, np.ndarray]:
-    return center + rng.uniform(-dp, dp, 3), random_quat(rng, angle)
-
-
-def test_quaternion_rotation_round_trip() -> None:
+def test_quaternion_rotation_round_trip(random_rotation) -> None:
     """eq. (6) gives a proper rotation and rot_to_quat inverts it (eta >= 0)."""
     rng = np.random.default_rng(0)
     for _ in range(200):
-        q = random_quat(rng, np.pi)
+        q = random_rotation(rng, np.pi)
         q = q if q[0] >= 0 else -q
         R = kin.quat_to_rot(q)
         assert np.allclose(R.T @ R, np.eye(3), atol=1e-14)
@@ -34,9 +27,9 @@ def test_quaternion_rotation_round_trip() -> None:
         assert np.allclose(kin.rot_to_quat(R), q, atol=1e-12)
 
 
-def test_quaternion_product_composes_rotations() -> None:
+def test_quaternion_product_composes_rotations(random_rotation) -> None:
     rng = np.random.default_rng(1)
-    a, b = random_quat(rng, 3.0), random_quat(rng, 3.0)
+    a, b = random_rotation(rng, 3.0), random_rotation(rng, 3.0)
     assert np.allclose(kin.quat_to_rot(kin.quat_multiply(a, b)), kin.quat_to_rot(a) @ kin.quat_to_rot(b), atol=1e-14)
 
 
@@ -61,13 +54,13 @@ def test_anchor_layout_and_home() -> None:
     assert np.allclose(l0, l0[0]) and 0.200 < l0[0] < 0.204
 
 
-def test_jacobian_matches_finite_differences_of_leg_lengths() -> None:
+def test_jacobian_matches_finite_differences_of_leg_lengths(random_rotation) -> None:
     """Issue 2 test 1: dl/dt = J [v_T; w_T; v_B; w_B] (world) for random poses and twists, rel. error < 1e-6."""
     rng = np.random.default_rng(2)
     h = 1e-6
     for _ in range(50):
-        p_B, q_B = random_pose(rng, np.zeros(3), 0.01, 0.3)
-        p_T, q_T = random_pose(rng, np.asarray(P.home_position), 0.03, 0.3)
+        p_B, q_B = random_pose(rng, np.zeros(3), 0.01, 0.3, random_rotation)
+        p_T, q_T = random_pose(rng, np.asarray(P.home_position), 0.03, 0.3, random_rotation)
         twist = rng.normal(size=12)
         J = kin.jacobian(P, p_T, q_T, p_B, q_B)
 
@@ -91,10 +84,10 @@ def test_paper_base_columns_have_the_wrong_sign() -> None:
     assert np.allclose(J[:, 9:], -paper_base_angular)
 
 
-def test_leg_forces_produce_the_requested_wrench() -> None:
+def test_leg_forces_produce_the_requested_wrench(random_rotation) -> None:
     """f = J_T^-T [u_F; R u_tau] gives back the world force and the world torque R u_tau about the top centre."""
     rng = np.random.default_rng(3)
-    p_T, q_T = random_pose(rng, np.asarray(P.home_position), 0.02, 0.2)
+    p_T, q_T = random_pose(rng, np.asarray(P.home_position), 0.02, 0.2, random_rotation)
     u_F, u_tau = rng.normal(size=3), rng.normal(size=3) * 0.1
     f = kin.leg_forces(P, u_F, u_tau, p_T, q_T, [0, 0, 0], [1, 0, 0, 0])
     L = kin.leg_vectors(P, p_T, q_T, [0, 0, 0], [1, 0, 0, 0])
@@ -104,15 +97,15 @@ def test_leg_forces_produce_the_requested_wrench() -> None:
     assert np.allclose(np.cross(arms, f[:, None] * n).sum(0), kin.quat_to_rot(q_T) @ u_tau, atol=1e-12)
 
 
-def test_forward_kinematics_inverts_inverse_kinematics() -> None:
+def test_forward_kinematics_inverts_inverse_kinematics(random_rotation) -> None:
     """Issue 2 test 2: FK(IK(pose)) == pose to < 1e-10 m across the workspace (base moving too)."""
     rng = np.random.default_rng(4)
     worst = 0.0
     for _ in range(200):
-        p_B, q_B = random_pose(rng, np.zeros(3), 0.01, 0.25)
+        p_B, q_B = random_pose(rng, np.zeros(3), 0.01, 0.25, random_rotation)
         R_B = kin.quat_to_rot(q_B)
         p_T = p_B + R_B @ (np.asarray(P.home_position) + rng.uniform(-0.03, 0.03, 3))
-        q_T = kin.quat_multiply(q_B, random_quat(rng, 0.25))
+        q_T = kin.quat_multiply(q_B, random_rotation(rng, 0.25))
         q_T = q_T if q_T[0] >= 0 else -q_T
         lengths = kin.leg_lengths(P, p_T, q_T, p_B, q_B)
         p, q = kin.forward_kinematics(P, lengths, p_B, q_B)

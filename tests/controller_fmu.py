@@ -1,7 +1,6 @@
-"""Fixtures and a thin fmpy wrapper shared by the tests of the C FMU (tests/test_fmu_*.py).
+"""A thin fmpy wrapper around one instance of the controller FMU, shared by the FMU tests (tests/test_fmu_*.py).
 
-The FMU is built once per session into a temporary directory with the committed
-synthesis (``fmu/gains.json``).
+The built FMU itself is the session fixture ``built_fmu`` of ``tests/conftest.py``.
 """
 
 from __future__ import annotations
@@ -13,7 +12,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import pytest
 from fmpy import read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
@@ -29,13 +27,15 @@ from fmpy.logging import addLoggerProxy
 from fmu.build import build_fmu
 from fmu.gains import translation_gain
 from model.parameters import StewartParameters
+from model.signals import OUTPUTS
 
-INPUT_GROUPS = {"top.p": 3, "top.q": 4, "top.v": 3, "top.omega": 3, "base.p": 3, "base.q": 4, "ref.p": 3}
-OUTPUT_GROUPS = {"f": 6, "u_F": 3, "u_tau": 3}
+OUTPUT_GROUPS = {g.name: g.size for g in OUTPUTS}
 
 
 @dataclass(frozen=True)
 class BuiltFmu:
+    """A built controller FMU: the .fmu, where it is extracted, and the parameters and gain it was built with."""
+
     path: Path
     unzipdir: Path
     params: StewartParameters
@@ -46,22 +46,15 @@ class BuiltFmu:
         return read_model_description(str(self.path))
 
 
-_SESSION_FMU: list[BuiltFmu] = []
-
-
-def session_fmu(tmp_path_factory: pytest.TempPathFactory) -> BuiltFmu:
-    """The FMU for the default parameters, built once per session (each test module wraps this in its fixture)."""
-    if _SESSION_FMU:
-        return _SESSION_FMU[0]
+def build_test_fmu(root: Path) -> BuiltFmu:
+    """The FMU for the default parameters and the committed gain, built and extracted under ``root``."""
     params = StewartParameters()
     K = translation_gain(params)
-    root = tmp_path_factory.mktemp("fmu")
     path = build_fmu(params, root / "StewartController.fmu", K=K)
     unzipdir = root / "extracted"
     with zipfile.ZipFile(path) as zf:
         zf.extractall(unzipdir)
-    _SESSION_FMU.append(BuiltFmu(path, unzipdir, params, K))
-    return _SESSION_FMU[0]
+    return BuiltFmu(path, unzipdir, params, K)
 
 
 class _LogRouter:
@@ -161,18 +154,3 @@ class ControllerFmu:
 
     def free(self) -> None:
         self.slave.freeInstance()
-
-
-def home_inputs(params: StewartParameters) -> dict[str, np.ndarray]:
-    """The inputs' start values: top at home, base at the origin, reference = home."""
-    home = np.asarray(params.home_position, dtype=float)
-    unit = np.array([1.0, 0.0, 0.0, 0.0])
-    return {
-        "top.p": home,
-        "top.q": unit,
-        "top.v": np.zeros(3),
-        "top.omega": np.zeros(3),
-        "base.p": np.zeros(3),
-        "base.q": unit,
-        "ref.p": home.copy(),
-    }
