@@ -150,8 +150,8 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         lower=0.0,
         lower_strict=True,
     )
-    t.add("k1", "parameter", "params.k1", [c.k1], 1, "N.m", "quaternion gain of eq. (22)", lower=0.0)
-    t.add("k2", "parameter", "params.k2", [c.k2], 1, "N.m.s", "angular-rate gain of eq. (22)", lower=0.0)
+    t.add("k1", "parameter", "params.k1", [c.configurations["paper"].rotation.k1], 1, "N.m", "quaternion gain of eq. (22)", lower=0.0)
+    t.add("k2", "parameter", "params.k2", [c.configurations["paper"].rotation.k2], 1, "N.m.s", "angular-rate gain of eq. (22)", lower=0.0)
     t.add(
         "m_design",
         "parameter",

@@ -117,7 +117,8 @@ class ReferenceController:
         u_F = self.K @ x_a + self._gff  # step 4
         sgn = 1.0 if q[0] >= 0.0 else -1.0
         c = self.params.controller
-        u_tau = -c.k1 * sgn * q[1:] - c.k2 * omega  # step 5, eq. (22)
+        rot = c.configurations["paper"].rotation
+        u_tau = -rot.k1 * sgn * q[1:] - rot.k2 * omega  # step 5, eq. (22)
         J = self._checked_jacobian(p, q, x["base_p"], x["base_q"])  # step 6
         f = np.linalg.solve(J.T, np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau]))  # step 7
         s = float(np.max(np.abs(f))) / self.params.legs.force_limit  # step 8

@@ -143,8 +143,8 @@ class RotationDesign(_Frozen):
     over the whole uncertainty set, one sample of delay included (fmu/DESIGN_NOTES.md)."""
 
     kind: Literal["mechanism"] = "mechanism"
-    natural_frequency: float = Field(25.0, gt=0, description="[rad/s] of the closed-loop PD pair")
-    damping_ratio: float = Field(0.9, gt=0, lt=1, description="of the closed-loop PD pair")
+    natural_frequency: float = Field(20.0, gt=0, description="[rad/s] of the closed-loop PD pair")
+    damping_ratio: float = Field(0.95, gt=0, lt=1, description="of the closed-loop PD pair")
     resonator_decay: float = Field(1.0, gt=0, description="[1/s] decay rate of each closed-loop resonator pair")
     ratios: tuple[float, float, float, float] = Field((0.2, 0.5, 1.0, 2.0), description="resonator frequencies, multiples of sigma_r")
 

@@ -240,8 +240,8 @@ def main(argv: list[str] | None = None) -> int:
         "form": res.form,
         "solver": res.solver,
         "sigma_r": res.sigma_r,
-        "k1": params.controller.k1,
-        "k2": params.controller.k2,
+        "k1": params.controller.configurations["paper"].rotation.k1,
+        "k2": params.controller.configurations["paper"].rotation.k2,
         "report": report,
     }
     args.output.write_text(json.dumps(data, indent=1, default=_json_default) + "\n")

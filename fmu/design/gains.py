@@ -1,8 +1,10 @@
-"""Where the synthesised translation gain lives: ``fmu/design/gains.json``.
+"""Where the designed gains live: ``fmu/design/gains.json``.
 
-``python -m fmu.synthesize`` writes the file from the default parameters; the FMU build,
-the Python reference controller and the master read it through :func:`translation_gain`.
-A gain given explicitly in ``params.controller.K`` takes precedence.
+``python -m fmu.synthesize`` writes the file from the default parameters: the translation gain
+``K`` (Theorem 1) and, under ``configurations``, the rotation gains of each named controller
+configuration (:data:`model.parameters.CONFIGURATIONS`). The FMU build, the Python reference
+controller and the master read them through :func:`translation_gain` and :func:`rotation_gains`.
+A translation gain given explicitly in ``params.controller.K`` takes precedence.
 """
 
 from __future__ import annotations
@@ -13,9 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from model.parameters import StewartParameters
+from fmu.design.rotation import RotationGains
+from model.parameters import RESONATORS, StewartParameters
 
-__all__ = ["GAINS_FILE", "GainsError", "load_gains_file", "translation_gain"]
+__all__ = ["GAINS_FILE", "GainsError", "load_gains_file", "rotation_gains", "rotation_gains_to_json", "translation_gain"]
 
 GAINS_FILE = Path(__file__).with_name("gains.json")
 
@@ -43,3 +46,29 @@ def translation_gain(params: StewartParameters, path: Path = GAINS_FILE) -> np.n
     if params.controller.K is not None:
         return np.asarray(params.controller.K, dtype=float)
     return np.asarray(load_gains_file(path)["K"], dtype=float)
+
+
+def rotation_gains_to_json(gains: RotationGains) -> dict[str, Any]:
+    """The ``configurations`` entry of one configuration in gains.json."""
+    return {"k1": gains.k1.tolist(), "k2": gains.k2.tolist(), "K_res": gains.K_res.tolist(), "ratios": list(gains.ratios)}
+
+
+def rotation_gains(params: StewartParameters, configuration: str | None = None, path: Path = GAINS_FILE) -> RotationGains:
+    """The rotation gains of ``configuration`` (default ``params.controller.configuration``) as designed in gains.json."""
+    name = params.controller.configuration if configuration is None else configuration
+    if name not in params.controller.configurations:
+        raise GainsError(f"unknown controller configuration {name!r}: one of {sorted(params.controller.configurations)}")
+    entry = load_gains_file(path).get("configurations", {}).get(name)
+    if entry is None:
+        raise GainsError(f"{path} has no gains for configuration {name!r}: run `python -m fmu.synthesize`")
+    k1, k2 = np.asarray(entry["k1"], dtype=float), np.asarray(entry["k2"], dtype=float)
+    ratios = tuple(float(r) for r in entry["ratios"])
+    K_res = np.asarray(entry["K_res"], dtype=float).reshape(3, 2 * len(ratios))
+    if (
+        k1.shape != (3,)
+        or k2.shape != (3,)
+        or len(ratios) not in (0, RESONATORS)
+        or not all(np.all(np.isfinite(x)) for x in (k1, k2, K_res))
+    ):
+        raise GainsError(f"{path}: configuration {name!r} has malformed rotation gains")
+    return RotationGains(k1, k2, K_res, ratios)

@@ -108,7 +108,9 @@ def _holding_stiffness(params: StewartParameters, pose: tuple, weight: float, st
     return K
 
 
-def plant_model(params: StewartParameters, mass: float, damping: float, leg_scale: float, base: tuple[np.ndarray, np.ndarray]) -> PlantModel:
+def plant_model(
+    params: StewartParameters, mass: float, damping: float, leg_scale: float, base: tuple[np.ndarray, np.ndarray]
+) -> PlantModel:
     """The linearised mechanism of one case (module docstring); ``mass`` [kg] is the top with its payload."""
     legs = params.legs
     scaled = params.with_updates({"legs": {"cylinder_mass": legs.cylinder_mass * leg_scale, "piston_mass": legs.piston_mass * leg_scale}})

@@ -391,7 +391,8 @@ def rotation_check(params: StewartParameters, inertias: tuple[float, float] | No
     from model.payload import top_with_payload
 
     c = params.controller
-    T, k1, k2 = c.sample_period, c.k1, c.k2
+    paper = c.configurations["paper"].rotation
+    T, k1, k2 = c.sample_period, paper.k1, paper.k2
     I_lo, I_hi = inertias if inertias is not None else inertia_range(params)
     I_axis = np.maximum(np.asarray(params.top.inertia, dtype=float), I_lo)
     m_lo, m_hi = params.top.mass, params.top.mass + max(c.design_payload, params.payload.mass)
