@@ -24,7 +24,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion
-from model.parameters import ParameterError, StewartParameters
+from model.parameters import DEFAULT_CONFIGURATION, ParameterError, StewartParameters
 
 __all__ = [
     "BaseMotionConfig",
@@ -109,6 +109,11 @@ class ControllerConfig(_Strict):
     """The controller FMU (built with ``fmu.build.ensure_fmu`` unless ``fmu`` names a file), or legs locked at home."""
 
     type: Literal["fmu", "uncontrolled"] = "fmu"
+    configuration: str = Field(
+        DEFAULT_CONFIGURATION,
+        description="named controller configuration (model.parameters.CONFIGURATIONS): its parameter values are set in the FMU, "
+        "under any explicit controller.parameters",
+    )
     fmu: Path | None = Field(None, description="path to a .fmu (relative to the scenario file); None = build the project's FMU")
     parameters: dict[str, float | bool] = Field(default_factory=dict, description="FMU parameter start values by variable name")
 
@@ -277,11 +282,16 @@ def resolve(scenario: Scenario, source: str | Path) -> ResolvedScenario:
 
 def _parameters(scenario: Scenario, source: Path) -> StewartParameters:
     try:
-        return StewartParameters().with_updates(scenario.plant.parameters)
+        params = StewartParameters().with_updates(scenario.plant.parameters)
     except ParameterError as exc:
         detail = str(exc).split("\n", 1)[-1]
         lines = [f"{source}: plant.parameters.{line.strip()}" for line in detail.splitlines()]
         raise ScenarioError("\n".join(lines)) from None
+    name = scenario.controller.configuration
+    known = params.controller.configurations
+    if name not in known:
+        raise ScenarioError(f"{source}: controller.configuration = {name!r}: unknown configuration (one of {', '.join(sorted(known))})")
+    return params.with_updates({"controller": {"configuration": name}})
 
 
 def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, here: Path) -> tuple[BaseMotion, float, float, float]:

@@ -17,6 +17,7 @@ base_motion:
   ramp_time: 5.0
 controller:
   type: fmu
+  configuration: mechanism  # designed on the mechanism (rotation internal model, per-axis gains)
 master:
   communication_step: 0.01
 metrics:

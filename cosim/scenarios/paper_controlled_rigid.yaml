@@ -16,6 +16,7 @@ base_motion:
   ramp_time: 5.0
 controller:
   type: fmu
+  configuration: paper  # eq. (22) alone, designed for the paper's bare top
 master:
   communication_step: 0.01
 metrics:
