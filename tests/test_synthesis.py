@@ -178,7 +178,7 @@ def test_rotation_gains_hold_the_rigid_plant_with_the_held_load(params):
 
 def test_held_load_destabilises_the_previous_rotation_gains(params):
     """The check can fail: B2's 1.6 / 0.022 is stable without the held-load term but not with it (yaw, bare top + payload)."""
-    old = rotation_check(params.with_updates({"controller": {"k1": 1.6, "k2": 0.022}}))
+    old = rotation_check(params.with_updates({"controller": {"configurations": {"paper": {"rotation": {"k1": 1.6, "k2": 0.022}}}}}))
     assert old.radius_rigid_no_load < 0.7
     assert old.radius_rigid > 1.0 and old.problems
     I_z, kappa_z = params.top.inertia[2], old.held_load_stiffness[2]
@@ -188,8 +188,11 @@ def test_held_load_destabilises_the_previous_rotation_gains(params):
 
 def test_too_much_rate_gain_destabilises_the_bare_top(params):
     """The check can fail: k2 = 0.05 N m s is unstable at I_m with T = 10 ms (k2 T / I ~ 3)."""
-    assert spectral_radius(sampled_rotation_matrix(params.top.inertia[0], params.controller.k1, 0.05, 0.01)) > 1.0
-    bad = params.with_updates({"controller": {"k2": 0.05}})
+    assert (
+        spectral_radius(sampled_rotation_matrix(params.top.inertia[0], params.controller.configurations["paper"].rotation.k1, 0.05, 0.01))
+        > 1.0
+    )
+    bad = params.with_updates({"controller": {"configurations": {"paper": {"rotation": {"k2": 0.05}}}}})
     assert rotation_check(bad).problems
 
 
@@ -206,12 +209,16 @@ def test_rotation_design_meets_its_stated_margins(params):
 
 def test_rotation_gains_sit_at_the_sampled_limits(params):
     """The design is the stiffest the bound allows at its k2, and k2 sits inside a narrow window on both sides."""
-    c = params.controller
-    stiffer = rotation_check(params.with_updates({"controller": {"k1": 1.1 * c.k1}}))
+    c = params.controller.configurations["paper"].rotation
+    stiffer = rotation_check(params.with_updates({"controller": {"configurations": {"paper": {"rotation": {"k1": 1.1 * c.k1}}}}}))
     assert stiffer.radius_rigid > ROTATION_RADIUS_MAX and stiffer.problems
-    slower = rotation_check(params.with_updates({"controller": {"k2": 0.94 * c.k2}}))  # z cannot beat the held load
+    slower = rotation_check(
+        params.with_updates({"controller": {"configurations": {"paper": {"rotation": {"k2": 0.94 * c.k2}}}}})
+    )  # z cannot beat the held load
     assert slower.radius_rigid > 1.0
-    faster = rotation_check(params.with_updates({"controller": {"k2": 1.06 * c.k2}}))  # x/y bare top: b = k2 T / I > 2
+    faster = rotation_check(
+        params.with_updates({"controller": {"configurations": {"paper": {"rotation": {"k2": 1.06 * c.k2}}}}})
+    )  # x/y bare top: b = k2 T / I > 2
     assert faster.radius_rigid > 1.0
 
 
@@ -303,7 +310,7 @@ def test_base_rotation_coupling_matches_finite_differences_of_the_leg_lengths(pa
 
 def _sampled_attenuation(params: StewartParameters, inertia: float, damping: float, coupling: float, w: float) -> float:
     """|theta_B / theta_T| from a 40 s time run: PD torque held over T, base rate sin(w t) dragging the top through c_TB."""
-    c, T = params.controller, params.controller.sample_period
+    c, T = params.controller.configurations["paper"].rotation, params.controller.sample_period
     # state (theta, theta', cos wt, sin wt): the base rate is an oscillator, so one expm covers a sample period exactly
     A = np.array([[0, 1, 0, 0], [0, -damping / inertia, 0, coupling / inertia], [0, 0, 0, -w], [0, 0, w, 0]])
     E = expm(np.block([[A, np.array([[0], [1 / inertia], [0], [0]])], [np.zeros((1, 5))]]) * T)
@@ -323,7 +330,7 @@ def _sampled_attenuation(params: StewartParameters, inertia: float, damping: flo
 
 def test_rotation_attenuation_matches_a_sampled_time_simulation(params):
     """The one-axis formula vs a time run of the sampled loop, for pitch at sigma_p and roll at sigma_p / 2 (eq. 25)."""
-    c = params.controller
+    c = params.controller.configurations["paper"].rotation
     inertia = rotation_check(params).mechanism_inertia[1]
     d = ei.leg_damping_matrix(params)[4, 4]
     coupling = base_rotation_coupling(params)[1]

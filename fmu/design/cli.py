@@ -5,8 +5,13 @@ Both the nominal design (at the top's mass) and the robust one (polytopic, at th
 (robust by default) is verified (fmu.design.verification) and written in the format of
 :mod:`fmu.design.gains`: ``K`` (3 x 21), ``mu``, ``region``, ``masses``, ``solver`` and the report.
 ``--full`` also solves the paper's 21-state LMI (~7-15 s) and reports its agreement.
-``--rotation-table`` prints the rotation figures of candidate (k1, k2) pairs around the
-defaults (the table in fmu/DESIGN_NOTES.md) and writes nothing.
+Then every named controller configuration's rotation gains are designed (or, for ``paper``,
+taken as fixed) and the whole six-axis sampled loop is checked over the uncertainty set
+(:mod:`fmu.design.configurations`, :mod:`fmu.design.loop_check`); the file is written only if
+every designed configuration is within the bound, with every case and its margin in
+``loop_check.csv`` beside it. ``--rotation-only`` keeps the file's translation gain and redoes
+only that. ``--rotation-table`` prints the eq. (22) figures of candidate (k1, k2) pairs around
+the paper configuration's (the table in fmu/DESIGN_NOTES.md) and writes nothing.
 """
 
 from __future__ import annotations
@@ -21,8 +26,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fmu.design.configurations import design_configurations, print_configurations, write_loop_cases
 from fmu.design.effective_inertia import inertia_range, legs_effective_inertia, mass_range
-from fmu.design.gains import GAINS_FILE
+from fmu.design.gains import GAINS_FILE, load_gains_file, rotation_gains_to_json
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
 from fmu.design.verification import (
     ROTATION_DAMPING_RATIO,
@@ -205,12 +211,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--full", action="store_true", help="also solve the paper's 21-state LMI and compare")
     ap.add_argument("--output", type=Path, default=GAINS_FILE, help=f"where to write the gains (default {GAINS_FILE})")
     ap.add_argument("--rotation-table", action="store_true", help="print the rotation figures of candidate (k1, k2) and exit")
+    ap.add_argument(
+        "--rotation-only",
+        action="store_true",
+        help="keep the translation gain of --output, redesign and check only the rotation configurations",
+    )
     args = ap.parse_args(argv)
 
     params = StewartParameters()
     if args.rotation_table:
         print_rotation_table(params)
         return 0
+    if args.rotation_only:
+        return _rotation_only(params, args.output)
     t0 = time.perf_counter()
     m_range = mass_range(params)
     print(
@@ -232,6 +245,9 @@ def main(argv: list[str] | None = None) -> int:
         )
     _print_rotation(report["rotation"])
     problems = report["designs"][report["selected"]]["problems"] + report["rotation"]["problems"]
+    configurations = _configurations(params, res.K, args.output)
+    if configurations is None:
+        return 1
     data = {
         "K": res.K.tolist(),
         "mu": res.mu,
@@ -240,13 +256,39 @@ def main(argv: list[str] | None = None) -> int:
         "form": res.form,
         "solver": res.solver,
         "sigma_r": res.sigma_r,
-        "k1": params.controller.configurations["paper"].rotation.k1,
-        "k2": params.controller.configurations["paper"].rotation.k2,
+        "configurations": configurations,
         "report": report,
     }
     args.output.write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
     print(f"wrote {args.output} ({report['selected']} design) in {time.perf_counter() - t0:.1f} s")
     return 1 if problems else 0
+
+
+def _configurations(params: StewartParameters, K: np.ndarray, output: Path) -> dict | None:
+    """Design and check every configuration; their gains for gains.json, or None (nothing written) if a designed one fails."""
+    a = time.perf_counter()
+    designs = design_configurations(params, K)
+    print_configurations(designs)
+    cases = output.with_name("loop_check.csv")
+    write_loop_cases(cases, designs)
+    print(f"  every case with its margin: {cases} ({time.perf_counter() - a:.1f} s)")
+    rejected = [d.name for d in designs.values() if not d.ships]
+    if rejected:
+        print(f"error: configuration(s) {', '.join(rejected)} exceed the spectral radius bound: {output} not written", file=sys.stderr)
+        return None
+    return {name: rotation_gains_to_json(d.gains) for name, d in designs.items()}
+
+
+def _rotation_only(params: StewartParameters, output: Path) -> int:
+    """Redesign the rotation configurations on the committed translation gain and update ``output`` in place."""
+    data = load_gains_file(output)
+    configurations = _configurations(params, np.asarray(data["K"], dtype=float), output)
+    if configurations is None:
+        return 1
+    data["configurations"] = configurations
+    output.write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
+    print(f"wrote the rotation configurations into {output}")
+    return 0
 
 
 def _json_default(x: object) -> object:

@@ -1,0 +1,122 @@
+"""The six-axis sampled-loop check: it agrees with the per-axis loops where they apply, and it rejects what is unstable."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import block_diag
+from scipy.optimize import linear_sum_assignment
+
+from fmu.design.configurations import configuration_gains, design_configurations
+from fmu.design.effective_inertia import mass_range
+from fmu.design.gains import rotation_gains, translation_gain
+from fmu.design.loop_check import (
+    LoopCase,
+    PlantModel,
+    check_loop,
+    extreme_base_poses,
+    plant_model,
+    radius_bound,
+    sampled_loop,
+    spectral_radius,
+    uncertainty_grid,
+)
+from fmu.design.verification import sampled_rotation_matrix, sampled_translation_matrix
+from model import kinematics as kin
+from model.parameters import StewartParameters
+
+
+@pytest.fixture(scope="module")
+def params() -> StewartParameters:
+    return StewartParameters()
+
+
+@pytest.fixture(scope="module")
+def K(params: StewartParameters) -> np.ndarray:
+    return translation_gain(params)
+
+
+def test_decoupled_rigid_loop_equals_the_per_axis_loops(params: StewartParameters, K: np.ndarray) -> None:
+    """Bare top, no damping, no held load: the six-axis loop's eigenvalues are the per-axis translation and rotation loops'."""
+    gains = configuration_gains(params, "paper")
+    for mass in (1.36, 7.86):
+        plant = PlantModel(block_diag(mass * np.eye(3), np.diag(params.top.inertia)), np.zeros((6, 6)), np.zeros((6, 6)))
+        six = np.linalg.eigvals(sampled_loop(params, K, gains, plant))
+        translation = np.linalg.eigvals(sampled_translation_matrix(K, mass, params))
+        T = params.controller.sample_period
+        rotation = [np.linalg.eigvals(sampled_rotation_matrix(inertia, gains.k1[0], gains.k2[0], T)) for inertia in params.top.inertia]
+        expected = np.concatenate([translation, *rotation])
+        rows, cols = linear_sum_assignment(np.abs(six[:, None] - expected[None, :]))  # repeated eigenvalues: match as multisets
+        assert six.size == expected.size
+        np.testing.assert_allclose(six[rows], expected[cols], atol=1e-6)
+
+
+def test_held_load_matches_the_per_axis_model(params: StewartParameters, K: np.ndarray) -> None:
+    """With the held load, yaw of the six-axis loop has the per-axis loop's eigenvalues with that axis' kappa."""
+    gains = configuration_gains(params, "paper")
+    mass = 7.86
+    base = extreme_base_poses(params)["home"]
+    K_g = plant_model(params, mass, 0.0, 1.0, base).K_g
+    plant = PlantModel(block_diag(mass * np.eye(3), np.diag(params.top.inertia)), np.zeros((6, 6)), np.diag(np.diag(K_g)))
+    six = np.linalg.eigvals(sampled_loop(params, K, gains, plant))
+    T = params.controller.sample_period
+    yaw = np.linalg.eigvals(sampled_rotation_matrix(params.top.inertia[2], gains.k1[2], gains.k2[2], T, kappa=K_g[5, 5]))
+    for z in yaw:
+        assert np.min(np.abs(six - z)) < 1e-9
+
+
+def test_delay_makes_the_paper_gains_unstable_where_the_simulation_diverges(params: StewartParameters, K: np.ndarray) -> None:
+    """Eq. (22)'s gains on the mechanism: stable at the default damping; unstable without damping and with one sample of delay."""
+    paper = configuration_gains(params, "paper")
+    loaded = 1.36 + 6.5
+    ok = check_loop(params, K, paper, [LoopCase(loaded, 2.0, 1.0, "home", "fmu")])
+    bad = check_loop(params, K, paper, [LoopCase(loaded, 0.0, 1.0, "home", "fmu"), LoopCase(loaded, 2.0, 1.0, "home", "delay")])
+    assert ok.radii[0] < 1.0
+    assert np.all(bad.radii > 1.0)
+    assert not bad.passed
+
+
+def test_an_unstable_design_is_rejected(params: StewartParameters, K: np.ndarray) -> None:
+    """A mechanism design too fast for one sample of delay fails the check and would not ship; the paper's is reported only."""
+    fast = params.with_updates({"controller": {"configurations": {"mechanism": {"rotation": {"natural_frequency": 45.0}}}}})
+    designs = design_configurations(fast, K)
+    worst_case, worst = designs["mechanism"].check.worst
+    assert worst > 1.0 and worst_case.timing == "delay"
+    assert not designs["mechanism"].ships
+    assert not designs["paper"].check.passed and designs["paper"].ships  # fixed gains: reported, not gated
+
+
+def test_shipped_mechanism_gains_pass_the_whole_grid(params: StewartParameters, K: np.ndarray) -> None:
+    """The committed gains are what the design gives, and every case of the uncertainty set is within the bound."""
+    shipped = rotation_gains(params, "mechanism")
+    designed = configuration_gains(params, "mechanism")
+    np.testing.assert_allclose(shipped.k1, designed.k1, rtol=1e-9)
+    np.testing.assert_allclose(shipped.K_res, designed.K_res, rtol=1e-9, atol=1e-9)
+    check = check_loop(params, K, shipped)
+    assert check.passed, check.worst[0].describe()
+    assert check.bound == pytest.approx(np.exp(-params.controller.alpha * params.controller.sample_period))
+    assert check.rigid_radius > 1.0  # the bare top is outside the set: these gains are not for the rigid plant
+
+
+def test_grid_covers_the_issue_set(params: StewartParameters) -> None:
+    """Corners and at least five values per axis, three base poses, three timings."""
+    cases = uncertainty_grid(params)
+    lo, hi = mass_range(params)
+    assert {c.timing for c in cases} == {"fmu", "delay", "lag"}
+    assert {c.pose for c in cases} == {"home", "eq25+", "eq25-"}
+    masses, dampings, scales = ({getattr(c, a) for c in cases} for a in ("mass", "damping", "leg_scale"))
+    assert min(masses) == pytest.approx(lo) and max(masses) == pytest.approx(hi) and len(masses) >= 5
+    assert {0.0, 0.5, 2.0, 8.0} <= dampings and len(dampings) >= 5
+    assert min(scales) == 0.5 and max(scales) == 1.5 and len(scales) >= 5
+    assert radius_bound(params) < 1.0
+
+
+def test_extreme_poses_are_eq25_peaks(params: StewartParameters) -> None:
+    poses = extreme_base_poses(params)
+    p, q = poses["eq25+"]
+    np.testing.assert_allclose(kin.rot_to_euler(kin.quat_to_rot(q)), [0.125, 0.25, 0.1], atol=1e-12)
+    assert p[2] == pytest.approx(0.005)
+
+
+def test_spectral_radius_of_a_known_matrix() -> None:
+    assert spectral_radius(np.array([[0.0, 1.0], [-0.25, 0.0]])) == pytest.approx(0.5)
