@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fmu.design.configurations import design_configurations, print_configurations, write_loop_cases
+from fmu.design.configurations import design_configurations, print_configurations, print_mechanism_table, write_loop_cases
 from fmu.design.effective_inertia import inertia_range, legs_effective_inertia, mass_range
 from fmu.design.gains import GAINS_FILE, load_gains_file, rotation_gains_to_json
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
@@ -211,6 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--full", action="store_true", help="also solve the paper's 21-state LMI and compare")
     ap.add_argument("--output", type=Path, default=GAINS_FILE, help=f"where to write the gains (default {GAINS_FILE})")
     ap.add_argument("--rotation-table", action="store_true", help="print the rotation figures of candidate (k1, k2) and exit")
+    ap.add_argument("--mechanism-table", action="store_true", help="print the loop check of candidate mechanism designs and exit")
     ap.add_argument(
         "--rotation-only",
         action="store_true",
@@ -224,6 +225,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.rotation_only:
         return _rotation_only(params, args.output)
+    if args.mechanism_table:
+        print_mechanism_table(params, np.asarray(load_gains_file(args.output)["K"], dtype=float))
+        return 0
     t0 = time.perf_counter()
     m_range = mass_range(params)
     print(

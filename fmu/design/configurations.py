@@ -15,11 +15,19 @@ from pathlib import Path
 
 import numpy as np
 
-from fmu.design.loop_check import LoopCheck, check_loop
+from fmu.design.loop_check import LoopCheck, check_loop, radius_bound
 from fmu.design.rotation import RotationGains, design_rotation
-from model.parameters import PaperRotation, StewartParameters
+from model.parameters import PaperRotation, RotationDesign, StewartParameters
 
-__all__ = ["ConfigurationDesign", "design_configurations", "print_configurations", "write_loop_cases"]
+__all__ = [
+    "MECHANISM_CANDIDATES",
+    "ConfigurationDesign",
+    "configuration_gains",
+    "design_configurations",
+    "print_configurations",
+    "print_mechanism_table",
+    "write_loop_cases",
+]
 
 
 @dataclass
@@ -93,3 +101,34 @@ def write_loop_cases(path: Path, designs: dict[str, ConfigurationDesign]) -> Non
                         f"{d.check.bound - r:.6f}",
                     ]
                 )
+
+
+MECHANISM_CANDIDATES: list[tuple[float, float, float]] = [
+    (40.0, 0.7, 2.5),
+    (30.0, 0.9, 1.0),
+    (25.0, 0.9, 1.0),
+    (25.0, 0.9, 0.7),
+    (20.0, 0.95, 1.0),
+    (20.0, 0.9, 1.0),
+    (20.0, 0.8, 1.0),
+    (16.0, 0.95, 1.0),
+]
+"""(natural frequency [rad/s], damping ratio, resonator decay [1/s]) around the shipped mechanism design."""
+
+
+def print_mechanism_table(
+    params: StewartParameters, K: np.ndarray, candidates: list[tuple[float, float, float]] = MECHANISM_CANDIDATES
+) -> None:
+    """Worst spectral radius per timing over the whole uncertainty set for each candidate design (the notes' table)."""
+    spec = params.controller.configurations["mechanism"].rotation
+    bound = radius_bound(params)
+    print(f"mechanism designs, resonators at {list(spec.ratios)} x sigma_r; worst spectral radius over the grid (bound {bound:.5f})")
+    print("    wn   zeta  decay    k1 x/y, z     fmu      delay    lag      worst case")
+    for wn, zeta, decay in candidates:
+        design = RotationDesign(natural_frequency=wn, damping_ratio=zeta, resonator_decay=decay, ratios=spec.ratios)
+        gains = design_rotation(params, design)
+        chk = check_loop(params, K, gains)
+        worst = chk.worst_by("timing")
+        case = chk.worst[0]
+        cols = "  ".join(f"{worst[t][1]:.5f}" for t in ("fmu", "delay", "lag"))
+        print(f"  {wn:5.1f}  {zeta:4.2f}  {decay:4.2f}  {gains.k1[0]:5.2f}, {gains.k1[2]:5.2f}  {cols}  {case.describe()}")
