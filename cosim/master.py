@@ -155,6 +155,8 @@ class MeasurementChannel:
             top_omega=jitter(m.top_omega, n.top_angular_velocity_rad_s),
             base_p=jitter(m.base_p, n.base_position_m),
             base_q=_perturb_rotation(m.base_q, n.base_rotation_rad, rng) if n.base_rotation_rad > 0 else m.base_q,
+            base_v=m.base_v,
+            base_omega=m.base_omega,
             ref_p=m.ref_p,
         )
 

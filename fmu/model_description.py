@@ -22,19 +22,26 @@ from typing import Literal
 
 import numpy as np
 
-from fmu.design.gains import translation_gain
-from model.parameters import StewartParameters
+from fmu.design.gains import rotation_gains, translation_gain
+from fmu.design.rotation import RotationGains
+from model.parameters import RESONATORS, RotationDesign, StewartParameters
 from model.signals import INPUTS, OUTPUTS
 
 __all__ = [
+    "BASE_TWIST_SOURCES",
     "LOG_CATEGORIES",
     "MODEL_IDENTIFIER",
     "FmuVariable",
+    "configuration_start_values",
     "fmu_variables",
     "model_description_xml",
+    "rotation_parameter_values",
 ]
 
 MODEL_IDENTIFIER = "StewartController"
+
+BASE_TWIST_SOURCES: tuple[str, ...] = ("off", "poses", "inputs")
+"""``FeedForward.base_twist_source`` by its FMU code: ``base_twist_source`` = 0, 1, 2 (fmu/CONTROLLER.md, step 7b)."""
 
 LOG_CATEGORIES: tuple[tuple[str, str], ...] = (
     ("logEvents", "sample-grid changes, resets"),
@@ -56,6 +63,7 @@ _UNITS: dict[str, dict[str, int]] = {
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
     "N.m.s": {"kg": 1, "m": 2, "s": -1},
+    "N.s/m": {"kg": 1, "s": -1},
 }
 
 Causality = Literal["parameter", "input", "output"]
@@ -66,13 +74,14 @@ class FmuVariable:
     """One scalar FMI variable and where the C code keeps it.
 
     ``field`` is the member of the C ``ModelData`` struct (``params.K``) and ``element``
-    the flat (row-major) index inside it; ``lower`` with ``lower_strict`` is the range the
-    FMU enforces on fmi2SetReal (a value outside it is an fmi2Error naming the variable).
+    the flat (row-major) index inside it; ``lower`` with ``lower_strict``, and ``upper``, are
+    the range the FMU enforces on fmi2SetReal/fmi2SetInteger (a value outside it is an
+    fmi2Error naming the variable).
     """
 
     name: str
     vr: int
-    type: Literal["Real", "Boolean"]
+    type: Literal["Real", "Boolean", "Integer"]
     causality: Causality
     field: str
     element: int
@@ -81,6 +90,7 @@ class FmuVariable:
     description: str
     lower: float | None = None
     lower_strict: bool = False
+    upper: float | None = None
 
 
 class _Table:
@@ -98,9 +108,10 @@ class _Table:
         description: str,
         *,
         shape: tuple[int, ...] | None = None,
-        kind: Literal["Real", "Boolean"] = "Real",
+        kind: Literal["Real", "Boolean", "Integer"] = "Real",
         lower: float | None = None,
         lower_strict: bool = False,
+        upper: float | None = None,
     ) -> None:
         flat = None if values is None else np.asarray(values, dtype=float).ravel()
         for element in range(count):
@@ -111,16 +122,55 @@ class _Table:
             else:
                 full = f"{name}[{element // shape[1] + 1},{element % shape[1] + 1}]"
             start = None if flat is None else float(flat[element])
-            row = FmuVariable(full, len(self.rows), kind, causality, field, element, start, unit, description, lower, lower_strict)
+            row = FmuVariable(full, len(self.rows), kind, causality, field, element, start, unit, description, lower, lower_strict, upper)
             self.rows.append(row)
+
+
+def rotation_parameter_values(
+    rotation: RotationGains, internal_model: bool | None = None, ff_damping: float = 0.0, base_twist_source: int = 0
+) -> dict[str, float | bool | int]:
+    """The rotation and feed-forward parameters by FMU name for these gains (fmu/CONTROLLER.md, steps 5, 7b, 10).
+
+    ``internal_model`` defaults to whether ``rotation`` has resonators; without them the ratios are the valid
+    placeholders ``RotationDesign().ratios`` and ``rot.K`` is zero.
+    """
+    k1, k2 = np.asarray(rotation.k1, dtype=float).reshape(3), np.asarray(rotation.k2, dtype=float).reshape(3)
+    if rotation.ratios:
+        ratios, K_res = tuple(rotation.ratios), np.asarray(rotation.K_res, dtype=float).reshape(3, 2 * len(rotation.ratios))
+    else:
+        ratios, K_res = tuple(RotationDesign().ratios), np.zeros((3, 2 * RESONATORS))
+    if len(ratios) != RESONATORS:
+        raise ValueError(f"rotation: expected {RESONATORS} resonator ratios or none, got {ratios}")
+    values: dict[str, float | bool | int] = {}
+    values.update({f"k1[{j + 1}]": float(k1[j]) for j in range(3)})
+    values.update({f"k2[{j + 1}]": float(k2[j]) for j in range(3)})
+    values["rot.internal_model"] = bool(rotation.internal_model if internal_model is None else internal_model)
+    values.update({f"rot.ratio[{h + 1}]": float(ratios[h]) for h in range(RESONATORS)})
+    values.update({f"rot.K[{i + 1},{j + 1}]": float(K_res[i, j]) for i in range(3) for j in range(2 * RESONATORS)})
+    values["ff.damping"] = float(ff_damping)
+    values["base_twist_source"] = int(base_twist_source)
+    return values
+
+
+def configuration_start_values(params: StewartParameters, configuration: str | None = None) -> dict[str, float | bool | int]:
+    """Every configuration-dependent FMU parameter by name for ``configuration`` (default ``params.controller.configuration``).
+
+    The rotation gains of gains.json (:func:`fmu.design.gains.rotation_gains`) and the configuration's feed-forward; pass the
+    result as parameter values to run another configuration on the same FMU.
+    """
+    name = params.controller.configuration if configuration is None else configuration
+    rotation = rotation_gains(params, name)
+    ff = params.controller.configurations[name].feed_forward
+    return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, BASE_TWIST_SOURCES.index(ff.base_twist_source))
 
 
 def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> list[FmuVariable]:
     """All scalar variables in value-reference order: parameters, inputs, outputs.
 
-    Start values come from ``params`` and the 3 x 21 gain ``K`` (default
-    :func:`fmu.design.gains.translation_gain`); the inputs and outputs are the groups of
-    :data:`model.signals.INPUTS` and :data:`model.signals.OUTPUTS`.
+    Start values come from ``params``, the 3 x 21 gain ``K`` (default
+    :func:`fmu.design.gains.translation_gain`) and :func:`configuration_start_values` of the default
+    configuration; the inputs and outputs are the groups of :data:`model.signals.INPUTS` and
+    :data:`model.signals.OUTPUTS`.
     """
     K = translation_gain(params) if K is None else np.asarray(K, dtype=float)
     if K.shape != (3, 21) or not np.all(np.isfinite(K)):
@@ -150,8 +200,67 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         lower=0.0,
         lower_strict=True,
     )
-    t.add("k1", "parameter", "params.k1", [c.configurations["paper"].rotation.k1], 1, "N.m", "quaternion gain of eq. (22)", lower=0.0)
-    t.add("k2", "parameter", "params.k2", [c.configurations["paper"].rotation.k2], 1, "N.m.s", "angular-rate gain of eq. (22)", lower=0.0)
+    cfg = configuration_start_values(params)
+
+    def starts(prefix: str) -> list[float]:
+        return [float(v) for k, v in cfg.items() if k.startswith(prefix + "[")]
+
+    t.add("k1", "parameter", "params.k1", starts("k1"), 3, "N.m", "per-axis (x, y, z) quaternion gain of eq. (22)", shape=(3,), lower=0.0)
+    t.add("k2", "parameter", "params.k2", starts("k2"), 3, "N.m.s", "per-axis (x, y, z) rate gain of eq. (22)", shape=(3,), lower=0.0)
+    t.add(
+        "rot.internal_model",
+        "parameter",
+        "params.internal_model",
+        [1.0 if cfg["rot.internal_model"] else 0.0],
+        1,
+        None,
+        "rotation resonators on (off: their states stay zero and add nothing to u_tau)",
+        kind="Boolean",
+    )
+    t.add(
+        "rot.ratio",
+        "parameter",
+        "params.rot_ratio",
+        starts("rot.ratio"),
+        RESONATORS,
+        None,
+        "rotation resonator frequencies in multiples of sigma_r (each below pi / T)",
+        shape=(RESONATORS,),
+        lower=0.0,
+        lower_strict=True,
+    )
+    t.add(
+        "rot.K",
+        "parameter",
+        "params.rot_K",
+        starts("rot.K"),
+        3 * 2 * RESONATORS,
+        None,
+        "rotation resonator gains: row = torque axis x, y, z; columns (x, x') of ratio 1, then ratio 2, ...",
+        shape=(3, 2 * RESONATORS),
+    )
+    t.add(
+        "ff.damping",
+        "parameter",
+        "params.ff_damping",
+        [cfg["ff.damping"]],
+        1,
+        "N.s/m",
+        "estimate of the actuators' viscous damping for the feed-forward of the deck's leg rates (0 = off)",
+        lower=0.0,
+    )
+    t.add(
+        "base_twist_source",
+        "parameter",
+        "params.base_twist_source",
+        [cfg["base_twist_source"]],
+        1,
+        None,
+        "deck twist for the damping feed-forward: 0 = off, 1 = from consecutive base poses, 2 = inputs base.v, base.omega",
+        kind="Integer",
+        lower=0.0,
+        upper=2.0,
+    )
     t.add(
         "m_design",
         "parameter",
@@ -241,7 +350,8 @@ def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_fi
             "modelName": MODEL_IDENTIFIER,
             "guid": guid,
             "description": "Decoupled Stewart-platform controller: LMI state feedback with resonant and integral states for translation, "
-            "quaternion PD law for rotation, leg forces through the top Jacobian (sampled at T)",
+            "per-axis quaternion PD law with optional resonators for rotation, leg forces through the top Jacobian with an optional "
+            "damping feed-forward of the deck's motion (sampled at T)",
             "generationTool": "stewart-stabiliser fmu.build",
             "variableNamingConvention": "structured",
             "numberOfEventIndicators": "0",
@@ -288,11 +398,18 @@ def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_fi
         sv = ET.SubElement(model_variables, "ScalarVariable", attrs)
         type_attrs: dict[str, str] = {}
         if v.start is not None:
-            type_attrs["start"] = ("true" if v.start else "false") if v.type == "Boolean" else _number(v.start)
+            if v.type == "Boolean":
+                type_attrs["start"] = "true" if v.start else "false"
+            elif v.type == "Integer":
+                type_attrs["start"] = str(int(v.start))
+            else:
+                type_attrs["start"] = _number(v.start)
         if v.unit is not None:
             type_attrs["unit"] = v.unit
         if v.lower is not None and not v.lower_strict:
-            type_attrs["min"] = _number(v.lower)
+            type_attrs["min"] = str(int(v.lower)) if v.type == "Integer" else _number(v.lower)
+        if v.upper is not None:
+            type_attrs["max"] = str(int(v.upper)) if v.type == "Integer" else _number(v.upper)
         ET.SubElement(sv, v.type, type_attrs)
 
     index = {v.vr: i + 1 for i, v in enumerate(variables)}

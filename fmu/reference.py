@@ -3,10 +3,12 @@
 The C FMU implements the same algorithm and is tested against this class to round-off, so
 the code follows CONTROLLER.md's numbered steps literally. Translation: ``u_F = K x_a``
 (eq. 20, state order of eq. 16) plus the gravity feed-forward; rotation: the quaternion PD
-law eq. (22); leg forces ``f = J_T^{-T} [u_F; R_T u_tau]`` (eq. 10 with world-frame angular
-columns, so the body torque is rotated to the world frame first). The resonant (eq. 14-15)
-and integral states are advanced exactly over T with the error held; at a saturated sample
-their inputs are dropped (conditional integration anti-windup).
+law eq. (22) per axis plus optional resonators on the rotation error; leg forces
+``f = J_T^{-T} [u_F; R_T u_tau]`` (eq. 10 with world-frame angular columns, so the body torque
+is rotated to the world frame first) plus an optional feed-forward of the actuators' damping
+of the deck's motion (step 7b). The resonant (eq. 14-15) and integral states are advanced
+exactly over T with the errors held; at a saturated sample their inputs are dropped
+(conditional integration anti-windup).
 
 Usage at each sample instant ``t_k = k T``::
 
@@ -22,8 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmu.design.rotation import RotationGains
+from fmu.model_description import BASE_TWIST_SOURCES
 from model import kinematics as kin
-from model.parameters import StewartParameters
+from model.parameters import RESONATORS, RotationDesign, StewartParameters
 from model.signals import INPUTS, ControllerInputs
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
@@ -70,15 +74,36 @@ def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:
     return out
 
 
+def _check_value(name: str, x: float, rule: str = "") -> None:
+    """The FMU's own range checks (fmi2SetReal / fmi2SetInteger), with its wording."""
+    if not math.isfinite(x):
+        raise ControllerInputError(f"{name} = {x:.16g} is not finite")
+    bound = {">= 0": x >= 0.0, "> 0": x > 0.0}.get(rule, True)
+    if not bound:
+        raise ControllerInputError(f"{name} = {x:.16g} must be {rule}")
+
+
 class ReferenceController:
     """The decoupled controller at the sample period T (CONTROLLER.md).
 
     ``state`` (15,) = ``[xr_x (2), xh_x (2), xr_y, xh_y, xr_z, xh_z, xi (3)]``: resonant pairs at
     sigma_r and 2 sigma_r per axis, then the three integrators (x_a[6:] of eq. 16).
-    ``K`` (3 x 21) defaults to :func:`fmu.design.gains.translation_gain`.
+    ``rot_state`` (3 x 8): per axis the rotation resonators (x, x') per ratio.
+    ``K`` (3 x 21) defaults to :func:`fmu.design.gains.translation_gain`, ``rotation`` to
+    :func:`fmu.design.gains.rotation_gains` of the default configuration, ``internal_model`` to whether
+    ``rotation`` has resonators, ``ff_damping`` [N s/m] and ``base_twist_source`` (0, 1, 2 or
+    ``"off"``, ``"poses"``, ``"inputs"``) to the default configuration's feed-forward: the FMU's start values.
     """
 
-    def __init__(self, params: StewartParameters, K: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        params: StewartParameters,
+        K: np.ndarray | None = None,
+        rotation: RotationGains | None = None,
+        internal_model: bool | None = None,
+        ff_damping: float | None = None,
+        base_twist_source: int | str | None = None,
+    ) -> None:
         if K is None:
             from fmu.design.gains import translation_gain
 
@@ -86,26 +111,68 @@ class ReferenceController:
         K = np.asarray(K, dtype=float)
         if K.shape != (3, 21) or not np.all(np.isfinite(K)):
             raise ControllerInputError(f"K: expected a finite 3 x 21 gain, got shape {K.shape}")
+        if rotation is None:
+            from fmu.design.gains import rotation_gains
+
+            rotation = rotation_gains(params)
+        ff = params.controller.active.feed_forward
         self.params = params
         self.K = K
         c = params.controller
         self.T = c.sample_period
+        self.k1 = np.asarray(rotation.k1, dtype=float).reshape(3)
+        self.k2 = np.asarray(rotation.k2, dtype=float).reshape(3)
+        for name, gains in (("k1", self.k1), ("k2", self.k2)):
+            for j in range(3):
+                _check_value(f"{name}[{j + 1}]", float(gains[j]), ">= 0")
+        self.internal_model = bool(rotation.internal_model if internal_model is None else internal_model)
+        if rotation.ratios:
+            self.ratios = tuple(float(r) for r in rotation.ratios)
+            self.K_rot = np.asarray(rotation.K_res, dtype=float)
+        else:  # eq. (22) alone: the FMU's placeholders
+            self.ratios, self.K_rot = tuple(RotationDesign().ratios), np.zeros((3, 2 * RESONATORS))
+        if len(self.ratios) != RESONATORS or self.K_rot.shape != (3, 2 * RESONATORS):
+            raise ControllerInputError(f"rotation: expected {RESONATORS} ratios and a 3 x {2 * RESONATORS} K_res, got {self.ratios}")
+        for h, r in enumerate(self.ratios):
+            _check_value(f"rot.ratio[{h + 1}]", r, "> 0")
+        for i in range(3):
+            for j in range(2 * RESONATORS):
+                _check_value(f"rot.K[{i + 1},{j + 1}]", float(self.K_rot[i, j]))
+        self._check_nyquist(params.sigma_r)
+        self.ff_damping = float(ff.damping if ff_damping is None else ff_damping)
+        _check_value("ff.damping", self.ff_damping, ">= 0")
+        source = ff.base_twist_source if base_twist_source is None else base_twist_source
+        if isinstance(source, str) and source in BASE_TWIST_SOURCES:
+            source = BASE_TWIST_SOURCES.index(source)
+        if isinstance(source, bool) or not isinstance(source, int | np.integer) or not 0 <= source <= 2:
+            raise ControllerInputError(f"base_twist_source = {source!r} must be 0, 1 or 2 ({', '.join(BASE_TWIST_SOURCES)})")
+        self.base_twist_source = int(source)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
-        self._resonators = [self._exact_resonator(h * params.sigma_r, self.T) for h in (1, 2)]
         self.state = np.zeros(15)
+        self.rot_state = np.zeros((3, 2 * RESONATORS))
+        self._prev_base: tuple[np.ndarray, np.ndarray] | None = None
         self._e: np.ndarray | None = None
+        self._e_rot = np.zeros(3)
+        self._base_pose: tuple[np.ndarray, np.ndarray] | None = None
         self._saturated = False
 
-    @staticmethod
-    def _exact_resonator(w: float, T: float) -> tuple[np.ndarray, np.ndarray]:
-        """Transition and held-input column of x'' = -w^2 x + e over T (eq. 14-15, exact)."""
-        c, s = math.cos(w * T), math.sin(w * T)
-        return np.array([[c, s / w], [-w * s, c]]), np.array([(1.0 - c) / w**2, s / w])
+    def _check_nyquist(self, sigma_r: float) -> None:
+        """rot.ratio[h] sigma_r < pi / T (the FMU's check at fmi2ExitInitializationMode, same wording)."""
+        nyquist = math.pi / self.T
+        for h, r in enumerate(self.ratios):
+            if not r * sigma_r < nyquist:
+                raise ControllerInputError(
+                    f"rot.ratio[{h + 1}] = {r:.16g}: rot.ratio[{h + 1}] * sigma_r = {r * sigma_r:.16g} rad/s is at or above the Nyquist "
+                    f"frequency pi / T = {nyquist:.16g} rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {self.T:.16g} s)"
+                )
 
     def reset(self) -> None:
-        """Back to zero internal states; the next call must be :meth:`sample`."""
+        """Back to zero internal states, no previous base pose; the next call must be :meth:`sample`."""
         self.state = np.zeros(15)
+        self.rot_state = np.zeros((3, 2 * RESONATORS))
+        self._prev_base = None
         self._e = None
+        self._base_pose = None
         self._saturated = False
 
     def sample(self, inputs: ControllerInputs) -> ControllerOutputs:
@@ -115,18 +182,42 @@ class ReferenceController:
         e = x["ref_p"] - p  # step 2
         x_a = np.concatenate([p - x["ref_p"], v, self.state])  # step 3
         u_F = self.K @ x_a + self._gff  # step 4
-        sgn = 1.0 if q[0] >= 0.0 else -1.0
-        c = self.params.controller
-        rot = c.configurations["paper"].rotation
-        u_tau = -rot.k1 * sgn * q[1:] - rot.k2 * omega  # step 5, eq. (22)
-        J = self._checked_jacobian(p, q, x["base_p"], x["base_q"])  # step 6
+        sgn = 1.0 if q[0] >= 0.0 else -1.0  # step 5
+        e_rot = -sgn * q[1:]
+        u_tau = -self.k1 * sgn * q[1:] - self.k2 * omega
+        if self.internal_model:
+            u_tau = u_tau + np.array([self.K_rot[j] @ self.rot_state[j] for j in range(3)])
+        p_B, q_B = x["base_p"], x["base_q"]
+        J = self._checked_jacobian(p, q, p_B, q_B)  # step 6
         f = np.linalg.solve(J.T, np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau]))  # step 7
+        if self.ff_damping > 0.0 and self.base_twist_source != 0:  # step 7b
+            f = f + self.ff_damping * self.deck_leg_rates(p, q, p_B, q_B, *self.base_twist(x))
         s = float(np.max(np.abs(f))) / self.params.legs.force_limit  # step 8
         saturated = s > 1.0
         if saturated:
             f, u_F, u_tau = f / s, u_F / s, u_tau / s
-        self._e, self._saturated = e, saturated
+        self._e, self._e_rot, self._saturated = e, e_rot, saturated
+        self._base_pose = (p_B, q_B)
         return ControllerOutputs(f=f, u_F=u_F, u_tau=u_tau, saturated=saturated)
+
+    def base_twist(self, x: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Step 7b: the deck's twist (v_B, w_B), world frame, from the validated inputs ``x`` and the chosen source."""
+        if self.base_twist_source == 2:
+            return x["base_v"], kin.quat_to_rot(x["base_q"]) @ x["base_omega"]
+        if self.base_twist_source == 1 and self._prev_base is not None:
+            p_prev, q_prev = self._prev_base
+            dq = kin.quat_multiply(x["base_q"], q_prev * np.array([1.0, -1.0, -1.0, -1.0]))  # R(dq) = R_B,k R_B,k-1^T
+            return (x["base_p"] - p_prev) / self.T, rotation_vector(dq) / self.T
+        return np.zeros(3), np.zeros(3)
+
+    def deck_leg_rates(
+        self, p: np.ndarray, q: np.ndarray, p_B: np.ndarray, q_B: np.ndarray, v_B: np.ndarray, w_B: np.ndarray
+    ) -> np.ndarray:
+        """Step 7b: ``ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B``, the leg rates the deck's twist causes (eq. 5 differentiated)."""
+        a_B = self.params.base_anchors @ kin.quat_to_rot(q_B).T
+        L = self.params.top_anchors @ kin.quat_to_rot(q).T + p - a_B - p_B
+        n = L / np.linalg.norm(L, axis=1)[:, None]
+        return -(n @ v_B) - kin.cross(a_B, n) @ w_B
 
     def _checked_jacobian(self, p: np.ndarray, q: np.ndarray, p_B: np.ndarray, q_B: np.ndarray) -> np.ndarray:
         J = kin.top_jacobian(self.params, p, q, p_B, q_B)
@@ -143,12 +234,35 @@ class ReferenceController:
         return J
 
     def advance(self) -> None:
-        """One T of the state update with the last sample's error held (anti-windup: inputs dropped if saturated)."""
+        """Steps 9-11 over one T with the last sample's errors held (anti-windup: inputs dropped if saturated)."""
         if self._e is None:
             raise RuntimeError("advance() needs a sample() at the current instant first")
         gain = 0.0 if self._saturated else 1.0
-        for j in range(3):
-            for h, (Phi, B) in enumerate(self._resonators):
+        sigma_r = self.params.sigma_r
+        for j in range(3):  # step 9
+            for h in range(2):
                 k = 4 * j + 2 * h
-                self.state[k : k + 2] = Phi @ self.state[k : k + 2] + gain * B * self._e[j]
+                self.state[k : k + 2] = _resonator_step(self.state[k : k + 2], (h + 1) * sigma_r, self.T, gain * self._e[j])
             self.state[12 + j] += gain * self.T * self._e[j]
+        if self.internal_model:  # step 10
+            for j in range(3):
+                for h, r in enumerate(self.ratios):
+                    self.rot_state[j, 2 * h : 2 * h + 2] = _resonator_step(
+                        self.rot_state[j, 2 * h : 2 * h + 2], r * sigma_r, self.T, gain * self._e_rot[j]
+                    )
+        if self.base_twist_source == 1:  # step 11
+            self._prev_base = self._base_pose
+
+
+def _resonator_step(x: np.ndarray, w: float, T: float, e: float) -> np.ndarray:
+    """x'' = -w^2 x + e over T with e held, exact (eq. 14-15)."""
+    c, s = math.cos(w * T), math.sin(w * T)
+    return np.array([c * x[0] + (s / w) * x[1] + ((1.0 - c) / w**2) * e, -w * s * x[0] + c * x[1] + (s / w) * e])
+
+
+def rotation_vector(dq: np.ndarray) -> np.ndarray:
+    """The rotation vector of the unit quaternion ``dq`` (its non-negative scalar form), robust for small angles."""
+    dq = dq if dq[0] >= 0.0 else -dq
+    n = float(np.linalg.norm(dq[1:]))
+    factor = 2.0 / dq[0] if n < 1e-12 else 2.0 * math.atan2(n, dq[0]) / n
+    return factor * dq[1:]

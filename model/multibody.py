@@ -507,9 +507,12 @@ class MultibodyPlant:
             pose = (x[:3].copy(), _wxyz(x[3:]), top_v, self.v[full.joints.top_v][3:].copy(), row[0:3].copy(), row[3:7].copy())
         if legs is None:
             legs = self._l0 + self.q[full.prismatic_q], self.v[full.prismatic_v].copy()
+        base_row = self._base_row(self.t)  # the base twist from the base motion at t (world), omega to the base frame
         return PlantOutputs(
             self.t,
             *pose,
+            base_row[7:10].copy(),
+            kin.quat_to_rot(base_row[3:7]).T @ base_row[10:13],
             *legs,
             closure_residual=float(gap),
             deck_wrench=wrench,

@@ -134,6 +134,8 @@ class RigidPlant:
             top_omega=self.omega.copy(),
             base_p=base.p,
             base_q=base.q,
+            base_v=base.v,
+            base_omega=base.R.T @ base.omega,
             leg_lengths=self._leg_lengths(),
             leg_rates=rates,
             closure_residual=0.0,

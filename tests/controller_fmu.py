@@ -108,6 +108,7 @@ class ControllerFmu:
     ) -> None:
         md = fmu.model_description
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.types = {v.name: v.type for v in md.modelVariables}
         self.log = LogCapture(name)
         self.slave = FMU2Slave(
             guid=guid or md.guid,
@@ -119,13 +120,23 @@ class ControllerFmu:
         self.slave.instantiate(callbacks=self.log.callbacks, loggingOn=logging_on)
         self.T = fmu.params.controller.sample_period
 
-    def start(self, parameters: Mapping[str, float] | None = None, start_time: float = 0.0) -> ControllerFmu:
+    def start(self, parameters: Mapping[str, float | bool | int] | None = None, start_time: float = 0.0) -> ControllerFmu:
         self.slave.setupExperiment(startTime=start_time)
-        for name, value in (parameters or {}).items():
-            self.set({name: value})
+        self.set_parameters(parameters or {})
         self.slave.enterInitializationMode()
         self.slave.exitInitializationMode()
         return self
+
+    def set_parameters(self, values: Mapping[str, float | bool | int]) -> None:
+        """Set scalar variables by name through the setter of their type (Real, Boolean, Integer)."""
+        for name, value in values.items():
+            kind = self.types.get(name, "Real")
+            if kind == "Boolean":
+                self.slave.setBoolean([self.vr[name]], [bool(value)])
+            elif kind == "Integer":
+                self.slave.setInteger([self.vr[name]], [int(value)])
+            else:
+                self.set({name: value})
 
     def set(self, values: Mapping[str, float | Sequence[float]]) -> None:
         """Set scalars (``"T"``) or groups (``"top.q": [1, 0, 0, 0]``)."""

@@ -41,6 +41,8 @@ def _random_inputs(rng: np.random.Generator, params, far_reference: bool, rotati
         top_omega=rng.uniform(-0.5, 0.5, 3),
         base_p=base_p,
         base_q=base_q * (1 + rng.uniform(-5e-4, 5e-4)),
+        base_v=rng.uniform(-0.2, 0.2, 3),
+        base_omega=rng.uniform(-0.5, 0.5, 3),
         ref_p=home + offset,
     )
 

@@ -27,7 +27,7 @@ def test_model_structure_declares_every_input_for_every_output(built_fmu):
     md = built_fmu.model_description
     inputs = {v for v in md.modelVariables if v.causality == "input"}
     outputs = {v for v in md.modelVariables if v.causality == "output"}
-    assert len(inputs) == 23 and len(outputs) == 12
+    assert len(inputs) == 29 and len(outputs) == 12
     assert {u.variable for u in md.outputs} == outputs
     for unknown in md.outputs:
         assert set(unknown.dependencies) == inputs
@@ -129,12 +129,12 @@ def test_value_references_and_guid_agree_between_xml_and_c(built_fmu, tmp_path):
     guid, rows = _c_table(built_fmu, tmp_path)
     assert guid == md.guid
     assert len(rows) == len(md.modelVariables)
-    types, causalities = {"0": "Real", "1": "Boolean"}, {"0": "parameter", "1": "input", "2": "output"}
+    types, causalities = {"0": "Real", "1": "Boolean", "2": "Integer"}, {"0": "parameter", "1": "input", "2": "output"}
     for v in md.modelVariables:
         vr, name, kind, causality, start = rows[v.valueReference]
         assert (int(vr), name, types[kind], causalities[causality]) == (v.valueReference, v.name, v.type, v.causality)
         if v.start is not None:
-            expected = (1.0 if v.start == "true" else 0.0) if v.type == "Boolean" else float(v.start)
+            expected = (1.0 if v.start == "true" else 0.0) if v.type == "Boolean" else float(v.start)  # Integer: "0" -> 0.0
             assert float(start) == expected, v.name
 
 
@@ -148,6 +148,11 @@ def test_binary_keeps_every_variable_in_its_own_field(built_fmu):
     got = fmu.slave.getReal([v.valueReference for v in reals])
     assert got == [float(v.start) for v in reals]
     assert fmu.slave.getBoolean([fmu.vr["gravity_feedforward"]]) == [True]
+    integers = [v for v in md.modelVariables if v.type == "Integer"]
+    assert [v.name for v in integers] == ["base_twist_source"]
+    assert fmu.slave.getInteger([v.valueReference for v in integers]) == [int(v.start) for v in integers]
+    fmu.slave.setInteger([integers[0].valueReference], [2])
+    assert fmu.slave.getInteger([integers[0].valueReference]) == [2]
     values = [1.0 + 0.001 * i for i in range(len(reals))]  # valid for every range (T > 0, cond_max >= 1, ...)
     fmu.slave.setReal([v.valueReference for v in reals], values)
     assert fmu.slave.getReal([v.valueReference for v in reals]) == values
@@ -167,12 +172,14 @@ def test_ensure_fmu_rebuilds_only_when_stale(built_fmu, tmp_path):
     first = build.ensure_fmu(params, out)
     stamp = first.stat().st_mtime_ns
     assert build.ensure_fmu(params, out).stat().st_mtime_ns == stamp
-    changed = params.with_updates({"controller": {"k1": params.controller.k1 * 2}})
+    changed = params.with_updates({"controller": {"configuration": "paper"}})  # other rotation start values
     build.ensure_fmu(changed, out)
     assert first.stat().st_mtime_ns != stamp
     md_session, md_new = read_model_description(str(built_fmu.path)), read_model_description(str(out))
     assert md_new.guid != md_session.guid
-    assert float(next(v.start for v in md_new.modelVariables if v.name == "k1")) == changed.controller.k1
+    paper = changed.controller.configurations["paper"].rotation
+    assert float(next(v.start for v in md_new.modelVariables if v.name == "k1[1]")) == paper.k1
+    assert float(next(v.start for v in md_session.modelVariables if v.name == "k1[1]")) != paper.k1
     assert len(fmu_variables(changed)) == len(md_new.modelVariables)
 
 

@@ -93,7 +93,11 @@ def test_ill_conditioned_jacobian_is_an_error(built_fmu):
         ("T", -0.01, "> 0"),
         ("f_max", 0.0, "> 0"),
         ("cond_max", 0.5, ">= 1"),
-        ("k1", -1.0, ">= 0"),
+        ("k1[1]", -1.0, ">= 0"),
+        ("k2[3]", -0.5, ">= 0"),
+        ("ff.damping", -1.0, ">= 0"),
+        ("rot.ratio[2]", 0.0, "> 0"),
+        ("rot.ratio[3]", -0.5, "> 0"),
         ("sigma_r", 0.0, "> 0"),
     ],
 )
@@ -105,7 +109,18 @@ def test_parameter_out_of_range_is_an_error(built_fmu, name, value, rule):
     fmu.free()
 
 
-@pytest.mark.parametrize(("name", "value"), [("K[2,7]", np.nan), ("k1", np.inf), ("k2", np.nan), ("anchor.top[3,1]", np.inf)])
+@pytest.mark.parametrize(
+    ("name", "value"),
+    [
+        ("K[2,7]", np.nan),
+        ("k1[2]", np.inf),
+        ("k2[1]", np.nan),
+        ("anchor.top[3,1]", np.inf),
+        ("rot.ratio[1]", np.inf),
+        ("rot.K[3,8]", np.nan),
+        ("ff.damping", np.inf),
+    ],
+)
 def test_non_finite_parameter_is_an_error(built_fmu, name, value):
     """A non-finite gain or geometry value: fmi2Error naming it."""
     fmu = ControllerFmu(built_fmu, "gains")
@@ -115,8 +130,8 @@ def test_non_finite_parameter_is_an_error(built_fmu, name, value):
 
 def test_setting_a_parameter_after_initialisation_is_an_error(fmu):
     """Parameters are fixed: setting one in stepComplete is fmi2Error (FMI 2.0 rules)."""
-    message = _error(lambda: fmu.set({"k1": 1.0}), fmu)
-    assert "k1 is a fixed parameter and can only be set before fmi2ExitInitializationMode" in message
+    message = _error(lambda: fmu.set({"k1[1]": 1.0}), fmu)
+    assert "k1[1] is a fixed parameter and can only be set before fmi2ExitInitializationMode" in message
 
 
 def test_setting_an_output_is_an_error(fmu):

@@ -170,7 +170,7 @@ def test_reset_returns_to_the_start(fmu, built_fmu):
     """fmi2Reset restores start values (parameters too) and clears states and counters: the run repeats bit for bit."""
     p = built_fmu.params
     first = _run(fmu, p, range(8))
-    other = ControllerFmu(built_fmu, "retuned").start(parameters={"k1": 3.0, "f_max": 20.0})
+    other = ControllerFmu(built_fmu, "retuned").start(parameters={"k1[1]": 3.0, "f_max": 20.0})
     retuned = _run(other, p, range(8))
     assert not all(a.tobytes() == b.tobytes() for a, b in zip(first, retuned, strict=True))
     other.slave.reset()
@@ -186,7 +186,7 @@ def test_two_instances_are_independent(built_fmu):
     solo = ControllerFmu(built_fmu, "solo").start()
     alone = _run(solo, p, range(10))
     solo.free()
-    a, b = ControllerFmu(built_fmu, "a").start(), ControllerFmu(built_fmu, "b").start(parameters={"k1": 3.0})
+    a, b = ControllerFmu(built_fmu, "a").start(), ControllerFmu(built_fmu, "b").start(parameters={"k1[1]": 3.0})
     out_a = []
     for k in range(10):
         b.set(_disturbed(p, k + 50))

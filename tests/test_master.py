@@ -43,6 +43,8 @@ class FakePlant:
             top_omega=z,
             base_p=z,
             base_q=np.array([1.0, 0, 0, 0]),
+            base_v=z,
+            base_omega=z,
             leg_lengths=np.zeros(6),
             leg_rates=np.zeros(6),
             closure_residual=0.0,
@@ -132,6 +134,8 @@ def _measurement(rng: np.random.Generator) -> ControllerInputs:
         rng.normal(size=3),
         rng.normal(size=3),
         np.array([1.0, 0, 0, 0]),
+        rng.normal(size=3),
+        rng.normal(size=3),
         np.array([0, 0, 0.18]),
     )
 

@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from fmu.design.gains import rotation_gains
+from fmu.design.rotation import RotationGains
 from fmu.design.verification import sampled_rotation_matrix, sampled_translation_matrix
 from fmu.reference import ControllerInputError, ReferenceController
 from model import kinematics as kin
@@ -16,6 +18,12 @@ from model.rigid import RigidPlant
 from model.signals import ControllerInputs
 
 UNIT_Q = np.array([1.0, 0.0, 0.0, 0.0])
+PAPER = StewartParameters().controller.configurations["paper"].rotation  # eq. (22)'s k1, k2 on the bare top
+
+
+def _paper_gains(k1: float = PAPER.k1, k2: float = PAPER.k2) -> RotationGains:
+    """Eq. (22) alone with the same k1, k2 on every axis (the ``paper`` configuration's form)."""
+    return RotationGains(np.full(3, k1), np.full(3, k2), np.zeros((3, 0)), ())
 
 
 @pytest.fixture(scope="module")
@@ -32,6 +40,8 @@ def _inputs(params: StewartParameters, dp=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), q=
         top_omega=np.asarray(omega, dtype=float),
         base_p=np.zeros(3),
         base_q=UNIT_Q.copy(),
+        base_v=np.zeros(3),
+        base_omega=np.zeros(3),
         ref_p=home.copy(),
     )
     fields.update(over)
@@ -153,7 +163,7 @@ def test_quaternion_law_brings_a_30_degree_tilt_to_rest_on_the_rigid_plant(param
     axis = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
     half = math.radians(30.0) / 2
     plant.q = np.concatenate([[math.cos(half)], math.sin(half) * axis])
-    ctrl = ReferenceController(params)
+    ctrl = ReferenceController(params, rotation=rotation_gains(params, "paper"))
     tilt = []
     for _ in range(round(6.0 / T)):
         tilt.append(2 * math.asin(min(1.0, np.linalg.norm(plant.q[1:]))))
@@ -172,8 +182,8 @@ def _small_roll_error(params: StewartParameters, theta0: float = 0.01, steps: in
     T = params.controller.sample_period
     plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4)
     plant.q = np.array([math.cos(theta0 / 2), math.sin(theta0 / 2), 0.0, 0.0])
-    ctrl = ReferenceController(params)
-    M = sampled_rotation_matrix(params.top.inertia[0], params.controller.k1, params.controller.k2, T)
+    ctrl = ReferenceController(params, rotation=_paper_gains())
+    M = sampled_rotation_matrix(params.top.inertia[0], PAPER.k1, PAPER.k2, T)
     x = np.array([theta0, 0.0])
     worst = 0.0
     for _ in range(steps):
@@ -201,12 +211,12 @@ def test_small_tilt_on_the_bare_top_follows_the_sampled_rotation_model(params):
     assert weighted < 0.04 * 0.01
 
 
-def _small_yaw_run(params: StewartParameters, theta0: float = 0.005, steps: int = 150) -> np.ndarray:
-    """Yaw angle [rad] of RigidPlant + ReferenceController from a ``theta0`` yaw, one value per sample."""
+def _small_yaw_run(params: StewartParameters, theta0: float = 0.005, steps: int = 150, rotation: RotationGains | None = None) -> np.ndarray:
+    """Yaw angle [rad] of RigidPlant + ReferenceController (default: the paper's eq. 22) from a ``theta0`` yaw, one value per sample."""
     T = params.controller.sample_period
     plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4)
     plant.q = np.array([math.cos(theta0 / 2), 0.0, 0.0, math.sin(theta0 / 2)])
-    ctrl = ReferenceController(params)
+    ctrl = ReferenceController(params, rotation=_paper_gains() if rotation is None else rotation)
     yaw = np.empty(steps)
     for k in range(steps):
         o = plant.outputs()
@@ -238,15 +248,14 @@ def test_held_load_yaw_on_the_rigid_plant_follows_the_sampled_model_with_kappa(p
             x = M @ x
         return np.array(out)
 
-    c = heavy.controller
+    c = PAPER
     yaw = _small_yaw_run(heavy)
     with_kappa, without = model(c.k1, c.k2, kappa, yaw.size), model(c.k1, c.k2, 0.0, yaw.size)
     assert np.max(np.abs(yaw - with_kappa)) < 0.05 * 0.005
     assert np.max(np.abs(yaw - without)) > 0.2 * 0.005
     assert abs(yaw[-1]) < 0.1 * 0.005  # the chosen gains hold the loaded yaw
 
-    old = heavy.with_updates({"controller": {"k1": 1.6, "k2": 0.022}})
-    yaw_old = _small_yaw_run(old, steps=60)
+    yaw_old = _small_yaw_run(heavy, steps=60, rotation=_paper_gains(1.6, 0.022))
     assert abs(yaw_old[-1]) > 5 * 0.005  # diverges, as the kappa model says
     small = np.flatnonzero(np.abs(yaw_old) > 0.1)[0]  # the linear model holds while the yaw is small
     assert small > 10
@@ -255,13 +264,13 @@ def test_held_load_yaw_on_the_rigid_plant_follows_the_sampled_model_with_kappa(p
 
 def test_quaternion_sign_ambiguity_gives_the_same_torque(params):
     """Eq. (22) with sgn(eta): q and -q (the same rotation) command the same u_tau and leg forces."""
-    ctrl = ReferenceController(params)
+    ctrl = ReferenceController(params, rotation=_paper_gains())
     q = np.array([math.cos(0.2), math.sin(0.2), 0.0, 0.0])
     a = ctrl.sample(_inputs(params, q=q, omega=(0.1, -0.2, 0.3)))
     b = ctrl.sample(_inputs(params, q=-q, omega=(0.1, -0.2, 0.3)))
     np.testing.assert_allclose(a.u_tau, b.u_tau, atol=1e-15)
     np.testing.assert_allclose(a.f, b.f, rtol=1e-12)
-    np.testing.assert_allclose(a.u_tau, -params.controller.k1 * q[1:] - params.controller.k2 * np.array([0.1, -0.2, 0.3]))
+    np.testing.assert_allclose(a.u_tau, -PAPER.k1 * q[1:] - PAPER.k2 * np.array([0.1, -0.2, 0.3]))
 
 
 def test_leg_forces_produce_the_commanded_wrench(params):

@@ -15,7 +15,8 @@ static int all_finite(const double *x, int n) {
 
 static int inputs_finite(const ControllerInputs *in) {
     return all_finite(in->top_p, 3) && all_finite(in->top_q, 4) && all_finite(in->top_v, 3) && all_finite(in->top_omega, 3) &&
-           all_finite(in->base_p, 3) && all_finite(in->base_q, 4) && all_finite(in->ref_p, 3);
+           all_finite(in->base_p, 3) && all_finite(in->base_q, 4) && all_finite(in->base_v, 3) && all_finite(in->base_omega, 3) &&
+           all_finite(in->ref_p, 3);
 }
 
 /* Unit quaternion from q, or 0 when | |q| - 1 | > CONTROLLER_QUAT_TOL. */
@@ -52,13 +53,17 @@ static void cross(const double a[3], const double b[3], double out[3]) {
     out[2] = a[0] * b[1] - a[1] * b[0];
 }
 
+static double dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
 /* Rows [n_i^T, ((R_T T_i) x n_i)^T] with L_i = R_T T_i + p - R_B B_i - p_B (eq. 5, 9-10, world
- * angular columns). Returns 0 if a leg has zero length. */
+ * angular columns); also n_i and a_B,i = R_B B_i for the base columns. Returns 0 if a leg has
+ * zero length. */
 static int top_jacobian(const ControllerParams *p, double R_T[3][3], double R_B[3][3], const ControllerInputs *in,
-                        double J[N][N]) {
+                        double J[N][N], double n_out[N][3], double a_B_out[N][3]) {
     int i, k;
     for (i = 0; i < N; i++) {
-        double a_T[3], a_B[3], L[3], n[3], m[3], len;
+        double a_T[3], L[3], m[3], len;
+        double *n = n_out[i], *a_B = a_B_out[i];
         mat_vec(R_T, p->anchor_top[i], a_T);
         mat_vec(R_B, p->anchor_base[i], a_B);
         for (k = 0; k < 3; k++) L[k] = a_T[k] + in->top_p[k] - a_B[k] - in->base_p[k];
@@ -72,6 +77,42 @@ static int top_jacobian(const ControllerParams *p, double R_T[3][3], double R_B[
         }
     }
     return 1;
+}
+
+/* Rotation vector of the unit quaternion dq (the one with a non-negative scalar part). */
+static void quat_log(const double dq[4], double phi[3]) {
+    const double sign = dq[0] >= 0.0 ? 1.0 : -1.0;
+    const double w = sign * dq[0];
+    const double v[3] = {sign * dq[1], sign * dq[2], sign * dq[3]};
+    const double nv = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    const double factor = nv < 1e-12 ? 2.0 / w : 2.0 * atan2(nv, w) / nv;
+    int k;
+    for (k = 0; k < 3; k++) phi[k] = factor * v[k];
+}
+
+/* Step 7b: the deck's twist (world) from the chosen source. */
+static void base_twist(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, const double q_B[4],
+                       double R_B[3][3], double v_B[3], double w_B[3]) {
+    int k;
+    if (p->base_twist_source == 2) {
+        for (k = 0; k < 3; k++) v_B[k] = in->base_v[k];
+        mat_vec(R_B, in->base_omega, w_B);
+        return;
+    }
+    for (k = 0; k < 3; k++) v_B[k] = w_B[k] = 0.0;
+    if (p->base_twist_source == 1 && state->prev_base_valid) {
+        const double *a = q_B, *b = state->prev_base_q; /* dq = q_B,k q_B,k-1^*, R(dq) = R_B,k R_B,k-1^T */
+        double dq[4], phi[3];
+        dq[0] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+        dq[1] = -a[0] * b[1] + a[1] * b[0] - a[2] * b[3] + a[3] * b[2];
+        dq[2] = -a[0] * b[2] + a[1] * b[3] + a[2] * b[0] - a[3] * b[1];
+        dq[3] = -a[0] * b[3] - a[1] * b[2] + a[2] * b[1] + a[3] * b[0];
+        quat_log(dq, phi);
+        for (k = 0; k < 3; k++) {
+            v_B[k] = (in->base_p[k] - state->prev_base_p[k]) / p->T;
+            w_B[k] = phi[k] / p->T;
+        }
+    }
 }
 
 /* In-place LU with partial pivoting of A (N x N); 0 if a pivot vanishes. */
@@ -131,7 +172,8 @@ static double norm_inf(double A[N][N]) {
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample) {
     double q_T[4], q_B[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
-    int piv[N], i, j;
+    double n[N][3], a_B[N][3];
+    int piv[N], i, j, c;
     double sign_eta, cond, fmax_abs;
 
     if (!inputs_finite(in)) return CONTROLLER_NONFINITE_INPUT;
@@ -153,14 +195,23 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     }
     if (p->gravity_feedforward) out->u_F[2] += p->m_design * p->g;
 
-    /* step 5: eq. (22), body torque, sgn(0) = +1 */
+    /* step 5: eq. (22) per axis plus the resonators, body torque, sgn(0) = +1 */
     sign_eta = q_T[0] >= 0.0 ? 1.0 : -1.0;
-    for (j = 0; j < 3; j++) out->u_tau[j] = -p->k1 * sign_eta * q_T[1 + j] - p->k2 * in->top_omega[j];
+    for (j = 0; j < 3; j++) {
+        double u = -p->k1[j] * sign_eta * q_T[1 + j] - p->k2[j] * in->top_omega[j];
+        sample->e_rot[j] = -sign_eta * q_T[1 + j];
+        if (p->internal_model) {
+            for (c = 0; c < CONTROLLER_ROT_STATES; c++) u += p->rot_K[j][c] * state->x_rot[j][c];
+        }
+        out->u_tau[j] = u;
+    }
+    for (j = 0; j < 3; j++) sample->base_p[j] = in->base_p[j];
+    for (j = 0; j < 4; j++) sample->base_q[j] = q_B[j];
 
     /* step 6: J_T and its 1-norm condition number, through an LU of A = J_T^T */
     quat_to_rot(q_T, R_T);
     quat_to_rot(q_B, R_B);
-    if (!top_jacobian(p, R_T, R_B, in, J)) {
+    if (!top_jacobian(p, R_T, R_B, in, J, n, a_B)) {
         sample->cond = INFINITY;
         return CONTROLLER_SINGULAR_JACOBIAN;
     }
@@ -190,6 +241,19 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     mat_vec(R_T, out->u_tau, w + 3);
     lu_solve(A, piv, w);
 
+    /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
+    for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
+    if (p->ff_damping > 0.0 && p->base_twist_source != 0) {
+        double v_B[3], w_B[3];
+        base_twist(p, state, in, q_B, R_B, v_B, w_B);
+        for (i = 0; i < N; i++) {
+            double m[3];
+            cross(a_B[i], n[i], m);
+            sample->ldot_B[i] = -dot(n[i], v_B) - dot(m, w_B);
+            w[i] += p->ff_damping * sample->ldot_B[i];
+        }
+    }
+
     /* step 8: direction-preserving saturation */
     fmax_abs = 0.0;
     sample->worst_leg = 0;
@@ -212,20 +276,43 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     return CONTROLLER_OK;
 }
 
+/* The exact update of one resonator pair x'' = -w^2 x + e with e held over T (eq. 14-15). */
+static void resonator_step(double x[2], double wr, double T, double e) {
+    const double c = cos(wr * T), s = sin(wr * T);
+    const double x1 = c * x[0] + (s / wr) * x[1] + ((1.0 - c) / (wr * wr)) * e;
+    const double x2 = -wr * s * x[0] + c * x[1] + (s / wr) * e;
+    x[0] = x1;
+    x[1] = x2;
+}
+
 void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample) {
     const double gain = sample->saturated ? 0.0 : 1.0; /* anti-windup: drop the input terms */
     int axis, h;
     for (h = 1; h <= 2; h++) {
-        const double wr = h * p->sigma_r;
-        const double c = cos(wr * p->T), s = sin(wr * p->T);
-        for (axis = 0; axis < 3; axis++) {
-            double *x = state->x + 4 * axis + 2 * (h - 1);
-            const double e = gain * sample->e[axis];
-            const double x1 = c * x[0] + (s / wr) * x[1] + ((1.0 - c) / (wr * wr)) * e;
-            const double x2 = -wr * s * x[0] + c * x[1] + (s / wr) * e;
-            x[0] = x1;
-            x[1] = x2;
-        }
+        for (axis = 0; axis < 3; axis++) resonator_step(state->x + 4 * axis + 2 * (h - 1), h * p->sigma_r, p->T, gain * sample->e[axis]);
     }
     for (axis = 0; axis < 3; axis++) state->x[12 + axis] += gain * p->T * sample->e[axis];
+    if (p->internal_model) {
+        for (axis = 0; axis < 3; axis++) {
+            for (h = 0; h < CONTROLLER_RESONATORS; h++)
+                resonator_step(state->x_rot[axis] + 2 * h, p->rot_ratio[h] * p->sigma_r, p->T, gain * sample->e_rot[axis]);
+        }
+    }
+    if (p->base_twist_source == 1) {
+        for (axis = 0; axis < 3; axis++) state->prev_base_p[axis] = sample->base_p[axis];
+        for (h = 0; h < 4; h++) state->prev_base_q[h] = sample->base_q[h];
+        state->prev_base_valid = 1;
+    }
+}
+
+int controller_resonators_below_nyquist(const ControllerParams *p, int *bad) {
+    const double pi = 3.14159265358979323846;
+    int h;
+    for (h = 0; h < CONTROLLER_RESONATORS; h++) {
+        if (!(p->rot_ratio[h] * p->sigma_r < pi / p->T)) {
+            *bad = h;
+            return 0;
+        }
+    }
+    return 1;
 }

@@ -2,9 +2,11 @@
  * The decoupled Stewart-platform controller at the sample period T (fmu/CONTROLLER.md).
  *
  * Pure math, no FMI: translation state feedback with resonant and integral states
- * (eq. 14-16, 20), quaternion PD rotation law (eq. 22), leg forces through the top
- * Jacobian (eq. 10, world-frame angular columns, base signs corrected), and
- * direction-preserving saturation. SI units throughout (m, kg, s, rad, N, N m).
+ * (eq. 14-16, 20), per-axis quaternion PD rotation law (eq. 22) with optional resonators
+ * (internal model of the deck's rotation frequencies), leg forces through the top
+ * Jacobian (eq. 10, world-frame angular columns, base signs corrected), an optional
+ * feed-forward of the actuators' damping of the deck's motion, and direction-preserving
+ * saturation. SI units throughout (m, kg, s, rad, N, N m).
  */
 #ifndef STEWART_CONTROLLER_H
 #define STEWART_CONTROLLER_H
@@ -13,13 +15,20 @@
 #define CONTROLLER_AUGMENTED 21 /* eq. (16): x1 (6), resonant (12), integrators (3) */
 #define CONTROLLER_STATES 15    /* the controller's own states: resonant (12), integrators (3) */
 #define CONTROLLER_QUAT_TOL 1e-3 /* | |q| - 1 | above this is an error, below it q is renormalised */
+#define CONTROLLER_RESONATORS 4  /* rotation resonators per axis (rot.ratio[1..4]) */
+#define CONTROLLER_ROT_STATES (2 * CONTROLLER_RESONATORS) /* per axis: (x, x') per ratio */
 
 typedef struct {
     double T;                 /* [s] sample period */
     double K[3][CONTROLLER_AUGMENTED]; /* translation gain, eq. (20) */
     double sigma_r;           /* [rad/s] resonant frequency; modes at sigma_r and 2 sigma_r */
-    double k1;                /* [N m] quaternion gain, eq. (22) */
-    double k2;                /* [N m s] angular-rate gain, eq. (22) */
+    double k1[3];             /* [N m] per-axis quaternion gain, eq. (22) */
+    double k2[3];             /* [N m s] per-axis angular-rate gain, eq. (22) */
+    int internal_model;       /* nonzero: rotation resonators on */
+    double rot_ratio[CONTROLLER_RESONATORS];        /* resonator frequencies, multiples of sigma_r */
+    double rot_K[3][CONTROLLER_ROT_STATES];         /* resonator gains, columns (x, x') per ratio */
+    double ff_damping;        /* [N s/m] damping feed-forward gain (0 = off) */
+    int base_twist_source;    /* 0 off, 1 consecutive base poses, 2 inputs base.v, base.omega */
     double m_design;          /* [kg] design mass for the gravity feedforward */
     double g;                 /* [m/s^2] gravity */
     int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
@@ -36,6 +45,8 @@ typedef struct {
     double top_omega[3]; /* [rad/s] body */
     double base_p[3];    /* [m] world */
     double base_q[4];    /* scalar first */
+    double base_v[3];    /* [m/s] world */
+    double base_omega[3]; /* [rad/s] base body frame */
     double ref_p[3];     /* [m] world */
 } ControllerInputs;
 
@@ -45,15 +56,24 @@ typedef struct {
     double u_tau[3];           /* [N m] body torque */
 } ControllerOutputs;
 
-/* Order (eq. 16): per axis x, y, z the resonant pair at sigma_r then the pair at 2 sigma_r
- * (indices 4j .. 4j+3), then the three integrators (12 .. 14). */
+/* x, order of eq. (16): per axis x, y, z the resonant pair at sigma_r then the pair at 2 sigma_r
+ * (indices 4j .. 4j+3), then the three integrators (12 .. 14). x_rot[j]: the rotation
+ * resonators of axis j, (x, x') per ratio. prev_base_*: the last sample's base pose (source 1). */
 typedef struct {
     double x[CONTROLLER_STATES];
+    double x_rot[3][CONTROLLER_ROT_STATES];
+    double prev_base_p[3];
+    double prev_base_q[4];
+    int prev_base_valid;
 } ControllerState;
 
 /* What one sample leaves for the state update and for diagnostics. */
 typedef struct {
     double e[3];        /* [m] translation error r - p held over the next period */
+    double e_rot[3];    /* rotation error -sgn(eta) eps held over the next period */
+    double base_p[3];   /* [m] this sample's base position */
+    double base_q[4];   /* this sample's base attitude, renormalised */
+    double ldot_B[CONTROLLER_LEGS]; /* [m/s] leg rates the deck causes (step 7b; 0 when off) */
     int saturated;      /* forces were scaled down to f_max */
     double scale;       /* s = max |f_i| / f_max before scaling */
     int worst_leg;      /* 0-based leg with the largest |f_i| */
@@ -75,8 +95,12 @@ typedef enum {
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample);
 
-/* One period T of the resonant and integral states with e held (exact discretisation of
- * eq. 14-15); at a saturated sample the input terms are dropped (anti-windup). */
+/* One period T of the resonant and integral states with e and e_rot held (exact discretisation
+ * of eq. 14-15); at a saturated sample the input terms are dropped (anti-windup). Keeps the
+ * sample's base pose for the next pose difference (source 1). */
 void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample);
+
+/* 0 if rot.ratio[h] sigma_r is at or above pi / T (Nyquist); *bad = the 0-based ratio. */
+int controller_resonators_below_nyquist(const ControllerParams *p, int *bad);
 
 #endif

@@ -112,6 +112,9 @@ static void set_start_values(InstanceState *s) {
         char *field = (char *)&s->data + v->offset;
         if (v->type == VARIABLE_REAL) {
             memcpy(field, &v->start, sizeof(double));
+        } else if (v->type == VARIABLE_INTEGER) {
+            const int n = (int)v->start;
+            memcpy(field, &n, sizeof(int));
         } else {
             const int b = v->start != 0.0;
             memcpy(field, &b, sizeof(int));
@@ -237,6 +240,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     ModelInstance *inst = (ModelInstance *)c;
     if (!entry(inst, "fmi2ExitInitializationMode", ST_INIT)) return fmi2Error;
+    if (model_check_parameters(inst, "fmi2ExitInitializationMode", NULL) >= fmi2Error) return finish(inst, fmi2Error);
     inst->s.machine = ST_STEP_COMPLETE;
     return fmi2OK;
 }
@@ -259,6 +263,14 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 /* ---- get and set ----------------------------------------------------------------------- */
 
+static const char *type_name(VariableType type) {
+    switch (type) {
+    case VARIABLE_REAL: return "Real";
+    case VARIABLE_INTEGER: return "Integer";
+    default: return "Boolean";
+    }
+}
+
 /* The variable behind vr if it exists and has the given type, else log and NULL. */
 static const ModelVariable *variable(ModelInstance *inst, const char *function, fmi2ValueReference vr, VariableType type) {
     const ModelVariable *v;
@@ -269,7 +281,7 @@ static const ModelVariable *variable(ModelInstance *inst, const char *function, 
     v = &MODEL_VARIABLES[vr];
     if (v->type != type) {
         fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: variable %s (value reference %u) is a %s", function, v->name, (unsigned)vr,
-                v->type == VARIABLE_REAL ? "Real" : "Boolean");
+                type_name(v->type));
         return NULL;
     }
     return v;
@@ -295,8 +307,37 @@ static void mark_changed(ModelInstance *inst, const ModelVariable *v) {
     if (v->causality == CAUSALITY_PARAMETER || inst->s.m == 0) inst->s.outputs_valid = 0;
 }
 
+/* v's own range: lower (strict or not) and upper bound; else log and 0. */
+static int in_range(ModelInstance *inst, const char *function, const ModelVariable *v, double value) {
+    if (v->has_lower && (v->lower_strict ? !(value > v->lower) : !(value >= v->lower))) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: %s = %.16g must be %s %.16g", function, v->name, value, v->lower_strict ? ">" : ">=",
+                v->lower);
+        return 0;
+    }
+    if (v->has_upper && !(value <= v->upper)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: %s = %.16g must be <= %.16g", function, v->name, value, v->upper);
+        return 0;
+    }
+    return 1;
+}
+
+/* Store size bytes of value in v's field; for a parameter check the model's cross-parameter rules
+ * and restore the old value if they refuse it. */
+static int store(ModelInstance *inst, const char *function, const ModelVariable *v, const void *value, size_t size) {
+    char *field = (char *)&inst->s.data + v->offset;
+    char old[sizeof(double)];
+    memcpy(old, field, size);
+    memcpy(field, value, size);
+    if (v->causality == CAUSALITY_PARAMETER && model_check_parameters(inst, function, v) >= fmi2Error) {
+        memcpy(field, old, size);
+        return 0;
+    }
+    mark_changed(inst, v);
+    return 1;
+}
+
 static fmi2Status get_values(ModelInstance *inst, const char *function, const fmi2ValueReference vr[], size_t nvr, VariableType type,
-                             fmi2Real *reals, fmi2Boolean *booleans) {
+                             fmi2Real *reals, fmi2Boolean *booleans, fmi2Integer *integers) {
     size_t i;
     if (nvr > 0 && vr == NULL) {
         fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: vr is NULL", function);
@@ -313,6 +354,10 @@ static fmi2Status get_values(ModelInstance *inst, const char *function, const fm
         field = (const char *)&inst->s.data + v->offset;
         if (type == VARIABLE_REAL) {
             memcpy(&reals[i], field, sizeof(double));
+        } else if (type == VARIABLE_INTEGER) {
+            int n;
+            memcpy(&n, field, sizeof(int));
+            integers[i] = n;
         } else {
             int b;
             memcpy(&b, field, sizeof(int));
@@ -325,13 +370,13 @@ static fmi2Status get_values(ModelInstance *inst, const char *function, const fm
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     ModelInstance *inst = (ModelInstance *)c;
     if (!entry(inst, "fmi2GetReal", ST_INITIALISED)) return fmi2Error;
-    return get_values(inst, "fmi2GetReal", vr, nvr, VARIABLE_REAL, value, NULL);
+    return get_values(inst, "fmi2GetReal", vr, nvr, VARIABLE_REAL, value, NULL, NULL);
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     ModelInstance *inst = (ModelInstance *)c;
     if (!entry(inst, "fmi2GetBoolean", ST_INITIALISED)) return fmi2Error;
-    return get_values(inst, "fmi2GetBoolean", vr, nvr, VARIABLE_BOOLEAN, NULL, value);
+    return get_values(inst, "fmi2GetBoolean", vr, nvr, VARIABLE_BOOLEAN, NULL, value, NULL);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
@@ -345,13 +390,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
             fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SetReal: %s = %g is not finite", v->name, value[i]);
             return finish(inst, fmi2Error);
         }
-        if (v->has_lower && (v->lower_strict ? !(value[i] > v->lower) : !(value[i] >= v->lower))) {
-            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SetReal: %s = %.16g must be %s %.16g", v->name, value[i],
-                    v->lower_strict ? ">" : ">=", v->lower);
+        if (!in_range(inst, "fmi2SetReal", v, value[i]) || !store(inst, "fmi2SetReal", v, &value[i], sizeof(double)))
             return finish(inst, fmi2Error);
-        }
-        memcpy((char *)&inst->s.data + v->offset, &value[i], sizeof(double));
-        mark_changed(inst, v);
     }
     return fmi2OK;
 }
@@ -365,8 +405,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
         int b;
         if (v == NULL || !settable(inst, "fmi2SetBoolean", v)) return finish(inst, fmi2Error);
         b = value[i] != fmi2False;
-        memcpy((char *)&inst->s.data + v->offset, &b, sizeof(int));
-        mark_changed(inst, v);
+        if (!store(inst, "fmi2SetBoolean", v, &b, sizeof(int))) return finish(inst, fmi2Error);
     }
     return fmi2OK;
 }
@@ -380,9 +419,9 @@ static fmi2Status no_such_type(fmi2Component c, const char *function, size_t nvr
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    (void)vr;
-    (void)value;
-    return no_such_type(c, "fmi2GetInteger", nvr, ST_INITIALISED);
+    ModelInstance *inst = (ModelInstance *)c;
+    if (!entry(inst, "fmi2GetInteger", ST_INITIALISED)) return fmi2Error;
+    return get_values(inst, "fmi2GetInteger", vr, nvr, VARIABLE_INTEGER, NULL, NULL, value);
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
@@ -392,9 +431,18 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    (void)vr;
-    (void)value;
-    return no_such_type(c, "fmi2SetInteger", nvr, ST_SETTABLE);
+    ModelInstance *inst = (ModelInstance *)c;
+    size_t i;
+    if (!entry(inst, "fmi2SetInteger", ST_SETTABLE)) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        const ModelVariable *v = variable(inst, "fmi2SetInteger", vr[i], VARIABLE_INTEGER);
+        int n;
+        if (v == NULL || !settable(inst, "fmi2SetInteger", v)) return finish(inst, fmi2Error);
+        n = (int)value[i];
+        if (!in_range(inst, "fmi2SetInteger", v, (double)n) || !store(inst, "fmi2SetInteger", v, &n, sizeof(int)))
+            return finish(inst, fmi2Error);
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {

@@ -17,18 +17,20 @@
 
 #include "fmi2FunctionTypes.h"
 
-typedef enum { VARIABLE_REAL, VARIABLE_BOOLEAN } VariableType;
+typedef enum { VARIABLE_REAL, VARIABLE_BOOLEAN, VARIABLE_INTEGER } VariableType;
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT } VariableCausality;
 
 typedef struct {
     const char *name;   /* FMI name, e.g. "top.q[1]" */
     VariableType type;
     VariableCausality causality;
-    size_t offset;      /* byte offset of the value in ModelData (double or int) */
+    size_t offset;      /* byte offset of the value in ModelData (double for Real, int for Boolean and Integer) */
     double start;       /* start value (Booleans: 0 or 1) */
     int has_lower;      /* value must be >= lower (> lower if lower_strict) */
     double lower;
     int lower_strict;
+    int has_upper;      /* value must be <= upper */
+    double upper;
 } ModelVariable;
 
 typedef struct ModelInstance ModelInstance;
@@ -61,5 +63,11 @@ fmi2Status model_sample(ModelInstance *inst);
 
 /* Commit the last sample and advance the internal states over one period. */
 fmi2Status model_advance(ModelInstance *inst);
+
+/* Rules across parameters (beyond each variable's own range): called after a parameter was
+ * set (changed = that variable; on fmi2Error the glue restores its old value) and at
+ * fmi2ExitInitializationMode (changed = NULL: check everything). Log and return fmi2Error
+ * to refuse. */
+fmi2Status model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed);
 
 #endif

@@ -1,4 +1,5 @@
 /* Hooks of fmi2_glue.h for the Stewart controller: sampling, state update, messages. */
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -35,6 +36,27 @@ static void log_quaternion(const ModelInstance *inst, const char *name, const do
     fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
             "%s = [%.16g, %.16g, %.16g, %.16g] at t = %.16g has norm %.16g: | |q| - 1 | = %.3g exceeds %g (only within it is q renormalised)",
             name, q[0], q[1], q[2], q[3], fmu_time(inst), norm, norm - 1.0 < 0 ? 1.0 - norm : norm - 1.0, CONTROLLER_QUAT_TOL);
+}
+
+/* Nyquist: every rot.ratio[h] sigma_r < pi / T. Checked when a ratio, sigma_r or T is set and at the end of
+ * initialisation (T and sigma_r may be set after the ratios). */
+fmi2Status model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed) {
+    const ModelData *d = fmu_data(inst);
+    const ControllerParams *p = &d->params;
+    int h;
+    if (changed != NULL) {
+        const size_t ratio = offsetof(ModelData, params.rot_ratio);
+        const size_t o = changed->offset;
+        const int relevant = o == offsetof(ModelData, params.T) || o == offsetof(ModelData, params.sigma_r) ||
+                             (o >= ratio && o < ratio + sizeof p->rot_ratio);
+        if (!relevant) return fmi2OK;
+    }
+    if (controller_resonators_below_nyquist(p, &h)) return fmi2OK;
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+            "%s: rot.ratio[%d] = %.16g: rot.ratio[%d] * sigma_r = %.16g rad/s is at or above the Nyquist frequency pi / T = %.16g rad/s "
+            "(sigma_r = %.16g rad/s, T = %.16g s)",
+            function, h + 1, p->rot_ratio[h], h + 1, p->rot_ratio[h] * p->sigma_r, 3.14159265358979323846 / p->T, p->sigma_r, p->T);
+    return fmi2Error;
 }
 
 fmi2Status model_sample(ModelInstance *inst) {
