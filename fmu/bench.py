@@ -3,7 +3,7 @@
 Prints, in microseconds per communication step (goal: the FMU's own cost < 5 us):
 
 - the controller math alone (``controller_sample`` + ``controller_advance``), and
-- one FMI cycle in C (fmi2SetReal of the 23 inputs, fmi2GetReal of the 12 outputs,
+- one FMI cycle in C (fmi2SetReal of the 29 inputs, fmi2GetReal of the 12 outputs,
   fmi2DoStep of T), both from a small C harness compiled against the .fmu's ``sources/``;
 - the same cycle through fmpy's high layer and through its low layer with preallocated
   ctypes arrays, and fmpy's per-call overhead (an empty fmi2GetReal);
@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"FMU {fmu}")
     print(f"  controller math alone (sample + advance)           {c['controller']:8.3f} us/step")
     print(
-        f"  FMI cycle in C (set 23, get 12, doStep)            {c['fmi_cycle']:8.3f} us/step   goal < 5 us: "
+        f"  FMI cycle in C (set 29, get 12, doStep)            {c['fmi_cycle']:8.3f} us/step   goal < 5 us: "
         f"{'met' if c['fmi_cycle'] < 5 else 'NOT met'}"
     )
     print(f"  same cycle through fmpy, high layer                {py['fmpy_high']:8.3f} us/step")

@@ -7,6 +7,8 @@ a step H = 5T is five reference samples on the held inputs.
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 from controller_fmu import ControllerFmu
@@ -84,3 +86,85 @@ def test_fmu_agrees_with_reference(built_fmu, random_rotation, divisor, multiple
     fmu.free()
     assert worst <= TOLERANCE, f"largest relative difference {worst:.3g}"
     assert saturated > 0  # the anti-windup branch was exercised too
+
+
+def _configuration(params, name: str) -> tuple[dict, dict]:
+    """(FMU parameter values, ReferenceController keyword arguments) of a named case: a configuration, maybe with the feed-forward on."""
+    from fmu.design.gains import rotation_gains
+    from fmu.model_description import configuration_start_values
+
+    base, _, source = name.partition("+ff-")
+    values = configuration_start_values(params, base)
+    if source:
+        values.update({"ff.damping": 2.5, "base_twist_source": {"poses": 1, "inputs": 2}[source]})
+    kwargs = dict(
+        rotation=rotation_gains(params, base),
+        internal_model=values["rot.internal_model"],
+        ff_damping=values["ff.damping"],
+        base_twist_source=values["base_twist_source"],
+    )
+    return values, kwargs
+
+
+@pytest.mark.parametrize("case", ["mechanism", "paper", "mechanism+ff-poses", "mechanism+ff-inputs", "paper+ff-poses"])
+def test_fmu_agrees_with_reference_in_every_configuration(built_fmu, random_rotation, case):
+    """Configurations set as parameters on the one FMU (internal model on / off, feed-forward under each twist source):
+    outputs within 1e-9 of the reference over random sequences crossing saturated samples; halfway through each sequence the
+    FMU state is serialised, the run continued, restored and re-run (the rotation states and the previous base pose with it)."""
+    import copy
+
+    params, K = built_fmu.params, built_fmu.K
+    values, kwargs = _configuration(params, case)
+    rng = np.random.default_rng(zlib.crc32(case.encode()))
+    fmu = ControllerFmu(built_fmu, f"agree-{case}")
+    T = params.controller.sample_period
+    worst, saturated, points, split = 0.0, 0, 6, 3
+    for n in range(150):
+        fmu.slave.reset()
+        fmu.start(parameters=values)
+        reference = ReferenceController(params, K, **kwargs)
+        sequence = [_random_inputs(rng, params, far_reference=n % 10 == 0, rotation=random_rotation) for _ in range(points)]
+        saved = blob = None
+        for k, inputs in enumerate(sequence):
+            if k == split:
+                state = fmu.slave.getFMUstate()
+                blob = fmu.slave.serializeFMUstate(state)
+                fmu.slave.freeFMUstate(state)
+                saved = copy.deepcopy(reference)
+            fmu.set(inputs.groups())
+            out = reference.sample(inputs)
+            saturated += out.saturated
+            worst = max(worst, _worst(fmu.all_outputs(), out))
+            fmu.step(k * T, T)
+            reference.advance()
+        restored = fmu.slave.deSerializeFMUstate(blob)
+        fmu.slave.setFMUstate(restored)
+        fmu.slave.freeFMUstate(restored)
+        for k, inputs in enumerate(sequence[split:], start=split):
+            fmu.set(inputs.groups())
+            out = saved.sample(inputs)
+            worst = max(worst, _worst(fmu.all_outputs(), out))
+            fmu.step(k * T, T)
+            saved.advance()
+    fmu.free()
+    assert worst <= TOLERANCE, f"largest relative difference {worst:.3g}"
+    assert saturated > 0
+
+
+def test_paper_configuration_is_eq_22(built_fmu, random_rotation):
+    """The paper configuration on the FMU: u_tau = -k1 sgn(eta) eps - k2 omega exactly as eq. (22) (no resonator term),
+    whatever the rotation states would have been."""
+    params = built_fmu.params
+    values, _ = _configuration(params, "paper")
+    k1, k2 = params.controller.configurations["paper"].rotation.k1, params.controller.configurations["paper"].rotation.k2
+    fmu = ControllerFmu(built_fmu, "paper-eq22").start(parameters=values)
+    rng = np.random.default_rng(22)
+    T = params.controller.sample_period
+    for k in range(50):
+        inputs = _random_inputs(rng, params, far_reference=False, rotation=random_rotation)
+        fmu.set(inputs.groups())
+        q = inputs.top_q / np.linalg.norm(inputs.top_q)
+        expected = -k1 * np.sign(q[0]) * q[1:] - k2 * inputs.top_omega
+        np.testing.assert_allclose(fmu.get("u_tau"), expected, rtol=1e-14, atol=1e-15)
+        fmu.step(k * T, T)
+    fmu.free()
