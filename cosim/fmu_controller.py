@@ -180,7 +180,11 @@ def check_fmu_interface(md: object, parameters: dict[str, float | bool], path: P
     for name, value in parameters.items():
         v = variables.get(name)
         if v is None:
-            close = difflib.get_close_matches(name, [n for n, x in variables.items() if x.causality == "parameter"], n=3)
+            # indexed parameters (k1[1], rot.K[1,2]) are offered by group name too, so that "k_1" finds "k1[...]"
+            names = [n for n, x in variables.items() if x.causality == "parameter"]
+            groups = {n.split("[", 1)[0]: f"{n.split('[', 1)[0]}[...]" for n in names if "[" in n}
+            close = [groups.get(c, c) for c in difflib.get_close_matches(name, list(dict.fromkeys(names + list(groups))), n=3)]
+            close = list(dict.fromkeys(close))
             raise ValueError(
                 f"controller.parameters.{name} = {value!r}: the FMU has no such variable"
                 + (f" (did you mean {', '.join(close)}?)" if close else "")
