@@ -121,8 +121,11 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     if cfg.type == "uncontrolled":
         return LockedLegs(spec.params), None
     path = _fmu_path(spec)
+    from fmu.model_description import configuration_start_values  # the FMU's side of the named configurations
+
+    parameters = {**configuration_start_values(spec.params, cfg.configuration), **cfg.parameters}  # explicit values win
     try:
-        controller = FMUController(path, cfg.parameters, instance_name=spec.name)
+        controller = FMUController(path, parameters, instance_name=spec.name)
     except ValueError as exc:
         raise ScenarioError(f"{spec.source}: {exc}") from None
     try:

@@ -466,4 +466,8 @@ def rotation_check(params: StewartParameters, inertias: tuple[float, float] | No
 
 def rotation_table(params: StewartParameters, candidates: list[tuple[float, float]]) -> list[RotationCheck]:
     """:func:`rotation_check` for each candidate ``(k1, k2)`` [N m, N m s] on otherwise ``params``."""
-    return [rotation_check(params.with_updates({"controller": {"k1": k1, "k2": k2}})) for k1, k2 in candidates]
+
+    def paper_gains(k1: float, k2: float) -> StewartParameters:
+        return params.with_updates({"controller": {"configurations": {"paper": {"rotation": {"k1": k1, "k2": k2}}}}})
+
+    return [rotation_check(paper_gains(k1, k2)) for k1, k2 in candidates]
