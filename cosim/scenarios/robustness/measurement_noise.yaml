@@ -1,0 +1,53 @@
+# Robustness set (issue 10, item 5; `python -m cosim.robustness` runs them all): a copy of the main job
+# (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller ramped in over 30 s, eq. (25) waves from
+# t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration mechanism) with ONE change, named below.
+# Plots on, animation off (keeps the run short). The controller FMU's gains are the committed design
+# (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the controller.
+#
+# Varies: Gaussian measurement noise on the controller's inputs (realism.noise, fixed seed). Reported, not pass/fail.
+# The standard deviations, from typical data sheets:
+#  - top pose from the leg lengths through forward kinematics: a linear actuator's position sensor (an incremental
+#    encoder or a magnetostrictive sensor of 1 um resolution, repeatability a few um) taken as sigma_l = 5 um per leg.
+#    At home, J_T^-1 (model/kinematics.py top_jacobian) maps independent leg errors to 1.33, 1.33, 0.46 x sigma_l
+#    in x, y, z and 5.4, 5.4, 7.5 rad/m x sigma_l about x, y, z: top position 6e-6 m (the RMS over the axes x 5 um,
+#    rounded up), top rotation 3e-5 rad (the RMS over the axes, 6.2 rad/m x 5 um).
+#  - top velocity: differences of that position over T = 10 ms, sqrt(2) x 6e-6 m / 0.01 s = 8.5e-4 m/s (the
+#    schema draws it independently of the position noise; the differenced noise is in fact correlated with it).
+#  - top angular velocity: a MEMS IMU gyro on the top, noise density 0.014 deg/s/sqrt(Hz) (Bosch BMI088 class)
+#    times sqrt(50 Hz) (the Nyquist band of the 100 Hz controller): 0.099 deg/s = 1.7e-3 rad/s.
+#  - base rotation: a ship's motion reference unit, roll/pitch accuracy 0.02 deg RMS (mid-grade units; top-grade
+#    MRUs quote 0.008 deg): 3.5e-4 rad.
+#  - base position: enters only the Jacobian through the top-base geometry (the translation error uses the top's
+#    world position). A ship MRU's real-time heave (5 cm or 5 %) is meaningless at this scale; taken as 1e-4 m,
+#    the level of a lab motion simulator's own pose estimate.
+description: "Robustness (reported): measurement noise on the controller's inputs (data-sheet levels, seed 20251)"
+duration: 170.0
+plant:
+  type: multibody
+  parameters:
+    payload: {mass: 6.5, ramp_time: 30.0}
+base_motion:
+  type: paper
+  translation_amplitude_mm: [0.0, 0.0, 5.0]
+  rotation_amplitude_rad: [0.125, 0.25, 0.1]
+  start: 40.0
+  ramp_time: 5.0
+controller:
+  type: fmu
+  configuration: mechanism  # stated explicitly: the set is for the mechanism-designed controller
+master:
+  communication_step: 0.01
+realism:
+  noise:
+    seed: 20251
+    top_position_m: 6.0e-6
+    top_rotation_rad: 3.0e-5
+    top_velocity_m_s: 8.5e-4
+    top_angular_velocity_rad_s: 1.7e-3
+    base_position_m: 1.0e-4
+    base_rotation_rad: 3.5e-4
+metrics:
+  settling_time: 25.0
+outputs:
+  plots: true
+  animation: false
