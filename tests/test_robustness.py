@@ -1,0 +1,139 @@
+"""The robustness set (cosim/scenarios/robustness/): each scenario is the main job with one change, loads, resolves and
+runs (shortened); the report command (cosim/robustness.py) tabulates the runs."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import pytest
+import yaml
+
+from cosim import robustness
+from cosim.run import main as run_main
+from cosim.runner import load
+from cosim.scenario import load_scenario
+from model.parameters import LegParameters
+
+REPO = Path(__file__).resolve().parents[1]
+MAIN_JOB = REPO / "cosim" / "scenarios" / "paper_controlled_multibody.yaml"
+ROBUSTNESS = REPO / "cosim" / "scenarios" / "robustness"
+SCENARIO_FILES = sorted(ROBUSTNESS.glob("*.yaml"))
+
+# the one change of each scenario (dotted paths into the validated scenario), beyond its description and the animation
+EXPECTED_CHANGES = {
+    "damping_0": {"plant.parameters.legs.damping": 0.0},
+    "damping_0p5": {"plant.parameters.legs.damping": 0.5},
+    "damping_8": {"plant.parameters.legs.damping": 8.0},
+    "leg_mass_x0p5": {"plant.parameters.legs.cylinder_mass": 0.5, "plant.parameters.legs.piston_mass": 0.5},
+    "leg_mass_x1p5": {"plant.parameters.legs.cylinder_mass": 1.5, "plant.parameters.legs.piston_mass": 1.5},
+    "payload_0": {"plant.parameters.payload.mass": 0.0},
+    "delay_1_step": {"realism.measurement_delay_steps": 1},
+    "actuator_lag_5ms": {"realism.actuator_time_constant": 0.005},
+    "measurement_noise": {"realism.noise.*": None},
+    "frequency_off_2pct": {"base_motion.sigma_p": 1.02 * 0.4 * math.pi},
+    "irregular_sea": {"base_motion.*": None, "metrics.settling_time": 40.0},
+}
+LEG_MASS_DEFAULTS = {"cylinder_mass": LegParameters().cylinder_mass, "piston_mass": LegParameters().piston_mass}
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(d, dict):
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out |= _flat(v, f"{prefix}{k}.")
+        return out
+    return {prefix[:-1]: d}
+
+
+def _changes(path: Path) -> dict[str, tuple[Any, Any]]:
+    main, other = (_flat(load_scenario(p).model_dump(mode="json")) for p in (MAIN_JOB, path))
+    keys = (set(main) | set(other)) - {"description", "outputs.animation"}
+    return {k: (main.get(k), other.get(k)) for k in sorted(keys) if main.get(k) != other.get(k)}
+
+
+def test_every_robustness_scenario_is_a_case_and_every_case_a_file() -> None:
+    names = {p.stem for p in SCENARIO_FILES}
+    assert names == {c.name for c in robustness.CASES if c.name != "main"} == set(EXPECTED_CHANGES)
+    assert all(c.path.is_file() for c in robustness.CASES)
+    checked = {c.name for c in robustness.CASES if c.checked}
+    assert checked == {"main", "damping_0", "damping_0p5", "damping_8", "leg_mass_x0p5", "leg_mass_x1p5", "payload_0"} | {
+        "delay_1_step",
+        "actuator_lag_5ms",
+    }
+
+
+@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
+def test_scenario_is_the_main_job_with_one_change(path: Path) -> None:
+    raw = yaml.safe_load(path.read_text())
+    assert raw["controller"]["configuration"] == "mechanism", "the configuration is stated explicitly"
+    assert raw["outputs"] == {"plots": True, "animation": False}
+    assert path.read_text().startswith("# Robustness set") and "# Varies:" in path.read_text()
+    spec = load(path)
+    assert spec.scenario.duration == 170.0 and spec.params.controller.configuration == "mechanism"
+    assert spec.settled_at == pytest.approx(70.0), "metric windows from 70 s, as in the main job"
+    changes = _changes(path)
+    expected = EXPECTED_CHANGES[path.stem]
+    for key, value in expected.items():
+        if key.endswith(".*"):
+            assert any(k.startswith(key[:-1]) for k in changes), f"{key} must differ from the main job"
+            continue
+        assert key in changes, f"{key} must differ from the main job"
+        if key.startswith("plant.parameters.legs.") and key.endswith("_mass"):
+            value = value * LEG_MASS_DEFAULTS[key.rsplit(".", 1)[1]]  # a factor of model/parameters.py's default
+        assert changes[key][1] == pytest.approx(value, rel=1e-12)
+    unexpected = [k for k in changes if not any(k == e or (e.endswith(".*") and k.startswith(e[:-1])) for e in expected)]
+    assert not unexpected, f"{path.name} changes more than its one thing: {unexpected}"
+
+
+def test_noise_scenario_sets_every_channel_and_a_seed() -> None:
+    noise = load(ROBUSTNESS / "measurement_noise.yaml").scenario.realism.noise
+    assert all(v > 0 for k, v in noise.model_dump().items() if k != "seed")
+    assert "seed" in yaml.safe_load((ROBUSTNESS / "measurement_noise.yaml").read_text())["realism"]["noise"]
+
+
+def test_frequency_off_keeps_the_internal_model() -> None:
+    spec = load(ROBUSTNESS / "frequency_off_2pct.yaml")
+    assert spec.sigma_p == pytest.approx(1.02 * 0.4 * math.pi, rel=1e-15)
+    assert spec.params.sigma_r == pytest.approx(0.4 * math.pi, rel=1e-15)
+
+
+@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
+def test_scenario_runs_for_two_seconds(path: Path, tmp_path: Path) -> None:
+    assert run_main([str(path), "--out", str(tmp_path), "--duration", "2", "--no-animation", "--no-progress"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["completed"] and summary["t_end_s"] == pytest.approx(2.0)
+
+
+def test_report_command_on_two_cases(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert robustness.main(["--cases", "damping_8,measurement_noise", "--duration", "2", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    md = (tmp_path / "robustness.md").read_text()
+    assert md.strip() in printed
+    rows = [line for line in md.splitlines() if line.startswith("| ") and not line.startswith("| case")]
+    assert [r.split("|")[1].strip() for r in rows] == ["damping_8", "measurement_noise"]
+    number = re.compile(r"^-?\d+(\.\d+)?(e[-+]?\d+)?$")
+    for row, kind in zip(rows, ["checked", "reported"], strict=True):
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert cells[1] == kind and cells[-1] == "completed"
+        assert number.match(cells[5]) and number.match(cells[6]), f"peak leg forces must be numbers: {cells}"
+        assert re.match(r"^\d+ / 200$", cells[7]) and cells[8] == "0"
+    data = json.loads((tmp_path / "robustness.json").read_text())
+    assert [c["case"] for c in data["cases"]] == ["damping_8", "measurement_noise"]
+    assert all(c["peak_leg_force_run_N"] > 0 and c["samples"] == 200 for c in data["cases"])
+
+
+def test_report_command_rejects_unknown_cases(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit) as exc:
+        robustness.main(["--cases", "damping_9", "--out", str(tmp_path)])
+    assert exc.value.code == 2
+
+
+def test_saturated_samples_counts_the_force_limit(tmp_path: Path) -> None:
+    header = ",".join(["t_s", *[f"f{i}_cmd_N" for i in range(1, 7)]])
+    rows = ["0,1,2,3,4,5,6", "0.01,200,0,0,0,0,0", "0.02,0,0,-199.99999999,0,0,0", "0.03,0,0,0,0,0,150"]
+    (tmp_path / "timeseries.csv").write_text(header + "\n" + "\n".join(rows) + "\n")
+    assert robustness.saturated_samples(tmp_path, 200.0) == (2, 4)
