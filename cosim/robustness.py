@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -139,12 +140,24 @@ def _num(x: Any, digits: int = 3, suffix: str = "") -> str:
     return f"{x:.{digits}g}{suffix}"
 
 
+def _cell(text: str) -> str:
+    """Text safe in one markdown table cell (one line, no column separators)."""
+    return " ".join(text.split()).replace("|", "/")
+
+
 def _outcome(row: dict[str, Any]) -> str:
+    """'completed', or where and why the run stopped: the stop reason's first line and the FMU's last error, if it logged one."""
     if row.get("error"):
-        return "not run: " + row["error"].splitlines()[0].replace("|", "/")
+        return "not run: " + _cell(row["error"].splitlines()[0])
     if row["completed"]:
         return "completed"
-    return f"stopped at {row['t_end_s']:.2f} s: {row['stop_reason']}".replace("|", "/")
+    reason = str(row["stop_reason"] or "unknown")
+    lines = reason.splitlines()
+    first = re.sub(r"^stopped at t = [0-9.]+ s: ", "", lines[0])
+    errors = [line.split("]", 2)[-1] for line in lines[1:] if "[ERROR]" in line]
+    if errors:  # the FMU said why: keep the exception's type and that
+        first = f"{first.split(':', 1)[0]} ({errors[-1].split(' at t =')[0].strip()})"
+    return _cell(f"stopped at {row['t_end_s']:.2f} s: {first}")
 
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
@@ -181,8 +194,8 @@ def _report(rows: Sequence[dict[str, Any]], duration: float | None) -> str:
         "# Robustness report\n\n"
         f"Main job and robustness scenarios (cosim/scenarios/robustness/), {span}; figures from each run's summary.json "
         "(attenuation: legs-locked RMS over the run's RMS in the metric window; saturated samples: communication points "
-        "with max |f| at the force limit, whole run, from timeseries.csv). Checked set: what the controller must hold; "
-        "reported: measured, not pass/fail.\n\n" + markdown_table(rows) + "\n"
+        "with max |f| at the force limit, whole run, from timeseries.csv; a run that stopped early is measured over what it "
+        "ran). Checked set: what the controller must hold; reported: measured, not pass/fail.\n\n" + markdown_table(rows) + "\n"
     )
 
 

@@ -137,3 +137,16 @@ def test_saturated_samples_counts_the_force_limit(tmp_path: Path) -> None:
     rows = ["0,1,2,3,4,5,6", "0.01,200,0,0,0,0,0", "0.02,0,0,-199.99999999,0,0,0", "0.03,0,0,0,0,0,150"]
     (tmp_path / "timeseries.csv").write_text(header + "\n" + "\n".join(rows) + "\n")
     assert robustness.saturated_samples(tmp_path, 200.0) == (2, 4)
+
+
+def test_outcome_of_a_stopped_run_fits_one_cell() -> None:
+    reason = (
+        "stopped at t = 31.6000 s: ControllerError: X.fmu: fmi2GetReal(outputs): fmi2GetReal failed with status 3 (error).\n"
+        "FMU log (last 2 messages):\n  [WARNING] [logSaturation] saturation at t = 31.02: max |f_i| = 347.9 N\n"
+        "  [ERROR] [logStatusError] the top Jacobian J_T is ill-conditioned: cond_1(J_T) = 2626.03 > cond_max = 1000 at t = 31.6: top.p"
+    )
+    row = {"completed": False, "stop_reason": reason, "t_end_s": 31.6}
+    assert robustness._outcome(row) == (
+        "stopped at 31.60 s: ControllerError (the top Jacobian J_T is ill-conditioned: cond_1(J_T) = 2626.03 > cond_max = 1000)"
+    )
+    assert robustness._outcome({"completed": False, "stop_reason": "a | b\nc", "t_end_s": 1.0}) == "stopped at 1.00 s: a / b"
