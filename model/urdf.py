@@ -25,12 +25,27 @@ Loop closures (URDF cannot express them; this is the one place they are declared
 every leg i, the origin of frame ``leg{i}_tip`` coincides with the origin of frame
 ``top_anchor_{i}`` (a spherical joint: 3 position rows, orientation free). Six closures,
 18 rows; with the base's 6D prescribed-motion constraint the mechanism keeps mobility 6.
-:func:`closure_frame_pairs` returns these names; the plant builds its constraints from it.
+:func:`closure_frame_pairs` returns these names; the plant builds its constraints from it. The URDF
+lists them at its end as ``<loop_closure name type="spherical" frame1 frame2/>`` elements of
+this project's own (URDF tools ignore unknown elements), with a comment saying what they mean.
+
+MuJoCo: the URDF carries MuJoCo's ``<mujoco><compiler .../></mujoco>`` extension so that
+``mujoco.MjModel.from_xml_path`` loads it: MuJoCo rejects a body with joints but no mass (the
+massless crosses), so it gives every massless link :data:`MUJOCO_BOUND_MASS`; fixed frames stay
+bodies. That open tree has no closures: :mod:`model.mjcf` writes the full mechanism for MuJoCo.
 
 Inertials: top = the paper's m and I_m about the centre; cylinder and piston = thin rods of
-``rod_length_fraction * l0`` (zero axial inertia: the universal joint cannot spin a leg about
-its axis) with CoMs at ``cylinder_com_fraction * l0`` and ``piston_com_fraction * l0`` from B_i
-(piston at home). The base is the deck, whose motion is prescribed; it carries the stand-in
+``rod_length_fraction * l0`` across (``m L^2 / 12``) with CoMs at ``cylinder_com_fraction * l0`` and
+``piston_com_fraction * l0`` from B_i (piston at home), and along the leg the axial inertia
+``m r^2 / 2`` of a solid rod of the visual radius (``cylinder_radius``, ``piston_radius``;
+:func:`leg_rod_inertia`). The axial value exists only because other tools (MuJoCo) reject a zero
+principal inertia; physically it hardly matters: the closure at the top is a point (spherical)
+constraint, so the top cannot spin a leg about its axis, and the universal joint lets the leg turn
+about its axis only through the cross: with u1, u2 the joint angles, the leg's axial angular
+velocity is ``u1' sin(u2)``, zero in the home configuration (u2 = 0) and second order near it,
+so the axial inertia adds nothing to the mass matrix at home and ~``I_axial sin^2(u2)`` off it
+(``tests/test_effective_inertia.py`` checks this on the plant). The plant reads this URDF, so it
+carries the same values. The base is the deck, whose motion is prescribed; it carries the stand-in
 mass :data:`BASE_MASS` that the plant removes from the deck wrench and the energy.
 
 Visuals: plates are discs of the anchor radius plus :data:`PLATE_MARGIN`; the visual cylinder
@@ -53,10 +68,14 @@ from model.parameters import StewartParameters
 __all__ = [
     "BASE_MASS",
     "DEFAULT_PATH",
+    "MUJOCO_BOUND_INERTIA",
+    "MUJOCO_BOUND_MASS",
     "PLATE_MARGIN",
     "VISUAL_LENGTH_FRACTION",
     "closure_frame_pairs",
+    "closure_names",
     "leg_frame",
+    "leg_rod_inertia",
     "urdf_string",
     "visual_lengths",
     "write_urdf",
@@ -73,6 +92,23 @@ PRISMATIC_VELOCITY_LIMIT = 1.0
 """[m/s] URDF needs a velocity limit on the prismatic joint; informative only (not enforced)."""
 
 _LEGS = range(1, 7)
+MUJOCO_BOUND_MASS = 1e-9
+"""[kg] stand-in mass MuJoCo gives the massless links when it loads the URDF (it rejects a massless body with joints, the
+universal joint's ``leg{i}_cross``); its ``<compiler boundmass>``, read only by MuJoCo."""
+MUJOCO_BOUND_INERTIA = 1e-12
+"""[kg m^2] the matching stand-in principal inertia (``boundinertia``; MuJoCo needs more than its mjMINVAL = 1e-15)."""
+_MUJOCO_EXTENSION = (
+    "  <!-- MuJoCo's URDF extension (other tools ignore it): the massless universal-joint crosses get a stand-in mass\n"
+    "       (MuJoCo rejects a massless body with joints), the fixed frames stay bodies (closures name them), visuals kept -->\n"
+    f'  <mujoco><compiler boundmass="{MUJOCO_BOUND_MASS!r}" boundinertia="{MUJOCO_BOUND_INERTIA!r}" fusestatic="false" '
+    'discardvisual="false"/></mujoco>\n'
+)
+_CLOSURE_COMMENT = (
+    "  <!-- Loop closures: URDF is a tree and cannot express them; <loop_closure> is this project's own element (URDF tools\n"
+    "       ignore it). Each holds the origins of frame1 (piston tip) and frame2 (top anchor) together: a spherical joint,\n"
+    "       3 position constraints, orientation free. The Pinocchio plant (model/multibody.py) and the MJCF export\n"
+    "       (model/mjcf.py, connect equalities) build their constraints from model.urdf.closure_frame_pairs(). -->\n"
+)
 # a universal joint's cross turns less than a quarter turn; passive (no effort), limits informative only
 _UJOINT_LIMIT = f'    <limit lower="{-math.pi / 2!r}" upper="{math.pi / 2!r}" effort="0" velocity="{PRISMATIC_VELOCITY_LIMIT!r}"/>\n'
 
@@ -80,6 +116,24 @@ _UJOINT_LIMIT = f'    <limit lower="{-math.pi / 2!r}" upper="{math.pi / 2!r}" ef
 def closure_frame_pairs() -> list[tuple[str, str]]:
     """The six loop closures as (piston-tip frame, top-anchor frame) names, legs 1..6."""
     return [(f"leg{i}_tip", f"top_anchor_{i}") for i in _LEGS]
+
+
+def closure_names() -> list[str]:
+    """Names of the six loop closures (the URDF's ``<loop_closure>`` elements, the MJCF's ``connect`` equalities), legs 1..6."""
+    return [f"leg{i}_closure" for i in _LEGS]
+
+
+def leg_rod_inertia(mass: float, rod: float, radius: float) -> tuple[float, float]:
+    """[kg m^2] (transverse, axial) inertia of a leg body about its CoM: thin rod ``m rod^2 / 12`` across, and along
+    its axis ``m r^2 / 2``, a solid rod of the visual radius r (tools such as MuJoCo reject a zero principal inertia).
+
+    Raises ValueError when the axial value breaks the triangle inequality (``axial <= 2 transverse``, i.e.
+    ``r <= rod / sqrt(3)``), which no rigid body can have and MuJoCo rejects too.
+    """
+    transverse, axial = mass * rod**2 / 12, mass * radius**2 / 2
+    if axial > 2 * transverse:
+        raise ValueError(f"leg rod of radius {radius} m, length {rod:.4f} m: axial inertia m r^2/2 exceeds twice the thin-rod m L^2/12")
+    return transverse, axial
 
 
 def leg_frame(params: StewartParameters, leg: int) -> np.ndarray:
@@ -162,10 +216,10 @@ def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
     )
     out += _link(f"leg{i}_cross")
     out += _joint(f"leg{i}_u2", "revolute", f"leg{i}_cross", f"leg{i}_cylinder", _origin(), '    <axis xyz="0 1 0"/>\n' + _UJOINT_LIMIT)
-    i_cyl = legs.cylinder_mass * rod**2 / 12
+    i_cyl, a_cyl = leg_rod_inertia(legs.cylinder_mass, rod, legs.cylinder_radius)
     out += _link(
         f"leg{i}_cylinder",
-        _inertial(legs.cylinder_mass, (0, 0, legs.cylinder_com_fraction * l0), (i_cyl, i_cyl, 0.0))
+        _inertial(legs.cylinder_mass, (0, 0, legs.cylinder_com_fraction * l0), (i_cyl, i_cyl, a_cyl))
         + _cylinder_visual(legs.cylinder_radius, vis_length, vis_length / 2, "cylinder"),
     )
     limit = (
@@ -173,10 +227,10 @@ def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
         f'velocity="{_f(PRISMATIC_VELOCITY_LIMIT)}"/>\n    <dynamics damping="{_f(legs.damping)}"/>\n'
     )
     out += _joint(f"leg{i}_prismatic", "prismatic", f"leg{i}_cylinder", f"leg{i}_piston", _origin(), limit)
-    i_pis = legs.piston_mass * rod**2 / 12
+    i_pis, a_pis = leg_rod_inertia(legs.piston_mass, rod, legs.piston_radius)
     out += _link(
         f"leg{i}_piston",
-        _inertial(legs.piston_mass, (0, 0, legs.piston_com_fraction * l0), (i_pis, i_pis, 0.0))
+        _inertial(legs.piston_mass, (0, 0, legs.piston_com_fraction * l0), (i_pis, i_pis, a_pis))
         + _cylinder_visual(legs.piston_radius, vis_length, l0 - vis_length / 2, "piston"),
     )
     out += _joint(f"leg{i}_tip_joint", "fixed", f"leg{i}_piston", f"leg{i}_tip", _origin((0, 0, l0)))
@@ -191,6 +245,7 @@ def urdf_string(params: StewartParameters) -> str:
     floating = "    <!-- floating: configuration = world pose -->\n"
     out = '<?xml version="1.0"?>\n<!-- generated by `python -m model.urdf` from model.parameters defaults; do not edit -->\n'
     out += '<robot name="stewart_platform">\n'
+    out += _MUJOCO_EXTENSION
     out += '  <material name="deck"><color rgba="0.35 0.38 0.42 1"/></material>\n'
     out += '  <material name="top"><color rgba="0.85 0.55 0.15 1"/></material>\n'
     out += '  <material name="cylinder"><color rgba="0.25 0.45 0.75 1"/></material>\n'
@@ -217,6 +272,9 @@ def urdf_string(params: StewartParameters) -> str:
     for leg in range(6):
         out += _joint(f"top_anchor_{leg + 1}_joint", "fixed", "top", f"top_anchor_{leg + 1}", _origin(params.top_anchors[leg]))
         out += _link(f"top_anchor_{leg + 1}")
+    out += _CLOSURE_COMMENT
+    for name, (tip, anchor) in zip(closure_names(), closure_frame_pairs(), strict=True):
+        out += f'  <loop_closure name="{name}" type="spherical" frame1="{tip}" frame2="{anchor}"/>\n'
     out += "</robot>\n"
     return out
 

@@ -9,6 +9,7 @@ from fmu.design.effective_inertia import legs_effective_inertia
 from model.base_motion import StillBase
 from model.multibody import MultibodyPlant
 from model.parameters import StewartParameters
+from model.urdf import leg_frame, leg_rod_inertia
 
 
 @pytest.mark.parametrize("offset", [(0.0, 0.0, 0.0), (0.015, -0.01, 0.008)], ids=["home", "off-home"])
@@ -18,6 +19,12 @@ def test_kinetic_energy_argument_matches_the_multibody_model(offset: tuple[float
     fmu.design.effective_inertia derives M_legs from each leg's kinematics (kinetic-energy argument);
     the multibody plant gets the same energy from Pinocchio's crba over the assembled chain.
     Two independent computations; the design's mass and inertia ranges rest on the first.
+
+    The design neglects the legs' small axial inertia (model/urdf.py: ``m r^2 / 2`` of the visual radius). Through the
+    universal joint a leg turns about its own axis n only at ``w_a = u1' sin(u2)`` (u1 about the base-fixed axis e_x,
+    u2 about the cross): zero at home, where the design is exact, and second order off it. The expected energy adds
+    that term, computed from the swing rate ``w_perp = n x u / l``: ``w_a = (w_perp . e_x) (e_x . n) / (1 - (e_x . n)^2)``
+    (without it the off-home case differs by ~1e-5 relative).
     """
     params = StewartParameters()
     plant = MultibodyPlant(params, StillBase())
@@ -32,7 +39,26 @@ def test_kinetic_energy_argument_matches_the_multibody_model(offset: tuple[float
         xi = rng.normal(size=6) * np.array([0.05, 0.05, 0.05, 0.5, 0.5, 0.5])
         plant.set_top_state(p, q, xi[:3], xi[3:])  # at q = identity the body omega is the world one
         kinetic = plant.energy() - e_rest
-        assert kinetic == pytest.approx(0.5 * xi @ M @ xi, rel=1e-9)
+        assert kinetic == pytest.approx(0.5 * xi @ M @ xi + _axial_energy(params, p, xi), rel=1e-9)
+
+
+def _axial_energy(params: StewartParameters, p: np.ndarray, xi: np.ndarray) -> float:
+    """[J] kinetic energy of the legs' spin about their own axes (base still at the origin, top at p, unrotated)."""
+    legs = params.legs
+    energy = 0.0
+    for i in range(6):
+        rod = legs.rod_length_fraction * params.home_leg_lengths[i]
+        bodies = ((legs.cylinder_mass, legs.cylinder_radius), (legs.piston_mass, legs.piston_radius))
+        axial = sum(leg_rod_inertia(m, rod, r)[1] for m, r in bodies)
+        a = params.top_anchors[i]
+        L = p + a - params.base_anchors[i]
+        n = L / np.linalg.norm(L)
+        u = xi[:3] + np.cross(xi[3:], a)
+        w_perp = np.cross(n, u) / np.linalg.norm(L)
+        e_x = leg_frame(params, i)[:, 0]
+        c = e_x @ n
+        energy += 0.5 * axial * ((w_perp @ e_x) * c / (1 - c * c)) ** 2
+    return energy
 
 
 def test_legs_add_tens_of_top_inertias() -> None:

@@ -1,8 +1,11 @@
-"""The generated URDF: committed file up to date, parses in Pinocchio, closures and visuals consistent."""
+"""The generated URDF: committed file up to date, parses in Pinocchio, urdfdom, yourdfpy and MuJoCo, closures and visuals consistent."""
 
 from __future__ import annotations
 
+import os
 import re
+import shutil
+import subprocess
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -10,7 +13,16 @@ import pinocchio as pin
 import pytest
 
 from model.parameters import StewartParameters
-from model.urdf import BASE_MASS, DEFAULT_PATH, closure_frame_pairs, urdf_string, visual_lengths
+from model.urdf import (
+    BASE_MASS,
+    DEFAULT_PATH,
+    MUJOCO_BOUND_MASS,
+    closure_frame_pairs,
+    closure_names,
+    leg_rod_inertia,
+    urdf_string,
+    visual_lengths,
+)
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +73,10 @@ def test_inertials(model: pin.Model, params: StewartParameters) -> None:
     cyl = model.inertias[model.getJointId("leg1_u2")]
     assert cyl.lever[2] == pytest.approx(legs.cylinder_com_fraction * l0, rel=1e-12)
     rod = legs.rod_length_fraction * l0
-    assert np.diag(cyl.inertia) == pytest.approx([legs.cylinder_mass * rod**2 / 12] * 2 + [0.0], abs=1e-15)
+    axial = legs.cylinder_mass * legs.cylinder_radius**2 / 2  # a solid rod of the visual radius (MuJoCo needs > 0)
+    assert np.diag(cyl.inertia) == pytest.approx([legs.cylinder_mass * rod**2 / 12] * 2 + [axial], rel=1e-12)
+    pis = model.inertias[model.getJointId("leg1_prismatic")]
+    assert pis.inertia[2, 2] == pytest.approx(legs.piston_mass * legs.piston_radius**2 / 2, rel=1e-12)
     assert model.inertias[model.getJointId("leg1_prismatic")].lever[2] == pytest.approx(legs.piston_com_fraction * l0, rel=1e-12)
 
 
@@ -106,3 +121,58 @@ def test_stroke_too_long_for_overlap_is_rejected(params: StewartParameters) -> N
     long_stroke = params.with_updates({"legs": {"stroke": 0.07}})
     with pytest.raises(ValueError, match=r"legs\.stroke = 0\.07"):
         visual_lengths(long_stroke)
+
+
+def test_closures_are_listed_in_the_urdf(params: StewartParameters) -> None:
+    root = ET.fromstring(urdf_string(params))
+    listed = [(e.get("name"), e.get("type"), e.get("frame1"), e.get("frame2")) for e in root.findall("loop_closure")]
+    assert listed == [(n, "spherical", a, b) for n, (a, b) in zip(closure_names(), closure_frame_pairs(), strict=True)]
+    links = {e.get("name") for e in root.findall("link")}
+    assert all(a in links and b in links for _, _, a, b in listed)
+
+
+def test_leg_inertias_are_strictly_positive_and_physical(params: StewartParameters) -> None:
+    """Every inertial has positive principal moments satisfying the triangle inequality (what MuJoCo demands)."""
+    root = ET.fromstring(urdf_string(params))
+    for inertial in root.iter("inertial"):
+        d = np.array([float(inertial.find("inertia").get(k)) for k in ("ixx", "iyy", "izz")])
+        assert np.all(d > 0) and 2 * d.max() <= d.sum() * (1 + 1e-12)
+    with pytest.raises(ValueError, match="axial inertia"):
+        leg_rod_inertia(1.0, 0.01, 0.01)  # a rod wider than it is long
+
+
+# ---- other URDF tools ----------------------------------------------------------------
+def test_check_urdf_accepts_the_file() -> None:
+    """urdfdom's ``check_urdf`` (Debian liburdfdom-tools); skipped locally without it, required on CI (CI set)."""
+    exe = shutil.which("check_urdf")
+    if exe is None:
+        if os.environ.get("CI") is None:
+            pytest.skip("check_urdf not installed (apt-get install liburdfdom-tools); required when CI is set")
+        pytest.fail("CI is set but check_urdf is missing: .ci/run installs liburdfdom-tools")
+    result = subprocess.run([exe, str(DEFAULT_PATH)], capture_output=True, text=True, timeout=60, check=False)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "Successfully Parsed XML" in result.stdout and "root Link: world" in result.stdout
+
+
+def test_yourdfpy_loads_the_file() -> None:
+    yourdfpy = pytest.importorskip("yourdfpy", reason="yourdfpy is in the test extra: pip install -e '.[test]'")
+    robot = yourdfpy.URDF.load(str(DEFAULT_PATH), load_meshes=False, build_scene_graph=True)
+    assert len(robot.robot.links) == 39 and len(robot.robot.joints) == 38
+    assert robot.get_transform("leg1_tip", "world").shape == (4, 4)
+
+
+def test_mujoco_loads_the_file(params: StewartParameters) -> None:
+    """MuJoCo reads the open tree (no closures: model/mjcf.py exports those); frames kept as bodies, same masses."""
+    mujoco = pytest.importorskip("mujoco", reason="mujoco is in the test extra: pip install -e '.[test]'")
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_PATH))
+    assert (m.nq, m.nv, m.neq) == (32, 30, 0)
+    for tip, anchor in closure_frame_pairs():
+        assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, tip) >= 0 and mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, anchor) >= 0
+    legs = params.legs
+    # massless links (crosses, frames: 6 + 6 + 12 + the world, which keeps 0) carry MuJoCo's stand-in mass only
+    expected = BASE_MASS + params.top.mass + 6 * (legs.cylinder_mass + legs.piston_mass) + 24 * MUJOCO_BOUND_MASS
+    assert m.body_mass.sum() == pytest.approx(expected, rel=1e-12)
+    cyl = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "leg1_cylinder")
+    rod = legs.rod_length_fraction * params.home_leg_lengths[0]
+    transverse, axial = leg_rod_inertia(legs.cylinder_mass, rod, legs.cylinder_radius)
+    assert sorted(m.body_inertia[cyl]) == pytest.approx(sorted([transverse, transverse, axial]), rel=1e-9)
