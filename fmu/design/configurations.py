@@ -65,9 +65,12 @@ def print_configurations(designs: dict[str, ConfigurationDesign]) -> None:
     """The report: gains, then the worst spectral radius per timing and base pose, its case and the margin to the bound."""
     for d in designs.values():
         g, chk = d.gains, d.check
-        verdict = "ships" if d.ships else "REJECTED"
-        gated = "" if d.designed else " (fixed gains, reported only)"
-        print(f"Configuration {d.name}: {verdict}{gated}; {len(chk.cases)} cases, spectral radius bound {chk.bound:.5f}")
+        over = int(np.sum(chk.radii > chk.bound))
+        if d.designed:
+            verdict = "ships" if chk.passed else f"REJECTED ({over} cases over the bound)"
+        else:
+            verdict = f"fixed gains, reported, not gated ({over} cases over the bound)"
+        print(f"Configuration {d.name}: {verdict}; {len(chk.cases)} cases, spectral radius bound {chk.bound:.5f}")
         print(f"  k1 = {_vec(g.k1)} N m, k2 = {_vec(g.k2)} N m s, resonators at {list(g.ratios) or 'none'} x sigma_r")
         for timing in ("fmu", "delay", "lag"):
             for pose in ("home", "eq25+", "eq25-"):
