@@ -28,7 +28,7 @@ import numpy as np
 
 from fmu.design.configurations import design_configurations, print_configurations, print_mechanism_table, write_loop_cases
 from fmu.design.effective_inertia import inertia_range, legs_effective_inertia, mass_range
-from fmu.design.gains import GAINS_FILE, load_gains_file, rotation_gains_to_json
+from fmu.design.gains import GAINS_FILE, GainsError, load_gains_file, rotation_gains_to_json
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
 from fmu.design.verification import (
     ROTATION_DAMPING_RATIO,
@@ -223,11 +223,15 @@ def main(argv: list[str] | None = None) -> int:
     if args.rotation_table:
         print_rotation_table(params)
         return 0
-    if args.rotation_only:
-        return _rotation_only(params, args.output)
-    if args.mechanism_table:
-        print_mechanism_table(params, np.asarray(load_gains_file(args.output)["K"], dtype=float))
-        return 0
+    try:
+        if args.rotation_only:
+            return _rotation_only(params, args.output)
+        if args.mechanism_table:
+            print_mechanism_table(params, np.asarray(load_gains_file(args.output)["K"], dtype=float))
+            return 0
+    except GainsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     m_range = mass_range(params)
     print(

@@ -25,11 +25,13 @@ __all__ = ["geometric_stiffness", "holding_stiffness_per_weight"]
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
-def geometric_stiffness(params: StewartParameters, forces: np.ndarray, step: float = 1e-5) -> np.ndarray:
-    """6 x 6 ``d(J_T^T f)/dx`` at home for fixed leg ``forces`` [N], by central differences of step ``step`` (m and rad).
+def geometric_stiffness(
+    params: StewartParameters, forces: np.ndarray, step: float = 1e-5, base: tuple[np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
+    """6 x 6 ``d(J_T^T f)/dx`` with the top at home for fixed leg ``forces`` [N], by central differences of step ``step`` (m and rad).
 
     Columns: top displacement dp (world) then rotation dphi (world, ``q = exp(dphi) q_home``);
-    rows: world force then world torque about the top centre.
+    rows: world force then world torque about the top centre. ``base`` = (p_B, q_B), default the base at the origin.
     """
     f = np.asarray(forces, dtype=float)
     if f.shape != (6,) or not np.all(np.isfinite(f)):
@@ -37,10 +39,11 @@ def geometric_stiffness(params: StewartParameters, forces: np.ndarray, step: flo
     if not step > 0:
         raise ValueError(f"step must be positive, got {step!r}")
     home = np.asarray(params.home_position, dtype=float)
+    p_B, q_B = (np.zeros(3), _IDENTITY) if base is None else base
 
     def wrench(dx: np.ndarray) -> np.ndarray:
         q = kin.rot_to_quat(kin.exp_so3(dx[3:]))
-        return kin.top_jacobian(params, home + dx[:3], q, np.zeros(3), _IDENTITY).T @ f
+        return kin.top_jacobian(params, home + dx[:3], q, p_B, q_B).T @ f
 
     K = np.empty((6, 6))
     for i in range(6):

@@ -34,6 +34,7 @@ import numpy as np
 from scipy.linalg import block_diag
 
 from fmu.design.effective_inertia import legs_effective_inertia, mass_range
+from fmu.design.geometric_stiffness import geometric_stiffness
 from fmu.design.rotation import RotationGains, resonator_chain, zoh
 from fmu.design.synthesis import augmented_system
 from model import kinematics as kin
@@ -91,21 +92,11 @@ def extreme_base_poses(params: StewartParameters) -> dict[str, tuple[np.ndarray,
     return poses
 
 
-def _holding_stiffness(params: StewartParameters, pose: tuple, weight: float, step: float = 1e-6) -> np.ndarray:
-    """``d(J_T(x)^T f)/dx`` at fixed f, the forces that hold ``weight`` [N] at ``pose``; central differences."""
-    p_T, q_T, p_B, q_B = pose
-    f = np.linalg.solve(kin.top_jacobian(params, p_T, q_T, p_B, q_B).T, np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0]))
-
-    def wrench(dx: np.ndarray) -> np.ndarray:
-        q = kin.quat_multiply(kin.rot_to_quat(kin.exp_so3(dx[3:])), q_T)
-        return kin.top_jacobian(params, p_T + dx[:3], q, p_B, q_B).T @ f
-
-    K = np.empty((6, 6))
-    for i in range(6):
-        e = np.zeros(6)
-        e[i] = step
-        K[:, i] = (wrench(e) - wrench(-e)) / (2 * step)
-    return K
+def _holding_stiffness(params: StewartParameters, base: tuple[np.ndarray, np.ndarray], weight: float) -> np.ndarray:
+    """The geometric stiffness of the leg forces that hold ``weight`` [N] with the top at home and the base at ``base``."""
+    pose = (np.asarray(params.home_position, dtype=float), _IDENTITY, *base)
+    f = np.linalg.solve(kin.top_jacobian(params, *pose).T, np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0]))
+    return geometric_stiffness(params, f, base=base)
 
 
 def plant_model(
@@ -117,7 +108,7 @@ def plant_model(
     pose = (np.asarray(params.home_position, dtype=float), _IDENTITY, *base)
     M = block_diag(mass * np.eye(3), np.diag(params.top.inertia)) + legs_effective_inertia(scaled, pose).matrix
     J = kin.top_jacobian(params, *pose)
-    return PlantModel(M, damping * J.T @ J, _holding_stiffness(params, pose, mass * params.gravity))
+    return PlantModel(M, damping * J.T @ J, _holding_stiffness(params, base, mass * params.gravity))
 
 
 def _plant_transition(plant: PlantModel, T: float, lag: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -260,8 +251,7 @@ def rigid_radius(params: StewartParameters, K: np.ndarray, rot: RotationGains) -
     """Worst spectral radius on the rigid plant of eq. (3) (bare top, massless undamped legs) over the supported masses."""
     out = 0.0
     for mass in np.linspace(*mass_range(params), 5):
-        pose = (np.asarray(params.home_position, dtype=float), _IDENTITY, np.zeros(3), _IDENTITY)
         plant = PlantModel(block_diag(mass * np.eye(3), np.diag(params.top.inertia)), np.zeros((6, 6)),
-                           _holding_stiffness(params, pose, mass * params.gravity))  # fmt: skip
+                           _holding_stiffness(params, (np.zeros(3), _IDENTITY), mass * params.gravity))  # fmt: skip
         out = max(out, spectral_radius(sampled_loop(params, K, rot, plant)))
     return out
