@@ -1,9 +1,18 @@
-"""Build the controller FMU: ``python -m fmu.build [--out PATH]``.
+"""Build the controller FMU: ``python -m fmu.build [--out PATH] [--fmi {2,3}]``.
 
 The .fmu holds ``modelDescription.xml``, ``sources/`` (everything needed to compile it on
 another platform, plus the FMI 2 headers of the importing tool) and
 ``binaries/linux64/StewartController.so``, compiled from exactly those sources with the
-system C compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``).
+system C compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``). Where the mingw-w64 cross-compiler
+``x86_64-w64-mingw32-gcc`` is on PATH (Debian ``gcc-mingw-w64-x86-64``; ``$STEWART_MINGW_CC`` names
+another, an empty value turns it off) the same sources also give ``binaries/win64/StewartController.dll``;
+without it the FMU ships linux64 only and says so (the command's output and ``documentation/platforms.txt``).
+
+``--fmi 3`` builds the FMI 3.0 variant ``StewartController3.fmu`` from the same model code
+(``fmu/c/fmi3_glue.c`` in place of ``fmi2_glue.c``; the interface of :mod:`fmu.fmi3`, array variables),
+with ``binaries/x86_64-linux`` and, with the cross-compiler, ``binaries/x86_64-windows``. Its ``sources/``
+carry the two FMI 2 headers the model's hook interface (``fmi2_glue.h``) includes, copied from fmpy's
+copy of the standard's headers (2-Clause BSD, notice kept).
 
 Two files of ``sources/`` are generated here from :func:`fmu.model_description.fmu_variables`:
 ``model_config.h`` (identifier, GUID, log categories) and ``model_variables.c`` (the table
@@ -34,6 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from fmu.design.gains import translation_gain
+from fmu.fmi3 import build_description_xml, fmi3_variables, model_description3_xml, variables3_source
 from fmu.model_description import LOG_CATEGORIES, MODEL_IDENTIFIER, FmuVariable, fmu_variables, model_description_xml
 from model.parameters import StewartParameters
 
@@ -41,19 +51,35 @@ __all__ = [
     "CFLAGS",
     "C_SOURCE_DIR",
     "DEFAULT_FMU",
+    "DEFAULT_FMU3",
+    "PLATFORMS",
+    "WINDOWS_CFLAGS",
     "FmuBuildError",
     "build_fmu",
     "ensure_fmu",
     "find_c_compiler",
+    "find_windows_compiler",
     "fmi_headers_dir",
     "main",
+    "shipped_platforms",
 ]
 
 C_SOURCE_DIR = Path(__file__).with_name("c")
 DEFAULT_FMU = Path("build") / f"{MODEL_IDENTIFIER}.fmu"
 """Where ``python -m fmu.build`` writes without ``--out`` (relative to the current folder); the co-simulation and the
 benchmarks take the FMU from the artefact cache instead (:func:`ensure_fmu` without ``out``)."""
+DEFAULT_FMU3 = Path("build") / f"{MODEL_IDENTIFIER}3.fmu"
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-fvisibility=hidden")
+WINDOWS_CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-static-libgcc", "-s")
+"""mingw-w64: no -fPIC (PE code is relocatable anyway); only the FMI functions are exported (their ``__declspec(dllexport)``);
+libgcc linked in, so the DLL needs only KERNEL32 and msvcrt."""
+WINDOWS_COMPILER = "x86_64-w64-mingw32-gcc"
+PLATFORMS: dict[int, dict[str, tuple[str, str]]] = {
+    2: {"linux": ("linux64", ".so"), "windows": ("win64", ".dll")},
+    3: {"linux": ("x86_64-linux", ".so"), "windows": ("x86_64-windows", ".dll")},
+}
+"""The ``binaries/`` folder and library suffix for each FMI version and target."""
+_FMI2_HEADERS_FOR_FMI3 = ("fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 _GUID_NAMESPACE = uuid.UUID("6f1f3b3e-3c1e-4b8a-9a51-5be3a7f1c0de")
 
 
@@ -62,12 +88,13 @@ class FmuBuildError(RuntimeError):
 
 
 def fmi_headers_dir() -> Path:
-    """The FMI 2 headers shipped with fmpy (``fmpy/c-code``)."""
+    """The FMI 2 and FMI 3 headers shipped with fmpy (``fmpy/c-code``)."""
     import fmpy
 
     path = Path(fmpy.__file__).parent / "c-code"
-    if not (path / "fmi2Functions.h").is_file():
-        raise FmuBuildError(f"the FMI 2 headers are missing from the fmpy installation ({path}/fmi2Functions.h)")
+    for name in ("fmi2Functions.h", "fmi3Functions.h"):
+        if not (path / name).is_file():
+            raise FmuBuildError(f"the FMI headers are missing from the fmpy installation ({path}/{name})")
     return path
 
 
@@ -79,6 +106,13 @@ def find_c_compiler() -> str:
         if found:
             return found
     raise FmuBuildError(f"no C compiler found (tried {', '.join(candidates)}): install gcc or clang, or set CC")
+
+
+def find_windows_compiler() -> str | None:
+    """The mingw-w64 cross-compiler for the Windows binary: ``$STEWART_MINGW_CC`` if set (empty: none), else
+    ``x86_64-w64-mingw32-gcc`` on PATH; None if there is none (the FMU then ships Linux binaries only)."""
+    name = os.environ.get("STEWART_MINGW_CC", WINDOWS_COMPILER)
+    return shutil.which(name) if name else None
 
 
 # ---- generated C --------------------------------------------------------------------------
@@ -155,14 +189,27 @@ const ModelVariable MODEL_VARIABLES[MODEL_NUMBER_OF_VARIABLES] = {{
 # ---- the package ------------------------------------------------------------------------------
 
 
-def _generated(params: StewartParameters, K: np.ndarray | None) -> tuple[str, dict[str, str]]:
-    """(GUID, {file name: text}) of every file of sources/ plus modelDescription.xml."""
+def _generated(params: StewartParameters, K: np.ndarray | None, fmi_version: int = 2) -> tuple[str, dict[str, str]]:
+    """(GUID, {file name: text}) of every file of sources/ plus modelDescription.xml (FMI 2.0 or the FMI 3.0 variant)."""
     variables = fmu_variables(params, K)
-    files = {p.name: p.read_text() for p in sorted(C_SOURCE_DIR.iterdir()) if p.suffix in (".c", ".h")}
+    glue = {2: "fmi2_glue.c", 3: "fmi3_"}[fmi_version]
+    other = {2: "fmi3_", 3: "fmi2_glue.c"}[fmi_version]
+    files = {p.name: p.read_text() for p in sorted(C_SOURCE_DIR.iterdir()) if p.suffix in (".c", ".h") and not p.name.startswith(other)}
+    if not any(name.startswith(glue) for name in files):
+        raise FmuBuildError(f"the FMI {fmi_version} glue ({glue}*) is missing from {C_SOURCE_DIR}")
     files["model_variables.c"] = variables_source(variables)
-    c_files = sorted(name for name in files if name.endswith(".c"))
     placeholder = "{00000000-0000-0000-0000-000000000000}"
-    xml_template = model_description_xml(variables, placeholder, c_files, params.controller.sample_period)
+    if fmi_version == 3:
+        arrays = fmi3_variables(variables)
+        files["model_variables3.c"] = variables3_source(arrays, variables)
+        for name in _FMI2_HEADERS_FOR_FMI3:
+            files[name] = (fmi_headers_dir() / name).read_text()
+        c_files = sorted(name for name in files if name.endswith(".c"))
+        files["buildDescription.xml"] = build_description_xml(c_files)
+        xml_template = model_description3_xml(arrays, placeholder, params.controller.sample_period)
+    else:
+        c_files = sorted(name for name in files if name.endswith(".c"))
+        xml_template = model_description_xml(variables, placeholder, c_files, params.controller.sample_period)
     digest = hashlib.sha256()
     for name in sorted(files):
         digest.update(name.encode() + b"\0" + files[name].encode() + b"\0")
@@ -173,27 +220,45 @@ def _generated(params: StewartParameters, K: np.ndarray | None) -> tuple[str, di
     return guid, files
 
 
-def _compile(sources: Path, library: Path) -> None:
-    cc = find_c_compiler()
+def _compile(sources: Path, library: Path, windows: bool = False) -> None:
+    """Compile sources/ into ``library``: with the system C compiler, or with mingw-w64 for Windows."""
+    cc = find_windows_compiler() if windows else find_c_compiler()
+    if cc is None:
+        raise FmuBuildError(f"no Windows cross-compiler ({WINDOWS_COMPILER}) found")
     c_files = sorted(str(p) for p in sources.glob("*.c"))
-    cmd = [cc, *CFLAGS, "-shared", f"-I{sources}", f"-I{fmi_headers_dir()}", *c_files, "-o", str(library), "-lm"]
+    flags = WINDOWS_CFLAGS if windows else CFLAGS
+    cmd = [cc, *flags, "-shared", f"-I{sources}", f"-I{fmi_headers_dir()}", *c_files, "-o", str(library), "-lm"]
     result = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if result.returncode != 0:
         raise FmuBuildError(f"compiling the FMU failed ({' '.join(cmd)}):\n{result.stderr}")
 
 
-def build_fmu(params: StewartParameters | None = None, out: Path | None = None, K: np.ndarray | None = None) -> Path:
-    """Generate, compile and zip the FMU; returns its path (written atomically).
+def _platforms_note(fmi_version: int, shipped: list[str]) -> str:
+    missing = [folder for folder, _ in PLATFORMS[fmi_version].values() if folder not in shipped]
+    text = f"binaries/: {', '.join(shipped)}\n"
+    if missing:
+        text += (
+            f"not shipped: {', '.join(missing)}: the cross-compiler {WINDOWS_COMPILER} was not found when this FMU was built "
+            "(Debian: apt-get install gcc-mingw-w64-x86-64); sources/ compile on any platform with a C99 compiler\n"
+        )
+    return text
+
+
+def build_fmu(params: StewartParameters | None = None, out: Path | None = None, K: np.ndarray | None = None, fmi_version: int = 2) -> Path:
+    """Generate, compile and zip the FMU (FMI 2.0, or the FMI 3.0 variant with ``fmi_version=3``); returns its path
+    (written atomically). Linux binary always, Windows binary when :func:`find_windows_compiler` finds mingw-w64.
 
     Without ``out``: the artefact cache's FMU for these sources and start values, built if the cache has none
     (an entry there is exactly what a build would write: its name holds the GUID, a hash of all of it).
     """
+    if fmi_version not in PLATFORMS:
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     params = StewartParameters() if params is None else params
     K = translation_gain(params) if K is None else K
     if out is None:
-        return _cached_fmu(params, K)
+        return _cached_fmu(params, K, fmi_version)
     out = Path(out).resolve()
-    _, files = _generated(params, K)
+    _, files = _generated(params, K, fmi_version)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="fmu-build-") as tmp:
         root = Path(tmp)
@@ -201,9 +266,16 @@ def build_fmu(params: StewartParameters | None = None, out: Path | None = None, 
         sources.mkdir()
         for name, text in files.items():
             (root / name if name == "modelDescription.xml" else sources / name).write_text(text)
-        binaries = root / "binaries" / "linux64"
-        binaries.mkdir(parents=True)
-        _compile(sources, binaries / f"{MODEL_IDENTIFIER}.so")
+        shipped = []
+        for target, (folder, suffix) in PLATFORMS[fmi_version].items():
+            windows = target == "windows"
+            if windows and find_windows_compiler() is None:
+                continue
+            (root / "binaries" / folder).mkdir(parents=True)
+            _compile(sources, root / "binaries" / folder / f"{MODEL_IDENTIFIER}{suffix}", windows)
+            shipped.append(folder)
+        (root / "documentation").mkdir()
+        (root / "documentation" / "platforms.txt").write_text(_platforms_note(fmi_version, shipped))
         partial = out.with_name(f".{out.name}.{os.getpid()}.tmp")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             for path in sorted(root.rglob("*")):
@@ -213,60 +285,83 @@ def build_fmu(params: StewartParameters | None = None, out: Path | None = None, 
     return out
 
 
-def _built_guid(path: Path) -> str | None:
+def shipped_platforms(path: Path) -> list[str]:
+    """The ``binaries/`` folders of a built FMU that hold the model's library."""
+    with zipfile.ZipFile(path) as zf:
+        names = zf.namelist()
+    parts = [n.split("/") for n in names if n.startswith("binaries/") and n.count("/") == 2]
+    return sorted({p[1] for p in parts if p[2].startswith(MODEL_IDENTIFIER)})
+
+
+def _expected_platforms(fmi_version: int) -> set[str]:
+    return {folder for target, (folder, _) in PLATFORMS[fmi_version].items() if target == "linux" or find_windows_compiler() is not None}
+
+
+def _built_guid(path: Path, fmi_version: int = 2) -> str | None:
+    """The GUID of the FMU at ``path`` if it has every binary this machine can build, else None."""
     import xml.etree.ElementTree as ET
 
     try:
+        if not _expected_platforms(fmi_version) <= set(shipped_platforms(path)):
+            return None
         with zipfile.ZipFile(path) as zf:
-            if f"binaries/linux64/{MODEL_IDENTIFIER}.so" not in zf.namelist():
-                return None
-            return ET.fromstring(zf.read("modelDescription.xml")).get("guid")
+            root = ET.fromstring(zf.read("modelDescription.xml"))
+        return root.get("guid") if fmi_version == 2 else root.get("instantiationToken")
     except (OSError, zipfile.BadZipFile, KeyError, ET.ParseError):
         return None
 
 
 def _cache_key(guid: str) -> list[str]:
-    """The artefact cache's key of the FMU with this GUID: the GUID (all sources, the XML, the flags), the compiler, fmpy."""
+    """The artefact cache's key of the FMU with this GUID: the GUID (all sources, the XML, the flags), the compilers, fmpy."""
     from model.artefacts import compiler_identity, package_versions
 
-    return [guid, compiler_identity(find_c_compiler()), " ".join(CFLAGS), package_versions("fmpy")]
+    windows = find_windows_compiler()
+    windows_identity = f"{compiler_identity(windows)} {' '.join(WINDOWS_CFLAGS)}" if windows else "no Windows binary"
+    return [guid, compiler_identity(find_c_compiler()), " ".join(CFLAGS), package_versions("fmpy"), windows_identity]
 
 
-def _cached_fmu(params: StewartParameters, K: np.ndarray) -> Path:
+def _cached_fmu(params: StewartParameters, K: np.ndarray, fmi_version: int = 2) -> Path:
     from model.artefacts import cached_artefact
 
-    guid, _ = _generated(params, K)
-    return cached_artefact(MODEL_IDENTIFIER, _cache_key(guid), lambda path: build_fmu(params, path, K), ".fmu")
+    guid, _ = _generated(params, K, fmi_version)
+    kind = MODEL_IDENTIFIER if fmi_version == 2 else f"{MODEL_IDENTIFIER}{fmi_version}"
+    return cached_artefact(kind, _cache_key(guid), lambda path: build_fmu(params, path, K, fmi_version), ".fmu")
 
 
-def ensure_fmu(params: StewartParameters | None = None, out: Path | None = None) -> Path:
+def ensure_fmu(params: StewartParameters | None = None, out: Path | None = None, fmi_version: int = 2) -> Path:
     """The FMU for ``params`` at ``out`` (default: in the artefact cache), rebuilt only if missing or stale.
 
     Stale means its GUID differs from the hash of the current C sources, the generated
-    XML and start values (parameters and K), so any change to either triggers a build.
+    XML and start values (parameters and K), so any change to either triggers a build, or that it lacks a binary
+    this machine can build (a Windows binary once the cross-compiler is installed).
     In the cache the GUID is part of the entry's key: a changed source or start value is another entry.
     """
     params = StewartParameters() if params is None else params
     K = translation_gain(params)
     if out is None:
-        return _cached_fmu(params, K)
+        return _cached_fmu(params, K, fmi_version)
     out = Path(out).resolve()
-    guid, _ = _generated(params, K)
-    if out.is_file() and _built_guid(out) == guid:
+    guid, _ = _generated(params, K, fmi_version)
+    if out.is_file() and _built_guid(out, fmi_version) == guid:
         return out
-    return build_fmu(params, out, K)
+    return build_fmu(params, out, K, fmi_version)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: build the FMU from the default parameters and the committed gain."""
+    """Command line: build the FMU from the default parameters and the committed gain; say which binaries it ships."""
     parser = argparse.ArgumentParser(prog="python -m fmu.build", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_FMU, help=f"where to write the .fmu (default {DEFAULT_FMU})")
+    where = f"where to write the .fmu (default {DEFAULT_FMU}, with --fmi 3 {DEFAULT_FMU3})"
+    parser.add_argument("--out", type=Path, default=None, help=where)
+    parser.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="FMI version (default 2)")
     args = parser.parse_args(argv)
+    out = args.out if args.out is not None else (DEFAULT_FMU if args.fmi == 2 else DEFAULT_FMU3)
     try:
-        path = build_fmu(out=args.out)
+        path = build_fmu(out=out, fmi_version=args.fmi)
     except (FmuBuildError, RuntimeError) as exc:
         parser.exit(1, f"error: {exc}\n")
-    print(f"wrote {path} ({path.stat().st_size} bytes)")
+    with zipfile.ZipFile(path) as zf:
+        note = zf.read("documentation/platforms.txt").decode()
+    print(f"wrote {path} (FMI {args.fmi}.0, {path.stat().st_size} bytes)\n{note}", end="")
     return 0
 
 

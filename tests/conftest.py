@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import zipfile
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -35,3 +37,15 @@ def random_rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
 def random_rotation_fixture() -> Callable[[np.random.Generator, float], np.ndarray]:
     """:func:`random_rotation`, for tests that draw rotations from their own seeded generator."""
     return random_rotation
+
+
+@pytest.fixture(scope="session")
+def built_fmu3(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """(.fmu, extracted folder) of the FMI 3.0 variant for the default parameters, built once per test run."""
+    from fmu.build import build_fmu
+
+    root = tmp_path_factory.mktemp("fmu3")
+    path = build_fmu(out=root / "StewartController3.fmu", fmi_version=3)
+    with zipfile.ZipFile(path) as zf:
+        zf.extractall(root / "extracted")
+    return path, root / "extracted"
