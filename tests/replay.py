@@ -72,20 +72,22 @@ class Fmu3:
             return [w == "true" for w in words]
         return [int(w) for w in words] if v.type == "Int32" else [float(w) for w in words]
 
-    def set_parameters(self, values: Parameters) -> None:
-        """Set parameters given by FMI 2 scalar name (``k1[2]``, ``rot.K[1,3]``): each array whole, its other elements at start."""
+    def arrays_for(self, values: Parameters) -> dict[str, list]:
+        """Parameters given by FMI 2 scalar name (``k1[2]``, ``rot.K[1,3]``) as whole FMI 3 arrays, other elements at start."""
         arrays: dict[str, list] = {}
         for scalar, value in values.items():
             base, _, index = scalar.partition("[")
-            v = self.vars[base]
             current = arrays.setdefault(base, self.start_value(base))
             flat = 0
             if index:
-                idx = [int(i) - 1 for i in index.rstrip("]").split(",")]
-                dims = [d.start for d in v.dimensions]
-                flat = int(np.ravel_multi_index(idx, dims))
+                dims = [d.start for d in self.vars[base].dimensions]
+                flat = int(np.ravel_multi_index([int(i) - 1 for i in index.rstrip("]").split(",")], dims))
             current[flat] = value
-        for base, vals in arrays.items():
+        return arrays
+
+    def set_parameters(self, values: Parameters) -> None:
+        """Set parameters given by FMI 2 scalar name, each FMI 3 array whole (:meth:`arrays_for`)."""
+        for base, vals in self.arrays_for(values).items():
             v = self.vars[base]
             if v.type == "Boolean":
                 self.slave.setBoolean([v.valueReference], [bool(x) for x in vals])
