@@ -31,7 +31,9 @@ __all__ = [
     "BASE_TWIST_SOURCES",
     "LOG_CATEGORIES",
     "MODEL_IDENTIFIER",
+    "PARAMETER_RANGES",
     "FmuVariable",
+    "check_parameter",
     "configuration_start_values",
     "fmu_variables",
     "model_description_xml",
@@ -52,6 +54,49 @@ LOG_CATEGORIES: tuple[tuple[str, str], ...] = (
     ("logFmiCalls", "every FMI function call"),
     ("logAll", "all of the above"),
 )
+
+PARAMETER_RANGES: dict[str, tuple[float, float]] = {
+    "T": (1e-5, 1.0),
+    "K": (-1e9, 1e9),
+    "sigma_r": (1e-3, 0.5 * math.pi / 1e-5),
+    "k1": (0.0, 1e9),
+    "k2": (0.0, 1e9),
+    "rot.ratio": (1e-3, 1e3),
+    "rot.K": (-1e9, 1e9),
+    "ff.damping": (0.0, 1e9),
+    "base_twist_source": (0, 2),
+    "m_design": (1e-3, 1e4),
+    "g": (0.0, 100.0),
+    "f_max": (1e-3, 1e9),
+    "cond_max": (1.0, 1e12),
+    "anchor.top": (-100.0, 100.0),
+    "anchor.base": (-100.0, 100.0),
+}
+"""Inclusive [min, max] of every Real and Integer parameter (by group name): the XML's ``min``/``max`` and the FMU's check at
+fmi2SetReal/fmi2SetInteger and fmi2DeSerializeFMUstate (fmu/CONTROLLER.md, "Parameter checks").
+
+Practical bounds, wide enough for any Stewart platform from a desk model to a ship's gangway, that keep every step of the
+algorithm finite: ``T`` and ``sigma_r`` bounded away from 0 (the resonator update divides by (r sigma_r)^2), ``m_design g``
+far from overflow, ``f_max > 0`` (the saturation scale divides by it). ``sigma_r``'s max is ``0.5 pi / T`` at the smallest
+``T``; the rule ``sigma_r <= 0.5 pi / T`` for the actual ``T`` (and ``rot.ratio[h] sigma_r < pi / T``) is checked across
+parameters.
+"""
+
+
+def check_parameter(name: str, value: float) -> None:
+    """Raise ``ValueError`` with the FMU's wording if the parameter ``name`` (``"k1[2]"``) is not finite or outside
+    :data:`PARAMETER_RANGES`; names without a range (Booleans) only need a finite value."""
+    if not math.isfinite(value):
+        raise ValueError(f"{name} = {value:.16g} is not finite")
+    bounds = PARAMETER_RANGES.get(name.split("[")[0])
+    if bounds is None:
+        return
+    lower, upper = bounds
+    if not value >= lower:
+        raise ValueError(f"{name} = {value:.16g} must be >= {lower:.16g}")
+    if not value <= upper:
+        raise ValueError(f"{name} = {value:.16g} must be <= {upper:.16g}")
+
 
 _UNITS: dict[str, dict[str, int]] = {
     "s": {"s": 1},
@@ -74,9 +119,10 @@ class FmuVariable:
     """One scalar FMI variable and where the C code keeps it.
 
     ``field`` is the member of the C ``ModelData`` struct (``params.K``) and ``element``
-    the flat (row-major) index inside it; ``lower`` with ``lower_strict``, and ``upper``, are
-    the range the FMU enforces on fmi2SetReal/fmi2SetInteger (a value outside it is an
-    fmi2Error naming the variable).
+    the flat (row-major) index inside it; ``lower`` and ``upper`` are the inclusive range of
+    :data:`PARAMETER_RANGES` that the XML declares and the FMU enforces on fmi2SetReal/fmi2SetInteger
+    (a value outside it is an fmi2Error naming the variable); ``lower_strict`` (a bound the XML
+    cannot express) is no longer used by any variable.
     """
 
     name: str
@@ -109,9 +155,6 @@ class _Table:
         *,
         shape: tuple[int, ...] | None = None,
         kind: Literal["Real", "Boolean", "Integer"] = "Real",
-        lower: float | None = None,
-        lower_strict: bool = False,
-        upper: float | None = None,
     ) -> None:
         flat = None if values is None else np.asarray(values, dtype=float).ravel()
         for element in range(count):
@@ -122,7 +165,10 @@ class _Table:
             else:
                 full = f"{name}[{element // shape[1] + 1},{element % shape[1] + 1}]"
             start = None if flat is None else float(flat[element])
-            row = FmuVariable(full, len(self.rows), kind, causality, field, element, start, unit, description, lower, lower_strict, upper)
+            lower, upper = PARAMETER_RANGES.get(name, (None, None)) if causality == "parameter" else (None, None)
+            if start is not None and lower is not None:
+                check_parameter(full, start)
+            row = FmuVariable(full, len(self.rows), kind, causality, field, element, start, unit, description, lower, False, upper)
             self.rows.append(row)
 
 
@@ -177,7 +223,7 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         raise ValueError(f"K must be a finite 3 x 21 matrix, got shape {K.shape}")
     c = params.controller
     t = _Table()
-    t.add("T", "parameter", "params.T", [c.sample_period], 1, "s", "sample period of the controller", lower=0.0, lower_strict=True)
+    t.add("T", "parameter", "params.T", [c.sample_period], 1, "s", "sample period of the controller")
     t.add(
         "K",
         "parameter",
@@ -197,16 +243,14 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         1,
         "rad/s",
         "resonant frequency; internal-model modes at sigma_r and 2 sigma_r",
-        lower=0.0,
-        lower_strict=True,
     )
     cfg = configuration_start_values(params)
 
     def starts(prefix: str) -> list[float]:
         return [float(v) for k, v in cfg.items() if k.startswith(prefix + "[")]
 
-    t.add("k1", "parameter", "params.k1", starts("k1"), 3, "N.m", "per-axis (x, y, z) quaternion gain of eq. (22)", shape=(3,), lower=0.0)
-    t.add("k2", "parameter", "params.k2", starts("k2"), 3, "N.m.s", "per-axis (x, y, z) rate gain of eq. (22)", shape=(3,), lower=0.0)
+    t.add("k1", "parameter", "params.k1", starts("k1"), 3, "N.m", "per-axis (x, y, z) quaternion gain of eq. (22)", shape=(3,))
+    t.add("k2", "parameter", "params.k2", starts("k2"), 3, "N.m.s", "per-axis (x, y, z) rate gain of eq. (22)", shape=(3,))
     t.add(
         "rot.internal_model",
         "parameter",
@@ -226,8 +270,6 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         None,
         "rotation resonator frequencies in multiples of sigma_r (each below pi / T)",
         shape=(RESONATORS,),
-        lower=0.0,
-        lower_strict=True,
     )
     t.add(
         "rot.K",
@@ -247,7 +289,6 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         1,
         "N.s/m",
         "estimate of the actuators' viscous damping for the feed-forward of the deck's leg rates (0 = off)",
-        lower=0.0,
     )
     t.add(
         "base_twist_source",
@@ -258,8 +299,6 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         None,
         "deck twist for the damping feed-forward: 0 = off, 1 = from consecutive base poses, 2 = inputs base.v, base.omega",
         kind="Integer",
-        lower=0.0,
-        upper=2.0,
     )
     t.add(
         "m_design",
@@ -269,9 +308,8 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         1,
         "kg",
         "design mass of the top platform (gravity feedforward)",
-        lower=0.0,
     )
-    t.add("g", "parameter", "params.g", [params.gravity], 1, "m/s2", "gravity; the world z axis points up", lower=0.0)
+    t.add("g", "parameter", "params.g", [params.gravity], 1, "m/s2", "gravity; the world z axis points up")
     t.add(
         "gravity_feedforward",
         "parameter",
@@ -290,8 +328,6 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         1,
         "N",
         "actuator force limit: above it f, u_F and u_tau are scaled down together (direction preserved)",
-        lower=0.0,
-        lower_strict=True,
     )
     t.add(
         "cond_max",
@@ -301,7 +337,6 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         1,
         None,
         "largest accepted 1-norm condition number of J_T; above it the FMU reports an error",
-        lower=1.0,
     )
     t.add(
         "anchor.top",

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmu.design.rotation import RotationGains
-from fmu.model_description import BASE_TWIST_SOURCES
+from fmu.model_description import BASE_TWIST_SOURCES, check_parameter
 from model import kinematics as kin
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 from model.signals import INPUTS, ControllerInputs
@@ -74,13 +74,20 @@ def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:
     return out
 
 
-def _check_value(name: str, x: float, rule: str = "") -> None:
-    """The FMU's own range checks (fmi2SetReal / fmi2SetInteger), with its wording."""
-    if not math.isfinite(x):
-        raise ControllerInputError(f"{name} = {x:.16g} is not finite")
-    bound = {">= 0": x >= 0.0, "> 0": x > 0.0}.get(rule, True)
-    if not bound:
-        raise ControllerInputError(f"{name} = {x:.16g} must be {rule}")
+def _check_value(name: str, x: float) -> None:
+    """The FMU's own range check of a parameter (fmi2SetReal / fmi2SetInteger, :data:`fmu.model_description.PARAMETER_RANGES`),
+    with its wording."""
+    try:
+        check_parameter(name, x)
+    except ValueError as exc:
+        raise ControllerInputError(str(exc)) from None
+
+
+def _check_all(name: str, values: np.ndarray) -> None:
+    """:func:`_check_value` of every element of a parameter group, named as in the FMU (``K[2,7]``, ``anchor.top[3,1]``)."""
+    values = np.asarray(values, dtype=float)
+    for index in np.ndindex(values.shape):
+        _check_value(f"{name}[{','.join(str(i + 1) for i in index)}]", float(values[index]))
 
 
 class ReferenceController:
@@ -122,9 +129,17 @@ class ReferenceController:
         self.T = c.sample_period
         self.k1 = np.asarray(rotation.k1, dtype=float).reshape(3)
         self.k2 = np.asarray(rotation.k2, dtype=float).reshape(3)
-        for name, gains in (("k1", self.k1), ("k2", self.k2)):
-            for j in range(3):
-                _check_value(f"{name}[{j + 1}]", float(gains[j]), ">= 0")
+        _check_all("K", K)
+        _check_value("T", self.T)
+        _check_value("sigma_r", params.sigma_r)
+        _check_value("f_max", params.legs.force_limit)
+        _check_value("cond_max", c.jacobian_cond_max)
+        _check_value("m_design", params.top.mass)
+        _check_value("g", params.gravity)
+        _check_all("anchor.top", params.top_anchors)
+        _check_all("anchor.base", params.base_anchors)
+        _check_all("k1", self.k1)
+        _check_all("k2", self.k2)
         self.internal_model = bool(rotation.internal_model if internal_model is None else internal_model)
         if rotation.ratios:
             self.ratios = tuple(float(r) for r in rotation.ratios)
@@ -133,14 +148,11 @@ class ReferenceController:
             self.ratios, self.K_rot = tuple(RotationDesign().ratios), np.zeros((3, 2 * RESONATORS))
         if len(self.ratios) != RESONATORS or self.K_rot.shape != (3, 2 * RESONATORS):
             raise ControllerInputError(f"rotation: expected {RESONATORS} ratios and a 3 x {2 * RESONATORS} K_res, got {self.ratios}")
-        for h, r in enumerate(self.ratios):
-            _check_value(f"rot.ratio[{h + 1}]", r, "> 0")
-        for i in range(3):
-            for j in range(2 * RESONATORS):
-                _check_value(f"rot.K[{i + 1},{j + 1}]", float(self.K_rot[i, j]))
+        _check_all("rot.ratio", np.asarray(self.ratios))
+        _check_all("rot.K", self.K_rot)
         self._check_nyquist(params.sigma_r)
         self.ff_damping = float(ff.damping if ff_damping is None else ff_damping)
-        _check_value("ff.damping", self.ff_damping, ">= 0")
+        _check_value("ff.damping", self.ff_damping)
         source = ff.base_twist_source if base_twist_source is None else base_twist_source
         if isinstance(source, str) and source in BASE_TWIST_SOURCES:
             source = BASE_TWIST_SOURCES.index(source)
@@ -157,8 +169,13 @@ class ReferenceController:
         self._saturated = False
 
     def _check_nyquist(self, sigma_r: float) -> None:
-        """rot.ratio[h] sigma_r < pi / T (the FMU's check at fmi2ExitInitializationMode, same wording)."""
+        """sigma_r <= 0.5 pi / T and rot.ratio[h] sigma_r < pi / T (the FMU's checks at fmi2ExitInitializationMode, same wording)."""
         nyquist = math.pi / self.T
+        if not sigma_r <= 0.5 * math.pi / self.T:
+            raise ControllerInputError(
+                f"sigma_r = {sigma_r:.16g} rad/s must be <= 0.5 pi / T = {0.5 * math.pi / self.T:.16g} rad/s: the resonator at "
+                f"2 sigma_r would be above the Nyquist frequency (T = {self.T:.16g} s)"
+            )
         for h, r in enumerate(self.ratios):
             if not r * sigma_r < nyquist:
                 raise ControllerInputError(
@@ -196,6 +213,10 @@ class ReferenceController:
         saturated = s > 1.0
         if saturated:
             f, u_F, u_tau = f / s, u_F / s, u_tau / s
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(u_F)) and np.all(np.isfinite(u_tau))):
+            raise ControllerInputError(
+                f"the outputs would not be finite (f = {f.tolist()}, u_F = {u_F.tolist()}): inputs or states too large"
+            )
         self._e, self._e_rot, self._saturated = e, e_rot, saturated
         self._base_pose = (p_B, q_B)
         return ControllerOutputs(f=f, u_F=u_F, u_tau=u_tau, saturated=saturated)

@@ -89,20 +89,24 @@ def test_ill_conditioned_jacobian_is_an_error(built_fmu):
 @pytest.mark.parametrize(
     ("name", "value", "rule"),
     [
-        ("T", 0.0, "> 0"),
-        ("T", -0.01, "> 0"),
-        ("f_max", 0.0, "> 0"),
+        ("T", 0.0, ">= 1e-05"),
+        ("T", -0.01, ">= 1e-05"),
+        ("T", 1.5, "<= 1"),
+        ("f_max", 0.0, ">= 0.001"),
+        ("m_design", 1e308, "<= 10000"),
         ("cond_max", 0.5, ">= 1"),
         ("k1[1]", -1.0, ">= 0"),
         ("k2[3]", -0.5, ">= 0"),
         ("ff.damping", -1.0, ">= 0"),
-        ("rot.ratio[2]", 0.0, "> 0"),
-        ("rot.ratio[3]", -0.5, "> 0"),
-        ("sigma_r", 0.0, "> 0"),
+        ("rot.ratio[2]", 0.0, ">= 0.001"),
+        ("rot.ratio[3]", -0.5, ">= 0.001"),
+        ("sigma_r", 0.0, ">= 0.001"),
+        ("sigma_r", 1e-170, ">= 0.001"),
     ],
 )
 def test_parameter_out_of_range_is_an_error(built_fmu, name, value, rule):
-    """T <= 0 and other impossible parameters: fmi2Error at fmi2SetReal naming the parameter and the bound."""
+    """T <= 0 and other impossible parameters (and the issue's sigma_r = 1e-170, m_design = 1e308): fmi2Error at fmi2SetReal
+    naming the parameter and the bound."""
     fmu = ControllerFmu(built_fmu, "range")
     message = _error(lambda: fmu.set({name: value}), fmu)
     assert message == f"fmi2SetReal: {name} = {value:.16g} must be {rule}"

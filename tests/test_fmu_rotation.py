@@ -199,22 +199,25 @@ def test_resonator_at_nyquist_is_refused_when_set(built_fmu):
     fmu.free()
 
 
-@pytest.mark.parametrize(("name", "value"), [("T", 2.0), ("sigma_r", 200.0)])
+@pytest.mark.parametrize(("name", "value"), [("T", 0.6), ("sigma_r", 70.0)])
 def test_sample_period_or_sigma_r_pushing_a_resonator_past_nyquist_is_refused(built_fmu, name, value):
-    """Changing T or sigma_r re-checks every ratio: the message names the resonator now at or above pi / T."""
+    """Changing T or sigma_r re-checks every ratio: the message names the resonator now at or above pi / T
+    (rot.ratio[4] = 5 first, so that the resonator passes Nyquist while sigma_r <= 0.5 pi / T still holds)."""
     fmu = ControllerFmu(built_fmu, f"nyq-{name}")
+    fmu.set({"rot.ratio[4]": 5.0})
     message = _refused(lambda: fmu.set({name: value}), fmu)
     assert message.startswith("fmi2SetReal: rot.ratio[") and "Nyquist" in message
     fmu.free()
 
 
 def test_nyquist_is_checked_again_at_the_end_of_initialisation(built_fmu, tmp_path):
-    """Start values past Nyquist (an FMU built with T = 2 s) are refused at fmi2ExitInitializationMode, naming the ratio."""
+    """Start values past Nyquist (an FMU built with T = 1 s, sigma_r = 2 rad/s: the resonator at 2 sigma_r is above pi / T)
+    are refused at fmi2ExitInitializationMode, naming sigma_r; the reference refuses them with the same words."""
     from controller_fmu import BuiltFmu
 
     from fmu.build import build_fmu
 
-    params = built_fmu.params.with_updates({"controller": {"sample_period": 2.0, "K": built_fmu.K.tolist()}})
+    params = built_fmu.params.with_updates({"controller": {"sample_period": 1.0, "sigma_r": 2.0, "K": built_fmu.K.tolist()}})
     path = build_fmu(params, tmp_path / "slow.fmu", K=built_fmu.K)
     import zipfile
 
@@ -224,10 +227,11 @@ def test_nyquist_is_checked_again_at_the_end_of_initialisation(built_fmu, tmp_pa
     fmu.slave.setupExperiment(startTime=0.0)
     fmu.slave.enterInitializationMode()
     message = _refused(fmu.slave.exitInitializationMode, fmu)
-    assert message.startswith("fmi2ExitInitializationMode: rot.ratio[4] = 2: rot.ratio[4] * sigma_r = ")
+    assert message.startswith("fmi2ExitInitializationMode: sigma_r = 2 rad/s must be <= 0.5 pi / T = 1.570796326794897 rad/s")
     fmu.free()
-    with pytest.raises(ControllerInputError, match=r"^rot\.ratio\[4\] = 2: rot\.ratio\[4\] \* sigma_r = .* Nyquist"):
+    with pytest.raises(ControllerInputError) as info:
         ReferenceController(params)
+    assert message == "fmi2ExitInitializationMode: " + str(info.value)
 
 
 def _gains(k1=(1.0, 1.0, 1.0), k2=(0.1, 0.1, 0.1), ratios=(0.2, 0.5, 1.0, 2.0)) -> RotationGains:
@@ -237,8 +241,8 @@ def _gains(k1=(1.0, 1.0, 1.0), k2=(0.1, 0.1, 0.1), ratios=(0.2, 0.5, 1.0, 2.0)) 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"rotation": _gains(ratios=(0.2, 0.0, 1.0, 2.0))}, "rot.ratio[2] = 0 must be > 0"),
-        ({"rotation": _gains(ratios=(0.2, 0.5, -1.0, 2.0))}, "rot.ratio[3] = -1 must be > 0"),
+        ({"rotation": _gains(ratios=(0.2, 0.0, 1.0, 2.0))}, "rot.ratio[2] = 0 must be >= 0.001"),
+        ({"rotation": _gains(ratios=(0.2, 0.5, -1.0, 2.0))}, "rot.ratio[3] = -1 must be >= 0.001"),
         ({"rotation": _gains(ratios=(0.2, 0.5, 1.0, math.inf))}, "rot.ratio[4] = inf is not finite"),
         ({"rotation": _gains(ratios=(0.2, 0.5, 1.0, 300.0))}, "rot.ratio[4] = 300: rot.ratio[4] * sigma_r = "),
         ({"rotation": _gains(k1=(1.0, -1.0, 1.0))}, "k1[2] = -1 must be >= 0"),

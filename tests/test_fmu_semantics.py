@@ -104,7 +104,9 @@ def test_off_grid_communication_point_is_discarded_and_rollback_recovers(fmu, bu
     with pytest.raises(FMICallException) as info:
         fmu.step(t_bad, T)
     assert info.value.status == fmi2Discard
-    assert f"Expected currentCommunicationPoint = {3 * T:.16g} but was {t_bad:.16g}" in fmu.log.messages("logStatusDiscard")[-1]
+    message = fmu.log.messages("logStatusDiscard")[-1]
+    assert f"Expected currentCommunicationPoint = {3 * T:.16g} (the previous point {2 * T:.16g} plus the previous step {T:.16g}" in message
+    assert message.endswith(f"but was {t_bad:.16g}")
     assert fmu.slave.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(3 * T, abs=1e-15)
     fmu.slave.setFMUstate(saved)
     with pytest.raises(FMICallException) as info:

@@ -5,13 +5,14 @@
 
 #define N CONTROLLER_LEGS
 
-static int all_finite(const double *x, int n) {
+int controller_all_finite(const double *x, int n) {
     int i;
     for (i = 0; i < n; i++) {
         if (!isfinite(x[i])) return 0;
     }
     return 1;
 }
+#define all_finite controller_all_finite
 
 static int inputs_finite(const ControllerInputs *in) {
     return all_finite(in->top_p, 3) && all_finite(in->top_q, 4) && all_finite(in->top_v, 3) && all_finite(in->top_omega, 3) &&
@@ -273,6 +274,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
         }
     }
     for (i = 0; i < N; i++) out->f[i] = w[i];
+    if (!all_finite(out->f, N) || !all_finite(out->u_F, 3) || !all_finite(out->u_tau, 3)) return CONTROLLER_NONFINITE_OUTPUT;
     return CONTROLLER_OK;
 }
 

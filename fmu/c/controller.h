@@ -88,10 +88,12 @@ typedef enum {
     CONTROLLER_BAD_TOP_QUATERNION,
     CONTROLLER_BAD_BASE_QUATERNION,
     CONTROLLER_SINGULAR_JACOBIAN,
-    CONTROLLER_ILL_CONDITIONED_JACOBIAN
+    CONTROLLER_ILL_CONDITIONED_JACOBIAN,
+    CONTROLLER_NONFINITE_OUTPUT /* an output overflowed (inputs or states too large for the gains) */
 } ControllerResult;
 
-/* Outputs at a sample instant from the inputs there and the current state (steps 1-8). */
+/* Outputs at a sample instant from the inputs there and the current state (steps 1-8, and the
+ * check that every output is finite). out and sample are scratch on any result but CONTROLLER_OK. */
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample);
 
@@ -99,6 +101,9 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
  * of eq. 14-15); at a saturated sample the input terms are dropped (anti-windup). Keeps the
  * sample's base pose for the next pose difference (source 1). */
 void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample);
+
+/* 1 if every element of x[0..n-1] is finite. */
+int controller_all_finite(const double *x, int n);
 
 /* 0 if rot.ratio[h] sigma_r is at or above pi / T (Nyquist); *bad = the 0-based ratio. */
 int controller_resonators_below_nyquist(const ControllerParams *p, int *bad);

@@ -1,13 +1,19 @@
 /*
  * Generic FMI 2.0 Co-Simulation glue for a sampled-data model; see fmi2_glue.h.
  *
- * Timing: the model samples at t_k = t_start + k T. The communication time is kept as
- * integers, t = t_start + (k + m / n_sub) T, so nothing drifts. A step H = N T runs N
- * samples on the held inputs; a step H = T / N holds the outputs until the next sample
- * instant (the period's sample and state update are done when the step leaves t_k).
+ * Timing (fmu/CONTROLLER.md, "Timing"): the model samples at t_k = t_start + k T. The sample
+ * clock is an integer count, t = t_start + (k + m / n_sub) T, and never reads the master's
+ * time, so nothing drifts. The master's time is only checked, with a tolerance of GRID_ULPS
+ * units in the last place of max(|t|, H) (what rounding in a master's time arithmetic can
+ * explain, whatever |t| is): currentCommunicationPoint must be the previous point plus the
+ * previous step (a chained check, as masters that accumulate t += H produce), and the step
+ * must be N T (1 <= N <= MAX_PERIODS_PER_STEP) or T / N (2 <= N <= MAX_SUBDIVISION). A step
+ * H = N T runs N samples on the held inputs; a step H = T / N holds the outputs until the next
+ * sample instant (the period's sample and state update are done when the step leaves t_k).
  * A communication point or step size off that grid returns fmi2Discard and, as FMI 2.0
  * prescribes, leaves the instance in stepFailed: fmi2SetFMUstate (a state saved before the
- * step) or fmi2Reset continue from there. fmi2Error leaves it in the error state.
+ * step) or fmi2Reset continue from there. fmi2Error leaves it in the error state, where
+ * fmi2GetReal returns the outputs of the last good sample with fmi2Warning.
  * Every entry point checks the FMI state machine first.
  */
 #include "fmi2_glue.h"
@@ -19,8 +25,9 @@
 
 #include "fmi2Functions.h"
 
-#define GRID_TOLERANCE 1e-9 /* relative to T, for communication points and step sizes */
-#define MAX_SUBDIVISION 1000000
+#define GRID_ULPS 4.0                  /* tolerance of the time grid, in ulp of max(|t|, H) */
+#define MAX_SUBDIVISION 1000000        /* smallest step T / MAX_SUBDIVISION */
+#define MAX_PERIODS_PER_STEP 1000000LL /* largest step MAX_PERIODS_PER_STEP T (bounds one doStep's work) */
 
 enum {
     ST_INSTANTIATED = 1 << 0,
@@ -42,6 +49,10 @@ typedef struct {
     int m, n_sub;          /* position m / n_sub inside the current period (steps T / n_sub) */
     int outputs_valid;     /* outputs belong to the inputs at the current sample instant */
     int multi_step_warned; /* the H = N T warning is logged once */
+    double last_point;     /* [s] the master's previous communication point (start time before the first step) */
+    double last_step;      /* [s] the master's previous step size (0 before the first step) */
+    int have_good_sample;  /* a sample succeeded: the outputs are its outputs */
+    double good_time;      /* [s] instant of the last good sample */
     ModelData data;
 } InstanceState;
 
@@ -52,9 +63,10 @@ struct ModelInstance {
     InstanceState s;
 };
 
-#define SERIAL_MAGIC "FMI2GLUE"
+#define SERIAL_MAGIC "FMI2GLU2"
 #define SERIAL_GUID_BYTES 64
-#define SERIAL_SIZE (8 + SERIAL_GUID_BYTES + sizeof(InstanceState))
+#define SERIAL_HEADER (8 + SERIAL_GUID_BYTES)
+#define SERIAL_SIZE (SERIAL_HEADER + sizeof(InstanceState) + 4) /* header, payload, CRC-32 */
 
 /* ---- logging and state machine ----------------------------------------------------- */
 
@@ -127,14 +139,23 @@ static void set_start_values(InstanceState *s) {
     s->n_sub = 1;
     s->outputs_valid = 0;
     s->multi_step_warned = 0;
+    s->last_point = 0.0;
+    s->last_step = 0.0;
+    s->have_good_sample = 0;
+    s->good_time = 0.0;
 }
 
-/* Sample at the current instant if the inputs changed since the last sample. */
+/* Sample at the current instant if the inputs changed since the last sample. On fmi2Error the
+ * model left the outputs of the last good sample in place. */
 static fmi2Status ensure_outputs(ModelInstance *inst) {
     fmi2Status status;
     if (inst->s.outputs_valid || inst->s.m != 0 || !(inst->s.machine & (ST_INIT | ST_STEP_COMPLETE))) return fmi2OK;
     status = model_sample(inst);
-    if (status <= fmi2Warning) inst->s.outputs_valid = 1;
+    if (status <= fmi2Warning) {
+        inst->s.outputs_valid = 1;
+        inst->s.have_good_sample = 1;
+        inst->s.good_time = fmu_time(inst);
+    }
     return status;
 }
 
@@ -227,6 +248,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
         return finish(inst, fmi2Error);
     }
     inst->s.start_time = startTime;
+    inst->s.last_point = startTime;
     return fmi2OK;
 }
 
@@ -339,6 +361,7 @@ static int store(ModelInstance *inst, const char *function, const ModelVariable 
 static fmi2Status get_values(ModelInstance *inst, const char *function, const fmi2ValueReference vr[], size_t nvr, VariableType type,
                              fmi2Real *reals, fmi2Boolean *booleans, fmi2Integer *integers) {
     size_t i;
+    fmi2Status result = fmi2OK;
     if (nvr > 0 && vr == NULL) {
         fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: vr is NULL", function);
         return finish(inst, fmi2Error);
@@ -347,7 +370,18 @@ static fmi2Status get_values(ModelInstance *inst, const char *function, const fm
         const ModelVariable *v = variable(inst, function, vr[i], type);
         const char *field;
         if (v == NULL) return finish(inst, fmi2Error);
-        if (v->causality == CAUSALITY_OUTPUT) {
+        if (v->causality == CAUSALITY_OUTPUT && inst->s.machine == ST_ERROR) {
+            if (result == fmi2OK) {
+                if (inst->s.have_good_sample)
+                    fmu_log(inst, fmi2Warning, LOG_STATUS_WARNING,
+                            "%s: the instance is in the error state: outputs are those of the last good sample (t = %.16g)", function,
+                            inst->s.good_time);
+                else
+                    fmu_log(inst, fmi2Warning, LOG_STATUS_WARNING,
+                            "%s: the instance is in the error state and no sample succeeded: outputs are 0", function);
+            }
+            result = fmi2Warning;
+        } else if (v->causality == CAUSALITY_OUTPUT) {
             const fmi2Status status = ensure_outputs(inst);
             if (status >= fmi2Error) return finish(inst, status);
         }
@@ -364,7 +398,7 @@ static fmi2Status get_values(ModelInstance *inst, const char *function, const fm
             booleans[i] = b ? fmi2True : fmi2False;
         }
     }
-    return fmi2OK;
+    return result;
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
@@ -502,10 +536,75 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     return fmi2OK;
 }
 
-/* Layout: magic (8), GUID (64, NUL padded), the InstanceState bytes (this binary only). */
+/* CRC-32 (IEEE 802.3, the polynomial of zlib's crc32) of n bytes: detects every change of up to 4 bytes in a row. */
+static unsigned long crc32_of(const unsigned char *bytes, size_t n) {
+    unsigned long crc = 0xFFFFFFFFUL;
+    size_t i;
+    int bit;
+    for (i = 0; i < n; i++) {
+        crc ^= bytes[i];
+        for (bit = 0; bit < 8; bit++) crc = (crc >> 1) ^ (0xEDB88320UL & (0UL - (crc & 1UL)));
+    }
+    return crc ^ 0xFFFFFFFFUL;
+}
+
+static int is_flag(int x) { return x == 0 || x == 1; }
+
+/* Every field of a restored state within what the glue and the model can produce; else log and 0. */
+static int state_is_valid(ModelInstance *inst, const char *function, const InstanceState *r) {
+    const int machine_ok = r->machine == ST_INSTANTIATED || r->machine == ST_INIT || r->machine == ST_STEP_COMPLETE ||
+                           r->machine == ST_STEP_FAILED || r->machine == ST_TERMINATED || r->machine == ST_ERROR;
+    size_t i;
+    if (!machine_ok) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: corrupt state: machine = %d is not an FMI state", function, r->machine);
+        return 0;
+    }
+    if (!isfinite(r->start_time) || !isfinite(r->last_point) || !(r->last_step >= 0.0 && isfinite(r->last_step)) || !isfinite(r->good_time)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "%s: corrupt state: start_time = %.16g, last_point = %.16g, last_step = %.16g, good_time = %.16g must be finite (last_step >= 0)",
+                function, r->start_time, r->last_point, r->last_step, r->good_time);
+        return 0;
+    }
+    if (r->k < 0 || r->n_sub < 1 || r->n_sub > MAX_SUBDIVISION || r->m < 0 || r->m >= r->n_sub || (r->m == 0) != (r->n_sub == 1)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: corrupt state: sample clock k = %lld, step %d / %d", function, r->k, r->m, r->n_sub);
+        return 0;
+    }
+    if (!is_flag(r->outputs_valid) || !is_flag(r->multi_step_warned) || !is_flag(r->have_good_sample)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: corrupt state: flags outputs_valid = %d, multi_step_warned = %d, have_good_sample = %d",
+                function, r->outputs_valid, r->multi_step_warned, r->have_good_sample);
+        return 0;
+    }
+    for (i = 0; i < MODEL_NUMBER_OF_VARIABLES; i++) {
+        const ModelVariable *v = &MODEL_VARIABLES[i];
+        const char *field = (const char *)&r->data + v->offset;
+        if (v->type == VARIABLE_REAL) {
+            double x;
+            memcpy(&x, field, sizeof x);
+            if (!isfinite(x)) {
+                fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: corrupt state: %s = %g is not finite", function, v->name, x);
+                return 0;
+            }
+            if (v->causality == CAUSALITY_PARAMETER && !in_range(inst, function, v, x)) return 0;
+        } else {
+            int n;
+            memcpy(&n, field, sizeof n);
+            if (v->type == VARIABLE_BOOLEAN && !is_flag(n)) {
+                fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: corrupt state: Boolean %s = %d is neither 0 nor 1", function, v->name, n);
+                return 0;
+            }
+            if (v->type == VARIABLE_INTEGER && !in_range(inst, function, v, (double)n)) return 0;
+        }
+    }
+    return model_check_state(inst, function, &r->data) < fmi2Error;
+}
+
+/* Layout: magic (8), GUID (64, NUL padded), the InstanceState bytes (this binary only), CRC-32 of all before it (4, little endian). */
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     ModelInstance *inst = (ModelInstance *)c;
+    unsigned char *out = (unsigned char *)serializedState;
     char guid[SERIAL_GUID_BYTES];
+    unsigned long crc;
+    int j;
     if (!entry(inst, "fmi2SerializeFMUstate", ST_ANY)) return fmi2Error;
     if (FMUstate == NULL || serializedState == NULL || size < SERIAL_SIZE) {
         fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2SerializeFMUstate: need a state and a buffer of %u bytes, got %u bytes",
@@ -514,15 +613,20 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byt
     }
     memset(guid, 0, sizeof guid);
     strncpy(guid, MODEL_GUID, sizeof guid - 1);
-    memcpy(serializedState, SERIAL_MAGIC, 8);
-    memcpy(serializedState + 8, guid, SERIAL_GUID_BYTES);
-    memcpy(serializedState + 8 + SERIAL_GUID_BYTES, FMUstate, sizeof(InstanceState));
+    memcpy(out, SERIAL_MAGIC, 8);
+    memcpy(out + 8, guid, SERIAL_GUID_BYTES);
+    memcpy(out + SERIAL_HEADER, FMUstate, sizeof(InstanceState));
+    crc = crc32_of(out, SERIAL_SIZE - 4);
+    for (j = 0; j < 4; j++) out[SERIAL_SIZE - 4 + j] = (unsigned char)((crc >> (8 * j)) & 0xFFUL);
     return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate) {
     ModelInstance *inst = (ModelInstance *)c;
+    const unsigned char *in = (const unsigned char *)serializedState;
     InstanceState restored;
+    unsigned long stored = 0, computed;
+    int j;
     if (!entry(inst, "fmi2DeSerializeFMUstate", ST_ANY)) return fmi2Error;
     if (serializedState == NULL || FMUstate == NULL || size != SERIAL_SIZE || memcmp(serializedState, SERIAL_MAGIC, 8) != 0 ||
         strncmp(serializedState + 8, MODEL_GUID, SERIAL_GUID_BYTES) != 0) {
@@ -531,12 +635,17 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
                 (unsigned)SERIAL_SIZE, SERIAL_MAGIC, MODEL_GUID, (unsigned)size);
         return finish(inst, fmi2Error);
     }
-    memcpy(&restored, serializedState + 8 + SERIAL_GUID_BYTES, sizeof restored);
-    if (!(restored.machine & ST_ANY) || restored.n_sub < 1 || restored.m < 0 || restored.m >= restored.n_sub) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2DeSerializeFMUstate: corrupt state (machine %d, step %d / %d)", restored.machine,
-                restored.m, restored.n_sub);
+    for (j = 0; j < 4; j++) stored |= (unsigned long)in[SERIAL_SIZE - 4 + j] << (8 * j);
+    computed = crc32_of(in, SERIAL_SIZE - 4);
+    if (stored != computed) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "fmi2DeSerializeFMUstate: checksum mismatch (stored CRC-32 0x%08lx, computed 0x%08lx): the bytes were changed after "
+                "fmi2SerializeFMUstate",
+                stored, computed);
         return finish(inst, fmi2Error);
     }
+    memcpy(&restored, in + SERIAL_HEADER, sizeof restored);
+    if (!state_is_valid(inst, "fmi2DeSerializeFMUstate", &restored)) return finish(inst, fmi2Error);
     if (*FMUstate == NULL) *FMUstate = inst->cb.allocateMemory(1, sizeof(InstanceState));
     if (*FMUstate == NULL) {
         fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "fmi2DeSerializeFMUstate: out of memory");
@@ -587,23 +696,30 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return finish(inst, fmi2Error);
 }
 
-/* Classify H as n T (*multiple = n >= 1) or T / n (*fraction = n >= 2); 0 if neither. */
-static int classify_step(double H, double T, long long *multiple, int *fraction) {
-    const double tol = GRID_TOLERANCE * T;
+/* [s] GRID_ULPS units in the last place of max(|t|, H): what rounding in a master's time arithmetic can explain. */
+static double grid_tolerance(double t, double H) {
+    const double x = fmax(fabs(t), fabs(H));
+    return GRID_ULPS * (nextafter(x, INFINITY) - x);
+}
+
+typedef enum { STEP_ON_GRID, STEP_OFF_GRID, STEP_TOO_LONG } StepKind;
+
+/* Classify H as n T (*multiple = n >= 1) or T / n (*fraction = n >= 2), each within tol. */
+static StepKind classify_step(double H, double T, double tol, long long *multiple, int *fraction) {
     *multiple = 0;
     *fraction = 0;
-    if (!(H > 0.0) || !isfinite(H)) return 0;
+    if (!(H > 0.0) || !isfinite(H)) return STEP_OFF_GRID;
     if (H >= T - tol) {
         const double n = floor(H / T + 0.5);
-        if (n < 1.0 || n > 1e15 || fabs(H - n * T) > tol) return 0;
+        if (n > (double)MAX_PERIODS_PER_STEP) return STEP_TOO_LONG;
+        if (n < 1.0 || fabs(H - n * T) > tol) return STEP_OFF_GRID;
         *multiple = (long long)n;
-        return 1;
     } else {
         const double n = floor(T / H + 0.5);
-        if (n < 2.0 || n > MAX_SUBDIVISION || fabs(H - T / n) > tol) return 0;
+        if (n < 2.0 || n > MAX_SUBDIVISION || fabs(H - T / n) > tol) return STEP_OFF_GRID;
         *fraction = (int)n;
-        return 1;
     }
+    return STEP_ON_GRID;
 }
 
 static fmi2Status discard(ModelInstance *inst) {
@@ -618,11 +734,47 @@ static fmi2Status run_period(ModelInstance *inst) {
     return model_advance(inst);
 }
 
+/* fmi2Discard (logged) unless currentCommunicationPoint and communicationStepSize are on the grid; see the file comment. */
+static fmi2Status check_grid(ModelInstance *inst, double t, double H, double T, long long *multiple, int *fraction) {
+    const InstanceState *s = &inst->s;
+    const double expected = s->last_point + s->last_step;
+    const double point_tol = grid_tolerance(t, s->last_step), step_tol = grid_tolerance(t, H);
+    StepKind kind;
+    if (!(fabs(t - expected) <= point_tol)) {
+        fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
+                "fmi2DoStep: Expected currentCommunicationPoint = %.16g (the previous point %.16g plus the previous step %.16g, within "
+                "%.3g s) but was %.16g",
+                expected, s->last_point, s->last_step, point_tol, t);
+        return fmi2Discard;
+    }
+    kind = classify_step(H, T, step_tol, multiple, fraction);
+    if (kind == STEP_TOO_LONG) {
+        fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
+                "fmi2DoStep: communicationStepSize = %.16g covers %.16g sample periods T = %.16g s; one doStep covers at most %lld",
+                H, floor(H / T + 0.5), T, MAX_PERIODS_PER_STEP);
+        return fmi2Discard;
+    }
+    if (kind == STEP_OFF_GRID || (s->m != 0 && *fraction != s->n_sub)) {
+        if (s->m != 0)
+            fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
+                    "fmi2DoStep: at t = %.16g (between sample instants) expected communicationStepSize = %.16g (T / %d) until the next "
+                    "sample instant but was %.16g",
+                    t, T / s->n_sub, s->n_sub, H);
+        else
+            fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
+                    "fmi2DoStep: communicationStepSize = %.16g is off the sample grid: expected N T or T / N with T = %.16g, within %.3g s "
+                    "(%g ulp of max(|t|, H) at t = %.16g)",
+                    H, T, step_tol, GRID_ULPS, t);
+        return fmi2Discard;
+    }
+    return fmi2OK;
+}
+
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
                       fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     ModelInstance *inst = (ModelInstance *)c;
     InstanceState *s;
-    double T, now;
+    double T;
     long long multiple, i;
     int fraction;
     fmi2Status status = fmi2OK, period_status;
@@ -630,24 +782,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (!entry(inst, "fmi2DoStep", ST_STEP_COMPLETE)) return fmi2Error;
     s = &inst->s;
     T = model_sample_period(&s->data);
-    now = fmu_time(inst);
-    if (!(fabs(currentCommunicationPoint - now) <= GRID_TOLERANCE * T)) {
-        fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD, "fmi2DoStep: Expected currentCommunicationPoint = %.16g but was %.16g", now,
-                currentCommunicationPoint);
-        return discard(inst);
-    }
-    if (!classify_step(communicationStepSize, T, &multiple, &fraction) || (s->m != 0 && fraction != s->n_sub)) {
-        if (s->m != 0)
-            fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
-                    "fmi2DoStep: at t = %.16g (between sample instants) expected communicationStepSize = %.16g (T / %d) until the next "
-                    "sample instant but was %.16g",
-                    now, T / s->n_sub, s->n_sub, communicationStepSize);
-        else
-            fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
-                    "fmi2DoStep: communicationStepSize = %.16g is off the sample grid: expected N T or T / N with T = %.16g (tolerance %g T)",
-                    communicationStepSize, T, GRID_TOLERANCE);
-        return discard(inst);
-    }
+    if (check_grid(inst, currentCommunicationPoint, communicationStepSize, T, &multiple, &fraction) != fmi2OK) return discard(inst);
     if (fraction > 0) {
         if (s->m == 0) {
             status = run_period(inst);
@@ -661,22 +796,25 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
             s->k += 1;
             s->outputs_valid = 0;
         }
-        return status;
+    } else {
+        if (multiple > 1 && !s->multi_step_warned) {
+            fmu_log(inst, fmi2Warning, LOG_STATUS_WARNING,
+                    "fmi2DoStep: communicationStepSize = %.16g is %lld sample periods: the controller runs %lld samples on inputs held over "
+                    "the step",
+                    communicationStepSize, multiple, multiple);
+            s->multi_step_warned = 1;
+            status = fmi2Warning;
+        }
+        for (i = 0; i < multiple; i++) {
+            period_status = run_period(inst);
+            if (period_status >= fmi2Error) return finish(inst, period_status);
+            if (period_status > status) status = period_status;
+            s->k += 1;
+            s->outputs_valid = 0;
+        }
     }
-    if (multiple > 1 && !s->multi_step_warned) {
-        fmu_log(inst, fmi2Warning, LOG_STATUS_WARNING,
-                "fmi2DoStep: communicationStepSize = %.16g is %lld sample periods: the controller runs %lld samples on inputs held over the step",
-                communicationStepSize, multiple, multiple);
-        s->multi_step_warned = 1;
-        status = fmi2Warning;
-    }
-    for (i = 0; i < multiple; i++) {
-        period_status = run_period(inst);
-        if (period_status >= fmi2Error) return finish(inst, period_status);
-        if (period_status > status) status = period_status;
-        s->k += 1;
-        s->outputs_valid = 0;
-    }
+    s->last_point = currentCommunicationPoint;
+    s->last_step = communicationStepSize;
     return status;
 }
 

@@ -58,10 +58,13 @@ double model_sample_period(const ModelData *data);
 void model_reset_states(ModelData *data);
 
 /* Compute the outputs at a sample instant from the inputs there; log and return
- * fmi2Error on bad input. May be called several times at one instant. */
+ * fmi2Error on bad input or when an output would not be finite, leaving every output (and
+ * whatever model_advance uses) as the last good sample left it. May be called several times
+ * at one instant. */
 fmi2Status model_sample(ModelInstance *inst);
 
-/* Commit the last sample and advance the internal states over one period. */
+/* Commit the last sample and advance the internal states over one period; log and return
+ * fmi2Error (states unchanged) if they would not stay finite. */
 fmi2Status model_advance(ModelInstance *inst);
 
 /* Rules across parameters (beyond each variable's own range): called after a parameter was
@@ -69,5 +72,11 @@ fmi2Status model_advance(ModelInstance *inst);
  * fmi2ExitInitializationMode (changed = NULL: check everything). Log and return fmi2Error
  * to refuse. */
 fmi2Status model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed);
+
+/* A restored state (fmi2DeSerializeFMUstate): the model's own checks of data, beyond each
+ * variable's range and finiteness, which the glue checks from the variable table: the rules
+ * across parameters and every internal state field. Log (naming the field) and return
+ * fmi2Error to refuse. */
+fmi2Status model_check_state(ModelInstance *inst, const char *function, const ModelData *data);
 
 #endif

@@ -1,4 +1,5 @@
 /* Hooks of fmi2_glue.h for the Stewart controller: sampling, state update, messages. */
+#include <math.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <string.h>
@@ -17,18 +18,18 @@ void model_reset_states(ModelData *data) {
 }
 
 /* One error message: what is wrong with J_T, then the pose it was computed at. */
-static void log_jacobian(const ModelInstance *inst, const ModelData *d, int singular) {
+static void log_jacobian(const ModelInstance *inst, const ModelData *d, const ControllerSample *sample, int singular) {
     const ControllerInputs *in = &d->inputs;
     char what[160];
     if (singular)
         snprintf(what, sizeof what, "the top Jacobian J_T is singular");
     else
-        snprintf(what, sizeof what, "the top Jacobian J_T is ill-conditioned: cond_1(J_T) = %.6g > cond_max = %.6g", d->sample.cond,
+        snprintf(what, sizeof what, "the top Jacobian J_T is ill-conditioned: cond_1(J_T) = %.6g > cond_max = %.6g", sample->cond,
                  d->params.cond_max);
     fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
             "%s at t = %.16g: top.p = [%.9g, %.9g, %.9g], top.q = [%.9g, %.9g, %.9g, %.9g], base.p = [%.9g, %.9g, %.9g], "
             "base.q = [%.9g, %.9g, %.9g, %.9g]",
-            what, d->sample_time, in->top_p[0], in->top_p[1], in->top_p[2], in->top_q[0], in->top_q[1], in->top_q[2], in->top_q[3],
+            what, fmu_time(inst), in->top_p[0], in->top_p[1], in->top_p[2], in->top_q[0], in->top_q[1], in->top_q[2], in->top_q[3],
             in->base_p[0], in->base_p[1], in->base_p[2], in->base_q[0], in->base_q[1], in->base_q[2], in->base_q[3]);
 }
 
@@ -38,49 +39,141 @@ static void log_quaternion(const ModelInstance *inst, const char *name, const do
             name, q[0], q[1], q[2], q[3], fmu_time(inst), norm, norm - 1.0 < 0 ? 1.0 - norm : norm - 1.0, CONTROLLER_QUAT_TOL);
 }
 
-/* Nyquist: every rot.ratio[h] sigma_r < pi / T. Checked when a ratio, sigma_r or T is set and at the end of
- * initialisation (T and sigma_r may be set after the ratios). */
-fmi2Status model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed) {
-    const ModelData *d = fmu_data(inst);
+static const double PI = 3.14159265358979323846;
+
+/* The rules across parameters, for data: 2 sigma_r <= pi / T (the translation resonator at 2 sigma_r at most at Nyquist)
+ * and every rot.ratio[h] sigma_r < pi / T. */
+static fmi2Status check_rules(ModelInstance *inst, const char *function, const ModelData *d) {
     const ControllerParams *p = &d->params;
     int h;
-    if (changed != NULL) {
-        const size_t ratio = offsetof(ModelData, params.rot_ratio);
-        const size_t o = changed->offset;
-        const int relevant = o == offsetof(ModelData, params.T) || o == offsetof(ModelData, params.sigma_r) ||
-                             (o >= ratio && o < ratio + sizeof p->rot_ratio);
-        if (!relevant) return fmi2OK;
+    if (!(p->sigma_r <= 0.5 * PI / p->T)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "%s: sigma_r = %.16g rad/s must be <= 0.5 pi / T = %.16g rad/s: the resonator at 2 sigma_r would be above the Nyquist "
+                "frequency (T = %.16g s)",
+                function, p->sigma_r, 0.5 * PI / p->T, p->T);
+        return fmi2Error;
     }
     if (controller_resonators_below_nyquist(p, &h)) return fmi2OK;
     fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
             "%s: rot.ratio[%d] = %.16g: rot.ratio[%d] * sigma_r = %.16g rad/s is at or above the Nyquist frequency pi / T = %.16g rad/s "
             "(sigma_r = %.16g rad/s, T = %.16g s)",
-            function, h + 1, p->rot_ratio[h], h + 1, p->rot_ratio[h] * p->sigma_r, 3.14159265358979323846 / p->T, p->sigma_r, p->T);
+            function, h + 1, p->rot_ratio[h], h + 1, p->rot_ratio[h] * p->sigma_r, PI / p->T, p->sigma_r, p->T);
     return fmi2Error;
+}
+
+/* Checked when a ratio, sigma_r or T is set and at the end of initialisation (T and sigma_r may be set after the ratios). */
+fmi2Status model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed) {
+    if (changed != NULL) {
+        const size_t ratio = offsetof(ModelData, params.rot_ratio);
+        const size_t o = changed->offset;
+        const int relevant = o == offsetof(ModelData, params.T) || o == offsetof(ModelData, params.sigma_r) ||
+                             (o >= ratio && o < ratio + sizeof(((ControllerParams *)0)->rot_ratio));
+        if (!relevant) return fmi2OK;
+    }
+    return check_rules(inst, function, fmu_data(inst));
+}
+
+static int is_flag(int x) { return x == 0 || x == 1; }
+
+fmi2Status model_check_state(ModelInstance *inst, const char *function, const ModelData *d) {
+    const ControllerState *st = &d->state;
+    const ControllerSample *s = &d->sample;
+    const char *bad = NULL;
+    if (check_rules(inst, function, d) >= fmi2Error) return fmi2Error;
+    if (!controller_all_finite(st->x, CONTROLLER_STATES)) bad = "state.x (translation resonators and integrators)";
+    else if (!controller_all_finite(&st->x_rot[0][0], 3 * CONTROLLER_ROT_STATES)) bad = "state.x_rot (rotation resonators)";
+    else if (!controller_all_finite(st->prev_base_p, 3) || !controller_all_finite(st->prev_base_q, 4)) bad = "state.prev_base (previous base pose)";
+    else if (!is_flag(st->prev_base_valid)) bad = "state.prev_base_valid (0 or 1)";
+    else if (!controller_all_finite(s->e, 3) || !controller_all_finite(s->e_rot, 3)) bad = "sample.e, sample.e_rot (held errors)";
+    else if (!controller_all_finite(s->base_p, 3) || !controller_all_finite(s->base_q, 4)) bad = "sample.base (this sample's base pose)";
+    else if (!controller_all_finite(s->ldot_B, CONTROLLER_LEGS)) bad = "sample.ldot_B (deck leg rates)";
+    else if (!is_flag(s->saturated) || !(s->scale >= 0.0 && isfinite(s->scale))) bad = "sample.saturated, sample.scale";
+    else if (s->worst_leg < 0 || s->worst_leg >= CONTROLLER_LEGS) bad = "sample.worst_leg (0..5)";
+    else if (!(s->cond >= 0.0 && isfinite(s->cond)) || !isfinite(s->norm_top_q) || !isfinite(s->norm_base_q)) bad = "sample.cond, sample.norm_*";
+    else if (!isfinite(d->sample_time) || !is_flag(d->saturation_active) || d->saturated_samples < 0) bad = "sample_time, saturation episode";
+    if (bad == NULL) return fmi2OK;
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: corrupt state: %s out of range", function, bad);
+    return fmi2Error;
+}
+
+static int sample_ok(const ModelData *d, const ControllerInputs *in, const ControllerState *state) {
+    ControllerOutputs out;
+    ControllerSample sample;
+    return controller_sample(&d->params, state, in, &out, &sample) == CONTROLLER_OK;
+}
+
+/* Non-finite outputs: name the input (or else the parameter) which, alone at its start value, makes the sample finite; else
+ * the internal states if zeroing them does; else say that no single variable explains it. */
+static void log_nonfinite(ModelInstance *inst, const ModelData *d, const ControllerOutputs *bad) {
+    const double t = fmu_time(inst);
+    const char *what = !controller_all_finite(bad->f, CONTROLLER_LEGS) ? "f" : !controller_all_finite(bad->u_F, 3) ? "u_F" : "u_tau";
+    size_t i;
+    int pass;
+    for (pass = 0; pass < 2; pass++) {
+        for (i = 0; i < MODEL_NUMBER_OF_VARIABLES; i++) {
+            const ModelVariable *v = &MODEL_VARIABLES[i];
+            ModelData trial;
+            double value;
+            if (v->type != VARIABLE_REAL || v->causality != (pass == 0 ? CAUSALITY_INPUT : CAUSALITY_PARAMETER)) continue;
+            memcpy(&value, (const char *)d + v->offset, sizeof value);
+            if (value == v->start) continue;
+            trial = *d;
+            memcpy((char *)&trial + v->offset, &v->start, sizeof(double));
+            if (sample_ok(&trial, &trial.inputs, &trial.state)) {
+                fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                        "the outputs at t = %.16g would not be finite (%s): %s %s = %.16g is too large for the controller (with it at its "
+                        "start value %.16g the sample is finite); the sample is rejected, the outputs stay those of the last good sample",
+                        t, what, pass == 0 ? "input" : "parameter", v->name, value, v->start);
+                return;
+            }
+        }
+    }
+    {
+        ControllerState zero;
+        memset(&zero, 0, sizeof zero);
+        if (sample_ok(d, &d->inputs, &zero)) {
+            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                    "the outputs at t = %.16g would not be finite (%s): the controller's internal states (resonators, integrators) have "
+                    "grown too large (ref.p - top.p held too long?); the sample is rejected, the outputs stay those of the last good sample",
+                    t, what);
+            return;
+        }
+    }
+    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+            "the outputs at t = %.16g would not be finite (%s): no single input or parameter explains it (several are too large); the "
+            "sample is rejected, the outputs stay those of the last good sample",
+            t, what);
 }
 
 fmi2Status model_sample(ModelInstance *inst) {
     ModelData *d = fmu_data(inst);
-    const ControllerResult result = controller_sample(&d->params, &d->state, &d->inputs, &d->outputs, &d->sample);
-    d->sample_time = fmu_time(inst);
+    ControllerOutputs out;
+    ControllerSample sample;
+    const ControllerResult result = controller_sample(&d->params, &d->state, &d->inputs, &out, &sample);
     switch (result) {
     case CONTROLLER_OK:
+        d->outputs = out;
+        d->sample = sample;
+        d->sample_time = fmu_time(inst);
         return fmi2OK;
     case CONTROLLER_NONFINITE_INPUT:
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "an input is not finite at t = %.16g", d->sample_time);
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "an input is not finite at t = %.16g", fmu_time(inst));
         return fmi2Error;
     case CONTROLLER_BAD_TOP_QUATERNION:
-        log_quaternion(inst, "top.q", d->inputs.top_q, d->sample.norm_top_q);
+        log_quaternion(inst, "top.q", d->inputs.top_q, sample.norm_top_q);
         return fmi2Error;
     case CONTROLLER_BAD_BASE_QUATERNION:
-        log_quaternion(inst, "base.q", d->inputs.base_q, d->sample.norm_base_q);
+        log_quaternion(inst, "base.q", d->inputs.base_q, sample.norm_base_q);
         return fmi2Error;
     case CONTROLLER_SINGULAR_JACOBIAN:
-        log_jacobian(inst, d, 1);
+        log_jacobian(inst, d, &sample, 1);
         return fmi2Error;
     case CONTROLLER_ILL_CONDITIONED_JACOBIAN:
+        log_jacobian(inst, d, &sample, 0);
+        return fmi2Error;
+    case CONTROLLER_NONFINITE_OUTPUT:
     default:
-        log_jacobian(inst, d, 0);
+        log_nonfinite(inst, d, &out);
         return fmi2Error;
     }
 }
@@ -88,6 +181,15 @@ fmi2Status model_sample(ModelInstance *inst) {
 fmi2Status model_advance(ModelInstance *inst) {
     ModelData *d = fmu_data(inst);
     const ControllerSample *s = &d->sample;
+    ControllerState next = d->state;
+    controller_advance(&d->params, &next, s);
+    if (!controller_all_finite(next.x, CONTROLLER_STATES) || !controller_all_finite(&next.x_rot[0][0], 3 * CONTROLLER_ROT_STATES)) {
+        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                "the controller's internal states would not be finite after t = %.16g: the translation error ref.p - top.p = [%.9g, %.9g, "
+                "%.9g] held too long for the integrators and resonators; the states are left as they were",
+                d->sample_time, s->e[0], s->e[1], s->e[2]);
+        return fmi2Error;
+    }
     if (s->saturated && !d->saturation_active) {
         fmu_log(inst, fmi2Warning, LOG_SATURATION,
                 "saturation at t = %.16g: max |f_i| = %.6g N on leg %d exceeds f_max = %.6g N; f, u_F and u_tau scaled by 1/%.6g, "
@@ -100,6 +202,6 @@ fmi2Status model_advance(ModelInstance *inst) {
         d->saturation_active = 0;
     }
     if (s->saturated) d->saturated_samples += 1;
-    controller_advance(&d->params, &d->state, s);
+    d->state = next;
     return fmi2OK;
 }
