@@ -738,7 +738,7 @@ static fmi2Status run_period(ModelInstance *inst) {
 static fmi2Status check_grid(ModelInstance *inst, double t, double H, double T, long long *multiple, int *fraction) {
     const InstanceState *s = &inst->s;
     const double expected = s->last_point + s->last_step;
-    const double point_tol = grid_tolerance(t, s->last_step), step_tol = grid_tolerance(t, H);
+    const double point_tol = grid_tolerance(t, fmax(s->last_step, H)), step_tol = grid_tolerance(t, H);
     StepKind kind;
     if (!(fabs(t - expected) <= point_tol)) {
         fmu_log(inst, fmi2Discard, LOG_STATUS_DISCARD,
