@@ -19,7 +19,7 @@ import pytest
 def require_libcosim():
     """The ``libcosimpy`` package; skips the test if it cannot be imported locally, fails it on CI (``$CI`` set)."""
     try:
-        import libcosimpy.CosimExecution  # noqa: F401
+        import libcosimpy.CosimExecution
     except (ImportError, OSError) as exc:
         if os.environ.get("CI"):
             pytest.fail(f"libcosimpy (test extra) cannot be imported on CI: {exc}")

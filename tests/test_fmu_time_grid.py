@@ -18,6 +18,7 @@ from fmpy.fmi2 import fmi2Discard, fmi2OK
 from libcosim_runner import LibcosimRun
 
 START_TIMES = (0.0, 1e6, 1e7)
+fmi2True = 1
 STEPS = 100_000
 OFFSET = {"ref.p[1]": 1e-5, "ref.p[3]": -2e-5}  # a small constant error: integrators and resonators move all run long
 
@@ -54,15 +55,12 @@ def from_zero(built_fmu, setup) -> np.ndarray:
     return rows
 
 
-fmi2True = 1
-
-
 @pytest.mark.parametrize("t0", START_TIMES)
 def test_simulate_fmu_from_a_large_start_time_equals_the_run_from_zero(built_fmu, setup, from_zero, t0):
     """fmpy.simulate_fmu, 10^5 steps of T from t0 = 0, 1e6, 1e7 s: no step refused, every output bit equal to the run from 0.
 
     (At 1e7 s fmpy itself ends one step early: its loop stops when ``isclose(time, stop_time)``, a relative 1e-9.)"""
-    vr, initial, outputs = setup
+    _, initial, outputs = setup
     T = built_fmu.params.controller.sample_period
     result = simulate_fmu(
         str(built_fmu.path), start_time=t0, stop_time=t0 + STEPS * T, output_interval=T, start_values=initial, output=outputs
@@ -87,7 +85,7 @@ def test_libcosim_from_a_large_start_time_equals_fmpy(built_fmu, setup, from_zer
 
 def test_libcosim_with_changing_inputs_equals_fmpy_bit_for_bit(built_fmu, setup):
     """New inputs every step through libcosim's override manipulator from t0 = 1e6 s equal fmpy's FMU2Slave from 0, bit for bit."""
-    vr, initial, outputs = setup
+    vr, _, outputs = setup
     T = built_fmu.params.controller.sample_period
     names = ["top.p[1]", "top.p[3]", "top.v[2]", "top.omega[1]", "base.p[3]", "ref.p[2]"]
     starts = {v.name: float(v.start) for v in built_fmu.model_description.modelVariables if v.causality == "input"}
