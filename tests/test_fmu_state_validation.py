@@ -1,0 +1,178 @@
+"""Serialized FMU states are validated before use (issue 11, point 3): a CRC-32 over the bytes and a range check of every field.
+
+The field tests change one field and re-seal the CRC (zlib's crc32, the same polynomial), so it is the range check that must
+refuse them; the field offsets come from a probe compiled against the FMU's own sources (offsetof in fmi2_glue.c), so the test
+follows the struct layout whatever it becomes.
+"""
+
+from __future__ import annotations
+
+import struct
+import subprocess
+import zlib
+
+import numpy as np
+import pytest
+from controller_fmu import ControllerFmu
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import fmi2Error
+
+from fmu.build import find_c_compiler, fmi_headers_dir
+
+HEADER = 8 + 64  # magic, GUID
+NAN, INF = float("nan"), float("inf")
+
+# (field of InstanceState, C type, bad value)
+FIELDS: list[tuple[str, str, float]] = [
+    ("machine", "int", -1),
+    ("machine", "int", 0),
+    ("machine", "int", 3),
+    ("start_time", "double", NAN),
+    ("k", "long long", -1),
+    ("m", "int", 5),
+    ("n_sub", "int", 0),
+    ("outputs_valid", "int", 2),
+    ("multi_step_warned", "int", 7),
+    ("last_point", "double", INF),
+    ("last_step", "double", -0.01),
+    ("have_good_sample", "int", -1),
+    ("good_time", "double", NAN),
+    ("data.params.T", "double", 0.0),
+    ("data.params.K[1][3]", "double", 1e10),
+    ("data.params.sigma_r", "double", 1e-170),
+    ("data.params.sigma_r", "double", 160.0),  # in its own range but 2 sigma_r above pi / T
+    ("data.params.k1[0]", "double", INF),
+    ("data.params.k2[2]", "double", -1.0),
+    ("data.params.internal_model", "int", 2),
+    ("data.params.rot_ratio[2]", "double", 0.0),
+    ("data.params.rot_K[0][0]", "double", NAN),
+    ("data.params.ff_damping", "double", -1.0),
+    ("data.params.base_twist_source", "int", -1),
+    ("data.params.m_design", "double", 1e308),
+    ("data.params.g", "double", -9.81),
+    ("data.params.gravity_feedforward", "int", 5),
+    ("data.params.f_max", "double", 0.0),
+    ("data.params.cond_max", "double", 0.5),
+    ("data.params.anchor_top[2][1]", "double", 1e3),
+    ("data.params.anchor_base[5][2]", "double", NAN),
+    ("data.inputs.top_p[0]", "double", NAN),
+    ("data.inputs.base_q[3]", "double", INF),
+    ("data.inputs.ref_p[1]", "double", NAN),
+    ("data.outputs.f[2]", "double", NAN),
+    ("data.outputs.u_tau[0]", "double", INF),
+    ("data.state.x[3]", "double", NAN),
+    ("data.state.x_rot[1][2]", "double", INF),
+    ("data.state.prev_base_p[0]", "double", NAN),
+    ("data.state.prev_base_q[1]", "double", NAN),
+    ("data.state.prev_base_valid", "int", 2),
+    ("data.sample.e[0]", "double", NAN),
+    ("data.sample.e_rot[2]", "double", INF),
+    ("data.sample.base_p[1]", "double", NAN),
+    ("data.sample.base_q[0]", "double", NAN),
+    ("data.sample.ldot_B[4]", "double", NAN),
+    ("data.sample.saturated", "int", 2),
+    ("data.sample.scale", "double", -1.0),
+    ("data.sample.worst_leg", "int", 6),
+    ("data.sample.cond", "double", NAN),
+    ("data.sample.norm_top_q", "double", INF),
+    ("data.sample_time", "double", NAN),
+    ("data.saturation_active", "int", 3),
+    ("data.saturated_samples", "long", -1),
+]
+_FORMAT = {"double": "d", "int": "i", "long long": "q", "long": "q"}  # LP64 (linux64)
+
+_PROBE = r"""
+#include <stdio.h>
+#include "fmi2_glue.c"
+int main(void) {
+%s
+    return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def offsets(built_fmu, tmp_path_factory) -> dict[str, int]:
+    """offsetof(InstanceState, field) for every field of FIELDS, from the FMU's own sources."""
+    root = tmp_path_factory.mktemp("probe")
+    names = sorted({name for name, _, _ in FIELDS})
+    lines = "\n".join(f'    printf("%s %%zu\\n", offsetof(InstanceState, {name}));' % name for name in names)
+    (root / "probe.c").write_text(_PROBE % lines)
+    sources = built_fmu.unzipdir / "sources"
+    others = [str(p) for p in sorted(sources.glob("*.c")) if p.name != "fmi2_glue.c"]
+    exe = root / "probe"
+    cmd = [find_c_compiler(), "-std=c99", f"-I{sources}", f"-I{fmi_headers_dir()}", str(root / "probe.c"), *others, "-o", str(exe), "-lm"]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    return {name: int(offset) for name, offset in (line.split() for line in out.splitlines())}
+
+
+def _sealed(blob: bytes) -> bytes:
+    """blob with its trailing CRC-32 recomputed over everything before it."""
+    return blob[:-4] + struct.pack("<I", zlib.crc32(blob[:-4]))
+
+
+@pytest.fixture
+def blob(built_fmu):
+    """A serialized state after a few samples with moving inputs (every field in use), from its own instance."""
+    fmu = ControllerFmu(built_fmu, "source").start(parameters={"ff.damping": 5.0, "base_twist_source": 1})
+    for k in range(5):
+        fmu.set({"ref.p[1]": 0.3 + 1e-3 * k, "base.p[3]": 1e-3 * k})
+        fmu.all_outputs()
+        fmu.step(k * fmu.T, fmu.T)
+    state = fmu.slave.getFMUstate()
+    data = bytes(fmu.slave.serializeFMUstate(state))
+    fmu.slave.freeFMUstate(state)
+    fmu.free()
+    return data
+
+
+def _refused(built_fmu, data: bytes) -> str:
+    target = ControllerFmu(built_fmu, "target")
+    with pytest.raises(FMICallException) as info:
+        target.slave.deSerializeFMUstate(data)
+    assert info.value.status == fmi2Error
+    message = target.log.messages("logStatusError")[-1]
+    target.free()
+    return message
+
+
+def test_the_intact_state_is_accepted_and_the_resealed_copy_too(built_fmu, blob):
+    """Control for the tests below: the blob, and the blob re-sealed by zlib.crc32, restore and run."""
+    assert _sealed(blob) == blob
+    target = ControllerFmu(built_fmu, "target")
+    state = target.slave.deSerializeFMUstate(blob)
+    target.slave.setFMUstate(state)
+    target.step(5 * target.T, target.T)
+    assert np.all(np.isfinite(target.all_outputs()))
+    target.slave.freeFMUstate(state)
+    target.free()
+
+
+def test_random_byte_changes_are_refused(built_fmu, blob):
+    """300 random single-byte changes anywhere: every one refused (CRC-32 detects every change of one byte)."""
+    rng = np.random.default_rng(3)
+    target = ControllerFmu(built_fmu, "flips")
+    for _ in range(300):
+        data = bytearray(blob)
+        i = int(rng.integers(len(data)))
+        data[i] ^= int(rng.integers(1, 256))
+        with pytest.raises(FMICallException):
+            target.slave.deSerializeFMUstate(bytes(data))
+        message = target.log.messages("logStatusError")[-1]
+        # the magic and the GUID are compared first; everything else (GUID padding included) by the CRC
+        assert "checksum mismatch" in message or (i < HEADER and "not a state of this FMU" in message), (i, message)
+        target.slave.reset()  # leave the error state
+    target.free()
+
+
+@pytest.mark.parametrize(("field", "ctype", "value"), FIELDS, ids=[f"{f}={v}" for f, _, v in FIELDS])
+def test_each_field_out_of_range_is_refused(built_fmu, blob, offsets, field, ctype, value):
+    """One field out of range, CRC re-sealed: refused, the message says the state is corrupt or names the variable."""
+    data = bytearray(blob)
+    fmt = "<" + _FORMAT[ctype]
+    at = HEADER + offsets[field]
+    data[at : at + struct.calcsize(fmt)] = struct.pack(fmt, int(value) if ctype != "double" else value)
+    message = _refused(built_fmu, _sealed(bytes(data)))
+    assert message.startswith("fmi2DeSerializeFMUstate: ")
+    assert "corrupt state" in message or " must be " in message, message
