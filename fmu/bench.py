@@ -7,6 +7,9 @@ Prints, in microseconds per communication step (goal: the FMU's own cost < 5 us)
   fmi2DoStep of T), both from a small C harness compiled against the .fmu's ``sources/``;
 - the same cycle through fmpy's high layer and through its low layer with preallocated
   ctypes arrays, and fmpy's per-call overhead (an empty fmi2GetReal);
+- one step through libcosim (the Open Simulation Platform's co-simulation library, ``libcosimpy``):
+  ``execution.step()`` called from Python, and inside libcosim's own loop (``simulate_until``);
+  skipped with a message if ``libcosimpy`` cannot be imported;
 - the LMI solve of :func:`fmu.design.synthesis.synthesize` (skipped with a message if absent).
 """
 
@@ -26,7 +29,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from fmu.build import DEFAULT_FMU, ensure_fmu, find_c_compiler, fmi_headers_dir
 
-__all__ = ["c_harness_timings", "fmpy_timings", "lmi_timings", "main"]
+__all__ = ["c_harness_timings", "fmpy_timings", "libcosim_timings", "lmi_timings", "main"]
 
 _HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -193,6 +196,31 @@ def fmpy_timings(fmu: Path, steps: int) -> dict[str, float]:
     return result
 
 
+def libcosim_timings(fmu: Path, steps: int) -> dict[str, float] | str:
+    """[us] per step of the FMU in a libcosim execution (step T, no connections): from Python and inside libcosim."""
+    try:
+        from ctypes import POINTER, c_int64
+
+        from libcosimpy._internal import libcosimc, wrap_function
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimSlave import CosimLocalSlave
+    except (ImportError, OSError) as exc:
+        return f"skipped: libcosimpy cannot be imported ({exc})"
+    log_output_level(CosimLogLevel.ERROR)
+    T = float(read_model_description(str(fmu)).defaultExperiment.stepSize)
+    step_ns = round(T * 1e9)
+    create = wrap_function(lib=libcosimc(), funcname="cosim_execution_create", argtypes=[c_int64, c_int64], restype=POINTER(CosimExecution))
+    execution = CosimExecution(CosimExecution._CosimExecution__create_key, create(0, step_ns))
+    execution.add_local_slave(CosimLocalSlave(fmu_path=str(fmu), instance_name="bench"))
+    python_loop = _per_call(lambda k: execution.step(), steps)
+    t0 = time.perf_counter()
+    if not execution.simulate_until((2 * steps + 1) * step_ns):
+        return f"failed: {execution.status()}"
+    inside = (time.perf_counter() - t0) / (steps + 1) * 1e6
+    return {"libcosim_step": python_loop, "libcosim_internal": inside}
+
+
 def lmi_timings(full: bool) -> dict[str, float] | str:
     """[s] wall time of the translation-gain synthesis (per-axis LMI; the 21-state one if ``full``)."""
     try:
@@ -234,6 +262,12 @@ def main(argv: list[str] | None = None) -> int:
         f"  fmpy overhead of one empty fmi2GetReal             {py['fmpy_empty_call']:8.3f} us/call "
         f"(bare ctypes {py['ctypes_empty_call']:.3f} us)"
     )
+    cosim = libcosim_timings(fmu, max(args.steps // 5, 1000))
+    if isinstance(cosim, str):
+        print(f"  libcosim: {cosim}")
+    else:
+        print(f"  {'one step through libcosim, step() from Python':<51}{cosim['libcosim_step']:8.3f} us/step")
+        print(f"  {'one step inside libcosim (simulate_until)':<51}{cosim['libcosim_internal']:8.3f} us/step")
     lmi = lmi_timings(args.full_lmi)
     if isinstance(lmi, str):
         print(f"  LMI synthesis: {lmi}")
