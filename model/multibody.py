@@ -25,6 +25,10 @@ coordinates are Euclidean). ``integrator`` is ``"rk3"`` (Kutta's third-order met
 ``"rk2"`` (midpoint) or ``"euler"`` (semi-implicit). The default integrator and substep are chosen by
 ``python -m model.bench`` (:data:`DEFAULT_INTEGRATOR`).
 
+End stops: a leg that passes its stroke during a substep is put back on its stop at the substep's end, with an
+inelastic impulse (:mod:`model.end_stops`); the compiled loop redoes such a step one substep at a time in that case,
+so a step without contact costs what it did.
+
 Locked legs (the paper's uncontrolled baseline): :meth:`MultibodyPlant.lock_legs` first
 re-assembles the mechanism with the requested leg lengths (forward kinematics, velocity
 consistent with locked legs), then switches to a reduced model (``pin.buildReducedModel``
@@ -60,6 +64,7 @@ import pinocchio as pin
 from scipy.linalg import lapack
 
 from model import compiled_stepper as cs
+from model import end_stops
 from model import kinematics as kin
 from model.base_motion import BaseKinematics, BaseMotion, PaperWaves, sample
 from model.compiled_stepper import CompiledStepper, CompiledStepperError, load_library
@@ -366,6 +371,8 @@ class MultibodyPlant:
     at every dynamics evaluation (e.g. a conservative leg spring), on top of the held forces;
     ``backend`` one of :data:`BACKENDS` (the one in use is :attr:`backend`). Both backends run the
     same stages on the same Pinocchio model; they agree to rounding (``tests/test_compiled_stepper.py``).
+    ``end_stops``: a leg that passes its stroke is stopped there, inelastically, at the end of the
+    substep (:mod:`model.end_stops`); with False the stops are only counted.
     """
 
     def __init__(
@@ -379,8 +386,10 @@ class MultibodyPlant:
         baumgarte_rate: float | None = None,
         leg_force_hook: LegForceHook | None = None,
         backend: str = "auto",
+        end_stops: bool = True,
     ) -> None:
         self.params = params
+        self.end_stops = end_stops
         self.base_motion = base_motion if base_motion is not None else PaperWaves(sigma_p=params.sigma_p)
         self.substep = check_step(substep)
         if integrator not in INTEGRATORS:
@@ -444,6 +453,7 @@ class MultibodyPlant:
                     raise PlantDivergedError("the integration produced a non-finite state (leg forces or substep too large?)")
                 self.t = t1
                 if self._locked is None:
+                    q, v = self._stop_legs(q, v, t1)
                     self._stops.update(self._l0 + q[self._full.prismatic_q])
         except PlantDivergedError:
             self.t = t_start  # the state is still the one at t_start
@@ -454,11 +464,26 @@ class MultibodyPlant:
         """The whole step in one call of the compiled stepper, which also evaluates the end (the next outputs())."""
         q, v = self._active_state()
         mech = self._mech
-        q_end, v_end, lengths, out = mech.compiled.advance(q, v, self._held_forces(mech), h, n, self._step_rows(H, n, h))
+        rows = self._step_rows(H, n, h)
+        q_end, v_end, lengths, out = mech.compiled.advance(q, v, self._held_forces(mech), h, n, rows)
+        t_end = self.t + H
+        if self._locked is None and self.end_stops and any(end_stops.any_beyond(row, self.params) for row in lengths):
+            # a leg went past its stop: the step again one substep at a time, each put back on its stops (model.end_stops)
+            per = rows.size // n
+            for k, (_, t1) in enumerate(self._substep_spans(self.t, H, n, h)):
+                if k > 0 or n > 1:
+                    q, v, lengths, out = mech.compiled.advance(q, v, self._held_forces(mech), h, 1, rows[k * per : (k + 1) * per])
+                else:
+                    q, v = q_end, v_end
+                q, v = self._stop_legs(q, v, t1)
+                self._stops.update(self._l0 + q[self._full.prismatic_q])
+            self.t = t_end
+            self._store_state(q, v)  # its end evaluation is made by outputs() (the state key has changed)
+            return
         if self._locked is None:
             for row in lengths:  # after each substep
                 self._stops.update(row)
-        self.t += H
+        self.t = t_end
         self._store_state(q_end, v_end)
         self._evaluated = (self._state_key(), self._mech, out)
 
@@ -630,6 +655,41 @@ class MultibodyPlant:
         return np.linalg.solve(np.hstack([S, Jc.T]), g)[:6]
 
     # ---- internals ------------------------------------------------------------------
+    def _stop_legs(self, q: np.ndarray, v: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) of the full model with every leg past its stop put back on it (:mod:`model.end_stops`); as given when none is.
+
+        Position: the nearest top pose with those legs at their stop, then :meth:`assemble` with the top's twist.
+        Velocity: the inelastic impulse in the full model's mass metric, keeping the base's velocity and the closures.
+        """
+        mech = self._full
+        j = mech.joints
+        lengths = self._l0 + q[mech.prismatic_q]
+        if not (self.end_stops and end_stops.any_beyond(lengths, self.params)):
+            return q, v
+        state = self._base(t)
+        base = state.kin
+        mech.set_payload(self.params, t, state.payload_share)  # the mass matrix at t (the compiled loop leaves it elsewhere)
+        x = q[j.top_q]
+        p_T, q_T = x[:3].copy(), _wxyz(x[3:])
+        R_T = kin.quat_to_rot(q_T)
+        v_T, omega_T = R_T @ v[j.top_v][:3], v[j.top_v][3:].copy()
+        p_T, q_T = end_stops.stopped_pose(self.params, lengths, p_T, q_T, base.p, base.q)
+        q, v = self.assemble(base, p_T, q_T, v_T, omega_T)
+        model, data = mech.model, mech.data
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        closures = [
+            pin.getFrameJacobian(model, data, tip, world)[:3] - pin.getFrameJacobian(model, data, anchor, world)[:3]
+            for tip, anchor in zip(mech.tip_frames, mech.anchor_frames, strict=True)
+        ]
+        kept = np.vstack([np.eye(model.nv)[j.base_v], *closures])
+        D = np.eye(model.nv)[j.prismatic_v]
+        v, _ = end_stops.inelastic_impulse(M, kept, D, np.zeros(6), v, self._l0 + q[mech.prismatic_q], self.params)
+        return q, v
+
     def _carried_twist(self, base: BaseKinematics, p_T: np.ndarray, q_T: np.ndarray | None = None) -> np.ndarray:
         """World twist [v; w] of the top that keeps every leg length constant while the base moves (-J_T^-1 J_B twist_B)."""
         q_T = base.q if q_T is None else q_T

@@ -76,11 +76,12 @@ def split_step(H: float, substep: float) -> tuple[int, float]:
 
 
 class EndStopMonitor:
-    """Counts entries of each leg into its end stop (|l - l0| > stroke)."""
+    """Marks the legs on their end stop (``|l - l0| >= stroke - 1e-9 m``: the plants put a leg that passes it back on it,
+    :mod:`model.end_stops`) and counts the entries onto a stop."""
 
     def __init__(self, params: StewartParameters) -> None:
         self._l0 = params.home_leg_lengths.tolist()
-        self._stroke = params.legs.stroke
+        self._stroke = params.legs.stroke - 1e-9  # model.end_stops.CONTACT_TOLERANCE (a leg held on its stop sits there to ~1e-12 m)
         self._now = [False] * 6
         self.active = np.zeros(6, dtype=bool)
         self.hits = 0
@@ -88,7 +89,7 @@ class EndStopMonitor:
     def update(self, lengths: np.ndarray) -> None:
         # plain floats: called at every substep, where six numpy calls on 6-vectors cost several times the arithmetic
         stroke, before = self._stroke, self._now
-        now = [abs(x - x0) > stroke for x, x0 in zip(lengths.tolist(), self._l0, strict=True)]
+        now = [abs(x - x0) >= stroke for x, x0 in zip(lengths.tolist(), self._l0, strict=True)]
         if now != before:
             self.hits += sum(1 for a, b in zip(now, before, strict=True) if a and not b)
             self._now = now

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from model import end_stops
 from model import kinematics as kin
 from model.base_motion import BaseKinematics, BaseMotion, PaperWaves
 from model.parameters import StewartParameters
@@ -64,13 +65,22 @@ class RigidPlant:
 
     State: top position p and world velocity v of the top centre, scalar-first q, body
     angular velocity omega. Integrated by classical RK4 over ``substep`` [s] with the
-    leg forces held; the quaternion is renormalised after each substep.
+    leg forces held; the quaternion is renormalised after each substep. ``end_stops``: a leg
+    that passes its stroke is stopped there, inelastically (:mod:`model.end_stops`); with False
+    the stops are only counted (free flight of the top, for tests of the equations alone).
     """
 
     def __init__(
-        self, params: StewartParameters, base_motion: BaseMotion | None = None, substep: float = DEFAULT_SUBSTEP, t0: float = 0.0
+        self,
+        params: StewartParameters,
+        base_motion: BaseMotion | None = None,
+        substep: float = DEFAULT_SUBSTEP,
+        t0: float = 0.0,
+        *,
+        end_stops: bool = True,
     ) -> None:
         self.params = params
+        self.end_stops = end_stops
         self.base_motion = base_motion if base_motion is not None else PaperWaves(sigma_p=params.sigma_p)
         self.substep = check_step(substep)
         self.t = float(t0)
@@ -111,7 +121,10 @@ class RigidPlant:
         for k in range(n):
             self._rk4(h)
             self.t = t_end if k == n - 1 else self.t + h
-            self._stops.update(self._leg_lengths())
+            lengths = self._leg_lengths()
+            if self.end_stops and end_stops.any_beyond(lengths, self.params):
+                lengths = self._stop_legs(lengths)
+            self._stops.update(lengths)
 
     def outputs(self) -> PlantOutputs:
         base = self._node(self.t).base
@@ -210,6 +223,29 @@ class RigidPlant:
         k4 = self._deriv(t + h, y + h * k3)
         y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         self.p, self.q, self.v, self.omega = y[:3], y[3:7] / np.linalg.norm(y[3:7]), y[7:10], y[10:]
+
+    def _stop_legs(self, lengths: np.ndarray) -> np.ndarray:
+        """Put the legs past their stop back on it (:mod:`model.end_stops`): the nearest top pose with those legs at their
+        stop, then the inelastic impulse in the top's kinetic metric; returns the new leg lengths.
+
+        Velocity coordinates x = (world v of the centre, body omega): the centre of mass moves at ``v - R S(c) omega``, so
+        the kinetic energy is ``1/2 x^T (m B^T B + diag(0, I_c)) x`` with ``B = [1, -R S(c)]``, I_c the inertia about the
+        centre of mass; the leg rates are ``J_T [v; R omega] + J_B twist_B`` (eq. 4's Jacobian).
+        """
+        base = self._node(self.t).base
+        self.p, self.q = end_stops.stopped_pose(self.params, lengths, self.p, self.q, base.p, base.q)
+        R = kin.quat_to_rot(self.q)
+        body = top_with_payload(self.params, self.t)
+        S = kin.skew(body.com)
+        B = np.hstack([np.eye(3), -R @ S])
+        M = body.mass * B.T @ B
+        M[3:, 3:] += body.inertia + body.mass * S @ S
+        J = kin.jacobian(self.params, self.p, self.q, base.p, base.q)
+        D = np.hstack([J[:, :3], J[:, 3:6] @ R])
+        d0 = J[:, 6:] @ np.concatenate([base.v, base.omega])
+        x, _ = end_stops.inelastic_impulse(M, None, D, d0, np.concatenate([self.v, self.omega]), self._leg_lengths(), self.params)
+        self.v, self.omega = x[:3], x[3:]
+        return self._leg_lengths()
 
     def _follow_locked_legs(self) -> None:
         """Locked legs: the top pose is forward kinematics, its twist -J_T^-1 J_B twist_B."""

@@ -63,7 +63,7 @@ def test_static_forces_hold_home_and_weight_reaches_the_deck() -> None:
 def test_rk4_conserves_energy_of_a_free_flight() -> None:
     """No forces, no damping: the top flies ballistically; mechanical energy is conserved by RK4."""
     params = P.with_updates({"legs": {"damping": 0.0}})
-    plant = RigidPlant(params, StillBase(), substep=1e-3)
+    plant = RigidPlant(params, StillBase(), substep=1e-3, end_stops=False)  # the flight passes every stop
     plant.v = np.array([0.1, -0.2, 0.5])
     plant.omega = np.array([3.0, -2.0, 5.0])  # asymmetric spin: gyroscopic term active
     e0 = plant.outputs().energy
