@@ -7,7 +7,8 @@ and prints microseconds per communication step (the plant's ``outputs()`` + ``st
 stand-in leg law below excluded) and the real-time factor; the multibody plant with each
 backend (compiled integration loop and Python loop, :mod:`model.compiled_stepper`). It also prints the
 cost of the pieces a multibody step is made of: one ``pinocchio.constraintDynamics`` call,
-one evaluation of the base motion, one ``outputs()``. ``--sweep`` adds integrators and
+one evaluation of the base motion, one ``outputs()``; and the cost of the enforced end stops without
+contact (against the same plant with the stops only counted). ``--sweep`` adds integrators and
 substeps against a fine reference (accuracy vs cost).
 
 Leg forces: on the multibody plant the legs are servoed to the lengths that hold the top at
@@ -143,10 +144,15 @@ def main(argv: list[str] | None = None) -> None:
     print(
         f"communication step {H * 1e3:.0f} ms, {args.seconds:g} s simulated per run, CPU time best of {args.repeat}, load average {_load()}"
     )
-    cpu, wall, _ = best(lambda: RigidPlant(params, waves, substep=args.rigid_substep), args.seconds, False, params, args.repeat)
-    print(
-        f"rigid (RK4, substep {args.rigid_substep * 1e3:g} ms): {cpu:8.1f} us/step (wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}"
-    )
+    for stops in (True, False):
+        cpu, wall, rigid = best(
+            lambda s=stops: RigidPlant(params, waves, substep=args.rigid_substep, end_stops=s), args.seconds, False, params, args.repeat
+        )
+        print(
+            f"rigid (RK4, substep {args.rigid_substep * 1e3:g} ms, end stops {'enforced' if stops else 'counted'}): {cpu:8.1f} us/step "
+            f"(wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}, end-stop hits {rigid.outputs().end_stop_hits} (the stand-in law "
+            "reaches them)"
+        )
 
     def make_mb(substep: float = args.substep, integrator: str = args.integrator, backend: str = "auto") -> MultibodyPlant:
         return MultibodyPlant(params, waves, substep=substep, integrator=integrator, backend=backend)
@@ -159,6 +165,17 @@ def main(argv: list[str] | None = None) -> None:
                 f"multibody ({plant.backend} loop, {args.integrator}, substep {args.substep * 1e3:g} ms, {mode}): {cpu:8.1f} us/step "
                 f"(wall {wall:.1f}), real-time factor: {H * 1e6 / cpu:.1f}, closure residual {plant.outputs().closure_residual:.2e} m"
             )
+
+    # the end stops' cost without contact (model.end_stops): enforced (the default) against only counted, same run
+    on = best(lambda: make_mb(), args.seconds, False, params, args.repeat)[0]
+    off = best(
+        lambda: MultibodyPlant(params, waves, substep=args.substep, integrator=args.integrator, end_stops=False),
+        args.seconds,
+        False,
+        params,
+        args.repeat,
+    )[0]
+    print(f"end stops without contact (multibody, force-controlled legs): enforced {on:.1f} us/step, only counted {off:.1f} us/step")
 
     plant = make_mb(backend="python")
     plant.step(np.zeros(6), H)
