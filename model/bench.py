@@ -32,7 +32,7 @@ from collections.abc import Callable
 import numpy as np
 
 from model import kinematics as kin
-from model.base_motion import PaperWaves
+from model.base_motion import PaperWaves, StillBase
 from model.compiled_stepper import load_library
 from model.multibody import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEP, INTEGRATORS, MultibodyPlant
 from model.parameters import StewartParameters
@@ -137,9 +137,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--integrator", choices=INTEGRATORS, default=DEFAULT_INTEGRATOR)
     parser.add_argument("--rigid-substep", type=float, default=RIGID_SUBSTEP, help=f"rigid-plant RK4 substep [s] (default {RIGID_SUBSTEP})")
     parser.add_argument("--sweep", action="store_true", help="also sweep integrators and substeps (accuracy vs cost, closed loop)")
+    parser.add_argument("--energy", action="store_true", help="only the integrator study: numerical dissipation on stiff leg springs")
     args = parser.parse_args(argv)
     params = StewartParameters()
     waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=1.0)
+    if args.energy:
+        energy_study(params)
+        return
 
     print(
         f"communication step {H * 1e3:.0f} ms, {args.seconds:g} s simulated per run, CPU time best of {args.repeat}, load average {_load()}"
@@ -205,6 +209,45 @@ def main(argv: list[str] | None = None) -> None:
     print(f"load average at the end: {_load()}")
     if args.sweep:
         sweep(params, waves, args.seconds, args.repeat)
+
+
+SPRING_STIFFNESS = 3000.0
+"""[N/m] leg spring of the integrator study (:func:`energy_study`): its fastest mode is the stiff one at 10 ms."""
+
+
+def energy_study(params: StewartParameters, seconds: float = 5.0) -> None:
+    """Numerical dissipation per integrator: no damping, still base, legs are springs about home (``f_hold - k (l - l0)``,
+    evaluated at every stage), the top started with a twist; the share of the oscillation energy lost after ``seconds``.
+
+    The oscillation energy is the mechanical energy plus the springs' and the constant holding forces' potentials,
+    ``1/2 k |l - l0|^2 - f_hold . (l - l0)``, above its value at rest at home; an exact integrator keeps it.
+    """
+    free = params.with_updates({"legs": {"damping": 0.0}})
+    l0, k = free.home_leg_lengths, SPRING_STIFFNESS
+    rest = MultibodyPlant(free, StillBase())
+    hold = rest.holding_forces()
+    e_rest = rest.outputs().energy
+
+    def spring(t: float, lengths: np.ndarray, rates: np.ndarray) -> np.ndarray:
+        return -k * (lengths - l0)
+
+    def oscillation(out: PlantOutputs) -> float:
+        dl = out.leg_lengths - l0
+        return out.energy + 0.5 * k * float(dl @ dl) - float(hold @ dl) - e_rest
+
+    print(f"integrator study: no damping, leg springs {k:g} N/m about home, still base, {seconds:g} s (energy lost, CPU us/step)")
+    for integrator, substep in (("rk3", 0.01), ("rk4", 0.01), ("rk4", 0.005), ("rk3", 0.005)):
+        plant = MultibodyPlant(free, StillBase(), substep=substep, integrator=integrator, leg_force_hook=spring)
+        plant.set_top_state(np.asarray(free.home_position), (1.0, 0.0, 0.0, 0.0), np.array([0.0, 0.0, 0.05]), np.array([0.2, -0.1, 0.1]))
+        e0 = oscillation(plant.outputs())
+        cpu0 = time.process_time()
+        for _ in range(round(seconds / H)):
+            plant.step(hold, H)
+        cpu = (time.process_time() - cpu0) / round(seconds / H) * 1e6
+        lost = 1.0 - oscillation(plant.outputs()) / e0
+        print(
+            f"  {integrator} {substep * 1e3:4.1f} ms: {100 * lost:5.1f} % lost, {cpu:7.1f} us/step ({plant.backend} loop: a hook is Python)"
+        )
 
 
 def sweep(params: StewartParameters, waves: PaperWaves, seconds: float, repeat: int) -> None:
