@@ -34,8 +34,9 @@ class FMUController:
 
     Known only by variable names: the inputs of :data:`model.signals.INPUTS` (``top.p[1..3]``,
     ...); output ``f[1..6]`` and, if present, ``u_F[1..3]``, ``u_tau[1..3]``. ``parameters`` sets
-    parameter start values by name before initialisation. Values go through preallocated
-    ctypes arrays on fmpy's ``fmi2SetReal``/``fmi2GetReal`` (which still check the status).
+    parameter start values by name before initialisation. Each step's values go through preallocated
+    ctypes arrays on the FMU's own ``fmi2SetReal``/``fmi2GetReal``/``fmi2DoStep`` (found by fmpy's
+    loader, called without fmpy's wrapper; the status checked here).
     Any status above warning becomes a :class:`ControllerError` carrying the FMU's log.
     """
 
@@ -110,9 +111,16 @@ class FMUController:
             self._set_parameter(name, value)
         self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
         self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
-        self._set_real = fmu.fmi2SetReal
-        self._get_real = fmu.fmi2GetReal
-        self._do_step = fmu.fmi2DoStep
+        # the per-step calls on the FMU's own functions (fmpy's loader found them), without fmpy's Python wrapper around
+        # each: the status is checked here (:meth:`_check`)
+        real = ctypes.CFUNCTYPE(
+            ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.POINTER(ctypes.c_double)
+        )
+        step = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+        self._set_real = real(("fmi2SetReal", fmu.dll))
+        self._get_real = real(("fmi2GetReal", fmu.dll))
+        self._do_step = step(("fmi2DoStep", fmu.dll))
+        self._n_in, self._n_out = len(self._in_vr), len(self._out_vr)
 
     def _set_parameter(self, name: str, value: float | bool) -> None:
         v = self._variables[name]
@@ -127,16 +135,28 @@ class FMUController:
     def outputs(self, measured: ControllerInputs) -> Command:
         self._in_view[:] = measured.vector()
         c = self._fmu.component
-        self._call("fmi2SetReal(inputs)", lambda: self._set_real(c, self._in_vr, len(self._in_vr), self._in_values))
-        self._call("fmi2GetReal(outputs)", lambda: self._get_real(c, self._out_vr, len(self._out_vr), self._out_values))
+        status = self._set_real(c, self._in_vr, self._n_in, self._in_values)
+        if status > 1:
+            self._check("fmi2SetReal(inputs)", "fmi2SetReal", status)
+        status = self._get_real(c, self._out_vr, self._n_out, self._out_values)
+        if status > 1:
+            self._check("fmi2GetReal(outputs)", "fmi2GetReal", status)
         out = self._out_view.copy()
         if self._has_wrench:
             return Command(out[:6], out[6:9], out[9:12])
         return Command(out[:6], self._nan3, self._nan3)
 
     def advance(self, t: float, H: float) -> None:
-        c = self._fmu.component
-        self._call(f"fmi2DoStep(t = {t:.16g}, H = {H:.16g})", lambda: self._do_step(c, t, H, 1))
+        status = self._do_step(self._fmu.component, t, H, 1)
+        if status > 1:
+            self._check(f"fmi2DoStep(t = {t:.16g}, H = {H:.16g})", "fmi2DoStep", status)
+
+    def _check(self, what: str, function: str, status: int) -> None:
+        """A per-step call's status above warning as a :class:`ControllerError` (fmpy's wording, the FMU's log attached)."""
+        label = ["OK", "warning", "discard", "error", "fatal", "pending"][status] if 0 <= status <= 5 else str(status)
+        raise ControllerError(
+            f"{self.path.name}: {what}: {function} failed with status {status} ({label}).", status=status, log=list(self.log)
+        )
 
     def probe(self, t0: float = 0.0) -> None:
         """Instantiate, set the parameter overrides, initialise, and free again: bad values fail here, before a run."""
