@@ -214,7 +214,8 @@ def test_small_tilt_on_the_bare_top_follows_the_sampled_rotation_model(params):
 def _small_yaw_run(params: StewartParameters, theta0: float = 0.005, steps: int = 150, rotation: RotationGains | None = None) -> np.ndarray:
     """Yaw angle [rad] of RigidPlant + ReferenceController (default: the paper's eq. 22) from a ``theta0`` yaw, one value per sample."""
     T = params.controller.sample_period
-    plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4)
+    # the loop's own dynamics, unbounded: a diverging yaw would otherwise end on the end stops (model.end_stops)
+    plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4, end_stops=False)
     plant.q = np.array([math.cos(theta0 / 2), 0.0, 0.0, math.sin(theta0 / 2)])
     ctrl = ReferenceController(params, rotation=_paper_gains() if rotation is None else rotation)
     yaw = np.empty(steps)
