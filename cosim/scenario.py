@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion
 from model.parameters import DEFAULT_CONFIGURATION, ParameterError, StewartParameters
@@ -42,8 +42,26 @@ __all__ = [
     "resolve",
 ]
 
+MAX_STEPS = 20_000_000
+"""Most communication steps a run may have (limits time and memory, see :func:`run_estimate`): 55 h of simulated time at H = 10 ms."""
+MEMORY_PER_STEP = 80
+"""[B] memory a run keeps per step (the metric series: top position and quaternion in float64, leg forces in float32)."""
+DISK_PER_STEP = 1000
+"""[B] timeseries.csv per step (70 columns of ``%.10g``, measured ~925 B)."""
+
+
+def _no_bool(value: Any) -> Any:
+    """Booleans are not numbers here (``duration: true`` would otherwise be 1 s)."""
+    if isinstance(value, bool):
+        raise ValueError("a boolean is not a number")
+    return value
+
+
+# every number of the schema: finite (no inf / nan, also not as the strings 'inf', 'nan') and not a boolean
+FiniteFloat = Annotated[float, BeforeValidator(_no_bool), Field(allow_inf_nan=False)]
+StrictInt = Annotated[int, BeforeValidator(_no_bool)]
 PlantType = Literal["multibody", "rigid"]
-Vec3 = tuple[float, float, float]
+Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
 
 
 class ScenarioError(ValueError):
@@ -58,7 +76,7 @@ class PlantConfig(_Strict):
     """Which plant, its integration substep, and parameter overrides (``StewartParameters.with_updates``)."""
 
     type: PlantType = "multibody"
-    substep: float | None = Field(None, gt=0, description="[s] plant integration substep inside H; None = the plant's default")
+    substep: FiniteFloat | None = Field(None, gt=0, description="[s] plant integration substep inside H; None = the plant's default")
     integrator: Literal["rk4", "rk3", "rk2", "euler"] | None = Field(
         None, description="multibody plant only: Runge-Kutta method per substep; None = the plant's default (rk3)"
     )
@@ -66,6 +84,23 @@ class PlantConfig(_Strict):
         "auto", description="multibody plant only: integration loop in C++ (compiled), in Python, or compiled when it can be built"
     )
     parameters: dict[str, Any] = Field(default_factory=dict, description="nested overrides, e.g. {payload: {mass: 6.5}}")
+
+    @model_validator(mode="after")
+    def _finite_overrides(self) -> PlantConfig:
+        def walk(value: Any, where: str) -> None:
+            if isinstance(value, dict):
+                for k, v in value.items():
+                    walk(v, f"{where}.{k}")
+            elif isinstance(value, list | tuple):
+                for i, v in enumerate(value):
+                    walk(v, f"{where}[{i}]")
+            elif isinstance(value, float) and not math.isfinite(value):
+                raise ValueError(f"{where} = {value!r}: must be a finite number")
+            elif isinstance(value, str) and value.strip().lower().lstrip("+-") in ("inf", "infinity", "nan"):
+                raise ValueError(f"{where} = {value!r}: must be a finite number")
+
+        walk(self.parameters, "parameters")
+        return self
 
     @model_validator(mode="after")
     def _multibody_options(self) -> PlantConfig:
@@ -84,9 +119,9 @@ class PaperWavesConfig(_Strict):
     translation_ratio: Vec3 = Field((1.0, 1.0, 1.0), description="frequency multiples of sigma_p for x, y, z")
     rotation_amplitude_rad: Vec3 = (0.125, 0.25, 0.1)
     rotation_ratio: Vec3 = Field((0.5, 1.0, 0.2), description="frequency multiples of sigma_p for alpha, beta, gamma")
-    sigma_p: float | None = Field(None, gt=0, description="[rad/s] fundamental; None = the parameters' sigma_p")
-    start: float = Field(0.0, ge=0, description="[s] time the waves start")
-    ramp_time: float = Field(0.0, ge=0, description="[s] smooth ramp-in of the wave amplitude")
+    sigma_p: FiniteFloat | None = Field(None, gt=0, description="[rad/s] fundamental; None = the parameters' sigma_p")
+    start: FiniteFloat = Field(0.0, ge=0, description="[s] time the waves start")
+    ramp_time: FiniteFloat = Field(0.0, ge=0, description="[s] smooth ramp-in of the wave amplitude")
 
 
 class CsvBaseConfig(_Strict):
@@ -115,39 +150,41 @@ class ControllerConfig(_Strict):
         "under any explicit controller.parameters",
     )
     fmu: Path | None = Field(None, description="path to a .fmu (relative to the scenario file); None = build the project's FMU")
-    parameters: dict[str, float | bool] = Field(default_factory=dict, description="FMU parameter start values by variable name")
+    parameters: dict[str, Annotated[float, Field(allow_inf_nan=False)] | bool] = Field(
+        default_factory=dict, description="FMU parameter start values by variable name (booleans only for Boolean variables)"
+    )
 
 
 class MasterConfig(_Strict):
     """Communication step of the master."""
 
-    communication_step: float = Field(0.01, gt=0, description="[s] H; the FMU samples at T = params.controller.sample_period")
+    communication_step: FiniteFloat = Field(0.01, gt=0, description="[s] H; the FMU samples at T = params.controller.sample_period")
 
 
 class NoiseConfig(_Strict):
     """Gaussian measurement noise (standard deviations) on the controller's inputs; seeded."""
 
-    seed: int = 0
-    top_position_m: float = Field(0.0, ge=0)
-    top_rotation_rad: float = Field(0.0, ge=0, description="small rotation per axis, applied in the body frame")
-    top_velocity_m_s: float = Field(0.0, ge=0)
-    top_angular_velocity_rad_s: float = Field(0.0, ge=0)
-    base_position_m: float = Field(0.0, ge=0)
-    base_rotation_rad: float = Field(0.0, ge=0)
+    seed: StrictInt = Field(0, ge=0, description="seed of the noise generator (numpy needs it >= 0)")
+    top_position_m: FiniteFloat = Field(0.0, ge=0)
+    top_rotation_rad: FiniteFloat = Field(0.0, ge=0, description="small rotation per axis, applied in the body frame")
+    top_velocity_m_s: FiniteFloat = Field(0.0, ge=0)
+    top_angular_velocity_rad_s: FiniteFloat = Field(0.0, ge=0)
+    base_position_m: FiniteFloat = Field(0.0, ge=0)
+    base_rotation_rad: FiniteFloat = Field(0.0, ge=0)
 
 
 class RealismConfig(_Strict):
     """Imperfections between plant and controller; all off by default."""
 
-    measurement_delay_steps: int = Field(0, ge=0, description="whole communication steps of delay on the controller's inputs")
+    measurement_delay_steps: StrictInt = Field(0, ge=0, description="whole communication steps of delay on the controller's inputs")
     noise: NoiseConfig = NoiseConfig()
-    actuator_time_constant: float = Field(0.0, ge=0, description="[s] first-order lag between FMU force and plant force; 0 = none")
+    actuator_time_constant: FiniteFloat = Field(0.0, ge=0, description="[s] first-order lag between FMU force and plant force; 0 = none")
 
 
 class MetricsConfig(_Strict):
     """Where the metric windows start: ``settling_time`` after the waves are fully ramped in."""
 
-    settling_time: float = Field(25.0, ge=0, description="[s] after wave start + ramp (and payload ramp) before the first window")
+    settling_time: FiniteFloat = Field(25.0, ge=0, description="[s] after wave start + ramp (and payload ramp) before the first window")
 
 
 class OutputsConfig(_Strict):
@@ -155,7 +192,7 @@ class OutputsConfig(_Strict):
 
     plots: bool = True
     animation: bool = True
-    fps: int = Field(15, gt=0, le=120, description="[1/s] animation frame rate")
+    fps: StrictInt = Field(15, gt=0, le=120, description="[1/s] animation frame rate")
 
 
 class Scenario(_Strict):
@@ -163,7 +200,7 @@ class Scenario(_Strict):
 
     name: str | None = Field(None, description="default: the file name without .yaml")
     description: str = ""
-    duration: float = Field(gt=0, description="[s] simulated time")
+    duration: FiniteFloat = Field(gt=0, description="[s] simulated time")
     plant: PlantConfig = PlantConfig()
     base_motion: BaseMotionConfig = PaperWavesConfig()
     controller: ControllerConfig = ControllerConfig()
@@ -227,15 +264,41 @@ def _format_validation(source: Path, exc: ValidationError) -> str:
     return "\n".join(lines)
 
 
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """yaml.SafeLoader that refuses a mapping with the same key twice (PyYAML keeps the last one silently)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: dict[Any, Any] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                duplicate = key in seen
+            except TypeError:
+                continue  # unhashable key: the base constructor reports it
+            if duplicate:
+                raise yaml.constructor.ConstructorError(
+                    "while constructing a mapping", node.start_mark, f"found duplicate key {key!r}", key_node.start_mark
+                )
+            seen[key] = key_node
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
-    """Read and validate a scenario file; ``overrides`` replace top-level keys (e.g. ``{"duration": 2.0}``)."""
+    """Read and validate a scenario file; ``overrides`` replace top-level keys (e.g. ``{"duration": 2.0}``).
+
+    The file must be UTF-8 YAML without duplicate keys.
+    """
     path = Path(path)
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read the scenario file: {exc.strerror}") from None
     try:
-        data = yaml.safe_load(text)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not a UTF-8 text file (byte {exc.start}: {raw[exc.start : exc.start + 1]!r})") from None
+    try:
+        data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
@@ -317,11 +380,36 @@ def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, he
         return motion, sigma, period, cfg.start + cfg.ramp_time
     if isinstance(cfg, CsvBaseConfig):
         try:
-            motion = TabulatedBaseMotion.from_csv(here / cfg.path)
+            motion = _csv_motion(here / cfg.path)
         except ValueError as exc:
             raise ScenarioError(f"{source}: base_motion.path = '{cfg.path}': {exc}") from None
         return motion, params.sigma_p, window_period(params.sigma_p, []), 0.0
     return StillBase(), params.sigma_p, window_period(params.sigma_p, []), 0.0
+
+
+def _csv_motion(path: Path) -> TabulatedBaseMotion:
+    """TabulatedBaseMotion.from_csv with the checks it leaves to numpy: at least two rows, every value finite."""
+    import warnings
+
+    import numpy as np
+
+    try:
+        with path.open(encoding="utf-8") as fh:
+            fh.readline()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # numpy warns on an empty file; the row count below says it
+                data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    except (OSError, ValueError) as exc:  # UnicodeDecodeError is a ValueError
+        raise ValueError(f"cannot read base-motion CSV {path}: {exc}") from None
+    if data.shape[0] < 2:
+        raise ValueError(f"base-motion CSV {path}: {data.shape[0]} data row(s) under the header; need at least 2")
+    if not np.all(np.isfinite(data)):
+        row = int(np.argwhere(~np.isfinite(data))[0][0])
+        raise ValueError(f"base-motion CSV {path}: data row {row + 1} has a value that is not finite")
+    try:
+        return TabulatedBaseMotion.from_csv(path)
+    except (IndexError, TypeError) as exc:
+        raise ValueError(f"base-motion CSV {path}: {exc}") from None
 
 
 def window_period(sigma_p: float, ratios: list[float]) -> float:
@@ -351,6 +439,18 @@ def _check_timing(scenario: Scenario, source: Path, params: StewartParameters, H
     steps = scenario.duration / H
     if abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
         raise ScenarioError(f"{source}: duration = {scenario.duration!r}: must be a whole number of communication steps H = {H} s")
+    if round(steps) > MAX_STEPS:
+        raise ScenarioError(
+            f"{source}: duration = {scenario.duration!r}: {round(steps):.4g} communication steps of H = {H} s; "
+            f"at most {MAX_STEPS:.4g} (cosim.scenario.MAX_STEPS: ~{MAX_STEPS * MEMORY_PER_STEP / 2**30:.1f} GiB of memory, "
+            f"~{MAX_STEPS * DISK_PER_STEP / 2**30:.0f} GiB of timeseries.csv)"
+        )
+    delay = scenario.realism.measurement_delay_steps
+    if delay > max(round(steps), 1):
+        raise ScenarioError(
+            f"{source}: realism.measurement_delay_steps = {delay!r}: longer than the run ({round(steps)} steps); "
+            "the controller would never see a measurement"
+        )
     substep = scenario.plant.substep
     if substep is not None and substep > H * (1 + 1e-12):
         raise ScenarioError(f"{source}: plant.substep = {substep!r}: must not exceed master.communication_step = {H} s")
