@@ -8,8 +8,11 @@ controller FMU with the same interface drops in. FMI status codes above warning 
 
 from __future__ import annotations
 
+import atexit
 import ctypes
+import os
 import shutil
+import tempfile
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
@@ -20,7 +23,35 @@ from cosim.master import Command, ControllerError
 from model.plant import Plant
 from model.signals import INPUTS, OUTPUTS, ControllerInputs
 
-__all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface"]
+__all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface", "remove_stale_extractions"]
+
+# Extracted FMUs live in <tmp>/stewart-fmu-<pid>-*: removed by close(), at exit (atexit) for any left open, and, after a
+# SIGKILL, by the next run (remove_stale_extractions: those of processes that no longer exist)
+_EXTRACT_PREFIX = "stewart-fmu-"
+_EXTRACTED: set[str] = set()
+
+
+@atexit.register
+def _remove_extracted() -> None:
+    for d in list(_EXTRACTED):
+        shutil.rmtree(d, ignore_errors=True)
+    _EXTRACTED.clear()
+
+
+def remove_stale_extractions() -> None:
+    """Remove the extracted FMUs of processes that have died (a SIGKILL leaves them)."""
+    root = Path(tempfile.gettempdir())
+    for d in root.glob(f"{_EXTRACT_PREFIX}*-*"):
+        pid = d.name[len(_EXTRACT_PREFIX) :].split("-", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            shutil.rmtree(d, ignore_errors=True)
+        except PermissionError:
+            pass
+
 
 # FMU variable groups (model.signals, DESIGN.md "Conventions"): base name -> number of elements; inputs in the order of
 # ControllerInputs.vector(), the leg forces required, the wrench outputs used if present
@@ -47,7 +78,8 @@ class FMUController:
         self._variables = {v.name: v for v in self.model_description.modelVariables}
         self.parameters = dict(parameters or {})
         check_fmu_interface(self.model_description, self.parameters, self.path)
-        self._unzipdir = extract(str(self.path))
+        self._unzipdir = extract(str(self.path), tempfile.mkdtemp(prefix=f"{_EXTRACT_PREFIX}{os.getpid()}-"))
+        _EXTRACTED.add(self._unzipdir)
         self._instance_name = instance_name
         self._fmu = None
         self.log: deque[str] = deque(maxlen=500)
@@ -160,6 +192,7 @@ class FMUController:
         """Terminate and free the instance (best effort after an error), remove the extracted FMU."""
         self._free_instance()
         shutil.rmtree(self._unzipdir, ignore_errors=True)
+        _EXTRACTED.discard(self._unzipdir)
 
 
 def check_fmu_interface(md: object, parameters: dict[str, float | bool], path: Path) -> None:

@@ -262,12 +262,14 @@ def run_cosimulation(
     settings: MasterSettings,
     observer: Callable[[StepSample], None] | None = None,
     progress: Callable[[int, float], None] | None = None,
+    should_stop: Callable[[], str | None] | None = None,
 ) -> RunResult:
     """Run ``settings.steps`` communication steps (ordering in the module docstring).
 
     ``observer`` is called at every ``t_k`` with the step's :class:`StepSample`;
     ``progress(k, t_k)`` after every step. Errors in :data:`RUN_STOPPING_ERRORS` (and
-    Ctrl-C) stop the loop; the returned :class:`RunResult` says why.
+    Ctrl-C) stop the loop; the returned :class:`RunResult` says why. ``should_stop()`` is polled
+    before every step: a string (e.g. ``"stopped by SIGTERM"``) stops the loop there with that reason.
     """
     H, t0 = settings.H, settings.t0
     ref = np.asarray(settings.ref_p, dtype=float)
@@ -282,6 +284,9 @@ def run_cosimulation(
         controller.start(plant, t0)
         for k in range(settings.steps):
             t = t0 + k * H
+            if should_stop is not None and (why := should_stop()):
+                reason = f"{why} at t = {t:.4f} s"
+                break
             a = clock()
             y = plant.outputs()
             b = clock()
@@ -302,6 +307,8 @@ def run_cosimulation(
                 progress(k, t)
         else:
             k = settings.steps
+        if should_stop is not None and reason == "completed" and settings.steps == 0 and (why := should_stop()):
+            reason = f"{why} at t = {t0:.4f} s"
     except RUN_STOPPING_ERRORS as exc:
         reason = f"stopped at t = {t0 + k * H:.4f} s: {type(exc).__name__}: {exc}"
     except KeyboardInterrupt:

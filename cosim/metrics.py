@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.recorder import RunRecord, rotation_angle, to_euler
+from cosim.recorder import RunRecord, RunSeries, rotation_angle, to_euler
 from model.base_motion import BaseMotion, sample
 from model.parameters import StewartParameters
 
@@ -116,11 +116,16 @@ def locked_leg_baseline(params: StewartParameters, base_motion: BaseMotion, t: n
 
 
 def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
+    return float(np.sqrt(np.mean(np.square(x, dtype=float)))) if x.size else math.nan
 
 
 def _peak(x: np.ndarray) -> float:
-    return float(np.max(np.abs(x))) if x.size else math.nan
+    """max |x| (column by column for a 2-D array: no temporary of the whole window)."""
+    if not x.size:
+        return math.nan
+    if x.ndim == 2:
+        return max(max(float(np.max(x[:, k])), -float(np.min(x[:, k]))) for k in range(x.shape[1]))
+    return float(np.max(np.abs(x)))
 
 
 def _translation(e: np.ndarray, H: float, sigma_p: float, spectral: bool) -> dict[str, Any]:
@@ -143,7 +148,7 @@ def _translation(e: np.ndarray, H: float, sigma_p: float, spectral: bool) -> dic
 
 
 def compute_metrics(
-    record: RunRecord,
+    record: RunRecord | RunSeries,
     H: float,
     ref_p: np.ndarray,
     sigma_p: float,
@@ -151,15 +156,19 @@ def compute_metrics(
     settled_at: float,
     baseline: Baseline | None,
 ) -> dict[str, Any]:
-    """All metrics of a run (keys documented in the module docstring and in cosim/outputs.py's summary)."""
-    win = metric_window(record.t, H, window_period, settled_at)
+    """All metrics of a run (keys documented in the module docstring and in cosim/outputs.py's summary).
+
+    ``record`` is a :class:`RunRecord` or the :class:`RunSeries` of a streamed run (the same figures).
+    """
+    t = record.t
+    win = metric_window(t, H, window_period, settled_at)
     rows = slice(win.start, win.stop)
     e = np.asarray(ref_p)[None, :] - record.top_p[rows]
     theta = rotation_angle(record.top_q[rows])
     euler = to_euler(record.top_q[rows])
     f = record.f_cmd[rows]
     metrics: dict[str, Any] = {
-        "window": win.as_dict(record.t, H) | {"settled_at_s": settled_at},
+        "window": win.as_dict(t, H) | {"settled_at_s": settled_at},
         "translation_error": _translation(e, H, sigma_p, spectral=win.complete and win.stop > win.start),
         "rotation": {
             "rms_rad": _rms(theta),
@@ -173,11 +182,11 @@ def compute_metrics(
             "rms_per_leg_N": [_rms(f[:, i]) for i in range(6)],
             "peak_whole_run_N": _peak(record.f_cmd),
         },
-        "end_stop_hits": int(record.end_stop_hits[-1]) if len(record) else 0,
-        "max_jacobian_cond": float(np.nanmax(record.jacobian_cond)) if len(record) else math.nan,
-        "max_closure_residual_m": float(np.nanmax(record.closure_residual)) if len(record) else math.nan,
+        "end_stop_hits": record.final_end_stop_hits,
+        "max_jacobian_cond": record.max_jacobian_cond,
+        "max_closure_residual_m": record.max_closure_residual,
     }
-    metrics |= _attenuation(record, rows, ref_p, baseline)
+    metrics |= _attenuation(t, record, rows, ref_p, baseline)
     return metrics
 
 
@@ -185,14 +194,14 @@ NO_DISTURBANCE = 1e-9
 """[m] or [rad]: a baseline RMS below this means there was nothing to attenuate."""
 
 
-def _attenuation(record: RunRecord, rows: slice, ref_p: np.ndarray, baseline: Baseline | None) -> dict[str, Any]:
+def _attenuation(t: np.ndarray, record: RunRecord | RunSeries, rows: slice, ref_p: np.ndarray, baseline: Baseline | None) -> dict[str, Any]:
     """Baseline RMS over run RMS, both on the baseline's sample times inside the window (the same instants)."""
     if baseline is None or rows.stop <= rows.start:
         return {"translation_attenuation": None, "rotation_attenuation": None}
-    t0, t1 = record.t[rows.start], record.t[rows.stop - 1]
+    t0, t1 = t[rows.start], t[rows.stop - 1]
     inside = (baseline.t >= t0 - 1e-9) & (baseline.t <= t1 + 1e-9)
-    at = np.searchsorted(record.t, baseline.t[inside] - 1e-9)
-    if not np.allclose(record.t[at], baseline.t[inside], rtol=0, atol=1e-9):
+    at = np.searchsorted(t, baseline.t[inside] - 1e-9)
+    if not np.allclose(t[at], baseline.t[inside], rtol=0, atol=1e-9):
         raise ValueError("the baseline's times must be a subset of the record's times")
     e_b = np.asarray(ref_p)[None, :] - baseline.top_p[inside]
     theta_b = rotation_angle(baseline.top_q[inside])

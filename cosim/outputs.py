@@ -1,5 +1,9 @@
 """The run folder's data files: timeseries.csv, uncontrolled_baseline.csv, controller_log.txt, summary.json.
 
+Every file is written atomically (``cosim.rundir.atomic_path``: a temporary name in the same
+folder, fsync, rename); timeseries.csv of a run is streamed in chunks by
+``cosim.recorder.StreamingRecorder`` through :func:`timeseries_header` and :func:`write_timeseries_rows`.
+
 :func:`write_tables` writes a run's CSV files and controller log, :func:`write_summary` any JSON
 (summary.json, comparison.json); the figures are ``cosim.plots``, animation.html ``cosim.animation``.
 
@@ -22,15 +26,19 @@ import numpy as np
 
 from cosim.metrics import Baseline
 from cosim.recorder import RunRecord, to_euler
+from cosim.rundir import atomic_path, write_text_atomic
 
 __all__ = [
+    "csv_rows",
     "library_versions",
+    "timeseries_header",
     "timeseries_table",
     "write_baseline_csv",
     "write_controller_log",
     "write_summary",
     "write_tables",
     "write_timeseries",
+    "write_timeseries_rows",
 ]
 
 _Q = ("q_eta", "q_eps1", "q_eps2", "q_eps3")
@@ -74,18 +82,44 @@ def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], n
     return header, data
 
 
+def timeseries_header(ref_p: np.ndarray) -> str:
+    """timeseries.csv's header line (no newline)."""
+    empty = RunRecord(**{k: np.empty((0, w) if w else 0) for k, w in _record_widths().items()})
+    return ",".join(timeseries_table(empty, ref_p)[0])
+
+
+def _record_widths() -> dict[str, int]:
+    from cosim.recorder import _WIDTHS
+
+    return _WIDTHS
+
+
+def write_timeseries_rows(fh: Any, record: RunRecord, ref_p: np.ndarray) -> None:
+    """Append ``record``'s rows to an open timeseries.csv (the header already written)."""
+    _, data = timeseries_table(record, ref_p)
+    np.savetxt(fh, data, delimiter=",", fmt="%.10g")
+
+
 def write_timeseries(path: Path, record: RunRecord, ref_p: np.ndarray) -> Path:
     """timeseries.csv: one header row, one row per communication point (world frame unless the name says body)."""
     header, data = timeseries_table(record, ref_p)
-    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    with atomic_path(path) as tmp:
+        np.savetxt(tmp, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
     return path
+
+
+def csv_rows(path: Path) -> int:
+    """Data rows of a CSV file with one header line."""
+    with Path(path).open("rb") as fh:
+        return max(sum(block.count(b"\n") for block in iter(lambda: fh.read(1 << 20), b"")) - 1, 0)
 
 
 def write_baseline_csv(path: Path, baseline: Baseline, ref_p: np.ndarray) -> Path:
     """uncontrolled_baseline.csv: forward kinematics of the home leg lengths (legs locked) on the same base motion."""
     header = ["t_s", "e_x_m", "e_y_m", "e_z_m", *_cols("top_", _EULER)]
     data = np.hstack([baseline.t[:, None], np.asarray(ref_p)[None, :] - baseline.top_p, to_euler(baseline.top_q)])
-    np.savetxt(path, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    with atomic_path(path) as tmp:
+        np.savetxt(tmp, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
     return path
 
 
@@ -93,13 +127,15 @@ def write_controller_log(path: Path, lines: list[str]) -> Path | None:
     """controller_log.txt with the FMU's messages (only written when there are any)."""
     if not lines:
         return None
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return write_text_atomic(path, "\n".join(lines) + "\n")
 
 
-def write_tables(folder: Path, record: RunRecord, baseline: Baseline | None, ref_p: np.ndarray, controller_log: list[str]) -> list[Path]:
-    """A run folder's text files: timeseries.csv, uncontrolled_baseline.csv (with a baseline), controller_log.txt (with messages)."""
-    files = [write_timeseries(folder / "timeseries.csv", record, ref_p)]
+def write_tables(
+    folder: Path, record: RunRecord | None, baseline: Baseline | None, ref_p: np.ndarray, controller_log: list[str]
+) -> list[Path]:
+    """A run folder's text files: timeseries.csv (unless ``record`` is None: streamed already), uncontrolled_baseline.csv
+    (with a baseline), controller_log.txt (with messages)."""
+    files = [] if record is None else [write_timeseries(folder / "timeseries.csv", record, ref_p)]
     if baseline is not None:
         files.append(write_baseline_csv(folder / "uncontrolled_baseline.csv", baseline, ref_p))
     log = write_controller_log(folder / "controller_log.txt", controller_log)
@@ -136,5 +172,4 @@ def _jsonable(x: Any) -> Any:
 
 def write_summary(path: Path, summary: dict[str, Any]) -> Path:
     """summary.json (NaN written as null)."""
-    path.write_text(json.dumps(_jsonable(summary), indent=2, allow_nan=False) + "\n")
-    return path
+    return write_text_atomic(path, json.dumps(_jsonable(summary), indent=2, allow_nan=False) + "\n")

@@ -6,6 +6,10 @@ a run folder's figures (fig3_uncontrolled.png, and for a controlled run fig4_con
 fig5_leg_forces.png, its fig3 then being the kinematic baseline); :func:`plot_comparison` the
 runs of a ``compare`` scenario overlaid (comparison.png). Matplotlib with the Agg backend (no
 display needed).
+
+Long runs are decimated to ``MAX_PLOT_POINTS`` points per line by a min/max envelope (each
+bucket of samples keeps its smallest and largest value, so peaks survive); every PNG is written
+atomically (``cosim.rundir.atomic_path``).
 """
 
 from __future__ import annotations
@@ -19,9 +23,44 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from cosim.metrics import Baseline
-from cosim.recorder import RunRecord, to_euler
+from cosim.recorder import RunRecord, RunSeries, to_euler
+from cosim.rundir import atomic_path
 
-__all__ = ["plot_comparison", "plot_leg_forces", "plot_run", "plot_states"]
+__all__ = ["MAX_PLOT_POINTS", "envelope", "plot_comparison", "plot_leg_forces", "plot_run", "plot_states"]
+
+MAX_PLOT_POINTS = 6000
+"""Points per plotted line at most (a 960-pixel-wide axis shows no more)."""
+
+
+def envelope(t: np.ndarray, y: np.ndarray, cap: int = MAX_PLOT_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(t, y) decimated to at most about ``cap`` points: per bucket its minimum and maximum, in time order."""
+    n = len(t)
+    if n <= cap:
+        return t, y
+    b = -(-2 * n // cap)
+    nb = n // b
+    blocks = y[: nb * b].reshape(nb, b)
+    lo, hi = np.argmin(blocks, axis=1), np.argmax(blocks, axis=1)
+    offsets = np.arange(nb) * b
+    idx = np.column_stack([np.minimum(lo, hi), np.maximum(lo, hi)]) + offsets[:, None]
+    idx = np.concatenate([idx.ravel(), np.arange(nb * b, n)])
+    return t[idx], y[idx]
+
+
+def _euler(q: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
+    """to_euler in chunks (bounded temporaries on long runs)."""
+    out = np.empty((len(q), 3))
+    for a in range(0, len(q), chunk):
+        out[a : a + chunk] = to_euler(q[a : a + chunk])
+    return out
+
+
+def _save(fig: plt.Figure, path: Path, dpi: int) -> Path:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
+    plt.close(fig)
+    return path
+
 
 _E_LABELS = ("$e_1$", "$e_2$", "$e_3$")
 _ANGLE_LABELS = (r"$\alpha$", r"$\beta$", r"$\gamma$")
@@ -31,8 +70,8 @@ def plot_states(t: np.ndarray, e: np.ndarray, euler: np.ndarray, title: str, pat
     """Fig. 3 / Fig. 4 layout: e [m] plotted in mm (top), Euler angles [rad] (bottom)."""
     fig, (ax_e, ax_r) = plt.subplots(2, 1, sharex=True, figsize=(8, 6), constrained_layout=True)
     for k in range(3):
-        ax_e.plot(t, 1e3 * e[:, k], lw=0.9, label=_E_LABELS[k])
-        ax_r.plot(t, euler[:, k], lw=0.9, label=_ANGLE_LABELS[k])
+        ax_e.plot(*envelope(t, 1e3 * e[:, k]), lw=0.9, label=_E_LABELS[k])
+        ax_r.plot(*envelope(t, euler[:, k]), lw=0.9, label=_ANGLE_LABELS[k])
     ax_e.set_ylabel("position error [mm]")
     ax_r.set_ylabel("angle [rad]")
     ax_r.set_xlabel("t [s]")
@@ -40,44 +79,43 @@ def plot_states(t: np.ndarray, e: np.ndarray, euler: np.ndarray, title: str, pat
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right", ncol=3, fontsize=8)
     ax_e.set_title(title)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path, 120)
 
 
 def plot_leg_forces(t: np.ndarray, f: np.ndarray, title: str, path: Path) -> Path:
     """Fig. 5 layout: the six leg forces [N] (positive extends the leg)."""
     fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
     for i in range(6):
-        ax.plot(t, f[:, i], lw=0.8, label=f"$f_{i + 1}$")
+        ax.plot(*envelope(t, f[:, i]), lw=0.8, label=f"$f_{i + 1}$")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("leg force [N]")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", ncol=6, fontsize=8)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path, 120)
 
 
-def plot_run(record: RunRecord, baseline: Baseline | None, ref_p: np.ndarray, title: str, controlled: bool, folder: Path) -> list[Path]:
+def plot_run(
+    record: RunRecord | RunSeries, baseline: Baseline | None, ref_p: np.ndarray, title: str, controlled: bool, folder: Path
+) -> list[Path]:
     """A run folder's figures: Fig. 3 of an uncontrolled run, or Fig. 3 (the kinematic baseline), 4 and 5 of a controlled one."""
-    e, euler = ref_p - record.top_p, to_euler(record.top_q)
+    t = record.t
+    e, euler = ref_p - record.top_p, _euler(record.top_q)
     if not controlled:
-        return [plot_states(record.t, e, euler, f"{title}, legs locked (uncontrolled)", folder / "fig3_uncontrolled.png")]
+        return [plot_states(t, e, euler, f"{title}, legs locked (uncontrolled)", folder / "fig3_uncontrolled.png")]
     files = []
     if baseline is not None:
         files.append(
             plot_states(
                 baseline.t,
                 ref_p - baseline.top_p,
-                to_euler(baseline.top_q),
+                _euler(baseline.top_q),
                 "legs locked at home length on the same base motion (kinematic baseline)",
                 folder / "fig3_uncontrolled.png",
             )
         )
-    files.append(plot_states(record.t, e, euler, f"{title}, controlled", folder / "fig4_controlled.png"))
-    files.append(plot_leg_forces(record.t, record.f_cmd, f"{title}: leg forces", folder / "fig5_leg_forces.png"))
+    files.append(plot_states(t, e, euler, f"{title}, controlled", folder / "fig4_controlled.png"))
+    files.append(plot_leg_forces(t, record.f_cmd, f"{title}: leg forces", folder / "fig5_leg_forces.png"))
     return files
 
 
@@ -86,10 +124,10 @@ def plot_comparison(runs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np
     fig, axes = plt.subplots(4, 3, sharex=True, figsize=(12, 9), constrained_layout=True)
     for name, (t, e, euler, f) in runs.items():
         for k in range(3):
-            axes[0, k].plot(t, 1e3 * e[:, k], lw=0.8, label=name)
-            axes[1, k].plot(t, euler[:, k], lw=0.8, label=name)
-            axes[2, k].plot(t, f[:, k], lw=0.8, label=name)
-            axes[3, k].plot(t, f[:, k + 3], lw=0.8, label=name)
+            axes[0, k].plot(*envelope(t, 1e3 * e[:, k]), lw=0.8, label=name)
+            axes[1, k].plot(*envelope(t, euler[:, k]), lw=0.8, label=name)
+            axes[2, k].plot(*envelope(t, f[:, k]), lw=0.8, label=name)
+            axes[3, k].plot(*envelope(t, f[:, k + 3]), lw=0.8, label=name)
     for k in range(3):
         axes[0, k].set_title(f"{_E_LABELS[k]} [mm]")
         axes[1, k].set_title(f"{_ANGLE_LABELS[k]} [rad]")
@@ -99,6 +137,4 @@ def plot_comparison(runs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np
     for ax in axes.flat:
         ax.grid(True, alpha=0.3)
     axes[0, 0].legend(fontsize=8)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, 110)

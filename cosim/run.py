@@ -8,8 +8,15 @@ uncontrolled_baseline.csv, summary.json, the Fig. 3-5 PNGs and animation.html; a
 ``compare: [rigid, multibody]`` runs once per plant into sub-folders and adds comparison.json /
 comparison.png, see ``cosim.comparison``) and prints each run's one-screen summary.
 
-Exit status: 0 run completed, 1 run stopped early (partial outputs written, summary says
-why), 2 the scenario or its setup is invalid (nothing written).
+The run folder is written in a staging folder beside it and swapped in when complete
+(``cosim.rundir``): an interrupted or failed run leaves the previous results in place, and a
+second run into a folder being written is refused. SIGINT, SIGTERM and SIGHUP stop the run
+at the next step and write the outputs with the stop reason.
+
+Exit status: 0 run completed; 1 run stopped early (by the FMU, the plant or a signal; the
+outputs are written, the summary says why); 2 the scenario, its FMU or ``--out`` is invalid,
+or the outputs could not be written (nothing written, the previous results unchanged);
+3 internal error (one line here, the traceback in the staging folder's crash.log, kept).
 """
 
 from __future__ import annotations
@@ -27,7 +34,7 @@ if __package__ in (None, ""):  # run as a script path: make the repo importable,
 
 import argparse
 
-from cosim.runner import run_scenario_file, summary_text
+from cosim.runner import InternalError, crash_report, run_scenario_file, summary_text
 from cosim.scenario import ScenarioError
 
 __all__ = ["main"]
@@ -53,9 +60,17 @@ def main(argv: list[str] | None = None) -> int:
     except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except InternalError as exc:
+        print(f"internal error: {exc} (traceback in {exc.crash_log})", file=sys.stderr)
+        return 3
+    except Exception as exc:  # a bug outside the run folder (validation, building): the traceback goes to a file
+        print(f"internal error: {type(exc).__name__}: {exc} (traceback in {crash_report(exc)})", file=sys.stderr)
+        return 3
     for o in outcomes:
         print(summary_text(o))
-    return 0 if all(o.result.completed for o in outcomes) else 1
+    for kind in outcomes.skipped:
+        print(f"{kind}: not run (the run was stopped before it)")
+    return 0 if all(o.result.completed for o in outcomes) and not outcomes.skipped else 1
 
 
 if __name__ == "__main__":

@@ -13,8 +13,12 @@ multibody]`` into sub-folders plus comparison.json / comparison.png (``cosim.com
 
 from __future__ import annotations
 
+import errno
+import math
+import os
 import sys
 import time
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,17 +26,22 @@ from typing import Any
 import numpy as np
 
 from cosim.comparison import write_comparison
-from cosim.fmu_controller import FMUController
+from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
+from cosim.fmu_controller import FMUController, remove_stale_extractions
 from cosim.master import Controller, ControllerError, LockedLegs, MasterSettings, NoiseLevels, RunResult, run_cosimulation
 from cosim.metrics import Baseline, compute_metrics, locked_leg_baseline
-from cosim.outputs import library_versions, write_summary, write_tables
-from cosim.recorder import Recorder, RunRecord
-from cosim.scenario import ResolvedScenario, ScenarioError, load_scenario, resolve
+from cosim.outputs import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
+from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
+from cosim.rundir import CRASH_LOG, OutputLocationError, StagedRun, StopSignals, atomic_path, check_output_location
+from cosim.scenario import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, ScenarioError, load_scenario, resolve
 from model.plant import Plant
 
 __all__ = [
+    "ANIMATION_MAX_FRAMES",
     "BASELINE_SPACING",
     "OUTPUT_FILES",
+    "InternalError",
+    "Outcomes",
     "PreparedRun",
     "RunOutcome",
     "load",
@@ -43,6 +52,8 @@ __all__ = [
 ]
 
 BASELINE_SPACING = 0.1  # [s] the kinematic baseline is sampled every 0.1 s (500 points per 50 s window: whole periods, a small CSV)
+ANIMATION_MAX_FRAMES = 1800
+"""animation.html holds at most this many frames: a long run plays at a lower frame rate (the file stays ~4 MB)."""
 OUTPUT_FILES = (
     "timeseries.csv",
     "uncontrolled_baseline.csv",
@@ -66,18 +77,37 @@ class PreparedRun:
     controller: Controller
     settings: MasterSettings
     fmu_path: Path | None
+    fmu_sha256: str | None = None
 
 
 @dataclass
 class RunOutcome:
-    """What a finished (or stopped) run produced."""
+    """What a finished (or stopped) run produced (``folder`` and ``files``: where they are after the swap)."""
 
     folder: Path
     result: RunResult
-    record: RunRecord
+    record: RunRecord | RunSeries
     metrics: dict[str, Any]
     summary: dict[str, Any]
     files: list[Path] = field(default_factory=list)
+
+
+class Outcomes(list):
+    """The outcomes of a scenario file; ``skipped`` names the plants of a ``compare`` run that a stop request left out."""
+
+    skipped: list[str]
+
+    def __init__(self, items: list[RunOutcome] = (), skipped: list[str] | None = None) -> None:  # type: ignore[assignment]
+        super().__init__(items)
+        self.skipped = list(skipped or [])
+
+
+class InternalError(RuntimeError):
+    """A bug (not a bad input): the traceback is in ``crash_log``."""
+
+    def __init__(self, message: str, crash_log: Path) -> None:
+        super().__init__(message)
+        self.crash_log = crash_log
 
 
 # ---- preparing (validation and construction; writes nothing) -------------------------------
@@ -122,6 +152,13 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
         return LockedLegs(spec.params), None
     path = _fmu_path(spec)
     try:
+        root = check_fmu_file(path)
+        check_parameter_types(root, cfg.parameters)
+        check_sample_period(root, cfg.parameters, spec.scenario.master.communication_step)
+    except FmuFileError as exc:
+        where = f"controller.fmu = '{cfg.fmu}'" if cfg.fmu is not None else "the built controller FMU"
+        raise ScenarioError(f"{spec.source}: {where}: {exc}") from None
+    try:
         controller = FMUController(path, cfg.parameters, instance_name=spec.name)
     except ValueError as exc:
         raise ScenarioError(f"{spec.source}: {exc}") from None
@@ -148,7 +185,7 @@ def prepare(spec: ResolvedScenario) -> PreparedRun:
     )
     plant = _make_plant(spec)
     controller, path = _make_controller(spec)
-    return PreparedRun(spec, plant, controller, settings, path)
+    return PreparedRun(spec, plant, controller, settings, path, sha256(path) if path is not None else None)
 
 
 def _prepare_all(specs: list[ResolvedScenario]) -> list[PreparedRun]:
@@ -202,23 +239,41 @@ class _Progress:
         self._bar.close()
 
 
-def _clear(folder: Path) -> None:
-    for name in OUTPUT_FILES:
-        (folder / name).unlink(missing_ok=True)
+def _frame_stride(run: PreparedRun) -> tuple[int, float]:
+    """(steps between animation frames, frame rate): the scenario's fps, lowered so that a run has at most ANIMATION_MAX_FRAMES."""
+    H, steps = run.settings.H, max(run.settings.steps, 1)
+    fps = min(float(run.spec.scenario.outputs.fps), ANIMATION_MAX_FRAMES / (steps * H))
+    stride = max(1, math.ceil(1.0 / (fps * H) - 1e-9))
+    return stride, 1.0 / (stride * H)
 
 
-def _simulate(run: PreparedRun, progress: bool) -> tuple[RunResult, RunRecord]:
-    """The master's loop, recorded."""
-    recorder = Recorder(run.settings.steps)
+def _simulate(run: PreparedRun, folder: Path, progress: bool, stop: StopSignals | None) -> tuple[RunResult, RunSeries, int]:
+    """The master's loop, timeseries.csv streamed into ``folder``; (result, in-memory series, rows written)."""
+    ref_p = np.asarray(run.settings.ref_p)
+    recorder = StreamingRecorder(
+        folder / "timeseries.csv",
+        run.settings.steps,
+        run.settings.t0,
+        run.settings.H,
+        timeseries_header(ref_p),
+        lambda fh, rec: write_timeseries_rows(fh, rec, ref_p),
+        frame_stride=_frame_stride(run)[0],
+    )
     bar = _Progress(run, progress)
     try:
-        result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar)
+        result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar, should_stop=stop)
+        series = recorder.finish()
+    except BaseException:
+        recorder.abandon()
+        raise
     finally:
         bar.close()
-    return result, recorder.record()
+    return result, series, recorder.rows_written
 
 
-def _evaluate(run: PreparedRun, record: RunRecord, result: RunResult, timings: dict[str, float]) -> tuple[Baseline | None, dict[str, Any]]:
+def _evaluate(
+    run: PreparedRun, record: RunRecord | RunSeries, result: RunResult, timings: dict[str, float]
+) -> tuple[Baseline | None, dict[str, Any]]:
     """The kinematic baseline (legs locked on the same base motion) and the metrics."""
     spec = run.spec
     a = time.perf_counter()
@@ -231,28 +286,57 @@ def _evaluate(run: PreparedRun, record: RunRecord, result: RunResult, timings: d
     return baseline, metrics
 
 
-def run_prepared(run: PreparedRun, folder: Path, progress: bool = True) -> RunOutcome:
-    """Run the master, compute the metrics, write the run folder."""
+def _run_into(run: PreparedRun, folder: Path, final: Path, progress: bool, stop: StopSignals | None) -> RunOutcome:
+    """Run the master and write one run's files into ``folder`` (a staging folder that becomes ``final``)."""
     started = time.perf_counter()
     folder.mkdir(parents=True, exist_ok=True)
-    _clear(folder)
-    result, record = _simulate(run, progress)
+    result, series, rows = _simulate(run, folder, progress, stop)
     timings: dict[str, float] = {f"loop_{k}": v for k, v in result.timings.items()}
-    baseline, metrics = _evaluate(run, record, result, timings)
-    files = _write_files(run, folder, record, baseline, result, timings)
-    summary = _summary(run, result, metrics, timings, files, time.perf_counter() - started)
+    baseline, metrics = _evaluate(run, series, result, timings)
+    files = _write_files(run, folder, series, baseline, result, timings)
+    summary = _summary(run, result, metrics, timings, _file_table(folder, files, rows, baseline), time.perf_counter() - started)
     files.append(write_summary(folder / "summary.json", summary))
-    return RunOutcome(folder, result, record, metrics, summary, files)
+    return RunOutcome(final, result, series, metrics, summary, [final / f.name for f in files])
+
+
+def run_prepared(run: PreparedRun, folder: Path, progress: bool = True, stop: StopSignals | None = None) -> RunOutcome:
+    """Run the master, compute the metrics, write the run folder (staged, swapped in when complete; see ``cosim.rundir``)."""
+    folder = Path(folder)
+    try:
+        with StagedRun(folder) as staged:
+            outcome = _staged(staged, lambda: _run_into(run, staged.staging, folder, progress, stop))
+            staged.commit()
+    finally:
+        run.controller.close()  # idempotent; the loop closes it too
+    return outcome
+
+
+def _staged(staged: StagedRun, body: Any) -> Any:
+    """``body()`` inside a staged run: a failed write becomes an :class:`OutputLocationError` (nothing swapped in), any
+    other exception an :class:`InternalError` with its traceback in the staging folder's crash.log (kept)."""
+    try:
+        return body()
+    except ScenarioError:
+        raise
+    except OSError as exc:
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO):
+            raise OutputLocationError(
+                f"--out {staged.target}: writing the outputs failed: {exc.strerror} ({exc.filename or 'a file'}); "
+                "nothing was swapped in, the previous results (if any) are unchanged"
+            ) from None
+        raise InternalError(f"{type(exc).__name__}: {exc}", staged.crash_log(traceback.format_exc())) from exc
+    except Exception as exc:
+        raise InternalError(f"{type(exc).__name__}: {exc}", staged.crash_log(traceback.format_exc())) from exc
 
 
 # ---- writing the run folder -------------------------------------------------------------------
 def _write_files(
-    run: PreparedRun, folder: Path, record: RunRecord, baseline: Baseline | None, result: RunResult, timings: dict[str, float]
+    run: PreparedRun, folder: Path, record: RunSeries, baseline: Baseline | None, result: RunResult, timings: dict[str, float]
 ) -> list[Path]:
-    """Everything but summary.json, each part timed into ``timings``."""
+    """Everything but summary.json (timeseries.csv is streamed already), each part timed into ``timings``."""
     outputs = run.spec.scenario.outputs
     a = time.perf_counter()
-    files = write_tables(folder, record, baseline, np.asarray(run.settings.ref_p), result.controller_log)
+    files = [folder / "timeseries.csv", *write_tables(folder, None, baseline, np.asarray(run.settings.ref_p), result.controller_log)]
     timings["write_csv"] = time.perf_counter() - a
     if outputs.plots and len(record):
         a = time.perf_counter()
@@ -265,7 +349,22 @@ def _write_files(
     return files
 
 
-def _write_plots(run: PreparedRun, folder: Path, record: RunRecord, baseline: Baseline | None) -> list[Path]:
+def _file_table(folder: Path, files: list[Path], timeseries_rows: int, baseline: Baseline | None) -> list[dict[str, Any]]:
+    """summary.json's ``files``: name, bytes and (CSV) data rows of each file written before it."""
+    table = []
+    for f in files:
+        entry: dict[str, Any] = {"name": f.name, "bytes": f.stat().st_size}
+        if f.name == "timeseries.csv":
+            entry["rows"] = timeseries_rows
+        elif f.name == "uncontrolled_baseline.csv":
+            entry["rows"] = len(baseline.t) if baseline is not None else csv_rows(f)
+        elif f.suffix == ".txt":
+            entry["lines"] = f.read_text(errors="replace").count("\n")
+        table.append(entry)
+    return table
+
+
+def _write_plots(run: PreparedRun, folder: Path, record: RunSeries, baseline: Baseline | None) -> list[Path]:
     from cosim import plots  # matplotlib's import is part of the plotting time
 
     sc = run.spec.scenario
@@ -273,21 +372,27 @@ def _write_plots(run: PreparedRun, folder: Path, record: RunRecord, baseline: Ba
     return plots.plot_run(record, baseline, np.asarray(run.settings.ref_p), title, sc.controller.type != "uncontrolled", folder)
 
 
-def _write_animation(run: PreparedRun, folder: Path, record: RunRecord, timings: dict[str, float]) -> list[Path]:
-    """animation.html, or a note on stderr (and ``animation_skipped`` in the timings) when meshcat is missing."""
+def _write_animation(run: PreparedRun, folder: Path, record: RunSeries, timings: dict[str, float]) -> list[Path]:
+    """animation.html (at most ANIMATION_MAX_FRAMES frames), or a note on stderr (``animation_skipped``) when meshcat is missing."""
     try:
         from cosim.animation import write_animation
     except ImportError as exc:
         timings["animation_skipped"] = 0.0
         print(f"animation skipped: cosim/animation.py cannot be imported ({exc})", file=sys.stderr)
         return []
-    r, fps = record, run.spec.scenario.outputs.fps
-    path = write_animation(run.spec.params, r.t, r.base_p, r.base_q, r.top_p, r.top_q, folder / "animation.html", fps=fps)
-    return [Path(path)]
+    fr = record.frames
+    if len(fr["t"]) < 2:
+        return []
+    _, fps = _frame_stride(run)
+    path = folder / "animation.html"
+    with atomic_path(path) as tmp:
+        write_animation(run.spec.params, fr["t"], fr["base_p"], fr["base_q"], fr["top_p"], fr["top_q"], tmp, fps=fps)
+    timings["animation_frames"] = float(len(fr["t"]))
+    return [path]
 
 
 def _summary(
-    run: PreparedRun, result: RunResult, metrics: dict[str, Any], timings: dict[str, float], files: list[Path], elapsed: float
+    run: PreparedRun, result: RunResult, metrics: dict[str, Any], timings: dict[str, float], files: list[dict[str, Any]], elapsed: float
 ) -> dict[str, Any]:
     """summary.json's content; ``elapsed`` is the whole run's wall time up to (not including) summary.json."""
     spec, sc = run.spec, run.spec.scenario
@@ -299,6 +404,7 @@ def _summary(
         "plant_integration": {k: getattr(run.plant, k, None) for k in ("backend", "integrator", "substep")},
         "controller": sc.controller.type,
         "fmu": str(run.fmu_path) if run.fmu_path else None,
+        "fmu_sha256": run.fmu_sha256,
         "completed": result.completed,
         "stop_reason": result.stop_reason,
         "steps_done": result.steps_done,
@@ -315,27 +421,91 @@ def _summary(
         "scenario": sc.model_dump(mode="json"),
         "parameters": spec.params.model_dump(mode="json"),
         "versions": library_versions(),
-        "files": [f.name for f in files] + ["summary.json"],
+        "files": [*files, {"name": "summary.json"}],
     }
 
 
 # ---- a scenario file ------------------------------------------------------------------------
+def estimate(specs: list[ResolvedScenario]) -> tuple[int, int]:
+    """([B] memory, [B] disk) the runs need beyond the libraries (``cosim.scenario.MEMORY_PER_STEP``, ``DISK_PER_STEP``)."""
+    steps = sum(s.steps for s in specs)
+    extra = sum(12 * 2**20 if s.scenario.outputs.animation else 2 * 2**20 for s in specs)  # figures, animation, small files
+    return steps * MEMORY_PER_STEP, steps * DISK_PER_STEP + extra
+
+
+def _check_memory(specs: list[ResolvedScenario], need: int) -> None:
+    try:
+        available = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError):
+        return
+    if need > available // 2:
+        raise ScenarioError(
+            f"{specs[0].source}: duration = {specs[0].scenario.duration!r}: the run keeps ~{need / 2**20:.0f} MiB of time series in memory "
+            f"(cosim.scenario.MEMORY_PER_STEP = {MEMORY_PER_STEP} B a step), more than half of the {available / 2**20:.0f} MiB available"
+        )
+
+
 def run_scenario_file(
-    path: str | Path, out: Path | None = None, duration: float | None = None, animation: bool | None = None, progress: bool = True
-) -> list[RunOutcome]:
-    """Validate and run a scenario file (one outcome, or one per plant with ``compare``)."""
+    path: str | Path,
+    out: Path | None = None,
+    duration: float | None = None,
+    animation: bool | None = None,
+    progress: bool = True,
+) -> Outcomes:
+    """Validate and run a scenario file (one outcome, or one per plant with ``compare``) into a staged folder.
+
+    Order: validate (``ScenarioError``: nothing written), check ``--out`` (writable, room on the disk),
+    build and probe every run, take the folder's lock, then run with SIGINT / SIGTERM / SIGHUP
+    turned into a stop request (a ``compare`` run stops as a whole: the plants not started are
+    ``skipped``), write everything into the staging folder and swap it in (``cosim.rundir``).
+    """
     spec = load(path, duration, animation)
     folder = Path(out) if out is not None else Path("runs") / spec.name
     kinds = spec.scenario.compare
+    specs = [spec.for_plant(k) for k in kinds] if kinds else [spec]
+    memory, disk = estimate(specs)
+    _check_memory(specs, memory)
+    check_output_location(folder, disk)
+    remove_stale_extractions()
+    with StopSignals() as stop:
+        runs = _prepare_all(specs)  # build everything before writing anything
+        try:
+            with StagedRun(folder) as staged:
+                outcomes = _staged(staged, lambda: _run_all(runs, kinds, staged, folder, progress, stop))
+                staged.commit()
+        finally:
+            for r in runs:
+                r.controller.close()
+    return outcomes
+
+
+def _run_all(
+    runs: list[PreparedRun], kinds: list[str] | None, staged: StagedRun, folder: Path, progress: bool, stop: StopSignals
+) -> Outcomes:
     if not kinds:
-        (prepared,) = _prepare_all([spec])
-        return [run_prepared(prepared, folder, progress)]
-    runs = _prepare_all([spec.for_plant(k) for k in kinds])  # build everything before writing anything
-    outcomes = {kind: run_prepared(p, folder / kind, progress) for kind, p in zip(kinds, runs, strict=True)}
-    folder.mkdir(parents=True, exist_ok=True)
-    records = {k: o.record for k, o in outcomes.items()}
-    write_comparison(folder, records, {k: o.metrics for k, o in outcomes.items()}, np.asarray(spec.params.home_position))
-    return list(outcomes.values())
+        return Outcomes([_run_into(runs[0], staged.staging, folder, progress, stop)])
+    done: dict[str, RunOutcome] = {}
+    skipped: list[str] = []
+    for kind, p in zip(kinds, runs, strict=True):
+        if stop() and done:
+            skipped.append(kind)
+            continue
+        done[kind] = _run_into(p, staged.staging / kind, folder / kind, progress, stop)
+    if not skipped:
+        records = {k: o.record for k, o in done.items()}
+        home = np.asarray(runs[0].spec.params.home_position)
+        write_comparison(staged.staging, records, {k: o.metrics for k, o in done.items()}, home)
+    return Outcomes(list(done.values()), skipped)
+
+
+def crash_report(exc: BaseException) -> Path:
+    """Write the traceback of an error outside a staged run (validation, building) to a temporary file; its path."""
+    import tempfile
+
+    fd, name = tempfile.mkstemp(prefix=f"stewart-run-{os.getpid()}-", suffix=f"-{CRASH_LOG}")
+    with os.fdopen(fd, "w") as fh:
+        fh.write("".join(traceback.format_exception(type(exc), exc, exc.__traceback__)))
+    return Path(name)
 
 
 # ---- the summary text ------------------------------------------------------------------------
