@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.recorder import RunRecord, RunSeries, rotation_angle, to_euler
+from cosim.recorder import RunRecord, RunSeries, chunked, rotation_angle, to_euler
 from model.base_motion import BaseMotion, sample
 from model.parameters import StewartParameters
 
@@ -164,8 +164,8 @@ def compute_metrics(
     win = metric_window(t, H, window_period, settled_at)
     rows = slice(win.start, win.stop)
     e = np.asarray(ref_p)[None, :] - record.top_p[rows]
-    theta = rotation_angle(record.top_q[rows])
-    euler = to_euler(record.top_q[rows])
+    theta = chunked(rotation_angle, record.top_q[rows], 0)
+    euler = chunked(to_euler, record.top_q[rows], 3)
     f = record.f_cmd[rows]
     metrics: dict[str, Any] = {
         "window": win.as_dict(t, H) | {"settled_at_s": settled_at},

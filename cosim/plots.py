@@ -14,6 +14,7 @@ atomically (``cosim.rundir.atomic_path``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib
@@ -23,10 +24,10 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from cosim.metrics import Baseline
-from cosim.recorder import RunRecord, RunSeries, to_euler
+from cosim.recorder import RunRecord, RunSeries, chunked, to_euler
 from cosim.rundir import atomic_path
 
-__all__ = ["MAX_PLOT_POINTS", "envelope", "plot_comparison", "plot_leg_forces", "plot_run", "plot_states"]
+__all__ = ["MAX_PLOT_POINTS", "decimated_rows", "envelope", "plot_comparison", "plot_leg_forces", "plot_run", "plot_states"]
 
 MAX_PLOT_POINTS = 6000
 """Points per plotted line at most (a 960-pixel-wide axis shows no more)."""
@@ -47,12 +48,29 @@ def envelope(t: np.ndarray, y: np.ndarray, cap: int = MAX_PLOT_POINTS) -> tuple[
     return t[idx], y[idx]
 
 
-def _euler(q: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
-    """to_euler in chunks (bounded temporaries on long runs)."""
-    out = np.empty((len(q), 3))
-    for a in range(0, len(q), chunk):
-        out[a : a + chunk] = to_euler(q[a : a + chunk])
-    return out
+def _euler(q: np.ndarray) -> np.ndarray:
+    return chunked(to_euler, q, 3)
+
+
+def decimated_rows(n: int, columns: Callable[[int, int], np.ndarray], cap: int = MAX_PLOT_POINTS) -> np.ndarray:
+    """Rows to plot of an n-row series: per bucket of rows, the rows of each column's minimum and maximum (all rows if n <= cap).
+
+    ``columns(a, b)`` gives rows ``[a, b)`` of the plotted quantities (b - a, k); evaluated block by block (bounded memory).
+    """
+    if n <= cap:
+        return np.arange(n)
+    b = -(-2 * n // cap)
+    step = b * max(1, (1 << 15) // b)
+    keep = []
+    for a in range(0, n, step):
+        block = columns(a, min(a + step, n))
+        m = block.shape[0] // b * b
+        if m:
+            r = block[:m].reshape(m // b, b, -1)
+            off = a + (np.arange(m // b) * b)[:, None]
+            keep += [(np.argmin(r, axis=1) + off).ravel(), (np.argmax(r, axis=1) + off).ravel()]
+        keep.append(np.arange(a + m, a + block.shape[0]))
+    return np.unique(np.concatenate(keep))
 
 
 def _save(fig: plt.Figure, path: Path, dpi: int) -> Path:
@@ -99,8 +117,10 @@ def plot_run(
     record: RunRecord | RunSeries, baseline: Baseline | None, ref_p: np.ndarray, title: str, controlled: bool, folder: Path
 ) -> list[Path]:
     """A run folder's figures: Fig. 3 of an uncontrolled run, or Fig. 3 (the kinematic baseline), 4 and 5 of a controlled one."""
-    t = record.t
-    e, euler = ref_p - record.top_p, _euler(record.top_q)
+    top_p, top_q, f_cmd = record.top_p, record.top_q, record.f_cmd
+    rows = decimated_rows(len(record), lambda a, b: np.hstack([top_p[a:b], to_euler(top_q[a:b]), f_cmd[a:b]]))
+    t = record.t[rows]
+    e, euler = ref_p - top_p[rows], to_euler(top_q[rows])
     if not controlled:
         return [plot_states(t, e, euler, f"{title}, legs locked (uncontrolled)", folder / "fig3_uncontrolled.png")]
     files = []
@@ -115,7 +135,7 @@ def plot_run(
             )
         )
     files.append(plot_states(t, e, euler, f"{title}, controlled", folder / "fig4_controlled.png"))
-    files.append(plot_leg_forces(t, record.f_cmd, f"{title}: leg forces", folder / "fig5_leg_forces.png"))
+    files.append(plot_leg_forces(t, f_cmd[rows], f"{title}: leg forces", folder / "fig5_leg_forces.png"))
     return files
 
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from cosim.master import StepSample
 
-__all__ = ["CHUNK_ROWS", "Recorder", "RunRecord", "RunSeries", "StreamingRecorder", "rotation_angle", "to_euler"]
+__all__ = ["CHUNK_ROWS", "Recorder", "RunRecord", "RunSeries", "StreamingRecorder", "chunked", "rotation_angle", "to_euler"]
 
 CHUNK_ROWS = 2048
 
@@ -278,3 +278,11 @@ def rotation_angle(q: np.ndarray) -> np.ndarray:
     """[rad] (N,) angle of each rotation from the identity, ``2 atan2(|eps|, |eta|)`` (sign-invariant)."""
     q = np.asarray(q, dtype=float).reshape(-1, 4)
     return 2.0 * np.arctan2(np.linalg.norm(q[:, 1:], axis=1), np.abs(q[:, 0]))
+
+
+def chunked(fn: Callable[[np.ndarray], np.ndarray], q: np.ndarray, width: int, rows: int = 1 << 15) -> np.ndarray:
+    """``fn(q)`` (``to_euler``: width 3, ``rotation_angle``: width 0) evaluated in blocks: bounded temporaries on long runs."""
+    out = np.empty((len(q), width) if width else len(q))
+    for a in range(0, len(q), rows):
+        out[a : a + rows] = fn(q[a : a + rows])
+    return out

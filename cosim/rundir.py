@@ -201,6 +201,10 @@ class StagedRun:
         os.write(fd, f"{os.getpid()}\n".encode())
         try:
             self.recovered = recover(self.target)
+            n = 1
+            while self.staging.exists():  # this process's own kept crash folder (an in-process retry)
+                self.staging = _sibling(self.target, "staging", f"{os.getpid()}-{n}")
+                n += 1
             self.staging.mkdir()
         except BaseException:
             self.release()

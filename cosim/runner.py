@@ -338,14 +338,15 @@ def _write_files(
     a = time.perf_counter()
     files = [folder / "timeseries.csv", *write_tables(folder, None, baseline, np.asarray(run.settings.ref_p), result.controller_log)]
     timings["write_csv"] = time.perf_counter() - a
-    if outputs.plots and len(record):
-        a = time.perf_counter()
-        files += _write_plots(run, folder, record, baseline)
-        timings["plots"] = time.perf_counter() - a
+    # the animation before the plots: matplotlib keeps some memory once used, so their peaks do not add up
     if outputs.animation and len(record) > 1:
         a = time.perf_counter()
         files += _write_animation(run, folder, record, timings)
         timings["animation"] = time.perf_counter() - a
+    if outputs.plots and len(record):
+        a = time.perf_counter()
+        files += _write_plots(run, folder, record, baseline)
+        timings["plots"] = time.perf_counter() - a
     return files
 
 
