@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.recorder import RunRecord, RunSeries, chunked, rotation_angle, to_euler
+from cosim.recorder import RunRecord, RunSeries, rotation_angle, to_euler
 from model.base_motion import BaseMotion, sample
 from model.parameters import StewartParameters
 
@@ -129,7 +129,9 @@ def _peak(x: np.ndarray) -> float:
 
 
 def _translation(e: np.ndarray, H: float, sigma_p: float, spectral: bool) -> dict[str, Any]:
-    out: dict[str, Any] = {"rms_m": _rms(np.linalg.norm(e, axis=1)), "peak_m": _peak(np.linalg.norm(e, axis=1)), "axes": {}}
+    norm = np.linalg.norm(e, axis=1)
+    out: dict[str, Any] = {"rms_m": _rms(norm), "peak_m": _peak(norm), "axes": {}}
+    del norm
     worst = 0.0
     residual_sq = 0.0
     for k, axis in enumerate("xyz"):
@@ -145,6 +147,26 @@ def _translation(e: np.ndarray, H: float, sigma_p: float, spectral: bool) -> dic
         out["internal_model_components_max_m"] = worst
         out["residual_rms_m"] = math.sqrt(residual_sq)
     return out
+
+
+def _rotation_stats(q: np.ndarray, rows: int = 1 << 15) -> dict[str, Any]:
+    """RMS and peak of the rotation angle and of each Euler angle of the quaternions ``q``, block by block (bounded memory)."""
+    n = len(q)
+    if n == 0:
+        return {"rms_rad": math.nan, "peak_rad": math.nan, "euler_rms_rad": [math.nan] * 3, "euler_peak_rad": [math.nan] * 3}
+    sq, pk = np.zeros(4), np.zeros(4)
+    for a in range(0, n, rows):
+        block = q[a : a + rows]
+        x = np.column_stack([rotation_angle(block), to_euler(block)])
+        sq += np.sum(np.square(x), axis=0)
+        pk = np.maximum(pk, np.max(np.abs(x), axis=0))
+    rms = np.sqrt(sq / n)
+    return {
+        "rms_rad": float(rms[0]),
+        "peak_rad": float(pk[0]),
+        "euler_rms_rad": [float(v) for v in rms[1:]],
+        "euler_peak_rad": [float(v) for v in pk[1:]],
+    }
 
 
 def compute_metrics(
@@ -164,18 +186,12 @@ def compute_metrics(
     win = metric_window(t, H, window_period, settled_at)
     rows = slice(win.start, win.stop)
     e = np.asarray(ref_p)[None, :] - record.top_p[rows]
-    theta = chunked(rotation_angle, record.top_q[rows], 0)
-    euler = chunked(to_euler, record.top_q[rows], 3)
+    rotation = _rotation_stats(record.top_q[rows])
     f = record.f_cmd[rows]
     metrics: dict[str, Any] = {
         "window": win.as_dict(t, H) | {"settled_at_s": settled_at},
         "translation_error": _translation(e, H, sigma_p, spectral=win.complete and win.stop > win.start),
-        "rotation": {
-            "rms_rad": _rms(theta),
-            "peak_rad": _peak(theta),
-            "euler_rms_rad": [_rms(euler[:, k]) for k in range(3)],
-            "euler_peak_rad": [_peak(euler[:, k]) for k in range(3)],
-        },
+        "rotation": rotation,
         "leg_force": {
             "peak_N": _peak(f),
             "rms_N": max((_rms(f[:, i]) for i in range(6)), default=math.nan),

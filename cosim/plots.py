@@ -27,15 +27,17 @@ from cosim.metrics import Baseline
 from cosim.recorder import RunRecord, RunSeries, chunked, to_euler
 from cosim.rundir import atomic_path
 
+matplotlib.rcParams["agg.path.chunksize"] = 1000  # Agg rasterises long jagged paths in pieces: its memory stays small
+
 __all__ = ["MAX_PLOT_POINTS", "decimated_rows", "envelope", "plot_comparison", "plot_leg_forces", "plot_run", "plot_states"]
 
-MAX_PLOT_POINTS = 6000
-"""Points per plotted line at most (a 960-pixel-wide axis shows no more)."""
+MAX_PLOT_POINTS = 3000
+"""Points per plotted line at most (a 960-pixel-wide axis: its min/max envelope at about 1.5 buckets per pixel column)."""
 
 
-def envelope(t: np.ndarray, y: np.ndarray, cap: int = MAX_PLOT_POINTS) -> tuple[np.ndarray, np.ndarray]:
+def envelope(t: np.ndarray, y: np.ndarray, cap: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(t, y) decimated to at most about ``cap`` points: per bucket its minimum and maximum, in time order."""
-    n = len(t)
+    n, cap = len(t), MAX_PLOT_POINTS if cap is None else cap
     if n <= cap:
         return t, y
     b = -(-2 * n // cap)
@@ -52,11 +54,12 @@ def _euler(q: np.ndarray) -> np.ndarray:
     return chunked(to_euler, q, 3)
 
 
-def decimated_rows(n: int, columns: Callable[[int, int], np.ndarray], cap: int = MAX_PLOT_POINTS) -> np.ndarray:
+def decimated_rows(n: int, columns: Callable[[int, int], np.ndarray], cap: int | None = None) -> np.ndarray:
     """Rows to plot of an n-row series: per bucket of rows, the rows of each column's minimum and maximum (all rows if n <= cap).
 
     ``columns(a, b)`` gives rows ``[a, b)`` of the plotted quantities (b - a, k); evaluated block by block (bounded memory).
     """
+    cap = MAX_PLOT_POINTS if cap is None else cap
     if n <= cap:
         return np.arange(n)
     b = -(-2 * n // cap)
