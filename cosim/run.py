@@ -34,6 +34,7 @@ if __package__ in (None, ""):  # run as a script path: make the repo importable,
 
 import argparse
 
+from cosim.rundir import StopSignals
 from cosim.runner import InternalError, crash_report, run_scenario_file, summary_text
 from cosim.scenario import ScenarioError
 
@@ -53,6 +54,13 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Console entry point ``stewart-run``."""
     args = _parser().parse_args(argv)
+    # the command's own stop-signal handlers, from the start to the exit: a signal after the run's (while printing
+    # the summary, or a second one) cannot kill the process half-way; the run's handlers nest inside
+    with StopSignals():
+        return _main(args)
+
+
+def _main(args: argparse.Namespace) -> int:
     try:
         outcomes = run_scenario_file(
             args.scenario, args.out, args.duration, False if args.no_animation else None, progress=not args.no_progress

@@ -256,6 +256,7 @@ class StopSignals:
     def __init__(self) -> None:
         self.reason: str | None = None
         self._previous: dict[int, object] = {}
+        self._outer: StopSignals | None = None
 
     def __call__(self) -> str | None:
         """The stop request (None: keep going); what the master polls."""
@@ -275,6 +276,9 @@ class StopSignals:
         if threading.current_thread() is threading.main_thread():
             for s in self.SIGNALS:
                 self._previous[s] = signal.signal(s, self._handler)
+        self._outer = StopSignals._active
+        if self._outer is not None and self.reason is None:
+            self.reason = self._outer.reason  # a signal before this run started (while validating)
         StopSignals._active = self
         return self
 
@@ -282,7 +286,9 @@ class StopSignals:
         for s, h in self._previous.items():
             signal.signal(s, h)  # type: ignore[arg-type]
         self._previous.clear()
-        StopSignals._active = None
+        if self._outer is not None and self._outer.reason is None:
+            self._outer.reason = self.reason
+        StopSignals._active = self._outer
 
     @staticmethod
     @contextlib.contextmanager
