@@ -57,7 +57,13 @@ def main(argv: list[str] | None = None) -> int:
     # the command's own stop-signal handlers, from the start to the exit: a signal after the run's (while printing
     # the summary, or a second one) cannot kill the process half-way; the run's handlers nest inside
     with StopSignals():
-        return _main(args)
+        code = _main(args)
+    if argv is None:  # the command line: the process exits now, a late signal must not turn exit status 1 into a kill
+        import signal
+
+        for s in StopSignals.SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+    return code
 
 
 def _main(args: argparse.Namespace) -> int:
