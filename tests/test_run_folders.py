@@ -26,8 +26,9 @@ RUN = [sys.executable, str(REPO / "cosim" / "run.py")]
 
 # a fast run: rigid plant, still base, legs locked (no FMU, no compiled plant)
 FAST = "plant: {type: rigid}\nbase_motion: {type: still}\ncontroller: {type: uncontrolled}\noutputs: {plots: false, animation: false}\n"
-# the FMU on the rigid plant
+# the FMU on the rigid plant; runs use the configuration designed for that plant
 RIGID_FMU = "plant: {type: rigid}\nbase_motion: {type: still}\noutputs: {plots: false, animation: false}\n"
+RIGID_FMU_RUN = RIGID_FMU + "controller: {configuration: paper}\n"
 UNC = "controller: {type: uncontrolled}\n"
 PAY = "{type: rigid, parameters: {payload: "
 
@@ -285,7 +286,7 @@ def test_internal_error_exits_3_and_keeps_the_crash_log(
 def test_summary_lists_files_with_rows_and_the_fmu_hash(tmp_path: Path, fmu_file: Path) -> None:
     import hashlib
 
-    scenario = _scenario(tmp_path, "duration: 0.2\n" + RIGID_FMU)
+    scenario = _scenario(tmp_path, "duration: 0.2\n" + RIGID_FMU_RUN)
     run_scenario_file(scenario, tmp_path / "out", progress=False)
     s = _summary(tmp_path / "out")
     files = {f["name"]: f for f in s["files"]}
@@ -357,7 +358,7 @@ def _extracted(pid: int) -> list[Path]:
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_signal_stops_the_run_with_its_outputs(tmp_path: Path, sig: signal.Signals) -> None:
-    scenario = _scenario(tmp_path, "duration: 600.0\n" + RIGID_FMU)
+    scenario = _scenario(tmp_path, "duration: 600.0\n" + RIGID_FMU_RUN)
     out = tmp_path / "out"
     proc = _start(scenario, out)
     _wait_running(out, proc)
@@ -390,7 +391,7 @@ def test_second_signal_while_stopping_does_not_corrupt(tmp_path: Path) -> None:
 
 
 def test_kill_9_keeps_the_previous_results_and_a_second_run_is_refused(tmp_path: Path) -> None:
-    scenario = _scenario(tmp_path, "duration: 600.0\n" + RIGID_FMU)
+    scenario = _scenario(tmp_path, "duration: 600.0\n" + RIGID_FMU_RUN)
     out = tmp_path / "out"
     run_scenario_file(scenario, out, duration=0.1, progress=False)
     before = (out / "summary.json").read_bytes()
