@@ -124,6 +124,8 @@ def print_mechanism_table(
 ) -> None:
     """Worst spectral radius per timing over the whole uncertainty set for each candidate design (the notes' table)."""
     spec = params.controller.configurations["mechanism"].rotation
+    if not isinstance(spec, RotationDesign):
+        raise ValueError(f"the mechanism configuration's rotation must be a design on the mechanism, got {spec!r}")
     bound = radius_bound(params)
     print(f"mechanism designs, resonators at {list(spec.ratios)} x sigma_r; worst spectral radius over the grid (bound {bound:.5f})")
     print("    wn   zeta  decay    k1 x/y, z     fmu      delay    lag      worst case")

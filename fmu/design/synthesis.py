@@ -315,6 +315,8 @@ def synthesize(
     if status not in _ACCEPTED:
         reason = _diagnose(systems, region, solver, solver_options, masses)
         raise SynthesisInfeasibleError(f"Theorem 1 is infeasible: {reason}")
+    if Q.value is None or Y.value is None or mu2.value is None:
+        raise SynthesisInfeasibleError(f"Theorem 1: the solver reported {status!r} but returned no solution")
     Qv = 0.5 * (Q.value + Q.value.T)
     Kf = np.linalg.solve(Qv.T, Y.value.T).T  # Y Q^-1
     K = assemble_axis_gain(Kf) if form == "axis" else Kf

@@ -27,6 +27,7 @@ attenuations are in fmu/DESIGN_NOTES.md, "Rotation gains".
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,7 +37,7 @@ from scipy.optimize import minimize_scalar
 from fmu.design.effective_inertia import inertia_range, leg_damping_matrix, legs_effective_inertia, mass_range
 from fmu.design.synthesis import EPS, DRegion, SynthesisResult, augmented_system
 from model import kinematics as kin
-from model.parameters import StewartParameters
+from model.parameters import PaperRotation, StewartParameters
 
 __all__ = [
     "ROTATION_DAMPING_RATIO",
@@ -196,7 +197,7 @@ def spectral_radius(M: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(M))))
 
 
-def largest_stable(radius_of: callable, start: float, limit: float, rtol: float = 1e-4) -> float:
+def largest_stable(radius_of: Callable[[float], float], start: float, limit: float, rtol: float = 1e-4) -> float:
     """Largest x in [start, limit] with radius_of(x) < 1, assuming stability is lost once (bisection); limit if never lost."""
     if radius_of(start) >= 1.0:
         return math.nan
@@ -349,8 +350,8 @@ class RotationCheck:
     masses: tuple[float, float]  # [kg] supported mass range (the held load scales with it)
     k1: float
     k2: float
-    held_load_per_weight: tuple[float, float, float]  # [m] kappa / (m g) per axis, :mod:`fmu.design.geometric_stiffness`
-    held_load_stiffness: tuple[float, float, float]  # [N m/rad] kappa per axis at the heaviest mass
+    held_load_per_weight: tuple[float, ...]  # [m] kappa / (m g) per axis, :mod:`fmu.design.geometric_stiffness`
+    held_load_stiffness: tuple[float, ...]  # [N m/rad] kappa per axis at the heaviest mass
     radius_rigid: float  # worst over axes and masses, bare top, no damping, held load: <= ROTATION_RADIUS_MAX
     radius_rigid_no_load: float  # the same loop without the held-load term (the model before it was found)
     radius_max_damped: float  # range, held load, each axis' leg damping
@@ -361,13 +362,13 @@ class RotationCheck:
     slowest_decay: float  # [1/s] range, held load, leg damping
     gain_margin_rigid: float  # factor on (k1, k2) until the rigid loaded loop goes unstable
     static_stiffness: float  # [N m/rad] k1/2
-    mechanism_inertia: tuple[float, float, float]  # [kg m^2] I_m (+ payload) + legs per axis, no margin
-    base_coupling: tuple[float, float, float]  # [N m s] base rate -> top torque, :func:`base_rotation_coupling`
-    attenuation_at_sigma_p: tuple[float, float, float]  # |theta_B / theta_T| per axis, :func:`rotation_attenuation`
+    mechanism_inertia: tuple[float, ...]  # [kg m^2] I_m (+ payload) + legs per axis, no margin
+    base_coupling: tuple[float, ...]  # [N m s] base rate -> top torque, :func:`base_rotation_coupling`
+    attenuation_at_sigma_p: tuple[float, ...]  # |theta_B / theta_T| per axis, :func:`rotation_attenuation`
     problems: list[str] = field(default_factory=list)
 
 
-def _worst(radius: callable, axes: range, values: np.ndarray) -> tuple[float, int, float]:
+def _worst(radius: Callable[[int, float], float], axes: range, values: np.ndarray) -> tuple[float, int, float]:
     """max over axes j and values v of radius(j, v), with the (j, v) where it is reached."""
     best = (-math.inf, 0, math.nan)
     for j in axes:
@@ -392,6 +393,8 @@ def rotation_check(params: StewartParameters, inertias: tuple[float, float] | No
 
     c = params.controller
     paper = c.configurations["paper"].rotation
+    if not isinstance(paper, PaperRotation):
+        raise ValueError(f"the paper configuration's rotation must be eq. (22)'s fixed gains, got {paper!r}")
     T, k1, k2 = c.sample_period, paper.k1, paper.k2
     I_lo, I_hi = inertias if inertias is not None else inertia_range(params)
     I_axis = np.maximum(np.asarray(params.top.inertia, dtype=float), I_lo)

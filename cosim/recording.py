@@ -1,4 +1,4 @@
-"""Record the controller FMU's inputs in a run of the main job: ``python -m fmu.recording [--duration S] [--keep-from S]``.
+"""Record the controller FMU's inputs in a run of the main job: ``python -m cosim.recording [--duration S] [--keep-from S]``.
 
 The FMI 3.0 variant, the Windows binary and the SSP parameter sets are checked against the FMI 2.0 FMU by replaying
 the same input sequence through both (tests/test_fmu_win64.py, tests/test_fmu3.py, tests/test_fmu_ssp.py). That
@@ -17,24 +17,28 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.master import Command, Controller
+from model.plant import Plant
+from model.signals import ControllerInputs
+
 __all__ = ["DEFAULT_RECORDING", "MAIN_JOB", "load_recording", "main", "record_main_job"]
 
-MAIN_JOB = Path(__file__).resolve().parent.parent / "cosim" / "scenarios" / "paper_controlled_multibody.yaml"
+MAIN_JOB = Path(__file__).resolve().parent / "scenarios" / "paper_controlled_multibody.yaml"
 DEFAULT_RECORDING = Path(__file__).resolve().parent.parent / "tests" / "data" / "main_job_inputs.npz"
 
 
 class _RecordingController:
     """The run's controller with every input vector it is given kept (the master's Controller interface)."""
 
-    def __init__(self, inner: object) -> None:
+    def __init__(self, inner: Controller) -> None:
         self.inner = inner
         self.inputs: list[np.ndarray] = []
         self.log = getattr(inner, "log", [])
 
-    def start(self, plant: object, t0: float) -> None:
+    def start(self, plant: Plant, t0: float) -> None:
         self.inner.start(plant, t0)
 
-    def outputs(self, measured: object) -> object:
+    def outputs(self, measured: ControllerInputs) -> Command:
         self.inputs.append(np.array(measured.vector(), dtype=float))
         return self.inner.outputs(measured)
 
@@ -83,15 +87,16 @@ def load_recording(path: Path = DEFAULT_RECORDING) -> dict[str, np.ndarray | str
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: run the main job shortened and write its recorded FMU inputs."""
-    parser = argparse.ArgumentParser(prog="python -m fmu.recording", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m cosim.recording", description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="simulated seconds of the main job (default 60)")
     parser.add_argument("--keep-from", type=float, default=38.0, help="first recorded instant kept [s] (default 38)")
     parser.add_argument("--out", type=Path, default=DEFAULT_RECORDING, help=f"the .npz to write (default {DEFAULT_RECORDING})")
     args = parser.parse_args(argv)
     rec = record_main_job(args.duration, args.keep_from)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(args.out, **rec)
-    print(f"wrote {args.out}: {len(rec['t'])} steps of H = {rec['H']} s from t = {rec['t'][0]:.4f} s ({args.out.stat().st_size} bytes)")
+    np.savez_compressed(args.out, allow_pickle=False, **rec)
+    t = np.asarray(rec["t"])
+    print(f"wrote {args.out}: {t.size} steps of H = {rec['H']} s from t = {t[0]:.4f} s ({args.out.stat().st_size} bytes)")
     return 0
 
 
