@@ -37,7 +37,7 @@ _HARNESS = r"""
 #include <stdlib.h>
 #include <time.h>
 
-#include "fmi2_glue.h"
+#include "fmu_model.h"
 #include "fmi2Functions.h"
 
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category, fmi2String message, ...) {

@@ -4,7 +4,7 @@ Generated from the same scalar table as the FMI 2.0 FMU (:func:`fmu.model_descri
 consecutive scalars that live in one field of the C ``ModelData`` struct (``top.p[1..3]``, ``K[1,1]..K[3,21]``) becomes
 one FMI 3 array variable (``top.p`` a Float64 array of 3, ``K`` of 3 x 21, row-major as in FMI 3.0), a lone scalar stays
 a scalar; Real becomes Float64, Integer Int32. Value reference 0 is the independent variable ``time``, the others are
-1, 2, ... in the FMI 2 order, so ``fmu/c/fmi3_glue.c`` maps FMI 3 variable ``vr`` to the scalars
+1, 2, ... in the FMI 2 order, so ``fmu/c/fmi3_variables.c`` maps FMI 3 variable ``vr`` to the scalars
 ``MODEL_VARIABLES[first .. first + count - 1]`` and the FMI 2 model hooks run unchanged.
 """
 

@@ -1,8 +1,10 @@
 """Serialized FMU states are validated before use (issue 11, point 3): a CRC-32 over the bytes and a range check of every field.
 
-The field tests change one field and re-seal the CRC (zlib's crc32, the same polynomial), so it is the range check that must
-refuse them; the field offsets come from a probe compiled against the FMU's own sources (offsetof in fmi2_glue.c), so the test
-follows the struct layout whatever it becomes.
+Both standards share the serialized format and its checks (``fmu/c/fmu_state.c``), so every test runs on the FMI 2.0 FMU and
+on the FMI 3.0 variant. The field tests change one field and re-seal the CRC (zlib's crc32, the same polynomial), so it is
+the range check that must refuse them; the field offsets come from a probe compiled against the FMU's own sources
+(offsetof(InstanceState, ...) of ``fmu_instance.h``, the same struct in both), so the test follows the struct layout
+whatever it becomes.
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ import pytest
 from controller_fmu import ControllerFmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error
+from replay import Fmu3
 
-from fmu.build import find_c_compiler, fmi_headers_dir
+from fmu.build import find_c_compiler
+from model.signals import OUTPUTS
 
 HEADER = 8 + 64  # magic, GUID
 NAN, INF = float("nan"), float("inf")
@@ -27,14 +31,14 @@ FIELDS: list[tuple[str, str, float]] = [
     ("machine", "int", -1),
     ("machine", "int", 0),
     ("machine", "int", 3),
-    ("start_time", "double", NAN),
-    ("k", "long long", -1),
-    ("m", "int", 5),
-    ("n_sub", "int", 0),
+    ("clock.start_time", "double", NAN),
+    ("clock.k", "long long", -1),
+    ("clock.m", "int", 5),
+    ("clock.n_sub", "int", 0),
     ("outputs_valid", "int", 2),
     ("multi_step_warned", "int", 7),
-    ("last_point", "double", INF),
-    ("last_step", "double", -0.01),
+    ("clock.last_point", "double", INF),
+    ("clock.last_step", "double", -0.01),
     ("have_good_sample", "int", -1),
     ("good_time", "double", NAN),
     ("data.params.T", "double", 0.0),
@@ -83,7 +87,7 @@ _FORMAT = {"double": "d", "int": "i", "long long": "q", "long": "q"}  # LP64 (li
 
 _PROBE = r"""
 #include <stdio.h>
-#include "fmi2_glue.c"
+#include "fmu_instance.h"
 int main(void) {
 %s
     return 0;
@@ -99,9 +103,8 @@ def offsets(built_fmu, tmp_path_factory) -> dict[str, int]:
     lines = "\n".join(f'    printf("%s %%zu\\n", offsetof(InstanceState, {name}));' % name for name in names)
     (root / "probe.c").write_text(_PROBE % lines)
     sources = built_fmu.unzipdir / "sources"
-    others = [str(p) for p in sorted(sources.glob("*.c")) if p.name != "fmi2_glue.c"]
     exe = root / "probe"
-    cmd = [find_c_compiler(), "-std=c99", f"-I{sources}", f"-I{fmi_headers_dir()}", str(root / "probe.c"), *others, "-o", str(exe), "-lm"]
+    cmd = [find_c_compiler(), "-std=c99", f"-I{sources}", str(root / "probe.c"), "-o", str(exe)]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
     return {name: int(offset) for name, offset in (line.split() for line in out.splitlines())}
@@ -112,54 +115,131 @@ def _sealed(blob: bytes) -> bytes:
     return blob[:-4] + struct.pack("<I", zlib.crc32(blob[:-4]))
 
 
+class _Fmi2:
+    """The FMI 2.0 FMU's side of the tests."""
+
+    deserialize = "fmi2DeSerializeFMUstate"
+
+    def __init__(self, built_fmu, built_fmu3) -> None:
+        self.built = built_fmu
+
+    def blob(self) -> bytes:
+        fmu = ControllerFmu(self.built, "source").start(parameters=PARAMETERS)
+        for k in range(5):
+            fmu.set({"ref.p[1]": 0.3 + 1e-3 * k, "base.p[3]": 1e-3 * k})
+            fmu.all_outputs()
+            fmu.step(k * fmu.T, fmu.T)
+        state = fmu.slave.getFMUstate()
+        data = bytes(fmu.slave.serializeFMUstate(state))
+        fmu.slave.freeFMUstate(state)
+        fmu.free()
+        return data
+
+    def target(self, name: str):
+        return ControllerFmu(self.built, name)
+
+    def load(self, target, data: bytes):
+        return target.slave.deSerializeFMUstate(data)
+
+    def errors(self, target) -> list[str]:
+        return target.log.messages("logStatusError")
+
+    def restore_and_step(self, target, data: bytes) -> np.ndarray:
+        state = self.load(target, data)
+        target.slave.setFMUstate(state)
+        target.step(5 * target.T, target.T)
+        target.slave.freeFMUstate(state)
+        return target.all_outputs()
+
+
+class _Fmi3:
+    """The FMI 3.0 variant's side of the tests (arrays set whole, ``Fmu3`` of tests/replay.py)."""
+
+    deserialize = "fmi3DeserializeFMUState"
+
+    def __init__(self, built_fmu, built_fmu3) -> None:
+        self.built3 = built_fmu3
+
+    def _set(self, fmu: Fmu3, values: dict) -> None:
+        for name, vals in fmu.arrays_for(values).items():
+            fmu.slave.setFloat64([fmu.vars[name].valueReference], vals)
+
+    def _outputs(self, fmu: Fmu3) -> np.ndarray:
+        return np.array(fmu.slave.getFloat64([fmu.vars[g.name].valueReference for g in OUTPUTS], sum(g.size for g in OUTPUTS)))
+
+    def blob(self) -> bytes:
+        fmu = Fmu3(*self.built3, name="source").start(PARAMETERS)
+        T = 0.01
+        for k in range(5):
+            self._set(fmu, {"ref.p[1]": 0.3 + 1e-3 * k, "base.p[3]": 1e-3 * k})
+            self._outputs(fmu)
+            fmu.slave.doStep(k * T, T)
+        state = fmu.slave.getFMUState()
+        data = bytes(fmu.slave.serializeFMUState(state))
+        fmu.slave.freeFMUState(state)
+        fmu.free()
+        return data
+
+    def target(self, name: str):
+        return Fmu3(*self.built3, name=name)
+
+    def load(self, target, data: bytes):
+        return target.slave.deserializeFMUState(data)
+
+    def errors(self, target) -> list[str]:
+        return target.logged("logStatusError")
+
+    def restore_and_step(self, target, data: bytes) -> np.ndarray:
+        state = self.load(target, data)
+        target.slave.setFMUState(state)
+        target.slave.doStep(5 * 0.01, 0.01)
+        target.slave.freeFMUState(state)
+        return self._outputs(target)
+
+
+PARAMETERS = {"ff.damping": 5.0, "base_twist_source": 1}
+
+
+@pytest.fixture(params=[_Fmi2, _Fmi3], ids=["fmi2", "fmi3"])
+def side(request, built_fmu, built_fmu3):
+    return request.param(built_fmu, built_fmu3)
+
+
 @pytest.fixture
-def blob(built_fmu):
+def blob(side):
     """A serialized state after a few samples with moving inputs (every field in use), from its own instance."""
-    fmu = ControllerFmu(built_fmu, "source").start(parameters={"ff.damping": 5.0, "base_twist_source": 1})
-    for k in range(5):
-        fmu.set({"ref.p[1]": 0.3 + 1e-3 * k, "base.p[3]": 1e-3 * k})
-        fmu.all_outputs()
-        fmu.step(k * fmu.T, fmu.T)
-    state = fmu.slave.getFMUstate()
-    data = bytes(fmu.slave.serializeFMUstate(state))
-    fmu.slave.freeFMUstate(state)
-    fmu.free()
-    return data
+    return side.blob()
 
 
-def _refused(built_fmu, data: bytes) -> str:
-    target = ControllerFmu(built_fmu, "target")
+def _refused(side, data: bytes) -> str:
+    target = side.target("target")
     with pytest.raises(FMICallException) as info:
-        target.slave.deSerializeFMUstate(data)
+        side.load(target, data)
     assert info.value.status == fmi2Error
-    message = target.log.messages("logStatusError")[-1]
+    message = side.errors(target)[-1]
     target.free()
     return message
 
 
-def test_the_intact_state_is_accepted_and_the_resealed_copy_too(built_fmu, blob):
+def test_the_intact_state_is_accepted_and_the_resealed_copy_too(side, blob):
     """Control for the tests below: the blob, and the blob re-sealed by zlib.crc32, restore and run."""
     assert _sealed(blob) == blob
-    target = ControllerFmu(built_fmu, "target")
-    state = target.slave.deSerializeFMUstate(blob)
-    target.slave.setFMUstate(state)
-    target.step(5 * target.T, target.T)
-    assert np.all(np.isfinite(target.all_outputs()))
-    target.slave.freeFMUstate(state)
+    target = side.target("target")
+    assert np.all(np.isfinite(side.restore_and_step(target, blob)))
     target.free()
 
 
-def test_random_byte_changes_are_refused(built_fmu, blob):
+def test_random_byte_changes_are_refused(side, blob):
     """300 random single-byte changes anywhere: every one refused (CRC-32 detects every change of one byte)."""
     rng = np.random.default_rng(3)
-    target = ControllerFmu(built_fmu, "flips")
+    target = side.target("flips")
     for _ in range(300):
         data = bytearray(blob)
         i = int(rng.integers(len(data)))
         data[i] ^= int(rng.integers(1, 256))
         with pytest.raises(FMICallException):
-            target.slave.deSerializeFMUstate(bytes(data))
-        message = target.log.messages("logStatusError")[-1]
+            side.load(target, bytes(data))
+        message = side.errors(target)[-1]
         # the magic and the GUID are compared first; everything else (GUID padding included) by the CRC
         assert "checksum mismatch" in message or (i < HEADER and "not a state of this FMU" in message), (i, message)
         target.slave.reset()  # leave the error state
@@ -167,12 +247,12 @@ def test_random_byte_changes_are_refused(built_fmu, blob):
 
 
 @pytest.mark.parametrize(("field", "ctype", "value"), FIELDS, ids=[f"{f}={v}" for f, _, v in FIELDS])
-def test_each_field_out_of_range_is_refused(built_fmu, blob, offsets, field, ctype, value):
+def test_each_field_out_of_range_is_refused(side, blob, offsets, field, ctype, value):
     """One field out of range, CRC re-sealed: refused, the message says the state is corrupt or names the variable."""
     data = bytearray(blob)
     fmt = "<" + _FORMAT[ctype]
     at = HEADER + offsets[field]
     data[at : at + struct.calcsize(fmt)] = struct.pack(fmt, int(value) if ctype != "double" else value)
-    message = _refused(built_fmu, _sealed(bytes(data)))
-    assert message.startswith("fmi2DeSerializeFMUstate: ")
+    message = _refused(side, _sealed(bytes(data)))
+    assert message.startswith(f"{side.deserialize}: ")
     assert "corrupt state" in message or " must be " in message, message

@@ -1,10 +1,10 @@
-/* Hooks of fmi2_glue.h for the Stewart controller: sampling, state update, messages. */
+/* Hooks of fmu_model.h for the Stewart controller: sampling, state update, messages. */
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
-#include "fmi2_glue.h"
+#include "fmu_model.h"
 
 double model_sample_period(const ModelData *data) { return data->params.T; }
 
@@ -26,7 +26,7 @@ static void log_jacobian(const ModelInstance *inst, const ModelData *d, const Co
     else
         snprintf(what, sizeof what, "the top Jacobian J_T is ill-conditioned: cond_1(J_T) = %.6g > cond_max = %.6g", sample->cond,
                  d->params.cond_max);
-    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
             "%s at t = %.16g: top.p = [%.9g, %.9g, %.9g], top.q = [%.9g, %.9g, %.9g, %.9g], base.p = [%.9g, %.9g, %.9g], "
             "base.q = [%.9g, %.9g, %.9g, %.9g]",
             what, fmu_time(inst), in->top_p[0], in->top_p[1], in->top_p[2], in->top_q[0], in->top_q[1], in->top_q[2], in->top_q[3],
@@ -34,7 +34,7 @@ static void log_jacobian(const ModelInstance *inst, const ModelData *d, const Co
 }
 
 static void log_quaternion(const ModelInstance *inst, const char *name, const double q[4], double norm) {
-    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
             "%s = [%.16g, %.16g, %.16g, %.16g] at t = %.16g has norm %.16g: | |q| - 1 | = %.3g exceeds %g (only within it is q renormalised)",
             name, q[0], q[1], q[2], q[3], fmu_time(inst), norm, norm - 1.0 < 0 ? 1.0 - norm : norm - 1.0, CONTROLLER_QUAT_TOL);
 }
@@ -43,43 +43,43 @@ static const double PI = 3.14159265358979323846;
 
 /* The rules across parameters, for data: 2 sigma_r <= pi / T (the translation resonator at 2 sigma_r at most at Nyquist)
  * and every rot.ratio[h] sigma_r < pi / T. */
-static fmi2Status check_rules(ModelInstance *inst, const char *function, const ModelData *d) {
+static FmuStatus check_rules(ModelInstance *inst, const char *function, const ModelData *d) {
     const ControllerParams *p = &d->params;
     int h;
     if (!(p->sigma_r <= 0.5 * PI / p->T)) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
                 "%s: sigma_r = %.16g rad/s must be <= 0.5 pi / T = %.16g rad/s: the resonator at 2 sigma_r would be above the Nyquist "
                 "frequency (T = %.16g s)",
                 function, p->sigma_r, 0.5 * PI / p->T, p->T);
-        return fmi2Error;
+        return FMU_ERROR;
     }
-    if (controller_resonators_below_nyquist(p, &h)) return fmi2OK;
-    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+    if (controller_resonators_below_nyquist(p, &h)) return FMU_OK;
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
             "%s: rot.ratio[%d] = %.16g: rot.ratio[%d] * sigma_r = %.16g rad/s is at or above the Nyquist frequency pi / T = %.16g rad/s "
             "(sigma_r = %.16g rad/s, T = %.16g s)",
             function, h + 1, p->rot_ratio[h], h + 1, p->rot_ratio[h] * p->sigma_r, PI / p->T, p->sigma_r, p->T);
-    return fmi2Error;
+    return FMU_ERROR;
 }
 
 /* Checked when a ratio, sigma_r or T is set and at the end of initialisation (T and sigma_r may be set after the ratios). */
-fmi2Status model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed) {
+FmuStatus model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed) {
     if (changed != NULL) {
         const size_t ratio = offsetof(ModelData, params.rot_ratio);
         const size_t o = changed->offset;
         const int relevant = o == offsetof(ModelData, params.T) || o == offsetof(ModelData, params.sigma_r) ||
                              (o >= ratio && o < ratio + sizeof(((ControllerParams *)0)->rot_ratio));
-        if (!relevant) return fmi2OK;
+        if (!relevant) return FMU_OK;
     }
     return check_rules(inst, function, fmu_data(inst));
 }
 
 static int is_flag(int x) { return x == 0 || x == 1; }
 
-fmi2Status model_check_state(ModelInstance *inst, const char *function, const ModelData *d) {
+FmuStatus model_check_state(ModelInstance *inst, const char *function, const ModelData *d) {
     const ControllerState *st = &d->state;
     const ControllerSample *s = &d->sample;
     const char *bad = NULL;
-    if (check_rules(inst, function, d) >= fmi2Error) return fmi2Error;
+    if (check_rules(inst, function, d) >= FMU_ERROR) return FMU_ERROR;
     if (!controller_all_finite(st->x, CONTROLLER_STATES)) bad = "state.x (translation resonators and integrators)";
     else if (!controller_all_finite(&st->x_rot[0][0], 3 * CONTROLLER_ROT_STATES)) bad = "state.x_rot (rotation resonators)";
     else if (!controller_all_finite(st->prev_base_p, 3) || !controller_all_finite(st->prev_base_q, 4)) bad = "state.prev_base (previous base pose)";
@@ -91,9 +91,9 @@ fmi2Status model_check_state(ModelInstance *inst, const char *function, const Mo
     else if (s->worst_leg < 0 || s->worst_leg >= CONTROLLER_LEGS) bad = "sample.worst_leg (0..5)";
     else if (!(s->cond >= 0.0 && isfinite(s->cond)) || !isfinite(s->norm_top_q) || !isfinite(s->norm_base_q)) bad = "sample.cond, sample.norm_*";
     else if (!isfinite(d->sample_time) || !is_flag(d->saturation_active) || d->saturated_samples < 0) bad = "sample_time, saturation episode";
-    if (bad == NULL) return fmi2OK;
-    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "%s: corrupt state: %s out of range", function, bad);
-    return fmi2Error;
+    if (bad == NULL) return FMU_OK;
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: %s out of range", function, bad);
+    return FMU_ERROR;
 }
 
 static int sample_ok(const ModelData *d, const ControllerInputs *in, const ControllerState *state) {
@@ -120,7 +120,7 @@ static void log_nonfinite(ModelInstance *inst, const ModelData *d, const Control
             trial = *d;
             memcpy((char *)&trial + v->offset, &v->start, sizeof(double));
             if (sample_ok(&trial, &trial.inputs, &trial.state)) {
-                fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+                fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
                         "the outputs at t = %.16g would not be finite (%s): %s %s = %.16g is too large for the controller (with it at its "
                         "start value %.16g the sample is finite); the sample is rejected, the outputs stay those of the last good sample",
                         t, what, pass == 0 ? "input" : "parameter", v->name, value, v->start);
@@ -132,20 +132,20 @@ static void log_nonfinite(ModelInstance *inst, const ModelData *d, const Control
         ControllerState zero;
         memset(&zero, 0, sizeof zero);
         if (sample_ok(d, &d->inputs, &zero)) {
-            fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+            fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
                     "the outputs at t = %.16g would not be finite (%s): the controller's internal states (resonators, integrators) have "
                     "grown too large (ref.p - top.p held too long?); the sample is rejected, the outputs stay those of the last good sample",
                     t, what);
             return;
         }
     }
-    fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
             "the outputs at t = %.16g would not be finite (%s): no single input or parameter explains it (several are too large); the "
             "sample is rejected, the outputs stay those of the last good sample",
             t, what);
 }
 
-fmi2Status model_sample(ModelInstance *inst) {
+FmuStatus model_sample(ModelInstance *inst) {
     ModelData *d = fmu_data(inst);
     ControllerOutputs out;
     ControllerSample sample;
@@ -155,53 +155,53 @@ fmi2Status model_sample(ModelInstance *inst) {
         d->outputs = out;
         d->sample = sample;
         d->sample_time = fmu_time(inst);
-        return fmi2OK;
+        return FMU_OK;
     case CONTROLLER_NONFINITE_INPUT:
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR, "an input is not finite at t = %.16g", fmu_time(inst));
-        return fmi2Error;
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "an input is not finite at t = %.16g", fmu_time(inst));
+        return FMU_ERROR;
     case CONTROLLER_BAD_TOP_QUATERNION:
         log_quaternion(inst, "top.q", d->inputs.top_q, sample.norm_top_q);
-        return fmi2Error;
+        return FMU_ERROR;
     case CONTROLLER_BAD_BASE_QUATERNION:
         log_quaternion(inst, "base.q", d->inputs.base_q, sample.norm_base_q);
-        return fmi2Error;
+        return FMU_ERROR;
     case CONTROLLER_SINGULAR_JACOBIAN:
         log_jacobian(inst, d, &sample, 1);
-        return fmi2Error;
+        return FMU_ERROR;
     case CONTROLLER_ILL_CONDITIONED_JACOBIAN:
         log_jacobian(inst, d, &sample, 0);
-        return fmi2Error;
+        return FMU_ERROR;
     case CONTROLLER_NONFINITE_OUTPUT:
     default:
         log_nonfinite(inst, d, &out);
-        return fmi2Error;
+        return FMU_ERROR;
     }
 }
 
-fmi2Status model_advance(ModelInstance *inst) {
+FmuStatus model_advance(ModelInstance *inst) {
     ModelData *d = fmu_data(inst);
     const ControllerSample *s = &d->sample;
     ControllerState next = d->state;
     controller_advance(&d->params, &next, s);
     if (!controller_all_finite(next.x, CONTROLLER_STATES) || !controller_all_finite(&next.x_rot[0][0], 3 * CONTROLLER_ROT_STATES)) {
-        fmu_log(inst, fmi2Error, LOG_STATUS_ERROR,
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
                 "the controller's internal states would not be finite after t = %.16g: the translation error ref.p - top.p = [%.9g, %.9g, "
                 "%.9g] held too long for the integrators and resonators; the states are left as they were",
                 d->sample_time, s->e[0], s->e[1], s->e[2]);
-        return fmi2Error;
+        return FMU_ERROR;
     }
     if (s->saturated && !d->saturation_active) {
-        fmu_log(inst, fmi2Warning, LOG_SATURATION,
+        fmu_log(inst, FMU_WARNING, LOG_SATURATION,
                 "saturation at t = %.16g: max |f_i| = %.6g N on leg %d exceeds f_max = %.6g N; f, u_F and u_tau scaled by 1/%.6g, "
                 "integrators held (reported once per episode)",
                 d->sample_time, s->scale * d->params.f_max, s->worst_leg + 1, d->params.f_max, s->scale);
         d->saturation_active = 1;
         d->saturated_samples = 0;
     } else if (!s->saturated && d->saturation_active) {
-        fmu_log(inst, fmi2OK, LOG_SATURATION, "saturation ended at t = %.16g after %ld samples", d->sample_time, d->saturated_samples);
+        fmu_log(inst, FMU_OK, LOG_SATURATION, "saturation ended at t = %.16g after %ld samples", d->sample_time, d->saturated_samples);
         d->saturation_active = 0;
     }
     if (s->saturated) d->saturated_samples += 1;
     d->state = next;
-    return fmi2OK;
+    return FMU_OK;
 }

@@ -1,6 +1,6 @@
 /*
  * The Stewart controller as a sampled-data FMI model: its data (copied whole into FMU
- * states) and the hooks of fmi2_glue.h. The generated model_config.h maps every FMI
+ * states) and the hooks of fmu_model.h. The generated model_config.h maps every FMI
  * variable to a field of ModelData.
  */
 #ifndef STEWART_MODEL_H
