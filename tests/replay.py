@@ -50,17 +50,21 @@ def replay_fmi2(fmu, parameters: Parameters, rec: dict, name: str = "replay2", l
 class Fmu3:
     """One instance of the FMI 3.0 variant through fmpy's ``FMU3Slave``, parameters set by their FMI 2 scalar names."""
 
-    def __init__(self, path: Path, unzipdir: Path, name: str = "fmu3") -> None:
+    def __init__(self, path: Path, unzipdir: Path, name: str = "fmu3", logging_on: bool = False) -> None:
         self.md = read_model_description(str(path))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.messages: list[tuple[int, str, str]] = []
         self.slave = FMU3Slave(
             guid=self.md.guid, unzipDirectory=str(unzipdir), modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name
         )
-        self.slave.instantiate(logMessage=self._log)
+        self.slave.instantiate(loggingOn=logging_on, logMessage=self._log)
 
     def _log(self, env, status, category, message) -> None:  # ctypes callback
         self.messages.append((int(status), category.decode(), message.decode()))
+
+    def logged(self, category: str) -> list[str]:
+        """The messages logged in this category, oldest first."""
+        return [m for _, c, m in self.messages if c == category]
 
     def size(self, name: str) -> int:
         return int(np.prod([d.start for d in self.vars[name].dimensions])) if self.vars[name].dimensions else 1
