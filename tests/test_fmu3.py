@@ -98,3 +98,43 @@ def test_serialized_state_round_trips_and_refuses_a_changed_byte(built_fmu3):
         s.deserializeFMUState(bytes(corrupt))
     assert any("checksum" in m for _, _, m in fmu.messages)
     fmu.free()
+
+
+def _fmi2_step_status(fmu, t: float, H: float) -> int:
+    import ctypes
+
+    return int(fmu.slave.dll.fmi2DoStep(fmu.slave.component, ctypes.c_double(t), ctypes.c_double(H), ctypes.c_int(1)))
+
+
+def _fmi3_step_status(fmu: Fmu3, t: float, H: float) -> int:
+    import ctypes
+
+    flag, last = ctypes.c_bool(), ctypes.c_double()
+    refs = [ctypes.byref(flag), ctypes.byref(ctypes.c_bool()), ctypes.byref(ctypes.c_bool()), ctypes.byref(last)]
+    return int(fmu.slave.dll.fmi3DoStep(fmu.slave.component, ctypes.c_double(t), ctypes.c_double(H), ctypes.c_bool(True), *refs))
+
+
+@pytest.mark.parametrize("start_time", [0.0, 1e7, 1e8])
+def test_both_standards_share_the_grid_tolerance_and_the_cap(built_fmu, built_fmu3, start_time):
+    """One grid (fmu/c/sample_grid.c) for both: a point and step each off by 4 ulp of max(|t|, H) accepted, 2.5 times that
+    discarded, 10^6 T in one step accepted and 10^6 + 1 refused, with the same statuses in FMI 2 and FMI 3. At 1e8 s the 4 ulp
+    (6e-6 T) exceed 1e-6 T, where the FMI 3 glue's former min(4 ulp, 1e-6 T) refused what FMI 2 accepted."""
+    from controller_fmu import ControllerFmu
+
+    T = 0.01
+    tol = 4 * float(np.spacing(max(start_time, T)))
+    cases = [(start_time + tol, T - tol), (start_time + 2.5 * tol, T), (start_time, T + 2.5 * tol), (start_time, 1_000_000 * T)]
+    cases.append((start_time, 1_000_001 * T))
+    statuses = {}
+    for standard in ("fmi2", "fmi3"):
+        got = []
+        for t, H in cases:
+            if standard == "fmi2":
+                fmu = ControllerFmu(built_fmu, "grid2").start(start_time=start_time)
+                got.append(_fmi2_step_status(fmu, t, H))
+            else:
+                fmu = Fmu3(*built_fmu3, name="grid3").start({}, start_time=start_time)
+                got.append(_fmi3_step_status(fmu, t, H))
+            fmu.free()
+        statuses[standard] = got
+    assert statuses["fmi2"] == statuses["fmi3"] == [0, 2, 2, 1, 2]  # OK, Discard, Discard, Warning (N T, once), Discard
