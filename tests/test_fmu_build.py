@@ -100,7 +100,7 @@ def _c_table(built_fmu, tmp_path) -> tuple[str, list[list[str]]]:
         zf.extractall(tmp_path, [n for n in zf.namelist() if n.startswith("sources/")])
     sources = tmp_path / "sources"
     (tmp_path / "dump.c").write_text(
-        '#include <stdio.h>\n#include "fmi2_glue.h"\n'
+        '#include <stdio.h>\n#include "fmu_model.h"\n'
         'int main(void) {\n    size_t i;\n    printf("%s\\n", MODEL_GUID);\n'
         "    for (i = 0; i < MODEL_NUMBER_OF_VARIABLES; i++) {\n"
         "        const ModelVariable *v = &MODEL_VARIABLES[i];\n"
