@@ -24,6 +24,7 @@ import numpy as np
 
 from fmu.design.gains import rotation_gains, translation_gain
 from fmu.design.rotation import RotationGains
+from fmu.leg_gravity import leg_com_distances
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 from model.signals import INPUTS, OUTPUTS
 
@@ -65,6 +66,10 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "rot.K": (-1e9, 1e9),
     "ff.damping": (0.0, 1e9),
     "base_twist_source": (0, 2),
+    "ff.cylinder_mass": (0.0, 1e4),
+    "ff.piston_mass": (0.0, 1e4),
+    "ff.cylinder_com_from_base": (0.0, 100.0),
+    "ff.piston_com_from_top": (0.0, 100.0),
     "m_design": (1e-3, 1e4),
     "g": (0.0, 100.0),
     "f_max": (1e-3, 1e9),
@@ -173,9 +178,14 @@ class _Table:
 
 
 def rotation_parameter_values(
-    rotation: RotationGains, internal_model: bool | None = None, ff_damping: float = 0.0, base_twist_source: int = 0
+    rotation: RotationGains,
+    internal_model: bool | None = None,
+    ff_damping: float = 0.0,
+    base_twist_source: int = 0,
+    ff_cylinder_mass: float = 0.0,
+    ff_piston_mass: float = 0.0,
 ) -> dict[str, float | bool | int]:
-    """The rotation and feed-forward parameters by FMU name for these gains (fmu/CONTROLLER.md, steps 5, 7b, 10).
+    """The rotation and feed-forward parameters by FMU name for these gains (fmu/CONTROLLER.md, steps 5, 7b, 7c, 10).
 
     ``internal_model`` defaults to whether ``rotation`` has resonators; without them the ratios are the valid
     placeholders ``RotationDesign().ratios`` and ``rot.K`` is zero.
@@ -195,6 +205,8 @@ def rotation_parameter_values(
     values.update({f"rot.K[{i + 1},{j + 1}]": float(K_res[i, j]) for i in range(3) for j in range(2 * RESONATORS)})
     values["ff.damping"] = float(ff_damping)
     values["base_twist_source"] = int(base_twist_source)
+    values["ff.cylinder_mass"] = float(ff_cylinder_mass)
+    values["ff.piston_mass"] = float(ff_piston_mass)
     return values
 
 
@@ -207,7 +219,11 @@ def configuration_start_values(params: StewartParameters, configuration: str | N
     name = params.controller.configuration if configuration is None else configuration
     rotation = rotation_gains(params, name)
     ff = params.controller.configurations[name].feed_forward
-    return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, BASE_TWIST_SOURCES.index(ff.base_twist_source))
+    source = BASE_TWIST_SOURCES.index(ff.base_twist_source)
+    return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
+
+
+_FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
 
 
 def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> list[FmuVariable]:
@@ -300,6 +316,14 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         "deck twist for the damping feed-forward: 0 = off, 1 = from consecutive base poses, 2 = inputs base.v, base.omega",
         kind="Integer",
     )
+    t.add("ff.cylinder_mass", "parameter", "params.ff_cylinder_mass", [cfg["ff.cylinder_mass"]], 1, "kg", _FF_MASS.format("cylinder"))
+    t.add("ff.piston_mass", "parameter", "params.ff_piston_mass", [cfg["ff.piston_mass"]], 1, "kg", _FF_MASS.format("piston"))
+    d_c, e_p = leg_com_distances(params)
+    for name, field, values, where in (
+        ("ff.cylinder_com_from_base", "params.ff_cylinder_com_from_base", d_c, "cylinder's CoM from the base anchor B_i"),
+        ("ff.piston_com_from_top", "params.ff_piston_com_from_top", e_p, "piston's CoM from the top anchor T_i"),
+    ):
+        t.add(name, "parameter", field, values, 6, "m", f"leg-mass feed-forward: distance along leg i of the {where}", shape=(6,))
     t.add(
         "m_design",
         "parameter",
@@ -385,8 +409,8 @@ def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_fi
             "modelName": MODEL_IDENTIFIER,
             "guid": guid,
             "description": "Decoupled Stewart-platform controller: LMI state feedback with resonant and integral states for translation, "
-            "per-axis quaternion PD law with optional resonators for rotation, leg forces through the top Jacobian with an optional "
-            "damping feed-forward of the deck's motion (sampled at T)",
+            "per-axis quaternion PD law with optional resonators for rotation, leg forces through the top Jacobian with optional "
+            "feed-forwards of the actuators' damping of the deck's motion and of the legs' weight (sampled at T)",
             "generationTool": "stewart-stabiliser fmu.build",
             "variableNamingConvention": "structured",
             "numberOfEventIndicators": "0",

@@ -5,10 +5,10 @@ the code follows CONTROLLER.md's numbered steps literally. Translation: ``u_F = 
 (eq. 20, state order of eq. 16) plus the gravity feed-forward; rotation: the quaternion PD
 law eq. (22) per axis plus optional resonators on the rotation error; leg forces
 ``f = J_T^{-T} [u_F; R_T u_tau]`` (eq. 10 with world-frame angular columns, so the body torque
-is rotated to the world frame first) plus an optional feed-forward of the actuators' damping
-of the deck's motion (step 7b). The resonant (eq. 14-15) and integral states are advanced
-exactly over T with the errors held; at a saturated sample their inputs are dropped
-(conditional integration anti-windup).
+is rotated to the world frame first) plus optional feed-forwards of the actuators' damping
+of the deck's motion (step 7b) and of the legs' own weight (step 7c, :mod:`fmu.leg_gravity`).
+The resonant (eq. 14-15) and integral states are advanced exactly over T with the errors held;
+at a saturated sample their inputs are dropped (conditional integration anti-windup).
 
 Usage at each sample instant ``t_k = k T``::
 
@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmu.design.rotation import RotationGains
+from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
 from fmu.model_description import BASE_TWIST_SOURCES, check_parameter
 from model import kinematics as kin
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
@@ -90,6 +91,15 @@ def _check_all(name: str, values: np.ndarray) -> None:
         _check_value(f"{name}[{','.join(str(i + 1) for i in index)}]", float(values[index]))
 
 
+def _leg_values(name: str, values: np.ndarray) -> np.ndarray:
+    """Six per-leg values of the parameter group ``name``, each checked as the FMU does."""
+    x = np.asarray(values, dtype=float).reshape(-1)
+    if x.size != 6:
+        raise ControllerInputError(f"{name}: expected 6 values (one per leg), got {x.size}: {x.tolist()}")
+    _check_all(name, x)
+    return x
+
+
 class ReferenceController:
     """The decoupled controller at the sample period T (CONTROLLER.md).
 
@@ -99,7 +109,9 @@ class ReferenceController:
     ``K`` (3 x 21) defaults to :func:`fmu.design.gains.translation_gain`, ``rotation`` to
     :func:`fmu.design.gains.rotation_gains` of the default configuration, ``internal_model`` to whether
     ``rotation`` has resonators, ``ff_damping`` [N s/m] and ``base_twist_source`` (0, 1, 2 or
-    ``"off"``, ``"poses"``, ``"inputs"``) to the default configuration's feed-forward: the FMU's start values.
+    ``"off"``, ``"poses"``, ``"inputs"``), ``ff_cylinder_mass`` and ``ff_piston_mass`` [kg] to the default configuration's
+    feed-forward: the FMU's start values. ``ff_cylinder_com_from_base`` and ``ff_piston_com_from_top`` [m] (six each) default
+    to :func:`fmu.leg_gravity.leg_com_distances`, as in the FMU.
     """
 
     def __init__(
@@ -110,6 +122,10 @@ class ReferenceController:
         internal_model: bool | None = None,
         ff_damping: float | None = None,
         base_twist_source: int | str | None = None,
+        ff_cylinder_mass: float | None = None,
+        ff_piston_mass: float | None = None,
+        ff_cylinder_com_from_base: np.ndarray | None = None,
+        ff_piston_com_from_top: np.ndarray | None = None,
     ) -> None:
         if K is None:
             from fmu.design.gains import translation_gain
@@ -159,6 +175,17 @@ class ReferenceController:
         if isinstance(source, bool) or not isinstance(source, int | np.integer) or not 0 <= source <= 2:
             raise ControllerInputError(f"base_twist_source = {source!r} must be 0, 1 or 2 ({', '.join(BASE_TWIST_SOURCES)})")
         self.base_twist_source = int(source)
+        self.ff_cylinder_mass = float(ff.cylinder_mass if ff_cylinder_mass is None else ff_cylinder_mass)
+        self.ff_piston_mass = float(ff.piston_mass if ff_piston_mass is None else ff_piston_mass)
+        _check_value("ff.cylinder_mass", self.ff_cylinder_mass)
+        _check_value("ff.piston_mass", self.ff_piston_mass)
+        d_c, e_p = leg_com_distances(params)
+        self.ff_cylinder_com_from_base = _leg_values(
+            "ff.cylinder_com_from_base", d_c if ff_cylinder_com_from_base is None else ff_cylinder_com_from_base
+        )
+        self.ff_piston_com_from_top = _leg_values(
+            "ff.piston_com_from_top", e_p if ff_piston_com_from_top is None else ff_piston_com_from_top
+        )
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
         self.rot_state = np.zeros((3, 2 * RESONATORS))
@@ -209,6 +236,8 @@ class ReferenceController:
         f = np.linalg.solve(J.T, np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau]))  # step 7
         if self.ff_damping > 0.0 and self.base_twist_source != 0:  # step 7b
             f = f + self.ff_damping * self.deck_leg_rates(p, q, p_B, q_B, *self.base_twist(x))
+        if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:  # step 7c
+            f = f - np.linalg.solve(J.T, self.legs_gravity_wrench(p, q, p_B, q_B))
         s = float(np.max(np.abs(f))) / self.params.legs.force_limit  # step 8
         saturated = s > 1.0
         if saturated:
@@ -239,6 +268,20 @@ class ReferenceController:
         L = self.params.top_anchors @ kin.quat_to_rot(q).T + p - a_B - p_B
         n = L / np.linalg.norm(L, axis=1)[:, None]
         return -(n @ v_B) - kin.cross(a_B, n) @ w_B
+
+    def legs_gravity_wrench(self, p: np.ndarray, q: np.ndarray, p_B: np.ndarray, q_B: np.ndarray) -> np.ndarray:
+        """Step 7c: ``W_legs``, the wrench (world, about the top centre) the legs' weight puts on the held top, from the estimates."""
+        return legs_gravity_wrench(
+            self.params,
+            p,
+            q,
+            p_B,
+            q_B,
+            self.ff_cylinder_mass,
+            self.ff_piston_mass,
+            self.ff_cylinder_com_from_base,
+            self.ff_piston_com_from_top,
+        )
 
     def _checked_jacobian(self, p: np.ndarray, q: np.ndarray, p_B: np.ndarray, q_B: np.ndarray) -> np.ndarray:
         J = kin.top_jacobian(self.params, p, q, p_B, q_B)

@@ -157,12 +157,19 @@ class RotationDesign(_Frozen):
 
 
 class FeedForward(_Frozen):
-    """Optional feed-forward of the actuators' damping (fmu/CONTROLLER.md, step 7b): the leg rates the deck's own motion causes."""
+    """Optional feed-forwards of the legs' dynamics, off by default (fmu/CONTROLLER.md, steps 7b and 7c).
+
+    Step 7b: the actuators' damping of the leg rates the deck's own motion causes. Step 7c: the legs' own weight carried by
+    the top, from estimates of the cylinder and piston masses (their CoMs from :class:`LegParameters`' fractions and the
+    home leg lengths); 0 and 0 = off.
+    """
 
     damping: float = Field(0.0, ge=0, description="[N s/m] estimate of the actuators' viscous damping; 0 = off")
     base_twist_source: Literal["off", "poses", "inputs"] = Field(
         "off", description="where the deck's twist comes from: off, differences of consecutive base poses, or inputs base.v / base.omega"
     )
+    cylinder_mass: float = Field(0.0, ge=0, allow_inf_nan=False, description="[kg] estimate of each leg's cylinder mass; 0 = off")
+    piston_mass: float = Field(0.0, ge=0, allow_inf_nan=False, description="[kg] estimate of each leg's piston mass; 0 = off")
 
     @model_validator(mode="after")
     def _source_when_on(self) -> FeedForward:

@@ -56,19 +56,28 @@ static void cross(const double a[3], const double b[3], double out[3]) {
 
 static double dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
-/* Rows [n_i^T, ((R_T T_i) x n_i)^T] with L_i = R_T T_i + p - R_B B_i - p_B (eq. 5, 9-10, world
- * angular columns); also n_i and a_B,i = R_B B_i for the base columns. Returns 0 if a leg has
- * zero length. */
+/* The leg geometry at the sample pose: L_i = R_T T_i + p - R_B B_i - p_B (eq. 5), its length l_i and unit
+ * vector n_i, and the anchors a_T,i = R_T T_i, a_B,i = R_B B_i about the top and base centres (world). */
+typedef struct {
+    double n[N][3];
+    double length[N];
+    double a_T[N][3];
+    double a_B[N][3];
+} LegGeometry;
+
+/* Rows [n_i^T, ((R_T T_i) x n_i)^T] (eq. 9-10, world angular columns) and the legs' geometry.
+ * Returns 0 if a leg has zero length. */
 static int top_jacobian(const ControllerParams *p, double R_T[3][3], double R_B[3][3], const ControllerInputs *in,
-                        double J[N][N], double n_out[N][3], double a_B_out[N][3]) {
+                        double J[N][N], LegGeometry *legs) {
     int i, k;
     for (i = 0; i < N; i++) {
-        double a_T[3], L[3], m[3], len;
-        double *n = n_out[i], *a_B = a_B_out[i];
+        double L[3], m[3], len;
+        double *n = legs->n[i], *a_T = legs->a_T[i], *a_B = legs->a_B[i];
         mat_vec(R_T, p->anchor_top[i], a_T);
         mat_vec(R_B, p->anchor_base[i], a_B);
         for (k = 0; k < 3; k++) L[k] = a_T[k] + in->top_p[k] - a_B[k] - in->base_p[k];
         len = sqrt(L[0] * L[0] + L[1] * L[1] + L[2] * L[2]);
+        legs->length[i] = len;
         if (!(len > 0.0)) return 0;
         for (k = 0; k < 3; k++) n[k] = L[k] / len;
         cross(a_T, n, m);
@@ -112,6 +121,29 @@ static void base_twist(const ControllerParams *p, const ControllerState *state, 
         for (k = 0; k < 3; k++) {
             v_B[k] = (in->base_p[k] - state->prev_base_p[k]) / p->T;
             w_B[k] = phi[k] / p->T;
+        }
+    }
+}
+
+/* Step 7c: the wrench W_legs = sum_i [F_i; a_T,i x F_i] (world, about the top centre) that the legs' own weight puts on the
+ * held top, F_i = m_p (g . n_i) n_i + ((m_c d_c,i + m_p d_p,i) / l_i) (g - (g . n_i) n_i), d_p,i = l_i - e_p,i, g = (0, 0, -g):
+ * the part across the leg from the moments about B_i (the universal joint carries no moment in statics), the part along it
+ * from the piston's balance (fmu/leg_gravity.py). */
+static void legs_gravity_wrench(const ControllerParams *p, const LegGeometry *legs, double W[N]) {
+    const double g[3] = {0.0, 0.0, -p->g};
+    int i, k;
+    for (k = 0; k < N; k++) W[k] = 0.0;
+    for (i = 0; i < N; i++) {
+        const double *n = legs->n[i];
+        const double l = legs->length[i], gn = dot(g, n);
+        const double moment = p->ff_cylinder_mass * p->ff_cylinder_com_from_base[i] + p->ff_piston_mass * (l - p->ff_piston_com_from_top[i]);
+        const double swing = moment / l; /* (m_c d_c,i + m_p d_p,i) / l_i */
+        double F[3], m[3];
+        for (k = 0; k < 3; k++) F[k] = p->ff_piston_mass * gn * n[k] + swing * (g[k] - gn * n[k]);
+        cross(legs->a_T[i], F, m);
+        for (k = 0; k < 3; k++) {
+            W[k] += F[k];
+            W[3 + k] += m[k];
         }
     }
 }
@@ -173,7 +205,7 @@ static double norm_inf(double A[N][N]) {
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample) {
     double q_T[4], q_B[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
-    double n[N][3], a_B[N][3];
+    LegGeometry legs;
     int piv[N], i, j, c;
     double sign_eta, cond, fmax_abs;
 
@@ -212,7 +244,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 6: J_T and its 1-norm condition number, through an LU of A = J_T^T */
     quat_to_rot(q_T, R_T);
     quat_to_rot(q_B, R_B);
-    if (!top_jacobian(p, R_T, R_B, in, J, n, a_B)) {
+    if (!top_jacobian(p, R_T, R_B, in, J, &legs)) {
         sample->cond = INFINITY;
         return CONTROLLER_SINGULAR_JACOBIAN;
     }
@@ -249,13 +281,21 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
         base_twist(p, state, in, q_B, R_B, v_B, w_B);
         for (i = 0; i < N; i++) {
             double m[3];
-            cross(a_B[i], n[i], m);
-            sample->ldot_B[i] = -dot(n[i], v_B) - dot(m, w_B);
+            cross(legs.a_B[i], legs.n[i], m);
+            sample->ldot_B[i] = -dot(legs.n[i], v_B) - dot(m, w_B);
             w[i] += p->ff_damping * sample->ldot_B[i];
         }
     }
 
-    /* step 8: direction-preserving saturation */
+    /* step 7c: f -= J_T^{-T} W_legs, the leg forces that carry the legs' own weight at the top */
+    if (p->ff_cylinder_mass > 0.0 || p->ff_piston_mass > 0.0) {
+        double W[N];
+        legs_gravity_wrench(p, &legs, W);
+        lu_solve(A, piv, W);
+        for (i = 0; i < N; i++) w[i] -= W[i];
+    }
+
+    /* step 8: direction-preserving saturation (of f with 7b and 7c) */
     fmax_abs = 0.0;
     sample->worst_leg = 0;
     for (i = 0; i < N; i++) {

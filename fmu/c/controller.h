@@ -5,8 +5,8 @@
  * (eq. 14-16, 20), per-axis quaternion PD rotation law (eq. 22) with optional resonators
  * (internal model of the deck's rotation frequencies), leg forces through the top
  * Jacobian (eq. 10, world-frame angular columns, base signs corrected), an optional
- * feed-forward of the actuators' damping of the deck's motion, and direction-preserving
- * saturation. SI units throughout (m, kg, s, rad, N, N m).
+ * feed-forward of the actuators' damping of the deck's motion, an optional feed-forward of
+ * the legs' own weight, and direction-preserving saturation. SI units throughout (m, kg, s, rad, N, N m).
  */
 #ifndef STEWART_CONTROLLER_H
 #define STEWART_CONTROLLER_H
@@ -29,6 +29,10 @@ typedef struct {
     double rot_K[3][CONTROLLER_ROT_STATES];         /* resonator gains, columns (x, x') per ratio */
     double ff_damping;        /* [N s/m] damping feed-forward gain (0 = off) */
     int base_twist_source;    /* 0 off, 1 consecutive base poses, 2 inputs base.v, base.omega */
+    double ff_cylinder_mass;  /* [kg] estimate of each leg's cylinder mass m_c (step 7c; 0 with ff_piston_mass 0 = off) */
+    double ff_piston_mass;    /* [kg] estimate of each leg's piston mass m_p (step 7c) */
+    double ff_cylinder_com_from_base[CONTROLLER_LEGS]; /* [m] d_c,i: the cylinder's CoM from B_i along the leg */
+    double ff_piston_com_from_top[CONTROLLER_LEGS];   /* [m] e_p,i: the piston's CoM from T_i along the leg (d_p,i = l_i - e_p,i) */
     double m_design;          /* [kg] design mass for the gravity feedforward */
     double g;                 /* [m/s^2] gravity */
     int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
