@@ -89,26 +89,36 @@ def test_fmu_agrees_with_reference(built_fmu, random_rotation, divisor, multiple
 
 
 def _configuration(params, name: str) -> tuple[dict, dict]:
-    """(FMU parameter values, ReferenceController keyword arguments) of a named case: a configuration, maybe with the feed-forward on."""
+    """(FMU parameter values, ReferenceController keyword arguments) of a named case: a configuration, maybe with the damping
+    feed-forward on (``+ff-poses``, ``+ff-inputs``) and the legs' gravity feed-forward (``+legs``: leg-mass estimates off the
+    plant's by 1.2 and 0.8)."""
     from fmu.design.gains import rotation_gains
     from fmu.model_description import configuration_start_values
 
+    name, legs, _ = name.partition("+legs")
     base, _, source = name.partition("+ff-")
     values = configuration_start_values(params, base)
     if source:
         values.update({"ff.damping": 2.5, "base_twist_source": {"poses": 1, "inputs": 2}[source]})
+    if legs:
+        values.update({"ff.cylinder_mass": 1.2 * params.legs.cylinder_mass, "ff.piston_mass": 0.8 * params.legs.piston_mass})
     kwargs = dict(
         rotation=rotation_gains(params, base),
         internal_model=values["rot.internal_model"],
         ff_damping=values["ff.damping"],
         base_twist_source=values["base_twist_source"],
+        ff_cylinder_mass=values["ff.cylinder_mass"],
+        ff_piston_mass=values["ff.piston_mass"],
     )
     return values, kwargs
 
 
-@pytest.mark.parametrize("case", ["mechanism", "paper", "mechanism+ff-poses", "mechanism+ff-inputs", "paper+ff-poses"])
+@pytest.mark.parametrize(
+    "case", ["mechanism", "paper", "mechanism+ff-poses", "mechanism+ff-inputs", "paper+ff-poses", "mechanism+legs", "paper+ff-inputs+legs"]
+)
 def test_fmu_agrees_with_reference_in_every_configuration(built_fmu, random_rotation, case):
-    """Configurations set as parameters on the one FMU (internal model on / off, feed-forward under each twist source):
+    """Configurations set as parameters on the one FMU (internal model on / off, feed-forwards under each twist source, legs'
+    gravity):
     outputs within 1e-9 of the reference over random sequences crossing saturated samples; halfway through each sequence the
     FMU state is serialised, the run continued, restored and re-run (the rotation states and the previous base pose with it)."""
     import copy
