@@ -44,11 +44,15 @@ def test_arrays_carry_the_fmi2_scalars(built_fmu, built_fmu3):
     )
 
 
-@pytest.mark.parametrize("configuration", ["mechanism", "paper"])
+@pytest.mark.parametrize("configuration", ["mechanism", "paper", "mechanism+legs"])
 def test_fmi3_equals_fmi2_on_the_main_jobs_inputs(built_fmu, built_fmu3, configuration):
-    """Replaying the main job's recorded inputs: the FMI 3 outputs equal the FMI 2 ones bit for bit (one model, two glues)."""
+    """Replaying the main job's recorded inputs: the FMI 3 outputs equal the FMI 2 ones bit for bit (one model, two glues);
+    ``+legs``: with the legs' gravity feed-forward on (the plant's leg masses as estimates)."""
     rec = recording()
-    params = configuration_start_values(built_fmu.params, configuration)
+    name, legs, _ = configuration.partition("+legs")
+    params = configuration_start_values(built_fmu.params, name)
+    if legs:
+        params.update({"ff.cylinder_mass": built_fmu.params.legs.cylinder_mass, "ff.piston_mass": built_fmu.params.legs.piston_mass})
     out2 = replay_fmi2(built_fmu, params, rec, name=f"fmi2-{configuration}")
     out3 = replay_fmi3(Fmu3(*built_fmu3, name=f"fmi3-{configuration}"), params, rec)
     assert np.all(np.isfinite(out2)) and np.ptp(out2[:, :6], axis=0).min() > 1.0  # the forces move (waves, not a constant)

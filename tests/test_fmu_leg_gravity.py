@@ -204,3 +204,34 @@ def test_parameter_object_refuses_bad_leg_mass_estimates(params, field, value):
     with pytest.raises(ParameterError) as info:
         params.with_updates({"controller": {"configurations": {"mechanism": {"feed_forward": {field: value}}}}})
     assert f"feed_forward.{field}" in str(info.value)
+
+
+# ---- the main job ------------------------------------------------------------------------------------------------------------
+def test_main_job_is_not_worse_with_the_legs_feed_forward(tmp_path, params):
+    """The main job (170 s, multibody plant, +6.5 kg) with the plant's leg masses as estimates against the same run without:
+    rotation and translation attenuation and the error RMS no worse (the translation's better), and the run as clean (no
+    end stop, never saturated)."""
+    from pathlib import Path
+
+    from cosim.runner import run_scenario_file
+
+    text = (Path(__file__).resolve().parents[1] / "cosim" / "scenarios" / "paper_controlled_multibody.yaml").read_text()
+    assert "plots: true" in text
+    text = text.replace("plots: true", "plots: false")
+    lines = text.splitlines(keepends=True)
+    (at,) = [i for i, line in enumerate(lines) if line.startswith("  configuration: mechanism")]
+    legs = params.legs
+    lines.insert(at + 1, f"  parameters: {{ff.cylinder_mass: {legs.cylinder_mass!r}, ff.piston_mass: {legs.piston_mass!r}}}\n")
+    metrics = {}
+    for name, scenario in (("off", text), ("on", "".join(lines))):
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(scenario)
+        (outcome,) = run_scenario_file(path, tmp_path / name, animation=False, progress=False)
+        assert outcome.result.completed, outcome.result.stop_reason
+        metrics[name] = outcome.metrics
+    off, on = metrics["off"], metrics["on"]
+    assert on["rotation_attenuation"] >= off["rotation_attenuation"]
+    assert on["translation_attenuation"] > off["translation_attenuation"]  # strictly: the estimates reached the FMU
+    assert on["translation_error"]["rms_m"] <= off["translation_error"]["rms_m"]
+    assert on["rotation"]["rms_rad"] <= off["rotation"]["rms_rad"]
+    assert on["end_stop_hits"] == 0 and on["leg_force"]["peak_whole_run_N"] < 200.0
