@@ -93,6 +93,10 @@ class LogCapture:
         global _ROUTER
         if _ROUTER is None:
             _ROUTER = _LogRouter()
+        else:  # point fmpy's process-wide logger proxy back at the router: another user (cosim's FMUController) may have
+            # re-pointed it at its own callback, since freed (lost messages, then a crash)
+            _ROUTER.callbacks.logger = _ROUTER._logger
+            addLoggerProxy(byref(_ROUTER.callbacks))
         _ROUTER.targets[self.name] = self.records
         self.callbacks = _ROUTER.callbacks
 
