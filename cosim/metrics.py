@@ -24,7 +24,7 @@ from cosim.recorder import RunRecord, RunSeries, rotation_angle, to_euler
 from model.base_motion import BaseMotion, sample
 from model.parameters import StewartParameters
 
-__all__ = ["Baseline", "Window", "compute_metrics", "locked_leg_baseline", "metric_window", "spectral_components"]
+__all__ = ["Baseline", "Window", "baseline_figures", "compute_metrics", "locked_leg_baseline", "metric_window", "spectral_components"]
 
 
 @dataclass(frozen=True)
@@ -106,7 +106,7 @@ def locked_leg_baseline(params: StewartParameters, base_motion: BaseMotion, t: n
     the deck, ``p = p_B + R_B p0``, ``q = q_B``. That is what forward kinematics of the home lengths on the moving base
     gives (``tests/test_metrics.py`` compares the two), without a Newton solve per sample (~0.4 ms each).
     """
-    t = np.asarray(t, dtype=float)
+    t = np.array(t, dtype=float)  # a copy: a strided view of the run's times would keep all of them alive
     rows = sample(base_motion, t)
     p_B, q_B = rows[:, 0:3], rows[:, 3:7]
     w, u = q_B[:, :1], q_B[:, 1:]
@@ -180,8 +180,12 @@ def compute_metrics(
 ) -> dict[str, Any]:
     """All metrics of a run (keys documented in the module docstring and in cosim/outputs.py's summary).
 
-    ``record`` is a :class:`RunRecord` or the :class:`RunSeries` of a streamed run (the same figures).
+    ``record`` is a :class:`RunRecord` (every row in memory: the reference implementation) or the :class:`RunSeries`
+    of a streamed run, whose figures were accumulated in one pass during the run (``cosim.online_metrics``: the same
+    numbers to rounding); ``baseline`` must then be sampled every ``stride``-th step of the run from its start.
     """
+    if isinstance(record, RunSeries):
+        return record.metrics(H, ref_p, sigma_p, window_period, settled_at, baseline)
     t = record.t
     win = metric_window(t, H, window_period, settled_at)
     rows = slice(win.start, win.stop)
@@ -219,11 +223,18 @@ def _attenuation(t: np.ndarray, record: RunRecord | RunSeries, rows: slice, ref_
     at = np.searchsorted(t, baseline.t[inside] - 1e-9)
     if not np.allclose(t[at], baseline.t[inside], rtol=0, atol=1e-9):
         raise ValueError("the baseline's times must be a subset of the record's times")
+    e = np.asarray(ref_p)[None, :] - record.top_p[at]
+    tr, rot = _rms(np.linalg.norm(e, axis=1)), _rms(rotation_angle(record.top_q[at]))
+    return baseline_figures(baseline, inside, ref_p, tr, rot)
+
+
+def baseline_figures(
+    baseline: Baseline, inside: np.ndarray, ref_p: np.ndarray, run_translation_rms: float, run_rotation_rms: float
+) -> dict[str, Any]:
+    """The baseline's RMS and peaks on its samples ``inside`` the window; the attenuations against the run's RMS there."""
     e_b = np.asarray(ref_p)[None, :] - baseline.top_p[inside]
     theta_b = rotation_angle(baseline.top_q[inside])
-    e = np.asarray(ref_p)[None, :] - record.top_p[at]
     tr_b, rot_b = _rms(np.linalg.norm(e_b, axis=1)), _rms(theta_b)
-    tr, rot = _rms(np.linalg.norm(e, axis=1)), _rms(rotation_angle(record.top_q[at]))
     return {
         "uncontrolled_baseline": {
             "translation_rms_m": tr_b,
@@ -232,8 +243,8 @@ def _attenuation(t: np.ndarray, record: RunRecord | RunSeries, rows: slice, ref_
             "rotation_peak_rad": _peak(theta_b),
             "samples": int(inside.sum()),
         },
-        "translation_attenuation": _ratio(tr_b, tr),
-        "rotation_attenuation": _ratio(rot_b, rot),
+        "translation_attenuation": _ratio(tr_b, run_translation_rms),
+        "rotation_attenuation": _ratio(rot_b, run_rotation_rms),
     }
 
 

@@ -8,8 +8,9 @@ runs of a ``compare`` scenario overlaid (comparison.png). Matplotlib with the Ag
 display needed).
 
 Long runs are decimated to ``MAX_PLOT_POINTS`` points per line by a min/max envelope (each
-bucket of samples keeps its smallest and largest value, so peaks survive); every PNG is written
-atomically (``cosim.rundir.atomic_path``).
+bucket of samples keeps its smallest and largest value, so peaks survive); a streamed run's
+envelope is collected while it runs (``cosim.envelope``: no per-step series in memory). Every
+PNG is written atomically (``cosim.rundir.atomic_path``).
 """
 
 from __future__ import annotations
@@ -23,16 +24,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from cosim.envelope import MAX_PLOT_POINTS, PlotData, plot_data_of
 from cosim.metrics import Baseline
 from cosim.recorder import RunRecord, RunSeries, chunked, to_euler
 from cosim.rundir import atomic_path
 
 matplotlib.rcParams["agg.path.chunksize"] = 1000  # Agg rasterises long jagged paths in pieces: its memory stays small
 
-__all__ = ["MAX_PLOT_POINTS", "decimated_rows", "envelope", "plot_comparison", "plot_leg_forces", "plot_run", "plot_states"]
-
-MAX_PLOT_POINTS = 3000
-"""Points per plotted line at most (a 960-pixel-wide axis: its min/max envelope at about 1.5 buckets per pixel column)."""
+__all__ = ["MAX_PLOT_POINTS", "decimated_rows", "envelope", "plot_comparison", "plot_data", "plot_leg_forces", "plot_run", "plot_states"]
 
 
 def envelope(t: np.ndarray, y: np.ndarray, cap: int | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -119,11 +118,13 @@ def plot_leg_forces(t: np.ndarray, f: np.ndarray, title: str, path: Path) -> Pat
 def plot_run(
     record: RunRecord | RunSeries, baseline: Baseline | None, ref_p: np.ndarray, title: str, controlled: bool, folder: Path
 ) -> list[Path]:
-    """A run folder's figures: Fig. 3 of an uncontrolled run, or Fig. 3 (the kinematic baseline), 4 and 5 of a controlled one."""
-    top_p, top_q, f_cmd = record.top_p, record.top_q, record.f_cmd
-    rows = decimated_rows(len(record), lambda a, b: np.hstack([top_p[a:b], to_euler(top_q[a:b]), f_cmd[a:b]]))
-    t = record.t[rows]
-    e, euler = ref_p - top_p[rows], to_euler(top_q[rows])
+    """A run folder's figures: Fig. 3 of an uncontrolled run, or Fig. 3 (the kinematic baseline), 4 and 5 of a controlled one.
+
+    The rows plotted are :func:`decimated_rows` of the record; a streamed run's (:class:`RunSeries`) were collected during
+    the run (``cosim.envelope``), a record in memory's are selected here.
+    """
+    pd = plot_data(record)
+    t, e, euler, f = pd.t, ref_p - pd.top_p, pd.euler, pd.f_cmd
     if not controlled:
         return [plot_states(t, e, euler, f"{title}, legs locked (uncontrolled)", folder / "fig3_uncontrolled.png")]
     files = []
@@ -138,19 +139,30 @@ def plot_run(
             )
         )
     files.append(plot_states(t, e, euler, f"{title}, controlled", folder / "fig4_controlled.png"))
-    files.append(plot_leg_forces(t, f_cmd[rows], f"{title}: leg forces", folder / "fig5_leg_forces.png"))
+    files.append(plot_leg_forces(t, f, f"{title}: leg forces", folder / "fig5_leg_forces.png"))
     return files
 
 
-def plot_comparison(runs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]], path: Path) -> Path:
-    """The same scenario on several plants: each run's (t, e [m], euler [rad], f [N]) overlaid, one panel per quantity."""
+def plot_data(record: RunRecord | RunSeries) -> PlotData:
+    """The rows a figure draws of ``record`` (``cosim.envelope.PlotData``)."""
+    if isinstance(record, RunSeries):
+        return record.plot_data()
+    t = record.t
+    H = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    return plot_data_of(float(t[0]) if len(t) else 0.0, H, record.top_p, record.top_q, record.f_cmd)
+
+
+def plot_comparison(runs: dict[str, PlotData], ref_p: np.ndarray, path: Path) -> Path:
+    """The same scenario on several plants: each run's e [m], Euler angles [rad] and leg forces [N] overlaid, one panel per
+    quantity (each line the min/max envelope of the whole run, :meth:`cosim.envelope.PlotData.line`)."""
     fig, axes = plt.subplots(4, 3, sharex=True, figsize=(12, 9), constrained_layout=True)
-    for name, (t, e, euler, f) in runs.items():
+    for name, pd in runs.items():
+        e = ref_p - pd.top_p
         for k in range(3):
-            axes[0, k].plot(*envelope(t, 1e3 * e[:, k]), lw=0.8, label=name)
-            axes[1, k].plot(*envelope(t, euler[:, k]), lw=0.8, label=name)
-            axes[2, k].plot(*envelope(t, f[:, k]), lw=0.8, label=name)
-            axes[3, k].plot(*envelope(t, f[:, k + 3]), lw=0.8, label=name)
+            axes[0, k].plot(*pd.line(1e3 * e[:, k]), lw=0.8, label=name)
+            axes[1, k].plot(*pd.line(pd.euler[:, k]), lw=0.8, label=name)
+            axes[2, k].plot(*pd.line(pd.f_cmd[:, k]), lw=0.8, label=name)
+            axes[3, k].plot(*pd.line(pd.f_cmd[:, k + 3]), lw=0.8, label=name)
     for k in range(3):
         axes[0, k].set_title(f"{_E_LABELS[k]} [mm]")
         axes[1, k].set_title(f"{_ANGLE_LABELS[k]} [rad]")

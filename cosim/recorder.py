@@ -7,24 +7,29 @@ channel in memory: fine for tests and short runs.
 
 :class:`StreamingRecorder` is what a run uses: it writes timeseries.csv in chunks of
 ``CHUNK_ROWS`` rows while the loop runs (through a temporary name, renamed when the run is
-over) and keeps in memory only what the metrics and the figures need (:class:`RunSeries`):
-top position and quaternion (float64) and commanded leg forces (float32) per step (80 B a
-step, 29 MB per simulated hour at H = 10 ms; ``cosim.scenario.MEMORY_PER_STEP``), running
-extremes of the scalar channels, and the animation's frames at a fixed stride.
+over) and hands each chunk to the accumulators of the metrics (``cosim.online_metrics``) and
+of the figures' envelope (``cosim.envelope``); it keeps no per-step series in memory, only
+fixed-size state: those accumulators, running extremes of the scalar channels and the
+animation's frames at a stride that caps their number. Top position, quaternion and leg forces
+of every step also go to an unnamed spill file on disk (:class:`RunSeries`), read back in
+blocks for what the accumulators were not planned for (a run stopped early, a comparison).
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+import tempfile
+import weakref
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import Any, BinaryIO
 
 import numpy as np
 
 from cosim.master import StepSample
 
-__all__ = ["CHUNK_ROWS", "Recorder", "RunRecord", "RunSeries", "StreamingRecorder", "chunked", "rotation_angle", "to_euler"]
+__all__ = ["CHUNK_ROWS", "SPILL_DTYPE", "Recorder", "RunRecord", "RunSeries", "StreamingRecorder", "chunked", "rotation_angle", "to_euler"]
 
 CHUNK_ROWS = 2048
 
@@ -74,30 +79,98 @@ class RunRecord:
         return int(self.end_stop_hits[-1]) if len(self) else 0
 
 
-@dataclass(frozen=True)
+SPILL_DTYPE = np.dtype([("p", "<f8", (3,)), ("q", "<f8", (4,)), ("f", "<f4", (6,))])
+"""A row of a streamed run's spill file: top position, quaternion (float64), commanded leg forces (float32): 80 B."""
+
+
 class RunSeries:
-    """What a streamed run keeps in memory: per step ``t`` (computed, ``t0 + k H``), ``top_p``, ``top_q``, ``f_cmd``;
-    the extremes of the scalar channels; the animation frames (``frames``: t, base_p, base_q, top_p, top_q every
-    ``frame_stride`` steps). Has the attributes the metrics, the figures and the comparison read from a :class:`RunRecord`.
+    """What a streamed run keeps: its size (``t0 + k H``, k < ``len``), the extremes of the scalar channels, the
+    animation frames (``frames``: t, base_p, base_q, top_p, top_q every ``frame_stride`` steps), the metric and figure
+    accumulators filled during the run, and an unnamed spill file (deleted when closed) with top position,
+    quaternion and leg forces of every step, read back in blocks (:meth:`blocks`) for what the accumulators were not
+    planned for (a run that stopped early, another baseline, the comparison of two runs). Bounded memory.
     """
 
-    t0: float
-    H: float
-    top_p: np.ndarray
-    top_q: np.ndarray
-    f_cmd: np.ndarray
-    max_jacobian_cond: float
-    max_closure_residual: float
-    final_end_stop_hits: int
-    frames: dict[str, np.ndarray]
-    frame_stride: int
+    def __init__(
+        self,
+        t0: float,
+        H: float,
+        n: int,
+        extremes: tuple[float, float, int],
+        frames: dict[str, np.ndarray],
+        frame_stride: int,
+        spill: BinaryIO,
+        metrics: Any | None,
+        envelope: Any | None,
+    ) -> None:
+        self.t0, self.H, self._n = t0, H, n
+        self.max_jacobian_cond, self.max_closure_residual, self.final_end_stop_hits = extremes
+        self.frames, self.frame_stride = frames, frame_stride
+        self._spill, self._metrics, self._envelope = spill, metrics, envelope
+        self._finalizer = weakref.finalize(self, spill.close)
 
     def __len__(self) -> int:
-        return int(self.top_p.shape[0])
+        return self._n
 
     @property
     def t(self) -> np.ndarray:
-        return self.t0 + np.arange(len(self)) * self.H
+        return self.t0 + np.arange(self._n) * self.H
+
+    def close(self) -> None:
+        """Delete the spill file (:meth:`blocks` then fails)."""
+        self._finalizer()
+
+    def blocks(self, stop: int | None = None, rows: int = 1 << 15) -> Iterator[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+        """(k0, top_p, top_q, f_cmd) of rows ``[0, stop)`` in blocks of ``rows``."""
+        stop = self._n if stop is None else min(stop, self._n)
+        fd, size = self._spill.fileno(), SPILL_DTYPE.itemsize
+        for k0 in range(0, stop, rows):
+            count = min(rows, stop - k0)
+            data = np.frombuffer(os.pread(fd, count * size, k0 * size), dtype=SPILL_DTYPE)
+            if len(data) != count:
+                raise OSError(f"the run's spill file is short: {len(data)} rows at row {k0}, expected {count}")
+            yield k0, data["p"], data["q"], data["f"]
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every row's top position, quaternion and (float32) leg forces, in memory (tests, short runs)."""
+        parts = list(self.blocks())
+        if not parts:
+            return np.empty((0, 3)), np.empty((0, 4)), np.empty((0, 6), dtype=np.float32)
+        return tuple(np.concatenate([b[i] for b in parts]) for i in (1, 2, 3))  # type: ignore[return-value]
+
+    def metrics(
+        self, H: float, ref_p: np.ndarray, sigma_p: float, period: float, settled_at: float, baseline: Any | None
+    ) -> dict[str, Any]:
+        """``cosim.metrics.compute_metrics`` of this run: from the accumulator of the run if it was planned with these
+        settings and the run completed, else by one pass over the spill file (``cosim.online_metrics``)."""
+        from cosim.online_metrics import MetricAccumulator, MetricPlan
+
+        acc = self._metrics
+        stride = acc.plan.stride if acc is not None else 1
+        if baseline is not None and len(baseline.t) > 1:
+            stride = max(1, round(float(baseline.t[1] - baseline.t[0]) / H))
+        plan = MetricPlan(self._n, self.t0, H, period, settled_at, tuple(float(v) for v in ref_p), sigma_p, stride)  # type: ignore[arg-type]
+        if acc is None or acc.plan != plan or acc.rows != self._n:
+            acc = MetricAccumulator(plan)
+            for block in self.blocks():
+                acc.add(*block)
+        extras = {
+            "end_stop_hits": self.final_end_stop_hits,
+            "max_jacobian_cond": self.max_jacobian_cond,
+            "max_closure_residual_m": self.max_closure_residual,
+        }
+        return acc.result(baseline, extras)
+
+    def plot_data(self) -> Any:
+        """The figures' rows (``cosim.envelope.PlotData``): accumulated during the run, or (stopped early) from the spill file."""
+        from cosim.envelope import EnvelopeAccumulator
+
+        acc = self._envelope
+        if acc is None or acc.n != self._n or acc.added != self._n:
+            acc = EnvelopeAccumulator(self._n, self.t0, self.H)
+            for block in self.blocks():
+                acc.add(*block)
+        return acc.result()
 
 
 class StreamingRecorder:
@@ -105,7 +178,9 @@ class StreamingRecorder:
 
     ``write_chunk(fh, record)`` writes a :class:`RunRecord` of up to ``chunk_rows`` rows to the open
     file (``cosim.outputs.write_timeseries_rows``); ``header`` is written first. The file is
-    ``<path>`` only after :meth:`finish` (before, a temporary name in the same folder).
+    ``<path>`` only after :meth:`finish` (before, a temporary name in the same folder). Each chunk also
+    goes to the metric accumulator (``plan``: a ``cosim.online_metrics.MetricPlan`` of ``capacity`` steps),
+    the figures' envelope (``cosim.envelope``) and the spill file of :class:`RunSeries`.
     """
 
     def __init__(
@@ -118,22 +193,29 @@ class StreamingRecorder:
         write_chunk: Callable[[object, RunRecord], None],
         frame_stride: int = 1,
         chunk_rows: int = CHUNK_ROWS,
+        plan: Any | None = None,
     ) -> None:
+        from cosim.envelope import EnvelopeAccumulator
+        from cosim.online_metrics import MetricAccumulator
+
+        if plan is not None and (plan.steps != capacity or plan.t0 != t0 or plan.H != H):
+            raise ValueError(f"StreamingRecorder: the metric plan ({plan.steps} steps from {plan.t0} s every {plan.H} s) is not this run's")
         self.path = Path(path)
         self._tmp = self.path.with_name(f".{self.path.stem}.tmp-{os.getpid()}{self.path.suffix}")
+        self._spill = tempfile.TemporaryFile(dir=self.path.parent)  # unnamed where the OS allows: gone when closed
         self._fh = self._tmp.open("w", encoding="utf-8", newline="\n")
         self._fh.write(header + "\n")
         self._write_chunk = write_chunk
         self._chunk = Recorder(chunk_rows)
         self._chunk_rows = chunk_rows
         self._t0, self._H = t0, H
-        # np.empty: pages become resident only as they are written
-        self._top_p = np.empty((capacity, 3))
-        self._top_q = np.empty((capacity, 4))
-        self._f = np.empty((capacity, 6), dtype=np.float32)
+        self._metrics = MetricAccumulator(plan) if plan is not None else None
+        self._envelope = EnvelopeAccumulator(capacity, t0, H)
         self._stride = max(1, int(frame_stride))
         n_frames = capacity // self._stride + 1
-        self._frames = {"t": np.empty(n_frames), "base_p": np.empty((n_frames, 3)), "base_q": np.empty((n_frames, 4))}
+        self._frames = {
+            k: np.empty((n_frames, w) if w else n_frames) for k, w in (("t", 0), ("base_p", 3), ("base_q", 4), ("top_p", 3), ("top_q", 4))
+        }
         self._n = 0
         self._cond = -np.inf
         self._residual = -np.inf
@@ -143,14 +225,13 @@ class StreamingRecorder:
     def __call__(self, s: StepSample) -> None:
         i, y = self._n, s.plant
         self._chunk(s)
-        self._top_p[i] = y.top_p
-        self._top_q[i] = y.top_q
-        self._f[i] = s.command.f
         if i % self._stride == 0:
-            j = i // self._stride
-            self._frames["t"][j] = s.t
-            self._frames["base_p"][j] = y.base_p
-            self._frames["base_q"][j] = y.base_q
+            j, fr = i // self._stride, self._frames
+            fr["t"][j] = s.t
+            fr["base_p"][j] = y.base_p
+            fr["base_q"][j] = y.base_q
+            fr["top_p"][j] = y.top_p
+            fr["top_q"][j] = y.top_q
         self._n = i + 1
         if self._chunk._n == self._chunk_rows:
             self._flush()
@@ -163,43 +244,40 @@ class StreamingRecorder:
             self._residual = max(self._residual, float(finite.max()) if finite.size else -np.inf)
             self._hits = int(rec.end_stop_hits[-1])
             self._write_chunk(self._fh, rec)
+            k0 = self.rows_written
+            rows = np.empty(len(rec), dtype=SPILL_DTYPE)
+            rows["p"], rows["q"], rows["f"] = rec.top_p, rec.top_q, rec.f_cmd
+            self._spill.write(rows.tobytes())
+            if self._metrics is not None:
+                self._metrics.add(k0, rows["p"], rows["q"], rows["f"])
+            self._envelope.add(k0, rows["p"], rows["q"], rows["f"])
             self.rows_written += len(rec)
         self._chunk._n = 0
 
     def finish(self) -> RunSeries:
-        """Write the last chunk, fsync, rename to ``path``; the in-memory series."""
+        """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`."""
         self._flush()
         self._fh.flush()
         os.fsync(self._fh.fileno())
         self._fh.close()
         os.replace(self._tmp, self.path)
+        self._spill.flush()
         return self.series()
 
     def abandon(self) -> None:
-        """Close and remove the temporary file (an error before :meth:`finish`)."""
+        """Close and remove the temporary files (an error before :meth:`finish`)."""
         if not self._fh.closed:
             self._fh.close()
         self._tmp.unlink(missing_ok=True)
+        self._spill.close()
 
     def series(self) -> RunSeries:
         n = self._n
         nf = (n - 1) // self._stride + 1 if n else 0
         frames = {k: v[:nf] for k, v in self._frames.items()}
-        frames["top_p"] = self._top_p[: n : self._stride]
-        frames["top_q"] = self._top_q[: n : self._stride]
         nan = float("nan")
-        return RunSeries(
-            self._t0,
-            self._H,
-            self._top_p[:n],
-            self._top_q[:n],
-            self._f[:n],
-            self._cond if np.isfinite(self._cond) else nan,
-            self._residual if np.isfinite(self._residual) else nan,
-            self._hits,
-            frames,
-            self._stride,
-        )
+        extremes = (self._cond if np.isfinite(self._cond) else nan, self._residual if np.isfinite(self._residual) else nan, self._hits)
+        return RunSeries(self._t0, self._H, n, extremes, frames, self._stride, self._spill, self._metrics, self._envelope)
 
 
 _WIDTHS = {

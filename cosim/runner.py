@@ -30,6 +30,7 @@ from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types,
 from cosim.fmu_controller import FMUController, remove_stale_extractions
 from cosim.master import Controller, ControllerError, LockedLegs, MasterSettings, NoiseLevels, RunResult, run_cosimulation
 from cosim.metrics import Baseline, compute_metrics, locked_leg_baseline
+from cosim.online_metrics import MetricPlan
 from cosim.outputs import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
 from cosim.rundir import CRASH_LOG, OutputLocationError, StagedRun, StopSignals, atomic_path, check_output_location
@@ -261,6 +262,16 @@ def _simulate(run: PreparedRun, folder: Path, progress: bool, stop: StopSignals 
         timeseries_header(ref_p),
         lambda fh, rec: write_timeseries_rows(fh, rec, ref_p),
         frame_stride=_frame_stride(run)[0],
+        plan=MetricPlan(
+            run.settings.steps,
+            run.settings.t0,
+            run.settings.H,
+            run.spec.window_period,
+            run.spec.settled_at,
+            tuple(float(v) for v in ref_p),
+            run.spec.sigma_p,
+            max(1, round(BASELINE_SPACING / run.settings.H)),
+        ),
     )
     bar = _Progress(run, progress)
     try:

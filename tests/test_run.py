@@ -177,7 +177,7 @@ def test_fmu_parameter_override_reaches_the_fmu(tmp_path: Path) -> None:
         "outputs: {plots: false, animation: false}\n"
     )
     (outcome,) = run_scenario_file(scenario, tmp_path / "out", progress=False)
-    assert np.max(np.abs(outcome.record.f_cmd)) == pytest.approx(3.0, rel=1e-12)
+    assert np.max(np.abs(outcome.record.arrays()[2])) == pytest.approx(3.0, rel=1e-6)  # float32 as recorded
     assert any("saturation" in line.lower() for line in outcome.result.controller_log)
 
 
