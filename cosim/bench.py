@@ -3,8 +3,8 @@
 Each duration (default 170 s and 3600 s) runs in its own child process (``--single S``), so each
 has its own peak: the parent reports per run the peak resident set size (``ru_maxrss`` of the
 child from ``os.wait4``), the wall time and the wall time per simulated second, and the long
-runs' ratios to the first (goal: 3600 s within 20 % of 170 s in peak RSS and below 300 MB,
-within 10 % in time per simulated second).
+runs' ratios to the first (goal: 3600 s within 10 % of 170 s in peak RSS and below 300 MB,
+within 10 % in time per simulated second: a run keeps no per-step series in memory, ``cosim.online_metrics``).
 
 One run (``--single S``, or ``--duration S`` for the old single-run report):
 

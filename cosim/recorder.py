@@ -114,7 +114,11 @@ class RunSeries:
 
     @property
     def t(self) -> np.ndarray:
-        return self.t0 + np.arange(self._n) * self.H
+        """[s] ``t0 + k H`` of every row (built on each call: 8 B a row, one array without temporaries)."""
+        t = np.arange(self._n, dtype=float)
+        t *= self.H
+        t += self.t0
+        return t
 
     def close(self) -> None:
         """Delete the spill file (:meth:`blocks` then fails)."""

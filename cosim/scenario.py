@@ -44,10 +44,11 @@ __all__ = [
 
 MAX_STEPS = 20_000_000
 """Most communication steps a run may have (limits time and memory, see :func:`run_estimate`): 55 h of simulated time at H = 10 ms."""
-MEMORY_PER_STEP = 80
-"""[B] memory a run keeps per step (the metric series: top position and quaternion in float64, leg forces in float32)."""
-DISK_PER_STEP = 1000
-"""[B] timeseries.csv per step (70 columns of ``%.10g``, measured ~925 B)."""
+MEMORY_PER_STEP = 8
+"""[B] memory a run keeps per step: only the kinematic baseline (time and top pose, 64 B a sample every 0.1 s, one
+sample per 10 steps at H = 10 ms); the metrics and the figures are accumulated in fixed-size state (``cosim.online_metrics``)."""
+DISK_PER_STEP = 1100
+"""[B] disk per step: timeseries.csv (70 columns of ``%.10g``, measured ~925 B) and the run's 80 B spill file (``cosim.recorder``)."""
 
 
 def _no_bool(value: Any) -> Any:
