@@ -117,6 +117,7 @@ class EnvelopeAccumulator:
             raise ValueError(f"EnvelopeAccumulator.result: {self.added} rows added of the {self.n} planned")
         rows = np.concatenate(self._rows) if self._rows else np.empty(0, dtype=np.int64)
         v = np.vstack(self._vals) if self._vals else np.empty((0, _COLS))
+        self._rows, self._vals = [rows], [v]  # one copy kept, not the blocks and their concatenation
         return PlotData(self.n, self.bucket, self.t0, self.H, rows, v[:, 0:3], v[:, 3:6], v[:, 6:12].astype(self._f_dtype))
 
 
