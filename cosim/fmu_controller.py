@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from cosim.master import Command, ControllerError
-from model.plant import Plant
 from model.signals import INPUTS, OUTPUTS, ControllerInputs
 
 __all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface", "remove_stale_extractions"]
@@ -109,7 +108,7 @@ class FMUController:
         except FMICallException as exc:
             raise ControllerError(f"{self.path.name}: {what}: {exc}", status=exc.status, log=list(self.log)) from None
 
-    def start(self, plant: Plant, t0: float) -> None:
+    def start(self, t0: float) -> None:
         from ctypes import byref
 
         from fmpy import calloc as fmpy_calloc
@@ -193,7 +192,7 @@ class FMUController:
     def probe(self, t0: float = 0.0) -> None:
         """Instantiate, set the parameter overrides, initialise, and free again: bad values fail here, before a run."""
         try:
-            self.start(None, t0)  # type: ignore[arg-type]  (start does not touch the plant)
+            self.start(t0)
         finally:
             self._free_instance()
 

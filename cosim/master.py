@@ -10,8 +10,8 @@ At each communication point ``t_k = k H`` (an integer counter, no accumulated su
 
 The loop is thin: the controller is any object with the :class:`Controller` interface
 (:class:`cosim.fmu_controller.FMUController` talks to an FMI 2.0 co-simulation FMU known
-only through its modelDescription variable names; :class:`LockedLegs` is the uncontrolled
-baseline),
+only through its modelDescription variable names; :class:`ZeroForces` stands in for it in the
+uncontrolled baseline, whose locked legs are a plant mode the runner sets: ``Plant.lock_legs``),
 recording is an observer called once per step, and every setting is in one
 :class:`MasterSettings`. A controller or plant failure stops the run cleanly: the
 :class:`RunResult` says why, and everything recorded so far is kept.
@@ -29,7 +29,6 @@ from typing import Protocol
 import numpy as np
 
 from model import kinematics as kin
-from model.parameters import StewartParameters
 from model.plant import Plant, PlantInputError
 from model.signals import ControllerInputs, PlantOutputs
 
@@ -39,12 +38,12 @@ __all__ = [
     "Command",
     "Controller",
     "ControllerError",
-    "LockedLegs",
     "MasterSettings",
     "MeasurementChannel",
     "NoiseLevels",
     "RunResult",
     "StepSample",
+    "ZeroForces",
     "run_cosimulation",
 ]
 
@@ -84,7 +83,7 @@ class StepSample:
 class Controller(Protocol):
     """What the master needs from a controller."""
 
-    def start(self, plant: Plant, t0: float) -> None: ...
+    def start(self, t0: float) -> None: ...
 
     def outputs(self, measured: ControllerInputs) -> Command: ...
 
@@ -189,15 +188,15 @@ class ActuatorLag:
 
 
 # ---- controllers ----------------------------------------------------------------------
-class LockedLegs:
-    """The paper's uncontrolled baseline: the legs locked at their home length, no forces."""
+class ZeroForces:
+    """No controller: zero leg forces. The uncontrolled run's legs are locked by the plant (the runner calls
+    ``plant.lock_legs``; a locked plant ignores the forces), so this only keeps the loop's shape."""
 
-    def __init__(self, params: StewartParameters) -> None:
-        self._lengths = params.home_leg_lengths
+    def __init__(self) -> None:
         self._nan3 = np.full(3, np.nan)
 
-    def start(self, plant: Plant, t0: float) -> None:
-        plant.lock_legs(self._lengths)
+    def start(self, t0: float) -> None:
+        pass
 
     def outputs(self, measured: ControllerInputs) -> Command:
         return Command(np.zeros(6), self._nan3, self._nan3)
@@ -283,7 +282,7 @@ def run_cosimulation(
     k = 0
     reason = "completed"
     try:
-        controller.start(plant, t0)
+        controller.start(t0)
         for k in range(settings.steps):
             t = t0 + k * H
             if should_stop is not None and (why := should_stop()):

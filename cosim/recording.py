@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 
 from cosim.master import Command, Controller
-from model.plant import Plant
 from model.signals import ControllerInputs
 
 __all__ = ["DEFAULT_RECORDING", "MAIN_JOB", "load_recording", "main", "record_main_job"]
@@ -35,8 +34,8 @@ class _RecordingController:
         self.inputs: list[np.ndarray] = []
         self.log = getattr(inner, "log", [])
 
-    def start(self, plant: Plant, t0: float) -> None:
-        self.inner.start(plant, t0)
+    def start(self, t0: float) -> None:
+        self.inner.start(t0)
 
     def outputs(self, measured: ControllerInputs) -> Command:
         self.inputs.append(np.array(measured.vector(), dtype=float))

@@ -28,13 +28,13 @@ import numpy as np
 from cosim.comparison import write_comparison
 from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
 from cosim.fmu_controller import FMUController, remove_stale_extractions
-from cosim.master import Controller, ControllerError, LockedLegs, MasterSettings, NoiseLevels, RunResult, run_cosimulation
+from cosim.master import Controller, ControllerError, MasterSettings, NoiseLevels, RunResult, ZeroForces, run_cosimulation
 from cosim.metrics import Baseline, compute_metrics, locked_leg_baseline
 from cosim.outputs import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
 from cosim.rundir import CRASH_LOG, OutputLocationError, StagedRun, StopSignals, atomic_path, check_output_location
 from cosim.scenario import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, ScenarioError, load_scenario, resolve
-from model.plant import Plant
+from model.plant import Plant, PlantInputError
 
 __all__ = [
     "ANIMATION_MAX_FRAMES",
@@ -130,6 +130,16 @@ def _make_plant(spec: ResolvedScenario) -> Plant:
     return MultibodyPlant(spec.params, spec.base_motion, backend=cfg.backend, **kwargs)
 
 
+def _lock_for_baseline(spec: ResolvedScenario, plant: Plant) -> None:
+    """The uncontrolled run (the paper's Fig. 3) is a plant mode: the legs held at their home length."""
+    if spec.scenario.controller.type != "uncontrolled":
+        return
+    try:
+        plant.lock_legs(spec.params.home_leg_lengths)
+    except PlantInputError as exc:
+        raise ScenarioError(f"{spec.source}: controller.type = 'uncontrolled': {exc}") from None
+
+
 def _fmu_path(spec: ResolvedScenario) -> Path:
     if spec.fmu_path is not None:
         return spec.fmu_path
@@ -149,7 +159,7 @@ def _fmu_path(spec: ResolvedScenario) -> Path:
 def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     cfg = spec.scenario.controller
     if cfg.type == "uncontrolled":
-        return LockedLegs(spec.params), None
+        return ZeroForces(), None
     path = _fmu_path(spec)
     from fmu.model_description import configuration_start_values  # the FMU's side of the named configurations
 
@@ -187,6 +197,7 @@ def prepare(spec: ResolvedScenario) -> PreparedRun:
         actuator_time_constant=sc.realism.actuator_time_constant,
     )
     plant = _make_plant(spec)
+    _lock_for_baseline(spec, plant)
     controller, path = _make_controller(spec)
     return PreparedRun(spec, plant, controller, settings, path, sha256(path) if path is not None else None)
 

@@ -30,7 +30,6 @@ class FakePlant:
         self.events = events
         self.t = 0.0
         self.fail_at = fail_at
-        self.locked = None
 
     def outputs(self) -> PlantOutputs:
         self.events.append(("outputs", self.t))
@@ -60,7 +59,7 @@ class FakePlant:
         self.t += H  # deliberately accumulated: the master must not use this for its own time
 
     def lock_legs(self, lengths: np.ndarray | None) -> None:
-        self.locked = lengths
+        raise AssertionError("the master never locks the legs (the runner does)")
 
 
 class FakeController:
@@ -73,7 +72,7 @@ class FakeController:
         self.closed = False
         self.log = ["[ERROR] [logStatusError] top.p[1] = nan"]
 
-    def start(self, plant: object, t0: float) -> None:
+    def start(self, t0: float) -> None:
         self.events.append(("start", t0))
 
     def outputs(self, measured: ControllerInputs) -> Command:
