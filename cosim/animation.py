@@ -26,7 +26,6 @@ import io
 import math
 import numbers
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import meshcat
@@ -36,8 +35,9 @@ from meshcat.animation import Animation, AnimationClip, AnimationTrack
 
 from model.kinematics import UNIT_QUATERNION_TOLERANCE, cross, quat_to_rot
 from model.parameters import StewartParameters
+from model.visuals import PLATE_MARGIN, LegVisual, leg_visual, plate_radius
 
-__all__ = ["AnimationInputError", "LegVisual", "leg_poses", "leg_visual", "write_animation"]
+__all__ = ["AnimationInputError", "leg_poses", "warn_if_legs_show_a_gap", "write_animation"]
 
 ROOT = "stewart"
 _CAMERA = "/Cameras/default/rotated/<object>"
@@ -54,42 +54,15 @@ class AnimationInputError(ValueError):
     """Time series that cannot be animated (names the argument and the value)."""
 
 
-@dataclass(frozen=True)
-class LegVisual:
-    """[m] visual lengths of a leg's two bodies.
-
-    The cylinder starts at the base anchor, the piston ends at the top anchor; both are
-    shorter than the shortest leg of the stroke and together longer than the longest, so
-    they overlap (and never poke through a plate) over ``l0 +- stroke``.
-    """
-
-    cylinder_length: float
-    piston_length: float
-
-    def overlap(self, leg_length: float | np.ndarray) -> float | np.ndarray:
-        """[m] axial overlap of cylinder and piston at a leg length (negative = visible gap)."""
-        return self.cylinder_length + self.piston_length - np.asarray(leg_length)
-
-
-def leg_visual(params: StewartParameters) -> LegVisual:
-    """Cylinder and piston lengths: each 0.95 of the shortest leg ``l0 - stroke``.
-
-    Warns when that leaves a gap at the longest leg ``l0 + stroke`` (a stroke above about
-    0.31 l0): the shortest-leg fit is kept then, because a body poking through a plate
-    looks worse than a gap at full extension.
-    """
-    l0 = params.home_leg_lengths
-    stroke = params.legs.stroke
-    length = 0.95 * float(np.min(l0 - stroke))
-    visual = LegVisual(length, length)
-    longest = float(np.max(l0 + stroke))
+def warn_if_legs_show_a_gap(params: StewartParameters, visual: LegVisual) -> None:
+    """A UserWarning when the stroke is too long for the leg bodies to overlap at full extension (drawn with a gap)."""
+    longest = float(np.max(params.home_leg_lengths + params.legs.stroke))
     if visual.overlap(longest) <= 0.0:
         warnings.warn(
-            f"legs.stroke = {stroke} m is too long for the leg visuals: cylinder and piston ({length:.4f} m each) "
-            f"leave a gap above a leg length of {2 * length:.4f} m (longest leg {longest:.4f} m)",
-            stacklevel=2,
+            f"legs.stroke = {params.legs.stroke} m is too long for the leg visuals: cylinder and piston ({visual.cylinder_length:.4f} m "
+            f"each) leave a gap above a leg length of {visual.gap_above:.4f} m (longest leg {longest:.4f} m)",
+            stacklevel=3,
         )
-    return visual
 
 
 def _rotation_y_to(n: np.ndarray) -> np.ndarray:
@@ -185,13 +158,12 @@ def _build_scene(vis: meshcat.Visualizer, params: StewartParameters, visual: Leg
     z_mid = 0.5 * params.home_position[2]
     root.set_transform(_translation([0.0, 0.0, -z_mid]))
     to_xy = _rotation_x(math.pi / 2)  # meshcat's cylinder axis is y; a plate's is z
-    # Joint balls: inside the plate on the far side (they must not poke through it), visible at the piston tips.
-    r_joint = min(1.3 * params.legs.cylinder_radius, 0.9 * min(params.base.thickness, params.top.thickness))
+    # Joint balls: inside the plate on the far side (they must not poke through it nor past its rim), visible at the piston tips.
+    r_joint = min(1.3 * params.legs.cylinder_radius, 0.9 * min(params.base.thickness, params.top.thickness), PLATE_MARGIN)
     for name, plate, anchors, side in (("base", params.base, params.base_anchors, -1.0), ("top", params.top, params.top_anchors, 1.0)):
         # The plates lie on the anchors' side away from the legs (base below its anchors, top above).
-        radius = plate.radius + 2.0 * params.legs.cylinder_radius
         node = root[name]
-        node["plate"].set_object(g.Cylinder(plate.thickness, radius), g.MeshLambertMaterial(color=_COLOURS[name]))
+        node["plate"].set_object(g.Cylinder(plate.thickness, plate_radius(plate)), g.MeshLambertMaterial(color=_COLOURS[name]))
         node["plate"].set_transform(_translation([0.0, 0.0, side * 0.5 * plate.thickness]) @ to_xy)
         for i, anchor in enumerate(anchors):
             node[f"joint{i + 1}"].set_object(g.Sphere(r_joint), g.MeshLambertMaterial(color=_COLOURS["joint"]))
@@ -261,6 +233,7 @@ def write_animation(
     frames, idx = _frame_samples(t, fps)
     s = {k: v[idx] for k, v in series.items()}
     visual = leg_visual(params)
+    warn_if_legs_show_a_gap(params, visual)
     cylinder, piston, leg_q = leg_poses(params, s["base_p"], s["base_q"], s["top_p"], s["top_q"], visual)
 
     path = Path(path)

@@ -262,7 +262,13 @@ class StewartParameters(_Frozen):
 
         l0 = self.home_leg_lengths
         if np.any(l0 <= 2 * self.legs.stroke):
-            raise ValueError(f"legs.stroke {self.legs.stroke} m leaves no positive leg length at the home pose (l0 = {l0.min():.4f} m)")
+            raise ValueError(f"legs.stroke = {self.legs.stroke!r} m must be below half the home leg length (l0 = {l0.min():.4f} m)")
+        rod = self.legs.rod_length_fraction * float(l0.min())
+        for name in ("cylinder_radius", "piston_radius"):  # a rod's axial inertia m r^2 / 2 <= 2 m rod^2 / 12 (model.urdf.leg_rod_inertia)
+            r = getattr(self.legs, name)
+            if r > rod / math.sqrt(3):
+                limit = rod / math.sqrt(3)
+                raise ValueError(f"legs.{name} = {r!r} m: a {rod:.4f} m leg rod cannot be thicker than {limit:.4f} m (rod / sqrt(3))")
         J = kinematics.top_jacobian(self, self.home_position, (1.0, 0.0, 0.0, 0.0), (0, 0, 0), (1.0, 0.0, 0.0, 0.0))
         cond = np.linalg.cond(J)
         if not np.isfinite(cond) or cond > 1e6:
@@ -322,9 +328,11 @@ def _validate(data: dict[str, Any], source: str) -> StewartParameters:
     except ValidationError as exc:
         lines = []
         for err in exc.errors():
-            field = ".".join(str(p) for p in err["loc"]) or "(root)"
-            value = err.get("input")
-            lines.append(f"  {field} = {value!r}: {err['msg']}")
+            if not err["loc"]:  # a check across fields (StewartParameters' validator): its message names the field
+                lines.append(f"  {err['msg'].removeprefix('Value error, ')}")
+                continue
+            field = ".".join(str(p) for p in err["loc"])
+            lines.append(f"  {field} = {err.get('input')!r}: {err['msg']}")
         raise ParameterError(f"invalid parameters in {source}:\n" + "\n".join(lines)) from None
 
 

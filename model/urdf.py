@@ -48,10 +48,9 @@ so the axial inertia adds nothing to the mass matrix at home and ~``I_axial sin^
 carries the same values. The base is the deck, whose motion is prescribed; it carries the stand-in
 mass :data:`BASE_MASS` that the plant removes from the deck wrench and the energy.
 
-Visuals: plates are discs of the anchor radius plus :data:`PLATE_MARGIN`; the visual cylinder
-and piston are each ``VISUAL_LENGTH_FRACTION * (l0 - stroke)`` long, the cylinder from B_i up,
-the piston from the tip down, so they overlap over the whole stroke ``l0 +- stroke`` and
-neither pokes past the other end at the shortest leg.
+Visuals: the plate discs and the leg bodies' lengths come from :mod:`model.visuals` (shared with the MJCF
+and the animation), the cylinder from B_i up, the piston from the tip down; a stroke too long for them to
+overlap is drawn with a gap, never rejected.
 """
 
 from __future__ import annotations
@@ -64,30 +63,25 @@ import numpy as np
 
 from model.kinematics import rot_to_euler
 from model.parameters import StewartParameters
+from model.visuals import leg_visual, plate_radius
 
 __all__ = [
     "BASE_MASS",
     "DEFAULT_PATH",
     "MUJOCO_BOUND_INERTIA",
     "MUJOCO_BOUND_MASS",
-    "PLATE_MARGIN",
-    "VISUAL_LENGTH_FRACTION",
+    "base_plate_inertia",
     "closure_frame_pairs",
     "closure_names",
     "leg_frame",
     "leg_rod_inertia",
     "urdf_string",
-    "visual_lengths",
     "write_urdf",
 ]
 
 DEFAULT_PATH = Path(__file__).resolve().parent.parent / "urdf" / "stewart.urdf"
 BASE_MASS = 1.0
 """[kg] stand-in mass of the deck link (prescribed motion: it never acts on the mechanism)."""
-PLATE_MARGIN = 0.015
-"""[m] visual plate radius beyond the anchor ring."""
-VISUAL_LENGTH_FRACTION = 0.95
-"""visual cylinder and piston length as a fraction of the shortest leg ``l0 - stroke``."""
 PRISMATIC_VELOCITY_LIMIT = 1.0
 """[m/s] URDF needs a velocity limit on the prismatic joint; informative only (not enforced)."""
 
@@ -136,6 +130,13 @@ def leg_rod_inertia(mass: float, rod: float, radius: float) -> tuple[float, floa
     return transverse, axial
 
 
+def base_plate_inertia(params: StewartParameters) -> tuple[float, float]:
+    """[kg m^2] (transverse, axial) inertia of the deck link about its CoM: a solid disc of :data:`BASE_MASS` with the
+    drawn plate's radius and the base's thickness (a stand-in: the base's motion is prescribed)."""
+    r, h = plate_radius(params.base), params.base.thickness
+    return BASE_MASS * (3 * r**2 + h**2) / 12, BASE_MASS * r**2 / 2
+
+
 def leg_frame(params: StewartParameters, leg: int) -> np.ndarray:
     """Rotation (base frame) of leg ``leg``'s (0-based) joint frame: z = home leg direction, x horizontal."""
     L = params.top_anchors[leg] + np.asarray(params.home_position) - params.base_anchors[leg]
@@ -145,20 +146,6 @@ def leg_frame(params: StewartParameters, leg: int) -> np.ndarray:
         x = np.array([1.0, 0.0, 0.0])
     x /= np.linalg.norm(x)
     return np.column_stack([x, np.cross(z, x), z])
-
-
-def visual_lengths(params: StewartParameters) -> np.ndarray:
-    """[m] visual cylinder (= piston) length per leg; raises ValueError if no length can overlap over the stroke."""
-    l0 = params.home_leg_lengths
-    s = params.legs.stroke
-    length = VISUAL_LENGTH_FRACTION * (l0 - s)
-    # overlap at the longest leg needs cylinder + piston > l0 + stroke
-    if np.any(2 * length <= l0 + s):
-        raise ValueError(
-            f"legs.stroke = {s} m is too long for home leg lengths {np.round(l0, 4)} m: visual cylinder and piston "
-            f"(each {VISUAL_LENGTH_FRACTION} (l0 - stroke)) cannot overlap at l0 + stroke"
-        )
-    return length
 
 
 def _f(x: float) -> str:
@@ -201,7 +188,7 @@ def _joint(name: str, kind: str, parent: str, child: str, origin: str, extra: st
     )
 
 
-def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
+def _leg(params: StewartParameters, leg: int, cylinder_length: float, piston_length: float) -> str:
     i = leg + 1
     l0 = float(params.home_leg_lengths[leg])
     legs = params.legs
@@ -220,7 +207,7 @@ def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
     out += _link(
         f"leg{i}_cylinder",
         _inertial(legs.cylinder_mass, (0, 0, legs.cylinder_com_fraction * l0), (i_cyl, i_cyl, a_cyl))
-        + _cylinder_visual(legs.cylinder_radius, vis_length, vis_length / 2, "cylinder"),
+        + _cylinder_visual(legs.cylinder_radius, cylinder_length, cylinder_length / 2, "cylinder"),
     )
     limit = (
         f'    <axis xyz="0 0 1"/>\n    <limit lower="{_f(-legs.stroke)}" upper="{_f(legs.stroke)}" effort="{_f(legs.force_limit)}" '
@@ -231,7 +218,7 @@ def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
     out += _link(
         f"leg{i}_piston",
         _inertial(legs.piston_mass, (0, 0, legs.piston_com_fraction * l0), (i_pis, i_pis, a_pis))
-        + _cylinder_visual(legs.piston_radius, vis_length, l0 - vis_length / 2, "piston"),
+        + _cylinder_visual(legs.piston_radius, piston_length, l0 - piston_length / 2, "piston"),
     )
     out += _joint(f"leg{i}_tip_joint", "fixed", f"leg{i}_piston", f"leg{i}_tip", _origin((0, 0, l0)))
     out += _link(f"leg{i}_tip")
@@ -240,7 +227,7 @@ def _leg(params: StewartParameters, leg: int, vis_length: float) -> str:
 
 def urdf_string(params: StewartParameters) -> str:
     """The mechanism's URDF (see the module docstring for the tree, the closures and the visuals)."""
-    vis = visual_lengths(params)
+    vis = leg_visual(params)
     top, base = params.top, params.base
     floating = "    <!-- floating: configuration = world pose -->\n"
     out = '<?xml version="1.0"?>\n<!-- generated by `python -m model.urdf` from model.parameters defaults; do not edit -->\n'
@@ -252,22 +239,21 @@ def urdf_string(params: StewartParameters) -> str:
     out += '  <material name="piston"><color rgba="0.82 0.82 0.85 1"/></material>\n'
     out += _link("world")
     out += _joint("base_joint", "floating", "world", "base", _origin(), floating)
-    base_inertia = BASE_MASS * (3 * (base.radius + PLATE_MARGIN) ** 2 + base.thickness**2) / 12
-    base_axial = BASE_MASS * (base.radius + PLATE_MARGIN) ** 2 / 2
+    base_inertia, base_axial = base_plate_inertia(params)
     out += _link(
         "base",
         _inertial(BASE_MASS, (0, 0, -base.thickness / 2), (base_inertia, base_inertia, base_axial))
-        + _cylinder_visual(base.radius + PLATE_MARGIN, base.thickness, -base.thickness / 2, "deck"),
+        + _cylinder_visual(plate_radius(base), base.thickness, -base.thickness / 2, "deck"),
     )
     for leg in range(6):
         out += _joint(f"base_anchor_{leg + 1}_joint", "fixed", "base", f"base_anchor_{leg + 1}", _origin(params.base_anchors[leg]))
         out += _link(f"base_anchor_{leg + 1}")
     for leg in range(6):
-        out += _leg(params, leg, float(vis[leg]))
+        out += _leg(params, leg, vis.cylinder_length, vis.piston_length)
     out += _joint("top_joint", "floating", "world", "top", _origin(), floating)
     out += _link(
         "top",
-        _inertial(top.mass, (0, 0, 0), top.inertia) + _cylinder_visual(top.radius + PLATE_MARGIN, top.thickness, top.thickness / 2, "top"),
+        _inertial(top.mass, (0, 0, 0), top.inertia) + _cylinder_visual(plate_radius(top), top.thickness, top.thickness / 2, "top"),
     )
     for leg in range(6):
         out += _joint(f"top_anchor_{leg + 1}_joint", "fixed", "top", f"top_anchor_{leg + 1}", _origin(params.top_anchors[leg]))

@@ -18,10 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.animation import AnimationInputError, _frame_samples, leg_visual, write_animation
+from cosim.animation import AnimationInputError, _frame_samples, warn_if_legs_show_a_gap, write_animation
 from model.base_motion import PaperWaves
 from model.kinematics import leg_lengths, quat_to_rot
 from model.parameters import StewartParameters
+from model.visuals import leg_visual
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")
@@ -72,8 +73,10 @@ def test_leg_visuals_overlap_over_the_whole_stroke_and_fit_the_shortest_leg(para
 
 def test_leg_visuals_warn_when_the_stroke_is_too_long_for_them(params: StewartParameters) -> None:
     long_stroke = params.with_updates({"legs": {"stroke": 0.09}})
+    visual = leg_visual(long_stroke)
+    assert visual.gap_above < np.max(long_stroke.home_leg_lengths + 0.09)
     with pytest.warns(UserWarning, match=r"legs\.stroke = 0\.09"):
-        leg_visual(long_stroke)
+        warn_if_legs_show_a_gap(long_stroke, visual)
 
 
 def test_the_runs_legs_stay_within_the_visual_overlap(params: StewartParameters, run: dict[str, np.ndarray]) -> None:

@@ -39,11 +39,22 @@ def test_bad_values_name_the_field(updates: dict, field: str) -> None:
 
 def test_unreachable_home_and_singular_home_jacobian() -> None:
     """Legs that cannot reach home, and a degenerate anchor layout, are rejected at construction."""
-    with pytest.raises(ParameterError, match="stroke"):
+    with pytest.raises(ParameterError, match=r"legs\.stroke = 0\.15 m must be below half the home leg length"):
         StewartParameters().with_updates({"legs": {"stroke": 0.15}})
     # all top anchors on one point: J_T loses its rotation columns
     with pytest.raises(ParameterError, match="singular"):
         StewartParameters().with_updates({"top": {"radius": 1e-9}})
+
+
+@pytest.mark.parametrize("name", ["cylinder_radius", "piston_radius"])
+def test_a_leg_rod_too_thick_for_its_length_names_the_field(name: str) -> None:
+    """The rods' axial inertia m r^2 / 2 must not exceed twice their transverse m L^2 / 12 (a rigid body's triangle
+    inequality): r <= L / sqrt(3), with L = rod_length_fraction * l0; rejected here, not when the URDF is built."""
+    p = StewartParameters()
+    limit = p.legs.rod_length_fraction * float(p.home_leg_lengths.min()) / math.sqrt(3)
+    p.with_updates({"legs": {name: 0.99 * limit}})
+    with pytest.raises(ParameterError, match=rf"legs\.{name} = {1.01 * limit!r} m: a 0.1009 m leg rod cannot be thicker"):
+        p.with_updates({"legs": {name: 1.01 * limit}})
 
 
 def test_parameter_file_errors_name_the_file(tmp_path) -> None:

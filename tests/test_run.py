@@ -96,6 +96,20 @@ def test_plant_integration_options_reach_the_plant(tmp_path: Path) -> None:
     assert (run.plant.integrator, run.plant.backend, run.plant.substep) == ("rk3", "python", 0.005)
 
 
+def test_a_stroke_too_long_for_the_leg_visuals_runs_and_is_drawn_with_a_gap(tmp_path: Path) -> None:
+    """legs.stroke = 0.065 m (beyond the 0.31 l0 the leg bodies can span, within the l0 / 2 the dynamics allow): the
+    multibody plant (built from the URDF) runs, the animation is written, with a warning naming the field."""
+    path = tmp_path / "stroke.yaml"
+    path.write_text(
+        "duration: 0.2\nplant: {type: multibody, parameters: {legs: {stroke: 0.065}}}\ncontroller: {type: uncontrolled}\n"
+        "outputs: {plots: false}\n"
+    )
+    with pytest.warns(UserWarning, match=r"legs\.stroke = 0\.065 m is too long for the leg visuals"):
+        (outcome,) = run_scenario_file(path, tmp_path / "out", progress=False)
+    assert outcome.result.completed and outcome.summary["parameters"]["legs"]["stroke"] == 0.065
+    assert (tmp_path / "out" / "animation.html").stat().st_size > 100_000
+
+
 def test_paper_controlled_rigid_forces_are_the_jacobian_map_of_the_wrench(tmp_path: Path) -> None:
     """The FMU's f equals J_T^-T [u_F; R_T u_tau] at the recorded poses (model.kinematics, independently)."""
     run_scenario_file(SCENARIOS / "paper_controlled_rigid.yaml", tmp_path, duration=0.3, animation=False, progress=False)

@@ -110,6 +110,13 @@ def test_bad_parameter_override_names_the_nested_field(tmp_path: Path) -> None:
     assert "plant.parameters.payload.mass = -1.0" in msg
 
 
+def test_a_check_across_parameters_names_the_field_not_the_whole_set(tmp_path: Path) -> None:
+    path = _write(tmp_path, "duration: 1.0\nplant: {parameters: {legs: {stroke: 0.11}}}\n")
+    msg = _error(path)
+    assert "plant.parameters.legs.stroke = 0.11 m must be below half the home leg length" in msg
+    assert "gravity" not in msg, "the message names the field, not a dump of every parameter"
+
+
 def test_missing_csv_base_motion(tmp_path: Path) -> None:
     path = _write(tmp_path, "duration: 1.0\nbase_motion: {type: csv, path: waves.csv}\n")
     assert "base_motion.path = 'waves.csv'" in _error(path)

@@ -21,8 +21,8 @@ from model.urdf import (
     closure_names,
     leg_rod_inertia,
     urdf_string,
-    visual_lengths,
 )
+from model.visuals import leg_visual
 
 
 @pytest.fixture(scope="module")
@@ -117,10 +117,16 @@ def test_visual_cylinder_and_piston_overlap_over_the_stroke(params: StewartParam
             assert c_hi <= l0 + d, "the cylinder pokes past the piston tip"
 
 
-def test_stroke_too_long_for_overlap_is_rejected(params: StewartParameters) -> None:
+def test_a_stroke_too_long_for_the_visuals_is_drawn_with_a_gap_not_rejected(params: StewartParameters) -> None:
+    """The drawing never rejects what the dynamics accept: the URDF builds, with the animation's leg lengths."""
     long_stroke = params.with_updates({"legs": {"stroke": 0.07}})
-    with pytest.raises(ValueError, match=r"legs\.stroke = 0\.07"):
-        visual_lengths(long_stroke)
+    root = ET.fromstring(urdf_string(long_stroke))
+    visual = leg_visual(long_stroke)
+    c_lo, c_hi, _ = _visual_extent(root, "leg1_cylinder")
+    p_lo, p_hi, _ = _visual_extent(root, "leg1_piston")
+    assert c_hi - c_lo == pytest.approx(visual.cylinder_length) and p_hi - p_lo == pytest.approx(visual.piston_length)
+    assert c_hi <= np.min(long_stroke.home_leg_lengths) - 0.07, "the cylinder must still fit the shortest leg"
+    assert visual.gap_above < np.max(long_stroke.home_leg_lengths) + 0.07, "at this stroke the bodies cannot span the longest leg"
 
 
 def test_closures_are_listed_in_the_urdf(params: StewartParameters) -> None:
