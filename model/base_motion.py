@@ -22,7 +22,7 @@ import numpy as np
 
 from model.kinematics import quat_to_rot
 
-__all__ = ["BaseKinematics", "BaseMotion", "PaperWaves", "StillBase", "TabulatedBaseMotion", "euler_rates_to_world", "sample"]
+__all__ = ["BaseKinematics", "BaseMotion", "PaperWaves", "StillBase", "TabulatedBaseMotion", "sample", "smoothstep"]
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,7 @@ _Vec = tuple[float, float, float]
 
 
 def _euler_kinematics(r: _Vec, dr: _Vec, ddr: _Vec, xp=math) -> tuple[tuple[float, float, float, float], _Vec, _Vec]:
-    """Core of :func:`euler_rates_to_world`: (scalar-first q with eta >= 0, world omega, world alpha).
+    """Euler angles ``R = Rz(g) Ry(b) Rx(a)`` and their rates to (scalar-first q with eta >= 0, world omega, world alpha).
 
     The quaternion is the closed form of ``qz(g) qy(b) qx(a)``; omega = dg e_z + db Rz e_y + da Rz Ry e_x and
     alpha its exact time derivative (written out per component: numpy's per-call cost dominates at this size).
@@ -104,15 +104,6 @@ def _euler_kinematics(r: _Vec, dr: _Vec, ddr: _Vec, xp=math) -> tuple[tuple[floa
     return q, omega, alpha
 
 
-def euler_rates_to_world(r: np.ndarray, dr: np.ndarray, ddr: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Rotation, world angular velocity and acceleration of ``R = Rz(g) Ry(b) Rx(a)``.
-
-    omega = dg e_z + db Rz e_y + da Rz Ry e_x; alpha is its exact time derivative.
-    """
-    q, omega, alpha = _euler_kinematics(tuple(map(float, r)), tuple(map(float, dr)), tuple(map(float, ddr)))
-    return quat_to_rot(q), np.array(omega), np.array(alpha)
-
-
 def _kinematics(p: _Vec, r: _Vec, dp: _Vec, dr: _Vec, ddp: _Vec, ddr: _Vec) -> BaseKinematics:
     """BaseKinematics from position and Euler angles with their first two derivatives (plain floats in)."""
     q, omega, alpha = _euler_kinematics(r, dr, ddr)
@@ -121,12 +112,10 @@ def _kinematics(p: _Vec, r: _Vec, dp: _Vec, dr: _Vec, ddp: _Vec, ddr: _Vec) -> B
     return BaseKinematics(x[0:3], x[3:7], x[7:10], x[10:13], x[13:16], x[16:19])
 
 
-def _smoothstep(x: float) -> tuple[float, float, float]:
-    """C2 quintic 0 -> 1 on [0, 1] with its first two derivatives (w.r.t. x)."""
-    if x <= 0.0:
-        return 0.0, 0.0, 0.0
-    if x >= 1.0:
-        return 1.0, 0.0, 0.0
+def smoothstep(x: float | np.ndarray) -> tuple[float | np.ndarray, float | np.ndarray, float | np.ndarray]:
+    """The C2 quintic ``s = 10 x^3 - 15 x^4 + 6 x^5`` (0 -> 1 on [0, 1]) with ds/dx and d2s/dx2, for ``x`` already clipped
+    to [0, 1] (a float or an array: plain arithmetic, no clipping, so the plants' per-node scalar path stays cheap).
+    Value, slope and curvature are 0 at x = 0 and (1, 0, 0) at x = 1, so a clipped ramp is C2 everywhere."""
     s = x * x * x * (10 - 15 * x + 6 * x * x)
     ds = 30 * x * x * (1 - x) ** 2
     dds = 60 * x * (1 - x) * (1 - 2 * x)
@@ -164,7 +153,7 @@ class PaperWaves:
         if tau <= 0.0:
             return [0.0] * 6, [0.0] * 6, [0.0] * 6
         if self.ramp_time > 0.0:
-            e, de, dde = _smoothstep(tau / self.ramp_time)
+            e, de, dde = smoothstep(min(tau / self.ramp_time, 1.0))  # tau > 0 here
             de, dde = de / self.ramp_time, dde / self.ramp_time**2
         else:
             e, de, dde = 1.0, 0.0, 0.0
@@ -186,10 +175,8 @@ class PaperWaves:
         """:meth:`__call__` at many instants in one vectorised evaluation: rows [p, q, v, omega, a, alpha] (n x 19)."""
         tau = np.asarray(times, dtype=float) - self.start
         if self.ramp_time > 0.0:
-            x = np.clip(tau / self.ramp_time, 0.0, 1.0)  # the smoothstep's value and derivatives vanish at both clips
-            e = x * x * x * (10 - 15 * x + 6 * x * x)
-            de = 30 * x * x * (1 - x) ** 2 / self.ramp_time
-            dde = 60 * x * (1 - x) * (1 - 2 * x) / self.ramp_time**2
+            e, de, dde = smoothstep(np.clip(tau / self.ramp_time, 0.0, 1.0))
+            de, dde = de / self.ramp_time, dde / self.ramp_time**2
         else:
             e, de, dde = (tau > 0.0).astype(float), 0.0, 0.0
         A, w = np.array(self._components).T[:, :, None]

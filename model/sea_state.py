@@ -66,6 +66,7 @@ from pathlib import Path
 
 import numpy as np
 
+from model.base_motion import smoothstep
 from model.parameters import StewartParameters
 
 __all__ = [
@@ -163,11 +164,6 @@ def jonswap(omega: np.ndarray | float, hs: float, tp: float, gamma: float = 3.3)
 # ---- the deck record ---------------------------------------------------------------------------
 def _heading_factor(kind: str, mu: float) -> float:
     return {"one": 1.0, "sin": math.sin(mu), "-cos": -math.cos(mu), "sin2": math.sin(2.0 * mu)}[kind]
-
-
-def _smoothstep(x: np.ndarray) -> np.ndarray:
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 
 
 def _rotations(euler: np.ndarray) -> np.ndarray:
@@ -268,7 +264,7 @@ def irregular_sea(
         excitation = dof.gain * _heading_factor(dof.heading, mu) * (1j * k if dof.slope else 1.0)
         share = translation_scale if dof.column in ("x", "y", "z") else 1.0
         poses[:, COLUMNS.index(dof.column) - 1] = share * np.real(carrier @ (amplitude * excitation * H))
-    envelope = _smoothstep((t - start) / ramp_time) if ramp_time > 0 else (t >= start).astype(float)
+    envelope = smoothstep(np.clip((t - start) / ramp_time, 0.0, 1.0))[0] if ramp_time > 0 else (t >= start).astype(float)
     poses *= envelope[:, None]
     scale = _scale_to(params, poses, max_excursion)
     poses *= scale

@@ -140,6 +140,8 @@ def test_committed_gains_match_a_fresh_robust_synthesis(params, robust):
     np.testing.assert_allclose(np.asarray(data["K"]), robust.K, rtol=1e-4, atol=1e-3 * np.abs(robust.K).max())
     assert data["masses"] == pytest.approx(list(ei.mass_range(params)))
     assert data["region"]["alpha"] == params.controller.alpha and data["region"]["rho"] == params.controller.rho
+    # the internal model K was designed around (its resonator at sigma_r, eq. 20) and the sample period it was checked at
+    assert data["report"]["sigma_r"] == params.sigma_r and data["report"]["T"] == params.controller.sample_period
 
 
 def test_infeasible_regions_are_named(params):

@@ -263,7 +263,6 @@ def main(argv: list[str] | None = None) -> int:
         "masses": list(res.masses),
         "form": res.form,
         "solver": res.solver,
-        "sigma_r": res.sigma_r,
         "configurations": configurations,
         "report": report,
     }
