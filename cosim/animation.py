@@ -222,9 +222,8 @@ def write_animation(
     (N, 4) scalar-first unit quaternions (renormalised within 1e-3 of unit norm). The
     clip time is ``t - t[0]``; samples are subsampled to ``fps`` frames per second (frame
     ``k`` takes the sample nearest ``t0 + k / fps``; sparser samples keep their own
-    frames), three.js interpolates between frames. The file grows linearly with ``duration * fps`` (about 14 objects x 7 floats
-    per frame, ~55 kB per second of run at 30 fps on top of ~0.85 MB of viewer code): a 160 s
-    run at 30 fps is 9.4 MB; pass fps=15 (5.1 MB) where size matters.
+    frames), three.js interpolates between frames. The file grows linearly with ``duration * fps`` (14 objects x 7 floats
+    per frame, on top of meshcat's viewer code; sizes in README): pass a lower fps where size matters.
     """
     if not (isinstance(fps, numbers.Real) and math.isfinite(fps) and fps > 0):
         raise AnimationInputError(f"fps must be a positive finite number, got {fps!r}")

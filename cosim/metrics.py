@@ -104,7 +104,7 @@ def locked_leg_baseline(params: StewartParameters, base_motion: BaseMotion, t: n
     Constant leg lengths fix the top's pose relative to the base (forward kinematics in the base frame gets the same
     input at every instant), and at the home lengths that pose is the home pose (p0, level): the top moves rigidly with
     the deck, ``p = p_B + R_B p0``, ``q = q_B``. That is what forward kinematics of the home lengths on the moving base
-    gives (``tests/test_metrics.py`` compares the two), without a Newton solve per sample (~0.4 ms each).
+    gives (``tests/test_metrics.py`` compares the two), without a Newton solve per sample.
     """
     t = np.asarray(t, dtype=float)
     rows = sample(base_motion, t)

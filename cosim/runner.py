@@ -53,7 +53,7 @@ __all__ = [
 
 BASELINE_SPACING = 0.1  # [s] the kinematic baseline is sampled every 0.1 s (500 points per 50 s window: whole periods, a small CSV)
 ANIMATION_MAX_FRAMES = 1800
-"""animation.html holds at most this many frames: a long run plays at a lower frame rate (the file stays ~4 MB)."""
+"""animation.html holds at most this many frames: a long run plays at a lower frame rate, so the file's size is bounded."""
 OUTPUT_FILES = (
     "timeseries.csv",
     "uncontrolled_baseline.csv",

@@ -129,7 +129,7 @@ class PaperWaves:
     Each of the six components is ``A_k env(t) sin(c_k sigma_p (t - start))``.
     ``translation_amplitude`` [m] and ``rotation_amplitude`` [rad] are (x, y, z) and
     (alpha, beta, gamma); ``*_ratio`` are the frequency multiples c_k of sigma_p.
-    Evaluated in plain floats (about 10 us a call; the plants call it at every Runge-Kutta node).
+    Evaluated in plain floats: the plants call it at every Runge-Kutta node, where numpy's per-call overhead dominates.
     """
 
     sigma_p: float = 0.4 * math.pi

@@ -399,7 +399,7 @@ def test_ranges_follow_the_parameters(params):
 # ---- the paper's full form ----------------------------------------------------------------
 @pytest.mark.slow
 def test_full_21_state_solve_agrees_with_per_axis(params, paper_nominal):
-    """The paper's 21-state LMI (slow: ~7-15 s with Clarabel) gives the same mu and closed-loop eigenvalues."""
+    """The paper's 21-state LMI (slow) gives the same mu and closed-loop eigenvalues."""
     full = synthesize(params, region=PAPER_REGION, form="full")
     assert full.mu == pytest.approx(paper_nominal.mu, rel=1e-3)
     ev_full = np.linalg.eigvals(closed_loop(full.K, params.top.mass, params.sigma_r)[0])

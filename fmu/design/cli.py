@@ -4,7 +4,7 @@ Both the nominal design (at the top's mass) and the robust one (polytopic, at th
 ``fmu.design.effective_inertia.mass_range``) are solved per axis and compared; the selected one
 (robust by default) is verified (fmu.design.verification) and written in the format of
 :mod:`fmu.design.gains`: ``K`` (3 x 21), ``mu``, ``region``, ``masses``, ``solver`` and the report.
-``--full`` also solves the paper's 21-state LMI (~7-15 s) and reports its agreement.
+``--full`` also solves the paper's 21-state LMI (much slower than the per-axis form) and reports its agreement.
 Then every named controller configuration's rotation gains are designed (or, for ``paper``,
 taken as fixed) and the whole six-axis sampled loop is checked over the uncertainty set
 (:mod:`fmu.design.configurations`, :mod:`fmu.design.loop_check`); the file is written only if
