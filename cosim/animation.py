@@ -37,7 +37,7 @@ from model.kinematics import UNIT_QUATERNION_TOLERANCE, cross, quat_to_rot
 from model.parameters import StewartParameters
 from model.visuals import PLATE_MARGIN, LegVisual, leg_visual, plate_radius
 
-__all__ = ["AnimationInputError", "leg_poses", "warn_if_legs_show_a_gap", "write_animation"]
+__all__ = ["AnimationInputError", "frame_samples", "leg_poses", "warn_if_legs_show_a_gap", "write_animation"]
 
 ROOT = "stewart"
 _CAMERA = "/Cameras/default/rotated/<object>"
@@ -124,7 +124,7 @@ def _check_series(t: np.ndarray, **series: np.ndarray) -> dict[str, np.ndarray]:
     return out
 
 
-def _frame_samples(t: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+def frame_samples(t: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """Integer clip frames ``round((t - t0) fps)`` and, per frame, the index of the sample nearest its time (subsampling to fps)."""
     x = (t - t[0]) * fps
     frames = np.rint(x).astype(np.int64)
@@ -229,7 +229,7 @@ def write_animation(
         raise AnimationInputError(f"fps must be a positive finite number, got {fps!r}")
     series = _check_series(t, base_p=base_p, base_q=base_q, top_p=top_p, top_q=top_q)
     t = np.asarray(t, dtype=float)
-    frames, idx = _frame_samples(t, fps)
+    frames, idx = frame_samples(t, fps)
     s = {k: v[idx] for k, v in series.items()}
     visual = leg_visual(params)
     warn_if_legs_show_a_gap(params, visual)

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CASES", "Case", "collect_row", "main", "markdown_table", "run_case"]
+__all__ = ["CASES", "Case", "collect_row", "main", "markdown_table", "outcome_cell", "run_case"]
 
 SCENARIOS = Path(__file__).resolve().parent / "scenarios"
 ROBUSTNESS = SCENARIOS / "robustness"
@@ -145,7 +145,7 @@ def _cell(text: str) -> str:
     return " ".join(text.split()).replace("|", "/")
 
 
-def _outcome(row: dict[str, Any]) -> str:
+def outcome_cell(row: dict[str, Any]) -> str:
     """'completed', or where and why the run stopped: the stop reason's first line and the FMU's last error, if it logged one."""
     if row.get("error"):
         return "not run: " + _cell(row["error"].splitlines()[0])
@@ -169,7 +169,7 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     lines = [head, "|" + "---|" * 10]
     for r in rows:
         if r.get("error"):
-            cells = [r["case"], r["set"], r["varies"], *(["n/a"] * 6), _outcome(r)]
+            cells = [r["case"], r["set"], r["varies"], *(["n/a"] * 6), outcome_cell(r)]
         else:
             sat = f"{r['saturated_samples']} / {r['samples']}"
             cells = [
@@ -182,7 +182,7 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
                 _num(r["peak_leg_force_run_N"], 4),
                 sat,
                 str(r["end_stop_hits"]),
-                _outcome(r),
+                outcome_cell(r),
             ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.animation import AnimationInputError, _frame_samples, warn_if_legs_show_a_gap, write_animation
+from cosim.animation import AnimationInputError, frame_samples, warn_if_legs_show_a_gap, write_animation
 from model.base_motion import PaperWaves
 from model.kinematics import leg_lengths, quat_to_rot
 from model.parameters import StewartParameters
@@ -94,13 +94,13 @@ def test_the_runs_legs_stay_within_the_visual_overlap(params: StewartParameters,
 
 def test_frames_subsample_to_the_clip_rate() -> None:
     t = np.arange(0.0, 1.0 + 1e-9, 0.01) + 5.0  # 100 Hz samples starting at t0 = 5 s
-    frames, idx = _frame_samples(t, 30)
+    frames, idx = frame_samples(t, 30)
     assert frames[0] == 0 and frames[-1] == 30
     assert np.array_equal(frames, np.arange(31))  # every frame once, none skipped at 100 Hz > 30 fps
     # each frame takes the sample nearest its instant: within half a sample period (0.005 s) of k / 30
     assert np.all(np.abs((t[idx] - t[0]) - frames / 30) <= 0.005 + 1e-9)
     assert idx[3] == 10 and idx[30] == 100  # frames 3 and 30 fall exactly on samples 10 (t0 + 0.1 s) and 100
-    sparse_frames, sparse_idx = _frame_samples(np.array([0.0, 0.5, 2.0]), 30)  # sparser than fps: every sample kept
+    sparse_frames, sparse_idx = frame_samples(np.array([0.0, 0.5, 2.0]), 30)  # sparser than fps: every sample kept
     assert sparse_frames.tolist() == [0, 15, 60] and sparse_idx.tolist() == [0, 1, 2]
 
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from model import kinematics as kin
-from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion, sample
+from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion, sample, smoothstep
 
 
 def _world_omega_fd(motion: BaseMotion, t: float, h: float = 1e-5) -> np.ndarray:
@@ -79,10 +79,12 @@ def test_closed_form_quaternion_matches_the_rotation() -> None:
     """The plain-float quaternion (qz qy qx) agrees with the Euler rotation matrix converted by rot_to_quat."""
     w = PaperWaves(rotation_amplitude=(1.0, 1.2, 3.0), ramp_time=2.0)
     for t in np.linspace(0.1, 60.0, 97):
-        r, _, _ = w._signals(t)
+        # eq. (25)'s Euler angles, ramped in: A_k smoothstep(t / ramp_time) sin(c_k sigma_p t)
+        envelope = smoothstep(min(t / w.ramp_time, 1.0))[0]
+        r = np.asarray(w.rotation_amplitude) * envelope * np.sin(np.asarray(w.rotation_ratio) * w.sigma_p * t)
         q = w(t).q
         assert q[0] >= 0.0 and abs(np.linalg.norm(q) - 1.0) < 1e-15
-        np.testing.assert_allclose(q, kin.rot_to_quat(kin.euler_to_rot(r[3:])), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(q, kin.rot_to_quat(kin.euler_to_rot(r)), rtol=0, atol=1e-14)
 
 
 def _rows(motion: BaseMotion, times: np.ndarray) -> np.ndarray:

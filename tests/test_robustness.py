@@ -146,7 +146,7 @@ def test_outcome_of_a_stopped_run_fits_one_cell() -> None:
         "  [ERROR] [logStatusError] the top Jacobian J_T is ill-conditioned: cond_1(J_T) = 2626.03 > cond_max = 1000 at t = 31.6: top.p"
     )
     row = {"completed": False, "stop_reason": reason, "t_end_s": 31.6}
-    assert robustness._outcome(row) == (
+    assert robustness.outcome_cell(row) == (
         "stopped at 31.60 s: ControllerError (the top Jacobian J_T is ill-conditioned: cond_1(J_T) = 2626.03 > cond_max = 1000)"
     )
-    assert robustness._outcome({"completed": False, "stop_reason": "a | b\nc", "t_end_s": 1.0}) == "stopped at 1.00 s: a / b"
+    assert robustness.outcome_cell({"completed": False, "stop_reason": "a | b\nc", "t_end_s": 1.0}) == "stopped at 1.00 s: a / b"

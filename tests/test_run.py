@@ -136,8 +136,23 @@ def test_compare_scenario_runs_both_plants(tmp_path: Path) -> None:
     data = json.loads((tmp_path / "comparison.json").read_text())
     assert set(data["runs"]) == {"rigid", "multibody"}
     diff = data["differences"]["multibody_minus_rigid"]
-    assert diff["samples"] == 20 and diff["position_rms_m"] >= 0.0
-    assert (tmp_path / "comparison.png").exists() and (tmp_path / "rigid" / "summary.json").exists()
+    # the differences, recomputed from the two runs' timeseries.csv (10 significant digits)
+    runs = {k: _csv(tmp_path / k / "timeseries.csv") for k in ("rigid", "multibody")}
+
+    def col(kind: str, names: list[str]) -> np.ndarray:
+        header, data = runs[kind]
+        return data[:, [header.index(n) for n in names]]
+
+    top = [f"top_{c}_m" for c in "xyz"]
+    forces = [f"f{i}_cmd_N" for i in range(1, 7)]
+    de = np.linalg.norm(col("multibody", top) - col("rigid", top), axis=1)
+    df = col("multibody", forces) - col("rigid", forces)
+    assert diff["samples"] == 20 == len(de)
+    assert diff["position_rms_m"] == pytest.approx(np.sqrt(np.mean(de**2)), rel=1e-6, abs=1e-10)
+    assert diff["position_peak_m"] == pytest.approx(de.max(), rel=1e-6, abs=1e-10)
+    assert diff["leg_force_rms_N"] == pytest.approx(np.sqrt(np.mean(df**2)), rel=1e-6, abs=1e-8)
+    assert diff["leg_force_peak_N"] > 0.0, "the two plants' legs differ (the multibody legs have mass), so must the forces"
+    assert (tmp_path / "comparison.png").read_bytes()[:4] == b"\x89PNG" and _summary(tmp_path / "rigid")["plant"] == "rigid"
 
 
 def test_bad_scenario_from_the_script_path_writes_nothing(tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ import sys
 import tempfile
 import time
 import zipfile
+from collections import namedtuple
 from pathlib import Path
 
 import pytest
@@ -20,6 +21,8 @@ import pytest
 from cosim import rundir
 from cosim.run import main
 from cosim.runner import run_scenario_file
+
+DiskUsage = namedtuple("DiskUsage", "total used free")  # what shutil.disk_usage returns
 
 REPO = Path(__file__).resolve().parents[1]
 RUN = [sys.executable, str(REPO / "cosim" / "run.py")]
@@ -202,7 +205,7 @@ def test_out_that_is_a_file_read_only_or_on_a_full_disk(
     assert "cannot write in" in capsys.readouterr().err
 
     with monkeypatch.context() as m:
-        m.setattr(rundir.shutil, "disk_usage", lambda p: shutil._ntuple_diskusage(10**9, 10**9 - 10**6, 10**6))
+        m.setattr(rundir.shutil, "disk_usage", lambda p: DiskUsage(10**9, 10**9 - 10**6, 10**6))
         assert main([str(scenario), "--out", str(tmp_path / "full"), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "MiB free on the disk" in err and "Traceback" not in err

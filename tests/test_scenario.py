@@ -25,10 +25,26 @@ def _error(path: Path) -> str:
     return str(info.value)
 
 
-def test_all_four_scenarios_are_shipped() -> None:
-    """The brief's four scenario files exist."""
-    names = {p.stem for p in SHIPPED}
-    assert {"paper_uncontrolled", "paper_controlled_multibody", "paper_controlled_rigid", "compare_rigid_multibody"} <= names
+def test_the_four_paper_scenarios_differ_only_in_plant_and_controller() -> None:
+    """The brief's four scenarios: each is what its name says, on the same base motion, payload and timeline (so their
+    figures line up)."""
+    expected = {  # name: (plant.type, controller.type, compare)
+        "paper_uncontrolled": ("multibody", "uncontrolled", None),
+        "paper_controlled_multibody": ("multibody", "fmu", None),
+        "paper_controlled_rigid": ("rigid", "fmu", None),
+        "compare_rigid_multibody": ("multibody", "fmu", ["rigid", "multibody"]),
+    }
+    specs = {name: resolve(load_scenario(SCENARIOS / f"{name}.yaml"), SCENARIOS / f"{name}.yaml") for name in expected}
+    for name, spec in specs.items():
+        sc = spec.scenario
+        assert (sc.plant.type, sc.controller.type, sc.compare) == expected[name], name
+    shared = {
+        name: (sc.duration, sc.base_motion, spec.params.payload, spec.settled_at, sc.master.communication_step)
+        for name, spec in specs.items()
+        for sc in [spec.scenario]
+    }
+    first = shared["paper_uncontrolled"]
+    assert all(v == first for v in shared.values()), {k: v for k, v in shared.items() if v != first}
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
