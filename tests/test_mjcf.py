@@ -7,10 +7,9 @@ comparisons below bound what MuJoCo's softness and its base drive add.
 
 from __future__ import annotations
 
-import re
-
 import numpy as np
 import pytest
+from generated_files import assert_committed_is_generated
 
 from model import kinematics as kin
 from model.base_motion import PaperWaves, StillBase
@@ -21,8 +20,6 @@ from model.urdf import BASE_MASS, closure_frame_pairs
 mujoco = pytest.importorskip("mujoco", reason="mujoco is not importable: pip install -e '.[mujoco]' (it is in the test extra)")
 
 from model.mjcf import CLOSURE_IMPEDANCE, DEFAULT_PATH, drive_base, mjcf_string  # noqa: E402
-
-_NUMBER = re.compile(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
 
 
 @pytest.fixture(scope="module")
@@ -47,12 +44,7 @@ def _prismatic(m) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_committed_file_is_what_the_generator_writes(params: StewartParameters) -> None:
-    committed, generated = DEFAULT_PATH.read_text(), mjcf_string(params)
-    stale = "urdf/stewart.xml is stale: run `python -m model.mjcf`"
-    assert _NUMBER.sub("#", committed) == _NUMBER.sub("#", generated), stale
-    a = np.array([float(x) for x in _NUMBER.findall(committed)])
-    b = np.array([float(x) for x in _NUMBER.findall(generated)])
-    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=stale)
+    assert_committed_is_generated(DEFAULT_PATH, mjcf_string(params), "python -m model.mjcf")
 
 
 def test_committed_file_loads_with_closures_motors_and_damping(params: StewartParameters) -> None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
@@ -11,6 +10,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 import pytest
+from generated_files import assert_committed_is_generated
 
 from model.parameters import StewartParameters
 from model.urdf import (
@@ -35,17 +35,8 @@ def model(params: StewartParameters) -> pin.Model:
     return pin.buildModelFromXML(urdf_string(params))
 
 
-_NUMBER = re.compile(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
-
-
 def test_committed_file_is_what_the_generator_writes(params: StewartParameters) -> None:
-    """Same text around the numbers, and the same numbers to 1e-12 (their last digits follow the machine's libm)."""
-    committed, generated = DEFAULT_PATH.read_text(), urdf_string(params)
-    stale = "urdf/stewart.urdf is stale: run `python -m model.urdf`"
-    assert _NUMBER.sub("#", committed) == _NUMBER.sub("#", generated), stale
-    a = np.array([float(x) for x in _NUMBER.findall(committed)])
-    b = np.array([float(x) for x in _NUMBER.findall(generated)])
-    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=stale)
+    assert_committed_is_generated(DEFAULT_PATH, urdf_string(params), "python -m model.urdf")
 
 
 def test_parses_with_expected_joints_and_frames(model: pin.Model) -> None:
