@@ -39,7 +39,6 @@ from model.plant import Plant, PlantInputError
 __all__ = [
     "ANIMATION_MAX_FRAMES",
     "BASELINE_SPACING",
-    "OUTPUT_FILES",
     "InternalError",
     "Outcomes",
     "PreparedRun",
@@ -54,18 +53,6 @@ __all__ = [
 BASELINE_SPACING = 0.1  # [s] the kinematic baseline is sampled every 0.1 s (500 points per 50 s window: whole periods, a small CSV)
 ANIMATION_MAX_FRAMES = 1800
 """animation.html holds at most this many frames: a long run plays at a lower frame rate, so the file's size is bounded."""
-OUTPUT_FILES = (
-    "timeseries.csv",
-    "uncontrolled_baseline.csv",
-    "summary.json",
-    "controller_log.txt",
-    "animation.html",
-    "fig3_uncontrolled.png",
-    "fig4_controlled.png",
-    "fig5_leg_forces.png",
-    "comparison.json",
-    "comparison.png",
-)
 
 
 @dataclass

@@ -47,7 +47,7 @@ from model.kinematics import skew
 from model.parameters import StewartParameters
 from model.payload import top_with_payload
 from model.urdf import BASE_MASS, base_plate_inertia, closure_frame_pairs, closure_names, leg_frame, leg_rod_inertia
-from model.visuals import leg_visual, plate_radius
+from model.visuals import MATERIALS, leg_visual, plate_radius
 
 __all__ = [
     "BASE_ARMATURE",
@@ -71,10 +71,6 @@ CLOSURE_IMPEDANCE = 0.9999
 """solimp impedance of the closures, at any violation (MuJoCo's mjMAXIMP: the stiffest soft constraint)."""
 BASE_ARMATURE = 1e8
 """[kg, kg m^2] armature on the base's six dofs: the deck is infinitely heavier than the mechanism."""
-
-
-_MATERIALS = (("deck", "0.35 0.38 0.42 1"), ("top", "0.85 0.55 0.15 1"), ("cylinder", "0.25 0.45 0.75 1"), ("piston", "0.82 0.82 0.85 1"))
-"""the URDF's materials."""
 
 
 def _f(x: float) -> str:
@@ -144,12 +140,7 @@ def mjcf_string(params: StewartParameters) -> str:
     )
     out += '  <default>\n    <geom contype="0" conaffinity="0"/>\n    <site size="0.004" rgba="0.9 0.1 0.1 1"/>\n  </default>\n'
     out += "  <asset>\n"
-    for name, rgba in (
-        ("deck", "0.35 0.38 0.42 1"),
-        ("top", "0.85 0.55 0.15 1"),
-        ("cylinder", "0.25 0.45 0.75 1"),
-        ("piston", "0.82 0.82 0.85 1"),
-    ):
+    for name, rgba in MATERIALS:
         out += f'    <material name="{name}" rgba="{rgba}"/>\n'
     out += "  </asset>\n  <worldbody>\n"
     out += '    <light pos="0 0 1.5" dir="0 0 -1" directional="true"/>\n'

@@ -6,16 +6,14 @@ generated from a :class:`StewartParameters` instance. Defaults are the paper's T
 plus the documented choices of ``DESIGN.md`` (base ring, leg masses, damping, stroke,
 force limit). All values are SI (m, kg, s, rad, N).
 
-Load overrides from YAML/JSON with :func:`load_parameters`; validation errors name the
-field and the value.
+Overrides come from a scenario's ``plant.parameters`` (:meth:`StewartParameters.with_updates`);
+validation errors name the field and the value.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from functools import cached_property
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -35,7 +33,6 @@ __all__ = [
     "RotationDesign",
     "StewartParameters",
     "TopPlatform",
-    "load_parameters",
 ]
 
 
@@ -334,24 +331,3 @@ def _validate(data: dict[str, Any], source: str) -> StewartParameters:
             field = ".".join(str(p) for p in err["loc"])
             lines.append(f"  {field} = {err.get('input')!r}: {err['msg']}")
         raise ParameterError(f"invalid parameters in {source}:\n" + "\n".join(lines)) from None
-
-
-def load_parameters(path: str | Path) -> StewartParameters:
-    """Read a YAML or JSON parameter file (nested overrides of the defaults)."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
-    if path.suffix == ".json":
-        data = json.loads(text)
-    else:
-        import yaml
-
-        try:
-            data = yaml.safe_load(text) or {}
-        except yaml.YAMLError as exc:
-            raise ParameterError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ParameterError(f"{path}: expected a mapping of parameter fields, got {type(data).__name__}")
-    return _validate(_deep_merge(StewartParameters().model_dump(), data), source=str(path))

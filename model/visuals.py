@@ -19,12 +19,14 @@ import numpy as np
 
 from model.parameters import BasePlatform, StewartParameters, TopPlatform
 
-__all__ = ["PLATE_MARGIN", "VISUAL_LENGTH_FRACTION", "LegVisual", "leg_visual", "plate_radius"]
+__all__ = ["MATERIALS", "PLATE_MARGIN", "VISUAL_LENGTH_FRACTION", "LegVisual", "leg_visual", "plate_radius"]
 
 PLATE_MARGIN = 0.015
 """[m] visual plate radius beyond the anchor ring."""
 VISUAL_LENGTH_FRACTION = 0.95
 """visual cylinder and piston length as a fraction of the shortest leg ``l0 - stroke``."""
+MATERIALS = (("deck", "0.35 0.38 0.42 1"), ("top", "0.85 0.55 0.15 1"), ("cylinder", "0.25 0.45 0.75 1"), ("piston", "0.82 0.82 0.85 1"))
+"""(name, RGBA) of the URDF's and the MJCF's materials."""
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from model.parameters import ParameterError, StewartParameters, load_parameters
+from model.parameters import ParameterError, StewartParameters
 
 
 def test_defaults_are_the_papers_table_and_design_choices() -> None:
@@ -55,18 +55,3 @@ def test_a_leg_rod_too_thick_for_its_length_names_the_field(name: str) -> None:
     p.with_updates({"legs": {name: 0.99 * limit}})
     with pytest.raises(ParameterError, match=rf"legs\.{name} = {1.01 * limit!r} m: a 0.1009 m leg rod cannot be thicker"):
         p.with_updates({"legs": {name: 1.01 * limit}})
-
-
-def test_parameter_file_errors_name_the_file(tmp_path) -> None:
-    good = tmp_path / "p.yaml"
-    good.write_text("payload:\n  mass: 6.5\n")
-    assert load_parameters(good).payload.mass == 6.5
-    bad = tmp_path / "bad.yaml"
-    bad.write_text("legs:\n  cylinder_mass: -0.2\n")
-    with pytest.raises(ParameterError, match=r"bad.yaml[\s\S]*legs.cylinder_mass = -0.2"):
-        load_parameters(bad)
-    with pytest.raises(ParameterError, match="cannot read parameter file"):
-        load_parameters(tmp_path / "missing.yaml")
-    (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
-    with pytest.raises(ParameterError, match="expected a mapping"):
-        load_parameters(tmp_path / "list.yaml")
