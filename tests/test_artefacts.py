@@ -5,6 +5,7 @@ Fake builds only (a few bytes written, a sleep): no compiler runs here except th
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import subprocess
@@ -114,12 +115,17 @@ def test_processes_started_together_build_once(cache: Path, tmp_path: Path) -> N
     counter, release = tmp_path / "counter", tmp_path / "release"
     env = {**os.environ, ENV_VAR: str(cache), "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
     errs = [tmp_path / f"err{i}" for i in range(3)]
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", _CHILD, str(counter), str(release)], env=env, stdout=subprocess.PIPE, stderr=err.open("w"), text=True
-        )
-        for err in errs
-    ]
+    with contextlib.ExitStack() as files:
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", _CHILD, str(counter), str(release)],
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=files.enter_context(err.open("w")),
+                text=True,
+            )
+            for err in errs
+        ]
     try:
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline:

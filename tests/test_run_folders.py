@@ -374,7 +374,7 @@ def test_signal_stops_the_run_with_its_outputs(tmp_path: Path, sig: signal.Signa
     assert not s["completed"] and s["stop_reason"].startswith(f"stopped by {sig.name} at t = ")
     rows = {f["name"]: f.get("rows") for f in s["files"]}
     assert rows["timeseries.csv"] == s["steps_done"] > 0
-    assert sum(1 for _ in (out / "timeseries.csv").open()) == s["steps_done"] + 1
+    assert len((out / "timeseries.csv").read_text().splitlines()) == s["steps_done"] + 1
     assert not _extracted(proc.pid), "the extracted FMU is removed"
     assert not list(tmp_path.glob("out.staging-*"))
 
