@@ -6,16 +6,14 @@ generated from a :class:`StewartParameters` instance. Defaults are the paper's T
 plus the documented choices of ``DESIGN.md`` (base ring, leg masses, damping, stroke,
 force limit). All values are SI (m, kg, s, rad, N).
 
-Load overrides from YAML/JSON with :func:`load_parameters`; validation errors name the
-field and the value.
+Overrides come from a scenario's ``plant.parameters`` (:meth:`StewartParameters.with_updates`);
+validation errors name the field and the value.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from functools import cached_property
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
@@ -35,7 +33,6 @@ __all__ = [
     "RotationDesign",
     "StewartParameters",
     "TopPlatform",
-    "load_parameters",
 ]
 
 
@@ -211,8 +208,8 @@ class ControllerDesign(_Frozen):
     sigma_r: float | None = Field(None, gt=0, description="[rad/s] resonant frequency; None = sigma_p")
     # Design choice (rationale in fmu/DESIGN_NOTES.md): the robust (polytopic) LMI over the whole
     # payload range is infeasible with a 45 deg sector; 70 deg with an 80 rad/s disk holds 1.36-10.1 kg,
-    # keeps the sampled loop stable to ~35 kg, and is stiff enough that a sudden 6.5 kg payload sags
-    # less than with the paper-like nominal design.
+    # keeps the sampled loop stable well beyond it (the mass: python -m fmu.synthesize, README), and is stiff
+    # enough that a sudden 6.5 kg payload sags less than with the paper-like nominal design.
     alpha: float = Field(0.5, gt=0, description="[1/s] D-region half-plane Re(s) < -alpha")
     rho: float = Field(80.0, gt=0, description="[rad/s] D-region disk radius")
     theta: float = Field(math.radians(70.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
@@ -262,7 +259,13 @@ class StewartParameters(_Frozen):
 
         l0 = self.home_leg_lengths
         if np.any(l0 <= 2 * self.legs.stroke):
-            raise ValueError(f"legs.stroke {self.legs.stroke} m leaves no positive leg length at the home pose (l0 = {l0.min():.4f} m)")
+            raise ValueError(f"legs.stroke = {self.legs.stroke!r} m must be below half the home leg length (l0 = {l0.min():.4f} m)")
+        rod = self.legs.rod_length_fraction * float(l0.min())
+        for name in ("cylinder_radius", "piston_radius"):  # a rod's axial inertia m r^2 / 2 <= 2 m rod^2 / 12 (model.urdf.leg_rod_inertia)
+            r = getattr(self.legs, name)
+            if r > rod / math.sqrt(3):
+                limit = rod / math.sqrt(3)
+                raise ValueError(f"legs.{name} = {r!r} m: a {rod:.4f} m leg rod cannot be thicker than {limit:.4f} m (rod / sqrt(3))")
         J = kinematics.top_jacobian(self, self.home_position, (1.0, 0.0, 0.0, 0.0), (0, 0, 0), (1.0, 0.0, 0.0, 0.0))
         cond = np.linalg.cond(J)
         if not np.isfinite(cond) or cond > 1e6:
@@ -322,28 +325,9 @@ def _validate(data: dict[str, Any], source: str) -> StewartParameters:
     except ValidationError as exc:
         lines = []
         for err in exc.errors():
-            field = ".".join(str(p) for p in err["loc"]) or "(root)"
-            value = err.get("input")
-            lines.append(f"  {field} = {value!r}: {err['msg']}")
+            if not err["loc"]:  # a check across fields (StewartParameters' validator): its message names the field
+                lines.append(f"  {err['msg'].removeprefix('Value error, ')}")
+                continue
+            field = ".".join(str(p) for p in err["loc"])
+            lines.append(f"  {field} = {err.get('input')!r}: {err['msg']}")
         raise ParameterError(f"invalid parameters in {source}:\n" + "\n".join(lines)) from None
-
-
-def load_parameters(path: str | Path) -> StewartParameters:
-    """Read a YAML or JSON parameter file (nested overrides of the defaults)."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
-    if path.suffix == ".json":
-        data = json.loads(text)
-    else:
-        import yaml
-
-        try:
-            data = yaml.safe_load(text) or {}
-        except yaml.YAMLError as exc:
-            raise ParameterError(f"{path}: not valid YAML: {exc}") from None
-    if not isinstance(data, dict):
-        raise ParameterError(f"{path}: expected a mapping of parameter fields, got {type(data).__name__}")
-    return _validate(_deep_merge(StewartParameters().model_dump(), data), source=str(path))

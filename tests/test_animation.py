@@ -18,10 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.animation import AnimationInputError, _frame_samples, leg_visual, write_animation
+from cosim.animation import AnimationInputError, frame_samples, warn_if_legs_show_a_gap, write_animation
 from model.base_motion import PaperWaves
 from model.kinematics import leg_lengths, quat_to_rot
 from model.parameters import StewartParameters
+from model.visuals import leg_visual
 
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")
@@ -72,8 +73,10 @@ def test_leg_visuals_overlap_over_the_whole_stroke_and_fit_the_shortest_leg(para
 
 def test_leg_visuals_warn_when_the_stroke_is_too_long_for_them(params: StewartParameters) -> None:
     long_stroke = params.with_updates({"legs": {"stroke": 0.09}})
+    visual = leg_visual(long_stroke)
+    assert visual.gap_above < np.max(long_stroke.home_leg_lengths + 0.09)
     with pytest.warns(UserWarning, match=r"legs\.stroke = 0\.09"):
-        leg_visual(long_stroke)
+        warn_if_legs_show_a_gap(long_stroke, visual)
 
 
 def test_the_runs_legs_stay_within_the_visual_overlap(params: StewartParameters, run: dict[str, np.ndarray]) -> None:
@@ -91,13 +94,13 @@ def test_the_runs_legs_stay_within_the_visual_overlap(params: StewartParameters,
 
 def test_frames_subsample_to_the_clip_rate() -> None:
     t = np.arange(0.0, 1.0 + 1e-9, 0.01) + 5.0  # 100 Hz samples starting at t0 = 5 s
-    frames, idx = _frame_samples(t, 30)
+    frames, idx = frame_samples(t, 30)
     assert frames[0] == 0 and frames[-1] == 30
     assert np.array_equal(frames, np.arange(31))  # every frame once, none skipped at 100 Hz > 30 fps
     # each frame takes the sample nearest its instant: within half a sample period (0.005 s) of k / 30
     assert np.all(np.abs((t[idx] - t[0]) - frames / 30) <= 0.005 + 1e-9)
     assert idx[3] == 10 and idx[30] == 100  # frames 3 and 30 fall exactly on samples 10 (t0 + 0.1 s) and 100
-    sparse_frames, sparse_idx = _frame_samples(np.array([0.0, 0.5, 2.0]), 30)  # sparser than fps: every sample kept
+    sparse_frames, sparse_idx = frame_samples(np.array([0.0, 0.5, 2.0]), 30)  # sparser than fps: every sample kept
     assert sparse_frames.tolist() == [0, 15, 60] and sparse_idx.tolist() == [0, 1, 2]
 
 

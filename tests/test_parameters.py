@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from model.parameters import ParameterError, StewartParameters, load_parameters
+from model.parameters import ParameterError, StewartParameters
 
 
 def test_defaults_are_the_papers_table_and_design_choices() -> None:
@@ -39,23 +39,19 @@ def test_bad_values_name_the_field(updates: dict, field: str) -> None:
 
 def test_unreachable_home_and_singular_home_jacobian() -> None:
     """Legs that cannot reach home, and a degenerate anchor layout, are rejected at construction."""
-    with pytest.raises(ParameterError, match="stroke"):
+    with pytest.raises(ParameterError, match=r"legs\.stroke = 0\.15 m must be below half the home leg length"):
         StewartParameters().with_updates({"legs": {"stroke": 0.15}})
     # all top anchors on one point: J_T loses its rotation columns
     with pytest.raises(ParameterError, match="singular"):
         StewartParameters().with_updates({"top": {"radius": 1e-9}})
 
 
-def test_parameter_file_errors_name_the_file(tmp_path) -> None:
-    good = tmp_path / "p.yaml"
-    good.write_text("payload:\n  mass: 6.5\n")
-    assert load_parameters(good).payload.mass == 6.5
-    bad = tmp_path / "bad.yaml"
-    bad.write_text("legs:\n  cylinder_mass: -0.2\n")
-    with pytest.raises(ParameterError, match=r"bad.yaml[\s\S]*legs.cylinder_mass = -0.2"):
-        load_parameters(bad)
-    with pytest.raises(ParameterError, match="cannot read parameter file"):
-        load_parameters(tmp_path / "missing.yaml")
-    (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
-    with pytest.raises(ParameterError, match="expected a mapping"):
-        load_parameters(tmp_path / "list.yaml")
+@pytest.mark.parametrize("name", ["cylinder_radius", "piston_radius"])
+def test_a_leg_rod_too_thick_for_its_length_names_the_field(name: str) -> None:
+    """The rods' axial inertia m r^2 / 2 must not exceed twice their transverse m L^2 / 12 (a rigid body's triangle
+    inequality): r <= L / sqrt(3), with L = rod_length_fraction * l0; rejected here, not when the URDF is built."""
+    p = StewartParameters()
+    limit = p.legs.rod_length_fraction * float(p.home_leg_lengths.min()) / math.sqrt(3)
+    p.with_updates({"legs": {name: 0.99 * limit}})
+    with pytest.raises(ParameterError, match=rf"legs\.{name} = {1.01 * limit!r} m: a 0.1009 m leg rod cannot be thicker"):
+        p.with_updates({"legs": {name: 1.01 * limit}})

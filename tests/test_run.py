@@ -96,6 +96,20 @@ def test_plant_integration_options_reach_the_plant(tmp_path: Path) -> None:
     assert (run.plant.integrator, run.plant.backend, run.plant.substep) == ("rk3", "python", 0.005)
 
 
+def test_a_stroke_too_long_for_the_leg_visuals_runs_and_is_drawn_with_a_gap(tmp_path: Path) -> None:
+    """legs.stroke = 0.065 m (beyond the 0.31 l0 the leg bodies can span, within the l0 / 2 the dynamics allow): the
+    multibody plant (built from the URDF) runs, the animation is written, with a warning naming the field."""
+    path = tmp_path / "stroke.yaml"
+    path.write_text(
+        "duration: 0.2\nplant: {type: multibody, parameters: {legs: {stroke: 0.065}}}\ncontroller: {type: uncontrolled}\n"
+        "outputs: {plots: false}\n"
+    )
+    with pytest.warns(UserWarning, match=r"legs\.stroke = 0\.065 m is too long for the leg visuals"):
+        (outcome,) = run_scenario_file(path, tmp_path / "out", progress=False)
+    assert outcome.result.completed and outcome.summary["parameters"]["legs"]["stroke"] == 0.065
+    assert (tmp_path / "out" / "animation.html").stat().st_size > 100_000
+
+
 def test_paper_controlled_rigid_forces_are_the_jacobian_map_of_the_wrench(tmp_path: Path) -> None:
     """The FMU's f equals J_T^-T [u_F; R_T u_tau] at the recorded poses (model.kinematics, independently)."""
     run_scenario_file(SCENARIOS / "paper_controlled_rigid.yaml", tmp_path, duration=0.3, animation=False, progress=False)
@@ -122,8 +136,23 @@ def test_compare_scenario_runs_both_plants(tmp_path: Path) -> None:
     data = json.loads((tmp_path / "comparison.json").read_text())
     assert set(data["runs"]) == {"rigid", "multibody"}
     diff = data["differences"]["multibody_minus_rigid"]
-    assert diff["samples"] == 20 and diff["position_rms_m"] >= 0.0
-    assert (tmp_path / "comparison.png").exists() and (tmp_path / "rigid" / "summary.json").exists()
+    # the differences, recomputed from the two runs' timeseries.csv (10 significant digits)
+    runs = {k: _csv(tmp_path / k / "timeseries.csv") for k in ("rigid", "multibody")}
+
+    def col(kind: str, names: list[str]) -> np.ndarray:
+        header, data = runs[kind]
+        return data[:, [header.index(n) for n in names]]
+
+    top = [f"top_{c}_m" for c in "xyz"]
+    forces = [f"f{i}_cmd_N" for i in range(1, 7)]
+    de = np.linalg.norm(col("multibody", top) - col("rigid", top), axis=1)
+    df = col("multibody", forces) - col("rigid", forces)
+    assert diff["samples"] == 20 == len(de)
+    assert diff["position_rms_m"] == pytest.approx(np.sqrt(np.mean(de**2)), rel=1e-6, abs=1e-10)
+    assert diff["position_peak_m"] == pytest.approx(de.max(), rel=1e-6, abs=1e-10)
+    assert diff["leg_force_rms_N"] == pytest.approx(np.sqrt(np.mean(df**2)), rel=1e-6, abs=1e-8)
+    assert diff["leg_force_peak_N"] > 0.0, "the two plants' legs differ (the multibody legs have mass), so must the forces"
+    assert (tmp_path / "comparison.png").read_bytes()[:4] == b"\x89PNG" and _summary(tmp_path / "rigid")["plant"] == "rigid"
 
 
 def test_bad_scenario_from_the_script_path_writes_nothing(tmp_path: Path) -> None:

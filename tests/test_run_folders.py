@@ -13,6 +13,7 @@ import sys
 import tempfile
 import time
 import zipfile
+from collections import namedtuple
 from pathlib import Path
 
 import pytest
@@ -20,6 +21,8 @@ import pytest
 from cosim import rundir
 from cosim.run import main
 from cosim.runner import run_scenario_file
+
+DiskUsage = namedtuple("DiskUsage", "total used free")  # what shutil.disk_usage returns
 
 REPO = Path(__file__).resolve().parents[1]
 RUN = [sys.executable, str(REPO / "cosim" / "run.py")]
@@ -202,7 +205,7 @@ def test_out_that_is_a_file_read_only_or_on_a_full_disk(
     assert "cannot write in" in capsys.readouterr().err
 
     with monkeypatch.context() as m:
-        m.setattr(rundir.shutil, "disk_usage", lambda p: shutil._ntuple_diskusage(10**9, 10**9 - 10**6, 10**6))
+        m.setattr(rundir.shutil, "disk_usage", lambda p: DiskUsage(10**9, 10**9 - 10**6, 10**6))
         assert main([str(scenario), "--out", str(tmp_path / "full"), "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "MiB free on the disk" in err and "Traceback" not in err
@@ -371,7 +374,7 @@ def test_signal_stops_the_run_with_its_outputs(tmp_path: Path, sig: signal.Signa
     assert not s["completed"] and s["stop_reason"].startswith(f"stopped by {sig.name} at t = ")
     rows = {f["name"]: f.get("rows") for f in s["files"]}
     assert rows["timeseries.csv"] == s["steps_done"] > 0
-    assert sum(1 for _ in (out / "timeseries.csv").open()) == s["steps_done"] + 1
+    assert len((out / "timeseries.csv").read_text().splitlines()) == s["steps_done"] + 1
     assert not _extracted(proc.pid), "the extracted FMU is removed"
     assert not list(tmp_path.glob("out.staging-*"))
 

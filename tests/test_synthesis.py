@@ -140,6 +140,8 @@ def test_committed_gains_match_a_fresh_robust_synthesis(params, robust):
     np.testing.assert_allclose(np.asarray(data["K"]), robust.K, rtol=1e-4, atol=1e-3 * np.abs(robust.K).max())
     assert data["masses"] == pytest.approx(list(ei.mass_range(params)))
     assert data["region"]["alpha"] == params.controller.alpha and data["region"]["rho"] == params.controller.rho
+    # the internal model K was designed around (its resonator at sigma_r, eq. 20) and the sample period it was checked at
+    assert data["report"]["sigma_r"] == params.sigma_r and data["report"]["T"] == params.controller.sample_period
 
 
 def test_infeasible_regions_are_named(params):
@@ -397,7 +399,7 @@ def test_ranges_follow_the_parameters(params):
 # ---- the paper's full form ----------------------------------------------------------------
 @pytest.mark.slow
 def test_full_21_state_solve_agrees_with_per_axis(params, paper_nominal):
-    """The paper's 21-state LMI (slow: ~7-15 s with Clarabel) gives the same mu and closed-loop eigenvalues."""
+    """The paper's 21-state LMI (slow) gives the same mu and closed-loop eigenvalues."""
     full = synthesize(params, region=PAPER_REGION, form="full")
     assert full.mu == pytest.approx(paper_nominal.mu, rel=1e-3)
     ev_full = np.linalg.eigvals(closed_loop(full.K, params.top.mass, params.sigma_r)[0])

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 import xml.etree.ElementTree as ET
@@ -11,6 +10,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 import pytest
+from generated_files import assert_committed_is_generated
 
 from model.parameters import StewartParameters
 from model.urdf import (
@@ -21,8 +21,8 @@ from model.urdf import (
     closure_names,
     leg_rod_inertia,
     urdf_string,
-    visual_lengths,
 )
+from model.visuals import leg_visual
 
 
 @pytest.fixture(scope="module")
@@ -35,17 +35,8 @@ def model(params: StewartParameters) -> pin.Model:
     return pin.buildModelFromXML(urdf_string(params))
 
 
-_NUMBER = re.compile(r"-?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?")
-
-
 def test_committed_file_is_what_the_generator_writes(params: StewartParameters) -> None:
-    """Same text around the numbers, and the same numbers to 1e-12 (their last digits follow the machine's libm)."""
-    committed, generated = DEFAULT_PATH.read_text(), urdf_string(params)
-    stale = "urdf/stewart.urdf is stale: run `python -m model.urdf`"
-    assert _NUMBER.sub("#", committed) == _NUMBER.sub("#", generated), stale
-    a = np.array([float(x) for x in _NUMBER.findall(committed)])
-    b = np.array([float(x) for x in _NUMBER.findall(generated)])
-    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-15, err_msg=stale)
+    assert_committed_is_generated(DEFAULT_PATH, urdf_string(params), "python -m model.urdf")
 
 
 def test_parses_with_expected_joints_and_frames(model: pin.Model) -> None:
@@ -117,10 +108,16 @@ def test_visual_cylinder_and_piston_overlap_over_the_stroke(params: StewartParam
             assert c_hi <= l0 + d, "the cylinder pokes past the piston tip"
 
 
-def test_stroke_too_long_for_overlap_is_rejected(params: StewartParameters) -> None:
+def test_a_stroke_too_long_for_the_visuals_is_drawn_with_a_gap_not_rejected(params: StewartParameters) -> None:
+    """The drawing never rejects what the dynamics accept: the URDF builds, with the animation's leg lengths."""
     long_stroke = params.with_updates({"legs": {"stroke": 0.07}})
-    with pytest.raises(ValueError, match=r"legs\.stroke = 0\.07"):
-        visual_lengths(long_stroke)
+    root = ET.fromstring(urdf_string(long_stroke))
+    visual = leg_visual(long_stroke)
+    c_lo, c_hi, _ = _visual_extent(root, "leg1_cylinder")
+    p_lo, p_hi, _ = _visual_extent(root, "leg1_piston")
+    assert c_hi - c_lo == pytest.approx(visual.cylinder_length) and p_hi - p_lo == pytest.approx(visual.piston_length)
+    assert c_hi <= np.min(long_stroke.home_leg_lengths) - 0.07, "the cylinder must still fit the shortest leg"
+    assert visual.gap_above < np.max(long_stroke.home_leg_lengths) + 0.07, "at this stroke the bodies cannot span the longest leg"
 
 
 def test_closures_are_listed_in_the_urdf(params: StewartParameters) -> None:
