@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import atexit
 import ctypes
+import itertools
 import os
 import shutil
 import tempfile
@@ -59,6 +60,58 @@ FORCE_OUTPUT = (OUTPUTS[0].name, OUTPUTS[0].size)
 OPTIONAL_OUTPUTS = tuple((g.name, g.size) for g in OUTPUTS[1:])
 
 
+class _LogRouter:
+    """One FMI logger for the whole process, routing each message to the log of the instance that sent it.
+
+    fmpy's ``addLoggerProxy`` (which formats the FMU's printf-style messages) keeps a single Python callback per
+    process: a callback owned by one controller would receive the messages of every other live instance, and once
+    its controller is gone a later message would call freed memory. So the callback lives here, for the process,
+    and instances are told apart by their (unique) instance names.
+    """
+
+    def __init__(self) -> None:
+        self._logs: dict[str, deque[str]] = {}
+        self._count = itertools.count(1)
+        self._callbacks: object | None = None
+        self._python_logger: object | None = None
+
+    def unique_name(self, name: str) -> str:
+        return f"{name}#{next(self._count)}"
+
+    def callbacks(self, instance: str, log: deque[str]) -> object:
+        """The callback struct to instantiate ``instance`` with; its messages go to ``log``."""
+        from ctypes import byref
+
+        from fmpy import calloc, free
+        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        from fmpy.logging import addLoggerProxy
+
+        self._logs[instance] = log
+        if self._callbacks is None:
+            self._python_logger = fmi2CallbackLoggerTYPE(self._log)
+            cb = fmi2CallbackFunctions()
+            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self._callbacks = cb
+        cb = self._callbacks
+        cb.logger = self._python_logger  # (re)point the process's proxy here: another fmpy user may have taken it
+        addLoggerProxy(byref(cb))
+        return cb
+
+    def forget(self, instance: str) -> None:
+        self._logs.pop(instance, None)
+
+    def _log(self, component: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+        log = self._logs.get((instance or b"").decode(errors="replace"))
+        if log is None:
+            return
+        label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] if 0 <= status <= 5 else str(status)
+        log.append(f"[{label}] [{(category or b'').decode(errors='replace')}] {(message or b'').decode(errors='replace')}")
+
+
+_LOG_ROUTER = _LogRouter()
+
+
 class FMUController:
     """An FMI 2.0 co-simulation FMU driven through fmpy's ``FMU2Slave``.
 
@@ -80,7 +133,7 @@ class FMUController:
         check_fmu_interface(self.model_description, self.parameters, self.path)
         self._unzipdir = extract(str(self.path), tempfile.mkdtemp(prefix=f"{_EXTRACT_PREFIX}{os.getpid()}-"))
         _EXTRACTED.add(self._unzipdir)
-        self._instance_name = instance_name
+        self._instance_name = _LOG_ROUTER.unique_name(instance_name)
         self._fmu = None
         self.log: deque[str] = deque(maxlen=500)
         self._in_vr = self._vrs([f"{base}[{i}]" for base, n in INPUT_LAYOUT for i in range(1, n + 1)])
@@ -96,10 +149,6 @@ class FMUController:
     def _vrs(self, names: list[str]) -> ctypes.Array:
         return (ctypes.c_uint * len(names))(*[self._variables[n].valueReference for n in names])
 
-    def _logger(self, component: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
-        label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] if 0 <= status <= 5 else str(status)
-        self.log.append(f"[{label}] [{(category or b'').decode(errors='replace')}] {(message or b'').decode(errors='replace')}")
-
     def _call(self, what: str, fn: Callable[[], object]) -> object:
         from fmpy.fmi1 import FMICallException
 
@@ -109,25 +158,10 @@ class FMUController:
             raise ControllerError(f"{self.path.name}: {what}: {exc}", status=exc.status, log=list(self.log)) from None
 
     def start(self, t0: float) -> None:
-        from ctypes import byref
-
-        from fmpy import calloc as fmpy_calloc
-        from fmpy import free as fmpy_free
-        from fmpy.fmi2 import (
-            FMU2Slave,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-        )
-        from fmpy.logging import addLoggerProxy
+        from fmpy.fmi2 import FMU2Slave
 
         md = self.model_description
-        self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmpy_calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmpy_free)
-        addLoggerProxy(byref(self._callbacks))  # formats the FMU's printf-style messages
+        self._callbacks = _LOG_ROUTER.callbacks(self._instance_name, self.log)
         self._fmu = FMU2Slave(
             guid=md.guid, unzipDirectory=self._unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self._instance_name
         )
@@ -210,6 +244,7 @@ class FMUController:
     def close(self) -> None:
         """Terminate and free the instance (best effort after an error), remove the extracted FMU."""
         self._free_instance()
+        _LOG_ROUTER.forget(self._instance_name)
         shutil.rmtree(self._unzipdir, ignore_errors=True)
         _EXTRACTED.discard(self._unzipdir)
 

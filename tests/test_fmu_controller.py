@@ -1,0 +1,50 @@
+"""The master's FMU adapter: each instance's log messages reach that instance's log, whoever else uses fmpy in the process."""
+
+from __future__ import annotations
+
+import dataclasses
+import gc
+
+import numpy as np
+import pytest
+
+from cosim.fmu_controller import FMUController
+from cosim.master import ControllerError
+from model.parameters import StewartParameters
+from model.signals import home_inputs
+
+
+def _bad_sample(controller: FMUController) -> ControllerError:
+    """Feed a non-finite input: the FMU refuses it with an error it logs."""
+    bad = dataclasses.replace(home_inputs(StewartParameters()), top_p=np.array([np.nan, 0.0, 0.18]))
+    with pytest.raises(ControllerError) as err:
+        controller.outputs(bad)
+    return err.value
+
+
+def test_two_live_instances_keep_their_own_logs(built_fmu) -> None:
+    """fmpy keeps one logger per process: the messages of one instance must not land in another's log."""
+    a, b = FMUController(built_fmu.path, instance_name="run"), FMUController(built_fmu.path, instance_name="run")
+    try:
+        a.start(0.0)
+        b.start(0.0)  # started last: a process-wide callback of its own would now receive a's messages too
+        _bad_sample(a)
+        assert any("top.p" in line for line in a.log)
+        assert not any("top.p" in line for line in b.log)
+    finally:
+        a.close()
+        b.close()
+
+
+def test_a_closed_instance_leaves_the_logger_working(built_fmu) -> None:
+    """After an instance is closed and collected, the next instance's messages are still logged (no freed callback)."""
+    first = FMUController(built_fmu.path)
+    first.start(0.0)
+    second = FMUController(built_fmu.path)
+    second.start(0.0)
+    first.close()
+    del first
+    gc.collect()
+    error = _bad_sample(second)
+    assert any("top.p" in line for line in error.log)
+    second.close()
