@@ -30,6 +30,7 @@ import timeit
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from model import kinematics as kin
 from model.base_motion import PaperWaves, StillBase
@@ -183,22 +184,33 @@ def main(argv: list[str] | None = None) -> None:
 
     plant = make_mb(backend="python")
     plant.step(np.zeros(6), H)
-    mech = plant._full
-    q, v, tau = plant.q.copy(), plant.v.copy(), np.zeros(mech.model.nv)
-    t_cd = _micro(lambda: mech.acceleration(q, v, tau), 1000)
+    mech, node = plant.mechanism, plant.node()
+    q, v, tau = plant.q.copy(), plant.v.copy(), np.zeros(mech.fixed.nv)
+    t_cd = _micro(
+        lambda: pin.constraintDynamics(mech.fixed, mech.data, q, v, tau, mech.constraints, mech.constraint_datas, mech.settings), 1000
+    )
+    t_frame = _micro(lambda: mech.frame_force(node, q, v), 1000)
+    t_eval = _micro(lambda: mech.acceleration(node, q, v, tau), 500)
     t_base = _micro(lambda: waves(1.2345), 500)
-    t_eval = _micro(lambda: plant._derivative(1.2345, q.copy(), v.copy()), 500)
     t_out = _micro(plant.outputs, 200)
-    print(f"one constraintDynamics call from Python (nv = {mech.model.nv}, {mech.data.lambda_c.size} constraint rows): {t_cd:.1f} us")
-    print(f"one base-motion evaluation (PaperWaves): {t_base:.1f} us; one full dynamics evaluation (base, forces, solve): {t_eval:.1f} us")
-    print(f"one outputs() (Python loop; incl. one constraintDynamics for the deck wrench, reused by the next step): {t_out:.1f} us")
+    print(
+        f"one constraintDynamics call from Python (the prescribed base's fixed model: nv = {mech.fixed.nv}, "
+        f"{mech.n_rows} constraint rows): "
+        f"{t_cd:.1f} us; the moving frame's generalised force (two RNEA passes): {t_frame:.1f} us; one dynamics evaluation "
+        f"(both): {t_eval:.1f} us"
+    )
+    print(
+        f"one base-motion evaluation (PaperWaves): {t_base:.1f} us; "
+        f"one outputs() (Python loop, incl. one solve for the deck wrench): {t_out:.1f} us"
+    )
     fast = make_mb()
     if fast.backend == "compiled":
         fast.step(np.zeros(6), H)
-        stepper, row = fast._full.compiled, fast._base(fast.t).row
+        stepper, row = fast.compiled_stepper, fast.node().row
         t_c = _micro(lambda: stepper.evaluate(fast.q, fast.v, np.zeros(6), row), 1000)
         print(
-            f"one compiled evaluation (constraintDynamics + deck wrench, closure gap, energy, cond(J_T), through ctypes): {t_c:.1f} us; "
+            f"one compiled evaluation (nv = {stepper.nv}, {stepper.n_rows} constraint rows: constraintDynamics + the frame's force + deck "
+            f"wrench, closure gap, energy, cond(J_T), through ctypes): {t_c:.1f} us; "
             f"one outputs() after a step (compiled loop: the step's own end evaluation, no solve): {_micro(fast.outputs, 200):.1f} us"
         )
         inside, total = compiled_split(make_mb, args.seconds, params)

@@ -36,6 +36,9 @@ import numpy as np
 import pinocchio as pin
 
 from model.artefacts import ArtefactError, cached_artefact, compiler_identity, cpu_identity, package_versions
+from model.base_nodes import NODE_SIZE
+from model.integrators import Tableau
+from model.mechanism import Mechanism
 from model.plant import PlantDivergedError
 
 __all__ = [
@@ -53,8 +56,6 @@ __all__ = [
 ]
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
-NODE_SIZE = 20
-"""numbers per base node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
 OUTPUT_SIZE = 29
 """numbers of one evaluation (:meth:`CompiledStepper.evaluate`) before the actuators' lengths and rates."""
 POSE = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16), slice(16, 20))
@@ -176,11 +177,11 @@ def _load() -> ctypes.CDLL:
         raise CompiledStepperError(f"loading {library} failed: {exc}") from None
     dp, ip, vp, cp = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long), ctypes.c_void_p, ctypes.c_char_p
     i, d = ctypes.c_int, ctypes.c_double
-    lib.stepper_create.argtypes = [cp, i, ip, dp, d, d, ctypes.c_long, ctypes.c_long, dp, dp, cp, i]
+    lib.stepper_create.argtypes = [cp, cp, i, ip, dp, d, d, ctypes.c_long, d, dp, dp, cp, i]
     lib.stepper_create.restype = vp
     lib.stepper_destroy.argtypes = [vp]
     lib.stepper_destroy.restype = None
-    lib.stepper_set_method.argtypes = [vp, i, dp, dp, i]
+    lib.stepper_set_method.argtypes = [vp, i, dp, dp]
     lib.stepper_dimensions.argtypes = [vp, *[ctypes.POINTER(i)] * 4]
     # per-step calls take buffer addresses (plain ints): numpy's ctypes conversions cost ~3-5 us per array
     lib.stepper_set_actuators.argtypes = [vp, i, ip, ip, dp, dp]
@@ -198,44 +199,39 @@ def _long_ptr(a: np.ndarray) -> ctypes._Pointer:
 
 
 class CompiledStepper:
-    """One Pinocchio model of the mechanism with its constraints, on the C++ side.
+    """One :class:`model.mechanism.Mechanism` (its fixed and full models, its closures) on the C++ side.
 
-    ``closures``: per 3D closure, (joint 1, placement 1, joint 2, placement 2) as in ``pin.RigidConstraintModel``;
-    the base's 6D constraint (to the world, LOCAL) comes first, as in :class:`model.multibody._Mechanism`.
-    ``payload``: the top's dynamic parameters at payload share 0 and per unit share (``bare + k share``).
+    ``method``: the explicit Runge-Kutta tableau (:class:`model.integrators.Tableau`) of every substep.
     ``anchors``: base anchors b_i (base frame) and top anchors a_i (top frame), 6 x 3 each, for cond(J_T).
-    ``tableau``: (A, b) of an explicit Runge-Kutta method, or None for semi-implicit Euler.
     ``actuators``: the actuated joints (configuration indices, velocity indices, length offsets [m], viscous damping
     [N s/m]): each takes the force f_i - c_i dq_i/dt and has the length offset_i + q_i; none (legs locked) when None.
     """
 
     def __init__(
         self,
-        model: pin.Model,
-        closures: list[tuple[int, pin.SE3, int, pin.SE3]],
+        mechanism: Mechanism,
         baumgarte: tuple[float, float],
-        base_joint: int,
-        top_joint: int,
-        payload: tuple[np.ndarray, np.ndarray],
+        method: Tableau,
         anchors: tuple[np.ndarray, np.ndarray],
-        tableau: tuple[np.ndarray, np.ndarray] | None,
         actuators: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self._lib = load_library()
+        closures = mechanism.closures
         joints = np.array([j for c in closures for j in (c[0], c[2])], dtype=np.int64)
         placements = np.array([x for c in closures for x in (*pin.SE3ToXYZQUAT(c[1]), *pin.SE3ToXYZQUAT(c[3]))], dtype=float)
-        pay = np.ascontiguousarray(np.concatenate(payload), dtype=float)
+        pay = np.ascontiguousarray(np.concatenate(mechanism.payload), dtype=float)
         anchor_array = np.ascontiguousarray(np.concatenate([np.asarray(a, dtype=float).reshape(6, 3) for a in anchors]))
         err = ctypes.create_string_buffer(_ERR_LEN)
         handle = self._lib.stepper_create(
-            model.saveToString().encode(),
+            mechanism.fixed.saveToString().encode(),
+            mechanism.full.saveToString().encode(),
             len(closures),
             _long_ptr(joints),
             _ptr(placements),
             float(baumgarte[0]),
             float(baumgarte[1]),
-            base_joint,
-            top_joint,
+            mechanism.top_joint,
+            float(mechanism.gravity),
             _ptr(pay),
             _ptr(anchor_array),
             err,
@@ -244,13 +240,9 @@ class CompiledStepper:
         if not handle:
             raise CompiledStepperError(err.value.decode())
         self._handle = handle
-        if tableau is None:
-            self._lib.stepper_set_method(handle, 1, _ptr(np.zeros(1)), _ptr(np.ones(1)), 1)
-            self.stages = 1
-        else:
-            A, b = (np.ascontiguousarray(x, dtype=float) for x in tableau)
-            self._lib.stepper_set_method(handle, len(b), _ptr(A), _ptr(b), 0)
-            self.stages = len(b)
+        A, b = (np.ascontiguousarray(x, dtype=float) for x in (method.A, method.b))
+        self._lib.stepper_set_method(handle, method.stages, _ptr(A), _ptr(b))
+        self.stages = method.stages
         q_idx, v_idx, offsets, damping = actuators if actuators is not None else (np.zeros(0, dtype=np.int64),) * 2 + (np.zeros(0),) * 2
         q_idx, v_idx = (np.ascontiguousarray(x, dtype=np.int64) for x in (q_idx, v_idx))
         offsets, damping = (np.ascontiguousarray(np.broadcast_to(x, q_idx.shape), dtype=float) for x in (offsets, damping))
@@ -262,7 +254,7 @@ class CompiledStepper:
             raise CompiledStepperError(
                 f"the compiled stepper gives {n_out.value} outputs, this module reads {OUTPUT_SIZE + 2 * self.n_actuators}: rebuild it"
             )
-        self.nq, self.nv = nq.value, nv.value
+        self.nq, self.nv, self.n_rows = nq.value, nv.value, rows.value
         self._err = err
         # persistent buffers at fixed addresses: inputs are copied in (~0.5 us each), results copied out
         self._q, self._q_end = np.zeros(self.nq), np.zeros(self.nq)
@@ -314,7 +306,7 @@ class CompiledStepper:
             self._nodes = np.zeros(nodes.size)
             self._lengths = np.zeros((n, self.n_actuators))
             a["_nodes"], a["_lengths"] = self._nodes.ctypes.data, self._lengths.ctypes.data
-        self._nodes[:] = nodes
+        self._nodes[:] = nodes.reshape(-1)
         status = self._lib.stepper_advance(
             self._handle,
             a["_q"],
@@ -334,7 +326,7 @@ class CompiledStepper:
             raise PlantDivergedError(self._err.value.decode())
         if status != 0:
             raise RuntimeError(self._err.value.decode())
-        return self._q_end.copy(), self._v_end.copy(), self._lengths.copy(), self._out.copy()
+        return self._q_end.copy(), self._v_end.copy(), self._lengths.copy(), self._out.copy()  # fresh arrays: the caller keeps them
 
     def _load(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray) -> None:
         self._q[:] = q

@@ -1,4 +1,4 @@
-"""The compiled integration loop (model/cpp/stepper.cpp) against the Python loop of model/multibody.py.
+"""The compiled integration loop (model/cpp/stepper.cpp) against the Python reference loop (model/integrators.py).
 
 Two implementations of the same stages on the same Pinocchio model: they must agree step by step to
 rounding, in every integrator, with several substeps per step, with a payload ramp, waves and forces
@@ -40,8 +40,14 @@ def _assert_same(fast: MultibodyPlant, slow: MultibodyPlant, scale_v: float) -> 
 
 @pytest.mark.parametrize(("integrator", "substep"), [("rk3", 1e-2), ("rk4", 1e-2), ("rk4", 2.5e-3), ("rk2", 5e-3), ("euler", 2e-3)])
 def test_compiled_steps_equal_python_steps(params: StewartParameters, integrator: str, substep: float) -> None:
-    """Servoed legs over waves and a payload ramp (new forces every step): states and outputs agree at every step."""
-    fast, slow = _pair(params, integrator=integrator, substep=substep)
+    """Servoed legs over waves and a payload ramp (new forces every step): states and outputs agree at every step.
+
+    Explicit Euler's first-order error leaves legs resting on their stops, where each substep decides on a hair whether a
+    leg is past its stop (a contact is discontinuous): rounding-level differences of the two loops then become a stop one
+    substep earlier or later. Its case runs with the stops only counted; the other methods' cases go through stops.
+    """
+    stops = {"end_stops": False} if integrator == "euler" else {}
+    fast, slow = _pair(params, integrator=integrator, substep=substep, **stops)
     f0 = slow.holding_forces()
     moved = 0.0
     for k in range(40):
@@ -58,7 +64,7 @@ def test_compiled_steps_equal_python_steps(params: StewartParameters, integrator
         forces = f0 - 300.0 * (os_.leg_lengths - params.home_leg_lengths) - 5.0 * os_.leg_rates + 2.0 * np.sin(np.arange(6) + k)
         fast.step(forces, 0.01)
         slow.step(forces, 0.01)
-        moved = max(moved, float(np.abs(slow.v[slow._full.joints.top_v]).max()))
+        moved = max(moved, float(np.abs(slow.outputs().top_v).max()))
         _assert_same(fast, slow, float(np.abs(slow.v).max()))
     assert moved > 1e-3  # the comparison saw motion, not a mechanism at rest
     assert fast.t == slow.t == pytest.approx(0.05 + 40 * 0.01, abs=1e-12)

@@ -1,4 +1,4 @@
-"""Physics checks of the Pinocchio closed-chain plant (model/multibody.py).
+"""Physics checks of the Pinocchio closed-chain plant (model/multibody.py, model/mechanism.py).
 
 Each test compares against something computed another way: the rigid eq. (3) plant in the
 massless-leg limit, virtual work through the kinematic Jacobian, conservation of energy,
@@ -153,16 +153,11 @@ def test_deck_wrench_follows_newton_for_the_whole_mechanism(params: StewartParam
     waves = PaperWaves(sigma_p=params.sigma_p)
     plant = MultibodyPlant(params, waves, substep=1e-3, t0=3.0)
     f = plant.holding_forces() + np.array([3.0, -2.0, 1.0, 0.5, -1.0, 2.0])
-    mech = plant._full
-    base_mass = mech.base_inertia.mass
-    total = sum(mech.model.inertias[j].mass for j in range(mech.model.njoints)) - base_mass
+    total = sum(inertia.mass for inertia in plant.free.full.inertias)  # the base body is massless in the full model
 
     def momentum() -> np.ndarray:
-        """Linear momentum of everything but the base: total (Pinocchio's CoM velocity) minus the base's own."""
-        pin.centerOfMass(mech.model, mech.data, plant.q, plant.v)
-        base = waves(plant.t)
-        v_base_com = base.v + np.cross(base.omega, base.R @ mech.base_inertia.lever)
-        return (total + base_mass) * mech.data.vcom[0] - base_mass * v_base_com
+        """Linear momentum of everything but the base (Pinocchio's CoM velocity of the full model, world frame)."""
+        return plant.momentum()
 
     h = 1e-3
     plant.step(f, h)
@@ -191,16 +186,16 @@ def test_energy_is_conserved_with_conservative_leg_springs(params: StewartParame
 
     plant = MultibodyPlant(free, StillBase(), substep=5e-4, integrator="rk4", leg_force_hook=spring)
     # lowest natural frequency about home: K = k J^T J against the mechanism's mass matrix in top coordinates
-    mech = plant._full
-    G = np.column_stack([plant.assemble(StillBase()(0.0), free.home_position, Q0, e[:3], e[3:])[1] for e in np.eye(6)])
-    M = G.T @ pin.crba(mech.model, mech.data, plant.q) @ G
+    G = np.column_stack([plant.assemble(plant.node(), free.home_position, Q0, e[:3], e[3:])[1] for e in np.eye(6)])
+    M = G.T @ plant.free.mass_matrix(plant.q) @ G
     J = kin.top_jacobian(free, free.home_position, Q0, np.zeros(3), Q0)
     w_min = np.sqrt(np.min(np.linalg.eigvals(np.linalg.solve(M, k * J.T @ J)).real))
     assert w_min / (2 * np.pi) >= 5.0
 
     rng = np.random.default_rng(5)
     plant.set_top_state(np.asarray(free.home_position), Q0, rng.uniform(-0.15, 0.15, 3), rng.uniform(-1.5, 1.5, 3))
-    kinetic0 = pin.computeKineticEnergy(mech.model, mech.data, plant.q, plant.v)  # the base is still: all of it is the mechanism's
+    full = plant.free
+    kinetic0 = pin.computeKineticEnergy(full.full, full.full_data, *plant.world_state())  # the base is still: all of it is the mechanism's
     spring_energy, energy = [], []
     for _ in range(500):
         out = plant.outputs()
@@ -325,20 +320,20 @@ def test_reusing_the_outputs_solve_changes_nothing(params: StewartParameters) ->
 
 def test_payload_inertia_matches_the_payload_module(params: StewartParameters) -> None:
     """The plant's top inertia (interpolated in dynamic parameters) is model.payload's body at every share, ramped or not."""
-    from model.multibody import _payload_share
+    from model.base_nodes import payload_shares
     from model.payload import payload_fraction, top_with_payload
 
     for ramp in (2.0, 0.0):
         loaded = params.with_updates({"payload": {"mass": 6.5, "offset": (0.02, -0.015, 0.03), "ramp_time": ramp}})
         plant = MultibodyPlant(loaded, StillBase())
-        mech = plant._full
+        mech = plant.free
         for t in (0.0, 0.3, 1.0, 1.7, 2.0, 5.0):
-            assert _payload_share(loaded, t) == payload_fraction(loaded, t)
-            mech.set_payload(loaded, t)
+            assert payload_shares(loaded, np.array([t]))[0] == payload_fraction(loaded, t)
+            mech.set_payload(payload_fraction(loaded, t))
             body = top_with_payload(loaded, t)
             S = kin.skew(body.com)
             expected = pin.Inertia(body.mass, body.com, body.inertia + body.mass * S @ S).matrix()
-            got = mech.model.inertias[mech.joints.top].matrix()
+            got = mech.top_inertia().matrix()
             np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13 * np.abs(expected).max())
         assert body.mass > loaded.top.mass + 6.0  # the payload is in
 

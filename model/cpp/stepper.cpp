@@ -1,17 +1,24 @@
-// The multibody plant's integration loop in C++: the same Runge-Kutta (Munthe-Kaas on the top
-// free-flyer) stages, prescribed base and Baumgarte closures as model/multibody.py, around the
-// same pinocchio::constraintDynamics, without Python's per-call cost between the solves. One call
-// (stepper_advance) runs a communication step and evaluates its end for the plant's outputs.
+// The multibody plant's integration loop in C++: the same explicit Runge-Kutta tableau (Munthe-Kaas on the top
+// free-flyer), prescribed base and Baumgarte closures as the Python reference loop (model/integrators.py with
+// model/mechanism.py), around the same pinocchio::constraintDynamics, without Python's per-call cost between the
+// solves. One call (stepper_advance) runs a communication step and evaluates its end for the plant's outputs.
 //
-// Python (model/compiled_stepper.py) builds the Pinocchio model, serialises it to text and
-// passes it here with the constraint definitions; nothing of the mechanism is rebuilt on this
-// side. The base's motion is evaluated in Python and passed as one row per Runge-Kutta node:
+// Two Pinocchio models of one mechanism, both serialised from Python (nothing is rebuilt here):
+//   fixed: the legs and the top's free-flyer hung off the base, the base frame as the universe (nv = 24 with free legs),
+//          the model the state (q, v) lives in and constraintDynamics solves on, with the 18 loop-closure rows;
+//   full:  the same tree below a free-flyer base (its first joint, massless), configuration [q_B; q], velocity [v_B; v].
+// The moving base frame enters as a generalised force (model/mechanism.py, prescribed base):
+//   tau' = tau - rnea_full([q_B; q], [v_B; v], [a_B; 0])_r + rnea_fixed(q, v, 0),
+// with the fixed model's gravity rotated into the base frame; the deck wrench is the base rows of
+// rnea_full(..., [a_B; a]) (the closure forces are internal to the tree below the base).
+// The base's motion is evaluated in Python and passed as one row per Runge-Kutta node:
 //   p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share k   (20 numbers)
 // Every function returns 0 on success, or -1 (-2: the state became non-finite) with a message in err; no exception
 // crosses the C API.
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
 #include <pinocchio/algorithm/energy.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
 #include <pinocchio/spatial.hpp>
@@ -24,6 +31,7 @@
 #include <exception>
 #include <limits>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -38,18 +46,22 @@ using ConstraintModels = std::vector<pin::RigidConstraintModel>;
 using ConstraintDatas = std::vector<pin::RigidConstraintData>;
 
 struct Stepper {
-  pin::Model model;
-  pin::Data data;
+  pin::Model model, full;  // fixed (base frame as universe) and full (free-flyer base first, massless)
+  pin::Data data, full_data;
   ConstraintModels constraint_models;
   ConstraintDatas constraint_datas;
   pin::ProximalSettings settings;  // defaults: mu = 0, one iteration = the exact KKT solve
-  int base_q = 0, base_v = 0, top_q = 0, top_v = 0, top_joint = 0;
+  int top_q = 0, top_v = 0, top_joint = 0, full_top_joint = 0;
+  double gravity = 9.81;
   Eigen::Matrix<double, 10, 1> payload_bare, payload_share;
   Eigen::Matrix<double, 3, 6> base_anchors, top_anchors;  // b_i in the base frame, a_i in the top frame (columns)
-  // explicit Runge-Kutta tableau (s stages, A strictly lower triangular, row-major), or semi-implicit Euler
+  // explicit Runge-Kutta tableau: s stages, A strictly lower triangular (row-major), weights b
   int stages = 0;
-  bool euler = false;
   std::vector<double> A, b;
+  // the node applied last: base rotation, body twist and spatial acceleration (base frame)
+  Eigen::Matrix3d Rb;
+  pin::SE3 oMb;
+  pin::Motion v_base, a_base;
   // the last evaluate(): its factorisation serves the next step's first stage when that starts from the same state
   bool last_valid = false;
   VectorXd last_q, last_v, last_tau, last_a;
@@ -59,30 +71,40 @@ struct Stepper {
   std::vector<int> act_q, act_v;
   std::vector<double> act_offset, act_damping;
   VectorXd forces;
-  // work vectors of substep(), sized by stepper_set_method (no allocation per step)
+  // work vectors, sized by stepper_set_method (no allocation per step)
   std::vector<VectorXd> du, dv;
-  VectorXd tau, u, vi, qi, dq, dvel;
-  explicit Stepper(const pin::Model& m) : model(m), data(m) {}
+  VectorXd tau, tau_frame, u, vi, qi, dq, dvel, qf, vf, af;
+  Stepper(const pin::Model& fixed, const pin::Model& full_model) : model(fixed), full(full_model), data(fixed), full_data(full_model) {}
 };
 
 void set_error(char* err, int len, const std::string& msg) {
   if (err != nullptr && len > 0) std::snprintf(err, static_cast<size_t>(len), "%s", msg.c_str());
 }
 
-// The prescribed base at one node, in the base free-flyer's terms (mirrors _BaseState in model/multibody.py):
-// configuration [p, x y z w], body twist (R^T v, R^T omega), and the 6D LOCAL constraint's spatial acceleration
-// (R^T (a - omega x v), R^T alpha).
-void apply_node(Stepper& s, const double* node, VectorXd& q, VectorXd& v) {
+// The prescribed base at one node (mirrors model/base_nodes.py): the full model's base coordinates [p, x y z w], its
+// body twist (R^T v, R^T omega) and spatial acceleration (R^T (a - omega x v), R^T alpha); the fixed model's gravity
+// R^T g; the payload share's top inertia in both models.
+void apply_node(Stepper& s, const double* node) {
   const Eigen::Map<const Eigen::Vector3d> p(node), lin(node + 7), omega(node + 10), acc(node + 13), alpha(node + 16);
   const Eigen::Quaterniond quat(node[3], node[4], node[5], node[6]);
-  const Eigen::Matrix3d Rt = quat.toRotationMatrix().transpose();
-  q.segment<3>(s.base_q) = p;
-  q.segment<4>(s.base_q + 3) << node[4], node[5], node[6], node[3];
-  v.segment<3>(s.base_v) = Rt * lin;
-  v.segment<3>(s.base_v + 3) = Rt * omega;
-  const Eigen::Vector3d spatial = acc - omega.cross(lin);
-  s.constraint_datas[0].contact_acceleration_desired = pin::Motion(Rt * spatial, Rt * alpha);
-  s.model.inertias[s.top_joint] = pin::Inertia::FromDynamicParameters(s.payload_bare + node[19] * s.payload_share);
+  s.Rb = quat.toRotationMatrix();
+  s.oMb = pin::SE3(s.Rb, p);
+  const Eigen::Matrix3d Rt = s.Rb.transpose();
+  s.v_base = pin::Motion(Rt * lin, Rt * omega);
+  s.a_base = pin::Motion(Rt * (acc - omega.cross(lin)), Rt * alpha);
+  s.qf.head<3>() = p;
+  s.qf.segment<4>(3) << node[4], node[5], node[6], node[3];
+  s.vf.head<6>() = s.v_base.toVector();
+  s.model.gravity = pin::Motion(Rt * Eigen::Vector3d(0.0, 0.0, -s.gravity), Eigen::Vector3d::Zero());
+  const pin::Inertia top = pin::Inertia::FromDynamicParameters(s.payload_bare + node[19] * s.payload_share);
+  s.model.inertias[s.top_joint] = top;
+  s.full.inertias[s.full_top_joint] = top;
+}
+
+// The full model's configuration and velocity at the applied node and the fixed model's (q, v).
+void full_state(Stepper& s, const VectorXd& q, const VectorXd& v) {
+  s.qf.tail(s.model.nq) = q;
+  s.vf.tail(s.model.nv) = v;
 }
 
 // The joint forces at velocity v: the held actuator forces minus their viscous damping, zero elsewhere.
@@ -91,45 +113,51 @@ void joint_forces(const Stepper& s, const VectorXd& v, VectorXd& tau) {
   for (size_t i = 0; i < s.act_v.size(); ++i) tau[s.act_v[i]] = s.forces[static_cast<Eigen::Index>(i)] - s.act_damping[i] * v[s.act_v[i]];
 }
 
-// Joint accelerations at (node, q, v) with the held forces (joint forces left in tau); writes the base into q and v.
-// Plain VectorXd arguments: one instantiation of constraintDynamics serves every call.
-const VectorXd& derivative(Stepper& s, const double* node, VectorXd& q, VectorXd& v, VectorXd& tau) {
-  apply_node(s, node, q, v);
-  joint_forces(s, v, tau);
-  return pin::constraintDynamics(s.model, s.data, q, v, tau, s.constraint_models, s.constraint_datas, s.settings);
+// The moving base frame's generalised force on the fixed model: rnea_full([q_B; q], [v_B; v], [a_B; 0])_r - rnea_fixed(q, v, 0).
+void frame_force(Stepper& s, const VectorXd& q, const VectorXd& v) {
+  full_state(s, q, v);
+  s.af.setZero();
+  s.af.head<6>() = s.a_base.toVector();
+  const int nv = s.model.nv;
+  s.tau_frame = pin::rnea(s.full, s.full_data, s.qf, s.vf, s.af).tail(nv);
+  s.tau_frame -= pin::nonLinearEffects(s.model, s.data, q, v);
 }
 
-// One explicit Runge-Kutta (Munthe-Kaas on the top free-flyer) or semi-implicit Euler step from (q, v), in place;
-// nodes: the stages' base rows then the end row. a0, when given, is the derivative at the start.
+// Joint accelerations at (node, q, v) with the held forces (joint forces left in tau).
+// Plain VectorXd arguments: one instantiation of constraintDynamics serves every call.
+const VectorXd& derivative(Stepper& s, const double* node, const VectorXd& q, const VectorXd& v, VectorXd& tau) {
+  apply_node(s, node);
+  joint_forces(s, v, tau);
+  frame_force(s, q, v);
+  s.vi = tau - s.tau_frame;  // vi is free here: the stage loop copies it only after this returns
+  return pin::constraintDynamics(s.model, s.data, q, v, s.vi, s.constraint_models, s.constraint_datas, s.settings);
+}
+
+// One explicit Runge-Kutta step (Munthe-Kaas on the top free-flyer) from (q, v), in place; nodes: the stages' base
+// rows then the end row. a0, when given, is the derivative at the start.
 void substep(Stepper& s, VectorXd& q, VectorXd& v, double h, const double* nodes, const VectorXd* a0) {
   const int st = s.stages;
   auto &du = s.du, &dv = s.dv;
-  du[0] = v;
-  dv[0] = a0 != nullptr ? *a0 : derivative(s, nodes, q, du[0], s.tau);
-  const double* end = nodes + (s.euler ? 1 : st) * kNodeSize;
-  if (s.euler) {
-    v += h * dv[0];
-    pin::integrate(s.model, q, h * v, s.qi);
-    q = s.qi;
-    apply_node(s, end, q, v);
-    return;
-  }
-  for (int i = 1; i < st; ++i) {
+  for (int i = 0; i < st; ++i) {
     s.u.setZero();
-    s.vi = v;
+    VectorXd vel = v;
     for (int k = 0; k < i; ++k) {
       const double w = s.A[i * st + k];
       if (w != 0.0) {
         s.u += (h * w) * du[k];
-        s.vi += (h * w) * dv[k];
+        vel += (h * w) * dv[k];
       }
     }
-    pin::integrate(s.model, q, s.u, s.qi);
-    dv[i] = derivative(s, nodes + i * kNodeSize, s.qi, s.vi, s.tau);
+    if (i == 0 && a0 != nullptr) {
+      dv[0] = *a0;
+    } else {
+      pin::integrate(s.model, q, s.u, s.qi);
+      dv[i] = derivative(s, nodes + i * kNodeSize, s.qi, vel, s.tau);
+    }
     // Munthe-Kaas: the top's body velocity is v = Jexp6(u) u'
     const Eigen::Matrix<double, 6, 6> J = pin::Jexp6(pin::Motion(s.u.segment<6>(s.top_v)));
-    s.vi.segment<6>(s.top_v) = J.partialPivLu().solve(s.vi.segment<6>(s.top_v).eval());
-    du[i] = s.vi;
+    vel.segment<6>(s.top_v) = J.partialPivLu().solve(vel.segment<6>(s.top_v).eval());
+    du[i] = vel;
   }
   s.dq.setZero();
   s.dvel.setZero();
@@ -140,20 +168,23 @@ void substep(Stepper& s, VectorXd& q, VectorXd& v, double h, const double* nodes
   pin::integrate(s.model, q, s.dq, s.qi);
   q = s.qi;
   v += s.dvel;
-  apply_node(s, end, q, v);
+}
+
+// The top's world pose and world body twist from the applied node and the relative state (q, v).
+void top_world(const Stepper& s, const VectorXd& q, const VectorXd& v, pin::SE3& oMt, pin::Motion& twist) {
+  const Eigen::Quaterniond qr(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
+  const pin::SE3 bMt(qr.normalized().toRotationMatrix(), q.segment<3>(s.top_q));
+  oMt = s.oMb * bMt;
+  twist = pin::Motion(v.segment<6>(s.top_v)) + bMt.actInv(s.v_base);
 }
 
 // 2-norm condition number of J_T (rows [n_i, (R_T a_i) x n_i], world angular columns: model.kinematics.top_jacobian),
 // from the eigenvalues of J^T J (a fraction of a 6 x 6 SVD's cost; relative error ~ eps cond^2, 1e-14 here).
-double jacobian_cond(const Stepper& s, const double* node, const VectorXd& q) {
-  const Eigen::Quaterniond qb(node[3], node[4], node[5], node[6]);
-  const Eigen::Quaterniond qt(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
-  const Eigen::Vector3d pb(node[0], node[1], node[2]), pt = q.segment<3>(s.top_q);
-  const Eigen::Matrix3d Rb = qb.toRotationMatrix(), Rt = qt.normalized().toRotationMatrix();
+double jacobian_cond(const Stepper& s, const pin::SE3& oMt) {
   Eigen::Matrix<double, 6, 6> J;
   for (int i = 0; i < 6; ++i) {
-    const Eigen::Vector3d w = Rt * s.top_anchors.col(i);
-    const Eigen::Vector3d n = (pt + w - pb - Rb * s.base_anchors.col(i)).normalized();
+    const Eigen::Vector3d w = oMt.rotation() * s.top_anchors.col(i);
+    const Eigen::Vector3d n = (oMt.translation() + w - s.oMb.act(Eigen::Vector3d(s.base_anchors.col(i)))).normalized();
     J.row(i) << n.transpose(), w.cross(n).transpose();
   }
   const Eigen::Matrix<double, 6, 6> JtJ = J.transpose() * J;
@@ -161,33 +192,38 @@ double jacobian_cond(const Stepper& s, const double* node, const VectorXd& q) {
   return ev[0] > 0.0 ? std::sqrt(ev[5] / ev[0]) : std::numeric_limits<double>::infinity();
 }
 
-// The solve at (node, q, v), and what outputs() needs from it into out (kOutSize numbers,
-// world frame unless stated): top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body),
-// base p (3), base q (4, scalar first), deck wrench (6: force, torque about the base origin), largest closure gap,
-// mechanical energy, cond(J_T); then the actuators' lengths and rates. The deck wrench is minus the base's 6D
-// constraint force (the base body is massless: model/multibody.py). The factorisation is kept for the next step's
-// first stage.
-void evaluate(Stepper& s, VectorXd q, VectorXd v, const double* node, double* out) {
+// The solve at (node, q, v), and what outputs() needs from it into out (kOutSize numbers, world frame unless stated):
+// top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body), base p (3), base q (4, scalar
+// first), deck wrench (6: force, torque about the base origin), largest closure gap, mechanical energy, cond(J_T); then
+// the actuators' lengths and rates. The factorisation is kept for the next step's first stage.
+void evaluate(Stepper& s, const VectorXd& q, const VectorXd& v, const double* node, double* out) {
   s.last_q = q;
   s.last_v = v;
   s.last_node.assign(node, node + kNodeSize);
   s.last_a = derivative(s, node, q, v, s.last_tau);
   s.last_valid = s.last_a.allFinite();
-  const Eigen::Quaterniond qt(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
+  pin::SE3 oMt;
+  pin::Motion twist;
+  top_world(s, q, v, oMt, twist);
+  const Eigen::Quaterniond qt(oMt.rotation());
   Eigen::Map<Eigen::Vector3d> top_p(out), top_v(out + 7), top_omega(out + 10), deck_force(out + 20), deck_torque(out + 23);
-  top_p = q.segment<3>(s.top_q);
+  top_p = oMt.translation();
   out[3] = qt.w(), out[4] = qt.x(), out[5] = qt.y(), out[6] = qt.z();
-  top_v = qt.normalized().toRotationMatrix() * v.segment<3>(s.top_v);
-  top_omega = v.segment<3>(s.top_v + 3);
+  top_v = oMt.rotation() * twist.linear();
+  top_omega = twist.angular();
   std::copy(node, node + 7, out + 13);
-  const Eigen::Matrix3d Rb = Eigen::Quaterniond(node[3], node[4], node[5], node[6]).toRotationMatrix();
-  deck_force = -(Rb * s.data.lambda_c.segment<3>(0));
-  deck_torque = -(Rb * s.data.lambda_c.segment<3>(3));
+  // the base's joint force in the full model with the solved accelerations: the world's wrench on the (massless) base
+  full_state(s, q, v);
+  s.af.head<6>() = s.a_base.toVector();
+  s.af.tail(s.model.nv) = s.last_a;
+  const VectorXd& tau_full = pin::rnea(s.full, s.full_data, s.qf, s.vf, s.af);
+  deck_force = -(s.Rb * tau_full.segment<3>(0));
+  deck_torque = -(s.Rb * tau_full.segment<3>(3));
   double gap = 0.0;
-  for (size_t k = 1; k < s.constraint_datas.size(); ++k) gap = std::max(gap, s.constraint_datas[k].c1Mc2.translation().norm());
+  for (const auto& cd : s.constraint_datas) gap = std::max(gap, cd.c1Mc2.translation().norm());
   out[26] = gap;
-  out[27] = pin::computeMechanicalEnergy(s.model, s.data, q, v);
-  out[28] = jacobian_cond(s, node, q);
+  out[27] = pin::computeMechanicalEnergy(s.full, s.full_data, s.qf, s.vf);
+  out[28] = jacobian_cond(s, oMt);
   const size_t n_act = s.act_q.size();
   for (size_t i = 0; i < n_act; ++i) {
     out[kOutSize + i] = s.act_offset[i] + q[s.act_q[i]];
@@ -216,27 +252,29 @@ bool reused_start(Stepper& s, const VectorXd& q, const VectorXd& v, const double
 
 extern "C" {
 
-__attribute__((visibility("default"))) void* stepper_create(const char* model_text, int n_closures, const long* joints,
-                                                            const double* placements, double kp, double kd, long base_joint,
-                                                            long top_joint, const double* payload, const double* anchors,
-                                                            char* err, int errlen) {
+// fixed_text, full_text: the two models (Pinocchio's text serialisation); the full model's joints after its first (the
+// base) are the fixed model's, in the same order. Closures: n_closures pairs of joints of the fixed model and their
+// placements (xyz, quaternion x y z w each). top_joint: the top's joint in the fixed model (the full one's is top_joint + 1).
+__attribute__((visibility("default"))) void* stepper_create(const char* fixed_text, const char* full_text, int n_closures, const long* joints,
+                                                            const double* placements, double kp, double kd, long top_joint, double gravity,
+                                                            const double* payload, const double* anchors, char* err, int errlen) {
   try {
-    pin::Model model;
-    model.loadFromString(std::string(model_text));
-    auto s = std::make_unique<Stepper>(model);  // freed if anything below throws
+    pin::Model fixed, full;
+    fixed.loadFromString(std::string(fixed_text));
+    full.loadFromString(std::string(full_text));
+    if (full.nv != fixed.nv + 6 || full.nq != fixed.nq + 7) throw std::runtime_error("the full model is not the fixed one below a free-flyer");
+    auto s = std::make_unique<Stepper>(fixed, full);  // freed if anything below throws
     s->top_joint = static_cast<int>(top_joint);
-    s->base_q = model.idx_qs[base_joint];
-    s->base_v = model.idx_vs[base_joint];
-    s->top_q = model.idx_qs[top_joint];
-    s->top_v = model.idx_vs[top_joint];
+    s->full_top_joint = static_cast<int>(top_joint) + 1;
+    s->top_q = fixed.idx_qs[top_joint];
+    s->top_v = fixed.idx_vs[top_joint];
+    s->gravity = gravity;
     for (int i = 0; i < 10; ++i) {
       s->payload_bare[i] = payload[i];
       s->payload_share[i] = payload[10 + i];
     }
     s->base_anchors = Eigen::Map<const Eigen::Matrix<double, 3, 6>>(anchors);
     s->top_anchors = Eigen::Map<const Eigen::Matrix<double, 3, 6>>(anchors + 18);
-    s->constraint_models.push_back(pin::RigidConstraintModel(pin::CONTACT_6D, s->model, static_cast<pin::JointIndex>(base_joint),
-                                                             pin::SE3::Identity(), 0, pin::SE3::Identity(), pin::LOCAL));
     const pin::RigidConstraintModel::BaumgarteCorrectorParameters corrector(kp, kd);
     for (int i = 0; i < n_closures; ++i) {
       const double* m = placements + 14 * i;  // two placements: xyz, quaternion x y z w
@@ -249,6 +287,9 @@ __attribute__((visibility("default"))) void* stepper_create(const char* model_te
     }
     for (const auto& cm : s->constraint_models) s->constraint_datas.push_back(pin::RigidConstraintData(cm));
     pin::initConstraintDynamics(s->model, s->data, s->constraint_models, s->constraint_datas);
+    s->qf = pin::neutral(s->full);
+    s->vf.setZero(full.nv);
+    s->af.setZero(full.nv);
     return s.release();
   } catch (const std::exception& e) {
     set_error(err, errlen, std::string("building the compiled stepper failed: ") + e.what());
@@ -258,17 +299,19 @@ __attribute__((visibility("default"))) void* stepper_create(const char* model_te
 
 __attribute__((visibility("default"))) void stepper_destroy(void* handle) { delete static_cast<Stepper*>(handle); }
 
-__attribute__((visibility("default"))) int stepper_set_method(void* handle, int stages, const double* A, const double* b, int euler) {
+// The explicit Runge-Kutta tableau (model/integrators.py: Tableau): A (stages x stages, row-major, strictly lower
+// triangular) and b; the nodes c are the caller's (they place the base rows).
+__attribute__((visibility("default"))) int stepper_set_method(void* handle, int stages, const double* A, const double* b) {
   auto* s = static_cast<Stepper*>(handle);
-  s->euler = euler != 0;
-  s->stages = s->euler ? 1 : stages;
+  s->stages = stages;
   s->A.assign(A, A + stages * stages);
   s->b.assign(b, b + stages);
   const int nv = s->model.nv, nq = s->model.nq;
-  s->du.assign(s->stages, VectorXd::Zero(nv));
-  s->dv.assign(s->stages, VectorXd::Zero(nv));
-  for (VectorXd* x : {&s->tau, &s->u, &s->vi, &s->dq, &s->dvel}) x->setZero(nv);
+  s->du.assign(stages, VectorXd::Zero(nv));
+  s->dv.assign(stages, VectorXd::Zero(nv));
+  for (VectorXd* x : {&s->tau, &s->tau_frame, &s->u, &s->vi, &s->dq, &s->dvel}) x->setZero(nv);
   s->qi.setZero(nq);
+  s->last_valid = false;
   return 0;
 }
 
@@ -289,7 +332,7 @@ __attribute__((visibility("default"))) int stepper_dimensions(void* handle, int*
   auto* s = static_cast<Stepper*>(handle);
   *nq = s->model.nq;
   *nv = s->model.nv;
-  *n_rows = 6 + 3 * static_cast<int>(s->constraint_models.size() - 1);  // the base's 6D row block, then 3D closures
+  *n_rows = 3 * static_cast<int>(s->constraint_models.size());  // the 3D closures
   *n_out = kOutSize + 2 * static_cast<int>(s->act_q.size());
   return 0;
 }
@@ -319,7 +362,7 @@ __attribute__((visibility("default"))) int stepper_advance(void* handle, const d
                                                            double* lengths_out, double* out, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
-    const int nq = s->model.nq, nv = s->model.nv, rows = (s->stages + 1) * kNodeSize;  // semi-implicit Euler: one stage
+    const int nq = s->model.nq, nv = s->model.nv, rows = (s->stages + 1) * kNodeSize;
     const size_t n_act = s->act_q.size();
     VectorXd q = Eigen::Map<const VectorXd>(q_in, nq), v = Eigen::Map<const VectorXd>(v_in, nv);
     s->forces = Eigen::Map<const VectorXd>(forces, static_cast<Eigen::Index>(n_act));

@@ -1,0 +1,104 @@
+"""The prescribed base at the Runge-Kutta nodes of the plant's time grid, batched and keyed by integers.
+
+The plant's time is a grid ``t_k = t0 + k H`` (k counted, never a float sum). A step of n substeps of
+length ``h = H / n`` evaluates the base at the nodes of each substep's stages and at its end:
+``t0 + (k + (j + c_i) / n) H`` for substep j, stage i (``c`` of the method's :class:`model.integrators.Tableau`),
+then ``t0 + (k + (j + 1) / n) H``. The same formula gives the end of a substep and the start of the next, so they
+are the same float. :class:`NodeGrid` evaluates the base motion at the nodes of :data:`BATCH_STEPS` steps in one
+vectorised call and keeps them by batch number: rows of :data:`NODE_SIZE` numbers, the compiled stepper's format.
+
+:class:`BaseNode` is one row in Pinocchio's terms (the full model's base coordinates, the base's body twist and
+spatial acceleration, gravity in the base frame), what :mod:`model.mechanism` evaluates the dynamics with.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model import kinematics as kin
+from model.base_motion import BaseKinematics, BaseMotion, sample
+from model.integrators import Tableau
+from model.parameters import StewartParameters
+
+__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "node_row"]
+
+NODE_SIZE = 20
+"""numbers per node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
+BATCH_STEPS = 200
+"""communication steps whose nodes are evaluated in one vectorised call of the base motion."""
+
+
+def payload_shares(params: StewartParameters, times: np.ndarray) -> np.ndarray:
+    """The payload's share at each time (:func:`model.payload.payload_fraction`, elementwise); zero without a payload."""
+    if params.payload.mass <= 0:
+        return np.zeros_like(times)
+    ramp = params.payload.ramp_time
+    return np.ones_like(times) if ramp <= 0.0 else np.clip(times / ramp, 0.0, 1.0)
+
+
+def node_row(motion: BaseMotion, params: StewartParameters, t: float) -> np.ndarray:
+    """The node row at one time t."""
+    row = np.empty(NODE_SIZE)
+    row[:19] = sample(motion, np.array([t]))[0]
+    row[19] = payload_shares(params, np.array([t]))[0]
+    return row
+
+
+class BaseNode:
+    """One node row in Pinocchio's terms: ``q`` the base free-flyer configuration ``[p, x y z w]``, ``v`` its body twist
+    ``(R^T v, R^T omega)``, ``a`` its spatial acceleration in its own frame ``(R^T (a - omega x v), R^T alpha)``,
+    ``gravity`` the gravity vector in the base frame, ``R`` the rotation, ``share`` the payload share."""
+
+    __slots__ = ("R", "a", "gravity", "kinematics", "q", "row", "share", "v")
+
+    def __init__(self, row: np.ndarray, gravity: float) -> None:
+        self.row = row
+        p, quat, lin, omega, acc, alpha = row[0:3], row[3:7], row[7:10], row[10:13], row[13:16], row[16:19]
+        self.kinematics = BaseKinematics(p, quat, lin, omega, acc, alpha)
+        self.R = kin.quat_to_rot(quat)
+        Rt = self.R.T
+        self.q = np.concatenate((p, quat[1:], quat[:1]))
+        self.v = np.concatenate((Rt @ lin, Rt @ omega))
+        self.a = np.concatenate((Rt @ (acc - np.cross(omega, lin)), Rt @ alpha))
+        self.gravity = Rt @ np.array([0.0, 0.0, -gravity])
+        self.share = float(row[19])
+
+
+class NodeGrid:
+    """The node rows of the steps ``k = 0, 1, ...`` of the grid ``t0 + k H`` (n substeps a step, method ``method``)."""
+
+    def __init__(self, motion: BaseMotion, params: StewartParameters, method: Tableau, t0: float, H: float, n: int) -> None:
+        self.motion, self.params, self.t0, self.H, self.n = motion, params, t0, H, n
+        # per step: for each substep j, its stages' fractions of H then its end's, (j + c_i) / n and (j + 1) / n
+        fractions = [[(j + ci) / n for ci in method.c] + [(j + 1) / n] for j in range(n)]
+        self.fractions = np.array(fractions).reshape(-1)
+        self.rows_per_substep = method.stages + 1
+        self._batches: dict[int, np.ndarray] = {}
+
+    def time(self, k: int) -> float:
+        """[s] the grid's time at step k."""
+        return self.t0 + k * self.H
+
+    def block(self, k: int) -> np.ndarray:
+        """The rows of step k: per substep, its stages' rows then its end row (n (s + 1) x :data:`NODE_SIZE`; read-only)."""
+        batch, i = divmod(k, BATCH_STEPS)
+        rows = self._batches.get(batch)
+        if rows is None:
+            self._batches = {}  # one batch at a time: the plant moves forward
+            steps = np.arange(batch * BATCH_STEPS, (batch + 1) * BATCH_STEPS)
+            times = self.t0 + (steps[:, None] + self.fractions[None, :]) * self.H
+            rows = np.empty((*times.shape, NODE_SIZE))
+            rows[..., :19] = sample(self.motion, times.reshape(-1)).reshape(*times.shape, 19)
+            rows[..., 19] = payload_shares(self.params, times)
+            rows.setflags(write=False)
+            self._batches[batch] = rows
+        return rows[i]
+
+    def start(self, k: int) -> np.ndarray:
+        """The row at the grid's time of step k (the first node of that step)."""
+        return self.block(k)[0]
+
+    def substep(self, k: int, j: int) -> np.ndarray:
+        """The rows of substep j of step k: its stages' then its end."""
+        m = self.rows_per_substep
+        return self.block(k)[j * m : (j + 1) * m]
