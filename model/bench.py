@@ -209,9 +209,15 @@ def main(argv: list[str] | None = None) -> None:
         stepper, row = fast.compiled_stepper, fast.node().row
         t_c = _micro(lambda: stepper.evaluate(fast.q, fast.v, np.zeros(6), row), 1000)
         print(
-            f"one compiled evaluation (nv = {stepper.nv}, {stepper.n_rows} constraint rows: constraintDynamics + the frame's force + deck "
-            f"wrench, closure gap, energy, cond(J_T), through ctypes): {t_c:.1f} us; "
+            f"one compiled evaluation (nv = {stepper.nv}, {stepper.n_rows} constraint rows: the solve, deck wrench, closure gap, energy, "
+            f"cond(J_T), through ctypes): {t_c:.1f} us; "
             f"one outputs() after a step (compiled loop: the step's own end evaluation, no solve): {_micro(fast.outputs, 200):.1f} us"
+        )
+        parts = stepper.time_parts(fast.q, fast.v, np.zeros(6), np.tile(row, stepper.stages + 1))
+        print(
+            "inside the C++ (us a call): "
+            + ", ".join(f"{name} {us:.1f}" for name, us in parts.items())
+            + " (derivative: rnea_full, rnea_fixed and constraintDynamics; the hand-built bound omits the closures' drift terms)"
         )
         inside, total = compiled_split(make_mb, args.seconds, params)
         print(

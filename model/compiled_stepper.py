@@ -1,14 +1,15 @@
 """The multibody plant's integration loop compiled: ``model/cpp/stepper.cpp`` against the installed Pinocchio.
 
-Why: a 10 ms step of :class:`model.multibody.MultibodyPlant` is three (RK3, the default) or four (RK4)
-``constraintDynamics`` solves (~31-38 us each, in C++ as from Python) and, in the Python loop, ~100 small
-numpy/Pinocchio calls around them (~400 of the ~540 us a step costs there). The C++ loop runs a whole
-communication step in one call (:meth:`CompiledStepper.advance`): the same stages, prescribed base, payload
-ramp and Baumgarte closures on the same Pinocchio model (serialised from Python, never rebuilt), then one
-evaluation at the step's end that gives what ``outputs()`` reports (pose and twist of the top, base pose,
-deck wrench, closure gap, energy, cond(J_T)) and is reused as the next step's first stage. The base motion
-stays in Python, evaluated in batches (:meth:`MultibodyPlant._prefetch`).
-``tests/test_compiled_stepper.py`` holds it to the Python loop step by step.
+Why: a communication step of :class:`model.multibody.MultibodyPlant` is a few ``constraintDynamics`` solves (one per
+Runge-Kutta stage) and, in the Python reference loop, many small numpy/Pinocchio calls around them that cost more than
+their arithmetic. The C++ loop runs a whole communication step in one call (:meth:`CompiledStepper.advance`): the same
+:class:`model.integrators.Tableau`, prescribed base (:mod:`model.mechanism`: the fixed model in the base frame and the
+moving frame's generalised force from the full model), payload ramp and Baumgarte closures on the same two Pinocchio
+models (serialised from Python, never rebuilt), then one evaluation at the step's end that gives what ``outputs()``
+reports (pose and twist of the top, base pose, deck wrench, closure gap, energy, cond(J_T)) and is reused as the next
+step's first stage. The base motion stays in Python (:class:`model.base_nodes.NodeGrid`, rows keyed by step).
+``tests/test_compiled_stepper.py`` holds it to the Python loop step by step; the cost figures are
+``python -m model.bench``'s.
 
 Build: on first use, with the system C++ compiler (``$CXX``, else ``c++``/``g++``/``clang++``), the
 headers and libraries of the ``pin`` wheel (``cmeel.prefix``) and Eigen's headers (``cmeel-eigen``);
@@ -46,7 +47,9 @@ __all__ = [
     "ENERGY",
     "GAP",
     "NODE_SIZE",
+    "ON_STOP",
     "OUTPUT_SIZE",
+    "PAST_STOP",
     "POSE",
     "SOURCE",
     "WRENCH",
@@ -60,6 +63,8 @@ OUTPUT_SIZE = 29
 """numbers of one evaluation (:meth:`CompiledStepper.evaluate`) before the actuators' lengths and rates."""
 POSE = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16), slice(16, 20))
 """where an evaluation holds top p, top q, top v, top omega, base p, base q (:class:`model.signals.PlantOutputs`' order)."""
+PAST_STOP, ON_STOP = 1, 2
+"""flags of :meth:`CompiledStepper.advance`: an actuator passed its stop after some substep; one came within the tolerance."""
 WRENCH, GAP, ENERGY, COND = slice(20, 26), 26, 27, 28
 """where it holds the deck wrench, the largest closure gap, the energy and cond(J_T); the actuators' lengths and rates follow."""
 _DEFINES = (
@@ -186,7 +191,12 @@ def _load() -> ctypes.CDLL:
     # per-step calls take buffer addresses (plain ints): numpy's ctypes conversions cost ~3-5 us per array
     lib.stepper_set_actuators.argtypes = [vp, i, ip, ip, dp, dp]
     lib.stepper_evaluate.argtypes = [vp, vp, vp, vp, vp, vp, cp, i]
-    lib.stepper_advance.argtypes = [vp, vp, vp, vp, d, i, vp, vp, vp, vp, vp, cp, i]
+    lib.stepper_advance.argtypes = [vp, vp, vp, vp, d, i, vp, vp, vp, vp, vp, vp, cp, i]
+    lib.stepper_set_stops.argtypes = [vp, i, dp, d, d]
+    lib.stepper_bind.argtypes = [vp, *[vp] * 9]
+    lib.stepper_step.argtypes = [vp, d, i, cp, i]
+    lib.stepper_eval.argtypes = [vp, cp, i]
+    lib.stepper_time_parts.argtypes = [vp, i, dp, cp, i]
     return lib
 
 
@@ -205,6 +215,7 @@ class CompiledStepper:
     ``anchors``: base anchors b_i (base frame) and top anchors a_i (top frame), 6 x 3 each, for cond(J_T).
     ``actuators``: the actuated joints (configuration indices, velocity indices, length offsets [m], viscous damping
     [N s/m]): each takes the force f_i - c_i dq_i/dt and has the length offset_i + q_i; none (legs locked) when None.
+    ``stops``: (home lengths [m], stroke [m], contact tolerance [m]) of the actuators, for :meth:`advance`'s flags.
     """
 
     def __init__(
@@ -214,6 +225,7 @@ class CompiledStepper:
         method: Tableau,
         anchors: tuple[np.ndarray, np.ndarray],
         actuators: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+        stops: tuple[np.ndarray, float, float] | None = None,
     ) -> None:
         self._lib = load_library()
         closures = mechanism.closures
@@ -256,17 +268,26 @@ class CompiledStepper:
             )
         self.nq, self.nv, self.n_rows = nq.value, nv.value, rows.value
         self._err = err
-        # persistent buffers at fixed addresses: inputs are copied in (~0.5 us each), results copied out
+        # persistent buffers at fixed addresses, bound once (stepper_bind): inputs are copied in, results copied out
         self._q, self._q_end = np.zeros(self.nq), np.zeros(self.nq)
         self._v, self._v_end = np.zeros(self.nv), np.zeros(self.nv)
         self._forces = np.zeros(self.n_actuators)
-        self._nodes = np.zeros((self.stages + 1) * NODE_SIZE)  # resized by advance() to its step's rows
-        self._lengths = np.zeros((1, self.n_actuators))
         self._out = np.zeros(n_out.value)
+        self._flags = np.zeros(1, dtype=np.int32)
         self._loaded_forces: np.ndarray | None = None
-        self._addr = {
-            name: getattr(self, name).ctypes.data for name in ("_q", "_v", "_forces", "_nodes", "_q_end", "_v_end", "_lengths", "_out")
-        }
+        self._resize(1)
+        if stops is not None:
+            home, stroke, tolerance = stops
+            home = np.ascontiguousarray(home, dtype=float)
+            self._lib.stepper_set_stops(handle, home.size, _ptr(home), float(stroke), float(tolerance))
+
+    def _resize(self, n: int) -> None:
+        """Node and length buffers for steps of n substeps, bound with the others."""
+        self._n = n
+        self._nodes = np.zeros(n * (self.stages + 1) * NODE_SIZE)
+        self._lengths = np.zeros((n, self.n_actuators))
+        buffers = (self._q, self._v, self._forces, self._nodes, self._q_end, self._v_end, self._lengths, self._out, self._flags)
+        self._lib.stepper_bind(self._handle, *(x.ctypes.data for x in buffers))
 
     def __del__(self) -> None:
         handle = getattr(self, "_handle", None)
@@ -278,55 +299,49 @@ class CompiledStepper:
         """What outputs() needs, from one solve at (node, q, v) with the actuator forces: :data:`OUTPUT_SIZE` numbers, world
         frame unless stated, top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body), base
         p (3), base q (4, scalar first), deck wrench (6: force, torque about the base origin), largest closure gap [m],
-        energy [J], cond(J_T); then the actuator lengths [m] and rates [m/s]."""
-        a = self._addr
+        energy [J], cond(J_T); then the actuator lengths [m] and rates [m/s]. A new array."""
         self._load(q, v, forces)
         self._nodes[:NODE_SIZE] = node
-        status = self._lib.stepper_evaluate(self._handle, a["_q"], a["_v"], a["_forces"], a["_nodes"], a["_out"], self._err, _ERR_LEN)
-        if status != 0:
+        if self._lib.stepper_eval(self._handle, self._err, _ERR_LEN) != 0:
             raise RuntimeError(self._err.value.decode())
         return self._out.copy()
 
     def advance(
         self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, h: float, n: int, nodes: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
         """One communication step with the actuator forces held: n substeps of length h from (q, v), then :meth:`evaluate`
         at its end (one call).
 
         ``nodes``: per substep, the base rows of its stages then its end row. Returns new arrays (the inputs are not
-        written): the end configuration and velocity, the actuator lengths after each substep (n x actuators) and the
-        end's outputs as :meth:`evaluate` gives them; the next step's first stage reuses that solve. Raises
+        written): the end configuration and velocity, the actuator lengths after each substep (n x actuators), the
+        end's outputs as :meth:`evaluate` gives them (the next step's first stage reuses that solve), and the stop flags:
+        1 when an actuator passed its stop after some substep, 2 when one came within the tolerance of it. Raises
         :class:`model.plant.PlantDivergedError` when the state becomes non-finite.
         """
-        a = self._addr
         if nodes.size != n * (self.stages + 1) * NODE_SIZE:  # the C++ side reads exactly that many
             raise ValueError(f"nodes: expected {n} x {self.stages + 1} rows of {NODE_SIZE} numbers, got {nodes.size} numbers")
+        if n != self._n:
+            self._resize(n)
         self._load(q, v, forces)
-        if self._nodes.size != nodes.size:
-            self._nodes = np.zeros(nodes.size)
-            self._lengths = np.zeros((n, self.n_actuators))
-            a["_nodes"], a["_lengths"] = self._nodes.ctypes.data, self._lengths.ctypes.data
         self._nodes[:] = nodes.reshape(-1)
-        status = self._lib.stepper_advance(
-            self._handle,
-            a["_q"],
-            a["_v"],
-            a["_forces"],
-            h,
-            n,
-            a["_nodes"],
-            a["_q_end"],
-            a["_v_end"],
-            a["_lengths"],
-            a["_out"],
-            self._err,
-            _ERR_LEN,
-        )
+        status = self._lib.stepper_step(self._handle, h, n, self._err, _ERR_LEN)
         if status == -2:
             raise PlantDivergedError(self._err.value.decode())
         if status != 0:
             raise RuntimeError(self._err.value.decode())
-        return self._q_end.copy(), self._v_end.copy(), self._lengths.copy(), self._out.copy()  # fresh arrays: the caller keeps them
+        return self._q_end.copy(), self._v_end.copy(), self._lengths.copy(), self._out.copy(), int(self._flags[0])
+
+    def time_parts(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, nodes: np.ndarray, repeat: int = 2000) -> dict[str, float]:
+        """[us] per call, measured inside the library at (q, v, forces) and the first node of ``nodes`` (one substep's rows):
+        the pieces of a dynamics evaluation, an evaluation, a lower bound of the reduced system built by hand, and a
+        substep (``stepper_time_parts``)."""
+        self._load(q, v, forces)
+        self._nodes[: nodes.size] = nodes.reshape(-1)
+        ns = np.zeros(6)
+        if self._lib.stepper_time_parts(self._handle, repeat, _ptr(ns), self._err, _ERR_LEN) != 0:
+            raise RuntimeError(self._err.value.decode())
+        names = ("constraintDynamics", "frame force", "derivative", "evaluate", "hand-built reduced system (lower bound)", "substep")
+        return dict(zip(names, (ns / 1e3).tolist(), strict=True))
 
     def _load(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray) -> None:
         self._q[:] = q

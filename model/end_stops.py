@@ -23,7 +23,7 @@ import numpy as np
 from model import kinematics as kin
 from model.parameters import StewartParameters
 
-__all__ = ["CONTACT_TOLERANCE", "any_beyond", "any_beyond_each", "clamped_lengths", "inelastic_impulse", "stopped_pose"]
+__all__ = ["CONTACT_TOLERANCE", "any_beyond", "clamped_lengths", "inelastic_impulse", "stopped_pose"]
 
 CONTACT_TOLERANCE = 1e-9
 """[m] a leg within this distance of its stop is on it (forward kinematics puts it there to ~1e-12 m)."""
@@ -33,13 +33,6 @@ def any_beyond(lengths: np.ndarray, params: StewartParameters) -> bool:
     """True when a leg is past its stop (``|l - l0| > stroke``): the only test made while no leg is near one."""
     stroke = params.legs.stroke
     return any(abs(x - x0) > stroke for x, x0 in zip(lengths.tolist(), params.home_leg_lengths.tolist(), strict=True))
-
-
-def any_beyond_each(rows: np.ndarray, params: StewartParameters) -> bool:
-    """True when a leg is past its stop in any row of leg lengths (one row per substep)."""
-    stroke = params.legs.stroke
-    l0 = params.home_leg_lengths.tolist()
-    return any(abs(x - x0) > stroke for row in rows.tolist() for x, x0 in zip(row, l0, strict=True))
 
 
 def clamped_lengths(lengths: np.ndarray, params: StewartParameters) -> np.ndarray:

@@ -207,19 +207,19 @@ class MultibodyPlant:
         q, v = self._active()
         rows, n, h = grid.block(self._k), grid.n, grid.H / grid.n
         forces = self._held_forces()
-        q_end, v_end, lengths, out = self._stepper.advance(q, v, forces, h, n, rows)
-        if self._locked is None and self.end_stops and end_stops.any_beyond_each(lengths, self.params):
+        q_end, v_end, lengths, out, flags = self._stepper.advance(q, v, forces, h, n, rows)
+        if self._locked is None and self.end_stops and flags & cs.PAST_STOP:
             # a leg went past its stop: the step again one substep at a time, each put back on its stops (model.end_stops)
             for j in range(n):
                 if j > 0 or n > 1:
-                    q, v, _, out = self._stepper.advance(q, v, forces, h, 1, grid.substep(self._k, j))
+                    q, v, _, out, _ = self._stepper.advance(q, v, forces, h, 1, grid.substep(self._k, j))
                 else:
                     q, v = q_end, v_end
                 q, v = self._stop(q, v, BaseNode(grid.substep(self._k, j)[-1], self.params.gravity))
             self._k += 1
             self._store(q, v)  # its end evaluation is made by outputs()
             return
-        if self._locked is None:
+        if self._locked is None and (flags & cs.ON_STOP or self._stops.any_active):  # the monitor only changes near a stop
             for row in lengths:  # after each substep
                 self._stops.update(row)
         self._k += 1
@@ -397,7 +397,8 @@ class MultibodyPlant:
             return None
         actuators = None if mech.locked else (mech.prismatic_q, mech.prismatic_v, mech.leg_offsets, self.params.legs.damping)
         anchors = (self.params.base_anchors, self.params.top_anchors)
-        return CompiledStepper(mech, self._baumgarte, self.method, anchors, actuators)
+        stops = None if mech.locked else (self.params.home_leg_lengths, self.params.legs.stroke, end_stops.CONTACT_TOLERANCE)
+        return CompiledStepper(mech, self._baumgarte, self.method, anchors, actuators, stops)
 
 
 def _body_vector(quat: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -86,6 +86,11 @@ class EndStopMonitor:
         self.active = np.zeros(6, dtype=bool)
         self.hits = 0
 
+    @property
+    def any_active(self) -> bool:
+        """True while some leg is marked on its stop."""
+        return any(self._now)
+
     def update(self, lengths: np.ndarray) -> None:
         # plain floats: called at every substep, where six numpy calls on 6-vectors cost several times the arithmetic
         stroke, before = self._stroke, self._now

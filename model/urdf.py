@@ -24,7 +24,8 @@ along z, its value is the leg extension ``l_i - l0_i`` and ``leg{i}_tip`` sits a
 Loop closures (URDF cannot express them; this is the one place they are declared): for
 every leg i, the origin of frame ``leg{i}_tip`` coincides with the origin of frame
 ``top_anchor_{i}`` (a spherical joint: 3 position rows, orientation free). Six closures,
-18 rows; with the base's 6D prescribed-motion constraint the mechanism keeps mobility 6.
+18 rows; with the base's motion prescribed the mechanism keeps mobility 6 (the plant, :mod:`model.mechanism`,
+hangs the top's floating joint off the base and solves in the base frame).
 :func:`closure_frame_pairs` returns these names; the plant builds its constraints from it. The URDF
 lists them at its end as ``<loop_closure name type="spherical" frame1 frame2/>`` elements of
 this project's own (URDF tools ignore unknown elements), with a comment saying what they mean.

@@ -16,14 +16,21 @@
 // Every function returns 0 on success, or -1 (-2: the state became non-finite) with a message in err; no exception
 // crosses the C API.
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/energy.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
 #include <pinocchio/spatial.hpp>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+
+#include <chrono>
 
 #include <algorithm>
 #include <cmath>
@@ -71,9 +78,16 @@ struct Stepper {
   std::vector<int> act_q, act_v;
   std::vector<double> act_offset, act_damping;
   VectorXd forces;
+  // the actuators' stops (stepper_set_stops): length l past home l0 by more than stroke, or within tol of it
+  std::vector<double> stop_home;
+  double stop_stroke = std::numeric_limits<double>::infinity(), stop_tol = 0.0;
+  // buffers bound by stepper_bind (model/compiled_stepper.py owns them)
+  const double *in_q = nullptr, *in_v = nullptr, *in_forces = nullptr, *in_nodes = nullptr;
+  double *out_q = nullptr, *out_v = nullptr, *out_lengths = nullptr, *out_eval = nullptr;
+  int* out_flags = nullptr;
   // work vectors, sized by stepper_set_method (no allocation per step)
   std::vector<VectorXd> du, dv;
-  VectorXd tau, tau_frame, u, vi, qi, dq, dvel, qf, vf, af;
+  VectorXd tau, tau_frame, u, vi, vel, qi, dq, dvel, qf, vf, af;
   Stepper(const pin::Model& fixed, const pin::Model& full_model) : model(fixed), full(full_model), data(fixed), full_data(full_model) {}
 };
 
@@ -140,7 +154,8 @@ void substep(Stepper& s, VectorXd& q, VectorXd& v, double h, const double* nodes
   auto &du = s.du, &dv = s.dv;
   for (int i = 0; i < st; ++i) {
     s.u.setZero();
-    VectorXd vel = v;
+    VectorXd& vel = s.vel;
+    vel = v;
     for (int k = 0; k < i; ++k) {
       const double w = s.A[i * st + k];
       if (w != 0.0) {
@@ -176,6 +191,23 @@ void top_world(const Stepper& s, const VectorXd& q, const VectorXd& v, pin::SE3&
   const pin::SE3 bMt(qr.normalized().toRotationMatrix(), q.segment<3>(s.top_q));
   oMt = s.oMb * bMt;
   twist = pin::Motion(v.segment<6>(s.top_v)) + bMt.actInv(s.v_base);
+}
+
+// Kinetic + gravity potential energy of the full model from the body velocities and joint placements its last rnea()
+// left in full_data (what computeMechanicalEnergy computes, without its own kinematics pass). rnea() works in local
+// frames: the world placements are chained here from its liMi.
+double mechanical_energy(Stepper& s) {
+  double kinetic = 0.0, potential = 0.0;
+  const Eigen::Vector3d g(0.0, 0.0, -s.gravity);
+  pin::Data& d = s.full_data;
+  d.oMi[0].setIdentity();
+  for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(s.full.njoints); ++i) {
+    d.oMi[i] = d.oMi[s.full.parents[i]] * d.liMi[i];
+    const pin::Inertia& I = s.full.inertias[i];
+    kinetic += 0.5 * I.vtiv(d.v[i]);
+    potential -= I.mass() * g.dot(d.oMi[i].act(I.lever()));
+  }
+  return kinetic + potential;
 }
 
 // 2-norm condition number of J_T (rows [n_i, (R_T a_i) x n_i], world angular columns: model.kinematics.top_jacobian),
@@ -222,7 +254,7 @@ void evaluate(Stepper& s, const VectorXd& q, const VectorXd& v, const double* no
   double gap = 0.0;
   for (const auto& cd : s.constraint_datas) gap = std::max(gap, cd.c1Mc2.translation().norm());
   out[26] = gap;
-  out[27] = pin::computeMechanicalEnergy(s.full, s.full_data, s.qf, s.vf);
+  out[27] = mechanical_energy(s);
   out[28] = jacobian_cond(s, oMt);
   const size_t n_act = s.act_q.size();
   for (size_t i = 0; i < n_act; ++i) {
@@ -309,7 +341,7 @@ __attribute__((visibility("default"))) int stepper_set_method(void* handle, int 
   const int nv = s->model.nv, nq = s->model.nq;
   s->du.assign(stages, VectorXd::Zero(nv));
   s->dv.assign(stages, VectorXd::Zero(nv));
-  for (VectorXd* x : {&s->tau, &s->tau_frame, &s->u, &s->vi, &s->dq, &s->dvel}) x->setZero(nv);
+  for (VectorXd* x : {&s->tau, &s->tau_frame, &s->u, &s->vi, &s->vel, &s->dq, &s->dvel}) x->setZero(nv);
   s->qi.setZero(nq);
   s->last_valid = false;
   return 0;
@@ -356,10 +388,12 @@ __attribute__((visibility("default"))) int stepper_evaluate(void* handle, const 
 // One communication step with the actuator forces held: n substeps of length h from (q, v), then evaluate() at the
 // end (the next outputs(), whose solve the next step's first stage reuses). nodes: per substep, the base rows of its
 // stages then its end row. q_out, v_out: the end state; lengths_out: the actuator lengths after each substep (n x
-// actuators, for the end stops). On -2 (a non-finite state) nothing is written and the caller keeps its state.
+// actuators, for the end stops); flags_out (if not null): 1 when an actuator passed its stop after some substep, 2 when
+// one came within the tolerance of it (stepper_set_stops). On -2 (a non-finite state) nothing is written and the caller
+// keeps its state.
 __attribute__((visibility("default"))) int stepper_advance(void* handle, const double* q_in, const double* v_in, const double* forces,
                                                            double h, int n, const double* nodes, double* q_out, double* v_out,
-                                                           double* lengths_out, double* out, char* err, int errlen) {
+                                                           double* lengths_out, double* out, int* flags_out, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
     const int nq = s->model.nq, nv = s->model.nv, rows = (s->stages + 1) * kNodeSize;
@@ -368,6 +402,7 @@ __attribute__((visibility("default"))) int stepper_advance(void* handle, const d
     s->forces = Eigen::Map<const VectorXd>(forces, static_cast<Eigen::Index>(n_act));
     std::vector<double> lengths(n * n_act);
     VectorXd a0;
+    int flags = 0;  // 1: an actuator past its stop after some substep; 2: one within stop_tol of it
     for (int k = 0; k < n; ++k) {
       const double* block = nodes + k * rows;
       const bool reuse = k == 0 && reused_start(*s, q, v, block, a0);
@@ -377,8 +412,17 @@ __attribute__((visibility("default"))) int stepper_advance(void* handle, const d
         set_error(err, errlen, "the integration produced a non-finite state (leg forces or substep too large?)");
         return -2;
       }
-      for (size_t i = 0; i < n_act; ++i) lengths[k * n_act + i] = s->act_offset[i] + q[s->act_q[i]];
+      for (size_t i = 0; i < n_act; ++i) {
+        const double length = s->act_offset[i] + q[s->act_q[i]];
+        lengths[k * n_act + i] = length;
+        if (i < s->stop_home.size()) {
+          const double dl = std::abs(length - s->stop_home[i]);
+          if (dl > s->stop_stroke) flags |= 1;
+          if (dl >= s->stop_stroke - s->stop_tol) flags |= 2;
+        }
+      }
     }
+    if (flags_out != nullptr) *flags_out = flags;
     Eigen::Map<VectorXd>(q_out, nq) = q;
     Eigen::Map<VectorXd>(v_out, nv) = v;
     std::copy(lengths.begin(), lengths.end(), lengths_out);
@@ -387,6 +431,113 @@ __attribute__((visibility("default"))) int stepper_advance(void* handle, const d
   } catch (const std::exception& e) {
     s->last_valid = false;
     set_error(err, errlen, std::string("constrained dynamics failed: ") + e.what());
+    return -1;
+  }
+}
+
+// The actuators' stops for stepper_advance's flags: actuator i is past its stop when |length - home[i]| > stroke, on it
+// when |length - home[i]| >= stroke - tol (model/end_stops.py, model/plant.py: EndStopMonitor).
+__attribute__((visibility("default"))) int stepper_set_stops(void* handle, int n, const double* home, double stroke, double tol) {
+  auto* s = static_cast<Stepper*>(handle);
+  s->stop_home.assign(home, home + n);
+  s->stop_stroke = stroke;
+  s->stop_tol = tol;
+  return 0;
+}
+
+// The caller's buffers for stepper_step and stepper_eval (their sizes: stepper_dimensions; nodes: n substeps' rows).
+__attribute__((visibility("default"))) int stepper_bind(void* handle, const double* q_in, const double* v_in, const double* forces,
+                                                        const double* nodes, double* q_out, double* v_out, double* lengths_out,
+                                                        double* out, int* flags) {
+  auto* s = static_cast<Stepper*>(handle);
+  s->in_q = q_in, s->in_v = v_in, s->in_forces = forces, s->in_nodes = nodes;
+  s->out_q = q_out, s->out_v = v_out, s->out_lengths = lengths_out, s->out_eval = out, s->out_flags = flags;
+  return 0;
+}
+
+// stepper_advance on the bound buffers (one call with three arguments: ctypes converts each argument of every call).
+__attribute__((visibility("default"))) int stepper_step(void* handle, double h, int n, char* err, int errlen) {
+  auto* s = static_cast<Stepper*>(handle);
+  return stepper_advance(handle, s->in_q, s->in_v, s->in_forces, h, n, s->in_nodes, s->out_q, s->out_v, s->out_lengths, s->out_eval,
+                         s->out_flags, err, errlen);
+}
+
+// stepper_evaluate on the bound buffers (the node: the first row of the bound nodes).
+__attribute__((visibility("default"))) int stepper_eval(void* handle, char* err, int errlen) {
+  auto* s = static_cast<Stepper*>(handle);
+  return stepper_evaluate(handle, s->in_q, s->in_v, s->in_forces, s->in_nodes, s->out_eval, err, errlen);
+}
+
+// The cost of the pieces of one dynamics evaluation at the bound (q, v, forces, first node), in nanoseconds per call, best
+// of 5 runs of `repeat` calls: [0] constraintDynamics alone, [1] the moving frame's force (rnea_full and rnea_fixed),
+// [2] one derivative (both, with the node and the joint forces), [3] evaluate(), [4] a lower bound of the reduced
+// system built by hand (crba, rnea_full, joint Jacobians, the closures' 18 x nv Jacobian, a dense Schur-complement
+// KKT solve; without the closures' drift and Baumgarte terms), [5] one substep of the tableau from there.
+__attribute__((visibility("default"))) int stepper_time_parts(void* handle, int repeat, double* ns, char* err, int errlen) {
+  auto* s = static_cast<Stepper*>(handle);
+  try {
+    using Clock = std::chrono::steady_clock;
+    const int nq = s->model.nq, nv = s->model.nv, rows = 3 * static_cast<int>(s->constraint_models.size());
+    const VectorXd q = Eigen::Map<const VectorXd>(s->in_q, nq), v = Eigen::Map<const VectorXd>(s->in_v, nv);
+    s->forces = Eigen::Map<const VectorXd>(s->in_forces, static_cast<Eigen::Index>(s->act_q.size()));
+    const double* node = s->in_nodes;
+    std::vector<double> out(kOutSize + 2 * s->act_q.size());
+    apply_node(*s, node);
+    joint_forces(*s, v, s->tau);
+    frame_force(*s, q, v);
+    const VectorXd tau_prime = s->tau - s->tau_frame;
+    Eigen::MatrixXd J(rows, nv), Jt6(6, nv), Jb6(6, nv), Y(nv, rows), S(rows, rows);
+    VectorXd zero = VectorXd::Zero(nv), rhs(nv), lambda(rows), acc(nv), b(nv);
+    auto hand_built = [&]() {
+      pin::crba(s->model, s->data, q);
+      s->data.M.triangularView<Eigen::StrictlyLower>() = s->data.M.transpose().triangularView<Eigen::StrictlyLower>();
+      full_state(*s, q, v);
+      s->af.setZero();
+      s->af.head<6>() = s->a_base.toVector();
+      b = pin::rnea(s->full, s->full_data, s->qf, s->vf, s->af).tail(nv);
+      pin::forwardKinematics(s->model, s->data, q, v, zero);
+      pin::computeJointJacobians(s->model, s->data);
+      for (size_t k = 0; k < s->constraint_models.size(); ++k) {
+        const auto& cm = s->constraint_models[k];
+        Jt6.setZero();
+        Jb6.setZero();
+        pin::getFrameJacobian(s->model, s->data, cm.joint1_id, cm.joint1_placement, pin::LOCAL_WORLD_ALIGNED, Jt6);
+        pin::getFrameJacobian(s->model, s->data, cm.joint2_id, cm.joint2_placement, pin::LOCAL_WORLD_ALIGNED, Jb6);
+        J.middleRows<3>(3 * static_cast<Eigen::Index>(k)) = Jt6.topRows<3>() - Jb6.topRows<3>();
+      }
+      const Eigen::LLT<Eigen::MatrixXd> llt(s->data.M);
+      Y = llt.matrixL().solve(J.transpose());
+      S.noalias() = Y.transpose() * Y;
+      const Eigen::LLT<Eigen::MatrixXd> schur(S);
+      rhs = s->tau - b;
+      acc = llt.solve(rhs);
+      lambda = schur.solve(-(J * acc));
+      acc += llt.solve(J.transpose() * lambda);
+    };
+    VectorXd qq = q, vv = v;
+    auto time = [&](auto&& f) {
+      double best = std::numeric_limits<double>::infinity();
+      for (int r = 0; r < 5; ++r) {
+        const auto t0 = Clock::now();
+        for (int i = 0; i < repeat; ++i) f();
+        best = std::min(best, std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / repeat);
+      }
+      return best;
+    };
+    ns[0] = time([&]() { pin::constraintDynamics(s->model, s->data, q, v, tau_prime, s->constraint_models, s->constraint_datas, s->settings); });
+    ns[1] = time([&]() { frame_force(*s, q, v); });
+    ns[2] = time([&]() { derivative(*s, node, q, v, s->tau); });
+    ns[3] = time([&]() { evaluate(*s, q, v, node, out.data()); });
+    ns[4] = time(hand_built);
+    ns[5] = time([&]() {
+      qq = q;
+      vv = v;
+      substep(*s, qq, vv, 0.01, node, nullptr);
+    });
+    s->last_valid = false;
+    return 0;
+  } catch (const std::exception& e) {
+    set_error(err, errlen, std::string("timing failed: ") + e.what());
     return -1;
   }
 }
