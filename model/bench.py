@@ -98,10 +98,10 @@ def best(make: Callable[[], Plant], seconds: float, locked: bool, params: Stewar
 def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartParameters) -> tuple[float, float]:
     """(CPU us in the compiled stepper's C++ call, CPU us in all) per step of one :func:`run` with force-controlled legs.
 
-    The library's ``stepper_advance`` is wrapped with a timer for that run (the wrapper's own ~1 us counts as Python).
+    The library's ``stepper_step`` is wrapped with a timer for that run (the wrapper's own ~1 us counts as Python).
     """
     lib = load_library()
-    original, spent = lib.stepper_advance, [0.0]
+    original, spent = lib.stepper_step, [0.0]
 
     def timed(*args: object) -> int:
         t0 = time.process_time()
@@ -109,11 +109,11 @@ def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartPar
         spent[0] += time.process_time() - t0
         return status
 
-    lib.stepper_advance = timed
+    lib.stepper_step = timed
     try:
         total = run(make, seconds, False, params)[0]
     finally:
-        lib.stepper_advance = original
+        lib.stepper_step = original
     return spent[0] / round(seconds / H) * 1e6, total
 
 
@@ -217,7 +217,8 @@ def main(argv: list[str] | None = None) -> None:
         print(
             "inside the C++ (us a call): "
             + ", ".join(f"{name} {us:.1f}" for name, us in parts.items())
-            + " (derivative: rnea_full, rnea_fixed and constraintDynamics; the hand-built bound omits the closures' drift terms)"
+            + " (reference derivative: rnea_full, rnea_fixed and constraintDynamics, the Python loop's route; derivative: rnea_full "
+            "and the reduced system by hand, the compiled loop's)"
         )
         inside, total = compiled_split(make_mb, args.seconds, params)
         print(

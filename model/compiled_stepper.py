@@ -333,14 +333,14 @@ class CompiledStepper:
 
     def time_parts(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, nodes: np.ndarray, repeat: int = 2000) -> dict[str, float]:
         """[us] per call, measured inside the library at (q, v, forces) and the first node of ``nodes`` (one substep's rows):
-        the pieces of a dynamics evaluation, an evaluation, a lower bound of the reduced system built by hand, and a
-        substep (``stepper_time_parts``)."""
+        the pieces of a dynamics evaluation, the Python reference's route (rnea_fixed and constraintDynamics) and the one
+        this loop takes (the reduced system by hand), an evaluation and a substep (``stepper_time_parts``)."""
         self._load(q, v, forces)
         self._nodes[: nodes.size] = nodes.reshape(-1)
         ns = np.zeros(6)
         if self._lib.stepper_time_parts(self._handle, repeat, _ptr(ns), self._err, _ERR_LEN) != 0:
             raise RuntimeError(self._err.value.decode())
-        names = ("constraintDynamics", "frame force", "derivative", "evaluate", "hand-built reduced system (lower bound)", "substep")
+        names = ("constraintDynamics", "frame force", "reference derivative", "derivative", "evaluate", "substep")
         return dict(zip(names, (ns / 1e3).tolist(), strict=True))
 
     def _load(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray) -> None:

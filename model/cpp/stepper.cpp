@@ -11,6 +11,11 @@
 //   tau' = tau - rnea_full([q_B; q], [v_B; v], [a_B; 0])_r + rnea_fixed(q, v, 0),
 // with the fixed model's gravity rotated into the base frame; the deck wrench is the base rows of
 // rnea_full(..., [a_B; a]) (the closure forces are internal to the tree below the base).
+// Here the reduced system is built by hand (it measures faster than the Python reference's route, rnea_fixed and
+// pinocchio::constraintDynamics: stepper_time_parts): M a + b = tau + J^T lambda with M = crba_fixed(q),
+// b = rnea_full([q_B; q], [v_B; v], [a_B; 0])_r (so rnea_fixed cancels) and the closures' rows J a = rhs exactly as
+// constraintDynamics builds them for CONTACT_3D LOCAL constraints with Baumgarte terms, solved through the Schur
+// complement of M's Cholesky factor (an exact solve, as the reference's mu = 0 KKT).
 // The base's motion is evaluated in Python and passed as one row per Runge-Kutta node:
 //   p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share k   (20 numbers)
 // Every function returns 0 on success, or -1 (-2: the state became non-finite) with a message in err; no exception
@@ -85,6 +90,12 @@ struct Stepper {
   const double *in_q = nullptr, *in_v = nullptr, *in_forces = nullptr, *in_nodes = nullptr;
   double *out_q = nullptr, *out_v = nullptr, *out_lengths = nullptr, *out_eval = nullptr;
   int* out_flags = nullptr;
+  // the reduced system of the last solve (solve()): M's and the Schur complement's Cholesky factors, J, the largest gap
+  double kp = 0.0, kd = 0.0;
+  Eigen::MatrixXd M, J, Y, S, Jc1, Jc2;
+  Eigen::LLT<Eigen::MatrixXd> llt_M, llt_S;
+  VectorXd rhs_c, lambda, zero_v, acc;
+  double gap = 0.0;
   // work vectors, sized by stepper_set_method (no allocation per step)
   std::vector<VectorXd> du, dv;
   VectorXd tau, tau_frame, u, vi, vel, qi, dq, dvel, qf, vf, af;
@@ -137,13 +148,81 @@ void frame_force(Stepper& s, const VectorXd& q, const VectorXd& v) {
   s.tau_frame -= pin::nonLinearEffects(s.model, s.data, q, v);
 }
 
+// The closures' rows at (q, v) as pinocchio::constraintDynamics builds them for CONTACT_3D constraints in the LOCAL frame
+// of their first frame (src/algorithm/constrained-dynamics.hxx): J = R_c1^T (J_c1 - J_c2) (point Jacobians, base axes)
+// and J a = rhs with rhs = -acc_1 + acc_2 - Kp e_p - Kd e_v, e_p = -c1Mc2.translation, e_v = v_c1 - c1Rc2 v_c2,
+// acc_k the frames' drift accelerations (zero joint accelerations) as that function forms them.
+void closure_rows(Stepper& s, const VectorXd& q, const VectorXd& v) {
+  pin::forwardKinematics(s.model, s.data, q, v, s.zero_v);
+  pin::computeJointJacobians(s.model, s.data);
+  s.gap = 0.0;
+  for (size_t k = 0; k < s.constraint_models.size(); ++k) {
+    const auto& cm = s.constraint_models[k];
+    const pin::JointIndex j1 = cm.joint1_id, j2 = cm.joint2_id;
+    const pin::SE3 oMc1 = s.data.oMi[j1] * cm.joint1_placement, oMc2 = s.data.oMi[j2] * cm.joint2_placement;
+    const pin::SE3 c1Mc2 = oMc1.actInv(oMc2);
+    const pin::Motion ov1 = s.data.oMi[j1].act(s.data.v[j1]), ov2 = s.data.oMi[j2].act(s.data.v[j2]);
+    const pin::Motion oa1 = s.data.oMi[j1].act(s.data.a[j1]), oa2 = s.data.oMi[j2].act(s.data.a[j2]);
+    const pin::Motion vc1 = oMc1.actInv(ov1), vc2 = oMc2.actInv(ov2);
+    const Eigen::Vector3d e_p = -c1Mc2.translation();
+    const Eigen::Vector3d e_v = vc1.linear() - c1Mc2.rotation() * vc2.linear();
+    const Eigen::Vector3d acc1 = oMc1.actInv(oa1).linear() + vc1.angular().cross(vc1.linear());
+    const Eigen::Vector3d p2 = oMc2.translation();
+    const Eigen::Vector3d acc2 =
+        oMc1.rotation().transpose() * (oa2.linear() + oa2.angular().cross(p2) + ov2.angular().cross(ov2.linear() + ov2.angular().cross(p2)));
+    s.rhs_c.segment<3>(3 * static_cast<Eigen::Index>(k)) = -acc1 + acc2 - s.kp * e_p - s.kd * e_v;
+    s.Jc1.setZero();
+    s.Jc2.setZero();
+    pin::getFrameJacobian(s.model, s.data, j1, cm.joint1_placement, pin::LOCAL_WORLD_ALIGNED, s.Jc1);
+    pin::getFrameJacobian(s.model, s.data, j2, cm.joint2_placement, pin::LOCAL_WORLD_ALIGNED, s.Jc2);
+    s.J.middleRows<3>(3 * static_cast<Eigen::Index>(k)).noalias() = oMc1.rotation().transpose() * (s.Jc1.topRows<3>() - s.Jc2.topRows<3>());
+    s.gap = std::max(s.gap, c1Mc2.translation().norm());
+  }
+}
+
+// Joint accelerations of M a + b = tau + J^T lambda, J a = rhs (tau_minus_b = tau - b); factors kept for acceleration_change.
+const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const VectorXd& tau_minus_b) {
+  closure_rows(s, q, v);
+  pin::crba(s.model, s.data, q);
+  s.M = s.data.M;
+  s.M.triangularView<Eigen::StrictlyLower>() = s.M.transpose().triangularView<Eigen::StrictlyLower>();
+  s.M.diagonal() += s.model.armature;
+  s.llt_M.compute(s.M);
+  s.Y = s.J.transpose();
+  s.llt_M.matrixL().solveInPlace(s.Y);
+  s.S.noalias() = s.Y.transpose() * s.Y;
+  s.llt_S.compute(s.S);
+  s.acc = s.llt_M.solve(tau_minus_b);
+  s.lambda = s.llt_S.solve(s.rhs_c - s.J * s.acc);
+  s.acc += s.llt_M.solve(s.J.transpose() * s.lambda);
+  return s.acc;
+}
+
+// The change of the accelerations of the last solve() for a change dtau of the joint forces (the system is affine in tau).
+VectorXd acceleration_change(const Stepper& s, const VectorXd& dtau) {
+  const VectorXd a = s.llt_M.solve(dtau);
+  const VectorXd dlambda = s.llt_S.solve(-(s.J * a));
+  return a + s.llt_M.solve(s.J.transpose() * dlambda);
+}
+
 // Joint accelerations at (node, q, v) with the held forces (joint forces left in tau).
-// Plain VectorXd arguments: one instantiation of constraintDynamics serves every call.
 const VectorXd& derivative(Stepper& s, const double* node, const VectorXd& q, const VectorXd& v, VectorXd& tau) {
   apply_node(s, node);
   joint_forces(s, v, tau);
+  full_state(s, q, v);
+  s.af.setZero();
+  s.af.head<6>() = s.a_base.toVector();
+  s.vi = tau - pin::rnea(s.full, s.full_data, s.qf, s.vf, s.af).tail(s.model.nv);  // tau - b
+  return solve(s, q, v, s.vi);
+}
+
+// The Python reference's route for the same accelerations (model/mechanism.py: rnea_fixed and constraintDynamics), timed
+// by stepper_time_parts only.
+const VectorXd& reference_derivative(Stepper& s, const double* node, const VectorXd& q, const VectorXd& v, VectorXd& tau) {
+  apply_node(s, node);
+  joint_forces(s, v, tau);
   frame_force(s, q, v);
-  s.vi = tau - s.tau_frame;  // vi is free here: the stage loop copies it only after this returns
+  s.vi = tau - s.tau_frame;
   return pin::constraintDynamics(s.model, s.data, q, v, s.vi, s.constraint_models, s.constraint_datas, s.settings);
 }
 
@@ -251,9 +330,7 @@ void evaluate(Stepper& s, const VectorXd& q, const VectorXd& v, const double* no
   const VectorXd& tau_full = pin::rnea(s.full, s.full_data, s.qf, s.vf, s.af);
   deck_force = -(s.Rb * tau_full.segment<3>(0));
   deck_torque = -(s.Rb * tau_full.segment<3>(3));
-  double gap = 0.0;
-  for (const auto& cd : s.constraint_datas) gap = std::max(gap, cd.c1Mc2.translation().norm());
-  out[26] = gap;
+  out[26] = s.gap;
   out[27] = mechanical_energy(s);
   out[28] = jacobian_cond(s, oMt);
   const size_t n_act = s.act_q.size();
@@ -267,16 +344,10 @@ void evaluate(Stepper& s, const VectorXd& q, const VectorXd& v, const double* no
 // affine in tau: [0; dtau] through its kept KKT factorisation gives [-dlambda; da] exactly), else false.
 bool reused_start(Stepper& s, const VectorXd& q, const VectorXd& v, const double* node, VectorXd& a0) {
   if (!(s.last_valid && q == s.last_q && v == s.last_v && std::equal(s.last_node.begin(), s.last_node.end(), node))) return false;
-  const int nv = s.model.nv;
   joint_forces(s, v, s.tau);
-  const int rows = static_cast<int>(s.data.lambda_c.size());
-  VectorXd rhs = VectorXd::Zero(rows + nv);
-  rhs.tail(nv) = s.tau - s.last_tau;
   a0 = s.last_a;
-  if (!rhs.isZero(0.0)) {
-    s.data.constraint_chol.solveInPlace(rhs);
-    a0 += rhs.tail(nv);
-  }
+  const VectorXd dtau = s.tau - s.last_tau;
+  if (!dtau.isZero(0.0)) a0 += acceleration_change(s, dtau);
   return true;
 }
 
@@ -319,6 +390,21 @@ __attribute__((visibility("default"))) void* stepper_create(const char* fixed_te
     }
     for (const auto& cm : s->constraint_models) s->constraint_datas.push_back(pin::RigidConstraintData(cm));
     pin::initConstraintDynamics(s->model, s->data, s->constraint_models, s->constraint_datas);
+    s->kp = kp;
+    s->kd = kd;
+    const int rows = 3 * n_closures, nv = fixed.nv;
+    s->M.setZero(nv, nv);
+    s->J.setZero(rows, nv);
+    s->Y.setZero(nv, rows);
+    s->S.setZero(rows, rows);
+    s->Jc1.setZero(6, nv);
+    s->Jc2.setZero(6, nv);
+    s->rhs_c.setZero(rows);
+    s->lambda.setZero(rows);
+    s->zero_v.setZero(nv);
+    s->acc.setZero(nv);
+    s->llt_M.compute(Eigen::MatrixXd::Identity(nv, nv));
+    s->llt_S.compute(Eigen::MatrixXd::Identity(rows, rows));
     s->qf = pin::neutral(s->full);
     s->vf.setZero(full.nv);
     s->af.setZero(full.nv);
@@ -469,15 +555,14 @@ __attribute__((visibility("default"))) int stepper_eval(void* handle, char* err,
 }
 
 // The cost of the pieces of one dynamics evaluation at the bound (q, v, forces, first node), in nanoseconds per call, best
-// of 5 runs of `repeat` calls: [0] constraintDynamics alone, [1] the moving frame's force (rnea_full and rnea_fixed),
-// [2] one derivative (both, with the node and the joint forces), [3] evaluate(), [4] a lower bound of the reduced
-// system built by hand (crba, rnea_full, joint Jacobians, the closures' 18 x nv Jacobian, a dense Schur-complement
-// KKT solve; without the closures' drift and Baumgarte terms), [5] one substep of the tableau from there.
+// of 5 runs of `repeat` calls: [0] pinocchio::constraintDynamics alone, [1] rnea_full and rnea_fixed (the moving frame's
+// force), [2] the Python reference's route for one derivative (both, with the node and the joint forces), [3] the
+// derivative this loop uses (rnea_full and the reduced system by hand), [4] evaluate(), [5] one substep of the tableau.
 __attribute__((visibility("default"))) int stepper_time_parts(void* handle, int repeat, double* ns, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
     using Clock = std::chrono::steady_clock;
-    const int nq = s->model.nq, nv = s->model.nv, rows = 3 * static_cast<int>(s->constraint_models.size());
+    const int nq = s->model.nq, nv = s->model.nv;
     const VectorXd q = Eigen::Map<const VectorXd>(s->in_q, nq), v = Eigen::Map<const VectorXd>(s->in_v, nv);
     s->forces = Eigen::Map<const VectorXd>(s->in_forces, static_cast<Eigen::Index>(s->act_q.size()));
     const double* node = s->in_nodes;
@@ -486,36 +571,8 @@ __attribute__((visibility("default"))) int stepper_time_parts(void* handle, int 
     joint_forces(*s, v, s->tau);
     frame_force(*s, q, v);
     const VectorXd tau_prime = s->tau - s->tau_frame;
-    Eigen::MatrixXd J(rows, nv), Jt6(6, nv), Jb6(6, nv), Y(nv, rows), S(rows, rows);
-    VectorXd zero = VectorXd::Zero(nv), rhs(nv), lambda(rows), acc(nv), b(nv);
-    auto hand_built = [&]() {
-      pin::crba(s->model, s->data, q);
-      s->data.M.triangularView<Eigen::StrictlyLower>() = s->data.M.transpose().triangularView<Eigen::StrictlyLower>();
-      full_state(*s, q, v);
-      s->af.setZero();
-      s->af.head<6>() = s->a_base.toVector();
-      b = pin::rnea(s->full, s->full_data, s->qf, s->vf, s->af).tail(nv);
-      pin::forwardKinematics(s->model, s->data, q, v, zero);
-      pin::computeJointJacobians(s->model, s->data);
-      for (size_t k = 0; k < s->constraint_models.size(); ++k) {
-        const auto& cm = s->constraint_models[k];
-        Jt6.setZero();
-        Jb6.setZero();
-        pin::getFrameJacobian(s->model, s->data, cm.joint1_id, cm.joint1_placement, pin::LOCAL_WORLD_ALIGNED, Jt6);
-        pin::getFrameJacobian(s->model, s->data, cm.joint2_id, cm.joint2_placement, pin::LOCAL_WORLD_ALIGNED, Jb6);
-        J.middleRows<3>(3 * static_cast<Eigen::Index>(k)) = Jt6.topRows<3>() - Jb6.topRows<3>();
-      }
-      const Eigen::LLT<Eigen::MatrixXd> llt(s->data.M);
-      Y = llt.matrixL().solve(J.transpose());
-      S.noalias() = Y.transpose() * Y;
-      const Eigen::LLT<Eigen::MatrixXd> schur(S);
-      rhs = s->tau - b;
-      acc = llt.solve(rhs);
-      lambda = schur.solve(-(J * acc));
-      acc += llt.solve(J.transpose() * lambda);
-    };
     VectorXd qq = q, vv = v;
-    auto time = [&](auto&& f) {
+    auto best_of = [&](auto&& f) {
       double best = std::numeric_limits<double>::infinity();
       for (int r = 0; r < 5; ++r) {
         const auto t0 = Clock::now();
@@ -524,12 +581,12 @@ __attribute__((visibility("default"))) int stepper_time_parts(void* handle, int 
       }
       return best;
     };
-    ns[0] = time([&]() { pin::constraintDynamics(s->model, s->data, q, v, tau_prime, s->constraint_models, s->constraint_datas, s->settings); });
-    ns[1] = time([&]() { frame_force(*s, q, v); });
-    ns[2] = time([&]() { derivative(*s, node, q, v, s->tau); });
-    ns[3] = time([&]() { evaluate(*s, q, v, node, out.data()); });
-    ns[4] = time(hand_built);
-    ns[5] = time([&]() {
+    ns[0] = best_of([&]() { pin::constraintDynamics(s->model, s->data, q, v, tau_prime, s->constraint_models, s->constraint_datas, s->settings); });
+    ns[1] = best_of([&]() { frame_force(*s, q, v); });
+    ns[2] = best_of([&]() { reference_derivative(*s, node, q, v, s->tau); });
+    ns[3] = best_of([&]() { derivative(*s, node, q, v, s->tau); });
+    ns[4] = best_of([&]() { evaluate(*s, q, v, node, out.data()); });
+    ns[5] = best_of([&]() {
       qq = q;
       vv = v;
       substep(*s, qq, vv, 0.01, node, nullptr);
