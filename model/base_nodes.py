@@ -20,7 +20,7 @@ from model.base_motion import BaseKinematics, BaseMotion, sample
 from model.integrators import Tableau
 from model.parameters import StewartParameters
 
-__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "node_row"]
+__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "body_vector", "node_row"]
 
 NODE_SIZE = 20
 """numbers per node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
@@ -102,3 +102,13 @@ class NodeGrid:
         """The rows of substep j of step k: its stages' then its end."""
         m = self.rows_per_substep
         return self.block(k)[j * m : (j + 1) * m]
+
+
+def body_vector(quat: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """R(quat)^T x for a scalar-first unit quaternion, in plain floats (a dozen numpy calls on 3-vectors cost more)."""
+    w, a, b, c = quat.tolist()
+    x0, x1, x2 = x.tolist()
+    # t = 2 (u x x) with u = -(a, b, c) (the inverse rotation); result x + w t + u x t
+    u0, u1, u2 = -a, -b, -c
+    t0, t1, t2 = 2.0 * (u1 * x2 - u2 * x1), 2.0 * (u2 * x0 - u0 * x2), 2.0 * (u0 * x1 - u1 * x0)
+    return np.array((x0 + w * t0 + u1 * t2 - u2 * t1, x1 + w * t1 + u2 * t0 - u0 * t2, x2 + w * t2 + u0 * t1 - u1 * t0))

@@ -20,6 +20,11 @@ model, ``M_rr a + b^fixed(q, v) = tau' + J^T lambda``, for the generalised force
 (M_rr and J depend on the relative configuration only): the base's acceleration, its centrifugal and Coriolis terms
 and gravity enter exactly through two RNEA passes. The deck wrench is the base joint's force in
 ``rnea_full(..., [a_B; a])``: the closure and actuator forces are internal to the tree and cancel there.
+
+:meth:`Mechanism.acceleration` (the Python reference loop) takes that route with ``rnea_fixed`` and
+``constraintDynamics``; the compiled loop (``model/cpp/stepper.cpp``) builds the same reduced system by hand
+(``M = crba_fixed``, ``b = rnea_full(...)_r``, the closures' rows as constraintDynamics forms them) and solves it through
+a Schur complement, which measures faster (``python -m model.bench``); the two agree to rounding.
 """
 
 from __future__ import annotations
@@ -197,6 +202,20 @@ class Mechanism:
     def closure_gap(self) -> float:
         """[m] largest tip-to-anchor distance at the state of the last :meth:`acceleration` call."""
         return max(math.sqrt(x * x + y * y + z * z) for x, y, z in (d.c1Mc2.translation.tolist() for d in self.constraint_datas))
+
+    def closure_residual(self, q: np.ndarray) -> float:
+        """[m] largest distance between a piston tip and its top anchor at q (its own kinematics pass)."""
+        pin.framesForwardKinematics(self.fixed, self.data, q)
+        return max(
+            float(np.linalg.norm(self.data.oMf[a].translation - self.data.oMf[b].translation))
+            for a, b in zip(self.tip_frames, self.anchor_frames, strict=True)
+        )
+
+    def momentum(self, node: BaseNode, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """[kg m/s] world linear momentum of everything but the (massless) base: the full model's mass times its CoM velocity."""
+        self.set_payload(node.share)
+        pin.centerOfMass(self.full, self.full_data, *self.world_state(node, q, v))
+        return self.full_data.mass[0] * self.full_data.vcom[0]
 
     def closure_jacobian(self, q: np.ndarray) -> np.ndarray:
         """The closures' velocity rows (tip minus anchor velocity, base-frame axes; 18 x nv) at q."""

@@ -2,9 +2,10 @@
 
 The mechanism (:mod:`model.mechanism`) hangs off the prescribed base: its state ``(q, v)`` is that of the fixed
 model in the base frame (per leg a universal joint and the prismatic actuator, the top's free-flyer relative to the
-base; nv = 24), the base's motion enters as an exact generalised force, and ``pinocchio.constraintDynamics`` solves
-with the 18 loop-closure rows (Baumgarte-stabilised, ``e'' + Kd e' + Kp e = 0``, ``Kp = w^2``, ``Kd = 2 w``, ``w`` =
-``baumgarte_rate``, by default ``BAUMGARTE_STEPS_RATE / substep``).
+base; nv = 24), the base's motion enters as an exact generalised force, and the dynamics are solved with the 18
+loop-closure rows (``pinocchio.constraintDynamics`` in the Python loop, the same reduced system by hand in the C++
+one), Baumgarte-stabilised: ``e'' + Kd e' + Kp e = 0``, ``Kp = w^2``, ``Kd = 2 w``, ``w`` = ``baumgarte_rate``, by
+default ``BAUMGARTE_STEPS_RATE / substep``.
 
 Time is a grid: the plant counts its steps k since the last change of the communication step H, and its time is
 ``t0 + k H`` (:mod:`model.base_nodes`, whose rows of the base at every Runge-Kutta node are keyed by k).
@@ -33,7 +34,7 @@ from model import compiled_stepper as cs
 from model import end_stops
 from model import kinematics as kin
 from model.base_motion import BaseMotion, PaperWaves
-from model.base_nodes import BaseNode, NodeGrid, node_row
+from model.base_nodes import BaseNode, NodeGrid, body_vector, node_row
 from model.compiled_stepper import CompiledStepper, CompiledStepperError, load_library
 from model.integrators import TABLEAUX, Tableau, lie_rk_step, tableau
 from model.mechanism import Mechanism
@@ -286,7 +287,7 @@ class MultibodyPlant:
             self.t,
             *pose,
             row[7:10].copy(),
-            _body_vector(row[3:7], row[10:13]),
+            body_vector(row[3:7], row[10:13]),
             *legs,
             closure_residual=float(gap),
             deck_wrench=wrench,
@@ -319,23 +320,15 @@ class MultibodyPlant:
 
     def closure_residual(self) -> float:
         """[m] largest distance between a piston tip and its top anchor."""
-        model, data = self.free.fixed, self.free.data
-        pin.framesForwardKinematics(model, data, self.q)
-        return max(
-            float(np.linalg.norm(data.oMf[a].translation - data.oMf[b].translation))
-            for a, b in zip(self.free.tip_frames, self.free.anchor_frames, strict=True)
-        )
+        return self.free.closure_residual(self.q)
 
     def energy(self) -> float:
         """[J] kinetic + gravity potential energy of top, legs and payload (the base excluded)."""
         return self.free.energy(self.node(), self.q, self.v)
 
     def momentum(self) -> np.ndarray:
-        """[kg m/s] world linear momentum of top, legs and payload (the base is massless in the full model)."""
-        q, v = self.world_state()
-        model, data = self.free.full, self.free.full_data
-        pin.centerOfMass(model, data, q, v)
-        return data.mass[0] * data.vcom[0]
+        """[kg m/s] world linear momentum of top, legs and payload."""
+        return self.free.momentum(self.node(), self.q, self.v)
 
     def accelerations(
         self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray, forces: np.ndarray
@@ -399,13 +392,3 @@ class MultibodyPlant:
         anchors = (self.params.base_anchors, self.params.top_anchors)
         stops = None if mech.locked else (self.params.home_leg_lengths, self.params.legs.stroke, end_stops.CONTACT_TOLERANCE)
         return CompiledStepper(mech, self._baumgarte, self.method, anchors, actuators, stops)
-
-
-def _body_vector(quat: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """R(quat)^T x for a scalar-first unit quaternion, in plain floats (a dozen numpy calls on 3-vectors cost more)."""
-    w, a, b, c = quat.tolist()
-    x0, x1, x2 = x.tolist()
-    # t = 2 (u x x) with u = -(a, b, c) (the inverse rotation); result x + w t + u x t
-    u0, u1, u2 = -a, -b, -c
-    t0, t1, t2 = 2.0 * (u1 * x2 - u2 * x1), 2.0 * (u2 * x0 - u0 * x2), 2.0 * (u0 * x1 - u1 * x0)
-    return np.array((x0 + w * t0 + u1 * t2 - u2 * t1, x1 + w * t1 + u2 * t0 - u0 * t2, x2 + w * t2 + u0 * t1 - u1 * t0))
