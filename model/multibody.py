@@ -264,9 +264,9 @@ class MultibodyPlant:
         """The plant's outputs at t (on the compiled backend from the evaluation the last step ended with, if still valid)."""
         row = self._row()
         if self._stepper is not None:
-            o = self._evaluated
-            if o is None:
-                o = self._evaluated = self._stepper.evaluate(*self._active(), self._held_forces(), row)
+            if self._evaluated is None:
+                self._evaluated = self._stepper.evaluate(*self._active(), self._held_forces(), row)
+            o = self._evaluated.copy()  # the outputs' arrays are views of o: a caller writing one leaves the cache intact
             pose, wrench, gap, energy, cond = tuple(o[i] for i in cs.POSE), o[cs.WRENCH], o[cs.GAP], o[cs.ENERGY], o[cs.COND]
             if self._locked is None:
                 legs = o[cs.OUTPUT_SIZE : cs.OUTPUT_SIZE + 6], o[cs.OUTPUT_SIZE + 6 : cs.OUTPUT_SIZE + 12]
