@@ -1,22 +1,41 @@
-// The multibody plant's integration loop in C++: the same Runge-Kutta (Munthe-Kaas on the top
-// free-flyer) stages, prescribed base and Baumgarte closures as model/multibody.py, around the
-// same pinocchio::constraintDynamics, without Python's per-call cost between the solves. One call
-// (stepper_advance) runs a communication step and evaluates its end for the plant's outputs.
+// The multibody plant's integration loop in C++: the same explicit Runge-Kutta tableau (Munthe-Kaas on the top
+// free-flyer), prescribed base and Baumgarte closures as the Python reference loop (model/integrators.py with
+// model/mechanism.py), around the same pinocchio::constraintDynamics, without Python's per-call cost between the
+// solves. One call (stepper_advance) runs a communication step and evaluates its end for the plant's outputs.
 //
-// Python (model/compiled_stepper.py) builds the Pinocchio model, serialises it to text and
-// passes it here with the constraint definitions; nothing of the mechanism is rebuilt on this
-// side. The base's motion is evaluated in Python and passed as one row per Runge-Kutta node:
+// Two Pinocchio models of one mechanism, both serialised from Python (nothing is rebuilt here):
+//   fixed: the legs and the top's free-flyer hung off the base, the base frame as the universe (nv = 24 with free legs),
+//          the model the state (q, v) lives in and constraintDynamics solves on, with the 18 loop-closure rows;
+//   full:  the same tree below a free-flyer base (its first joint, massless), configuration [q_B; q], velocity [v_B; v].
+// The moving base frame enters as a generalised force (model/mechanism.py, prescribed base):
+//   tau' = tau - rnea_full([q_B; q], [v_B; v], [a_B; 0])_r + rnea_fixed(q, v, 0),
+// with the fixed model's gravity rotated into the base frame; the deck wrench is the base rows of
+// rnea_full(..., [a_B; a]) (the closure forces are internal to the tree below the base).
+// Here the reduced system is built by hand (it measures faster than the Python reference's route, rnea_fixed and
+// pinocchio::constraintDynamics: stepper_time_parts): M a + b = tau + J^T lambda with M = crba_fixed(q),
+// b = rnea_full([q_B; q], [v_B; v], [a_B; 0])_r (so rnea_fixed cancels) and the closures' rows J a = rhs exactly as
+// constraintDynamics builds them for CONTACT_3D LOCAL constraints with Baumgarte terms, solved through the Schur
+// complement of M's Cholesky factor (an exact solve, as the reference's mu = 0 KKT).
+// The base's motion is evaluated in Python and passed as one row per Runge-Kutta node:
 //   p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share k   (20 numbers)
 // Every function returns 0 on success, or -1 (-2: the state became non-finite) with a message in err; no exception
 // crosses the C API.
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/energy.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/serialization.hpp>
 #include <pinocchio/spatial.hpp>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+
+#include <chrono>
 
 #include <algorithm>
 #include <cmath>
@@ -24,6 +43,7 @@
 #include <exception>
 #include <limits>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -38,18 +58,22 @@ using ConstraintModels = std::vector<pin::RigidConstraintModel>;
 using ConstraintDatas = std::vector<pin::RigidConstraintData>;
 
 struct Stepper {
-  pin::Model model;
-  pin::Data data;
+  pin::Model model, full;  // fixed (base frame as universe) and full (free-flyer base first, massless)
+  pin::Data data, full_data;
   ConstraintModels constraint_models;
   ConstraintDatas constraint_datas;
   pin::ProximalSettings settings;  // defaults: mu = 0, one iteration = the exact KKT solve
-  int base_q = 0, base_v = 0, top_q = 0, top_v = 0, top_joint = 0;
+  int top_q = 0, top_v = 0, top_joint = 0, full_top_joint = 0;
+  double gravity = 9.81;
   Eigen::Matrix<double, 10, 1> payload_bare, payload_share;
   Eigen::Matrix<double, 3, 6> base_anchors, top_anchors;  // b_i in the base frame, a_i in the top frame (columns)
-  // explicit Runge-Kutta tableau (s stages, A strictly lower triangular, row-major), or semi-implicit Euler
+  // explicit Runge-Kutta tableau: s stages, A strictly lower triangular (row-major), weights b
   int stages = 0;
-  bool euler = false;
   std::vector<double> A, b;
+  // the node applied last: base rotation, body twist and spatial acceleration (base frame)
+  Eigen::Matrix3d Rb;
+  pin::SE3 oMb;
+  pin::Motion v_base, a_base;
   // the last evaluate(): its factorisation serves the next step's first stage when that starts from the same state
   bool last_valid = false;
   VectorXd last_q, last_v, last_tau, last_a;
@@ -59,30 +83,53 @@ struct Stepper {
   std::vector<int> act_q, act_v;
   std::vector<double> act_offset, act_damping;
   VectorXd forces;
-  // work vectors of substep(), sized by stepper_set_method (no allocation per step)
+  // the actuators' stops (stepper_set_stops): length l past home l0 by more than stroke, or within tol of it
+  std::vector<double> stop_home;
+  double stop_stroke = std::numeric_limits<double>::infinity(), stop_tol = 0.0;
+  // buffers bound by stepper_bind (model/compiled_stepper.py owns them)
+  const double *in_q = nullptr, *in_v = nullptr, *in_forces = nullptr, *in_nodes = nullptr;
+  double *out_q = nullptr, *out_v = nullptr, *out_lengths = nullptr, *out_eval = nullptr;
+  int* out_flags = nullptr;
+  // the reduced system of the last solve (solve()): M's and the Schur complement's Cholesky factors, J, the largest gap
+  double kp = 0.0, kd = 0.0;
+  Eigen::MatrixXd M, J, Y, S, Jc1, Jc2;
+  Eigen::LLT<Eigen::MatrixXd> llt_M, llt_S;
+  VectorXd rhs_c, lambda, zero_v, acc;
+  double gap = 0.0;
+  // work vectors, sized by stepper_set_method (no allocation per step)
   std::vector<VectorXd> du, dv;
-  VectorXd tau, u, vi, qi, dq, dvel;
-  explicit Stepper(const pin::Model& m) : model(m), data(m) {}
+  VectorXd tau, tau_frame, u, vi, vel, qi, dq, dvel, qf, vf, af;
+  Stepper(const pin::Model& fixed, const pin::Model& full_model) : model(fixed), full(full_model), data(fixed), full_data(full_model) {}
 };
 
 void set_error(char* err, int len, const std::string& msg) {
   if (err != nullptr && len > 0) std::snprintf(err, static_cast<size_t>(len), "%s", msg.c_str());
 }
 
-// The prescribed base at one node, in the base free-flyer's terms (mirrors _BaseState in model/multibody.py):
-// configuration [p, x y z w], body twist (R^T v, R^T omega), and the 6D LOCAL constraint's spatial acceleration
-// (R^T (a - omega x v), R^T alpha).
-void apply_node(Stepper& s, const double* node, VectorXd& q, VectorXd& v) {
+// The prescribed base at one node (mirrors model/base_nodes.py): the full model's base coordinates [p, x y z w], its
+// body twist (R^T v, R^T omega) and spatial acceleration (R^T (a - omega x v), R^T alpha); the fixed model's gravity
+// R^T g; the payload share's top inertia in both models.
+void apply_node(Stepper& s, const double* node) {
   const Eigen::Map<const Eigen::Vector3d> p(node), lin(node + 7), omega(node + 10), acc(node + 13), alpha(node + 16);
   const Eigen::Quaterniond quat(node[3], node[4], node[5], node[6]);
-  const Eigen::Matrix3d Rt = quat.toRotationMatrix().transpose();
-  q.segment<3>(s.base_q) = p;
-  q.segment<4>(s.base_q + 3) << node[4], node[5], node[6], node[3];
-  v.segment<3>(s.base_v) = Rt * lin;
-  v.segment<3>(s.base_v + 3) = Rt * omega;
-  const Eigen::Vector3d spatial = acc - omega.cross(lin);
-  s.constraint_datas[0].contact_acceleration_desired = pin::Motion(Rt * spatial, Rt * alpha);
-  s.model.inertias[s.top_joint] = pin::Inertia::FromDynamicParameters(s.payload_bare + node[19] * s.payload_share);
+  s.Rb = quat.toRotationMatrix();
+  s.oMb = pin::SE3(s.Rb, p);
+  const Eigen::Matrix3d Rt = s.Rb.transpose();
+  s.v_base = pin::Motion(Rt * lin, Rt * omega);
+  s.a_base = pin::Motion(Rt * (acc - omega.cross(lin)), Rt * alpha);
+  s.qf.head<3>() = p;
+  s.qf.segment<4>(3) << node[4], node[5], node[6], node[3];
+  s.vf.head<6>() = s.v_base.toVector();
+  s.model.gravity = pin::Motion(Rt * Eigen::Vector3d(0.0, 0.0, -s.gravity), Eigen::Vector3d::Zero());
+  const pin::Inertia top = pin::Inertia::FromDynamicParameters(s.payload_bare + node[19] * s.payload_share);
+  s.model.inertias[s.top_joint] = top;
+  s.full.inertias[s.full_top_joint] = top;
+}
+
+// The full model's configuration and velocity at the applied node and the fixed model's (q, v).
+void full_state(Stepper& s, const VectorXd& q, const VectorXd& v) {
+  s.qf.tail(s.model.nq) = q;
+  s.vf.tail(s.model.nv) = v;
 }
 
 // The joint forces at velocity v: the held actuator forces minus their viscous damping, zero elsewhere.
@@ -91,45 +138,120 @@ void joint_forces(const Stepper& s, const VectorXd& v, VectorXd& tau) {
   for (size_t i = 0; i < s.act_v.size(); ++i) tau[s.act_v[i]] = s.forces[static_cast<Eigen::Index>(i)] - s.act_damping[i] * v[s.act_v[i]];
 }
 
-// Joint accelerations at (node, q, v) with the held forces (joint forces left in tau); writes the base into q and v.
-// Plain VectorXd arguments: one instantiation of constraintDynamics serves every call.
-const VectorXd& derivative(Stepper& s, const double* node, VectorXd& q, VectorXd& v, VectorXd& tau) {
-  apply_node(s, node, q, v);
-  joint_forces(s, v, tau);
-  return pin::constraintDynamics(s.model, s.data, q, v, tau, s.constraint_models, s.constraint_datas, s.settings);
+// The moving base frame's generalised force on the fixed model: rnea_full([q_B; q], [v_B; v], [a_B; 0])_r - rnea_fixed(q, v, 0).
+void frame_force(Stepper& s, const VectorXd& q, const VectorXd& v) {
+  full_state(s, q, v);
+  s.af.setZero();
+  s.af.head<6>() = s.a_base.toVector();
+  const int nv = s.model.nv;
+  s.tau_frame = pin::rnea(s.full, s.full_data, s.qf, s.vf, s.af).tail(nv);
+  s.tau_frame -= pin::nonLinearEffects(s.model, s.data, q, v);
 }
 
-// One explicit Runge-Kutta (Munthe-Kaas on the top free-flyer) or semi-implicit Euler step from (q, v), in place;
-// nodes: the stages' base rows then the end row. a0, when given, is the derivative at the start.
+// The closures' rows at (q, v) as pinocchio::constraintDynamics builds them for CONTACT_3D constraints in the LOCAL frame
+// of their first frame (src/algorithm/constrained-dynamics.hxx): J = R_c1^T (J_c1 - J_c2) (point Jacobians, base axes)
+// and J a = rhs with rhs = -acc_1 + acc_2 - Kp e_p - Kd e_v, e_p = -c1Mc2.translation, e_v = v_c1 - c1Rc2 v_c2,
+// acc_k the frames' drift accelerations (zero joint accelerations) as that function forms them.
+void closure_rows(Stepper& s, const VectorXd& q, const VectorXd& v) {
+  pin::forwardKinematics(s.model, s.data, q, v, s.zero_v);
+  pin::computeJointJacobians(s.model, s.data);
+  s.gap = 0.0;
+  for (size_t k = 0; k < s.constraint_models.size(); ++k) {
+    const auto& cm = s.constraint_models[k];
+    const pin::JointIndex j1 = cm.joint1_id, j2 = cm.joint2_id;
+    const pin::SE3 oMc1 = s.data.oMi[j1] * cm.joint1_placement, oMc2 = s.data.oMi[j2] * cm.joint2_placement;
+    const pin::SE3 c1Mc2 = oMc1.actInv(oMc2);
+    const pin::Motion ov1 = s.data.oMi[j1].act(s.data.v[j1]), ov2 = s.data.oMi[j2].act(s.data.v[j2]);
+    const pin::Motion oa1 = s.data.oMi[j1].act(s.data.a[j1]), oa2 = s.data.oMi[j2].act(s.data.a[j2]);
+    const pin::Motion vc1 = oMc1.actInv(ov1), vc2 = oMc2.actInv(ov2);
+    const Eigen::Vector3d e_p = -c1Mc2.translation();
+    const Eigen::Vector3d e_v = vc1.linear() - c1Mc2.rotation() * vc2.linear();
+    const Eigen::Vector3d acc1 = oMc1.actInv(oa1).linear() + vc1.angular().cross(vc1.linear());
+    const Eigen::Vector3d p2 = oMc2.translation();
+    const Eigen::Vector3d acc2 =
+        oMc1.rotation().transpose() * (oa2.linear() + oa2.angular().cross(p2) + ov2.angular().cross(ov2.linear() + ov2.angular().cross(p2)));
+    s.rhs_c.segment<3>(3 * static_cast<Eigen::Index>(k)) = -acc1 + acc2 - s.kp * e_p - s.kd * e_v;
+    s.Jc1.setZero();
+    s.Jc2.setZero();
+    pin::getFrameJacobian(s.model, s.data, j1, cm.joint1_placement, pin::LOCAL_WORLD_ALIGNED, s.Jc1);
+    pin::getFrameJacobian(s.model, s.data, j2, cm.joint2_placement, pin::LOCAL_WORLD_ALIGNED, s.Jc2);
+    s.J.middleRows<3>(3 * static_cast<Eigen::Index>(k)).noalias() = oMc1.rotation().transpose() * (s.Jc1.topRows<3>() - s.Jc2.topRows<3>());
+    s.gap = std::max(s.gap, c1Mc2.translation().norm());
+  }
+}
+
+// Joint accelerations of M a + b = tau + J^T lambda, J a = rhs (tau_minus_b = tau - b); factors kept for acceleration_change.
+const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const VectorXd& tau_minus_b) {
+  closure_rows(s, q, v);
+  pin::crba(s.model, s.data, q);
+  s.M = s.data.M;
+  s.M.triangularView<Eigen::StrictlyLower>() = s.M.transpose().triangularView<Eigen::StrictlyLower>();
+  s.M.diagonal() += s.model.armature;
+  s.llt_M.compute(s.M);
+  s.Y = s.J.transpose();
+  s.llt_M.matrixL().solveInPlace(s.Y);
+  s.S.noalias() = s.Y.transpose() * s.Y;
+  s.llt_S.compute(s.S);
+  s.acc = s.llt_M.solve(tau_minus_b);
+  s.lambda = s.llt_S.solve(s.rhs_c - s.J * s.acc);
+  s.acc += s.llt_M.solve(s.J.transpose() * s.lambda);
+  return s.acc;
+}
+
+// The change of the accelerations of the last solve() for a change dtau of the joint forces (the system is affine in tau).
+VectorXd acceleration_change(const Stepper& s, const VectorXd& dtau) {
+  const VectorXd a = s.llt_M.solve(dtau);
+  const VectorXd dlambda = s.llt_S.solve(-(s.J * a));
+  return a + s.llt_M.solve(s.J.transpose() * dlambda);
+}
+
+// Joint accelerations at (node, q, v) with the held forces (joint forces left in tau).
+const VectorXd& derivative(Stepper& s, const double* node, const VectorXd& q, const VectorXd& v, VectorXd& tau) {
+  apply_node(s, node);
+  joint_forces(s, v, tau);
+  full_state(s, q, v);
+  s.af.setZero();
+  s.af.head<6>() = s.a_base.toVector();
+  s.vi = tau - pin::rnea(s.full, s.full_data, s.qf, s.vf, s.af).tail(s.model.nv);  // tau - b
+  return solve(s, q, v, s.vi);
+}
+
+// The Python reference's route for the same accelerations (model/mechanism.py: rnea_fixed and constraintDynamics), timed
+// by stepper_time_parts only.
+const VectorXd& reference_derivative(Stepper& s, const double* node, const VectorXd& q, const VectorXd& v, VectorXd& tau) {
+  apply_node(s, node);
+  joint_forces(s, v, tau);
+  frame_force(s, q, v);
+  s.vi = tau - s.tau_frame;
+  return pin::constraintDynamics(s.model, s.data, q, v, s.vi, s.constraint_models, s.constraint_datas, s.settings);
+}
+
+// One explicit Runge-Kutta step (Munthe-Kaas on the top free-flyer) from (q, v), in place; nodes: the stages' base
+// rows then the end row. a0, when given, is the derivative at the start.
 void substep(Stepper& s, VectorXd& q, VectorXd& v, double h, const double* nodes, const VectorXd* a0) {
   const int st = s.stages;
   auto &du = s.du, &dv = s.dv;
-  du[0] = v;
-  dv[0] = a0 != nullptr ? *a0 : derivative(s, nodes, q, du[0], s.tau);
-  const double* end = nodes + (s.euler ? 1 : st) * kNodeSize;
-  if (s.euler) {
-    v += h * dv[0];
-    pin::integrate(s.model, q, h * v, s.qi);
-    q = s.qi;
-    apply_node(s, end, q, v);
-    return;
-  }
-  for (int i = 1; i < st; ++i) {
+  for (int i = 0; i < st; ++i) {
     s.u.setZero();
-    s.vi = v;
+    VectorXd& vel = s.vel;
+    vel = v;
     for (int k = 0; k < i; ++k) {
       const double w = s.A[i * st + k];
       if (w != 0.0) {
         s.u += (h * w) * du[k];
-        s.vi += (h * w) * dv[k];
+        vel += (h * w) * dv[k];
       }
     }
-    pin::integrate(s.model, q, s.u, s.qi);
-    dv[i] = derivative(s, nodes + i * kNodeSize, s.qi, s.vi, s.tau);
+    if (i == 0 && a0 != nullptr) {
+      dv[0] = *a0;
+    } else {
+      pin::integrate(s.model, q, s.u, s.qi);
+      dv[i] = derivative(s, nodes + i * kNodeSize, s.qi, vel, s.tau);
+    }
     // Munthe-Kaas: the top's body velocity is v = Jexp6(u) u'
     const Eigen::Matrix<double, 6, 6> J = pin::Jexp6(pin::Motion(s.u.segment<6>(s.top_v)));
-    s.vi.segment<6>(s.top_v) = J.partialPivLu().solve(s.vi.segment<6>(s.top_v).eval());
-    du[i] = s.vi;
+    vel.segment<6>(s.top_v) = J.partialPivLu().solve(vel.segment<6>(s.top_v).eval());
+    du[i] = vel;
   }
   s.dq.setZero();
   s.dvel.setZero();
@@ -140,20 +262,40 @@ void substep(Stepper& s, VectorXd& q, VectorXd& v, double h, const double* nodes
   pin::integrate(s.model, q, s.dq, s.qi);
   q = s.qi;
   v += s.dvel;
-  apply_node(s, end, q, v);
+}
+
+// The top's world pose and world body twist from the applied node and the relative state (q, v).
+void top_world(const Stepper& s, const VectorXd& q, const VectorXd& v, pin::SE3& oMt, pin::Motion& twist) {
+  const Eigen::Quaterniond qr(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
+  const pin::SE3 bMt(qr.normalized().toRotationMatrix(), q.segment<3>(s.top_q));
+  oMt = s.oMb * bMt;
+  twist = pin::Motion(v.segment<6>(s.top_v)) + bMt.actInv(s.v_base);
+}
+
+// Kinetic + gravity potential energy of the full model from the body velocities and joint placements its last rnea()
+// left in full_data (what computeMechanicalEnergy computes, without its own kinematics pass). rnea() works in local
+// frames: the world placements are chained here from its liMi.
+double mechanical_energy(Stepper& s) {
+  double kinetic = 0.0, potential = 0.0;
+  const Eigen::Vector3d g(0.0, 0.0, -s.gravity);
+  pin::Data& d = s.full_data;
+  d.oMi[0].setIdentity();
+  for (pin::JointIndex i = 1; i < static_cast<pin::JointIndex>(s.full.njoints); ++i) {
+    d.oMi[i] = d.oMi[s.full.parents[i]] * d.liMi[i];
+    const pin::Inertia& I = s.full.inertias[i];
+    kinetic += 0.5 * I.vtiv(d.v[i]);
+    potential -= I.mass() * g.dot(d.oMi[i].act(I.lever()));
+  }
+  return kinetic + potential;
 }
 
 // 2-norm condition number of J_T (rows [n_i, (R_T a_i) x n_i], world angular columns: model.kinematics.top_jacobian),
 // from the eigenvalues of J^T J (a fraction of a 6 x 6 SVD's cost; relative error ~ eps cond^2, 1e-14 here).
-double jacobian_cond(const Stepper& s, const double* node, const VectorXd& q) {
-  const Eigen::Quaterniond qb(node[3], node[4], node[5], node[6]);
-  const Eigen::Quaterniond qt(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
-  const Eigen::Vector3d pb(node[0], node[1], node[2]), pt = q.segment<3>(s.top_q);
-  const Eigen::Matrix3d Rb = qb.toRotationMatrix(), Rt = qt.normalized().toRotationMatrix();
+double jacobian_cond(const Stepper& s, const pin::SE3& oMt) {
   Eigen::Matrix<double, 6, 6> J;
   for (int i = 0; i < 6; ++i) {
-    const Eigen::Vector3d w = Rt * s.top_anchors.col(i);
-    const Eigen::Vector3d n = (pt + w - pb - Rb * s.base_anchors.col(i)).normalized();
+    const Eigen::Vector3d w = oMt.rotation() * s.top_anchors.col(i);
+    const Eigen::Vector3d n = (oMt.translation() + w - s.oMb.act(Eigen::Vector3d(s.base_anchors.col(i)))).normalized();
     J.row(i) << n.transpose(), w.cross(n).transpose();
   }
   const Eigen::Matrix<double, 6, 6> JtJ = J.transpose() * J;
@@ -161,33 +303,36 @@ double jacobian_cond(const Stepper& s, const double* node, const VectorXd& q) {
   return ev[0] > 0.0 ? std::sqrt(ev[5] / ev[0]) : std::numeric_limits<double>::infinity();
 }
 
-// The solve at (node, q, v), and what outputs() needs from it into out (kOutSize numbers,
-// world frame unless stated): top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body),
-// base p (3), base q (4, scalar first), deck wrench (6: force, torque about the base origin), largest closure gap,
-// mechanical energy, cond(J_T); then the actuators' lengths and rates. The deck wrench is minus the base's 6D
-// constraint force (the base body is massless: model/multibody.py). The factorisation is kept for the next step's
-// first stage.
-void evaluate(Stepper& s, VectorXd q, VectorXd v, const double* node, double* out) {
+// The solve at (node, q, v), and what outputs() needs from it into out (kOutSize numbers, world frame unless stated):
+// top centre p (3), top q (4, scalar first), top centre velocity (3), top omega (3, body), base p (3), base q (4, scalar
+// first), deck wrench (6: force, torque about the base origin), largest closure gap, mechanical energy, cond(J_T); then
+// the actuators' lengths and rates. The factorisation is kept for the next step's first stage.
+void evaluate(Stepper& s, const VectorXd& q, const VectorXd& v, const double* node, double* out) {
   s.last_q = q;
   s.last_v = v;
   s.last_node.assign(node, node + kNodeSize);
   s.last_a = derivative(s, node, q, v, s.last_tau);
   s.last_valid = s.last_a.allFinite();
-  const Eigen::Quaterniond qt(q[s.top_q + 6], q[s.top_q + 3], q[s.top_q + 4], q[s.top_q + 5]);
+  pin::SE3 oMt;
+  pin::Motion twist;
+  top_world(s, q, v, oMt, twist);
+  const Eigen::Quaterniond qt(oMt.rotation());
   Eigen::Map<Eigen::Vector3d> top_p(out), top_v(out + 7), top_omega(out + 10), deck_force(out + 20), deck_torque(out + 23);
-  top_p = q.segment<3>(s.top_q);
+  top_p = oMt.translation();
   out[3] = qt.w(), out[4] = qt.x(), out[5] = qt.y(), out[6] = qt.z();
-  top_v = qt.normalized().toRotationMatrix() * v.segment<3>(s.top_v);
-  top_omega = v.segment<3>(s.top_v + 3);
+  top_v = oMt.rotation() * twist.linear();
+  top_omega = twist.angular();
   std::copy(node, node + 7, out + 13);
-  const Eigen::Matrix3d Rb = Eigen::Quaterniond(node[3], node[4], node[5], node[6]).toRotationMatrix();
-  deck_force = -(Rb * s.data.lambda_c.segment<3>(0));
-  deck_torque = -(Rb * s.data.lambda_c.segment<3>(3));
-  double gap = 0.0;
-  for (size_t k = 1; k < s.constraint_datas.size(); ++k) gap = std::max(gap, s.constraint_datas[k].c1Mc2.translation().norm());
-  out[26] = gap;
-  out[27] = pin::computeMechanicalEnergy(s.model, s.data, q, v);
-  out[28] = jacobian_cond(s, node, q);
+  // the base's joint force in the full model with the solved accelerations: the world's wrench on the (massless) base
+  full_state(s, q, v);
+  s.af.head<6>() = s.a_base.toVector();
+  s.af.tail(s.model.nv) = s.last_a;
+  const VectorXd& tau_full = pin::rnea(s.full, s.full_data, s.qf, s.vf, s.af);
+  deck_force = -(s.Rb * tau_full.segment<3>(0));
+  deck_torque = -(s.Rb * tau_full.segment<3>(3));
+  out[26] = s.gap;
+  out[27] = mechanical_energy(s);
+  out[28] = jacobian_cond(s, oMt);
   const size_t n_act = s.act_q.size();
   for (size_t i = 0; i < n_act; ++i) {
     out[kOutSize + i] = s.act_offset[i] + q[s.act_q[i]];
@@ -199,16 +344,10 @@ void evaluate(Stepper& s, VectorXd q, VectorXd v, const double* node, double* ou
 // affine in tau: [0; dtau] through its kept KKT factorisation gives [-dlambda; da] exactly), else false.
 bool reused_start(Stepper& s, const VectorXd& q, const VectorXd& v, const double* node, VectorXd& a0) {
   if (!(s.last_valid && q == s.last_q && v == s.last_v && std::equal(s.last_node.begin(), s.last_node.end(), node))) return false;
-  const int nv = s.model.nv;
   joint_forces(s, v, s.tau);
-  const int rows = static_cast<int>(s.data.lambda_c.size());
-  VectorXd rhs = VectorXd::Zero(rows + nv);
-  rhs.tail(nv) = s.tau - s.last_tau;
   a0 = s.last_a;
-  if (!rhs.isZero(0.0)) {
-    s.data.constraint_chol.solveInPlace(rhs);
-    a0 += rhs.tail(nv);
-  }
+  const VectorXd dtau = s.tau - s.last_tau;
+  if (!dtau.isZero(0.0)) a0 += acceleration_change(s, dtau);
   return true;
 }
 
@@ -216,27 +355,29 @@ bool reused_start(Stepper& s, const VectorXd& q, const VectorXd& v, const double
 
 extern "C" {
 
-__attribute__((visibility("default"))) void* stepper_create(const char* model_text, int n_closures, const long* joints,
-                                                            const double* placements, double kp, double kd, long base_joint,
-                                                            long top_joint, const double* payload, const double* anchors,
-                                                            char* err, int errlen) {
+// fixed_text, full_text: the two models (Pinocchio's text serialisation); the full model's joints after its first (the
+// base) are the fixed model's, in the same order. Closures: n_closures pairs of joints of the fixed model and their
+// placements (xyz, quaternion x y z w each). top_joint: the top's joint in the fixed model (the full one's is top_joint + 1).
+__attribute__((visibility("default"))) void* stepper_create(const char* fixed_text, const char* full_text, int n_closures, const long* joints,
+                                                            const double* placements, double kp, double kd, long top_joint, double gravity,
+                                                            const double* payload, const double* anchors, char* err, int errlen) {
   try {
-    pin::Model model;
-    model.loadFromString(std::string(model_text));
-    auto s = std::make_unique<Stepper>(model);  // freed if anything below throws
+    pin::Model fixed, full;
+    fixed.loadFromString(std::string(fixed_text));
+    full.loadFromString(std::string(full_text));
+    if (full.nv != fixed.nv + 6 || full.nq != fixed.nq + 7) throw std::runtime_error("the full model is not the fixed one below a free-flyer");
+    auto s = std::make_unique<Stepper>(fixed, full);  // freed if anything below throws
     s->top_joint = static_cast<int>(top_joint);
-    s->base_q = model.idx_qs[base_joint];
-    s->base_v = model.idx_vs[base_joint];
-    s->top_q = model.idx_qs[top_joint];
-    s->top_v = model.idx_vs[top_joint];
+    s->full_top_joint = static_cast<int>(top_joint) + 1;
+    s->top_q = fixed.idx_qs[top_joint];
+    s->top_v = fixed.idx_vs[top_joint];
+    s->gravity = gravity;
     for (int i = 0; i < 10; ++i) {
       s->payload_bare[i] = payload[i];
       s->payload_share[i] = payload[10 + i];
     }
     s->base_anchors = Eigen::Map<const Eigen::Matrix<double, 3, 6>>(anchors);
     s->top_anchors = Eigen::Map<const Eigen::Matrix<double, 3, 6>>(anchors + 18);
-    s->constraint_models.push_back(pin::RigidConstraintModel(pin::CONTACT_6D, s->model, static_cast<pin::JointIndex>(base_joint),
-                                                             pin::SE3::Identity(), 0, pin::SE3::Identity(), pin::LOCAL));
     const pin::RigidConstraintModel::BaumgarteCorrectorParameters corrector(kp, kd);
     for (int i = 0; i < n_closures; ++i) {
       const double* m = placements + 14 * i;  // two placements: xyz, quaternion x y z w
@@ -249,6 +390,24 @@ __attribute__((visibility("default"))) void* stepper_create(const char* model_te
     }
     for (const auto& cm : s->constraint_models) s->constraint_datas.push_back(pin::RigidConstraintData(cm));
     pin::initConstraintDynamics(s->model, s->data, s->constraint_models, s->constraint_datas);
+    s->kp = kp;
+    s->kd = kd;
+    const int rows = 3 * n_closures, nv = fixed.nv;
+    s->M.setZero(nv, nv);
+    s->J.setZero(rows, nv);
+    s->Y.setZero(nv, rows);
+    s->S.setZero(rows, rows);
+    s->Jc1.setZero(6, nv);
+    s->Jc2.setZero(6, nv);
+    s->rhs_c.setZero(rows);
+    s->lambda.setZero(rows);
+    s->zero_v.setZero(nv);
+    s->acc.setZero(nv);
+    s->llt_M.compute(Eigen::MatrixXd::Identity(nv, nv));
+    s->llt_S.compute(Eigen::MatrixXd::Identity(rows, rows));
+    s->qf = pin::neutral(s->full);
+    s->vf.setZero(full.nv);
+    s->af.setZero(full.nv);
     return s.release();
   } catch (const std::exception& e) {
     set_error(err, errlen, std::string("building the compiled stepper failed: ") + e.what());
@@ -258,17 +417,19 @@ __attribute__((visibility("default"))) void* stepper_create(const char* model_te
 
 __attribute__((visibility("default"))) void stepper_destroy(void* handle) { delete static_cast<Stepper*>(handle); }
 
-__attribute__((visibility("default"))) int stepper_set_method(void* handle, int stages, const double* A, const double* b, int euler) {
+// The explicit Runge-Kutta tableau (model/integrators.py: Tableau): A (stages x stages, row-major, strictly lower
+// triangular) and b; the nodes c are the caller's (they place the base rows).
+__attribute__((visibility("default"))) int stepper_set_method(void* handle, int stages, const double* A, const double* b) {
   auto* s = static_cast<Stepper*>(handle);
-  s->euler = euler != 0;
-  s->stages = s->euler ? 1 : stages;
+  s->stages = stages;
   s->A.assign(A, A + stages * stages);
   s->b.assign(b, b + stages);
   const int nv = s->model.nv, nq = s->model.nq;
-  s->du.assign(s->stages, VectorXd::Zero(nv));
-  s->dv.assign(s->stages, VectorXd::Zero(nv));
-  for (VectorXd* x : {&s->tau, &s->u, &s->vi, &s->dq, &s->dvel}) x->setZero(nv);
+  s->du.assign(stages, VectorXd::Zero(nv));
+  s->dv.assign(stages, VectorXd::Zero(nv));
+  for (VectorXd* x : {&s->tau, &s->tau_frame, &s->u, &s->vi, &s->vel, &s->dq, &s->dvel}) x->setZero(nv);
   s->qi.setZero(nq);
+  s->last_valid = false;
   return 0;
 }
 
@@ -289,7 +450,7 @@ __attribute__((visibility("default"))) int stepper_dimensions(void* handle, int*
   auto* s = static_cast<Stepper*>(handle);
   *nq = s->model.nq;
   *nv = s->model.nv;
-  *n_rows = 6 + 3 * static_cast<int>(s->constraint_models.size() - 1);  // the base's 6D row block, then 3D closures
+  *n_rows = 3 * static_cast<int>(s->constraint_models.size());  // the 3D closures
   *n_out = kOutSize + 2 * static_cast<int>(s->act_q.size());
   return 0;
 }
@@ -313,18 +474,21 @@ __attribute__((visibility("default"))) int stepper_evaluate(void* handle, const 
 // One communication step with the actuator forces held: n substeps of length h from (q, v), then evaluate() at the
 // end (the next outputs(), whose solve the next step's first stage reuses). nodes: per substep, the base rows of its
 // stages then its end row. q_out, v_out: the end state; lengths_out: the actuator lengths after each substep (n x
-// actuators, for the end stops). On -2 (a non-finite state) nothing is written and the caller keeps its state.
+// actuators, for the end stops); flags_out (if not null): 1 when an actuator passed its stop after some substep, 2 when
+// one came within the tolerance of it (stepper_set_stops). On -2 (a non-finite state) nothing is written and the caller
+// keeps its state.
 __attribute__((visibility("default"))) int stepper_advance(void* handle, const double* q_in, const double* v_in, const double* forces,
                                                            double h, int n, const double* nodes, double* q_out, double* v_out,
-                                                           double* lengths_out, double* out, char* err, int errlen) {
+                                                           double* lengths_out, double* out, int* flags_out, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
-    const int nq = s->model.nq, nv = s->model.nv, rows = (s->stages + 1) * kNodeSize;  // semi-implicit Euler: one stage
+    const int nq = s->model.nq, nv = s->model.nv, rows = (s->stages + 1) * kNodeSize;
     const size_t n_act = s->act_q.size();
     VectorXd q = Eigen::Map<const VectorXd>(q_in, nq), v = Eigen::Map<const VectorXd>(v_in, nv);
     s->forces = Eigen::Map<const VectorXd>(forces, static_cast<Eigen::Index>(n_act));
     std::vector<double> lengths(n * n_act);
     VectorXd a0;
+    int flags = 0;  // 1: an actuator past its stop after some substep; 2: one within stop_tol of it
     for (int k = 0; k < n; ++k) {
       const double* block = nodes + k * rows;
       const bool reuse = k == 0 && reused_start(*s, q, v, block, a0);
@@ -334,8 +498,17 @@ __attribute__((visibility("default"))) int stepper_advance(void* handle, const d
         set_error(err, errlen, "the integration produced a non-finite state (leg forces or substep too large?)");
         return -2;
       }
-      for (size_t i = 0; i < n_act; ++i) lengths[k * n_act + i] = s->act_offset[i] + q[s->act_q[i]];
+      for (size_t i = 0; i < n_act; ++i) {
+        const double length = s->act_offset[i] + q[s->act_q[i]];
+        lengths[k * n_act + i] = length;
+        if (i < s->stop_home.size()) {
+          const double dl = std::abs(length - s->stop_home[i]);
+          if (dl > s->stop_stroke) flags |= 1;
+          if (dl >= s->stop_stroke - s->stop_tol) flags |= 2;
+        }
+      }
     }
+    if (flags_out != nullptr) *flags_out = flags;
     Eigen::Map<VectorXd>(q_out, nq) = q;
     Eigen::Map<VectorXd>(v_out, nv) = v;
     std::copy(lengths.begin(), lengths.end(), lengths_out);
@@ -344,6 +517,84 @@ __attribute__((visibility("default"))) int stepper_advance(void* handle, const d
   } catch (const std::exception& e) {
     s->last_valid = false;
     set_error(err, errlen, std::string("constrained dynamics failed: ") + e.what());
+    return -1;
+  }
+}
+
+// The actuators' stops for stepper_advance's flags: actuator i is past its stop when |length - home[i]| > stroke, on it
+// when |length - home[i]| >= stroke - tol (model/end_stops.py, model/plant.py: EndStopMonitor).
+__attribute__((visibility("default"))) int stepper_set_stops(void* handle, int n, const double* home, double stroke, double tol) {
+  auto* s = static_cast<Stepper*>(handle);
+  s->stop_home.assign(home, home + n);
+  s->stop_stroke = stroke;
+  s->stop_tol = tol;
+  return 0;
+}
+
+// The caller's buffers for stepper_step and stepper_eval (their sizes: stepper_dimensions; nodes: n substeps' rows).
+__attribute__((visibility("default"))) int stepper_bind(void* handle, const double* q_in, const double* v_in, const double* forces,
+                                                        const double* nodes, double* q_out, double* v_out, double* lengths_out,
+                                                        double* out, int* flags) {
+  auto* s = static_cast<Stepper*>(handle);
+  s->in_q = q_in, s->in_v = v_in, s->in_forces = forces, s->in_nodes = nodes;
+  s->out_q = q_out, s->out_v = v_out, s->out_lengths = lengths_out, s->out_eval = out, s->out_flags = flags;
+  return 0;
+}
+
+// stepper_advance on the bound buffers (one call with three arguments: ctypes converts each argument of every call).
+__attribute__((visibility("default"))) int stepper_step(void* handle, double h, int n, char* err, int errlen) {
+  auto* s = static_cast<Stepper*>(handle);
+  return stepper_advance(handle, s->in_q, s->in_v, s->in_forces, h, n, s->in_nodes, s->out_q, s->out_v, s->out_lengths, s->out_eval,
+                         s->out_flags, err, errlen);
+}
+
+// stepper_evaluate on the bound buffers (the node: the first row of the bound nodes).
+__attribute__((visibility("default"))) int stepper_eval(void* handle, char* err, int errlen) {
+  auto* s = static_cast<Stepper*>(handle);
+  return stepper_evaluate(handle, s->in_q, s->in_v, s->in_forces, s->in_nodes, s->out_eval, err, errlen);
+}
+
+// The cost of the pieces of one dynamics evaluation at the bound (q, v, forces, first node), in nanoseconds per call, best
+// of 5 runs of `repeat` calls: [0] pinocchio::constraintDynamics alone, [1] rnea_full and rnea_fixed (the moving frame's
+// force), [2] the Python reference's route for one derivative (both, with the node and the joint forces), [3] the
+// derivative this loop uses (rnea_full and the reduced system by hand), [4] evaluate(), [5] one substep of the tableau.
+__attribute__((visibility("default"))) int stepper_time_parts(void* handle, int repeat, double* ns, char* err, int errlen) {
+  auto* s = static_cast<Stepper*>(handle);
+  try {
+    using Clock = std::chrono::steady_clock;
+    const int nq = s->model.nq, nv = s->model.nv;
+    const VectorXd q = Eigen::Map<const VectorXd>(s->in_q, nq), v = Eigen::Map<const VectorXd>(s->in_v, nv);
+    s->forces = Eigen::Map<const VectorXd>(s->in_forces, static_cast<Eigen::Index>(s->act_q.size()));
+    const double* node = s->in_nodes;
+    std::vector<double> out(kOutSize + 2 * s->act_q.size());
+    apply_node(*s, node);
+    joint_forces(*s, v, s->tau);
+    frame_force(*s, q, v);
+    const VectorXd tau_prime = s->tau - s->tau_frame;
+    VectorXd qq = q, vv = v;
+    auto best_of = [&](auto&& f) {
+      double best = std::numeric_limits<double>::infinity();
+      for (int r = 0; r < 5; ++r) {
+        const auto t0 = Clock::now();
+        for (int i = 0; i < repeat; ++i) f();
+        best = std::min(best, std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / repeat);
+      }
+      return best;
+    };
+    ns[0] = best_of([&]() { pin::constraintDynamics(s->model, s->data, q, v, tau_prime, s->constraint_models, s->constraint_datas, s->settings); });
+    ns[1] = best_of([&]() { frame_force(*s, q, v); });
+    ns[2] = best_of([&]() { reference_derivative(*s, node, q, v, s->tau); });
+    ns[3] = best_of([&]() { derivative(*s, node, q, v, s->tau); });
+    ns[4] = best_of([&]() { evaluate(*s, q, v, node, out.data()); });
+    ns[5] = best_of([&]() {
+      qq = q;
+      vv = v;
+      substep(*s, qq, vv, 0.01, node, nullptr);
+    });
+    s->last_valid = false;
+    return 0;
+  } catch (const std::exception& e) {
+    set_error(err, errlen, std::string("timing failed: ") + e.what());
     return -1;
   }
 }
