@@ -46,6 +46,7 @@ __all__ = [
     "RunOutcome",
     "load",
     "prepare",
+    "run_in_memory",
     "run_prepared",
     "run_scenario_file",
     "summary_text",
@@ -250,8 +251,11 @@ def _frame_stride(run: PreparedRun) -> tuple[int, float]:
     return stride, 1.0 / (stride * H)
 
 
-def _simulate(run: PreparedRun, folder: Path, progress: bool, stop: StopSignals | None) -> tuple[RunResult, RunSeries, int]:
-    """The master's loop, timeseries.csv streamed into ``folder``; (result, in-memory series, rows written)."""
+def _simulate(
+    run: PreparedRun, folder: Path, progress: bool, stop: StopSignals | None, write: bool = True
+) -> tuple[RunResult, RunSeries, int]:
+    """The master's loop, timeseries.csv streamed into ``folder`` (only its header with ``write=False``); (result, in-memory series,
+    rows written)."""
     ref_p = np.asarray(run.settings.ref_p)
     recorder = StreamingRecorder(
         folder / "timeseries.csv",
@@ -259,7 +263,7 @@ def _simulate(run: PreparedRun, folder: Path, progress: bool, stop: StopSignals 
         run.settings.t0,
         run.settings.H,
         timeseries_header(ref_p),
-        lambda fh, rec: write_timeseries_rows(fh, rec, ref_p),
+        (lambda fh, rec: write_timeseries_rows(fh, rec, ref_p)) if write else (lambda fh, rec: None),
         frame_stride=_frame_stride(run)[0],
     )
     bar = _Progress(run, progress)
@@ -312,6 +316,29 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True, stop: St
     finally:
         run.controller.close()  # idempotent; the loop closes it too
     return outcome
+
+
+def run_in_memory(spec: ResolvedScenario, progress: bool = False, stop: StopSignals | None = None) -> tuple[dict[str, Any], RunSeries]:
+    """Prepare and run one resolved scenario without a run folder: (summary.json's content, the in-memory series).
+
+    The same master loop, baseline and metrics as :func:`run_prepared` (so the same ``metrics``), but no time series,
+    plots or animation are written (the recorder gets a throw-away folder for its CSV header only); what a sweep's
+    case (``cosim.sweep_worker``) calls. ``summary["files"]`` is empty. Raises :class:`ScenarioError` like :func:`prepare`.
+    """
+    import tempfile
+
+    run = prepare(spec)
+    started = time.perf_counter()
+    try:
+        with tempfile.TemporaryDirectory(prefix="stewart-case-") as tmp:
+            result, series, _ = _simulate(run, Path(tmp), progress, stop, write=False)
+    finally:
+        run.controller.close()
+    timings: dict[str, float] = {f"loop_{k}": v for k, v in result.timings.items()}
+    _, metrics = _evaluate(run, series, result, timings)
+    summary = _summary(run, result, metrics, timings, [], time.perf_counter() - started)
+    summary["files"] = []
+    return summary, series
 
 
 def _staged(staged: StagedRun, body: Any) -> Any:

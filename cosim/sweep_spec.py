@@ -1,0 +1,515 @@
+"""The sweep file: a base scenario and the axes a campaign varies, validated and expanded into cases before any runs.
+
+A sweep file is YAML (unknown keys rejected, like a scenario; every error a :class:`SweepError` naming the file, the
+field and the value)::
+
+    name: damping_vs_payload          # default: the file name without .yaml
+    base: ../scenarios/paper_controlled_multibody.yaml   # a scenario file (relative to this file), or a mapping inline
+    set:                              # fixed changes to the base for every case
+      - {path: [outputs, animation], value: false}
+    axes:                             # blocks; the cases are the cartesian product of the blocks
+      - grid:                         # cartesian product of its axes
+          - {path: [plant, parameters, legs, damping], values: [0, 2, 8]}
+          - {path: [controller, parameters, "k1[2]"], values: [1.0, 2.0]}
+      - zip:                          # its axes paired element by element (same length)
+          - {path: [base_motion, path], values: [a.csv, b.csv]}
+          - {path: [metrics, settling_time], values: [40, 45]}
+      - random: {seed: 1, count: 500, variables: [{path: [...], distribution: uniform, low: 0, high: 10}]}
+      - cases:                        # named cases, each its own set of changes
+          - {name: delay, labels: {varies: "1 step delay"}, set: [{path: [realism, measurement_delay_steps], value: 1}]}
+    metrics: [rotation_attenuation, leg_force]   # metric names or groups of summary.json's metrics; default all
+    outputs: {keep: false, plots: false, animation: false}
+    worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 5}
+    attempts: 3                       # a case whose worker dies is run at most this often (LocalCluster)
+
+A path is a YAML list so that FMU variable names with dots and brackets stay whole. ``paths`` (with ``scale``, one factor
+per path) sets several fields from one value (``name`` then required): e.g. both leg masses from one scale factor.
+Random distributions: ``uniform`` (low, high), ``normal`` (mean, std; optional low / high truncate it: draws outside
+are drawn again), ``log-uniform`` (0 < low < high). File paths given as axis values (``[base_motion, path]``,
+``[controller, fmu]``) are relative to the sweep file; the base's own are relative to the base file.
+
+:func:`load_sweep` reads, validates and expands a file into :class:`Case` objects, each a complete scenario mapping
+checked by the scenario schema and :func:`cosim.scenario.resolve`, so a bad value fails here, never on a worker.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
+
+from cosim.scenario import ResolvedScenario, Scenario, ScenarioError, _format_validation, _UniqueKeyLoader, resolve
+from model.parameters import StewartParameters
+
+__all__ = ["METRIC_GROUPS", "Case", "Sweep", "SweepError", "SweepFile", "load_sweep", "set_path"]
+
+PathItem = str | int
+METRIC_GROUPS = (
+    "window",
+    "translation_error",
+    "rotation",
+    "leg_force",
+    "end_stop_hits",
+    "max_jacobian_cond",
+    "max_closure_residual_m",
+    "uncontrolled_baseline",
+    "translation_attenuation",
+    "rotation_attenuation",
+    "real_time_factor",
+    "saturated_samples",
+    "samples",
+)
+"""top-level names of a case's metrics (``cosim.metrics.compute_metrics`` and the sweep's saturation count)."""
+PATH_FIELDS = (("base_motion", "path"), ("controller", "fmu"))
+"""scenario fields that name a file: made absolute when the sweep is loaded, hashed by content in a case's key."""
+
+
+class SweepError(ValueError):
+    """A sweep that cannot run; the message names the file, the field and the value."""
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Setting(_Strict):
+    """One fixed change: a field of the scenario and its value."""
+
+    path: list[PathItem] = Field(min_length=1)
+    value: Any
+
+
+class Axis(_Strict):
+    """One varied quantity of a grid or zip block: a field (``path``) or several (``paths`` times ``scale``) and its values."""
+
+    path: list[PathItem] | None = Field(None, min_length=1)
+    paths: list[list[PathItem]] | None = Field(None, min_length=1)
+    scale: list[float] | None = None
+    name: str | None = None
+    values: list[Any] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _one_target(self) -> Axis:
+        _check_target(self.path, self.paths, self.scale, self.name)
+        return self
+
+
+class Variable(_Strict):
+    """One randomly drawn quantity of a random block."""
+
+    path: list[PathItem] | None = Field(None, min_length=1)
+    paths: list[list[PathItem]] | None = Field(None, min_length=1)
+    scale: list[float] | None = None
+    name: str | None = None
+    distribution: Literal["uniform", "normal", "log-uniform"]
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = Field(None, gt=0)
+
+    @model_validator(mode="after")
+    def _parameters(self) -> Variable:
+        _check_target(self.path, self.paths, self.scale, self.name)
+        lo, hi = self.low, self.high
+        if self.distribution == "normal":
+            if self.mean is None or self.std is None:
+                raise ValueError("distribution 'normal' needs mean and std")
+        elif lo is None or hi is None or self.mean is not None or self.std is not None:
+            raise ValueError(f"distribution {self.distribution!r} needs low and high (and no mean / std)")
+        if lo is not None and hi is not None and not lo < hi:
+            raise ValueError(f"low = {lo!r} must be below high = {hi!r}")
+        if self.distribution == "log-uniform" and not (lo or 0) > 0:
+            raise ValueError(f"distribution 'log-uniform' needs low > 0, got {lo!r}")
+        return self
+
+
+class RandomSpec(_Strict):
+    seed: int = Field(ge=0)
+    count: int = Field(gt=0)
+    variables: list[Variable] = Field(min_length=1)
+
+
+class NamedCase(_Strict):
+    name: str = Field(min_length=1)
+    labels: dict[str, str] = Field(default_factory=dict, description="extra table columns, e.g. {varies: ...}")
+    set: list[Setting] = Field(default_factory=list)
+
+
+class GridBlock(_Strict):
+    grid: list[Axis] = Field(min_length=1)
+
+
+class ZipBlock(_Strict):
+    zip: list[Axis] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _same_length(self) -> ZipBlock:
+        lengths = {len(a.values) for a in self.zip}
+        if len(lengths) > 1:
+            raise ValueError(f"the axes of a zip block must have as many values each, got {[len(a.values) for a in self.zip]}")
+        return self
+
+
+class RandomBlock(_Strict):
+    random: RandomSpec
+
+
+class CasesBlock(_Strict):
+    cases: list[NamedCase] = Field(min_length=1)
+
+
+BLOCK_KINDS = ("grid", "zip", "random", "cases")
+
+
+def _block_kind(value: Any) -> str | None:
+    if isinstance(value, dict) and len(value) == 1 and next(iter(value)) in BLOCK_KINDS:
+        return next(iter(value))
+    if isinstance(value, BaseModel):
+        return next(iter(type(value).model_fields))
+    return None
+
+
+Block = Annotated[
+    Annotated[GridBlock, Tag("grid")]
+    | Annotated[ZipBlock, Tag("zip")]
+    | Annotated[RandomBlock, Tag("random")]
+    | Annotated[CasesBlock, Tag("cases")],
+    Discriminator(
+        _block_kind,
+        custom_error_type="block",
+        custom_error_message="an axes block is a mapping with exactly one key: grid, zip, random or cases",
+    ),
+]
+
+
+class SweepOutputs(_Strict):
+    keep: bool = Field(False, description="write each case's run folder (timeseries.csv, summary.json; plots / animation if set)")
+    plots: bool = False
+    animation: bool = False
+
+
+class WorstSpec(_Strict):
+    metric: str = "rotation_attenuation"
+    lowest_is_worst: bool = True
+    count: int = Field(5, gt=0)
+
+
+class SweepFile(_Strict):
+    """The validated file (before expansion)."""
+
+    name: str | None = None
+    description: str = ""
+    base: str | dict[str, Any]
+    set: list[Setting] = Field(default_factory=list)
+    axes: list[Block] = Field(min_length=1)
+    metrics: list[str] | None = Field(None, min_length=1)
+    plot_metrics: list[str] = Field(
+        default_factory=lambda: ["rotation_attenuation", "translation_attenuation", "leg_force.peak_whole_run_N", "saturated_samples"]
+    )
+    outputs: SweepOutputs = SweepOutputs()
+    worst: WorstSpec = WorstSpec()
+    attempts: int = Field(3, ge=1, description="runs of a case whose worker dies before it is a row saying so")
+
+
+def _check_target(path: list | None, paths: list | None, scale: list | None, name: str | None) -> None:
+    if (path is None) == (paths is None):
+        raise ValueError("give either path or paths")
+    if paths is not None:
+        if name is None:
+            raise ValueError("paths needs a name (the table column)")
+        if scale is not None and len(scale) != len(paths):
+            raise ValueError(f"scale has {len(scale)} factors for {len(paths)} paths")
+    elif scale is not None:
+        raise ValueError("scale goes with paths")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of the sweep: its position, its columns (axis values), the complete scenario mapping, the resolved scenario."""
+
+    index: int
+    columns: dict[str, Any]
+    data: dict[str, Any]
+    spec: ResolvedScenario = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A loaded sweep: the file's content, where it is, its cases and the column names of the axes."""
+
+    source: Path
+    file: SweepFile
+    raw: dict[str, Any]
+    name: str
+    cases: list[Case]
+    axis_columns: list[str]
+    grid_shape: tuple[str, str] | None
+    """the two axis columns of a sweep that is a single two-axis grid (gets heat maps), else None."""
+
+
+# ---- paths ---------------------------------------------------------------------------------------
+def _unwrap(tp: Any) -> list[Any]:
+    """The concrete types an annotation allows (Optional, Annotated and unions opened)."""
+    origin = typing.get_origin(tp)
+    if origin is Annotated:
+        return _unwrap(typing.get_args(tp)[0])
+    if origin in (Union, types.UnionType):
+        return [t for a in typing.get_args(tp) for t in _unwrap(a)]
+    return [tp]
+
+
+def _check_in(types_: list[Any], path: list[PathItem], done: list[PathItem]) -> str | None:
+    """Why ``path`` does not name a field below a value of one of ``types_`` (None when it does)."""
+    if not path:
+        return None
+    head, rest = path[0], path[1:]
+    reasons = []
+    for tp in types_:
+        if tp is Any:
+            return None
+        if isinstance(tp, type) and issubclass(tp, BaseModel):
+            fields = tp.model_fields
+            if isinstance(head, str) and head in fields:
+                if tp is Scenario and head == "name":
+                    return "the scenario name is set per case by the sweep"
+                sub = _unwrap(fields[head].annotation)
+                if done == ["plant"] and head == "parameters":
+                    sub = [StewartParameters]  # plant.parameters are overrides of the parameters' model
+                reason = _check_in(sub, rest, [*done, head])
+                if reason is None:
+                    return None
+                reasons.append(reason)
+            else:
+                reasons.append(f"{'.'.join(map(str, done)) or 'the scenario'} has no field {head!r} (fields: {', '.join(fields)})")
+            continue
+        origin = typing.get_origin(tp)
+        if origin is dict and isinstance(head, str):
+            return None if not rest or _unwrap(typing.get_args(tp)[1]) == [Any] else f"{head!r} holds a single value, not {rest!r}"
+        if origin is tuple and isinstance(head, int):
+            args = typing.get_args(tp)
+            if 0 <= head < len(args):
+                return _check_in(_unwrap(args[head]), rest, [*done, head])
+            reasons.append(f"index {head} is outside {'.'.join(map(str, done))} (length {len(args)})")
+            continue
+        if origin is list and isinstance(head, int):
+            return _check_in(_unwrap(typing.get_args(tp)[0]), rest, [*done, head])
+    return reasons[0] if reasons else f"{'.'.join(map(str, done))} is a single value: nothing below it named {head!r}"
+
+
+def check_path(path: list[PathItem]) -> str | None:
+    """Why ``path`` names no scenario field (None when it does), e.g. ``plant.parameters.legs has no field 'dampng'``."""
+    return _check_in([Scenario], list(path), [])
+
+
+def set_path(data: dict[str, Any], path: list[PathItem], value: Any) -> None:
+    """Set ``data[path[0]][path[1]]... = value`` in place, making the mappings on the way (lists and tuples copied as lists)."""
+    node: Any = data
+    for i, key in enumerate(path[:-1]):
+        nxt = node[key] if (isinstance(node, list) and isinstance(key, int)) else (node.get(key) if isinstance(node, dict) else None)
+        if nxt is None:
+            nxt = [] if isinstance(path[i + 1], int) else {}
+        elif isinstance(nxt, tuple | list):
+            nxt = list(nxt)
+        elif isinstance(nxt, dict):
+            nxt = dict(nxt)
+        node[key] = nxt
+        node = nxt
+    last = path[-1]
+    if isinstance(node, list) and isinstance(last, int):
+        while len(node) <= last:
+            node.append(None)
+    node[last] = value
+
+
+def _column(path: list[PathItem] | None, name: str | None) -> str:
+    return name if name is not None else ".".join(str(p) for p in path or [])
+
+
+# ---- expansion ------------------------------------------------------------------------------------
+Point = tuple[list[tuple[list[PathItem], Any]], dict[str, Any]]
+"""(changes, columns) of one point of a block."""
+
+
+def _targets(item: Axis | Variable, value: Any) -> list[tuple[list[PathItem], Any]]:
+    if item.path is not None:
+        return [(item.path, value)]
+    scale = item.scale or [1.0] * len(item.paths or [])
+    return [(p, value * s) for p, s in zip(item.paths or [], scale, strict=True)]
+
+
+def _draw(v: Variable, rng: np.random.Generator, count: int) -> list[float]:
+    if v.distribution == "uniform":
+        return [float(x) for x in rng.uniform(v.low, v.high, count)]
+    if v.distribution == "log-uniform":
+        return [float(x) for x in np.exp(rng.uniform(math.log(v.low or 1.0), math.log(v.high or 1.0), count))]
+    out: list[float] = []
+    lo, hi = -math.inf if v.low is None else v.low, math.inf if v.high is None else v.high
+    for _ in range(1000 * count):
+        x = float(rng.normal(v.mean, v.std))
+        if lo <= x <= hi:
+            out.append(x)
+            if len(out) == count:
+                return out
+    raise ValueError(f"normal({v.mean}, {v.std}) truncated to [{lo}, {hi}]: almost no draws fall inside")
+
+
+def _points(block: Any) -> list[Point]:
+    if isinstance(block, GridBlock):
+        pts = []
+        for combo in itertools.product(*[a.values for a in block.grid]):
+            changes = [t for a, v in zip(block.grid, combo, strict=True) for t in _targets(a, v)]
+            pts.append((changes, {_column(a.path, a.name): v for a, v in zip(block.grid, combo, strict=True)}))
+        return pts
+    if isinstance(block, ZipBlock):
+        pts = []
+        for i in range(len(block.zip[0].values)):
+            pts.append(
+                ([t for a in block.zip for t in _targets(a, a.values[i])], {_column(a.path, a.name): a.values[i] for a in block.zip})
+            )
+        return pts
+    if isinstance(block, RandomBlock):
+        r = block.random
+        rng = np.random.default_rng(r.seed)
+        draws = [_draw(v, rng, r.count) for v in r.variables]
+        return [
+            (
+                [t for v, d in zip(r.variables, draws, strict=True) for t in _targets(v, d[i])],
+                {_column(v.path, v.name): d[i] for v, d in zip(r.variables, draws, strict=True)},
+            )
+            for i in range(r.count)
+        ]
+    return [([(s.path, s.value) for s in c.set], {"case": c.name, **c.labels}) for c in block.cases]
+
+
+def _items(block: Any) -> list[tuple[str, list[PathItem]]]:
+    """(where in the file, path) of every path a block sets."""
+    if isinstance(block, GridBlock | ZipBlock):
+        kind, axes = ("grid", block.grid) if isinstance(block, GridBlock) else ("zip", block.zip)
+        return [(f"{kind}[{i}]", p) for i, a in enumerate(axes) for p in ([a.path] if a.path else a.paths or [])]
+    if isinstance(block, RandomBlock):
+        return [
+            (f"random.variables[{i}]", p) for i, v in enumerate(block.random.variables) for p in ([v.path] if v.path else v.paths or [])
+        ]
+    return [(f"cases[{i}].set[{j}]", s.path) for i, c in enumerate(block.cases) for j, s in enumerate(c.set)]
+
+
+def _format_errors(source: Path, exc: ValidationError) -> str:
+    """One line per error: ``file: axes[0].grid[1].values: message (got ...)`` (a block's tag is not repeated)."""
+    lines = []
+    for err in exc.errors():
+        loc = [x for i, x in enumerate(err["loc"]) if not (i > 0 and x == err["loc"][i - 1] and x in BLOCK_KINDS)]
+        where = "".join(f"[{x}]" if isinstance(x, int) else (f".{x}" if i else str(x)) for i, x in enumerate(loc)) or "(root)"
+        if err["type"] == "missing":
+            lines.append(f"{source}: {where}: required field is missing")
+        elif err["type"] == "extra_forbidden":
+            lines.append(f"{source}: {where} = {err.get('input')!r}: unknown key (not part of the sweep schema)")
+        else:
+            lines.append(f"{source}: {where} = {err.get('input')!r}: {err['msg']}")
+    return "\n".join(lines)
+
+
+# ---- loading --------------------------------------------------------------------------------------
+def _read_yaml(path: Path, what: str) -> Any:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SweepError(f"{path}: cannot read the {what}: {exc}") from None
+    try:
+        return yaml.load(text, Loader=_UniqueKeyLoader)
+    except yaml.YAMLError as exc:
+        raise SweepError(f"{path}: not valid YAML: {exc}") from None
+
+
+def _absolute_files(data: dict[str, Any], here: Path) -> None:
+    """Make the file fields of a scenario mapping absolute (relative to ``here``)."""
+    for section, key in PATH_FIELDS:
+        value = data.get(section, {}).get(key) if isinstance(data.get(section), dict) else None
+        if isinstance(value, str):
+            data[section] = {**data[section], key: str((here / value).resolve())}
+
+
+def _base(file: SweepFile, source: Path) -> tuple[dict[str, Any], Path]:
+    """(base scenario mapping with absolute file paths, the path scenario errors are reported against)."""
+    if isinstance(file.base, dict):
+        data, where = dict(file.base), source
+    else:
+        where = (source.parent / file.base).resolve()
+        data = _read_yaml(where, "base scenario")
+        if not isinstance(data, dict):
+            raise SweepError(f"{source}: base = {file.base!r}: {where} is not a mapping of scenario fields")
+    _absolute_files(data, where.parent)
+    return data, where
+
+
+def load_sweep(path: str | Path) -> Sweep:
+    """Read, validate and expand a sweep file; every case resolved (raises :class:`SweepError`, nothing run or written)."""
+    source = Path(path)
+    raw = _read_yaml(source, "sweep file")
+    if not isinstance(raw, dict):
+        raise SweepError(f"{source}: expected a mapping of sweep fields, got {type(raw).__name__}")
+    try:
+        file = SweepFile.model_validate(raw)
+    except ValidationError as exc:
+        raise SweepError(_format_errors(source, exc)) from None
+    for i, s in enumerate(file.set):
+        if (why := check_path(s.path)) is not None:
+            raise SweepError(f"{source}: set[{i}].path = {s.path!r}: {why}")
+    for b, block in enumerate(file.axes):
+        for where, p in _items(block):
+            if (why := check_path(p)) is not None:
+                raise SweepError(f"{source}: axes[{b}].{where}.path = {p!r}: {why}")
+    for m in [*(file.metrics or []), file.worst.metric, *file.plot_metrics]:
+        if m.split(".")[0] not in METRIC_GROUPS:
+            raise SweepError(f"{source}: metric {m!r}: unknown (metric names start with one of {', '.join(METRIC_GROUPS)})")
+    base, where = _base(file, source)
+    for s in file.set:
+        set_path(base, s.path, s.value)
+    name = file.name or source.stem
+    per_block = [_points(b) for b in file.axes]
+    axis_columns = list(dict.fromkeys(c for pts in per_block for c in pts[0][1]))
+    cases = []
+    for index, combo in enumerate(itertools.product(*per_block)):
+        data = _copy(base)
+        columns: dict[str, Any] = {}
+        for changes, cols in combo:
+            for p, v in changes:
+                set_path(data, p, str((source.parent / v).resolve()) if tuple(p) in PATH_FIELDS and isinstance(v, str) else v)
+            columns.update(cols)
+        data["name"] = f"{name}-{index:04d}"
+        data.setdefault("outputs", {})
+        data["outputs"] = {**data["outputs"], "plots": file.outputs.plots, "animation": file.outputs.animation}
+        cases.append(Case(index, columns, data, _resolve(data, where, source, index, columns)))
+    if not cases:
+        raise SweepError(f"{source}: the sweep has no cases")
+    grids = [b for b in file.axes if isinstance(b, GridBlock)]
+    two = len(file.axes) == 1 and len(grids) == 1 and len(grids[0].grid) == 2
+    shape = (axis_columns[0], axis_columns[1]) if two else None
+    return Sweep(source, file, raw, name, cases, axis_columns, shape)
+
+
+def _copy(data: Any) -> Any:
+    if isinstance(data, dict):
+        return {k: _copy(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [_copy(v) for v in data]
+    return data
+
+
+def _resolve(data: dict[str, Any], where: Path, source: Path, index: int, columns: dict[str, Any]) -> ResolvedScenario:
+    label = ", ".join(f"{k} = {v!r}" for k, v in columns.items())
+    try:
+        scenario = Scenario.model_validate(data)
+        return resolve(scenario, where)
+    except ValidationError as exc:
+        detail = _format_validation(where, exc)
+    except ScenarioError as exc:
+        detail = str(exc)
+    raise SweepError(f"{source}: case {index} ({label}): the scenario schema refuses it:\n  " + detail.replace("\n", "\n  "))
