@@ -37,6 +37,7 @@ if __package__ in (None, ""):  # run as a script path: make the repo importable,
         sys.path.insert(0, str(_here.parent))
 
 import argparse
+import dataclasses
 import fcntl
 import json
 import os
@@ -48,6 +49,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
+from cosim.outputs import _jsonable
 from cosim.sweep_results import REUSED_STATUSES, ResultStore, case_key, table_rows, worst_cases, worst_markdown, write_plots, write_table
 from cosim.sweep_spec import Sweep, SweepError, load_sweep
 from cosim.sweep_worker import CaseTask, preflight, run_case, source_hash
@@ -105,7 +107,7 @@ def start_client(scheduler: str | None, workers: int | None, attempts: int) -> t
             n_workers=n,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=":0" if _has_bokeh() else None,
+            dashboard_address=":0",  # any free port (served only when bokeh is installed)
             env=WORKER_ENV,
         )
     return Client(cluster), cluster
@@ -127,12 +129,16 @@ def _folder_lock(folder: Path) -> Iterator[None]:
 
 def _fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
     """(SHA-256 of each case's FMU or None, the FMUs' bytes by hash): built once per distinct parameter set, checked here."""
+    from fmpy import read_model_description
+
     from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
+    from cosim.fmu_controller import check_fmu_interface
     from cosim.runner import _fmu_path
     from cosim.scenario import ScenarioError
 
     by_params: dict[str, Path] = {}
     roots: dict[str, Any] = {}
+    descriptions: dict[str, Any] = {}
     shas: list[str | None] = []
     blobs: dict[str, bytes] = {}
     for case in sweep.cases:
@@ -151,9 +157,12 @@ def _fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
             blobs[sha] = path.read_bytes()
         try:
             root = roots.get(sha) or roots.setdefault(sha, check_fmu_file(path))
+            if sha not in descriptions:
+                descriptions[sha] = read_model_description(str(path))
+            check_fmu_interface(descriptions[sha], dict(cfg.parameters), path)  # names unknown variables, with suggestions
             check_parameter_types(root, cfg.parameters)
             check_sample_period(root, cfg.parameters, spec.scenario.master.communication_step)
-        except FmuFileError as exc:
+        except (FmuFileError, ValueError) as exc:
             cols = ", ".join(f"{k} = {v!r}" for k, v in case.columns.items())
             raise SweepError(f"{sweep.source}: case {case.index} ({cols}): controller.parameters: {exc}") from None
         shas.append(sha)
@@ -211,8 +220,8 @@ def run_sweep(
     out = Path(out).absolute()
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
+    shas, blobs = _fmus(sweep)  # builds and checks the FMUs: a refused controller parameter stops here, nothing written
     with _folder_lock(out):
-        shas, blobs = _fmus(sweep)
         plant_hash, evaluation_hash = source_hash("plant"), source_hash("evaluation")
         keys = [case_key(c, s, plant_hash, evaluation_hash) for c, s in zip(sweep.cases, shas, strict=True)]
         seen: dict[str, int] = {}
@@ -305,6 +314,7 @@ def _run_cases(
                 row = _killed_row(task, exc, attempts)
             row.setdefault("wall_time_s", None)
             row["columns"] = sweep.cases[task.index].columns
+            row = _jsonable(row)  # as written (NaN as null, as in summary.json): the same row now and when resumed
             store.write(row)
             rows[task.index] = row
             failed += row["status"] != "completed"
@@ -343,7 +353,7 @@ def _write_all(
     interrupted: bool,
     scheduler: str | None,
 ) -> None:
-    from cosim.outputs import _jsonable, library_versions
+    from cosim.outputs import library_versions
 
     columns, flat = table_rows(sweep, rows, sweep.file.metrics)
     write_table(out, columns, flat)
@@ -388,6 +398,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="results folder (default runs/sweeps/<sweep name>/)")
     p.add_argument("--scheduler", default=None, help="address of a running Dask scheduler (default: start a LocalCluster)")
     p.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: one per core)")
+    p.add_argument("--duration", type=float, default=None, help="override the base scenario's duration [s]")
+    p.add_argument("--cases", type=int, default=None, help="run only the first N cases (a later run without it resumes the rest)")
     p.add_argument("--fresh", action="store_true", help="run every case again (ignore the rows of an earlier run)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -409,7 +421,11 @@ def main(argv: list[str] | None = None) -> int:
     for s in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(s, _raise_interrupt)
     try:
-        sweep = load_sweep(args.sweep)
+        sweep = load_sweep(args.sweep, args.duration)
+        if args.cases is not None:
+            if args.cases < 1:
+                raise SweepError(f"--cases {args.cases}: must be >= 1")
+            sweep = dataclasses.replace(sweep, cases=sweep.cases[: args.cases])
         out = args.out if args.out is not None else Path("runs") / "sweeps" / sweep.name
         print(f"{sweep.name}: {len(sweep.cases)} cases into {out}", file=sys.stderr, flush=True)
         outcome = run_sweep(sweep, out, args.scheduler, args.workers, progress=not args.no_progress, fresh=args.fresh)

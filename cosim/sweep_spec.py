@@ -449,12 +449,17 @@ def _base(file: SweepFile, source: Path) -> tuple[dict[str, Any], Path]:
     return data, where
 
 
-def load_sweep(path: str | Path) -> Sweep:
-    """Read, validate and expand a sweep file; every case resolved (raises :class:`SweepError`, nothing run or written)."""
+def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
+    """Read, validate and expand a sweep file; every case resolved (raises :class:`SweepError`, nothing run or written).
+
+    ``duration`` [s] replaces the base scenario's (``--duration``: a shorter campaign with the same axes).
+    """
     source = Path(path)
     raw = _read_yaml(source, "sweep file")
     if not isinstance(raw, dict):
         raise SweepError(f"{source}: expected a mapping of sweep fields, got {type(raw).__name__}")
+    if not raw.get("axes"):
+        raise SweepError(f"{source}: axes = {raw.get('axes')!r}: the sweep is empty (give at least one grid, zip, random or cases block)")
     try:
         file = SweepFile.model_validate(raw)
     except ValidationError as exc:
@@ -472,8 +477,13 @@ def load_sweep(path: str | Path) -> Sweep:
     base, where = _base(file, source)
     for s in file.set:
         set_path(base, s.path, s.value)
+    if duration is not None:
+        base["duration"] = duration
     name = file.name or source.stem
-    per_block = [_points(b) for b in file.axes]
+    try:
+        per_block = [_points(b) for b in file.axes]
+    except ValueError as exc:
+        raise SweepError(f"{source}: axes: {exc}") from None
     axis_columns = list(dict.fromkeys(c for pts in per_block for c in pts[0][1]))
     cases = []
     for index, combo in enumerate(itertools.product(*per_block)):
@@ -481,13 +491,14 @@ def load_sweep(path: str | Path) -> Sweep:
         columns: dict[str, Any] = {}
         for changes, cols in combo:
             for p, v in changes:
-                set_path(data, p, str((source.parent / v).resolve()) if tuple(p) in PATH_FIELDS and isinstance(v, str) else v)
+                set_path(data, p, v)
             columns.update(cols)
+        _absolute_files(data, source.parent)  # the axes' file values (the base's are absolute already)
         data["name"] = f"{name}-{index:04d}"
         data.setdefault("outputs", {})
         data["outputs"] = {**data["outputs"], "plots": file.outputs.plots, "animation": file.outputs.animation}
         cases.append(Case(index, columns, data, _resolve(data, where, source, index, columns)))
-    if not cases:
+    if not cases:  # pragma: no cover (every block has at least one point)
         raise SweepError(f"{source}: the sweep has no cases")
     grids = [b for b in file.axes if isinstance(b, GridBlock)]
     two = len(file.axes) == 1 and len(grids) == 1 and len(grids[0].grid) == 2
