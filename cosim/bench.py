@@ -1,5 +1,7 @@
 """Benchmark of whole co-simulation runs: ``python -m cosim.bench [--durations S ...] [--plant multibody|rigid]``.
 
+``python -m cosim.bench --sweep [--cases N] [--duration S]``: a sweep's scaling on Dask instead (``cosim.sweep_bench``).
+
 Each duration (default 170 s and 3600 s) runs in its own child process (``--single S``), so each
 has its own peak: the parent reports per run the peak resident set size (``ru_maxrss`` of the
 child from ``os.wait4``), the wall time and the wall time per simulated second, and the long
@@ -32,6 +34,11 @@ SCENARIO = Path(__file__).with_name("scenarios") / "paper_controlled_multibody.y
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--sweep" in argv:  # the sweep's scaling on Dask: cosim/sweep_bench.py
+        from cosim.sweep_bench import main as sweep_bench
+
+        return sweep_bench([a for a in argv if a != "--sweep"])
     parser = argparse.ArgumentParser(prog="python -m cosim.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--durations", type=float, nargs="+", default=[170.0, 3600.0], help="simulated times [s], one child each")
     parser.add_argument("--duration", type=float, default=None, help="one run in this process (the phase report only)")

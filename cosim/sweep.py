@@ -38,25 +38,30 @@ if __package__ in (None, ""):  # run as a script path: make the repo importable,
 
 import argparse
 import dataclasses
-import fcntl
 import json
-import os
 import signal
 import time
 import traceback
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from cosim.outputs import _jsonable
+from cosim.sweep_cluster import (
+    WORKER_ENV,
+    build_fmus,
+    folder_lock,
+    has_bokeh,
+    preflight_workers,
+    scheduler_allowed_failures,
+    start_client,
+)
 from cosim.sweep_results import REUSED_STATUSES, ResultStore, case_key, table_rows, worst_cases, worst_markdown, write_plots, write_table
 from cosim.sweep_spec import Sweep, SweepError, load_sweep
-from cosim.sweep_worker import CaseTask, preflight, run_case, source_hash
+from cosim.sweep_worker import CaseTask, run_case, source_hash
 
-__all__ = ["SweepOutcome", "main", "run_sweep", "start_client"]
+__all__ = ["WORKER_ENV", "SweepOutcome", "main", "run_sweep", "start_client"]
 
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 TABLE_EVERY = 10.0  # [s] results.csv is rewritten at most this often while cases finish (and at the end)
 
 
@@ -74,125 +79,6 @@ class SweepOutcome:
     @property
     def all_completed(self) -> bool:
         return not self.interrupted and all(r["status"] == "completed" for r in self.rows)
-
-
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
-
-
-def _has_bokeh() -> bool:
-    try:
-        import bokeh  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-def start_client(scheduler: str | None, workers: int | None, attempts: int) -> tuple[Any, Any]:
-    """(client, cluster or None): a LocalCluster of ``workers`` single-threaded processes, or a connection to ``scheduler``."""
-    import dask
-    from distributed import Client, LocalCluster
-
-    if scheduler is not None:
-        try:
-            return Client(scheduler, timeout="10s"), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise SweepError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler there: {type(exc).__name__}: {exc}") from None
-    n = workers or _cores()
-    with dask.config.set({"distributed.scheduler.allowed-failures": attempts - 1}):
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",  # any free port (served only when bokeh is installed)
-            env=WORKER_ENV,
-        )
-    return Client(cluster), cluster
-
-
-@contextmanager
-def _folder_lock(folder: Path) -> Iterator[None]:
-    folder.mkdir(parents=True, exist_ok=True)
-    fd = os.open(folder / ".sweep.lock", os.O_RDWR | os.O_CREAT, 0o666)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise SweepError(f"--out {folder}: another sweep is writing there (lock {folder / '.sweep.lock'})") from None
-        yield
-    finally:
-        os.close(fd)
-
-
-def _fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
-    """(SHA-256 of each case's FMU or None, the FMUs' bytes by hash): built once per distinct parameter set, checked here."""
-    from fmpy import read_model_description
-
-    from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
-    from cosim.fmu_controller import check_fmu_interface
-    from cosim.runner import _fmu_path
-    from cosim.scenario import ScenarioError
-
-    by_params: dict[str, Path] = {}
-    roots: dict[str, Any] = {}
-    descriptions: dict[str, Any] = {}
-    shas: list[str | None] = []
-    blobs: dict[str, bytes] = {}
-    for case in sweep.cases:
-        spec, cfg = case.spec, case.spec.scenario.controller
-        if cfg.type != "fmu":
-            shas.append(None)
-            continue
-        params_key = spec.params.model_dump_json()
-        try:
-            path = spec.fmu_path or by_params.get(params_key) or _fmu_path(spec)
-        except ScenarioError as exc:
-            raise SweepError(f"{sweep.source}: case {case.index}: {exc}") from None
-        by_params.setdefault(params_key, path)
-        sha = sha256(path)
-        if sha not in blobs:
-            blobs[sha] = path.read_bytes()
-        try:
-            root = roots.get(sha) or roots.setdefault(sha, check_fmu_file(path))
-            if sha not in descriptions:
-                descriptions[sha] = read_model_description(str(path))
-            check_fmu_interface(descriptions[sha], dict(cfg.parameters), path)  # names unknown variables, with suggestions
-            check_parameter_types(root, cfg.parameters)
-            check_sample_period(root, cfg.parameters, spec.scenario.master.communication_step)
-        except (FmuFileError, ValueError) as exc:
-            cols = ", ".join(f"{k} = {v!r}" for k, v in case.columns.items())
-            raise SweepError(f"{sweep.source}: case {case.index} ({cols}): controller.parameters: {exc}") from None
-        shas.append(sha)
-    return shas, blobs
-
-
-def _preflight(client: Any, needs_compiled: bool) -> list[dict[str, Any]]:
-    """client.get_versions(check=True) and the pre-flight task on every worker (raises SweepError naming the worker)."""
-    try:
-        client.get_versions(check=True)
-    except ValueError as exc:
-        raise SweepError(f"the workers' package versions differ from the client's: {exc}") from None
-    workers = list(client.scheduler_info(n_workers=-1)["workers"])
-    if not workers:
-        raise SweepError("the Dask cluster has no workers")
-    futures = [
-        client.submit(
-            preflight, source_hash("project"), needs_compiled, workers=[w], allow_other_workers=False, pure=False, key=f"preflight-{i}"
-        )
-        for i, w in enumerate(workers)
-    ]
-    results, errors = [], []
-    for w, f in zip(workers, futures, strict=True):
-        try:
-            results.append(f.result())
-        except Exception as exc:
-            errors.append(f"{w}: {exc}")
-    if errors:
-        raise SweepError("pre-flight failed on worker(s):\n  " + "\n  ".join(errors))
-    return results
 
 
 def _killed_row(task: CaseTask, exc: BaseException, attempts: int) -> dict[str, Any]:
@@ -220,8 +106,8 @@ def run_sweep(
     out = Path(out).absolute()
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
-    shas, blobs = _fmus(sweep)  # builds and checks the FMUs: a refused controller parameter stops here, nothing written
-    with _folder_lock(out):
+    shas, blobs = build_fmus(sweep)  # builds and checks the FMUs: a refused controller parameter stops here, nothing written
+    with folder_lock(out):
         plant_hash, evaluation_hash = source_hash("plant"), source_hash("evaluation")
         keys = [case_key(c, s, plant_hash, evaluation_hash) for c, s in zip(sweep.cases, shas, strict=True)]
         seen: dict[str, int] = {}
@@ -274,13 +160,13 @@ def _run_cases(
     timings["cluster_start_s"] = time.perf_counter() - t
     futures: list[Any] = []
     try:
-        if _has_bokeh():
+        if has_bokeh():
             print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr, flush=True)
         t = time.perf_counter()
         needs = any(c.spec.scenario.plant.type == "multibody" and c.spec.scenario.plant.backend != "python" for c in todo)
-        _preflight(client, needs)
+        preflight_workers(client, needs)
         timings["preflight_s"] = time.perf_counter() - t
-        attempts = client.run_on_scheduler(_allowed_failures) + 1
+        attempts = client.run_on_scheduler(scheduler_allowed_failures) + 1
         scattered = {sha: client.scatter(data, broadcast=True, hash=False) for sha, data in blobs.items()}
         keep = out / "runs" if sweep.file.outputs.keep else None
         tasks = {}
@@ -336,10 +222,6 @@ def _run_cases(
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-def _allowed_failures(dask_scheduler: Any) -> int:
-    return int(dask_scheduler.allowed_failures)
 
 
 def _write_all(

@@ -194,8 +194,11 @@ def _heatmap(out: Path, sweep: Sweep, rows: list[dict[str, Any]], m: str, plt: A
     im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
     ax.set_xticks(range(len(xs)), [str(x) for x in xs], rotation=30, ha="right")
     ax.set_yticks(range(len(ys)), [str(y) for y in ys])
+    finite = grid[np.isfinite(grid)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     for (i, j), v in np.ndenumerate(grid):
-        ax.text(j, i, "n/a" if np.isnan(v) else f"{v:.3g}", ha="center", va="center", color="w", fontsize=8)
+        light = not np.isnan(v) and hi > lo and (v - lo) / (hi - lo) > 0.6  # viridis is light at its top: dark text there
+        ax.text(j, i, "n/a" if np.isnan(v) else f"{v:.3g}", ha="center", va="center", color="k" if light else "w", fontsize=8)
     ax.set_xlabel(a)
     ax.set_ylabel(b)
     fig.colorbar(im, ax=ax, label=m)

@@ -1,0 +1,112 @@
+"""Scaling of a sweep on Dask: ``python -m cosim.sweep_bench [--cases N] [--duration S]`` (also ``python -m cosim.bench --sweep``).
+
+The same sweep (the main job's plant and controller on the eq. (25) waves from t = 0, ``--duration`` s simulated, default
+5 s, leg damping varied so that every case is another scenario) runs on a LocalCluster of 1 and of 2 single-threaded
+worker processes (``OMP_NUM_THREADS=1``, ``OPENBLAS_NUM_THREADS=1``), then as a plain loop of
+:func:`cosim.sweep_worker.run_case` in this process. Excluded from the timings: the cluster's start, the pre-flight and
+each worker's first case (a warm-up case pinned to every worker: imports, FMU extraction, the compiled plant's load).
+Printed: cases per second with 1 and 2 workers and their ratio (the goal on a 2-core machine is >= 1.8x; reported, not
+checked), and Dask's per-case overhead: the 1-worker time per case minus the plain loop's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from cosim.sweep_cluster import WORKER_ENV, build_fmus, preflight_workers
+from cosim.sweep_results import case_key
+from cosim.sweep_spec import load_sweep
+from cosim.sweep_worker import CaseTask, run_case, source_hash
+
+__all__ = ["main"]
+
+
+def _sweep(folder: Path, duration: float, cases: int) -> Any:
+    base = {
+        "duration": duration,
+        "plant": {"type": "multibody", "parameters": {"payload": {"mass": 6.5, "ramp_time": 1.0}}},
+        "base_motion": {"type": "paper", "start": 0.0, "ramp_time": 1.0},
+        "controller": {"configuration": "mechanism"},
+        "metrics": {"settling_time": 1.0},
+    }
+    damping = [round(0.5 + 7.5 * i / max(cases - 1, 1), 6) for i in range(cases)]
+    axis = {"path": ["plant", "parameters", "legs", "damping"], "values": damping}
+    data = {"name": "sweep_bench", "base": base, "axes": [{"grid": [axis]}]}
+    path = folder / "bench.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_sweep(path)
+
+
+def _tasks(sweep: Any) -> tuple[list[CaseTask], dict[str, bytes]]:
+    shas, blobs = build_fmus(sweep)
+    plant, evaluation, project = source_hash("plant"), source_hash("evaluation"), source_hash("project")
+    return [
+        CaseTask(c.index, case_key(c, s, plant, evaluation), c.data, str(c.spec.source), s, None, project, True)
+        for c, s in zip(sweep.cases, shas, strict=True)
+    ], blobs
+
+
+def _on_cluster(workers: int, warm: list[CaseTask], measured: list[CaseTask], blobs: dict[str, bytes]) -> tuple[float, list[dict]]:
+    """[s] wall time of the measured cases on a fresh LocalCluster of ``workers`` (after one warm-up case per worker)."""
+    from distributed import Client, LocalCluster, wait
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", env=WORKER_ENV) as cluster:
+        with Client(cluster) as client:
+            preflight_workers(client, True)
+            data = {sha: client.scatter(b, broadcast=True, hash=False) for sha, b in blobs.items()}
+            addresses = list(client.scheduler_info(n_workers=-1)["workers"])
+            first = [
+                client.submit(run_case, t, data.get(t.fmu_sha256), workers=[w], allow_other_workers=False, pure=False)
+                for t, w in zip(warm, addresses, strict=True)
+            ]
+            wait(first)
+            a = time.perf_counter()
+            futures = [client.submit(run_case, t, data.get(t.fmu_sha256), pure=False) for t in measured]
+            rows = client.gather(futures)
+            return time.perf_counter() - a, rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m cosim.sweep_bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", type=int, default=8, help="measured cases per configuration (default 8)")
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per case (default 5)")
+    args = parser.parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
+        sweep = _sweep(Path(tmp), args.duration, args.cases + 2)
+        tasks, blobs = _tasks(sweep)
+    warm, measured = tasks[:2], tasks[2:]
+    n = len(measured)
+    times = {}
+    for w in (1, 2):
+        wall, rows = _on_cluster(w, warm[:w], measured, blobs)
+        bad = [r["status"] for r in rows if r["status"] != "completed"]
+        if bad:
+            print(f"WARNING: {len(bad)} case(s) did not complete: {bad}")
+        times[w] = wall
+        print(f"{w} worker(s): {n} cases of {args.duration:g} s simulated in {wall:.2f} s: {n / wall:.3f} cases/s", flush=True)
+    run_case(warm[0], blobs.get(warm[0].fmu_sha256 or ""))  # the loop's own warm-up
+    a = time.perf_counter()
+    for t in measured:
+        run_case(t, blobs.get(t.fmu_sha256 or ""))
+    loop = time.perf_counter() - a
+    print(f"plain loop in this process: {n} cases in {loop:.2f} s: {n / loop:.3f} cases/s")
+    print(f"scaling 2 vs 1 worker: {times[1] / times[2]:.2f}x (goal >= 1.8x on 2 cores; the machine may be shared: see the load)")
+    overhead = 1e3 * (times[1] - loop) / n
+    print(f"Dask per-case overhead (1 worker vs plain loop): {overhead:.0f} ms per case ({times[1] / n:.2f} s vs {loop / n:.2f} s)")
+    try:
+        import os
+
+        print(f"load average at the end (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
+    except OSError:
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

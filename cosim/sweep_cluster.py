@@ -1,0 +1,148 @@
+"""The Dask side of a sweep before its cases run: the cluster, the folder's lock, the FMUs, the pre-flight.
+
+:func:`start_client` starts a ``LocalCluster`` of single-threaded worker processes (``OMP_NUM_THREADS=1``,
+``OPENBLAS_NUM_THREADS=1``; the scheduler's ``allowed-failures`` set from the sweep's ``attempts``) or connects to a
+scheduler by address (an unreachable one is a :class:`SweepError`). :func:`build_fmus` builds every case's controller
+FMU on the client (``fmu.build.ensure_fmu``: the artefact cache) and checks the case's FMU parameters against it (names,
+types, sample period), so a refused parameter stops the sweep before any case. :func:`preflight_workers` runs
+``client.get_versions(check=True)`` and :func:`cosim.sweep_worker.preflight` as a task pinned to every worker.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from cosim.sweep_spec import Sweep, SweepError
+from cosim.sweep_worker import preflight, source_hash
+
+__all__ = ["WORKER_ENV", "build_fmus", "folder_lock", "has_bokeh", "preflight_workers", "scheduler_allowed_failures", "start_client"]
+
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def has_bokeh() -> bool:
+    try:
+        import bokeh  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def start_client(scheduler: str | None, workers: int | None, attempts: int) -> tuple[Any, Any]:
+    """(client, cluster or None): a LocalCluster of ``workers`` single-threaded processes, or a connection to ``scheduler``."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise SweepError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler there: {type(exc).__name__}: {exc}") from None
+    n = workers or _cores()
+    with dask.config.set({"distributed.scheduler.allowed-failures": attempts - 1}):
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",  # any free port (served only when bokeh is installed)
+            env=WORKER_ENV,
+        )
+    return Client(cluster), cluster
+
+
+@contextmanager
+def folder_lock(folder: Path) -> Iterator[None]:
+    folder.mkdir(parents=True, exist_ok=True)
+    fd = os.open(folder / ".sweep.lock", os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise SweepError(f"--out {folder}: another sweep is writing there (lock {folder / '.sweep.lock'})") from None
+        yield
+    finally:
+        os.close(fd)
+
+
+def build_fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
+    """(SHA-256 of each case's FMU or None, the FMUs' bytes by hash): built once per distinct parameter set, checked here."""
+    from fmpy import read_model_description
+
+    from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
+    from cosim.fmu_controller import check_fmu_interface
+    from cosim.runner import _fmu_path
+    from cosim.scenario import ScenarioError
+
+    by_params: dict[str, Path] = {}
+    roots: dict[str, Any] = {}
+    descriptions: dict[str, Any] = {}
+    shas: list[str | None] = []
+    blobs: dict[str, bytes] = {}
+    for case in sweep.cases:
+        spec, cfg = case.spec, case.spec.scenario.controller
+        if cfg.type != "fmu":
+            shas.append(None)
+            continue
+        params_key = spec.params.model_dump_json()
+        try:
+            path = spec.fmu_path or by_params.get(params_key) or _fmu_path(spec)
+        except ScenarioError as exc:
+            raise SweepError(f"{sweep.source}: case {case.index}: {exc}") from None
+        by_params.setdefault(params_key, path)
+        sha = sha256(path)
+        if sha not in blobs:
+            blobs[sha] = path.read_bytes()
+        try:
+            root = roots.get(sha) or roots.setdefault(sha, check_fmu_file(path))
+            if sha not in descriptions:
+                descriptions[sha] = read_model_description(str(path))
+            check_fmu_interface(descriptions[sha], dict(cfg.parameters), path)  # names unknown variables, with suggestions
+            check_parameter_types(root, cfg.parameters)
+            check_sample_period(root, cfg.parameters, spec.scenario.master.communication_step)
+        except (FmuFileError, ValueError) as exc:
+            cols = ", ".join(f"{k} = {v!r}" for k, v in case.columns.items())
+            raise SweepError(f"{sweep.source}: case {case.index} ({cols}): controller.parameters: {exc}") from None
+        shas.append(sha)
+    return shas, blobs
+
+
+def preflight_workers(client: Any, needs_compiled: bool) -> list[dict[str, Any]]:
+    """client.get_versions(check=True) and the pre-flight task on every worker (raises SweepError naming the worker)."""
+    try:
+        client.get_versions(check=True)
+    except ValueError as exc:
+        raise SweepError(f"the workers' package versions differ from the client's: {exc}") from None
+    workers = list(client.scheduler_info(n_workers=-1)["workers"])
+    if not workers:
+        raise SweepError("the Dask cluster has no workers")
+    futures = [
+        client.submit(
+            preflight, source_hash("project"), needs_compiled, workers=[w], allow_other_workers=False, pure=False, key=f"preflight-{i}"
+        )
+        for i, w in enumerate(workers)
+    ]
+    results, errors = [], []
+    for w, f in zip(workers, futures, strict=True):
+        try:
+            results.append(f.result())
+        except Exception as exc:
+            errors.append(f"{w}: {exc}")
+    if errors:
+        raise SweepError("pre-flight failed on worker(s):\n  " + "\n  ".join(errors))
+    return results
+
+
+def scheduler_allowed_failures(dask_scheduler: Any) -> int:
+    return int(dask_scheduler.allowed_failures)
