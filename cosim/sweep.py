@@ -10,8 +10,9 @@ Order: the controller FMU of every case is built (``fmu.build.ensure_fmu``, the 
 ``client.get_versions(check=True)``; a pre-flight task on every worker compares the project's source hash with the
 client's and loads the compiled plant (``model.compiled_stepper.load_library``: compiled once per host into the shared
 artefact cache, under its file lock; a worker that cannot load it, whose multibody plant would fall back to the Python
-loop, fails the pre-flight with the reason); the FMU bytes are scattered to every worker with their hash; then each case
-is one task (``cosim.sweep_worker.run_case``), results written as they finish (``cosim.sweep_results``).
+loop, fails the pre-flight with the reason); the FMU bytes are sent with their hash (a task holding them, recomputed if
+lost with a worker); then each case is one task (``cosim.sweep_worker.run_case``), results written as they finish
+(``cosim.sweep_results``).
 
 Reliability: a case that stops early, is refused or raises is a row saying so. A case whose worker dies is run again
 by the scheduler on another worker, at most ``attempts`` times in all (the sweep file's; on a cluster given by
@@ -50,6 +51,7 @@ from cosim.outputs import _jsonable
 from cosim.sweep_cluster import (
     WORKER_ENV,
     build_fmus,
+    fmu_payloads,
     folder_lock,
     has_bokeh,
     preflight_workers,
@@ -167,7 +169,7 @@ def _run_cases(
         preflight_workers(client, needs)
         timings["preflight_s"] = time.perf_counter() - t
         attempts = client.run_on_scheduler(scheduler_allowed_failures) + 1
-        scattered = {sha: client.scatter(data, broadcast=True, hash=False) for sha, data in blobs.items()}
+        scattered = fmu_payloads(client, blobs)
         keep = out / "runs" if sweep.file.outputs.keep else None
         tasks = {}
         expected = source_hash("project")
@@ -184,7 +186,8 @@ def _run_cases(
                 c.spec.scenario.plant.type == "multibody" and c.spec.scenario.plant.backend != "python",
             )
             fmu = scattered.get(sha) if sha else None
-            f = client.submit(case_function, task, fmu, key=f"case-{c.index:04d}-{keys[c.index][:8]}", pure=False)
+            key = f"case-{c.index:04d}-{keys[c.index][:8]}"
+            f = client.submit(case_function, task, fmu, key=key, pure=False, priority=-c.index)  # in file order
             tasks[f.key] = task
             futures.append(f)
         t = time.perf_counter()

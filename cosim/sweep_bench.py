@@ -19,7 +19,7 @@ from typing import Any
 
 import yaml
 
-from cosim.sweep_cluster import WORKER_ENV, build_fmus, preflight_workers
+from cosim.sweep_cluster import WORKER_ENV, build_fmus, fmu_payloads, local_cluster_config, preflight_workers
 from cosim.sweep_results import case_key
 from cosim.sweep_spec import load_sweep
 from cosim.sweep_worker import CaseTask, run_case, source_hash
@@ -54,12 +54,16 @@ def _tasks(sweep: Any) -> tuple[list[CaseTask], dict[str, bytes]]:
 
 def _on_cluster(workers: int, warm: list[CaseTask], measured: list[CaseTask], blobs: dict[str, bytes]) -> tuple[float, list[dict]]:
     """[s] wall time of the measured cases on a fresh LocalCluster of ``workers`` (after one warm-up case per worker)."""
+    import dask
     from distributed import Client, LocalCluster, wait
 
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", env=WORKER_ENV) as cluster:
+    with (
+        dask.config.set(local_cluster_config(3)),
+        LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0", env=WORKER_ENV) as cluster,
+    ):
         with Client(cluster) as client:
             preflight_workers(client, True)
-            data = {sha: client.scatter(b, broadcast=True, hash=False) for sha, b in blobs.items()}
+            data = fmu_payloads(client, blobs)
             addresses = list(client.scheduler_info(n_workers=-1)["workers"])
             first = [
                 client.submit(run_case, t, data.get(t.fmu_sha256), workers=[w], allow_other_workers=False, pure=False)

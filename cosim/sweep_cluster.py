@@ -1,7 +1,7 @@
 """The Dask side of a sweep before its cases run: the cluster, the folder's lock, the FMUs, the pre-flight.
 
 :func:`start_client` starts a ``LocalCluster`` of single-threaded worker processes (``OMP_NUM_THREADS=1``,
-``OPENBLAS_NUM_THREADS=1``; the scheduler's ``allowed-failures`` set from the sweep's ``attempts``) or connects to a
+``OPENBLAS_NUM_THREADS=1``; ``allowed-failures`` from the sweep's ``attempts``) or connects to a
 scheduler by address (an unreachable one is a :class:`SweepError`). :func:`build_fmus` builds every case's controller
 FMU on the client (``fmu.build.ensure_fmu``: the artefact cache) and checks the case's FMU parameters against it (names,
 types, sample period), so a refused parameter stops the sweep before any case. :func:`preflight_workers` runs
@@ -20,7 +20,16 @@ from typing import Any
 from cosim.sweep_spec import Sweep, SweepError
 from cosim.sweep_worker import preflight, source_hash
 
-__all__ = ["WORKER_ENV", "build_fmus", "folder_lock", "has_bokeh", "preflight_workers", "scheduler_allowed_failures", "start_client"]
+__all__ = [
+    "WORKER_ENV",
+    "build_fmus",
+    "fmu_payloads",
+    "folder_lock",
+    "has_bokeh",
+    "preflight_workers",
+    "scheduler_allowed_failures",
+    "start_client",
+]
 
 WORKER_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
@@ -51,7 +60,7 @@ def start_client(scheduler: str | None, workers: int | None, attempts: int) -> t
         except (OSError, TimeoutError, ValueError) as exc:
             raise SweepError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler there: {type(exc).__name__}: {exc}") from None
     n = workers or _cores()
-    with dask.config.set({"distributed.scheduler.allowed-failures": attempts - 1}):
+    with dask.config.set(local_cluster_config(attempts)):
         cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
@@ -146,3 +155,27 @@ def preflight_workers(client: Any, needs_compiled: bool) -> list[dict[str, Any]]
 
 def scheduler_allowed_failures(dask_scheduler: Any) -> int:
     return int(dask_scheduler.allowed_failures)
+
+
+def local_cluster_config(attempts: int) -> dict[str, Any]:
+    """Dask settings of the sweep's LocalCluster: a case whose worker dies runs at most ``attempts`` times in all.
+
+    The scheduler counts a death against every case assigned to that worker, the one running and those waiting there
+    behind it: a case that kills its worker can use up the attempts of a case queued beside it (``attempts`` large enough
+    keeps that rare; such a case becomes a ``killed`` row, and a resumed sweep runs it again).
+    """
+    return {"distributed.scheduler.allowed-failures": attempts - 1}
+
+
+def _fmu_payload(data: bytes) -> bytes:
+    return data
+
+
+def fmu_payloads(client: Any, blobs: dict[str, bytes]) -> dict[str, Any]:
+    """A future per FMU holding its bytes, for the cases to depend on.
+
+    A task whose spec holds the bytes rather than ``client.scatter``: scattered data lost with the workers that held it
+    cannot be recovered (a case's dependency gone for good once a killer case took every copy down), a task's result is
+    recomputed by the scheduler on any live worker.
+    """
+    return {sha: client.submit(_fmu_payload, data, key=f"fmu-{sha[:16]}", pure=False) for sha, data in blobs.items()}

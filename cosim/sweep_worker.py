@@ -1,7 +1,7 @@
 """What runs on a Dask worker for a sweep: the pre-flight check and one case (``cosim.sweep`` submits them).
 
 A case arrives as a :class:`CaseTask` (the complete scenario mapping, its key, the FMU's SHA-256) plus the FMU's bytes
-(scattered once to every worker); :func:`run_case` writes the bytes to a worker-local file named by their hash
+(sent once per FMU, ``cosim.sweep_cluster.fmu_payloads``); :func:`run_case` writes the bytes to a worker-local file named by their hash
 (checked), runs the scenario through :func:`cosim.runner.run_in_memory` (or :func:`cosim.runner.run_prepared` into
 a run folder when the sweep keeps outputs) and returns a row: status, stop reason, metrics, wall time, worker. A case
 never raises: a stopped run, a refused scenario and an exception are rows saying so (only a dying worker is left to

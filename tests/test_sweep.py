@@ -56,9 +56,15 @@ FAILING = {
 @pytest.fixture(scope="module")
 def cluster():
     """One 2-worker LocalCluster for the module (starting one costs seconds on this machine); its scheduler address."""
+    import dask
     from distributed import LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", env=sweep_cli.WORKER_ENV) as c:
+    from cosim.sweep_cluster import local_cluster_config
+
+    with (
+        dask.config.set(local_cluster_config(3)),
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", env=sweep_cli.WORKER_ENV) as c,
+    ):
         yield c.scheduler_address
 
 
@@ -138,8 +144,10 @@ def test_a_lost_worker_case_is_run_again_and_a_killer_case_becomes_a_row(tmp_pat
     first = sweep_cli.run_sweep(sweep, tmp_path / "a", workers=2, progress=False, case_function=die_first_time)
     assert (tmp_path / "died-0").is_file(), "case 0 killed its worker once"
     assert [r["status"] for r in first.rows] == ["completed", "completed"], "and ran again on a live worker"
-    second = sweep_cli.run_sweep(sweep, tmp_path / "b", workers=2, progress=False, case_function=die_always, fresh=True)
-    assert second.rows[0]["status"] == "completed"
+    # one worker: case 0 runs before the killer (submission order), so it is never on the worker the killer takes down
+    # while running (with two, the scheduler may place both on one worker, and a killer takes the case running beside it)
+    second = sweep_cli.run_sweep(sweep, tmp_path / "b", workers=1, progress=False, case_function=die_always, fresh=True)
+    assert second.rows[0]["status"] == "completed", second.rows[0]["stop_reason"]
     assert second.rows[1]["status"] == "killed" and "2 in all" in second.rows[1]["stop_reason"]
     # the same case's metrics whichever worker ran it
     assert _results(first.rows[0]) == _results(second.rows[0])
