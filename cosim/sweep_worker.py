@@ -147,11 +147,14 @@ SATURATION_TOLERANCE = 1e-6
 
 
 def _saturation(series: Any, force_limit: float) -> tuple[int, int]:
-    f = np.asarray(series.f_cmd, dtype=float)
-    if f.size == 0:
-        return 0, 0
-    peak = np.nanmax(np.abs(f), axis=1)
-    return int(np.sum(peak >= (1.0 - SATURATION_TOLERANCE) * force_limit)), int(f.shape[0])
+    """(saturated communication points, all of them), block by block over the run's spill file (memory stays flat)."""
+    saturated = total = 0
+    for block in series.blocks():
+        f = np.asarray(block[3], dtype=float)
+        if f.size:
+            saturated += int(np.sum(np.nanmax(np.abs(f), axis=1) >= (1.0 - SATURATION_TOLERANCE) * force_limit))
+            total += int(f.shape[0])
+    return saturated, total
 
 
 def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:

@@ -55,4 +55,7 @@ def test_a_compiled_step_splits_into_the_cpp_call_and_python_around_it(out: str)
     assert split, out
     cpp, python, total = (float(x) for x in split.groups())
     assert 0 < cpp < total and cpp + python == pytest.approx(total, abs=0.15)  # three figures each rounded to 0.1 us
-    assert re.search(r"one constraintDynamics call from Python \(nv = 30, 24 constraint rows\): [0-9.]+ us", out)
+    # the prescribed base's formulation: the fixed-base tree (nv = 24) with the 18 loop-closure rows, no weld rows
+    assert re.search(
+        r"one constraintDynamics call from Python \(the prescribed base's fixed model: nv = 24, 18 constraint rows\): [0-9.]+ us", out
+    )
