@@ -41,7 +41,11 @@ class Plant(Protocol):
     """A Stewart-platform plant, swappable in the master (``multibody`` or ``rigid``)."""
 
     params: StewartParameters
-    t: float
+
+    @property
+    def t(self) -> float:
+        """[s] the plant's time (read-only: the plants advance it in :meth:`step`)."""
+        ...
 
     def outputs(self) -> PlantOutputs: ...
 
