@@ -62,7 +62,7 @@ def stopped_pose(
         J = kin.top_jacobian(params, p, q, p_B, q_B)[past]
         # damped least squares (the damping 1e-6 only matters at a singular pose), each step at most 10 mm / 0.1 rad
         dx = J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(J.shape[0]), -residual)
-        dx *= min(1.0, 0.01 / max(np.linalg.norm(dx[:3]), 1e-300), 0.1 / max(np.linalg.norm(dx[3:]), 1e-300))
+        dx *= min(1.0, 0.01 / max(float(np.linalg.norm(dx[:3])), 1e-300), 0.1 / max(float(np.linalg.norm(dx[3:])), 1e-300))
         p = p + dx[:3]
         R = kin.exp_so3(dx[3:]) @ R
     return p, kin.rot_to_quat(R)

@@ -50,11 +50,16 @@ class Tableau:
         return self.b.size
 
 
+def _tableau(A: list[list[float]], b: list[float], c: list[float]) -> Tableau:
+    """A :class:`Tableau` from nested lists of coefficients (its fields are arrays)."""
+    return Tableau(np.array(A, dtype=float), np.array(b, dtype=float), np.array(c, dtype=float))
+
+
 TABLEAUX = {
-    "rk4": Tableau([[0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0]], [1 / 6, 1 / 3, 1 / 3, 1 / 6], [0, 0.5, 0.5, 1]),
-    "rk3": Tableau([[0, 0, 0], [0.5, 0, 0], [-1, 2, 0]], [1 / 6, 2 / 3, 1 / 6], [0, 0.5, 1]),  # Kutta's third-order method
-    "rk2": Tableau([[0, 0], [0.5, 0]], [0, 1], [0, 0.5]),  # explicit midpoint
-    "euler": Tableau([[0]], [1], [0]),  # explicit (forward) Euler
+    "rk4": _tableau([[0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0]], [1 / 6, 1 / 3, 1 / 3, 1 / 6], [0, 0.5, 0.5, 1]),
+    "rk3": _tableau([[0, 0, 0], [0.5, 0, 0], [-1, 2, 0]], [1 / 6, 2 / 3, 1 / 6], [0, 0.5, 1]),  # Kutta's third-order method
+    "rk2": _tableau([[0, 0], [0.5, 0]], [0, 1], [0, 0.5]),  # explicit midpoint
+    "euler": _tableau([[0]], [1], [0]),  # explicit (forward) Euler
 }
 """The methods offered by name (:data:`model.multibody.INTEGRATORS`)."""
 

@@ -51,7 +51,10 @@ def base_rooted_urdf(text: str) -> str:
         if (element.tag == "link" and element.get("name") == "world") or (element.tag == "joint" and element.get("name") == "base_joint"):
             robot.remove(element)
     top = next(j for j in robot.iter("joint") if j.get("name") == "top_joint")
-    top.find("parent").set("link", "base")
+    parent = top.find("parent")
+    if parent is None:
+        raise ValueError("base_rooted_urdf: the URDF's top_joint has no <parent> element")
+    parent.set("link", "base")
     return ET.tostring(robot, encoding="unicode")
 
 

@@ -249,6 +249,8 @@ class RigidPlant:
 
     def _follow_locked_legs(self) -> None:
         """Locked legs: the top pose is forward kinematics, its twist -J_T^-1 J_B twist_B."""
+        if self._locked is None:
+            raise RuntimeError("_follow_locked_legs: the legs are not locked")
         base = self.base_motion(self.t)
         self.p, self.q = kin.forward_kinematics(self.params, self._locked, base.p, base.q, guess=(self.p, self.q))
         J = kin.jacobian(self.params, self.p, self.q, base.p, base.q)
