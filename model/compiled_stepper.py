@@ -224,7 +224,7 @@ class CompiledStepper:
         baumgarte: tuple[float, float],
         method: Tableau,
         anchors: tuple[np.ndarray, np.ndarray],
-        actuators: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+        actuators: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | float] | None = None,
         stops: tuple[np.ndarray, float, float] | None = None,
     ) -> None:
         self._lib = load_library()

@@ -109,7 +109,9 @@ class MultibodyPlant:
         self._stepper = self._make_stepper(self.free)
         self._l0 = self.free.leg_offsets
         self._locked: np.ndarray | None = None
-        self._keep_q = self._keep_v = None
+        # the free mechanism's q, v indices kept while the legs are locked (set by lock_legs, unused while they are free)
+        self._keep_q: np.ndarray = np.zeros(0, dtype=np.intp)
+        self._keep_v: np.ndarray = np.zeros(0, dtype=np.intp)
         self._stops = EndStopMonitor(params)
         self._t0, self._k = float(t0), 0  # time = t0 + k H on the current grid
         self._grid: NodeGrid | None = None
@@ -180,7 +182,7 @@ class MultibodyPlant:
             self._t0, self._k = self.t, 0
             grid = self._grid = NodeGrid(self.base_motion, self.params, self.method, self._t0, H, n)
         if self._stepper is not None:
-            self._step_compiled(grid)
+            self._step_compiled(grid, self._stepper)
         else:
             self._step_python(grid)
 
@@ -203,17 +205,18 @@ class MultibodyPlant:
         self._k += 1
         self._store(q, v)
 
-    def _step_compiled(self, grid: NodeGrid) -> None:
-        """The whole step in one call of the compiled stepper, which also evaluates the end (the next outputs())."""
+    def _step_compiled(self, grid: NodeGrid, stepper: CompiledStepper) -> None:
+        """The whole step in one call of the compiled stepper (the mechanism's in use), which also evaluates the end (the next
+        outputs())."""
         q, v = self._active()
         rows, n, h = grid.block(self._k), grid.n, grid.H / grid.n
         forces = self._held_forces()
-        q_end, v_end, lengths, out, flags = self._stepper.advance(q, v, forces, h, n, rows)
+        q_end, v_end, lengths, out, flags = stepper.advance(q, v, forces, h, n, rows)
         if self._locked is None and self.end_stops and flags & cs.PAST_STOP:
             # a leg went past its stop: the step again one substep at a time, each put back on its stops (model.end_stops)
             for j in range(n):
                 if j > 0 or n > 1:
-                    q, v, _, out, _ = self._stepper.advance(q, v, forces, h, 1, grid.substep(self._k, j))
+                    q, v, _, out, _ = stepper.advance(q, v, forces, h, 1, grid.substep(self._k, j))
                 else:
                     q, v = q_end, v_end
                 q, v = self._stop(q, v, BaseNode(grid.substep(self._k, j)[-1], self.params.gravity))
@@ -267,7 +270,9 @@ class MultibodyPlant:
             if self._evaluated is None:
                 self._evaluated = self._stepper.evaluate(*self._active(), self._held_forces(), row)
             o = self._evaluated.copy()  # the outputs' arrays are views of o: a caller writing one leaves the cache intact
-            pose, wrench, gap, energy, cond = tuple(o[i] for i in cs.POSE), o[cs.WRENCH], o[cs.GAP], o[cs.ENERGY], o[cs.COND]
+            p_T, q_T, v_T, omega_T, p_B, q_B = (o[i] for i in cs.POSE)
+            wrench, gap, energy, cond = o[cs.WRENCH], o[cs.GAP], o[cs.ENERGY], o[cs.COND]
+            legs: tuple[np.ndarray, np.ndarray]
             if self._locked is None:
                 legs = o[cs.OUTPUT_SIZE : cs.OUTPUT_SIZE + 6], o[cs.OUTPUT_SIZE + 6 : cs.OUTPUT_SIZE + 12]
             else:
@@ -281,11 +286,16 @@ class MultibodyPlant:
             p_T, q_T, v_T, omega_T = mech.top_world(node, q, v)
             base = node.kinematics
             cond = np.linalg.cond(kin.top_jacobian(self.params, p_T, q_T, base.p, base.q))
-            pose = (p_T, q_T, v_T, omega_T, row[0:3].copy(), row[3:7].copy())
+            p_B, q_B = row[0:3].copy(), row[3:7].copy()
             legs = self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v].copy()
         return PlantOutputs(
             self.t,
-            *pose,
+            p_T,
+            q_T,
+            v_T,
+            omega_T,
+            p_B,
+            q_B,
             row[7:10].copy(),
             body_vector(row[3:7], row[10:13]),
             *legs,
