@@ -32,6 +32,7 @@ import subprocess
 import sys
 from functools import cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -41,6 +42,9 @@ from model.base_nodes import NODE_SIZE
 from model.integrators import Tableau
 from model.mechanism import Mechanism
 from model.plant import PlantDivergedError
+
+if TYPE_CHECKING:
+    from _ctypes import CFuncPtr  # the type of a ctypes foreign function (ctypes' own alias is private)
 
 __all__ = [
     "COND",
@@ -55,6 +59,7 @@ __all__ = [
     "WRENCH",
     "CompiledStepper",
     "CompiledStepperError",
+    "StepperLibrary",
     "load_library",
 ]
 
@@ -131,7 +136,26 @@ def _key_parts() -> list[bytes | str]:
     ]
 
 
-def load_library() -> ctypes.CDLL:
+class StepperLibrary(ctypes.CDLL):
+    """The compiled stepper's shared library with its functions declared (argument types: :func:`load_library`); ctypes
+    still looks each up on first use, so an instance attribute can stand in for one (``python -m model.bench`` times
+    ``stepper_step`` that way)."""
+
+    stepper_create: CFuncPtr
+    stepper_destroy: CFuncPtr
+    stepper_set_method: CFuncPtr
+    stepper_dimensions: CFuncPtr
+    stepper_set_actuators: CFuncPtr
+    stepper_evaluate: CFuncPtr
+    stepper_advance: CFuncPtr
+    stepper_set_stops: CFuncPtr
+    stepper_bind: CFuncPtr
+    stepper_step: CFuncPtr
+    stepper_eval: CFuncPtr
+    stepper_time_parts: CFuncPtr
+
+
+def load_library() -> StepperLibrary:
     """The compiled stepper, built on first use (in the artefact cache, keyed by source, compiler, flags, wheels and CPU).
 
     A failure is remembered for the process too: plants made after it fall back at once instead of compiling again.
@@ -171,13 +195,13 @@ def _compile(library: Path) -> None:
 
 
 @cache
-def _load() -> ctypes.CDLL:
+def _load() -> StepperLibrary:
     try:
         library = cached_artefact("stepper", _key_parts(), _compile, ".so")
     except ArtefactError as exc:  # an unwritable cache folder: the plant falls back to its Python loop
         raise CompiledStepperError(str(exc)) from None
     try:
-        lib = ctypes.CDLL(str(library))
+        lib = StepperLibrary(str(library))
     except OSError as exc:
         raise CompiledStepperError(f"loading {library} failed: {exc}") from None
     dp, ip, vp, cp = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long), ctypes.c_void_p, ctypes.c_char_p
