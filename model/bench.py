@@ -28,6 +28,8 @@ import os
 import time
 import timeit
 from collections.abc import Callable
+from functools import partial
+from typing import TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -45,6 +47,9 @@ from model.signals import PlantOutputs
 H = 0.01
 """[s] communication step of the co-simulation (the controller's T)."""
 
+P = TypeVar("P", bound=Plant)
+"""the plant type a run is made with (and hands back)."""
+
 
 SERVO_GAINS = {"multibody": (300.0, 5.0), "rigid": (30.0, 0.5)}
 """[N/m, N s/m] leg servo (k, d) per plant, stable when sampled at 10 ms: on the multibody plant the largest leg-space
@@ -61,7 +66,7 @@ def pd_forces(params: StewartParameters, out: PlantOutputs, feedforward: np.ndar
     return feedforward - k * (out.leg_lengths - target) - d * out.leg_rates
 
 
-def run(make: Callable[[], Plant], seconds: float, locked: bool, params: StewartParameters) -> tuple[float, float, Plant]:
+def run(make: Callable[[], P], seconds: float, locked: bool, params: StewartParameters) -> tuple[float, float, P]:
     """(CPU us per step, wall us per step, plant) for ``seconds`` of 10 ms steps, each with one outputs() read.
 
     Only the plant's calls are timed (the stand-in law's are not); the timers' own cost (~1 us per step) is included.
@@ -69,7 +74,7 @@ def run(make: Callable[[], Plant], seconds: float, locked: bool, params: Stewart
     plant = make()
     n = round(seconds / H)
     multibody = isinstance(plant, MultibodyPlant)
-    ff = plant.holding_forces() if multibody else kin.home_weight_forces(params, params.top.mass)
+    ff = plant.holding_forces() if isinstance(plant, MultibodyPlant) else kin.home_weight_forces(params, params.top.mass)
     gains = SERVO_GAINS["multibody" if multibody else "rigid"]
     if locked:
         plant.lock_legs(params.home_leg_lengths)
@@ -88,7 +93,7 @@ def run(make: Callable[[], Plant], seconds: float, locked: bool, params: Stewart
     return cpu / n * 1e6, wall / n * 1e6, plant
 
 
-def best(make: Callable[[], Plant], seconds: float, locked: bool, params: StewartParameters, repeat: int) -> tuple[float, float, Plant]:
+def best(make: Callable[[], P], seconds: float, locked: bool, params: StewartParameters, repeat: int) -> tuple[float, float, P]:
     runs = [run(make, seconds, locked, params) for _ in range(repeat)]
     cpu = min(r[0] for r in runs)
     wall = min(r[1] for r in runs)
@@ -109,7 +114,7 @@ def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartPar
         spent[0] += time.process_time() - t0
         return status
 
-    lib.stepper_step = timed
+    lib.stepper_step = timed  # type: ignore[assignment]  # a timing wrapper stands in for the ctypes function for this run
     try:
         total = run(make, seconds, False, params)[0]
     finally:
@@ -151,7 +156,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     for stops in (True, False):
         cpu, wall, rigid = best(
-            lambda s=stops: RigidPlant(params, waves, substep=args.rigid_substep, end_stops=s), args.seconds, False, params, args.repeat
+            partial(RigidPlant, params, waves, substep=args.rigid_substep, end_stops=stops), args.seconds, False, params, args.repeat
         )
         print(
             f"rigid (RK4, substep {args.rigid_substep * 1e3:g} ms, end stops {'enforced' if stops else 'counted'}): {cpu:8.1f} us/step "
@@ -164,7 +169,7 @@ def main(argv: list[str] | None = None) -> None:
 
     for backend in ("auto", "python"):
         for locked in (False, True):
-            cpu, wall, plant = best(lambda b=backend: make_mb(backend=b), args.seconds, locked, params, args.repeat)
+            cpu, wall, plant = best(partial(make_mb, backend=backend), args.seconds, locked, params, args.repeat)
             mode = "legs locked" if locked else "force-controlled legs"
             print(
                 f"multibody ({plant.backend} loop, {args.integrator}, substep {args.substep * 1e3:g} ms, {mode}): {cpu:8.1f} us/step "
@@ -204,9 +209,10 @@ def main(argv: list[str] | None = None) -> None:
         f"one outputs() (Python loop, incl. one solve for the deck wrench): {t_out:.1f} us"
     )
     fast = make_mb()
-    if fast.backend == "compiled":
+    stepper = fast.compiled_stepper  # None unless the compiled backend is in use (the legs are free)
+    if stepper is not None:
         fast.step(np.zeros(6), H)
-        stepper, row = fast.compiled_stepper, fast.node().row
+        row = fast.node().row
         t_c = _micro(lambda: stepper.evaluate(fast.q, fast.v, np.zeros(6), row), 1000)
         print(
             f"one compiled evaluation (nv = {stepper.nv}, {stepper.n_rows} constraint rows: the solve, deck wrench, closure gap, energy, "
@@ -257,7 +263,9 @@ def energy_study(params: StewartParameters, seconds: float = 5.0) -> None:
     print(f"integrator study: no damping, leg springs {k:g} N/m about home, still base, {seconds:g} s (energy lost, CPU us/step)")
     for integrator, substep in (("rk3", 0.01), ("rk4", 0.01), ("rk4", 0.005), ("rk3", 0.005)):
         plant = MultibodyPlant(free, StillBase(), substep=substep, integrator=integrator, leg_force_hook=spring)
-        plant.set_top_state(np.asarray(free.home_position), (1.0, 0.0, 0.0, 0.0), np.array([0.0, 0.0, 0.05]), np.array([0.2, -0.1, 0.1]))
+        plant.set_top_state(
+            np.asarray(free.home_position), np.array([1.0, 0.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.05]), np.array([0.2, -0.1, 0.1])
+        )
         e0 = oscillation(plant.outputs())
         cpu0 = time.process_time()
         for _ in range(round(seconds / H)):
