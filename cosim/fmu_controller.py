@@ -17,11 +17,18 @@ import tempfile
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from cosim.master import Command, ControllerError
 from model.signals import INPUTS, OUTPUTS, ControllerInputs
+
+if TYPE_CHECKING:  # fmpy is imported where it is used (a module that only names FMUController needs no fmpy)
+    from _ctypes import CFuncPtr  # the type of ctypes function pointers, e.g. fmpy's fmi2CallbackLoggerTYPE(...)
+
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions
+    from fmpy.model_description import CoSimulation, ModelDescription
 
 __all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface", "remove_stale_extractions"]
 
@@ -72,13 +79,13 @@ class _LogRouter:
     def __init__(self) -> None:
         self._logs: dict[str, deque[str]] = {}
         self._count = itertools.count(1)
-        self._callbacks: object | None = None
-        self._python_logger: object | None = None
+        self._callbacks: fmi2CallbackFunctions | None = None
+        self._python_logger: CFuncPtr | None = None
 
     def unique_name(self, name: str) -> str:
         return f"{name}#{next(self._count)}"
 
-    def callbacks(self, instance: str, log: deque[str]) -> object:
+    def callbacks(self, instance: str, log: deque[str]) -> fmi2CallbackFunctions:
         """The callback struct to instantiate ``instance`` with; its messages go to ``log``."""
         from ctypes import byref
 
@@ -87,13 +94,13 @@ class _LogRouter:
         from fmpy.logging import addLoggerProxy
 
         self._logs[instance] = log
-        if self._callbacks is None:
+        cb = self._callbacks
+        if cb is None:
             self._python_logger = fmi2CallbackLoggerTYPE(self._log)
             cb = fmi2CallbackFunctions()
             cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
             self._callbacks = cb
-        cb = self._callbacks
         cb.logger = self._python_logger  # (re)point the process's proxy here: another fmpy user may have taken it
         addLoggerProxy(byref(cb))
         return cb
@@ -130,11 +137,11 @@ class FMUController:
         self.model_description = read_model_description(str(self.path))
         self._variables = {v.name: v for v in self.model_description.modelVariables}
         self.parameters = dict(parameters or {})
-        check_fmu_interface(self.model_description, self.parameters, self.path)
+        self._co_simulation = check_fmu_interface(self.model_description, self.parameters, self.path)
         self._unzipdir = extract(str(self.path), tempfile.mkdtemp(prefix=f"{_EXTRACT_PREFIX}{os.getpid()}-"))
         _EXTRACTED.add(self._unzipdir)
         self._instance_name = _LOG_ROUTER.unique_name(instance_name)
-        self._fmu = None
+        self._fmu: FMU2Slave | None = None  # the live instance, between start() and close()
         self.log: deque[str] = deque(maxlen=500)
         self._in_vr = self._vrs([f"{base}[{i}]" for base, n in INPUT_LAYOUT for i in range(1, n + 1)])
         outs = [FORCE_OUTPUT] + [o for o in OPTIONAL_OUTPUTS if f"{o[0]}[1]" in self._variables]
@@ -162,10 +169,12 @@ class FMUController:
 
         md = self.model_description
         self._callbacks = _LOG_ROUTER.callbacks(self._instance_name, self.log)
-        self._fmu = FMU2Slave(
-            guid=md.guid, unzipDirectory=self._unzipdir, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self._instance_name
+        fmu = self._fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=self._unzipdir,
+            modelIdentifier=self._co_simulation.modelIdentifier,
+            instanceName=self._instance_name,
         )
-        fmu = self._fmu
         # logging off except the error, warning and saturation categories: per-call logging would cost a Python callback per call
         self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=self._callbacks, loggingOn=False))
         categories = [c.name for c in md.logCategories if any(k in c.name.lower() for k in ("error", "warning", "saturation"))]
@@ -173,7 +182,7 @@ class FMUController:
             self._call("fmi2SetDebugLogging", lambda: fmu.setDebugLogging(True, categories))
         self._call("fmi2SetupExperiment", lambda: fmu.setupExperiment(startTime=t0))
         for name, value in self.parameters.items():
-            self._set_parameter(name, value)
+            self._set_parameter(fmu, name, value)
         self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
         self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
         # the per-step calls on the FMU's own functions (fmpy's loader found them), without fmpy's Python wrapper around
@@ -187,9 +196,8 @@ class FMUController:
         self._do_step = step(("fmi2DoStep", fmu.dll))
         self._n_in, self._n_out = len(self._in_vr), len(self._out_vr)
 
-    def _set_parameter(self, name: str, value: float | bool) -> None:
+    def _set_parameter(self, fmu: FMU2Slave, name: str, value: float | bool) -> None:
         v = self._variables[name]
-        fmu = self._fmu
         if v.type == "Boolean":
             self._call(f"set parameter {name} = {value!r}", lambda: fmu.setBoolean([v.valueReference], [bool(value)]))
         elif v.type == "Integer":
@@ -199,7 +207,7 @@ class FMUController:
 
     def outputs(self, measured: ControllerInputs) -> Command:
         self._in_view[:] = measured.vector()
-        c = self._fmu.component
+        c = self._instance("outputs").component
         status = self._set_real(c, self._in_vr, self._n_in, self._in_values)
         if status > 1:
             self._check("fmi2SetReal(inputs)", "fmi2SetReal", status)
@@ -212,9 +220,16 @@ class FMUController:
         return Command(out[:6], self._nan3, self._nan3)
 
     def advance(self, t: float, H: float) -> None:
-        status = self._do_step(self._fmu.component, t, H, 1)
+        status = self._do_step(self._instance("advance").component, t, H, 1)
         if status > 1:
             self._check(f"fmi2DoStep(t = {t:.16g}, H = {H:.16g})", "fmi2DoStep", status)
+
+    def _instance(self, what: str) -> FMU2Slave:
+        """The live FMU instance; a RuntimeError if there is none (``what`` called before start() or after close())."""
+        fmu = self._fmu
+        if fmu is None:
+            raise RuntimeError(f"{self.path.name}: {what}() needs a started instance: call start() first (and not after close())")
+        return fmu
 
     def _check(self, what: str, function: str, status: int) -> None:
         """A per-step call's status above warning as a :class:`ControllerError` (fmpy's wording, the FMU's log attached)."""
@@ -233,8 +248,9 @@ class FMUController:
     def _free_instance(self) -> None:
         from fmpy.fmi1 import FMICallException
 
-        if self._fmu is not None:
-            for fn in (self._fmu.terminate, self._fmu.freeInstance):
+        fmu = self._fmu
+        if fmu is not None:
+            for fn in (fmu.terminate, fmu.freeInstance):
                 try:
                     fn()
                 except (FMICallException, OSError):
@@ -249,15 +265,19 @@ class FMUController:
         _EXTRACTED.discard(self._unzipdir)
 
 
-def check_fmu_interface(md: object, parameters: dict[str, float | bool], path: Path) -> None:
-    """Raise a ValueError naming what is missing or wrong in the FMU's interface or the parameter overrides."""
+def check_fmu_interface(md: ModelDescription, parameters: dict[str, float | bool], path: Path) -> CoSimulation:
+    """Raise a ValueError naming what is missing or wrong in the FMU's interface or the parameter overrides.
+
+    Returns the FMU's co-simulation interface (``md.coSimulation``, known here to be present).
+    """
     import difflib
 
     variables = {v.name: v for v in md.modelVariables}
-    if md.fmiVersion != "2.0" or md.coSimulation is None:
+    co_simulation = md.coSimulation
+    if md.fmiVersion != "2.0" or co_simulation is None:
         raise ValueError(
             f"{path}: need an FMI 2.0 co-simulation FMU, got fmiVersion {md.fmiVersion} "
-            f"{'with' if md.coSimulation else 'without'} CoSimulation"
+            f"{'with' if co_simulation else 'without'} CoSimulation"
         )
     need = [(f"{b}[{i}]", "input") for b, n in INPUT_LAYOUT for i in range(1, n + 1)]
     need += [(f"{FORCE_OUTPUT[0]}[{i}]", "output") for i in range(1, FORCE_OUTPUT[1] + 1)]
@@ -270,8 +290,9 @@ def check_fmu_interface(md: object, parameters: dict[str, float | bool], path: P
             # indexed parameters (k1[1], rot.K[1,2]) are offered by group name too, so that "k_1" finds "k1[...]"
             names = [n for n, x in variables.items() if x.causality == "parameter"]
             groups = {n.split("[", 1)[0]: f"{n.split('[', 1)[0]}[...]" for n in names if "[" in n}
-            close = [groups.get(c, c) for c in difflib.get_close_matches(name, list(dict.fromkeys(names + list(groups))), n=3)]
-            close = list(dict.fromkeys(close))
+            # typeshed types get_close_matches over any sequences (list[Sequence[str]]); given strings it returns strings
+            matches = cast(list[str], difflib.get_close_matches(name, list(dict.fromkeys(names + list(groups))), n=3))
+            close = list(dict.fromkeys(groups.get(c, c) for c in matches))
             raise ValueError(
                 f"controller.parameters.{name} = {value!r}: the FMU has no such variable"
                 + (f" (did you mean {', '.join(close)}?)" if close else "")
@@ -280,3 +301,4 @@ def check_fmu_interface(md: object, parameters: dict[str, float | bool], path: P
             raise ValueError(f"controller.parameters.{name} = {value!r}: '{name}' is an {v.causality}, not a parameter")
         if isinstance(value, bool) != (v.type == "Boolean") and v.type != "Real":
             raise ValueError(f"controller.parameters.{name} = {value!r}: the variable is of type {v.type}")
+    return co_simulation

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave
+from fmpy.model_description import ModelDescription, ModelVariable
 
 from fmu.build import DEFAULT_FMU, ensure_fmu, find_c_compiler, fmi_headers_dir
 
@@ -144,20 +145,34 @@ def _per_call(fn: Callable[[int], None], n: int) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
+def _co_simulation(md: ModelDescription, fmu: Path) -> tuple[str | None, float]:
+    """The FMU's co-simulation model identifier and default step size; a ValueError if it lacks either."""
+    step = md.defaultExperiment.stepSize if md.defaultExperiment is not None else None
+    if md.coSimulation is None or step is None:
+        raise ValueError(f"{fmu}: the benchmark needs a co-simulation FMU with a default experiment step size")
+    return md.coSimulation.modelIdentifier, float(step)
+
+
+def _input_start(v: ModelVariable) -> float:
+    if v.start is None:  # FMI 2.0 requires a start value on every input
+        raise ValueError(f"input {v.name} has no start value")
+    return float(v.start)
+
+
 def fmpy_timings(fmu: Path, steps: int) -> dict[str, float]:
     """[us] per step through fmpy (high and low layer) and fmpy's cost of one empty call."""
     with tempfile.TemporaryDirectory(prefix="fmu-bench-") as tmp:
         root = _extract(fmu, Path(tmp))
         md = read_model_description(str(fmu))
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=str(root), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="bench")
+        model_identifier, T = _co_simulation(md, fmu)
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=str(root), modelIdentifier=model_identifier, instanceName="bench")
         slave.instantiate()
         slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode()
         slave.exitInitializationMode()
-        T = float(md.defaultExperiment.stepSize)
         inputs = [v for v in md.modelVariables if v.causality == "input"]
         in_vr = [v.valueReference for v in inputs]
-        in_val = [float(v.start) for v in inputs]
+        in_val = [_input_start(v) for v in inputs]
         out_vr = [v.valueReference for v in md.modelVariables if v.causality == "output"]
 
         def high(k: int) -> None:
@@ -208,7 +223,7 @@ def libcosim_timings(fmu: Path, steps: int) -> dict[str, float] | str:
     except (ImportError, OSError) as exc:
         return f"skipped: libcosimpy cannot be imported ({exc})"
     log_output_level(CosimLogLevel.ERROR)
-    T = float(read_model_description(str(fmu)).defaultExperiment.stepSize)
+    _, T = _co_simulation(read_model_description(str(fmu)), fmu)
     step_ns = round(T * 1e9)
     create = wrap_function(lib=libcosimc(), funcname="cosim_execution_create", argtypes=[c_int64, c_int64], restype=POINTER(CosimExecution))
     execution = CosimExecution(CosimExecution._CosimExecution__create_key, create(0, step_ns))
