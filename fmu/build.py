@@ -157,7 +157,7 @@ extern const ModelVariable MODEL_VARIABLES[MODEL_NUMBER_OF_VARIABLES];
 def variables_source(variables: Sequence[FmuVariable]) -> str:
     """``model_variables.c``: value reference -> field of ModelData, start value, range."""
     names = ",\n    ".join(f'"{name}"' for name, _ in LOG_CATEGORIES)
-    rows = []
+    rows: list[str] = []
     for v in variables:
         if v.vr != len(rows):
             raise FmuBuildError(f"value references must be 0..n-1 in order; {v.name} has {v.vr}")

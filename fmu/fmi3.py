@@ -70,13 +70,16 @@ def fmi3_variables(variables: Sequence[FmuVariable]) -> list[Fmi3Variable]:
 
 
 def _start(v: Fmi3Variable) -> str | None:
-    if v.rows[0].start is None:
+    starts = [r.start for r in v.rows if r.start is not None]
+    if not starts:
         return None
+    if len(starts) != len(v.rows):
+        raise ValueError(f"{v.name}: start values for only {len(starts)} of its {len(v.rows)} elements")
     if v.type == "Boolean":
-        return " ".join("true" if r.start else "false" for r in v.rows)
+        return " ".join("true" if s else "false" for s in starts)
     if v.type == "Int32":
-        return " ".join(str(int(r.start)) for r in v.rows)
-    return " ".join(_number(r.start) for r in v.rows)
+        return " ".join(str(int(s)) for s in starts)
+    return " ".join(_number(s) for s in starts)
 
 
 def model_description3_xml(variables: Sequence[Fmi3Variable], token: str, sample_period: float) -> str:

@@ -172,11 +172,11 @@ def _prune(folder: Path, kind: str, suffix: str, keep: Path) -> None:
             pass  # pruning is best effort
 
 
-def cached_artefact(kind: str, key_parts: Iterable[bytes | str], build: Callable[[Path], None], suffix: str = "") -> Path:
+def cached_artefact(kind: str, key_parts: Iterable[bytes | str], build: Callable[[Path], object], suffix: str = "") -> Path:
     """The path of the artefact ``kind`` for ``key_parts``, built with ``build(path)`` if the cache has none.
 
     ``build`` writes the artefact to the path it is given (a temporary name in the cache folder, moved into place
-    when it returns); its exceptions propagate unchanged (nothing is left behind). Raises :class:`ArtefactError`
+    when it returns; what it returns is ignored); its exceptions propagate unchanged (nothing is left behind). Raises :class:`ArtefactError`
     when the cache folder cannot be written or ``build`` returns without writing the file.
     """
     if not kind or "/" in kind or kind.startswith("."):
