@@ -214,7 +214,7 @@ NO_DISTURBANCE = 1e-9
 """[m] or [rad]: a baseline RMS below this means there was nothing to attenuate."""
 
 
-def _attenuation(t: np.ndarray, record: RunRecord | RunSeries, rows: slice, ref_p: np.ndarray, baseline: Baseline | None) -> dict[str, Any]:
+def _attenuation(t: np.ndarray, record: RunRecord, rows: slice, ref_p: np.ndarray, baseline: Baseline | None) -> dict[str, Any]:
     """Baseline RMS over run RMS, both on the baseline's sample times inside the window (the same instants)."""
     if baseline is None or rows.stop <= rows.start:
         return {"translation_attenuation": None, "rotation_attenuation": None}

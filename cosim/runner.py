@@ -19,6 +19,7 @@ import os
 import sys
 import time
 import traceback
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -101,7 +102,7 @@ class InternalError(RuntimeError):
 # ---- preparing (validation and construction; writes nothing) -------------------------------
 def _make_plant(spec: ResolvedScenario) -> Plant:
     cfg = spec.scenario.plant
-    kwargs = {} if cfg.substep is None else {"substep": cfg.substep}
+    kwargs: dict[str, Any] = {} if cfg.substep is None else {"substep": cfg.substep}  # the two plants' optional settings
     if cfg.type == "rigid":
         from model.rigid import RigidPlant
 
@@ -178,7 +179,7 @@ def prepare(spec: ResolvedScenario) -> PreparedRun:
     settings = MasterSettings(
         H=sc.master.communication_step,
         steps=spec.steps,
-        ref_p=tuple(spec.params.home_position),
+        ref_p=spec.params.home_position,
         measurement_delay_steps=sc.realism.measurement_delay_steps,
         noise=NoiseLevels(**noise.model_dump(exclude={"seed"})),
         noise_seed=noise.seed,
@@ -266,7 +267,7 @@ def _simulate(run: PreparedRun, folder: Path, progress: bool, stop: StopSignals 
             run.settings.H,
             run.spec.window_period,
             run.spec.settled_at,
-            tuple(float(v) for v in ref_p),
+            run.settings.ref_p,
             run.spec.sigma_p,
             max(1, round(BASELINE_SPACING / run.settings.H)),
         ),
@@ -493,7 +494,7 @@ def run_scenario_file(
 
 
 def _run_all(
-    runs: list[PreparedRun], kinds: list[str] | None, staged: StagedRun, folder: Path, progress: bool, stop: StopSignals
+    runs: list[PreparedRun], kinds: Sequence[str] | None, staged: StagedRun, folder: Path, progress: bool, stop: StopSignals
 ) -> Outcomes:
     if not kinds:
         return Outcomes([_run_into(runs[0], staged.staging, folder, progress, stop)])

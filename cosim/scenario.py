@@ -363,9 +363,10 @@ def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, he
     cfg = scenario.base_motion
     if isinstance(cfg, PaperWavesConfig):
         sigma = cfg.sigma_p if cfg.sigma_p is not None else params.sigma_p
-        motion = PaperWaves(
+        ax, ay, az = cfg.translation_amplitude_mm
+        motion: BaseMotion = PaperWaves(
             sigma_p=sigma,
-            translation_amplitude=tuple(a * 1e-3 for a in cfg.translation_amplitude_mm),
+            translation_amplitude=(ax * 1e-3, ay * 1e-3, az * 1e-3),
             translation_ratio=cfg.translation_ratio,
             rotation_amplitude=cfg.rotation_amplitude_rad,
             rotation_ratio=cfg.rotation_ratio,

@@ -16,7 +16,8 @@ import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Protocol
+from types import ModuleType
+from typing import Any, Protocol, TypeVar, overload
 
 import numpy as np
 
@@ -72,9 +73,18 @@ def sample(motion: BaseMotion, times: np.ndarray) -> np.ndarray:
 
 
 _Vec = tuple[float, float, float]
+_Rows = tuple[np.ndarray, ...]  # the components, one array of instants each
 
 
-def _euler_kinematics(r: _Vec, dr: _Vec, ddr: _Vec, xp=math) -> tuple[tuple[float, float, float, float], _Vec, _Vec]:
+@overload
+def _euler_kinematics(
+    r: tuple[float, ...], dr: tuple[float, ...], ddr: tuple[float, ...], xp: ModuleType = ...
+) -> tuple[tuple[float, float, float, float], _Vec, _Vec]: ...
+@overload
+def _euler_kinematics(r: np.ndarray, dr: np.ndarray, ddr: np.ndarray, xp: ModuleType = ...) -> tuple[_Rows, _Rows, _Rows]: ...
+def _euler_kinematics(
+    r: tuple[float, ...] | np.ndarray, dr: tuple[float, ...] | np.ndarray, ddr: tuple[float, ...] | np.ndarray, xp: ModuleType = math
+) -> tuple[tuple[Any, ...], tuple[Any, ...], tuple[Any, ...]]:
     """Euler angles ``R = Rz(g) Ry(b) Rx(a)`` and their rates to (scalar-first q with eta >= 0, world omega, world alpha).
 
     The quaternion is the closed form of ``qz(g) qy(b) qx(a)``; omega = dg e_z + db Rz e_y + da Rz Ry e_x and
@@ -104,15 +114,20 @@ def _euler_kinematics(r: _Vec, dr: _Vec, ddr: _Vec, xp=math) -> tuple[tuple[floa
     return q, omega, alpha
 
 
-def _kinematics(p: _Vec, r: _Vec, dp: _Vec, dr: _Vec, ddp: _Vec, ddr: _Vec) -> BaseKinematics:
-    """BaseKinematics from position and Euler angles with their first two derivatives (plain floats in)."""
+def _kinematics(
+    p: tuple[float, ...], r: tuple[float, ...], dp: tuple[float, ...], dr: tuple[float, ...], ddp: tuple[float, ...], ddr: tuple[float, ...]
+) -> BaseKinematics:
+    """BaseKinematics from position and Euler angles with their first two derivatives (plain floats in, three each)."""
     q, omega, alpha = _euler_kinematics(r, dr, ddr)
     # one array, six views: a single numpy construction instead of six
     x = np.array((*p, *q, *dp, *omega, *ddp, *alpha))
     return BaseKinematics(x[0:3], x[3:7], x[7:10], x[10:13], x[13:16], x[16:19])
 
 
-def smoothstep(x: float | np.ndarray) -> tuple[float | np.ndarray, float | np.ndarray, float | np.ndarray]:
+_F = TypeVar("_F", float, np.ndarray)
+
+
+def smoothstep(x: _F) -> tuple[_F, _F, _F]:
     """The C2 quintic ``s = 10 x^3 - 15 x^4 + 6 x^5`` (0 -> 1 on [0, 1]) with ds/dx and d2s/dx2, for ``x`` already clipped
     to [0, 1] (a float or an array: plain arithmetic, no clipping, so the plants' per-node scalar path stays cheap).
     Value, slope and curvature are 0 at x = 0 and (1, 0, 0) at x = 1, so a clipped ramp is C2 everywhere."""
@@ -174,6 +189,8 @@ class PaperWaves:
     def sample(self, times: np.ndarray) -> np.ndarray:
         """:meth:`__call__` at many instants in one vectorised evaluation: rows [p, q, v, omega, a, alpha] (n x 19)."""
         tau = np.asarray(times, dtype=float) - self.start
+        de: np.ndarray | float  # the envelope's rates: arrays over the ramp, 0.0 without one
+        dde: np.ndarray | float
         if self.ramp_time > 0.0:
             e, de, dde = smoothstep(np.clip(tau / self.ramp_time, 0.0, 1.0))
             de, dde = de / self.ramp_time, dde / self.ramp_time**2
@@ -249,8 +266,8 @@ class TabulatedBaseMotion:
             dx = ddx = np.zeros(6)
         else:
             dx, ddx = self._spline(tc, 1), self._spline(tc, 2)
-        x, dx, ddx = x.tolist(), dx.tolist(), ddx.tolist()
-        return _kinematics(tuple(x[:3]), tuple(x[3:]), tuple(dx[:3]), tuple(dx[3:]), tuple(ddx[:3]), tuple(ddx[3:]))
+        pose, rate, accel = x.tolist(), dx.tolist(), ddx.tolist()
+        return _kinematics(tuple(pose[:3]), tuple(pose[3:]), tuple(rate[:3]), tuple(rate[3:]), tuple(accel[:3]), tuple(accel[3:]))
 
     def sample(self, times: np.ndarray) -> np.ndarray:
         """:meth:`__call__` at many instants in one vectorised evaluation: rows [p, q, v, omega, a, alpha] (n x 19)."""
