@@ -48,3 +48,19 @@ def test_a_closed_instance_leaves_the_logger_working(built_fmu) -> None:
     error = _bad_sample(second)
     assert any("top.p" in line for line in error.log)
     second.close()
+
+
+def test_stepping_without_a_live_instance_names_the_problem(built_fmu) -> None:
+    """outputs() and advance() before start() or after close() raise an error saying so (not an AttributeError on None)."""
+    controller = FMUController(built_fmu.path)
+    inputs = home_inputs(StewartParameters())
+    try:
+        with pytest.raises(RuntimeError, match=r"outputs\(\) needs a started instance"):
+            controller.outputs(inputs)
+        controller.start(0.0)
+        controller.outputs(inputs)  # a live instance steps
+        controller.advance(0.0, 1e-3)
+    finally:
+        controller.close()
+    with pytest.raises(RuntimeError, match=r"advance\(\) needs a started instance"):
+        controller.advance(1e-3, 1e-3)
