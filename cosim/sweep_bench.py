@@ -66,12 +66,14 @@ def _on_cluster(workers: int, warm: list[CaseTask], measured: list[CaseTask], bl
             data = fmu_payloads(client, blobs)
             addresses = list(client.scheduler_info(n_workers=-1)["workers"])
             first = [
-                client.submit(run_case, t, data.get(t.fmu_sha256), workers=[w], allow_other_workers=False, pure=False)
+                client.submit(
+                    run_case, t, (data.get(t.fmu_sha256) if t.fmu_sha256 else None), workers=[w], allow_other_workers=False, pure=False
+                )
                 for t, w in zip(warm, addresses, strict=True)
             ]
             wait(first)
             a = time.perf_counter()
-            futures = [client.submit(run_case, t, data.get(t.fmu_sha256), pure=False) for t in measured]
+            futures = [client.submit(run_case, t, (data.get(t.fmu_sha256) if t.fmu_sha256 else None), pure=False) for t in measured]
             rows = client.gather(futures)
             return time.perf_counter() - a, rows
 

@@ -160,7 +160,7 @@ def write_plots(folder: Path, sweep: Sweep, rows: list[dict[str, Any]], metrics:
             styles = ((True, {"marker": "o", "color": "C0", "ls": "", "ms": 4}), (False, {"marker": "x", "color": "red", "ls": ""}))
             for ok, style in styles:
                 sel = [r for r in rows if (r.get("status") == "completed") == ok and _number(r.get(m)) is not None]
-                x = [r.get(axis) if numeric else labels.index(str(r.get(axis))) for r in sel]
+                x = [float(r[axis]) if numeric else float(labels.index(str(r.get(axis)))) for r in sel]
                 ax.plot(x, [r[m] for r in sel], alpha=0.7, label="completed" if ok else "stopped early", **style)
             if labels:
                 ax.set_xticks(range(len(labels)), labels, rotation=30, ha="right")

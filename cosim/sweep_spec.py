@@ -153,15 +153,21 @@ def _targets(item: Axis | Variable, value: Any) -> list[tuple[list[PathItem], An
     return [(p, value * s) for p, s in zip(item.paths or [], scale, strict=True)]
 
 
+def _given(x: float | None, what: str, v: Variable) -> float:
+    if x is None:  # the schema's validator requires it for this distribution: reaching here is a bug
+        raise ValueError(f"{v.distribution} variable {v.name or v.path}: {what} is not set")
+    return x
+
+
 def _draw(v: Variable, rng: np.random.Generator, count: int) -> list[float]:
     if v.distribution == "uniform":
-        return [float(x) for x in rng.uniform(v.low, v.high, count)]
+        return [float(x) for x in rng.uniform(_given(v.low, "low", v), _given(v.high, "high", v), count)]
     if v.distribution == "log-uniform":
         return [float(x) for x in np.exp(rng.uniform(math.log(v.low or 1.0), math.log(v.high or 1.0), count))]
     out: list[float] = []
     lo, hi = -math.inf if v.low is None else v.low, math.inf if v.high is None else v.high
     for _ in range(1000 * count):
-        x = float(rng.normal(v.mean, v.std))
+        x = float(rng.normal(_given(v.mean, "mean", v), _given(v.std, "std", v)))
         if lo <= x <= hi:
             out.append(x)
             if len(out) == count:
@@ -276,9 +282,9 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
         if (why := check_path(s.path)) is not None:
             raise SweepError(f"{source}: set[{i}].path = {s.path!r}: {why}")
     for b, block in enumerate(file.axes):
-        for where, p in _items(block):
+        for place, p in _items(block):
             if (why := check_path(p)) is not None:
-                raise SweepError(f"{source}: axes[{b}].{where}.path = {p!r}: {why}")
+                raise SweepError(f"{source}: axes[{b}].{place}.path = {p!r}: {why}")
     for m in [*(file.metrics or []), file.worst.metric, *file.plot_metrics]:
         if m.split(".")[0] not in METRIC_GROUPS:
             raise SweepError(f"{source}: metric {m!r}: unknown (metric names start with one of {', '.join(METRIC_GROUPS)})")
