@@ -19,6 +19,7 @@ from model import kinematics as kin
 from model.base_motion import BaseKinematics, BaseMotion, sample
 from model.integrators import Tableau
 from model.parameters import StewartParameters
+from model.payload import payload_fraction
 
 __all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "body_vector", "node_row"]
 
@@ -29,11 +30,10 @@ BATCH_STEPS = 200
 
 
 def payload_shares(params: StewartParameters, times: np.ndarray) -> np.ndarray:
-    """The payload's share at each time (:func:`model.payload.payload_fraction`, elementwise); zero without a payload."""
+    """The payload's share at each time (:func:`model.payload.payload_fraction`); zero without a payload."""
     if params.payload.mass <= 0:
         return np.zeros_like(times)
-    ramp = params.payload.ramp_time
-    return np.ones_like(times) if ramp <= 0.0 else np.clip(times / ramp, 0.0, 1.0)
+    return payload_fraction(params, times)
 
 
 def node_row(motion: BaseMotion, params: StewartParameters, t: float) -> np.ndarray:

@@ -33,6 +33,7 @@ __all__ = [
     "forward_kinematics",
     "home_weight_forces",
     "jacobian",
+    "leg_directions",
     "leg_forces",
     "leg_lengths",
     "leg_vectors",
@@ -152,13 +153,20 @@ def leg_lengths(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B: 
     return np.linalg.norm(leg_vectors(params, p_T, q_T, p_B, q_B), axis=1)
 
 
+def leg_directions(a_T: np.ndarray, L: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of J_T (eq. 10, world angular columns) from the world top anchors ``a_T = R_T T_i`` and the leg
+    vectors ``L`` (6 x 3 each): the unit leg vectors n_i and the angular parts ``a_i x n_i``."""
+    n = L / np.sqrt(np.einsum("ij,ij->i", L, L))[:, None]
+    return n, cross(a_T, n)
+
+
 def jacobian(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:
     """6 x 12 Jacobian with ``dl/dt = J [v_T; w_T; v_B; w_B]``, all world frame (eq. 9-10, base signs corrected)."""
     L = leg_vectors(params, p_T, q_T, p_B, q_B)
-    n = L / np.linalg.norm(L, axis=1)[:, None]
     a_T = params.top_anchors @ quat_to_rot(q_T).T
     a_B = params.base_anchors @ quat_to_rot(q_B).T
-    return np.hstack([n, cross(a_T, n), -n, -cross(a_B, n)])
+    n, angular = leg_directions(a_T, L)
+    return np.hstack([n, angular, -n, -cross(a_B, n)])
 
 
 def top_jacobian(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
@@ -21,12 +22,16 @@ class BodyInertia:
     inertia: np.ndarray
 
 
-def payload_fraction(params: StewartParameters, t: float) -> float:
-    """Share of the payload attached at time t: a linear ramp over ``payload.ramp_time``."""
+@overload
+def payload_fraction(params: StewartParameters, t: float) -> float: ...
+@overload
+def payload_fraction(params: StewartParameters, t: np.ndarray) -> np.ndarray: ...
+def payload_fraction(params: StewartParameters, t: float | np.ndarray) -> float | np.ndarray:
+    """Share of the payload attached at time t [s] (a float, or an array of times): a linear ramp over ``payload.ramp_time``."""
     ramp = params.payload.ramp_time
-    if ramp <= 0.0:
-        return 1.0
-    return float(np.clip(t / ramp, 0.0, 1.0))
+    if isinstance(t, np.ndarray):
+        return np.ones_like(t, dtype=float) if ramp <= 0.0 else np.clip(t / ramp, 0.0, 1.0)
+    return 1.0 if ramp <= 0.0 else float(np.clip(t / ramp, 0.0, 1.0))
 
 
 def top_with_payload(params: StewartParameters, t: float) -> BodyInertia:

@@ -188,9 +188,7 @@ class RigidPlant:
     ) -> tuple[np.ndarray, np.ndarray]:
         base = node.base
         a_T = self.params.top_anchors @ R.T  # world top anchors relative to p
-        L = a_T + (p - base.p) - node.a_B  # eq. (5)
-        n = L / np.sqrt(np.einsum("ij,ij->i", L, L))[:, None]
-        J_w = kin.cross(a_T, n)  # angular columns of J_T (world)
+        n, J_w = kin.leg_directions(a_T, a_T + (p - base.p) - node.a_B)  # J_T's rows from the legs of eq. (5)
         f = forces
         M, c, I_O = node.mass, node.com, node.inertia
         Mg = M * self._g
