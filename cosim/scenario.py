@@ -15,6 +15,7 @@ Units: SI everywhere (s, m, rad, N) except where the field name carries the unit
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -38,6 +39,7 @@ __all__ = [
     "ResolvedScenario",
     "Scenario",
     "ScenarioError",
+    "format_validation",
     "load_scenario",
     "resolve",
 ]
@@ -252,14 +254,17 @@ def _field_path(loc: tuple[Any, ...]) -> str:
     return "".join(parts) or "(root)"
 
 
-def _format_validation(source: Path, exc: ValidationError) -> str:
+def format_validation(
+    source: Path, exc: ValidationError, schema: str = "scenario", field_path: Callable[[tuple[Any, ...]], str] = _field_path
+) -> str:
+    """One line per error, naming the file, the field (``field_path`` of pydantic's location) and the value."""
     lines = []
     for err in exc.errors():
-        field = _field_path(err["loc"])
+        field = field_path(err["loc"])
         if err["type"] == "missing":
             lines.append(f"{source}: {field}: required field is missing")
         elif err["type"] == "extra_forbidden":
-            lines.append(f"{source}: {field} = {err.get('input')!r}: unknown key (not part of the scenario schema)")
+            lines.append(f"{source}: {field} = {err.get('input')!r}: unknown key (not part of the {schema} schema)")
         else:
             lines.append(f"{source}: {field} = {err.get('input')!r}: {err['msg']}")
     return "\n".join(lines)
@@ -308,7 +313,7 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(_format_validation(path, exc)) from None
+        raise ScenarioError(format_validation(path, exc)) from None
 
 
 # ---- resolving -----------------------------------------------------------------------

@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from cosim.scenario import ResolvedScenario, Scenario, ScenarioError, _format_validation, _UniqueKeyLoader, resolve
+from cosim.scenario import ResolvedScenario, Scenario, ScenarioError, _UniqueKeyLoader, format_validation, resolve
 from cosim.sweep_schema import (
     BLOCK_KINDS,
     METRIC_GROUPS,
@@ -215,19 +215,15 @@ def _items(block: Any) -> list[tuple[str, list[PathItem]]]:
     return [(f"cases[{i}].set[{j}]", s.path) for i, c in enumerate(block.cases) for j, s in enumerate(c.set)]
 
 
+def _sweep_field(loc: tuple[Any, ...]) -> str:
+    """``axes[0].grid[1].values`` from pydantic's location (a block's tag is not repeated)."""
+    kept = [x for i, x in enumerate(loc) if not (i > 0 and x == loc[i - 1] and x in BLOCK_KINDS)]
+    return "".join(f"[{x}]" if isinstance(x, int) else (f".{x}" if i else str(x)) for i, x in enumerate(kept)) or "(root)"
+
+
 def _format_errors(source: Path, exc: ValidationError) -> str:
-    """One line per error: ``file: axes[0].grid[1].values: message (got ...)`` (a block's tag is not repeated)."""
-    lines = []
-    for err in exc.errors():
-        loc = [x for i, x in enumerate(err["loc"]) if not (i > 0 and x == err["loc"][i - 1] and x in BLOCK_KINDS)]
-        where = "".join(f"[{x}]" if isinstance(x, int) else (f".{x}" if i else str(x)) for i, x in enumerate(loc)) or "(root)"
-        if err["type"] == "missing":
-            lines.append(f"{source}: {where}: required field is missing")
-        elif err["type"] == "extra_forbidden":
-            lines.append(f"{source}: {where} = {err.get('input')!r}: unknown key (not part of the sweep schema)")
-        else:
-            lines.append(f"{source}: {where} = {err.get('input')!r}: {err['msg']}")
-    return "\n".join(lines)
+    """One line per error: ``file: axes[0].grid[1].values = value: message``."""
+    return format_validation(source, exc, schema="sweep", field_path=_sweep_field)
 
 
 # ---- loading --------------------------------------------------------------------------------------
@@ -334,7 +330,7 @@ def _resolve(data: dict[str, Any], where: Path, source: Path, index: int, column
         scenario = Scenario.model_validate(data)
         return resolve(scenario, where)
     except ValidationError as exc:
-        detail = _format_validation(where, exc)
+        detail = format_validation(where, exc)
     except ScenarioError as exc:
         detail = str(exc)
     raise SweepError(f"{source}: case {index} ({label}): the scenario schema refuses it:\n  " + detail.replace("\n", "\n  "))
