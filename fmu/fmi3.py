@@ -15,7 +15,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from fmu.model_description import _UNITS, LOG_CATEGORIES, MODEL_IDENTIFIER, FmuVariable, _number
+from fmu.model_description import MODEL_IDENTIFIER, FmuVariable, _number, add_shared_elements
 
 __all__ = ["Fmi3Variable", "build_description_xml", "fmi3_variables", "model_description3_xml", "variables3_source"]
 
@@ -112,14 +112,7 @@ def model_description3_xml(variables: Sequence[Fmi3Variable], token: str, sample
             "hasEventMode": "false",
         },
     )
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name, exponents in _UNITS.items():
-        unit = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in exponents.items()})
-    categories = ET.SubElement(root, "LogCategories")
-    for name, description in LOG_CATEGORIES:
-        ET.SubElement(categories, "Category", {"name": name, "description": description})
-    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "10.0", "stepSize": _number(sample_period)})
+    add_shared_elements(root, sample_period)
 
     model_variables = ET.SubElement(root, "ModelVariables")
     time = {"name": "time", "valueReference": "0", "causality": "independent", "variability": "continuous"}

@@ -34,6 +34,7 @@ __all__ = [
     "MODEL_IDENTIFIER",
     "PARAMETER_RANGES",
     "FmuVariable",
+    "add_shared_elements",
     "check_parameter",
     "configuration_start_values",
     "fmu_variables",
@@ -393,6 +394,18 @@ def _number(x: float) -> str:
     return repr(float(x)) if math.isfinite(x) else str(x)
 
 
+def add_shared_elements(root: ET.Element, sample_period: float) -> None:
+    """The elements FMI 2.0 and 3.0 spell alike, in their order: unit definitions, log categories, default experiment."""
+    units = ET.SubElement(root, "UnitDefinitions")
+    for name, exponents in _UNITS.items():
+        unit = ET.SubElement(units, "Unit", {"name": name})
+        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in exponents.items()})
+    categories = ET.SubElement(root, "LogCategories")
+    for name, description in LOG_CATEGORIES:
+        ET.SubElement(categories, "Category", {"name": name, "description": description})
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "10.0", "stepSize": _number(sample_period)})
+
+
 def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_files: Sequence[str], sample_period: float) -> str:
     """The text of ``modelDescription.xml`` (FMI 2.0, Co-Simulation only).
 
@@ -437,16 +450,7 @@ def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_fi
     for name in source_files:
         ET.SubElement(files, "File", {"name": name})
 
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name, exponents in _UNITS.items():
-        unit = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in exponents.items()})
-
-    categories = ET.SubElement(root, "LogCategories")
-    for name, description in LOG_CATEGORIES:
-        ET.SubElement(categories, "Category", {"name": name, "description": description})
-
-    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "10.0", "stepSize": _number(sample_period)})
+    add_shared_elements(root, sample_period)
 
     model_variables = ET.SubElement(root, "ModelVariables")
     for v in variables:
