@@ -25,6 +25,7 @@ import numpy as np
 from fmu.design.gains import rotation_gains, translation_gain
 from fmu.design.rotation import RotationGains
 from fmu.leg_gravity import leg_com_distances
+from fmu.workspace import start_values as workspace_start_values
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 from model.signals import INPUTS, OUTPUTS
 
@@ -77,6 +78,15 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "cond_max": (1.0, 1e12),
     "anchor.top": (-100.0, 100.0),
     "anchor.base": (-100.0, 100.0),
+    "ws.priority": (0, 1),
+    "ws.length_min": (0.0, 100.0),
+    "ws.length_max": (0.0, 100.0),
+    "ws.margin": (0.0, 10.0),
+    "ws.look_ahead": (0.0, 10.0),
+    "ws.rate": (1e-6, 1e6),
+    "ws.acceleration": (1e-6, 1e9),
+    "ws.cond_limit": (1.0, 1e12),
+    "ws.velocity_limit": (0.0, 1e3),
 }
 """Inclusive [min, max] of every Real and Integer parameter (by group name): the XML's ``min``/``max`` and the FMU's check at
 fmi2SetReal/fmi2SetInteger and fmi2DeSerializeFMUstate (fmu/CONTROLLER.md, "Parameter checks").
@@ -221,7 +231,23 @@ def configuration_start_values(params: StewartParameters, configuration: str | N
     rotation = rotation_gains(params, name)
     ff = params.controller.configurations[name].feed_forward
     source = BASE_TWIST_SOURCES.index(ff.base_twist_source)
-    return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
+    values = rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
+    return {**values, **workspace_start_values(params, name)}
+
+
+_WORKSPACE: tuple[tuple[str, str, int, str | None, str, str], ...] = (
+    ("ws.enabled", "ws.enabled", 1, None, "Boolean", "workspace governor on (off: the set reference is used as given)"),
+    ("ws.priority", "ws.priority", 1, None, "Integer", "what rides with the deck first: 0 = translation, 1 = rotation"),
+    ("ws.length_min", "ws.length_min", 6, "m", "Real", "usable leg length range, lower end (leg i)"),
+    ("ws.length_max", "ws.length_max", 6, "m", "Real", "usable leg length range, upper end (leg i)"),
+    ("ws.margin", "ws.margin", 1, "m", "Real", "kept from each end of the usable leg range"),
+    ("ws.look_ahead", "ws.look_ahead", 1, "s", "Real", "horizon of the leg-length prediction from the deck's twist (base.v, base.omega)"),
+    ("ws.rate", "ws.rate", 1, None, "Real", "largest rate [1/s] of the governor's riding fractions"),
+    ("ws.acceleration", "ws.acceleration", 1, None, "Real", "largest acceleration [1/s^2] of the riding fractions"),
+    ("ws.cond_limit", "ws.cond_limit", 1, None, "Real", "largest cond_1(J_T) accepted at the governed reference pose"),
+    ("ws.velocity_limit", "ws.velocity_limit", 1, "m/s", "Real", "largest leg rate the governed reference may ask (0 = none)"),
+)
+"""The workspace governor's parameters (fmu/CONTROLLER.md, step 0): FMU name, ControllerParams field, size, unit, type, description."""
 
 
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
@@ -383,6 +409,9 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         "leg anchors B_i in the base frame (row i = leg)",
         shape=(6, 3),
     )
+    for name, field, size, unit, kind, text in _WORKSPACE:
+        values = [float(cfg[name])] if size == 1 else starts(name)
+        t.add(name, "parameter", f"params.{field}", values, size, unit, text, shape=(size,) if size > 1 else None, kind=kind)  # type: ignore[arg-type]
     for g in INPUTS:
         t.add(g.name, "input", g.c_field, g.start_values(params), g.size, g.unit, g.description, shape=(g.size,))
     for g in OUTPUTS:

@@ -27,9 +27,10 @@ import numpy as np
 from fmu.design.rotation import RotationGains
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
 from fmu.model_description import BASE_TWIST_SOURCES, check_parameter
+from fmu.workspace import GovernorParameters, deck, govern, start_values, workspace_used
 from model import kinematics as kin
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
-from model.signals import INPUTS, ControllerInputs
+from model.signals import INPUTS, OUTPUTS, ControllerInputs
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
 
@@ -42,12 +43,21 @@ class ControllerInputError(ValueError):
 
 @dataclass(frozen=True)
 class ControllerOutputs:
-    """f [N] leg forces, u_F [N] world force, u_tau [N m] body torque (after saturation scaling)."""
+    """f [N] leg forces, u_F [N] world force, u_tau [N m] body torque (after saturation scaling); the reference used
+    (ref_used_p [m], ref_used_q), the governor's riding fractions and the workspace used (step 0)."""
 
     f: np.ndarray
     u_F: np.ndarray
     u_tau: np.ndarray
     saturated: bool
+    ref_used_p: np.ndarray
+    ref_used_q: np.ndarray
+    ride: np.ndarray
+    workspace: np.ndarray
+
+    def vector(self) -> np.ndarray:
+        """Every output in the FMU's value-reference order (:data:`model.signals.OUTPUTS`)."""
+        return np.concatenate([np.atleast_1d(getattr(self, g.attr)) for g in OUTPUTS])
 
 
 def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:
@@ -126,6 +136,7 @@ class ReferenceController:
         ff_piston_mass: float | None = None,
         ff_cylinder_com_from_base: np.ndarray | None = None,
         ff_piston_com_from_top: np.ndarray | None = None,
+        workspace: GovernorParameters | None = None,
     ) -> None:
         if K is None:
             from fmu.design.gains import translation_gain
@@ -186,6 +197,7 @@ class ReferenceController:
         self.ff_piston_com_from_top = _leg_values(
             "ff.piston_com_from_top", e_p if ff_piston_com_from_top is None else ff_piston_com_from_top
         )
+        self.workspace = self._checked_workspace(GovernorParameters.from_fmu(start_values(params)) if workspace is None else workspace)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
         self.rot_state = np.zeros((3, 2 * RESONATORS))
@@ -194,6 +206,24 @@ class ReferenceController:
         self._e_rot = np.zeros(3)
         self._base_pose: tuple[np.ndarray, np.ndarray] | None = None
         self._saturated = False
+        self.ws_s, self.ws_rate = (0.0, 0.0), (0.0, 0.0)
+        self._ws_next = (self.ws_s, self.ws_rate)
+
+    @staticmethod
+    def _checked_workspace(g: GovernorParameters) -> GovernorParameters:
+        """The governor's parameters, each checked as the FMU does, and the rule across them (a usable range left)."""
+        _check_value("ws.priority", g.priority)
+        _check_all("ws.length_min", g.length_min)
+        _check_all("ws.length_max", g.length_max)
+        for name in ("margin", "look_ahead", "rate", "acceleration", "cond_limit", "velocity_limit"):
+            _check_value(f"ws.{name}", getattr(g, name))
+        for i in range(6):
+            if not g.length_min[i] + g.margin < g.length_max[i] - g.margin:
+                raise ControllerInputError(
+                    f"ws.length_min[{i + 1}] = {g.length_min[i]:.16g} m and ws.length_max[{i + 1}] = {g.length_max[i]:.16g} m leave no "
+                    f"usable range with ws.margin = {g.margin:.16g} m"
+                )
+        return g
 
     def _check_nyquist(self, sigma_r: float) -> None:
         """sigma_r <= 0.5 pi / T and rot.ratio[h] sigma_r < pi / T (the FMU's checks at fmi2ExitInitializationMode, same wording)."""
@@ -218,20 +248,27 @@ class ReferenceController:
         self._e = None
         self._base_pose = None
         self._saturated = False
+        self.ws_s, self.ws_rate = (0.0, 0.0), (0.0, 0.0)
+        self._ws_next = (self.ws_s, self.ws_rate)
 
     def sample(self, inputs: ControllerInputs) -> ControllerOutputs:
         """Steps 1-8 of CONTROLLER.md at a sample instant."""
         x = _validated(inputs)
         p, q, v, omega = x["top_p"], x["top_q"], x["top_v"], x["top_omega"]
-        e = x["ref_p"] - p  # step 2
-        x_a = np.concatenate([p - x["ref_p"], v, self.state])  # step 3
+        p_B, q_B = x["base_p"], x["base_q"]
+        governed = govern(
+            self.params, self.workspace, self.T, deck(p_B, q_B, x["base_v"], x["base_omega"], x["ref_p"]), self.ws_s, self.ws_rate
+        )  # step 0
+        r = governed.ref_p
+        e = r - p  # step 2
+        x_a = np.concatenate([p - r, v, self.state])  # step 3
         u_F = self.K @ x_a + self._gff  # step 4
-        sgn = 1.0 if q[0] >= 0.0 else -1.0  # step 5
-        e_rot = -sgn * q[1:]
-        u_tau = -self.k1 * sgn * q[1:] - self.k2 * omega
+        q_e = q if governed.s[1] == 0.0 else kin.quat_multiply(governed.ref_q * np.array([1.0, -1.0, -1.0, -1.0]), q)
+        sgn = 1.0 if q_e[0] >= 0.0 else -1.0  # step 5, on the attitude relative to the reference's
+        e_rot = -sgn * q_e[1:]
+        u_tau = -self.k1 * sgn * q_e[1:] - self.k2 * omega
         if self.internal_model:
             u_tau = u_tau + np.array([self.K_rot[j] @ self.rot_state[j] for j in range(3)])
-        p_B, q_B = x["base_p"], x["base_q"]
         J = self._checked_jacobian(p, q, p_B, q_B)  # step 6
         f = np.linalg.solve(J.T, np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau]))  # step 7
         if self.ff_damping > 0.0 and self.base_twist_source != 0:  # step 7b
@@ -248,7 +285,9 @@ class ReferenceController:
             )
         self._e, self._e_rot, self._saturated = e, e_rot, saturated
         self._base_pose = (p_B, q_B)
-        return ControllerOutputs(f=f, u_F=u_F, u_tau=u_tau, saturated=saturated)
+        self._ws_next = (governed.s, governed.rate)
+        used = workspace_used(kin.leg_lengths(self.params, p, q, p_B, q_B), self.workspace)
+        return ControllerOutputs(f, u_F, u_tau, saturated, r, governed.ref_q, np.array(governed.s), np.array([used]))
 
     def base_twist(self, x: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Step 7b: the deck's twist (v_B, w_B), world frame, from the validated inputs ``x`` and the chosen source."""
@@ -316,6 +355,7 @@ class ReferenceController:
                     )
         if self.base_twist_source == 1:  # step 11
             self._prev_base = self._base_pose
+        self.ws_s, self.ws_rate = self._ws_next  # step 12
 
 
 def _resonator_step(x: np.ndarray, w: float, T: float, e: float) -> np.ndarray:

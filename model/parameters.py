@@ -33,6 +33,7 @@ __all__ = [
     "RotationDesign",
     "StewartParameters",
     "TopPlatform",
+    "WorkspaceManagement",
 ]
 
 
@@ -97,6 +98,7 @@ class LegParameters(_Frozen):
     damping: float = Field(2.0, ge=0, description="[N s/m] viscous damping of the prismatic actuator")
     stroke: float = Field(0.060, gt=0, description="[m] usable stroke either side of the home length")
     force_limit: float = Field(200.0, gt=0, description="[N] actuator force limit |f_i|")
+    velocity_limit: float | None = Field(None, gt=0, description="[m/s] actuator speed limit |l_i'|; None = none")
     cylinder_radius: float = Field(0.014, gt=0, description="[m] visual radius of the cylinder")
     piston_radius: float = Field(0.008, gt=0, description="[m] visual radius of the piston rod")
 
@@ -175,18 +177,37 @@ class FeedForward(_Frozen):
         return self
 
 
+class WorkspaceManagement(_Frozen):
+    """The reference governor that keeps every leg off its end stops (fmu/CONTROLLER.md, step 0; fmu/workspace.py).
+
+    The usable leg range is the home length +- ``legs.stroke`` less ``margin``; the governor also keeps cond_1(J_T) of the
+    reference pose below ``cond_limit`` and, with ``legs.velocity_limit``, the leg rates below it. ``priority``: which part
+    of the reference rides with the deck first (the other only when that alone cannot keep the legs in range).
+    """
+
+    enabled: bool = Field(True, description="the governor is on")
+    margin: float = Field(0.003, ge=0, description="[m] kept from each end of the usable leg range")
+    look_ahead: float = Field(0.2, ge=0, description="[s] horizon of the leg-length prediction from the deck's twist")
+    rate: float = Field(2.0, gt=0, description="[1/s] largest rate of the governor's riding fractions")
+    acceleration: float = Field(40.0, gt=0, description="[1/s^2] largest acceleration of the riding fractions")
+    cond_limit: float = Field(200.0, gt=1, description="largest cond_1(J_T) accepted at the governed reference pose")
+    priority: Literal["translation", "rotation"] = Field("translation", description="what rides with the deck first")
+
+
 class ControllerConfiguration(_Frozen):
     """A named set of controller settings (selected by ``controller.configuration`` in a scenario)."""
 
     description: str
     rotation: PaperRotation | RotationDesign = Field(discriminator="kind")
     feed_forward: FeedForward = FeedForward()
+    workspace: WorkspaceManagement = WorkspaceManagement()
 
 
 CONFIGURATIONS: dict[str, ControllerConfiguration] = {
     "paper": ControllerConfiguration(
         description="the paper's controller: eq. (22) alone on the bare top (k1 = 1.1 N m, k2 = 0.0335 N m s on every axis)",
         rotation=PaperRotation(),
+        workspace=WorkspaceManagement(enabled=False),
     ),
     "mechanism": ControllerConfiguration(
         description="designed on the mechanism: per-axis PD on the legs' effective inertia with resonators at 0.2, 0.5, 1, 2 sigma_r",

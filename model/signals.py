@@ -79,8 +79,9 @@ def _input(
     return SignalGroup(name, attr, size, unit, description, f"inputs.{attr}", start, source, quaternion)
 
 
-def _output(name: str, size: int, unit: str, description: str) -> SignalGroup:
-    return SignalGroup(name, name, size, unit, description, f"outputs.{name}")
+def _output(name: str, size: int, unit: str | None, description: str) -> SignalGroup:
+    attr = name.replace(".", "_")
+    return SignalGroup(name, attr, size, unit, description, f"outputs.{attr}")
 
 
 INPUTS: tuple[SignalGroup, ...] = (
@@ -100,6 +101,10 @@ OUTPUTS: tuple[SignalGroup, ...] = (
     _output("f", 6, "N", "leg forces f = J_T^-T [u_F; R_T u_tau] (positive extends the leg)"),
     _output("u_F", 3, "N", "translation force on the top platform, world frame"),
     _output("u_tau", 3, "N.m", "torque on the top platform of eq. (22), body frame"),
+    _output("ref_used.p", 3, "m", "reference position actually used (the workspace governor's), world frame"),
+    _output("ref_used.q", 4, None, "reference attitude actually used, unit quaternion, scalar first (identity unless governed)"),
+    _output("ride", 2, None, "the governor's riding fractions (translation, rotation): 0 = the set reference, 1 = riding with the deck"),
+    _output("workspace", 1, None, "workspace used at the measured pose: max_i |l_i - mid_i| / half_i of the usable leg range (1 = end stop)"),
 )
 """The FMU's outputs in value-reference order; ``f`` is the one a controller must have."""
 

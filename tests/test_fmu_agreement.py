@@ -14,6 +14,7 @@ import pytest
 from controller_fmu import ControllerFmu
 
 from fmu.reference import ControllerOutputs, ReferenceController
+from fmu.workspace import GovernorParameters
 from model.kinematics import quat_multiply, quat_to_rot, top_jacobian
 from model.signals import ControllerInputs
 
@@ -50,7 +51,7 @@ def _random_inputs(rng: np.random.Generator, params, far_reference: bool, rotati
 
 
 def _worst(fmu_out: np.ndarray, ref: ControllerOutputs) -> float:
-    expected = np.concatenate([ref.f, ref.u_F, ref.u_tau])
+    expected = ref.vector()
     return float(np.max(np.abs(fmu_out - expected) / (np.abs(expected) + 1.0)))
 
 
@@ -109,6 +110,7 @@ def _configuration(params, name: str) -> tuple[dict, dict]:
         base_twist_source=values["base_twist_source"],
         ff_cylinder_mass=values["ff.cylinder_mass"],
         ff_piston_mass=values["ff.piston_mass"],
+        workspace=GovernorParameters.from_fmu(values),
     )
     return values, kwargs
 

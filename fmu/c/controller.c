@@ -202,22 +202,83 @@ static double norm_inf(double A[N][N]) {
     return best;
 }
 
+void controller_quat_to_rot(const double q[4], double R[3][3]) { quat_to_rot(q, R); }
+
+/* The 1-norm condition number through an LU of A = J^T: ||J||_1 = ||A||_inf, ||J^-1||_1 = ||A^-1||_inf. */
+static double condition_of_transpose(double A[N][N], int piv[N], double Ainv[N][N]) {
+    const double norm_A = norm_inf(A);
+    int i, j;
+    if (!lu_factor(A, piv)) return INFINITY;
+    for (j = 0; j < N; j++) {
+        double col[N];
+        for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
+        lu_solve(A, piv, col);
+        for (i = 0; i < N; i++) Ainv[i][j] = col[i];
+    }
+    return norm_A * norm_inf(Ainv);
+}
+
+double controller_condition_1(double J[N][N]) {
+    double A[N][N], Ainv[N][N];
+    int piv[N], i, j;
+    for (i = 0; i < N; i++) {
+        for (j = 0; j < N; j++) A[i][j] = J[j][i];
+    }
+    return condition_of_transpose(A, piv, Ainv);
+}
+
+/* Step 0: the workspace governor's reference pose (fmu/c/workspace.c), from the deck and the set reference. */
+static void governed_reference(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, const double q_B[4],
+                               ControllerSample *sample) {
+    WorkspaceDeck deck;
+    int k;
+    for (k = 0; k < 3; k++) {
+        deck.p[k] = in->base_p[k];
+        deck.v[k] = in->base_v[k];
+        deck.r[k] = in->ref_p[k];
+    }
+    for (k = 0; k < 4; k++) deck.q[k] = q_B[k];
+    quat_to_rot(q_B, deck.R);
+    mat_vec(deck.R, in->base_omega, deck.w);
+    workspace_govern(&p->ws, p->anchor_top, p->anchor_base, p->T, &deck, &state->ws, &sample->ws);
+}
+
+/* The attitude of the top relative to the reference's, q_ref^* q_T (q_T itself while the rotation is not governed). */
+static void relative_attitude(const ControllerSample *sample, const double q_T[4], double q_e[4]) {
+    const double *a = sample->ws.ref_q, *b = q_T;
+    int k;
+    if (sample->ws.next.s[1] == 0.0) {
+        for (k = 0; k < 4; k++) q_e[k] = q_T[k];
+        return;
+    }
+    q_e[0] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    q_e[1] = a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2];
+    q_e[2] = a[0] * b[2] + a[1] * b[3] - a[2] * b[0] - a[3] * b[1];
+    q_e[3] = a[0] * b[3] - a[1] * b[2] + a[2] * b[1] - a[3] * b[0];
+}
+
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample) {
-    double q_T[4], q_B[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
+    double q_T[4], q_B[4], q_e[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
     LegGeometry legs;
     int piv[N], i, j, c;
     double sign_eta, cond, fmax_abs;
+    const double *ref_p;
 
     if (!inputs_finite(in)) return CONTROLLER_NONFINITE_INPUT;
     /* step 1: quaternions renormalised within tolerance */
     if (!normalised_quaternion(in->top_q, q_T, &sample->norm_top_q)) return CONTROLLER_BAD_TOP_QUATERNION;
     if (!normalised_quaternion(in->base_q, q_B, &sample->norm_base_q)) return CONTROLLER_BAD_BASE_QUATERNION;
 
+    /* step 0: the reference actually used */
+    governed_reference(p, state, in, q_B, sample);
+    ref_p = sample->ws.ref_p;
+    relative_attitude(sample, q_T, q_e);
+
     /* steps 2-4: u_F = K x_a (+ gravity feedforward), x_a in eq. (16) order */
     for (j = 0; j < 3; j++) {
-        sample->e[j] = in->ref_p[j] - in->top_p[j];
-        x_a[j] = in->top_p[j] - in->ref_p[j];
+        sample->e[j] = ref_p[j] - in->top_p[j];
+        x_a[j] = in->top_p[j] - ref_p[j];
         x_a[3 + j] = in->top_v[j];
     }
     for (j = 0; j < CONTROLLER_STATES; j++) x_a[6 + j] = state->x[j];
@@ -229,10 +290,10 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     if (p->gravity_feedforward) out->u_F[2] += p->m_design * p->g;
 
     /* step 5: eq. (22) per axis plus the resonators, body torque, sgn(0) = +1 */
-    sign_eta = q_T[0] >= 0.0 ? 1.0 : -1.0;
+    sign_eta = q_e[0] >= 0.0 ? 1.0 : -1.0;
     for (j = 0; j < 3; j++) {
-        double u = -p->k1[j] * sign_eta * q_T[1 + j] - p->k2[j] * in->top_omega[j];
-        sample->e_rot[j] = -sign_eta * q_T[1 + j];
+        double u = -p->k1[j] * sign_eta * q_e[1 + j] - p->k2[j] * in->top_omega[j];
+        sample->e_rot[j] = -sign_eta * q_e[1 + j];
         if (p->internal_model) {
             for (c = 0; c < CONTROLLER_ROT_STATES; c++) u += p->rot_K[j][c] * state->x_rot[j][c];
         }
@@ -251,20 +312,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (i = 0; i < N; i++) {
         for (j = 0; j < N; j++) A[i][j] = J[j][i];
     }
-    {
-        double norm_A = norm_inf(A);
-        if (!lu_factor(A, piv)) {
-            sample->cond = INFINITY;
-            return CONTROLLER_SINGULAR_JACOBIAN;
-        }
-        for (j = 0; j < N; j++) {
-            double col[N];
-            for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
-            lu_solve(A, piv, col);
-            for (i = 0; i < N; i++) Ainv[i][j] = col[i];
-        }
-        cond = norm_A * norm_inf(Ainv);
-    }
+    cond = condition_of_transpose(A, piv, Ainv);
     sample->cond = cond;
     if (!isfinite(cond)) return CONTROLLER_SINGULAR_JACOBIAN;
     if (cond > p->cond_max) return CONTROLLER_ILL_CONDITIONED_JACOBIAN;
@@ -314,6 +362,10 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
         }
     }
     for (i = 0; i < N; i++) out->f[i] = w[i];
+    for (j = 0; j < 3; j++) out->ref_used_p[j] = ref_p[j];
+    for (j = 0; j < 4; j++) out->ref_used_q[j] = sample->ws.ref_q[j];
+    for (j = 0; j < 2; j++) out->ride[j] = sample->ws.next.s[j];
+    out->workspace[0] = workspace_used(&p->ws, legs.length);
     if (!all_finite(out->f, N) || !all_finite(out->u_F, 3) || !all_finite(out->u_tau, 3)) return CONTROLLER_NONFINITE_OUTPUT;
     return CONTROLLER_OK;
 }
@@ -345,6 +397,7 @@ void controller_advance(const ControllerParams *p, ControllerState *state, const
         for (h = 0; h < 4; h++) state->prev_base_q[h] = sample->base_q[h];
         state->prev_base_valid = 1;
     }
+    state->ws = sample->ws.next; /* step 12 */
 }
 
 int controller_resonators_below_nyquist(const ControllerParams *p, int *bad) {

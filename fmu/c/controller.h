@@ -11,6 +11,8 @@
 #ifndef STEWART_CONTROLLER_H
 #define STEWART_CONTROLLER_H
 
+#include "workspace.h"
+
 #define CONTROLLER_LEGS 6
 #define CONTROLLER_AUGMENTED 21 /* eq. (16): x1 (6), resonant (12), integrators (3) */
 #define CONTROLLER_STATES 15    /* the controller's own states: resonant (12), integrators (3) */
@@ -40,6 +42,7 @@ typedef struct {
     double cond_max;          /* largest accepted 1-norm condition number of J_T */
     double anchor_top[CONTROLLER_LEGS][3];  /* [m] T_i in the top frame */
     double anchor_base[CONTROLLER_LEGS][3]; /* [m] B_i in the base frame */
+    WorkspaceParams ws;       /* the workspace governor (step 0) */
 } ControllerParams;
 
 typedef struct {
@@ -58,6 +61,10 @@ typedef struct {
     double f[CONTROLLER_LEGS]; /* [N] leg forces, positive extends the leg */
     double u_F[3];             /* [N] world force */
     double u_tau[3];           /* [N m] body torque */
+    double ref_used_p[3];      /* [m] reference position used (step 0) */
+    double ref_used_q[4];      /* reference attitude used */
+    double ride[2];            /* the governor's riding fractions (translation, rotation) */
+    double workspace[1];       /* max_i |l_i - mid_i| / half_i at the measured pose */
 } ControllerOutputs;
 
 /* x, order of eq. (16): per axis x, y, z the resonant pair at sigma_r then the pair at 2 sigma_r
@@ -69,6 +76,7 @@ typedef struct {
     double prev_base_p[3];
     double prev_base_q[4];
     int prev_base_valid;
+    WorkspaceState ws; /* the governor's fractions and rates */
 } ControllerState;
 
 /* What one sample leaves for the state update and for diagnostics. */
@@ -84,6 +92,7 @@ typedef struct {
     double cond;        /* 1-norm condition number of J_T */
     double norm_top_q;  /* |top.q| as given */
     double norm_base_q; /* |base.q| as given */
+    WorkspaceResult ws; /* the governor's sample (its state to commit) */
 } ControllerSample;
 
 typedef enum {
@@ -105,6 +114,12 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
  * of eq. 14-15); at a saturated sample the input terms are dropped (anti-windup). Keeps the
  * sample's base pose for the next pose difference (source 1). */
 void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample);
+
+/* R of eq. (6) for a unit scalar-first quaternion. */
+void controller_quat_to_rot(const double q[4], double R[3][3]);
+
+/* ||J||_1 ||J^-1||_1 (INFINITY if J is singular). */
+double controller_condition_1(double J[CONTROLLER_LEGS][CONTROLLER_LEGS]);
 
 /* 1 if every element of x[0..n-1] is finite. */
 int controller_all_finite(const double *x, int n);

@@ -61,6 +61,17 @@ static FmuStatus check_rules(ModelInstance *inst, const char *function, const Mo
     return FMU_ERROR;
 }
 
+/* Every leg keeps a usable range, ws.length_min + ws.margin < ws.length_max - ws.margin. */
+static FmuStatus check_workspace_range(ModelInstance *inst, const char *function, const ModelData *d) {
+    const WorkspaceParams *ws = &d->params.ws;
+    int i;
+    if (workspace_range_usable(ws, &i)) return FMU_OK;
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
+            "%s: ws.length_min[%d] = %.16g m and ws.length_max[%d] = %.16g m leave no usable range with ws.margin = %.16g m", function, i + 1,
+            ws->length_min[i], i + 1, ws->length_max[i], ws->margin);
+    return FMU_ERROR;
+}
+
 /* Checked when a ratio, sigma_r or T is set and at the end of initialisation (T and sigma_r may be set after the ratios). */
 FmuStatus model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed) {
     if (changed != NULL) {
@@ -69,17 +80,28 @@ FmuStatus model_check_parameters(ModelInstance *inst, const char *function, cons
         const int relevant = o == offsetof(ModelData, params.T) || o == offsetof(ModelData, params.sigma_r) ||
                              (o >= ratio && o < ratio + sizeof(((ControllerParams *)0)->rot_ratio));
         if (!relevant) return FMU_OK;
+        return check_rules(inst, function, fmu_data(inst));
     }
+    /* the usable leg range only at the end of initialisation: its ends and the margin may be set in any order */
+    if (check_workspace_range(inst, function, fmu_data(inst)) >= FMU_ERROR) return FMU_ERROR;
     return check_rules(inst, function, fmu_data(inst));
 }
 
 static int is_flag(int x) { return x == 0 || x == 1; }
 
+static int workspace_state_valid(const WorkspaceState *ws) {
+    int k;
+    for (k = 0; k < 2; k++) {
+        if (!(ws->s[k] >= 0.0 && ws->s[k] <= 1.0) || !isfinite(ws->rate[k])) return 0;
+    }
+    return 1;
+}
+
 FmuStatus model_check_state(ModelInstance *inst, const char *function, const ModelData *d) {
     const ControllerState *st = &d->state;
     const ControllerSample *s = &d->sample;
     const char *bad = NULL;
-    if (check_rules(inst, function, d) >= FMU_ERROR) return FMU_ERROR;
+    if (check_rules(inst, function, d) >= FMU_ERROR || check_workspace_range(inst, function, d) >= FMU_ERROR) return FMU_ERROR;
     if (!controller_all_finite(st->x, CONTROLLER_STATES)) bad = "state.x (translation resonators and integrators)";
     else if (!controller_all_finite(&st->x_rot[0][0], 3 * CONTROLLER_ROT_STATES)) bad = "state.x_rot (rotation resonators)";
     else if (!controller_all_finite(st->prev_base_p, 3) || !controller_all_finite(st->prev_base_q, 4)) bad = "state.prev_base (previous base pose)";
@@ -90,6 +112,9 @@ FmuStatus model_check_state(ModelInstance *inst, const char *function, const Mod
     else if (!is_flag(s->saturated) || !(s->scale >= 0.0 && isfinite(s->scale))) bad = "sample.saturated, sample.scale";
     else if (s->worst_leg < 0 || s->worst_leg >= CONTROLLER_LEGS) bad = "sample.worst_leg (0..5)";
     else if (!(s->cond >= 0.0 && isfinite(s->cond)) || !isfinite(s->norm_top_q) || !isfinite(s->norm_base_q)) bad = "sample.cond, sample.norm_*";
+    else if (!workspace_state_valid(&st->ws) || !workspace_state_valid(&s->ws.next)) bad = "state.ws, sample.ws (governor fractions in [0, 1], finite rates)";
+    else if (!controller_all_finite(s->ws.ref_p, 3) || !controller_all_finite(s->ws.ref_q, 4) || !controller_all_finite(s->ws.target, 2))
+        bad = "sample.ws (governed reference)";
     else if (!isfinite(d->sample_time) || !is_flag(d->saturation_active) || d->saturated_samples < 0) bad = "sample_time, saturation episode";
     if (bad == NULL) return FMU_OK;
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: %s out of range", function, bad);

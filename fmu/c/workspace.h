@@ -1,0 +1,63 @@
+/*
+ * Workspace management (fmu/CONTROLLER.md, step 0): the reference governor that keeps every leg off its end stops.
+ *
+ * From the measured deck (pose and twist) and the set reference, two riding fractions s = (s_t, s_r) move the reference
+ * pose from the set one (s = 0) toward riding with the deck (s = 1): p = r + s_t (p_B + R_B r - r), q = exp(s_r log q_B).
+ * The target fractions are the smallest that keep every leg in its usable range less the margin (now and look_ahead on),
+ * below the velocity limit and cond_1(J_T) below cond_limit, searched in the priority's order by bisection; the fractions
+ * follow them through a rate- and acceleration-limited filter. The Python twin is fmu/workspace.py.
+ */
+#ifndef STEWART_WORKSPACE_H
+#define STEWART_WORKSPACE_H
+
+#define WORKSPACE_LEGS 6
+#define WORKSPACE_BISECTION_STEPS 20
+
+typedef struct {
+    int enabled;                          /* nonzero: the governor is on */
+    int priority;                         /* 0: translation rides first, 1: rotation first */
+    double length_min[WORKSPACE_LEGS];    /* [m] usable leg range, lower end */
+    double length_max[WORKSPACE_LEGS];    /* [m] usable leg range, upper end */
+    double margin;                        /* [m] kept from each end */
+    double look_ahead;                    /* [s] horizon of the leg-length prediction */
+    double rate;                          /* [1/s] largest rate of a fraction */
+    double acceleration;                  /* [1/s^2] largest acceleration of a fraction */
+    double cond_limit;                    /* largest cond_1(J_T) at the governed pose */
+    double velocity_limit;                /* [m/s] largest leg rate (0 = none) */
+} WorkspaceParams;
+
+/* The governor's state: the fractions (translation, rotation) and their rates after the last committed sample. */
+typedef struct {
+    double s[2];
+    double rate[2];
+} WorkspaceState;
+
+/* The measured deck and the set reference at a sample. */
+typedef struct {
+    double p[3];    /* [m] base.p */
+    double q[4];    /* base.q, unit */
+    double R[3][3]; /* R_B */
+    double v[3];    /* [m/s] base.v, world */
+    double w[3];    /* [rad/s] R_B base.omega, world */
+    double r[3];    /* [m] ref.p, the set reference */
+} WorkspaceDeck;
+
+/* One sample: the fractions and rates to commit, the target, the reference pose used. */
+typedef struct {
+    WorkspaceState next;
+    double target[2];
+    double ref_p[3];
+    double ref_q[4];
+} WorkspaceResult;
+
+/* One sample of the governor from its state; off, the set reference passes through and the state stays zero. */
+void workspace_govern(const WorkspaceParams *ws, const double anchor_top[WORKSPACE_LEGS][3], const double anchor_base[WORKSPACE_LEGS][3],
+                      double T, const WorkspaceDeck *deck, const WorkspaceState *state, WorkspaceResult *out);
+
+/* max_i |l_i - mid_i| / half_i over the usable range: 1 at an end stop. */
+double workspace_used(const WorkspaceParams *ws, const double length[WORKSPACE_LEGS]);
+
+/* 1 if every leg keeps a usable range, length_min + margin < length_max - margin; *bad = the 0-based leg otherwise. */
+int workspace_range_usable(const WorkspaceParams *ws, int *bad);
+
+#endif
