@@ -5,13 +5,15 @@ The Python twin of ``fmu/c/workspace.c``; the two agree to round-off (tests/test
 At each sample the governor looks at the deck (its measured pose and twist) and the set reference (``ref.p``, attitude
 level). A pose of the top is *admissible* when every leg length, now and predicted ``look_ahead`` seconds on from the deck's
 twist, stays inside its usable range less the margin, the leg rates stay below the velocity limit (if any) and cond_1(J_T)
-stays below ``cond_limit``. The *ride* pose keeps the top where the set reference puts it relative to the deck
-(``p_B + R_B r``, attitude ``q_B``): riding with the deck, the legs keep the lengths of the set reference at the deck's
-neutral pose. Between the set and the ride pose the governor moves two fractions ``s = (s_t, s_r)``:
+stays below ``cond_limit``. Between the set reference and riding with the deck the governor moves two fractions
+``s = (s_t, s_r)``:
 
-    p(s_t) = r + s_t (p_B + R_B r - r),        q(s_r) = exp(s_r log q_B)
+    q(s_r) = exp(s_r log q_B),        p(s_t, s_r) = r + s_t (p*(q) - r)
 
-With the default priority (``translation``) the smallest admissible ``s_t`` with ``s_r = 0`` is searched first (bisection),
+where ``p*(q)`` is the position that keeps the legs nearest the middle of their range (least squares) with the top at
+attitude ``q``; at ``s = (1, 1)`` the top rides with the deck (for ``r`` at home, exactly: every leg at its home length).
+With the default priority (``translation``) the smallest admissible ``s_t`` with ``s_r = 0`` is searched first (a scan and a
+bisection),
 and only if ``s_t = 1`` is not enough the smallest ``s_r`` with ``s_t = 1``; ``rotation`` swaps the two. The fractions then
 follow that target through a rate- and acceleration-limited second-order filter, so the reference actually used is smooth
 and returns to the set reference when the sea allows. The governor reads the deck and the set reference only, never the
@@ -22,6 +24,7 @@ top: it is a prefilter of an exogenous signal, so the closed loop it feeds is th
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,10 +34,14 @@ from model.parameters import StewartParameters
 
 __all__ = [
     "BISECTION_STEPS",
+    "GAUSS_NEWTON_STEPS",
     "PRIORITIES",
+    "SCAN_STEPS",
     "GovernorParameters",
     "GovernorResult",
     "admissible",
+    "best_position",
+    "candidate",
     "governed_pose",
     "govern",
     "limit_step",
@@ -45,8 +52,14 @@ __all__ = [
 PRIORITIES: tuple[str, ...] = ("translation", "rotation")
 """``WorkspaceManagement.priority`` by its FMU code ``ws.priority`` = 0, 1: what rides with the deck first."""
 
-BISECTION_STEPS = 20
-"""Halvings of the fraction's interval in the target search (resolution 2^-20)."""
+SCAN_STEPS = 32
+"""Equal steps of the fraction's scan in the target search (admissible sets narrower than 1/32 may be passed over)."""
+
+BISECTION_STEPS = 14
+"""Halvings of the scan step in the target search (resolution 2^-19)."""
+
+GAUSS_NEWTON_STEPS = 4
+"""Steps of the least-squares search of the position that keeps the legs nearest mid-range (:func:`best_position`)."""
 
 
 @dataclass(frozen=True)
@@ -140,25 +153,61 @@ def _exp(phi: np.ndarray, s: float) -> np.ndarray:
     return np.array([math.cos(0.5 * theta), k * phi[0], k * phi[1], k * phi[2]])
 
 
-def governed_pose(d: Deck, s: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """The reference pose (position, quaternion) at the fractions ``s = (s_t, s_r)``; exactly the set reference at 0."""
+def _legs(params: StewartParameters, d: Deck, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Lengths, unit vectors and the anchors a_T = R T_i, a_B = R_B B_i of the legs with the top at (p, R) (eq. 5)."""
+    a_T, a_B = params.top_anchors @ R.T, params.base_anchors @ d.R.T
+    L = a_T + p - a_B - d.p
+    length = np.sqrt(np.sum(L * L, axis=1))
+    return length, L / length[:, None], a_T, a_B
+
+
+def best_position(params: StewartParameters, g: GovernorParameters, d: Deck, q: np.ndarray, w_top: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The position (and its rate) that keeps the legs nearest the middle of their range, in the least-squares sense, with the
+    top at attitude ``q`` turning at ``w_top``: :data:`GAUSS_NEWTON_STEPS` steps ``p -= (N^T N)^-1 N^T (l - mid)`` (rows n_i^T)
+    from the ride position ``p_B + R_B r`` (which it keeps when ``q = q_B`` and r is at home), then the velocity that cancels
+    the legs' rates in the same sense."""
+    R = kin.quat_to_rot(q)
+    mid = 0.5 * (g.length_min + g.length_max)
+    p = d.p + d.R @ d.r
+    for _ in range(GAUSS_NEWTON_STEPS):
+        length, n, _, _ = _legs(params, d, p, R)
+        p = p - np.linalg.solve(n.T @ n, n.T @ (length - mid))
+    _, n, a_T, a_B = _legs(params, d, p, R)
+    b = np.sum(n * (d.v + kin.cross(d.w, a_B) - kin.cross(w_top, a_T)), axis=1)
+    return p, np.linalg.solve(n.T @ n, n.T @ b)
+
+
+def candidate(
+    params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The reference pose at the fractions ``s = (s_t, s_r)`` and the twist it moves with while s is held:
+    ``q = exp(s_r log q_B)``, ``p = r + s_t (p*(q) - r)`` with p* of :func:`best_position`; exactly the set reference at 0."""
     s_t, s_r = s
-    p = d.r if s_t == 0.0 else d.r + s_t * (d.p + d.R @ d.r - d.r)
     q = np.array([1.0, 0.0, 0.0, 0.0]) if s_r == 0.0 else _exp(d.phi, s_r)
+    w_top = s_r * d.w
+    if s_t == 0.0:
+        return d.r, q, np.zeros(3), w_top
+    p_best, v_best = best_position(params, g, d, q, w_top)  # LinAlgError if the legs' directions do not span space
+    return d.r + s_t * (p_best - d.r), q, s_t * v_best, w_top
+
+
+def governed_pose(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The reference pose (position, quaternion) at the fractions ``s``; the set position if p* is undefined."""
+    try:
+        p, q, _, _ = candidate(params, g, d, s)
+    except np.linalg.LinAlgError:
+        return d.r, _exp(d.phi, s[1]) if s[1] != 0.0 else np.array([1.0, 0.0, 0.0, 0.0])
     return p, q
 
 
 def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> bool:
     """Whether the pose at the fractions ``s`` keeps every leg in range (now and ``look_ahead`` on), below the velocity limit
-    and cond_1(J_T) below ``cond_limit``. The top's predicted twist is the fraction of the ride pose's twist."""
-    p, q = governed_pose(d, s)
-    R = kin.quat_to_rot(q)
-    a_T, a_B = params.top_anchors @ R.T, params.base_anchors @ d.R.T
-    L = a_T + p - a_B - d.p
-    length = np.sqrt(np.sum(L * L, axis=1))
-    n = L / length[:, None]
-    v_top = s[0] * (d.v + kin.cross(d.w, d.R @ d.r))
-    w_top = s[1] * d.w
+    and cond_1(J_T) below ``cond_limit``, the top moving with the candidate's twist."""
+    try:
+        p, q, v_top, w_top = candidate(params, g, d, s)
+    except np.linalg.LinAlgError:
+        return False
+    length, n, a_T, a_B = _legs(params, d, p, kin.quat_to_rot(q))
     rate = n @ (v_top - d.v) + np.sum(n * (kin.cross(w_top, a_T) - kin.cross(d.w, a_B)), axis=1)
     lo, hi = g.length_min + g.margin, g.length_max - g.margin
     ahead = length + g.look_ahead * rate
@@ -174,11 +223,19 @@ def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tup
     return math.isfinite(cond) and cond <= g.cond_limit
 
 
-def _bisect(ok: object, steps: int = BISECTION_STEPS) -> float:
-    """The smallest fraction in (0, 1] at which ``ok`` holds, to 2^-steps, given that it fails at 0 (1 if it fails at 1 too)."""
-    assert callable(ok)
-    lo, hi = 0.0, 1.0
-    for _ in range(steps):
+def _first_admissible(ok: Callable[[float], bool]) -> float:
+    """The smallest fraction in (0, 1] at which ``ok`` holds, given that it fails at 0: the first of :data:`SCAN_STEPS` equal
+    steps where it holds (admissibility need not be monotone along the path), refined by :data:`BISECTION_STEPS` halvings
+    against the step before it; 1 if it holds nowhere."""
+    lo = 0.0
+    for k in range(1, SCAN_STEPS + 1):
+        hi = k / SCAN_STEPS
+        if ok(hi):
+            break
+        lo = hi
+    else:
+        return 1.0
+    for _ in range(BISECTION_STEPS):
         mid = 0.5 * (lo + hi)
         if ok(mid):
             hi = mid
@@ -189,7 +246,7 @@ def _bisect(ok: object, steps: int = BISECTION_STEPS) -> float:
 
 def search_target(params: StewartParameters, g: GovernorParameters, d: Deck) -> tuple[float, float]:
     """The fractions the governor aims at: (0, 0) when the set reference is admissible, else the first-priority fraction
-    alone, else that one at 1 and the other's smallest admissible value (bisection on each)."""
+    alone, else that one at 1 and the other's smallest admissible value (:func:`_first_admissible` on each)."""
     if admissible(params, g, d, (0.0, 0.0)):
         return 0.0, 0.0
     first = 1 if g.priority == 1 else 0
@@ -198,8 +255,8 @@ def search_target(params: StewartParameters, g: GovernorParameters, d: Deck) -> 
         return (second_value, first_value) if first == 1 else (first_value, second_value)
 
     if admissible(params, g, d, pair(1.0, 0.0)):
-        return pair(_bisect(lambda x: admissible(params, g, d, pair(x, 0.0))), 0.0)
-    return pair(1.0, _bisect(lambda x: admissible(params, g, d, pair(1.0, x))))
+        return pair(_first_admissible(lambda x: admissible(params, g, d, pair(x, 0.0))), 0.0)
+    return pair(1.0, _first_admissible(lambda x: admissible(params, g, d, pair(1.0, x))))
 
 
 def limit_step(s: float, rate: float, target: float, g: GovernorParameters, T: float) -> tuple[float, float]:
@@ -243,7 +300,7 @@ def govern(
     target = search_target(params, g, d)
     st, rt = limit_step(s[0], rate[0], target[0], g, T)
     sr, rr = limit_step(s[1], rate[1], target[1], g, T)
-    p, q = governed_pose(d, (st, sr))
+    p, q = governed_pose(params, g, d, (st, sr))
     return GovernorResult((st, sr), (rt, rr), target, p, q)
 
 

@@ -2,16 +2,19 @@
  * Workspace management (fmu/CONTROLLER.md, step 0): the reference governor that keeps every leg off its end stops.
  *
  * From the measured deck (pose and twist) and the set reference, two riding fractions s = (s_t, s_r) move the reference
- * pose from the set one (s = 0) toward riding with the deck (s = 1): p = r + s_t (p_B + R_B r - r), q = exp(s_r log q_B).
+ * pose from the set one (s = 0) toward riding with the deck (s = 1): q = exp(s_r log q_B), p = r + s_t (p*(q) - r), p*(q)
+ * the position that keeps the legs nearest mid-range (least squares) at attitude q.
  * The target fractions are the smallest that keep every leg in its usable range less the margin (now and look_ahead on),
- * below the velocity limit and cond_1(J_T) below cond_limit, searched in the priority's order by bisection; the fractions
+ * below the velocity limit and cond_1(J_T) below cond_limit, searched in the priority's order by a scan and a bisection; the fractions
  * follow them through a rate- and acceleration-limited filter. The Python twin is fmu/workspace.py.
  */
 #ifndef STEWART_WORKSPACE_H
 #define STEWART_WORKSPACE_H
 
 #define WORKSPACE_LEGS 6
-#define WORKSPACE_BISECTION_STEPS 20
+#define WORKSPACE_SCAN_STEPS 32
+#define WORKSPACE_BISECTION_STEPS 14
+#define WORKSPACE_GAUSS_NEWTON_STEPS 4
 
 typedef struct {
     int enabled;                          /* nonzero: the governor is on */

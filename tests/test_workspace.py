@@ -1,0 +1,242 @@
+"""The workspace governor (fmu/workspace.py, fmu/c/workspace.c): its projection against a brute-force search, the limiter's
+rate and acceleration bounds, no engagement where the stroke suffices (bit-equal FMU outputs with it on and off), and the
+FMU and the reference agreeing while it governs."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from controller_fmu import OUTPUT_GROUPS, ControllerFmu
+
+from fmu.model_description import configuration_start_values
+from fmu.reference import ReferenceController
+from fmu.workspace import (
+    BISECTION_STEPS,
+    SCAN_STEPS,
+    Deck,
+    GovernorParameters,
+    admissible,
+    governed_pose,
+    govern,
+    limit_step,
+    rotation_vector,
+    search_target,
+    start_values,
+)
+from model import kinematics as kin
+from model.base_motion import PaperWaves
+from model.parameters import StewartParameters
+from model.signals import ControllerInputs
+
+PARAMS = StewartParameters()
+GOVERNOR = GovernorParameters.from_fmu(start_values(PARAMS))
+HOME = np.asarray(PARAMS.home_position)
+
+
+def _waves(scale: float, translation: bool = True) -> PaperWaves:
+    """The main job's deck motion (eq. 25 at the paper's amplitudes) times ``scale``."""
+    heave = 0.005 * scale if translation else 0.0
+    return PaperWaves(translation_amplitude=(0.0, 0.0, heave), rotation_amplitude=(0.125 * scale, 0.25 * scale, 0.1 * scale))
+
+
+def _deck(b, r: np.ndarray = HOME) -> Deck:
+    return Deck(b.p, b.R, b.q, b.v, b.omega, rotation_vector(b.q), r)
+
+
+def _inputs(b, top_p: np.ndarray, top_q: np.ndarray, ref_p: np.ndarray = HOME) -> ControllerInputs:
+    """The controller's inputs with the deck at ``b`` (base.omega in the base frame) and the top still at (top_p, top_q)."""
+    return ControllerInputs(top_p, top_q, np.zeros(3), np.zeros(3), b.p, b.q, b.v, b.R.T @ b.omega, ref_p)
+
+
+def _in_range(s: tuple[float, float], d: Deck, g: GovernorParameters = GOVERNOR) -> bool:
+    """Brute force, independent of the governor's own leg code: the legs of the pose at ``s`` (kinematics.leg_lengths) within
+    the usable range less the margin."""
+    p, q = governed_pose(PARAMS, g, d, s)
+    length = kin.leg_lengths(PARAMS, p, q, d.p, d.q)
+    return bool(np.all(length >= g.length_min + g.margin) and np.all(length <= g.length_max - g.margin))
+
+
+@pytest.mark.parametrize("scale", [1.5, 2.0, 2.5])
+def test_projection_is_the_least_riding_admissible_pose(scale):
+    """At decks of eq. (25) beyond the stroke the target is admissible, its legs (computed independently) in range, just below
+    it is not, and no fraction on a 1/400 grid more than one scan step below it is admissible (brute force: admissibility is
+    not monotone along the path, the search passes over admissible sets narrower than its scan step only); with the default
+    priority the rotation rides only when the translation alone (s_t = 1) cannot keep the legs in range."""
+    motion = _waves(scale)
+    governed = rode_rotation = 0
+    for t in np.linspace(0.3, 40.0, 60):
+        d = _deck(motion(t))
+        target = search_target(PARAMS, GOVERNOR, d)
+        if target == (0.0, 0.0):
+            assert admissible(PARAMS, GOVERNOR, d, (0.0, 0.0))
+            continue
+        governed += 1
+        assert admissible(PARAMS, GOVERNOR, d, target)
+        assert _in_range(target, d)
+        step = 1.0 / SCAN_STEPS / 2**BISECTION_STEPS  # the search's resolution: just below the target is not admissible
+        just_below = (target[0] - step, 0.0) if target[1] == 0.0 else (1.0, target[1] - step)
+        assert not admissible(PARAMS, GOVERNOR, d, just_below)
+        grid = np.linspace(0.0, 1.0, 401)
+        if target[1] == 0.0:
+            below = [x for x in grid if x < target[0] - 1.0 / SCAN_STEPS]
+            assert not any(admissible(PARAMS, GOVERNOR, d, (x, 0.0)) for x in below)
+        else:
+            rode_rotation += 1
+            assert target[0] == 1.0 and not admissible(PARAMS, GOVERNOR, d, (1.0, 0.0))
+            below = [x for x in grid if x < target[1] - 1.0 / SCAN_STEPS]
+            assert not any(admissible(PARAMS, GOVERNOR, d, (1.0, x)) for x in below)
+    assert governed > 10
+    if scale <= 1.5:
+        assert rode_rotation == 0  # the translation alone covers 1.5x
+
+
+def test_rotation_priority_rides_the_attitude_first():
+    """The other priority: the attitude rides first, the position stays at the set reference while that suffices."""
+    g = GovernorParameters.from_fmu({**start_values(PARAMS), "ws.priority": 1})
+    decks = [_deck(_waves(1.5)(t)) for t in np.linspace(0.3, 20.0, 40)]
+    decks = [d for d in decks if not admissible(PARAMS, g, d, (0.0, 0.0))]
+    assert decks
+    for d in decks:
+        target = search_target(PARAMS, g, d)
+        assert target[0] == 0.0 and 0.0 < target[1] < 1.0
+        assert admissible(PARAMS, g, d, target) and _in_range(target, d, g)
+
+
+def test_limiter_respects_rate_and_acceleration():
+    """Random targets: |ds/dt| <= rate, |d2s/dt2| <= acceleration inside (0, 1) (at the ends of [0, 1] the fraction stops),
+    and it settles exactly on a held target."""
+    rng = np.random.default_rng(7)
+    T = PARAMS.controller.sample_period
+    worst_rate = worst_acc = 0.0
+    for _ in range(100):
+        s, rate, target = 0.0, 0.0, 0.0
+        for k in range(300):
+            if k % 37 == 0:
+                target = float(rng.uniform(0.0, 1.0)) if rng.uniform() < 0.7 else 0.0
+            s_new, rate_new = limit_step(s, rate, target, GOVERNOR, T)
+            worst_rate = max(worst_rate, abs(rate_new))
+            if 0.0 < s_new < 1.0:
+                worst_acc = max(worst_acc, abs(rate_new - rate) / T)
+            s, rate = s_new, rate_new
+        for _ in range(200):
+            s, rate = limit_step(s, rate, target, GOVERNOR, T)
+        assert (s, rate) == (target, 0.0)
+    assert worst_rate <= GOVERNOR.rate * (1 + 1e-9)
+    assert worst_acc <= GOVERNOR.acceleration * (1 + 1e-9)
+
+
+def test_governed_reference_is_smooth_and_keeps_the_legs_in_range():
+    """Eq. (25) at 2x through the governor, top on the reference: the reference's speed stays bounded (no jumps), the legs at
+    the reference never reach the stops and the reference returns to the set one when the deck is level again."""
+    motion = PaperWaves(translation_amplitude=(0, 0, 0.01), rotation_amplitude=(0.25, 0.5, 0.2), start=1.0, ramp_time=5.0)
+    T = PARAMS.controller.sample_period
+    s, rate = (0.0, 0.0), (0.0, 0.0)
+    previous, worst_speed, worst_leg, governed = None, 0.0, 0.0, 0
+    for t in np.arange(0.0, 30.0, T):
+        b = motion(t)
+        out = govern(PARAMS, GOVERNOR, T, _deck(b), s, rate)
+        s, rate = out.s, out.rate
+        governed += s != (0.0, 0.0)
+        length = kin.leg_lengths(PARAMS, out.ref_p, out.ref_q, b.p, b.q)
+        worst_leg = max(worst_leg, float(np.max(np.abs(length - PARAMS.home_leg_lengths))))
+        if previous is not None:
+            worst_speed = max(worst_speed, float(np.linalg.norm(out.ref_p - previous)) / T)
+        previous = out.ref_p
+    assert governed > 100
+    assert worst_leg < PARAMS.legs.stroke
+    assert worst_speed < 0.5  # m/s: the deck's own speeds at 2x are ~0.1 m/s; a jump of 1 cm in one sample would be 1 m/s
+    still = PARAMS.home_position
+    for _ in range(300):  # the deck back at rest: the reference returns to the set one, exactly
+        b = PaperWaves(translation_amplitude=(0, 0, 0), rotation_amplitude=(0, 0, 0))(0.0)
+        out = govern(PARAMS, GOVERNOR, T, _deck(b), s, rate)
+        s, rate = out.s, out.rate
+    assert s == (0.0, 0.0) and np.array_equal(out.ref_p, np.asarray(still)) and np.array_equal(out.ref_q, [1.0, 0.0, 0.0, 0.0])
+
+
+def test_main_job_never_engages():
+    """The main job's deck (eq. 25 at the paper's amplitudes, 52.8 of 60 mm) over 2 whole periods of eq. (25): the target stays
+    at the set reference, margin and look-ahead included."""
+    motion = _waves(1.0)
+    for t in np.arange(0.0, 100.0, 0.01):
+        assert search_target(PARAMS, GOVERNOR, _deck(motion(t))) == (0.0, 0.0)
+
+
+def _run(fmu: ControllerFmu, sequence: list[ControllerInputs], T: float) -> np.ndarray:
+    rows = []
+    for k, inputs in enumerate(sequence):
+        fmu.set(inputs.groups())
+        rows.append(fmu.all_outputs())
+        fmu.step(k * T, T)
+    return np.array(rows)
+
+
+def _sequence(scale: float, n: int, rng: np.random.Generator, start: float = 0.0) -> list[ControllerInputs]:
+    """The deck of eq. (25) times ``scale``; the top near the ride pose (a few mm and mrad off)."""
+    motion = _waves(scale)
+    T = PARAMS.controller.sample_period
+    out = []
+    for k in range(n):
+        b = motion(start + k * T)
+        top_q = kin.quat_multiply(b.q, np.array([1.0, *rng.uniform(-0.004, 0.004, 3)]))
+        top_q /= np.linalg.norm(top_q)
+        out.append(_inputs(b, b.p + b.R @ HOME + rng.uniform(-0.003, 0.003, 3), top_q))
+    return out
+
+
+def test_fmu_outputs_bit_equal_with_the_governor_on_and_off_where_the_stroke_suffices(built_fmu):
+    """The main job's deck, the top near home: every output of the FMU with the governor on equals, bit for bit, the FMU's
+    with it off (the governor never engages: ride = 0, ref_used = ref.p, level)."""
+    rng = np.random.default_rng(3)
+    motion = _waves(1.0)
+    T = PARAMS.controller.sample_period
+    sequence = []
+    for k in range(2000):
+        b = motion(8.0 + 0.05 * k)  # 100 s of deck at 0.05 s: every phase of eq. (25)'s components
+        sequence.append(_inputs(b, HOME + rng.uniform(-0.001, 0.001, 3), np.array([1.0, 0.0, 0.0, 0.0])))
+    values = configuration_start_values(built_fmu.params)
+    on = _run(ControllerFmu(built_fmu, "ws-on").start(parameters=values), sequence, T)
+    off = _run(ControllerFmu(built_fmu, "ws-off").start(parameters={**values, "ws.enabled": False}), sequence, T)
+    assert np.array_equal(on, off)
+    names = [f"{g}[{i + 1}]" for g, n in OUTPUT_GROUPS.items() for i in range(n)]
+    ride = on[:, names.index("ride[1]") : names.index("ride[2]") + 1]
+    assert not np.any(ride)
+
+
+def test_fmu_agrees_with_reference_while_governed(built_fmu):
+    """Eq. (25) at 2x, the top near the ride pose: the FMU's outputs (the reference used, the riding fractions, the workspace
+    used, the forces) within 1e-9 of the Python reference while the governor rides, and again after a serialised state is
+    restored mid-run."""
+    rng = np.random.default_rng(11)
+    T = PARAMS.controller.sample_period
+    sequence = _sequence(2.0, 900, rng, start=0.5)
+    values = configuration_start_values(built_fmu.params)
+    fmu = ControllerFmu(built_fmu, "ws-agree").start(parameters=values)
+    reference = ReferenceController(built_fmu.params, built_fmu.K)
+    worst, governed, saved, blob = 0.0, 0, None, None
+    for k, inputs in enumerate(sequence):
+        if k == 450:
+            state = fmu.slave.getFMUstate()
+            blob = fmu.slave.serializeFMUstate(state)
+            fmu.slave.freeFMUstate(state)
+            saved = copy.deepcopy(reference)
+        fmu.set(inputs.groups())
+        out = reference.sample(inputs)
+        governed += bool(np.any(out.ride))
+        expected = out.vector()
+        worst = max(worst, float(np.max(np.abs(fmu.all_outputs() - expected) / (np.abs(expected) + 1.0))))
+        fmu.step(k * T, T)
+        reference.advance()
+    restored = fmu.slave.deSerializeFMUstate(blob)
+    fmu.slave.setFMUstate(restored)
+    fmu.slave.freeFMUstate(restored)
+    for k, inputs in enumerate(sequence[450:], start=450):
+        fmu.set(inputs.groups())
+        expected = saved.sample(inputs).vector()
+        worst = max(worst, float(np.max(np.abs(fmu.all_outputs() - expected) / (np.abs(expected) + 1.0))))
+        fmu.step(k * T, T)
+        saved.advance()
+    fmu.free()
+    assert governed > 200
+    assert worst <= 1e-9, f"largest relative difference {worst:.3g}"
