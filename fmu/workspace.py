@@ -3,15 +3,14 @@
 The Python twin of ``fmu/c/workspace.c``; the two agree to round-off (tests/test_fmu_agreement.py, tests/test_workspace.py).
 
 At each sample the governor looks at the deck (its measured pose and twist) and the set reference (``ref.p``, attitude
-level). A pose of the top is *admissible* when every leg length, now and predicted ``look_ahead`` seconds on from the deck's
-twist, stays inside its usable range less the margin, the leg rates stay below the velocity limit (if any) and cond_1(J_T)
-stays below ``cond_limit``. Between the set reference and riding with the deck the governor moves two fractions
-``s = (s_t, s_r)``:
+level). A pose of the top is *admissible* when every leg length stays inside its usable range less the margin, now and on the
+deck extrapolated ``look_ahead`` seconds on at its present twist, cond_1(J_T) stays below ``cond_limit`` and the legs' rates
+below the velocity limit (if any). Between the set reference and riding with the deck the governor moves two fractions
+``s = (s_t, s_r)``: the attitude ``q(s_r) = exp(s_r log q_B)``, and the position whose legs best fit (least squares) the
+lengths ``l_set + s_t (mid - l_set)``, each leg's length moving straight from where the set reference (at attitude q) puts it
+toward the middle of its range. At ``s = (1, 1)`` the top rides with the deck (for ``r`` at home, exactly: every leg at its
+home length).
 
-    q(s_r) = exp(s_r log q_B),        p(s_t, s_r) = r + s_t (p*(q) - r)
-
-where ``p*(q)`` is the position that keeps the legs nearest the middle of their range (least squares) with the top at
-attitude ``q``; at ``s = (1, 1)`` the top rides with the deck (for ``r`` at home, exactly: every leg at its home length).
 With the default priority (``translation``) the smallest admissible ``s_t`` with ``s_r = 0`` is searched first (a scan and a
 bisection),
 and only if ``s_t = 1`` is not enough the smallest ``s_r`` with ``s_t = 1``; ``rotation`` swaps the two. The fractions then
@@ -35,13 +34,13 @@ from model.parameters import StewartParameters
 __all__ = [
     "BISECTION_STEPS",
     "GAUSS_NEWTON_STEPS",
+    "RATE_STEP",
     "PRIORITIES",
     "SCAN_STEPS",
     "GovernorParameters",
     "GovernorResult",
     "admissible",
-    "best_position",
-    "candidate",
+    "deck_ahead",
     "governed_pose",
     "govern",
     "limit_step",
@@ -53,13 +52,16 @@ PRIORITIES: tuple[str, ...] = ("translation", "rotation")
 """``WorkspaceManagement.priority`` by its FMU code ``ws.priority`` = 0, 1: what rides with the deck first."""
 
 SCAN_STEPS = 32
-"""Equal steps of the fraction's scan in the target search (admissible sets narrower than 1/32 may be passed over)."""
+"""Steps per unit fraction of the target search's walk (admissible gaps or sets narrower than 1/32 may be passed over)."""
 
 BISECTION_STEPS = 14
-"""Halvings of the scan step in the target search (resolution 2^-19)."""
+"""Halvings of a walk step in the target search (resolution 2^-19)."""
 
 GAUSS_NEWTON_STEPS = 4
-"""Steps of the least-squares search of the position that keeps the legs nearest mid-range (:func:`best_position`)."""
+"""Gauss-Newton steps of the governed position's least-squares fit (:func:`governed_pose`)."""
+
+RATE_STEP = 1e-3
+"""[s] the deck's extrapolation for the legs' rates (a difference) under the velocity limit."""
 
 
 @dataclass(frozen=True)
@@ -161,102 +163,129 @@ def _legs(params: StewartParameters, d: Deck, p: np.ndarray, R: np.ndarray) -> t
     return length, L / length[:, None], a_T, a_B
 
 
-def best_position(params: StewartParameters, g: GovernorParameters, d: Deck, q: np.ndarray, w_top: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The position (and its rate) that keeps the legs nearest the middle of their range, in the least-squares sense, with the
-    top at attitude ``q`` turning at ``w_top``: :data:`GAUSS_NEWTON_STEPS` steps ``p -= (N^T N)^-1 N^T (l - mid)`` (rows n_i^T)
-    from the ride position ``p_B + R_B r`` (which it keeps when ``q = q_B`` and r is at home), then the velocity that cancels
-    the legs' rates in the same sense."""
-    R = kin.quat_to_rot(q)
-    mid = 0.5 * (g.length_min + g.length_max)
-    p = d.p + d.R @ d.r
-    for _ in range(GAUSS_NEWTON_STEPS):
-        length, n, _, _ = _legs(params, d, p, R)
-        p = p - np.linalg.solve(n.T @ n, n.T @ (length - mid))
-    _, n, a_T, a_B = _legs(params, d, p, R)
-    b = np.sum(n * (d.v + kin.cross(d.w, a_B) - kin.cross(w_top, a_T)), axis=1)
-    return p, np.linalg.solve(n.T @ n, n.T @ b)
-
-
-def candidate(
-    params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The reference pose at the fractions ``s = (s_t, s_r)`` and the twist it moves with while s is held:
-    ``q = exp(s_r log q_B)``, ``p = r + s_t (p*(q) - r)`` with p* of :func:`best_position`; exactly the set reference at 0."""
-    s_t, s_r = s
-    q = np.array([1.0, 0.0, 0.0, 0.0]) if s_r == 0.0 else _exp(d.phi, s_r)
-    w_top = s_r * d.w
-    if s_t == 0.0:
-        return d.r, q, np.zeros(3), w_top
-    p_best, v_best = best_position(params, g, d, q, w_top)  # LinAlgError if the legs' directions do not span space
-    return d.r + s_t * (p_best - d.r), q, s_t * v_best, w_top
+def deck_ahead(d: Deck, tau: float) -> Deck:
+    """The deck extrapolated ``tau`` seconds on at its present twist: ``p_B + tau v_B``, ``exp(tau w_B) q_B``."""
+    q = kin.quat_multiply(_exp(d.w, tau), d.q)
+    return Deck(d.p + tau * d.v, kin.quat_to_rot(q), q, d.v, d.w, rotation_vector(q), d.r)
 
 
 def governed_pose(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """The reference pose (position, quaternion) at the fractions ``s``; the set position if p* is undefined."""
-    try:
-        p, q, _, _ = candidate(params, g, d, s)
-    except np.linalg.LinAlgError:
-        return d.r, _exp(d.phi, s[1]) if s[1] != 0.0 else np.array([1.0, 0.0, 0.0, 0.0])
+    """The reference pose at the fractions ``s = (s_t, s_r)``: ``q = exp(s_r log q_B)``; at ``s_t = 0`` the set position ``r``,
+    else the least-squares position (:data:`GAUSS_NEWTON_STEPS` Gauss-Newton steps from ``r``) whose leg lengths are nearest
+    ``l_set + s_t (mid - l_set)``, ``l_set`` the legs at (r, q), ``mid`` the middle of the usable range: each leg's target
+    moves straight from where the set reference puts it toward mid-range."""
+    s_t, s_r = s
+    q = np.array([1.0, 0.0, 0.0, 0.0]) if s_r == 0.0 else _exp(d.phi, s_r)
+    if s_t == 0.0:
+        return d.r, q
+    R = kin.quat_to_rot(q)
+    l_set, _, _, _ = _legs(params, d, d.r, R)
+    target = l_set + s_t * (0.5 * (g.length_min + g.length_max) - l_set)
+    p = d.r
+    for _ in range(GAUSS_NEWTON_STEPS):
+        length, n, _, _ = _legs(params, d, p, R)
+        p = p - np.linalg.solve(n.T @ n, n.T @ (length - target))  # rows n_i^T: dl_i / dp
     return p, q
 
 
+def _lengths_in_range(length: np.ndarray, g: GovernorParameters) -> bool:
+    return bool(np.all((length >= g.length_min + g.margin) & (length <= g.length_max - g.margin)))
+
+
 def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> bool:
-    """Whether the pose at the fractions ``s`` keeps every leg in range (now and ``look_ahead`` on), below the velocity limit
-    and cond_1(J_T) below ``cond_limit``, the top moving with the candidate's twist."""
+    """Whether the pose at the fractions ``s`` keeps every leg in range less the margin, now and on the deck extrapolated
+    ``look_ahead`` on (same fractions), cond_1(J_T) below ``cond_limit`` and, with a velocity limit, the legs' rates (a
+    difference over :data:`RATE_STEP` of the extrapolated deck) below it. False where the pose is undefined."""
     try:
-        p, q, v_top, w_top = candidate(params, g, d, s)
-    except np.linalg.LinAlgError:
-        return False
-    length, n, a_T, a_B = _legs(params, d, p, kin.quat_to_rot(q))
-    rate = n @ (v_top - d.v) + np.sum(n * (kin.cross(w_top, a_T) - kin.cross(d.w, a_B)), axis=1)
-    lo, hi = g.length_min + g.margin, g.length_max - g.margin
-    ahead = length + g.look_ahead * rate
-    if not np.all((length >= lo) & (length <= hi) & (ahead >= lo) & (ahead <= hi)):
-        return False
-    if g.velocity_limit > 0.0 and np.any(np.abs(rate) > g.velocity_limit):
-        return False
-    J = np.column_stack([n, kin.cross(a_T, n)])
-    try:
+        p, q = governed_pose(params, g, d, s)
+        length, n, a_T, _ = _legs(params, d, p, kin.quat_to_rot(q))
+        if not _lengths_in_range(length, g):
+            return False
+        J = np.column_stack([n, kin.cross(a_T, n)])
         cond = float(np.linalg.norm(J, 1) * np.linalg.norm(np.linalg.inv(J), 1))
+        if not (math.isfinite(cond) and cond <= g.cond_limit):
+            return False
+        if g.look_ahead > 0.0:
+            ahead = deck_ahead(d, g.look_ahead)
+            p, q = governed_pose(params, g, ahead, s)
+            if not _lengths_in_range(_legs(params, ahead, p, kin.quat_to_rot(q))[0], g):
+                return False
+        if g.velocity_limit > 0.0:
+            soon = deck_ahead(d, RATE_STEP)
+            p, q = governed_pose(params, g, soon, s)
+            rate = (_legs(params, soon, p, kin.quat_to_rot(q))[0] - length) / RATE_STEP
+            return bool(np.all(np.abs(rate) <= g.velocity_limit))
     except np.linalg.LinAlgError:
         return False
-    return math.isfinite(cond) and cond <= g.cond_limit
+    return True
 
 
-def _first_admissible(ok: Callable[[float], bool]) -> float:
-    """The smallest fraction in (0, 1] at which ``ok`` holds, given that it fails at 0: the first of :data:`SCAN_STEPS` equal
-    steps where it holds (admissibility need not be monotone along the path), refined by :data:`BISECTION_STEPS` halvings
-    against the step before it; 1 if it holds nowhere."""
-    lo = 0.0
-    for k in range(1, SCAN_STEPS + 1):
-        hi = k / SCAN_STEPS
-        if ok(hi):
-            break
-        lo = hi
-    else:
-        return 1.0
+def _refine(ok: Callable[[float], bool], bad: float, good: float) -> float:
+    """:data:`BISECTION_STEPS` halvings between a fraction where ``ok`` fails and one where it holds; the end where it holds."""
     for _ in range(BISECTION_STEPS):
-        mid = 0.5 * (lo + hi)
+        mid = 0.5 * (bad + good)
         if ok(mid):
-            hi = mid
+            good = mid
         else:
-            lo = mid
-    return hi
+            bad = mid
+    return good
 
 
-def search_target(params: StewartParameters, g: GovernorParameters, d: Deck) -> tuple[float, float]:
-    """The fractions the governor aims at: (0, 0) when the set reference is admissible, else the first-priority fraction
-    alone, else that one at 1 and the other's smallest admissible value (:func:`_first_admissible` on each)."""
-    if admissible(params, g, d, (0.0, 0.0)):
-        return 0.0, 0.0
+def _walk_down(ok: Callable[[float], bool], start: float) -> float:
+    """From ``start`` (where ``ok`` holds) down in steps of 1 / :data:`SCAN_STEPS`: the lowest fraction reached without
+    leaving the admissible set (admissibility need not be monotone along the path: the reference must not cross a gap)."""
+    good = start
+    while good > 0.0:
+        x = max(good - 1.0 / SCAN_STEPS, 0.0)
+        if not ok(x):
+            return _refine(ok, x, good)
+        good = x
+    return 0.0
+
+
+def _walk_up(ok: Callable[[float], bool], start: float) -> float | None:
+    """From ``start`` (where ``ok`` fails) up in steps of 1 / :data:`SCAN_STEPS`: the first admissible fraction, or None."""
+    bad = start
+    while bad < 1.0:
+        x = min(bad + 1.0 / SCAN_STEPS, 1.0)
+        if ok(x):
+            return _refine(ok, bad, x)
+        bad = x
+    return None
+
+
+def search_target(
+    params: StewartParameters, g: GovernorParameters, d: Deck, current: tuple[float, float] = (0.0, 0.0)
+) -> tuple[float, float]:
+    """The fractions the governor aims at from the ``current`` ones: the first-priority fraction alone (the second at 0)
+    while that can keep the legs in range, then the second with the first at 1. Within a stage the target is the lowest
+    fraction connected to the current one through admissible values, or, if the current one is not admissible, the first
+    admissible one above it."""
     first = 1 if g.priority == 1 else 0
 
     def pair(first_value: float, second_value: float) -> tuple[float, float]:
         return (second_value, first_value) if first == 1 else (first_value, second_value)
 
-    if admissible(params, g, d, pair(1.0, 0.0)):
-        return pair(_first_admissible(lambda x: admissible(params, g, d, pair(x, 0.0))), 0.0)
-    return pair(1.0, _first_admissible(lambda x: admissible(params, g, d, pair(1.0, x))))
+    def alone(x: float) -> bool:
+        return admissible(params, g, d, pair(x, 0.0))
+
+    def with_first(y: float) -> bool:
+        return admissible(params, g, d, pair(1.0, y))
+
+    c_first, c_second = (current[1], current[0]) if first == 1 else current
+    if c_second == 0.0:
+        if alone(c_first):
+            return pair(_walk_down(alone, c_first), 0.0)
+        x = _walk_up(alone, c_first)
+        if x is not None:
+            return pair(x, 0.0)
+        y = _walk_up(with_first, 0.0)
+        return pair(1.0, 1.0 if y is None else y)
+    if with_first(c_second):
+        y = _walk_down(with_first, c_second)
+        return pair(1.0, y) if y > 0.0 else pair(_walk_down(alone, 1.0), 0.0)
+    y = _walk_up(with_first, c_second)
+    return pair(1.0, 1.0 if y is None else y)
 
 
 def limit_step(s: float, rate: float, target: float, g: GovernorParameters, T: float) -> tuple[float, float]:
@@ -297,10 +326,13 @@ def govern(
     """One sample of the governor from its state (``s``, ``rate``); off, it passes the set reference through."""
     if not g.enabled:
         return GovernorResult((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), d.r, np.array([1.0, 0.0, 0.0, 0.0]))
-    target = search_target(params, g, d)
+    target = search_target(params, g, d, s)
     st, rt = limit_step(s[0], rate[0], target[0], g, T)
     sr, rr = limit_step(s[1], rate[1], target[1], g, T)
-    p, q = governed_pose(params, g, d, (st, sr))
+    try:
+        p, q = governed_pose(params, g, d, (st, sr))
+    except np.linalg.LinAlgError:  # the legs' directions do not span space: keep the set position
+        p, q = d.r, governed_pose(params, g, d, (0.0, sr))[1]
     return GovernorResult((st, sr), (rt, rr), target, p, q)
 
 

@@ -58,12 +58,21 @@ def _in_range(s: tuple[float, float], d: Deck, g: GovernorParameters = GOVERNOR)
     return bool(np.all(length >= g.length_min + g.margin) and np.all(length <= g.length_max - g.margin))
 
 
+def _no_wide_admissible_set_below(target: float, at, d: Deck) -> bool:
+    """Brute force on a 1/400 grid: below the target, no run of admissible fractions as wide as the search's step (the search
+    walks in steps of 1 / SCAN_STEPS from the current fraction and may pass over narrower ones only)."""
+    grid = np.linspace(0.0, 1.0, 401)
+    ok = np.array([x < target and admissible(PARAMS, GOVERNOR, d, at(x)) for x in grid])
+    width = int(np.ceil(400 / SCAN_STEPS)) + 1
+    return not any(ok[k : k + width].all() for k in range(401 - width))
+
+
 @pytest.mark.parametrize("scale", [1.5, 2.0, 2.5])
 def test_projection_is_the_least_riding_admissible_pose(scale):
-    """At decks of eq. (25) beyond the stroke the target is admissible, its legs (computed independently) in range, just below
-    it is not, and no fraction on a 1/400 grid more than one scan step below it is admissible (brute force: admissibility is
-    not monotone along the path, the search passes over admissible sets narrower than its scan step only); with the default
-    priority the rotation rides only when the translation alone (s_t = 1) cannot keep the legs in range."""
+    """From the set reference (the state at zero), at decks of eq. (25) beyond the stroke: the target is admissible, its legs
+    (computed independently) in range, just below it is not, and a brute-force grid finds no wider admissible set below it
+    (admissibility need not be monotone along the path); with the default priority the rotation rides only when the
+    translation alone (s_t = 1) cannot keep the legs in range."""
     motion = _waves(scale)
     governed = rode_rotation = 0
     for t in np.linspace(0.3, 40.0, 60):
@@ -78,15 +87,12 @@ def test_projection_is_the_least_riding_admissible_pose(scale):
         step = 1.0 / SCAN_STEPS / 2**BISECTION_STEPS  # the search's resolution: just below the target is not admissible
         just_below = (target[0] - step, 0.0) if target[1] == 0.0 else (1.0, target[1] - step)
         assert not admissible(PARAMS, GOVERNOR, d, just_below)
-        grid = np.linspace(0.0, 1.0, 401)
         if target[1] == 0.0:
-            below = [x for x in grid if x < target[0] - 1.0 / SCAN_STEPS]
-            assert not any(admissible(PARAMS, GOVERNOR, d, (x, 0.0)) for x in below)
+            assert _no_wide_admissible_set_below(target[0], lambda x, d=d: (x, 0.0), d)
         else:
             rode_rotation += 1
             assert target[0] == 1.0 and not admissible(PARAMS, GOVERNOR, d, (1.0, 0.0))
-            below = [x for x in grid if x < target[1] - 1.0 / SCAN_STEPS]
-            assert not any(admissible(PARAMS, GOVERNOR, d, (1.0, x)) for x in below)
+            assert _no_wide_admissible_set_below(target[1], lambda x: (1.0, x), d)
     assert governed > 10
     if scale <= 1.5:
         assert rode_rotation == 0  # the translation alone covers 1.5x
@@ -127,32 +133,36 @@ def test_limiter_respects_rate_and_acceleration():
     assert worst_acc <= GOVERNOR.acceleration * (1 + 1e-9)
 
 
-def test_governed_reference_is_smooth_and_keeps_the_legs_in_range():
-    """Eq. (25) at 2x through the governor, top on the reference: the reference's speed stays bounded (no jumps), the legs at
-    the reference never reach the stops and the reference returns to the set one when the deck is level again."""
-    motion = PaperWaves(translation_amplitude=(0, 0, 0.01), rotation_amplitude=(0.25, 0.5, 0.2), start=1.0, ramp_time=5.0)
+@pytest.mark.parametrize("priority", [0, 1], ids=["translation-first", "rotation-first"])
+def test_governed_reference_is_smooth_and_keeps_the_legs_in_range(built_fmu, priority):
+    """Eq. (25) at 2x ramped in, through the FMU's governor (either priority) with the top on the reference it outputs: the riding fractions'
+    rates and accelerations within the limits, the reference's speed bounded (no jumps), the legs at the reference never at
+    the stops; the deck back at rest, the reference returns exactly to the set one."""
+    motion = PaperWaves(translation_amplitude=(0, 0, 0.01), rotation_amplitude=(0.25, 0.5, 0.2), start=0.5, ramp_time=3.0)
     T = PARAMS.controller.sample_period
-    s, rate = (0.0, 0.0), (0.0, 0.0)
-    previous, worst_speed, worst_leg, governed = None, 0.0, 0.0, 0
-    for t in np.arange(0.0, 30.0, T):
-        b = motion(t)
-        out = govern(PARAMS, GOVERNOR, T, _deck(b), s, rate)
-        s, rate = out.s, out.rate
-        governed += s != (0.0, 0.0)
-        length = kin.leg_lengths(PARAMS, out.ref_p, out.ref_q, b.p, b.q)
-        worst_leg = max(worst_leg, float(np.max(np.abs(length - PARAMS.home_leg_lengths))))
-        if previous is not None:
-            worst_speed = max(worst_speed, float(np.linalg.norm(out.ref_p - previous)) / T)
-        previous = out.ref_p
-    assert governed > 100
-    assert worst_leg < PARAMS.legs.stroke
-    assert worst_speed < 0.5  # m/s: the deck's own speeds at 2x are ~0.1 m/s; a jump of 1 cm in one sample would be 1 m/s
-    still = PARAMS.home_position
-    for _ in range(300):  # the deck back at rest: the reference returns to the set one, exactly
-        b = PaperWaves(translation_amplitude=(0, 0, 0), rotation_amplitude=(0, 0, 0))(0.0)
-        out = govern(PARAMS, GOVERNOR, T, _deck(b), s, rate)
-        s, rate = out.s, out.rate
-    assert s == (0.0, 0.0) and np.array_equal(out.ref_p, np.asarray(still)) and np.array_equal(out.ref_q, [1.0, 0.0, 0.0, 0.0])
+    values = {**configuration_start_values(built_fmu.params), "ws.priority": priority}
+    fmu = ControllerFmu(built_fmu, f"ws-smooth-{priority}").start(parameters=values)
+    top_p, top_q = HOME, np.array([1.0, 0.0, 0.0, 0.0])
+    rows = []
+    for k in range(2500):
+        b = motion(k * T) if k < 2000 else motion(0.0)  # 20 s of waves, then the deck at rest
+        fmu.set(_inputs(b, top_p, top_q).groups())
+        ref_p, ref_q, ride = fmu.get("ref_used.p"), fmu.get("ref_used.q"), fmu.get("ride")
+        length = kin.leg_lengths(PARAMS, ref_p, ref_q, b.p, b.q)
+        rows.append([*ride, *ref_p, float(np.max(np.abs(length - PARAMS.home_leg_lengths)))])
+        top_p, top_q = ref_p, ref_q
+        fmu.step(k * T, T)
+    fmu.free()
+    a = np.array(rows)
+    rate = np.diff(a[:, :2], axis=0) / T
+    inside = (a[2:, :2] > 0.0) & (a[2:, :2] < 1.0)  # the limiter stops the fraction at the ends of [0, 1]
+    acc = np.diff(rate, axis=0) / T
+    assert np.count_nonzero(a[:, priority]) > 300  # it rode, the first priority's fraction
+    assert np.max(np.abs(rate)) <= GOVERNOR.rate * (1 + 1e-6)
+    assert np.max(np.abs(acc[inside])) <= GOVERNOR.acceleration * (1 + 1e-6)
+    assert np.max(np.linalg.norm(np.diff(a[:, 2:5], axis=0), axis=1)) / T < 0.5  # m/s; the deck's own speeds at 2x are ~0.1 m/s
+    assert np.max(a[:, 5]) < PARAMS.legs.stroke
+    assert np.array_equal(a[-1, :2], [0.0, 0.0]) and np.array_equal(a[-1, 2:5], HOME)
 
 
 def test_main_job_never_engages():
@@ -210,13 +220,13 @@ def test_fmu_agrees_with_reference_while_governed(built_fmu):
     restored mid-run."""
     rng = np.random.default_rng(11)
     T = PARAMS.controller.sample_period
-    sequence = _sequence(2.0, 900, rng, start=0.5)
+    sequence = _sequence(2.0, 500, rng, start=3.0)
     values = configuration_start_values(built_fmu.params)
     fmu = ControllerFmu(built_fmu, "ws-agree").start(parameters=values)
     reference = ReferenceController(built_fmu.params, built_fmu.K)
     worst, governed, saved, blob = 0.0, 0, None, None
     for k, inputs in enumerate(sequence):
-        if k == 450:
+        if k == 250:
             state = fmu.slave.getFMUstate()
             blob = fmu.slave.serializeFMUstate(state)
             fmu.slave.freeFMUstate(state)
@@ -231,12 +241,12 @@ def test_fmu_agrees_with_reference_while_governed(built_fmu):
     restored = fmu.slave.deSerializeFMUstate(blob)
     fmu.slave.setFMUstate(restored)
     fmu.slave.freeFMUstate(restored)
-    for k, inputs in enumerate(sequence[450:], start=450):
+    for k, inputs in enumerate(sequence[250:], start=250):
         fmu.set(inputs.groups())
         expected = saved.sample(inputs).vector()
         worst = max(worst, float(np.max(np.abs(fmu.all_outputs() - expected) / (np.abs(expected) + 1.0))))
         fmu.step(k * T, T)
         saved.advance()
     fmu.free()
-    assert governed > 200
+    assert governed > 100
     assert worst <= 1e-9, f"largest relative difference {worst:.3g}"

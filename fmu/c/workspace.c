@@ -48,30 +48,59 @@ static void fraction_of_rotation(const double phi[3], double s, double q[4]) {
     for (k = 0; k < 3; k++) q[1 + k] = ws_sin(0.5 * theta) / theta * s * phi[k];
 }
 
+/* The deck (or its extrapolation) a pose is evaluated on: pose, twist, log q_B and the base anchors R_B B_i. */
+typedef struct {
+    double p[3], q[4], R[3][3], v[3], w[3], phi[3], a_B[N][3];
+} DeckPose;
+
 typedef struct {
     const WorkspaceParams *ws;
     const double (*anchor_top)[3];
     const double (*anchor_base)[3];
-    const WorkspaceDeck *deck;
-    double phi[3];     /* log q_B */
-    double ride_p[3];  /* p_B + R_B r */
-    double a_B[N][3];  /* R_B B_i */
+    const double *r; /* the set reference */
+    DeckPose now, ahead, soon; /* the deck now, look_ahead on, RATE_STEP on */
 } Governor;
 
-/* Lengths, unit vectors and top anchors a_T = R T_i of the legs with the top at (p, R) (eq. 5; R row-major, flat). */
-static void legs_at(const Governor *g, const double p[3], const double *R, double length[N], double n[N][3], double a_T[N][3]) {
+/* The deck extrapolated tau on at its present twist: p_B + tau v_B, exp(tau w_B) q_B (fmu/workspace.py, deck_ahead). */
+static void deck_pose(const Governor *g, const double p[3], const double q[4], const double v[3], const double w[3], double tau,
+                      DeckPose *out) {
+    double dq[4];
+    int i, k;
+    fraction_of_rotation(w, tau, dq);
+    out->q[0] = dq[0] * q[0] - dq[1] * q[1] - dq[2] * q[2] - dq[3] * q[3];
+    out->q[1] = dq[0] * q[1] + dq[1] * q[0] + dq[2] * q[3] - dq[3] * q[2];
+    out->q[2] = dq[0] * q[2] - dq[1] * q[3] + dq[2] * q[0] + dq[3] * q[1];
+    out->q[3] = dq[0] * q[3] + dq[1] * q[2] - dq[2] * q[1] + dq[3] * q[0];
+    for (k = 0; k < 3; k++) {
+        out->p[k] = p[k] + tau * v[k];
+        out->v[k] = v[k];
+        out->w[k] = w[k];
+    }
+    controller_quat_to_rot(out->q, out->R);
+    rotation_vector(out->q, out->phi);
+    for (i = 0; i < N; i++) rotate(&out->R[0][0], g->anchor_base[i], out->a_B[i]);
+}
+
+/* Lengths, unit vectors and top anchors a_T = R T_i of the legs with the top at (p, R) on the deck d (eq. 5; R flat). */
+static void legs_at(const Governor *g, const DeckPose *d, const double p[3], const double *R, double length[N], double n[N][3],
+                    double a_T[N][3]) {
     int i, k;
     for (i = 0; i < N; i++) {
         double L[3];
         rotate(R, g->anchor_top[i], a_T[i]);
-        for (k = 0; k < 3; k++) L[k] = a_T[i][k] + p[k] - g->a_B[i][k] - g->deck->p[k];
+        for (k = 0; k < 3; k++) L[k] = a_T[i][k] + p[k] - d->a_B[i][k] - d->p[k];
         length[i] = sqrt(L[0] * L[0] + L[1] * L[1] + L[2] * L[2]);
         for (k = 0; k < 3; k++) n[i][k] = L[k] / length[i];
     }
 }
 
 /* x = (N^T N)^-1 N^T b for the six rows n_i (Cramer's rule on the 3 x 3 normal equations; 0 if they are singular). */
-static int least_squares(const double n[N][3], const double b[N], double x[3]) {
+static double det3(double M[3][3]) {
+    return M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+           M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
+}
+
+static int least_squares(double n[N][3], const double b[N], double x[3]) {
     double A[3][3] = {{0.0}}, y[3] = {0.0}, det;
     int i, j, k;
     for (i = 0; i < N; i++) {
@@ -80,92 +109,62 @@ static int least_squares(const double n[N][3], const double b[N], double x[3]) {
             for (k = 0; k < 3; k++) A[j][k] += n[i][j] * n[i][k];
         }
     }
-    det = A[0][0] * (A[1][1] * A[2][2] - A[1][2] * A[2][1]) - A[0][1] * (A[1][0] * A[2][2] - A[1][2] * A[2][0]) +
-          A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
+    det = det3(A);
     if (!(fabs(det) > 0.0) || !isfinite(det)) return 0;
     for (k = 0; k < 3; k++) {
         double M[3][3];
         for (i = 0; i < 3; i++) {
             for (j = 0; j < 3; j++) M[i][j] = j == k ? y[i] : A[i][j];
         }
-        x[k] = (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
-                M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0])) /
-               det;
+        x[k] = det3(M) / det;
     }
     return 1;
 }
 
-/* The position nearest mid-range (least squares) with the top at attitude R turning at w_top, and the velocity that cancels
- * the legs' rates in the same sense (fmu/workspace.py, best_position). 0 if the normal equations are singular. */
-static int best_position(const Governor *g, const double *R, const double w_top[3], double p[3], double v[3]) {
-    const WorkspaceParams *ws = g->ws;
-    double length[N], n[N][3], a_T[N][3], b[N], dp[3];
+/* The reference pose at the fractions s on the deck d: q = exp(s_r log q_B); at s_t = 0 the set position, else the
+ * least-squares fit of the leg lengths l_set + s_t (mid - l_set) (fmu/workspace.py, governed_pose). 0 if undefined. */
+static int governed_pose(const Governor *g, const DeckPose *d, const double s[2], double p[3], double q[4], double R[3][3]) {
+    double length[N], n[N][3], a_T[N][3], target[N], b[N], dp[3];
     int i, k, step;
-    for (k = 0; k < 3; k++) p[k] = g->ride_p[k];
-    for (step = 0; step < WORKSPACE_GAUSS_NEWTON_STEPS; step++) {
-        legs_at(g, p, R, length, n, a_T);
-        for (i = 0; i < N; i++) b[i] = length[i] - 0.5 * (ws->length_min[i] + ws->length_max[i]);
-        if (!least_squares((const double(*)[3])n, b, dp)) return 0;
-        for (k = 0; k < 3; k++) p[k] -= dp[k];
-    }
-    legs_at(g, p, R, length, n, a_T);
-    for (i = 0; i < N; i++) {
-        double wa_B[3], wa_T[3];
-        cross3(g->deck->w, g->a_B[i], wa_B);
-        cross3(w_top, a_T[i], wa_T);
-        b[i] = 0.0;
-        for (k = 0; k < 3; k++) b[i] += n[i][k] * (g->deck->v[k] + wa_B[k] - wa_T[k]);
-    }
-    return least_squares((const double(*)[3])n, b, v);
-}
-
-/* The reference pose at the fractions s and the twist it moves with while s is held: q = exp(s_r log q_B),
- * p = r + s_t (p*(q) - r); exactly the set reference at 0. 0 if p* cannot be computed. */
-static int candidate(const Governor *g, const double s[2], double p[3], double q[4], double v_top[3], double w_top[3]) {
-    double R[3][3], p_best[3], v_best[3];
-    int k;
     if (s[1] == 0.0) {
         q[0] = 1.0;
         q[1] = q[2] = q[3] = 0.0;
     } else {
-        fraction_of_rotation(g->phi, s[1], q);
-    }
-    for (k = 0; k < 3; k++) w_top[k] = s[1] * g->deck->w[k];
-    if (s[0] == 0.0) {
-        for (k = 0; k < 3; k++) {
-            p[k] = g->deck->r[k];
-            v_top[k] = 0.0;
-        }
-        return 1;
+        fraction_of_rotation(d->phi, s[1], q);
     }
     controller_quat_to_rot(q, R);
-    if (!best_position(g, &R[0][0], w_top, p_best, v_best)) return 0;
-    for (k = 0; k < 3; k++) {
-        p[k] = g->deck->r[k] + s[0] * (p_best[k] - g->deck->r[k]);
-        v_top[k] = s[0] * v_best[k];
+    for (k = 0; k < 3; k++) p[k] = g->r[k];
+    if (s[0] == 0.0) return 1;
+    legs_at(g, d, g->r, &R[0][0], length, n, a_T);
+    for (i = 0; i < N; i++) target[i] = length[i] + s[0] * (0.5 * (g->ws->length_min[i] + g->ws->length_max[i]) - length[i]);
+    for (step = 0; step < WORKSPACE_GAUSS_NEWTON_STEPS; step++) {
+        legs_at(g, d, p, &R[0][0], length, n, a_T);
+        for (i = 0; i < N; i++) b[i] = length[i] - target[i];
+        if (!least_squares(n, b, dp)) return 0;
+        for (k = 0; k < 3; k++) p[k] -= dp[k];
     }
     return 1;
 }
 
-/* Every leg in range now and look_ahead on, below the velocity limit, cond_1(J_T) below cond_limit (fmu/workspace.py). */
+static int lengths_in_range(const WorkspaceParams *ws, const double length[N]) {
+    int i;
+    for (i = 0; i < N; i++) {
+        if (!(length[i] >= ws->length_min[i] + ws->margin && length[i] <= ws->length_max[i] - ws->margin)) return 0;
+    }
+    return 1;
+}
+
+/* Every leg in range less the margin now and on the deck look_ahead on, cond_1(J_T) below cond_limit, the legs' rates below
+ * the velocity limit (fmu/workspace.py, admissible). */
 static int admissible(const Governor *g, const double s[2]) {
     const WorkspaceParams *ws = g->ws;
-    const WorkspaceDeck *d = g->deck;
-    double p[3], q[4], R[3][3], J[N][N], v_top[3], w_top[3], length[N], n[N][3], a_T[N][3];
+    double p[3], q[4], R[3][3], J[N][N], length[N], n[N][3], a_T[N][3], later[N];
     int i, k;
-    if (!candidate(g, s, p, q, v_top, w_top)) return 0;
-    controller_quat_to_rot(q, R);
-    legs_at(g, p, &R[0][0], length, n, a_T);
+    if (!governed_pose(g, &g->now, s, p, q, R)) return 0;
+    legs_at(g, &g->now, p, &R[0][0], length, n, a_T);
+    if (!lengths_in_range(ws, length)) return 0;
     for (i = 0; i < N; i++) {
-        double m[3], wa_T[3], wa_B[3], rate, ahead;
-        const double lo = ws->length_min[i] + ws->margin, hi = ws->length_max[i] - ws->margin;
-        cross3(w_top, a_T[i], wa_T);
-        cross3(d->w, g->a_B[i], wa_B);
-        rate = n[i][0] * (v_top[0] - d->v[0]) + n[i][1] * (v_top[1] - d->v[1]) + n[i][2] * (v_top[2] - d->v[2]);
-        rate += n[i][0] * (wa_T[0] - wa_B[0]) + n[i][1] * (wa_T[1] - wa_B[1]) + n[i][2] * (wa_T[2] - wa_B[2]);
-        ahead = length[i] + ws->look_ahead * rate;
-        if (!(length[i] >= lo && length[i] <= hi && ahead >= lo && ahead <= hi)) return 0;
-        if (ws->velocity_limit > 0.0 && fabs(rate) > ws->velocity_limit) return 0;
+        double m[3];
         cross3(a_T[i], n[i], m);
         for (k = 0; k < 3; k++) {
             J[i][k] = n[i][k];
@@ -174,8 +173,21 @@ static int admissible(const Governor *g, const double s[2]) {
     }
     {
         const double cond = controller_condition_1(J);
-        return isfinite(cond) && cond <= ws->cond_limit;
+        if (!(isfinite(cond) && cond <= ws->cond_limit)) return 0;
     }
+    if (ws->look_ahead > 0.0) {
+        if (!governed_pose(g, &g->ahead, s, p, q, R)) return 0;
+        legs_at(g, &g->ahead, p, &R[0][0], later, n, a_T);
+        if (!lengths_in_range(ws, later)) return 0;
+    }
+    if (ws->velocity_limit > 0.0) {
+        if (!governed_pose(g, &g->soon, s, p, q, R)) return 0;
+        legs_at(g, &g->soon, p, &R[0][0], later, n, a_T);
+        for (i = 0; i < N; i++) {
+            if (!(fabs((later[i] - length[i]) / WORKSPACE_RATE_STEP) <= ws->velocity_limit)) return 0;
+        }
+    }
+    return 1;
 }
 
 /* The pair (first-priority fraction, other fraction) in (translation, rotation) order. */
@@ -184,47 +196,82 @@ static void pair(int priority, double first, double second, double s[2]) {
     s[priority == 1 ? 0 : 1] = second;
 }
 
-/* Admissible at x: the first-priority fraction x with the other at 0 (which_first), or the other x with the first at 1. */
-static int admissible_at(const Governor *g, int which_first, double x) {
+/* Admissible at x: the first-priority fraction x with the other at 0 (alone), or the other x with the first at 1. */
+static int admissible_at(const Governor *g, int alone, double x) {
     double s[2];
-    if (which_first)
+    if (alone)
         pair(g->ws->priority, x, 0.0, s);
     else
         pair(g->ws->priority, 1.0, x, s);
     return admissible(g, s);
 }
 
-/* The smallest admissible fraction in (0, 1], given that 0 is not: the first of WORKSPACE_SCAN_STEPS equal steps that is,
- * refined by bisection against the step before it; 1 if none is (fmu/workspace.py, _first_admissible). */
-static double first_admissible(const Governor *g, int which_first) {
-    double lo = 0.0, hi = 1.0;
+static double refine(const Governor *g, int alone, double bad, double good) {
     int k;
-    for (k = 1; k <= WORKSPACE_SCAN_STEPS; k++) {
-        hi = (double)k / WORKSPACE_SCAN_STEPS;
-        if (admissible_at(g, which_first, hi)) break;
-        lo = hi;
-    }
-    if (k > WORKSPACE_SCAN_STEPS) return 1.0;
     for (k = 0; k < WORKSPACE_BISECTION_STEPS; k++) {
-        const double mid = 0.5 * (lo + hi);
-        if (admissible_at(g, which_first, mid))
-            hi = mid;
+        const double mid = 0.5 * (bad + good);
+        if (admissible_at(g, alone, mid))
+            good = mid;
         else
-            lo = mid;
+            bad = mid;
     }
-    return hi;
+    return good;
 }
 
-static void search_target(const Governor *g, double target[2]) {
-    const double zero[2] = {0.0, 0.0};
-    double s[2];
-    target[0] = target[1] = 0.0;
-    if (admissible(g, zero)) return;
-    pair(g->ws->priority, 1.0, 0.0, s);
-    if (admissible(g, s))
-        pair(g->ws->priority, first_admissible(g, 1), 0.0, target);
-    else
-        pair(g->ws->priority, 1.0, first_admissible(g, 0), target);
+/* From start (admissible) down in steps of 1 / WORKSPACE_SCAN_STEPS: the lowest fraction reached without leaving the
+ * admissible set. */
+static double walk_down(const Governor *g, int alone, double start) {
+    double good = start;
+    while (good > 0.0) {
+        double x = good - 1.0 / WORKSPACE_SCAN_STEPS;
+        if (x < 0.0) x = 0.0;
+        if (!admissible_at(g, alone, x)) return refine(g, alone, x, good);
+        good = x;
+    }
+    return 0.0;
+}
+
+/* From start (not admissible) up in steps of 1 / WORKSPACE_SCAN_STEPS: the first admissible fraction, or -1 if none. */
+static double walk_up(const Governor *g, int alone, double start) {
+    double bad = start;
+    while (bad < 1.0) {
+        double x = bad + 1.0 / WORKSPACE_SCAN_STEPS;
+        if (x > 1.0) x = 1.0;
+        if (admissible_at(g, alone, x)) return refine(g, alone, bad, x);
+        bad = x;
+    }
+    return -1.0;
+}
+
+/* The target fractions from the current ones (fmu/workspace.py, search_target). */
+static void search_target(const Governor *g, const double current[2], double target[2]) {
+    const int priority = g->ws->priority;
+    const double c_first = current[priority == 1 ? 1 : 0], c_second = current[priority == 1 ? 0 : 1];
+    double x, y;
+    if (c_second == 0.0) {
+        if (admissible_at(g, 1, c_first)) {
+            pair(priority, walk_down(g, 1, c_first), 0.0, target);
+            return;
+        }
+        x = walk_up(g, 1, c_first);
+        if (x >= 0.0) {
+            pair(priority, x, 0.0, target);
+            return;
+        }
+        y = walk_up(g, 0, 0.0);
+        pair(priority, 1.0, y >= 0.0 ? y : 1.0, target);
+        return;
+    }
+    if (admissible_at(g, 0, c_second)) {
+        y = walk_down(g, 0, c_second);
+        if (y > 0.0)
+            pair(priority, 1.0, y, target);
+        else
+            pair(priority, walk_down(g, 1, 1.0), 0.0, target);
+        return;
+    }
+    y = walk_up(g, 0, c_second);
+    pair(priority, 1.0, y >= 0.0 ? y : 1.0, target);
 }
 
 /* One sample of the second-order limiter (fmu/workspace.py, limit_step): the rate that can still stop at the target in whole
@@ -254,8 +301,8 @@ static void limit_step(const WorkspaceParams *ws, double T, double s, double rat
 void workspace_govern(const WorkspaceParams *ws, const double anchor_top[N][3], const double anchor_base[N][3], double T,
                       const WorkspaceDeck *deck, const WorkspaceState *state, WorkspaceResult *out) {
     Governor g;
-    double Rr[3], v_unused[3], w_unused[3];
-    int i, k;
+    double R[3][3];
+    int k;
     if (!ws->enabled) {
         for (k = 0; k < 2; k++) out->next.s[k] = out->next.rate[k] = out->target[k] = 0.0;
         for (k = 0; k < 3; k++) out->ref_p[k] = deck->r[k];
@@ -266,14 +313,13 @@ void workspace_govern(const WorkspaceParams *ws, const double anchor_top[N][3], 
     g.ws = ws;
     g.anchor_top = anchor_top;
     g.anchor_base = anchor_base;
-    g.deck = deck;
-    rotation_vector(deck->q, g.phi);
-    rotate(&deck->R[0][0], deck->r, Rr);
-    for (k = 0; k < 3; k++) g.ride_p[k] = deck->p[k] + Rr[k];
-    for (i = 0; i < N; i++) rotate(&deck->R[0][0], anchor_base[i], g.a_B[i]);
-    search_target(&g, out->target);
+    g.r = deck->r;
+    deck_pose(&g, deck->p, deck->q, deck->v, deck->w, 0.0, &g.now);
+    if (ws->look_ahead > 0.0) deck_pose(&g, deck->p, deck->q, deck->v, deck->w, ws->look_ahead, &g.ahead);
+    if (ws->velocity_limit > 0.0) deck_pose(&g, deck->p, deck->q, deck->v, deck->w, WORKSPACE_RATE_STEP, &g.soon);
+    search_target(&g, state->s, out->target);
     for (k = 0; k < 2; k++) limit_step(ws, T, state->s[k], state->rate[k], out->target[k], &out->next.s[k], &out->next.rate[k]);
-    if (!candidate(&g, out->next.s, out->ref_p, out->ref_q, v_unused, w_unused)) { /* p* undefined: keep the set position */
+    if (!governed_pose(&g, &g.now, out->next.s, out->ref_p, out->ref_q, R)) { /* the legs' directions do not span space */
         for (k = 0; k < 3; k++) out->ref_p[k] = deck->r[k];
     }
 }

@@ -15,6 +15,7 @@
 #define WORKSPACE_SCAN_STEPS 32
 #define WORKSPACE_BISECTION_STEPS 14
 #define WORKSPACE_GAUSS_NEWTON_STEPS 4
+#define WORKSPACE_RATE_STEP 1e-3 /* [s] the deck's extrapolation for the legs' rates under the velocity limit */
 
 typedef struct {
     int enabled;                          /* nonzero: the governor is on */
