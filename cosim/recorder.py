@@ -7,8 +7,8 @@ channel in memory: fine for tests and short runs.
 
 :class:`StreamingRecorder` is what a run uses: it writes timeseries.csv in chunks of
 ``CHUNK_ROWS`` rows while the loop runs (through a temporary name, renamed when the run is
-over) and hands each chunk to the accumulators of the metrics (``cosim.online_metrics``) and
-of the figures' envelope (``cosim.envelope``); it keeps no per-step series in memory, only
+over) and hands each chunk to the accumulators of the metrics (``cosim.metrics.online``) and
+of the figures' envelope (``cosim.report.envelope``); it keeps no per-step series in memory, only
 fixed-size state: those accumulators, running extremes of the scalar channels and the
 animation's frames at a stride that caps their number. Top position, quaternion and leg forces
 of every step also go to an unnamed spill file on disk (:class:`RunSeries`), read back in
@@ -145,9 +145,9 @@ class RunSeries:
     def metrics(
         self, H: float, ref_p: np.ndarray, sigma_p: float, period: float, settled_at: float, baseline: Any | None
     ) -> dict[str, Any]:
-        """``cosim.metrics.compute_metrics`` of this run: from the accumulator of the run if it was planned with these
-        settings and the run completed, else by one pass over the spill file (``cosim.online_metrics``)."""
-        from cosim.online_metrics import MetricAccumulator, MetricPlan
+        """``cosim.metrics.reference.compute_metrics`` of this run: from the accumulator of the run if it was planned with these
+        settings and the run completed, else by one pass over the spill file (``cosim.metrics.online``)."""
+        from cosim.metrics.online import MetricAccumulator, MetricPlan
 
         acc = self._metrics
         stride = acc.plan.stride if acc is not None else 1
@@ -166,8 +166,8 @@ class RunSeries:
         return acc.result(baseline, extras)
 
     def plot_data(self) -> Any:
-        """The figures' rows (``cosim.envelope.PlotData``): accumulated during the run, or (stopped early) from the spill file."""
-        from cosim.envelope import EnvelopeAccumulator
+        """The figures' rows (``cosim.report.envelope.PlotData``): accumulated during the run, or (stopped early) from the spill file."""
+        from cosim.report.envelope import EnvelopeAccumulator
 
         acc = self._envelope
         if acc is None or acc.n != self._n or acc.added != self._n:
@@ -181,10 +181,10 @@ class StreamingRecorder:
     """Observer for the master loop that streams every channel to ``path`` (timeseries.csv) in chunks.
 
     ``write_chunk(fh, record)`` writes a :class:`RunRecord` of up to ``chunk_rows`` rows to the open
-    file (``cosim.outputs.write_timeseries_rows``); ``header`` is written first. The file is
+    file (``cosim.report.tables.write_timeseries_rows``); ``header`` is written first. The file is
     ``<path>`` only after :meth:`finish` (before, a temporary name in the same folder). Each chunk also
-    goes to the metric accumulator (``plan``: a ``cosim.online_metrics.MetricPlan`` of ``capacity`` steps),
-    the figures' envelope (``cosim.envelope``) and the spill file of :class:`RunSeries`.
+    goes to the metric accumulator (``plan``: a ``cosim.metrics.online.MetricPlan`` of ``capacity`` steps),
+    the figures' envelope (``cosim.report.envelope``) and the spill file of :class:`RunSeries`.
     """
 
     def __init__(
@@ -199,8 +199,8 @@ class StreamingRecorder:
         chunk_rows: int = CHUNK_ROWS,
         plan: Any | None = None,
     ) -> None:
-        from cosim.envelope import EnvelopeAccumulator
-        from cosim.online_metrics import MetricAccumulator
+        from cosim.metrics.online import MetricAccumulator
+        from cosim.report.envelope import EnvelopeAccumulator
 
         if plan is not None and (plan.steps != capacity or plan.t0 != t0 or plan.H != H):
             raise ValueError(f"StreamingRecorder: the metric plan ({plan.steps} steps from {plan.t0} s every {plan.H} s) is not this run's")

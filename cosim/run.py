@@ -1,15 +1,15 @@
 """Run a scenario: ``python cosim/run.py SCENARIO.yaml [--out DIR] [--duration S] [--no-animation]``.
 
 Also the console script ``stewart-run``. The command line only: it parses the arguments, calls
-``cosim.runner.run_scenario_file`` (validate the scenario and build the controller FMU with
+``cosim.execution.runner.run_scenario_file`` (validate the scenario and build the controller FMU with
 ``fmu.build.ensure_fmu`` if it is missing or stale before anything is written; run the master
 with a progress bar; write the run folder, default ``runs/<scenario name>/``: timeseries.csv,
 uncontrolled_baseline.csv, summary.json, the Fig. 3-5 PNGs and animation.html; a scenario with
 ``compare: [rigid, multibody]`` runs once per plant into sub-folders and adds comparison.json /
-comparison.png, see ``cosim.comparison``) and prints each run's one-screen summary.
+comparison.png, see ``cosim.execution.comparison``) and prints each run's one-screen summary.
 
 The run folder is written in a staging folder beside it and swapped in when complete
-(``cosim.rundir``): an interrupted or failed run leaves the previous results in place, and a
+(``cosim.execution.folder``): an interrupted or failed run leaves the previous results in place, and a
 second run into a folder being written is refused. SIGINT, SIGTERM and SIGHUP stop the run
 at the next step and write the outputs with the stop reason.
 
@@ -34,9 +34,9 @@ if __package__ in (None, ""):  # run as a script path: make the repo importable,
 
 import argparse
 
-from cosim.rundir import StopSignals
-from cosim.runner import InternalError, crash_report, run_scenario_file, summary_text
-from cosim.scenario import ScenarioError
+from cosim.execution.folder import StopSignals
+from cosim.execution.runner import InternalError, crash_report, run_scenario_file, summary_text
+from cosim.scenario.schema import ScenarioError
 
 __all__ = ["main"]
 

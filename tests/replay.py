@@ -1,7 +1,7 @@
 """Replay a recorded input sequence through the controller FMU (FMI 2.0 or the FMI 3.0 variant) and collect its outputs.
 
 The recording is the FMU's inputs in a run of the main job (``tests/data/main_job_inputs.npz``, written by
-``python -m cosim.recording``). Every replay makes the calls a master makes at each communication point t_k: set the 29
+``python -m cosim.tools.recording``). Every replay makes the calls a master makes at each communication point t_k: set the 29
 inputs, get the 12 outputs (f, u_F, u_tau), ``doStep(t_k, H)``, so two replays that agree bit for bit agree on
 everything the importer sees.
 """
@@ -16,7 +16,7 @@ import numpy as np
 from fmpy import read_model_description
 from fmpy.fmi3 import FMU3Slave
 
-from cosim.recording import load_recording
+from cosim.tools.recording import load_recording
 from model.signals import INPUTS, OUTPUTS
 
 INPUT_NAMES = [f"{g.name}[{i + 1}]" for g in INPUTS for i in range(g.size)]

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.animation import AnimationInputError, frame_samples, warn_if_legs_show_a_gap, write_animation
+from cosim.report.animation import AnimationInputError, frame_samples, warn_if_legs_show_a_gap, write_animation
 from model.base_motion import PaperWaves
 from model.kinematics import leg_lengths, quat_to_rot
 from model.parameters import StewartParameters

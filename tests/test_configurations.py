@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.runner import run_scenario_file
+from cosim.execution.runner import run_scenario_file
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 

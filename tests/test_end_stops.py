@@ -139,7 +139,7 @@ def test_heavy_payload_stays_within_the_stroke(tmp_path: Path) -> None:
     there, the run completes, no leg leaves its stroke. 40 s: the ramp and 10 s fully loaded, until the waves start (once
     they move the base, the saturated legs tip the loaded top over, through the deck's plane: the model has no top-deck
     contact, so that part is not a test of the stops)."""
-    from cosim.runner import run_scenario_file
+    from cosim.execution.runner import run_scenario_file
 
     text = (SCENARIOS / "paper_controlled_multibody.yaml").read_text()
     for old, new in (("mass: 6.5", "mass: 200.0"), ("duration: 170.0", "duration: 40.0"), ("plots: true", "plots: false")):

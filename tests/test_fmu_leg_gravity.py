@@ -213,7 +213,7 @@ def test_main_job_is_not_worse_with_the_legs_feed_forward(tmp_path, params):
     end stop, never saturated)."""
     from pathlib import Path
 
-    from cosim.runner import run_scenario_file
+    from cosim.execution.runner import run_scenario_file
 
     text = (Path(__file__).resolve().parents[1] / "cosim" / "scenarios" / "paper_controlled_multibody.yaml").read_text()
     assert "plots: true" in text

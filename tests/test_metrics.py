@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.metrics import Baseline, compute_metrics, locked_leg_baseline, metric_window, spectral_components
+from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline, metric_window, spectral_components
 from cosim.recorder import RunRecord, rotation_angle, to_euler
 from model import kinematics as kin
 from model.base_motion import PaperWaves, StillBase

@@ -9,11 +9,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from cosim import plots
-from cosim.envelope import EnvelopeAccumulator
-from cosim.metrics import compute_metrics, locked_leg_baseline, metric_window
-from cosim.online_metrics import planned_window
-from cosim.runner import BASELINE_SPACING, load, prepare, run_prepared
+from cosim.execution.runner import BASELINE_SPACING, load, prepare, run_prepared
+from cosim.metrics.online import planned_window
+from cosim.metrics.reference import compute_metrics, locked_leg_baseline, metric_window
+from cosim.report import plots
+from cosim.report.envelope import EnvelopeAccumulator
 
 # waves from t = 0 with a 10 s period (ratios 1, 0.5, 1), settled at 3 s: two whole 10 s windows in 24 s
 WAVES = (

@@ -12,10 +12,10 @@ from typing import Any
 import pytest
 import yaml
 
-from cosim import robustness
+from cosim.campaign import robustness
+from cosim.execution.runner import load
 from cosim.run import main as run_main
-from cosim.runner import load
-from cosim.scenario import load_scenario
+from cosim.scenario.schema import load_scenario
 from model.parameters import LegParameters
 
 REPO = Path(__file__).resolve().parents[1]

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cosim.execution.runner import PreparedRun, load, prepare, run_prepared, run_scenario_file
 from cosim.fmu_controller import FMUController
 from cosim.master import MasterSettings
 from cosim.run import main
-from cosim.runner import PreparedRun, load, prepare, run_prepared, run_scenario_file
-from cosim.scenario import ScenarioError
+from cosim.scenario.schema import ScenarioError
 from model import kinematics as kin
 from model.multibody import DEFAULT_INTEGRATOR
 from model.rigid import RigidPlant

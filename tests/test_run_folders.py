@@ -18,9 +18,9 @@ from pathlib import Path
 
 import pytest
 
-from cosim import rundir
+from cosim.execution import folder as rundir
+from cosim.execution.runner import run_scenario_file
 from cosim.run import main
-from cosim.runner import run_scenario_file
 
 DiskUsage = namedtuple("DiskUsage", "total used free")  # what shutil.disk_usage returns
 
@@ -215,7 +215,9 @@ def test_out_that_is_a_file_read_only_or_on_a_full_disk(
 def _nobody() -> list[str] | None:
     for cmd in (["setpriv", "--reuid=nobody", "--regid=nogroup", "--clear-groups"], ["runuser", "-u", "nobody", "--"]):
         if shutil.which(cmd[0]) and os.geteuid() == 0:
-            probe = subprocess.run([*cmd, sys.executable, "-c", "import cosim.rundir"], capture_output=True, cwd=REPO, check=False)
+            probe = subprocess.run(
+                [*cmd, sys.executable, "-c", "import cosim.execution.folder"], capture_output=True, cwd=REPO, check=False
+            )
             if probe.returncode == 0:
                 return cmd
     return None
@@ -253,12 +255,12 @@ def test_disk_full_while_writing_keeps_the_previous_results(
     out = tmp_path / "out"
     run_scenario_file(scenario, out, progress=False)
     before = (out / "summary.json").read_bytes()
-    import cosim.runner
+    import cosim.execution.runner
 
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device", str(out) + ".staging/summary.json")
 
-    monkeypatch.setattr(cosim.runner, "write_summary", full)
+    monkeypatch.setattr(cosim.execution.runner, "write_summary", full)
     assert main([str(scenario), "--out", str(out), "--no-progress", "--duration", "0.2"]) == 2
     err = capsys.readouterr().err
     assert "No space left on device" in err and "previous results" in err and "Traceback" not in err
@@ -270,13 +272,13 @@ def test_internal_error_exits_3_and_keeps_the_crash_log(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     scenario = _scenario(tmp_path, "duration: 0.1\n" + FAST)
-    import cosim.runner
+    import cosim.execution.runner
 
     def bug(*args, **kwargs):
         raise ZeroDivisionError("a bug in the metrics")
 
     with monkeypatch.context() as m:
-        m.setattr(cosim.runner, "compute_metrics", bug)
+        m.setattr(cosim.execution.runner, "compute_metrics", bug)
         assert main([str(scenario), "--out", str(tmp_path / "out"), "--no-progress"]) == 3
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "ZeroDivisionError: a bug in the metrics" in err and "crash.log" in err

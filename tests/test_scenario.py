@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim.scenario import ScenarioError, load_scenario, resolve, window_period
+from cosim.scenario.schema import ScenarioError, load_scenario, resolve, window_period
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 SHIPPED = sorted(SCENARIOS.glob("*.yaml"))

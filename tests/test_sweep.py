@@ -15,11 +15,11 @@ import cloudpickle
 import pytest
 import yaml
 
-from cosim import sweep as sweep_cli
+from cosim.campaign import cli as sweep_cli
+from cosim.campaign.results import ResultStore
+from cosim.campaign.spec import SweepError, load_sweep
+from cosim.campaign.worker import run_case
 from cosim.run import main as run_main
-from cosim.sweep_results import ResultStore
-from cosim.sweep_spec import SweepError, load_sweep
-from cosim.sweep_worker import run_case
 
 REPO = Path(__file__).resolve().parents[1]
 SHORT = {
@@ -59,7 +59,7 @@ def cluster():
     import dask
     from distributed import LocalCluster
 
-    from cosim.sweep_cluster import local_cluster_config
+    from cosim.campaign.cluster import local_cluster_config
 
     with (
         dask.config.set(local_cluster_config(3)),

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from cosim.scenario import load_scenario
-from cosim.sweep_spec import load_sweep
+from cosim.campaign.spec import load_sweep
+from cosim.scenario.schema import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 SWEEPS = REPO / "cosim" / "sweeps"
@@ -51,7 +51,7 @@ def test_monte_carlo_draws_500_cases_in_its_ranges() -> None:
 @pytest.mark.slow
 def test_monte_carlo_runs_to_completion(tmp_path: Path) -> None:
     """README's command (500 cases of 170 s: tens of minutes on 2 cores)."""
-    from cosim.sweep import main
+    from cosim.campaign.cli import main
 
     code = main([str(SWEEPS / "monte_carlo.yaml"), "--out", str(tmp_path / "mc"), "--no-progress"])
     assert code in (0, 1)

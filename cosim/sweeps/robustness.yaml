@@ -7,7 +7,7 @@
 #   python cosim/sweep.py cosim/sweeps/robustness.yaml [--out runs/sweeps/robustness] [--workers 2]
 #
 # Columns: labels `set` (checked: what the controller must hold; reported: measured, not pass/fail) and `varies`;
-# saturated_samples counts communication points with max |f_i_cmd| at the force limit (cosim/sweep_worker.py).
+# saturated_samples counts communication points with max |f_i_cmd| at the force limit (cosim/campaign/worker.py).
 name: robustness
 description: "Main job and the robustness set (one change each), configuration mechanism"
 base: ../scenarios/paper_controlled_multibody.yaml

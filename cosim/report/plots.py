@@ -9,8 +9,8 @@ display needed).
 
 Long runs are decimated to ``MAX_PLOT_POINTS`` points per line by a min/max envelope (each
 bucket of samples keeps its smallest and largest value, so peaks survive); a streamed run's
-envelope is collected while it runs (``cosim.envelope``: no per-step series in memory). Every
-PNG is written atomically (``cosim.rundir.atomic_path``).
+envelope is collected while it runs (``cosim.report.envelope``: no per-step series in memory). Every
+PNG is written atomically (``cosim.execution.folder.atomic_path``).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from cosim.envelope import MAX_PLOT_POINTS, PlotData, plot_data_of
-from cosim.metrics import Baseline
+from cosim.execution.folder import atomic_path
+from cosim.metrics.reference import Baseline
 from cosim.recorder import RunRecord, RunSeries, chunked, to_euler
-from cosim.rundir import atomic_path
+from cosim.report.envelope import MAX_PLOT_POINTS, PlotData, plot_data_of
 
 matplotlib.rcParams["agg.path.chunksize"] = 1000  # Agg rasterises long jagged paths in pieces: its memory stays small
 
@@ -121,7 +121,7 @@ def plot_run(
     """A run folder's figures: Fig. 3 of an uncontrolled run, or Fig. 3 (the kinematic baseline), 4 and 5 of a controlled one.
 
     The rows plotted are :func:`decimated_rows` of the record; a streamed run's (:class:`RunSeries`) were collected during
-    the run (``cosim.envelope``), a record in memory's are selected here.
+    the run (``cosim.report.envelope``), a record in memory's are selected here.
     """
     pd = plot_data(record)
     t, e, euler, f = pd.t, ref_p - pd.top_p, pd.euler, pd.f_cmd
@@ -144,7 +144,7 @@ def plot_run(
 
 
 def plot_data(record: RunRecord | RunSeries) -> PlotData:
-    """The rows a figure draws of ``record`` (``cosim.envelope.PlotData``)."""
+    """The rows a figure draws of ``record`` (``cosim.report.envelope.PlotData``)."""
     if isinstance(record, RunSeries):
         return record.plot_data()
     t = record.t
@@ -154,7 +154,7 @@ def plot_data(record: RunRecord | RunSeries) -> PlotData:
 
 def plot_comparison(runs: dict[str, PlotData], ref_p: np.ndarray, path: Path) -> Path:
     """The same scenario on several plants: each run's e [m], Euler angles [rad] and leg forces [N] overlaid, one panel per
-    quantity (each line the min/max envelope of the whole run, :meth:`cosim.envelope.PlotData.line`)."""
+    quantity (each line the min/max envelope of the whole run, :meth:`cosim.report.envelope.PlotData.line`)."""
     fig, axes = plt.subplots(4, 3, sharex=True, figsize=(12, 9), constrained_layout=True)
     for name, pd in runs.items():
         e = ref_p - pd.top_p

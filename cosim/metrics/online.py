@@ -1,7 +1,7 @@
-"""The metrics of :mod:`cosim.metrics` accumulated in one pass while the run goes: memory independent of the run's length.
+"""The metrics of :mod:`cosim.metrics.reference` accumulated in one pass while the run goes: memory independent of the run's length.
 
 The metric window is known before the run (``ResolvedScenario``: ``settled_at``, ``window_period``, H and the number of
-steps: :func:`planned_window`), so every figure of :func:`cosim.metrics.compute_metrics` is a running sum or a running
+steps: :func:`planned_window`), so every figure of :func:`cosim.metrics.reference.compute_metrics` is a running sum or a running
 extreme over the rows of that window, fed block by block (:meth:`MetricAccumulator.add`, called by
 ``cosim.recorder.StreamingRecorder`` for each chunk it writes):
 
@@ -9,16 +9,16 @@ extreme over the rows of that window, fed block by block (:meth:`MetricAccumulat
   Euler angles, and the leg forces;
 * the DFT components at 0, sigma_p and 2 sigma_p (the internal model of eq. 14-16): over the window's N samples each is
   an exact bin j, accumulated as ``X_j = sum_n x_n exp(-2 pi i j n / N)`` with the phase index ``j n mod N`` in integers
-  (no drift of ``omega t`` over an hour). The residual (what the inverse FFT of :func:`cosim.metrics.spectral_components`
+  (no drift of ``omega t`` over an hour). The residual (what the inverse FFT of :func:`cosim.metrics.reference.spectral_components`
   leaves) comes from the window folded onto M = N / gcd(N, j) rows, the common period of the removed bins: with
   ``mu_m`` the mean of the samples n = m mod M (each of the g = N / M periods) and their spread kept by Welford's
   update, ``N residual^2 = sum of the spreads + g * sum_m (mu - bins of mu)_m^2`` (orthogonal parts), the second
   term the inverse FFT of the fold. Subtracting the bins' energy from the sum of squares (Parseval) would lose
   digits when the residual is far below the components (an uncontrolled run).
 * the attenuation: the run's ``|e|`` and rotation angle at the kinematic baseline's sample times (every ``stride``-th
-  step), the same instants :func:`cosim.metrics.locked_leg_baseline` is evaluated at.
+  step), the same instants :func:`cosim.metrics.reference.locked_leg_baseline` is evaluated at.
 
-Leg forces enter as float32, as the run has always kept them (summary.json unchanged). :func:`cosim.metrics.compute_metrics`
+Leg forces enter as float32, as the run has always kept them (summary.json unchanged). :func:`cosim.metrics.reference.compute_metrics`
 on the full record stays the reference implementation; ``tests/test_online_metrics.py`` compares the two on a real run.
 """
 
@@ -57,9 +57,9 @@ class MetricPlan:
             raise ValueError(f"MetricPlan: steps must be >= 0 and stride >= 1, got steps = {self.steps}, stride = {self.stride}")
 
 
-def planned_window(steps: int, t0: float, H: float, period: float, settled_at: float):  # -> cosim.metrics.Window
-    """:func:`cosim.metrics.metric_window` of the times ``t0 + k H``, k < steps, without building them."""
-    from cosim.metrics import Window
+def planned_window(steps: int, t0: float, H: float, period: float, settled_at: float):  # -> cosim.metrics.reference.Window
+    """:func:`cosim.metrics.reference.metric_window` of the times ``t0 + k H``, k < steps, without building them."""
+    from cosim.metrics.reference import Window
 
     if steps == 0:
         return Window(0, 0, 0, period, False)
@@ -84,7 +84,7 @@ def _extremes(x: np.ndarray, hi: np.ndarray, lo: np.ndarray) -> None:
 
 
 def _peak2(hi: np.ndarray, lo: np.ndarray) -> float:
-    """``cosim.metrics._peak`` of a 2-D array from its column extremes (the same Python max, NaN included)."""
+    """``cosim.metrics.reference._peak`` of a 2-D array from its column extremes (the same Python max, NaN included)."""
     return max(max(float(hi[k]), -float(lo[k])) for k in range(hi.size))
 
 
@@ -180,7 +180,7 @@ class MetricAccumulator:
         return math.sqrt(sq / n) if n else math.nan
 
     def _translation(self) -> dict[str, Any]:
-        from cosim.metrics import spectral_components
+        from cosim.metrics.reference import spectral_components
 
         N = self._N
         out: dict[str, Any] = {
@@ -242,9 +242,9 @@ class MetricAccumulator:
         }
 
     def result(self, baseline: Any | None, extras: dict[str, Any]) -> dict[str, Any]:
-        """compute_metrics' dict: ``baseline`` a :class:`cosim.metrics.Baseline` on this plan's instants (or None);
+        """compute_metrics' dict: ``baseline`` a :class:`cosim.metrics.reference.Baseline` on this plan's instants (or None);
         ``extras``: end_stop_hits, max_jacobian_cond, max_closure_residual_m of the run."""
-        from cosim.metrics import baseline_figures
+        from cosim.metrics.reference import baseline_figures
 
         if self.rows != self.plan.steps:
             raise ValueError(f"MetricAccumulator.result: {self.rows} rows added, the plan has {self.plan.steps}")

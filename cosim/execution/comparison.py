@@ -5,7 +5,7 @@ each run's headline metrics, and for every run after the first its difference fr
 (top position, top orientation and commanded leg forces, RMS and peak over the samples both
 runs have, one pass over blocks: a streamed run's are read back from its spill file, so two
 long runs need no per-step series in memory). :func:`write_comparison` writes comparison.json
-and comparison.png (the runs overlaid, ``cosim.plots.plot_comparison``).
+and comparison.png (the runs overlaid, ``cosim.report.plots.plot_comparison``).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from cosim.outputs import write_summary
 from cosim.recorder import RunRecord, RunSeries
+from cosim.report.tables import write_summary
 
 __all__ = ["HEADLINE_METRICS", "compare", "difference", "write_comparison"]
 
@@ -84,7 +84,7 @@ def write_comparison(
     """comparison.json and (when the runs have samples) comparison.png in ``folder``."""
     files = [write_summary(folder / "comparison.json", compare(records, metrics))]
     if min(len(r) for r in records.values()):
-        from cosim import plots  # matplotlib only when there is something to plot
+        from cosim.report import plots  # matplotlib only when there is something to plot
 
         files.append(plots.plot_comparison({k: plots.plot_data(r) for k, r in records.items()}, ref_p, folder / "comparison.png"))
     return files

@@ -1,12 +1,12 @@
 """The rows a figure plots of a long run, accumulated while it runs: a min/max envelope of fixed size.
 
-The figures (``cosim.plots``) draw at most ``MAX_PLOT_POINTS`` points per line: the n rows of a run are cut into
+The figures (``cosim.report.plots``) draw at most ``MAX_PLOT_POINTS`` points per line: the n rows of a run are cut into
 buckets of ``b = ceil(2 n / MAX_PLOT_POINTS)`` rows and each bucket keeps the rows where one of the plotted columns
 (top position, Euler angles, leg forces) has its minimum or its maximum, so every peak survives; the last ``n mod b``
 rows are all kept. :class:`EnvelopeAccumulator` collects those rows block by block during the run (n is known
 before it: the planned steps), so the figures need no per-step series in memory; the result, :class:`PlotData`, is
-what ``cosim.plots.decimated_rows`` selects from the full record, and :meth:`PlotData.line` the per-line envelope
-``cosim.plots.envelope`` draws of the full record (each bucket's extreme rows of a line are among the kept rows).
+what ``cosim.report.plots.decimated_rows`` selects from the full record, and :meth:`PlotData.line` the per-line envelope
+``cosim.report.plots.envelope`` draws of the full record (each bucket's extreme rows of a line are among the kept rows).
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ class PlotData:
         return self.t0 + self.rows * self.H
 
     def line(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``cosim.plots.envelope(t, y_full)`` of the full record, from ``y`` on the kept rows: per bucket the rows of its
+        """``cosim.report.plots.envelope(t, y_full)`` of the full record, from ``y`` on the kept rows: per bucket the rows of its
         minimum and maximum (the first of equal values, in time order), then the last ``n mod b`` rows."""
         t = self.t
         if not self.bucket:

@@ -178,10 +178,10 @@ def compute_metrics(
     settled_at: float,
     baseline: Baseline | None,
 ) -> dict[str, Any]:
-    """All metrics of a run (keys documented in the module docstring and in cosim/outputs.py's summary).
+    """All metrics of a run (keys documented in the module docstring and in cosim/report/tables.py's summary).
 
     ``record`` is a :class:`RunRecord` (every row in memory: the reference implementation) or the :class:`RunSeries`
-    of a streamed run, whose figures were accumulated in one pass during the run (``cosim.online_metrics``: the same
+    of a streamed run, whose figures were accumulated in one pass during the run (``cosim.metrics.online``: the same
     numbers to rounding); ``baseline`` must then be sampled every ``stride``-th step of the run from its start.
     """
     if isinstance(record, RunSeries):

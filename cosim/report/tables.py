@@ -1,11 +1,11 @@
 """The run folder's data files: timeseries.csv, uncontrolled_baseline.csv, controller_log.txt, summary.json.
 
-Every file is written atomically (``cosim.rundir.atomic_path``: a temporary name in the same
+Every file is written atomically (``cosim.execution.folder.atomic_path``: a temporary name in the same
 folder, fsync, rename); timeseries.csv of a run is streamed in chunks by
 ``cosim.recorder.StreamingRecorder`` through :func:`timeseries_header` and :func:`write_timeseries_rows`.
 
 :func:`write_tables` writes a run's CSV files and controller log, :func:`write_summary` any JSON
-(summary.json, comparison.json); the figures are ``cosim.plots``, animation.html ``cosim.animation``.
+(summary.json, comparison.json); the figures are ``cosim.report.plots``, animation.html ``cosim.report.animation``.
 
 Column names carry their SI unit (``e_x_m``, ``f1_N``, ``top_wx_rad_s``); quaternions are
 scalar first (``_q_eta``, ``_q_eps1..3``); Euler angles ``[alpha, beta, gamma]`` with
@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from cosim.metrics import Baseline
+from cosim.execution.folder import atomic_path, write_text_atomic
+from cosim.metrics.reference import Baseline
 from cosim.recorder import RunRecord, to_euler
-from cosim.rundir import atomic_path, write_text_atomic
 
 __all__ = [
     "csv_rows",

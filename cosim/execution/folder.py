@@ -33,7 +33,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType
 
-from cosim.scenario import ScenarioError
+from cosim.scenario.schema import ScenarioError
 
 __all__ = [
     "COMPLETE",

@@ -28,7 +28,7 @@ Random distributions: ``uniform`` (low, high), ``normal`` (mean, std; optional l
 are drawn again), ``log-uniform`` (0 < low < high). File paths given as axis values (``[base_motion, path]``,
 ``[controller, fmu]``) are relative to the sweep file; the base's own are relative to the base file.
 
-``cosim.sweep_spec.load_sweep`` reads a file against this schema and expands it into cases.
+``cosim.campaign.spec.load_sweep`` reads a file against this schema and expands it into cases.
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ METRIC_GROUPS = (
     "saturated_samples",
     "samples",
 )
-"""top-level names of a case's metrics (``cosim.metrics.compute_metrics`` and the sweep's saturation count)."""
+"""top-level names of a case's metrics (``cosim.metrics.reference.compute_metrics`` and the sweep's saturation count)."""
 PATH_FIELDS = (("base_motion", "path"), ("controller", "fmu"))
 """scenario fields that name a file: made absolute when the sweep is loaded, hashed by content in a case's key."""
 

@@ -1,8 +1,8 @@
-"""What runs on a Dask worker for a sweep: the pre-flight check and one case (``cosim.sweep`` submits them).
+"""What runs on a Dask worker for a sweep: the pre-flight check and one case (``cosim.campaign.cli`` submits them).
 
 A case arrives as a :class:`CaseTask` (the complete scenario mapping, its key, the FMU's SHA-256) plus the FMU's bytes
-(sent once per FMU, ``cosim.sweep_cluster.fmu_payloads``); :func:`run_case` writes the bytes to a worker-local file named by their hash
-(checked), runs the scenario through :func:`cosim.runner.run_in_memory` (or :func:`cosim.runner.run_prepared` into
+(sent once per FMU, ``cosim.campaign.cluster.fmu_payloads``); :func:`run_case` writes the bytes to a worker-local file named by their hash
+(checked), runs the scenario through :func:`cosim.execution.runner.run_in_memory` (or :func:`cosim.execution.runner.run_prepared` into
 a run folder when the sweep keeps outputs) and returns a row: status, stop reason, metrics, wall time, worker. A case
 never raises: a stopped run, a refused scenario and an exception are rows saying so (only a dying worker is left to
 the scheduler, which runs the case again elsewhere).
@@ -28,10 +28,10 @@ import numpy as np
 
 __all__ = ["CaseTask", "PreflightError", "flatten", "preflight", "run_case", "source_hash"]
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 _SUFFIXES = (".py", ".cpp", ".c", ".h", ".json")
-EVALUATION_MODULES = ("master.py", "metrics.py", "recorder.py", "runner.py", "scenario.py", "fmu_controller.py", "sweep_worker.py")
-"""the modules of cosim/ whose code gives a case's figures: part of a case's key with model/ (the plant)."""
+EVALUATION_MODULES = ("master.py", "metrics", "recorder.py", "execution", "scenario", "fmu_controller.py", "campaign/worker.py")
+"""the modules and packages of cosim/ whose code gives a case's figures: part of a case's key with model/ (the plant)."""
 
 
 class PreflightError(RuntimeError):
@@ -158,8 +158,8 @@ def _saturation(series: Any, force_limit: float) -> tuple[int, int]:
 
 
 def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
-    from cosim.runner import run_in_memory, run_prepared
-    from cosim.scenario import Scenario, resolve
+    from cosim.execution.runner import run_in_memory, run_prepared
+    from cosim.scenario.schema import Scenario, resolve
 
     data = dict(task.data)
     if task.fmu_sha256 is not None and fmu is not None:
@@ -167,7 +167,7 @@ def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     spec = resolve(Scenario.model_validate(data), Path(task.source))
     if task.keep_folder is None:
         return run_in_memory(spec)
-    from cosim.runner import prepare
+    from cosim.execution.runner import prepare
 
     outcome = run_prepared(prepare(spec), Path(task.keep_folder), progress=False)
     return outcome.summary, outcome.record
@@ -175,7 +175,7 @@ def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
 
 def run_case(task: CaseTask, fmu: bytes | None = None) -> dict[str, Any]:
     """Run one case; its row (``status``: completed, stopped, invalid, error or preflight) and, when it ran, its summary."""
-    from cosim.scenario import ScenarioError
+    from cosim.scenario.schema import ScenarioError
 
     started = time.perf_counter()
     row: dict[str, Any] = {"index": task.index, "key": task.key, "worker": _worker_name(), "host": socket.gethostname()}

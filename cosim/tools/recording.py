@@ -1,4 +1,4 @@
-"""Record the controller FMU's inputs in a run of the main job: ``python -m cosim.recording [--duration S] [--keep-from S]``.
+"""Record the controller FMU's inputs in a run of the main job: ``python -m cosim.tools.recording [--duration S] [--keep-from S]``.
 
 The FMI 3.0 variant, the Windows binary and the SSP parameter sets are checked against the FMI 2.0 FMU by replaying
 the same input sequence through both (tests/test_fmu_win64.py, tests/test_fmu3.py, tests/test_fmu_ssp.py). That
@@ -22,8 +22,8 @@ from model.signals import ControllerInputs
 
 __all__ = ["DEFAULT_RECORDING", "MAIN_JOB", "load_recording", "main", "record_main_job"]
 
-MAIN_JOB = Path(__file__).resolve().parent / "scenarios" / "paper_controlled_multibody.yaml"
-DEFAULT_RECORDING = Path(__file__).resolve().parent.parent / "tests" / "data" / "main_job_inputs.npz"
+MAIN_JOB = Path(__file__).resolve().parents[1] / "scenarios" / "paper_controlled_multibody.yaml"
+DEFAULT_RECORDING = Path(__file__).resolve().parents[2] / "tests" / "data" / "main_job_inputs.npz"
 
 
 class _RecordingController:
@@ -51,8 +51,8 @@ class _RecordingController:
 def record_main_job(duration: float, keep_from: float, scenario: Path = MAIN_JOB) -> dict[str, np.ndarray | str | float]:
     """The FMU inputs of ``scenario`` run for ``duration`` s, from ``keep_from`` s on: arrays ``t``, ``inputs`` (N x 29), and
     the configuration name and communication step the run used."""
+    from cosim.execution.runner import load, prepare
     from cosim.master import run_cosimulation
-    from cosim.runner import load, prepare
 
     if not 0.0 <= keep_from < duration:
         raise ValueError(f"keep_from = {keep_from} s must lie in [0, duration = {duration} s)")
@@ -86,7 +86,7 @@ def load_recording(path: Path = DEFAULT_RECORDING) -> dict[str, np.ndarray | str
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line: run the main job shortened and write its recorded FMU inputs."""
-    parser = argparse.ArgumentParser(prog="python -m cosim.recording", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m cosim.tools.recording", description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="simulated seconds of the main job (default 60)")
     parser.add_argument("--keep-from", type=float, default=38.0, help="first recorded instant kept [s] (default 38)")
     parser.add_argument("--out", type=Path, default=DEFAULT_RECORDING, help=f"the .npz to write (default {DEFAULT_RECORDING})")

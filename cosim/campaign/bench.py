@@ -1,9 +1,9 @@
-"""Scaling of a sweep on Dask: ``python -m cosim.sweep_bench [--cases N] [--duration S]`` (also ``python -m cosim.bench --sweep``).
+"""Scaling of a sweep on Dask: ``python -m cosim.campaign.bench [--cases N] [--duration S]`` (also ``python -m cosim.tools.bench --sweep``).
 
 The same sweep (the main job's plant and controller on the eq. (25) waves from t = 0, ``--duration`` s simulated, default
 5 s, leg damping varied so that every case is another scenario) runs on a LocalCluster of 1 and of 2 single-threaded
 worker processes (``OMP_NUM_THREADS=1``, ``OPENBLAS_NUM_THREADS=1``), then as a plain loop of
-:func:`cosim.sweep_worker.run_case` in this process. Excluded from the timings: the cluster's start, the pre-flight and
+:func:`cosim.campaign.worker.run_case` in this process. Excluded from the timings: the cluster's start, the pre-flight and
 each worker's first case (a warm-up case pinned to every worker: imports, FMU extraction, the compiled plant's load).
 Printed: cases per second with 1 and 2 workers and their ratio (the goal on a 2-core machine is >= 1.8x; reported, not
 checked), and Dask's per-case overhead: the 1-worker time per case minus the plain loop's.
@@ -19,10 +19,10 @@ from typing import Any
 
 import yaml
 
-from cosim.sweep_cluster import WORKER_ENV, build_fmus, fmu_payloads, local_cluster_config, preflight_workers
-from cosim.sweep_results import case_key
-from cosim.sweep_spec import load_sweep
-from cosim.sweep_worker import CaseTask, run_case, source_hash
+from cosim.campaign.cluster import WORKER_ENV, build_fmus, fmu_payloads, local_cluster_config, preflight_workers
+from cosim.campaign.results import case_key
+from cosim.campaign.spec import load_sweep
+from cosim.campaign.worker import CaseTask, run_case, source_hash
 
 __all__ = ["main"]
 
@@ -79,7 +79,7 @@ def _on_cluster(workers: int, warm: list[CaseTask], measured: list[CaseTask], bl
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m cosim.sweep_bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m cosim.campaign.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=8, help="measured cases per configuration (default 8)")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per case (default 5)")
     args = parser.parse_args(argv)

@@ -5,7 +5,7 @@
 scheduler by address (an unreachable one is a :class:`SweepError`). :func:`build_fmus` builds every case's controller
 FMU on the client (``fmu.build.ensure_fmu``: the artefact cache) and checks the case's FMU parameters against it (names,
 types, sample period), so a refused parameter stops the sweep before any case. :func:`preflight_workers` runs
-``client.get_versions(check=True)`` and :func:`cosim.sweep_worker.preflight` as a task pinned to every worker.
+``client.get_versions(check=True)`` and :func:`cosim.campaign.worker.preflight` as a task pinned to every worker.
 """
 
 from __future__ import annotations
@@ -17,8 +17,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from cosim.sweep_spec import Sweep, SweepError
-from cosim.sweep_worker import preflight, source_hash
+from cosim.campaign.spec import Sweep, SweepError
+from cosim.campaign.worker import preflight, source_hash
 
 __all__ = [
     "WORKER_ENV",
@@ -89,10 +89,10 @@ def build_fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
     """(SHA-256 of each case's FMU or None, the FMUs' bytes by hash): built once per distinct parameter set, checked here."""
     from fmpy import read_model_description
 
+    from cosim.execution.runner import _fmu_path
     from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
     from cosim.fmu_controller import check_fmu_interface
-    from cosim.runner import _fmu_path
-    from cosim.scenario import ScenarioError
+    from cosim.scenario.schema import ScenarioError
 
     by_params: dict[str, Path] = {}
     roots: dict[str, Any] = {}

@@ -6,7 +6,7 @@ values, status, stop reason, wall time, worker, then every collected metric; ``r
 installed), ``sweep.json`` (the sweep file, versions, hashes, timings, the worst cases), ``worst.md``, and
 ``plots/``: each plotted metric against each axis, and a heat map per metric for a sweep that is one two-axis grid.
 A case's key is a hash of its resolved scenario (file fields by content), the FMU's hash and the plant's and the
-evaluation's source hashes (``cosim.sweep_worker.source_hash``): a changed controller or plant never reuses a row.
+evaluation's source hashes (``cosim.campaign.worker.source_hash``): a changed controller or plant never reuses a row.
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-from cosim.outputs import _jsonable
-from cosim.rundir import write_text_atomic
-from cosim.sweep_spec import PATH_FIELDS, Case, Sweep
-from cosim.sweep_worker import flatten
+from cosim.campaign.spec import PATH_FIELDS, Case, Sweep
+from cosim.campaign.worker import flatten
+from cosim.execution.folder import write_text_atomic
+from cosim.report.tables import _jsonable
 
 __all__ = ["REUSED_STATUSES", "ResultStore", "case_key", "table_rows", "worst_cases", "write_plots"]
 
@@ -99,7 +99,7 @@ def write_table(folder: Path, columns: list[str], rows: list[dict[str, Any]]) ->
         import pyarrow.parquet as pq
     except ImportError:
         return written
-    from cosim.rundir import atomic_path
+    from cosim.execution.folder import atomic_path
 
     table = pa.Table.from_pylist([{c: _scalar(r.get(c)) for c in columns} for r in rows])
     with atomic_path(folder / "results.parquet") as tmp:

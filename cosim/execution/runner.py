@@ -8,7 +8,7 @@ kinematic baseline and the metrics, then the run folder: timeseries.csv,
 uncontrolled_baseline.csv, controller_log.txt, the Fig. 3-5 PNGs, animation.html,
 summary.json; a :class:`RunOutcome`) -> :func:`summary_text` (the one-screen summary).
 :func:`run_scenario_file` does all of it for a file, once per plant of ``compare: [rigid,
-multibody]`` into sub-folders plus comparison.json / comparison.png (``cosim.comparison``).
+multibody]`` into sub-folders plus comparison.json / comparison.png (``cosim.execution.comparison``).
 """
 
 from __future__ import annotations
@@ -26,16 +26,16 @@ from typing import Any
 
 import numpy as np
 
-from cosim.comparison import write_comparison
+from cosim.execution.comparison import write_comparison
+from cosim.execution.folder import CRASH_LOG, OutputLocationError, StagedRun, StopSignals, atomic_path, check_output_location
 from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
 from cosim.fmu_controller import FMUController, remove_stale_extractions
 from cosim.master import Controller, ControllerError, MasterSettings, NoiseLevels, RunResult, ZeroForces, run_cosimulation
-from cosim.metrics import Baseline, compute_metrics, locked_leg_baseline
-from cosim.online_metrics import MetricPlan
-from cosim.outputs import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
+from cosim.metrics.online import MetricPlan
+from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
-from cosim.rundir import CRASH_LOG, OutputLocationError, StagedRun, StopSignals, atomic_path, check_output_location
-from cosim.scenario import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, ScenarioError, load_scenario, resolve
+from cosim.report.tables import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
+from cosim.scenario.schema import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, ScenarioError, load_scenario, resolve
 from model.plant import Plant, PlantInputError
 
 __all__ = [
@@ -317,7 +317,7 @@ def _run_into(run: PreparedRun, folder: Path, final: Path, progress: bool, stop:
 
 
 def run_prepared(run: PreparedRun, folder: Path, progress: bool = True, stop: StopSignals | None = None) -> RunOutcome:
-    """Run the master, compute the metrics, write the run folder (staged, swapped in when complete; see ``cosim.rundir``)."""
+    """Run the master, compute the metrics, write the run folder (staged, swapped in when complete; see ``cosim.execution.folder``)."""
     folder = Path(folder)
     try:
         with StagedRun(folder) as staged:
@@ -333,7 +333,7 @@ def run_in_memory(spec: ResolvedScenario, progress: bool = False, stop: StopSign
 
     The same master loop, baseline and metrics as :func:`run_prepared` (so the same ``metrics``), but no time series,
     plots or animation are written (the recorder gets a throw-away folder for its CSV header only); what a sweep's
-    case (``cosim.sweep_worker``) calls. ``summary["files"]`` is empty. Raises :class:`ScenarioError` like :func:`prepare`.
+    case (``cosim.campaign.worker``) calls. ``summary["files"]`` is empty. Raises :class:`ScenarioError` like :func:`prepare`.
     """
     import tempfile
 
@@ -406,7 +406,7 @@ def _file_table(folder: Path, files: list[Path], timeseries_rows: int, baseline:
 
 
 def _write_plots(run: PreparedRun, folder: Path, record: RunSeries, baseline: Baseline | None) -> list[Path]:
-    from cosim import plots  # matplotlib's import is part of the plotting time
+    from cosim.report import plots  # matplotlib's import is part of the plotting time
 
     sc = run.spec.scenario
     title = f"{run.spec.name}: {sc.plant.type} plant"
@@ -416,10 +416,10 @@ def _write_plots(run: PreparedRun, folder: Path, record: RunSeries, baseline: Ba
 def _write_animation(run: PreparedRun, folder: Path, record: RunSeries, timings: dict[str, float]) -> list[Path]:
     """animation.html (at most ANIMATION_MAX_FRAMES frames), or a note on stderr (``animation_skipped``) when meshcat is missing."""
     try:
-        from cosim.animation import write_animation
+        from cosim.report.animation import write_animation
     except ImportError as exc:
         timings["animation_skipped"] = 0.0
-        print(f"animation skipped: cosim/animation.py cannot be imported ({exc})", file=sys.stderr)
+        print(f"animation skipped: cosim/report/animation.py cannot be imported ({exc})", file=sys.stderr)
         return []
     fr = record.frames
     if len(fr["t"]) < 2:
@@ -468,7 +468,7 @@ def _summary(
 
 # ---- a scenario file ------------------------------------------------------------------------
 def estimate(specs: list[ResolvedScenario]) -> tuple[int, int]:
-    """([B] memory, [B] disk) the runs need beyond the libraries (``cosim.scenario.MEMORY_PER_STEP``, ``DISK_PER_STEP``)."""
+    """([B] memory, [B] disk) the runs need beyond the libraries (``cosim.scenario.schema.MEMORY_PER_STEP``, ``DISK_PER_STEP``)."""
     steps = sum(s.steps for s in specs)
     extra = sum(12 * 2**20 if s.scenario.outputs.animation else 2 * 2**20 for s in specs)  # figures, animation, small files
     return steps * MEMORY_PER_STEP, steps * DISK_PER_STEP + extra
@@ -482,7 +482,8 @@ def _check_memory(specs: list[ResolvedScenario], need: int) -> None:
     if need > available // 2:
         raise ScenarioError(
             f"{specs[0].source}: duration = {specs[0].scenario.duration!r}: the run keeps ~{need / 2**20:.0f} MiB of time series in memory "
-            f"(cosim.scenario.MEMORY_PER_STEP = {MEMORY_PER_STEP} B a step), more than half of the {available / 2**20:.0f} MiB available"
+            f"(cosim.scenario.schema.MEMORY_PER_STEP = {MEMORY_PER_STEP} B a step), "
+            f"more than half of the {available / 2**20:.0f} MiB available"
         )
 
 
@@ -498,7 +499,7 @@ def run_scenario_file(
     Order: validate (``ScenarioError``: nothing written), check ``--out`` (writable, room on the disk),
     build and probe every run, take the folder's lock, then run with SIGINT / SIGTERM / SIGHUP
     turned into a stop request (a ``compare`` run stops as a whole: the plants not started are
-    ``skipped``), write everything into the staging folder and swap it in (``cosim.rundir``).
+    ``skipped``), write everything into the staging folder and swap it in (``cosim.execution.folder``).
     """
     spec = load(path, duration, animation)
     folder = Path(out) if out is not None else Path("runs") / spec.name

@@ -1,7 +1,7 @@
-"""Loading a sweep file (schema and format: :mod:`cosim.sweep_schema`) and expanding it into cases before any runs.
+"""Loading a sweep file (schema and format: :mod:`cosim.campaign.schema`) and expanding it into cases before any runs.
 
 :func:`load_sweep` reads, validates and expands a file into :class:`Case` objects, each a complete scenario mapping
-checked by the scenario schema and :func:`cosim.scenario.resolve`, so a bad value fails here, never on a worker. The
+checked by the scenario schema and :func:`cosim.scenario.schema.resolve`, so a bad value fails here, never on a worker. The
 cases are the cartesian product of the axes blocks (a grid: the product of its axes; a zip: its axes element by
 element; random: ``count`` draws; cases: the named cases in order), numbered in that order.
 """
@@ -20,8 +20,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from cosim.scenario import ResolvedScenario, Scenario, ScenarioError, _UniqueKeyLoader, format_validation, resolve
-from cosim.sweep_schema import (
+from cosim.campaign.schema import (
     BLOCK_KINDS,
     METRIC_GROUPS,
     PATH_FIELDS,
@@ -34,6 +33,7 @@ from cosim.sweep_schema import (
     Variable,
     ZipBlock,
 )
+from cosim.scenario.schema import ResolvedScenario, Scenario, ScenarioError, _UniqueKeyLoader, format_validation, resolve
 from model.parameters import StewartParameters
 
 __all__ = ["METRIC_GROUPS", "Case", "Sweep", "SweepError", "SweepFile", "check_path", "load_sweep", "set_path"]

@@ -48,7 +48,7 @@ MAX_STEPS = 20_000_000
 """Most communication steps a run may have (limits time and memory, see :func:`run_estimate`): 55 h of simulated time at H = 10 ms."""
 MEMORY_PER_STEP = 8
 """[B] memory a run keeps per step: only the kinematic baseline (time and top pose, 64 B a sample every 0.1 s, one
-sample per 10 steps at H = 10 ms); the metrics and the figures are accumulated in fixed-size state (``cosim.online_metrics``)."""
+sample per 10 steps at H = 10 ms); the metrics and the figures are accumulated in fixed-size state (``cosim.metrics.online``)."""
 DISK_PER_STEP = 1100
 """[B] disk per step: timeseries.csv (70 columns of ``%.10g``, measured ~925 B) and the run's 80 B spill file (``cosim.recorder``)."""
 
@@ -449,7 +449,7 @@ def _check_timing(scenario: Scenario, source: Path, params: StewartParameters, H
     if round(steps) > MAX_STEPS:
         raise ScenarioError(
             f"{source}: duration = {scenario.duration!r}: {round(steps):.4g} communication steps of H = {H} s; "
-            f"at most {MAX_STEPS:.4g} (cosim.scenario.MAX_STEPS: ~{MAX_STEPS * MEMORY_PER_STEP / 2**30:.1f} GiB of memory, "
+            f"at most {MAX_STEPS:.4g} (cosim.scenario.schema.MAX_STEPS: ~{MAX_STEPS * MEMORY_PER_STEP / 2**30:.1f} GiB of memory, "
             f"~{MAX_STEPS * DISK_PER_STEP / 2**30:.0f} GiB of timeseries.csv)"
         )
     delay = scenario.realism.measurement_delay_steps
