@@ -144,8 +144,10 @@ class FMUController:
         self._fmu: FMU2Slave | None = None  # the live instance, between start() and close()
         self.log: deque[str] = deque(maxlen=500)
         self._in_vr = self._vrs([f"{base}[{i}]" for base, n in INPUT_LAYOUT for i in range(1, n + 1)])
-        outs = [FORCE_OUTPUT] + [o for o in OPTIONAL_OUTPUTS if f"{o[0]}[1]" in self._variables]
-        self._has_wrench = len(outs) == 3
+        present = [o for o in OPTIONAL_OUTPUTS if f"{o[0]}[1]" in self._variables]
+        outs = [FORCE_OUTPUT, *present]
+        self._has_wrench = [o[0] for o in present[:2]] == ["u_F", "u_tau"]
+        self._has_governor = len(present) == len(OPTIONAL_OUTPUTS)
         self._out_vr = self._vrs([f"{base}[{i}]" for base, n in outs for i in range(1, n + 1)])
         self._in_values = (ctypes.c_double * len(self._in_vr))()
         self._out_values = (ctypes.c_double * len(self._out_vr))()
@@ -215,6 +217,8 @@ class FMUController:
         if status > 1:
             self._check("fmi2GetReal(outputs)", "fmi2GetReal", status)
         out = self._out_view.copy()
+        if self._has_governor:  # f, u_F, u_tau, ref_used.p, ref_used.q, ride, workspace (model.signals.OUTPUTS)
+            return Command(out[:6], out[6:9], out[9:12], out[12:15], out[15:19], out[19:21], out[21:22])
         if self._has_wrench:
             return Command(out[:6], out[6:9], out[9:12])
         return Command(out[:6], self._nan3, self._nan3)

@@ -61,11 +61,16 @@ class ControllerError(RuntimeError):
 # ---- what flows between controller and plant (the inputs, ControllerInputs, and PlantOutputs live in model.signals) ----
 @dataclass(frozen=True)
 class Command:
-    """Controller outputs: leg forces [N]; u_F [N] (world) and u_tau [N m] (body) when the controller reports them (else NaN)."""
+    """Controller outputs: leg forces [N]; u_F [N] (world) and u_tau [N m] (body) when the controller reports them (else NaN);
+    the workspace governor's outputs (model.signals: ``ref_used.p`` [m], ``ref_used.q``, ``ride``, ``workspace``) when it has one."""
 
     f: np.ndarray
     u_F: np.ndarray
     u_tau: np.ndarray
+    ref_used_p: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    ref_used_q: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    ride: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    workspace: np.ndarray = field(default_factory=lambda: np.full(1, np.nan))
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,18 @@ import numpy as np
 
 from cosim.master import StepSample
 
-__all__ = ["CHUNK_ROWS", "SPILL_DTYPE", "Recorder", "RunRecord", "RunSeries", "StreamingRecorder", "chunked", "rotation_angle", "to_euler"]
+__all__ = [
+    "CHUNK_ROWS",
+    "SPILL_DTYPE",
+    "Recorder",
+    "RunRecord",
+    "RunSeries",
+    "StreamingRecorder",
+    "chunked",
+    "governor_figures",
+    "rotation_angle",
+    "to_euler",
+]
 
 CHUNK_ROWS = 2048
 
@@ -62,9 +73,27 @@ class RunRecord:
     end_stop_hits: np.ndarray
     deck_wrench: np.ndarray
     energy: np.ndarray
+    ref_used_p: np.ndarray | None = None
+    ref_used_q: np.ndarray | None = None
+    ride: np.ndarray | None = None
+    workspace: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
+
+    def governor_extremes(self) -> tuple[int, np.ndarray, float]:
+        """Rows with a riding fraction above 0, the peak riding fractions and the peak workspace used (NaN where the
+        controller does not report them)."""
+        if self.ride is None or self.workspace is None or not len(self):
+            return 0, np.full(2, np.nan), np.nan
+        governed = int(np.count_nonzero(np.any(self.ride > 0.0, axis=1)))
+        ride_peak = np.nanmax(self.ride, axis=0) if np.any(np.isfinite(self.ride)) else np.full(2, np.nan)
+        workspace_peak = float(np.nanmax(self.workspace)) if np.any(np.isfinite(self.workspace)) else np.nan
+        return governed, ride_peak, workspace_peak
+
+    def governor(self, H: float) -> dict[str, Any]:
+        """The workspace governor over the whole run (:func:`governor_figures`)."""
+        return governor_figures(*self.governor_extremes(), H)
 
     @property
     def max_jacobian_cond(self) -> float:
@@ -77,6 +106,22 @@ class RunRecord:
     @property
     def final_end_stop_hits(self) -> int:
         return int(self.end_stop_hits[-1]) if len(self) else 0
+
+
+def governor_figures(governed_rows: int, ride_peak: np.ndarray, workspace_peak: float, H: float) -> dict[str, Any]:
+    """The summary's ``metrics.governor``: time governed [s] (communication points with a riding fraction above 0, times H),
+    the peak riding fractions (translation, rotation) and the peak workspace used (max_i |l_i - mid_i| / half_i, 1 = an end
+    stop); None where the controller does not report them."""
+
+    def number(x: float) -> float | None:
+        return float(x) if np.isfinite(x) else None
+
+    reported = np.isfinite(workspace_peak)
+    return {
+        "time_governed_s": governed_rows * H if reported else None,
+        "peak_ride": [number(float(v)) for v in ride_peak],
+        "peak_workspace": number(workspace_peak),
+    }
 
 
 SPILL_DTYPE = np.dtype([("p", "<f8", (3,)), ("q", "<f8", (4,)), ("f", "<f4", (6,))])
@@ -108,6 +153,7 @@ class RunSeries:
         self.frames, self.frame_stride = frames, frame_stride
         self._spill, self._metrics, self._envelope = spill, metrics, envelope
         self._finalizer = weakref.finalize(self, spill.close)
+        self.governor = governor_figures(0, np.full(2, np.nan), np.nan, H)  # the streaming recorder sets the run's
 
     def __len__(self) -> int:
         return self._n
@@ -162,6 +208,7 @@ class RunSeries:
             "end_stop_hits": self.final_end_stop_hits,
             "max_jacobian_cond": self.max_jacobian_cond,
             "max_closure_residual_m": self.max_closure_residual,
+            "governor": self.governor,
         }
         return acc.result(baseline, extras)
 
@@ -224,6 +271,9 @@ class StreamingRecorder:
         self._cond = -np.inf
         self._residual = -np.inf
         self._hits = 0
+        self._governed = 0
+        self._ride_peak = np.full(2, np.nan)
+        self._workspace_peak = np.nan
         self.rows_written = 0
 
     def __call__(self, s: StepSample) -> None:
@@ -247,6 +297,10 @@ class StreamingRecorder:
             finite = rec.closure_residual[np.isfinite(rec.closure_residual)]
             self._residual = max(self._residual, float(finite.max()) if finite.size else -np.inf)
             self._hits = int(rec.end_stop_hits[-1])
+            governed, ride_peak, workspace_peak = rec.governor_extremes()
+            self._governed += governed
+            self._ride_peak = np.fmax(self._ride_peak, ride_peak)
+            self._workspace_peak = float(np.fmax(self._workspace_peak, workspace_peak))
             self._write_chunk(self._fh, rec)
             k0 = self.rows_written
             rows = np.empty(len(rec), dtype=SPILL_DTYPE)
@@ -281,7 +335,9 @@ class StreamingRecorder:
         frames = {k: v[:nf] for k, v in self._frames.items()}
         nan = float("nan")
         extremes = (self._cond if np.isfinite(self._cond) else nan, self._residual if np.isfinite(self._residual) else nan, self._hits)
-        return RunSeries(self._t0, self._H, n, extremes, frames, self._stride, self._spill, self._metrics, self._envelope)
+        out = RunSeries(self._t0, self._H, n, extremes, frames, self._stride, self._spill, self._metrics, self._envelope)
+        out.governor = governor_figures(self._governed, self._ride_peak, self._workspace_peak, self._H)
+        return out
 
 
 _WIDTHS = {
@@ -303,6 +359,10 @@ _WIDTHS = {
     "end_stop_hits": 0,
     "deck_wrench": 6,
     "energy": 0,
+    "ref_used_p": 3,
+    "ref_used_q": 4,
+    "ride": 2,
+    "workspace": 0,
 }
 
 
@@ -333,6 +393,10 @@ class Recorder:
         a["end_stop_hits"][i] = y.end_stop_hits
         a["deck_wrench"][i] = y.deck_wrench
         a["energy"][i] = y.energy
+        a["ref_used_p"][i] = s.command.ref_used_p
+        a["ref_used_q"][i] = s.command.ref_used_q
+        a["ride"][i] = s.command.ride
+        a["workspace"][i] = s.command.workspace[0]
         self._n = i + 1
 
     def record(self) -> RunRecord:

@@ -410,8 +410,8 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         shape=(6, 3),
     )
     for name, field, size, unit, kind, text in _WORKSPACE:
-        values = [float(cfg[name])] if size == 1 else starts(name)
-        t.add(name, "parameter", f"params.{field}", values, size, unit, text, shape=(size,) if size > 1 else None, kind=kind)  # type: ignore[arg-type]
+        ws_values = [float(cfg[name])] if size == 1 else starts(name)
+        t.add(name, "parameter", f"params.{field}", ws_values, size, unit, text, shape=(size,) if size > 1 else None, kind=kind)  # type: ignore[arg-type]
     for g in INPUTS:
         t.add(g.name, "input", g.c_field, g.start_values(params), g.size, g.unit, g.description, shape=(g.size,))
     for g in OUTPUTS:

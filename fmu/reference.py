@@ -261,12 +261,12 @@ class ReferenceController:
         )  # step 0
         r = governed.ref_p
         e = r - p  # step 2
-        x_a = np.concatenate([p - r, v, self.state])  # step 3
+        x_a = np.concatenate([p - r, v - governed.ref_v, self.state])  # step 3 (the reference's velocity 0 unless governed)
         u_F = self.K @ x_a + self._gff  # step 4
         q_e = q if governed.s[1] == 0.0 else kin.quat_multiply(governed.ref_q * np.array([1.0, -1.0, -1.0, -1.0]), q)
         sgn = 1.0 if q_e[0] >= 0.0 else -1.0  # step 5, on the attitude relative to the reference's
         e_rot = -sgn * q_e[1:]
-        u_tau = -self.k1 * sgn * q_e[1:] - self.k2 * omega
+        u_tau = -self.k1 * sgn * q_e[1:] - self.k2 * (omega - governed.ref_w)
         if self.internal_model:
             u_tau = u_tau + np.array([self.K_rot[j] @ self.rot_state[j] for j in range(3)])
         J = self._checked_jacobian(p, q, p_B, q_B)  # step 6

@@ -34,16 +34,17 @@ from model.parameters import StewartParameters
 __all__ = [
     "BISECTION_STEPS",
     "GAUSS_NEWTON_STEPS",
-    "RATE_STEP",
     "PRIORITIES",
+    "RATE_STEP",
     "SCAN_STEPS",
     "GovernorParameters",
     "GovernorResult",
     "admissible",
     "deck_ahead",
-    "governed_pose",
     "govern",
+    "governed_pose",
     "limit_step",
+    "reference_twist",
     "search_target",
     "start_values",
 ]
@@ -306,13 +307,16 @@ def limit_step(s: float, rate: float, target: float, g: GovernorParameters, T: f
 
 @dataclass(frozen=True)
 class GovernorResult:
-    """One sample: the fractions used and their rates, the target, and the reference pose used."""
+    """One sample: the fractions used and their rates, the target, the reference pose used and its twist (ref_v world,
+    ref_w in the reference's frame; zero while the set reference is used)."""
 
     s: tuple[float, float]
     rate: tuple[float, float]
     target: tuple[float, float]
     ref_p: np.ndarray
     ref_q: np.ndarray
+    ref_v: np.ndarray
+    ref_w: np.ndarray
 
 
 def govern(
@@ -325,15 +329,37 @@ def govern(
 ) -> GovernorResult:
     """One sample of the governor from its state (``s``, ``rate``); off, it passes the set reference through."""
     if not g.enabled:
-        return GovernorResult((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), d.r, np.array([1.0, 0.0, 0.0, 0.0]))
+        return GovernorResult((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), d.r, np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), np.zeros(3))
     target = search_target(params, g, d, s)
     st, rt = limit_step(s[0], rate[0], target[0], g, T)
     sr, rr = limit_step(s[1], rate[1], target[1], g, T)
     try:
         p, q = governed_pose(params, g, d, (st, sr))
+        v, w = reference_twist(params, g, d, (st, sr), (rt, rr), p, q)
     except np.linalg.LinAlgError:  # the legs' directions do not span space: keep the set position
         p, q = d.r, governed_pose(params, g, d, (0.0, sr))[1]
-    return GovernorResult((st, sr), (rt, rr), target, p, q)
+        v, w = np.zeros(3), np.zeros(3)
+    return GovernorResult((st, sr), (rt, rr), target, p, q, v, w)
+
+
+def reference_twist(
+    params: StewartParameters,
+    g: GovernorParameters,
+    d: Deck,
+    s: tuple[float, float],
+    rate: tuple[float, float],
+    p: np.ndarray,
+    q: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The governed reference's velocity (world) and angular velocity (its own frame): a difference over :data:`RATE_STEP`
+    of the pose on the deck extrapolated at its twist with the fractions moving at their rates; zero at s = 0."""
+    if s == (0.0, 0.0) and rate == (0.0, 0.0):
+        return np.zeros(3), np.zeros(3)
+    h = RATE_STEP
+    later = tuple(min(max(x + h * r, 0.0), 1.0) for x, r in zip(s, rate, strict=True))
+    p2, q2 = governed_pose(params, g, deck_ahead(d, h), later)  # type: ignore[arg-type]
+    dq = kin.quat_multiply(q * np.array([1.0, -1.0, -1.0, -1.0]), q2)
+    return (p2 - p) / h, 2.0 * dq[1:] / h
 
 
 def workspace_used(length: np.ndarray, g: GovernorParameters) -> float:

@@ -242,7 +242,8 @@ class TabulatedBaseMotion:
         self._spline = CubicSpline(t, poses, axis=0)
 
     @classmethod
-    def from_csv(cls, path: str | Path) -> TabulatedBaseMotion:
+    def from_csv(cls, path: str | Path, scale: float = 1.0) -> TabulatedBaseMotion:
+        """The table of ``path``, every pose column (x, y, z, alpha, beta, gamma) times ``scale`` (the same sea, bigger)."""
         path = Path(path)
         try:
             with path.open() as fh:
@@ -255,7 +256,7 @@ class TabulatedBaseMotion:
             raise ValueError(f"base-motion CSV {path}: missing column(s) {missing}; header is {header}")
         cols = [header.index(c) for c in cls.COLUMNS]
         try:
-            return cls(data[:, cols[0]], data[:, cols[1:]])
+            return cls(data[:, cols[0]], scale * data[:, cols[1:]])
         except ValueError as exc:
             raise ValueError(f"base-motion CSV {path}: {exc}") from None
 

@@ -190,7 +190,12 @@ class WorkspaceManagement(_Frozen):
     look_ahead: float = Field(0.2, ge=0, description="[s] horizon of the leg-length prediction from the deck's twist")
     rate: float = Field(2.0, gt=0, description="[1/s] largest rate of the governor's riding fractions")
     acceleration: float = Field(40.0, gt=0, description="[1/s^2] largest acceleration of the riding fractions")
-    cond_limit: float = Field(200.0, gt=1, description="largest cond_1(J_T) accepted at the governed reference pose")
+    cond_limit: float = Field(
+        60.0,
+        gt=1,
+        description="largest cond_1(J_T) accepted at the governed reference pose: beyond about 65 the held load's geometric "
+        "stiffness there takes the six-axis loop out of its checked bound (fmu/DESIGN_NOTES.md, 'Workspace management')",
+    )
     priority: Literal["translation", "rotation"] = Field("translation", description="what rides with the deck first")
 
 

@@ -104,7 +104,7 @@ OUTPUTS: tuple[SignalGroup, ...] = (
     _output("ref_used.p", 3, "m", "reference position actually used (the workspace governor's), world frame"),
     _output("ref_used.q", 4, None, "reference attitude actually used, unit quaternion, scalar first (identity unless governed)"),
     _output("ride", 2, None, "the governor's riding fractions (translation, rotation): 0 = the set reference, 1 = riding with the deck"),
-    _output("workspace", 1, None, "workspace used at the measured pose: max_i |l_i - mid_i| / half_i of the usable leg range (1 = end stop)"),
+    _output("workspace", 1, None, "workspace used at the measured pose: max_i |l_i - mid_i| / half_i, usable leg range (1 = end stop)"),
 )
 """The FMU's outputs in value-reference order; ``f`` is the one a controller must have."""
 

@@ -50,9 +50,19 @@ def _random_inputs(rng: np.random.Generator, params, far_reference: bool, rotati
     )
 
 
+GOVERNED_TOLERANCE = 1e-7
+"""Relative, at samples where the workspace governor moves the reference (a riding fraction above 0): the reference's twist
+there is a difference quotient over 1 ms of two least-squares fits (LAPACK in the reference, hand-written in C), so the
+fits' round-off reaches the forces multiplied by 1e3 and the velocity gains."""
+
+
 def _worst(fmu_out: np.ndarray, ref: ControllerOutputs) -> float:
+    """The largest relative difference, in units of the tolerance that applies (TOLERANCE, or GOVERNED_TOLERANCE where
+    governed) times TOLERANCE."""
     expected = ref.vector()
-    return float(np.max(np.abs(fmu_out - expected) / (np.abs(expected) + 1.0)))
+    governed = bool(np.any(ref.ride > 0.0))
+    scale = TOLERANCE / GOVERNED_TOLERANCE if governed else 1.0
+    return scale * float(np.max(np.abs(fmu_out - expected) / (np.abs(expected) + 1.0)))
 
 
 @pytest.mark.parametrize(("divisor", "multiple", "points"), [(1, 1, 4), (2, 1, 6), (1, 5, 2)], ids=["H=T", "H=T/2", "H=5T"])

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
+from typing import Any
+
 import numpy as np
 import pytest
 from scipy.linalg import block_diag
@@ -120,3 +124,70 @@ def test_extreme_poses_are_eq25_peaks(params: StewartParameters) -> None:
 
 def test_spectral_radius_of_a_known_matrix() -> None:
     assert spectral_radius(np.array([[0.0, 1.0], [-0.25, 0.0]])) == pytest.approx(0.5)
+
+
+def _governed_poses(params: StewartParameters, factor: float, cond_limit: float | None = None, random: int = 0) -> list[tuple[Any, ...]]:
+    """(base, top, fractions) where the workspace governor (default priority, deck at rest) puts the reference with the deck
+    at eq. (25)'s peaks times ``factor``, every combination of signs of heave, roll, pitch and yaw, then at ``random`` poses
+    drawn uniformly within those peaks."""
+    from fmu.workspace import GovernorParameters, deck, governed_pose, search_target, start_values
+
+    g = GovernorParameters.from_fmu(start_values(params, "mechanism"))
+    g = g if cond_limit is None else dataclasses.replace(g, cond_limit=cond_limit)
+    r = np.asarray(params.home_position, dtype=float)
+    peak = factor * np.array([0.005, 0.125, 0.25, 0.1])
+    rng = np.random.default_rng(3)
+    out = []
+    for c in [*itertools.product((-1.0, 1.0), repeat=4), *rng.uniform(-1.0, 1.0, (random, 4))]:
+        x = peak * np.asarray(c)
+        p_B, q_B = np.array([0.0, 0.0, x[0]]), kin.rot_to_quat(kin.euler_to_rot(x[1:]))
+        d = deck(p_B, q_B, np.zeros(3), np.zeros(3), r)
+        s = search_target(params, g, d)
+        out.append(((p_B, q_B), governed_pose(params, g, d, s), s))
+    return out
+
+
+def _worst_radius(params: StewartParameters, K: np.ndarray, poses: list[tuple[Any, ...]]) -> float:
+    """The worst spectral radius at ``poses`` on the main job's plant: the top with its 6.5 kg payload, the default damping
+    and leg masses, the FMU's own timing (the plant of every workspace-limit scenario)."""
+    rot = rotation_gains(params, "mechanism")
+    mass = params.top.mass + 6.5
+    return max(
+        spectral_radius(
+            sampled_loop(
+                params, K, rot, plant_model(params, mass, params.legs.damping, 1.0, base, top=top), attitude=kin.quat_to_rot(top[1])
+            )
+        )
+        for base, top, _ in poses
+    )
+
+
+@pytest.mark.parametrize("factor", [1.2, 1.5, 2.0])
+def test_the_governors_reference_poses_pass_the_loop_check(params: StewartParameters, K: np.ndarray, factor: float) -> None:
+    """The workspace governor only moves the reference (a prefilter of the deck's measured pose, never of the top's), so the
+    tracking error obeys the checked loop linearised at the reference pose instead of home (fmu/DESIGN_NOTES.md,
+    "Workspace management"). At every pose it picks with the deck at eq. (25)'s peaks times ``factor``, and at random poses
+    within them, the six-axis loop on the main job's plant is within the shipped bound. (The whole uncertainty grid is not:
+    the design notes give its worst radius at these poses.)"""
+    poses = _governed_poses(params, factor, random=8)
+    assert sum(s != (0.0, 0.0) for _, _, s in poses) >= 8, "the check is at poses the governor moved"
+    if factor == 2.0:
+        assert any(s[1] > 0.0 for _, _, s in poses), "and some with the attitude riding too (the check's body frame)"
+    assert _worst_radius(params, K, poses) <= radius_bound(params)
+
+
+def test_without_the_condition_limit_the_governed_poses_leave_the_checked_loop(params: StewartParameters, K: np.ndarray) -> None:
+    """What the condition limit is for: at a limit of 200 the governor shifts the top further (translation alone) into poses
+    where the held load's geometric stiffness takes the loop past 1 (unstable)."""
+    poses = _governed_poses(params, 2.0, cond_limit=200.0)
+    assert all(s[1] == 0.0 for _, _, s in poses)
+    assert _worst_radius(params, K, poses) > 1.0
+
+
+def test_plant_model_at_home_is_the_default(params: StewartParameters) -> None:
+    """The pose argument of the linearisation point: home given explicitly is the default (no other change)."""
+    base = extreme_base_poses(params)["eq25+"]
+    a = plant_model(params, 7.86, 2.0, 1.0, base)
+    b = plant_model(params, 7.86, 2.0, 1.0, base, top=(np.asarray(params.home_position, dtype=float), np.array([1.0, 0, 0, 0])))
+    for x, y in ((a.M, b.M), (a.D, b.D), (a.K_g, b.K_g)):
+        np.testing.assert_array_equal(x, y)

@@ -34,6 +34,7 @@ def _reference(series, **kw):
         final_end_stop_hits=series.final_end_stop_hits,
         max_jacobian_cond=series.max_jacobian_cond,
         max_closure_residual=series.max_closure_residual,
+        governor=lambda H: series.governor,  # not in the spill file: the streamed recorder's own figures
     )
     return compute_metrics(record, **kw)
 

@@ -36,6 +36,11 @@ EXPECTED_CHANGES = {
     "measurement_noise": {"realism.noise.*": None},
     "frequency_off_2pct": {"base_motion.sigma_p": 1.02 * 0.4 * math.pi},
     "irregular_sea": {"base_motion.*": None, "metrics.settling_time": 40.0},
+    "waves_x1p2": {"base_motion.translation_amplitude_mm": [0.0, 0.0, 6.0], "base_motion.rotation_amplitude_rad": [0.15, 0.3, 0.12]},
+    "waves_x1p5": {"base_motion.translation_amplitude_mm": [0.0, 0.0, 7.5], "base_motion.rotation_amplitude_rad": [0.1875, 0.375, 0.15]},
+    "waves_x2": {"base_motion.translation_amplitude_mm": [0.0, 0.0, 10.0], "base_motion.rotation_amplitude_rad": [0.25, 0.5, 0.2]},
+    "rotation_only_x2": {"base_motion.translation_amplitude_mm": [0.0, 0.0, 0.0], "base_motion.rotation_amplitude_rad": [0.25, 0.5, 0.2]},
+    "irregular_sea_x1p6": {"base_motion.*": None, "metrics.settling_time": 40.0},
 }
 LEG_MASS_DEFAULTS = {"cylinder_mass": LegParameters().cylinder_mass, "piston_mass": LegParameters().piston_mass}
 

@@ -19,7 +19,6 @@ from fmu.workspace import (
     GovernorParameters,
     admissible,
     governed_pose,
-    govern,
     limit_step,
     rotation_vector,
     search_target,
@@ -135,7 +134,8 @@ def test_limiter_respects_rate_and_acceleration():
 
 @pytest.mark.parametrize("priority", [0, 1], ids=["translation-first", "rotation-first"])
 def test_governed_reference_is_smooth_and_keeps_the_legs_in_range(built_fmu, priority):
-    """Eq. (25) at 2x ramped in, through the FMU's governor (either priority) with the top on the reference it outputs: the riding fractions'
+    """Eq. (25) at 2x ramped in, through the FMU's governor (either priority) with the top on the reference it outputs: the
+    riding fractions'
     rates and accelerations within the limits, the reference's speed bounded (no jumps), the legs at the reference never at
     the stops; the deck back at rest, the reference returns exactly to the set one."""
     motion = PaperWaves(translation_amplitude=(0, 0, 0.01), rotation_amplitude=(0.25, 0.5, 0.2), start=0.5, ramp_time=3.0)

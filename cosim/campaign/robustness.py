@@ -8,7 +8,8 @@ Runs the main job (``cosim/scenarios/paper_controlled_multibody.yaml``, animatio
 Columns, read from each run's ``summary.json`` (``cosim/execution/runner.py``, ``cosim/metrics/reference.py``): rotation and translation
 attenuation against the legs locked (``metrics.rotation_attenuation`` / ``translation_attenuation``), peak leg force
 in the metric window and over the whole run (``metrics.leg_force.peak_N`` / ``peak_whole_run_N``), saturated samples,
-end-stop hits (``metrics.end_stop_hits``) and whether the run completed (``completed`` / ``stop_reason``).
+end-stop hits (``metrics.end_stop_hits``), the workspace governor's peak workspace used and time governed
+(``metrics.governor``) and whether the run completed (``completed`` / ``stop_reason``).
 summary.json records no saturation: the count here is the communication points of ``timeseries.csv`` at which
 ``max_i |f_i_cmd|`` reaches the force limit (``parameters.legs.force_limit``; the FMU scales the forces down to it
 exactly, so "reaches" is to within 1e-6 relative), over the whole run.
@@ -66,6 +67,11 @@ CASES: tuple[Case, ...] = (
     Case("measurement_noise", ROBUSTNESS / "measurement_noise.yaml", "measurement noise (data-sheet levels)", False),
     Case("frequency_off_2pct", ROBUSTNESS / "frequency_off_2pct.yaml", "deck frequency +2 % vs internal model", False),
     Case("irregular_sea", ROBUSTNESS / "irregular_sea.yaml", "irregular sea (JONSWAP, ship-like)", False),
+    Case("waves_x1p2", ROBUSTNESS / "waves_x1p2.yaml", "eq. (25) x1.2 (workspace limit)", False),
+    Case("waves_x1p5", ROBUSTNESS / "waves_x1p5.yaml", "eq. (25) x1.5 (workspace limit)", False),
+    Case("waves_x2", ROBUSTNESS / "waves_x2.yaml", "eq. (25) x2 (workspace limit)", False),
+    Case("rotation_only_x2", ROBUSTNESS / "rotation_only_x2.yaml", "eq. (25) rotation alone x2 (workspace limit)", False),
+    Case("irregular_sea_x1p6", ROBUSTNESS / "irregular_sea_x1p6.yaml", "irregular sea x1.6, 119 % of the stroke", False),
 )
 """Every case, in table order; tests/test_robustness.py checks every robustness scenario file is one."""
 
@@ -104,6 +110,8 @@ def collect_row(case: Case, folder: Path) -> dict[str, Any]:
         "saturated_samples": saturated,
         "samples": samples,
         "end_stop_hits": m["end_stop_hits"],
+        "peak_workspace": (m.get("governor") or {}).get("peak_workspace"),
+        "time_governed_s": (m.get("governor") or {}).get("time_governed_s"),
         "window": m["window"],
         "completed": bool(s["completed"]),
         "stop_reason": s["stop_reason"],
@@ -164,12 +172,12 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """One markdown row per case (n/a: no disturbance in the window to attenuate, e.g. a run shorter than the waves' start)."""
     head = (
         "| case | set | varies | rotation attenuation | translation attenuation | peak leg force, window [N] | "
-        "peak leg force, run [N] | saturated samples | end-stop hits | outcome |"
+        "peak leg force, run [N] | saturated samples | end-stop hits | peak workspace used | time governed [s] | outcome |"
     )
-    lines = [head, "|" + "---|" * 10]
+    lines = [head, "|" + "---|" * 12]
     for r in rows:
         if r.get("error"):
-            cells = [r["case"], r["set"], r["varies"], *(["n/a"] * 6), outcome_cell(r)]
+            cells = [r["case"], r["set"], r["varies"], *(["n/a"] * 8), outcome_cell(r)]
         else:
             sat = f"{r['saturated_samples']} / {r['samples']}"
             cells = [
@@ -182,6 +190,8 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
                 _num(r["peak_leg_force_run_N"], 4),
                 sat,
                 str(r["end_stop_hits"]),
+                _num(None if r.get("peak_workspace") is None else 100 * r["peak_workspace"], suffix=" %"),
+                _num(r.get("time_governed_s"), 4),
                 outcome_cell(r),
             ]
         lines.append("| " + " | ".join(cells) + " |")
@@ -194,8 +204,9 @@ def _report(rows: Sequence[dict[str, Any]], duration: float | None) -> str:
         "# Robustness report\n\n"
         f"Main job and robustness scenarios (cosim/scenarios/robustness/), {span}; figures from each run's summary.json "
         "(attenuation: legs-locked RMS over the run's RMS in the metric window; saturated samples: communication points "
-        "with max |f| at the force limit, whole run, from timeseries.csv; a run that stopped early is measured over what it "
-        "ran). Checked set: what the controller must hold; reported: measured, not pass/fail.\n\n" + markdown_table(rows) + "\n"
+        "with max |f| at the force limit, whole run, from timeseries.csv; a run that stopped early is measured over the whole "
+        "periods it ran, n/a if none; workspace used: max_i |l_i - l0_i| / stroke, 100 % at an end stop). "
+        "Checked set: what the controller must hold; reported: measured, not pass/fail.\n\n" + markdown_table(rows) + "\n"
     )
 
 

@@ -66,6 +66,7 @@ METRIC_GROUPS = (
     "uncontrolled_baseline",
     "translation_attenuation",
     "rotation_attenuation",
+    "governor",
     "real_time_factor",
     "saturated_samples",
     "samples",

@@ -32,7 +32,7 @@ from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types,
 from cosim.fmu_controller import FMUController, remove_stale_extractions
 from cosim.master import Controller, ControllerError, MasterSettings, NoiseLevels, RunResult, ZeroForces, run_cosimulation
 from cosim.metrics.online import MetricPlan
-from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline
+from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline, withhold_window_figures
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
 from cosim.report.tables import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
 from cosim.scenario.schema import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, ScenarioError, load_scenario, resolve
@@ -298,6 +298,12 @@ def _evaluate(
     baseline = locked_leg_baseline(spec.params, spec.base_motion, record.t[::stride]) if len(record) else None
     ref_p = np.asarray(run.settings.ref_p)
     metrics = compute_metrics(record, run.settings.H, ref_p, spec.sigma_p, spec.window_period, spec.settled_at, baseline)
+    if not result.completed and not metrics["window"]["count"]:  # stopped before one whole period after settling
+        metrics = withhold_window_figures(
+            metrics,
+            f"the run stopped at t = {result.t_end:.6g} s ({result.stop_reason}) before its metric window (whole "
+            f"{spec.window_period:.6g} s periods after settling at {spec.settled_at:.6g} s) had one whole period",
+        )
     metrics["real_time_factor"] = result.real_time_factor
     timings["baseline_and_metrics"] = time.perf_counter() - a
     return baseline, metrics
@@ -562,6 +568,17 @@ def _times(ratio: float | None) -> str:
     return "n/a" if ratio is None else f"{_fmt(ratio)}x"
 
 
+def _governor_line(g: dict[str, Any] | None) -> str:
+    """The workspace governor's line of the summary: time governed, peak riding fractions, peak workspace used."""
+    if not g or g.get("peak_workspace") is None:
+        return "  workspace: not reported by the controller"
+    ride = g["peak_ride"]
+    return (
+        f"  workspace: peak {_fmt(g['peak_workspace'], 100, ' %', 3)} of the stroke; governed {g['time_governed_s']:.2f} s "
+        f"(peak riding fractions: translation {_fmt(ride[0])}, rotation {_fmt(ride[1])})"
+    )
+
+
 def summary_text(outcome: RunOutcome) -> str:
     """The one-screen summary printed at the end of a run."""
     s, m = outcome.summary, outcome.metrics
@@ -577,7 +594,10 @@ def summary_text(outcome: RunOutcome) -> str:
         f"{s['real_time_factor_end_to_end']['with_rendering']:.1f}x with plots and animation",
         (
             f"  metric window: {w['count']} x {w['period_s']:.4g} s from t = {w['start_s']:.2f} s"
-            if w["complete"]
+            + ("" if s["completed"] else " (the run stopped: the whole periods it ran)")
+            if w["count"]
+            else f"  metric window not reached: {w['reason']}; no window figures"
+            if w.get("reason")
             else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
             "time-domain figures over what there is, no spectral split"
         ),
@@ -597,6 +617,7 @@ def summary_text(outcome: RunOutcome) -> str:
             else f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
             f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}"
         ),
+        _governor_line(m.get("governor")),
         f"  end-stop hits {m['end_stop_hits']}; max cond(J_T) {_fmt(m['max_jacobian_cond'])}; "
         f"max closure residual {_fmt(m['max_closure_residual_m'], unit=' m')}",
         f"  outputs: {outcome.folder}",

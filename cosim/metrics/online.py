@@ -260,7 +260,7 @@ class MetricAccumulator:
                 "end_s": float((plan.t0 + (w.stop - 1) * plan.H) + plan.H),
             }
         metrics: dict[str, Any] = {
-            "window": window | {"settled_at_s": plan.settled_at},
+            "window": window | {"settled_at_s": plan.settled_at, "reason": None},
             "translation_error": self._translation(),
             "rotation": self._rotation(),
             "leg_force": self._leg_force(),

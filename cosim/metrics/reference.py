@@ -24,7 +24,17 @@ from cosim.recorder import RunRecord, RunSeries, rotation_angle, to_euler
 from model.base_motion import BaseMotion, sample
 from model.parameters import StewartParameters
 
-__all__ = ["Baseline", "Window", "baseline_figures", "compute_metrics", "locked_leg_baseline", "metric_window", "spectral_components"]
+__all__ = [
+    "WINDOW_FIGURES",
+    "Baseline",
+    "Window",
+    "baseline_figures",
+    "compute_metrics",
+    "locked_leg_baseline",
+    "metric_window",
+    "spectral_components",
+    "withhold_window_figures",
+]
 
 
 @dataclass(frozen=True)
@@ -193,7 +203,7 @@ def compute_metrics(
     rotation = _rotation_stats(record.top_q[rows])
     f = record.f_cmd[rows]
     metrics: dict[str, Any] = {
-        "window": win.as_dict(t, H) | {"settled_at_s": settled_at},
+        "window": win.as_dict(t, H) | {"settled_at_s": settled_at, "reason": None},
         "translation_error": _translation(e, H, sigma_p, spectral=win.complete and win.stop > win.start),
         "rotation": rotation,
         "leg_force": {
@@ -205,9 +215,35 @@ def compute_metrics(
         "end_stop_hits": record.final_end_stop_hits,
         "max_jacobian_cond": record.max_jacobian_cond,
         "max_closure_residual_m": record.max_closure_residual,
+        "governor": record.governor(H),
     }
     metrics |= _attenuation(t, record, rows, ref_p, baseline)
     return metrics
+
+
+WINDOW_FIGURES = ("translation_error", "rotation", "leg_force", "uncontrolled_baseline", "translation_attenuation", "rotation_attenuation")
+"""The metrics over the metric window (``leg_force.peak_whole_run_N`` excepted): null when the window was not reached."""
+
+
+def _nulled(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _nulled(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_nulled(v) for v in value]
+    return None
+
+
+def withhold_window_figures(metrics: dict[str, Any], reason: str) -> dict[str, Any]:
+    """``metrics`` of a run whose metric window was not reached (it stopped early): every window figure null (the same keys,
+    numbers or null), the reason in ``window.reason``, the window's rows (what there was) kept."""
+    out = dict(metrics)
+    for key in WINDOW_FIGURES:
+        if key in out:
+            out[key] = _nulled(out[key])
+    if isinstance(out.get("leg_force"), dict):
+        out["leg_force"]["peak_whole_run_N"] = metrics["leg_force"]["peak_whole_run_N"]
+    out["window"] = {**metrics["window"], "complete": False, "reason": reason}
+    return out
 
 
 NO_DISTURBANCE = 1e-9

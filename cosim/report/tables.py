@@ -74,12 +74,23 @@ def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], n
         (["end_stop_hits"], record.end_stop_hits[:, None]),
         (["deck_Fx_N", "deck_Fy_N", "deck_Fz_N", "deck_tx_Nm", "deck_ty_Nm", "deck_tz_Nm"], record.deck_wrench),
         (["energy_J"], record.energy[:, None]),
+        (["ref_used_x_m", "ref_used_y_m", "ref_used_z_m"], _or_nan(record.ref_used_p, len(record), 3)),
+        (_cols("ref_used_", _Q), _or_nan(record.ref_used_q, len(record), 4)),
+        (["ride_translation", "ride_rotation"], _or_nan(record.ride, len(record), 2)),
+        (["workspace"], _or_nan(record.workspace, len(record), 0)[:, None]),
     ]
     header = [name for names, _ in blocks for name in names]
     if not len(record):
         return header, np.empty((0, len(header)))
     data = np.hstack([np.asarray(a, dtype=float).reshape(len(record), -1) for _, a in blocks])
     return header, data
+
+
+def _or_nan(x: np.ndarray | None, n: int, width: int) -> np.ndarray:
+    """A channel a record may lack (the workspace governor's): NaN rows in its place."""
+    if x is not None:
+        return x
+    return np.full((n, width) if width else n, np.nan)
 
 
 def timeseries_header(ref_p: np.ndarray) -> str:

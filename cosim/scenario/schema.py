@@ -132,6 +132,7 @@ class CsvBaseConfig(_Strict):
 
     type: Literal["csv"]
     path: Path
+    scale: FiniteFloat = Field(1.0, gt=0, description="multiplies every pose column: the same sea, bigger or smaller")
 
 
 class StillBaseConfig(_Strict):
@@ -387,14 +388,14 @@ def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, he
         return motion, sigma, period, cfg.start + cfg.ramp_time
     if isinstance(cfg, CsvBaseConfig):
         try:
-            motion = _csv_motion(here / cfg.path)
+            motion = _csv_motion(here / cfg.path, cfg.scale)
         except ValueError as exc:
             raise ScenarioError(f"{source}: base_motion.path = '{cfg.path}': {exc}") from None
         return motion, params.sigma_p, window_period(params.sigma_p, []), 0.0
     return StillBase(), params.sigma_p, window_period(params.sigma_p, []), 0.0
 
 
-def _csv_motion(path: Path) -> TabulatedBaseMotion:
+def _csv_motion(path: Path, scale: float = 1.0) -> TabulatedBaseMotion:
     """TabulatedBaseMotion.from_csv with the checks it leaves to numpy: at least two rows, every value finite."""
     import warnings
 
@@ -414,7 +415,7 @@ def _csv_motion(path: Path) -> TabulatedBaseMotion:
         row = int(np.argwhere(~np.isfinite(data))[0][0])
         raise ValueError(f"base-motion CSV {path}: data row {row + 1} has a value that is not finite")
     try:
-        return TabulatedBaseMotion.from_csv(path)
+        return TabulatedBaseMotion.from_csv(path, scale)
     except (IndexError, TypeError) as exc:
         raise ValueError(f"base-motion CSV {path}: {exc}") from None
 

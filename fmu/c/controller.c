@@ -279,7 +279,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (j = 0; j < 3; j++) {
         sample->e[j] = ref_p[j] - in->top_p[j];
         x_a[j] = in->top_p[j] - ref_p[j];
-        x_a[3 + j] = in->top_v[j];
+        x_a[3 + j] = in->top_v[j] - sample->ws.ref_v[j]; /* the reference's velocity: 0 unless governed */
     }
     for (j = 0; j < CONTROLLER_STATES; j++) x_a[6 + j] = state->x[j];
     for (i = 0; i < 3; i++) {
@@ -292,7 +292,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 5: eq. (22) per axis plus the resonators, body torque, sgn(0) = +1 */
     sign_eta = q_e[0] >= 0.0 ? 1.0 : -1.0;
     for (j = 0; j < 3; j++) {
-        double u = -p->k1[j] * sign_eta * q_e[1 + j] - p->k2[j] * in->top_omega[j];
+        double u = -p->k1[j] * sign_eta * q_e[1 + j] - p->k2[j] * (in->top_omega[j] - sample->ws.ref_w[j]);
         sample->e_rot[j] = -sign_eta * q_e[1 + j];
         if (p->internal_model) {
             for (c = 0; c < CONTROLLER_ROT_STATES; c++) u += p->rot_K[j][c] * state->x_rot[j][c];

@@ -298,11 +298,32 @@ static void limit_step(const WorkspaceParams *ws, double T, double s, double rat
     *rate_out = (next - s) / T;
 }
 
+/* The governed reference's twist: a difference over WORKSPACE_RATE_STEP of the pose on the deck extrapolated at its twist with
+ * the fractions moving at their rates (fmu/workspace.py, reference_twist); zero at s = 0 at rest, and where undefined. */
+static void reference_twist(const Governor *g, const WorkspaceState *st, WorkspaceResult *out) {
+    const double h = WORKSPACE_RATE_STEP, *a = out->ref_q;
+    double later[2], p2[3], b[4], R[3][3];
+    int k;
+    if (st->s[0] == 0.0 && st->s[1] == 0.0 && st->rate[0] == 0.0 && st->rate[1] == 0.0) return;
+    for (k = 0; k < 2; k++) {
+        later[k] = st->s[k] + h * st->rate[k];
+        if (later[k] < 0.0) later[k] = 0.0;
+        if (later[k] > 1.0) later[k] = 1.0;
+    }
+    if (!governed_pose(g, &g->soon, later, p2, b, R)) return;
+    for (k = 0; k < 3; k++) out->ref_v[k] = (p2[k] - out->ref_p[k]) / h;
+    /* 2 vec(q^* q2) / h */
+    out->ref_w[0] = 2.0 * (a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2]) / h;
+    out->ref_w[1] = 2.0 * (a[0] * b[2] + a[1] * b[3] - a[2] * b[0] - a[3] * b[1]) / h;
+    out->ref_w[2] = 2.0 * (a[0] * b[3] - a[1] * b[2] + a[2] * b[1] - a[3] * b[0]) / h;
+}
+
 void workspace_govern(const WorkspaceParams *ws, const double anchor_top[N][3], const double anchor_base[N][3], double T,
                       const WorkspaceDeck *deck, const WorkspaceState *state, WorkspaceResult *out) {
     Governor g;
     double R[3][3];
     int k;
+    for (k = 0; k < 3; k++) out->ref_v[k] = out->ref_w[k] = 0.0;
     if (!ws->enabled) {
         for (k = 0; k < 2; k++) out->next.s[k] = out->next.rate[k] = out->target[k] = 0.0;
         for (k = 0; k < 3; k++) out->ref_p[k] = deck->r[k];
@@ -316,12 +337,14 @@ void workspace_govern(const WorkspaceParams *ws, const double anchor_top[N][3], 
     g.r = deck->r;
     deck_pose(&g, deck->p, deck->q, deck->v, deck->w, 0.0, &g.now);
     if (ws->look_ahead > 0.0) deck_pose(&g, deck->p, deck->q, deck->v, deck->w, ws->look_ahead, &g.ahead);
-    if (ws->velocity_limit > 0.0) deck_pose(&g, deck->p, deck->q, deck->v, deck->w, WORKSPACE_RATE_STEP, &g.soon);
+    deck_pose(&g, deck->p, deck->q, deck->v, deck->w, WORKSPACE_RATE_STEP, &g.soon);
     search_target(&g, state->s, out->target);
     for (k = 0; k < 2; k++) limit_step(ws, T, state->s[k], state->rate[k], out->target[k], &out->next.s[k], &out->next.rate[k]);
     if (!governed_pose(&g, &g.now, out->next.s, out->ref_p, out->ref_q, R)) { /* the legs' directions do not span space */
         for (k = 0; k < 3; k++) out->ref_p[k] = deck->r[k];
+        return;
     }
+    reference_twist(&g, &out->next, out);
 }
 
 double workspace_used(const WorkspaceParams *ws, const double length[N]) {

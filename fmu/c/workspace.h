@@ -46,12 +46,14 @@ typedef struct {
     double r[3];    /* [m] ref.p, the set reference */
 } WorkspaceDeck;
 
-/* One sample: the fractions and rates to commit, the target, the reference pose used. */
+/* One sample: the fractions and rates to commit, the target, the reference pose used and its twist. */
 typedef struct {
     WorkspaceState next;
     double target[2];
     double ref_p[3];
     double ref_q[4];
+    double ref_v[3]; /* [m/s] the reference's velocity, world (0 while the set reference is used) */
+    double ref_w[3]; /* [rad/s] its angular velocity, in its own frame */
 } WorkspaceResult;
 
 /* One sample of the governor from its state; off, the set reference passes through and the state stays zero. */

@@ -26,9 +26,14 @@ _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
 def geometric_stiffness(
-    params: StewartParameters, forces: np.ndarray, step: float = 1e-5, base: tuple[np.ndarray, np.ndarray] | None = None
+    params: StewartParameters,
+    forces: np.ndarray,
+    step: float = 1e-5,
+    base: tuple[np.ndarray, np.ndarray] | None = None,
+    pose: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """6 x 6 ``d(J_T^T f)/dx`` with the top at home for fixed leg ``forces`` [N], by central differences of step ``step`` (m and rad).
+    """6 x 6 ``d(J_T^T f)/dx`` with the top at ``pose`` = (p, q) (default home) for fixed leg ``forces`` [N], by central
+    differences of step ``step`` (m and rad).
 
     Columns: top displacement dp (world) then rotation dphi (world, ``q = exp(dphi) q_home``);
     rows: world force then world torque about the top centre. ``base`` = (p_B, q_B), default the base at the origin.
@@ -38,12 +43,12 @@ def geometric_stiffness(
         raise ValueError(f"forces must be 6 finite leg forces [N], got {forces!r}")
     if not step > 0:
         raise ValueError(f"step must be positive, got {step!r}")
-    home = np.asarray(params.home_position, dtype=float)
+    p0, q0 = (np.asarray(params.home_position, dtype=float), _IDENTITY) if pose is None else pose
     p_B, q_B = (np.zeros(3), _IDENTITY) if base is None else base
 
     def wrench(dx: np.ndarray) -> np.ndarray:
-        q = kin.rot_to_quat(kin.exp_so3(dx[3:]))
-        return kin.top_jacobian(params, home + dx[:3], q, p_B, q_B).T @ f
+        q = kin.quat_multiply(kin.rot_to_quat(kin.exp_so3(dx[3:])), q0)  # rotation applied on the left (world)
+        return kin.top_jacobian(params, p0 + dx[:3], q, p_B, q_B).T @ f
 
     K = np.empty((6, 6))
     for i in range(6):

@@ -92,23 +92,36 @@ def extreme_base_poses(params: StewartParameters) -> dict[str, tuple[np.ndarray,
     return poses
 
 
-def _holding_stiffness(params: StewartParameters, base: tuple[np.ndarray, np.ndarray], weight: float) -> np.ndarray:
-    """The geometric stiffness of the leg forces that hold ``weight`` [N] with the top at home and the base at ``base``."""
-    pose = (np.asarray(params.home_position, dtype=float), _IDENTITY, *base)
+def _top_pose(params: StewartParameters, top: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+    return (np.asarray(params.home_position, dtype=float), _IDENTITY) if top is None else top
+
+
+def _holding_stiffness(
+    params: StewartParameters, base: tuple[np.ndarray, np.ndarray], weight: float, top: tuple[np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
+    """The geometric stiffness of the leg forces that hold ``weight`` [N] with the top at ``top`` (default home) and the base
+    at ``base``."""
+    pose = (*_top_pose(params, top), *base)
     f = np.linalg.solve(kin.top_jacobian(params, *pose).T, np.array([0.0, 0.0, weight, 0.0, 0.0, 0.0]))
-    return geometric_stiffness(params, f, base=base)
+    return geometric_stiffness(params, f, pose=pose[:2], base=base)
 
 
 def plant_model(
-    params: StewartParameters, mass: float, damping: float, leg_scale: float, base: tuple[np.ndarray, np.ndarray]
+    params: StewartParameters,
+    mass: float,
+    damping: float,
+    leg_scale: float,
+    base: tuple[np.ndarray, np.ndarray],
+    top: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> PlantModel:
-    """The linearised mechanism of one case (module docstring); ``mass`` [kg] is the top with its payload."""
+    """The linearised mechanism of one case (module docstring); ``mass`` [kg] is the top with its payload; ``top`` the pose
+    (p, q) it is linearised at, default home (the workspace governor's reference poses are others)."""
     legs = params.legs
     scaled = params.with_updates({"legs": {"cylinder_mass": legs.cylinder_mass * leg_scale, "piston_mass": legs.piston_mass * leg_scale}})
-    pose = (np.asarray(params.home_position, dtype=float), _IDENTITY, *base)
+    pose = (*_top_pose(params, top), *base)
     M = block_diag(mass * np.eye(3), np.diag(params.top.inertia)) + legs_effective_inertia(scaled, pose).matrix
     J = kin.top_jacobian(params, *pose)
-    return PlantModel(M, damping * J.T @ J, _holding_stiffness(params, base, mass * params.gravity))
+    return PlantModel(M, damping * J.T @ J, _holding_stiffness(params, base, mass * params.gravity, top))
 
 
 def _plant_transition(plant: PlantModel, T: float, lag: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -143,9 +156,18 @@ def _controller_transitions(params: StewartParameters, rot: RotationGains) -> tu
 
 
 def sampled_loop(
-    params: StewartParameters, K: np.ndarray, rot: RotationGains, plant: PlantModel, delay: int = 0, lag: float = 0.0
+    params: StewartParameters,
+    K: np.ndarray,
+    rot: RotationGains,
+    plant: PlantModel,
+    delay: int = 0,
+    lag: float = 0.0,
+    attitude: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Transition over T of the closed loop: plant (12 or 18), delayed copy (12 if ``delay``), translation (15), rotation states."""
+    """Transition over T of the closed loop: plant (12 or 18), delayed copy (12 if ``delay``), translation (15), rotation states.
+    ``attitude``: the rotation matrix of the top (and reference) attitude linearised about, default level; the rotation law
+    acts in its body frame (errors ``R^T dphi / 2``, ``R^T omega``; torque ``R u_tau``)."""
+    R0 = np.eye(3) if attitude is None else np.asarray(attitude, dtype=float)
     if delay not in (0, 1):
         raise ValueError(f"delay must be 0 or 1 sample, got {delay}")
     T = params.controller.sample_period
@@ -156,14 +178,16 @@ def sampled_loop(
     n = iR + nR
     seen = np.zeros((12, n))  # what the controller measures: [dp, v, dphi, omega] now or one sample ago
     seen[:, (iD if delay else 0) : (iD if delay else 0) + 12] = np.eye(12)
-    dp, v, dphi, omega = seen[0:3], seen[6:9], seen[3:6], seen[9:12]
+    dp, v = seen[0:3], seen[6:9]
+    dphi, omega = R0.T @ seen[3:6], R0.T @ seen[9:12]  # body frame of the linearisation attitude
     wrench = np.zeros((6, n))
     wrench[:3] = K[:, :3] @ dp + K[:, 3:6] @ v
     wrench[:3, iT:iR] = K[:, 6:]
-    wrench[3:] = -np.diag(rot.k1) @ (0.5 * dphi) - np.diag(rot.k2) @ omega
+    tau = -np.diag(rot.k1) @ (0.5 * dphi) - np.diag(rot.k2) @ omega
     nr = nR // 3
     for j in range(3):
-        wrench[3 + j, iR + j * nr : iR + (j + 1) * nr] += rot.K_res[j]
+        tau[j, iR + j * nr : iR + (j + 1) * nr] += rot.K_res[j]
+    wrench[3:] = R0 @ tau
     Z = np.zeros((n, n))
     Z[:nX] = Gam_w @ wrench
     Z[:nX, :nX] += Phi_p
