@@ -15,7 +15,7 @@ import yaml
 from cosim.campaign import robustness
 from cosim.execution.runner import load
 from cosim.run import main as run_main
-from cosim.scenario.schema import load_scenario
+from cosim.scenario.loading import load_scenario
 from model.parameters import LegParameters
 
 REPO = Path(__file__).resolve().parents[1]

@@ -7,7 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from cosim.scenario.schema import ScenarioError, load_scenario, resolve, window_period
+from cosim.scenario.loading import load_scenario
+from cosim.scenario.resolve import resolve, window_period
+from cosim.scenario.schema import ScenarioError
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 SHIPPED = sorted(SCENARIOS.glob("*.yaml"))

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from cosim.campaign.spec import load_sweep
-from cosim.scenario.schema import load_scenario
+from cosim.scenario.loading import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 SWEEPS = REPO / "cosim" / "sweeps"

@@ -1,7 +1,7 @@
 """Loading a sweep file (schema and format: :mod:`cosim.campaign.schema`) and expanding it into cases before any runs.
 
 :func:`load_sweep` reads, validates and expands a file into :class:`Case` objects, each a complete scenario mapping
-checked by the scenario schema and :func:`cosim.scenario.schema.resolve`, so a bad value fails here, never on a worker. The
+checked by the scenario schema and :func:`cosim.scenario.resolve.resolve`, so a bad value fails here, never on a worker. The
 cases are the cartesian product of the axes blocks (a grid: the product of its axes; a zip: its axes element by
 element; random: ``count`` draws; cases: the named cases in order), numbered in that order.
 """
@@ -33,7 +33,9 @@ from cosim.campaign.schema import (
     Variable,
     ZipBlock,
 )
-from cosim.scenario.schema import ResolvedScenario, Scenario, ScenarioError, _UniqueKeyLoader, format_validation, resolve
+from cosim.scenario.loading import UniqueKeyLoader, format_validation
+from cosim.scenario.resolve import ResolvedScenario, resolve
+from cosim.scenario.schema import Scenario, ScenarioError
 from model.parameters import StewartParameters
 
 __all__ = ["METRIC_GROUPS", "Case", "Sweep", "SweepError", "SweepFile", "check_path", "load_sweep", "set_path"]
@@ -233,7 +235,7 @@ def _read_yaml(path: Path, what: str) -> Any:
     except (OSError, UnicodeDecodeError) as exc:
         raise SweepError(f"{path}: cannot read the {what}: {exc}") from None
     try:
-        return yaml.load(text, Loader=_UniqueKeyLoader)
+        return yaml.load(text, Loader=UniqueKeyLoader)
     except yaml.YAMLError as exc:
         raise SweepError(f"{path}: not valid YAML: {exc}") from None
 

@@ -159,7 +159,8 @@ def _saturation(series: Any, force_limit: float) -> tuple[int, int]:
 
 def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     from cosim.execution.runner import run_in_memory, run_prepared
-    from cosim.scenario.schema import Scenario, resolve
+    from cosim.scenario.resolve import resolve
+    from cosim.scenario.schema import Scenario
 
     data = dict(task.data)
     if task.fmu_sha256 is not None and fmu is not None:

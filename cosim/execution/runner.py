@@ -35,7 +35,9 @@ from cosim.metrics.online import MetricPlan
 from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
 from cosim.report.tables import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
-from cosim.scenario.schema import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, ScenarioError, load_scenario, resolve
+from cosim.scenario.loading import load_scenario
+from cosim.scenario.resolve import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, resolve
+from cosim.scenario.schema import ScenarioError
 from model.plant import Plant, PlantInputError
 
 __all__ = [
@@ -468,7 +470,7 @@ def _summary(
 
 # ---- a scenario file ------------------------------------------------------------------------
 def estimate(specs: list[ResolvedScenario]) -> tuple[int, int]:
-    """([B] memory, [B] disk) the runs need beyond the libraries (``cosim.scenario.schema.MEMORY_PER_STEP``, ``DISK_PER_STEP``)."""
+    """([B] memory, [B] disk) the runs need beyond the libraries (``cosim.scenario.resolve.MEMORY_PER_STEP``, ``DISK_PER_STEP``)."""
     steps = sum(s.steps for s in specs)
     extra = sum(12 * 2**20 if s.scenario.outputs.animation else 2 * 2**20 for s in specs)  # figures, animation, small files
     return steps * MEMORY_PER_STEP, steps * DISK_PER_STEP + extra
@@ -482,7 +484,7 @@ def _check_memory(specs: list[ResolvedScenario], need: int) -> None:
     if need > available // 2:
         raise ScenarioError(
             f"{specs[0].source}: duration = {specs[0].scenario.duration!r}: the run keeps ~{need / 2**20:.0f} MiB of time series in memory "
-            f"(cosim.scenario.schema.MEMORY_PER_STEP = {MEMORY_PER_STEP} B a step), "
+            f"(cosim.scenario.resolve.MEMORY_PER_STEP = {MEMORY_PER_STEP} B a step), "
             f"more than half of the {available / 2**20:.0f} MiB available"
         )
 
