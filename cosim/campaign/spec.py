@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import Annotated, Any, Union
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ValidationError
 
 from cosim.campaign.schema import (
@@ -33,9 +32,10 @@ from cosim.campaign.schema import (
     Variable,
     ZipBlock,
 )
-from cosim.scenario.loading import UniqueKeyLoader, format_validation
+from cosim.scenario.loading import format_validation
 from cosim.scenario.resolve import ResolvedScenario, resolve
 from cosim.scenario.schema import Scenario, ScenarioError
+from cosim.scenario.yaml_input import read_yaml
 from model.parameters import StewartParameters
 
 __all__ = ["METRIC_GROUPS", "Case", "Sweep", "SweepError", "SweepFile", "check_path", "load_sweep", "set_path"]
@@ -230,14 +230,7 @@ def _format_errors(source: Path, exc: ValidationError) -> str:
 
 # ---- loading --------------------------------------------------------------------------------------
 def _read_yaml(path: Path, what: str) -> Any:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SweepError(f"{path}: cannot read the {what}: {exc}") from None
-    try:
-        return yaml.load(text, Loader=UniqueKeyLoader)
-    except yaml.YAMLError as exc:
-        raise SweepError(f"{path}: not valid YAML: {exc}") from None
+    return read_yaml(path, what, SweepError)  # bounded: size, nodes with aliases expanded, depth
 
 
 def _absolute_files(data: dict[str, Any], here: Path) -> None:

@@ -9,12 +9,23 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import ValidationError
 
 from cosim.scenario.schema import Scenario, ScenarioError
+from cosim.scenario.yaml_input import UniqueKeyLoader, read_yaml
 
 __all__ = ["UniqueKeyLoader", "format_validation", "load_scenario"]
+
+
+MAX_SHOWN = 200
+"""characters of a refused value shown in a message (a huge list where a number goes is cut, not printed whole)."""
+MAX_ERRORS = 20
+"""errors listed in a message; the rest are counted."""
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= MAX_SHOWN else f"{text[:MAX_SHOWN]}... ({len(text)} characters)"
 
 
 def _field_path(loc: tuple[Any, ...]) -> str:
@@ -32,54 +43,26 @@ def format_validation(
 ) -> str:
     """One line per error, naming the file, the field (``field_path`` of pydantic's location) and the value."""
     lines = []
-    for err in exc.errors():
+    for err in exc.errors()[:MAX_ERRORS]:
         field = field_path(err["loc"])
         if err["type"] == "missing":
             lines.append(f"{source}: {field}: required field is missing")
         elif err["type"] == "extra_forbidden":
-            lines.append(f"{source}: {field} = {err.get('input')!r}: unknown key (not part of the {schema} schema)")
+            lines.append(f"{source}: {field} = {_shown(err.get('input'))}: unknown key (not part of the {schema} schema)")
         else:
-            lines.append(f"{source}: {field} = {err.get('input')!r}: {err['msg']}")
+            lines.append(f"{source}: {field} = {_shown(err.get('input'))}: {err['msg']}")
+    if exc.error_count() > MAX_ERRORS:
+        lines.append(f"{source}: ... and {exc.error_count() - MAX_ERRORS} more errors")
     return "\n".join(lines)
-
-
-class UniqueKeyLoader(yaml.SafeLoader):
-    """yaml.SafeLoader that refuses a mapping with the same key twice (PyYAML keeps the last one silently)."""
-
-    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
-        seen: dict[Any, Any] = {}
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
-            try:
-                duplicate = key in seen
-            except TypeError:
-                continue  # unhashable key: the base constructor reports it
-            if duplicate:
-                raise yaml.constructor.ConstructorError(
-                    "while constructing a mapping", node.start_mark, f"found duplicate key {key!r}", key_node.start_mark
-                )
-            seen[key] = key_node
-        return super().construct_mapping(node, deep=deep)
 
 
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
     """Read and validate a scenario file; ``overrides`` replace top-level keys (e.g. ``{"duration": 2.0}``).
 
-    The file must be UTF-8 YAML without duplicate keys.
+    The file must be UTF-8 YAML without duplicate keys, within the limits of ``cosim.scenario.yaml_input``.
     """
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario file: {exc.strerror}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ScenarioError(f"{path}: not a UTF-8 text file (byte {exc.start}: {raw[exc.start : exc.start + 1]!r})") from None
-    try:
-        data = yaml.load(text, Loader=UniqueKeyLoader)  # a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
+    data = read_yaml(path, "scenario file", ScenarioError)
     if not isinstance(data, dict):
         raise ScenarioError(f"{path}: expected a mapping of scenario fields, got {type(data).__name__}")
     data = {**data, **(overrides or {})}

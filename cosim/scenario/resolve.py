@@ -10,8 +10,9 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
+from cosim.scenario.base_csv import read_base_csv
 from cosim.scenario.schema import CsvBaseConfig, PaperWavesConfig, PlantType, Scenario, ScenarioError
-from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion
+from model.base_motion import BaseMotion, PaperWaves, StillBase
 from model.parameters import ParameterError, StewartParameters
 
 __all__ = ["DISK_PER_STEP", "MAX_STEPS", "MEMORY_PER_STEP", "ResolvedScenario", "resolve", "window_period"]
@@ -124,36 +125,11 @@ def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, he
         return motion, sigma, period, cfg.start + cfg.ramp_time
     if isinstance(cfg, CsvBaseConfig):
         try:
-            motion = _csv_motion(here / cfg.path)
+            motion = read_base_csv(here / cfg.path, scenario.duration)  # the rows the run needs
         except ValueError as exc:
             raise ScenarioError(f"{source}: base_motion.path = '{cfg.path}': {exc}") from None
         return motion, params.sigma_p, window_period(params.sigma_p, []), 0.0
     return StillBase(), params.sigma_p, window_period(params.sigma_p, []), 0.0
-
-
-def _csv_motion(path: Path) -> TabulatedBaseMotion:
-    """TabulatedBaseMotion.from_csv with the checks it leaves to numpy: at least two rows, every value finite."""
-    import warnings
-
-    import numpy as np
-
-    try:
-        with path.open(encoding="utf-8") as fh:
-            fh.readline()
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # numpy warns on an empty file; the row count below says it
-                data = np.loadtxt(fh, delimiter=",", ndmin=2)
-    except (OSError, ValueError) as exc:  # UnicodeDecodeError is a ValueError
-        raise ValueError(f"cannot read base-motion CSV {path}: {exc}") from None
-    if data.shape[0] < 2:
-        raise ValueError(f"base-motion CSV {path}: {data.shape[0]} data row(s) under the header; need at least 2")
-    if not np.all(np.isfinite(data)):
-        row = int(np.argwhere(~np.isfinite(data))[0][0])
-        raise ValueError(f"base-motion CSV {path}: data row {row + 1} has a value that is not finite")
-    try:
-        return TabulatedBaseMotion.from_csv(path)
-    except (IndexError, TypeError) as exc:
-        raise ValueError(f"base-motion CSV {path}: {exc}") from None
 
 
 def window_period(sigma_p: float, ratios: list[float]) -> float:

@@ -196,3 +196,26 @@ class Scenario(_Strict):
     metrics: MetricsConfig = MetricsConfig()
     outputs: OutputsConfig = OutputsConfig()
     compare: list[PlantType] | None = Field(None, min_length=2, description="run once per plant type and compare")
+
+    @model_validator(mode="after")
+    def _distinct_plants(self) -> Scenario:
+        if self.compare is not None and len(set(self.compare)) != len(self.compare):
+            raise ValueError(f"compare = {self.compare!r}: each plant at most once (each runs into its own sub-folder)")
+        return self
+
+    @model_validator(mode="after")
+    def _name_is_a_folder_name(self) -> Scenario:
+        if self.name is not None and (why := folder_name_problem(self.name)):
+            raise ValueError(f"name = {self.name!r}: {why} (the default run folder is runs/<name>/)")
+        return self
+
+
+def folder_name_problem(name: str) -> str | None:
+    """Why ``name`` cannot be one folder's name (None when it can): empty, '.' or '..', a path separator or a NUL."""
+    if not name.strip():
+        return "empty"
+    if name in (".", ".."):
+        return "not a folder name"
+    if any(c in name for c in "/\\\0"):
+        return "holds a path separator or a NUL character"
+    return None

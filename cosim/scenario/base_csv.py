@@ -1,0 +1,100 @@
+"""A base-motion CSV read as far as the run needs it, in bounded memory.
+
+The file (a header naming t, x, y, z, alpha, beta, gamma; s, m, rad) is read in blocks of lines, and reading stops
+:data:`ROWS_PAST_END` rows after the first row past the run's end: a long recording drives a short run at the cost of
+its first rows only. The cubic spline of ``TabulatedBaseMotion`` is global, but a row's influence decays by a factor of
+about 0.27 per knot, so the rows left out change the motion inside the run by far less than rounding.
+
+Refused, each with the file and the row named: more than :data:`MAX_ROWS` rows needed (the spline keeps ~200 B a
+row), a line longer than :data:`MAX_LINE_CHARS`, fewer than two rows, a value that is not finite or not a number.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from model.base_motion import TabulatedBaseMotion
+
+__all__ = ["MAX_LINE_CHARS", "MAX_ROWS", "ROWS_PAST_END", "read_base_csv"]
+
+MAX_ROWS = 1_000_000
+"""most data rows a run reads from a base-motion CSV (the table and its spline: ~250 MB)."""
+ROWS_PAST_END = 50
+"""rows read beyond the first one past the run's end (the spline's end conditions stay outside the run)."""
+MAX_LINE_CHARS = 4096
+_BLOCK = 20_000  # lines parsed by numpy at a time
+
+
+def _header(fh: object, path: Path) -> list[int]:
+    line = fh.readline(MAX_LINE_CHARS + 1)  # type: ignore[attr-defined]
+    header = [h.strip() for h in line.split(",")]
+    missing = [c for c in TabulatedBaseMotion.COLUMNS if c not in header]
+    if missing:
+        raise ValueError(f"base-motion CSV {path}: missing column(s) {missing}; header is {header[:10]}")
+    return [header.index(c) for c in TabulatedBaseMotion.COLUMNS]
+
+
+def _parse(lines: list[str], first_row: int, path: Path, width: int) -> np.ndarray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            block = np.loadtxt(lines, delimiter=",", ndmin=2)
+        except ValueError as exc:
+            raise ValueError(f"base-motion CSV {path}: data rows {first_row + 1}-{first_row + len(lines)}: {exc}") from None
+    if block.shape[1] < width:
+        raise ValueError(f"base-motion CSV {path}: data row {first_row + 1} has {block.shape[1]} columns; the header names {width}")
+    if not np.all(np.isfinite(block)):
+        row = first_row + int(np.argwhere(~np.isfinite(block))[0][0])
+        raise ValueError(f"base-motion CSV {path}: data row {row + 1} has a value that is not finite")
+    return block
+
+
+def read_base_csv(path: Path, t_end: float) -> TabulatedBaseMotion:
+    """The base motion of ``path`` over ``[t_0, t_end]`` (and :data:`ROWS_PAST_END` rows beyond); raises ValueError naming the file."""
+    blocks: list[np.ndarray] = []
+    rows = 0
+    past_end: int | None = None  # rows still to read once a row is past the end
+    try:
+        with path.open(encoding="utf-8", newline="") as fh:
+            cols = _header(fh, path)
+            width = max(cols) + 1
+            while past_end is None or past_end > 0:
+                lines = []
+                for _ in range(_BLOCK):
+                    line = fh.readline(MAX_LINE_CHARS + 1)
+                    if not line:
+                        break
+                    if len(line) > MAX_LINE_CHARS:
+                        where = f"data row {rows + len(lines) + 1}"
+                        raise ValueError(f"base-motion CSV {path}: {where} is longer than {MAX_LINE_CHARS} characters")
+                    if line.strip():
+                        lines.append(line)
+                if not lines:
+                    break
+                block = _parse(lines, rows, path, width)[:, cols]
+                if past_end is None and (after := np.flatnonzero(block[:, 0] > t_end)).size:
+                    past_end = ROWS_PAST_END + 1 + int(after[0])
+                if past_end is not None:
+                    block = block[:past_end]
+                    past_end -= len(block)
+                blocks.append(block)
+                rows += len(block)
+                if rows > MAX_ROWS:
+                    raise ValueError(
+                        f"base-motion CSV {path}: the run (to t = {t_end:g} s) needs more than {MAX_ROWS} rows of it; "
+                        f"at most {MAX_ROWS} (cosim.scenario.base_csv.MAX_ROWS): shorten the run or resample the file"
+                    )
+    except OSError as exc:
+        raise ValueError(f"cannot read base-motion CSV {path}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"base-motion CSV {path}: not UTF-8 text ({exc.reason})") from None
+    data = np.concatenate(blocks) if blocks else np.empty((0, 7))
+    if data.shape[0] < 2:
+        raise ValueError(f"base-motion CSV {path}: {data.shape[0]} data row(s) under the header; need at least 2")
+    try:
+        return TabulatedBaseMotion(data[:, 0], data[:, 1:])
+    except ValueError as exc:
+        raise ValueError(f"base-motion CSV {path}: {exc}") from None
