@@ -10,11 +10,16 @@ comparison.png, see ``cosim.execution.comparison``) and prints each run's one-sc
 
 The run folder is written in a staging folder beside it and swapped in when complete
 (``cosim.execution.folder``): an interrupted or failed run leaves the previous results in place, and a
-second run into a folder being written is refused. SIGINT, SIGTERM and SIGHUP stop the run
-at the next step and write the outputs with the stop reason.
+second run into a folder being written is refused (the lock is taken before the validation). A run folder owns
+only the files its run wrote (``cosim.execution.ownership``): an ``--out`` holding other files is refused
+(``--force``: they are kept, moved into the new folder), as is one holding the run's own inputs; a symbolic link
+as ``--out`` is followed. SIGINT, SIGTERM and SIGHUP stop the run at the next step and write the outputs with the
+stop reason; from the first statement of this file on (its imports included) a signal that comes before the first
+step stops the run with nothing written.
 
 Exit status: 0 run completed; 1 run stopped early (by the FMU, the plant or a signal; the
-outputs are written, the summary says why); 2 the scenario, its FMU or ``--out`` is invalid,
+outputs are written, the summary says why; a stop before the first step writes nothing and leaves the previous
+results in place); 2 the scenario, its FMU or ``--out`` is invalid,
 or the outputs could not be written (nothing written, the previous results unchanged);
 3 internal error (one line here, the traceback in the staging folder's crash.log, kept).
 """
@@ -32,10 +37,16 @@ if __package__ in (None, ""):  # run as a script path: make the repo importable,
     except ImportError:
         sys.path.insert(0, str(_here.parent))
 
+from cosim.execution.stop import install_early
+
+if __name__ == "__main__" or Path(sys.argv[0]).name == "stewart-run":
+    install_early()  # before the heavy imports below: a stop signal from here on is a stop request, never a traceback
+
 import argparse
 
 from cosim.execution.folder import StopSignals
-from cosim.execution.runner import InternalError, crash_report, run_scenario_file, summary_text
+from cosim.execution.ownership import OwnershipError
+from cosim.execution.runner import InternalError, StoppedBeforeFirstStepError, crash_report, run_scenario_file, summary_text
 from cosim.scenario.schema import ScenarioError
 
 __all__ = ["main"]
@@ -48,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
     parser.add_argument("--no-animation", action="store_true", help="skip animation.html")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an --out that holds files no earlier run wrote (they are kept: moved into the new run folder)",
+    )
     return parser
 
 
@@ -69,11 +85,19 @@ def main(argv: list[str] | None = None) -> int:
 def _main(args: argparse.Namespace) -> int:
     try:
         outcomes = run_scenario_file(
-            args.scenario, args.out, args.duration, False if args.no_animation else None, progress=not args.no_progress
+            args.scenario,
+            args.out,
+            args.duration,
+            False if args.no_animation else None,
+            progress=not args.no_progress,
+            force=args.force,
         )
-    except ScenarioError as exc:
+    except (ScenarioError, OwnershipError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except StoppedBeforeFirstStepError as exc:
+        print(f"stopped: {exc}", file=sys.stderr)
+        return 1
     except InternalError as exc:
         print(f"internal error: {exc} (traceback in {exc.crash_log})", file=sys.stderr)
         return 3

@@ -329,7 +329,7 @@ def test_next_run_finishes_an_interrupted_swap(tmp_path: Path) -> None:
     (tmp_path / "out.staging-999990" / rundir.COMPLETE).write_text("999990\n")
     run_scenario_file(scenario, out, duration=0.2, progress=False)
     assert _summary(out)["steps_done"] == 20
-    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("out")) == ["out", "out.lock"]
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("out")) == ["out"]  # the lock file removed too
 
 
 # ---- through subprocesses --------------------------------------------------------------------------------
@@ -345,16 +345,24 @@ def _start(scenario: Path, out: Path, *extra: str) -> subprocess.Popen:
 
 
 def _wait_running(out: Path, proc: subprocess.Popen, pattern: str = ".timeseries.tmp-*.csv", timeout: float = 60.0) -> Path:
-    """Wait until the child's loop runs (its timeseries.csv is being streamed into the staging folder)."""
+    """Wait until the child's loop runs (its timeseries.csv is being streamed into the staging folder, a step done)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        hits = list(out.parent.glob(f"{out.name}.staging-{proc.pid}/**/{pattern}"))
+        hits = [p for p in out.parent.glob(f"{out.name}.staging-{proc.pid}/**/{pattern}") if _has_rows(p)]
         if hits:
             return hits[0]
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
     proc.kill()
     raise AssertionError("the run did not start")
+
+
+def _has_rows(path: Path) -> bool:
+    """A streamed CSV with its header and at least one data row (the recorder writes rows in blocks)."""
+    try:
+        return path.read_bytes().count(b"\n") >= 2
+    except OSError:
+        return False
 
 
 def _extracted(pid: int) -> list[Path]:

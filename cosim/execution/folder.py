@@ -1,22 +1,27 @@
 """Run folders that never lose or mix results: a lock, a staging folder, atomic files, a swap as the last step.
 
-A run into ``<out>`` (:class:`StagedRun`):
+A run into ``<out>`` (``<out>`` with its symbolic links followed: a link stays a link to the run folder):
 
-1. takes the lock: ``fcntl.flock`` on ``<out>.lock`` (the holder's pid written into it; the kernel
-   releases it when the process dies, SIGKILL included). A second run into the same folder is
-   refused at once (:class:`RunFolderBusyError` names the process);
-2. under the lock, tidies up after earlier runs (:func:`recover`): an interrupted swap (a
+1. takes the lock (:class:`FolderLock`) before anything else, validation included: ``fcntl.flock`` on ``<out>.lock``
+   (the holder's pid written into it; the kernel releases it when the process dies, SIGKILL included; the file is
+   removed on release). A second run into the same folder is refused at once (:class:`RunFolderBusyError` names the
+   process);
+2. checks what ``<out>`` holds (``cosim.execution.ownership``): files no earlier run wrote, an input of the run
+   inside it, or ``<out>`` inside another run's folder are refused (``--force`` keeps such files: they are moved into
+   the new folder at the swap);
+3. under the lock, tidies up after earlier runs (:func:`recover`): an interrupted swap (a
    ``<out>.staging-<pid>`` with ``COMPLETE`` and no ``<out>``) is finished first; then incomplete
-   staging folders and ``<out>.old-*`` are deleted; a staging folder holding ``crash.log`` (an internal
-   error) is kept;
-3. writes every file into ``<out>.staging-<pid>`` (each through :func:`atomic_path`: a temporary
+   staging folders are deleted and of ``<out>.old-*`` only what their runs wrote; a staging folder holding
+   ``crash.log`` (an internal error) is kept;
+4. writes every file into ``<out>.staging-<pid>`` (each through :func:`atomic_path`: a temporary
    name in the same folder, fsync, ``os.replace``);
-4. commits (:meth:`StagedRun.commit`): writes ``COMPLETE``, renames ``<out>`` to ``<out>.old-<pid>``, the
-   staging folder to ``<out>``, deletes the old folder. Until the second rename the previous results
-   are ``<out>`` (or, after a crash between the renames, restored by the next run's step 2).
+5. commits (:meth:`StagedRun.commit`): writes the manifest ``COMPLETE`` (every file the run wrote), moves what the
+   previous ``<out>`` held that its run did not write into the staging folder, renames ``<out>`` to
+   ``<out>.old-<pid>``, the staging folder to ``<out>``, then deletes the old folder's own files. Until the second
+   rename the previous results are ``<out>`` (or, after a crash between the renames, restored by the next run's step 3).
 
 :func:`check_output_location` checks before a run that ``<out>`` can be written and that the
-disk has room. :class:`StopSignals` turns SIGINT, SIGTERM and SIGHUP into a stop request that
+disk has room. :class:`StopSignals` (``cosim.execution.stop``) turns SIGINT, SIGTERM and SIGHUP into a stop request that
 the master's loop polls at every step.
 """
 
@@ -26,19 +31,19 @@ import contextlib
 import fcntl
 import os
 import shutil
-import signal
-import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from types import FrameType
 
+from cosim.execution.ownership import MANIFEST, carry_over, remove_owned, write_manifest
+from cosim.execution.stop import StopSignals
 from cosim.scenario.schema import ScenarioError
 
 __all__ = [
     "COMPLETE",
     "CRASH_LOG",
     "FREE_SPACE_MARGIN",
+    "FolderLock",
     "OutputLocationError",
     "RunFolderBusyError",
     "StagedRun",
@@ -49,7 +54,7 @@ __all__ = [
     "write_text_atomic",
 ]
 
-COMPLETE = "COMPLETE"
+COMPLETE = MANIFEST
 CRASH_LOG = "crash.log"
 FREE_SPACE_MARGIN = 64 * 2**20  # [B] kept free beyond a run's estimated output
 
@@ -138,8 +143,20 @@ def _siblings(target: Path, kind: str) -> list[Path]:
     return sorted((p for p in target.parent.iterdir() if p.name.startswith(prefix) and p.is_dir()), key=lambda p: p.stat().st_mtime)
 
 
+def _discard(p: Path, target: Path) -> str:
+    """Remove an earlier run's leftover ``p``: what its run did not write goes (back) into ``target``, the rest is deleted."""
+    if target.is_dir():
+        carry_over(p, target)
+    left = remove_owned(p)
+    return f"removed {p.name}" if not left else f"kept {p.name}: it holds {left[0]}, which no run of ours wrote"
+
+
 def recover(target: Path) -> list[str]:
-    """Finish an interrupted swap, then delete what earlier runs left (call under the lock). Returns what was done."""
+    """Finish an interrupted swap, then delete what earlier runs left (call under the lock). Returns what was done.
+
+    Only what the earlier runs wrote is deleted (:func:`cosim.execution.ownership.remove_owned`); a staging folder
+    holding ``crash.log`` (an internal error's traceback) is kept for the bug report.
+    """
     done: list[str] = []
     staging = _siblings(target, "staging")
     if not target.exists():
@@ -153,12 +170,14 @@ def recover(target: Path) -> list[str]:
             done.append(f"restored the previous results: {old[-1].name} -> {target.name}")
     for p in _siblings(target, "staging"):
         if (p / CRASH_LOG).exists():
-            continue  # an internal error's traceback and partial files: kept for the bug report
-        shutil.rmtree(p, ignore_errors=True)
-        done.append(f"removed {p.name}")
+            continue
+        if (p / COMPLETE).exists():
+            done.append(_discard(p, target))  # a swap stopped while it carried files over: they go back
+        else:
+            shutil.rmtree(p, ignore_errors=True)  # a staging folder before its manifest holds only what its run wrote
+            done.append(f"removed {p.name}")
     for p in _siblings(target, "old"):
-        shutil.rmtree(p, ignore_errors=True)
-        done.append(f"removed {p.name}")
+        done.append(_discard(p, target))
     return done
 
 
@@ -173,31 +192,93 @@ def _lock_holder(path: Path) -> str:
     return f"process {pid}" + (f" ({cmd})" if cmd else "")
 
 
-class StagedRun:
-    """The lock on ``<target>.lock`` and the staging folder ``<target>.staging-<pid>``; :meth:`commit` swaps it in."""
+class FolderLock:
+    """``fcntl.flock`` on ``<target>.lock``, the holder's pid in it; the file is removed again on release.
+
+    Taken first, before the inputs are validated: of two runs started together into one folder, one holds it and
+    the other is refused at once (:class:`RunFolderBusyError`). Folders created on the way to ``<target>`` are removed
+    again on release when they are still empty (a refused run leaves no trace).
+    """
 
     def __init__(self, target: Path) -> None:
         self.target = Path(target).absolute()
-        self.lock_path = self.target.with_name(self.target.name + ".lock")
+        self.path = self.target.with_name(self.target.name + ".lock")
+        self._fd: int | None = None
+        self._created: list[Path] = []
+
+    def __enter__(self) -> FolderLock:
+        missing = [p for p in [self.target.parent, *self.target.parent.parents] if not p.exists()]
+        try:
+            self.target.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OutputLocationError(f"--out {self.target}: cannot write in {self.target.parent}: {exc.strerror or exc}") from None
+        self._created = missing
+        try:
+            self._fd = self._acquire()
+        except BaseException:
+            self._remove_created()
+            raise
+        return self
+
+    def _acquire(self) -> int:
+        while True:
+            try:
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            except OSError as exc:
+                raise OutputLocationError(
+                    f"--out {self.target}: cannot write in {self.path.parent}: {exc.strerror or exc} (the lock {self.path.name})"
+                ) from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise RunFolderBusyError(
+                    f"--out {self.target}: being written by {_lock_holder(self.path)} (lock {self.path}); "
+                    "wait for it or choose another --out"
+                ) from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except OSError:
+                same = False
+            if same:  # else the holder removed the file between our open and our flock: lock the new one
+                os.ftruncate(fd, 0)
+                os.write(fd, f"{os.getpid()}\n".encode())
+                return fd
+            os.close(fd)
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+    def release(self) -> None:
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(self.path)  # while still held: a process that opened it meanwhile sees another inode and retries
+            os.close(self._fd)
+            self._fd = None
+        self._remove_created()
+
+    def _remove_created(self) -> None:
+        for p in self._created:  # deepest first
+            with contextlib.suppress(OSError):
+                p.rmdir()
+        self._created = []
+
+
+class StagedRun:
+    """The staging folder ``<target>.staging-<pid>`` under a :class:`FolderLock` (its own unless given); :meth:`commit` swaps it in."""
+
+    def __init__(self, target: Path, lock: FolderLock | None = None) -> None:
+        self.target = Path(target).absolute()
+        self.lock = lock
+        self._own_lock = lock is None
         self.staging = _sibling(self.target, "staging", os.getpid())
         self.recovered: list[str] = []
-        self._fd: int | None = None
+        self.kept: list[str] = []
         self.committed = False
 
     def __enter__(self) -> StagedRun:
-        self.target.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            raise RunFolderBusyError(
-                f"--out {self.target}: being written by {_lock_holder(self.lock_path)} (lock {self.lock_path}); "
-                "wait for it or choose another --out"
-            ) from None
-        self._fd = fd
-        os.ftruncate(fd, 0)
-        os.write(fd, f"{os.getpid()}\n".encode())
+        if self.lock is None:
+            self.lock = FolderLock(self.target).__enter__()
         try:
             self.recovered = recover(self.target)
             n = 1
@@ -216,90 +297,25 @@ class StagedRun:
         self.release()
 
     def release(self) -> None:
-        if self._fd is not None:
-            with contextlib.suppress(OSError):
-                os.ftruncate(self._fd, 0)
-            os.close(self._fd)  # closing the last descriptor releases the flock
-            self._fd = None
+        if self._own_lock and self.lock is not None:
+            self.lock.release()
 
     def crash_log(self, text: str) -> Path:
         """Write the traceback of an internal error into the staging folder (kept: :func:`recover` leaves it)."""
         return write_text_atomic(self.staging / CRASH_LOG, text)
 
     def commit(self) -> None:
-        """``COMPLETE``, then target -> ``<target>.old-<pid>``, staging -> target, delete the old folder."""
-        write_text_atomic(self.staging / COMPLETE, f"{os.getpid()}\n")
+        """The manifest ``COMPLETE``; what the previous folder's run did not write moved across; target -> ``<target>.old-<pid>``,
+        staging -> target; then only the old folder's own files deleted."""
+        write_manifest(self.staging, os.getpid())
         _fsync_dir(self.staging)
         old = _sibling(self.target, "old", os.getpid())
         with StopSignals.deferred():
+            self.kept = carry_over(self.target, self.staging)
             if self.target.exists():
                 os.rename(self.target, old)
             os.rename(self.staging, self.target)
             _fsync_dir(self.target.parent)
             self.committed = True
-        shutil.rmtree(old, ignore_errors=True)
-
-
-# ---- signals ------------------------------------------------------------------------------------
-class StopSignals:
-    """SIGINT, SIGTERM and SIGHUP request a stop (polled by the master at every step) instead of killing the process.
-
-    Used as a context manager around a whole run (a ``compare`` run stops as a whole: the request
-    stays set). A second signal does not interrupt the writing of the outputs (only a note on
-    stderr); ``kill -9`` is safe too, the previous results stay in place.
-    """
-
-    SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
-    _active: StopSignals | None = None
-
-    def __init__(self) -> None:
-        self.reason: str | None = None
-        self._previous: dict[int, object] = {}
-        self._outer: StopSignals | None = None
-
-    def __call__(self) -> str | None:
-        """The stop request (None: keep going); what the master polls."""
-        return self.reason
-
-    def _handler(self, signum: int, frame: FrameType | None) -> None:
-        name = signal.Signals(signum).name
-        if self.reason is None:
-            self.reason = f"stopped by {name}"
-            print(f"\n{name}: stopping at the next step and writing the outputs", file=sys.stderr, flush=True)
-        else:
-            print(f"\n{name}: already stopping, writing the outputs (the previous results stay until the last step)", file=sys.stderr)
-
-    def __enter__(self) -> StopSignals:
-        import threading
-
-        if threading.current_thread() is threading.main_thread():
-            for s in self.SIGNALS:
-                self._previous[s] = signal.signal(s, self._handler)
-        self._outer = StopSignals._active
-        if self._outer is not None and self.reason is None:
-            self.reason = self._outer.reason  # a signal before this run started (while validating)
-        StopSignals._active = self
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for s, h in self._previous.items():
-            signal.signal(s, h)  # type: ignore[arg-type]
-        self._previous.clear()
-        if self._outer is not None and self._outer.reason is None:
-            self._outer.reason = self.reason
-        StopSignals._active = self._outer
-
-    @staticmethod
-    @contextlib.contextmanager
-    def deferred() -> Iterator[None]:
-        """Block the stop signals for a few system calls (the swap), so that no handler runs in between."""
-        mask = set(StopSignals.SIGNALS)
-        try:
-            old = signal.pthread_sigmask(signal.SIG_BLOCK, mask)
-        except (OSError, ValueError):
-            old = None
-        try:
-            yield
-        finally:
-            if old is not None:
-                signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if old.exists():
+            _discard(old, self.target)

@@ -27,7 +27,16 @@ from typing import Any
 import numpy as np
 
 from cosim.execution.comparison import write_comparison
-from cosim.execution.folder import CRASH_LOG, OutputLocationError, StagedRun, StopSignals, atomic_path, check_output_location
+from cosim.execution.folder import (
+    CRASH_LOG,
+    FolderLock,
+    OutputLocationError,
+    StagedRun,
+    StopSignals,
+    atomic_path,
+    check_output_location,
+)
+from cosim.execution.ownership import check_out_folder, real_folder
 from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
 from cosim.fmu_controller import FMUController, remove_stale_extractions
 from cosim.master import Controller, ControllerError, MasterSettings, NoiseLevels, RunResult, ZeroForces, run_cosimulation
@@ -37,7 +46,7 @@ from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
 from cosim.report.tables import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
 from cosim.scenario.loading import load_scenario
 from cosim.scenario.resolve import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, resolve
-from cosim.scenario.schema import ScenarioError
+from cosim.scenario.schema import CsvBaseConfig, ScenarioError
 from model.plant import Plant, PlantInputError
 
 __all__ = [
@@ -47,6 +56,7 @@ __all__ = [
     "Outcomes",
     "PreparedRun",
     "RunOutcome",
+    "StoppedBeforeFirstStepError",
     "load",
     "prepare",
     "run_in_memory",
@@ -489,37 +499,72 @@ def _check_memory(specs: list[ResolvedScenario], need: int) -> None:
         )
 
 
+class StoppedBeforeFirstStepError(Exception):
+    """A stop request (a signal) came before the run's first step: nothing was written, the previous results stand."""
+
+    def __init__(self, reason: str, folder: Path) -> None:
+        super().__init__(f"{reason} before the first step: nothing written; {folder} is unchanged")
+        self.reason = reason
+        self.folder = folder
+
+
+def _inputs(spec: ResolvedScenario) -> list[Path]:
+    """The files a run reads: the scenario, its base-motion CSV, its FMU (an output folder must not hold them)."""
+    files = [spec.source]
+    cfg = spec.scenario.base_motion
+    if isinstance(cfg, CsvBaseConfig):
+        files.append(spec.source.parent / cfg.path)
+    if spec.fmu_path is not None:
+        files.append(spec.fmu_path)
+    return files
+
+
+def _default_folder(path: str | Path) -> Path:
+    """``runs/<scenario name>`` (reading the file's name only: the lock on the folder comes before the validation)."""
+    return Path("runs") / (load_scenario(path).name or Path(path).stem)
+
+
 def run_scenario_file(
     path: str | Path,
     out: Path | None = None,
     duration: float | None = None,
     animation: bool | None = None,
     progress: bool = True,
+    force: bool = False,
 ) -> Outcomes:
     """Validate and run a scenario file (one outcome, or one per plant with ``compare``) into a staged folder.
 
-    Order: validate (``ScenarioError``: nothing written), check ``--out`` (writable, room on the disk),
-    build and probe every run, take the folder's lock, then run with SIGINT / SIGTERM / SIGHUP
-    turned into a stop request (a ``compare`` run stops as a whole: the plants not started are
-    ``skipped``), write everything into the staging folder and swap it in (``cosim.execution.folder``).
+    Order: take the folder's lock (``<out>`` with its links followed), validate (``ScenarioError``: nothing written),
+    check what ``<out>`` holds (``cosim.execution.ownership``; ``force`` keeps foreign files instead of refusing), that it
+    can be written and the disk has room, build and probe every run, then run with SIGINT / SIGTERM / SIGHUP turned
+    into a stop request (a ``compare`` run stops as a whole: the plants not started are ``skipped``; a request before
+    the first step raises :class:`StoppedBeforeFirstStepError`, nothing swapped in), write everything into the staging
+    folder and swap it in (``cosim.execution.folder``).
     """
-    spec = load(path, duration, animation)
-    folder = Path(out) if out is not None else Path("runs") / spec.name
-    kinds = spec.scenario.compare
-    specs = [spec.for_plant(k) for k in kinds] if kinds else [spec]
-    memory, disk = estimate(specs)
-    _check_memory(specs, memory)
-    check_output_location(folder, disk)
-    remove_stale_extractions()
     with StopSignals() as stop:
-        runs = _prepare_all(specs)  # build everything before writing anything
-        try:
-            with StagedRun(folder) as staged:
-                outcomes = _staged(staged, lambda: _run_all(runs, kinds, staged, folder, progress, stop))
-                staged.commit()
-        finally:
-            for r in runs:
-                r.controller.close()
+        requested = Path(out) if out is not None else _default_folder(path)
+        folder = real_folder(requested)
+        with FolderLock(folder) as lock:
+            spec = load(path, duration, animation)
+            check_out_folder(requested, _inputs(spec), force)
+            kinds = spec.scenario.compare
+            specs = [spec.for_plant(k) for k in kinds] if kinds else [spec]
+            memory, disk = estimate(specs)
+            _check_memory(specs, memory)
+            check_output_location(folder, disk)
+            remove_stale_extractions()
+            runs = _prepare_all(specs)  # build everything before writing anything
+            try:
+                if stop():
+                    raise StoppedBeforeFirstStepError(str(stop()), folder)
+                with StagedRun(folder, lock) as staged:
+                    outcomes = _staged(staged, lambda: _run_all(runs, kinds, staged, folder, progress, stop))
+                    if stop() and not any(o.result.steps_done for o in outcomes):
+                        raise StoppedBeforeFirstStepError(str(stop()), folder)
+                    staged.commit()
+            finally:
+                for r in runs:
+                    r.controller.close()
     return outcomes
 
 
