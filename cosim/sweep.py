@@ -13,6 +13,11 @@ if __package__ in (None, ""):  # run as a script path: make the repo importable,
     except ImportError:
         sys.path.insert(0, str(_here.parent))
 
+from cosim.execution.stop import install_early
+
+if __name__ == "__main__" or Path(sys.argv[0]).name == "stewart-sweep":
+    install_early()  # before the heavy imports: a stop signal from here on is a clean exit 1, never a traceback
+
 from cosim.campaign.cli import main
 
 if __name__ == "__main__":

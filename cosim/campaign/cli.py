@@ -42,7 +42,6 @@ from cosim.campaign.cluster import (
     WORKER_ENV,
     build_fmus,
     fmu_payloads,
-    folder_lock,
     has_bokeh,
     preflight_workers,
     scheduler_allowed_failures,
@@ -51,7 +50,11 @@ from cosim.campaign.cluster import (
 from cosim.campaign.results import REUSED_STATUSES, ResultStore, case_key, table_rows, worst_cases, worst_markdown, write_plots, write_table
 from cosim.campaign.spec import Sweep, SweepError, load_sweep
 from cosim.campaign.worker import CaseTask, run_case, source_hash
+from cosim.execution.folder import FolderLock
+from cosim.execution.ownership import OwnershipError, real_folder
+from cosim.execution.stop import SIGNALS, early_reason
 from cosim.report.tables import _jsonable
+from cosim.scenario.schema import ScenarioError
 
 __all__ = ["WORKER_ENV", "SweepOutcome", "main", "run_sweep", "start_client"]
 
@@ -96,18 +99,15 @@ def run_sweep(
     case_function: Callable[..., dict[str, Any]] = run_case,
 ) -> SweepOutcome:
     """Run ``sweep`` into ``out`` (see the module's docstring); ``case_function`` replaces :func:`run_case` (tests wrap it)."""
-    out = Path(out).absolute()
+    out = real_folder(out)  # a symbolic link is followed: its target holds the results
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
     shas, blobs = build_fmus(sweep)  # builds and checks the FMUs: a refused controller parameter stops here, nothing written
-    with folder_lock(out):
+    # the lock is the sibling <out>.lock (removed again); <out> itself is created only when the first result is written,
+    # after the cluster is reached and its workers pass the pre-flight
+    with FolderLock(out):
         plant_hash, evaluation_hash = source_hash("plant"), source_hash("evaluation")
         keys = [case_key(c, s, plant_hash, evaluation_hash) for c, s in zip(sweep.cases, shas, strict=True)]
-        seen: dict[str, int] = {}
-        for c, k in zip(sweep.cases, keys, strict=True):
-            if k in seen:
-                raise SweepError(f"{sweep.source}: cases {seen[k]} and {c.index} are the same scenario ({c.columns})")
-            seen[k] = c.index
         store = ResultStore(out)
         old = {} if fresh else store.load()
         rows: dict[int, dict[str, Any]] = {}
@@ -208,6 +208,9 @@ def _run_cases(
         timings["cases_s"] = time.perf_counter() - t
         return False
     except KeyboardInterrupt:
+        import logging
+
+        logging.getLogger("distributed").setLevel(logging.ERROR)  # the cluster's shutdown notes (cancelled tasks, killed workers)
         print(f"\nsweep interrupted: {len(rows)} of {len(sweep.cases)} cases have rows; run it again to resume", file=sys.stderr)
         return True
     finally:
@@ -231,6 +234,7 @@ def _write_all(
 ) -> None:
     from cosim.report.tables import library_versions
 
+    out.mkdir(parents=True, exist_ok=True)
     columns, flat = table_rows(sweep, rows, sweep.file.metrics)
     write_table(out, columns, flat)
     w = sweep.file.worst
@@ -281,7 +285,15 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _already_stopping(signum: int, frame: Any) -> None:
+    name = signal.Signals(signum).name
+    print(f"\n{name}: already stopping (the finished rows are kept, results.csv is being written)", file=sys.stderr, flush=True)
+
+
 def _raise_interrupt(signum: int, frame: Any) -> None:
+    """The first stop signal interrupts the sweep (its rows are kept); later ones only print a note."""
+    for s in SIGNALS:
+        signal.signal(s, _already_stopping)
     raise KeyboardInterrupt
 
 
@@ -294,8 +306,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers is not None and args.scheduler is not None:
         print("error: --workers starts a LocalCluster; with --scheduler the cluster's own workers run the cases", file=sys.stderr)
         return 2
-    for s in (signal.SIGTERM, signal.SIGHUP):
+    for s in SIGNALS:
         signal.signal(s, _raise_interrupt)
+    if early_reason() is not None:  # a stop signal while the command was still importing
+        print(f"{early_reason()} before any case ran", file=sys.stderr)
+        return 1
     try:
         sweep = load_sweep(args.sweep, args.duration)
         if args.cases is not None:
@@ -305,11 +320,11 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out if args.out is not None else Path("runs") / "sweeps" / sweep.name
         print(f"{sweep.name}: {len(sweep.cases)} cases into {out}", file=sys.stderr, flush=True)
         outcome = run_sweep(sweep, out, args.scheduler, args.workers, progress=not args.no_progress, fresh=args.fresh)
-    except SweepError as exc:
+    except (SweepError, ScenarioError, OwnershipError) as exc:  # the sweep file, --out (busy, a dangling link), the scheduler
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("interrupted before any case ran", file=sys.stderr)
+    except KeyboardInterrupt:  # outside the cases' loop (which keeps its rows): while loading, building or writing
+        print("interrupted: the rows of the cases that finished are kept (--out/cases/); run it again to resume", file=sys.stderr)
         return 1
     except Exception as exc:
         print(f"internal error: {type(exc).__name__}: {exc}\n{traceback.format_exc()}", file=sys.stderr)

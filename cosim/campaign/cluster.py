@@ -10,8 +10,8 @@ types, sample period), so a refused parameter stops the sweep before any case. :
 
 from __future__ import annotations
 
-import fcntl
 import os
+import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -19,12 +19,12 @@ from typing import Any
 
 from cosim.campaign.spec import Sweep, SweepError
 from cosim.campaign.worker import preflight, source_hash
+from cosim.execution.stop import SIGNALS
 
 __all__ = [
     "WORKER_ENV",
     "build_fmus",
     "fmu_payloads",
-    "folder_lock",
     "has_bokeh",
     "preflight_workers",
     "scheduler_allowed_failures",
@@ -49,6 +49,19 @@ def has_bokeh() -> bool:
     return True
 
 
+@contextmanager
+def _workers_ignore_stop_signals() -> Iterator[None]:
+    """The worker processes started in here ignore SIGINT, SIGTERM and SIGHUP (an ignored signal stays ignored across
+    the spawn's exec, and Python then installs no KeyboardInterrupt handler): Ctrl-C in a terminal signals the whole
+    process group, and only the client must react (it stops the sweep and closes the cluster, which stops its workers)."""
+    previous = {s: signal.signal(s, signal.SIG_IGN) for s in SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
 def start_client(scheduler: str | None, workers: int | None, attempts: int) -> tuple[Any, Any]:
     """(client, cluster or None): a LocalCluster of ``workers`` single-threaded processes, or a connection to ``scheduler``."""
     import dask
@@ -60,7 +73,7 @@ def start_client(scheduler: str | None, workers: int | None, attempts: int) -> t
         except (OSError, TimeoutError, ValueError) as exc:
             raise SweepError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler there: {type(exc).__name__}: {exc}") from None
     n = workers or _cores()
-    with dask.config.set(local_cluster_config(attempts)):
+    with dask.config.set(local_cluster_config(attempts)), _workers_ignore_stop_signals():
         cluster = LocalCluster(
             n_workers=n,
             threads_per_worker=1,
@@ -69,20 +82,6 @@ def start_client(scheduler: str | None, workers: int | None, attempts: int) -> t
             env=WORKER_ENV,
         )
     return Client(cluster), cluster
-
-
-@contextmanager
-def folder_lock(folder: Path) -> Iterator[None]:
-    folder.mkdir(parents=True, exist_ok=True)
-    fd = os.open(folder / ".sweep.lock", os.O_RDWR | os.O_CREAT, 0o666)
-    try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise SweepError(f"--out {folder}: another sweep is writing there (lock {folder / '.sweep.lock'})") from None
-        yield
-    finally:
-        os.close(fd)
 
 
 def build_fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:

@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from cosim.campaign.spec import PATH_FIELDS, Case, Sweep
+from cosim.campaign.spec import PATH_FIELDS, Case, Sweep, scenario_identity
 from cosim.campaign.worker import flatten
 from cosim.execution.folder import write_text_atomic
 from cosim.report.tables import _jsonable
@@ -41,7 +41,7 @@ def _file_digest(path: str) -> str:
 
 def case_key(case: Case, fmu_sha256: str | None, plant_hash: str, evaluation_hash: str) -> str:
     """The case's identity: its validated scenario (name and description left out, file fields by content) and the hashes."""
-    dump = case.spec.scenario.model_dump(mode="json", exclude={"name", "description"})
+    dump = scenario_identity(case.spec)
     for section, key in PATH_FIELDS:
         if dump.get(section, {}).get(key) is not None:
             dump[section][key] = _file_digest(str(case.spec.source.parent / dump[section][key]))
@@ -54,8 +54,7 @@ class ResultStore:
 
     def __init__(self, folder: Path) -> None:
         self.folder = Path(folder)
-        self.cases = self.folder / "cases"
-        self.cases.mkdir(parents=True, exist_ok=True)
+        self.cases = self.folder / "cases"  # created with the first row (a sweep refused before it writes nothing)
 
     def load(self) -> dict[str, dict[str, Any]]:
         """The rows already written, by key (a file that does not parse is ignored: its case runs again)."""
@@ -70,6 +69,7 @@ class ResultStore:
         return out
 
     def write(self, row: dict[str, Any]) -> None:
+        self.cases.mkdir(parents=True, exist_ok=True)
         write_text_atomic(self.cases / f"{row['key']}.json", json.dumps(_jsonable(row), allow_nan=False) + "\n")
 
 

@@ -37,8 +37,11 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
+from cosim.scenario.schema import folder_name_problem
+
 __all__ = [
     "BLOCK_KINDS",
+    "MAX_CASES",
     "METRIC_GROUPS",
     "PATH_FIELDS",
     "Axis",
@@ -55,6 +58,9 @@ __all__ = [
 ]
 
 PathItem = str | int
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+MAX_CASES = 1_000_000
+"""most cases a sweep may have; the count (the product of the blocks' sizes) is checked before any case is built."""
 METRIC_GROUPS = (
     "window",
     "translation_error",
@@ -113,10 +119,10 @@ class Variable(_Strict):
     scale: list[float] | None = None
     name: str | None = None
     distribution: Literal["uniform", "normal", "log-uniform"]
-    low: float | None = None
-    high: float | None = None
-    mean: float | None = None
-    std: float | None = Field(None, gt=0)
+    low: Finite | None = None
+    high: Finite | None = None
+    mean: Finite | None = None
+    std: Finite | None = Field(None, gt=0)
 
     @model_validator(mode="after")
     def _parameters(self) -> Variable:
@@ -136,7 +142,7 @@ class Variable(_Strict):
 
 class RandomSpec(_Strict):
     seed: int = Field(ge=0)
-    count: int = Field(gt=0)
+    count: int = Field(gt=0, le=MAX_CASES)
     variables: list[Variable] = Field(min_length=1)
 
 
@@ -144,6 +150,12 @@ class NamedCase(_Strict):
     name: str = Field(min_length=1)
     labels: dict[str, str] = Field(default_factory=dict, description="extra table columns, e.g. {varies: ...}")
     set: list[Setting] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _folder_name(self) -> NamedCase:
+        if (why := folder_name_problem(self.name)) is not None:
+            raise ValueError(f"case name {self.name!r}: {why}")
+        return self
 
 
 class GridBlock(_Strict):
@@ -167,6 +179,15 @@ class RandomBlock(_Strict):
 
 class CasesBlock(_Strict):
     cases: list[NamedCase] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _unique_names(self) -> CasesBlock:
+        seen: set[str] = set()
+        for c in self.cases:
+            if c.name in seen:
+                raise ValueError(f"case name {c.name!r} is given twice: each named case needs its own name")
+            seen.add(c.name)
+        return self
 
 
 BLOCK_KINDS = ("grid", "zip", "random", "cases")
@@ -209,6 +230,7 @@ class SweepFile(_Strict):
     """The validated file (before expansion)."""
 
     name: str | None = None
+
     description: str = ""
     base: str | dict[str, Any]
     set: list[Setting] = Field(default_factory=list)
@@ -220,6 +242,12 @@ class SweepFile(_Strict):
     outputs: SweepOutputs = SweepOutputs()
     worst: WorstSpec = WorstSpec()
     attempts: int = Field(3, ge=1, description="runs of a case whose worker dies before it is a row saying so")
+
+    @model_validator(mode="after")
+    def _name_is_a_folder_name(self) -> SweepFile:
+        if self.name is not None and (why := folder_name_problem(self.name)) is not None:
+            raise ValueError(f"name = {self.name!r}: {why} (the default results folder is runs/sweeps/<name>/)")
+        return self
 
 
 def _check_target(path: list | None, paths: list | None, scale: list | None, name: str | None) -> None:

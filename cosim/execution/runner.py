@@ -553,6 +553,8 @@ def run_scenario_file(
             _check_memory(specs, memory)
             check_output_location(folder, disk)
             remove_stale_extractions()
+            if stop():  # a signal while validating: no FMU built, no plant compiled
+                raise StoppedBeforeFirstStepError(str(stop()), folder)
             runs = _prepare_all(specs)  # build everything before writing anything
             try:
                 if stop():
