@@ -23,6 +23,9 @@ from cosim.run import main
 
 REPO = Path(__file__).resolve().parents[1]
 RUN = [sys.executable, str(REPO / "cosim" / "run.py")]
+START_UP = 0.3
+"""[s] after which cosim/run.py's first statement has surely run (Python's own start-up before it, ~0.1 s here, keeps
+the interpreter's default signal behaviour: no project code runs yet)."""
 FAST = "plant: {type: rigid}\nbase_motion: {type: still}\ncontroller: {type: uncontrolled}\noutputs: {plots: false, animation: false}\n"
 CSV_RUN = "plant: {type: rigid}\nbase_motion: {type: csv, path: base.csv}\ncontroller: {type: uncontrolled}\n"
 CSV_RUN += "outputs: {plots: false, animation: false}\n"
@@ -249,7 +252,7 @@ def _check_after_signal(done: subprocess.CompletedProcess, out: Path, before: by
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_a_signal_during_start_up_exits_1_and_keeps_the_previous_results(tmp_path: Path, sig: signal.Signals) -> None:
     scenario, out, planted, before = _previous_and_planted(tmp_path)
-    for delay in (0.15, 0.5, 1.5):  # while Python imports, while validating, while preparing (machine-dependent)
+    for delay in (0.3, 0.6, 1.5):  # while Python imports, while validating, while preparing (machine-dependent)
         done = _signal_at(scenario, out, sig, delay)
         _check_after_signal(done, out, before, planted)
         before = (out / "summary.json").read_bytes()
@@ -261,7 +264,7 @@ def test_signals_at_many_start_up_instants(tmp_path: Path, sig: signal.Signals) 
     scenario, out, planted, before = _previous_and_planted(tmp_path)
     kept = 0
     for i in range(20):
-        done = _signal_at(scenario, out, sig, 0.05 + 0.2 * i)
+        done = _signal_at(scenario, out, sig, START_UP + 0.2 * i)
         kept += _check_after_signal(done, out, before, planted)
         before = (out / "summary.json").read_bytes()
     assert kept > 0, "some signals came before the first step"

@@ -302,7 +302,9 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
         raise SweepError(f"{source}: the sweep's name {name!r} (the file name without .yaml): {why}; give it a name")
     count = case_count(file)
     if count > MAX_CASES:
-        sizes = " x ".join(str(_block_size(b)) for b in file.axes)
+        sizes = " x ".join(
+            " x ".join(str(len(a.values)) for a in b.grid) if isinstance(b, GridBlock) else str(_block_size(b)) for b in file.axes
+        )
         raise SweepError(f"{source}: axes: {sizes} = {count} cases; at most {MAX_CASES} (cosim.campaign.schema.MAX_CASES)")
     try:
         per_block = [_points(b) for b in file.axes]
