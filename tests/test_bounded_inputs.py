@@ -5,6 +5,7 @@ duplicate cases; each refused with exit 2 and a message naming the cause, nothin
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import time
@@ -207,3 +208,77 @@ def test_an_invalid_base_and_an_unreachable_scheduler_leave_out_untouched(tmp_pa
     _sweep(tmp_path, [{"grid": [{"path": MASS, "values": [6.0]}]}])
     assert sweep_cli.main([str(path), "--out", str(tmp_path / "b"), "--scheduler", "tcp://127.0.0.1:9", "--no-progress"]) == 2
     assert sorted(p.name for p in tmp_path.iterdir()) == ["base.yaml", "sweep.yaml"], "neither --out nor its lock"
+
+
+def test_a_sweep_whose_cases_would_not_fit_in_memory_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from cosim.campaign import case_checks
+
+    monkeypatch.setattr(case_checks, "CASE_MEMORY", 2**50)  # as if each case held a petabyte
+    path = _sweep(tmp_path, [{"grid": [{"path": MASS, "values": [6.0, 6.5]}]}])
+    with pytest.raises(SweepError, match="2 cases; resolving them needs"):
+        load_sweep(path)
+
+
+# ---- peak memory of the refusals, through the commands (slow: each one a fresh interpreter) ----------------------
+def _peak_rss(argv: list[str], cwd: Path) -> tuple[subprocess.CompletedProcess, float]:
+    """Run ``argv`` under /usr/bin/time -v: its output and its peak resident set size [MB]."""
+    proc = subprocess.run(
+        ["/usr/bin/time", "-v", sys.executable, *argv],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        check=False,
+        timeout=120,
+    )
+    rss_kb = int(next(line for line in proc.stderr.splitlines() if "Maximum resident set size" in line).split()[-1])
+    return proc, rss_kb / 1000
+
+
+def _fifty_mb(path: Path, head: str, tail: str) -> None:
+    with path.open("w") as fh:
+        fh.write(head)
+        fh.write("description: '" + "x" * (50 * 2**20) + "'\n")
+        fh.write(tail)
+
+
+OVERSIZED = ["bomb in plant.parameters", "bomb in description", "bomb under an unknown key", "50 MB, unknown key"]
+OVERSIZED += ["50 MB, a list for a number", "50 MB sweep", "10^7 grid cases", "10^7 random cases", "an infinite bound"]
+OVERSIZED += ["a CSV longer than the run may read"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", OVERSIZED)
+def test_refusing_an_oversized_input_peaks_under_500_mb(tmp_path: Path, case: str) -> None:
+    run, sweep = str(REPO / "cosim" / "run.py"), str(REPO / "cosim" / "sweep.py")
+    path = tmp_path / "input.yaml"
+    if case.startswith("bomb"):
+        path.write_text(_bomb({"bomb in plant.parameters": "plant.parameters", "bomb in description": "description"}.get(case, "")))
+        argv, message = [run, str(path)], "YAML nodes with its aliases expanded"
+    elif case == "50 MB, unknown key":
+        _fifty_mb(path, FAST, "unknown_key: 1\n")
+        argv, message = [run, str(path)], "at most 1 MiB"
+    elif case == "50 MB, a list for a number":
+        _fifty_mb(path, FAST, "duration: [" + "1.0, " * 1000 + "1.0]\n")
+        argv, message = [run, str(path)], "at most 1 MiB"
+    elif case == "50 MB sweep":
+        (tmp_path / "base.yaml").write_text("duration: 0.1\n" + FAST)
+        _fifty_mb(path, "base: base.yaml\n", "axes: []\n")
+        argv, message = [sweep, str(path)], "at most 1 MiB"
+    elif case == "a CSV longer than the run may read":
+        _write_csv(tmp_path / "long.csv", base_csv.MAX_ROWS + 10_000)
+        path.write_text(FAST.replace("{type: still}", "{type: csv, path: long.csv}") + f"duration: {0.01 * base_csv.MAX_ROWS}\n")
+        argv, message = [run, str(path)], f"needs more than {base_csv.MAX_ROWS} rows"
+    else:
+        axes, message = BAD_SWEEPS[case]
+        path = _sweep(tmp_path, axes)
+        argv = [sweep, str(path)]
+    a = time.monotonic()
+    proc, peak_mb = _peak_rss([*argv, "--out", str(tmp_path / "out"), "--no-progress"], tmp_path)
+    elapsed = time.monotonic() - a
+    print(f"{case}: exit {proc.returncode}, peak {peak_mb:.0f} MB, {elapsed:.1f} s")
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert re.search(message.replace("^", r"\^"), proc.stderr), proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
+    assert peak_mb < 500
+    assert not (tmp_path / "out").exists() and not (tmp_path / "out.lock").exists()

@@ -19,7 +19,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-from cosim.campaign.spec import PATH_FIELDS, Case, Sweep, scenario_identity
+from cosim.campaign.case_checks import scenario_identity
+from cosim.campaign.spec import PATH_FIELDS, Case, Sweep
 from cosim.campaign.worker import flatten
 from cosim.execution.folder import write_text_atomic
 from cosim.report.tables import _jsonable

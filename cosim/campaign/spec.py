@@ -9,7 +9,6 @@ element; random: ``count`` draws; cases: the named cases in order), numbered in 
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import types
 import typing
@@ -20,9 +19,9 @@ from typing import Annotated, Any, Union
 import numpy as np
 from pydantic import BaseModel, ValidationError
 
+from cosim.campaign.case_checks import case_count, check_case_count, refuse_duplicates, scenario_identity
 from cosim.campaign.schema import (
     BLOCK_KINDS,
-    MAX_CASES,
     METRIC_GROUPS,
     PATH_FIELDS,
     Axis,
@@ -300,12 +299,7 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
     name = file.name or source.stem
     if (why := folder_name_problem(name)) is not None:
         raise SweepError(f"{source}: the sweep's name {name!r} (the file name without .yaml): {why}; give it a name")
-    count = case_count(file)
-    if count > MAX_CASES:
-        sizes = " x ".join(
-            " x ".join(str(len(a.values)) for a in b.grid) if isinstance(b, GridBlock) else str(_block_size(b)) for b in file.axes
-        )
-        raise SweepError(f"{source}: axes: {sizes} = {count} cases; at most {MAX_CASES} (cosim.campaign.schema.MAX_CASES)")
+    check_case_count(source, file)  # before any case is built
     try:
         per_block = [_points(b) for b in file.axes]
     except ValueError as exc:
@@ -324,57 +318,13 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
         data.setdefault("outputs", {})
         data["outputs"] = {**data["outputs"], "plots": file.outputs.plots, "animation": file.outputs.animation}
         cases.append(Case(index, columns, data, _resolve(data, where, source, index, columns)))
-    _refuse_duplicates(source, cases)
+    refuse_duplicates(source, cases)
     if not cases:  # pragma: no cover (every block has at least one point)
         raise SweepError(f"{source}: the sweep has no cases")
     grids = [b for b in file.axes if isinstance(b, GridBlock)]
     two = len(file.axes) == 1 and len(grids) == 1 and len(grids[0].grid) == 2
     shape = (axis_columns[0], axis_columns[1]) if two else None
     return Sweep(source, file, raw, name, cases, axis_columns, shape)
-
-
-def _block_size(block: Any) -> int:
-    if isinstance(block, GridBlock):
-        return math.prod(len(a.values) for a in block.grid)
-    if isinstance(block, ZipBlock):
-        return len(block.zip[0].values)
-    if isinstance(block, RandomBlock):
-        return block.random.count
-    return len(block.cases)
-
-
-def case_count(file: SweepFile) -> int:
-    """The number of cases the file expands to (the product of its blocks' sizes), without building any."""
-    return math.prod(_block_size(b) for b in file.axes)
-
-
-def _numbers_alike(value: Any) -> Any:
-    """Every number a float (``2`` and ``2.0`` are one value; booleans stay booleans)."""
-    if isinstance(value, dict):
-        return {k: _numbers_alike(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_numbers_alike(v) for v in value]
-    if isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    return value
-
-
-def scenario_identity(spec: ResolvedScenario) -> Any:
-    """What makes two cases the same run: the validated scenario without its name and description, the parameters in
-    full (an override of 2 and one of 2.0 give equal parameters), numbers compared as numbers."""
-    dump = spec.scenario.model_dump(mode="json", exclude={"name", "description"})
-    dump["plant"]["parameters"] = spec.params.model_dump(mode="json")
-    return _numbers_alike(dump)
-
-
-def _refuse_duplicates(source: Path, cases: list[Case]) -> None:
-    seen: dict[str, int] = {}
-    for c in cases:
-        key = json.dumps(scenario_identity(c.spec), sort_keys=True)
-        if key in seen:
-            first = cases[seen[key]]
-            raise SweepError(f"{source}: cases {first.index} ({first.columns}) and {c.index} ({c.columns}) are the same scenario")
-        seen[key] = c.index
 
 
 def _copy(data: Any) -> Any:

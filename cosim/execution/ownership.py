@@ -165,7 +165,7 @@ def write_manifest(folder: Path, pid: int) -> None:
 
 def carry_over(old: Path, new: Path) -> list[str]:
     """Move what ``old``'s run did not write into ``new`` (a name ``new`` has already gets ``.kept-<n>``); the names moved."""
-    moved = []
+    moved: list[str] = []
     if not old.is_dir():
         return moved
     for rel in foreign_entries(old):

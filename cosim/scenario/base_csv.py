@@ -5,8 +5,9 @@ The file (a header naming t, x, y, z, alpha, beta, gamma; s, m, rad) is read in 
 its first rows only. The cubic spline of ``TabulatedBaseMotion`` is global, but a row's influence decays by a factor of
 about 0.27 per knot, so the rows left out change the motion inside the run by far less than rounding.
 
-Refused, each with the file and the row named: more than :data:`MAX_ROWS` rows needed (the spline keeps ~200 B a
-row), a line longer than :data:`MAX_LINE_CHARS`, fewer than two rows, a value that is not finite or not a number.
+Refused, each with the file and the row named: more than :data:`MAX_ROWS` rows needed (the spline's construction
+holds several copies of the table), a line longer than :data:`MAX_LINE_CHARS`, fewer than two rows, a value that is
+not finite or not a number.
 """
 
 from __future__ import annotations
@@ -20,8 +21,8 @@ from model.base_motion import TabulatedBaseMotion
 
 __all__ = ["MAX_LINE_CHARS", "MAX_ROWS", "ROWS_PAST_END", "read_base_csv"]
 
-MAX_ROWS = 1_000_000
-"""most data rows a run reads from a base-motion CSV (the table and its spline: ~250 MB)."""
+MAX_ROWS = 500_000
+"""most data rows a run reads from a base-motion CSV (what the spline's construction needs grows with them)."""
 ROWS_PAST_END = 50
 """rows read beyond the first one past the run's end (the spline's end conditions stay outside the run)."""
 MAX_LINE_CHARS = 4096
@@ -62,7 +63,7 @@ def read_base_csv(path: Path, t_end: float) -> TabulatedBaseMotion:
             cols = _header(fh, path)
             width = max(cols) + 1
             while past_end is None or past_end > 0:
-                lines = []
+                lines: list[str] = []
                 for _ in range(_BLOCK):
                     line = fh.readline(MAX_LINE_CHARS + 1)
                     if not line:
