@@ -305,3 +305,46 @@ def test_two_runs_at_many_start_offsets(tmp_path: Path) -> None:
         out = tmp_path / f"r{i}" / "out"
         out.parent.mkdir()
         _check_race(_race(scenario, out, 0.001 * i), out)
+
+
+def test_a_users_files_in_every_folder_a_run_touches_survive_runs_failures_and_signals(tmp_path: Path) -> None:
+    """notes.txt in the scenario's folder, the CSV's folder, --out's parent, --out itself and a folder inside it, the
+    working directory: after a completed run (--force), a run refused for its input, an invalid scenario, a run the
+    FMU stops, a signal before the first step and one during the run, each file is as it was and where it was."""
+    scenarios, data, parent = tmp_path / "scenarios", tmp_path / "data", tmp_path / "runs"
+    out = parent / "out"
+    data.mkdir()
+    csv = _csv(data, 200)
+    good = _scenario(scenarios, "duration: 600.0\n" + CSV_RUN.replace("base.csv", str(csv)))
+    planted = _plant(scenarios, data, parent, out, out / "mine", tmp_path)
+    codes = []
+    codes.append(main([str(good), "--out", str(out), "--no-progress", "--force", "--duration", "0.3"]))  # completed
+    codes.append(main([str(good), "--out", str(data), "--no-progress", "--force"]))  # --out holds the CSV
+    bad = _scenario(scenarios, "duration: -1.0\n" + FAST, "bad.yaml")
+    codes.append(main([str(bad), "--out", str(out), "--no-progress", "--force"]))  # invalid scenario
+    stops = _scenario(
+        scenarios,
+        "duration: 1.0\nplant: {type: rigid}\nbase_motion: {type: still}\noutputs: {plots: false, animation: false}\n"
+        "controller: {configuration: paper, parameters: {cond_max: 1.5}}\n",
+        "stops.yaml",
+    )
+    codes.append(main([str(stops), "--out", str(out), "--no-progress", "--force"]))  # the FMU stops the run
+    assert codes == [0, 2, 2, 1]
+    _intact(planted)
+    for delay in (0.5, 4.0):  # before the first step, during the run (machine-dependent: either is checked)
+        proc = subprocess.Popen(
+            [*RUN, str(good), "--out", str(out), "--no-progress", "--force"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=tmp_path,
+            env={**os.environ, "PYTHONPATH": str(REPO)},
+        )
+        time.sleep(delay)
+        proc.send_signal(signal.SIGTERM)
+        _, stderr = proc.communicate(timeout=120)
+        assert proc.returncode == 1 and "Traceback" not in stderr, stderr
+        _intact(planted)
+    kept = owned_entries(out)
+    assert kept is not None and "notes.txt" not in kept and "mine" not in kept, "the user's files are never the run's"
+    assert sorted(p.name for p in parent.iterdir()) == ["notes.txt", "out"], "no lock, staging or old folder left"
