@@ -151,6 +151,7 @@ def test_a_ten_million_row_csv_runs_within_1_gb(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0, proc.stderr
     rss_kb = int(next(line for line in proc.stderr.splitlines() if "Maximum resident set size" in line).split()[-1])
+    print(f"10^7-row CSV, a 5 s run: exit {proc.returncode}, peak {rss_kb / 1000:.0f} MB")
     assert rss_kb < 1_000_000
 
 

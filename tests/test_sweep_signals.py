@@ -22,10 +22,14 @@ SWEEP = [sys.executable, str(REPO / "cosim" / "sweep.py")]
 BASE = {
     "duration": 3.0,
     "plant": {"type": "rigid"},
+    "controller": {"configuration": "paper"},  # the configuration designed for the rigid plant
     "base_motion": {"type": "paper", "start": 0.0, "ramp_time": 0.5},
     "metrics": {"settling_time": 0.5},
     "outputs": {"plots": False, "animation": False},
 }
+START_UP = 0.3
+"""[s] after which cosim/sweep.py's first statement has surely run (before it, in the interpreter's own start-up, a
+signal has Python's default effect: no project code runs yet)."""
 MASSES = [5.0 + 0.1 * i for i in range(24)]
 
 
@@ -95,7 +99,7 @@ def _check(done: subprocess.CompletedProcess, out: Path, planted: dict[Path, str
 def test_a_signal_at_any_instant_of_a_sweep_gives_no_traceback(tmp_path: Path, sig: signal.Signals, group: bool) -> None:
     path, planted = _files(tmp_path)
     seen_rows = False
-    for i, delay in enumerate([0.05, 0.3, 1.0, 3.0, 6.0, 10.0, 14.0]):
+    for i, delay in enumerate([START_UP, 0.6, 1.0, 3.0, 6.0, 10.0, 14.0]):
         out = tmp_path / "runs" / f"out{i}"
         done = _signal_sweep(path, out, sig, [delay], group)
         seen_rows |= _check(done, out, planted) > 0
