@@ -9,7 +9,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from cosim.execution.runner import BASELINE_SPACING, load, prepare, run_prepared
+from cosim.execution.execute import BASELINE_SPACING
+from cosim.execution.prepare import load, prepare
+from cosim.execution.runner import run_prepared
 from cosim.metrics.online import planned_window
 from cosim.metrics.reference import compute_metrics, locked_leg_baseline, metric_window
 from cosim.report import plots

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from cosim.campaign import robustness
-from cosim.execution.runner import load
+from cosim.execution.prepare import load
 from cosim.run import main as run_main
 from cosim.scenario.loading import load_scenario
 from model.parameters import LegParameters

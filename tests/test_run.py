@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.execution.runner import PreparedRun, load, prepare, run_prepared, run_scenario_file
+from cosim.execution.prepare import PreparedRun, load, prepare
+from cosim.execution.runner import run_prepared, run_scenario_file
 from cosim.fmu_controller import FMUController
 from cosim.master import MasterSettings
 from cosim.run import main

@@ -272,13 +272,13 @@ def test_internal_error_exits_3_and_keeps_the_crash_log(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     scenario = _scenario(tmp_path, "duration: 0.1\n" + FAST)
-    import cosim.execution.runner
+    import cosim.execution.execute
 
     def bug(*args, **kwargs):
         raise ZeroDivisionError("a bug in the metrics")
 
     with monkeypatch.context() as m:
-        m.setattr(cosim.execution.runner, "compute_metrics", bug)
+        m.setattr(cosim.execution.execute, "compute_metrics", bug)
         assert main([str(scenario), "--out", str(tmp_path / "out"), "--no-progress"]) == 3
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "ZeroDivisionError: a bug in the metrics" in err and "crash.log" in err

@@ -89,7 +89,7 @@ def build_fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
     """(SHA-256 of each case's FMU or None, the FMUs' bytes by hash): built once per distinct parameter set, checked here."""
     from fmpy import read_model_description
 
-    from cosim.execution.runner import _fmu_path
+    from cosim.execution.prepare import controller_fmu_path
     from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
     from cosim.fmu_controller import check_fmu_interface
     from cosim.scenario.schema import ScenarioError
@@ -106,7 +106,7 @@ def build_fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
             continue
         params_key = spec.params.model_dump_json()
         try:
-            path = spec.fmu_path or by_params.get(params_key) or _fmu_path(spec)
+            path = spec.fmu_path or by_params.get(params_key) or controller_fmu_path(spec)
         except ScenarioError as exc:
             raise SweepError(f"{sweep.source}: case {case.index}: {exc}") from None
         by_params.setdefault(params_key, path)

@@ -168,7 +168,7 @@ def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     spec = resolve(Scenario.model_validate(data), Path(task.source))
     if task.keep_folder is None:
         return run_in_memory(spec)
-    from cosim.execution.runner import prepare
+    from cosim.execution.prepare import prepare
 
     outcome = run_prepared(prepare(spec), Path(task.keep_folder), progress=False)
     return outcome.summary, outcome.record

@@ -17,7 +17,8 @@ from model.parameters import ParameterError, StewartParameters
 __all__ = ["DISK_PER_STEP", "MAX_STEPS", "MEMORY_PER_STEP", "ResolvedScenario", "resolve", "window_period"]
 
 MAX_STEPS = 20_000_000
-"""Most communication steps a run may have (limits time and memory, see :func:`run_estimate`): 55 h of simulated time at H = 10 ms."""
+"""Most communication steps a run may have (limits time and memory, see ``cosim.execution.prepare.estimate``): 55 h of
+simulated time at H = 10 ms."""
 MEMORY_PER_STEP = 8
 """[B] memory a run keeps per step: only the kinematic baseline (time and top pose, 64 B a sample every 0.1 s, one
 sample per 10 steps at H = 10 ms); the metrics and the figures are accumulated in fixed-size state (``cosim.metrics.online``)."""

@@ -28,7 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from cosim.execution.runner import load, prepare, run_prepared
+from cosim.execution.prepare import load, prepare
+from cosim.execution.runner import run_prepared
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "paper_controlled_multibody.yaml"
 

@@ -51,7 +51,7 @@ class _RecordingController:
 def record_main_job(duration: float, keep_from: float, scenario: Path = MAIN_JOB) -> dict[str, np.ndarray | str | float]:
     """The FMU inputs of ``scenario`` run for ``duration`` s, from ``keep_from`` s on: arrays ``t``, ``inputs`` (N x 29), and
     the configuration name and communication step the run used."""
-    from cosim.execution.runner import load, prepare
+    from cosim.execution.prepare import load, prepare
     from cosim.master import run_cosimulation
 
     if not 0.0 <= keep_from < duration:

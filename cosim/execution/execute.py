@@ -1,0 +1,114 @@
+"""Executing a prepared run: the master's loop with a progress bar and the streaming recorder, then the kinematic
+baseline (legs locked on the same base motion) and the metrics."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.execution.folder import StopSignals
+from cosim.execution.prepare import PreparedRun
+from cosim.master import RunResult, run_cosimulation
+from cosim.metrics.online import MetricPlan
+from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline
+from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
+from cosim.report.tables import timeseries_header, write_timeseries_rows
+
+__all__ = ["ANIMATION_MAX_FRAMES", "BASELINE_SPACING", "evaluate", "frame_stride", "simulate"]
+
+BASELINE_SPACING = 0.1  # [s] the kinematic baseline is sampled every 0.1 s (500 points per 50 s window: whole periods, a small CSV)
+ANIMATION_MAX_FRAMES = 1800
+"""animation.html holds at most this many frames: a long run plays at a lower frame rate, so the file's size is bounded."""
+
+
+class _Progress:
+    """tqdm bar over simulated time with the real-time factor; updated once per simulated second."""
+
+    def __init__(self, run: PreparedRun, enabled: bool) -> None:
+        from tqdm import tqdm
+
+        H = run.settings.H
+        self._every = max(1, round(1.0 / H))
+        self._H = H
+        self._t0 = time.perf_counter()
+        fmt = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]"
+        self._bar = tqdm(
+            total=round(run.settings.steps * H, 6),
+            unit="s",
+            desc=f"{run.spec.name} [{run.spec.scenario.plant.type}]",
+            disable=not enabled,
+            bar_format=fmt,
+        )
+
+    def __call__(self, k: int, t: float) -> None:
+        if (k + 1) % self._every == 0:
+            self._bar.update(self._every * self._H)
+            wall = time.perf_counter() - self._t0
+            self._bar.set_postfix_str(f"{(k + 1) * self._H / wall:.1f}x real time")
+
+    def close(self) -> None:
+        self._bar.close()
+
+
+def frame_stride(run: PreparedRun) -> tuple[int, float]:
+    """(steps between animation frames, frame rate): the scenario's fps, lowered so that a run has at most ANIMATION_MAX_FRAMES."""
+    H, steps = run.settings.H, max(run.settings.steps, 1)
+    fps = min(float(run.spec.scenario.outputs.fps), ANIMATION_MAX_FRAMES / (steps * H))
+    stride = max(1, math.ceil(1.0 / (fps * H) - 1e-9))
+    return stride, 1.0 / (stride * H)
+
+
+def simulate(
+    run: PreparedRun, folder: Path, progress: bool, stop: StopSignals | None, write: bool = True
+) -> tuple[RunResult, RunSeries, int]:
+    """The master's loop, timeseries.csv streamed into ``folder`` (only its header with ``write=False``); (result, in-memory series,
+    rows written)."""
+    ref_p = np.asarray(run.settings.ref_p)
+    recorder = StreamingRecorder(
+        folder / "timeseries.csv",
+        run.settings.steps,
+        run.settings.t0,
+        run.settings.H,
+        timeseries_header(ref_p),
+        (lambda fh, rec: write_timeseries_rows(fh, rec, ref_p)) if write else (lambda fh, rec: None),
+        frame_stride=frame_stride(run)[0],
+        plan=MetricPlan(
+            run.settings.steps,
+            run.settings.t0,
+            run.settings.H,
+            run.spec.window_period,
+            run.spec.settled_at,
+            run.settings.ref_p,
+            run.spec.sigma_p,
+            max(1, round(BASELINE_SPACING / run.settings.H)),
+        ),
+    )
+    bar = _Progress(run, progress)
+    try:
+        result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar, should_stop=stop)
+        series = recorder.finish()
+    except BaseException:
+        recorder.abandon()
+        raise
+    finally:
+        bar.close()
+    return result, series, recorder.rows_written
+
+
+def evaluate(
+    run: PreparedRun, record: RunRecord | RunSeries, result: RunResult, timings: dict[str, float]
+) -> tuple[Baseline | None, dict[str, Any]]:
+    """The kinematic baseline (legs locked on the same base motion) and the metrics."""
+    spec = run.spec
+    a = time.perf_counter()
+    stride = max(1, round(BASELINE_SPACING / run.settings.H))
+    baseline = locked_leg_baseline(spec.params, spec.base_motion, record.t[::stride]) if len(record) else None
+    ref_p = np.asarray(run.settings.ref_p)
+    metrics = compute_metrics(record, run.settings.H, ref_p, spec.sigma_p, spec.window_period, spec.settled_at, baseline)
+    metrics["real_time_factor"] = result.real_time_factor
+    timings["baseline_and_metrics"] = time.perf_counter() - a
+    return baseline, metrics

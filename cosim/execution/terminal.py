@@ -1,0 +1,65 @@
+"""The one-screen summary printed at the end of a run."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from cosim.execution.runner import RunOutcome
+
+__all__ = ["summary_text"]
+
+
+def _fmt(x: Any, scale: float = 1.0, unit: str = "", digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not np.isfinite(x)):
+        return "n/a"
+    return f"{x * scale:.{digits}g}{unit}"
+
+
+def _times(ratio: float | None) -> str:
+    """An attenuation ratio as '135x', or 'n/a' when there was nothing to attenuate."""
+    return "n/a" if ratio is None else f"{_fmt(ratio)}x"
+
+
+def summary_text(outcome: RunOutcome) -> str:
+    """The one-screen summary printed at the end of a run."""
+    s, m = outcome.summary, outcome.metrics
+    tm = s["timings_s"]
+    loop = sum(v for k, v in tm.items() if k.startswith("loop_")) or 1.0
+    w, tr, rot, lf = m["window"], m["translation_error"], m["rotation"], m["leg_force"]
+    lines = [
+        f"{s['scenario_name']}: {s['plant']} plant, controller {s['controller']}: "
+        + ("completed" if s["completed"] else f"STOPPED EARLY ({s['stop_reason']})"),
+        f"  simulated {s['t_end_s']:.2f} s in {s['wall_time_s']:.1f} s: {_fmt(s['real_time_factor'], digits=3)}x real time "
+        f"(plant {100 * tm['loop_plant'] / loop:.0f}%, controller {100 * tm['loop_controller'] / loop:.0f}%, "
+        f"recording {100 * tm['loop_recording'] / loop:.0f}%); end to end {s['real_time_factor_end_to_end']['rendering_excluded']:.1f}x, "
+        f"{s['real_time_factor_end_to_end']['with_rendering']:.1f}x with plots and animation",
+        (
+            f"  metric window: {w['count']} x {w['period_s']:.4g} s from t = {w['start_s']:.2f} s"
+            if w["complete"]
+            else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
+            "time-domain figures over what there is, no spectral split"
+        ),
+        f"  translation error: RMS {_fmt(tr['rms_m'], 1e3, ' mm')}, peak {_fmt(tr['peak_m'], 1e3, ' mm')}"
+        + (
+            f"; at 0 / sigma_p / 2 sigma_p: max {_fmt(tr['internal_model_components_max_m'], 1e3, ' mm')}, "
+            f"residual RMS {_fmt(tr['residual_rms_m'], 1e3, ' mm')}"
+            if "residual_rms_m" in tr
+            else ""
+        ),
+        f"  rotation: RMS {_fmt(rot['rms_rad'], unit=' rad')}, peak {_fmt(rot['peak_rad'], unit=' rad')}; "
+        f"attenuation vs legs locked: rotation {_times(m.get('rotation_attenuation'))}, "
+        f"translation {_times(m.get('translation_attenuation'))}",
+        (
+            "  leg forces: none commanded (legs locked; their reaction forces are not recorded)"
+            if s["controller"] == "uncontrolled"
+            else f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
+            f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}"
+        ),
+        f"  end-stop hits {m['end_stop_hits']}; max cond(J_T) {_fmt(m['max_jacobian_cond'])}; "
+        f"max closure residual {_fmt(m['max_closure_residual_m'], unit=' m')}",
+        f"  outputs: {outcome.folder}",
+    ]
+    return "\n".join(lines)
