@@ -219,6 +219,18 @@ class FMUController:
             return Command(out[:6], out[6:9], out[9:12])
         return Command(out[:6], self._nan3, self._nan3)
 
+    def held_inputs(self) -> ControllerInputs:
+        """The inputs the FMU holds now, read back by name through its ``fmi2GetReal`` (what the last outputs() set)."""
+        fmu = self._instance("held_inputs")
+        names = [n for g in INPUTS for n in g.names]
+        values = self._call("read the inputs back", lambda: fmu.getReal([self._variables[n].valueReference for n in names]))
+        flat = np.asarray(values, dtype=float)
+        groups, at = {}, 0
+        for g in INPUTS:
+            groups[g.name] = flat[at : at + g.size]
+            at += g.size
+        return ControllerInputs.from_groups(groups)
+
     def advance(self, t: float, H: float) -> None:
         status = self._do_step(self._instance("advance").component, t, H, 1)
         if status > 1:

@@ -143,7 +143,14 @@ class RunSeries:
         return tuple(np.concatenate([b[i] for b in parts]) for i in (1, 2, 3))  # type: ignore[return-value]
 
     def metrics(
-        self, H: float, ref_p: np.ndarray, sigma_p: float, period: float, settled_at: float, baseline: Any | None
+        self,
+        H: float,
+        ref_p: np.ndarray,
+        sigma_p: float,
+        period: float,
+        settled_at: float,
+        baseline: Any | None,
+        force_limit: float,
     ) -> dict[str, Any]:
         """``cosim.metrics.reference.compute_metrics`` of this run: from the accumulator of the run if it was planned with these
         settings and the run completed, else by one pass over the spill file (``cosim.metrics.online``)."""
@@ -153,7 +160,7 @@ class RunSeries:
         stride = acc.plan.stride if acc is not None else 1
         if baseline is not None and len(baseline.t) > 1:
             stride = max(1, round(float(baseline.t[1] - baseline.t[0]) / H))
-        plan = MetricPlan(self._n, self.t0, H, period, settled_at, tuple(float(v) for v in ref_p), sigma_p, stride)  # type: ignore[arg-type]
+        plan = MetricPlan(self._n, self.t0, H, period, settled_at, tuple(float(v) for v in ref_p), sigma_p, stride, force_limit)  # type: ignore[arg-type]
         if acc is None or acc.plan != plan or acc.rows != self._n:
             acc = MetricAccumulator(plan)
             for block in self.blocks():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -105,7 +106,8 @@ def test_compute_metrics_on_a_synthetic_run() -> None:
     bp[:, 2] -= 10 * x[::stride]
     ba = 100 * angle[::stride]
     bq = np.column_stack([np.cos(ba / 2), np.sin(ba / 2), np.zeros_like(ba), np.zeros_like(ba)])
-    m = compute_metrics(_record(t, top_p, top_q, f), H, ref, SIGMA, 50.0, 40.0, Baseline(t[::stride], bp, bq))
+    f[200, 3] = 60.0  # at the force limit below: one saturated sample
+    m = compute_metrics(_record(t, top_p, top_q, f), H, ref, SIGMA, 50.0, 40.0, Baseline(t[::stride], bp, bq), force_limit=60.0)
     z = m["translation_error"]["axes"]["z"]
     assert z["dc_m"] == pytest.approx(parts["dc"], rel=1e-9)
     assert z["sigma_p_m"] == pytest.approx(parts["s1"], rel=1e-9)
@@ -116,7 +118,8 @@ def test_compute_metrics_on_a_synthetic_run() -> None:
     assert m["rotation"]["euler_rms_rad"][0] == pytest.approx(1e-3 / math.sqrt(2), rel=1e-9)
     assert m["rotation_attenuation"] == pytest.approx(100.0, rel=1e-3)
     assert m["translation_attenuation"] == pytest.approx(10.0, rel=1e-3)
-    assert m["leg_force"]["peak_N"] == 15.0 and m["leg_force"]["peak_whole_run_N"] == 40.0
+    assert m["leg_force"]["peak_N"] == 15.0 and m["leg_force"]["peak_whole_run_N"] == 60.0
+    assert m["saturated_samples"] == 1 and m["samples"] == len(t)
     assert m["leg_force"]["rms_per_leg_N"] == pytest.approx([10, 11, 12, 13, 14, 15])
     assert m["max_jacobian_cond"] == pytest.approx(12.0)
     assert m["window"]["start_s"] == pytest.approx(40.0) and m["window"]["count"] == 2
@@ -154,3 +157,24 @@ def test_locked_leg_baseline_keeps_the_legs_at_home_length() -> None:
     for ti, p, q in zip(t, b.top_p, b.top_q, strict=True):
         base = waves(ti)
         np.testing.assert_allclose(kin.leg_lengths(params, p, q, base.p, base.q), params.home_leg_lengths, atol=1e-10)
+
+
+def test_the_window_starts_after_a_payload_ramp_longer_than_the_waves_start(tmp_path: Path) -> None:
+    """A 60 s payload ramp, waves from 40 s ramped in over 5 s, 25 s settling: the window starts at 60 + 25 s, not 45 + 25."""
+    from cosim.execution.runner import load
+    from cosim.metrics.window import planned_window
+
+    scenario = tmp_path / "slow_payload.yaml"
+    scenario.write_text(
+        "duration: 170.0\nplant: {type: rigid, parameters: {payload: {mass: 6.5, ramp_time: 60.0}}}\n"
+        "base_motion: {type: paper, start: 40.0, ramp_time: 5.0}\nmetrics: {settling_time: 25.0}\n"
+        "controller: {configuration: paper}\noutputs: {plots: false, animation: false}\n"
+    )
+    spec = load(scenario)
+    assert spec.settled_at == pytest.approx(85.0)
+    H = spec.scenario.master.communication_step
+    window = planned_window(spec.steps, 0.0, H, spec.window_period, spec.settled_at)
+    assert window.count == 1 and window.start * H == pytest.approx(120.0)  # one whole 50 s period fits after 85 s
+    short = tmp_path / "quick_payload.yaml"
+    short.write_text(scenario.read_text().replace("ramp_time: 60.0", "ramp_time: 30.0"))
+    assert load(short).settled_at == pytest.approx(70.0)  # the waves' start and ramp then set it

@@ -74,6 +74,7 @@ def _run(tmp_path: Path, text: str, stop_after: int | None = None):
         "sigma_p": spec.sigma_p,
         "window_period": spec.window_period,
         "settled_at": spec.settled_at,
+        "force_limit": float(spec.params.legs.force_limit),
     }
     stride = max(1, round(BASELINE_SPACING / H))
     kw["baseline"] = locked_leg_baseline(spec.params, spec.base_motion, outcome.record.t[::stride])
@@ -136,3 +137,58 @@ def test_envelope_accumulated_in_blocks_equals_the_decimation_of_the_full_record
             t_l, y_l = pd.line(y_kept)
             np.testing.assert_array_equal(y_l, y_e)
             np.testing.assert_allclose(t_l, t_e, rtol=0, atol=1e-12)
+
+
+def _synthetic_run(rng: np.random.Generator, n: int, H: float, sigma_p: float, force_limit: float):
+    """A run's rows: top position near ``ref`` with components at 0, sigma_p, 2 sigma_p and noise, a tilting quaternion,
+    leg forces whose largest values (and some saturated samples) fall before any window."""
+    t = np.arange(n) * H
+    ref = np.array([0.0, 0.0, 0.18])
+    e = 1e-3 * rng.normal(size=(1, 3)) + 1e-3 * np.sin(sigma_p * t)[:, None] * rng.normal(size=3)
+    e += 1e-4 * np.cos(2 * sigma_p * t)[:, None] * rng.normal(size=3) + 1e-5 * rng.normal(size=(n, 3))
+    axis = rng.normal(size=3)
+    angle = 1e-2 * np.sin(0.7 * sigma_p * t) + 1e-4 * rng.normal(size=n)
+    q = np.column_stack([np.cos(angle / 2), np.outer(np.sin(angle / 2), axis / np.linalg.norm(axis))])
+    f = rng.normal(0.0, 0.1 * force_limit, size=(n, 6)).astype(np.float32)
+    early = rng.integers(0, n // 5, size=3)
+    f[early[0], 2] = -1.1 * force_limit  # saturated, before the window: the whole run's peak
+    f[early[1], 4] = 0.9 * force_limit
+    f[rng.integers(n // 2, n), 1] = force_limit  # saturated inside the window (or near it)
+    return t, ref, ref[None, :] - e, q, f
+
+
+def test_streamed_metrics_equal_the_reference_for_every_key_over_random_chunks_and_windows() -> None:
+    """The accumulator fed in random chunks gives compute_metrics' dict on the full record, every key, for windows that
+    start after several chunks (whole-run figures such as the leg forces' peak and the saturation count included)."""
+    from cosim.metrics.baseline import Baseline
+    from cosim.metrics.online import MetricAccumulator, MetricPlan
+
+    rng = np.random.default_rng(20260)
+    H, period, force_limit = 0.01, 10.0, 50.0
+    sigma_p = 2 * math.pi / period
+    for trial in range(12):
+        n = int(rng.integers(2500, 4500))
+        settled_at = float(rng.uniform(2.0, n * H - 11.0)) if trial % 4 else float(n * H - 3.0)  # every 4th: no whole period
+        t, ref, p, q, f = _synthetic_run(rng, n, H, sigma_p, force_limit)
+        stride = int(rng.integers(1, 25))
+        bt = t[::stride]
+        bp = p[::stride] + 1e-2 * rng.normal(size=(len(bt), 3))
+        bq = np.roll(q[::stride], 7, axis=0)
+        baseline = Baseline(bt, bp, bq)
+        plan = MetricPlan(n, 0.0, H, period, settled_at, tuple(float(v) for v in ref), sigma_p, stride, force_limit)  # type: ignore[arg-type]
+        acc = MetricAccumulator(plan)
+        assert acc.window.start > 0
+        k = 0
+        chunks = 0
+        while k < n:
+            L = int(rng.integers(1, 400))
+            acc.add(k, p[k : k + L], q[k : k + L], f[k : k + L])
+            k, chunks = k + L, chunks + 1
+        extras = {"end_stop_hits": 3, "max_jacobian_cond": 12.5, "max_closure_residual_m": 1e-9}
+        streamed = acc.result(baseline, extras)
+        record = SimpleNamespace(t=t, top_p=p, top_q=q, f_cmd=f, final_end_stop_hits=3, max_jacobian_cond=12.5, max_closure_residual=1e-9)
+        kw = {"H": H, "ref_p": ref, "sigma_p": sigma_p, "window_period": period, "settled_at": settled_at}
+        reference = compute_metrics(record, **kw, baseline=baseline, force_limit=force_limit)
+        assert chunks > 5 and streamed["saturated_samples"] >= 1, trial
+        assert reference["leg_force"]["peak_whole_run_N"] > reference["leg_force"]["peak_N"], trial
+        _assert_same(streamed, reference, f"trial {trial}")

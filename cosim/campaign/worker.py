@@ -142,21 +142,6 @@ def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-SATURATION_TOLERANCE = 1e-6
-"""relative: a communication point is saturated when max_i |f_i_cmd| >= (1 - this) force_limit (the FMU clips to it exactly)."""
-
-
-def _saturation(series: Any, force_limit: float) -> tuple[int, int]:
-    """(saturated communication points, all of them), block by block over the run's spill file (memory stays flat)."""
-    saturated = total = 0
-    for block in series.blocks():
-        f = np.asarray(block[3], dtype=float)
-        if f.size:
-            saturated += int(np.sum(np.nanmax(np.abs(f), axis=1) >= (1.0 - SATURATION_TOLERANCE) * force_limit))
-            total += int(f.shape[0])
-    return saturated, total
-
-
 def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     from cosim.execution.runner import run_in_memory, run_prepared
     from cosim.scenario.schema import Scenario, resolve
@@ -182,10 +167,7 @@ def run_case(task: CaseTask, fmu: bytes | None = None) -> dict[str, Any]:
     summary = None
     try:
         _ready(task.expected_sources, task.needs_compiled_plant)
-        summary, series = _run(task, fmu)
-        saturated, samples = _saturation(series, float(summary["parameters"]["legs"]["force_limit"]))
-        summary["metrics"]["saturated_samples"] = saturated
-        summary["metrics"]["samples"] = samples
+        summary, _ = _run(task, fmu)
         row.update(
             status="completed" if summary["completed"] else "stopped",
             stop_reason=summary["stop_reason"],

@@ -274,6 +274,7 @@ def _simulate(
             run.settings.ref_p,
             run.spec.sigma_p,
             max(1, round(BASELINE_SPACING / run.settings.H)),
+            float(run.spec.params.legs.force_limit),
         ),
     )
     bar = _Progress(run, progress)
@@ -297,7 +298,10 @@ def _evaluate(
     stride = max(1, round(BASELINE_SPACING / run.settings.H))
     baseline = locked_leg_baseline(spec.params, spec.base_motion, record.t[::stride]) if len(record) else None
     ref_p = np.asarray(run.settings.ref_p)
-    metrics = compute_metrics(record, run.settings.H, ref_p, spec.sigma_p, spec.window_period, spec.settled_at, baseline)
+    force_limit = float(spec.params.legs.force_limit)
+    metrics = compute_metrics(
+        record, run.settings.H, ref_p, spec.sigma_p, spec.window_period, spec.settled_at, baseline, force_limit=force_limit
+    )
     metrics["real_time_factor"] = result.real_time_factor
     timings["baseline_and_metrics"] = time.perf_counter() - a
     return baseline, metrics

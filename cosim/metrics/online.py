@@ -9,14 +9,14 @@ extreme over the rows of that window, fed block by block (:meth:`MetricAccumulat
   Euler angles, and the leg forces;
 * the DFT components at 0, sigma_p and 2 sigma_p (the internal model of eq. 14-16): over the window's N samples each is
   an exact bin j, accumulated as ``X_j = sum_n x_n exp(-2 pi i j n / N)`` with the phase index ``j n mod N`` in integers
-  (no drift of ``omega t`` over an hour). The residual (what the inverse FFT of :func:`cosim.metrics.reference.spectral_components`
+  (no drift of ``omega t`` over an hour). The residual (what the inverse FFT of :func:`cosim.metrics.spectral.spectral_components`
   leaves) comes from the window folded onto M = N / gcd(N, j) rows, the common period of the removed bins: with
   ``mu_m`` the mean of the samples n = m mod M (each of the g = N / M periods) and their spread kept by Welford's
   update, ``N residual^2 = sum of the spreads + g * sum_m (mu - bins of mu)_m^2`` (orthogonal parts), the second
   term the inverse FFT of the fold. Subtracting the bins' energy from the sum of squares (Parseval) would lose
   digits when the residual is far below the components (an uncontrolled run).
 * the attenuation: the run's ``|e|`` and rotation angle at the kinematic baseline's sample times (every ``stride``-th
-  step), the same instants :func:`cosim.metrics.reference.locked_leg_baseline` is evaluated at.
+  step), the same instants :func:`cosim.metrics.baseline.locked_leg_baseline` is evaluated at.
 
 Leg forces enter as float32, as the run has always kept them (summary.json unchanged). :func:`cosim.metrics.reference.compute_metrics`
 on the full record stays the reference implementation; ``tests/test_online_metrics.py`` compares the two on a real run.
@@ -30,6 +30,10 @@ from typing import Any
 
 import numpy as np
 
+from cosim.metrics.baseline import Baseline, baseline_figures
+from cosim.metrics.spectral import bin_amplitude, dft_bins, spectral_components
+from cosim.metrics.statistics import column_extremes, peak, saturated_count
+from cosim.metrics.window import planned_window
 from cosim.recorder import rotation_angle, to_euler
 
 __all__ = ["MAX_FOLD", "MetricAccumulator", "MetricPlan", "planned_window"]
@@ -41,7 +45,8 @@ MAX_FOLD = 1 << 17
 @dataclass(frozen=True)
 class MetricPlan:
     """What the metrics of a run depend on, known before it starts: ``steps`` rows from ``t0`` every ``H`` [s], the metric
-    window (``period`` [s], ``settled_at`` [s]), ``ref_p`` [m], ``sigma_p`` [rad/s], baseline every ``stride`` steps."""
+    window (``period`` [s], ``settled_at`` [s]), ``ref_p`` [m], ``sigma_p`` [rad/s], baseline every ``stride`` steps, the
+    legs' ``force_limit`` [N] (the saturation count)."""
 
     steps: int
     t0: float
@@ -51,41 +56,18 @@ class MetricPlan:
     ref_p: tuple[float, float, float]
     sigma_p: float
     stride: int
+    force_limit: float
 
     def __post_init__(self) -> None:
         if self.steps < 0 or self.stride < 1:
             raise ValueError(f"MetricPlan: steps must be >= 0 and stride >= 1, got steps = {self.steps}, stride = {self.stride}")
 
 
-def planned_window(steps: int, t0: float, H: float, period: float, settled_at: float):  # -> cosim.metrics.reference.Window
-    """:func:`cosim.metrics.reference.metric_window` of the times ``t0 + k H``, k < steps, without building them."""
-    from cosim.metrics.reference import Window
-
-    if steps == 0:
-        return Window(0, 0, 0, period, False)
-    t_end = (t0 + (steps - 1) * H) + H
-    count = math.floor((t_end - settled_at) / period + 1e-9) if t_end > settled_at else 0
-    if count >= 1:
-        rows = round(count * period / H)
-        return Window(steps - rows, steps, count, period, abs(count * period / H - rows) < 1e-6)
-    x = settled_at - 1e-9 * H  # np.searchsorted(t, x): the first k with t_k >= x
-    k = min(max(math.ceil((x - t0) / H), 0), steps)
-    while k > 0 and t0 + (k - 1) * H >= x:
-        k -= 1
-    while k < steps and t0 + k * H < x:
-        k += 1
-    return Window(0 if k >= steps else k, steps, 0, period, False)
-
-
 def _extremes(x: np.ndarray, hi: np.ndarray, lo: np.ndarray) -> None:
-    """Column maxima into ``hi`` and minima into ``lo`` (NaN propagates, as np.max does)."""
-    np.maximum(hi, np.max(x, axis=0), out=hi)
-    np.minimum(lo, np.min(x, axis=0), out=lo)
-
-
-def _peak2(hi: np.ndarray, lo: np.ndarray) -> float:
-    """``cosim.metrics.reference._peak`` of a 2-D array from its column extremes (the same Python max, NaN included)."""
-    return max(max(float(hi[k]), -float(lo[k])) for k in range(hi.size))
+    """Running column maxima into ``hi`` and minima into ``lo`` (the chunk's by :func:`column_extremes`)."""
+    chunk_hi, chunk_lo = column_extremes(x)
+    np.maximum(hi, chunk_hi, out=hi)
+    np.minimum(lo, chunk_lo, out=lo)
 
 
 class MetricAccumulator:
@@ -101,12 +83,10 @@ class MetricAccumulator:
         self._bins: list[int] = []
         self._bin_error: str | None = None
         if self.spectral:
-            for om in self._omegas:
-                j_float = om * self._N * plan.H / (2 * math.pi)
-                j = round(j_float)
-                if abs(j_float - j) > 1e-6 or j > self._N // 2:
-                    self._bin_error = f"omega = {om} rad/s is not on a DFT bin of {self._N} samples at H = {plan.H} s (bin {j_float:.6f})"
-                self._bins.append(j)
+            try:
+                self._bins = dft_bins(self._omegas, self._N, plan.H)
+            except ValueError as exc:  # raised by result(), as the reference raises it when it evaluates the window
+                self._bin_error = str(exc)
         self._X = np.zeros((3, 3), dtype=complex)  # [bin, axis]
         # the residual: fold the window onto the period M of its removed bins (module docstring)
         self._fold = 0
@@ -123,6 +103,7 @@ class MetricAccumulator:
         self._f_sq, self._f_hi, self._f_lo = np.zeros(6), np.full(6, -np.inf), np.full(6, np.inf)
         self._fw_hi, self._fw_lo = np.full(6, -np.inf), np.full(6, np.inf)  # whole run
         self._att_e, self._att_rot, self._att_n = 0.0, 0.0, 0
+        self._saturated = 0
         self.rows = 0
 
     def add(self, k0: int, top_p: np.ndarray, top_q: np.ndarray, f_cmd: np.ndarray) -> None:
@@ -133,7 +114,8 @@ class MetricAccumulator:
         self.rows += L
         if L == 0:
             return
-        _extremes(f_cmd, self._fw_hi, self._fw_lo)
+        _extremes(f_cmd, self._fw_hi, self._fw_lo)  # whole run: every chunk, inside the window or not
+        self._saturated += saturated_count(f_cmd, self.plan.force_limit)
         a, b = max(self.window.start, k0), min(self.window.stop, k0 + L)
         if a >= b:
             return
@@ -180,8 +162,6 @@ class MetricAccumulator:
         return math.sqrt(sq / n) if n else math.nan
 
     def _translation(self) -> dict[str, Any]:
-        from cosim.metrics.reference import spectral_components
-
         N = self._N
         out: dict[str, Any] = {
             "rms_m": self._rms(self._norm_sq, N),
@@ -192,7 +172,7 @@ class MetricAccumulator:
         for k, axis in enumerate("xyz"):
             entry: dict[str, Any] = {
                 "rms_m": self._rms(float(self._e_sq[k]), N),
-                "peak_m": _peak2(self._e_hi[k : k + 1], self._e_lo[k : k + 1]),
+                "peak_m": peak(self._e_hi[k : k + 1], self._e_lo[k : k + 1]),
             }
             if not N:
                 entry["peak_m"] = math.nan
@@ -202,7 +182,7 @@ class MetricAccumulator:
                 amps, removed = [], 0.0
                 for i, j in enumerate(self._bins):
                     X = self._X[i, k]
-                    amps.append(float(X.real / N) if j == 0 else float(2 * abs(X) / N))
+                    amps.append(bin_amplitude(complex(X), j, N))
                     removed += (X.real**2 if j == 0 else (2.0 if 2 * j != N else 1.0) * abs(X) ** 2) / N
                 dc, a1, a2 = amps
                 if self._fold:  # within-residue spread + the fold's own residual (inverse FFT, as spectral_components)
@@ -235,36 +215,26 @@ class MetricAccumulator:
         N = self._N
         per_leg = [self._rms(float(self._f_sq[i]), N) for i in range(6)]
         return {
-            "peak_N": _peak2(self._f_hi, self._f_lo) if N else math.nan,
+            "peak_N": peak(self._f_hi, self._f_lo) if N else math.nan,
             "rms_N": max(per_leg, default=math.nan),
             "rms_per_leg_N": per_leg,
-            "peak_whole_run_N": _peak2(self._fw_hi, self._fw_lo) if self.rows else math.nan,
+            "peak_whole_run_N": peak(self._fw_hi, self._fw_lo) if self.rows else math.nan,
         }
 
-    def result(self, baseline: Any | None, extras: dict[str, Any]) -> dict[str, Any]:
-        """compute_metrics' dict: ``baseline`` a :class:`cosim.metrics.reference.Baseline` on this plan's instants (or None);
+    def result(self, baseline: Baseline | None, extras: dict[str, Any]) -> dict[str, Any]:
+        """compute_metrics' dict: ``baseline`` a :class:`cosim.metrics.baseline.Baseline` on this plan's instants (or None);
         ``extras``: end_stop_hits, max_jacobian_cond, max_closure_residual_m of the run."""
-        from cosim.metrics.reference import baseline_figures
-
         if self.rows != self.plan.steps:
             raise ValueError(f"MetricAccumulator.result: {self.rows} rows added, the plan has {self.plan.steps}")
         plan, w = self.plan, self.window
-        window = {"complete": False, "count": 0, "period_s": w.period, "samples": 0}
-        if w.stop > w.start:
-            window = {
-                "complete": w.complete,
-                "count": w.count,
-                "period_s": w.period,
-                "samples": w.stop - w.start,
-                "start_s": float(plan.t0 + w.start * plan.H),
-                "end_s": float((plan.t0 + (w.stop - 1) * plan.H) + plan.H),
-            }
         metrics: dict[str, Any] = {
-            "window": window | {"settled_at_s": plan.settled_at},
+            "window": w.as_dict(lambda k: plan.t0 + k * plan.H, plan.H, plan.settled_at),
             "translation_error": self._translation(),
             "rotation": self._rotation(),
             "leg_force": self._leg_force(),
             **extras,
+            "saturated_samples": self._saturated,
+            "samples": self.rows,
         }
         if baseline is None or w.stop <= w.start:
             return metrics | {"translation_attenuation": None, "rotation_attenuation": None}
