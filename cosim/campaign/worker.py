@@ -144,7 +144,8 @@ def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
 
 def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     from cosim.execution.runner import run_in_memory, run_prepared
-    from cosim.scenario.schema import Scenario, resolve
+    from cosim.scenario.resolve import resolve
+    from cosim.scenario.schema import Scenario
 
     data = dict(task.data)
     if task.fmu_sha256 is not None and fmu is not None:
@@ -152,7 +153,7 @@ def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     spec = resolve(Scenario.model_validate(data), Path(task.source))
     if task.keep_folder is None:
         return run_in_memory(spec)
-    from cosim.execution.runner import prepare
+    from cosim.execution.prepare import prepare
 
     outcome = run_prepared(prepare(spec), Path(task.keep_folder), progress=False)
     return outcome.summary, outcome.record
