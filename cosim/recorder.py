@@ -7,12 +7,13 @@ channel in memory: fine for tests and short runs.
 
 :class:`StreamingRecorder` is what a run uses: it writes timeseries.csv in chunks of
 ``CHUNK_ROWS`` rows while the loop runs (through a temporary name, renamed when the run is
-over) and hands each chunk to the accumulators of the metrics (``cosim.metrics.online``) and
-of the figures' envelope (``cosim.report.envelope``); it keeps no per-step series in memory, only
-fixed-size state: those accumulators, running extremes of the scalar channels and the
-animation's frames at a stride that caps their number. Top position, quaternion and leg forces
-of every step also go to an unnamed spill file on disk (:class:`RunSeries`), read back in
-blocks for what the accumulators were not planned for (a run stopped early, a comparison).
+over) and hands each chunk to the sinks it is given (:class:`ChunkSink`; a run's are the metrics'
+accumulator, ``cosim.metrics.online``, and the figures' envelope, ``cosim.report.envelope``, built
+by ``cosim.execution.execute``). It keeps no per-step series in memory, only fixed-size state:
+those sinks, running extremes of the scalar channels and the animation's frames at a stride that
+caps their number. Top position, quaternion and leg forces of every step also go to an unnamed
+spill file on disk (:class:`RunSeries`), read back in blocks for what the sinks were not planned
+for (a run stopped early, a comparison).
 """
 
 from __future__ import annotations
@@ -23,15 +24,25 @@ import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import BinaryIO, Protocol, TypeVar
 
 import numpy as np
 
 from cosim.master import StepSample
 
-__all__ = ["CHUNK_ROWS", "SPILL_DTYPE", "Recorder", "RunRecord", "RunSeries", "StreamingRecorder", "chunked", "rotation_angle", "to_euler"]
+__all__ = ["CHANNEL_WIDTHS", "CHUNK_ROWS", "SPILL_DTYPE", "ChunkSink", "Recorder", "RunRecord", "RunSeries", "StreamingRecorder"]
 
 CHUNK_ROWS = 2048
+
+
+class ChunkSink(Protocol):
+    """What a streamed run hands each chunk to: rows ``k0 ...`` (in order) of top position [m], quaternion and commanded
+    leg forces [N] (float32, as the spill file keeps them)."""
+
+    def add(self, k0: int, top_p: np.ndarray, top_q: np.ndarray, f_cmd: np.ndarray) -> None: ...
+
+
+SinkT = TypeVar("SinkT", bound=ChunkSink)
 
 
 @dataclass(frozen=True)
@@ -85,8 +96,8 @@ SPILL_DTYPE = np.dtype([("p", "<f8", (3,)), ("q", "<f8", (4,)), ("f", "<f4", (6,
 
 class RunSeries:
     """What a streamed run keeps: its size (``t0 + k H``, k < ``len``), the extremes of the scalar channels, the
-    animation frames (``frames``: t, base_p, base_q, top_p, top_q every ``frame_stride`` steps), the metric and figure
-    accumulators filled during the run, and an unnamed spill file (deleted when closed) with top position,
+    animation frames (``frames``: t, base_p, base_q, top_p, top_q every ``frame_stride`` steps), the sinks the recorder
+    filled during the run (:meth:`sink`), and an unnamed spill file (deleted when closed) with top position,
     quaternion and leg forces of every step, read back in blocks (:meth:`blocks`) for what the accumulators were not
     planned for (a run that stopped early, another baseline, the comparison of two runs). Bounded memory.
     """
@@ -100,13 +111,12 @@ class RunSeries:
         frames: dict[str, np.ndarray],
         frame_stride: int,
         spill: BinaryIO,
-        metrics: Any | None,
-        envelope: Any | None,
+        sinks: tuple[ChunkSink, ...] = (),
     ) -> None:
         self.t0, self.H, self._n = t0, H, n
         self.max_jacobian_cond, self.max_closure_residual, self.final_end_stop_hits = extremes
         self.frames, self.frame_stride = frames, frame_stride
-        self._spill, self._metrics, self._envelope = spill, metrics, envelope
+        self._spill, self._sinks = spill, sinks
         self._finalizer = weakref.finalize(self, spill.close)
 
     def __len__(self) -> int:
@@ -142,46 +152,10 @@ class RunSeries:
             return np.empty((0, 3)), np.empty((0, 4)), np.empty((0, 6), dtype=np.float32)
         return tuple(np.concatenate([b[i] for b in parts]) for i in (1, 2, 3))  # type: ignore[return-value]
 
-    def metrics(
-        self,
-        H: float,
-        ref_p: np.ndarray,
-        sigma_p: float,
-        period: float,
-        settled_at: float,
-        baseline: Any | None,
-        force_limit: float,
-    ) -> dict[str, Any]:
-        """``cosim.metrics.reference.compute_metrics`` of this run: from the accumulator of the run if it was planned with these
-        settings and the run completed, else by one pass over the spill file (``cosim.metrics.online``)."""
-        from cosim.metrics.online import MetricAccumulator, MetricPlan
-
-        acc = self._metrics
-        stride = acc.plan.stride if acc is not None else 1
-        if baseline is not None and len(baseline.t) > 1:
-            stride = max(1, round(float(baseline.t[1] - baseline.t[0]) / H))
-        plan = MetricPlan(self._n, self.t0, H, period, settled_at, tuple(float(v) for v in ref_p), sigma_p, stride, force_limit)  # type: ignore[arg-type]
-        if acc is None or acc.plan != plan or acc.rows != self._n:
-            acc = MetricAccumulator(plan)
-            for block in self.blocks():
-                acc.add(*block)
-        extras = {
-            "end_stop_hits": self.final_end_stop_hits,
-            "max_jacobian_cond": self.max_jacobian_cond,
-            "max_closure_residual_m": self.max_closure_residual,
-        }
-        return acc.result(baseline, extras)
-
-    def plot_data(self) -> Any:
-        """The figures' rows (``cosim.report.envelope.PlotData``): accumulated during the run, or (stopped early) from the spill file."""
-        from cosim.report.envelope import EnvelopeAccumulator
-
-        acc = self._envelope
-        if acc is None or acc.n != self._n or acc.added != self._n:
-            acc = EnvelopeAccumulator(self._n, self.t0, self.H)
-            for block in self.blocks():
-                acc.add(*block)
-        return acc.result()
+    def sink(self, kind: type[SinkT]) -> SinkT | None:
+        """The sink of type ``kind`` the run was recorded into (None if it had none): it has seen every row if the run
+        completed, the rows up to the stop if not."""
+        return next((s for s in self._sinks if isinstance(s, kind)), None)
 
 
 class StreamingRecorder:
@@ -190,8 +164,7 @@ class StreamingRecorder:
     ``write_chunk(fh, record)`` writes a :class:`RunRecord` of up to ``chunk_rows`` rows to the open
     file (``cosim.report.tables.write_timeseries_rows``); ``header`` is written first. The file is
     ``<path>`` only after :meth:`finish` (before, a temporary name in the same folder). Each chunk also
-    goes to the metric accumulator (``plan``: a ``cosim.metrics.online.MetricPlan`` of ``capacity`` steps),
-    the figures' envelope (``cosim.report.envelope``) and the spill file of :class:`RunSeries`.
+    goes to each of ``sinks`` (:class:`ChunkSink`) and to the spill file of :class:`RunSeries`.
     """
 
     def __init__(
@@ -204,13 +177,8 @@ class StreamingRecorder:
         write_chunk: Callable[[object, RunRecord], None],
         frame_stride: int = 1,
         chunk_rows: int = CHUNK_ROWS,
-        plan: Any | None = None,
+        sinks: tuple[ChunkSink, ...] = (),
     ) -> None:
-        from cosim.metrics.online import MetricAccumulator
-        from cosim.report.envelope import EnvelopeAccumulator
-
-        if plan is not None and (plan.steps != capacity or plan.t0 != t0 or plan.H != H):
-            raise ValueError(f"StreamingRecorder: the metric plan ({plan.steps} steps from {plan.t0} s every {plan.H} s) is not this run's")
         self.path = Path(path)
         self._tmp = self.path.with_name(f".{self.path.stem}.tmp-{os.getpid()}{self.path.suffix}")
         self._spill = tempfile.TemporaryFile(dir=self.path.parent)  # unnamed where the OS allows: gone when closed
@@ -220,8 +188,7 @@ class StreamingRecorder:
         self._chunk = Recorder(chunk_rows)
         self._chunk_rows = chunk_rows
         self._t0, self._H = t0, H
-        self._metrics = MetricAccumulator(plan) if plan is not None else None
-        self._envelope = EnvelopeAccumulator(capacity, t0, H)
+        self._sinks = tuple(sinks)
         self._stride = max(1, int(frame_stride))
         n_frames = capacity // self._stride + 1
         self._frames = {
@@ -259,9 +226,8 @@ class StreamingRecorder:
             rows = np.empty(len(rec), dtype=SPILL_DTYPE)
             rows["p"], rows["q"], rows["f"] = rec.top_p, rec.top_q, rec.f_cmd
             self._spill.write(rows.tobytes())
-            if self._metrics is not None:
-                self._metrics.add(k0, rows["p"], rows["q"], rows["f"])
-            self._envelope.add(k0, rows["p"], rows["q"], rows["f"])
+            for sink in self._sinks:
+                sink.add(k0, rows["p"], rows["q"], rows["f"])
             self.rows_written += len(rec)
         self._chunk._n = 0
 
@@ -288,10 +254,10 @@ class StreamingRecorder:
         frames = {k: v[:nf] for k, v in self._frames.items()}
         nan = float("nan")
         extremes = (self._cond if np.isfinite(self._cond) else nan, self._residual if np.isfinite(self._residual) else nan, self._hits)
-        return RunSeries(self._t0, self._H, n, extremes, frames, self._stride, self._spill, self._metrics, self._envelope)
+        return RunSeries(self._t0, self._H, n, extremes, frames, self._stride, self._spill, self._sinks)
 
 
-_WIDTHS = {
+CHANNEL_WIDTHS = {
     "t": 0,
     "base_p": 3,
     "base_q": 4,
@@ -311,6 +277,7 @@ _WIDTHS = {
     "deck_wrench": 6,
     "energy": 0,
 }
+"""Columns of each :class:`RunRecord` channel (0: a scalar per row)."""
 
 
 class Recorder:
@@ -318,7 +285,7 @@ class Recorder:
 
     def __init__(self, capacity: int) -> None:
         self._n = 0
-        self._a = {name: np.full((capacity, w) if w else capacity, np.nan) for name, w in _WIDTHS.items()}
+        self._a = {name: np.full((capacity, w) if w else capacity, np.nan) for name, w in CHANNEL_WIDTHS.items()}
 
     def __call__(self, s: StepSample) -> None:
         a, i, y = self._a, self._n, s.plant
@@ -345,33 +312,3 @@ class Recorder:
     def record(self) -> RunRecord:
         """The rows recorded so far (copies)."""
         return RunRecord(**{f.name: self._a[f.name][: self._n].copy() for f in fields(RunRecord)})
-
-
-def to_euler(q: np.ndarray) -> np.ndarray:
-    """[rad] (N, 3) Euler angles ``[alpha, beta, gamma]`` (R = Rz Ry Rx) of (N, 4) scalar-first quaternions.
-
-    Vectorised :func:`model.kinematics.rot_to_euler` of :func:`model.kinematics.quat_to_rot`,
-    with the five matrix entries it needs written out from eq. (6).
-    """
-    q = np.asarray(q, dtype=float).reshape(-1, 4)
-    w, x, y, z = q.T
-    r00 = 1.0 - 2.0 * (y * y + z * z)
-    r10 = 2.0 * (x * y + w * z)
-    r20 = 2.0 * (x * z - w * y)
-    r21 = 2.0 * (y * z + w * x)
-    r22 = 1.0 - 2.0 * (x * x + y * y)
-    return np.column_stack([np.arctan2(r21, r22), -np.arcsin(np.clip(r20, -1.0, 1.0)), np.arctan2(r10, r00)])
-
-
-def rotation_angle(q: np.ndarray) -> np.ndarray:
-    """[rad] (N,) angle of each rotation from the identity, ``2 atan2(|eps|, |eta|)`` (sign-invariant)."""
-    q = np.asarray(q, dtype=float).reshape(-1, 4)
-    return 2.0 * np.arctan2(np.linalg.norm(q[:, 1:], axis=1), np.abs(q[:, 0]))
-
-
-def chunked(fn: Callable[[np.ndarray], np.ndarray], q: np.ndarray, width: int, rows: int = 1 << 15) -> np.ndarray:
-    """``fn(q)`` (``to_euler``: width 3, ``rotation_angle``: width 0) evaluated in blocks: bounded temporaries on long runs."""
-    out = np.empty((len(q), width) if width else len(q))
-    for a in range(0, len(q), rows):
-        out[a : a + rows] = fn(q[a : a + rows])
-    return out

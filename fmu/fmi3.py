@@ -15,7 +15,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from fmu.model_description import MODEL_IDENTIFIER, FmuVariable, _number, add_shared_elements
+from fmu.model_description import MODEL_IDENTIFIER, FmuVariable, add_shared_elements, xml_number
 
 __all__ = ["Fmi3Variable", "build_description_xml", "fmi3_variables", "model_description3_xml", "variables3_source"]
 
@@ -79,7 +79,7 @@ def _start(v: Fmi3Variable) -> str | None:
         return " ".join("true" if s else "false" for s in starts)
     if v.type == "Int32":
         return " ".join(str(int(s)) for s in starts)
-    return " ".join(_number(s) for s in starts)
+    return " ".join(xml_number(s) for s in starts)
 
 
 def model_description3_xml(variables: Sequence[Fmi3Variable], token: str, sample_period: float) -> str:
@@ -129,9 +129,9 @@ def model_description3_xml(variables: Sequence[Fmi3Variable], token: str, sample
         if first.unit is not None:
             attrs["unit"] = first.unit
         if first.lower is not None and not first.lower_strict:
-            attrs["min"] = str(int(first.lower)) if v.type == "Int32" else _number(first.lower)
+            attrs["min"] = str(int(first.lower)) if v.type == "Int32" else xml_number(first.lower)
         if first.upper is not None:
-            attrs["max"] = str(int(first.upper)) if v.type == "Int32" else _number(first.upper)
+            attrs["max"] = str(int(first.upper)) if v.type == "Int32" else xml_number(first.upper)
         element = ET.SubElement(model_variables, v.type, attrs)
         for n in v.shape:
             ET.SubElement(element, "Dimension", {"start": str(n)})

@@ -40,6 +40,7 @@ __all__ = [
     "fmu_variables",
     "model_description_xml",
     "rotation_parameter_values",
+    "xml_number",
 ]
 
 MODEL_IDENTIFIER = "StewartController"
@@ -390,7 +391,8 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
     return t.rows
 
 
-def _number(x: float) -> str:
+def xml_number(x: float) -> str:
+    """A real as modelDescription.xml writes it: the shortest text that reads back to the same double (inf/nan spelled out)."""
     return repr(float(x)) if math.isfinite(x) else str(x)
 
 
@@ -403,7 +405,7 @@ def add_shared_elements(root: ET.Element, sample_period: float) -> None:
     categories = ET.SubElement(root, "LogCategories")
     for name, description in LOG_CATEGORIES:
         ET.SubElement(categories, "Category", {"name": name, "description": description})
-    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "10.0", "stepSize": _number(sample_period)})
+    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "10.0", "stepSize": xml_number(sample_period)})
 
 
 def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_files: Sequence[str], sample_period: float) -> str:
@@ -466,13 +468,13 @@ def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_fi
             elif v.type == "Integer":
                 type_attrs["start"] = str(int(v.start))
             else:
-                type_attrs["start"] = _number(v.start)
+                type_attrs["start"] = xml_number(v.start)
         if v.unit is not None:
             type_attrs["unit"] = v.unit
         if v.lower is not None and not v.lower_strict:
-            type_attrs["min"] = str(int(v.lower)) if v.type == "Integer" else _number(v.lower)
+            type_attrs["min"] = str(int(v.lower)) if v.type == "Integer" else xml_number(v.lower)
         if v.upper is not None:
-            type_attrs["max"] = str(int(v.upper)) if v.type == "Integer" else _number(v.upper)
+            type_attrs["max"] = str(int(v.upper)) if v.type == "Integer" else xml_number(v.upper)
         ET.SubElement(sv, v.type, type_attrs)
 
     index = {v.vr: i + 1 for i, v in enumerate(variables)}

@@ -41,7 +41,9 @@ __all__ = [
     "quat_to_rot",
     "rot_to_euler",
     "rot_to_quat",
+    "rotation_angle",
     "skew",
+    "to_euler",
     "top_jacobian",
 ]
 
@@ -139,6 +141,28 @@ def rot_to_euler(R: np.ndarray) -> np.ndarray:
     alpha = np.arctan2(R[2, 1], R[2, 2])
     gamma = np.arctan2(R[1, 0], R[0, 0])
     return np.array([alpha, beta, gamma])
+
+
+def to_euler(q: np.ndarray) -> np.ndarray:
+    """[rad] (N, 3) Euler angles ``[alpha, beta, gamma]`` (R = Rz Ry Rx) of (N, 4) scalar-first quaternions.
+
+    Vectorised :func:`rot_to_euler` of :func:`quat_to_rot`, with the five matrix entries it needs written out from eq. (6).
+    """
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
+    w, x, y, z = q.T
+    r00 = 1.0 - 2.0 * (y * y + z * z)
+    r10 = 2.0 * (x * y + w * z)
+    r20 = 2.0 * (x * z - w * y)
+    r21 = 2.0 * (y * z + w * x)
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    return np.column_stack([np.arctan2(r21, r22), -np.arcsin(np.clip(r20, -1.0, 1.0)), np.arctan2(r10, r00)])
+
+
+def rotation_angle(q: np.ndarray) -> np.ndarray:
+    """[rad] (N,) angle of each rotation of (N, 4) scalar-first quaternions from the identity, ``2 atan2(|eps|, |eta|)``
+    (sign-invariant: q and -q give the same angle)."""
+    q = np.asarray(q, dtype=float).reshape(-1, 4)
+    return 2.0 * np.arctan2(np.linalg.norm(q[:, 1:], axis=1), np.abs(q[:, 0]))
 
 
 def leg_vectors(params: StewartParameters, p_T: ArrayLike, q_T: ArrayLike, p_B: ArrayLike, q_B: ArrayLike) -> np.ndarray:

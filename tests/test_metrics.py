@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline, metric_window, spectral_components
-from cosim.recorder import RunRecord, rotation_angle, to_euler
+from cosim.recorder import RunRecord
 from model import kinematics as kin
 from model.base_motion import PaperWaves, StillBase
+from model.kinematics import rotation_angle, to_euler
 from model.parameters import StewartParameters
 
 SIGMA = 0.4 * math.pi

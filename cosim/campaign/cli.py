@@ -51,7 +51,7 @@ from cosim.campaign.cluster import (
 from cosim.campaign.results import REUSED_STATUSES, ResultStore, case_key, table_rows, worst_cases, worst_markdown, write_plots, write_table
 from cosim.campaign.spec import Sweep, SweepError, load_sweep
 from cosim.campaign.worker import CaseTask, run_case, source_hash
-from cosim.report.tables import _jsonable
+from cosim.report.tables import jsonable
 
 __all__ = ["WORKER_ENV", "SweepOutcome", "main", "run_sweep", "start_client"]
 
@@ -194,7 +194,7 @@ def _run_cases(
                 row = _killed_row(task, exc, attempts)
             row.setdefault("wall_time_s", None)
             row["columns"] = sweep.cases[task.index].columns
-            row = _jsonable(row)  # as written (NaN as null, as in summary.json): the same row now and when resumed
+            row = jsonable(row)  # as written (NaN as null, as in summary.json): the same row now and when resumed
             store.write(row)
             rows[task.index] = row
             failed += row["status"] != "completed"
@@ -264,7 +264,7 @@ def _write_all(
         "worst": {"metric": w.metric, "lowest_is_worst": w.lowest_is_worst, "cases": worst},
         "plots": [str(p.relative_to(out)) for p in plots],
     }
-    (out / "sweep.json").write_text(json.dumps(_jsonable(doc), indent=2, allow_nan=False) + "\n")
+    (out / "sweep.json").write_text(json.dumps(jsonable(doc), indent=2, allow_nan=False) + "\n")
 
 
 # ---- the command line ----------------------------------------------------------------------------

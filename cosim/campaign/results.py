@@ -21,8 +21,8 @@ from typing import Any
 
 from cosim.campaign.spec import PATH_FIELDS, Case, Sweep
 from cosim.campaign.worker import flatten
-from cosim.execution.folder import write_text_atomic
-from cosim.report.tables import _jsonable
+from cosim.report.atomic_file import write_text_atomic
+from cosim.report.tables import jsonable
 
 __all__ = ["REUSED_STATUSES", "ResultStore", "case_key", "table_rows", "worst_cases", "write_plots"]
 
@@ -70,7 +70,7 @@ class ResultStore:
         return out
 
     def write(self, row: dict[str, Any]) -> None:
-        write_text_atomic(self.cases / f"{row['key']}.json", json.dumps(_jsonable(row), allow_nan=False) + "\n")
+        write_text_atomic(self.cases / f"{row['key']}.json", json.dumps(jsonable(row), allow_nan=False) + "\n")
 
 
 def table_rows(sweep: Sweep, rows: list[dict[str, Any]], metrics: list[str] | None) -> tuple[list[str], list[dict[str, Any]]]:
@@ -99,7 +99,7 @@ def write_table(folder: Path, columns: list[str], rows: list[dict[str, Any]]) ->
         import pyarrow.parquet as pq
     except ImportError:
         return written
-    from cosim.execution.folder import atomic_path
+    from cosim.report.atomic_file import atomic_path
 
     table = pa.Table.from_pylist([{c: _scalar(r.get(c)) for c in columns} for r in rows])
     with atomic_path(folder / "results.parquet") as tmp:

@@ -13,9 +13,10 @@ import numpy as np
 from cosim.execution.folder import StopSignals
 from cosim.execution.prepare import PreparedRun
 from cosim.master import RunResult, run_cosimulation
-from cosim.metrics.online import MetricPlan
+from cosim.metrics.online import MetricAccumulator, MetricPlan
 from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
+from cosim.report.envelope import EnvelopeAccumulator
 from cosim.report.tables import timeseries_header, write_timeseries_rows
 
 __all__ = ["ANIMATION_MAX_FRAMES", "BASELINE_SPACING", "evaluate", "frame_stride", "simulate"]
@@ -68,25 +69,27 @@ def simulate(
     """The master's loop, timeseries.csv streamed into ``folder`` (only its header with ``write=False``); (result, in-memory series,
     rows written)."""
     ref_p = np.asarray(run.settings.ref_p)
+    steps, t0, H = run.settings.steps, run.settings.t0, run.settings.H
+    plan = MetricPlan(
+        steps,
+        t0,
+        H,
+        run.spec.window_period,
+        run.spec.settled_at,
+        run.settings.ref_p,
+        run.spec.sigma_p,
+        max(1, round(BASELINE_SPACING / H)),
+        float(run.spec.params.legs.force_limit),
+    )
     recorder = StreamingRecorder(
         folder / "timeseries.csv",
-        run.settings.steps,
-        run.settings.t0,
-        run.settings.H,
+        steps,
+        t0,
+        H,
         timeseries_header(ref_p),
         (lambda fh, rec: write_timeseries_rows(fh, rec, ref_p)) if write else (lambda fh, rec: None),
         frame_stride=frame_stride(run)[0],
-        plan=MetricPlan(
-            run.settings.steps,
-            run.settings.t0,
-            run.settings.H,
-            run.spec.window_period,
-            run.spec.settled_at,
-            run.settings.ref_p,
-            run.spec.sigma_p,
-            max(1, round(BASELINE_SPACING / run.settings.H)),
-            float(run.spec.params.legs.force_limit),
-        ),
+        sinks=(MetricAccumulator(plan), EnvelopeAccumulator(steps, t0, H)),  # the metrics and the figures, filled as the run goes
     )
     bar = _Progress(run, progress)
     try:

@@ -9,7 +9,7 @@ A run into ``<out>`` (:class:`StagedRun`):
    ``<out>.staging-<pid>`` with ``COMPLETE`` and no ``<out>``) is finished first; then incomplete
    staging folders and ``<out>.old-*`` are deleted; a staging folder holding ``crash.log`` (an internal
    error) is kept;
-3. writes every file into ``<out>.staging-<pid>`` (each through :func:`atomic_path`: a temporary
+3. writes every file into ``<out>.staging-<pid>`` (each through ``cosim.report.atomic_file.atomic_path``: a temporary
    name in the same folder, fsync, ``os.replace``);
 4. commits (:meth:`StagedRun.commit`): writes ``COMPLETE``, renames ``<out>`` to ``<out>.old-<pid>``, the
    staging folder to ``<out>``, deletes the old folder. Until the second rename the previous results
@@ -33,6 +33,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType
 
+from cosim.report.atomic_file import write_text_atomic
 from cosim.scenario.schema import ScenarioError
 
 __all__ = [
@@ -43,10 +44,8 @@ __all__ = [
     "RunFolderBusyError",
     "StagedRun",
     "StopSignals",
-    "atomic_path",
     "check_output_location",
     "recover",
-    "write_text_atomic",
 ]
 
 COMPLETE = "COMPLETE"
@@ -70,30 +69,6 @@ def _fsync_dir(folder: Path) -> None:
             os.fsync(fd)
         finally:
             os.close(fd)
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """A temporary path beside ``path`` (same suffix, so writers that go by it still work); on success fsync and rename to ``path``.
-
-    On an exception the temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    try:
-        yield tmp
-        with tmp.open("rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def write_text_atomic(path: Path, text: str) -> Path:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return Path(path)
 
 
 # ---- checking --out --------------------------------------------------------------------------------

@@ -11,11 +11,11 @@ from typing import Any
 import numpy as np
 
 from cosim.execution.execute import frame_stride
-from cosim.execution.folder import atomic_path
 from cosim.execution.prepare import PreparedRun
 from cosim.master import RunResult
 from cosim.metrics.reference import Baseline
 from cosim.recorder import RunSeries
+from cosim.report.atomic_file import atomic_path
 from cosim.report.tables import csv_rows, library_versions, write_tables
 
 __all__ = ["file_table", "summary_content", "write_files"]

@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from cosim.metrics.statistics import peak_of, rms
-from cosim.recorder import rotation_angle
 from model.base_motion import BaseMotion, sample
+from model.kinematics import rotation_angle
 from model.parameters import StewartParameters
 
 __all__ = ["NO_DISTURBANCE", "Baseline", "baseline_figures", "locked_leg_baseline"]

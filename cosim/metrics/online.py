@@ -2,8 +2,8 @@
 
 The metric window is known before the run (``ResolvedScenario``: ``settled_at``, ``window_period``, H and the number of
 steps: :func:`planned_window`), so every figure of :func:`cosim.metrics.reference.compute_metrics` is a running sum or a running
-extreme over the rows of that window, fed block by block (:meth:`MetricAccumulator.add`, called by
-``cosim.recorder.StreamingRecorder`` for each chunk it writes):
+extreme over the rows of that window, fed block by block (:meth:`MetricAccumulator.add`: the accumulator is one of the
+sinks ``cosim.recorder.StreamingRecorder`` hands each chunk it writes; :func:`streamed_metrics` reads its result):
 
 * RMS and peaks: sums of squares and extremes of ``|e|``, ``e_x, e_y, e_z`` (``e = ref - p``), the rotation angle and the
   Euler angles, and the leg forces;
@@ -34,9 +34,10 @@ from cosim.metrics.baseline import Baseline, baseline_figures
 from cosim.metrics.spectral import bin_amplitude, dft_bins, spectral_components
 from cosim.metrics.statistics import column_extremes, peak, saturated_count
 from cosim.metrics.window import planned_window
-from cosim.recorder import rotation_angle, to_euler
+from cosim.recorder import RunSeries
+from model.kinematics import rotation_angle, to_euler
 
-__all__ = ["MAX_FOLD", "MetricAccumulator", "MetricPlan", "planned_window"]
+__all__ = ["MAX_FOLD", "MetricAccumulator", "MetricPlan", "planned_window", "streamed_metrics"]
 
 MAX_FOLD = 1 << 17
 """Rows of the folded window at most (72 B each): beyond, the residual comes from Parseval alone."""
@@ -245,3 +246,33 @@ class MetricAccumulator:
             raise ValueError(f"the baseline's times must be those of every {plan.stride}-th step of the run (the plan's)")
         tr, rot = self._rms(self._att_e, self._att_n), self._rms(self._att_rot, self._att_n)
         return metrics | baseline_figures(baseline, inside, np.asarray(plan.ref_p), tr, rot)
+
+
+def streamed_metrics(
+    series: RunSeries,
+    H: float,
+    ref_p: np.ndarray,
+    sigma_p: float,
+    period: float,
+    settled_at: float,
+    baseline: Baseline | None,
+    force_limit: float,
+) -> dict[str, Any]:
+    """``cosim.metrics.reference.compute_metrics`` of a streamed run: from the accumulator the run was recorded into if it
+    was planned with these settings and saw every row, else by one pass over the run's spill file."""
+    acc = series.sink(MetricAccumulator)
+    stride = acc.plan.stride if acc is not None else 1
+    if baseline is not None and len(baseline.t) > 1:
+        stride = max(1, round(float(baseline.t[1] - baseline.t[0]) / H))
+    ref = (float(ref_p[0]), float(ref_p[1]), float(ref_p[2]))
+    plan = MetricPlan(len(series), series.t0, H, period, settled_at, ref, sigma_p, stride, force_limit)
+    if acc is None or acc.plan != plan or acc.rows != len(series):
+        acc = MetricAccumulator(plan)
+        for block in series.blocks():
+            acc.add(*block)
+    extras = {
+        "end_stop_hits": series.final_end_stop_hits,
+        "max_jacobian_cond": series.max_jacobian_cond,
+        "max_closure_residual_m": series.max_closure_residual,
+    }
+    return acc.result(baseline, extras)

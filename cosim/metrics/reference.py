@@ -20,10 +20,12 @@ from typing import Any
 import numpy as np
 
 from cosim.metrics.baseline import Baseline, baseline_figures, locked_leg_baseline
+from cosim.metrics.online import streamed_metrics
 from cosim.metrics.spectral import spectral_components
 from cosim.metrics.statistics import peak_of, rms, saturated_count
 from cosim.metrics.window import Window, metric_window
-from cosim.recorder import RunRecord, RunSeries, rotation_angle, to_euler
+from cosim.recorder import RunRecord, RunSeries
+from model.kinematics import rotation_angle, to_euler
 
 __all__ = ["Baseline", "Window", "baseline_figures", "compute_metrics", "locked_leg_baseline", "metric_window", "spectral_components"]
 
@@ -90,7 +92,7 @@ def compute_metrics(
     numbers to rounding); ``baseline`` must then be sampled every ``stride``-th step of the run from its start.
     """
     if isinstance(record, RunSeries):
-        return record.metrics(H, ref_p, sigma_p, window_period, settled_at, baseline, force_limit)
+        return streamed_metrics(record, H, ref_p, sigma_p, window_period, settled_at, baseline, force_limit)
     t = record.t
     win = metric_window(t, H, window_period, settled_at)
     rows = slice(win.start, win.stop)

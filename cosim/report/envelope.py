@@ -3,10 +3,11 @@
 The figures (``cosim.report.plots``) draw at most ``MAX_PLOT_POINTS`` points per line: the n rows of a run are cut into
 buckets of ``b = ceil(2 n / MAX_PLOT_POINTS)`` rows and each bucket keeps the rows where one of the plotted columns
 (top position, Euler angles, leg forces) has its minimum or its maximum, so every peak survives; the last ``n mod b``
-rows are all kept. :class:`EnvelopeAccumulator` collects those rows block by block during the run (n is known
-before it: the planned steps), so the figures need no per-step series in memory; the result, :class:`PlotData`, is
-what ``cosim.report.plots.decimated_rows`` selects from the full record, and :meth:`PlotData.line` the per-line envelope
-``cosim.report.plots.envelope`` draws of the full record (each bucket's extreme rows of a line are among the kept rows).
+rows are all kept. :class:`EnvelopeAccumulator` collects those rows block by block during the run (one of the sinks
+``cosim.recorder.StreamingRecorder`` hands each chunk; n is known before it: the planned steps), so the figures need no
+per-step series in memory; the result, :class:`PlotData`, is what ``cosim.report.plots.decimated_rows`` selects from the
+full record, and :meth:`PlotData.line` the per-line envelope ``cosim.report.plots.envelope`` draws of the full record
+(each bucket's extreme rows of a line are among the kept rows).
 """
 
 from __future__ import annotations
@@ -15,9 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.recorder import to_euler
+from cosim.recorder import RunSeries
+from model.kinematics import to_euler
 
-__all__ = ["MAX_PLOT_POINTS", "EnvelopeAccumulator", "PlotData", "plot_data_of"]
+__all__ = ["MAX_PLOT_POINTS", "EnvelopeAccumulator", "PlotData", "plot_data_of", "series_plot_data"]
 
 MAX_PLOT_POINTS = 3000
 """Points per plotted line at most (a 960-pixel-wide axis: its min/max envelope at about 1.5 buckets per pixel column)."""
@@ -126,4 +128,15 @@ def plot_data_of(t0: float, H: float, top_p: np.ndarray, top_q: np.ndarray, f_cm
     acc, step = EnvelopeAccumulator(len(top_p), t0, H, cap), 1 << 15
     for a in range(0, len(top_p), step):
         acc.add(a, top_p[a : a + step], top_q[a : a + step], f_cmd[a : a + step])
+    return acc.result()
+
+
+def series_plot_data(series: RunSeries) -> PlotData:
+    """:class:`PlotData` of a streamed run: from the envelope it was recorded into, or (a run stopped early, no envelope)
+    by one pass over the run's spill file."""
+    acc = series.sink(EnvelopeAccumulator)
+    if acc is None or acc.n != len(series) or acc.added != len(series):
+        acc = EnvelopeAccumulator(len(series), series.t0, series.H)
+        for block in series.blocks():
+            acc.add(*block)
     return acc.result()

@@ -10,7 +10,7 @@ display needed).
 Long runs are decimated to ``MAX_PLOT_POINTS`` points per line by a min/max envelope (each
 bucket of samples keeps its smallest and largest value, so peaks survive); a streamed run's
 envelope is collected while it runs (``cosim.report.envelope``: no per-step series in memory). Every
-PNG is written atomically (``cosim.execution.folder.atomic_path``).
+PNG is written atomically (``cosim.report.atomic_file.atomic_path``).
 """
 
 from __future__ import annotations
@@ -24,10 +24,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from cosim.execution.folder import atomic_path
 from cosim.metrics.reference import Baseline
-from cosim.recorder import RunRecord, RunSeries, chunked, to_euler
-from cosim.report.envelope import MAX_PLOT_POINTS, PlotData, plot_data_of
+from cosim.recorder import RunRecord, RunSeries
+from cosim.report.atomic_file import atomic_path
+from cosim.report.envelope import MAX_PLOT_POINTS, PlotData, plot_data_of, series_plot_data
+from model.kinematics import to_euler
 
 matplotlib.rcParams["agg.path.chunksize"] = 1000  # Agg rasterises long jagged paths in pieces: its memory stays small
 
@@ -49,8 +50,12 @@ def envelope(t: np.ndarray, y: np.ndarray, cap: int | None = None) -> tuple[np.n
     return t[idx], y[idx]
 
 
-def _euler(q: np.ndarray) -> np.ndarray:
-    return chunked(to_euler, q, 3)
+def _euler(q: np.ndarray, rows: int = 1 << 15) -> np.ndarray:
+    """:func:`model.kinematics.to_euler` in blocks: bounded temporaries on long runs."""
+    out = np.empty((len(q), 3))
+    for a in range(0, len(q), rows):
+        out[a : a + rows] = to_euler(q[a : a + rows])
+    return out
 
 
 def decimated_rows(n: int, columns: Callable[[int, int], np.ndarray], cap: int | None = None) -> np.ndarray:
@@ -146,7 +151,7 @@ def plot_run(
 def plot_data(record: RunRecord | RunSeries) -> PlotData:
     """The rows a figure draws of ``record`` (``cosim.report.envelope.PlotData``)."""
     if isinstance(record, RunSeries):
-        return record.plot_data()
+        return series_plot_data(record)
     t = record.t
     H = float(t[1] - t[0]) if len(t) > 1 else 1.0
     return plot_data_of(float(t[0]) if len(t) else 0.0, H, record.top_p, record.top_q, record.f_cmd)

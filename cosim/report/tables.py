@@ -1,6 +1,6 @@
 """The run folder's data files: timeseries.csv, uncontrolled_baseline.csv, controller_log.txt, summary.json.
 
-Every file is written atomically (``cosim.execution.folder.atomic_path``: a temporary name in the same
+Every file is written atomically (``cosim.report.atomic_file.atomic_path``: a temporary name in the same
 folder, fsync, rename); timeseries.csv of a run is streamed in chunks by
 ``cosim.recorder.StreamingRecorder`` through :func:`timeseries_header` and :func:`write_timeseries_rows`.
 
@@ -24,9 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from cosim.execution.folder import atomic_path, write_text_atomic
 from cosim.metrics.reference import Baseline
-from cosim.recorder import RunRecord, to_euler
+from cosim.recorder import CHANNEL_WIDTHS, RunRecord
+from cosim.report.atomic_file import atomic_path, write_text_atomic
+from model.kinematics import to_euler
 
 __all__ = [
     "csv_rows",
@@ -84,14 +85,8 @@ def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], n
 
 def timeseries_header(ref_p: np.ndarray) -> str:
     """timeseries.csv's header line (no newline)."""
-    empty = RunRecord(**{k: np.empty((0, w) if w else 0) for k, w in _record_widths().items()})
+    empty = RunRecord(**{k: np.empty((0, w) if w else 0) for k, w in CHANNEL_WIDTHS.items()})
     return ",".join(timeseries_table(empty, ref_p)[0])
-
-
-def _record_widths() -> dict[str, int]:
-    from cosim.recorder import _WIDTHS
-
-    return _WIDTHS
 
 
 def write_timeseries_rows(fh: Any, record: RunRecord, ref_p: np.ndarray) -> None:
@@ -153,16 +148,16 @@ def library_versions() -> dict[str, str]:
     return out
 
 
-def _jsonable(x: Any) -> Any:
+def jsonable(x: Any) -> Any:
     """NaN and infinities become null (JSON has neither); numpy scalars and arrays become Python values."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
+        return jsonable(x.tolist())
     if isinstance(x, np.generic):
-        return _jsonable(x.item())
+        return jsonable(x.item())
     if isinstance(x, float) and not math.isfinite(x):
         return None
     if isinstance(x, Path):
@@ -172,4 +167,4 @@ def _jsonable(x: Any) -> Any:
 
 def write_summary(path: Path, summary: dict[str, Any]) -> Path:
     """summary.json (NaN written as null)."""
-    return write_text_atomic(path, json.dumps(_jsonable(summary), indent=2, allow_nan=False) + "\n")
+    return write_text_atomic(path, json.dumps(jsonable(summary), indent=2, allow_nan=False) + "\n")
