@@ -24,7 +24,6 @@ stay inside the model modules.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -33,9 +32,10 @@ import pinocchio as pin
 from model import compiled_stepper as cs
 from model import end_stops
 from model import kinematics as kin
+from model.backend import BACKENDS, choose_backend
 from model.base_motion import BaseMotion, PaperWaves
 from model.base_nodes import BaseNode, NodeGrid, body_vector, node_row
-from model.compiled_stepper import CompiledStepper, CompiledStepperError, load_library
+from model.compiled_stepper import CompiledStepper
 from model.integrators import TABLEAUX, Tableau, lie_rk_step, tableau
 from model.mechanism import Mechanism
 from model.parameters import StewartParameters
@@ -52,10 +52,6 @@ DEFAULT_INTEGRATOR = "rk3"
 BAUMGARTE_STEPS_RATE = 0.2
 """default Baumgarte rate times substep: the closure error decays over ~5 substeps."""
 INTEGRATORS = tuple(TABLEAUX)
-BACKENDS = ("auto", "compiled", "python")
-"""Where the integration loop runs: ``compiled`` (:mod:`model.compiled_stepper`), ``python`` (the reference loop), or
-``auto``: compiled when it can be built (a warning and Python otherwise) and no ``leg_force_hook`` is set."""
-
 LegForceHook = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """``hook(t, leg_lengths, leg_rates) -> extra leg forces [N]``, evaluated at every dynamics evaluation."""
 
@@ -101,7 +97,7 @@ class MultibodyPlant:
             raise PlantInputError(f"baumgarte_rate: expected a non-negative finite rate [rad/s], got {baumgarte_rate!r}")
         self._baumgarte = (rate**2, 2.0 * rate)
         self.leg_force_hook = leg_force_hook
-        self.backend = self._choose_backend(backend)
+        self.backend = choose_backend(backend, self.leg_force_hook is not None)
         self.free = Mechanism(params, self._baumgarte)
         """the mechanism with free legs (its fixed model is the one of :attr:`q`, :attr:`v`)."""
         self.mechanism = self.free
@@ -378,22 +374,6 @@ class MultibodyPlant:
 
     def _held_forces(self) -> np.ndarray:
         return self._forces if self._locked is None else np.zeros(0)
-
-    def _choose_backend(self, backend: str) -> str:
-        if backend not in BACKENDS:
-            raise PlantInputError(f"backend: expected one of {BACKENDS}, got {backend!r}")
-        if backend == "python" or (backend == "auto" and self.leg_force_hook is not None):
-            return "python"
-        if backend == "compiled" and self.leg_force_hook is not None:
-            raise PlantInputError("backend: 'compiled' cannot call a leg_force_hook (a Python callable); use 'python' or 'auto'")
-        try:
-            load_library()
-        except CompiledStepperError as exc:
-            if backend == "compiled":
-                raise
-            warnings.warn(f"the compiled multibody stepper is unavailable, integrating in Python (~4x slower): {exc}", stacklevel=3)
-            return "python"
-        return "compiled"
 
     def _make_stepper(self, mech: Mechanism) -> CompiledStepper | None:
         if self.backend != "compiled":

@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from model import compiled_stepper, multibody
+from model import backend as backend_choice
+from model import compiled_stepper
 from model.base_motion import PaperWaves, StillBase
 from model.compiled_stepper import CompiledStepperError
 from model.multibody import MultibodyPlant
@@ -123,7 +124,7 @@ def test_backend_choice_and_errors(params: StewartParameters, monkeypatch: pytes
     def unavailable() -> None:
         raise CompiledStepperError("no C++ compiler found (tried c++): install g++, or set CXX")
 
-    monkeypatch.setattr(multibody, "load_library", unavailable)
+    monkeypatch.setattr(backend_choice, "load_library", unavailable)
     with pytest.warns(UserWarning, match="no C\\+\\+ compiler"):
         assert MultibodyPlant(params, StillBase()).backend == "python"
     with pytest.raises(CompiledStepperError, match="compiler"):
