@@ -1,6 +1,6 @@
 """The FMI 3.0 variant's interface: ``modelDescription.xml``, ``buildDescription.xml`` and the C array table.
 
-Generated from the same scalar table as the FMI 2.0 FMU (:func:`fmu.model_description.fmu_variables`): each run of
+Generated from the same scalar table as the FMI 2.0 FMU (:func:`fmu.variables.fmu_variables`): each run of
 consecutive scalars that live in one field of the C ``ModelData`` struct (``top.p[1..3]``, ``K[1,1]..K[3,21]``) becomes
 one FMI 3 array variable (``top.p`` a Float64 array of 3, ``K`` of 3 x 21, row-major as in FMI 3.0), a lone scalar stays
 a scalar; Real becomes Float64, Integer Int32. Value reference 0 is the independent variable ``time``, the others are
@@ -15,7 +15,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from fmu.model_description import MODEL_IDENTIFIER, FmuVariable, add_shared_elements, xml_number
+from fmu.fmi2 import add_shared_elements, xml_number
+from fmu.variables import MODEL_IDENTIFIER, FmuVariable
 
 __all__ = ["Fmi3Variable", "build_description_xml", "fmi3_variables", "model_description3_xml", "variables3_source"]
 
@@ -85,7 +86,7 @@ def _start(v: Fmi3Variable) -> str | None:
 def model_description3_xml(variables: Sequence[Fmi3Variable], token: str, sample_period: float) -> str:
     """The text of the FMI 3.0 ``modelDescription.xml`` (Co-Simulation only, no event mode).
 
-    ModelStructure as the FMI 2.0 FMU's (:func:`fmu.model_description.model_description_xml`): every output depends on
+    ModelStructure as the FMI 2.0 FMU's (:func:`fmu.fmi2.model_description_xml`): every output depends on
     every input; as an initial unknown also on every parameter.
     """
     root = ET.Element(

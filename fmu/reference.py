@@ -24,9 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmu.configuration_values import BASE_TWIST_SOURCES
 from fmu.design.rotation import RotationGains
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
-from fmu.model_description import BASE_TWIST_SOURCES, check_parameter
+from fmu.variables import check_parameter
 from model import kinematics as kin
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 from model.signals import INPUTS, ControllerInputs
@@ -76,7 +77,7 @@ def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:
 
 
 def _check_value(name: str, x: float) -> None:
-    """The FMU's own range check of a parameter (fmi2SetReal / fmi2SetInteger, :data:`fmu.model_description.PARAMETER_RANGES`),
+    """The FMU's own range check of a parameter (fmi2SetReal / fmi2SetInteger, :data:`fmu.variables.PARAMETER_RANGES`),
     with its wording."""
     try:
         check_parameter(name, x)

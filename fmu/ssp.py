@@ -1,7 +1,7 @@
 """SSP 1.0 parameter sets of the controller's configurations and an ``.ssp`` around the FMI 2.0 FMU: ``python -m fmu.ssp``.
 
 The named controller configurations (``paper``, ``mechanism``; :data:`model.parameters.CONFIGURATIONS`) differ only in
-parameter values (:func:`fmu.model_description.configuration_start_values`), so one FMU serves both: each becomes an SSP
+parameter values (:func:`fmu.configuration_values.configuration_start_values`), so one FMU serves both: each becomes an SSP
 1.0 parameter-value file (``<name>.ssv``, an ``ssv:ParameterSet`` of the FMU's variable names), and
 ``StewartController.ssp`` holds the FMU (``resources/StewartController.fmu``), both ``.ssv`` files and a
 ``SystemStructure.ssd`` whose one component, the controller, binds one of them (``--configuration``, default the
@@ -18,7 +18,8 @@ import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from fmu.model_description import MODEL_IDENTIFIER, configuration_start_values
+from fmu.configuration_values import configuration_start_values
+from fmu.variables import MODEL_IDENTIFIER
 from model.parameters import StewartParameters
 from model.signals import INPUTS, OUTPUTS
 

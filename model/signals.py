@@ -4,7 +4,7 @@
 controller is given at a sample instant. :data:`INPUTS` and :data:`OUTPUTS` are the FMU's
 variable groups in value-reference order: FMI name (``top.p`` becomes ``top.p[1..3]``),
 size, unit, description, start value, the ``ControllerInputs`` attribute (or output name)
-and the C ``ModelData`` field. The model description (:mod:`fmu.model_description`), the
+and the C ``ModelData`` field. The variable table (:mod:`fmu.variables`, the model descriptions' source), the
 C variable table (:mod:`fmu.build`), the reference controller, the master's FMU adapter
 and the tests all read these tables, so adding an input is a change here (plus the C
 struct member and the controller code that uses it).

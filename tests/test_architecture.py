@@ -21,7 +21,6 @@ SOURCE_SUFFIXES = (".py", ".c", ".h", ".cpp")
 PENDING_SPLIT = {
     "model/cpp/stepper.cpp": "its timing harness moves to a file of its own",
     "fmu/design/verification.py": "translation / rotation, with the design tool's rework of the translation checks",
-    "fmu/model_description.py": "variable table and ranges, configuration mapping, the FMI 2.0 XML writer",
 }
 """Files still over the limit, each with the split it is waiting for (the entry goes with the split)."""
 

@@ -10,7 +10,7 @@ from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 from replay import Fmu3, recording, replay_fmi2, replay_fmi3
 
-from fmu.model_description import configuration_start_values
+from fmu.configuration_values import configuration_start_values
 from model.signals import INPUTS, OUTPUTS
 
 

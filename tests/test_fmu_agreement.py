@@ -92,8 +92,8 @@ def _configuration(params, name: str) -> tuple[dict, dict]:
     """(FMU parameter values, ReferenceController keyword arguments) of a named case: a configuration, maybe with the damping
     feed-forward on (``+ff-poses``, ``+ff-inputs``) and the legs' gravity feed-forward (``+legs``: leg-mass estimates off the
     plant's by 1.2 and 0.8)."""
+    from fmu.configuration_values import configuration_start_values
     from fmu.design.gains import rotation_gains
-    from fmu.model_description import configuration_start_values
 
     name, legs, _ = name.partition("+legs")
     base, _, source = name.partition("+ff-")

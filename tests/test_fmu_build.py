@@ -13,7 +13,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fmu import build
-from fmu.model_description import fmu_variables
+from fmu.variables import fmu_variables
 from model.kinematics import leg_forces
 
 

@@ -18,8 +18,8 @@ from controller_fmu import ControllerFmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error
 
+from fmu.configuration_values import configuration_start_values
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
-from fmu.model_description import configuration_start_values
 from fmu.reference import ControllerInputError, ReferenceController
 from model import kinematics as kin
 from model.base_motion import BaseKinematics

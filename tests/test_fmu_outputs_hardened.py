@@ -1,6 +1,6 @@
 """Outputs are never non-finite with fmi2OK, and the error state holds the last good sample (issue 11, point 2).
 
-Also the parameters' practical bounds: the XML's min/max are :data:`fmu.model_description.PARAMETER_RANGES` and the FMU
+Also the parameters' practical bounds: the XML's min/max are :data:`fmu.variables.PARAMETER_RANGES` and the FMU
 checks exactly those numbers at fmi2SetReal/fmi2SetInteger.
 """
 
@@ -14,7 +14,7 @@ from controller_fmu import ControllerFmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error, fmi2OK, fmi2Warning
 
-from fmu.model_description import PARAMETER_RANGES
+from fmu.variables import PARAMETER_RANGES
 
 
 def _outputs_status(fmu: ControllerFmu) -> tuple[int, np.ndarray]:

@@ -15,9 +15,9 @@ from controller_fmu import ControllerFmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error
 
+from fmu.configuration_values import configuration_start_values
 from fmu.design.gains import rotation_gains
 from fmu.design.rotation import RotationGains
-from fmu.model_description import configuration_start_values
 from fmu.reference import ControllerInputError, ReferenceController, _validated
 from model import kinematics as kin
 from model.parameters import StewartParameters

@@ -11,7 +11,7 @@ import pytest
 from fmpy.ssp.ssd import read_ssd, read_ssv
 from replay import INPUT_NAMES, OUTPUT_NAMES, recording, replay_fmi2
 
-from fmu.model_description import configuration_start_values
+from fmu.configuration_values import configuration_start_values
 from fmu.ssp import COMPONENT, FMU_RESOURCE, build_ssp
 
 

@@ -21,7 +21,7 @@ from fmpy import read_model_description
 from replay import INPUT_NAMES, OUTPUT_NAMES, Fmu3, recording, replay_fmi2, replay_fmi3
 
 from fmu import build
-from fmu.model_description import configuration_start_values
+from fmu.configuration_values import configuration_start_values
 from model.signals import INPUTS, OUTPUTS
 
 HOST_SOURCE = Path(__file__).with_name("fmu_host.c")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fmu.model_description import fmu_variables
+from fmu.variables import fmu_variables
 from model.parameters import StewartParameters
 from model.signals import INPUT_SIZE, INPUTS, OUTPUTS, ControllerInputs, PlantOutputs, home_inputs
 

@@ -81,7 +81,7 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     if cfg.type == "uncontrolled":
         return ZeroForces(), None
     path = controller_fmu_path(spec)
-    from fmu.model_description import configuration_start_values  # the FMU's side of the named configurations
+    from fmu.configuration_values import configuration_start_values  # the FMU's side of the named configurations
 
     parameters = {**configuration_start_values(spec.params, cfg.configuration), **cfg.parameters}  # explicit values win
     try:

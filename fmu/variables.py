@@ -1,62 +1,35 @@
-"""The FMU's variables and its ``modelDescription.xml``, generated from the parameter object.
+"""The FMU's variables: one table, generated from the parameter object, with the parameters' ranges.
 
 One table (:func:`fmu_variables`, its inputs and outputs from :mod:`model.signals`) is the
-source of truth for the FMI interface: the XML written here and the C variable table
-written by :mod:`fmu.build` both come from it, so value references, names and start values
-cannot drift apart (``tests/test_fmu_build.py`` still cross-checks the built binary
-against the XML).
+source of truth for the FMI interface: the XMLs (:mod:`fmu.fmi2`, :mod:`fmu.fmi3`) and the C
+variable table written by :mod:`fmu.build` all come from it, so value references, names and
+start values cannot drift apart (``tests/test_fmu_build.py`` still cross-checks the built
+binary against the XML).
 
-Value references are the positions in the table (0-based); FMI indices in
-``<ModelStructure>`` are 1-based positions in ``<ModelVariables>``. Names follow
-DESIGN.md "Conventions": ``top.q[1]`` is eta, ``K[i,j]`` is row i (force axis x, y, z),
-column j (augmented state, eq. 16 order) of the gain of eq. (20).
+Value references are the positions in the table (0-based). Names follow DESIGN.md
+"Conventions": ``top.q[1]`` is eta, ``K[i,j]`` is row i (force axis x, y, z), column j
+(augmented state, eq. 16 order) of the gain of eq. (20). The configuration-dependent start
+values come from :mod:`fmu.configuration_values`.
 """
 
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
-from fmu.design.gains import rotation_gains, translation_gain
-from fmu.design.rotation import RotationGains
+from fmu.configuration_values import configuration_start_values
+from fmu.design.gains import translation_gain
 from fmu.leg_gravity import leg_com_distances
-from model.parameters import RESONATORS, RotationDesign, StewartParameters
+from model.parameters import RESONATORS, StewartParameters
 from model.signals import INPUTS, OUTPUTS
 
-__all__ = [
-    "BASE_TWIST_SOURCES",
-    "LOG_CATEGORIES",
-    "MODEL_IDENTIFIER",
-    "PARAMETER_RANGES",
-    "FmuVariable",
-    "add_shared_elements",
-    "check_parameter",
-    "configuration_start_values",
-    "fmu_variables",
-    "model_description_xml",
-    "rotation_parameter_values",
-    "xml_number",
-]
+__all__ = ["MODEL_IDENTIFIER", "PARAMETER_RANGES", "FmuVariable", "check_parameter", "fmu_variables"]
 
 MODEL_IDENTIFIER = "StewartController"
-
-BASE_TWIST_SOURCES: tuple[str, ...] = ("off", "poses", "inputs")
-"""``FeedForward.base_twist_source`` by its FMU code: ``base_twist_source`` = 0, 1, 2 (fmu/CONTROLLER.md, step 7b)."""
-
-LOG_CATEGORIES: tuple[tuple[str, str], ...] = (
-    ("logEvents", "sample-grid changes, resets"),
-    ("logSaturation", "start and end of each leg-force saturation episode"),
-    ("logStatusWarning", "warnings, e.g. a communication step of several sample periods"),
-    ("logStatusDiscard", "rejected communication points or step sizes (always logged)"),
-    ("logStatusError", "errors (always logged): bad inputs, parameters, Jacobian, FMI call sequence"),
-    ("logFmiCalls", "every FMI function call"),
-    ("logAll", "all of the above"),
-)
 
 PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "T": (1e-5, 1.0),
@@ -104,19 +77,6 @@ def check_parameter(name: str, value: float) -> None:
     if not value <= upper:
         raise ValueError(f"{name} = {value:.16g} must be <= {upper:.16g}")
 
-
-_UNITS: dict[str, dict[str, int]] = {
-    "s": {"s": 1},
-    "m": {"m": 1},
-    "kg": {"kg": 1},
-    "m/s": {"m": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "rad/s": {"rad": 1, "s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2},
-    "N.m.s": {"kg": 1, "m": 2, "s": -1},
-    "N.s/m": {"kg": 1, "s": -1},
-}
 
 Causality = Literal["parameter", "input", "output"]
 
@@ -177,52 +137,6 @@ class _Table:
                 check_parameter(full, start)
             row = FmuVariable(full, len(self.rows), kind, causality, field, element, start, unit, description, lower, False, upper)
             self.rows.append(row)
-
-
-def rotation_parameter_values(
-    rotation: RotationGains,
-    internal_model: bool | None = None,
-    ff_damping: float = 0.0,
-    base_twist_source: int = 0,
-    ff_cylinder_mass: float = 0.0,
-    ff_piston_mass: float = 0.0,
-) -> dict[str, float | bool | int]:
-    """The rotation and feed-forward parameters by FMU name for these gains (fmu/CONTROLLER.md, steps 5, 7b, 7c, 10).
-
-    ``internal_model`` defaults to whether ``rotation`` has resonators; without them the ratios are the valid
-    placeholders ``RotationDesign().ratios`` and ``rot.K`` is zero.
-    """
-    k1, k2 = np.asarray(rotation.k1, dtype=float).reshape(3), np.asarray(rotation.k2, dtype=float).reshape(3)
-    if rotation.ratios:
-        ratios, K_res = tuple(rotation.ratios), np.asarray(rotation.K_res, dtype=float).reshape(3, 2 * len(rotation.ratios))
-    else:
-        ratios, K_res = tuple(RotationDesign().ratios), np.zeros((3, 2 * RESONATORS))
-    if len(ratios) != RESONATORS:
-        raise ValueError(f"rotation: expected {RESONATORS} resonator ratios or none, got {ratios}")
-    values: dict[str, float | bool | int] = {}
-    values.update({f"k1[{j + 1}]": float(k1[j]) for j in range(3)})
-    values.update({f"k2[{j + 1}]": float(k2[j]) for j in range(3)})
-    values["rot.internal_model"] = bool(rotation.internal_model if internal_model is None else internal_model)
-    values.update({f"rot.ratio[{h + 1}]": float(ratios[h]) for h in range(RESONATORS)})
-    values.update({f"rot.K[{i + 1},{j + 1}]": float(K_res[i, j]) for i in range(3) for j in range(2 * RESONATORS)})
-    values["ff.damping"] = float(ff_damping)
-    values["base_twist_source"] = int(base_twist_source)
-    values["ff.cylinder_mass"] = float(ff_cylinder_mass)
-    values["ff.piston_mass"] = float(ff_piston_mass)
-    return values
-
-
-def configuration_start_values(params: StewartParameters, configuration: str | None = None) -> dict[str, float | bool | int]:
-    """Every configuration-dependent FMU parameter by name for ``configuration`` (default ``params.controller.configuration``).
-
-    The rotation gains of gains.json (:func:`fmu.design.gains.rotation_gains`) and the configuration's feed-forward; pass the
-    result as parameter values to run another configuration on the same FMU.
-    """
-    name = params.controller.configuration if configuration is None else configuration
-    rotation = rotation_gains(params, name)
-    ff = params.controller.configurations[name].feed_forward
-    source = BASE_TWIST_SOURCES.index(ff.base_twist_source)
-    return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
 
 
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
@@ -389,112 +303,3 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
     for g in OUTPUTS:
         t.add(g.name, "output", g.c_field, None, g.size, g.unit, g.description, shape=(g.size,))
     return t.rows
-
-
-def xml_number(x: float) -> str:
-    """A real as modelDescription.xml writes it: the shortest text that reads back to the same double (inf/nan spelled out)."""
-    return repr(float(x)) if math.isfinite(x) else str(x)
-
-
-def add_shared_elements(root: ET.Element, sample_period: float) -> None:
-    """The elements FMI 2.0 and 3.0 spell alike, in their order: unit definitions, log categories, default experiment."""
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name, exponents in _UNITS.items():
-        unit = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(unit, "BaseUnit", {k: str(v) for k, v in exponents.items()})
-    categories = ET.SubElement(root, "LogCategories")
-    for name, description in LOG_CATEGORIES:
-        ET.SubElement(categories, "Category", {"name": name, "description": description})
-    ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "10.0", "stepSize": xml_number(sample_period)})
-
-
-def model_description_xml(variables: Sequence[FmuVariable], guid: str, source_files: Sequence[str], sample_period: float) -> str:
-    """The text of ``modelDescription.xml`` (FMI 2.0, Co-Simulation only).
-
-    ModelStructure: every output depends on every input. ``f`` depends on the whole pose
-    through J_T; ``u_F`` (which otherwise needs only ``top.p``, ``top.v``, ``ref.p``) and
-    ``u_tau`` (``top.q``, ``top.omega``) depend on all inputs through the common
-    saturation scale ``max |f_i| / f_max``. As initial unknowns the outputs also depend on
-    every parameter.
-    """
-    root = ET.Element(
-        "fmiModelDescription",
-        {
-            "fmiVersion": "2.0",
-            "modelName": MODEL_IDENTIFIER,
-            "guid": guid,
-            "description": "Decoupled Stewart-platform controller: LMI state feedback with resonant and integral states for translation, "
-            "per-axis quaternion PD law with optional resonators for rotation, leg forces through the top Jacobian with optional "
-            "feed-forwards of the actuators' damping of the deck's motion and of the legs' weight (sampled at T)",
-            "generationTool": "stewart-stabiliser fmu.build",
-            "variableNamingConvention": "structured",
-            "numberOfEventIndicators": "0",
-        },
-    )
-    cs = ET.SubElement(
-        root,
-        "CoSimulation",
-        {
-            "modelIdentifier": MODEL_IDENTIFIER,
-            "needsExecutionTool": "false",
-            "canHandleVariableCommunicationStepSize": "true",
-            "canInterpolateInputs": "false",
-            "maxOutputDerivativeOrder": "0",
-            "canRunAsynchronuously": "false",
-            "canBeInstantiatedOnlyOncePerProcess": "false",
-            "canNotUseMemoryManagementFunctions": "false",
-            "canGetAndSetFMUstate": "true",
-            "canSerializeFMUstate": "true",
-            "providesDirectionalDerivative": "false",
-        },
-    )
-    files = ET.SubElement(cs, "SourceFiles")
-    for name in source_files:
-        ET.SubElement(files, "File", {"name": name})
-
-    add_shared_elements(root, sample_period)
-
-    model_variables = ET.SubElement(root, "ModelVariables")
-    for v in variables:
-        attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description, "causality": v.causality}
-        attrs["variability"] = {"parameter": "fixed", "input": "continuous", "output": "discrete"}[v.causality]
-        if v.causality == "output":
-            attrs["initial"] = "calculated"
-        sv = ET.SubElement(model_variables, "ScalarVariable", attrs)
-        type_attrs: dict[str, str] = {}
-        if v.start is not None:
-            if v.type == "Boolean":
-                type_attrs["start"] = "true" if v.start else "false"
-            elif v.type == "Integer":
-                type_attrs["start"] = str(int(v.start))
-            else:
-                type_attrs["start"] = xml_number(v.start)
-        if v.unit is not None:
-            type_attrs["unit"] = v.unit
-        if v.lower is not None and not v.lower_strict:
-            type_attrs["min"] = str(int(v.lower)) if v.type == "Integer" else xml_number(v.lower)
-        if v.upper is not None:
-            type_attrs["max"] = str(int(v.upper)) if v.type == "Integer" else xml_number(v.upper)
-        ET.SubElement(sv, v.type, type_attrs)
-
-    index = {v.vr: i + 1 for i, v in enumerate(variables)}
-    inputs = [str(index[v.vr]) for v in variables if v.causality == "input"]
-    knowns = [str(index[v.vr]) for v in variables if v.causality in ("parameter", "input")]
-    structure = ET.SubElement(root, "ModelStructure")
-    outputs_el = ET.SubElement(structure, "Outputs")
-    initial_el = ET.SubElement(structure, "InitialUnknowns")
-    for v in variables:
-        if v.causality != "output":
-            continue
-        ET.SubElement(
-            outputs_el,
-            "Unknown",
-            {"index": str(index[v.vr]), "dependencies": " ".join(inputs), "dependenciesKind": " ".join(["dependent"] * len(inputs))},
-        )
-        ET.SubElement(
-            initial_el,
-            "Unknown",
-            {"index": str(index[v.vr]), "dependencies": " ".join(knowns), "dependenciesKind": " ".join(["dependent"] * len(knowns))},
-        )
-    ET.indent(root, space="  ")
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
