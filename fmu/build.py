@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmu.archive import folder_members, write_reproducible_zip
 from fmu.design.gains import translation_gain
 from fmu.fmi3 import build_description_xml, fmi3_variables, model_description3_xml, variables3_source
 from fmu.model_description import LOG_CATEGORIES, MODEL_IDENTIFIER, FmuVariable, fmu_variables, model_description_xml
@@ -71,10 +72,15 @@ DEFAULT_FMU = Path("build") / f"{MODEL_IDENTIFIER}.fmu"
 """Where ``python -m fmu.build`` writes without ``--out`` (relative to the current folder); the co-simulation and the
 benchmarks take the FMU from the artefact cache instead (:func:`ensure_fmu` without ``out``)."""
 DEFAULT_FMU3 = Path("build") / f"{MODEL_IDENTIFIER}3.fmu"
-CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-fvisibility=hidden")
-WINDOWS_CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-static-libgcc", "-s")
+CFLAGS = ("-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-fvisibility=hidden", "-ffp-contract=off")
+WINDOWS_CFLAGS = (
+    *("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-ffp-contract=off", "-static-libgcc", "-s"),
+    *("-Wl,--no-insert-timestamp", "-Wl,--image-base=0x180000000"),
+)
 """mingw-w64: no -fPIC (PE code is relocatable anyway); only the FMI functions are exported (their ``__declspec(dllexport)``);
-libgcc linked in, so the DLL needs only KERNEL32 and msvcrt."""
+libgcc linked in, so the DLL needs only KERNEL32 and msvcrt. Reproducible: no PE timestamp, a fixed ImageBase (ld's automatic
+one hashes the output path). Both compilers: ``-ffp-contract=off`` (no fused multiply-add where one compiler would contract and
+the other not), and the sources' own ``portable_math.c`` for every transcendental function: the two builds give the same bits."""
 WINDOWS_COMPILER = "x86_64-w64-mingw32-gcc"
 PLATFORMS: dict[int, dict[str, tuple[str, str]]] = {
     2: {"linux": ("linux64", ".so"), "windows": ("win64", ".dll")},
@@ -230,10 +236,12 @@ def _compile(sources: Path, library: Path, windows: bool = False) -> None:
     cc = find_windows_compiler() if windows else find_c_compiler()
     if cc is None:
         raise FmuBuildError(f"no Windows cross-compiler ({WINDOWS_COMPILER}) found")
-    c_files = sorted(str(p) for p in sources.glob("*.c"))
+    c_files = sorted(p.name for p in sources.glob("*.c"))
     flags = WINDOWS_CFLAGS if windows else CFLAGS
-    cmd = [cc, *flags, "-shared", f"-I{sources}", f"-I{fmi_headers_dir()}", *c_files, "-o", str(library), "-lm"]
-    result = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    # run in sources/ with relative names, the folder mapped away: no build path ends up in the binary
+    where = [f"-ffile-prefix-map={sources}=.", "-I.", f"-I{fmi_headers_dir()}"]
+    cmd = [cc, *flags, "-shared", *where, *c_files, "-o", str(library.resolve()), "-lm"]
+    result = subprocess.run(cmd, capture_output=True, text=True, check=False, cwd=sources)
     if result.returncode != 0:
         raise FmuBuildError(f"compiling the FMU failed ({' '.join(cmd)}):\n{result.stderr}")
 
@@ -270,7 +278,7 @@ def build_fmu(params: StewartParameters | None = None, out: Path | None = None, 
         sources = root / "sources"
         sources.mkdir()
         for name, text in files.items():
-            (root / name if name == "modelDescription.xml" else sources / name).write_text(text)
+            (root / name if name == "modelDescription.xml" else sources / name).write_text(text, newline="\n")
         shipped = []
         for target, (folder, suffix) in PLATFORMS[fmi_version].items():
             windows = target == "windows"
@@ -280,13 +288,8 @@ def build_fmu(params: StewartParameters | None = None, out: Path | None = None, 
             _compile(sources, root / "binaries" / folder / f"{MODEL_IDENTIFIER}{suffix}", windows)
             shipped.append(folder)
         (root / "documentation").mkdir()
-        (root / "documentation" / "platforms.txt").write_text(_platforms_note(fmi_version, shipped))
-        partial = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-            for path in sorted(root.rglob("*")):
-                if path.is_file():
-                    zf.write(path, path.relative_to(root).as_posix())
-        os.replace(partial, out)
+        (root / "documentation" / "platforms.txt").write_text(_platforms_note(fmi_version, shipped), newline="\n")
+        write_reproducible_zip(out, folder_members(root))
     return out
 
 

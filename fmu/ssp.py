@@ -12,12 +12,12 @@ the other file, without rebuilding the FMU. The SSD declares the component's 29 
 from __future__ import annotations
 
 import argparse
-import os
 import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from fmu.archive import write_reproducible_zip
 from fmu.model_description import MODEL_IDENTIFIER, configuration_start_values
 from model.parameters import StewartParameters
 from model.signals import INPUTS, OUTPUTS
@@ -97,17 +97,12 @@ def build_ssp(fmu: Path, out: Path, params: StewartParameters | None = None, con
     out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     ssd = system_structure_xml(bound, names)  # refuses an unknown configuration before anything is written
-    partial = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("SystemStructure.ssd", ssd)
-        for name in names:
-            text = parameter_set_xml(
-                name, configuration_start_values(params, name), f"controller configuration {name} (model/parameters.py)"
-            )
-            zf.writestr(f"resources/{name}.ssv", text)
-        zf.write(fmu, FMU_RESOURCE)
-    os.replace(partial, out)
-    return out
+    members = [("SystemStructure.ssd", ssd.encode())]
+    for name in names:
+        text = parameter_set_xml(name, configuration_start_values(params, name), f"controller configuration {name} (model/parameters.py)")
+        members.append((f"resources/{name}.ssv", text.encode()))
+    members.append((FMU_RESOURCE, Path(fmu).read_bytes()))  # the FMU's own bytes, unchanged
+    return write_reproducible_zip(out, members)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

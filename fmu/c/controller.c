@@ -3,6 +3,8 @@
 
 #include <math.h>
 
+#include "portable_math.h"
+
 #define N CONTROLLER_LEGS
 
 int controller_all_finite(const double *x, int n) {
@@ -95,7 +97,7 @@ static void quat_log(const double dq[4], double phi[3]) {
     const double w = sign * dq[0];
     const double v[3] = {sign * dq[1], sign * dq[2], sign * dq[3]};
     const double nv = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    const double factor = nv < 1e-12 ? 2.0 / w : 2.0 * atan2(nv, w) / nv;
+    const double factor = nv < 1e-12 ? 2.0 / w : 2.0 * portable_atan2(nv, w) / nv;
     int k;
     for (k = 0; k < 3; k++) phi[k] = factor * v[k];
 }
@@ -320,7 +322,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
 
 /* The exact update of one resonator pair x'' = -w^2 x + e with e held over T (eq. 14-15). */
 static void resonator_step(double x[2], double wr, double T, double e) {
-    const double c = cos(wr * T), s = sin(wr * T);
+    const double c = portable_cos(wr * T), s = portable_sin(wr * T);
     const double x1 = c * x[0] + (s / wr) * x[1] + ((1.0 - c) / (wr * wr)) * e;
     const double x2 = -wr * s * x[0] + c * x[1] + (s / wr) * e;
     x[0] = x1;
