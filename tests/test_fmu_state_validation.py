@@ -1,4 +1,4 @@
-"""Serialized FMU states are validated before use (issue 11, point 3): a CRC-32 over the bytes and a range check of every field.
+"""Serialized FMU states are validated before use: a CRC-32 over the bytes and a range check of every field.
 
 Both standards share the serialized format and its checks (``fmu/c/fmu_state.c``), so every test runs on the FMI 2.0 FMU and
 on the FMI 3.0 variant. The field tests change one field and re-seal the CRC (zlib's crc32, the same polynomial), so it is
@@ -85,9 +85,26 @@ FIELDS: list[tuple[str, str, float]] = [
     ("data.sample.norm_top_q", "double", INF),
     ("data.sample_time", "double", NAN),
     ("data.saturation_active", "int", 3),
-    ("data.saturated_samples", "long", -1),
+    ("data.saturated_samples", "long long", -1),
+    ("data.sample.e_rot[0]", "double", 1.5),  # a unit quaternion's component
+    ("data.sample.norm_top_q", "double", 2.0),  # beyond the renormalisation tolerance
+    ("data.state.prev_base_q[3]", "double", -1.01),
+    ("good_time", "double", 1e6),  # a good sample after the clock's time
+    ("clock.m", "int", -3),
 ]
-_FORMAT = {"double": "d", "int": "i", "long long": "q", "long": "q"}  # LP64 (linux64)
+# every counter at its largest value (sealed by the CRC): each refused before a doStep could overflow it
+LARGEST = 2**63 - 1
+COUNTERS: list[tuple[str, str, float]] = [
+    ("clock.k", "long long", LARGEST),
+    ("data.saturated_samples", "long long", LARGEST),
+    ("clock.m", "int", 2**31 - 1),
+    ("clock.n_sub", "int", 2**31 - 1),
+    ("data.sample.worst_leg", "int", 2**31 - 1),
+    ("machine", "int", 2**31 - 1),
+]
+FIELDS += COUNTERS
+_FORMAT = {"double": "d", "int": "i", "long long": "q"}
+CLOCK_CAP = 2**52  # SAMPLE_CLOCK_MAX_K and MODEL_MAX_COUNT
 
 _PROBE = r"""
 #include <stdio.h>
@@ -260,3 +277,42 @@ def test_each_field_out_of_range_is_refused(side, blob, offsets, field, ctype, v
     message = _refused(side, _sealed(bytes(data)))
     assert message.startswith(f"{side.deserialize}: ")
     assert "corrupt state" in message or " must be " in message, message
+
+
+def _with(blob: bytes, offsets: dict[str, int], values: dict[str, tuple[str, float]]) -> bytes:
+    data = bytearray(blob)
+    for field, (ctype, value) in values.items():
+        fmt = "<" + _FORMAT[ctype]
+        at = HEADER + offsets[field]
+        data[at : at + struct.calcsize(fmt)] = struct.pack(fmt, int(value) if ctype != "double" else value)
+    return _sealed(bytes(data))
+
+
+@pytest.mark.parametrize(("field", "ctype", "value"), COUNTERS, ids=[f for f, _, _ in COUNTERS])
+def test_each_counter_at_its_largest_value_is_refused_with_a_message(side, blob, offsets, field, ctype, value):
+    """A counter or index at the largest value its C type holds (CRC re-sealed) is refused, the message naming the field."""
+    message = _refused(side, _with(blob, offsets, {field: (ctype, value)}))
+    assert "corrupt state" in message and field.split(".")[-1] in message, message
+
+
+def test_the_clock_at_its_last_instant_is_accepted_and_the_next_step_refused_without_overflow(side, blob, offsets):
+    """k at the cap 2^52 (and the saturation counter at its cap) restores, and the step that would pass the clock's last
+    instant is refused with an error naming it (the counter arithmetic never overflows); one period before the cap the step runs."""
+    T = 0.01
+    for k, ok in ((CLOCK_CAP - 1, True), (CLOCK_CAP, False)):
+        t = k * T  # the master's time, consistent with the clock: previous point + previous step
+        values = {"clock.k": ("long long", k), "data.saturated_samples": ("long long", CLOCK_CAP)}
+        values |= {"clock.start_time": ("double", 0.0), "clock.last_point": ("double", t - T), "clock.last_step": ("double", T)}
+        target = side.target("at-cap")
+        state = side.load(target, _with(blob, offsets, values))
+        setter = target.slave.setFMUstate if side.deserialize.startswith("fmi2") else target.slave.setFMUState
+        setter(state)
+        if ok:
+            target.slave.doStep(t, T)
+        else:
+            with pytest.raises(FMICallException) as info:
+                target.slave.doStep(t, T)
+            assert info.value.status == fmi2Error
+            message = side.errors(target)[-1]
+            assert "last sample instant" in message and str(CLOCK_CAP) in message, message
+        target.free()

@@ -11,6 +11,10 @@
 #ifndef STEWART_CONTROLLER_H
 #define STEWART_CONTROLLER_H
 
+#include <float.h>
+
+#include "state_fields.h"
+
 #define CONTROLLER_LEGS 6
 #define CONTROLLER_AUGMENTED 21 /* eq. (16): x1 (6), resonant (12), integrators (3) */
 #define CONTROLLER_STATES 15    /* the controller's own states: resonant (12), integrators (3) */
@@ -62,28 +66,38 @@ typedef struct {
 
 /* x, order of eq. (16): per axis x, y, z the resonant pair at sigma_r then the pair at 2 sigma_r
  * (indices 4j .. 4j+3), then the three integrators (12 .. 14). x_rot[j]: the rotation
- * resonators of axis j, (x, x') per ratio. prev_base_*: the last sample's base pose (source 1). */
+ * resonators of axis j, (x, x') per ratio. prev_base_*: the last sample's base pose (source 1).
+ * Declared from its field list (state_fields.h): each field with the range a restored state must respect. */
+#define CONTROLLER_STATE_FIELDS(X)                                                 \
+    X(double, x, [CONTROLLER_STATES], FIELD_REAL, -DBL_MAX, DBL_MAX)               \
+    X(double, x_rot, [3][CONTROLLER_ROT_STATES], FIELD_REAL, -DBL_MAX, DBL_MAX)    \
+    X(double, prev_base_p, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                     \
+    X(double, prev_base_q, [4], FIELD_REAL, -1.0, 1.0) /* unit (0 before source 1 ran) */ \
+    X(int, prev_base_valid, , FIELD_INT, 0, 1)
 typedef struct {
-    double x[CONTROLLER_STATES];
-    double x_rot[3][CONTROLLER_ROT_STATES];
-    double prev_base_p[3];
-    double prev_base_q[4];
-    int prev_base_valid;
+    CONTROLLER_STATE_FIELDS(STATE_MEMBER)
 } ControllerState;
 
-/* What one sample leaves for the state update and for diagnostics. */
+/* What one sample leaves for the state update and for diagnostics (all 0 before the first sample):
+ * e [m] translation error r - p held over the next period; e_rot rotation error -sgn(eta) eps held over the
+ * next period; base_p [m], base_q this sample's base pose (base_q renormalised); ldot_B [m/s] leg rates the
+ * deck causes (step 7b; 0 when off); saturated: forces were scaled down to f_max; scale s = max |f_i| / f_max
+ * before scaling; worst_leg the 0-based leg with the largest |f_i|; cond the 1-norm condition number of J_T
+ * (at most cond_max in a sample that succeeded); norm_top_q, norm_base_q |top.q|, |base.q| as given. */
+#define CONTROLLER_SAMPLE_FIELDS(X)                                                        \
+    X(double, e, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                                       \
+    X(double, e_rot, [3], FIELD_REAL, -1.0, 1.0)                                           \
+    X(double, base_p, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                                  \
+    X(double, base_q, [4], FIELD_REAL, -1.0, 1.0)                                          \
+    X(double, ldot_B, [CONTROLLER_LEGS], FIELD_REAL, -DBL_MAX, DBL_MAX)                    \
+    X(int, saturated, , FIELD_INT, 0, 1)                                                   \
+    X(double, scale, , FIELD_REAL, 0.0, DBL_MAX)                                           \
+    X(int, worst_leg, , FIELD_INT, 0, CONTROLLER_LEGS - 1)                                 \
+    X(double, cond, , FIELD_REAL, 0.0, DBL_MAX)                                            \
+    X(double, norm_top_q, , FIELD_REAL, 0.0, 1.0 + 2.0 * CONTROLLER_QUAT_TOL)              \
+    X(double, norm_base_q, , FIELD_REAL, 0.0, 1.0 + 2.0 * CONTROLLER_QUAT_TOL)
 typedef struct {
-    double e[3];        /* [m] translation error r - p held over the next period */
-    double e_rot[3];    /* rotation error -sgn(eta) eps held over the next period */
-    double base_p[3];   /* [m] this sample's base position */
-    double base_q[4];   /* this sample's base attitude, renormalised */
-    double ldot_B[CONTROLLER_LEGS]; /* [m/s] leg rates the deck causes (step 7b; 0 when off) */
-    int saturated;      /* forces were scaled down to f_max */
-    double scale;       /* s = max |f_i| / f_max before scaling */
-    int worst_leg;      /* 0-based leg with the largest |f_i| */
-    double cond;        /* 1-norm condition number of J_T */
-    double norm_top_q;  /* |top.q| as given */
-    double norm_base_q; /* |base.q| as given */
+    CONTROLLER_SAMPLE_FIELDS(STATE_MEMBER)
 } ControllerSample;
 
 typedef enum {

@@ -164,6 +164,10 @@ FmuStatus fmu_do_step(ModelInstance *inst, const char *function, double t, doubl
         s->machine = ST_STEP_FAILED;
         return FMU_DISCARD;
     }
+    if (!sample_clock_has_room(&s->clock, &step, why, sizeof why)) {
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: %s", function, why);
+        return fmu_finish(inst, FMU_ERROR);
+    }
     if (step.fraction > 0) {
         if (s->clock.m == 0) {
             status = run_period(inst);

@@ -29,14 +29,22 @@ enum {
 #define ST_INITIALISED (ST_INIT | ST_STEP | ST_STEP_FAILED | ST_TERMINATED | ST_ERROR)
 #define ST_SETTABLE (ST_INSTANTIATED | ST_INIT | ST_STEP)
 
-/* Everything an FMU state snapshot holds. */
+/* The glue's own fields of a snapshot (state_fields.h): machine, exactly one ST_* bit (checked beyond its range);
+ * outputs_valid: the outputs belong to the inputs at the current sample instant; multi_step_warned: the H = N T warning
+ * is logged once; have_good_sample: a sample succeeded, the outputs are its outputs; good_time [s] the instant of the
+ * last good sample (0 before one: checked beyond its range against the clock). */
+#define INSTANCE_FIELDS(X)                                      \
+    X(int, machine, , FIELD_INT, ST_INSTANTIATED, ST_ERROR)     \
+    X(int, outputs_valid, , FIELD_INT, 0, 1)                    \
+    X(int, multi_step_warned, , FIELD_INT, 0, 1)                \
+    X(int, have_good_sample, , FIELD_INT, 0, 1)                 \
+    X(double, good_time, , FIELD_REAL, -DBL_MAX, DBL_MAX)
+
+/* Everything an FMU state snapshot holds: the glue's fields, the sample clock (the integer clock and the master's
+ * previous point and step) and the model's data. */
 typedef struct {
-    int machine;           /* exactly one ST_* bit */
-    SampleClock clock;     /* the integer sample clock and the master's previous point and step */
-    int outputs_valid;     /* outputs belong to the inputs at the current sample instant */
-    int multi_step_warned; /* the H = N T warning is logged once */
-    int have_good_sample;  /* a sample succeeded: the outputs are its outputs */
-    double good_time;      /* [s] instant of the last good sample */
+    INSTANCE_FIELDS(STATE_MEMBER)
+    SampleClock clock;
     ModelData data;
 } InstanceState;
 

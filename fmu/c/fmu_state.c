@@ -4,13 +4,16 @@
  * A snapshot is the whole InstanceState. Serialized layout: the standard's magic (8 bytes), the GUID or
  * instantiation token (64, NUL padded), the InstanceState bytes (this binary's layout), and a CRC-32 of all
  * before it (4, little endian). Deserialisation refuses, with a logged message, bytes of another FMU, any
- * changed byte (CRC mismatch) and a state any field of which is out of range: the state machine not exactly
- * one state, an invalid sample clock, flags other than 0/1, every variable as at set time (finite, its own
- * range, the model's rules across parameters) and the model's internal fields (model_check_state).
+ * changed byte (CRC mismatch) and a state any field of which is out of what the FMU can reach: every variable as
+ * at set time (finite, its own range, the model's rules across parameters), every other field by the rule its
+ * struct's field list gives it (state_fields.h: the glue's, the sample clock's, the model's in model_check_state),
+ * and the rules across fields (the state machine exactly one state, the clock's position, the last good sample's
+ * instant).
  */
 #include "fmu_instance.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #define SERIAL_GUID_BYTES 64
@@ -58,30 +61,40 @@ static unsigned long crc32_of(const unsigned char *bytes, size_t n) {
     return crc ^ 0xFFFFFFFFUL;
 }
 
-static int is_flag(int x) { return x == 0 || x == 1; }
+#define INSTANCE_ROW(type, name, dims, kind, lower, upper) STATE_FIELD_ROW(InstanceState, type, name, kind, lower, upper)
+static const StateField INSTANCE_TABLE[] = {INSTANCE_FIELDS(INSTANCE_ROW)};
+
+static int corrupt(ModelInstance *inst, const char *function, const char *why) {
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: %s", function, why);
+    return 0;
+}
+
+/* The glue's fields: each in its range, the machine one state, the last good sample's instant on the clock's past. */
+static int instance_fields_valid(ModelInstance *inst, const char *function, const InstanceState *r) {
+    char why[512];
+    int bit, machine_ok = 0;
+    double now;
+    if (!state_fields_valid(INSTANCE_TABLE, sizeof INSTANCE_TABLE / sizeof INSTANCE_TABLE[0], r, "", why, sizeof why))
+        return corrupt(inst, function, why);
+    for (bit = 0; bit < ST_NUMBER; bit++) machine_ok |= r->machine == 1 << bit;
+    if (!machine_ok) {
+        snprintf(why, sizeof why, "machine = %d is not an FMI state", r->machine);
+        return corrupt(inst, function, why);
+    }
+    if (!sample_clock_is_valid(&r->clock, model_sample_period(&r->data), why, sizeof why)) return corrupt(inst, function, why);
+    now = sample_clock_time(&r->clock, model_sample_period(&r->data));
+    if (r->have_good_sample ? !(r->good_time >= r->clock.start_time && r->good_time <= now) : r->good_time != 0.0) {
+        snprintf(why, sizeof why, "good_time = %.16g s with have_good_sample = %d: a good sample's instant is in [start_time, t] = [%.16g, %.16g], else 0",
+                 r->good_time, r->have_good_sample, r->clock.start_time, now);
+        return corrupt(inst, function, why);
+    }
+    return 1;
+}
 
 /* Every field of a restored state within what the glue and the model can produce; else log and 0. */
 static int state_is_valid(ModelInstance *inst, const char *function, const InstanceState *r) {
-    char why[512];
     size_t i;
-    int bit, machine_ok = 0;
-    for (bit = 0; bit < ST_NUMBER; bit++) machine_ok |= r->machine == 1 << bit;
-    if (!machine_ok) {
-        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: machine = %d is not an FMI state", function, r->machine);
-        return 0;
-    }
-    if (!sample_clock_is_valid(&r->clock, why, sizeof why)) {
-        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: %s", function, why);
-        return 0;
-    }
-    if (!isfinite(r->good_time) || !is_flag(r->outputs_valid) || !is_flag(r->multi_step_warned) || !is_flag(r->have_good_sample)) {
-        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
-                "%s: corrupt state: good_time = %.16g must be finite, flags outputs_valid = %d, multi_step_warned = %d, have_good_sample = %d "
-                "0 or 1",
-                function, r->good_time, r->outputs_valid, r->multi_step_warned, r->have_good_sample);
-        return 0;
-    }
-    for (i = 0; i < MODEL_NUMBER_OF_VARIABLES; i++) {
+    for (i = 0; i < MODEL_NUMBER_OF_VARIABLES; i++) { /* first: the clock's checks use the sample period */
         const ModelVariable *v = &MODEL_VARIABLES[i];
         const char *field = (const char *)&r->data + v->offset;
         if (v->type == VARIABLE_REAL) {
@@ -95,14 +108,14 @@ static int state_is_valid(ModelInstance *inst, const char *function, const Insta
         } else {
             int n;
             memcpy(&n, field, sizeof n);
-            if (v->type == VARIABLE_BOOLEAN && !is_flag(n)) {
+            if (v->type == VARIABLE_BOOLEAN && !(n == 0 || n == 1)) {
                 fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: Boolean %s = %d is neither 0 nor 1", function, v->name, n);
                 return 0;
             }
             if (v->type == VARIABLE_INTEGER && !fmu_in_range(inst, function, v, (double)n)) return 0;
         }
     }
-    return model_check_state(inst, function, &r->data) < FMU_ERROR;
+    return instance_fields_valid(inst, function, r) && model_check_state(inst, function, &r->data) < FMU_ERROR;
 }
 
 FmuStatus fmu_serialize(ModelInstance *inst, const char *function, const void *state, unsigned char *out, size_t size) {

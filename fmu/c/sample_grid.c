@@ -84,14 +84,27 @@ int sample_clock_sub_step(SampleClock *clock, int n_sub) {
     return 1;
 }
 
-int sample_clock_is_valid(const SampleClock *c, char *why, size_t why_size) {
-    if (!isfinite(c->start_time) || !isfinite(c->last_point) || !(c->last_step >= 0.0 && isfinite(c->last_step))) {
-        snprintf(why, why_size, "start_time = %.16g, last_point = %.16g, last_step = %.16g must be finite (last_step >= 0)", c->start_time,
-                 c->last_point, c->last_step);
+int sample_clock_has_room(const SampleClock *clock, const GridStep *step, char *why, size_t why_size) {
+    const long long needed = step->periods > 0 ? step->periods : 1; /* a T / n step may complete the period */
+    if (needed <= SAMPLE_CLOCK_MAX_K - clock->k) return 1;
+    snprintf(why, why_size, "the sample clock is at k = %lld sample periods: the step would pass its last sample instant k = %lld", clock->k,
+             SAMPLE_CLOCK_MAX_K);
+    return 0;
+}
+
+#define CLOCK_ROW(type, name, dims, kind, lower, upper) STATE_FIELD_ROW(SampleClock, type, name, kind, lower, upper)
+static const StateField CLOCK_TABLE[] = {SAMPLE_CLOCK_FIELDS(CLOCK_ROW)};
+
+int sample_clock_is_valid(const SampleClock *c, double T, char *why, size_t why_size) {
+    const double longest = 2.0 * (double)MAX_PERIODS_PER_STEP * T; /* the largest accepted H, with a margin for the tolerance */
+    if (!state_fields_valid(CLOCK_TABLE, sizeof CLOCK_TABLE / sizeof CLOCK_TABLE[0], c, "clock.", why, why_size)) return 0;
+    if ((c->m == 0) != (c->n_sub == 1) || c->m >= c->n_sub) {
+        snprintf(why, why_size, "sample clock position m / n_sub = %d / %d (0 / 1 at a sample instant, else 0 < m < n_sub)", c->m, c->n_sub);
         return 0;
     }
-    if (c->k < 0 || c->n_sub < 1 || c->n_sub > MAX_SUBDIVISION || c->m < 0 || c->m >= c->n_sub || (c->m == 0) != (c->n_sub == 1)) {
-        snprintf(why, why_size, "sample clock k = %lld, step %d / %d", c->k, c->m, c->n_sub);
+    if (!(c->last_step <= longest) || !isfinite(c->last_point + c->last_step)) {
+        snprintf(why, why_size, "clock.last_step = %.16g s is longer than any accepted step (%lld periods of T = %.16g s) or last_point = %.16g",
+                 c->last_step, MAX_PERIODS_PER_STEP, T, c->last_point);
         return 0;
     }
     return 1;

@@ -73,26 +73,22 @@ FmuStatus model_check_parameters(ModelInstance *inst, const char *function, cons
     return check_rules(inst, function, fmu_data(inst));
 }
 
-static int is_flag(int x) { return x == 0 || x == 1; }
+#define STATE_ROW(type, name, dims, kind, lower, upper) STATE_FIELD_ROW(ControllerState, type, name, kind, lower, upper)
+#define SAMPLE_ROW(type, name, dims, kind, lower, upper) STATE_FIELD_ROW(ControllerSample, type, name, kind, lower, upper)
+#define HISTORY_ROW(type, name, dims, kind, lower, upper) STATE_FIELD_ROW(ModelData, type, name, kind, lower, upper)
+static const StateField STATE_TABLE[] = {CONTROLLER_STATE_FIELDS(STATE_ROW)};
+static const StateField SAMPLE_TABLE[] = {CONTROLLER_SAMPLE_FIELDS(SAMPLE_ROW)};
+static const StateField HISTORY_TABLE[] = {MODEL_HISTORY_FIELDS(HISTORY_ROW)};
+#define ROWS(table) (sizeof table / sizeof table[0])
 
 FmuStatus model_check_state(ModelInstance *inst, const char *function, const ModelData *d) {
-    const ControllerState *st = &d->state;
-    const ControllerSample *s = &d->sample;
-    const char *bad = NULL;
+    char why[512];
     if (check_rules(inst, function, d) >= FMU_ERROR) return FMU_ERROR;
-    if (!controller_all_finite(st->x, CONTROLLER_STATES)) bad = "state.x (translation resonators and integrators)";
-    else if (!controller_all_finite(&st->x_rot[0][0], 3 * CONTROLLER_ROT_STATES)) bad = "state.x_rot (rotation resonators)";
-    else if (!controller_all_finite(st->prev_base_p, 3) || !controller_all_finite(st->prev_base_q, 4)) bad = "state.prev_base (previous base pose)";
-    else if (!is_flag(st->prev_base_valid)) bad = "state.prev_base_valid (0 or 1)";
-    else if (!controller_all_finite(s->e, 3) || !controller_all_finite(s->e_rot, 3)) bad = "sample.e, sample.e_rot (held errors)";
-    else if (!controller_all_finite(s->base_p, 3) || !controller_all_finite(s->base_q, 4)) bad = "sample.base (this sample's base pose)";
-    else if (!controller_all_finite(s->ldot_B, CONTROLLER_LEGS)) bad = "sample.ldot_B (deck leg rates)";
-    else if (!is_flag(s->saturated) || !(s->scale >= 0.0 && isfinite(s->scale))) bad = "sample.saturated, sample.scale";
-    else if (s->worst_leg < 0 || s->worst_leg >= CONTROLLER_LEGS) bad = "sample.worst_leg (0..5)";
-    else if (!(s->cond >= 0.0 && isfinite(s->cond)) || !isfinite(s->norm_top_q) || !isfinite(s->norm_base_q)) bad = "sample.cond, sample.norm_*";
-    else if (!isfinite(d->sample_time) || !is_flag(d->saturation_active) || d->saturated_samples < 0) bad = "sample_time, saturation episode";
-    if (bad == NULL) return FMU_OK;
-    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: %s out of range", function, bad);
+    if (state_fields_valid(STATE_TABLE, ROWS(STATE_TABLE), &d->state, "state.", why, sizeof why) &&
+        state_fields_valid(SAMPLE_TABLE, ROWS(SAMPLE_TABLE), &d->sample, "sample.", why, sizeof why) &&
+        state_fields_valid(HISTORY_TABLE, ROWS(HISTORY_TABLE), d, "", why, sizeof why))
+        return FMU_OK;
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: %s", function, why);
     return FMU_ERROR;
 }
 
@@ -198,10 +194,10 @@ FmuStatus model_advance(ModelInstance *inst) {
         d->saturation_active = 1;
         d->saturated_samples = 0;
     } else if (!s->saturated && d->saturation_active) {
-        fmu_log(inst, FMU_OK, LOG_SATURATION, "saturation ended at t = %.16g after %ld samples", d->sample_time, d->saturated_samples);
+        fmu_log(inst, FMU_OK, LOG_SATURATION, "saturation ended at t = %.16g after %lld samples", d->sample_time, d->saturated_samples);
         d->saturation_active = 0;
     }
-    if (s->saturated) d->saturated_samples += 1;
+    if (s->saturated && d->saturated_samples < MODEL_MAX_COUNT) d->saturated_samples += 1;
     d->state = next;
     return FMU_OK;
 }
