@@ -3,7 +3,8 @@
  * Windows, dlopen elsewhere), sets parameters, replays a recorded input sequence and writes the outputs.
  * Compiled with mingw-w64 and run under Wine it tests the shipped Windows binaries (tests/test_fmu_win64.py).
  *
- * usage: fmu_host LIBRARY REPLAY_IN OUTPUTS_OUT
+ * usage: fmu_host LIBRARY REPLAY_IN OUTPUTS_OUT [REPLAY_IN OUTPUTS_OUT ...] (each pair one fresh instance, in order; one
+ * process for many replays, as Wine's start-up is slow)
  * REPLAY_IN (little-endian, written by tests/test_fmu_win64.py): u32 fmi_version, char token[128], u32 n_params, each
  * {u32 type (0 Float64/Real, 1 Int32/Integer, 2 Boolean), u32 vr, u32 count, double values[count]}, u32 n_in_vr,
  * u32 in_vr[], u32 n_in_values, u32 n_out_vr, u32 out_vr[], u32 n_out_values, u32 n_steps, double t0, double H,
@@ -80,16 +81,15 @@ typedef struct {
     double *values;
 } Param;
 
-int main(int argc, char **argv) {
+/* Replay one REPLAY_IN file through a fresh instance of lib into OUTPUTS_OUT. */
+static void replay(void *lib, const char *in_path, const char *out_path) {
     FILE *in, *out;
-    void *lib;
     uint32_t version, n_params, n_in_vr, n_in, n_out_vr, n_out, n_steps, i, j;
     char token[129];
     Param *params;
     uint32_t *in_vr, *out_vr;
     double t0, H, *u, *y;
-    if (argc != 4) die("usage: fmu_host LIBRARY REPLAY_IN OUTPUTS_OUT");
-    in = fopen(argv[2], "rb");
+    in = fopen(in_path, "rb");
     if (in == NULL) die("cannot open the input file");
     version = u32(in);
     if (fread(token, 1, 128, in) != 128) die("truncated input file");
@@ -116,10 +116,8 @@ int main(int argc, char **argv) {
     doubles(in, &H, 1);
     u = (double *)calloc((size_t)n_in + 1, sizeof(double));
     y = (double *)calloc((size_t)n_out + 1, sizeof(double));
-    out = fopen(argv[3], "wb");
+    out = fopen(out_path, "wb");
     if (out == NULL) die("cannot open the output file");
-    lib = LOAD(argv[1]);
-    if (lib == NULL) die("cannot load the library");
 
     if (version == 2) {
         fmi2CallbackFunctions cb = {logger2, calloc, free, NULL, NULL};
@@ -198,5 +196,20 @@ int main(int argc, char **argv) {
     }
     fclose(out);
     fclose(in);
+    for (i = 0; i < n_params; i++) free(params[i].values);
+    free(params);
+    free(in_vr);
+    free(out_vr);
+    free(u);
+    free(y);
+}
+
+int main(int argc, char **argv) {
+    void *lib;
+    int a;
+    if (argc < 4 || argc % 2 != 0) die("usage: fmu_host LIBRARY REPLAY_IN OUTPUTS_OUT [REPLAY_IN OUTPUTS_OUT ...]");
+    lib = LOAD(argv[1]);
+    if (lib == NULL) die("cannot load the library");
+    for (a = 2; a + 1 < argc; a += 2) replay(lib, argv[a], argv[a + 1]);
     return 0;
 }

@@ -1,6 +1,11 @@
 """The Windows binaries (FMI 2 ``binaries/win64``, FMI 3 ``binaries/x86_64-windows``), cross-compiled with mingw-w64 and run
-under Wine by a small C importer (tests/fmu_host.c) built with the same toolchain: on the main job's recorded inputs their
-outputs are within 4 ulp of the Linux binary's.
+under Wine by a small C importer (tests/fmu_host.c) built with the same toolchain: their outputs are bit for bit the Linux
+binary's, on the main job's recorded inputs and for 200 random parameter sets drawn from the XML's ranges (the FMU computes
+its trigonometry itself, fmu/c/portable_math.c, so no C library's sin, cos or atan2 enters).
+
+Wine's first start in a fresh prefix can fail under load ("could not load kernel32.dll"): the prefix is booted first with a
+generous timeout (wineboot), and a host run that fails in Wine itself (not with the host's own exit status) is retried once,
+with a warning saying so.
 
 Needs ``x86_64-w64-mingw32-gcc`` (Debian gcc-mingw-w64-x86-64) and Wine (Debian wine64): without them the tests are skipped
 locally and fail on CI (the environment variable CI set), where ``.ci/run`` installs both.
@@ -12,6 +17,7 @@ import os
 import shutil
 import struct
 import subprocess
+import warnings
 import zipfile
 from pathlib import Path
 
@@ -46,17 +52,30 @@ def _require_toolchain() -> tuple[str, str]:
     return mingw, wine
 
 
-@pytest.fixture(scope="module")
-def wine_host(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path, dict[str, str]]:
-    """(wine command, host.exe, environment with a private Wine prefix) for running the replay host."""
-    mingw, wine = _require_toolchain()
-    root = tmp_path_factory.mktemp("wine")
-    exe = root / "fmu_host.exe"
-    cmd = [mingw, "-std=c99", "-O2", "-Wall", "-Werror", f"-I{build.fmi_headers_dir()}", str(HOST_SOURCE), "-o", str(exe), "-static-libgcc"]
+def _compile_host(cc: str, out: Path, extra: list[str]) -> Path:
+    cmd = [cc, "-std=c99", "-O2", "-Wall", "-Werror", f"-I{build.fmi_headers_dir()}", str(HOST_SOURCE), "-o", str(out), *extra]
     result = subprocess.run(cmd, capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
+    return out
+
+
+@pytest.fixture(scope="module")
+def wine_host(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, Path, dict[str, str]]:
+    """(wine command, host.exe, environment with a private Wine prefix, booted) for running the replay host."""
+    mingw, wine = _require_toolchain()
+    root = tmp_path_factory.mktemp("wine")
+    exe = _compile_host(mingw, root / "fmu_host.exe", ["-static-libgcc"])
     env = {**os.environ, "WINEPREFIX": str(root / "prefix"), "WINEDEBUG": "-all", "WINEDLLOVERRIDES": "mscoree,mshtml="}
+    boot = subprocess.run([wine, "wineboot", "--init"], capture_output=True, text=True, env=env, timeout=600, check=False)
+    if boot.returncode != 0:
+        warnings.warn(f"wineboot --init exited with {boot.returncode} ({boot.stderr[-500:]}); the host runs will retry once", stacklevel=1)
     return wine, exe, env
+
+
+@pytest.fixture(scope="module")
+def native_host(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The same replay host compiled for Linux (dlopen), for host-against-host comparisons."""
+    return _compile_host(build.find_c_compiler(), tmp_path_factory.mktemp("host") / "fmu_host", ["-ldl"])
 
 
 def _replay_file(path: Path, version: int, token: str, params: list[tuple[int, int, list[float]]], in_vr, n_in, out_vr, n_out, rec) -> None:
@@ -72,12 +91,28 @@ def _replay_file(path: Path, version: int, token: str, params: list[tuple[int, i
 
 
 def _run_host(wine_host, library: Path, replay: Path, n_out: int) -> np.ndarray:
+    (outputs,) = _run_host_many(wine_host, library, [replay], n_out)
+    return outputs
+
+
+def _run_host_many(wine_host, library: Path, replays: list[Path], n_out: int) -> list[np.ndarray]:
+    """Outputs of each replay, all in one process of the host under Wine."""
+    pairs = [str(x) for r in replays for x in (r, r.with_suffix(".out"))]
     wine, exe, env = wine_host
-    out = replay.with_suffix(".out")
-    cmd = [wine, str(exe), str(library), str(replay), str(out)]
-    result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600, check=False)
+    cmd = [wine, str(exe), str(library), *pairs]
+    result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200, check=False)
+    if result.returncode not in (0, 1, 2):  # Wine itself failed (the host exits 1 or 2 on its own errors)
+        warnings.warn(f"the host under Wine failed to start ({result.returncode}: {result.stderr[-300:]}); retried once", stacklevel=1)
+        result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200, check=False)
     assert result.returncode == 0, f"host under Wine failed ({result.returncode}): {result.stderr[-2000:]}"
-    return np.fromfile(out, dtype="<f8").reshape(-1, n_out)
+    return [np.fromfile(r.with_suffix(".out"), dtype="<f8").reshape(-1, n_out) for r in replays]
+
+
+def _run_native(host: Path, library: Path, replays: list[Path], n_out: int) -> list[np.ndarray]:
+    pairs = [str(x) for r in replays for x in (r, r.with_suffix(".native"))]
+    result = subprocess.run([str(host), str(library), *pairs], capture_output=True, text=True, timeout=1200, check=False)
+    assert result.returncode == 0, f"native host failed ({result.returncode}): {result.stderr[-2000:]}"
+    return [np.fromfile(r.with_suffix(".native"), dtype="<f8").reshape(-1, n_out) for r in replays]
 
 
 def _ulps(a: np.ndarray, b: np.ndarray) -> int:
@@ -109,7 +144,7 @@ def test_without_mingw_the_fmu_ships_linux_only_and_says_so(monkeypatch, built_f
 
 @pytest.mark.parametrize("configuration", ["mechanism", "paper"])
 def test_win64_dll_under_wine_matches_linux64(built_fmu, wine_host, tmp_path, configuration):
-    """FMI 2: the win64 DLL, loaded by the C host under Wine, replays the main job's inputs within 4 ulp of the linux64 binary."""
+    """FMI 2: the win64 DLL, loaded by the C host under Wine, replays the main job's inputs bit for bit as the linux64 binary."""
     rec = recording()
     params = configuration_start_values(built_fmu.params, configuration)
     md = built_fmu.model_description
@@ -123,11 +158,11 @@ def test_win64_dll_under_wine_matches_linux64(built_fmu, wine_host, tmp_path, co
     assert windows.shape == linux.shape and np.all(np.isfinite(windows))
     ulps = _ulps(windows, linux)
     print(f"win64 vs linux64 ({configuration}): largest difference {ulps} ulp over {windows.size} outputs")
-    assert ulps <= 4
+    assert ulps == 0
 
 
 def test_fmi3_windows_dll_under_wine_matches_linux(built_fmu, built_fmu3, wine_host, tmp_path):
-    """FMI 3: binaries/x86_64-windows under Wine replays the main job's inputs within 4 ulp of binaries/x86_64-linux."""
+    """FMI 3: binaries/x86_64-windows under Wine replays the main job's inputs bit for bit as binaries/x86_64-linux."""
     rec = recording()
     params = configuration_start_values(built_fmu.params, rec["configuration"])
     fmu = Fmu3(*built_fmu3, name="fmi3-linux")
@@ -141,4 +176,60 @@ def test_fmi3_windows_dll_under_wine_matches_linux(built_fmu, built_fmu3, wine_h
     linux = replay_fmi3(fmu, params, rec)
     ulps = _ulps(windows, linux)
     print(f"FMI 3 x86_64-windows vs x86_64-linux: largest difference {ulps} ulp over {windows.size} outputs")
-    assert ulps <= 4
+    assert ulps == 0
+
+
+def random_parameter_sets(md, T: float, n: int, seed: int = 21) -> list[dict[str, float | bool | int]]:
+    """n parameter sets within the XML's ranges and the FMU's rules across parameters: sigma_r and rot.ratio (the arguments
+    of the resonators' cos and sin) log-uniform over all they may be (2 sigma_r <= pi / T, ratio sigma_r < pi / T), the
+    switches (internal model, gravity feed-forward, twist source: 2 and 1 exercise atan2) at random, gains, masses,
+    limits scaled at random about their start values, clipped to the XML's ranges; T stays the recording's step."""
+    rng = np.random.default_rng(seed)
+    real = [v for v in md.modelVariables if v.causality == "parameter" and v.type == "Real" and v.name != "T"]
+    sets = []
+    for _ in range(n):
+        sigma = float(np.exp(rng.uniform(np.log(1e-3), np.log(0.5 * np.pi / T * (1 - 1e-9)))))
+        values: dict[str, float | bool | int] = {"sigma_r": sigma}
+        top = min(1000.0, np.pi / (T * sigma) * (1 - 1e-9))
+        for h in range(1, 5):
+            values[f"rot.ratio[{h}]"] = float(np.exp(rng.uniform(np.log(1e-3), np.log(top))))
+        for v in real:
+            if v.name in values or v.name.startswith(("anchor", "ff.cylinder_com", "ff.piston_com")):
+                continue  # the geometry stays the mechanism's: a random one is mostly singular
+            lower = float(v.min) if v.min is not None else -np.inf
+            upper = float(v.max) if v.max is not None else np.inf
+            start = float(v.start)
+            x = start * float(np.exp(rng.uniform(np.log(0.3), np.log(3.0)))) if start != 0.0 else float(rng.uniform(0.0, 10.0))
+            values[v.name] = float(np.clip(x, lower, upper))
+        values["cond_max"] = max(float(values["cond_max"]), 1e3)  # J_T's condition number on the recording stays below
+        values["rot.internal_model"] = bool(rng.integers(2))
+        values["gravity_feedforward"] = bool(rng.integers(2))
+        values["base_twist_source"] = int(rng.integers(3))
+        sets.append(values)
+    return sets
+
+
+def test_win64_dll_under_wine_matches_linux64_bit_for_bit_over_random_parameter_sets(built_fmu, wine_host, native_host, tmp_path):
+    """FMI 2, 200 random parameter sets (random_parameter_sets) on the first 300 recorded samples: the win64 DLL under Wine
+    and the linux64 .so, each loaded by the same host compiled for its platform, give identical bits (0 ulp) for every
+    output of every set; the sets do change the outputs (the comparison is not of one run 200 times)."""
+    rec = recording()
+    rec = {**rec, "t": rec["t"][:300], "inputs": rec["inputs"][:300]}
+    md = built_fmu.model_description
+    v = {x.name: x for x in md.modelVariables}
+    in_vr, out_vr = [v[n].valueReference for n in INPUT_NAMES], [v[n].valueReference for n in OUTPUT_NAMES]
+    base = configuration_start_values(built_fmu.params, rec["configuration"])
+    replays = []
+    for i, values in enumerate(random_parameter_sets(md, float(v["T"].start), 200)):
+        merged = {**values, **{n: x for n, x in base.items() if n not in values}}  # sigma_r first, then the ratios: the rules hold
+        encoded = [(TYPE_CODES[v[n].type], v[n].valueReference, [float(x)]) for n, x in merged.items()]
+        replays.append(tmp_path / f"set{i:03d}.bin")
+        _replay_file(replays[-1], 2, md.guid, encoded, in_vr, len(in_vr), out_vr, len(out_vr), rec)
+    unzipped = built_fmu.unzipdir / "binaries"
+    windows = _run_host_many(wine_host, unzipped / "win64" / "StewartController.dll", replays, len(out_vr))
+    linux = _run_native(native_host, unzipped / "linux64" / "StewartController.so", replays, len(out_vr))
+    differing = [i for i, (w, lx) in enumerate(zip(windows, linux, strict=True)) if w.tobytes() != lx.tobytes()]
+    print(f"win64 vs linux64: {len(replays) - len(differing)} of {len(replays)} random parameter sets bit for bit")
+    assert not differing, f"sets {differing[:10]} differ, by up to {max(_ulps(windows[i], linux[i]) for i in differing)} ulp"
+    assert all(np.all(np.isfinite(w)) for w in windows)
+    assert len({w.tobytes() for w in windows}) == len(windows)
