@@ -219,12 +219,18 @@ class FMUController:
             return Command(out[:6], out[6:9], out[9:12])
         return Command(out[:6], self._nan3, self._nan3)
 
+    def read_reals(self, names: list[str]) -> np.ndarray:
+        """The live instance's values of the Real variables ``names``, through its ``fmi2GetReal``."""
+        fmu = self._instance("read_reals")
+        unknown = [n for n in names if n not in self._variables]
+        if unknown:
+            raise ValueError(f"{self.path.name}: no variable(s) {unknown}")
+        values = self._call(f"read {names[:3]}...", lambda: fmu.getReal([self._variables[n].valueReference for n in names]))
+        return np.asarray(values, dtype=float)
+
     def held_inputs(self) -> ControllerInputs:
         """The inputs the FMU holds now, read back by name through its ``fmi2GetReal`` (what the last outputs() set)."""
-        fmu = self._instance("held_inputs")
-        names = [n for g in INPUTS for n in g.names]
-        values = self._call("read the inputs back", lambda: fmu.getReal([self._variables[n].valueReference for n in names]))
-        flat = np.asarray(values, dtype=float)
+        flat = self.read_reals([n for g in INPUTS for n in g.names])
         groups, at = {}, 0
         for g in INPUTS:
             groups[g.name] = flat[at : at + g.size]

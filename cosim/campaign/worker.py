@@ -13,6 +13,7 @@ the client and every worker), the plant's (``model/``) and the modules of ``cosi
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import socket
@@ -147,10 +148,10 @@ def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     from cosim.scenario.resolve import resolve
     from cosim.scenario.schema import Scenario
 
-    data = dict(task.data)
-    if task.fmu_sha256 is not None and fmu is not None:
-        data["controller"] = {**data.get("controller", {}), "fmu": str(_fmu_file(task.fmu_sha256, fmu))}
-    spec = resolve(Scenario.model_validate(data), Path(task.source))
+    spec = resolve(Scenario.model_validate(dict(task.data)), Path(task.source))
+    if task.fmu_sha256 is not None and fmu is not None:  # the client's FMU: the one the case names, or the project's build
+        local = _fmu_file(task.fmu_sha256, fmu)
+        spec = dataclasses.replace(spec, fmu_path=local) if spec.fmu_path is not None else dataclasses.replace(spec, built_fmu=local)
     if task.keep_folder is None:
         return run_in_memory(spec)
     from cosim.execution.prepare import prepare

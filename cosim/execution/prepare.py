@@ -63,6 +63,8 @@ def _lock_for_baseline(spec: ResolvedScenario, plant: Plant) -> None:
 def controller_fmu_path(spec: ResolvedScenario) -> Path:
     if spec.fmu_path is not None:
         return spec.fmu_path
+    if spec.built_fmu is not None:
+        return spec.built_fmu
     try:
         from fmu.build import ensure_fmu
     except ImportError as exc:
@@ -83,7 +85,9 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     path = controller_fmu_path(spec)
     from fmu.model_description import configuration_start_values  # the FMU's side of the named configurations
 
-    parameters = {**configuration_start_values(spec.params, cfg.configuration), **cfg.parameters}  # explicit values win
+    parameters = dict(cfg.parameters)  # a named FMU runs its own start values, under the explicit ones only
+    if spec.fmu_path is None:  # the FMU the project builds from its own gains: the configuration's values, explicit ones win
+        parameters = {**configuration_start_values(spec.params, cfg.configuration), **cfg.parameters}
     try:
         root = check_fmu_file(path)
         check_parameter_types(root, cfg.parameters)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
 
+from cosim.scenario.design_fields import design_field_problems
 from cosim.scenario.schema import CsvBaseConfig, PaperWavesConfig, PlantType, Scenario, ScenarioError
 from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion
 from model.parameters import ParameterError, StewartParameters
@@ -30,7 +31,8 @@ DISK_PER_STEP = 1100
 class ResolvedScenario:
     """A validated scenario with everything derived from it that a run needs.
 
-    ``params`` has the plant overrides applied (the FMU gets the same object: the payload
+    ``fmu_path`` is the FMU the scenario names (``controller.fmu``: it runs its own start values), None when the
+    project builds it from its own gains. ``params`` has the plant overrides applied (the FMU gets the same object: the payload
     stays unknown to the controller because the controller only uses the design mass).
     ``window_period`` [s] is the length of one metric window: the base-motion period
     (lcm of its component periods) made a multiple of 2 pi / sigma_p so that 0, sigma_p and
@@ -47,6 +49,8 @@ class ResolvedScenario:
     settled_at: float
     steps: int
     fmu_path: Path | None
+    built_fmu: Path | None = None
+    """a copy of the FMU the project builds for ``params`` (a sweep's worker gets one): run as if built here."""
 
     def for_plant(self, plant_type: PlantType) -> ResolvedScenario:
         """The same scenario on another plant (used by ``compare``)."""
@@ -88,6 +92,11 @@ def resolve(scenario: Scenario, source: str | Path) -> ResolvedScenario:
 
 
 def _parameters(scenario: Scenario, source: Path) -> StewartParameters:
+    cfg = scenario.controller
+    names_fmu = cfg.type == "fmu" and cfg.fmu is not None
+    problems = design_field_problems(scenario.plant.parameters, names_fmu, "configuration" in cfg.model_fields_set)
+    if problems:
+        raise ScenarioError("\n".join(f"{source}: {p}" for p in problems))
     try:
         params = StewartParameters().with_updates(scenario.plant.parameters)
     except ParameterError as exc:
