@@ -1,5 +1,5 @@
-"""The robustness set (cosim/scenarios/robustness/): each scenario is the main job with one change, loads, resolves and
-runs (shortened); the report command (cosim/robustness.py) tabulates the runs."""
+"""The robustness set (cosim/scenarios/robustness/): each scenario extends the main job with its one change, loads,
+resolves and runs (shortened); the report command (cosim/robustness.py) runs the robustness sweep and tabulates it."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from cosim.campaign import robustness
+from cosim.campaign.spec import load_sweep
 from cosim.execution.prepare import load
 from cosim.run import main as run_main
 from cosim.scenario.loading import load_scenario
@@ -56,10 +57,10 @@ def _changes(path: Path) -> dict[str, tuple[Any, Any]]:
 
 
 def test_every_robustness_scenario_is_a_case_and_every_case_a_file() -> None:
-    names = {p.stem for p in SCENARIO_FILES}
-    assert names == {c.name for c in robustness.CASES if c.name != "main"} == set(EXPECTED_CHANGES)
-    assert all(c.path.is_file() for c in robustness.CASES)
-    checked = {c.name for c in robustness.CASES if c.checked}
+    sweep = load_sweep(robustness.ROBUSTNESS_SWEEP)
+    cases = {c.columns["case"]: c.columns["set"] for c in sweep.cases}
+    assert {p.stem for p in SCENARIO_FILES} == set(cases) - {"main"} == set(EXPECTED_CHANGES)
+    checked = {name for name, kind in cases.items() if kind == "checked"}
     assert checked == {"main", "damping_0", "damping_0p5", "damping_8", "leg_mass_x0p5", "leg_mass_x1p5", "payload_0"} | {
         "delay_1_step",
         "actuator_lag_5ms",
@@ -69,8 +70,8 @@ def test_every_robustness_scenario_is_a_case_and_every_case_a_file() -> None:
 @pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
 def test_scenario_is_the_main_job_with_one_change(path: Path) -> None:
     raw = yaml.safe_load(path.read_text())
-    assert raw["controller"]["configuration"] == "mechanism", "the configuration is stated explicitly"
-    assert raw["outputs"] == {"plots": True, "animation": False}
+    assert raw["extends"] == "../paper_controlled_multibody.yaml" and raw["outputs"] == {"animation": False}
+    assert len(path.read_text().split("\nextends:", 1)[1].splitlines()) <= 13, "only the few fields it changes"
     assert path.read_text().startswith("# Robustness set") and "# Varies:" in path.read_text()
     spec = load(path)
     assert spec.scenario.duration == 170.0 and spec.params.controller.configuration == "mechanism"
@@ -109,7 +110,8 @@ def test_scenario_runs_for_two_seconds(path: Path, tmp_path: Path) -> None:
 
 
 def test_report_command_on_two_cases(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert robustness.main(["--cases", "damping_8,measurement_noise", "--duration", "2", "--out", str(tmp_path)]) == 0
+    args = ["--cases", "damping_8,measurement_noise", "--duration", "2", "--workers", "1", "--out", str(tmp_path)]
+    assert robustness.main(args) == 0
     printed = capsys.readouterr().out
     md = (tmp_path / "robustness.md").read_text()
     assert md.strip() in printed
@@ -124,6 +126,7 @@ def test_report_command_on_two_cases(tmp_path: Path, capsys: pytest.CaptureFixtu
     data = json.loads((tmp_path / "robustness.json").read_text())
     assert [c["case"] for c in data["cases"]] == ["damping_8", "measurement_noise"]
     assert all(c["peak_leg_force_run_N"] > 0 and c["samples"] == 200 for c in data["cases"])
+    assert (tmp_path / "results.csv").is_file(), "the sweep's own results folder"
 
 
 def test_report_command_rejects_unknown_cases(tmp_path: Path) -> None:
@@ -132,20 +135,13 @@ def test_report_command_rejects_unknown_cases(tmp_path: Path) -> None:
     assert exc.value.code == 2
 
 
-def test_saturated_samples_counts_the_force_limit(tmp_path: Path) -> None:
-    header = ",".join(["t_s", *[f"f{i}_cmd_N" for i in range(1, 7)]])
-    rows = ["0,1,2,3,4,5,6", "0.01,200,0,0,0,0,0", "0.02,0,0,-199.99999999,0,0,0", "0.03,0,0,0,0,0,150"]
-    (tmp_path / "timeseries.csv").write_text(header + "\n" + "\n".join(rows) + "\n")
-    assert robustness.saturated_samples(tmp_path, 200.0) == (2, 4)
-
-
 def test_outcome_of_a_stopped_run_fits_one_cell() -> None:
     reason = (
         "stopped at t = 31.6000 s: ControllerError: X.fmu: fmi2GetReal(outputs): fmi2GetReal failed with status 3 (error).\n"
         "FMU log (last 2 messages):\n  [WARNING] [logSaturation] saturation at t = 31.02: max |f_i| = 347.9 N\n"
         "  [ERROR] [logStatusError] the top Jacobian J_T is ill-conditioned: cond_1(J_T) = 2626.03 > cond_max = 1000 at t = 31.6: top.p"
     )
-    row = {"completed": False, "stop_reason": reason, "t_end_s": 31.6}
+    row = {"completed": False, "status": "stopped", "stop_reason": reason, "t_end_s": 31.6}
     assert robustness.outcome_cell(row) == (
         "stopped at 31.60 s: ControllerError (the top Jacobian J_T is ill-conditioned: cond_1(J_T) = 2626.03 > cond_max = 1000)"
     )

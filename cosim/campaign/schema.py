@@ -17,6 +17,7 @@ field and the value)::
       - random: {seed: 1, count: 500, variables: [{path: [...], distribution: uniform, low: 0, high: 10}]}
       - cases:                        # named cases, each its own set of changes
           - {name: delay, labels: {varies: "1 step delay"}, set: [{path: [realism, measurement_delay_steps], value: 1}]}
+          - {name: lag, scenario: ../scenarios/robustness/actuator_lag_5ms.yaml}   # extends the base: its fields
     metrics: [rotation_attenuation, leg_force]   # metric names or groups of summary.json's metrics; default all
     outputs: {keep: false, plots: false, animation: false}
     worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 5}
@@ -143,6 +144,9 @@ class RandomSpec(_Strict):
 class NamedCase(_Strict):
     name: str = Field(min_length=1)
     labels: dict[str, str] = Field(default_factory=dict, description="extra table columns, e.g. {varies: ...}")
+    scenario: str | None = Field(
+        None, description="a scenario file (relative to the sweep file) that extends the sweep's base: its fields are the case's changes"
+    )
     set: list[Setting] = Field(default_factory=list)
 
 

@@ -25,17 +25,22 @@ from cosim.campaign.schema import (
     METRIC_GROUPS,
     PATH_FIELDS,
     Axis,
+    CasesBlock,
     GridBlock,
+    NamedCase,
     PathItem,
     RandomBlock,
+    Setting,
     SweepError,
     SweepFile,
     Variable,
     ZipBlock,
 )
+from cosim.scenario.extends import TAGGED, read_extended
 from cosim.scenario.loading import UniqueKeyLoader, format_validation
 from cosim.scenario.resolve import ResolvedScenario, resolve
 from cosim.scenario.schema import Scenario, ScenarioError
+from cosim.scenario.yaml_file import read_mapping
 from model.parameters import StewartParameters
 
 __all__ = ["METRIC_GROUPS", "Case", "Sweep", "SweepError", "SweepFile", "check_path", "load_sweep", "set_path"]
@@ -254,11 +259,47 @@ def _base(file: SweepFile, source: Path) -> tuple[dict[str, Any], Path]:
         data, where = dict(file.base), source
     else:
         where = (source.parent / file.base).resolve()
-        data = _read_yaml(where, "base scenario")
-        if not isinstance(data, dict):
-            raise SweepError(f"{source}: base = {file.base!r}: {where} is not a mapping of scenario fields")
+        if not where.is_file():
+            raise SweepError(f"{source}: base = {file.base!r}: file not found (looked for {where})")
+        try:
+            data = read_extended(where).data
+        except ScenarioError as exc:
+            raise SweepError(f"{source}: base = {file.base!r}: {exc}") from None
     _absolute_files(data, where.parent)
     return data, where
+
+
+def _case_scenario(case: NamedCase, source: Path, base: dict[str, Any], where: Path) -> NamedCase:
+    """A case that names a scenario file extending the sweep's base: that file's fields as the case's first changes."""
+    path = source.parent / str(case.scenario)
+    try:
+        own = read_mapping(path)
+    except ScenarioError as exc:
+        raise SweepError(f"{source}: case {case.name!r}: {exc}") from None
+    parent = own.pop("extends", None)
+    if not isinstance(parent, str) or (path.parent / parent).resolve() != where:
+        raise SweepError(f"{path}: extends = {parent!r}: the scenario of sweep case {case.name!r} must extend the sweep's base ({where})")
+    _absolute_files(own, path.parent)
+    changes: list[Setting] = []
+    for p, value in _leaves(own, base, []):
+        if (why := check_path(p)) is not None:
+            raise SweepError(f"{path}: {'.'.join(map(str, p))}: {why}")
+        changes.append(Setting(path=p, value=value))
+    return case.model_copy(update={"set": [*changes, *case.set]})
+
+
+def _leaves(own: dict[str, Any], base: dict[str, Any], prefix: list[PathItem]) -> list[tuple[list[PathItem], Any]]:
+    """The (path, value) changes that merge the mapping ``own`` into ``base`` as extends does (cosim.scenario.extends)."""
+    out: list[tuple[list[PathItem], Any]] = []
+    for key, value in own.items():
+        old = base.get(key)
+        old = old if isinstance(old, dict) else {}
+        retyped = not prefix and key in TAGGED and isinstance(value, dict) and value.get("type", old.get("type")) != old.get("type")
+        if isinstance(value, dict) and not retyped:
+            out.extend(_leaves(value, old, [*prefix, key]))
+        else:
+            out.append(([*prefix, key], value))
+    return out
 
 
 def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
@@ -287,6 +328,7 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
         if m.split(".")[0] not in METRIC_GROUPS:
             raise SweepError(f"{source}: metric {m!r}: unknown (metric names start with one of {', '.join(METRIC_GROUPS)})")
     base, where = _base(file, source)
+    file = _with_case_scenarios(file, source, base, where)
     for s in file.set:
         set_path(base, s.path, s.value)
     if duration is not None:
@@ -316,6 +358,16 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
     two = len(file.axes) == 1 and len(grids) == 1 and len(grids[0].grid) == 2
     shape = (axis_columns[0], axis_columns[1]) if two else None
     return Sweep(source, file, raw, name, cases, axis_columns, shape)
+
+
+def _with_case_scenarios(file: SweepFile, source: Path, base: dict[str, Any], where: Path) -> SweepFile:
+    """The sweep file with each case that names a scenario file turned into that file's changes."""
+    axes = []
+    for block in file.axes:
+        if isinstance(block, CasesBlock) and any(c.scenario for c in block.cases):
+            block = block.model_copy(update={"cases": [_case_scenario(c, source, base, where) if c.scenario else c for c in block.cases]})
+        axes.append(block)
+    return file.model_copy(update={"axes": axes})
 
 
 def _copy(data: Any) -> Any:

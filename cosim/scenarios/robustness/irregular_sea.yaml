@@ -1,8 +1,9 @@
-# Robustness set (issue 10, item 5; `python -m cosim.robustness` runs them all): a copy of the main job
-# (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller ramped in over 30 s, eq. (25) waves from
-# t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration mechanism) with ONE change, named below.
-# Plots on, animation off (keeps the run short). The controller FMU's gains are the committed design
-# (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the controller.
+# Robustness set (one case of ../../sweeps/robustness.yaml, which runs them all: python cosim/sweep.py
+# cosim/sweeps/robustness.yaml): the main job (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller
+# ramped in over 30 s, eq. (25) waves from t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration
+# mechanism) with ONE change, the fields below. Animation off (keeps the run short). The controller FMU's gains are the
+# committed design (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the
+# controller.
 #
 # Varies: the deck motion: an irregular sea instead of eq. (25). Reported, not pass/fail: the internal model is
 # tuned to eq. (25)'s frequencies, a real sea has a continuous spectrum. irregular_sea.csv is a JONSWAP sea
@@ -17,22 +18,12 @@
 # Metric windows: a tabulated motion has no wave start in the schema, so the windows start at the payload ramp's
 # end (30 s) + settling_time; settling_time 40 s gives the main job's 70-170 s (20 windows of 2 pi / sigma_p = 5 s;
 # the spectral split at 0 / sigma_p / 2 sigma_p means little on an irregular sea).
+extends: ../paper_controlled_multibody.yaml
 description: "Robustness (reported): irregular sea (JONSWAP Hs 2.5 m, Tp 8 s through a ship-like response, seed 1)"
-duration: 170.0
-plant:
-  type: multibody
-  parameters:
-    payload: {mass: 6.5, ramp_time: 30.0}
 base_motion:
   type: csv
   path: irregular_sea.csv
-controller:
-  type: fmu
-  configuration: mechanism  # stated explicitly: the set is for the mechanism-designed controller
-master:
-  communication_step: 0.01
 metrics:
   settling_time: 40.0  # 30 s payload ramp + 40 s = 70 s, as in the main job
 outputs:
-  plots: true
   animation: false

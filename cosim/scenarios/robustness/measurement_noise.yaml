@@ -1,8 +1,9 @@
-# Robustness set (issue 10, item 5; `python -m cosim.robustness` runs them all): a copy of the main job
-# (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller ramped in over 30 s, eq. (25) waves from
-# t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration mechanism) with ONE change, named below.
-# Plots on, animation off (keeps the run short). The controller FMU's gains are the committed design
-# (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the controller.
+# Robustness set (one case of ../../sweeps/robustness.yaml, which runs them all: python cosim/sweep.py
+# cosim/sweeps/robustness.yaml): the main job (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller
+# ramped in over 30 s, eq. (25) waves from t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration
+# mechanism) with ONE change, the fields below. Animation off (keeps the run short). The controller FMU's gains are the
+# committed design (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the
+# controller.
 #
 # Varies: Gaussian measurement noise on the controller's inputs (realism.noise, fixed seed). Reported, not pass/fail.
 # The standard deviations, from typical data sheets:
@@ -20,34 +21,16 @@
 #  - base position: enters only the Jacobian through the top-base geometry (the translation error uses the top's
 #    world position). A ship MRU's real-time heave (5 cm or 5 %) is meaningless at this scale; taken as 1e-4 m,
 #    the level of a lab motion simulator's own pose estimate.
+extends: ../paper_controlled_multibody.yaml
 description: "Robustness (reported): measurement noise on the controller's inputs (data-sheet levels, seed 20251)"
-duration: 170.0
-plant:
-  type: multibody
-  parameters:
-    payload: {mass: 6.5, ramp_time: 30.0}
-base_motion:
-  type: paper
-  translation_amplitude_mm: [0.0, 0.0, 5.0]
-  rotation_amplitude_rad: [0.125, 0.25, 0.1]
-  start: 40.0
-  ramp_time: 5.0
-controller:
-  type: fmu
-  configuration: mechanism  # stated explicitly: the set is for the mechanism-designed controller
-master:
-  communication_step: 0.01
 realism:
   noise:
     seed: 20251
-    top_position_m: 6.0e-6
-    top_rotation_rad: 3.0e-5
-    top_velocity_m_s: 8.5e-4
-    top_angular_velocity_rad_s: 1.7e-3
-    base_position_m: 1.0e-4
-    base_rotation_rad: 3.5e-4
-metrics:
-  settling_time: 25.0
+    top_position_m: 6.0e-06
+    top_rotation_rad: 3.0e-05
+    top_velocity_m_s: 0.00085
+    top_angular_velocity_rad_s: 0.0017
+    base_position_m: 0.0001
+    base_rotation_rad: 0.00035
 outputs:
-  plots: true
   animation: false

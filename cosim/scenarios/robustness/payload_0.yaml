@@ -1,31 +1,17 @@
-# Robustness set (issue 10, item 5; `python -m cosim.robustness` runs them all): a copy of the main job
-# (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller ramped in over 30 s, eq. (25) waves from
-# t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration mechanism) with ONE change, named below.
-# Plots on, animation off (keeps the run short). The controller FMU's gains are the committed design
-# (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the controller.
+# Robustness set (one case of ../../sweeps/robustness.yaml, which runs them all: python cosim/sweep.py
+# cosim/sweeps/robustness.yaml): the main job (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller
+# ramped in over 30 s, eq. (25) waves from t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration
+# mechanism) with ONE change, the fields below. Animation off (keeps the run short). The controller FMU's gains are the
+# committed design (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the
+# controller.
 #
 # Varies: payload 0 kg (plant.parameters.payload.mass; the main job: 6.5 kg). The ramp time stays 30 s so that the
 # metric windows stay 70-170 s. Why: the translation gain is robust over 1.36-10.1 kg by design (fmu/DESIGN_NOTES.md);
 # the bare top is the other end of the range the rotation loop must hold.
+extends: ../paper_controlled_multibody.yaml
 description: "Robustness: payload 0 kg (main job 6.5 kg)"
-duration: 170.0
 plant:
-  type: multibody
   parameters:
-    payload: {mass: 0.0, ramp_time: 30.0}
-base_motion:
-  type: paper
-  translation_amplitude_mm: [0.0, 0.0, 5.0]
-  rotation_amplitude_rad: [0.125, 0.25, 0.1]
-  start: 40.0
-  ramp_time: 5.0
-controller:
-  type: fmu
-  configuration: mechanism  # stated explicitly: the set is for the mechanism-designed controller
-master:
-  communication_step: 0.01
-metrics:
-  settling_time: 25.0
+    payload: {mass: 0.0}
 outputs:
-  plots: true
   animation: false
