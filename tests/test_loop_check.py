@@ -7,7 +7,7 @@ import pytest
 from scipy.linalg import block_diag
 from scipy.optimize import linear_sum_assignment
 
-from fmu.design.configurations import configuration_gains, design_configurations
+from fmu.design.configurations import ConfigurationDesign, configuration_gains
 from fmu.design.effective_inertia import mass_range
 from fmu.design.gains import rotation_gains, translation_gain
 from fmu.design.loop_check import (
@@ -77,13 +77,21 @@ def test_delay_makes_the_paper_gains_unstable_where_the_simulation_diverges(para
 
 
 def test_an_unstable_design_is_rejected(params: StewartParameters, K: np.ndarray) -> None:
-    """A mechanism design too fast for one sample of delay fails the check and would not ship; the paper's is reported only."""
+    """A mechanism design too fast for one sample of delay fails the check and would not ship; the paper's is reported only.
+
+    One case does it: the heaviest supported mass, no damping, half leg masses, one sample of delay (the worst case of
+    the whole grid for this design); the shipped design holds that same case within the bound.
+    """
     fast = params.with_updates({"controller": {"configurations": {"mechanism": {"rotation": {"natural_frequency": 45.0}}}}})
-    designs = design_configurations(fast, K)
-    worst_case, worst = designs["mechanism"].check.worst
-    assert worst > 1.0 and worst_case.timing == "delay"
-    assert not designs["mechanism"].ships
-    assert not designs["paper"].check.passed and designs["paper"].ships  # fixed gains: reported, not gated
+    case = [LoopCase(mass_range(fast)[1], 0.0, 0.5, "home", "delay")]
+    fast_gains = configuration_gains(fast, "mechanism")
+    rejected = ConfigurationDesign("mechanism", fast_gains, check_loop(fast, K, fast_gains, case), designed=True)
+    assert rejected.check.worst[1] > 1.0 and not rejected.check.passed and not rejected.ships
+    shipped = check_loop(params, K, configuration_gains(params, "mechanism"), case)
+    assert shipped.passed and shipped.radii[0] <= shipped.bound
+    paper_gains = configuration_gains(fast, "paper")
+    paper = ConfigurationDesign("paper", paper_gains, check_loop(fast, K, paper_gains, case), designed=False)
+    assert not paper.check.passed and paper.ships  # fixed gains: reported, not gated
 
 
 def test_shipped_mechanism_gains_pass_the_whole_grid(params: StewartParameters, K: np.ndarray) -> None:
