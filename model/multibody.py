@@ -11,7 +11,7 @@ Time is a grid: the plant counts its steps k since the last change of the commun
 ``t0 + k H`` (:mod:`model.base_nodes`, whose rows of the base at every Runge-Kutta node are keyed by k).
 Integration: an explicit Runge-Kutta :class:`model.integrators.Tableau` on the Lie group (Munthe-Kaas on the top),
 the same tableau in the plain Python reference loop (:func:`model.integrators.lie_rk_step`) and in the compiled loop
-(:mod:`model.compiled_stepper`), which agree to rounding. The default integrator and substep: README, "Integrator".
+(:mod:`model.compiled_stepper`), which agree to rounding. Why RK3 at 10 ms is the default: cosim/RESULTS.md, "Speed".
 
 End stops: a leg that passes its stroke during a substep is put back on its stop at the substep's end with an
 inelastic impulse (:mod:`model.end_stops`); the compiled loop then redoes the step one substep at a time.
@@ -48,7 +48,7 @@ __all__ = ["BACKENDS", "BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SU
 DEFAULT_SUBSTEP = 1e-2
 """[s] default substep (one substep per 10 ms communication step)."""
 DEFAULT_INTEGRATOR = "rk3"
-"""Kutta's third-order method (the accuracy and cost figures behind the choice: README, and ``python -m model.bench``)."""
+"""Kutta's third-order method (the accuracy and cost figures behind the choice: cosim/RESULTS.md, ``python -m model.bench``)."""
 BAUMGARTE_STEPS_RATE = 0.2
 """default Baumgarte rate times substep: the closure error decays over ~5 substeps."""
 INTEGRATORS = tuple(TABLEAUX)

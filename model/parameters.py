@@ -208,7 +208,7 @@ class ControllerDesign(_Frozen):
     sigma_r: float | None = Field(None, gt=0, description="[rad/s] resonant frequency; None = sigma_p")
     # Design choice (rationale in fmu/DESIGN_NOTES.md): the robust (polytopic) LMI over the whole
     # payload range is infeasible with a 45 deg sector; 70 deg with an 80 rad/s disk holds 1.36-10.1 kg,
-    # keeps the sampled loop stable well beyond it (the mass: python -m fmu.synthesize, README), and is stiff
+    # keeps the sampled loop stable well beyond it (the mass: python -m fmu.synthesize prints it), and is stiff
     # enough that a sudden 6.5 kg payload sags less than with the paper-like nominal design.
     alpha: float = Field(0.5, gt=0, description="[1/s] D-region half-plane Re(s) < -alpha")
     rho: float = Field(80.0, gt=0, description="[rad/s] D-region disk radius")

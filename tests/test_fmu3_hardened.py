@@ -1,4 +1,4 @@
-"""The FMI 3.0 variant is hardened exactly as the FMI 2.0 FMU (issue 11, points 2 and 3; the serialized-state tests of
+"""The FMI 3.0 variant is hardened exactly as the FMI 2.0 FMU (outputs never non-finite, validated states; the serialized-state tests of
 ``tests/test_fmu_state_validation.py`` run on both): the same shared glue refuses a sample whose outputs would not be
 finite, naming the culprit, holds every output of the last good sample in the error state with fmi3Warning, and handles
 an error of the state update (``model_advance``), here on both standards.

@@ -1,4 +1,4 @@
-"""Outputs are never non-finite with fmi2OK, and the error state holds the last good sample (issue 11, point 2).
+"""Outputs are never non-finite with fmi2OK, and the error state holds the last good sample.
 
 Also the parameters' practical bounds: the XML's min/max are :data:`fmu.model_description.PARAMETER_RANGES` and the FMU
 checks exactly those numbers at fmi2SetReal/fmi2SetInteger.

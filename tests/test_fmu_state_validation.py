@@ -1,4 +1,4 @@
-"""Serialized FMU states are validated before use (issue 11, point 3): a CRC-32 over the bytes and a range check of every field.
+"""Serialized FMU states are validated before use: a CRC-32 over the bytes and a range check of every field.
 
 Both standards share the serialized format and its checks (``fmu/c/fmu_state.c``), so every test runs on the FMI 2.0 FMU and
 on the FMI 3.0 variant. The field tests change one field and re-seal the CRC (zlib's crc32, the same polynomial), so it is

@@ -1,4 +1,4 @@
-"""The FMU's time grid in the importers real users have (fmu/CONTROLLER.md, "Timing"; issue 11, point 1).
+"""The FMU's time grid in the importers real users have (fmu/CONTROLLER.md, "Timing").
 
 The sample clock is an integer count of periods, so the outputs must not depend on the start time nor on how a master
 computes its time: fmpy's ``simulate_fmu`` (t_n = t_0 + n H, steps as differences), libcosim (integer nanoseconds

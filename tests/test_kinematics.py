@@ -55,7 +55,7 @@ def test_anchor_layout_and_home() -> None:
 
 
 def test_jacobian_matches_finite_differences_of_leg_lengths(random_rotation) -> None:
-    """Issue 2 test 1: dl/dt = J [v_T; w_T; v_B; w_B] (world) for random poses and twists, rel. error < 1e-6."""
+    """dl/dt = J [v_T; w_T; v_B; w_B] (world) for random poses and twists, rel. error < 1e-6."""
     rng = np.random.default_rng(2)
     h = 1e-6
     for _ in range(50):
@@ -98,7 +98,7 @@ def test_leg_forces_produce_the_requested_wrench(random_rotation) -> None:
 
 
 def test_forward_kinematics_inverts_inverse_kinematics(random_rotation) -> None:
-    """Issue 2 test 2: FK(IK(pose)) == pose to < 1e-10 m across the workspace (base moving too)."""
+    """FK(IK(pose)) == pose to < 1e-10 m across the workspace (base moving too)."""
     rng = np.random.default_rng(4)
     worst = 0.0
     for _ in range(200):

@@ -1,4 +1,4 @@
-"""The metrics and figures a run accumulates while it goes equal the reference computations on its full record (issue 13)."""
+"""The metrics and figures a run accumulates while it goes equal the reference computations on its full record."""
 
 from __future__ import annotations
 

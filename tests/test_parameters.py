@@ -31,7 +31,7 @@ def test_defaults_are_the_papers_table_and_design_choices() -> None:
     ],
 )
 def test_bad_values_name_the_field(updates: dict, field: str) -> None:
-    """Issue 2 test 7: non-positive masses, triangle-inequality violations, NaN, typos -> ParameterError naming it."""
+    """Non-positive masses, triangle-inequality violations, NaN, typos -> ParameterError naming it."""
     with pytest.raises(ParameterError) as err:
         StewartParameters().with_updates(updates)
     assert field in str(err.value)

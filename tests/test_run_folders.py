@@ -1,4 +1,4 @@
-"""Runs that never lose or mix results (issue 13): every bad input exits 2 with one line and nothing written, signals stop
+"""Runs that never lose or mix results: every bad input exits 2 with one line and nothing written, signals stop
 a run with its outputs, kill -9 keeps the previous results, a second run into a folder is refused, the swap is recovered."""
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ def test_monte_carlo_draws_500_cases_in_its_ranges() -> None:
 
 @pytest.mark.slow
 def test_monte_carlo_runs_to_completion(tmp_path: Path) -> None:
-    """README's command (500 cases of 170 s: tens of minutes on 2 cores)."""
+    """The Monte Carlo of cosim/RESULTS.md (500 cases of 170 s: tens of minutes on 2 cores)."""
     from cosim.campaign.cli import main
 
     code = main([str(SWEEPS / "monte_carlo.yaml"), "--out", str(tmp_path / "mc"), "--no-progress"])

@@ -223,7 +223,7 @@ def write_animation(
     clip time is ``t - t[0]``; samples are subsampled to ``fps`` frames per second (frame
     ``k`` takes the sample nearest ``t0 + k / fps``; sparser samples keep their own
     frames), three.js interpolates between frames. The file grows linearly with ``duration * fps`` (14 objects x 7 floats
-    per frame, on top of meshcat's viewer code; sizes in README): pass a lower fps where size matters.
+    per frame, on top of meshcat's viewer code; sizes in cosim/RESULTS.md, "Speed"): pass a lower fps where size matters.
     """
     if not (isinstance(fps, numbers.Real) and math.isfinite(fps) and fps > 0):
         raise AnimationInputError(f"fps must be a positive finite number, got {fps!r}")

@@ -8,7 +8,8 @@
 # Ranges: payload 0-10 kg (the paper's 6.5 kg inside); damping 0-8 N s/m (the robustness set's extremes); leg masses
 # x0.5-x1.5 (cylinder 0.2 kg, piston 0.1 kg at x1; both scaled by one factor); noise x0-x2 of the data-sheet levels
 # of ../scenarios/robustness/measurement_noise.yaml (every channel by one factor; the noise seed fixed, so cases differ
-# by the level only). README's "Campaigns (Dask)" shows this sweep's table and plots.
+# by the level only). cosim/RESULTS.md, "Campaigns", shows this sweep's table and plots
+# (python -m cosim.tools.results --monte-carlo writes them).
 name: monte_carlo
 description: "Monte Carlo: payload, actuator damping, leg masses, measurement noise (500 cases, configuration mechanism)"
 base: ../scenarios/paper_controlled_multibody.yaml

@@ -1,6 +1,6 @@
 /*
  * The sample clock and the time grid of the FMI glue, shared by the FMI 2.0 and FMI 3.0 glues (fmu/CONTROLLER.md,
- * "Timing"; issue 11, point 1). Plain numbers: nothing here reads FMI types or the model.
+ * "Timing"). Plain numbers: nothing here reads FMI types or the model.
  *
  * The model samples at t_k = t_start + k T. The sample clock is an integer count, t = t_start + (k + m / n_sub) T,
  * and never reads the master's time, so nothing drifts. The master's time is only checked, with a tolerance of

@@ -10,7 +10,7 @@ per axis a resonant pair at sigma_r and one at 2 sigma_r (eq. 14-15, driven by t
 With these matrices the three axes do not interact: after a permutation the 21-state system
 is three copies of one 7-state system ``[p, v, xr1, xr2, xh1, xh2, xi]`` of one axis, and
 the LMIs split the same way (block-diagonal Q and Y are optimal, mu is the same), so the
-per-axis solve is far cheaper than the paper's full 21-state form (README, "Speed"); both are
+per-axis solve is far cheaper than the paper's full 21-state form (cosim/RESULTS.md, "Speed"); both are
 here (``form="axis"`` / ``form="full"``) and tests/test_synthesis.py checks they agree.
 
 The LMIs (eq. 20), with ``Gamma = A_a Q + B_u Y`` and ``K = Y Q^-1``
