@@ -143,7 +143,9 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m cosim.robustness", description="Run the robustness sweep and tabulate it.")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"results folder (default {DEFAULT_OUT}/)")
     p.add_argument("--duration", type=float, default=None, help="override every case's duration [s]")
-    p.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: one per core)")
+    p.add_argument(
+        "--workers", "--jobs", type=int, default=None, help="the sweep's worker processes (default: one per core; --jobs: the same)"
+    )
     p.add_argument("--cases", default=None, help="comma-separated case names (default all)")
     p.add_argument("--fresh", action="store_true", help="run every case again (ignore the rows of an earlier run)")
     return p
