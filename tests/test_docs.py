@@ -100,10 +100,22 @@ def test_every_figure_in_results_is_written_by_the_results_command() -> None:
 
 @pytest.mark.parametrize("path", MARKDOWN, ids=lambda p: str(p.relative_to(REPO)))
 def test_relative_links_resolve(path: Path) -> None:
-    """Every relative link and image of a markdown file names a file or folder that exists (anchors aside)."""
+    """Every relative link and image of a markdown file names a file or folder that exists, and a heading of a markdown
+    file where it names one (`file.md#anchor`, GitHub's anchors: the heading in lower case, punctuation dropped,
+    spaces as hyphens)."""
     text = re.sub(r"```.*?```", "", path.read_text(), flags=re.S)  # code blocks hold no links
-    targets = re.findall(r"\]\(([^)\s]+)\)", text)
-    broken = [t for t in targets if not re.match(r"[a-z]+:|#", t) and not (path.parent / t.split("#")[0]).exists()]
+    broken = []
+    for target in re.findall(r"\]\(([^)\s]+)\)", text):
+        if re.match(r"[a-z]+:", target):
+            continue
+        name, _, anchor = target.partition("#")
+        file = path.parent / name if name else path
+        if not file.exists():
+            broken.append(target)
+        elif anchor and file.suffix == ".md":
+            headings = re.findall(r"^#+ (.+)$", re.sub(r"```.*?```", "", file.read_text(), flags=re.S), flags=re.M)
+            if anchor not in {re.sub(r"[^\w\- ]", "", h.strip().lower()).replace(" ", "-") for h in headings}:
+                broken.append(target)
     assert not broken, f"{path.relative_to(REPO)}: links to nothing: {broken}"
 
 
