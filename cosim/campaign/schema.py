@@ -71,7 +71,7 @@ METRIC_GROUPS = (
     "saturated_samples",
     "samples",
 )
-"""top-level names of a case's metrics (``cosim.metrics.reference.compute_metrics`` and the sweep's saturation count)."""
+"""top-level names of ``summary.json``'s ``metrics`` (the evaluation of ``cosim.metrics``, and the real-time factor)."""
 PATH_FIELDS = (("base_motion", "path"), ("controller", "fmu"))
 """scenario fields that name a file: made absolute when the sweep is loaded, hashed by content in a case's key."""
 
