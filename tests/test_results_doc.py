@@ -34,6 +34,15 @@ def test_monte_carlo_table_is_the_percentiles_of_the_completed_cases() -> None:
     assert force == "| peak leg force, whole run [N] | 10 | 12 | 30 | 48 | 50 |"
 
 
+def test_monte_carlo_rank_correlations_follow_the_draws() -> None:
+    """Rotation attenuation rising with the first draw and falling with the second: +1 and -1."""
+    rows = [_row(r) for r in (100.0, 200.0, 300.0, 400.0)] + [_row(1.0, status="stopped")]
+    draws = [{"payload_kg": p, "damping_N_s_m": d} for p, d in ((1, 8), (2, 6), (3, 4), (4, 2), (0, 0))]
+    table = monte_carlo_table(rows, draws).splitlines()
+    assert "| metric | payload_kg | damping_N_s_m |" in table
+    assert "| rotation attenuation [x] | +1.00 | -1.00 |" in table
+
+
 def test_every_table_has_its_markers_in_the_results_document() -> None:
     text = RESULTS_DOC.read_text()
     for name in (*TABLE_NAMES, "monte-carlo"):

@@ -153,9 +153,14 @@ def feed_forward_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def monte_carlo_table(rows: Sequence[dict[str, Any]]) -> str:
-    """Min, 5 %, median, 95 % and max of each metric over the completed cases (linear-interpolated percentiles)."""
+MONTE_CARLO_RANKED = ("rotation attenuation [x]", "translation attenuation [x]", "peak leg force, whole run [N]")
+
+
+def monte_carlo_table(rows: Sequence[dict[str, Any]], draws: Sequence[dict[str, Any]] | None = None) -> str:
+    """Min, 5 %, median, 95 % and max of each metric over the completed cases (linear-interpolated percentiles) and,
+    given each row's drawn variables (``draws``, by row), Spearman's rank correlation of the main metrics with each."""
     import numpy as np
+    from scipy.stats import spearmanr
 
     done = [r["summary"]["metrics"] for r in rows if r.get("status") == "completed"]
     samples = {r["summary"]["metrics"].get("samples") for r in rows if r.get("status") == "completed"}
@@ -169,6 +174,15 @@ def monte_carlo_table(rows: Sequence[dict[str, Any]]) -> str:
         x = np.array([float(value(m)) * scale for m in done])
         cells = [_g(v, digits) for v in np.percentile(x, [0, 5, 50, 95, 100])] if x.size else ["n/a"] * 5
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    if draws is not None and len(done) > 2:
+        kept = [d for d, r in zip(draws, rows, strict=True) if r.get("status") == "completed"]
+        names = list(kept[0])
+        lines += ["", f"Spearman rank correlation over the completed cases, of each metric with {' / '.join(names)}:", ""]
+        lines += ["| metric | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for label, value, _, _ in (m for m in MONTE_CARLO_METRICS if m[0] in MONTE_CARLO_RANKED):
+            y = [float(value(m)) for m in done]
+            rho = [spearmanr([float(d[n]) for d in kept], y).statistic for n in names]
+            lines.append(f"| {label} | " + " | ".join(f"{r:+.2f}" for r in rho) + " |")
     return "\n".join(lines)
 
 
@@ -183,7 +197,9 @@ def _monte_carlo(runs: Path, workers: int | None) -> bool:
     target.mkdir(exist_ok=True)
     for name, plot in MONTE_CARLO_FIGURES.items():
         shutil.copyfile(outcome.folder / "plots" / plot, target / name)
-    RESULTS_DOC.write_text(replace_between_markers(RESULTS_DOC.read_text(), "monte-carlo", monte_carlo_table(outcome.rows)))
+    draws = [sweep.cases[r["index"]].columns for r in outcome.rows]
+    table = monte_carlo_table(outcome.rows, draws)
+    RESULTS_DOC.write_text(replace_between_markers(RESULTS_DOC.read_text(), "monte-carlo", table))
     print(f"written: {RESULTS_DOC}, {target}/")
     return len(outcome.rows) == len(sweep.cases) and all(r.get("status") == "completed" for r in outcome.rows)
 
