@@ -13,7 +13,7 @@ from cosim.execution.runner import load, prepare
 from cosim.fmu_controller import FMUController
 from cosim.scenario.schema import ScenarioError
 from fmu.build import ensure_fmu
-from fmu.model_description import configuration_start_values
+from fmu.configuration_values import configuration_start_values
 from model.parameters import StewartParameters
 
 RIGID = "duration: 0.1\nplant:\n  type: rigid\n"
