@@ -1,7 +1,7 @@
 """SSP 1.0 parameter sets of the controller's configurations and an ``.ssp`` around the FMI 2.0 FMU: ``python -m fmu.ssp``.
 
 The named controller configurations (``paper``, ``mechanism``; :data:`model.parameters.CONFIGURATIONS`) differ only in
-parameter values (:func:`fmu.model_description.configuration_start_values`), so one FMU serves both: each becomes an SSP
+parameter values (:func:`fmu.configuration_values.configuration_start_values`), so one FMU serves both: each becomes an SSP
 1.0 parameter-value file (``<name>.ssv``, an ``ssv:ParameterSet`` of the FMU's variable names), and
 ``StewartController.ssp`` holds the FMU (``resources/StewartController.fmu``), both ``.ssv`` files and a
 ``SystemStructure.ssd`` whose one component, the controller, binds one of them (``--configuration``, default the
@@ -12,13 +12,14 @@ the other file, without rebuilding the FMU. The SSD declares the component's 29 
 from __future__ import annotations
 
 import argparse
-import os
 import xml.etree.ElementTree as ET
 import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from fmu.model_description import MODEL_IDENTIFIER, configuration_start_values
+from fmu.archive import write_reproducible_zip
+from fmu.configuration_values import configuration_start_values
+from fmu.variables import MODEL_IDENTIFIER
 from model.parameters import StewartParameters
 from model.signals import INPUTS, OUTPUTS
 
@@ -97,17 +98,12 @@ def build_ssp(fmu: Path, out: Path, params: StewartParameters | None = None, con
     out = Path(out).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     ssd = system_structure_xml(bound, names)  # refuses an unknown configuration before anything is written
-    partial = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-        zf.writestr("SystemStructure.ssd", ssd)
-        for name in names:
-            text = parameter_set_xml(
-                name, configuration_start_values(params, name), f"controller configuration {name} (model/parameters.py)"
-            )
-            zf.writestr(f"resources/{name}.ssv", text)
-        zf.write(fmu, FMU_RESOURCE)
-    os.replace(partial, out)
-    return out
+    members = [("SystemStructure.ssd", ssd.encode())]
+    for name in names:
+        text = parameter_set_xml(name, configuration_start_values(params, name), f"controller configuration {name} (model/parameters.py)")
+        members.append((f"resources/{name}.ssv", text.encode()))
+    members.append((FMU_RESOURCE, Path(fmu).read_bytes()))  # the FMU's own bytes, unchanged
+    return write_reproducible_zip(out, members)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

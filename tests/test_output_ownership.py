@@ -16,8 +16,9 @@ from pathlib import Path
 import pytest
 
 from cosim.execution import folder as rundir
+from cosim.execution.failures import StoppedBeforeFirstStepError
 from cosim.execution.ownership import OwnershipError, check_out_folder, foreign_entries, owned_entries, remove_owned
-from cosim.execution.runner import StoppedBeforeFirstStepError, run_scenario_file
+from cosim.execution.runner import run_scenario_file
 from cosim.execution.stop import StopSignals
 from cosim.run import main
 

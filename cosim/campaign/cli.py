@@ -53,7 +53,7 @@ from cosim.campaign.worker import CaseTask, run_case, source_hash
 from cosim.execution.folder import FolderLock
 from cosim.execution.ownership import OwnershipError, real_folder
 from cosim.execution.stop import SIGNALS, early_reason
-from cosim.report.tables import _jsonable
+from cosim.report.tables import jsonable
 from cosim.scenario.schema import ScenarioError
 
 __all__ = ["WORKER_ENV", "SweepOutcome", "main", "run_sweep", "start_client"]
@@ -194,7 +194,7 @@ def _run_cases(
                 row = _killed_row(task, exc, attempts)
             row.setdefault("wall_time_s", None)
             row["columns"] = sweep.cases[task.index].columns
-            row = _jsonable(row)  # as written (NaN as null, as in summary.json): the same row now and when resumed
+            row = jsonable(row)  # as written (NaN as null, as in summary.json): the same row now and when resumed
             store.write(row)
             rows[task.index] = row
             failed += row["status"] != "completed"
@@ -268,7 +268,7 @@ def _write_all(
         "worst": {"metric": w.metric, "lowest_is_worst": w.lowest_is_worst, "cases": worst},
         "plots": [str(p.relative_to(out)) for p in plots],
     }
-    (out / "sweep.json").write_text(json.dumps(_jsonable(doc), indent=2, allow_nan=False) + "\n")
+    (out / "sweep.json").write_text(json.dumps(jsonable(doc), indent=2, allow_nan=False) + "\n")
 
 
 # ---- the command line ----------------------------------------------------------------------------

@@ -13,7 +13,7 @@ A run into ``<out>`` (``<out>`` with its symbolic links followed: a link stays a
    ``<out>.staging-<pid>`` with ``COMPLETE`` and no ``<out>``) is finished first; then incomplete
    staging folders are deleted and of ``<out>.old-*`` only what their runs wrote; a staging folder holding
    ``crash.log`` (an internal error) is kept;
-4. writes every file into ``<out>.staging-<pid>`` (each through :func:`atomic_path`: a temporary
+4. writes every file into ``<out>.staging-<pid>`` (each through ``cosim.report.atomic_file.atomic_path``: a temporary
    name in the same folder, fsync, ``os.replace``);
 5. commits (:meth:`StagedRun.commit`): writes the manifest ``COMPLETE`` (every file the run wrote), moves what the
    previous ``<out>`` held that its run did not write into the staging folder, renames ``<out>`` to
@@ -32,11 +32,11 @@ import fcntl
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 from cosim.execution.ownership import MANIFEST, carry_over, remove_owned, write_manifest
 from cosim.execution.stop import StopSignals
+from cosim.report.atomic_file import write_text_atomic
 from cosim.scenario.schema import ScenarioError
 
 __all__ = [
@@ -48,10 +48,8 @@ __all__ = [
     "RunFolderBusyError",
     "StagedRun",
     "StopSignals",
-    "atomic_path",
     "check_output_location",
     "recover",
-    "write_text_atomic",
 ]
 
 COMPLETE = MANIFEST
@@ -75,30 +73,6 @@ def _fsync_dir(folder: Path) -> None:
             os.fsync(fd)
         finally:
             os.close(fd)
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """A temporary path beside ``path`` (same suffix, so writers that go by it still work); on success fsync and rename to ``path``.
-
-    On an exception the temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
-    try:
-        yield tmp
-        with tmp.open("rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def write_text_atomic(path: Path, text: str) -> Path:
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return Path(path)
 
 
 # ---- checking --out --------------------------------------------------------------------------------

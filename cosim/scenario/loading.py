@@ -11,8 +11,9 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from cosim.scenario.extends import read_extended
 from cosim.scenario.schema import Scenario, ScenarioError
-from cosim.scenario.yaml_input import UniqueKeyLoader, read_yaml
+from cosim.scenario.yaml_file import UniqueKeyLoader
 
 __all__ = ["UniqueKeyLoader", "format_validation", "load_scenario"]
 
@@ -28,45 +29,52 @@ def _shown(value: Any) -> str:
     return text if len(text) <= MAX_SHOWN else f"{text[:MAX_SHOWN]}... ({len(text)} characters)"
 
 
+def _without_tags(loc: tuple[Any, ...]) -> tuple[Any, ...]:
+    """pydantic puts the discriminator tag of a tagged union into the location: drop it."""
+    return tuple(item for i, item in enumerate(loc) if not (i > 0 and loc[i - 1] == "base_motion" and item in ("paper", "csv", "still")))
+
+
 def _field_path(loc: tuple[Any, ...]) -> str:
     parts: list[str] = []
-    for i, item in enumerate(loc):
-        # pydantic puts the discriminator tag of a tagged union into the location: drop it
-        if i > 0 and loc[i - 1] == "base_motion" and item in ("paper", "csv", "still"):
-            continue
+    for item in _without_tags(loc):
         parts.append(f"[{item}]" if isinstance(item, int) else ("." if parts else "") + str(item))
     return "".join(parts) or "(root)"
 
 
 def format_validation(
-    source: Path, exc: ValidationError, schema: str = "scenario", field_path: Callable[[tuple[Any, ...]], str] = _field_path
+    source: Path | Callable[[tuple[Any, ...]], Path],
+    exc: ValidationError,
+    schema: str = "scenario",
+    field_path: Callable[[tuple[Any, ...]], str] = _field_path,
 ) -> str:
-    """One line per error, naming the file, the field (``field_path`` of pydantic's location) and the value."""
+    """One line per error, naming the file (``source``, or ``source(location)`` for the file that states the field), the
+    field (``field_path`` of pydantic's location) and the value."""
     lines = []
     for err in exc.errors()[:MAX_ERRORS]:
         field = field_path(err["loc"])
+        source_file = source(_without_tags(err["loc"])) if callable(source) else source
         if err["type"] == "missing":
-            lines.append(f"{source}: {field}: required field is missing")
+            lines.append(f"{source_file}: {field}: required field is missing")
         elif err["type"] == "extra_forbidden":
-            lines.append(f"{source}: {field} = {_shown(err.get('input'))}: unknown key (not part of the {schema} schema)")
+            lines.append(f"{source_file}: {field} = {_shown(err.get('input'))}: unknown key (not part of the {schema} schema)")
         else:
-            lines.append(f"{source}: {field} = {_shown(err.get('input'))}: {err['msg']}")
+            lines.append(f"{source_file}: {field} = {_shown(err.get('input'))}: {err['msg']}")
     if exc.error_count() > MAX_ERRORS:
-        lines.append(f"{source}: ... and {exc.error_count() - MAX_ERRORS} more errors")
+        where = source(()) if callable(source) else source
+        lines.append(f"{where}: ... and {exc.error_count() - MAX_ERRORS} more errors")
     return "\n".join(lines)
 
 
 def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
     """Read and validate a scenario file; ``overrides`` replace top-level keys (e.g. ``{"duration": 2.0}``).
 
-    The file must be UTF-8 YAML without duplicate keys, within the limits of ``cosim.scenario.yaml_input``.
+    The file must be UTF-8 YAML without duplicate keys, within the limits of
+    ``cosim.scenario.yaml_input``; it may extend another (``cosim.scenario.extends``), and an error
+    names the file that states the bad field.
     """
-    path = Path(path)
-    data = read_yaml(path, "scenario file", ScenarioError)
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: expected a mapping of scenario fields, got {type(data).__name__}")
-    data = {**data, **(overrides or {})}
+    extended = read_extended(path)
+    data = {**extended.data, **(overrides or {})}
     try:
         return Scenario.model_validate(data)
     except ValidationError as exc:
-        raise ScenarioError(format_validation(path, exc)) from None
+        raise ScenarioError(format_validation(extended.source_of, exc)) from None

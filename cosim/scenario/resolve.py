@@ -11,6 +11,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from cosim.scenario.base_csv import read_base_csv
+from cosim.scenario.design_fields import design_field_problems
 from cosim.scenario.schema import CsvBaseConfig, PaperWavesConfig, PlantType, Scenario, ScenarioError
 from model.base_motion import BaseMotion, PaperWaves, StillBase
 from model.parameters import ParameterError, StewartParameters
@@ -18,7 +19,8 @@ from model.parameters import ParameterError, StewartParameters
 __all__ = ["DISK_PER_STEP", "MAX_STEPS", "MEMORY_PER_STEP", "ResolvedScenario", "resolve", "window_period"]
 
 MAX_STEPS = 20_000_000
-"""Most communication steps a run may have (limits time and memory, see :func:`run_estimate`): 55 h of simulated time at H = 10 ms."""
+"""Most communication steps a run may have (limits time and memory, see ``cosim.execution.prepare.estimate``): 55 h of
+simulated time at H = 10 ms."""
 MEMORY_PER_STEP = 8
 """[B] memory a run keeps per step: only the kinematic baseline (time and top pose, 64 B a sample every 0.1 s, one
 sample per 10 steps at H = 10 ms); the metrics and the figures are accumulated in fixed-size state (``cosim.metrics.online``)."""
@@ -30,7 +32,8 @@ DISK_PER_STEP = 1100
 class ResolvedScenario:
     """A validated scenario with everything derived from it that a run needs.
 
-    ``params`` has the plant overrides applied (the FMU gets the same object: the payload
+    ``fmu_path`` is the FMU the scenario names (``controller.fmu``: it runs its own start values), None when the
+    project builds it from its own gains. ``params`` has the plant overrides applied (the FMU gets the same object: the payload
     stays unknown to the controller because the controller only uses the design mass).
     ``window_period`` [s] is the length of one metric window: the base-motion period
     (lcm of its component periods) made a multiple of 2 pi / sigma_p so that 0, sigma_p and
@@ -47,6 +50,8 @@ class ResolvedScenario:
     settled_at: float
     steps: int
     fmu_path: Path | None
+    built_fmu: Path | None = None
+    """a copy of the FMU the project builds for ``params`` (a sweep's worker gets one): run as if built here."""
 
     def for_plant(self, plant_type: PlantType) -> ResolvedScenario:
         """The same scenario on another plant (used by ``compare``)."""
@@ -88,6 +93,11 @@ def resolve(scenario: Scenario, source: str | Path) -> ResolvedScenario:
 
 
 def _parameters(scenario: Scenario, source: Path) -> StewartParameters:
+    cfg = scenario.controller
+    names_fmu = cfg.type == "fmu" and cfg.fmu is not None
+    problems = design_field_problems(scenario.plant.parameters, names_fmu, "configuration" in cfg.model_fields_set)
+    if problems:
+        raise ScenarioError("\n".join(f"{source}: {p}" for p in problems))
     try:
         params = StewartParameters().with_updates(scenario.plant.parameters)
     except ParameterError as exc:
