@@ -23,15 +23,18 @@ import numpy as np
 
 from cosim.execution.comparison import write_comparison
 from cosim.execution.execute import evaluate, simulate
-from cosim.execution.failures import guard_staged
-from cosim.execution.folder import StagedRun, StopSignals, check_output_location
+from cosim.execution.failures import StoppedBeforeFirstStepError, guard_staged
+from cosim.execution.folder import FolderLock, StagedRun, StopSignals, check_output_location
 from cosim.execution.outputs import file_table, summary_content, write_files
+from cosim.execution.ownership import check_out_folder, real_folder
 from cosim.execution.prepare import PreparedRun, check_memory, estimate, load, prepare, prepare_all
 from cosim.fmu_controller import remove_stale_extractions
 from cosim.master import RunResult
 from cosim.recorder import RunRecord, RunSeries
 from cosim.report.tables import write_summary
+from cosim.scenario.loading import load_scenario
 from cosim.scenario.resolve import ResolvedScenario
+from cosim.scenario.schema import CsvBaseConfig
 
 __all__ = ["Outcomes", "RunOutcome", "run_in_memory", "run_prepared", "run_scenario_file"]
 
@@ -110,32 +113,60 @@ def run_scenario_file(
     duration: float | None = None,
     animation: bool | None = None,
     progress: bool = True,
+    force: bool = False,
 ) -> Outcomes:
     """Validate and run a scenario file (one outcome, or one per plant with ``compare``) into a staged folder.
 
-    Order: validate (``ScenarioError``: nothing written), check ``--out`` (writable, room on the disk),
-    build and probe every run, take the folder's lock, then run with SIGINT / SIGTERM / SIGHUP
-    turned into a stop request (a ``compare`` run stops as a whole: the plants not started are
-    ``skipped``), write everything into the staging folder and swap it in (``cosim.execution.folder``).
+    Order: take the folder's lock (``<out>`` with its links followed), validate (``ScenarioError``: nothing written),
+    check what ``<out>`` holds (``cosim.execution.ownership``; ``force`` keeps foreign files instead of refusing), that it
+    can be written and the disk has room, build and probe every run, then run with SIGINT / SIGTERM / SIGHUP turned
+    into a stop request (a ``compare`` run stops as a whole: the plants not started are ``skipped``; a request before
+    the first step raises :class:`StoppedBeforeFirstStepError`, nothing swapped in), write everything into the staging
+    folder and swap it in (``cosim.execution.folder``).
     """
-    spec = load(path, duration, animation)
-    folder = Path(out) if out is not None else Path("runs") / spec.name
-    kinds = spec.scenario.compare
-    specs = [spec.for_plant(k) for k in kinds] if kinds else [spec]
-    memory, disk = estimate(specs)
-    check_memory(specs, memory)
-    check_output_location(folder, disk)
-    remove_stale_extractions()
     with StopSignals() as stop:
-        runs = prepare_all(specs)  # build everything before writing anything
-        try:
-            with StagedRun(folder) as staged:
-                outcomes = guard_staged(staged, lambda: _run_all(runs, kinds, staged, folder, progress, stop))
-                staged.commit()
-        finally:
-            for r in runs:
-                r.controller.close()
+        requested = Path(out) if out is not None else _default_folder(path)
+        folder = real_folder(requested)
+        with FolderLock(folder) as lock:
+            spec = load(path, duration, animation)
+            check_out_folder(requested, _inputs(spec), force)
+            kinds = spec.scenario.compare
+            specs = [spec.for_plant(k) for k in kinds] if kinds else [spec]
+            memory, disk = estimate(specs)
+            check_memory(specs, memory)
+            check_output_location(folder, disk)
+            remove_stale_extractions()
+            if stop():  # a signal while validating: no FMU built, no plant compiled
+                raise StoppedBeforeFirstStepError(str(stop()), folder)
+            runs = prepare_all(specs)  # build everything before writing anything
+            try:
+                if stop():
+                    raise StoppedBeforeFirstStepError(str(stop()), folder)
+                with StagedRun(folder, lock) as staged:
+                    outcomes = guard_staged(staged, lambda: _run_all(runs, kinds, staged, folder, progress, stop))
+                    if stop() and not any(o.result.steps_done for o in outcomes):
+                        raise StoppedBeforeFirstStepError(str(stop()), folder)
+                    staged.commit()
+            finally:
+                for r in runs:
+                    r.controller.close()
     return outcomes
+
+
+def _inputs(spec: ResolvedScenario) -> list[Path]:
+    """The files a run reads: the scenario, its base-motion CSV, its FMU (an output folder must not hold them)."""
+    files = [spec.source]
+    cfg = spec.scenario.base_motion
+    if isinstance(cfg, CsvBaseConfig):
+        files.append(spec.source.parent / cfg.path)
+    if spec.fmu_path is not None:
+        files.append(spec.fmu_path)
+    return files
+
+
+def _default_folder(path: str | Path) -> Path:
+    """``runs/<scenario name>`` (the lock on the folder comes before the rest of the validation)."""
+    return Path("runs") / (load_scenario(path).name or Path(path).stem)
 
 
 def _run_all(
