@@ -1,6 +1,6 @@
 """The metrics of a run that stopped before its metric window: every window figure null (numbers or null, never another
-type), the reason beside them, in summary.json, the terminal summary and the robustness row; the figures of the whole
-run (end-stop hits, the whole run's peak force) kept."""
+type), the reason beside them, in summary.json and the terminal summary (a sweep row reads summary.json's); the figures
+of the whole run (end-stop hits, the whole run's peak force) kept."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from cosim.campaign import robustness
-from cosim.execution.runner import PreparedRun, load, run_prepared, run_scenario_file, summary_text
+from cosim.execution.prepare import PreparedRun, load
+from cosim.execution.runner import run_prepared, run_scenario_file
+from cosim.execution.terminal import summary_text
 from cosim.fmu_controller import FMUController
 from cosim.master import MasterSettings
 from cosim.metrics.reference import WINDOW_FIGURES
@@ -68,11 +69,6 @@ def test_a_run_stopped_before_its_window_reports_null_window_figures_and_why(tmp
         assert value is None or isinstance(value, int | float | bool) or where == ".window.reason", (where, value)
     text = summary_text(outcome)
     assert "metric window not reached" in text and "rotation n/a, translation n/a" in text
-    # the robustness row of that folder reads the same nulls
-    case = robustness.Case("stopped", scenario, "a broken sensor", False)
-    row = robustness.collect_row(case, tmp_path / "out")
-    assert row["rotation_attenuation"] is None and row["peak_leg_force_window_N"] is None
-    assert "n/a" in robustness.markdown_table([row]) and "stopped at" in robustness.outcome_cell(row)
 
 
 def test_a_completed_run_keeps_its_figures_and_no_reason(tmp_path: Path) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from controller_fmu import OUTPUT_GROUPS, ControllerFmu
 
-from fmu.model_description import configuration_start_values
+from fmu.configuration_values import configuration_start_values
 from fmu.reference import ReferenceController
 from fmu.workspace import (
     BISECTION_STEPS,

@@ -12,7 +12,7 @@ import pytest
 
 from cosim.execution.runner import run_scenario_file
 from cosim.recorder import rotation_angle
-from model.base_motion import PaperWaves
+from model.base_motion import PaperWaves, smoothstep
 from model.parameters import StewartParameters
 
 pytestmark = pytest.mark.slow
@@ -36,8 +36,7 @@ def _scenario(folder: Path, burst: bool) -> Path:
     t = np.arange(0.0, DURATION + 1.0, 0.01)
     amp = (*waves.translation_amplitude, *waves.rotation_amplitude)
     ratio = (*waves.translation_ratio, *waves.rotation_ratio)
-    env = np.clip((t - waves.start) / waves.ramp_time, 0.0, 1.0)
-    env = 0.5 * (1.0 - np.cos(math.pi * env))  # the ramp's shape as PaperWaves has it (checked below)
+    env = smoothstep(np.clip((t - waves.start) / waves.ramp_time, 0.0, 1.0))[0]  # PaperWaves' ramp (checked below)
     factor = _burst_factor(t) if burst else np.ones_like(t)
     cols = [A * env * factor * np.sin(c * waves.sigma_p * (t - waves.start)) for A, c in zip(amp, ratio, strict=True)]
     csv = folder / "deck.csv"

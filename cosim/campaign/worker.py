@@ -13,6 +13,7 @@ the client and every worker), the plant's (``model/``) and the modules of ``cosi
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import socket
@@ -142,32 +143,18 @@ def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-SATURATION_TOLERANCE = 1e-6
-"""relative: a communication point is saturated when max_i |f_i_cmd| >= (1 - this) force_limit (the FMU clips to it exactly)."""
-
-
-def _saturation(series: Any, force_limit: float) -> tuple[int, int]:
-    """(saturated communication points, all of them), block by block over the run's spill file (memory stays flat)."""
-    saturated = total = 0
-    for block in series.blocks():
-        f = np.asarray(block[3], dtype=float)
-        if f.size:
-            saturated += int(np.sum(np.nanmax(np.abs(f), axis=1) >= (1.0 - SATURATION_TOLERANCE) * force_limit))
-            total += int(f.shape[0])
-    return saturated, total
-
-
 def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     from cosim.execution.runner import run_in_memory, run_prepared
-    from cosim.scenario.schema import Scenario, resolve
+    from cosim.scenario.resolve import resolve
+    from cosim.scenario.schema import Scenario
 
-    data = dict(task.data)
-    if task.fmu_sha256 is not None and fmu is not None:
-        data["controller"] = {**data.get("controller", {}), "fmu": str(_fmu_file(task.fmu_sha256, fmu))}
-    spec = resolve(Scenario.model_validate(data), Path(task.source))
+    spec = resolve(Scenario.model_validate(dict(task.data)), Path(task.source))
+    if task.fmu_sha256 is not None and fmu is not None:  # the client's FMU: the one the case names, or the project's build
+        local = _fmu_file(task.fmu_sha256, fmu)
+        spec = dataclasses.replace(spec, fmu_path=local) if spec.fmu_path is not None else dataclasses.replace(spec, built_fmu=local)
     if task.keep_folder is None:
         return run_in_memory(spec)
-    from cosim.execution.runner import prepare
+    from cosim.execution.prepare import prepare
 
     outcome = run_prepared(prepare(spec), Path(task.keep_folder), progress=False)
     return outcome.summary, outcome.record
@@ -182,10 +169,7 @@ def run_case(task: CaseTask, fmu: bytes | None = None) -> dict[str, Any]:
     summary = None
     try:
         _ready(task.expected_sources, task.needs_compiled_plant)
-        summary, series = _run(task, fmu)
-        saturated, samples = _saturation(series, float(summary["parameters"]["legs"]["force_limit"]))
-        summary["metrics"]["saturated_samples"] = saturated
-        summary["metrics"]["samples"] = samples
+        summary, _ = _run(task, fmu)
         row.update(
             status="completed" if summary["completed"] else "stopped",
             stop_reason=summary["stop_reason"],

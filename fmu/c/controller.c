@@ -2,6 +2,9 @@
 #include "controller.h"
 
 #include <math.h>
+#include <string.h>
+
+#include "portable_math.h"
 
 #define N CONTROLLER_LEGS
 
@@ -95,7 +98,7 @@ static void quat_log(const double dq[4], double phi[3]) {
     const double w = sign * dq[0];
     const double v[3] = {sign * dq[1], sign * dq[2], sign * dq[3]};
     const double nv = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    const double factor = nv < 1e-12 ? 2.0 / w : 2.0 * atan2(nv, w) / nv;
+    const double factor = nv < 1e-12 ? 2.0 / w : 2.0 * portable_atan2(nv, w) / nv;
     int k;
     for (k = 0; k < 3; k++) phi[k] = factor * v[k];
 }
@@ -231,30 +234,13 @@ double controller_condition_1(double J[N][N]) {
 static void governed_reference(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, const double q_B[4],
                                ControllerSample *sample) {
     WorkspaceDeck deck;
-    int k;
-    for (k = 0; k < 3; k++) {
-        deck.p[k] = in->base_p[k];
-        deck.v[k] = in->base_v[k];
-        deck.r[k] = in->ref_p[k];
-    }
-    for (k = 0; k < 4; k++) deck.q[k] = q_B[k];
+    memcpy(deck.p, in->base_p, sizeof deck.p);
+    memcpy(deck.v, in->base_v, sizeof deck.v);
+    memcpy(deck.r, in->ref_p, sizeof deck.r);
+    memcpy(deck.q, q_B, sizeof deck.q);
     quat_to_rot(q_B, deck.R);
     mat_vec(deck.R, in->base_omega, deck.w);
     workspace_govern(&p->ws, p->anchor_top, p->anchor_base, p->T, &deck, &state->ws, &sample->ws);
-}
-
-/* The attitude of the top relative to the reference's, q_ref^* q_T (q_T itself while the rotation is not governed). */
-static void relative_attitude(const ControllerSample *sample, const double q_T[4], double q_e[4]) {
-    const double *a = sample->ws.ref_q, *b = q_T;
-    int k;
-    if (sample->ws.next.s[1] == 0.0) {
-        for (k = 0; k < 4; k++) q_e[k] = q_T[k];
-        return;
-    }
-    q_e[0] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
-    q_e[1] = a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2];
-    q_e[2] = a[0] * b[2] + a[1] * b[3] - a[2] * b[0] - a[3] * b[1];
-    q_e[3] = a[0] * b[3] - a[1] * b[2] + a[2] * b[1] - a[3] * b[0];
 }
 
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
@@ -273,7 +259,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 0: the reference actually used */
     governed_reference(p, state, in, q_B, sample);
     ref_p = sample->ws.ref_p;
-    relative_attitude(sample, q_T, q_e);
+    workspace_relative_attitude(&sample->ws, q_T, q_e);
 
     /* steps 2-4: u_F = K x_a (+ gravity feedforward), x_a in eq. (16) order */
     for (j = 0; j < 3; j++) {
@@ -372,7 +358,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
 
 /* The exact update of one resonator pair x'' = -w^2 x + e with e held over T (eq. 14-15). */
 static void resonator_step(double x[2], double wr, double T, double e) {
-    const double c = cos(wr * T), s = sin(wr * T);
+    const double c = portable_cos(wr * T), s = portable_sin(wr * T);
     const double x1 = c * x[0] + (s / wr) * x[1] + ((1.0 - c) / (wr * wr)) * e;
     const double x2 = -wr * s * x[0] + c * x[1] + (s / wr) * e;
     x[0] = x1;

@@ -368,3 +368,16 @@ int workspace_range_usable(const WorkspaceParams *ws, int *bad) {
     }
     return 1;
 }
+
+void workspace_relative_attitude(const WorkspaceResult *ws, const double q_T[4], double q_e[4]) {
+    const double *a = ws->ref_q, *b = q_T;
+    int k;
+    if (ws->next.s[1] == 0.0) { /* the set attitude (level): q_T itself, bit for bit */
+        for (k = 0; k < 4; k++) q_e[k] = q_T[k];
+        return;
+    }
+    q_e[0] = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    q_e[1] = a[0] * b[1] - a[1] * b[0] - a[2] * b[3] + a[3] * b[2];
+    q_e[2] = a[0] * b[2] + a[1] * b[3] - a[2] * b[0] - a[3] * b[1];
+    q_e[3] = a[0] * b[3] - a[1] * b[2] + a[2] * b[1] - a[3] * b[0];
+}

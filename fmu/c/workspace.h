@@ -11,6 +11,10 @@
 #ifndef STEWART_WORKSPACE_H
 #define STEWART_WORKSPACE_H
 
+#include <float.h>
+
+#include "state_fields.h"
+
 #define WORKSPACE_LEGS 6
 #define WORKSPACE_SCAN_STEPS 32
 #define WORKSPACE_BISECTION_STEPS 14
@@ -30,10 +34,13 @@ typedef struct {
     double velocity_limit;                /* [m/s] largest leg rate (0 = none) */
 } WorkspaceParams;
 
-/* The governor's state: the fractions (translation, rotation) and their rates after the last committed sample. */
+/* The governor's state: the fractions (translation, rotation) and their rates after the last committed sample. Declared
+ * from its field list (state_fields.h): each field with the range a restored state must respect. */
+#define WORKSPACE_STATE_FIELDS(X)                  \
+    X(double, s, [2], FIELD_REAL, 0.0, 1.0)        \
+    X(double, rate, [2], FIELD_REAL, -DBL_MAX, DBL_MAX)
 typedef struct {
-    double s[2];
-    double rate[2];
+    WORKSPACE_STATE_FIELDS(STATE_MEMBER)
 } WorkspaceState;
 
 /* The measured deck and the set reference at a sample. */
@@ -46,19 +53,26 @@ typedef struct {
     double r[3];    /* [m] ref.p, the set reference */
 } WorkspaceDeck;
 
-/* One sample: the fractions and rates to commit, the target, the reference pose used and its twist. */
+/* One sample: the fractions and rates to commit (next, a WorkspaceState), the target fractions, the reference pose used
+ * and its twist: ref_v [m/s] world, ref_w [rad/s] in the reference's frame (0 while the set reference is used). The
+ * fields after `next` from their list, with their ranges. */
+#define WORKSPACE_RESULT_FIELDS(X)                          \
+    X(double, target, [2], FIELD_REAL, 0.0, 1.0)            \
+    X(double, ref_p, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)    \
+    X(double, ref_q, [4], FIELD_REAL, -1.0, 1.0)            \
+    X(double, ref_v, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)    \
+    X(double, ref_w, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)
 typedef struct {
     WorkspaceState next;
-    double target[2];
-    double ref_p[3];
-    double ref_q[4];
-    double ref_v[3]; /* [m/s] the reference's velocity, world (0 while the set reference is used) */
-    double ref_w[3]; /* [rad/s] its angular velocity, in its own frame */
+    WORKSPACE_RESULT_FIELDS(STATE_MEMBER)
 } WorkspaceResult;
 
 /* One sample of the governor from its state; off, the set reference passes through and the state stays zero. */
 void workspace_govern(const WorkspaceParams *ws, const double anchor_top[WORKSPACE_LEGS][3], const double anchor_base[WORKSPACE_LEGS][3],
                       double T, const WorkspaceDeck *deck, const WorkspaceState *state, WorkspaceResult *out);
+
+/* The attitude of the top relative to the reference used, q_ref^* q_T (q_T itself while the rotation is not governed). */
+void workspace_relative_attitude(const WorkspaceResult *ws, const double q_T[4], double q_e[4]);
 
 /* max_i |l_i - mid_i| / half_i over the usable range: 1 at an end stop. */
 double workspace_used(const WorkspaceParams *ws, const double length[WORKSPACE_LEGS]);
