@@ -1,4 +1,4 @@
-"""No wind-up (slow, the main job's plant): after a burst of eq. (25) at twice its amplitudes, during which the workspace
+"""No wind-up (slow, the main job's plant): after a burst of eq. (25) at 1.5 times its amplitudes, during which the workspace
 governor moves the reference, the tracking error returns within one period of eq. (25) to what the same run without the
 burst has: the internal-model and integral states saw the tracking error only, not the deck's motion the legs let ride."""
 
@@ -11,23 +11,24 @@ import numpy as np
 import pytest
 
 from cosim.execution.runner import run_scenario_file
-from cosim.recorder import rotation_angle
 from model.base_motion import PaperWaves, smoothstep
+from model.kinematics import rotation_angle
 from model.parameters import StewartParameters
 
 pytestmark = pytest.mark.slow
 
 PERIOD = 50.0  # [s] eq. (25)'s common period
-BURST = (80.0, 85.0, 95.0, 100.0)  # [s] up, held at 2x, down
+BURST = (80.0, 85.0, 95.0, 100.0)  # [s] up, held at 1.5x, down
 DURATION = BURST[-1] + 2 * PERIOD
 
 
 def _burst_factor(t: np.ndarray) -> np.ndarray:
-    """1, raised-cosine up to 2 over BURST[0:2], 2, down to 1 over BURST[2:4]."""
+    """1, raised-cosine up to 1.5 over BURST[0:2], 1.5, down to 1 over BURST[2:4] (at 2x the top reaches the stops:
+    cosim/RESULTS.md, "At the workspace limit")."""
     a, b, c, d = BURST
     up = np.clip((t - a) / (b - a), 0.0, 1.0)
     down = np.clip((t - c) / (d - c), 0.0, 1.0)
-    return 1.0 + 0.5 * (1.0 - np.cos(math.pi * up)) - 0.5 * (1.0 - np.cos(math.pi * down))
+    return 1.0 + 0.25 * (1.0 - np.cos(math.pi * up)) - 0.25 * (1.0 - np.cos(math.pi * down))
 
 
 def _scenario(folder: Path, burst: bool) -> Path:
