@@ -4,7 +4,8 @@ The pipeline, in layers; a module imports only from its own layer and those abov
 checks it on the source, function-local imports included):
 
 1. ``master``: the fixed-step loop between a plant and a controller (``Controller``, ``RunResult``).
-2. ``fmu_check``, ``fmu_controller``: the controller FMU checked (a list of problems) and driven through fmpy.
+2. ``fmu_check``, ``fmu_log``, ``fmu_controller``: the controller FMU checked (a list of problems), its log routed, and driven
+   through fmpy.
 3. ``recorder``: a run's data (``RunRecord``, ``RunSeries``) and the observers that fill it, handing each chunk to the
    sinks they are given.
 4. ``scenario/``: the scenario file's schema, its loading and its resolution into a run's objects.

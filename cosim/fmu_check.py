@@ -1,14 +1,16 @@
-"""Checks of a controller FMU file before anything is instantiated: each failure names the file and what is wrong.
+"""Checks of a controller FMU before anything is instantiated: :func:`fmu_check` lists every problem (as fmpy's
+``validate_fmu`` does), each naming the file or the scenario field and what is wrong; the scenario, the sweep and the
+FMU adapter (``cosim.fmu_controller``) all call it.
 
-:func:`check_fmu_file` opens the archive and checks, in order: a zip archive; ``modelDescription.xml``
-present and well-formed; ``fmiVersion`` 2.0 with a CoSimulation element; the binary
-``binaries/<platform>/<modelIdentifier>.so`` present, loadable (``ctypes.CDLL`` of a copy in a
-temporary folder, removed again) and exporting ``fmi2Instantiate``; the GUID of
-modelDescription.xml the one compiled into the binary (when the binary carries a GUID string,
-as the project's FMU does: ``MODEL_GUID``). :func:`check_sample_period` checks the FMU's sample
-period ``T`` (its start value or ``controller.parameters.T``) against the communication step,
-:func:`check_parameter_types` that booleans only go to Boolean variables. :func:`sha256` is the
-content hash summary.json records.
+The file, in order (each needs the one before): a zip archive; ``modelDescription.xml`` present and well-formed;
+``fmiVersion`` 2.0 with a CoSimulation element; the binary ``binaries/<platform>/<modelIdentifier>.so`` present,
+loadable (``ctypes.CDLL`` of a copy in a temporary folder, removed again) and exporting ``fmi2Instantiate``; the GUID of
+modelDescription.xml the one compiled into the binary (when the binary carries a GUID string, as the project's FMU
+does: ``MODEL_GUID``). Then the controller interface (the inputs of ``model.signals.INPUTS``, the output ``f``) and each
+parameter override: a parameter of that name (else the closest names), of a type that takes the value (a boolean only
+for a Boolean variable: ``T: true`` is not 1 s). The time grid (H a whole multiple of the FMU's T or T a whole multiple
+of H) is the FMU's own rule: the master asks it (``FMUController.probe``). :func:`sha256` is the content hash
+summary.json records.
 """
 
 from __future__ import annotations
@@ -21,15 +23,22 @@ import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
-__all__ = ["FmuFileError", "check_fmu_file", "check_parameter_types", "check_sample_period", "fmu_binary_path", "sha256"]
+from model.signals import INPUTS, OUTPUTS
+
+__all__ = ["FmuFileError", "fmu_binary_path", "fmu_check", "sha256"]
 
 _GUID = re.compile(rb"\{[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}\}")
 
 
 class FmuFileError(ValueError):
-    """A controller FMU file that cannot be used; the message names the file and the defect."""
+    """A controller FMU that cannot be used: ``problems`` as :func:`fmu_check` lists them (the message joins them)."""
+
+    def __init__(self, problems: list[str] | str) -> None:
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__("; ".join(self.problems))
 
 
 def fmu_binary_path(model_identifier: str) -> str:
@@ -48,8 +57,17 @@ def sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-def check_fmu_file(path: Path) -> ET.Element:
-    """Raise :class:`FmuFileError` for anything that would stop the FMU from loading; return the parsed modelDescription root."""
+def fmu_check(path: Path, parameters: Mapping[str, float | bool] | None = None) -> list[str]:
+    """Every problem of the FMU at ``path`` with these parameter overrides (none: it can be used)."""
+    try:
+        root = _read_file(Path(path))
+    except FmuFileError as exc:
+        return exc.problems
+    return _interface_problems(root, Path(path)) + _parameter_problems(root, dict(parameters or {}))
+
+
+def _read_file(path: Path) -> ET.Element:
+    """Raise :class:`FmuFileError` for the first defect that stops the FMU from loading; return the parsed modelDescription root."""
     path = Path(path)
     try:
         archive = zipfile.ZipFile(path)
@@ -116,48 +134,51 @@ def _type(var: ET.Element) -> str:
     return "?"
 
 
-def check_parameter_types(root: ET.Element, parameters: dict[str, float | bool]) -> None:
-    """A boolean only for a Boolean variable and a number only for a Real or Integer one (``T: true`` is not 1 s)."""
+def _interface_problems(root: ET.Element, path: Path) -> list[str]:
     variables = _variables(root)
+    need = [(n, "input") for g in INPUTS for n in g.names] + [(n, "output") for n in OUTPUTS[0].names]
+    missing = [f"{n} ({c})" for n, c in need if n not in variables or variables[n].get("causality", "local") != c]
+    return [f"{path}: the FMU lacks the controller interface variables {missing}"] if missing else []
+
+
+def _parameter_problems(root: ET.Element, parameters: dict[str, float | bool]) -> list[str]:
+    variables = _variables(root)
+    problems = []
     for name, value in parameters.items():
+        where = f"controller.parameters.{name} = {value!r}"
         var = variables.get(name)
         if var is None:
-            continue  # cosim.fmu_controller.check_fmu_interface names unknown variables with suggestions
+            problems.append(f"{where}: the FMU has no such variable{_suggestion(name, variables)}")
+            continue
+        causality = var.get("causality", "local")
         kind = _type(var)
-        if isinstance(value, bool) and kind != "Boolean":
-            raise FmuFileError(f"controller.parameters.{name} = {value!r}: the variable is of type {kind}; give a number, not a boolean")
-        if not isinstance(value, bool) and kind == "Boolean":
-            raise FmuFileError(f"controller.parameters.{name} = {value!r}: the variable is Boolean; give true or false")
-        if kind == "Integer" and not float(value).is_integer():
-            raise FmuFileError(f"controller.parameters.{name} = {value!r}: the variable is an Integer")
+        if causality != "parameter":
+            problems.append(f"{where}: '{name}' is an {causality}, not a parameter")
+        elif isinstance(value, bool) and kind != "Boolean":
+            problems.append(f"{where}: the variable is of type {kind}; give a number, not a boolean")
+        elif not isinstance(value, bool) and kind == "Boolean":
+            problems.append(f"{where}: the variable is Boolean; give true or false")
+        elif kind == "Integer" and not float(value).is_integer():
+            problems.append(f"{where}: the variable is an Integer")
+        elif kind not in ("Real", "Integer", "Boolean"):
+            problems.append(f"{where}: the variable is of type {kind}, which the master does not set")
+    return problems
 
 
-def check_sample_period(root: ET.Element, parameters: dict[str, float | bool], H: float) -> float | None:
-    """The FMU's T (``controller.parameters.T`` or its start value) against H: H must be N T or T / N. Returns T (None: no T)."""
-    var = _variables(root).get("T")
-    if var is None:
-        return None
-    if "T" in parameters:
-        T, where = float(parameters["T"]), "controller.parameters.T"
-    else:
-        real = var.find("Real")
-        if real is None or real.get("start") is None:
-            return None
-        T, where = float(real.get("start", "nan")), "the FMU's start value of T"
-    if not (T > 0 and T < float("inf")):
-        raise FmuFileError(f"{where} = {T!r}: the sample period must be a positive number of seconds")
-    ratio = max(H, T) / min(H, T)
-    if abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise FmuFileError(
-            f"{where} = {T!r}: master.communication_step H = {H} s is neither a whole multiple of T nor T divided by a whole number "
-            f"(H / T = {H / T:.6g}); the FMU would refuse the first step"
-        )
-    return T
+def _suggestion(name: str, variables: dict[str, ET.Element]) -> str:
+    """`` (did you mean ...?)`` with the closest parameter names; indexed parameters (``k1[1]``, ``rot.K[1,2]``) are
+    offered by group name too, so that ``k_1`` finds ``k1[...]``."""
+    import difflib
+
+    names = [n for n, v in variables.items() if v.get("causality") == "parameter"]
+    groups = {n.split("[", 1)[0]: f"{n.split('[', 1)[0]}[...]" for n in names if "[" in n}
+    matches = difflib.get_close_matches(name, list(dict.fromkeys(names + list(groups))), n=3)
+    close = list(dict.fromkeys(groups.get(c, c) for c in matches))
+    return f" (did you mean {', '.join(close)}?)" if close else ""
 
 
 if __name__ == "__main__":  # python -m cosim.fmu_check FILE.fmu
-    try:
-        check_fmu_file(Path(sys.argv[1]))
-    except FmuFileError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    found = fmu_check(Path(sys.argv[1]))
+    if found:
+        raise SystemExit("\n".join(f"error: {p}" for p in found))
     print(f"{sys.argv[1]}: ok")

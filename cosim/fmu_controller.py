@@ -10,27 +10,25 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import itertools
 import os
 import shutil
 import tempfile
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cosim.master import Command, ControllerError
+from cosim.fmu_check import FmuFileError, fmu_check
+from cosim.fmu_log import LOG_ROUTER, formatted
+from cosim.master import Command, CommunicationStepError, ControllerError, advance
 from model.signals import INPUTS, OUTPUTS, ControllerInputs
 
 if TYPE_CHECKING:  # fmpy is imported where it is used (a module that only names FMUController needs no fmpy)
-    from _ctypes import CFuncPtr  # the type of ctypes function pointers, e.g. fmpy's fmi2CallbackLoggerTYPE(...)
+    from fmpy.fmi2 import FMU2Slave
 
-    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions
-    from fmpy.model_description import CoSimulation, ModelDescription
-
-__all__ = ["INPUT_LAYOUT", "FMUController", "check_fmu_interface", "remove_stale_extractions"]
+__all__ = ["INPUT_LAYOUT", "FMUController", "remove_stale_extractions"]
 
 # Extracted FMUs live in <tmp>/stewart-fmu-<pid>-*: removed by close(), at exit (atexit) for any left open, and, after a
 # SIGKILL, by the next run (remove_stale_extractions: those of processes that no longer exist)
@@ -67,58 +65,6 @@ FORCE_OUTPUT = (OUTPUTS[0].name, OUTPUTS[0].size)
 OPTIONAL_OUTPUTS = tuple((g.name, g.size) for g in OUTPUTS[1:])
 
 
-class _LogRouter:
-    """One FMI logger for the whole process, routing each message to the log of the instance that sent it.
-
-    fmpy's ``addLoggerProxy`` (which formats the FMU's printf-style messages) keeps a single Python callback per
-    process: a callback owned by one controller would receive the messages of every other live instance, and once
-    its controller is gone a later message would call freed memory. So the callback lives here, for the process,
-    and instances are told apart by their (unique) instance names.
-    """
-
-    def __init__(self) -> None:
-        self._logs: dict[str, deque[str]] = {}
-        self._count = itertools.count(1)
-        self._callbacks: fmi2CallbackFunctions | None = None
-        self._python_logger: CFuncPtr | None = None
-
-    def unique_name(self, name: str) -> str:
-        return f"{name}#{next(self._count)}"
-
-    def callbacks(self, instance: str, log: deque[str]) -> fmi2CallbackFunctions:
-        """The callback struct to instantiate ``instance`` with; its messages go to ``log``."""
-        from ctypes import byref
-
-        from fmpy import calloc, free
-        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        from fmpy.logging import addLoggerProxy
-
-        self._logs[instance] = log
-        cb = self._callbacks
-        if cb is None:
-            self._python_logger = fmi2CallbackLoggerTYPE(self._log)
-            cb = fmi2CallbackFunctions()
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            self._callbacks = cb
-        cb.logger = self._python_logger  # (re)point the process's proxy here: another fmpy user may have taken it
-        addLoggerProxy(byref(cb))
-        return cb
-
-    def forget(self, instance: str) -> None:
-        self._logs.pop(instance, None)
-
-    def _log(self, component: object, instance: bytes, status: int, category: bytes, message: bytes) -> None:
-        log = self._logs.get((instance or b"").decode(errors="replace"))
-        if log is None:
-            return
-        label = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"][status] if 0 <= status <= 5 else str(status)
-        log.append(f"[{label}] [{(category or b'').decode(errors='replace')}] {(message or b'').decode(errors='replace')}")
-
-
-_LOG_ROUTER = _LogRouter()
-
-
 class FMUController:
     """An FMI 2.0 co-simulation FMU driven through fmpy's ``FMU2Slave``.
 
@@ -137,10 +83,13 @@ class FMUController:
         self.model_description = read_model_description(str(self.path))
         self._variables = {v.name: v for v in self.model_description.modelVariables}
         self.parameters = dict(parameters or {})
-        self._co_simulation = check_fmu_interface(self.model_description, self.parameters, self.path)
+        problems = fmu_check(self.path, self.parameters)
+        if problems:
+            raise FmuFileError(problems)
+        self._model_identifier = self.model_description.coSimulation.modelIdentifier  # type: ignore[union-attr]  # fmu_check: present
         self._unzipdir = extract(str(self.path), tempfile.mkdtemp(prefix=f"{_EXTRACT_PREFIX}{os.getpid()}-"))
         _EXTRACTED.add(self._unzipdir)
-        self._instance_name = _LOG_ROUTER.unique_name(instance_name)
+        self._instance_name = LOG_ROUTER.unique_name(instance_name)
         self._fmu: FMU2Slave | None = None  # the live instance, between start() and close()
         self.log: deque[str] = deque(maxlen=500)
         self._in_vr = self._vrs([f"{base}[{i}]" for base, n in INPUT_LAYOUT for i in range(1, n + 1)])
@@ -168,11 +117,12 @@ class FMUController:
         from fmpy.fmi2 import FMU2Slave
 
         md = self.model_description
-        self._callbacks = _LOG_ROUTER.callbacks(self._instance_name, self.log)
+        log = self.log  # the router keeps the sink, not the controller
+        self._callbacks = LOG_ROUTER.callbacks(self._instance_name, lambda *record: log.append(formatted(*record)))
         fmu = self._fmu = FMU2Slave(
             guid=md.guid,
             unzipDirectory=self._unzipdir,
-            modelIdentifier=self._co_simulation.modelIdentifier,
+            modelIdentifier=self._model_identifier,
             instanceName=self._instance_name,
         )
         # logging off except the error, warning and saturation categories: per-call logging would cost a Python callback per call
@@ -250,10 +200,18 @@ class FMUController:
             f"{self.path.name}: {what}: {function} failed with status {status} ({label}).", status=status, log=list(self.log)
         )
 
-    def probe(self, t0: float = 0.0) -> None:
-        """Instantiate, set the parameter overrides, initialise, and free again: bad values fail here, before a run."""
+    def probe(self, t0: float = 0.0, H: float | None = None) -> None:
+        """Instantiate, set the parameter overrides, initialise, take one step of ``H`` (if given), and free again: bad values
+        and a step the FMU refuses (:class:`cosim.master.CommunicationStepError`) fail here, before a run."""
         try:
             self.start(t0)
+            if H is not None:
+                try:
+                    advance(self, t0, H)
+                except CommunicationStepError:
+                    raise
+                except ControllerError:
+                    pass  # a refusal of the inputs, not of the step: the run meets it again and reports it with what it recorded
         finally:
             self._free_instance()
 
@@ -272,45 +230,6 @@ class FMUController:
     def close(self) -> None:
         """Terminate and free the instance (best effort after an error), remove the extracted FMU."""
         self._free_instance()
-        _LOG_ROUTER.forget(self._instance_name)
+        LOG_ROUTER.forget(self._instance_name)
         shutil.rmtree(self._unzipdir, ignore_errors=True)
         _EXTRACTED.discard(self._unzipdir)
-
-
-def check_fmu_interface(md: ModelDescription, parameters: dict[str, float | bool], path: Path) -> CoSimulation:
-    """Raise a ValueError naming what is missing or wrong in the FMU's interface or the parameter overrides.
-
-    Returns the FMU's co-simulation interface (``md.coSimulation``, known here to be present).
-    """
-    import difflib
-
-    variables = {v.name: v for v in md.modelVariables}
-    co_simulation = md.coSimulation
-    if md.fmiVersion != "2.0" or co_simulation is None:
-        raise ValueError(
-            f"{path}: need an FMI 2.0 co-simulation FMU, got fmiVersion {md.fmiVersion} "
-            f"{'with' if co_simulation else 'without'} CoSimulation"
-        )
-    need = [(f"{b}[{i}]", "input") for b, n in INPUT_LAYOUT for i in range(1, n + 1)]
-    need += [(f"{FORCE_OUTPUT[0]}[{i}]", "output") for i in range(1, FORCE_OUTPUT[1] + 1)]
-    missing = [f"{n} ({c})" for n, c in need if n not in variables or variables[n].causality != c]
-    if missing:
-        raise ValueError(f"{path}: the FMU lacks the controller interface variables {missing}")
-    for name, value in parameters.items():
-        v = variables.get(name)
-        if v is None:
-            # indexed parameters (k1[1], rot.K[1,2]) are offered by group name too, so that "k_1" finds "k1[...]"
-            names = [n for n, x in variables.items() if x.causality == "parameter"]
-            groups = {n.split("[", 1)[0]: f"{n.split('[', 1)[0]}[...]" for n in names if "[" in n}
-            # typeshed types get_close_matches over any sequences (list[Sequence[str]]); given strings it returns strings
-            matches = cast(list[str], difflib.get_close_matches(name, list(dict.fromkeys(names + list(groups))), n=3))
-            close = list(dict.fromkeys(groups.get(c, c) for c in matches))
-            raise ValueError(
-                f"controller.parameters.{name} = {value!r}: the FMU has no such variable"
-                + (f" (did you mean {', '.join(close)}?)" if close else "")
-            )
-        if v.causality != "parameter":
-            raise ValueError(f"controller.parameters.{name} = {value!r}: '{name}' is an {v.causality}, not a parameter")
-        if isinstance(value, bool) != (v.type == "Boolean") and v.type != "Real":
-            raise ValueError(f"controller.parameters.{name} = {value!r}: the variable is of type {v.type}")
-    return co_simulation

@@ -36,6 +36,7 @@ __all__ = [
     "RUN_STOPPING_ERRORS",
     "ActuatorLag",
     "Command",
+    "CommunicationStepError",
     "Controller",
     "ControllerError",
     "MasterSettings",
@@ -44,6 +45,7 @@ __all__ = [
     "RunResult",
     "StepSample",
     "ZeroForces",
+    "advance",
     "run_cosimulation",
 ]
 
@@ -56,6 +58,29 @@ class ControllerError(RuntimeError):
         self.log = list(log or [])
         tail = "\n".join(f"  | {line}" for line in self.log[-10:])
         super().__init__(message + (f"\nFMU log (last {min(len(self.log), 10)} messages):\n{tail}" if self.log else ""))
+
+
+FMI_DISCARD = 2
+"""fmi2Discard: what an FMU returns for a step it will not take (the controller FMU: a step off its sample grid)."""
+
+
+class CommunicationStepError(ControllerError):
+    """The controller refused the master's communication step H (fmi2Discard): the time grid is the controller's own rule
+    (the project's FMU takes H = N T or T / N for its sample period T and says which in its log)."""
+
+
+def advance(controller: Controller, t: float, H: float) -> None:
+    """``controller.advance(t, H)``, its refusal of the step as a :class:`CommunicationStepError` naming
+    ``master.communication_step``."""
+    try:
+        controller.advance(t, H)
+    except ControllerError as exc:
+        if exc.status != FMI_DISCARD:
+            raise
+        head = str(exc).splitlines()[0]
+        raise CommunicationStepError(
+            f"master.communication_step = {H!r} s: the controller refused the step at t = {t:.16g} s ({head})", exc.status, exc.log
+        ) from None
 
 
 # ---- what flows between controller and plant (the inputs, ControllerInputs, and PlantOutputs live in model.signals) ----
@@ -297,7 +322,7 @@ def run_cosimulation(
             c = clock()
             plant.step(applied, H)
             d = clock()
-            controller.advance(t, H)
+            advance(controller, t, H)
             e = clock()
             if observer is not None:
                 observer(StepSample(k, t, y, measured, command, applied))

@@ -7,23 +7,14 @@ from __future__ import annotations
 
 import zipfile
 from collections.abc import Mapping, Sequence
-from ctypes import byref
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from fmpy import read_model_description
-from fmpy.fmi2 import (
-    FMU2Slave,
-    calloc,
-    fmi2CallbackAllocateMemoryTYPE,
-    fmi2CallbackFreeMemoryTYPE,
-    fmi2CallbackFunctions,
-    fmi2CallbackLoggerTYPE,
-    free,
-)
-from fmpy.logging import addLoggerProxy
+from fmpy.fmi2 import FMU2Slave
 
+from cosim.fmu_log import LOG_ROUTER
 from fmu.build import build_fmu
 from fmu.design.gains import translation_gain
 from model.parameters import StewartParameters
@@ -57,31 +48,6 @@ def build_test_fmu(root: Path) -> BuiltFmu:
     return BuiltFmu(path, unzipdir, params, K)
 
 
-class _LogRouter:
-    """One set of fmi2 callbacks for the whole process, routing messages by instance name.
-
-    fmpy's logger proxy (which formats the variadic message) keeps a single Python logger
-    per process, so per-instance callbacks would all end up in the last one registered.
-    """
-
-    def __init__(self) -> None:
-        self.targets: dict[str, list[tuple[int, str, str]]] = {}
-        self._logger = fmi2CallbackLoggerTYPE(self._log)
-        self.callbacks = fmi2CallbackFunctions()
-        self.callbacks.logger = self._logger
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(self.callbacks))
-
-    def _log(self, env, name, status, category, message) -> None:  # ctypes callback
-        target = self.targets.get(name.decode())
-        if target is not None:
-            target.append((int(status), category.decode(), message.decode()))
-
-
-_ROUTER: _LogRouter | None = None
-
-
 @dataclass
 class LogCapture:
     """The (status, category, message) records the FMU logged for one instance name."""
@@ -90,15 +56,9 @@ class LogCapture:
     records: list[tuple[int, str, str]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        global _ROUTER
-        if _ROUTER is None:
-            _ROUTER = _LogRouter()
-        else:  # point fmpy's process-wide logger proxy back at the router: another user (cosim's FMUController) may have
-            # re-pointed it at its own callback, since freed (lost messages, then a crash)
-            _ROUTER.callbacks.logger = _ROUTER._logger
-            addLoggerProxy(byref(_ROUTER.callbacks))
-        _ROUTER.targets[self.name] = self.records
-        self.callbacks = _ROUTER.callbacks
+        # the production router (fmpy's logger proxy is process-wide: one router for the adapter and these tests alike)
+        records = self.records
+        self.callbacks = LOG_ROUTER.callbacks(self.name, lambda *record: records.append(record))
 
     def messages(self, category: str | None = None) -> list[str]:
         return [m for _, c, m in self.records if category is None or c == category]

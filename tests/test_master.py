@@ -11,6 +11,7 @@ from scipy.integrate import quad
 from cosim.master import (
     ActuatorLag,
     Command,
+    CommunicationStepError,
     ControllerError,
     MasterSettings,
     MeasurementChannel,
@@ -189,6 +190,22 @@ def test_controller_error_stops_cleanly_and_keeps_what_was_recorded() -> None:
     assert "top.p[1] = nan" in result.stop_reason, "the FMU's log travels with the error"
     assert len(recorder.record()) == 5
     assert controller.closed
+
+
+def test_a_refused_step_is_named_as_the_communication_step() -> None:
+    """A controller's fmi2Discard of a step is its refusal of H: the master names master.communication_step; any other
+    failure stays a ControllerError."""
+
+    class Refusing(FakeController):
+        def advance(self, t: float, H: float) -> None:
+            raise ControllerError("c.fmu: fmi2DoStep failed with status 2 (discard).", status=2, log=["[DISCARD] off the grid"])
+
+    events: list = []
+    result = run_cosimulation(FakePlant(events), Refusing(events), MasterSettings(H=0.015, steps=3, ref_p=(0, 0, 0.18)))
+    assert not result.completed and result.steps_done == 0
+    assert "CommunicationStepError" in result.stop_reason and "master.communication_step = 0.015 s" in result.stop_reason
+    assert "off the grid" in result.stop_reason, "the controller's log travels with the error"
+    assert issubclass(CommunicationStepError, ControllerError)
 
 
 def test_a_diverging_plant_stops_the_run_cleanly() -> None:

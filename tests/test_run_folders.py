@@ -119,6 +119,33 @@ def test_broken_fmu_file_is_named_with_its_defect(tmp_path: Path, fmu_file: Path
     assert not out.exists() and not list(tmp_path.glob("out.*"))
 
 
+def test_fmu_check_lists_every_problem_of_the_parameter_overrides(fmu_file: Path) -> None:
+    from cosim.fmu_check import fmu_check
+
+    assert fmu_check(fmu_file) == [] and fmu_check(fmu_file, {"k1[1]": 2.0, "rot.internal_model": True}) == []
+    problems = fmu_check(fmu_file, {"k_1": 1.0, "T": True, "f[1]": 2.0, "base_twist_source": 1.5})
+    assert len(problems) == 4, problems
+    assert "controller.parameters.k_1 = 1.0: the FMU has no such variable (did you mean k1[...]" in problems[0]
+    assert "controller.parameters.T = True" in problems[1] and "not a boolean" in problems[1]
+    assert "'f[1]' is an output, not a parameter" in problems[2]
+    assert "base_twist_source = 1.5: the variable is an Integer" in problems[3]
+
+
+def test_a_step_off_the_fmus_sample_grid_is_the_fmus_refusal_named_as_the_scenario_field(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The time grid is the FMU's own rule: H = 15 ms against T = 10 ms is refused by its fmi2DoStep (fmi2Discard) while the
+    run is prepared, and the master names master.communication_step, with the FMU's reason, before any output is made."""
+    scenario = _scenario(tmp_path, "duration: 0.3\nmaster: {communication_step: 0.015}\n" + RIGID_FMU_RUN)
+    out = tmp_path / "out"
+    assert main([str(scenario), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "master.communication_step = 0.015" in err, err
+    assert "CommunicationStepError" in err or "refused the step" in err, err
+    assert "is off the sample grid" in err, "the FMU's own reason travels with the error"
+    assert not out.exists()
+
+
 # (scenario text, extra command-line arguments, words the message must contain)
 BAD_INPUTS = {
     "inf duration": ("duration: .inf\n" + FAST, [], "duration = inf"),
@@ -159,7 +186,11 @@ BAD_INPUTS = {
     ),
     "duration true": ("duration: true\n" + FAST, [], "duration = True"),
     "duplicate key": ("duration: 1.0\nduration: 2.0\n" + FAST, [], "duplicate key 'duration'"),
-    "T below H": ("duration: 0.1\ncontroller: {parameters: {T: 0.003}}\n" + RIGID_FMU, [], "controller.parameters.T = 0.003"),
+    "T below H": (
+        "duration: 0.1\ncontroller: {parameters: {T: 0.003}}\n" + RIGID_FMU,
+        [],
+        "off the sample grid: expected N T (N <= 1000000) or T / N (N <= 1000000) with T = 0.003",
+    ),
     "T true": ("duration: 0.1\ncontroller: {parameters: {T: true}}\n" + RIGID_FMU, [], "controller.parameters.T = True"),
 }
 

@@ -152,9 +152,10 @@ def test_duration_must_be_whole_steps(tmp_path: Path) -> None:
     assert "duration = 1.005" in _error(path)
 
 
-def test_step_must_fit_the_controller_sample_period(tmp_path: Path) -> None:
+def test_the_time_grid_is_the_controllers_rule_not_the_scenarios(tmp_path: Path) -> None:
+    """H = 15 ms against the FMU's T = 10 ms resolves: the FMU refuses the step itself (tests/test_run_folders.py)."""
     path = _write(tmp_path, "duration: 0.3\nmaster: {communication_step: 0.015}\n")
-    assert "master.communication_step = 0.015" in _error(path)
+    assert resolve(load_scenario(path), path).steps == 20
 
 
 def test_not_yaml_and_not_a_mapping(tmp_path: Path) -> None:

@@ -87,16 +87,12 @@ def folder_lock(folder: Path) -> Iterator[None]:
 
 def build_fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
     """(SHA-256 of each case's FMU or None, the FMUs' bytes by hash): built once per distinct parameter set, checked here."""
-    from fmpy import read_model_description
 
     from cosim.execution.prepare import controller_fmu_path
-    from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
-    from cosim.fmu_controller import check_fmu_interface
+    from cosim.fmu_check import fmu_check, sha256
     from cosim.scenario.schema import ScenarioError
 
     by_params: dict[str, Path] = {}
-    roots: dict[str, Any] = {}
-    descriptions: dict[str, Any] = {}
     shas: list[str | None] = []
     blobs: dict[str, bytes] = {}
     for case in sweep.cases:
@@ -113,16 +109,10 @@ def build_fmus(sweep: Sweep) -> tuple[list[str | None], dict[str, bytes]]:
         sha = sha256(path)
         if sha not in blobs:
             blobs[sha] = path.read_bytes()
-        try:
-            root = roots.get(sha) or roots.setdefault(sha, check_fmu_file(path))
-            if sha not in descriptions:
-                descriptions[sha] = read_model_description(str(path))
-            check_fmu_interface(descriptions[sha], dict(cfg.parameters), path)  # names unknown variables, with suggestions
-            check_parameter_types(root, cfg.parameters)
-            check_sample_period(root, cfg.parameters, spec.scenario.master.communication_step)
-        except (FmuFileError, ValueError) as exc:
+        problems = fmu_check(path, cfg.parameters)
+        if problems:
             cols = ", ".join(f"{k} = {v!r}" for k, v in case.columns.items())
-            raise SweepError(f"{sweep.source}: case {case.index} ({cols}): controller.parameters: {exc}") from None
+            raise SweepError(f"{sweep.source}: case {case.index} ({cols}): controller.parameters: {'; '.join(problems)}")
         shas.append(sha)
     return shas, blobs
 

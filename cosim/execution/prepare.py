@@ -8,9 +8,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from cosim.fmu_check import FmuFileError, check_fmu_file, check_parameter_types, check_sample_period, sha256
+from cosim.fmu_check import FmuFileError, fmu_check, sha256
 from cosim.fmu_controller import FMUController
-from cosim.master import Controller, ControllerError, MasterSettings, NoiseLevels, ZeroForces
+from cosim.master import CommunicationStepError, Controller, ControllerError, MasterSettings, NoiseLevels, ZeroForces
 from cosim.scenario.loading import load_scenario
 from cosim.scenario.resolve import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, resolve
 from cosim.scenario.schema import ScenarioError
@@ -84,19 +84,19 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     from fmu.configuration_values import configuration_start_values  # the FMU's side of the named configurations
 
     parameters = {**configuration_start_values(spec.params, cfg.configuration), **cfg.parameters}  # explicit values win
-    try:
-        root = check_fmu_file(path)
-        check_parameter_types(root, cfg.parameters)
-        check_sample_period(root, cfg.parameters, spec.scenario.master.communication_step)
-    except FmuFileError as exc:
+    problems = fmu_check(path, cfg.parameters)
+    if problems:
         where = f"controller.fmu = '{cfg.fmu}'" if cfg.fmu is not None else "the built controller FMU"
-        raise ScenarioError(f"{spec.source}: {where}: {exc}") from None
+        raise ScenarioError(f"{spec.source}: {where}: {'; '.join(problems)}")
     try:
         controller = FMUController(path, parameters, instance_name=spec.name)
-    except ValueError as exc:
+    except (FmuFileError, ValueError) as exc:
         raise ScenarioError(f"{spec.source}: {exc}") from None
     try:
-        controller.probe()
+        controller.probe(0.0, spec.scenario.master.communication_step)  # the run starts at t = 0 (MasterSettings.t0)
+    except CommunicationStepError as exc:
+        controller.close()
+        raise ScenarioError(f"{spec.source}: {exc}") from None
     except ControllerError as exc:
         controller.close()
         raise ScenarioError(f"{spec.source}: controller.parameters = {cfg.parameters!r}: the FMU refused them: {exc}") from None
