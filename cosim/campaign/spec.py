@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Annotated, Any, Union
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ValidationError
 
+from cosim.campaign.case_checks import case_count, check_case_count, refuse_duplicates, scenario_identity
 from cosim.campaign.schema import (
     BLOCK_KINDS,
     METRIC_GROUPS,
@@ -37,13 +37,25 @@ from cosim.campaign.schema import (
     ZipBlock,
 )
 from cosim.scenario.extends import TAGGED, read_extended
-from cosim.scenario.loading import UniqueKeyLoader, format_validation
+from cosim.scenario.loading import format_validation
 from cosim.scenario.resolve import ResolvedScenario, resolve
-from cosim.scenario.schema import Scenario, ScenarioError
+from cosim.scenario.schema import Scenario, ScenarioError, folder_name_problem
 from cosim.scenario.yaml_file import read_mapping
+from cosim.scenario.yaml_input import read_yaml
 from model.parameters import StewartParameters
 
-__all__ = ["METRIC_GROUPS", "Case", "Sweep", "SweepError", "SweepFile", "check_path", "load_sweep", "set_path"]
+__all__ = [
+    "METRIC_GROUPS",
+    "Case",
+    "Sweep",
+    "SweepError",
+    "SweepFile",
+    "case_count",
+    "check_path",
+    "load_sweep",
+    "scenario_identity",
+    "set_path",
+]
 
 
 @dataclass(frozen=True)
@@ -235,14 +247,7 @@ def _format_errors(source: Path, exc: ValidationError) -> str:
 
 # ---- loading --------------------------------------------------------------------------------------
 def _read_yaml(path: Path, what: str) -> Any:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SweepError(f"{path}: cannot read the {what}: {exc}") from None
-    try:
-        return yaml.load(text, Loader=UniqueKeyLoader)
-    except yaml.YAMLError as exc:
-        raise SweepError(f"{path}: not valid YAML: {exc}") from None
+    return read_yaml(path, what, SweepError)  # bounded: size, nodes with aliases expanded, depth
 
 
 def _absolute_files(data: dict[str, Any], here: Path) -> None:
@@ -334,6 +339,9 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
     if duration is not None:
         base["duration"] = duration
     name = file.name or source.stem
+    if (why := folder_name_problem(name)) is not None:
+        raise SweepError(f"{source}: the sweep's name {name!r} (the file name without .yaml): {why}; give it a name")
+    check_case_count(source, file)  # before any case is built
     try:
         per_block = [_points(b) for b in file.axes]
     except ValueError as exc:
@@ -352,6 +360,7 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Sweep:
         data.setdefault("outputs", {})
         data["outputs"] = {**data["outputs"], "plots": file.outputs.plots, "animation": file.outputs.animation}
         cases.append(Case(index, columns, data, _resolve(data, where, source, index, columns)))
+    refuse_duplicates(source, cases)
     if not cases:  # pragma: no cover (every block has at least one point)
         raise SweepError(f"{source}: the sweep has no cases")
     grids = [b for b in file.axes if isinstance(b, GridBlock)]

@@ -1,5 +1,6 @@
 """What a failed run leaves: a failed write becomes an ``OutputLocationError`` (nothing swapped in), any other
-exception an :class:`InternalError` with its traceback in a crash log."""
+exception an :class:`InternalError` with its traceback in a crash log; a stop request before the first step a
+:class:`StoppedBeforeFirstStepError` (nothing written)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from typing import Any
 from cosim.execution.folder import CRASH_LOG, OutputLocationError, StagedRun
 from cosim.scenario.schema import ScenarioError
 
-__all__ = ["InternalError", "crash_report", "guard_staged"]
+__all__ = ["InternalError", "StoppedBeforeFirstStepError", "crash_report", "guard_staged"]
 
 
 class InternalError(RuntimeError):
@@ -21,6 +22,15 @@ class InternalError(RuntimeError):
     def __init__(self, message: str, crash_log: Path) -> None:
         super().__init__(message)
         self.crash_log = crash_log
+
+
+class StoppedBeforeFirstStepError(Exception):
+    """A stop request (a signal) came before the run's first step: nothing was written, the previous results stand."""
+
+    def __init__(self, reason: str, folder: Path) -> None:
+        super().__init__(f"{reason} before the first step: nothing written; {folder} is unchanged")
+        self.reason = reason
+        self.folder = folder
 
 
 def guard_staged(staged: StagedRun, body: Any) -> Any:
