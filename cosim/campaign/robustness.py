@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["ROBUSTNESS_SWEEP", "main", "markdown_table", "outcome_cell", "report_rows", "select_cases"]
+__all__ = ["ROBUSTNESS_SWEEP", "attenuation_cell", "main", "markdown_table", "outcome_cell", "report_rows", "select_cases"]
 
 ROBUSTNESS_SWEEP = Path(__file__).resolve().parents[1] / "sweeps" / "robustness.yaml"
 DEFAULT_OUT = Path("runs") / "sweeps" / "robustness"
@@ -70,6 +70,13 @@ def _num(x: Any, digits: int = 3, suffix: str = "") -> str:
     return f"{x:.{digits}g}{suffix}"
 
 
+def attenuation_cell(x: Any) -> str:
+    """An attenuation as read in a table: whole numbers from 100x up (2164x, not 2.16e+03x), 3 digits below."""
+    if x is None or not math.isfinite(x):
+        return "n/a"
+    return f"{x:.0f}x" if x >= 100 else f"{x:.3g}x"
+
+
 def _cell(text: str) -> str:
     """Text safe in one markdown table cell (one line, no column separators)."""
     return " ".join(text.split()).replace("|", "/")
@@ -103,8 +110,8 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
             str(r["case"]),
             str(r["set"]),
             str(r["varies"]),
-            _num(r["rotation_attenuation"], suffix="x"),
-            _num(r["translation_attenuation"], suffix="x"),
+            attenuation_cell(r["rotation_attenuation"]),
+            attenuation_cell(r["translation_attenuation"]),
             _num(r["peak_leg_force_window_N"], 4),
             _num(r["peak_leg_force_run_N"], 4),
             sat,

@@ -22,6 +22,8 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from cosim.campaign.robustness import attenuation_cell, outcome_cell
+
 __all__ = ["FIGURES", "MONTE_CARLO_FIGURES", "TABLE_NAMES", "main", "monte_carlo_table", "replace_between_markers"]
 
 COSIM = Path(__file__).resolve().parents[1]
@@ -85,9 +87,9 @@ ROWS: tuple[tuple[str, Callable[[dict[str, Any]], str]], ...] = (
         lambda m: _g(m["translation_error"].get("internal_model_components_max_m"), 2, 1e3, " mm"),
     ),
     ("broadband residual RMS (other frequencies)", lambda m: _g(m["translation_error"].get("residual_rms_m"), 2, 1e3, " mm")),
-    ("translation attenuation", lambda m: _g(m["translation_attenuation"], suffix="x")),
-    ("rotation RMS / peak", lambda m: f"{_g(m['rotation']['rms_rad'])} / {_g(m['rotation']['peak_rad'])} rad"),
-    ("rotation attenuation", lambda m: _g(m["rotation_attenuation"], suffix="x")),
+    ("translation attenuation", lambda m: attenuation_cell(m["translation_attenuation"])),
+    ("rotation RMS / peak", lambda m: f"{_g(m['rotation']['rms_rad'], scale=1e3)} / {_g(m['rotation']['peak_rad'], scale=1e3)} mrad"),
+    ("rotation attenuation", lambda m: attenuation_cell(m["rotation_attenuation"])),
     ("leg force peak / RMS in the windows", lambda m: f"{_g(m['leg_force']['peak_N'])} / {_g(m['leg_force']['rms_N'])} N"),
     ("saturated samples (whole run)", lambda m: f"{m['saturated_samples']} / {m['samples']}"),
     (
@@ -139,7 +141,7 @@ def _sweep_rows(name: str, out: Path, workers: int | None) -> list[dict[str, Any
 
 
 def feed_forward_table(rows: Sequence[dict[str, Any]]) -> str:
-    from cosim.campaign.robustness import outcome_cell
+    """The main job with each feed-forward switched on (the feed-forward sweep's report rows)."""
 
     lines = [
         "| main job with | rotation attenuation | translation attenuation | peak leg force, window [N] | outcome |",
@@ -147,7 +149,7 @@ def feed_forward_table(rows: Sequence[dict[str, Any]]) -> str:
     ]
     for r in rows:
         lines.append(
-            f"| {r['varies']} | {_g(r['rotation_attenuation'], suffix='x')} | {_g(r['translation_attenuation'], suffix='x')} | "
+            f"| {r['varies']} | {attenuation_cell(r['rotation_attenuation'])} | {attenuation_cell(r['translation_attenuation'])} | "
             f"{_g(r['peak_leg_force_window_N'], 4)} | {outcome_cell(r)} |"
         )
     return "\n".join(lines)
