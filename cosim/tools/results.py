@@ -124,7 +124,7 @@ def comparison_table(runs: Path) -> str:
             "| difference | position RMS / peak | rotation RMS / peak | leg force RMS / peak | samples |",
             "|---|---|---|---|---|",
             f"| {name.replace('_', ' ')} | {_g(d['position_rms_m'], scale=1e3)} / {_g(d['position_peak_m'], scale=1e3)} mm | "
-            f"{_g(d['rotation_rms_rad'])} / {_g(d['rotation_peak_rad'])} rad | "
+            f"{_g(d['rotation_rms_rad'], scale=1e3)} / {_g(d['rotation_peak_rad'], scale=1e3)} mrad | "
             f"{_g(d['leg_force_rms_N'])} / {_g(d['leg_force_peak_N'])} N | {d['samples']} |",
         ]
     )
