@@ -83,7 +83,7 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     if cfg.type == "uncontrolled":
         return ZeroForces(), None
     path = controller_fmu_path(spec)
-    from fmu.model_description import configuration_start_values  # the FMU's side of the named configurations
+    from fmu.configuration_values import configuration_start_values  # the FMU's side of the named configurations
 
     parameters = dict(cfg.parameters)  # a named FMU runs its own start values, under the explicit ones only
     if spec.fmu_path is None:  # the FMU the project builds from its own gains: the configuration's values, explicit ones win
