@@ -1,6 +1,6 @@
 """The shipped sweep files (cosim/sweeps/): they load and expand, the robustness sweep's cases are exactly the
-single-run scenario files of cosim/scenarios/robustness/, the Monte Carlo draws its 500 cases inside the stated
-ranges; the 500-case run itself is the slow test."""
+single-run scenario files of cosim/scenarios/robustness/, the feed-forward sweep sets only FMU parameters, the Monte
+Carlo draws its 500 cases inside the stated ranges; the 500-case run itself is the slow test."""
 
 from __future__ import annotations
 
@@ -34,6 +34,24 @@ def test_robustness_sweep_cases_are_the_robustness_scenarios() -> None:
         assert _dump(case.spec.scenario, Path("/")) == _dump(load_scenario(f), f.parent), name
         assert case.columns["set"] in ("checked", "reported")
     assert not any(c.spec.scenario.outputs.animation or c.spec.scenario.outputs.plots for c in sweep.cases), "metrics only"
+
+
+def test_feed_forward_sweep_sets_only_fmu_parameters_each_within_its_range() -> None:
+    """Each case is the main job with feed-forward parameters of the FMU (none a typo, each accepted by its range check);
+    the first is the main job as shipped."""
+    from fmu.variables import check_parameter, fmu_variables
+    from model.parameters import StewartParameters
+
+    sweep = load_sweep(SWEEPS / "feed_forward.yaml")
+    names = {v.name for v in fmu_variables(StewartParameters())}
+    main = _dump(load_scenario(SCENARIOS / "paper_controlled_multibody.yaml"), SCENARIOS)
+    assert _dump(sweep.cases[0].spec.scenario, Path("/")) == main
+    for case in sweep.cases[1:]:
+        parameters = case.spec.scenario.controller.parameters
+        assert parameters and set(parameters) <= names, case.columns
+        for name, value in parameters.items():
+            check_parameter(name, value)
+        assert any(n.startswith("ff.") for n in parameters), case.columns
 
 
 def test_monte_carlo_draws_500_cases_in_its_ranges() -> None:
