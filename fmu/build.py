@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fmu.design.gains import translation_gain
+from fmu.design.gains import GAINS_FILE, translation_gain
 from fmu.fmi3 import build_description_xml, fmi3_variables, model_description3_xml, variables3_source
 from fmu.model_description import LOG_CATEGORIES, MODEL_IDENTIFIER, FmuVariable, fmu_variables, model_description_xml
 from model.parameters import StewartParameters
@@ -200,9 +200,11 @@ def c_sources(fmi_version: int) -> list[Path]:
     return paths
 
 
-def _generated(params: StewartParameters, K: np.ndarray | None, fmi_version: int = 2) -> tuple[str, dict[str, str]]:
+def _generated(
+    params: StewartParameters, K: np.ndarray | None, fmi_version: int = 2, gains_file: Path = GAINS_FILE
+) -> tuple[str, dict[str, str]]:
     """(GUID, {file name: text}) of every file of sources/ plus modelDescription.xml (FMI 2.0 or the FMI 3.0 variant)."""
-    variables = fmu_variables(params, K)
+    variables = fmu_variables(params, K, gains_file)
     files = {p.name: p.read_text() for p in c_sources(fmi_version)}
     files["model_variables.c"] = variables_source(variables)
     placeholder = "{00000000-0000-0000-0000-000000000000}"
@@ -249,9 +251,16 @@ def _platforms_note(fmi_version: int, shipped: list[str]) -> str:
     return text
 
 
-def build_fmu(params: StewartParameters | None = None, out: Path | None = None, K: np.ndarray | None = None, fmi_version: int = 2) -> Path:
+def build_fmu(
+    params: StewartParameters | None = None,
+    out: Path | None = None,
+    K: np.ndarray | None = None,
+    fmi_version: int = 2,
+    gains_file: Path = GAINS_FILE,
+) -> Path:
     """Generate, compile and zip the FMU (FMI 2.0, or the FMI 3.0 variant with ``fmi_version=3``); returns its path
     (written atomically). Linux binary always, Windows binary when :func:`find_windows_compiler` finds mingw-w64.
+    The gains (``K`` unless given, the configurations' rotation gains) are ``gains_file``'s, default the committed design.
 
     Without ``out``: the artefact cache's FMU for these sources and start values, built if the cache has none
     (an entry there is exactly what a build would write: its name holds the GUID, a hash of all of it).
@@ -259,11 +268,11 @@ def build_fmu(params: StewartParameters | None = None, out: Path | None = None, 
     if fmi_version not in PLATFORMS:
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
     params = StewartParameters() if params is None else params
-    K = translation_gain(params) if K is None else K
+    K = translation_gain(params, gains_file) if K is None else K
     if out is None:
-        return _cached_fmu(params, K, fmi_version)
+        return _cached_fmu(params, K, fmi_version, gains_file)
     out = Path(out).resolve()
-    _, files = _generated(params, K, fmi_version)
+    _, files = _generated(params, K, fmi_version, gains_file)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="fmu-build-") as tmp:
         root = Path(tmp)
@@ -325,12 +334,12 @@ def _cache_key(guid: str) -> list[str]:
     return [guid, compiler_identity(find_c_compiler()), " ".join(CFLAGS), package_versions("fmpy"), windows_identity]
 
 
-def _cached_fmu(params: StewartParameters, K: np.ndarray, fmi_version: int = 2) -> Path:
+def _cached_fmu(params: StewartParameters, K: np.ndarray, fmi_version: int = 2, gains_file: Path = GAINS_FILE) -> Path:
     from model.artefacts import cached_artefact
 
-    guid, _ = _generated(params, K, fmi_version)
+    guid, _ = _generated(params, K, fmi_version, gains_file)
     kind = MODEL_IDENTIFIER if fmi_version == 2 else f"{MODEL_IDENTIFIER}{fmi_version}"
-    return cached_artefact(kind, _cache_key(guid), lambda path: build_fmu(params, path, K, fmi_version), ".fmu")
+    return cached_artefact(kind, _cache_key(guid), lambda path: build_fmu(params, path, K, fmi_version, gains_file), ".fmu")
 
 
 def ensure_fmu(params: StewartParameters | None = None, out: Path | None = None, fmi_version: int = 2) -> Path:

@@ -18,11 +18,12 @@ import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
-from fmu.design.gains import rotation_gains, translation_gain
+from fmu.design.gains import GAINS_FILE, rotation_gains, translation_gain
 from fmu.design.rotation import RotationGains
 from fmu.leg_gravity import leg_com_distances
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
@@ -211,14 +212,16 @@ def rotation_parameter_values(
     return values
 
 
-def configuration_start_values(params: StewartParameters, configuration: str | None = None) -> dict[str, float | bool | int]:
+def configuration_start_values(
+    params: StewartParameters, configuration: str | None = None, gains_file: Path = GAINS_FILE
+) -> dict[str, float | bool | int]:
     """Every configuration-dependent FMU parameter by name for ``configuration`` (default ``params.controller.configuration``).
 
-    The rotation gains of gains.json (:func:`fmu.design.gains.rotation_gains`) and the configuration's feed-forward; pass the
-    result as parameter values to run another configuration on the same FMU.
+    The rotation gains of ``gains_file`` (:func:`fmu.design.gains.rotation_gains`; default the committed design) and the
+    configuration's feed-forward; pass the result as parameter values to run another configuration on the same FMU.
     """
     name = params.controller.configuration if configuration is None else configuration
-    rotation = rotation_gains(params, name)
+    rotation = rotation_gains(params, name, gains_file)
     ff = params.controller.configurations[name].feed_forward
     source = BASE_TWIST_SOURCES.index(ff.base_twist_source)
     return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
@@ -227,15 +230,15 @@ def configuration_start_values(params: StewartParameters, configuration: str | N
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
 
 
-def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> list[FmuVariable]:
+def fmu_variables(params: StewartParameters, K: np.ndarray | None = None, gains_file: Path = GAINS_FILE) -> list[FmuVariable]:
     """All scalar variables in value-reference order: parameters, inputs, outputs.
 
     Start values come from ``params``, the 3 x 21 gain ``K`` (default
-    :func:`fmu.design.gains.translation_gain`) and :func:`configuration_start_values` of the default
-    configuration; the inputs and outputs are the groups of :data:`model.signals.INPUTS` and
-    :data:`model.signals.OUTPUTS`.
+    :func:`fmu.design.gains.translation_gain` of ``gains_file``) and :func:`configuration_start_values` of the default
+    configuration in ``gains_file`` (default the committed design); the inputs and outputs are the groups of
+    :data:`model.signals.INPUTS` and :data:`model.signals.OUTPUTS`.
     """
-    K = translation_gain(params) if K is None else np.asarray(K, dtype=float)
+    K = translation_gain(params, gains_file) if K is None else np.asarray(K, dtype=float)
     if K.shape != (3, 21) or not np.all(np.isfinite(K)):
         raise ValueError(f"K must be a finite 3 x 21 matrix, got shape {K.shape}")
     c = params.controller
@@ -261,7 +264,7 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         "rad/s",
         "resonant frequency; internal-model modes at sigma_r and 2 sigma_r",
     )
-    cfg = configuration_start_values(params)
+    cfg = configuration_start_values(params, None, gains_file)
 
     def starts(prefix: str) -> list[float]:
         return [float(v) for k, v in cfg.items() if k.startswith(prefix + "[")]

@@ -18,6 +18,7 @@ import zipfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from fmu.design.gains import GAINS_FILE
 from fmu.model_description import MODEL_IDENTIFIER, configuration_start_values
 from model.parameters import StewartParameters
 from model.signals import INPUTS, OUTPUTS
@@ -85,11 +86,13 @@ def system_structure_xml(bound: str, configurations: Sequence[str]) -> str:
     return _text(root)
 
 
-def build_ssp(fmu: Path, out: Path, params: StewartParameters | None = None, configuration: str | None = None) -> Path:
+def build_ssp(
+    fmu: Path, out: Path, params: StewartParameters | None = None, configuration: str | None = None, gains_file: Path = GAINS_FILE
+) -> Path:
     """Write ``out`` (an .ssp: the FMU, one .ssv per configuration, the SSD binding ``configuration``) atomically; returns it.
 
-    ``params`` (default :class:`StewartParameters`) gives the configurations' values; ``configuration`` defaults to
-    ``params.controller.configuration``.
+    ``params`` (default :class:`StewartParameters`) gives the configurations, ``gains_file`` (default the committed design)
+    their values; ``configuration`` defaults to ``params.controller.configuration``.
     """
     params = StewartParameters() if params is None else params
     names = list(params.controller.configurations)
@@ -102,7 +105,7 @@ def build_ssp(fmu: Path, out: Path, params: StewartParameters | None = None, con
         zf.writestr("SystemStructure.ssd", ssd)
         for name in names:
             text = parameter_set_xml(
-                name, configuration_start_values(params, name), f"controller configuration {name} (model/parameters.py)"
+                name, configuration_start_values(params, name, gains_file), f"controller configuration {name} (model/parameters.py)"
             )
             zf.writestr(f"resources/{name}.ssv", text)
         zf.write(fmu, FMU_RESOURCE)

@@ -21,7 +21,8 @@ from fmu.design.loop_check import (
     spectral_radius,
     uncertainty_grid,
 )
-from fmu.design.verification import sampled_rotation_matrix, sampled_translation_matrix
+from fmu.design.rotation_verification import sampled_rotation_matrix
+from fmu.design.verification import sampled_translation_matrix
 from model import kinematics as kin
 from model.parameters import StewartParameters
 
@@ -55,7 +56,7 @@ def test_held_load_matches_the_per_axis_model(params: StewartParameters, K: np.n
     """With the held load, yaw of the six-axis loop has the per-axis loop's eigenvalues with that axis' kappa."""
     gains = configuration_gains(params, "paper")
     mass = 7.86
-    base = extreme_base_poses(params)["home"]
+    base = extreme_base_poses()["home"]
     K_g = plant_model(params, mass, 0.0, 1.0, base).K_g
     plant = PlantModel(block_diag(mass * np.eye(3), np.diag(params.top.inertia)), np.zeros((6, 6)), np.diag(np.diag(K_g)))
     six = np.linalg.eigvals(sampled_loop(params, K, gains, plant))
@@ -112,7 +113,7 @@ def test_grid_covers_the_issue_set(params: StewartParameters) -> None:
 
 
 def test_extreme_poses_are_eq25_peaks(params: StewartParameters) -> None:
-    poses = extreme_base_poses(params)
+    poses = extreme_base_poses()
     p, q = poses["eq25+"]
     np.testing.assert_allclose(kin.rot_to_euler(kin.quat_to_rot(q)), [0.125, 0.25, 0.1], atol=1e-12)
     assert p[2] == pytest.approx(0.005)

@@ -9,7 +9,8 @@ import pytest
 
 from fmu.design.gains import rotation_gains
 from fmu.design.rotation import RotationGains
-from fmu.design.verification import sampled_rotation_matrix, sampled_translation_matrix
+from fmu.design.rotation_verification import sampled_rotation_matrix
+from fmu.design.verification import sampled_translation_matrix
 from fmu.reference import ControllerInputError, ReferenceController
 from model import kinematics as kin
 from model.base_motion import StillBase

@@ -29,18 +29,9 @@ import numpy as np
 from fmu.design.configurations import design_configurations, print_configurations, print_mechanism_table, write_loop_cases
 from fmu.design.effective_inertia import inertia_range, legs_effective_inertia, mass_range
 from fmu.design.gains import GAINS_FILE, GainsError, load_gains_file, rotation_gains_to_json
+from fmu.design.rotation_verification import ROTATION_DAMPING_RATIO, ROTATION_RADIUS_MAX, RotationCheck, rotation_check, rotation_table
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
-from fmu.design.verification import (
-    ROTATION_DAMPING_RATIO,
-    ROTATION_RADIUS_MAX,
-    RotationCheck,
-    TranslationCheck,
-    closed_loop,
-    largest_stable,
-    rotation_check,
-    rotation_table,
-    translation_check,
-)
+from fmu.design.verification import TranslationCheck, closed_loop, largest_stable, translation_check
 from model.parameters import StewartParameters
 
 __all__ = ["ROTATION_CANDIDATES", "design_report", "main", "print_rotation_table"]
@@ -150,7 +141,7 @@ ROTATION_CANDIDATES = [
 
 
 def print_rotation_table(params: StewartParameters, candidates: list[tuple[float, float]] = ROTATION_CANDIDATES) -> None:
-    """One line of :func:`fmu.design.verification.rotation_check` figures per candidate (k1 [N m], k2 [N m s])."""
+    """One line of :func:`fmu.design.rotation_verification.rotation_check` figures per candidate (k1 [N m], k2 [N m s])."""
     print(
         f"Rotation candidates (required: rigid plant's spectral radius <= {ROTATION_RADIUS_MAX} with the held load, "
         f"damping ratio >= {ROTATION_DAMPING_RATIO} at the heavy end with leg damping):"

@@ -16,8 +16,9 @@ Controller: exactly the FMU's sampled algorithm (fmu/CONTROLLER.md), linearised 
 the translation ``u_F = K x_a`` with its resonant and integral states, the rotation law of
 :mod:`fmu.design.rotation` with its resonators, all advanced over T with the errors held. Timing
 as the FMU: outputs at t_k from the inputs at t_k (no delay); the extra cases add one sample of
-measurement delay (the controller sees ``x_(k-1)``, and its ``J_T`` is that pose's, so ``x_s = x_(k-1)``)
-or a first-order actuator lag.
+measurement delay (the controller sees ``x_(k-1)``, and its ``J_T`` is that pose's, so ``x_s = x_(k-1)``;
+several samples chain several copies) or a first-order actuator lag. The uncertainty set (:class:`UncertaintySet`) is the
+platform's: :data:`PAPER_UNCERTAINTY` for the paper platform, ``fmu.design.platform`` for a platform file.
 
 A case is stable when the spectral radius of the closed loop's transition over T is below 1;
 the design ships when every case is at most :func:`radius_bound`.
@@ -41,9 +42,11 @@ from model import kinematics as kin
 from model.parameters import StewartParameters
 
 __all__ = [
+    "PAPER_UNCERTAINTY",
     "LoopCase",
     "LoopCheck",
     "PlantModel",
+    "UncertaintySet",
     "check_loop",
     "extreme_base_poses",
     "plant_model",
@@ -55,7 +58,41 @@ __all__ = [
 
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 TIMINGS = ("fmu", "delay", "lag")
-"""the FMU's own timing (outputs from the inputs at t_k), one sample of measurement delay, a first-order actuator lag."""
+"""the FMU's own timing (outputs from the inputs at t_k), samples of measurement delay, a first-order actuator lag."""
+
+
+@dataclass(frozen=True)
+class UncertaintySet:
+    """What the loop must hold besides the supported mass (``mass_range``): actuator damping [N s/m] and leg-mass factor
+    ranges (low, high), the sea's amplitudes (translation [m], rotation [rad]: its extreme base poses), the samples of
+    measurement delay and the actuator lag [s] to tolerate (0: that timing's cases are left out), and extra damping values
+    put into the grid (those of scenarios that will be run)."""
+
+    damping: tuple[float, float]
+    leg_mass_factor: tuple[float, float]
+    translation_amplitude: tuple[float, float, float]
+    rotation_amplitude: tuple[float, float, float]
+    delay_steps: int = 1
+    lag: float = 0.0
+    extra_dampings: tuple[float, ...] = ()
+
+    @property
+    def timings(self) -> tuple[str, ...]:
+        """The timings with cases: the FMU's always, the delay and the lag when they are not zero."""
+        return tuple(t for t in TIMINGS if t == "fmu" or (t == "delay" and self.delay_steps) or (t == "lag" and self.lag > 0))
+
+
+PAPER_UNCERTAINTY = UncertaintySet(
+    damping=(0.0, 8.0),
+    leg_mass_factor=(0.5, 1.5),
+    translation_amplitude=(0.0, 0.0, 0.005),
+    rotation_amplitude=(0.125, 0.25, 0.1),
+    delay_steps=1,
+    lag=0.005,
+    extra_dampings=(0.5, 2.0),
+)
+"""The paper platform's set (its file: cosim/platforms/paper.yaml): damping 0-8 N s/m (and the robustness scenarios'
+0.5 and 2), legs x0.5-1.5, eq. (25)'s amplitudes, one sample of delay, a 5 ms actuator lag."""
 
 
 @dataclass(frozen=True)
@@ -82,10 +119,10 @@ class PlantModel:
     K_g: np.ndarray
 
 
-def extreme_base_poses(params: StewartParameters) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Base poses (p_B, q_B): at rest, and eq. (25)'s components all at +peak and all at -peak."""
-    amplitude_p = np.array([0.0, 0.0, 0.005])
-    amplitude_r = np.array([0.125, 0.25, 0.1])
+def extreme_base_poses(uncertainty: UncertaintySet = PAPER_UNCERTAINTY) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Base poses (p_B, q_B): at rest, and the sea's eq. (25) components all at +peak and all at -peak."""
+    amplitude_p = np.asarray(uncertainty.translation_amplitude, dtype=float)
+    amplitude_r = np.asarray(uncertainty.rotation_amplitude, dtype=float)
     poses = {"home": (np.zeros(3), _IDENTITY)}
     for sign, name in ((1.0, "eq25+"), (-1.0, "eq25-")):
         poses[name] = (sign * amplitude_p, kin.rot_to_quat(kin.euler_to_rot(sign * amplitude_r)))
@@ -145,9 +182,10 @@ def _controller_transitions(params: StewartParameters, rot: RotationGains) -> tu
 def sampled_loop(
     params: StewartParameters, K: np.ndarray, rot: RotationGains, plant: PlantModel, delay: int = 0, lag: float = 0.0
 ) -> np.ndarray:
-    """Transition over T of the closed loop: plant (12 or 18), delayed copy (12 if ``delay``), translation (15), rotation states."""
-    if delay not in (0, 1):
-        raise ValueError(f"delay must be 0 or 1 sample, got {delay}")
+    """Transition over T of the closed loop: plant (12 or 18), delayed copies (12 per sample of ``delay``), translation (15),
+    rotation states."""
+    if not (isinstance(delay, int) and delay >= 0):
+        raise ValueError(f"delay must be a whole number of samples >= 0, got {delay}")
     T = params.controller.sample_period
     Phi_p, Gam_w, Gam_g = _plant_transition(plant, T, lag)
     Phi_T, Gam_T, Phi_R, Gam_R = _controller_transitions(params, rot)
@@ -155,7 +193,8 @@ def sampled_loop(
     iD, iT, iR = nX, nX + nD, nX + nD + nT
     n = iR + nR
     seen = np.zeros((12, n))  # what the controller measures: [dp, v, dphi, omega] now or one sample ago
-    seen[:, (iD if delay else 0) : (iD if delay else 0) + 12] = np.eye(12)
+    oldest = iD + 12 * (delay - 1) if delay else 0
+    seen[:, oldest : oldest + 12] = np.eye(12)
     dp, v, dphi, omega = seen[0:3], seen[6:9], seen[3:6], seen[9:12]
     wrench = np.zeros((6, n))
     wrench[:3] = K[:, :3] @ dp + K[:, 3:6] @ v
@@ -168,8 +207,8 @@ def sampled_loop(
     Z[:nX] = Gam_w @ wrench
     Z[:nX, :nX] += Phi_p
     Z[:nX] -= Gam_g @ (plant.K_g @ seen[[0, 1, 2, 3, 4, 5]])  # held load on x - x_s, x_s the pose J_T was computed at
-    if delay:
-        Z[iD : iD + 12, :12] = np.eye(12)
+    for k in range(delay):  # copy k holds x_(k-1-k): the newest from the plant, each older from the one before
+        Z[iD + 12 * k : iD + 12 * (k + 1), (iD + 12 * (k - 1) if k else 0) : (iD + 12 * k if k else 12)] = np.eye(12)
     Z[iT:iR, iT:iR] = Phi_T
     Z[iT:iR] -= Gam_T @ dp
     Z[iR:, iR:] = Phi_R
@@ -186,15 +225,16 @@ def radius_bound(params: StewartParameters) -> float:
     return math.exp(-params.controller.alpha * params.controller.sample_period)
 
 
-def uncertainty_grid(params: StewartParameters, n: int = 5) -> list[LoopCase]:
-    """Supported mass over the translation's ``mass_range`` x damping 0-8 N s/m x leg masses x0.5-1.5, n values each
-    (corners included, and the damping values of the shipped scenarios), at three base poses, in each timing."""
+def uncertainty_grid(params: StewartParameters, n: int = 5, uncertainty: UncertaintySet = PAPER_UNCERTAINTY) -> list[LoopCase]:
+    """Supported mass over the translation's ``mass_range`` x the damping range x the leg-mass factors, n values each
+    (corners included, and the set's extra damping values), at three base poses, in each of the set's timings."""
+    u = uncertainty
     masses = np.linspace(*mass_range(params), n)
-    dampings = np.unique(np.concatenate([np.linspace(0.0, 8.0, n), [0.5, 2.0]]))
-    scales = np.linspace(0.5, 1.5, n)
-    poses = extreme_base_poses(params)
+    dampings = np.unique(np.concatenate([np.linspace(*u.damping, n), u.extra_dampings]))
+    scales = np.unique(np.linspace(*u.leg_mass_factor, n))
+    poses = extreme_base_poses(u)
     return [LoopCase(float(m), float(c), float(s), pose, timing) for timing, pose, m, c, s in
-            itertools.product(TIMINGS, poses, masses, dampings, scales)]  # fmt: skip
+            itertools.product(u.timings, poses, masses, dampings, scales)]  # fmt: skip
 
 
 @dataclass
@@ -226,14 +266,17 @@ class LoopCheck:
         return out
 
 
-LAG = 0.005  # [s] the actuator lag case
-"""[s] the actuator time constant of the ``lag`` cases."""
-
-
-def check_loop(params: StewartParameters, K: np.ndarray, rot: RotationGains, cases: list[LoopCase] | None = None) -> LoopCheck:
-    """Spectral radius of :func:`sampled_loop` for every case (default :func:`uncertainty_grid`), and the rigid plant's."""
-    cases = uncertainty_grid(params) if cases is None else cases
-    poses = extreme_base_poses(params)
+def check_loop(
+    params: StewartParameters,
+    K: np.ndarray,
+    rot: RotationGains,
+    cases: list[LoopCase] | None = None,
+    uncertainty: UncertaintySet = PAPER_UNCERTAINTY,
+) -> LoopCheck:
+    """Spectral radius of :func:`sampled_loop` for every case (default :func:`uncertainty_grid`), and the rigid plant's;
+    the delay and lag cases take ``uncertainty``'s delay steps and lag."""
+    cases = uncertainty_grid(params, uncertainty=uncertainty) if cases is None else cases
+    poses = extreme_base_poses(uncertainty)
 
     @cache
     def model(mass: float, damping: float, scale: float, pose: str) -> PlantModel:
@@ -241,7 +284,8 @@ def check_loop(params: StewartParameters, K: np.ndarray, rot: RotationGains, cas
 
     radii = np.array([
         spectral_radius(sampled_loop(params, K, rot, model(c.mass, c.damping, c.leg_scale, c.pose),
-                                     delay=1 if c.timing == "delay" else 0, lag=LAG if c.timing == "lag" else 0.0))
+                                     delay=uncertainty.delay_steps if c.timing == "delay" else 0,
+                                     lag=uncertainty.lag if c.timing == "lag" else 0.0))
         for c in cases
     ])  # fmt: skip
     return LoopCheck(radius_bound(params), cases, radii, rigid_radius=rigid_radius(params, K, rot))

@@ -230,7 +230,12 @@ class Platform:
     def payload(self) -> dict[str, Any]:
         """The payload of the design case (``payload_max`` with its offset, inertia and ramp) for ``plant.parameters``."""
         d = self.design
-        return {"mass": d.payload_max, "offset": list(d.payload_offset), "inertia": list(d.payload_inertia), "ramp_time": d.payload_ramp_time}
+        return {
+            "mass": d.payload_max,
+            "offset": list(d.payload_offset),
+            "inertia": list(d.payload_inertia),
+            "ramp_time": d.payload_ramp_time,
+        }
 
 
 def _field(loc: tuple[Any, ...]) -> str:

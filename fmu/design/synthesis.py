@@ -32,6 +32,10 @@ so one common (Q, Y) satisfying every LMI at the two vertex masses m_min and m_m
 them for every mass in between (the constraint set in 1/m is convex). The payload range
 becomes part of the design; mu is then the worst vertex's bound.
 
+Scaling: the mass enters only through ``1/m``, so the LMIs are written for the input in units of
+``m_s = sqrt(m_min m_max)`` kg x 1 m/s^2 (``u = m_s u'``, ``F_ext = m_s F'``): cvxpy sees the vertex masses as
+``m / m_s``, numbers of order one whatever the platform (0.1 kg or 5 t), and ``K = m_s K'``, ``mu = mu' / m_s``.
+
 Design choice (the defaults in model.parameters.ControllerDesign)
 -----------------------------------------------------------------
 A robust design over the payload range, alpha = 0.5 1/s, rho = 80 rad/s, theta = 70 deg: a 45 or
@@ -63,6 +67,7 @@ __all__ = [
     "augmented_axis",
     "augmented_system",
     "axis_indices",
+    "input_scale",
     "synthesize",
 ]
 
@@ -308,7 +313,8 @@ def synthesize(
         raise ValueError(f"form must be 'axis' or 'full', got {form!r}")
     solver_options = dict(solver_options or {})
     build = augmented_axis if form == "axis" else augmented_system
-    systems = [build(m, params.sigma_r) for m in masses]
+    scale = input_scale(masses)
+    systems = [build(m / scale, params.sigma_r) for m in masses]
 
     problem, Q, Y, mu2 = _problem(systems, region, with_hinf=True)
     status, elapsed = _solve(problem, solver, solver_options)
@@ -318,11 +324,11 @@ def synthesize(
     if Q.value is None or Y.value is None or mu2.value is None:
         raise SynthesisInfeasibleError(f"Theorem 1: the solver reported {status!r} but returned no solution")
     Qv = 0.5 * (Q.value + Q.value.T)
-    Kf = np.linalg.solve(Qv.T, Y.value.T).T  # Y Q^-1
+    Kf = scale * np.linalg.solve(Qv.T, Y.value.T).T  # m_s Y Q^-1
     K = assemble_axis_gain(Kf) if form == "axis" else Kf
     return SynthesisResult(
         K=K,
-        mu=math.sqrt(max(float(mu2.value), 0.0)),
+        mu=math.sqrt(max(float(mu2.value), 0.0)) / scale,
         Q=Qv,
         region=region,
         masses=masses,
@@ -331,4 +337,10 @@ def synthesize(
         solver=solver,
         status=status,
         solve_time=elapsed,
+        extra={"input_scale": scale},
     )
+
+
+def input_scale(masses: tuple[float, ...]) -> float:
+    """[kg] ``m_s``, the geometric mean of the extreme vertex masses: the unit of the LMIs' input (module docstring)."""
+    return math.sqrt(min(masses) * max(masses))
