@@ -24,7 +24,8 @@ change of the loop's inertia.
 
 :func:`mass_range` and :func:`inertia_range` turn this into the ranges the controller is
 verified over (and the robust synthesis designs for):
-``[m, margin (m + payload + legs)]`` with the paper's 6.5 kg payload and a 20 % margin.
+``[m, margin (m + payload + legs)]`` with the design payload (the paper's 6.5 kg) and a 20 % margin, at least
+``m + payload + legs x f`` for legs up to f times their nominal masses.
 """
 
 from __future__ import annotations
@@ -112,11 +113,14 @@ def leg_damping_matrix(params: StewartParameters, pose: tuple | None = None) -> 
     return params.legs.damping * J.T @ J
 
 
-def mass_range(params: StewartParameters, payload: float | None = None, margin: float = RANGE_MARGIN) -> tuple[float, float]:
-    """[kg] ``(m, margin (m + payload + legs))``; payload defaults to max(controller.design_payload, payload.mass)."""
+def mass_range(
+    params: StewartParameters, payload: float | None = None, margin: float = RANGE_MARGIN, leg_factor: float = 1.0
+) -> tuple[float, float]:
+    """[kg] ``(m, max(margin (m + payload + legs), m + payload + leg_factor legs))``; payload defaults to
+    max(controller.design_payload, payload.mass), ``leg_factor`` is the heaviest legs' multiple of the nominal."""
     payload = max(params.controller.design_payload, params.payload.mass) if payload is None else payload
-    m = params.top.mass
-    return m, margin * (m + payload + legs_effective_inertia(params).mass)
+    m, legs = params.top.mass, legs_effective_inertia(params).mass
+    return m, max(margin * (m + payload + legs), m + payload + leg_factor * legs)
 
 
 def inertia_range(params: StewartParameters, margin: float = RANGE_MARGIN) -> tuple[float, float]:

@@ -1,0 +1,215 @@
+"""The controller designed for a platform file: feasibility, synthesis, rotation design, verification, in that order.
+
+1. :func:`fmu.design.feasibility.check_feasibility` (nothing else runs if it fails);
+2. the translation gain K by the robust (polytopic) Theorem 1 over the platform's supported-mass range
+   (:func:`fmu.design.effective_inertia.mass_range` with ``design.payload_max`` and the heaviest leg-mass factor), in the
+   D-region the file fixes or :func:`fmu.design.region_rule.d_region_rule` chooses; checked by
+   :func:`fmu.design.verification.translation_check`;
+3. the rotation's ``mechanism`` configuration (:func:`fmu.design.rotation.design_rotation`) on this mechanism's effective
+   inertia and damping with resonators at 0.2, 0.5, 1 and 2 sigma_p (the sea's eq. 25 frequencies and the harmonic):
+   closed-loop PD pair at ``natural_frequency = ROTATION_BANDWIDTH / T`` (damping ratio 0.95), resonator pairs decaying
+   at ``2 alpha``; if the six-axis check fails, the same design at the slower :data:`ROTATION_SLOWDOWNS` in turn;
+4. the six-axis sampled loop (:func:`fmu.design.loop_check.check_loop`) over the platform's uncertainty set
+   (:func:`uncertainty_set`): every case within the bound ``exp(-alpha T)`` or :class:`DesignError` naming the worst
+   case and its margin.
+
+The legs' feed-forward estimates (fmu/CONTROLLER.md, steps 7b and 7c) are the nominal legs', recorded in gains.json and
+left off in the FMU, as in the shipped ``mechanism`` configuration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from fmu.design.configurations import ConfigurationDesign
+from fmu.design.effective_inertia import legs_effective_inertia, mass_range
+from fmu.design.feasibility import Feasibility, InfeasiblePlatformError, check_feasibility
+from fmu.design.gains import rotation_gains_to_json
+from fmu.design.loop_check import UncertaintySet, check_loop, uncertainty_grid
+from fmu.design.platform import Platform, PlatformError
+from fmu.design.region_rule import d_region_rule
+from fmu.design.rotation import design_rotation
+from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
+from fmu.design.verification import TranslationCheck, translation_check
+from model.parameters import RotationDesign, StewartParameters
+
+__all__ = [
+    "ROTATION_BANDWIDTH",
+    "ROTATION_SLOWDOWNS",
+    "DesignError",
+    "PlatformDesign",
+    "design_parameters",
+    "design_platform",
+    "uncertainty_set",
+]
+
+ROTATION_BANDWIDTH = 0.2
+"""the rotation PD pair's natural frequency times T (the paper platform's 20 rad/s at 10 ms)."""
+ROTATION_SLOWDOWNS = (1.0, 0.75, 0.5, 0.35, 0.25)
+"""factors on the rotation's natural frequency tried in turn until the six-axis check passes."""
+ROTATION_DAMPING_RATIO = 0.95
+ROTATION_RATIOS = (0.2, 0.5, 1.0, 2.0)
+
+
+class DesignError(PlatformError):
+    """No design for this platform passes; the message names the failed step and its figures."""
+
+
+@dataclass
+class PlatformDesign:
+    """Everything the tool designed and checked for one platform."""
+
+    platform: Platform
+    params: StewartParameters
+    feasibility: Feasibility
+    region_source: str  # "file" or "rule"
+    synthesis: SynthesisResult
+    translation: TranslationCheck
+    rotation: ConfigurationDesign
+    rotation_spec: RotationDesign
+    uncertainty: UncertaintySet
+    tried: list[tuple[float, float]]  # (natural frequency [rad/s], worst spectral radius) of each rotation design tried
+
+    def gains_data(self) -> dict[str, Any]:
+        """The content of gains.json (the format :mod:`fmu.design.gains` reads)."""
+        res, chk, legs = self.synthesis, self.rotation.check, self.params.legs
+        worst_case, worst = chk.worst
+        return {
+            "K": res.K.tolist(),
+            "mu": res.mu,
+            "region": res.region.as_dict(),
+            "region_source": self.region_source,
+            "masses": list(res.masses),
+            "form": res.form,
+            "solver": res.solver,
+            "configurations": {"mechanism": rotation_gains_to_json(self.rotation.gains)},
+            "rotation_design": self.rotation_spec.model_dump(mode="json"),
+            "feed_forward_estimates": {
+                "cylinder_mass": legs.cylinder_mass,
+                "piston_mass": legs.piston_mass,
+                "damping": legs.damping,
+                "on": False,
+            },
+            "report": {
+                "platform": str(self.platform.source),
+                "sigma_r": self.params.sigma_r,
+                "T": self.params.controller.sample_period,
+                "mass_range_verified_kg": list(self.translation.masses),
+                "legs_effective_mass_kg": legs_effective_inertia(self.params).mass,
+                "translation_problems": self.translation.problems,
+                "sampled_translation_radius_max": self.translation.sampled_radius_max,
+                "loop_check": {
+                    "cases": len(chk.cases),
+                    "bound": chk.bound,
+                    "worst_radius": worst,
+                    "margin": chk.bound - worst,
+                    "worst_case": worst_case.describe(),
+                },
+                "rotation_designs_tried": [{"natural_frequency": w, "worst_radius": r} for w, r in self.tried],
+                "stroke_used": self.feasibility.stroke_used,
+                "force_needed_N": self.feasibility.force_needed,
+                "force_limit_N": self.feasibility.force_limit,
+            },
+        }
+
+
+def uncertainty_set(platform: Platform) -> UncertaintySet:
+    """The loop check's set from the platform file: its ranges, its sea's amplitudes, its delay and lag."""
+    d, sea = platform.design, platform.sea
+    return UncertaintySet(
+        damping=d.damping_range,
+        leg_mass_factor=d.leg_mass_factor,
+        translation_amplitude=sea.translation_amplitude_m,
+        rotation_amplitude=sea.rotation_amplitude_rad,
+        delay_steps=d.delay_steps,
+        lag=d.actuator_time_constant,
+        extra_dampings=(platform.mechanism.legs.damping,),
+    )
+
+
+def _region(platform: Platform) -> tuple[DRegion, str]:
+    d = platform.design
+    rule = d_region_rule(platform.mechanism.controller.sample_period, d.delay_steps, d.actuator_time_constant)
+    fixed = (d.alpha, d.rho, d.theta)
+    region = DRegion(
+        alpha=d.alpha if d.alpha is not None else rule.alpha,
+        rho=d.rho if d.rho is not None else rule.rho,
+        theta=d.theta if d.theta is not None else rule.theta,
+    )
+    return region, "file" if all(v is not None for v in fixed) else ("rule" if all(v is None for v in fixed) else "file and rule")
+
+
+def design_parameters(platform: Platform, region: DRegion, spec: RotationDesign) -> StewartParameters:
+    """The platform's parameter object with this region and one configuration, ``mechanism``, designed as ``spec``."""
+    base = platform.parameters({"alpha": region.alpha, "rho": region.rho, "theta": region.theta})
+    data = base.model_dump()
+    description = f"designed by stewart-design for {platform.source.name}: per-axis PD on the mechanism with resonators"
+    data["controller"]["configurations"] = {"mechanism": {"description": description, "rotation": spec.model_dump()}}
+    data["controller"]["configuration"] = "mechanism"
+    return StewartParameters.model_validate(data)
+
+
+def _rotation_spec(params: StewartParameters, region: DRegion, slowdown: float) -> RotationDesign:
+    T = params.controller.sample_period
+    return RotationDesign(
+        natural_frequency=slowdown * ROTATION_BANDWIDTH / T,
+        damping_ratio=ROTATION_DAMPING_RATIO,
+        resonator_decay=2.0 * float(region.alpha or 0.5),
+        ratios=ROTATION_RATIOS,
+    )
+
+
+def design_platform(platform: Platform, grid_points: int = 5, progress: Callable[[str], None] = print) -> PlatformDesign:
+    """Feasibility, synthesis, rotation design and verification (module docstring); raises :class:`PlatformError`s."""
+    src = platform.source
+    progress(f"{src}: feasibility over the sea's period")
+    feasibility = check_feasibility(platform)
+    if feasibility.problems:
+        raise InfeasiblePlatformError("\n".join(feasibility.problems))
+    region, source = _region(platform)
+    params = design_parameters(platform, region, _rotation_spec(platform.parameters(), region, 1.0))
+    masses = mass_range(params, leg_factor=platform.design.leg_mass_factor[1])
+    progress(f"{src}: Theorem 1 over {masses[0]:.4g}-{masses[1]:.4g} kg, {region.describe()} ({source})")
+    try:
+        res = synthesize(params, masses=masses, region=region)
+    except SynthesisInfeasibleError as exc:
+        raise DesignError(f"{src}: design: {exc}") from None
+    check = translation_check(params, res.K, result=res, masses=masses)
+    if check.problems:
+        raise DesignError(f"{src}: the translation design fails its checks: " + "; ".join(check.problems))
+    uncertainty = uncertainty_set(platform)
+    tried: list[tuple[float, float]] = []
+    for slowdown in ROTATION_SLOWDOWNS:
+        spec = _rotation_spec(params, region, slowdown)
+        params = design_parameters(platform, region, spec)
+        gains = design_rotation(params, spec)
+        cases = uncertainty_grid(params, grid_points, uncertainty)
+        progress(f"{src}: rotation at {spec.natural_frequency:.4g} rad/s, six-axis loop over {len(cases)} cases")
+        loop = check_loop(params, res.K, gains, cases, uncertainty)
+        tried.append((spec.natural_frequency, loop.worst[1]))
+        if loop.passed:
+            rotation = ConfigurationDesign("mechanism", gains, loop, designed=True)
+            return PlatformDesign(platform, params, feasibility, source, res, check, rotation, spec, uncertainty, tried)
+    case, radius = loop.worst
+    raise DesignError(
+        f"{src}: verification: no rotation design keeps the six-axis loop within the bound {loop.bound:.6f} "
+        f"(natural frequencies tried {', '.join(f'{w:.4g}' for w, _ in tried)} rad/s); worst case of the last: "
+        f"{case.describe()}, spectral radius {radius:.6f}, margin {loop.bound - radius:+.6f}"
+    )
+
+
+def uncertainty_summary(design: PlatformDesign) -> dict[str, Any]:
+    """The uncertainty set as plain numbers (for the report)."""
+    u = design.uncertainty
+    return {
+        "payload_max_kg": design.platform.design.payload_max,
+        "damping_N_s_per_m": list(u.damping),
+        "leg_mass_factor": list(u.leg_mass_factor),
+        "delay_steps": u.delay_steps,
+        "actuator_time_constant_s": u.lag,
+        "mass_range_kg": [float(x) for x in np.asarray(design.translation.masses)],
+    }
