@@ -48,6 +48,7 @@ __all__ = [
     "PlantModel",
     "UncertaintySet",
     "check_loop",
+    "disturbance_response",
     "extreme_base_poses",
     "plant_model",
     "radius_bound",
@@ -214,6 +215,18 @@ def sampled_loop(
     Z[iR:, iR:] = Phi_R
     Z[iR:] -= Gam_R @ (0.5 * dphi)
     return Z
+
+
+def disturbance_response(params: StewartParameters, K: np.ndarray, rot: RotationGains, plant: PlantModel, omegas: np.ndarray) -> np.ndarray:
+    """(len(omegas), 6, 6): the top's displacement ``x`` per unit disturbance wrench on it, at each frequency [rad/s],
+    through the closed sampled loop (FMU timing; the wrench held over each T, ``x`` at the samples)."""
+    T = params.controller.sample_period
+    Z = sampled_loop(params, K, rot, plant)
+    _, _, Gam_g = _plant_transition(plant, T, 0.0)
+    E = np.zeros((Z.shape[0], 6))
+    E[: Gam_g.shape[0]] = Gam_g
+    eye = np.eye(Z.shape[0])
+    return np.array([np.linalg.solve(np.exp(1j * w * T) * eye - Z, E)[:6] for w in np.asarray(omegas, dtype=float)])
 
 
 def spectral_radius(Z: np.ndarray) -> float:

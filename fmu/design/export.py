@@ -1,0 +1,175 @@
+"""What ``stewart-design PLATFORM.yaml --out DIR`` writes into DIR, and the cache that makes a rerun cheap.
+
+DIR receives ``StewartController.fmu`` (FMI 2.0, this design's start values), ``StewartController3.fmu`` (FMI 3.0),
+``StewartController.ssp`` with the design's ``mechanism.ssv`` beside it, ``gains.json``, ``loop_check.csv``,
+``stewart.urdf``, ``stewart.xml``, ``report.md`` with its plots (``plots/``), ``main.yaml`` and ``robustness.yaml``
+(:mod:`fmu.design.scenarios`), and a manifest, ``.stewart-design.json``, listing them. DIR may be missing, empty, or
+hold a previous output of the tool (every file in it listed in its manifest); anything else is refused before
+anything is written. The design (the slow part) is cached by content (:func:`cached_design`, ``model.artefacts``):
+the validated platform, the design's sources and the solver's versions make its key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import shutil
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from fmu.design.platform import Platform, PlatformError
+
+__all__ = ["MANIFEST", "OUTPUTS", "DirectoryError", "cached_design", "check_out_dir", "write_outputs"]
+
+MANIFEST = ".stewart-design.json"
+OUTPUTS = (
+    "StewartController.fmu",
+    "StewartController3.fmu",
+    "StewartController.ssp",
+    "mechanism.ssv",
+    "gains.json",
+    "loop_check.csv",
+    "stewart.urdf",
+    "stewart.xml",
+    "report.md",
+    "main.yaml",
+    "robustness.yaml",
+)
+_SOURCES = ("fmu/design", "fmu/leg_gravity.py", "model/parameters.py", "model/kinematics.py", "model/base_motion.py")
+
+
+class DirectoryError(PlatformError):
+    """DIR holds files the tool did not write (or cannot be written)."""
+
+
+def _json_default(x: object) -> object:
+    if isinstance(x, np.ndarray | np.generic):
+        return x.tolist()
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def check_out_dir(out: Path) -> None:
+    """Refuse a DIR that holds anything but a previous output of the tool (its manifest lists every file)."""
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise DirectoryError(f"--out {out}: exists and is not a directory")
+    present = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
+    if not present:
+        return
+    try:
+        listed = set(json.loads((out / MANIFEST).read_text())["files"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise DirectoryError(
+            f"--out {out}: holds {len(present)} file(s) stewart-design did not write (no readable {MANIFEST}), e.g. {present[0]}; "
+            "give an empty or new directory"
+        ) from None
+    foreign = [p for p in present if p != MANIFEST and p not in listed]
+    if foreign:
+        raise DirectoryError(f"--out {out}: {foreign[0]} was not written by stewart-design ({len(foreign)} such file(s)); nothing written")
+
+
+def _source_digest() -> str:
+    root = Path(__file__).resolve().parents[2]
+    digest = hashlib.sha256()
+    for name in _SOURCES:
+        path = root / name
+        for f in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
+            digest.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def cached_design(platform: Platform, grid_points: int, progress: Callable[[str], None]) -> dict[str, Any]:
+    """``{"gains": gains.json's content, "loop_cases": rows of loop_check.csv}``, designed once per content."""
+    from fmu.design.platform_design import design_platform
+    from model.artefacts import cached_artefact, package_versions
+
+    spec = {"platform": platform.mechanism.model_dump(mode="json"), "sea": platform.sea.model_dump(mode="json")}
+    spec["design"] = platform.design.model_dump(mode="json")
+    key = [
+        json.dumps(spec, sort_keys=True),
+        f"grid {grid_points}",
+        _source_digest(),
+        package_versions("cvxpy", "clarabel", "numpy", "scipy"),
+    ]
+
+    def build(path: Path) -> None:
+        design = design_platform(platform, grid_points, progress)
+        gains = design.gains_data()
+        gains["report"].pop("platform")  # the source path is not part of the content
+        chk = design.rotation.check
+        rows = [
+            ["mechanism", c.timing, c.pose, f"{c.mass:.6g}", f"{c.damping:g}", f"{c.leg_scale:g}", f"{r:.6f}", f"{chk.bound - r:.6f}"]
+            for c, r in zip(chk.cases, chk.radii, strict=True)
+        ]
+        path.write_text(json.dumps({"gains": gains, "loop_cases": rows}, default=_json_default))
+
+    return dict(json.loads(cached_artefact("platform-design", key, build, ".json").read_text()))
+
+
+def _write_loop_csv(path: Path, rows: list[list[str]]) -> None:
+    import csv
+
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["configuration", "timing", "base_pose", "mass_kg", "damping_N_s_per_m", "leg_mass_factor", "spectral_radius", "margin"])
+        w.writerows(rows)
+
+
+def write_outputs(platform: Platform, record: dict[str, Any], out: Path, progress: Callable[[str], None]) -> list[str]:
+    """Build the FMUs (cached by content) and write every output into ``out``; returns the files written (relative)."""
+    from fmu.build import build_fmu
+    from fmu.design.platform_design import design_parameters
+    from fmu.design.report import write_report
+    from fmu.design.scenarios import main_scenario, robustness_sweep
+    from fmu.design.synthesis import DRegion
+    from fmu.ssp import build_ssp
+    from model.mjcf import mjcf_string
+    from model.parameters import RotationDesign
+    from model.urdf import urdf_string
+
+    gains = dict(record["gains"])
+    gains["report"] = {"platform": str(platform.source), **gains["report"]}
+    region = DRegion(gains["region"]["alpha"], gains["region"]["rho"], gains["region"]["theta"])
+    params = design_parameters(platform, region, RotationDesign(**gains["rotation_design"]))
+    K = np.asarray(gains["K"], dtype=float)
+    check_out_dir(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[str] = []
+
+    def text(name: str, content: str) -> None:
+        (out / name).parent.mkdir(parents=True, exist_ok=True)
+        (out / name).write_text(content)
+        written.append(name)
+
+    text("gains.json", json.dumps(gains, indent=1, default=_json_default) + "\n")
+    gains_file = out / "gains.json"
+    _write_loop_csv(out / "loop_check.csv", record["loop_cases"])
+    written.append("loop_check.csv")
+    for version, name in ((2, "StewartController.fmu"), (3, "StewartController3.fmu")):
+        progress(f"{platform.source}: FMI {version}.0 FMU (built once per design, then cached)")
+        shutil.copyfile(build_fmu(params, None, K, version, gains_file), out / name)
+        written.append(name)
+    ssp = build_ssp(out / "StewartController.fmu", out / "StewartController.ssp", params, None, gains_file)
+    written.append(ssp.name)
+    with zipfile.ZipFile(ssp) as zf:
+        for member in zf.namelist():
+            if member.endswith(".ssv"):
+                (out / Path(member).name).write_bytes(zf.read(member))
+                written.append(Path(member).name)
+    text("stewart.urdf", urdf_string(params))
+    text("stewart.xml", mjcf_string(params))
+    text("main.yaml", main_scenario(platform, params))
+    text("robustness.yaml", robustness_sweep(platform, params))
+    progress(f"{platform.source}: report and plots")
+    written += write_report(platform, params, gains, record["loop_cases"], out)
+    manifest = {"tool": "stewart-design", "platform": str(platform.source), "files": sorted(written)}
+    (out / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
+    return sorted(written)
