@@ -126,7 +126,8 @@ def write_report(platform: Platform, params: StewartParameters, gains: dict[str,
     written = _plots(platform, params, gains, rows, f, out)
     rep, reg, rot = gains["report"], gains["region"], gains["configurations"]["mechanism"]
     loop, tl = rep["loop_check"], main_timeline(platform, params)
-    at_sea = attenuation(platform, params, gains, np.array([platform.sea.sigma_p]))[0]
+    band = np.geomspace(0.1, 3.0, 200) * platform.sea.sigma_p
+    at_sea = attenuation(platform, params, gains, band).min(axis=0)  # the resonators make it unbounded at their own frequencies
     top, d = platform.mechanism.top, platform.design
     text = [
         f"# Controller design for `{platform.source.name}`",
@@ -158,7 +159,7 @@ def write_report(platform: Platform, params: StewartParameters, gains: dict[str,
         f"- rotation (`mechanism`): k1 = {[round(x, 6) for x in rot['k1']]} N m, k2 = {[round(x, 6) for x in rot['k2']]} N m s, "
         f"resonators at {rot['ratios']} x sigma_p; natural frequency {gains['rotation_design']['natural_frequency']:.4g} rad/s",
         f"- leg feed-forward estimates (off in the FMU): {gains['feed_forward_estimates']}",
-        "- attenuation of the deck's drag at sigma_p, nominal case (x, y, z, roll, pitch, yaw): "
+        "- lowest attenuation of the deck's drag between 0.1 and 3 sigma_p, nominal case (x, y, z, roll, pitch, yaw): "
         + ", ".join(f"{a:.3g}" for a in at_sea)
         + " — `plots/sensitivity.png`",
         "",
