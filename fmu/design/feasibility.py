@@ -33,7 +33,7 @@ FORCE_MARGIN = 1.25
 """the holding and damping forces times this must fit ``legs.force_limit``."""
 STROKE_USE_MAX = 0.9
 """largest fraction of ``legs.stroke`` the sea's leg excursions may use."""
-SAMPLES_PER_PERIOD = 4000
+SAMPLES_PER_PERIOD = 2000
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
