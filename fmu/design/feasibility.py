@@ -84,7 +84,10 @@ def sea_period(motion: PaperWaves) -> float:
 def _cond_1(J: np.ndarray) -> float:
     """The FMU's figure: 1-norm condition number of ``J_T^T``."""
     A = J.T
-    return float(np.linalg.norm(A, 1) * np.linalg.norm(np.linalg.inv(A), 1))
+    try:
+        return float(np.linalg.norm(A, 1) * np.linalg.norm(np.linalg.inv(A), 1))
+    except np.linalg.LinAlgError:
+        return float("inf")
 
 
 def check_feasibility(platform: Platform, params: StewartParameters | None = None) -> Feasibility:
@@ -107,8 +110,8 @@ def check_feasibility(platform: Platform, params: StewartParameters | None = Non
         J = kin.top_jacobian(params, home, _IDENTITY, p_B, q_B)
         lengths[k] = kin.leg_lengths(params, home, _IDENTITY, p_B, q_B)
         w_legs = legs_gravity_wrench(params, home, _IDENTITY, p_B, q_B, factor * legs.cylinder_mass, factor * legs.piston_mass, d_c, e_p)
-        holding[k] = np.linalg.solve(J.T, weight - w_legs)
         cond[k] = _cond_1(J)
+        holding[k] = np.linalg.solve(J.T, weight - w_legs) if np.isfinite(cond[k]) else np.nan  # singular: named below
     rates = np.gradient(lengths, times, axis=0)
     force = np.abs(holding) + d.damping_range[1] * np.abs(rates)
     out = Feasibility(times, lengths - l0, holding, force, cond, legs.stroke, legs.force_limit, params.controller.jacobian_cond_max)
@@ -119,7 +122,7 @@ def check_feasibility(platform: Platform, params: StewartParameters | None = Non
 def _problems(f: Feasibility, platform: Platform) -> list[str]:
     problems = []
     src = platform.source
-    k, leg = np.unravel_index(int(np.argmax(f.force)), f.force.shape)
+    k, leg = (int(i) for i in np.unravel_index(int(np.argmax(f.force)), f.force.shape))
     if f.force_needed > f.force_limit:
         problems.append(
             f"{src}: platform.legs.force_limit = {f.force_limit:.6g} N: holding the top and design.payload_max "
@@ -128,7 +131,7 @@ def _problems(f: Feasibility, platform: Platform) -> list[str]:
             f"{f.force[k, leg] - np.abs(f.holding[k, leg]):.6g} N damping, times the margin {FORCE_MARGIN})"
         )
     if f.stroke_used > STROKE_USE_MAX:
-        k, leg = np.unravel_index(int(np.argmax(np.abs(f.excursion))), f.excursion.shape)
+        k, leg = (int(i) for i in np.unravel_index(int(np.argmax(np.abs(f.excursion))), f.excursion.shape))
         problems.append(
             f"{src}: platform.legs.stroke = {f.stroke:.6g} m: the sea moves leg {leg + 1} by {f.excursion[k, leg]:+.6g} m "
             f"at t = {f.times[k]:.2f} s with the top held at home, {100 * f.stroke_used:.1f} % of the stroke "
@@ -136,7 +139,7 @@ def _problems(f: Feasibility, platform: Platform) -> list[str]:
         )
     worst = float(np.max(f.cond))
     if not np.isfinite(worst) or worst > f.cond_max:
-        k = int(np.argmax(f.cond))
+        k = int(np.nanargmax(np.where(np.isfinite(f.cond), f.cond, np.inf)))
         problems.append(
             f"{src}: sea: J_T's condition number cond_1 = {worst:.4g} at t = {f.times[k]:.2f} s exceeds "
             f"controller.jacobian_cond_max = {f.cond_max:.4g}: the FMU would refuse that pose (check platform.top, "

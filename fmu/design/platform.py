@@ -280,10 +280,12 @@ def _yaml(source: Path, text: str) -> Any:
             raise PlatformError(f"{source}: line {node.start_mark.line + 1}: field(s) {', '.join(twice)} given twice")
         return dict(pairs)
 
-    loader = type("_PlatformLoader", (yaml.SafeLoader,), {})
-    loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, mapping)
+    class _Loader(yaml.SafeLoader):
+        """A SafeLoader whose mappings go through ``mapping``."""
+
+    _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, mapping)
     try:
-        return yaml.load(text, Loader=loader)  # a SafeLoader subclass
+        return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise PlatformError(f"{source}: not valid YAML: {exc}") from None
 

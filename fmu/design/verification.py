@@ -231,7 +231,7 @@ def translation_check(
     A, B, C = closed_loop(K, params.top.mass, params.sigma_r)
     h_sweep = hinf_norm_sweep(A, B, C)
     h_ham = hinf_norm_hamiltonian(A, B, C)
-    if mu is not None and max(h_sweep, h_ham) > mu * (1 + 1e-4) + 1e-9:
+    if mu is not None and max(h_sweep, h_ham) > mu * (1 + 1e-4 + 1e-9):
         problems.append(f"H-inf norm at the design mass {max(h_sweep, h_ham):.6g} exceeds the LMI bound mu = {mu:.6g}")
     if abs(h_sweep - h_ham) > 1e-3 * h_ham:
         problems.append(f"frequency sweep ({h_sweep:.6g}) and Hamiltonian bisection ({h_ham:.6g}) disagree on the H-inf norm")
