@@ -121,3 +121,23 @@ def test_extreme_poses_are_eq25_peaks(params: StewartParameters) -> None:
 
 def test_spectral_radius_of_a_known_matrix() -> None:
     assert spectral_radius(np.array([[0.0, 1.0], [-0.25, 0.0]])) == pytest.approx(0.5)
+
+
+def test_n_samples_of_delay_feed_the_controller_the_state_n_samples_old(params: StewartParameters, K: np.ndarray) -> None:
+    """Two samples of delay, stepped from a displaced top: the controller's copies hold x_(k-1) and x_(k-2), and the
+    loop's first two steps are those of the same loop with every gain zero (the controller still sees the rest state);
+    the third differs."""
+    gains = configuration_gains(params, "mechanism")
+    plant = plant_model(params, 7.86, 2.0, 1.0, extreme_base_poses()["home"])
+    Z2 = sampled_loop(params, K, gains, plant, delay=2)
+    zero = type(gains)(0 * gains.k1, 0 * gains.k2, 0 * gains.K_res, gains.ratios)
+    Zk = sampled_loop(params, np.zeros_like(K), zero, plant, delay=2)
+    s = np.zeros(Z2.shape[0])
+    s[2] = 1e-3  # 1 mm up
+    s1 = Z2 @ s
+    s2 = Z2 @ s1
+    np.testing.assert_allclose(s1[12:24], s[:12])  # newest copy: the previous plant state
+    np.testing.assert_allclose(s2[12:24], s1[:12])
+    np.testing.assert_allclose(s2[24:36], s[:12])  # oldest copy: two samples ago
+    np.testing.assert_allclose(s2, Zk @ (Zk @ s), atol=1e-18)  # no feedback yet
+    assert not np.allclose((Z2 @ s2)[:12], (Zk @ Zk @ Zk @ s)[:12], atol=1e-9)
