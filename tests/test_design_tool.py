@@ -68,7 +68,7 @@ def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: P
 
 def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     """Fields of main.yaml against paper.yaml, through the project's own scenario loader."""
-    from cosim.scenario import load_scenario, resolve
+    from cosim.scenario.schema import load_scenario, resolve
 
     platform = load_platform(PAPER)
     scenario = load_scenario(paper_dir / "main.yaml")
@@ -90,7 +90,7 @@ def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
 
 
 def test_robustness_yaml_is_a_sweep_over_the_uncertainty_set(paper_dir: Path) -> None:
-    from cosim.sweep_spec import load_sweep
+    from cosim.campaign.spec import load_sweep
 
     sweep = load_sweep(paper_dir / "robustness.yaml", duration=1.0)
     names = [c.columns["case"] for c in sweep.cases]
