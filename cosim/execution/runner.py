@@ -153,7 +153,10 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     path = _fmu_path(spec)
     from fmu.model_description import configuration_start_values  # the FMU's side of the named configurations
 
-    parameters = {**configuration_start_values(spec.params, cfg.configuration), **cfg.parameters}  # explicit values win
+    # the named configuration's values go only into the FMU the project builds from its own gains: an FMU the scenario
+    # names (e.g. one stewart-design wrote for another platform) runs its own start values; explicit values win in both
+    named = configuration_start_values(spec.params, cfg.configuration) if cfg.fmu is None else {}
+    parameters = {**named, **cfg.parameters}
     try:
         root = check_fmu_file(path)
         check_parameter_types(root, cfg.parameters)

@@ -149,8 +149,8 @@ class ControllerConfig(_Strict):
     type: Literal["fmu", "uncontrolled"] = "fmu"
     configuration: str = Field(
         DEFAULT_CONFIGURATION,
-        description="named controller configuration (model.parameters.CONFIGURATIONS): its parameter values are set in the FMU, "
-        "under any explicit controller.parameters",
+        description="named controller configuration (model.parameters.CONFIGURATIONS): its parameter values are set in the FMU "
+        "the project builds (fmu unset), under any explicit controller.parameters; an FMU named by fmu runs its own start values",
     )
     fmu: Path | None = Field(None, description="path to a .fmu (relative to the scenario file); None = build the project's FMU")
     parameters: dict[str, Annotated[float, Field(allow_inf_nan=False)] | bool] = Field(
