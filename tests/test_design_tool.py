@@ -147,3 +147,30 @@ def test_a_design_outside_the_bound_names_the_worst_case_and_its_margin(monkeypa
     margin = float(msg.rsplit("margin ", 1)[1])
     assert margin < 0 and "delay" in msg.rsplit("worst case of the last:", 1)[1]
     assert math.isfinite(margin)
+
+
+def test_a_scenario_naming_an_fmu_runs_its_start_values_and_explicit_values_still_win(paper_dir: Path, tmp_path: Path) -> None:
+    """The named configuration (here ``paper``, eq. 22's k1 = 1.1 N m) goes only into the project's own FMU: DIR's FMU keeps
+    its designed start values; ``controller.parameters`` override both."""
+    from cosim.execution.runner import prepare
+    from cosim.scenario.schema import load_scenario, resolve
+
+    data = yaml.safe_load((paper_dir / "main.yaml").read_text())
+    data["controller"] = {"type": "fmu", "fmu": str(paper_dir / "StewartController.fmu"), "configuration": "paper"}
+    named = tmp_path / "named.yaml"
+    named.write_text(yaml.safe_dump(data))
+    own = tmp_path / "own.yaml"
+    own.write_text(yaml.safe_dump({**data, "controller": {"type": "fmu", "configuration": "paper"}}))
+    explicit = tmp_path / "explicit.yaml"
+    explicit.write_text(yaml.safe_dump({**data, "controller": {**data["controller"], "parameters": {"k1[1]": 2.5}}}))
+
+    def parameters(path: Path) -> dict[str, float | bool]:
+        run = prepare(resolve(load_scenario(path), path))
+        try:
+            return dict(run.controller.parameters)  # type: ignore[attr-defined]
+        finally:
+            run.controller.close()
+
+    assert not any(name.startswith("k1[") for name in parameters(named))  # DIR's FMU: its own start values
+    assert parameters(own)["k1[1]"] == pytest.approx(1.1)  # the project's FMU: the named configuration's
+    assert parameters(explicit) == {"k1[1]": 2.5}
