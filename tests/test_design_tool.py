@@ -174,3 +174,22 @@ def test_a_scenario_naming_an_fmu_runs_its_start_values_and_explicit_values_stil
     assert not any(name.startswith("k1[") for name in parameters(named))  # DIR's FMU: its own start values
     assert parameters(own)["k1[1]"] == pytest.approx(1.1)  # the project's FMU: the named configuration's
     assert parameters(explicit) == {"k1[1]": 2.5}
+
+
+@pytest.mark.slow
+def test_the_paper_platform_through_stewart_design_runs_the_main_jobs_figures(tmp_path: Path) -> None:
+    """The full loop-check grid, then DIR/main.yaml against the shipped main job (the project's FMU and gains): two runs of
+    the same physics with gains re-solved by the tool, so their metrics agree to the LMI solver's noise."""
+    from cosim.execution.runner import run_in_memory
+    from cosim.scenario.schema import load_scenario, resolve
+
+    out = tmp_path / "paper"
+    assert main([str(PAPER), "--out", str(out), "--quiet"]) == 0
+    loop = json.loads((out / "gains.json").read_text())["report"]["loop_check"]
+    assert loop["cases"] == 1125 and loop["margin"] > 0
+    shipped = Path(__file__).resolve().parents[1] / "cosim" / "scenarios" / "paper_controlled_multibody.yaml"
+    ours, theirs = (run_in_memory(resolve(load_scenario(p), p))[0]["metrics"] for p in (out / "main.yaml", shipped))
+    assert ours["end_stop_hits"] == theirs["end_stop_hits"] == 0
+    for key in ("rotation_attenuation", "translation_attenuation"):
+        assert ours[key] == pytest.approx(theirs[key], rel=0.02), key
+    assert ours["leg_force"]["peak_N"] == pytest.approx(theirs["leg_force"]["peak_N"], rel=0.01)
