@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -107,6 +108,35 @@ def test_a_rerun_into_its_own_output_is_allowed_and_gives_the_same_files(paper_d
     before = {n: (paper_dir / n).read_bytes() for n in ("gains.json", "loop_check.csv", "main.yaml", "report.md")}
     assert main([str(PAPER), "--out", str(paper_dir), "--grid", "2", "--quiet"]) == 0
     assert {n: (paper_dir / n).read_bytes() for n in before} == before
+
+
+def test_a_previous_outputs_files_not_written_again_are_removed(paper_dir: Path, tmp_path: Path) -> None:
+    """Only what the old manifest lists: a file an older version of the tool wrote goes, the manifest lists the new set."""
+    out = tmp_path / "again"
+    shutil.copytree(paper_dir, out)
+    (out / "plots" / "old.png").write_bytes(b"old")
+    manifest = json.loads((out / MANIFEST).read_text())
+    (out / MANIFEST).write_text(json.dumps({**manifest, "files": [*manifest["files"], "plots/old.png"]}))
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
+    assert not (out / "plots" / "old.png").exists()
+    assert json.loads((out / MANIFEST).read_text())["files"] == manifest["files"]
+
+
+def test_a_write_that_fails_leaves_the_previous_output_and_no_staging(
+    paper_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "kept"
+    shutil.copytree(paper_dir, out)
+    (out / "report.md").write_text("the previous report")
+
+    def broken(*_: object) -> list[str]:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("fmu.design.report.write_report", broken)
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 2
+    assert f"--out {out}: writing the outputs failed: [Errno 28] No space left on device" in capsys.readouterr().err
+    assert (out / "report.md").read_text() == "the previous report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept"]
 
 
 def test_a_dir_holding_other_files_is_refused_and_left_alone(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

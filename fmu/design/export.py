@@ -14,9 +14,10 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import shutil
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -71,7 +72,7 @@ def check_out_dir(out: Path) -> None:
             f"--out {out}: holds {len(present)} file(s) stewart-design did not write (no readable {MANIFEST}), e.g. {present[0]}; "
             "give an empty or new directory"
         ) from None
-    foreign = [p for p in present if p != MANIFEST and p not in listed]
+    foreign = [p for p in present if not p.startswith(MANIFEST) and p not in listed]  # MANIFEST.<pid>.tmp: its own, cut short
     if foreign:
         raise DirectoryError(f"--out {out}: {foreign[0]} was not written by stewart-design ({len(foreign)} such file(s)); nothing written")
 
@@ -123,7 +124,54 @@ def _write_loop_csv(path: Path, rows: list[list[str]]) -> None:
         w.writerows(rows)
 
 
+def _manifest_files(out: Path) -> set[str]:
+    try:
+        return set(json.loads((out / MANIFEST).read_text())["files"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return set()
+
+
+def _write_manifest(out: Path, platform: Platform, files: Iterable[str]) -> None:
+    manifest = {"tool": "stewart-design", "platform": str(platform.source), "files": sorted(files)}
+    partial = out / f"{MANIFEST}.{os.getpid()}.tmp"
+    partial.write_text(json.dumps(manifest, indent=1) + "\n")
+    os.replace(partial, out / MANIFEST)
+
+
 def write_outputs(platform: Platform, record: dict[str, Any], out: Path, progress: Callable[[str], None]) -> list[str]:
+    """Write every output into ``out``; returns the files written (relative).
+
+    The files are made in a staging folder beside ``out`` (removed again, also on an error or an interrupt), then moved
+    in. The manifest lists the old and the new files while they are moved, then the new ones; a previous output's files
+    that this one does not write are deleted (only those its manifest lists). An interrupted write therefore leaves
+    ``out`` as the tool's own: the next run accepts it.
+    """
+    check_out_dir(out)
+    staging = out.parent / f".{out.name}.stewart-design-{os.getpid()}"
+    shutil.rmtree(staging, ignore_errors=True)
+    try:
+        try:
+            staging.mkdir(parents=True)
+        except OSError as exc:
+            raise DirectoryError(f"--out {out}: cannot write beside it ({staging}): {exc.strerror}") from None
+        written = _write_files(platform, record, staging, progress)
+        out.mkdir(parents=True, exist_ok=True)
+        old = _manifest_files(out)
+        _write_manifest(out, platform, old | set(written))
+        for name in written:
+            (out / name).parent.mkdir(parents=True, exist_ok=True)
+            os.replace(staging / name, out / name)
+        _write_manifest(out, platform, written)
+        for name in sorted(old - set(written)):
+            (out / name).unlink(missing_ok=True)
+    except OSError as exc:  # a full disk, a folder made read-only meanwhile: the outputs could not be written
+        raise DirectoryError(f"--out {out}: writing the outputs failed: {exc}") from None
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return written
+
+
+def _write_files(platform: Platform, record: dict[str, Any], out: Path, progress: Callable[[str], None]) -> list[str]:
     """Build the FMUs (cached by content) and write every output into ``out``; returns the files written (relative)."""
     from fmu.build import build_fmu
     from fmu.design.platform_design import design_parameters
@@ -140,8 +188,6 @@ def write_outputs(platform: Platform, record: dict[str, Any], out: Path, progres
     region = DRegion(gains["region"]["alpha"], gains["region"]["rho"], gains["region"]["theta"])
     params = design_parameters(platform, region, RotationDesign(**gains["rotation_design"]))
     K = np.asarray(gains["K"], dtype=float)
-    check_out_dir(out)
-    out.mkdir(parents=True, exist_ok=True)
     written: list[str] = []
 
     def text(name: str, content: str) -> None:
@@ -170,6 +216,4 @@ def write_outputs(platform: Platform, record: dict[str, Any], out: Path, progres
     text("robustness.yaml", robustness_sweep(platform, params))
     progress(f"{platform.source}: report and plots")
     written += write_report(platform, params, gains, record["loop_cases"], out)
-    manifest = {"tool": "stewart-design", "platform": str(platform.source), "files": sorted(written)}
-    (out / MANIFEST).write_text(json.dumps(manifest, indent=1) + "\n")
     return sorted(written)

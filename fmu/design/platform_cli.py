@@ -3,8 +3,9 @@
 Reads and validates the platform file (:mod:`fmu.design.platform`), checks it can hold its top in its sea
 (:mod:`fmu.design.feasibility`), designs and verifies the controller (:mod:`fmu.design.platform_design`, cached by
 content) and writes DIR (:mod:`fmu.design.export`). Exit status: 0 written; 2 the platform file is invalid, the
-platform infeasible, no design passes the verification, or DIR holds files the tool did not write (a message naming
-the field and the numbers; nothing written); 3 internal error (one line; the traceback with ``--traceback``).
+platform infeasible, no design passes the verification, DIR holds files the tool did not write, or the outputs could
+not be written (a message naming the field and the numbers; DIR unchanged, or after a failed write still the tool's
+own); 3 internal error (one line; the traceback with ``--traceback``).
 """
 
 from __future__ import annotations
