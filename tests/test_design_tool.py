@@ -24,11 +24,25 @@ from fmu.design.platform_cli import main
 from fmu.design.platform_design import DesignError, design_platform
 from fmu.design.scenarios import main_timeline
 
+ROOT = Path(__file__).resolve().parents[1]
+_TOOL_CACHES = {".git", ".mypy_cache", ".pytest_cache", ".ruff_cache", "__pycache__"}
+
+
+def _source_tree() -> dict[str, int]:
+    """Every file of the checkout with its modification time (the tools' own caches left out)."""
+    return {
+        str(p.relative_to(ROOT)): p.stat().st_mtime_ns
+        for p in ROOT.rglob("*")
+        if p.is_file() and not _TOOL_CACHES.intersection(p.relative_to(ROOT).parts)
+    }
+
 
 @pytest.fixture(scope="module")
 def paper_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("design") / "paper"
+    before = _source_tree()
     assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
+    assert _source_tree() == before, "stewart-design wrote into the source tree"
     return out
 
 
@@ -217,7 +231,7 @@ def test_the_paper_platform_through_stewart_design_runs_the_main_jobs_figures(tm
     assert main([str(PAPER), "--out", str(out), "--quiet"]) == 0
     loop = json.loads((out / "gains.json").read_text())["report"]["loop_check"]
     assert loop["cases"] == 1125 and loop["margin"] > 0
-    shipped = Path(__file__).resolve().parents[1] / "cosim" / "scenarios" / "paper_controlled_multibody.yaml"
+    shipped = ROOT / "cosim" / "scenarios" / "paper_controlled_multibody.yaml"
     ours, theirs = (run_in_memory(resolve(load_scenario(p), p))[0]["metrics"] for p in (out / "main.yaml", shipped))
     assert ours["end_stop_hits"] == theirs["end_stop_hits"] == 0
     for key in ("rotation_attenuation", "translation_attenuation"):
