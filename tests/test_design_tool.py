@@ -83,7 +83,8 @@ def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: P
 
 def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     """Fields of main.yaml against paper.yaml, through the project's own scenario loader."""
-    from cosim.scenario.schema import load_scenario, resolve
+    from cosim.scenario.loading import load_scenario
+    from cosim.scenario.resolve import resolve
 
     platform = load_platform(PAPER)
     scenario = load_scenario(paper_dir / "main.yaml")
@@ -196,8 +197,9 @@ def test_a_design_outside_the_bound_names_the_worst_case_and_its_margin(monkeypa
 def test_a_scenario_naming_an_fmu_runs_its_start_values_and_explicit_values_still_win(paper_dir: Path, tmp_path: Path) -> None:
     """The named configuration (here ``paper``, eq. 22's k1 = 1.1 N m) goes only into the project's own FMU: DIR's FMU keeps
     its designed start values; ``controller.parameters`` override both."""
-    from cosim.execution.runner import prepare
-    from cosim.scenario.schema import load_scenario, resolve
+    from cosim.execution.prepare import prepare
+    from cosim.scenario.loading import load_scenario
+    from cosim.scenario.resolve import resolve
 
     data = yaml.safe_load((paper_dir / "main.yaml").read_text())
     data["controller"] = {"type": "fmu", "fmu": str(paper_dir / "StewartController.fmu"), "configuration": "paper"}
@@ -225,7 +227,8 @@ def test_the_paper_platform_through_stewart_design_runs_the_main_jobs_figures(tm
     """The full loop-check grid, then DIR/main.yaml against the shipped main job (the project's FMU and gains): two runs of
     the same physics with gains re-solved by the tool, so their metrics agree to the LMI solver's noise."""
     from cosim.execution.runner import run_in_memory
-    from cosim.scenario.schema import load_scenario, resolve
+    from cosim.scenario.loading import load_scenario
+    from cosim.scenario.resolve import resolve
 
     out = tmp_path / "paper"
     assert main([str(PAPER), "--out", str(out), "--quiet"]) == 0

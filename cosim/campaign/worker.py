@@ -142,30 +142,16 @@ def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-SATURATION_TOLERANCE = 1e-6
-"""relative: a communication point is saturated when max_i |f_i_cmd| >= (1 - this) force_limit (the FMU clips to it exactly)."""
-
-
-def _saturation(series: Any, force_limit: float) -> tuple[int, int]:
-    """(saturated communication points, all of them), block by block over the run's spill file (memory stays flat)."""
-    saturated = total = 0
-    for block in series.blocks():
-        f = np.asarray(block[3], dtype=float)
-        if f.size:
-            saturated += int(np.sum(np.nanmax(np.abs(f), axis=1) >= (1.0 - SATURATION_TOLERANCE) * force_limit))
-            total += int(f.shape[0])
-    return saturated, total
-
-
 def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     from cosim.execution.runner import run_in_memory, run_prepared
-    from cosim.scenario.schema import Scenario, resolve
+    from cosim.scenario.resolve import resolve
+    from cosim.scenario.schema import Scenario
 
     data = dict(task.data)
     if task.fmu_sha256 is not None and fmu is not None:
         controller = dict(data.get("controller", {}))
         if controller.get("fmu") is None:  # the project's own FMU, sent as bytes: its configuration's values, as the runner sets them
-            from fmu.model_description import configuration_start_values
+            from fmu.configuration_values import configuration_start_values
 
             own = resolve(Scenario.model_validate(data), Path(task.source))
             values = configuration_start_values(own.params, own.scenario.controller.configuration)
@@ -178,7 +164,7 @@ def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
     spec = resolve(Scenario.model_validate(data), Path(task.source))
     if task.keep_folder is None:
         return run_in_memory(spec)
-    from cosim.execution.runner import prepare
+    from cosim.execution.prepare import prepare
 
     outcome = run_prepared(prepare(spec), Path(task.keep_folder), progress=False)
     return outcome.summary, outcome.record
@@ -193,10 +179,7 @@ def run_case(task: CaseTask, fmu: bytes | None = None) -> dict[str, Any]:
     summary = None
     try:
         _ready(task.expected_sources, task.needs_compiled_plant)
-        summary, series = _run(task, fmu)
-        saturated, samples = _saturation(series, float(summary["parameters"]["legs"]["force_limit"]))
-        summary["metrics"]["saturated_samples"] = saturated
-        summary["metrics"]["samples"] = samples
+        summary, _ = _run(task, fmu)
         row.update(
             status="completed" if summary["completed"] else "stopped",
             stop_reason=summary["stop_reason"],
