@@ -93,16 +93,32 @@ def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     assert spec.fmu_path is not None and spec.fmu_path.resolve() == (paper_dir / "StewartController.fmu").resolve()
     p = spec.params
     assert p.top == platform.mechanism.top and p.legs == platform.mechanism.legs and p.base == platform.mechanism.base
-    assert p.sigma_p == platform.sea.sigma_p and p.controller.sample_period == platform.mechanism.controller.sample_period
+    assert p.sigma_p == platform.sea.sigma_p and "controller" not in scenario.plant.parameters  # the FMU carries the design
+    assert scenario.master.communication_step == platform.mechanism.controller.sample_period
     assert (p.payload.mass, p.payload.ramp_time) == (platform.design.payload_max, platform.design.payload_ramp_time)
     bm = scenario.base_motion
     assert bm.sigma_p == platform.sea.sigma_p
     assert bm.translation_amplitude_mm == pytest.approx([1000 * a for a in platform.sea.translation_amplitude_m])
     assert bm.rotation_amplitude_rad == platform.sea.rotation_amplitude_rad
-    tl = main_timeline(platform, p)
+    tl = main_timeline(platform, platform.parameters())
     assert scenario.duration == pytest.approx(bm.start + bm.ramp_time + scenario.metrics.settling_time + 2 * spec.window_period)
     assert tl["period"] == pytest.approx(spec.window_period)
     assert scenario.duration == 170.0  # the paper platform's main job: 40 s + 5 s + 25 s + 2 x 50 s
+
+
+def test_a_named_fmus_own_sample_period_sets_the_communication_step(paper_dir: Path, tmp_path: Path) -> None:
+    """T = 3 ms on stewart-design's FMU with H = 3 ms: the scenario's (default, 10 ms) T is not the FMU's and is not checked."""
+    from cosim.scenario.loading import load_scenario
+    from cosim.scenario.resolve import resolve
+
+    data = yaml.safe_load((paper_dir / "main.yaml").read_text())
+    data["controller"] = {"type": "fmu", "fmu": str(paper_dir / "StewartController.fmu"), "parameters": {"T": 0.003}}
+    data["master"] = {"communication_step": 0.003}
+    data["duration"] = 0.3
+    path = tmp_path / "fast.yaml"
+    path.write_text(yaml.safe_dump(data))
+    spec = resolve(load_scenario(path), path)
+    assert spec.steps == 100 and spec.params.controller.sample_period == 0.01
 
 
 def test_robustness_yaml_is_a_sweep_over_the_uncertainty_set(paper_dir: Path) -> None:
@@ -195,14 +211,14 @@ def test_a_design_outside_the_bound_names_the_worst_case_and_its_margin(monkeypa
 
 
 def test_a_scenario_naming_an_fmu_runs_its_start_values_and_explicit_values_still_win(paper_dir: Path, tmp_path: Path) -> None:
-    """The named configuration (here ``paper``, eq. 22's k1 = 1.1 N m) goes only into the project's own FMU: DIR's FMU keeps
-    its designed start values; ``controller.parameters`` override both."""
+    """A named configuration (here ``paper``, eq. 22's k1 = 1.1 N m) goes only into the project's own FMU: DIR's FMU keeps
+    its designed start values; ``controller.parameters`` set it explicitly."""
     from cosim.execution.prepare import prepare
     from cosim.scenario.loading import load_scenario
     from cosim.scenario.resolve import resolve
 
     data = yaml.safe_load((paper_dir / "main.yaml").read_text())
-    data["controller"] = {"type": "fmu", "fmu": str(paper_dir / "StewartController.fmu"), "configuration": "paper"}
+    data["controller"] = {"type": "fmu", "fmu": str(paper_dir / "StewartController.fmu")}
     named = tmp_path / "named.yaml"
     named.write_text(yaml.safe_dump(data))
     own = tmp_path / "own.yaml"
@@ -217,7 +233,7 @@ def test_a_scenario_naming_an_fmu_runs_its_start_values_and_explicit_values_stil
         finally:
             run.controller.close()
 
-    assert not any(name.startswith("k1[") for name in parameters(named))  # DIR's FMU: its own start values
+    assert parameters(named) == {}  # DIR's FMU: its own start values, nothing set over them
     assert parameters(own)["k1[1]"] == pytest.approx(1.1)  # the project's FMU: the named configuration's
     assert parameters(explicit) == {"k1[1]": 2.5}
 

@@ -208,7 +208,7 @@ def _check_timing(scenario: Scenario, source: Path, params: StewartParameters, H
     substep = scenario.plant.substep
     if substep is not None and substep > H * (1 + 1e-12):
         raise ScenarioError(f"{source}: plant.substep = {substep!r}: must not exceed master.communication_step = {H} s")
-    if scenario.controller.type == "fmu":
+    if scenario.controller.type == "fmu" and scenario.controller.fmu is None:  # a named FMU's own T: cosim.fmu_check
         T = params.controller.sample_period
         ratio = max(H, T) / min(H, T)
         if abs(ratio - round(ratio)) > 1e-9 * ratio:

@@ -49,7 +49,10 @@ def main_timeline(platform: Platform, params: StewartParameters) -> dict[str, fl
 
 
 def _plant_parameters(platform: Platform) -> dict[str, Any]:
-    return {**platform.parameter_updates(), "payload": platform.payload()}
+    # no controller section: the FMU beside main.yaml carries the design (its T included) as its own start values, and a
+    # scenario naming an FMU refuses design fields that would not reach it
+    plant = {k: v for k, v in platform.parameter_updates().items() if k != "controller"}
+    return {**plant, "payload": platform.payload()}
 
 
 def main_scenario(platform: Platform, params: StewartParameters) -> str:
