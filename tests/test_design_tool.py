@@ -93,8 +93,7 @@ def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     assert spec.fmu_path is not None and spec.fmu_path.resolve() == (paper_dir / "StewartController.fmu").resolve()
     p = spec.params
     assert p.top == platform.mechanism.top and p.legs == platform.mechanism.legs and p.base == platform.mechanism.base
-    assert p.sigma_p == platform.sea.sigma_p and "controller" not in scenario.plant.parameters  # the FMU carries the design
-    assert scenario.master.communication_step == platform.mechanism.controller.sample_period
+    assert p.sigma_p == platform.sea.sigma_p and scenario.master.communication_step == platform.mechanism.controller.sample_period
     assert (p.payload.mass, p.payload.ramp_time) == (platform.design.payload_max, platform.design.payload_ramp_time)
     bm = scenario.base_motion
     assert bm.sigma_p == platform.sea.sigma_p
@@ -104,6 +103,7 @@ def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     assert scenario.duration == pytest.approx(bm.start + bm.ramp_time + scenario.metrics.settling_time + 2 * spec.window_period)
     assert tl["period"] == pytest.approx(spec.window_period)
     assert scenario.duration == 170.0  # the paper platform's main job: 40 s + 5 s + 25 s + 2 x 50 s
+    assert "controller" not in scenario.plant.parameters  # the FMU carries the design, T included
 
 
 def test_a_named_fmus_own_sample_period_sets_the_communication_step(paper_dir: Path, tmp_path: Path) -> None:
