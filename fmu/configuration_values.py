@@ -7,9 +7,11 @@ configuration's; the SSP's parameter sets and a scenario's run of another config
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from fmu.design.gains import rotation_gains
+from fmu.design.gains import GAINS_FILE, rotation_gains
 from fmu.design.rotation import RotationGains
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 
@@ -52,14 +54,16 @@ def rotation_parameter_values(
     return values
 
 
-def configuration_start_values(params: StewartParameters, configuration: str | None = None) -> dict[str, float | bool | int]:
+def configuration_start_values(
+    params: StewartParameters, configuration: str | None = None, gains_file: Path = GAINS_FILE
+) -> dict[str, float | bool | int]:
     """Every configuration-dependent FMU parameter by name for ``configuration`` (default ``params.controller.configuration``).
 
-    The rotation gains of gains.json (:func:`fmu.design.gains.rotation_gains`) and the configuration's feed-forward; pass the
-    result as parameter values to run another configuration on the same FMU.
+    The rotation gains of ``gains_file`` (:func:`fmu.design.gains.rotation_gains`; default the committed design) and the
+    configuration's feed-forward; pass the result as parameter values to run another configuration on the same FMU.
     """
     name = params.controller.configuration if configuration is None else configuration
-    rotation = rotation_gains(params, name)
+    rotation = rotation_gains(params, name, gains_file)
     ff = params.controller.configurations[name].feed_forward
     source = BASE_TWIST_SOURCES.index(ff.base_twist_source)
     return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from fmu.archive import write_reproducible_zip
 from fmu.configuration_values import configuration_start_values
+from fmu.design.gains import GAINS_FILE
 from fmu.variables import MODEL_IDENTIFIER
 from model.parameters import StewartParameters
 from model.signals import INPUTS, OUTPUTS
@@ -86,11 +87,13 @@ def system_structure_xml(bound: str, configurations: Sequence[str]) -> str:
     return _text(root)
 
 
-def build_ssp(fmu: Path, out: Path, params: StewartParameters | None = None, configuration: str | None = None) -> Path:
+def build_ssp(
+    fmu: Path, out: Path, params: StewartParameters | None = None, configuration: str | None = None, gains_file: Path = GAINS_FILE
+) -> Path:
     """Write ``out`` (an .ssp: the FMU, one .ssv per configuration, the SSD binding ``configuration``) atomically; returns it.
 
-    ``params`` (default :class:`StewartParameters`) gives the configurations' values; ``configuration`` defaults to
-    ``params.controller.configuration``.
+    ``params`` (default :class:`StewartParameters`) gives the configurations, ``gains_file`` (default the committed design)
+    their values; ``configuration`` defaults to ``params.controller.configuration``.
     """
     params = StewartParameters() if params is None else params
     names = list(params.controller.configurations)
@@ -100,7 +103,8 @@ def build_ssp(fmu: Path, out: Path, params: StewartParameters | None = None, con
     ssd = system_structure_xml(bound, names)  # refuses an unknown configuration before anything is written
     members = [("SystemStructure.ssd", ssd.encode())]
     for name in names:
-        text = parameter_set_xml(name, configuration_start_values(params, name), f"controller configuration {name} (model/parameters.py)")
+        values = configuration_start_values(params, name, gains_file)
+        text = parameter_set_xml(name, values, f"controller configuration {name} (model/parameters.py)")
         members.append((f"resources/{name}.ssv", text.encode()))
     members.append((FMU_RESOURCE, Path(fmu).read_bytes()))  # the FMU's own bytes, unchanged
     return write_reproducible_zip(out, members)
