@@ -20,14 +20,13 @@ MAX_LINES = 400
 SOURCE_SUFFIXES = (".py", ".c", ".h", ".cpp")
 PENDING_SPLIT = {
     "model/cpp/stepper.cpp": "its timing harness moves to a file of its own",
-    "fmu/design/verification.py": "translation / rotation, with the design tool's rework of the translation checks",
 }
 """Files still over the limit, each with the split it is waiting for (the entry goes with the split)."""
 
 # cosim/'s layers, first to last (cosim/__init__.py's docstring): a module may import from its own layer and those before it
 COSIM_LAYERS = (
     ("cosim.master",),
-    ("cosim.fmu_check", "cosim.fmu_controller"),
+    ("cosim.fmu_check", "cosim.fmu_log", "cosim.fmu_controller"),
     ("cosim.recorder",),
     ("cosim.scenario",),
     ("cosim.metrics",),
