@@ -187,9 +187,13 @@ def test_streamed_metrics_equal_the_reference_for_every_key_over_random_chunks_a
             L = int(rng.integers(1, 400))
             acc.add(k, p[k : k + L], q[k : k + L], f[k : k + L])
             k, chunks = k + L, chunks + 1
-        extras = {"end_stop_hits": 3, "max_jacobian_cond": 12.5, "max_closure_residual_m": 1e-9}
+        governor = {"time_governed_s": 1.5, "peak_ride": [0.25, 0.0], "peak_workspace": 0.97}  # whole-run, passed through
+        extras = {"end_stop_hits": 3, "max_jacobian_cond": 12.5, "max_closure_residual_m": 1e-9, "governor": governor}
         streamed = acc.result(baseline, extras)
-        record = SimpleNamespace(t=t, top_p=p, top_q=q, f_cmd=f, final_end_stop_hits=3, max_jacobian_cond=12.5, max_closure_residual=1e-9)
+        record = SimpleNamespace(
+            t=t, top_p=p, top_q=q, f_cmd=f, final_end_stop_hits=3, max_jacobian_cond=12.5, max_closure_residual=1e-9,
+            governor=lambda H, g=governor: g,
+        )  # fmt: skip
         kw = {"H": H, "ref_p": ref, "sigma_p": sigma_p, "window_period": period, "settled_at": settled_at}
         reference = compute_metrics(record, **kw, baseline=baseline, force_limit=force_limit)
         assert chunks > 5 and streamed["saturated_samples"] >= 1, trial
