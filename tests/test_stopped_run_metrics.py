@@ -57,7 +57,8 @@ def test_a_run_stopped_before_its_window_reports_null_window_figures_and_why(tmp
     m = json.loads((tmp_path / "out" / "summary.json").read_text())["metrics"]
     assert m["window"]["count"] == 0 and m["window"]["complete"] is False
     reason = m["window"]["reason"]
-    assert isinstance(reason, str) and "stopped at t = 1" in reason and "ControllerError" in reason
+    assert isinstance(reason, str) and "stopped at t = 1" in reason and "settling at 7 s" in reason
+    assert "ControllerError" in json.loads((tmp_path / "out" / "summary.json").read_text())["stop_reason"]
     for key in WINDOW_FIGURES:
         for where, value in _leaves(m[key], key):
             assert value is None or where == "leg_force.peak_whole_run_N", f"{where} = {value!r} over a window the run never reached"

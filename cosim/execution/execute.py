@@ -119,7 +119,7 @@ def evaluate(
     if not result.completed and not metrics["window"]["count"]:  # stopped before one whole period after settling
         metrics = withhold_window_figures(
             metrics,
-            f"the run stopped at t = {result.t_end:.6g} s ({result.stop_reason}) before its metric window (whole "
+            f"the run stopped at t = {result.t_end:.6g} s (stop_reason says why) before its metric window (whole "
             f"{spec.window_period:.6g} s periods after settling at {spec.settled_at:.6g} s) had one whole period",
         )
     metrics["real_time_factor"] = result.real_time_factor
