@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from dataclasses import asdict
@@ -28,7 +27,7 @@ import numpy as np
 
 from fmu.design.configurations import design_configurations, print_configurations, print_mechanism_table, write_loop_cases
 from fmu.design.effective_inertia import inertia_range, legs_effective_inertia, mass_range
-from fmu.design.gains import GAINS_FILE, GainsError, load_gains_file, rotation_gains_to_json
+from fmu.design.gains import GAINS_FILE, GainsError, json_default, load_gains_file, rotation_gains_to_json
 from fmu.design.rotation_verification import ROTATION_DAMPING_RATIO, ROTATION_RADIUS_MAX, RotationCheck, rotation_check, rotation_table
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
 from fmu.design.verification import TranslationCheck, closed_loop, largest_stable, translation_check
@@ -257,7 +256,7 @@ def main(argv: list[str] | None = None) -> int:
         "configurations": configurations,
         "report": report,
     }
-    args.output.write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
+    args.output.write_text(json.dumps(data, indent=1, default=json_default) + "\n")
     print(f"wrote {args.output} ({report['selected']} design) in {time.perf_counter() - t0:.1f} s")
     return 1 if problems else 0
 
@@ -284,17 +283,9 @@ def _rotation_only(params: StewartParameters, output: Path) -> int:
     if configurations is None:
         return 1
     data["configurations"] = configurations
-    output.write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
+    output.write_text(json.dumps(data, indent=1, default=json_default) + "\n")
     print(f"wrote the rotation configurations into {output}")
     return 0
-
-
-def _json_default(x: object) -> object:
-    if isinstance(x, np.ndarray | np.generic):
-        return x.tolist()
-    if isinstance(x, float) and not math.isfinite(x):
-        return str(x)
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import shutil
 import zipfile
@@ -23,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from fmu.design.gains import json_default
 from fmu.design.platform import Platform, PlatformError
 
 __all__ = ["MANIFEST", "OUTPUTS", "DirectoryError", "cached_design", "check_out_dir", "write_outputs"]
@@ -46,14 +46,6 @@ _SOURCES = ("fmu/design", "fmu/leg_gravity.py", "model/parameters.py", "model/ki
 
 class DirectoryError(PlatformError):
     """DIR holds files the tool did not write (or cannot be written)."""
-
-
-def _json_default(x: object) -> object:
-    if isinstance(x, np.ndarray | np.generic):
-        return x.tolist()
-    if isinstance(x, float) and not math.isfinite(x):
-        return str(x)
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
 def check_out_dir(out: Path) -> None:
@@ -110,7 +102,7 @@ def cached_design(platform: Platform, grid_points: int, progress: Callable[[str]
             ["mechanism", c.timing, c.pose, f"{c.mass:.6g}", f"{c.damping:g}", f"{c.leg_scale:g}", f"{r:.6f}", f"{chk.bound - r:.6f}"]
             for c, r in zip(chk.cases, chk.radii, strict=True)
         ]
-        path.write_text(json.dumps({"gains": gains, "loop_cases": rows}, default=_json_default))
+        path.write_text(json.dumps({"gains": gains, "loop_cases": rows}, default=json_default))
 
     return dict(json.loads(cached_artefact("platform-design", key, build, ".json").read_text()))
 
@@ -195,7 +187,7 @@ def _write_files(platform: Platform, record: dict[str, Any], out: Path, progress
         (out / name).write_text(content)
         written.append(name)
 
-    text("gains.json", json.dumps(gains, indent=1, default=_json_default) + "\n")
+    text("gains.json", json.dumps(gains, indent=1, default=json_default) + "\n")
     gains_file = out / "gains.json"
     _write_loop_csv(out / "loop_check.csv", record["loop_cases"])
     written.append("loop_check.csv")

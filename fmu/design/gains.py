@@ -10,6 +10,7 @@ A translation gain given explicitly in ``params.controller.K`` takes precedence.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -72,3 +73,12 @@ def rotation_gains(params: StewartParameters, configuration: str | None = None, 
     ):
         raise GainsError(f"{path}: configuration {name!r} has malformed rotation gains")
     return RotationGains(k1, k2, K_res, ratios)
+
+
+def json_default(x: object) -> object:
+    """json.dumps' default for the design's files: arrays as lists, a non-finite float as its name."""
+    if isinstance(x, np.ndarray | np.generic):
+        return x.tolist()
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
