@@ -1,4 +1,5 @@
-"""The multibody plant's integration loop compiled: ``model/cpp/stepper.cpp`` against the installed Pinocchio.
+"""The multibody plant's integration loop compiled: ``model/cpp/stepper.cpp`` (with the files it includes) against the
+installed Pinocchio.
 
 Why: a communication step of :class:`model.multibody.MultibodyPlant` is a few ``constraintDynamics`` solves (one per
 Runge-Kutta stage) and, in the Python reference loop, many small numpy/Pinocchio calls around them that cost more than
@@ -50,6 +51,7 @@ __all__ = [
     "COND",
     "ENERGY",
     "GAP",
+    "INCLUDED",
     "NODE_SIZE",
     "ON_STOP",
     "OUTPUT_SIZE",
@@ -64,6 +66,9 @@ __all__ = [
 ]
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
+"""the library's one translation unit; it includes :data:`INCLUDED` (beside it) and nothing else of the project's."""
+INCLUDED = ("stepper_loop.hpp", "stepper_timing.hpp")
+"""the files ``stepper.cpp`` includes: the integration loop and the timing harness (their bytes key the library too)."""
 OUTPUT_SIZE = 29
 """numbers of one evaluation (:meth:`CompiledStepper.evaluate`) before the actuators' lengths and rates."""
 POSE = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16), slice(16, 20))
@@ -127,6 +132,7 @@ def _key_parts() -> list[bytes | str]:
     """What the library's bytes depend on, without a path: a moved checkout or another venv with the same wheels shares it."""
     return [
         SOURCE.read_bytes(),
+        *(SOURCE.with_name(name).read_bytes() for name in INCLUDED),
         compiler_identity(_compiler()),
         " ".join(_FLAGS + _LIBS),
         package_versions(*_PACKAGES),
