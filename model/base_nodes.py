@@ -21,7 +21,7 @@ from model.integrators import Tableau
 from model.parameters import StewartParameters
 from model.payload import payload_fraction
 
-__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "body_vector", "node_row"]
+__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "body_vector", "body_vectors", "node_row"]
 
 NODE_SIZE = 20
 """numbers per node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
@@ -74,6 +74,7 @@ class NodeGrid:
         self.fractions = np.array(fractions).reshape(-1)
         self.rows_per_substep = method.stages + 1
         self._batches: dict[int, np.ndarray] = {}
+        self._twists = np.zeros((0, 6))  # start_twist()'s of the batch in _batches
 
     def time(self, k: int) -> float:
         """[s] the grid's time at step k."""
@@ -92,7 +93,16 @@ class NodeGrid:
             rows[..., 19] = payload_shares(self.params, times)
             rows.setflags(write=False)
             self._batches[batch] = rows
+            starts = rows[:, 0]  # each step's first row: its base twist for the outputs, for the whole batch at once
+            self._twists = np.concatenate((starts[:, 7:10], body_vectors(starts[:, 3:7], starts[:, 10:13])), axis=1)
+            self._twists.setflags(write=False)
         return rows[i]
+
+    def start_twist(self, k: int) -> np.ndarray:
+        """The base's twist at the grid's time of step k: world velocity and body angular velocity, ``row[7:10]`` and
+        ``body_vector(row[3:7], row[10:13])`` of :meth:`start` (the same bits, evaluated for a batch at once; read-only)."""
+        self.block(k)
+        return self._twists[k % BATCH_STEPS]
 
     def start(self, k: int) -> np.ndarray:
         """The row at the grid's time of step k (the first node of that step)."""
@@ -102,6 +112,16 @@ class NodeGrid:
         """The rows of substep j of step k: its stages' then its end."""
         m = self.rows_per_substep
         return self.block(k)[j * m : (j + 1) * m]
+
+
+def body_vectors(quat: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """:func:`body_vector` of rows of quaternions (N x 4) and vectors (N x 3), the same operations in the same order on
+    float64 arrays, so the same bits (each elementwise numpy operation is one IEEE operation, as on Python floats)."""
+    w, a, b, c = quat.T
+    x0, x1, x2 = x.T
+    u0, u1, u2 = -a, -b, -c
+    t0, t1, t2 = 2.0 * (u1 * x2 - u2 * x1), 2.0 * (u2 * x0 - u0 * x2), 2.0 * (u0 * x1 - u1 * x0)
+    return np.stack((x0 + w * t0 + u1 * t2 - u2 * t1, x1 + w * t1 + u2 * t0 - u0 * t2, x2 + w * t2 + u0 * t1 - u1 * t0), axis=1)
 
 
 def body_vector(quat: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -39,7 +39,7 @@ from model.base_motion import PaperWaves, StillBase
 from model.compiled_stepper import load_library
 from model.multibody import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEP, INTEGRATORS, MultibodyPlant
 from model.parameters import StewartParameters
-from model.plant import Plant
+from model.plant import Plant, split_step
 from model.rigid import DEFAULT_SUBSTEP as RIGID_SUBSTEP
 from model.rigid import RigidPlant
 from model.signals import PlantOutputs
@@ -230,6 +230,12 @@ def main(argv: list[str] | None = None) -> None:
         print(
             f"where a step of the compiled loop goes (force-controlled legs, one run): the C++ call {inside:.1f} us, "
             f"Python around it {total - inside:.1f} us, of {total:.1f} us"
+        )
+        derivatives, limit = stepper.limit(parts, split_step(H, fast.substep)[0])
+        print(
+            f"limit of the formulation (measured in this run): {derivatives} derivatives of {parts['derivative']:.1f} us and one "
+            f"evaluation of {parts['evaluate']:.1f} us, {limit:.1f} us a step, real-time factor: {H * 1e6 / limit:.1f}; "
+            f"the compiled step above: {total / limit:.2f}x the limit"
         )
     print(f"load average at the end: {_load()}")
     if args.sweep:

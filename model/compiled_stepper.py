@@ -318,6 +318,9 @@ class CompiledStepper:
         self._lengths = np.zeros((n, self.n_actuators))
         buffers = (self._q, self._v, self._forces, self._nodes, self._q_end, self._v_end, self._lengths, self._out, self._flags)
         self._lib.stepper_bind(self._handle, *(x.ctypes.data for x in buffers))
+        self._lengths_view, self._out_view = self._lengths.view(), self._out.view()  # what advance() hands out, read-only
+        for x in (self._lengths_view, self._out_view):
+            x.setflags(write=False)
 
     def __del__(self) -> None:
         handle = getattr(self, "_handle", None)
@@ -342,10 +345,11 @@ class CompiledStepper:
         """One communication step with the actuator forces held: n substeps of length h from (q, v), then :meth:`evaluate`
         at its end (one call).
 
-        ``nodes``: per substep, the base rows of its stages then its end row. Returns new arrays (the inputs are not
-        written): the end configuration and velocity, the actuator lengths after each substep (n x actuators), the
-        end's outputs as :meth:`evaluate` gives them (the next step's first stage reuses that solve), and the stop flags:
-        1 when an actuator passed its stop after some substep, 2 when one came within the tolerance of it. Raises
+        ``nodes``: per substep, the base rows of its stages then its end row. Returns (the inputs are not written) the end
+        configuration and velocity (new arrays), the actuator lengths after each substep (n x actuators) and the end's
+        outputs as :meth:`evaluate` gives them (the next step's first stage reuses that solve) -- these two are the
+        stepper's own buffers, read-only views valid until its next call (no copy a step) -- and the stop flags: 1 when
+        an actuator passed its stop after some substep, 2 when one came within the tolerance of it. Raises
         :class:`model.plant.PlantDivergedError` when the state becomes non-finite.
         """
         if nodes.size != n * (self.stages + 1) * NODE_SIZE:  # the C++ side reads exactly that many
@@ -359,7 +363,7 @@ class CompiledStepper:
             raise PlantDivergedError(self._err.value.decode())
         if status != 0:
             raise RuntimeError(self._err.value.decode())
-        return self._q_end.copy(), self._v_end.copy(), self._lengths.copy(), self._out.copy(), int(self._flags[0])
+        return self._q_end.copy(), self._v_end.copy(), self._lengths_view, self._out_view, int(self._flags[0])
 
     def time_parts(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, nodes: np.ndarray, repeat: int = 2000) -> dict[str, float]:
         """[us] per call, measured inside the library at (q, v, forces) and the first node of ``nodes`` (one substep's rows):
@@ -372,6 +376,13 @@ class CompiledStepper:
             raise RuntimeError(self._err.value.decode())
         names = ("constraintDynamics", "frame force", "reference derivative", "derivative", "evaluate", "substep")
         return dict(zip(names, (ns / 1e3).tolist(), strict=True))
+
+    def limit(self, parts: dict[str, float], substeps: int) -> tuple[int, float]:
+        """(derivatives, [us]) the least a communication step of ``substeps`` substeps costs in this formulation, from
+        :meth:`time_parts`' figures: its dynamics solves (every stage of every substep, less the first, which reuses the
+        last evaluation) and its end evaluation, nothing else (no integration, no Python, no call overhead)."""
+        derivatives = self.stages * substeps - 1
+        return derivatives, derivatives * parts["derivative"] + parts["evaluate"]
 
     def _load(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray) -> None:
         self._q[:] = q

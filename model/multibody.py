@@ -211,6 +211,7 @@ class MultibodyPlant:
         q, v = self._active()
         rows, n, h = grid.block(self._k), grid.n, grid.H / grid.n
         forces = self._held_forces()
+        self._evaluated = None  # advance() writes the buffer it refers to (and may fail half-way)
         q_end, v_end, lengths, out, flags = stepper.advance(q, v, forces, h, n, rows)
         if self._locked is None and self.end_stops and flags & cs.PAST_STOP:
             # a leg went past its stop: the step again one substep at a time, each put back on its stops (model.end_stops)
@@ -265,13 +266,15 @@ class MultibodyPlant:
 
     def outputs(self) -> PlantOutputs:
         """The plant's outputs at t (on the compiled backend from the evaluation the last step ended with, if still valid)."""
-        row = self._row()
+        grid, row = self._grid, self._row()
+        # the base's twist (world v, body omega): the grid's, evaluated for a batch of steps at once (the same bits)
+        twist = grid.start_twist(self._k).copy() if grid is not None else np.concatenate((row[7:10], body_vector(row[3:7], row[10:13])))
         if self._stepper is not None:
             if self._evaluated is None:
                 self._evaluated = self._stepper.evaluate(*self._active(), self._held_forces(), row)
             o = self._evaluated.copy()  # the outputs' arrays are views of o: a caller writing one leaves the cache intact
-            p_T, q_T, v_T, omega_T, p_B, q_B = (o[i] for i in cs.POSE)
-            wrench, gap, energy, cond = o[cs.WRENCH], o[cs.GAP], o[cs.ENERGY], o[cs.COND]
+            p_T, q_T, v_T, omega_T, p_B, q_B = map(o.__getitem__, cs.POSE)
+            wrench, (gap, energy, cond) = o[cs.WRENCH], o[cs.GAP : cs.COND + 1].tolist()
             legs: tuple[np.ndarray, np.ndarray]
             if self._locked is None:
                 legs = o[cs.OUTPUT_SIZE : cs.OUTPUT_SIZE + 6], o[cs.OUTPUT_SIZE + 6 : cs.OUTPUT_SIZE + 12]
@@ -296,8 +299,8 @@ class MultibodyPlant:
             omega_T,
             p_B,
             q_B,
-            row[7:10].copy(),
-            body_vector(row[3:7], row[10:13]),
+            twist[:3],
+            twist[3:],
             *legs,
             closure_residual=float(gap),
             deck_wrench=wrench,

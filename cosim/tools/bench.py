@@ -28,7 +28,10 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from cosim.execution.runner import load, prepare, run_prepared
+from model.plant import Plant, split_step
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "paper_controlled_multibody.yaml"
 
@@ -82,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'end to end (rendering excluded)':<46}{end_to_end:>10.3f}")
     print(f"real-time factor end to end (rendering excluded): {sim / end_to_end:.1f}x (goal >= 20x)")
     print(f"real-time factor of the master loop alone: {outcome.result.real_time_factor:.1f}x")
+    _print_limit(run.plant, tm["loop_plant"] / steps, end_to_end / steps, run.settings.H)
     print(
         f"rendering, separately: plots {tm.get('plots', 0.0):.2f} s, animation {tm.get('animation', 0.0):.2f} s "
         f"(real-time factor including rendering: {sim / total:.1f}x)"
@@ -90,6 +94,25 @@ def main(argv: list[str] | None = None) -> int:
         print(f"WARNING: the run did not complete: {outcome.result.stop_reason}")
         return 1
     return 0
+
+
+def _print_limit(plant: Plant, plant_step: float, step: float, H: float) -> None:
+    """The compiled plant's limit (its solves and end evaluation, timed now inside the library) against the plant's row
+    and a step end to end [s a step], on a line of its own; nothing for a plant without a compiled stepper."""
+    from model.multibody import MultibodyPlant  # optional, as in the runner: the rigid plant runs without Pinocchio
+
+    if not isinstance(plant, MultibodyPlant):
+        return
+    stepper = plant.compiled_stepper
+    if stepper is None or stepper.nq != plant.q.size:  # none, or the legs locked
+        return
+    parts = stepper.time_parts(plant.q, plant.v, np.zeros(stepper.n_actuators), np.tile(plant.node().row, stepper.stages + 1))
+    derivatives, limit = stepper.limit(parts, split_step(H, plant.substep)[0])
+    print(
+        f"limit of the plant's formulation (measured in this run): {derivatives} derivatives of {parts['derivative']:.1f} us and one "
+        f"evaluation of {parts['evaluate']:.1f} us, {limit:.1f} us a step; the plant row {1e6 * plant_step / limit:.2f}x the limit, "
+        f"a step end to end {1e6 * step / limit:.2f}x, {step / plant_step:.2f}x the plant row"
+    )
 
 
 def _compare_durations(args: argparse.Namespace) -> int:
