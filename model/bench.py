@@ -8,7 +8,9 @@ stand-in leg law below excluded) and the real-time factor; the multibody plant w
 backend (compiled integration loop and Python loop, :mod:`model.compiled_stepper`). It also prints the
 cost of the pieces a multibody step is made of: one ``pinocchio.constraintDynamics`` call,
 one evaluation of the base motion, one ``outputs()``; and the cost of the enforced end stops without
-contact (against the same plant with the stops only counted). ``--sweep`` adds integrators and
+contact (against the same plant with the stops only counted); where a compiled step's time goes (the C++ call, Python
+around it) and, on a line of its own, the formulation's limit: the step's dynamics solves and its end evaluation, timed
+inside the library in the same run, so the step's ratio to it holds on any machine. ``--sweep`` adds integrators and
 substeps against a fine reference (accuracy vs cost).
 
 Leg forces: on the multibody plant the legs are servoed to the lengths that hold the top at

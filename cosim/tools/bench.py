@@ -15,7 +15,9 @@ eq. 25 waves) for 60 s on the multibody plant end to end, through the same code 
 ``cosim/run.py`` (``cosim.execution.runner``), and prints the real-time factor and where the wall time went: plant
 (integration and outputs), FMU calls (set inputs, get forces, doStep), recording, the master's
 own overhead, the kinematic baseline and metrics, writing the CSV files; rendering (the PNGs and
-the Meshcat animation) separately. Goal: >= 20x real time end to end (rendering excluded) on one core.
+the Meshcat animation) separately. Goal: >= 20x real time end to end (rendering excluded) on one core. On a line of
+its own, the multibody plant's limit (its solves and end evaluation, timed inside the compiled library after the run)
+and the ratios of the plant row and of a step end to end to it, and of a step end to end to the plant row.
 """
 
 from __future__ import annotations
