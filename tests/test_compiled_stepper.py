@@ -157,3 +157,27 @@ def test_a_missing_compiler_is_named(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("CXX", "no-such-compiler-xyz")
     with pytest.raises(CompiledStepperError, match=r"no-such-compiler-xyz.*install g\+\+"):
         compiled_stepper._command(Path("out.so"))
+
+
+def test_outputs_outlive_the_next_step_and_the_steppers_buffers_are_read_only(params: StewartParameters) -> None:
+    """advance() hands out its own buffers (no copy a step): an outputs() read before a step keeps its values after it,
+    the buffers cannot be written through what advance() returns, and the limit counts every stage but the reused one."""
+    plant = MultibodyPlant(params, PaperWaves(sigma_p=params.sigma_p, ramp_time=0.2), t0=0.5, backend="compiled")
+    forces = plant.holding_forces()
+    plant.step(forces, 0.01)
+    before = plant.outputs()
+    kept = {name: np.array(getattr(before, name)) for name in ("top_p", "top_q", "deck_wrench", "leg_lengths", "base_omega")}
+    plant.step(forces + 5.0, 0.01)
+    after = plant.outputs()
+    assert not np.array_equal(after.leg_lengths, kept["leg_lengths"])  # the step moved the legs
+    for name, value in kept.items():
+        assert np.array_equal(getattr(before, name), value), name
+    stepper = plant.compiled_stepper
+    assert stepper is not None
+    rows = np.tile(plant.node().row, (stepper.stages + 1, 1))
+    _, _, lengths, out, _ = stepper.advance(plant.q, plant.v, forces, 0.01, 1, rows)
+    for view in (lengths, out):
+        with pytest.raises(ValueError, match="read-only"):
+            view[0] = 0.0
+    assert stepper.limit({"derivative": 2.0, "evaluate": 5.0}, 1) == (stepper.stages - 1, 2.0 * (stepper.stages - 1) + 5.0)
+    assert stepper.limit({"derivative": 2.0, "evaluate": 5.0}, 3)[0] == 3 * stepper.stages - 1
