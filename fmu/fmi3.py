@@ -1,6 +1,6 @@
 """The FMI 3.0 variant's interface: ``modelDescription.xml``, ``buildDescription.xml`` and the C array table.
 
-Generated from the same scalar table as the FMI 2.0 FMU (:func:`fmu.model_description.fmu_variables`): each run of
+Generated from the same scalar table as the FMI 2.0 FMU (:func:`fmu.variables.fmu_variables`): each run of
 consecutive scalars that live in one field of the C ``ModelData`` struct (``top.p[1..3]``, ``K[1,1]..K[3,21]``) becomes
 one FMI 3 array variable (``top.p`` a Float64 array of 3, ``K`` of 3 x 21, row-major as in FMI 3.0), a lone scalar stays
 a scalar; Real becomes Float64, Integer Int32. Value reference 0 is the independent variable ``time``, the others are
@@ -15,7 +15,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from fmu.model_description import MODEL_IDENTIFIER, FmuVariable, _number, add_shared_elements
+from fmu.fmi2 import add_shared_elements, xml_number
+from fmu.variables import MODEL_IDENTIFIER, FmuVariable
 
 __all__ = ["Fmi3Variable", "build_description_xml", "fmi3_variables", "model_description3_xml", "variables3_source"]
 
@@ -79,13 +80,13 @@ def _start(v: Fmi3Variable) -> str | None:
         return " ".join("true" if s else "false" for s in starts)
     if v.type == "Int32":
         return " ".join(str(int(s)) for s in starts)
-    return " ".join(_number(s) for s in starts)
+    return " ".join(xml_number(s) for s in starts)
 
 
 def model_description3_xml(variables: Sequence[Fmi3Variable], token: str, sample_period: float) -> str:
     """The text of the FMI 3.0 ``modelDescription.xml`` (Co-Simulation only, no event mode).
 
-    ModelStructure as the FMI 2.0 FMU's (:func:`fmu.model_description.model_description_xml`): every output depends on
+    ModelStructure as the FMI 2.0 FMU's (:func:`fmu.fmi2.model_description_xml`): every output depends on
     every input; as an initial unknown also on every parameter.
     """
     root = ET.Element(
@@ -129,9 +130,9 @@ def model_description3_xml(variables: Sequence[Fmi3Variable], token: str, sample
         if first.unit is not None:
             attrs["unit"] = first.unit
         if first.lower is not None and not first.lower_strict:
-            attrs["min"] = str(int(first.lower)) if v.type == "Int32" else _number(first.lower)
+            attrs["min"] = str(int(first.lower)) if v.type == "Int32" else xml_number(first.lower)
         if first.upper is not None:
-            attrs["max"] = str(int(first.upper)) if v.type == "Int32" else _number(first.upper)
+            attrs["max"] = str(int(first.upper)) if v.type == "Int32" else xml_number(first.upper)
         element = ET.SubElement(model_variables, v.type, attrs)
         for n in v.shape:
             ET.SubElement(element, "Dimension", {"start": str(n)})

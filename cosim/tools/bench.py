@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.execution.runner import load, prepare, run_prepared
+from cosim.execution.prepare import load, prepare
+from cosim.execution.runner import run_prepared
 from model.plant import Plant, split_step
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "paper_controlled_multibody.yaml"
