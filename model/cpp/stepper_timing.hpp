@@ -3,7 +3,7 @@
 // (included at its end: it times the loop's internal functions, which stay internal).
 #pragma once
 
-#include <chrono>
+#include <time.h>  // clock_gettime: the thread's CPU time (POSIX)
 
 namespace {
 
@@ -31,14 +31,20 @@ const VectorXd& reference_derivative(Stepper& s, const double* node, const Vecto
 
 extern "C" {
 
-// The cost of the pieces of one dynamics evaluation at the bound (q, v, forces, first node), in nanoseconds per call, best
-// of 5 runs of `repeat` calls: [0] pinocchio::constraintDynamics alone, [1] rnea_full and rnea_fixed (the moving frame's
+// The cost of the pieces of one dynamics evaluation at the bound (q, v, forces, first node), in nanoseconds of CPU time
+// per call, best of 5 runs of `repeat` calls: [0] pinocchio::constraintDynamics alone, [1] rnea_full and rnea_fixed (the moving frame's
 // force), [2] the Python reference's route for one derivative (both, with the node and the joint forces), [3] the
 // derivative this loop uses (rnea_full and the reduced system by hand), [4] evaluate(), [5] one substep of the tableau.
 __attribute__((visibility("default"))) int stepper_time_parts(void* handle, int repeat, double* ns, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
   try {
-    using Clock = std::chrono::steady_clock;
+    // CPU time of this thread, as python -m model.bench times the C++ call (process time): on a shared machine the other
+    // jobs' turns on the core then count much less than in wall time
+    auto cpu_ns = []() {
+      timespec ts{};
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+      return 1e9 * static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec);
+    };
     const int nq = s->model.nq, nv = s->model.nv;
     const VectorXd q = Eigen::Map<const VectorXd>(s->in_q, nq), v = Eigen::Map<const VectorXd>(s->in_v, nv);
     s->forces = Eigen::Map<const VectorXd>(s->in_forces, static_cast<Eigen::Index>(s->act_q.size()));
@@ -52,9 +58,9 @@ __attribute__((visibility("default"))) int stepper_time_parts(void* handle, int 
     auto best_of = [&](auto&& f) {
       double best = std::numeric_limits<double>::infinity();
       for (int r = 0; r < 5; ++r) {
-        const auto t0 = Clock::now();
+        const double t0 = cpu_ns();
         for (int i = 0; i < repeat; ++i) f();
-        best = std::min(best, std::chrono::duration<double, std::nano>(Clock::now() - t0).count() / repeat);
+        best = std::min(best, (cpu_ns() - t0) / repeat);
       }
       return best;
     };
