@@ -17,10 +17,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ("model", "fmu", "cosim")
 MAX_LINES = 400
-SOURCE_SUFFIXES = (".py", ".c", ".h", ".cpp")
-PENDING_SPLIT = {
-    "model/cpp/stepper.cpp": "its timing harness moves to a file of its own",
-}
+SOURCE_SUFFIXES = (".py", ".c", ".h", ".cpp", ".hpp")
+PENDING_SPLIT: dict[str, str] = {}
 """Files still over the limit, each with the split it is waiting for (the entry goes with the split)."""
 
 # cosim/'s layers, first to last (cosim/__init__.py's docstring): a module may import from its own layer and those before it
