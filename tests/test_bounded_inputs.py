@@ -283,3 +283,15 @@ def test_refusing_an_oversized_input_peaks_under_500_mb(tmp_path: Path, case: st
     assert "Traceback" not in proc.stderr
     assert peak_mb < 500
     assert not (tmp_path / "out").exists() and not (tmp_path / "out.lock").exists()
+
+
+def test_a_chain_of_extends_longer_than_the_limit_is_refused(tmp_path: Path) -> None:
+    from cosim.scenario.extends import MAX_EXTENDS
+    from cosim.scenario.loading import load_scenario
+
+    (tmp_path / "s0.yaml").write_text("duration: 1.0\n" + FAST)
+    for i in range(1, MAX_EXTENDS + 1):
+        (tmp_path / f"s{i}.yaml").write_text(f"extends: s{i - 1}.yaml\nduration: {1.0 + i}\n")
+    assert load_scenario(tmp_path / f"s{MAX_EXTENDS - 1}.yaml").duration == MAX_EXTENDS, "a chain of MAX_EXTENDS files is read"
+    with pytest.raises(ScenarioError, match=f"more than {MAX_EXTENDS} extends"):
+        load_scenario(tmp_path / f"s{MAX_EXTENDS}.yaml")

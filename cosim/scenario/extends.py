@@ -4,8 +4,9 @@ The file named by ``extends`` (relative to the file that states it; it may exten
 this file's fields are merged into it: mappings merge key by key, anything else (a list, a number, a string) replaces
 the value it overrides. ``base_motion`` is a tagged union: a ``base_motion`` of another ``type`` replaces the whole
 mapping (the fields of one motion type mean nothing to another). Relative file paths (``base_motion.path``,
-``controller.fmu``) are resolved against the file that states them. A cycle of extends is refused, and every error
-names the file that holds the bad field (:meth:`Extended.source_of`).
+``controller.fmu``) are resolved against the file that states them. A cycle of extends is refused, and so is a chain
+of more than :data:`MAX_EXTENDS` files (each read within the bounds of ``cosim.scenario.yaml_input``: the whole chain
+is bounded too); every error names the file that holds the bad field (:meth:`Extended.source_of`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,10 @@ from typing import Any
 from cosim.scenario.schema import ScenarioError
 from cosim.scenario.yaml_file import read_mapping
 
-__all__ = ["FILE_FIELDS", "TAGGED", "Extended", "read_extended"]
+__all__ = ["FILE_FIELDS", "MAX_EXTENDS", "TAGGED", "Extended", "read_extended"]
+
+MAX_EXTENDS = 16
+"""most files in a chain of extends (the project's deepest is two)."""
 
 FILE_FIELDS = (("base_motion", "path"), ("controller", "fmu"))
 """scenario fields that name a file, relative to the scenario file that states them."""
@@ -52,6 +56,8 @@ def _read(path: Path, chain: tuple[Path, ...]) -> Extended:
     if here in chain:
         cycle = " -> ".join(str(p) for p in (*chain, here))
         raise ScenarioError(f"{chain[-1]}: extends = {str(here)!r}: a cycle of extends ({cycle})")
+    if len(chain) >= MAX_EXTENDS:
+        raise ScenarioError(f"{chain[0]}: a chain of more than {MAX_EXTENDS} extends (cosim.scenario.extends.MAX_EXTENDS), at {path}")
     own = read_mapping(path)
     parent_name = own.pop("extends", None)
     if parent_name is None:
