@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+from stop_handlers import wait_for_stop_handlers
 
 from cosim.execution import folder as rundir
 from cosim.execution.failures import StoppedBeforeFirstStepError
@@ -24,9 +25,6 @@ from cosim.run import main
 
 REPO = Path(__file__).resolve().parents[1]
 RUN = [sys.executable, str(REPO / "cosim" / "run.py")]
-START_UP = 0.3
-"""[s] after which cosim/run.py's first statement has surely run (Python's own start-up before it, ~0.1 s here, keeps
-the interpreter's default signal behaviour: no project code runs yet)."""
 FAST = "plant: {type: rigid}\nbase_motion: {type: still}\ncontroller: {type: uncontrolled}\noutputs: {plots: false, animation: false}\n"
 CSV_RUN = "plant: {type: rigid}\nbase_motion: {type: csv, path: base.csv}\ncontroller: {type: uncontrolled}\n"
 CSV_RUN += "outputs: {plots: false, animation: false}\n"
@@ -222,6 +220,7 @@ def _previous_and_planted(tmp_path: Path) -> tuple[Path, Path, dict[Path, str], 
 
 
 def _signal_at(scenario: Path, out: Path, sig: signal.Signals, delay: float) -> subprocess.CompletedProcess:
+    """``sig`` to a run ``delay`` seconds after its stop handlers are in place (the script's first statement)."""
     proc = subprocess.Popen(
         [*RUN, str(scenario), "--out", str(out), "--no-progress"],
         stdout=subprocess.PIPE,
@@ -229,6 +228,7 @@ def _signal_at(scenario: Path, out: Path, sig: signal.Signals, delay: float) -> 
         text=True,
         env={**os.environ, "PYTHONPATH": str(REPO)},
     )
+    wait_for_stop_handlers(proc)  # after the interpreter's own start-up: from here on the command's handlers apply
     time.sleep(delay)
     proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=120)
@@ -253,7 +253,7 @@ def _check_after_signal(done: subprocess.CompletedProcess, out: Path, before: by
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP])
 def test_a_signal_during_start_up_exits_1_and_keeps_the_previous_results(tmp_path: Path, sig: signal.Signals) -> None:
     scenario, out, planted, before = _previous_and_planted(tmp_path)
-    for delay in (0.3, 0.6, 1.5):  # while Python imports, while validating, while preparing (machine-dependent)
+    for delay in (0.0, 0.3, 1.2):  # while Python imports, while validating, while preparing (machine-dependent)
         done = _signal_at(scenario, out, sig, delay)
         _check_after_signal(done, out, before, planted)
         before = (out / "summary.json").read_bytes()
@@ -265,7 +265,7 @@ def test_signals_at_many_start_up_instants(tmp_path: Path, sig: signal.Signals) 
     scenario, out, planted, before = _previous_and_planted(tmp_path)
     kept = 0
     for i in range(20):
-        done = _signal_at(scenario, out, sig, START_UP + 0.2 * i)
+        done = _signal_at(scenario, out, sig, 0.2 * i)
         kept += _check_after_signal(done, out, before, planted)
         before = (out / "summary.json").read_bytes()
     assert kept > 0, "some signals came before the first step"
@@ -332,7 +332,7 @@ def test_a_users_files_in_every_folder_a_run_touches_survive_runs_failures_and_s
     codes.append(main([str(stops), "--out", str(out), "--no-progress", "--force"]))  # the FMU stops the run
     assert codes == [0, 2, 2, 1]
     _intact(planted)
-    for delay in (0.5, 4.0):  # before the first step, during the run (machine-dependent: either is checked)
+    for delay in (0.2, 4.0):  # before the first step, during the run (machine-dependent: either is checked)
         proc = subprocess.Popen(
             [*RUN, str(good), "--out", str(out), "--no-progress", "--force"],
             stdout=subprocess.PIPE,
@@ -341,6 +341,7 @@ def test_a_users_files_in_every_folder_a_run_touches_survive_runs_failures_and_s
             cwd=tmp_path,
             env={**os.environ, "PYTHONPATH": str(REPO)},
         )
+        wait_for_stop_handlers(proc)
         time.sleep(delay)
         proc.send_signal(signal.SIGTERM)
         _, stderr = proc.communicate(timeout=120)

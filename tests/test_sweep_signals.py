@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from stop_handlers import wait_for_stop_handlers
 
 REPO = Path(__file__).resolve().parents[1]
 SWEEP = [sys.executable, str(REPO / "cosim" / "sweep.py")]
@@ -27,9 +28,6 @@ BASE = {
     "metrics": {"settling_time": 0.5},
     "outputs": {"plots": False, "animation": False},
 }
-START_UP = 0.3
-"""[s] after which cosim/sweep.py's first statement has surely run (before it, in the interpreter's own start-up, a
-signal has Python's default effect: no project code runs yet)."""
 MASSES = [5.0 + 0.1 * i for i in range(24)]
 
 
@@ -48,8 +46,8 @@ def _files(tmp: Path) -> tuple[Path, dict[Path, str]]:
 
 
 def _signal_sweep(path: Path, out: Path, sig: signal.Signals, delays: list[float], group: bool) -> subprocess.CompletedProcess:
-    """Start the sweep in its own session, send ``sig`` after each of ``delays`` (seconds from the start) to its
-    process or its process group; its output."""
+    """Start the sweep in its own session, send ``sig`` after each of ``delays`` (seconds from its stop handlers being in
+    place: the script's first statement) to its process or its process group; its output."""
     proc = subprocess.Popen(
         [*SWEEP, str(path), "--out", str(out), "--workers", "1", "--no-progress"],
         stdout=subprocess.PIPE,
@@ -58,6 +56,7 @@ def _signal_sweep(path: Path, out: Path, sig: signal.Signals, delays: list[float
         env={**os.environ, "PYTHONPATH": str(REPO)},
         start_new_session=True,
     )
+    wait_for_stop_handlers(proc)
     start = time.monotonic()
     for d in delays:
         time.sleep(max(0.0, start + d - time.monotonic()))
@@ -99,7 +98,7 @@ def _check(done: subprocess.CompletedProcess, out: Path, planted: dict[Path, str
 def test_a_signal_at_any_instant_of_a_sweep_gives_no_traceback(tmp_path: Path, sig: signal.Signals, group: bool) -> None:
     path, planted = _files(tmp_path)
     seen_rows = False
-    for i, delay in enumerate([START_UP, 0.6, 1.0, 3.0, 6.0, 10.0, 14.0]):
+    for i, delay in enumerate([0.0, 0.3, 0.7, 2.7, 5.7, 9.7, 13.7]):
         out = tmp_path / "runs" / f"out{i}"
         done = _signal_sweep(path, out, sig, [delay], group)
         seen_rows |= _check(done, out, planted) > 0
