@@ -17,12 +17,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
 from fmu.configuration_values import configuration_start_values
-from fmu.design.gains import translation_gain
+from fmu.design.gains import GAINS_FILE, translation_gain
 from fmu.leg_gravity import leg_com_distances
 from model.parameters import RESONATORS, StewartParameters
 from model.signals import INPUTS, OUTPUTS
@@ -142,15 +143,15 @@ class _Table:
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
 
 
-def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> list[FmuVariable]:
+def fmu_variables(params: StewartParameters, K: np.ndarray | None = None, gains_file: Path = GAINS_FILE) -> list[FmuVariable]:
     """All scalar variables in value-reference order: parameters, inputs, outputs.
 
     Start values come from ``params``, the 3 x 21 gain ``K`` (default
-    :func:`fmu.design.gains.translation_gain`) and :func:`configuration_start_values` of the default
-    configuration; the inputs and outputs are the groups of :data:`model.signals.INPUTS` and
-    :data:`model.signals.OUTPUTS`.
+    :func:`fmu.design.gains.translation_gain` of ``gains_file``) and :func:`configuration_start_values` of the default
+    configuration in ``gains_file`` (default the committed design); the inputs and outputs are the groups of
+    :data:`model.signals.INPUTS` and :data:`model.signals.OUTPUTS`.
     """
-    K = translation_gain(params) if K is None else np.asarray(K, dtype=float)
+    K = translation_gain(params, gains_file) if K is None else np.asarray(K, dtype=float)
     if K.shape != (3, 21) or not np.all(np.isfinite(K)):
         raise ValueError(f"K must be a finite 3 x 21 matrix, got shape {K.shape}")
     c = params.controller
@@ -176,7 +177,7 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         "rad/s",
         "resonant frequency; internal-model modes at sigma_r and 2 sigma_r",
     )
-    cfg = configuration_start_values(params)
+    cfg = configuration_start_values(params, None, gains_file)
 
     def starts(prefix: str) -> list[float]:
         return [float(v) for k, v in cfg.items() if k.startswith(prefix + "[")]

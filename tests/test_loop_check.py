@@ -21,7 +21,8 @@ from fmu.design.loop_check import (
     spectral_radius,
     uncertainty_grid,
 )
-from fmu.design.verification import sampled_rotation_matrix, sampled_translation_matrix
+from fmu.design.rotation_verification import sampled_rotation_matrix
+from fmu.design.verification import sampled_translation_matrix
 from model import kinematics as kin
 from model.parameters import StewartParameters
 
@@ -55,7 +56,7 @@ def test_held_load_matches_the_per_axis_model(params: StewartParameters, K: np.n
     """With the held load, yaw of the six-axis loop has the per-axis loop's eigenvalues with that axis' kappa."""
     gains = configuration_gains(params, "paper")
     mass = 7.86
-    base = extreme_base_poses(params)["home"]
+    base = extreme_base_poses()["home"]
     K_g = plant_model(params, mass, 0.0, 1.0, base).K_g
     plant = PlantModel(block_diag(mass * np.eye(3), np.diag(params.top.inertia)), np.zeros((6, 6)), np.diag(np.diag(K_g)))
     six = np.linalg.eigvals(sampled_loop(params, K, gains, plant))
@@ -120,7 +121,7 @@ def test_grid_covers_the_issue_set(params: StewartParameters) -> None:
 
 
 def test_extreme_poses_are_eq25_peaks(params: StewartParameters) -> None:
-    poses = extreme_base_poses(params)
+    poses = extreme_base_poses()
     p, q = poses["eq25+"]
     np.testing.assert_allclose(kin.rot_to_euler(kin.quat_to_rot(q)), [0.125, 0.25, 0.1], atol=1e-12)
     assert p[2] == pytest.approx(0.005)
@@ -128,3 +129,23 @@ def test_extreme_poses_are_eq25_peaks(params: StewartParameters) -> None:
 
 def test_spectral_radius_of_a_known_matrix() -> None:
     assert spectral_radius(np.array([[0.0, 1.0], [-0.25, 0.0]])) == pytest.approx(0.5)
+
+
+def test_n_samples_of_delay_feed_the_controller_the_state_n_samples_old(params: StewartParameters, K: np.ndarray) -> None:
+    """Two samples of delay, stepped from a displaced top: the controller's copies hold x_(k-1) and x_(k-2), and the
+    loop's first two steps are those of the same loop with every gain zero (the controller still sees the rest state);
+    the third differs."""
+    gains = configuration_gains(params, "mechanism")
+    plant = plant_model(params, 7.86, 2.0, 1.0, extreme_base_poses()["home"])
+    Z2 = sampled_loop(params, K, gains, plant, delay=2)
+    zero = type(gains)(0 * gains.k1, 0 * gains.k2, 0 * gains.K_res, gains.ratios)
+    Zk = sampled_loop(params, np.zeros_like(K), zero, plant, delay=2)
+    s = np.zeros(Z2.shape[0])
+    s[2] = 1e-3  # 1 mm up
+    s1 = Z2 @ s
+    s2 = Z2 @ s1
+    np.testing.assert_allclose(s1[12:24], s[:12])  # newest copy: the previous plant state
+    np.testing.assert_allclose(s2[12:24], s1[:12])
+    np.testing.assert_allclose(s2[24:36], s[:12])  # oldest copy: two samples ago
+    np.testing.assert_allclose(s2, Zk @ (Zk @ s), atol=1e-18)  # no feedback yet
+    assert not np.allclose((Z2 @ s2)[:12], (Zk @ Zk @ Zk @ s)[:12], atol=1e-9)
