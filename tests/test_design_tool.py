@@ -178,6 +178,28 @@ def test_a_dir_holding_other_files_is_refused_and_left_alone(tmp_path: Path, cap
     assert "notes.txt" in capsys.readouterr().err and sorted(p.name for p in out.iterdir()) == ["notes.txt"]
 
 
+def test_out_follows_the_run_folders_rules_a_link_and_the_lock(paper_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The run folders' rules (cosim.execution.ownership, .folder): a symbolic link as --out is followed (the target is
+    written, the link stays a link, no link.lock left), a dangling one refused, a folder being written refused at once."""
+    from cosim.execution.folder import FolderLock
+
+    real = tmp_path / "real"
+    shutil.copytree(paper_dir, real)
+    link = tmp_path / "link"
+    link.symlink_to(real)
+    assert main([str(PAPER), "--out", str(link), "--grid", "2", "--quiet"]) == 0
+    assert link.is_symlink() and (real / MANIFEST).exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"], "no lock or staging left"
+    dangling = tmp_path / "dangling"
+    dangling.symlink_to(tmp_path / "nowhere")
+    assert main([str(PAPER), "--out", str(dangling), "--grid", "2", "--quiet"]) == 2
+    assert "does not exist" in capsys.readouterr().err and not (tmp_path / "nowhere").exists()
+    with FolderLock(real):
+        assert main([str(PAPER), "--out", str(real), "--grid", "2", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "being written by process" in err and "Traceback" not in err
+
+
 def test_an_infeasible_platform_exits_2_naming_the_force_limit(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "weak.yaml"
     path.write_text(yaml.safe_dump(_with({"platform": {"legs": {"force_limit": 5000.0}}})))

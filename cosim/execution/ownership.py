@@ -4,8 +4,9 @@ A folder written by a staged run (``cosim.execution.folder``) holds a manifest, 
 ``entries`` are the relative paths (files and folders) the run wrote. A run folder of an earlier version (``COMPLETE``
 holding a process id) owns what its ``summary.json`` files list (and its ``compare`` sub-folders theirs).
 
-The rules every command that writes an output folder follows (``stewart-run``; ``stewart-design --out`` can call the
-same functions):
+The rules every command that writes an output folder follows (``stewart-run``, ``stewart-sweep``; ``stewart-design``
+takes :func:`real_folder` and the folder's lock, its own manifest ``.stewart-design.json`` plays the part of
+``COMPLETE``):
 
 - :func:`real_folder`: ``--out`` is followed through symbolic links (the link's target is the folder written; the link
   stays); a dangling link, a link loop or a file is refused.

@@ -37,14 +37,22 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quiet:
             print(f"[{time.perf_counter() - t0:6.1f} s] {message}", flush=True)
 
+    from cosim.execution.folder import FolderLock
+    from cosim.execution.ownership import OwnershipError, real_folder
+    from cosim.scenario.schema import ScenarioError
     from fmu.design.export import cached_design, check_out_dir, write_outputs
 
     try:
-        platform = load_platform(args.platform)
-        check_out_dir(args.out)
-        record = cached_design(platform, args.grid, progress)
-        written = write_outputs(platform, record, args.out, progress)
-    except PlatformError as exc:
+        # the run folders' rules (cosim.execution.ownership, .folder): a symbolic link is followed (its target is
+        # written, the link stays), the sibling <out>.lock is taken before anything else (a second stewart-design or
+        # a run into the same folder is refused at once, naming the holder; removed again)
+        out = real_folder(args.out)
+        with FolderLock(out):
+            platform = load_platform(args.platform)
+            check_out_dir(out)
+            record = cached_design(platform, args.grid, progress)
+            written = write_outputs(platform, record, out, progress)
+    except (PlatformError, OwnershipError, ScenarioError) as exc:  # ScenarioError: the folder is busy
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:  # a bug, or the FMU's compiler failing: one line, never a traceback unless asked
