@@ -71,7 +71,8 @@ def _signal_sweep(path: Path, out: Path, sig: signal.Signals, delays: list[float
 
 
 def _rows(out: Path) -> int:
-    return len(list((out / "cases").glob("*.json"))) if (out / "cases").is_dir() else 0
+    """Finished rows on disk (a row being written is a hidden temporary file beside them, not counted)."""
+    return sum(not p.name.startswith(".") for p in (out / "cases").glob("*.json")) if (out / "cases").is_dir() else 0
 
 
 def _check(done: subprocess.CompletedProcess, out: Path, planted: dict[Path, str]) -> int:
