@@ -156,6 +156,8 @@ class MeasurementChannel:
             base_q=_perturb_rotation(m.base_q, n.base_rotation_rad, rng) if n.base_rotation_rad > 0 else m.base_q,
             base_v=m.base_v,
             base_omega=m.base_omega,
+            base_a=m.base_a,
+            base_omega_dot=m.base_omega_dot,
             ref_p=m.ref_p,
         )
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from fmu.design.gains import rotation_gains, translation_gain
 from fmu.design.rotation import RotationGains
+from fmu.feedforward import leg_inertia_estimates
 from fmu.leg_gravity import leg_com_distances
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 from model.signals import INPUTS, OUTPUTS
@@ -71,6 +72,8 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "ff.piston_mass": (0.0, 1e4),
     "ff.cylinder_com_from_base": (0.0, 100.0),
     "ff.piston_com_from_top": (0.0, 100.0),
+    "ff.cylinder_inertia": (0.0, 1e4),
+    "ff.piston_inertia": (0.0, 1e4),
     "m_design": (1e-3, 1e4),
     "g": (0.0, 100.0),
     "f_max": (1e-3, 1e9),
@@ -111,6 +114,8 @@ _UNITS: dict[str, dict[str, int]] = {
     "m/s": {"m": 1, "s": -1},
     "m/s2": {"m": 1, "s": -2},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "kg.m2": {"kg": 1, "m": 2},
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
     "N.m.s": {"kg": 1, "m": 2, "s": -1},
@@ -221,7 +226,10 @@ def configuration_start_values(params: StewartParameters, configuration: str | N
     rotation = rotation_gains(params, name)
     ff = params.controller.configurations[name].feed_forward
     source = BASE_TWIST_SOURCES.index(ff.base_twist_source)
-    return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
+    values = rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
+    values["ff.leg_inertia"] = bool(ff.leg_inertia)
+    values["ff.cylinder_inertia"], values["ff.piston_inertia"] = leg_inertia_estimates(params, ff.cylinder_mass, ff.piston_mass)
+    return values
 
 
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
@@ -319,6 +327,26 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
     )
     t.add("ff.cylinder_mass", "parameter", "params.ff_cylinder_mass", [cfg["ff.cylinder_mass"]], 1, "kg", _FF_MASS.format("cylinder"))
     t.add("ff.piston_mass", "parameter", "params.ff_piston_mass", [cfg["ff.piston_mass"]], 1, "kg", _FF_MASS.format("piston"))
+    t.add(
+        "ff.leg_inertia",
+        "parameter",
+        "params.ff_leg_inertia",
+        [1.0 if cfg["ff.leg_inertia"] else 0.0],
+        1,
+        None,
+        "with a leg mass > 0: feed forward the legs' inertia too, from the deck's twist and base.a, base.omega_dot",
+        kind="Boolean",
+    )
+    for inertia in ("cylinder", "piston"):
+        t.add(
+            f"ff.{inertia}_inertia",
+            "parameter",
+            f"params.ff_{inertia}_inertia",
+            [cfg[f"ff.{inertia}_inertia"]],
+            1,
+            "kg.m2",
+            f"estimate of the {inertia}'s inertia across the leg about its CoM (legs' inertia feed-forward)",
+        )
     d_c, e_p = leg_com_distances(params)
     for name, field, values, where in (
         ("ff.cylinder_com_from_base", "params.ff_cylinder_com_from_base", d_c, "cylinder's CoM from the base anchor B_i"),

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmu.design.rotation import RotationGains
+from fmu.feedforward import leg_inertia_estimates, legs_inertia_wrench
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
 from fmu.model_description import BASE_TWIST_SOURCES, check_parameter
 from model import kinematics as kin
@@ -126,6 +127,8 @@ class ReferenceController:
         ff_piston_mass: float | None = None,
         ff_cylinder_com_from_base: np.ndarray | None = None,
         ff_piston_com_from_top: np.ndarray | None = None,
+        ff_leg_inertia: bool | None = None,
+        ff_inertias: tuple[float, float] | None = None,
     ) -> None:
         if K is None:
             from fmu.design.gains import translation_gain
@@ -186,6 +189,11 @@ class ReferenceController:
         self.ff_piston_com_from_top = _leg_values(
             "ff.piston_com_from_top", e_p if ff_piston_com_from_top is None else ff_piston_com_from_top
         )
+        self.ff_leg_inertia = bool(ff.leg_inertia if ff_leg_inertia is None else ff_leg_inertia)
+        inertias = leg_inertia_estimates(params, self.ff_cylinder_mass, self.ff_piston_mass) if ff_inertias is None else ff_inertias
+        self.ff_inertias = (float(inertias[0]), float(inertias[1]))
+        _check_value("ff.cylinder_inertia", self.ff_inertias[0])
+        _check_value("ff.piston_inertia", self.ff_inertias[1])
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
         self.rot_state = np.zeros((3, 2 * RESONATORS))
@@ -236,8 +244,11 @@ class ReferenceController:
         f = np.linalg.solve(J.T, np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau]))  # step 7
         if self.ff_damping > 0.0 and self.base_twist_source != 0:  # step 7b
             f = f + self.ff_damping * self.deck_leg_rates(p, q, p_B, q_B, *self.base_twist(x))
-        if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:  # step 7c
-            f = f - np.linalg.solve(J.T, self.legs_gravity_wrench(p, q, p_B, q_B))
+        if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:  # steps 7c, 7d
+            W = self.legs_gravity_wrench(p, q, p_B, q_B)
+            if self.ff_leg_inertia:
+                W = W + self.legs_inertia_wrench((p, q, p_B, q_B), x)
+            f = f - np.linalg.solve(J.T, W)
         s = float(np.max(np.abs(f))) / self.params.legs.force_limit  # step 8
         saturated = s > 1.0
         if saturated:
@@ -279,6 +290,21 @@ class ReferenceController:
             q_B,
             self.ff_cylinder_mass,
             self.ff_piston_mass,
+            self.ff_cylinder_com_from_base,
+            self.ff_piston_com_from_top,
+        )
+
+    def legs_inertia_wrench(self, pose: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], x: dict[str, np.ndarray]) -> np.ndarray:
+        """Step 7d: the wrench the legs' inertia puts on the held top, from the deck's twist (step 7b's source) and the inputs
+        ``base.a``, ``base.omega_dot`` (:func:`fmu.feedforward.legs_inertia_wrench`)."""
+        v_B, w_B = self.base_twist(x)
+        alpha_B = kin.quat_to_rot(x["base_q"]) @ x["base_omega_dot"]
+        return legs_inertia_wrench(
+            self.params,
+            pose,
+            (v_B, w_B, x["base_a"], alpha_B),
+            (self.ff_cylinder_mass, self.ff_piston_mass),
+            self.ff_inertias,
             self.ff_cylinder_com_from_base,
             self.ff_piston_com_from_top,
         )

@@ -298,6 +298,8 @@ class MultibodyPlant:
             q_B,
             row[7:10].copy(),
             body_vector(row[3:7], row[10:13]),
+            row[13:16].copy(),
+            body_vector(row[3:7], row[16:19]),
             *legs,
             closure_residual=float(gap),
             deck_wrench=wrench,

@@ -154,11 +154,12 @@ class RotationDesign(_Frozen):
 
 
 class FeedForward(_Frozen):
-    """Optional feed-forwards of the legs' dynamics, off by default (fmu/CONTROLLER.md, steps 7b and 7c).
+    """Feed-forwards of the legs' dynamics (fmu/CONTROLLER.md, steps 7b, 7c and 7d); all off unless set.
 
     Step 7b: the actuators' damping of the leg rates the deck's own motion causes. Step 7c: the legs' own weight carried by
     the top, from estimates of the cylinder and piston masses (their CoMs from :class:`LegParameters`' fractions and the
-    home leg lengths); 0 and 0 = off.
+    home leg lengths); 0 and 0 = off. Step 7d (``leg_inertia``): the legs' inertia as the deck's measured twist and
+    acceleration swing them, with the thin-rod inertias of those mass estimates (:func:`fmu.feedforward.leg_inertia_estimates`).
     """
 
     damping: float = Field(0.0, ge=0, description="[N s/m] estimate of the actuators' viscous damping; 0 = off")
@@ -167,6 +168,7 @@ class FeedForward(_Frozen):
     )
     cylinder_mass: float = Field(0.0, ge=0, allow_inf_nan=False, description="[kg] estimate of each leg's cylinder mass; 0 = off")
     piston_mass: float = Field(0.0, ge=0, allow_inf_nan=False, description="[kg] estimate of each leg's piston mass; 0 = off")
+    leg_inertia: bool = Field(False, description="with a leg mass > 0: the legs' inertia under the deck's measured motion too (step 7d)")
 
     @model_validator(mode="after")
     def _source_when_on(self) -> FeedForward:
@@ -189,8 +191,16 @@ CONFIGURATIONS: dict[str, ControllerConfiguration] = {
         rotation=PaperRotation(),
     ),
     "mechanism": ControllerConfiguration(
-        description="designed on the mechanism: per-axis PD on the legs' effective inertia with resonators at 0.2, 0.5, 1, 2 sigma_r",
+        description="designed on the mechanism: per-axis PD on the legs' effective inertia with resonators at 0.2, 0.5, 1, 2 sigma_r, "
+        "and the legs' damping, weight and inertia fed forward from the deck's measured motion",
         rotation=RotationDesign(),
+        feed_forward=FeedForward(
+            damping=LegParameters().damping,
+            base_twist_source="inputs",
+            cylinder_mass=LegParameters().cylinder_mass,
+            piston_mass=LegParameters().piston_mass,
+            leg_inertia=True,
+        ),
     ),
 }
 """The shipped configurations, defined once; the FMU's start values are :data:`DEFAULT_CONFIGURATION`'s."""

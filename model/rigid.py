@@ -149,6 +149,8 @@ class RigidPlant:
             base_q=base.q,
             base_v=base.v,
             base_omega=base.R.T @ base.omega,
+            base_a=base.a,
+            base_omega_dot=base.R.T @ base.alpha,
             leg_lengths=self._leg_lengths(),
             leg_rates=rates,
             closure_residual=0.0,

@@ -92,6 +92,8 @@ INPUTS: tuple[SignalGroup, ...] = (
     _input("base.q", 4, None, "base attitude, unit quaternion, scalar first", "identity", quaternion=True),
     _input("base.v", 3, "m/s", "base (deck) velocity, world frame (damping feed-forward, base_twist_source = 2)", "zero"),
     _input("base.omega", 3, "rad/s", "base angular velocity, base body frame (damping feed-forward, base_twist_source = 2)", "zero"),
+    _input("base.a", 3, "m/s2", "base (deck) acceleration, world frame (legs' inertia feed-forward)", "zero"),
+    _input("base.omega_dot", 3, "rad/s2", "base angular acceleration, base body frame (legs' inertia feed-forward)", "zero"),
     _input("ref.p", 3, "m", "reference position r of the top-platform centre, world frame", "home", source="reference"),
 )
 """The FMU's inputs in value-reference order (= the order of :meth:`ControllerInputs.vector`)."""
@@ -110,8 +112,8 @@ INPUT_SIZE = sum(g.size for g in INPUTS)
 class PlantOutputs:
     """What a plant reports at time t. Vectors in the world frame unless stated.
 
-    top_q and base_q are scalar-first; top_omega is in the top's body frame, base_omega in
-    the base's (base_v is world);
+    top_q and base_q are scalar-first; top_omega is in the top's body frame, base_omega and base_omega_dot
+    in the base's (base_v and base_a are world);
     deck_wrench is ``[F; tau]`` exerted by the mechanism on the deck, torque about the
     base origin; end_stop marks legs beyond +-stroke now; end_stop_hits counts entries
     into an end stop since the start; closure_residual [m] is the largest loop-closure
@@ -127,6 +129,8 @@ class PlantOutputs:
     base_q: np.ndarray
     base_v: np.ndarray
     base_omega: np.ndarray
+    base_a: np.ndarray
+    base_omega_dot: np.ndarray
     leg_lengths: np.ndarray
     leg_rates: np.ndarray
     closure_residual: float
@@ -142,8 +146,8 @@ class ControllerInputs:
     """What a controller is given at a sample instant: one attribute per group of :data:`INPUTS`, in its order.
 
     The plant's top and base pose (world, scalar-first q), the top's and the base's twist (v world,
-    omega body) and the reference position: top_p [m], top_q, top_v [m/s],
-    top_omega [rad/s], base_p [m], base_q, base_v [m/s], base_omega [rad/s], ref_p [m].
+    omega body), the base's acceleration (a world, omega_dot body) and the reference position: top_p [m], top_q, top_v [m/s],
+    top_omega [rad/s], base_p [m], base_q, base_v [m/s], base_omega [rad/s], base_a [m/s^2], base_omega_dot [rad/s^2], ref_p [m].
     """
 
     top_p: np.ndarray
@@ -154,6 +158,8 @@ class ControllerInputs:
     base_q: np.ndarray
     base_v: np.ndarray
     base_omega: np.ndarray
+    base_a: np.ndarray
+    base_omega_dot: np.ndarray
     ref_p: np.ndarray
 
     @classmethod

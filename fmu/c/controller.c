@@ -1,6 +1,8 @@
 /* The decoupled controller at T; see controller.h and fmu/CONTROLLER.md. */
 #include "controller.h"
 
+#include "feedforward.h"
+
 #include <math.h>
 
 #define N CONTROLLER_LEGS
@@ -17,7 +19,7 @@ int controller_all_finite(const double *x, int n) {
 static int inputs_finite(const ControllerInputs *in) {
     return all_finite(in->top_p, 3) && all_finite(in->top_q, 4) && all_finite(in->top_v, 3) && all_finite(in->top_omega, 3) &&
            all_finite(in->base_p, 3) && all_finite(in->base_q, 4) && all_finite(in->base_v, 3) && all_finite(in->base_omega, 3) &&
-           all_finite(in->ref_p, 3);
+           all_finite(in->base_a, 3) && all_finite(in->base_omega_dot, 3) && all_finite(in->ref_p, 3);
 }
 
 /* Unit quaternion from q, or 0 when | |q| - 1 | > CONTROLLER_QUAT_TOL. */
@@ -206,6 +208,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
                                    ControllerOutputs *out, ControllerSample *sample) {
     double q_T[4], q_B[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
     LegGeometry legs;
+    DeckMotion deck;
     int piv[N], i, j, c;
     double sign_eta, cond, fmax_abs;
 
@@ -276,21 +279,26 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
 
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
     for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
+    base_twist(p, state, in, q_B, R_B, deck.v, deck.w);
     if (p->ff_damping > 0.0 && p->base_twist_source != 0) {
-        double v_B[3], w_B[3];
-        base_twist(p, state, in, q_B, R_B, v_B, w_B);
         for (i = 0; i < N; i++) {
             double m[3];
             cross(legs.a_B[i], legs.n[i], m);
-            sample->ldot_B[i] = -dot(legs.n[i], v_B) - dot(m, w_B);
+            sample->ldot_B[i] = -dot(legs.n[i], deck.v) - dot(m, deck.w);
             w[i] += p->ff_damping * sample->ldot_B[i];
         }
     }
 
-    /* step 7c: f -= J_T^{-T} W_legs, the leg forces that carry the legs' own weight at the top */
+    /* steps 7c, 7d: f -= J_T^{-T} W_legs, the leg forces that carry the legs' own weight (and inertia) at the top */
     if (p->ff_cylinder_mass > 0.0 || p->ff_piston_mass > 0.0) {
         double W[N];
         legs_gravity_wrench(p, &legs, W);
+        if (p->ff_leg_inertia) {
+            for (j = 0; j < 3; j++) deck.a[j] = in->base_a[j];
+            mat_vec(R_B, in->base_omega_dot, deck.alpha);
+            feedforward_add_inertia_wrench(p, (const double(*)[3])legs.n, legs.length, (const double(*)[3])legs.a_T,
+                                           (const double(*)[3])legs.a_B, &deck, W);
+        }
         lu_solve(A, piv, W);
         for (i = 0; i < N; i++) w[i] -= W[i];
     }

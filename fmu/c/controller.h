@@ -33,6 +33,9 @@ typedef struct {
     double ff_piston_mass;    /* [kg] estimate of each leg's piston mass m_p (step 7c) */
     double ff_cylinder_com_from_base[CONTROLLER_LEGS]; /* [m] d_c,i: the cylinder's CoM from B_i along the leg */
     double ff_piston_com_from_top[CONTROLLER_LEGS];   /* [m] e_p,i: the piston's CoM from T_i along the leg (d_p,i = l_i - e_p,i) */
+    int ff_leg_inertia;       /* nonzero (with a leg mass > 0): the legs' inertia under the deck's motion fed forward too (step 7d) */
+    double ff_cylinder_inertia; /* [kg m^2] estimate of the cylinder's inertia across the leg, about its CoM (step 7d) */
+    double ff_piston_inertia;   /* [kg m^2] estimate of the piston's inertia across the leg, about its CoM (step 7d) */
     double m_design;          /* [kg] design mass for the gravity feedforward */
     double g;                 /* [m/s^2] gravity */
     int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
@@ -51,6 +54,8 @@ typedef struct {
     double base_q[4];    /* scalar first */
     double base_v[3];    /* [m/s] world */
     double base_omega[3]; /* [rad/s] base body frame */
+    double base_a[3];    /* [m/s^2] base (deck) acceleration, world */
+    double base_omega_dot[3]; /* [rad/s^2] base angular acceleration, base body frame */
     double ref_p[3];     /* [m] world */
 } ControllerInputs;
 
