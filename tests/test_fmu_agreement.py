@@ -45,6 +45,8 @@ def _random_inputs(rng: np.random.Generator, params, far_reference: bool, rotati
         base_q=base_q * (1 + rng.uniform(-5e-4, 5e-4)),
         base_v=rng.uniform(-0.2, 0.2, 3),
         base_omega=rng.uniform(-0.5, 0.5, 3),
+        base_a=rng.uniform(-2.0, 2.0, 3),
+        base_omega_dot=rng.uniform(-3.0, 3.0, 3),
         ref_p=home + offset,
     )
 
@@ -91,8 +93,9 @@ def test_fmu_agrees_with_reference(built_fmu, random_rotation, divisor, multiple
 def _configuration(params, name: str) -> tuple[dict, dict]:
     """(FMU parameter values, ReferenceController keyword arguments) of a named case: a configuration, maybe with the damping
     feed-forward on (``+ff-poses``, ``+ff-inputs``) and the legs' gravity feed-forward (``+legs``: leg-mass estimates off the
-    plant's by 1.2 and 0.8)."""
+    plant's by 1.2 and 0.8, with the legs' inertia, its estimates 1.1 times their thin rods'))."""
     from fmu.design.gains import rotation_gains
+    from fmu.feedforward import leg_inertia_estimates
     from fmu.model_description import configuration_start_values
 
     name, legs, _ = name.partition("+legs")
@@ -101,7 +104,9 @@ def _configuration(params, name: str) -> tuple[dict, dict]:
     if source:
         values.update({"ff.damping": 2.5, "base_twist_source": {"poses": 1, "inputs": 2}[source]})
     if legs:
-        values.update({"ff.cylinder_mass": 1.2 * params.legs.cylinder_mass, "ff.piston_mass": 0.8 * params.legs.piston_mass})
+        masses = (1.2 * params.legs.cylinder_mass, 0.8 * params.legs.piston_mass)
+        values.update({"ff.cylinder_mass": masses[0], "ff.piston_mass": masses[1], "ff.leg_inertia": True})
+        values["ff.cylinder_inertia"], values["ff.piston_inertia"] = (1.1 * J for J in leg_inertia_estimates(params, *masses))
     kwargs = dict(
         rotation=rotation_gains(params, base),
         internal_model=values["rot.internal_model"],
@@ -109,6 +114,8 @@ def _configuration(params, name: str) -> tuple[dict, dict]:
         base_twist_source=values["base_twist_source"],
         ff_cylinder_mass=values["ff.cylinder_mass"],
         ff_piston_mass=values["ff.piston_mass"],
+        ff_leg_inertia=values["ff.leg_inertia"],
+        ff_inertias=(values["ff.cylinder_inertia"], values["ff.piston_inertia"]),
     )
     return values, kwargs
 

@@ -27,7 +27,7 @@ def test_model_structure_declares_every_input_for_every_output(built_fmu):
     md = built_fmu.model_description
     inputs = {v for v in md.modelVariables if v.causality == "input"}
     outputs = {v for v in md.modelVariables if v.causality == "output"}
-    assert len(inputs) == 29 and len(outputs) == 12
+    assert len(inputs) == 35 and len(outputs) == 12
     assert {u.variable for u in md.outputs} == outputs
     for unknown in md.outputs:
         assert set(unknown.dependencies) == inputs
@@ -49,7 +49,8 @@ def test_simulate_fmu_standalone_with_an_input_table(built_fmu):
     rows = [(0.0, *home, *home), (t_step - 1e-6, *home, *home), (t_step, *home, *r_new), (1.0, *home, *r_new)]
     signals = np.array(rows, dtype=[("time", np.float64)] + [(n, np.float64) for n in names])
     outputs = [f"f[{i}]" for i in range(1, 7)] + [f"u_F[{i}]" for i in range(1, 4)] + ["ref.p[1]"]
-    result = simulate_fmu(str(built_fmu.path), stop_time=1.0, output_interval=T, input=signals, output=outputs)
+    legs_off = {"ff.cylinder_mass": 0.0, "ff.piston_mass": 0.0}  # the legs' weight feed-forward (on by default) aside
+    result = simulate_fmu(str(built_fmu.path), stop_time=1.0, output_interval=T, input=signals, output=outputs, start_values=legs_off)
     assert len(result) == round(1.0 / T) + 1
     first = int(np.argmax(np.abs(result["ref.p[1]"] - home[0]) > 1e-9))
     assert abs(result["time"][first] - (t_step + T)) < 1e-9

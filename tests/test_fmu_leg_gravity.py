@@ -18,13 +18,14 @@ from controller_fmu import ControllerFmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error
 
+from fmu.feedforward import leg_inertia_estimates
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
 from fmu.model_description import configuration_start_values
 from fmu.reference import ControllerInputError, ReferenceController
 from model import kinematics as kin
 from model.base_motion import BaseKinematics
 from model.multibody import MultibodyPlant
-from model.parameters import CONFIGURATIONS, FeedForward, ParameterError, StewartParameters
+from model.parameters import CONFIGURATIONS, FeedForward, LegParameters, ParameterError, StewartParameters
 from model.signals import ControllerInputs
 
 
@@ -100,12 +101,12 @@ def test_plant_leg_weight_share_is_what_the_feed_forward_adds(built_fmu, params)
     masses = {"ff.cylinder_mass": legs.cylinder_mass, "ff.piston_mass": legs.piston_mass}
     values = configuration_start_values(params)
     with_ff = ControllerFmu(built_fmu, "legs-share").start(parameters={**values, **masses})
-    without = ControllerFmu(built_fmu, "legs-share-off").start(parameters=values)
-    inputs = ControllerInputs(p, q, np.zeros(3), np.zeros(3), p_B, q_B, np.zeros(3), np.zeros(3), p)
+    without = ControllerFmu(built_fmu, "legs-share-off").start(parameters={**values, "ff.cylinder_mass": 0.0, "ff.piston_mass": 0.0})
+    inputs = ControllerInputs(p, q, *[np.zeros(3)] * 2, p_B, q_B, *[np.zeros(3)] * 4, p)
     for fmu in (with_ff, without):
         fmu.set(inputs.groups())
     a = ReferenceController(params, ff_cylinder_mass=legs.cylinder_mass, ff_piston_mass=legs.piston_mass).sample(inputs)
-    b = ReferenceController(params).sample(inputs)
+    b = ReferenceController(params, ff_cylinder_mass=0.0, ff_piston_mass=0.0).sample(inputs)
     assert not a.saturated and not b.saturated
     tol = 1e-8 * np.max(np.abs(share))
     np.testing.assert_allclose(with_ff.get("f") - without.get("f"), share, rtol=0, atol=tol)
@@ -131,18 +132,25 @@ def test_wrench_limits(params):
 
 
 # ---- the FMU's parameters ----------------------------------------------------------------------------------------------------
-def test_off_by_default_in_every_configuration(built_fmu, params):
-    """Start values 0 (off) in every configuration; the CoM distances' start values are the plant's (leg_com_distances)."""
-    assert FeedForward().cylinder_mass == 0.0 and FeedForward().piston_mass == 0.0
-    for name in CONFIGURATIONS:
-        values = configuration_start_values(params, name)
-        assert values["ff.cylinder_mass"] == 0.0 and values["ff.piston_mass"] == 0.0
+def test_start_values_per_configuration(built_fmu, params):
+    """Off in ``paper`` (and in a bare FeedForward()); in ``mechanism`` (the FMU's start values) the design-time estimates,
+    the default LegParameters' masses with their thin-rod inertias; the CoM distances' start values are the plant's
+    (leg_com_distances)."""
+    assert FeedForward().cylinder_mass == 0.0 and FeedForward().piston_mass == 0.0 and not FeedForward().leg_inertia
+    paper = configuration_start_values(params, "paper")
+    assert paper["ff.cylinder_mass"] == 0.0 and paper["ff.piston_mass"] == 0.0 and not paper["ff.leg_inertia"]
+    design = LegParameters()
+    mechanism = configuration_start_values(params, "mechanism")
+    assert (mechanism["ff.cylinder_mass"], mechanism["ff.piston_mass"]) == (design.cylinder_mass, design.piston_mass)
+    assert mechanism["ff.damping"] == design.damping and mechanism["base_twist_source"] == 2 and mechanism["ff.leg_inertia"]
+    inertias = leg_inertia_estimates(params, design.cylinder_mass, design.piston_mass)
+    assert (mechanism["ff.cylinder_inertia"], mechanism["ff.piston_inertia"]) == inertias
     start = {v.name: float(v.start) for v in built_fmu.model_description.modelVariables if v.type == "Real" and v.causality == "parameter"}
     d_c, e_p = leg_com_distances(params)
     for i in range(6):
         assert start[f"ff.cylinder_com_from_base[{i + 1}]"] == d_c[i]
         assert start[f"ff.piston_com_from_top[{i + 1}]"] == e_p[i]
-    assert start["ff.cylinder_mass"] == 0.0 and start["ff.piston_mass"] == 0.0
+    assert (start["ff.cylinder_mass"], start["ff.piston_mass"]) == (design.cylinder_mass, design.piston_mass)
 
 
 def test_com_distance_parameters_are_used(built_fmu, params):
@@ -157,7 +165,7 @@ def test_com_distance_parameters_are_used(built_fmu, params):
     ref = ReferenceController(params, ff_cylinder_com_from_base=d_c, ff_piston_com_from_top=e_p, **kwargs)
     default = ReferenceController(params, **kwargs)
     p, q, p_B, q_B = _pose(rng, params)
-    inputs = ControllerInputs(p, q, np.zeros(3), np.zeros(3), p_B, q_B, np.zeros(3), np.zeros(3), p)
+    inputs = ControllerInputs(p, q, *[np.zeros(3)] * 2, p_B, q_B, *[np.zeros(3)] * 4, p)
     fmu.set(inputs.groups())
     out, other = ref.sample(inputs), default.sample(inputs)
     np.testing.assert_allclose(fmu.get("f"), out.f, rtol=1e-12, atol=1e-12)
@@ -208,7 +216,8 @@ def test_parameter_object_refuses_bad_leg_mass_estimates(params, field, value):
 
 # ---- the main job ------------------------------------------------------------------------------------------------------------
 def test_main_job_is_not_worse_with_the_legs_feed_forward(tmp_path, params):
-    """The main job (170 s, multibody plant, +6.5 kg) with the plant's leg masses as estimates against the same run without:
+    """The main job (170 s, multibody plant, +6.5 kg) as shipped (the legs' feed-forwards on, design estimates = the plant's
+    leg masses) against the same run with the leg masses' estimates 0 (weight and inertia off):
     rotation and translation attenuation and the error RMS no worse (the translation's better), and the run as clean (no
     end stop, never saturated)."""
     from pathlib import Path
@@ -221,9 +230,9 @@ def test_main_job_is_not_worse_with_the_legs_feed_forward(tmp_path, params):
     lines = text.splitlines(keepends=True)
     (at,) = [i for i, line in enumerate(lines) if line.startswith("  configuration: mechanism")]
     legs = params.legs
-    lines.insert(at + 1, f"  parameters: {{ff.cylinder_mass: {legs.cylinder_mass!r}, ff.piston_mass: {legs.piston_mass!r}}}\n")
+    lines.insert(at + 1, "  parameters: {ff.cylinder_mass: 0.0, ff.piston_mass: 0.0}\n")
     metrics = {}
-    for name, scenario in (("off", text), ("on", "".join(lines))):
+    for name, scenario in (("on", text), ("off", "".join(lines))):
         path = tmp_path / f"{name}.yaml"
         path.write_text(scenario)
         (outcome,) = run_scenario_file(path, tmp_path / name, animation=False, progress=False)

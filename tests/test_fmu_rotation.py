@@ -54,6 +54,8 @@ def _constant_twist_inputs(params, k: int, v_B: np.ndarray, w_B: np.ndarray) -> 
         base_q=q_B,
         base_v=v_B.copy(),
         base_omega=R_B.T @ w_B,  # body frame
+        base_a=np.zeros(3),  # a constant twist
+        base_omega_dot=np.zeros(3),
         ref_p=np.asarray(params.home_position) + p_B,
     )
 

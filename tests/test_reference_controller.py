@@ -20,6 +20,9 @@ from model.signals import ControllerInputs
 UNIT_Q = np.array([1.0, 0.0, 0.0, 0.0])
 PAPER = StewartParameters().controller.configurations["paper"].rotation  # eq. (22)'s k1, k2 on the bare top
 
+NO_FF = {"ff_damping": 0.0, "ff_cylinder_mass": 0.0, "ff_piston_mass": 0.0}
+"""the legs' feed-forwards off: the rigid plant's legs are massless, and these checks are of the feedback laws"""
+
 
 def _paper_gains(k1: float = PAPER.k1, k2: float = PAPER.k2) -> RotationGains:
     """Eq. (22) alone with the same k1, k2 on every axis (the ``paper`` configuration's form)."""
@@ -42,6 +45,8 @@ def _inputs(params: StewartParameters, dp=(0.0, 0.0, 0.0), v=(0.0, 0.0, 0.0), q=
         base_q=UNIT_Q.copy(),
         base_v=np.zeros(3),
         base_omega=np.zeros(3),
+        base_a=np.zeros(3),
+        base_omega_dot=np.zeros(3),
         ref_p=home.copy(),
     )
     fields.update(over)
@@ -98,7 +103,7 @@ def _run_point_mass(params, ctrl, plant, duration: float, ref=(0.0, 0.0, 0.0)):
 def test_reference_loop_equals_the_verified_sampled_matrix(params):
     """States of controller + ZOH double integrator (no gravity) follow the 21 x 21 expm-built transition exactly."""
     p = params.with_updates({"controller": {"gravity_feedforward": False}})
-    ctrl = ReferenceController(p)
+    ctrl = ReferenceController(p, **NO_FF)
     m = 4.0
     Phi = sampled_translation_matrix(ctrl.K, m, p)
     plant = PointMass(m, 0.0)
@@ -118,7 +123,7 @@ def _rejection(params, force, plant_mass: float, periods: int, gravity: bool = F
     p = params if gravity else params.with_updates({"controller": {"gravity_feedforward": False}})
     plant = PointMass(plant_mass, p.gravity if gravity else 0.0, force)
     period = 2 * math.pi / p.sigma_p
-    err, _, _ = _run_point_mass(p, ReferenceController(p), plant, periods * period)
+    err, _, _ = _run_point_mass(p, ReferenceController(p, **NO_FF), plant, periods * period)
     n_period = round(period / p.controller.sample_period)
     return np.abs(err[:n_period]).max(axis=0), np.abs(err[-n_period:]).max(axis=0)
 
@@ -163,7 +168,7 @@ def test_quaternion_law_brings_a_30_degree_tilt_to_rest_on_the_rigid_plant(param
     axis = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
     half = math.radians(30.0) / 2
     plant.q = np.concatenate([[math.cos(half)], math.sin(half) * axis])
-    ctrl = ReferenceController(params, rotation=rotation_gains(params, "paper"))
+    ctrl = ReferenceController(params, **NO_FF, rotation=rotation_gains(params, "paper"))
     tilt = []
     for _ in range(round(6.0 / T)):
         tilt.append(2 * math.asin(min(1.0, np.linalg.norm(plant.q[1:]))))
@@ -182,7 +187,7 @@ def _small_roll_error(params: StewartParameters, theta0: float = 0.01, steps: in
     T = params.controller.sample_period
     plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4)
     plant.q = np.array([math.cos(theta0 / 2), math.sin(theta0 / 2), 0.0, 0.0])
-    ctrl = ReferenceController(params, rotation=_paper_gains())
+    ctrl = ReferenceController(params, **NO_FF, rotation=_paper_gains())
     M = sampled_rotation_matrix(params.top.inertia[0], PAPER.k1, PAPER.k2, T)
     x = np.array([theta0, 0.0])
     worst = 0.0
@@ -217,7 +222,7 @@ def _small_yaw_run(params: StewartParameters, theta0: float = 0.005, steps: int 
     # the loop's own dynamics, unbounded: a diverging yaw would otherwise end on the end stops (model.end_stops)
     plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4, end_stops=False)
     plant.q = np.array([math.cos(theta0 / 2), 0.0, 0.0, math.sin(theta0 / 2)])
-    ctrl = ReferenceController(params, rotation=_paper_gains() if rotation is None else rotation)
+    ctrl = ReferenceController(params, **NO_FF, rotation=_paper_gains() if rotation is None else rotation)
     yaw = np.empty(steps)
     for k in range(steps):
         o = plant.outputs()
@@ -265,7 +270,7 @@ def test_held_load_yaw_on_the_rigid_plant_follows_the_sampled_model_with_kappa(p
 
 def test_quaternion_sign_ambiguity_gives_the_same_torque(params):
     """Eq. (22) with sgn(eta): q and -q (the same rotation) command the same u_tau and leg forces."""
-    ctrl = ReferenceController(params, rotation=_paper_gains())
+    ctrl = ReferenceController(params, **NO_FF, rotation=_paper_gains())
     q = np.array([math.cos(0.2), math.sin(0.2), 0.0, 0.0])
     a = ctrl.sample(_inputs(params, q=q, omega=(0.1, -0.2, 0.3)))
     b = ctrl.sample(_inputs(params, q=-q, omega=(0.1, -0.2, 0.3)))
@@ -276,7 +281,7 @@ def test_quaternion_sign_ambiguity_gives_the_same_torque(params):
 
 def test_leg_forces_produce_the_commanded_wrench(params):
     """J_T^T f reproduces [u_F; R u_tau] at a tilted, displaced pose with a moved base (the Jacobian path)."""
-    ctrl = ReferenceController(params)
+    ctrl = ReferenceController(params, **NO_FF)
     q = kin.rot_to_quat(kin.euler_to_rot([0.1, -0.05, 0.2]))
     q_B = kin.rot_to_quat(kin.euler_to_rot([0.05, 0.1, 0.0]))
     inp = _inputs(params, dp=(0.01, -0.005, 0.003), q=q, omega=(0.2, 0.0, -0.1), base_p=np.array([0.0, 0.0, 0.004]), base_q=q_B)
@@ -308,7 +313,7 @@ def test_anti_windup_holds_integrators_and_resonators_during_saturation(params):
     step = (0.04, 0.0, 0.0)
     runs = {}
     for name, cls in (("aw", ReferenceController), ("none", _NoAntiWindup)):
-        runs[name] = _run_point_mass(p, cls(p), PointMass(p.top.mass, 0.0), 15.0, ref=step)
+        runs[name] = _run_point_mass(p, cls(p, **NO_FF), PointMass(p.top.mass, 0.0), 15.0, ref=step)
     err, states, sat = runs["aw"]
     assert sat[:40].all() and 40 < sat.sum() < 0.5 * sat.size  # saturated at first, not for ever
     held = np.flatnonzero(sat[:-1])
@@ -325,7 +330,7 @@ def test_anti_windup_holds_integrators_and_resonators_during_saturation(params):
 # ---- bad inputs -------------------------------------------------------------------------------
 def test_bad_inputs_name_the_variable(params):
     """NaN, a far-from-unit quaternion and a singular J_T raise ControllerInputError naming the FMU variable."""
-    ctrl = ReferenceController(params)
+    ctrl = ReferenceController(params, **NO_FF)
     with pytest.raises(ControllerInputError, match=r"top\.v\[2\] = nan"):
         ctrl.sample(_inputs(params, v=(0.0, math.nan, 0.0)))
     with pytest.raises(ControllerInputError, match=r"base\.q = .*norm 1\.01"):
@@ -340,7 +345,7 @@ def test_bad_inputs_name_the_variable(params):
 
 def test_nearly_unit_quaternion_is_renormalised(params):
     """|q| within 1e-3 of one is accepted and gives exactly the outputs of the normalised quaternion."""
-    ctrl = ReferenceController(params)
+    ctrl = ReferenceController(params, **NO_FF)
     q = np.array([math.cos(0.1), 0.0, math.sin(0.1), 0.0])
     a = ctrl.sample(_inputs(params, q=q * 1.0009))
     b = ctrl.sample(_inputs(params, q=q))
@@ -348,7 +353,7 @@ def test_nearly_unit_quaternion_is_renormalised(params):
 
 
 def test_advance_before_sample_is_an_error(params):
-    ctrl = ReferenceController(params)
+    ctrl = ReferenceController(params, **NO_FF)
     with pytest.raises(RuntimeError, match="sample"):
         ctrl.advance()
     ctrl.sample(_inputs(params, dp=(0.001, 0, 0)))
