@@ -3,7 +3,7 @@
 The FMI 3.0 variant, the Windows binary and the SSP parameter sets are checked against the FMI 2.0 FMU by replaying
 the same input sequence through both (tests/test_fmu_win64.py, tests/test_fmu3.py, tests/test_fmu_ssp.py). That
 sequence is the one the FMU is given in a run of ``cosim/scenarios/paper_controlled_multibody.yaml``, shortened: a
-proxy around the run's controller stores every ``fmi2SetReal`` of the inputs (the 29 values in value-reference order,
+proxy around the run's controller stores every ``fmi2SetReal`` of the inputs (the 35 values in value-reference order,
 :data:`model.signals.INPUTS`) before it forwards the call. Only the part from ``--keep-from`` is kept (the payload
 ramp before it is slow and smooth; the waves start at 40 s), so the replay starts its controller fresh on inputs
 from the middle of a run, which is just as good a test of two implementations agreeing.
@@ -49,7 +49,7 @@ class _RecordingController:
 
 
 def record_main_job(duration: float, keep_from: float, scenario: Path = MAIN_JOB) -> dict[str, np.ndarray | str | float]:
-    """The FMU inputs of ``scenario`` run for ``duration`` s, from ``keep_from`` s on: arrays ``t``, ``inputs`` (N x 29), and
+    """The FMU inputs of ``scenario`` run for ``duration`` s, from ``keep_from`` s on: arrays ``t``, ``inputs`` (N x 35), and
     the configuration name and communication step the run used."""
     from cosim.master import run_cosimulation
     from cosim.runner import load, prepare
@@ -75,7 +75,7 @@ def record_main_job(duration: float, keep_from: float, scenario: Path = MAIN_JOB
 
 
 def load_recording(path: Path = DEFAULT_RECORDING) -> dict[str, np.ndarray | str | float]:
-    """A recording written by :func:`main`: ``t`` [s], ``inputs`` (N x 29), ``configuration``, ``H`` [s], ``scenario``."""
+    """A recording written by :func:`main`: ``t`` [s], ``inputs`` (N x 35), ``configuration``, ``H`` [s], ``scenario``."""
     with np.load(path, allow_pickle=False) as data:
         out = {name: data[name] for name in data.files}
     for name in ("configuration", "scenario"):

@@ -3,7 +3,7 @@
 Prints, in microseconds per communication step (goal: the FMU's own cost < 5 us):
 
 - the controller math alone (``controller_sample`` + ``controller_advance``), and
-- one FMI cycle in C (fmi2SetReal of the 29 inputs, fmi2GetReal of the 12 outputs,
+- one FMI cycle in C (fmi2SetReal of the 35 inputs, fmi2GetReal of the 12 outputs,
   fmi2DoStep of T), both from a small C harness compiled against the .fmu's ``sources/``;
 - the same cycle through fmpy's high layer and through its low layer with preallocated
   ctypes arrays, and fmpy's per-call overhead (an empty fmi2GetReal);

@@ -6,7 +6,7 @@ parameter values (:func:`fmu.model_description.configuration_start_values`), so 
 ``StewartController.ssp`` holds the FMU (``resources/StewartController.fmu``), both ``.ssv`` files and a
 ``SystemStructure.ssd`` whose one component, the controller, binds one of them (``--configuration``, default the
 parameters' default configuration). An SSP-capable tool switches configurations by pointing the binding's ``source`` at
-the other file, without rebuilding the FMU. The SSD declares the component's 29 inputs and 12 outputs as connectors.
+the other file, without rebuilding the FMU. The SSD declares the component's 35 inputs and 12 outputs as connectors.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Replay a recorded input sequence through the controller FMU (FMI 2.0 or the FMI 3.0 variant) and collect its outputs.
 
 The recording is the FMU's inputs in a run of the main job (``tests/data/main_job_inputs.npz``, written by
-``python -m cosim.recording``). Every replay makes the calls a master makes at each communication point t_k: set the 29
+``python -m cosim.recording``). Every replay makes the calls a master makes at each communication point t_k: set the 35
 inputs, get the 12 outputs (f, u_F, u_tau), ``doStep(t_k, H)``, so two replays that agree bit for bit agree on
 everything the importer sees.
 """
@@ -25,7 +25,7 @@ Parameters = Mapping[str, float | bool | int]
 
 
 def recording() -> dict:
-    """The main job's recorded FMU inputs (``t``, ``inputs`` N x 29, ``configuration``, ``H``)."""
+    """The main job's recorded FMU inputs (``t``, ``inputs`` N x 35, ``configuration``, ``H``)."""
     return load_recording()
 
 

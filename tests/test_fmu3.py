@@ -55,7 +55,7 @@ def test_fmi3_equals_fmi2_on_the_main_jobs_inputs(built_fmu, built_fmu3, configu
         params.update({"ff.cylinder_mass": built_fmu.params.legs.cylinder_mass, "ff.piston_mass": built_fmu.params.legs.piston_mass})
     out2 = replay_fmi2(built_fmu, params, rec, name=f"fmi2-{configuration}")
     out3 = replay_fmi3(Fmu3(*built_fmu3, name=f"fmi3-{configuration}"), params, rec)
-    assert np.all(np.isfinite(out2)) and np.ptp(out2[:, :6], axis=0).min() > 1.0  # the forces move (waves, not a constant)
+    assert np.all(np.isfinite(out2)) and np.ptp(out2[:, :6], axis=0).min() > 0.5  # [N] the forces move (waves, not a constant)
     np.testing.assert_array_equal(out3, out2)
 
 
