@@ -74,6 +74,12 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "ff.piston_com_from_top": (0.0, 100.0),
     "ff.cylinder_inertia": (0.0, 1e4),
     "ff.piston_inertia": (0.0, 1e4),
+    "freq.min_ratio": (0.01, 1.0),
+    "freq.max_ratio": (1.0, 100.0),
+    "freq.gain": (0.0, 100.0),
+    "freq.bandwidth": (1e-3, 10.0),
+    "freq.max_rate": (0.0, 10.0),
+    "freq.min_amplitude": (1e-9, 1e3),
     "m_design": (1e-3, 1e4),
     "g": (0.0, 100.0),
     "f_max": (1e-3, 1e9),
@@ -115,6 +121,7 @@ _UNITS: dict[str, dict[str, int]] = {
     "m/s2": {"m": 1, "s": -2},
     "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
+    "1/s": {"s": -1},
     "kg.m2": {"kg": 1, "m": 2},
     "N": {"kg": 1, "m": 1, "s": -2},
     "N.m": {"kg": 1, "m": 2, "s": -2},
@@ -230,6 +237,25 @@ def configuration_start_values(params: StewartParameters, configuration: str | N
     values["ff.leg_inertia"] = bool(ff.leg_inertia)
     values["ff.cylinder_inertia"], values["ff.piston_inertia"] = leg_inertia_estimates(params, ff.cylinder_mass, ff.piston_mass)
     return values
+
+
+_FREQUENCY: dict[str, tuple[str | None, str]] = {
+    "min_ratio": (None, "lower bound of the deck-frequency estimate, in multiples of sigma_r"),
+    "max_ratio": (None, "upper bound of the deck-frequency estimate, in multiples of sigma_r"),
+    "gain": (None, "the frequency-locked loop's adaptation gain"),
+    "bandwidth": (None, "band-pass damping of each leg's generalised integrator in the frequency-locked loop"),
+    "max_rate": ("1/s", "largest rate of change of the resonators' frequency, in multiples of sigma_r per second"),
+    "min_amplitude": ("m/s", "deck leg-rate amplitude below which the frequency-locked loop stops adapting"),
+}
+
+
+def _add_frequency_tracking(t: _Table, params: StewartParameters) -> None:
+    """The deck-frequency estimator's parameters (fmu/CONTROLLER.md, step 12)."""
+    f = params.controller.frequency
+    description = "the resonators follow the deck frequency estimated from base.v, base.omega (0: sigma_r, fixed)"
+    t.add("freq.track", "parameter", "params.freq_track", [1.0 if f.track else 0.0], 1, None, description, kind="Boolean")
+    for name, (unit, text) in _FREQUENCY.items():
+        t.add(f"freq.{name}", "parameter", f"params.freq_{name}", [float(getattr(f, name))], 1, unit, text)
 
 
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
@@ -353,6 +379,7 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         ("ff.piston_com_from_top", "params.ff_piston_com_from_top", e_p, "piston's CoM from the top anchor T_i"),
     ):
         t.add(name, "parameter", field, values, 6, "m", f"leg-mass feed-forward: distance along leg i of the {where}", shape=(6,))
+    _add_frequency_tracking(t, params)
     t.add(
         "m_design",
         "parameter",

@@ -26,10 +26,11 @@ import numpy as np
 
 from fmu.design.rotation import RotationGains
 from fmu.feedforward import leg_inertia_estimates, legs_inertia_wrench
+from fmu.frequency import FrequencyEstimator
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
 from fmu.model_description import BASE_TWIST_SOURCES, check_parameter
 from model import kinematics as kin
-from model.parameters import RESONATORS, RotationDesign, StewartParameters
+from model.parameters import RESONATORS, FrequencyTracking, RotationDesign, StewartParameters
 from model.signals import INPUTS, ControllerInputs
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
@@ -129,6 +130,7 @@ class ReferenceController:
         ff_piston_com_from_top: np.ndarray | None = None,
         ff_leg_inertia: bool | None = None,
         ff_inertias: tuple[float, float] | None = None,
+        frequency: FrequencyTracking | None = None,
     ) -> None:
         if K is None:
             from fmu.design.gains import translation_gain
@@ -194,6 +196,13 @@ class ReferenceController:
         self.ff_inertias = (float(inertias[0]), float(inertias[1]))
         _check_value("ff.cylinder_inertia", self.ff_inertias[0])
         _check_value("ff.piston_inertia", self.ff_inertias[1])
+        tracking = c.frequency if frequency is None else frequency
+        for name in ("min_ratio", "max_ratio", "gain", "bandwidth", "max_rate", "min_amplitude"):
+            _check_value(f"freq.{name}", float(getattr(tracking, name)))
+        self.frequency = FrequencyEstimator(params.sigma_r, self.T, tracking)
+        if tracking.track:
+            self._check_nyquist(tracking.max_ratio * params.sigma_r)
+        self._ldot_B = np.zeros(6)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
         self.rot_state = np.zeros((3, 2 * RESONATORS))
@@ -226,6 +235,7 @@ class ReferenceController:
         self._e = None
         self._base_pose = None
         self._saturated = False
+        self.frequency.reset()
 
     def sample(self, inputs: ControllerInputs) -> ControllerOutputs:
         """Steps 1-8 of CONTROLLER.md at a sample instant."""
@@ -242,8 +252,11 @@ class ReferenceController:
         p_B, q_B = x["base_p"], x["base_q"]
         J = self._checked_jacobian(p, q, p_B, q_B)  # step 6
         f = np.linalg.solve(J.T, np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau]))  # step 7
-        if self.ff_damping > 0.0 and self.base_twist_source != 0:  # step 7b
-            f = f + self.ff_damping * self.deck_leg_rates(p, q, p_B, q_B, *self.base_twist(x))
+        ldot_B = np.zeros(6)
+        if self.base_twist_source != 0 and (self.ff_damping > 0.0 or self.frequency.tracking.track):  # step 7b (and 12's input)
+            ldot_B = self.deck_leg_rates(p, q, p_B, q_B, *self.base_twist(x))
+            if self.ff_damping > 0.0:
+                f = f + self.ff_damping * ldot_B
         if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:  # steps 7c, 7d
             W = self.legs_gravity_wrench(p, q, p_B, q_B)
             if self.ff_leg_inertia:
@@ -259,6 +272,7 @@ class ReferenceController:
             )
         self._e, self._e_rot, self._saturated = e, e_rot, saturated
         self._base_pose = (p_B, q_B)
+        self._ldot_B = ldot_B
         return ControllerOutputs(f=f, u_F=u_F, u_tau=u_tau, saturated=saturated)
 
     def base_twist(self, x: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -328,7 +342,7 @@ class ReferenceController:
         if self._e is None:
             raise RuntimeError("advance() needs a sample() at the current instant first")
         gain = 0.0 if self._saturated else 1.0
-        sigma_r = self.params.sigma_r
+        sigma_r = self.frequency.sigma  # params.sigma_r unless the resonators follow the deck (step 12)
         for j in range(3):  # step 9
             for h in range(2):
                 k = 4 * j + 2 * h
@@ -342,6 +356,7 @@ class ReferenceController:
                     )
         if self.base_twist_source == 1:  # step 11
             self._prev_base = self._base_pose
+        self.frequency.advance(self._ldot_B)  # step 12
 
 
 def _resonator_step(x: np.ndarray, w: float, T: float, e: float) -> np.ndarray:

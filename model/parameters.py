@@ -26,6 +26,7 @@ __all__ = [
     "ControllerConfiguration",
     "ControllerDesign",
     "FeedForward",
+    "FrequencyTracking",
     "LegParameters",
     "PaperRotation",
     "ParameterError",
@@ -177,6 +178,21 @@ class FeedForward(_Frozen):
         return self
 
 
+class FrequencyTracking(_Frozen):
+    """The internal model that follows the sea (fmu/CONTROLLER.md, step 12; :mod:`fmu.frequency`): a frequency-locked loop on
+    the deck's leg rates re-tunes the translation and rotation resonators at every sample, within a design range of
+    sigma_r and at a bounded rate. ``track = False`` keeps the fixed sigma_r (bit for bit the fixed-frequency controller).
+    The loop needs the deck's twist (a configuration's ``base_twist_source``); without one it stays at sigma_r."""
+
+    track: bool = Field(True, description="re-tune the resonators to the estimated deck frequency")
+    min_ratio: float = Field(0.7, ge=0.01, le=1.0, description="lower bound of the estimate, in multiples of sigma_r")
+    max_ratio: float = Field(1.4, ge=1.0, le=100.0, description="upper bound of the estimate, in multiples of sigma_r")
+    gain: float = Field(0.2, ge=0.0, le=100.0, description="the frequency-locked loop's adaptation gain")
+    bandwidth: float = Field(0.3, ge=1e-3, le=10.0, description="band-pass damping k of each leg's generalised integrator")
+    max_rate: float = Field(0.03, ge=0.0, le=10.0, description="[1/s] largest rate of change of sigma_hat / sigma_r")
+    min_amplitude: float = Field(2e-3, ge=1e-9, le=1e3, description="[m/s] leg-rate amplitude below which the loop stops adapting")
+
+
 class ControllerConfiguration(_Frozen):
     """A named set of controller settings (selected by ``controller.configuration`` in a scenario)."""
 
@@ -229,6 +245,7 @@ class ControllerDesign(_Frozen):
     K: tuple[tuple[float, ...], ...] | None = None
     configurations: dict[str, ControllerConfiguration] = Field(default_factory=lambda: dict(CONFIGURATIONS))
     configuration: str = Field(DEFAULT_CONFIGURATION, description="the configuration the FMU's start values take")
+    frequency: FrequencyTracking = FrequencyTracking()
 
     @model_validator(mode="after")
     def _known_configuration(self) -> ControllerDesign:

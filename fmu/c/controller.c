@@ -2,6 +2,7 @@
 #include "controller.h"
 
 #include "feedforward.h"
+#include "frequency.h"
 
 #include <math.h>
 
@@ -280,12 +281,12 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
     for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
     base_twist(p, state, in, q_B, R_B, deck.v, deck.w);
-    if (p->ff_damping > 0.0 && p->base_twist_source != 0) {
+    if (p->base_twist_source != 0 && (p->ff_damping > 0.0 || p->freq_track)) { /* the rates also drive step 12 */
         for (i = 0; i < N; i++) {
             double m[3];
             cross(legs.a_B[i], legs.n[i], m);
             sample->ldot_B[i] = -dot(legs.n[i], deck.v) - dot(m, deck.w);
-            w[i] += p->ff_damping * sample->ldot_B[i];
+            if (p->ff_damping > 0.0) w[i] += p->ff_damping * sample->ldot_B[i];
         }
     }
 
@@ -337,22 +338,36 @@ static void resonator_step(double x[2], double wr, double T, double e) {
 
 void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample) {
     const double gain = sample->saturated ? 0.0 : 1.0; /* anti-windup: drop the input terms */
+    const double sigma = frequency_current(p, state); /* p->sigma_r unless the resonators follow the deck (step 12) */
     int axis, h;
     for (h = 1; h <= 2; h++) {
-        for (axis = 0; axis < 3; axis++) resonator_step(state->x + 4 * axis + 2 * (h - 1), h * p->sigma_r, p->T, gain * sample->e[axis]);
+        for (axis = 0; axis < 3; axis++) resonator_step(state->x + 4 * axis + 2 * (h - 1), h * sigma, p->T, gain * sample->e[axis]);
     }
     for (axis = 0; axis < 3; axis++) state->x[12 + axis] += gain * p->T * sample->e[axis];
     if (p->internal_model) {
         for (axis = 0; axis < 3; axis++) {
             for (h = 0; h < CONTROLLER_RESONATORS; h++)
-                resonator_step(state->x_rot[axis] + 2 * h, p->rot_ratio[h] * p->sigma_r, p->T, gain * sample->e_rot[axis]);
+                resonator_step(state->x_rot[axis] + 2 * h, p->rot_ratio[h] * sigma, p->T, gain * sample->e_rot[axis]);
         }
     }
+    frequency_advance(p, state, sample->ldot_B);
     if (p->base_twist_source == 1) {
         for (axis = 0; axis < 3; axis++) state->prev_base_p[axis] = sample->base_p[axis];
         for (h = 0; h < 4; h++) state->prev_base_q[h] = sample->base_q[h];
         state->prev_base_valid = 1;
     }
+}
+
+int controller_tracked_resonators_below_nyquist(const ControllerParams *p, int *bad) {
+    const double pi = 3.14159265358979323846;
+    int h;
+    for (h = 0; h < CONTROLLER_RESONATORS; h++) {
+        if (!(p->rot_ratio[h] * p->freq_max_ratio * p->sigma_r < pi / p->T)) {
+            *bad = h;
+            return 0;
+        }
+    }
+    return 1;
 }
 
 int controller_resonators_below_nyquist(const ControllerParams *p, int *bad) {

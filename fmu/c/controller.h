@@ -36,6 +36,13 @@ typedef struct {
     int ff_leg_inertia;       /* nonzero (with a leg mass > 0): the legs' inertia under the deck's motion fed forward too (step 7d) */
     double ff_cylinder_inertia; /* [kg m^2] estimate of the cylinder's inertia across the leg, about its CoM (step 7d) */
     double ff_piston_inertia;   /* [kg m^2] estimate of the piston's inertia across the leg, about its CoM (step 7d) */
+    int freq_track;           /* nonzero: the resonators follow the estimated deck frequency (step 12); 0: sigma_r, fixed */
+    double freq_min_ratio;    /* lower bound of the estimate, in multiples of sigma_r */
+    double freq_max_ratio;    /* upper bound of the estimate, in multiples of sigma_r */
+    double freq_gain;         /* frequency-locked loop's adaptation gain [-] */
+    double freq_bandwidth;    /* band-pass damping of each leg's generalised integrator [-] */
+    double freq_max_rate;     /* [1/s] largest rate of change of sigma_hat / sigma_r */
+    double freq_min_amplitude; /* [m/s] leg-rate amplitude below which the loop stops adapting (its normalisation floor) */
     double m_design;          /* [kg] design mass for the gravity feedforward */
     double g;                 /* [m/s^2] gravity */
     int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
@@ -74,6 +81,9 @@ typedef struct {
     double prev_base_p[3];
     double prev_base_q[4];
     int prev_base_valid;
+    double freq_sogi[CONTROLLER_LEGS][2]; /* per leg the band-passed deck leg rate and its quadrature (step 12) */
+    double freq_dk_fll; /* the loop's frequency offset: its frequency is sigma_r (1 + freq_dk_fll) */
+    double freq_dk;     /* the resonators' offset, rate-limited towards freq_dk_fll: sigma_hat = sigma_r (1 + freq_dk) */
 } ControllerState;
 
 /* What one sample leaves for the state update and for diagnostics. */
@@ -116,5 +126,8 @@ int controller_all_finite(const double *x, int n);
 
 /* 0 if rot.ratio[h] sigma_r is at or above pi / T (Nyquist); *bad = the 0-based ratio. */
 int controller_resonators_below_nyquist(const ControllerParams *p, int *bad);
+
+/* The same at the top of the deck-frequency estimate's range, rot.ratio[h] freq.max_ratio sigma_r < pi / T. */
+int controller_tracked_resonators_below_nyquist(const ControllerParams *p, int *bad);
 
 #endif

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "fmu_model.h"
+#include "frequency.h"
 
 double model_sample_period(const ModelData *data) { return data->params.T; }
 
@@ -53,6 +54,13 @@ static FmuStatus check_rules(ModelInstance *inst, const char *function, const Mo
                 function, p->sigma_r, 0.5 * PI / p->T, p->T);
         return FMU_ERROR;
     }
+    if (p->freq_track && !(p->freq_max_ratio * p->sigma_r <= 0.5 * PI / p->T && controller_tracked_resonators_below_nyquist(p, &h))) {
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
+                "%s: freq.max_ratio = %.16g: the resonators at freq.max_ratio * sigma_r = %.16g rad/s (times 2 and rot.ratio[h]) must "
+                "stay below the Nyquist frequency pi / T = %.16g rad/s (T = %.16g s)",
+                function, p->freq_max_ratio, p->freq_max_ratio * p->sigma_r, PI / p->T, p->T);
+        return FMU_ERROR;
+    }
     if (controller_resonators_below_nyquist(p, &h)) return FMU_OK;
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
             "%s: rot.ratio[%d] = %.16g: rot.ratio[%d] * sigma_r = %.16g rad/s is at or above the Nyquist frequency pi / T = %.16g rad/s "
@@ -67,6 +75,7 @@ FmuStatus model_check_parameters(ModelInstance *inst, const char *function, cons
         const size_t ratio = offsetof(ModelData, params.rot_ratio);
         const size_t o = changed->offset;
         const int relevant = o == offsetof(ModelData, params.T) || o == offsetof(ModelData, params.sigma_r) ||
+                             o == offsetof(ModelData, params.freq_track) || o == offsetof(ModelData, params.freq_max_ratio) ||
                              (o >= ratio && o < ratio + sizeof(((ControllerParams *)0)->rot_ratio));
         if (!relevant) return FMU_OK;
     }
@@ -84,6 +93,7 @@ FmuStatus model_check_state(ModelInstance *inst, const char *function, const Mod
     else if (!controller_all_finite(&st->x_rot[0][0], 3 * CONTROLLER_ROT_STATES)) bad = "state.x_rot (rotation resonators)";
     else if (!controller_all_finite(st->prev_base_p, 3) || !controller_all_finite(st->prev_base_q, 4)) bad = "state.prev_base (previous base pose)";
     else if (!is_flag(st->prev_base_valid)) bad = "state.prev_base_valid (0 or 1)";
+    else if (!frequency_state_valid(&d->params, st)) bad = "state.freq_* (deck-frequency estimator, within freq.min_ratio .. freq.max_ratio)";
     else if (!controller_all_finite(s->e, 3) || !controller_all_finite(s->e_rot, 3)) bad = "sample.e, sample.e_rot (held errors)";
     else if (!controller_all_finite(s->base_p, 3) || !controller_all_finite(s->base_q, 4)) bad = "sample.base (this sample's base pose)";
     else if (!controller_all_finite(s->ldot_B, CONTROLLER_LEGS)) bad = "sample.ldot_B (deck leg rates)";
