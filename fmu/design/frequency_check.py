@@ -1,0 +1,77 @@
+"""The six-axis loop check over the deck-frequency estimator's range (fmu/CONTROLLER.md, step 12; fmu/DESIGN_NOTES.md).
+
+The resonators follow ``sigma_hat`` in ``[min_ratio, max_ratio] sigma_r`` with the designed gains K and K_rot unchanged, so
+the loop of :mod:`fmu.design.loop_check` is checked twice over that range:
+
+* frozen: at each ratio of a grid, every case of the uncertainty set with the resonators at ``ratio * sigma_r``
+  (:func:`frozen_grid`): the worst spectral radius must stay below 1;
+* moving: a frozen-stable loop can still be destabilised by a fast enough variation. The estimator's rate bound
+  ``max_rate`` caps it, and the check is the worst such variation it allows, repeated for ever: a triangle sweep
+  ``min_ratio -> max_ratio -> min_ratio`` at exactly ``max_rate`` (quantised in steps of ``step`` with the matching
+  dwell), a periodic system whose monodromy matrix (the product of the transitions over one sweep) must have a spectral
+  radius below 1 (:func:`swept_radius`; per sample: that radius to the power 1 / samples per sweep).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fmu.design.loop_check import LAG, LoopCase, check_loop, extreme_base_poses, plant_model, sampled_loop, uncertainty_grid
+from fmu.design.rotation import RotationGains
+from model.parameters import StewartParameters
+
+__all__ = ["FrozenPoint", "frozen_grid", "swept_radius"]
+
+
+@dataclass(frozen=True)
+class FrozenPoint:
+    """The worst case of the uncertainty set with the resonators frozen at ``ratio`` sigma_r."""
+
+    ratio: float
+    case: LoopCase
+    radius: float
+
+
+def _at(params: StewartParameters, ratio: float) -> StewartParameters:
+    return params.with_updates({"controller": {"sigma_r": ratio * params.sigma_r}})
+
+
+def frozen_grid(
+    params: StewartParameters, K: np.ndarray, rot: RotationGains, ratios: list[float], cases: list[LoopCase] | None = None
+) -> list[FrozenPoint]:
+    """The worst spectral radius over ``cases`` (default the whole uncertainty set) at each frozen ratio."""
+    cases = uncertainty_grid(params) if cases is None else cases
+    out = []
+    for r in ratios:
+        case, radius = check_loop(_at(params, r), K, rot, cases).worst
+        out.append(FrozenPoint(r, case, radius))
+    return out
+
+
+def swept_radius(
+    params: StewartParameters, K: np.ndarray, rot: RotationGains, case: LoopCase, rate: float | None = None, step: float = 0.005
+) -> float:
+    """Per-sample spectral radius of the loop of ``case`` with the resonators swept over the estimator's range and back at
+    ``rate`` [1/s] (default the estimator's ``max_rate``), periodically (module docstring)."""
+    f = params.controller.frequency
+    rate = f.max_rate if rate is None else rate
+    T = params.controller.sample_period
+    dwell = max(1, round(step / (rate * T)))
+    levels = np.arange(f.min_ratio, f.max_ratio + 0.5 * step, step)
+    plant = plant_model(params, case.mass, case.damping, case.leg_scale, extreme_base_poses(params)[case.pose])
+    timing = {"delay": 1 if case.timing == "delay" else 0, "lag": LAG if case.timing == "lag" else 0.0}
+    monodromy: np.ndarray | None = None
+    log_scale, samples = 0.0, 0
+    for r in [*levels, *levels[::-1]]:
+        Z = np.linalg.matrix_power(sampled_loop(_at(params, float(r)), K, rot, plant, **timing), dwell)
+        monodromy = Z if monodromy is None else Z @ monodromy
+        norm = float(np.max(np.abs(monodromy)))
+        monodromy /= norm  # keep the product representable; its scale is carried in log_scale
+        log_scale += math.log(norm)
+        samples += dwell
+    assert monodromy is not None
+    radius = float(np.max(np.abs(np.linalg.eigvals(monodromy))))
+    return math.exp((log_scale + math.log(radius)) / samples)
