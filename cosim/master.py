@@ -103,6 +103,10 @@ class NoiseLevels:
     top_angular_velocity_rad_s: float = 0.0
     base_position_m: float = 0.0
     base_rotation_rad: float = 0.0
+    base_velocity_m_s: float = 0.0
+    base_angular_velocity_rad_s: float = 0.0
+    base_acceleration_m_s2: float = 0.0
+    base_angular_acceleration_rad_s2: float = 0.0
 
     @property
     def any(self) -> bool:
@@ -154,10 +158,10 @@ class MeasurementChannel:
             top_omega=jitter(m.top_omega, n.top_angular_velocity_rad_s),
             base_p=jitter(m.base_p, n.base_position_m),
             base_q=_perturb_rotation(m.base_q, n.base_rotation_rad, rng) if n.base_rotation_rad > 0 else m.base_q,
-            base_v=m.base_v,
-            base_omega=m.base_omega,
-            base_a=m.base_a,
-            base_omega_dot=m.base_omega_dot,
+            base_v=jitter(m.base_v, n.base_velocity_m_s),
+            base_omega=jitter(m.base_omega, n.base_angular_velocity_rad_s),
+            base_a=jitter(m.base_a, n.base_acceleration_m_s2),
+            base_omega_dot=jitter(m.base_omega_dot, n.base_angular_acceleration_rad_s2),
             ref_p=m.ref_p,
         )
 

@@ -143,7 +143,10 @@ class PaperWaves:
 
     Each of the six components is ``A_k env(t) sin(c_k sigma_p (t - start))``.
     ``translation_amplitude`` [m] and ``rotation_amplitude`` [rad] are (x, y, z) and
-    (alpha, beta, gamma); ``*_ratio`` are the frequency multiples c_k of sigma_p.
+    (alpha, beta, gamma); ``*_ratio`` are the frequency multiples c_k of sigma_p. ``frequency_drift = (k_start, k_end)``
+    scales every frequency linearly from k_start to k_end over ``drift_time`` [s] after ``start`` (a ship changing
+    heading), the phase integrated: ``c_k sigma_p (k_start tau + (k_end - k_start) tau^2 / (2 drift_time))``; the
+    default (1, 1) is eq. (25) bit for bit.
     Evaluated in plain floats: the plants call it at every Runge-Kutta node, where numpy's per-call overhead dominates.
     """
 
@@ -155,9 +158,16 @@ class PaperWaves:
     start: float = 0.0
     ramp_time: float = 0.0
     position_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    frequency_drift: tuple[float, float] = (1.0, 1.0)
+    drift_time: float = 1.0
     _components: tuple[tuple[float, float], ...] = field(init=False, repr=False, compare=False)
+    _drift: tuple[float, float] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        k_start, k_end = (float(k) for k in self.frequency_drift)
+        if not (k_start > 0 and k_end > 0 and math.isfinite(k_start + k_end) and self.drift_time > 0):
+            raise ValueError(f"frequency_drift = {self.frequency_drift}: needs positive factors and drift_time > 0, got {self.drift_time}")
+        object.__setattr__(self, "_drift", (k_start, (k_end - k_start) / self.drift_time))
         amp = (*self.translation_amplitude, *self.rotation_amplitude)
         ratio = (*self.translation_ratio, *self.rotation_ratio)
         object.__setattr__(self, "_components", tuple((float(A), float(self.sigma_p * c)) for A, c in zip(amp, ratio, strict=True)))
@@ -172,12 +182,15 @@ class PaperWaves:
             de, dde = de / self.ramp_time, dde / self.ramp_time**2
         else:
             e, de, dde = 1.0, 0.0, 0.0
+        k0, rate = self._drift
+        scale, dscale = k0 * tau + 0.5 * rate * tau * tau, k0 + rate * tau  # the phase's time scale and its rate
         x, dx, ddx = [], [], []
         for A, w in self._components:
-            s, c = math.sin(w * tau), math.cos(w * tau)
+            wt, wd, wdd = w * scale, w * dscale, w * rate  # phase w scale(tau) and its two derivatives
+            s, c = math.sin(wt), math.cos(wt)
             x.append(A * e * s)
-            dx.append(A * (de * s + e * w * c))
-            ddx.append(A * (dde * s + 2 * de * w * c - e * w * w * s))
+            dx.append(A * (de * s + e * wd * c))
+            ddx.append(A * (dde * s + 2 * de * wd * c + e * (wdd * c - wd * wd * s)))
         return x, dx, ddx
 
     def __call__(self, t: float) -> BaseKinematics:
@@ -197,8 +210,10 @@ class PaperWaves:
         else:
             e, de, dde = (tau > 0.0).astype(float), 0.0, 0.0
         A, w = np.array(self._components).T[:, :, None]
-        s, c = np.sin(w * tau), np.cos(w * tau)
-        x, dx, ddx = A * e * s, A * (de * s + e * w * c), A * (dde * s + 2 * de * w * c - e * w * w * s)
+        k0, rate = self._drift
+        wt, wd, wdd = w * (k0 * tau + 0.5 * rate * tau * tau), w * (k0 + rate * tau), w * rate
+        s, c = np.sin(wt), np.cos(wt)
+        x, dx, ddx = A * e * s, A * (de * s + e * wd * c), A * (dde * s + 2 * de * wd * c + e * (wdd * c - wd * wd * s))
         q, omega, alpha = _euler_kinematics(x[3:], dx[3:], ddx[3:], xp=np)
         p = x[:3] + np.asarray(self.position_offset)[:, None]
         return np.column_stack((*p, *q, *dx[:3], *omega, *ddx[:3], *alpha))

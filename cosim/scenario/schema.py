@@ -174,6 +174,10 @@ class NoiseConfig(_Strict):
     top_angular_velocity_rad_s: FiniteFloat = Field(0.0, ge=0)
     base_position_m: FiniteFloat = Field(0.0, ge=0)
     base_rotation_rad: FiniteFloat = Field(0.0, ge=0)
+    base_velocity_m_s: FiniteFloat = Field(0.0, ge=0, description="on base.v (world)")
+    base_angular_velocity_rad_s: FiniteFloat = Field(0.0, ge=0, description="on base.omega (body)")
+    base_acceleration_m_s2: FiniteFloat = Field(0.0, ge=0, description="on base.a (world)")
+    base_angular_acceleration_rad_s2: FiniteFloat = Field(0.0, ge=0, description="on base.omega_dot (body)")
 
 
 class RealismConfig(_Strict):

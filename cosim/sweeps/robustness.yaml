@@ -60,6 +60,10 @@ axes:
               top_angular_velocity_rad_s: 1.7e-3
               base_position_m: 1.0e-4
               base_rotation_rad: 3.5e-4
+              base_velocity_m_s: 1.0e-2
+              base_angular_velocity_rad_s: 8.6e-4
+              base_acceleration_m_s2: 1.0e-2
+              base_angular_acceleration_rad_s2: 0.12
       - name: frequency_off_2pct
         labels: {set: reported, varies: "deck frequency +2 % vs internal model"}
         set: [{path: [base_motion, sigma_p], value: 1.2817698026646356}]

@@ -20,6 +20,13 @@
 #  - base position: enters only the Jacobian through the top-base geometry (the translation error uses the top's
 #    world position). A ship MRU's real-time heave (5 cm or 5 %) is meaningless at this scale; taken as 1e-4 m,
 #    the level of a lab motion simulator's own pose estimate.
+#  - the deck's velocity and acceleration (the feed-forwards' and the frequency estimator's inputs), a ship's motion
+#    reference unit of the Kongsberg Seatex MRU 5 class (5th generation product table, 2013: roll/pitch 0.02 deg, heave
+#    5 cm, acceleration 0.01 m/s^2): base acceleration 0.01 m/s^2 (that table's figure). Its angular rate comes from
+#    MEMS gyros; no MRU figure at hand, so a MEMS IMU's gyro noise density 0.007 deg/s/sqrt(Hz) (Xsens MTi-1 data
+#    sheet) times sqrt(50 Hz): 8.6e-4 rad/s. Angular acceleration: that rate differenced over T = 10 ms,
+#    sqrt(2) x 8.6e-4 / 0.01 = 0.12 rad/s^2. Velocity: no data-sheet figure either (an MRU integrates its
+#    accelerometers); taken as the acceleration accuracy over a 1 s integration, 0.01 m/s (an assumption).
 description: "Robustness (reported): measurement noise on the controller's inputs (data-sheet levels, seed 20251)"
 duration: 170.0
 plant:
@@ -46,6 +53,10 @@ realism:
     top_angular_velocity_rad_s: 1.7e-3
     base_position_m: 1.0e-4
     base_rotation_rad: 3.5e-4
+    base_velocity_m_s: 1.0e-2
+    base_angular_velocity_rad_s: 8.6e-4
+    base_acceleration_m_s2: 1.0e-2
+    base_angular_acceleration_rad_s2: 0.12
 metrics:
   settling_time: 25.0
 outputs:
