@@ -146,7 +146,9 @@ class PaperWaves:
     (alpha, beta, gamma); ``*_ratio`` are the frequency multiples c_k of sigma_p. ``frequency_drift = (k_start, k_end)``
     scales every frequency linearly from k_start to k_end over ``drift_time`` [s] after ``start`` (a ship changing
     heading), the phase integrated: ``c_k sigma_p (k_start tau + (k_end - k_start) tau^2 / (2 drift_time))``; the
-    default (1, 1) is eq. (25) bit for bit.
+    default (1, 1) is eq. (25) bit for bit. ``tones`` adds components beyond eq. (25): ``(axis, A, c)`` with axis 0-5 in the
+    order x y z alpha beta gamma, ``A`` [m or rad], ``c`` the multiple of sigma_p (drifting with the others), for a
+    disturbance away from the sea's lines such as a vessel's machinery heave.
     Evaluated in plain floats: the plants call it at every Runge-Kutta node, where numpy's per-call overhead dominates.
     """
 
@@ -160,8 +162,10 @@ class PaperWaves:
     position_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     frequency_drift: tuple[float, float] = (1.0, 1.0)
     drift_time: float = 1.0
+    tones: tuple[tuple[int, float, float], ...] = ()
     _components: tuple[tuple[float, float], ...] = field(init=False, repr=False, compare=False)
     _drift: tuple[float, float] = field(init=False, repr=False, compare=False)
+    _tones: tuple[tuple[int, float, float], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         k_start, k_end = (float(k) for k in self.frequency_drift)
@@ -171,6 +175,10 @@ class PaperWaves:
         amp = (*self.translation_amplitude, *self.rotation_amplitude)
         ratio = (*self.translation_ratio, *self.rotation_ratio)
         object.__setattr__(self, "_components", tuple((float(A), float(self.sigma_p * c)) for A, c in zip(amp, ratio, strict=True)))
+        for axis, A, c in self.tones:
+            if axis not in range(6) or not (math.isfinite(A) and math.isfinite(c) and c > 0):
+                raise ValueError(f"tone ({axis}, {A}, {c}): needs an axis 0-5, a finite amplitude and a positive frequency ratio")
+        object.__setattr__(self, "_tones", tuple((int(i), float(A), float(self.sigma_p * c)) for i, A, c in self.tones))
 
     def _signals(self, t: float) -> tuple[list[float], list[float], list[float]]:
         """The six components (x y z alpha beta gamma) and their first two time derivatives."""
@@ -191,6 +199,12 @@ class PaperWaves:
             x.append(A * e * s)
             dx.append(A * (de * s + e * wd * c))
             ddx.append(A * (dde * s + 2 * de * wd * c + e * (wdd * c - wd * wd * s)))
+        for i, A, w in self._tones:
+            wt, wd, wdd = w * scale, w * dscale, w * rate
+            s, c = math.sin(wt), math.cos(wt)
+            x[i] += A * e * s
+            dx[i] += A * (de * s + e * wd * c)
+            ddx[i] += A * (dde * s + 2 * de * wd * c + e * (wdd * c - wd * wd * s))
         return x, dx, ddx
 
     def __call__(self, t: float) -> BaseKinematics:
@@ -214,6 +228,12 @@ class PaperWaves:
         wt, wd, wdd = w * (k0 * tau + 0.5 * rate * tau * tau), w * (k0 + rate * tau), w * rate
         s, c = np.sin(wt), np.cos(wt)
         x, dx, ddx = A * e * s, A * (de * s + e * wd * c), A * (dde * s + 2 * de * wd * c + e * (wdd * c - wd * wd * s))
+        for i, a, wi in self._tones:
+            st, ct = np.sin(wi * (k0 * tau + 0.5 * rate * tau * tau)), np.cos(wi * (k0 * tau + 0.5 * rate * tau * tau))
+            wd_i = wi * (k0 + rate * tau)
+            x[i] += a * e * st
+            dx[i] += a * (de * st + e * wd_i * ct)
+            ddx[i] += a * (dde * st + 2 * de * wd_i * ct + e * (wi * rate * ct - wd_i * wd_i * st))
         q, omega, alpha = _euler_kinematics(x[3:], dx[3:], ddx[3:], xp=np)
         p = x[:3] + np.asarray(self.position_offset)[:, None]
         return np.column_stack((*p, *q, *dx[:3], *omega, *ddx[:3], *alpha))

@@ -63,10 +63,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from model.base_motion import smoothstep
+from model.base_motion import TabulatedBaseMotion, smoothstep
 from model.parameters import StewartParameters
 
 __all__ = [
@@ -78,6 +79,7 @@ __all__ = [
     "jonswap",
     "leg_excursion",
     "main",
+    "sea_state_motion",
     "write_csv",
 ]
 
@@ -269,6 +271,17 @@ def irregular_sea(
     scale = _scale_to(params, poses, max_excursion)
     poses *= scale
     return SeaRecord(t=t, poses=poses, scale=scale, max_excursion=leg_excursion(params, poses))
+
+
+def sea_state_motion(seed: int = 1, *, duration: float = 170.0, dt: float = 0.05, **options: Any) -> TabulatedBaseMotion:
+    """A scenario's ``base_motion: {type: sea_state}``: :func:`irregular_sea` over at least ``duration`` [s], splined.
+
+    The record is made a whole number of ``dt`` long and one sample past ``duration``, so that the spline's last
+    interval is no shorter than the others (``options`` are :func:`irregular_sea`'s keywords).
+    """
+    duration = _positive("duration", duration)
+    record = irregular_sea(seed, duration=(math.ceil(duration / dt + 1e-9) + 1) * dt, dt=dt, **options)
+    return TabulatedBaseMotion(record.t, record.poses)
 
 
 def write_csv(record: SeaRecord, path: str | Path) -> Path:

@@ -26,6 +26,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 
 from model.base_motion import BaseMotion, PaperWaves, StillBase, TabulatedBaseMotion
 from model.parameters import DEFAULT_CONFIGURATION, ParameterError, StewartParameters
+from model.sea_state import SeaStateError, sea_state_motion
 
 __all__ = [
     "BaseMotionConfig",
@@ -62,6 +63,7 @@ def _no_bool(value: Any) -> Any:
 
 # every number of the schema: finite (no inf / nan, also not as the strings 'inf', 'nan') and not a boolean
 FiniteFloat = Annotated[float, BeforeValidator(_no_bool), Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[float, BeforeValidator(_no_bool), Field(allow_inf_nan=False, gt=0)]
 StrictInt = Annotated[int, BeforeValidator(_no_bool)]
 PlantType = Literal["multibody", "rigid"]
 Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
@@ -114,6 +116,14 @@ class PlantConfig(_Strict):
         return self
 
 
+class ToneConfig(_Strict):
+    """One sinusoid added to eq. (25): ``amplitude`` in m (x, y, z) or rad (alpha, beta, gamma) at ``period_s``."""
+
+    axis: Literal["x", "y", "z", "alpha", "beta", "gamma"]
+    amplitude: FiniteFloat
+    period_s: PositiveFloat
+
+
 class PaperWavesConfig(_Strict):
     """Paper eq. (25) on the base (defaults are the paper's amplitudes and frequency ratios)."""
 
@@ -125,6 +135,24 @@ class PaperWavesConfig(_Strict):
     sigma_p: FiniteFloat | None = Field(None, gt=0, description="[rad/s] fundamental; None = the parameters' sigma_p")
     start: FiniteFloat = Field(0.0, ge=0, description="[s] time the waves start")
     ramp_time: FiniteFloat = Field(0.0, ge=0, description="[s] smooth ramp-in of the wave amplitude")
+    frequency_drift: tuple[PositiveFloat, PositiveFloat] = Field(
+        (1.0, 1.0), description="[k_start, k_end]: every frequency scaled linearly from k_start to k_end from start to the run's end"
+    )
+    tones: list[ToneConfig] = Field(default_factory=list, description="components beyond eq. (25), e.g. a machinery heave")
+
+
+class SeaStateConfig(_Strict):
+    """An irregular sea: JONSWAP through the ship-like response of ``model.sea_state``, scaled to a leg excursion."""
+
+    type: Literal["sea_state"]
+    hs_m: PositiveFloat = Field(2.5, description="[m] significant wave height")
+    tp_s: PositiveFloat = Field(8.0, description="[s] peak period")
+    gamma: FiniteFloat = Field(3.3, ge=1, description="JONSWAP peak enhancement (1 = Pierson-Moskowitz)")
+    heading_deg: FiniteFloat = Field(135.0, description="[deg] waves relative to the bow, 180 = head seas")
+    seed: Annotated[int, BeforeValidator(_no_bool)] = Field(1, ge=0, description="random phases (numpy Generator seed)")
+    start: FiniteFloat = Field(40.0, ge=0, description="[s] quiet until then")
+    ramp_time: FiniteFloat = Field(5.0, ge=0, description="[s] smooth ramp-in")
+    max_leg_excursion_mm: PositiveFloat = Field(45.0, description="[mm] largest leg excursion with the top held at home")
 
 
 class CsvBaseConfig(_Strict):
@@ -140,7 +168,7 @@ class StillBaseConfig(_Strict):
     type: Literal["still"]
 
 
-BaseMotionConfig = Annotated[PaperWavesConfig | CsvBaseConfig | StillBaseConfig, Field(discriminator="type")]
+BaseMotionConfig = Annotated[PaperWavesConfig | SeaStateConfig | CsvBaseConfig | StillBaseConfig, Field(discriminator="type")]
 
 
 class ControllerConfig(_Strict):
@@ -367,6 +395,9 @@ def _parameters(scenario: Scenario, source: Path) -> StewartParameters:
     return params.with_updates({"controller": {"configuration": name}})
 
 
+_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
+
+
 def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, here: Path) -> tuple[BaseMotion, float, float, float]:
     """(motion, sigma_p [rad/s], metric window [s], time the waves are fully in [s])."""
     cfg = scenario.base_motion
@@ -381,14 +412,35 @@ def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, he
             rotation_ratio=cfg.rotation_ratio,
             start=cfg.start,
             ramp_time=cfg.ramp_time,
+            frequency_drift=cfg.frequency_drift,
+            drift_time=max(scenario.duration - cfg.start, 1e-9),
+            tones=tuple((_AXES.index(t.axis), t.amplitude, 2 * math.pi / t.period_s / sigma) for t in cfg.tones),
         )
         amplitudes = cfg.translation_amplitude_mm + cfg.rotation_amplitude_rad
         ratios = [r for a, r in zip(amplitudes, cfg.translation_ratio + cfg.rotation_ratio, strict=True) if a != 0.0]
+        ratios += [2 * math.pi / t.period_s / sigma for t in cfg.tones if t.amplitude != 0.0]
         try:
             period = window_period(sigma, ratios)
         except ValueError as exc:
             raise ScenarioError(f"{source}: base_motion.*_ratio = {ratios}: {exc}") from None
         return motion, sigma, period, cfg.start + cfg.ramp_time
+    if isinstance(cfg, SeaStateConfig):
+        try:
+            motion = sea_state_motion(
+                cfg.seed,
+                hs=cfg.hs_m,
+                tp=cfg.tp_s,
+                gamma=cfg.gamma,
+                heading_deg=cfg.heading_deg,
+                duration=scenario.duration,
+                start=cfg.start,
+                ramp_time=cfg.ramp_time,
+                max_excursion=cfg.max_leg_excursion_mm * 1e-3,
+                params=params,
+            )
+        except SeaStateError as exc:
+            raise ScenarioError(f"{source}: base_motion: {exc}") from None
+        return motion, params.sigma_p, window_period(params.sigma_p, []), cfg.start + cfg.ramp_time
     if isinstance(cfg, CsvBaseConfig):
         try:
             motion = _csv_motion(here / cfg.path)
