@@ -16,7 +16,12 @@ def _world_omega_fd(motion: BaseMotion, t: float, h: float = 1e-5) -> np.ndarray
     return np.array([W[2, 1], W[0, 2], W[1, 0]])
 
 
-@pytest.mark.parametrize("motion", [PaperWaves(), PaperWaves(start=1.0, ramp_time=4.0)], ids=["steady", "ramped"])
+_DRIFTING = PaperWaves(start=1.0, ramp_time=4.0, frequency_drift=(0.92, 1.08), drift_time=20.0, tones=((2, 0.005, 5.0), (3, 0.01, 3.0)))
+
+
+@pytest.mark.parametrize(
+    "motion", [PaperWaves(), PaperWaves(start=1.0, ramp_time=4.0), _DRIFTING], ids=["steady", "ramped", "drift-and-tones"]
+)
 def test_twist_and_acceleration_match_finite_differences(motion: PaperWaves) -> None:
     """v, omega, a, alpha are the exact derivatives of the pose (world frame)."""
     h = 1e-5
@@ -97,10 +102,11 @@ def _rows(motion: BaseMotion, times: np.ndarray) -> np.ndarray:
         PaperWaves(),
         PaperWaves(start=1.0, ramp_time=4.0, position_offset=(0.01, -0.02, 0.03)),
         PaperWaves(translation_amplitude=(0.004, 0.003, 0.005), rotation_ratio=(2.0, 1.0, 0.5)),
+        _DRIFTING,
         StillBase(),
         TabulatedBaseMotion(np.linspace(0.0, 30.0, 40), 0.01 * np.sin(np.linspace(0.0, 30.0, 40)[:, None] * np.arange(1, 7) / 5)),
     ],
-    ids=["paper", "ramped-offset", "other-amplitudes", "still", "table"],
+    ids=["paper", "ramped-offset", "other-amplitudes", "drift-and-tones", "still", "table"],
 )
 def test_vectorised_sample_equals_single_calls(motion: BaseMotion) -> None:
     """The plants batch their nodes through sample(); it must give exactly what one call per instant gives.
@@ -120,3 +126,30 @@ def test_sample_falls_back_to_single_calls() -> None:
 
     times = np.linspace(0.0, 3.0, 7)
     np.testing.assert_array_equal(sample(motion, times), _rows(waves, times))
+
+
+def test_frequency_drift_integrates_the_phase() -> None:
+    """With a drift (k0, k1) over D seconds the heave's instantaneous frequency (its zero crossings) goes from k0 sigma_p
+    to k1 sigma_p linearly; (1, 1) is eq. (25) bit for bit; a tone's frequency and amplitude are what it says."""
+    times = np.linspace(0.0, 120.0, 1201)
+    plain, same = PaperWaves(start=2.0, ramp_time=3.0), PaperWaves(start=2.0, ramp_time=3.0, frequency_drift=(1.0, 1.0), drift_time=7.0)
+    np.testing.assert_array_equal(sample(plain, times), sample(same, times))
+    sigma, D = 0.4 * np.pi, 100.0
+    waves = PaperWaves(sigma_p=sigma, rotation_amplitude=(0.0, 0.0, 0.0), frequency_drift=(0.9, 1.2), drift_time=D)
+    t = np.linspace(0.0, D, 200001)
+    z = sample(waves, t)[:, 2]
+    crossings = t[1:][np.diff(np.sign(z)) != 0]
+    mid, half_period = 0.5 * (crossings[1:] + crossings[:-1]), np.diff(crossings)
+    measured = np.pi / half_period
+    np.testing.assert_allclose(measured, sigma * (0.9 + 0.3 * mid / D), rtol=2e-3)
+    tone = PaperWaves(translation_amplitude=(0.0, 0.0, 0.0), rotation_amplitude=(0.0, 0.0, 0.0), tones=((2, 0.005, 5.0),))
+    z = sample(tone, t)[:, 2]
+    assert np.isclose(z.max(), 0.005, rtol=1e-6) and np.isclose(z[np.searchsorted(t, 0.25)], 0.005, rtol=1e-6)  # 1 s period
+
+
+@pytest.mark.parametrize(
+    "kwargs", [{"frequency_drift": (0.0, 1.0)}, {"frequency_drift": (1.0, 1.1), "drift_time": 0.0}, {"tones": ((6, 0.1, 1.0),)}]
+)
+def test_bad_drift_or_tone(kwargs) -> None:
+    with pytest.raises(ValueError):
+        PaperWaves(**kwargs)

@@ -25,7 +25,7 @@ from fmu.reference import ControllerInputError, ReferenceController
 from model import kinematics as kin
 from model.base_motion import BaseKinematics
 from model.multibody import MultibodyPlant
-from model.parameters import CONFIGURATIONS, FeedForward, LegParameters, ParameterError, StewartParameters
+from model.parameters import FeedForward, LegParameters, ParameterError, StewartParameters
 from model.signals import ControllerInputs
 
 
@@ -229,7 +229,6 @@ def test_main_job_is_not_worse_with_the_legs_feed_forward(tmp_path, params):
     text = text.replace("plots: true", "plots: false")
     lines = text.splitlines(keepends=True)
     (at,) = [i for i, line in enumerate(lines) if line.startswith("  configuration: mechanism")]
-    legs = params.legs
     lines.insert(at + 1, "  parameters: {ff.cylinder_mass: 0.0, ff.piston_mass: 0.0}\n")
     metrics = {}
     for name, scenario in (("on", text), ("off", "".join(lines))):

@@ -166,3 +166,52 @@ def test_duration_override() -> None:
     assert resolve(load_scenario(path, {"duration": 0.5}), path).steps == 50
     with pytest.raises(ScenarioError, match="duration = -1"):
         load_scenario(path, {"duration": -1})
+
+
+def test_sea_state_base_motion_is_the_generators_record(tmp_path: Path) -> None:
+    """``type: sea_state`` is model.sea_state's record (same seed, same options) splined over the whole run, its largest
+    leg excursion the one asked for; another seed is another sea."""
+    import numpy as np
+
+    from model.sea_state import irregular_sea, leg_excursion
+
+    text = (
+        "duration: 60.0\nbase_motion: {type: sea_state, seed: 4, hs_m: 3.0, tp_s: 9.0, heading_deg: 120, start: 5.0,"
+        " max_leg_excursion_mm: 30}\n"
+    )
+    spec = resolve(load_scenario(_write(tmp_path, text, "sea.yaml")), tmp_path / "sea.yaml")
+    record = irregular_sea(4, hs=3.0, tp=9.0, heading_deg=120.0, duration=60.1, start=5.0, max_excursion=0.03, params=spec.params)
+    for k in (0, 137, 600, 1201):
+        b = spec.base_motion(float(record.t[k]))
+        assert np.allclose(b.p, record.poses[k, :3], atol=1e-12)
+    assert leg_excursion(spec.params, record.poses) == pytest.approx(0.03, rel=1e-9)
+    assert spec.settled_at == pytest.approx(5.0 + 5.0 + spec.scenario.metrics.settling_time)
+    other = resolve(load_scenario(_write(tmp_path, text.replace("seed: 4", "seed: 5"), "b.yaml")), tmp_path / "b.yaml")
+    assert not np.allclose(other.base_motion(30.0).q, spec.base_motion(30.0).q)
+
+
+@pytest.mark.parametrize(
+    ("motion", "field"),
+    [
+        ("{type: sea_state, tp_s: -8}", "base_motion.tp_s = -8"),
+        ("{type: sea_state, gamma: 0.5}", "base_motion.gamma = 0.5"),
+        ("{type: sea_state, seed: true}", "base_motion.seed = True"),
+        ("{type: sea_state, start: 50, ramp_time: 20}", "start + ramp_time"),
+        ("{type: paper, frequency_drift: [0.9, 0]}", "base_motion.frequency_drift[1] = 0"),
+        ("{type: paper, tones: [{axis: w, amplitude: 0.1, period_s: 1}]}", "base_motion.tones[0].axis = 'w'"),
+    ],
+)
+def test_bad_sea_state_or_drift_names_the_field(tmp_path: Path, motion: str, field: str) -> None:
+    assert field in _error(_write(tmp_path, f"duration: 60.0\nbase_motion: {motion}\n"))
+
+
+def test_paper_tone_and_drift_reach_the_motion(tmp_path: Path) -> None:
+    """A 1 s heave tone of 5 mm adds 5 mm at t = 0.25 s past start; a drift scales the frequencies over the run."""
+    tone = "tones: [{axis: z, amplitude: 0.005, period_s: 1.0}]"
+    text = f"duration: 100.0\nbase_motion: {{type: paper, translation_amplitude_mm: [0, 0, 0], {tone}}}\n"
+    spec = resolve(load_scenario(_write(tmp_path, text, "t.yaml")), tmp_path / "t.yaml")
+    assert spec.base_motion(0.25).p[2] == pytest.approx(0.005)
+    assert spec.window_period == pytest.approx(50.0)  # eq. (25)'s alpha, gamma at 0.5, 0.2 sigma_p; the tone at 5 sigma_p
+    text = "duration: 100.0\nbase_motion: {type: paper, frequency_drift: [0.92, 1.08]}\n"
+    spec = resolve(load_scenario(_write(tmp_path, text, "d.yaml")), tmp_path / "d.yaml")
+    assert spec.base_motion.drift_time == pytest.approx(100.0) and spec.base_motion.frequency_drift == (0.92, 1.08)

@@ -280,7 +280,7 @@ def _field_path(loc: tuple[Any, ...]) -> str:
     parts: list[str] = []
     for i, item in enumerate(loc):
         # pydantic puts the discriminator tag of a tagged union into the location: drop it
-        if i > 0 and loc[i - 1] == "base_motion" and item in ("paper", "csv", "still"):
+        if i > 0 and loc[i - 1] == "base_motion" and item in ("paper", "sea_state", "csv", "still"):
             continue
         parts.append(f"[{item}]" if isinstance(item, int) else ("." if parts else "") + str(item))
     return "".join(parts) or "(root)"
