@@ -21,10 +21,11 @@
 #    world position). A ship MRU's real-time heave (5 cm or 5 %) is meaningless at this scale; taken as 1e-4 m,
 #    the level of a lab motion simulator's own pose estimate.
 #  - the deck's velocity and acceleration (the feed-forwards' and the frequency estimator's inputs), a ship's motion
-#    reference unit of the Kongsberg Seatex MRU 5 class (5th generation product table, 2013: roll/pitch 0.02 deg, heave
-#    5 cm, acceleration 0.01 m/s^2): base acceleration 0.01 m/s^2 (that table's figure). Its angular rate comes from
-#    MEMS gyros; no MRU figure at hand, so a MEMS IMU's gyro noise density 0.007 deg/s/sqrt(Hz) (Xsens MTi-1 data
-#    sheet) times sqrt(50 Hz): 8.6e-4 rad/s. Angular acceleration: that rate differenced over T = 10 ms,
+#    reference unit of the Kongsberg Seatex MRU 5 class (Kongsberg Seatex, "5th Generation MRU Products", product
+#    table of 30 Jan 2013, https://www.scribd.com/document/495093435/1-MRU-5th-gen-PHF: MRU 5 roll/pitch 0.02 deg,
+#    heave 5 cm, acceleration 0.01 m/s^2): base acceleration 0.01 m/s^2 (that table's figure). Its angular rate comes
+#    from MEMS gyros; the table gives no rate figure, so a MEMS IMU's gyro noise density 0.007 deg/s/sqrt(Hz) (Xsens
+#    MTi-1 data sheet, gyroscope block) times sqrt(50 Hz, the controller's Nyquist band): 8.6e-4 rad/s. Angular acceleration: that rate differenced over T = 10 ms,
 #    sqrt(2) x 8.6e-4 / 0.01 = 0.12 rad/s^2. Velocity: no data-sheet figure either (an MRU integrates its
 #    accelerometers); taken as the acceleration accuracy over a 1 s integration, 0.01 m/s (an assumption).
 description: "Robustness (reported): measurement noise on the controller's inputs (data-sheet levels, seed 20251)"
