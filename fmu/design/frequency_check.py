@@ -62,11 +62,11 @@ def swept_radius(
     dwell = max(1, round(step / (rate * T)))
     levels = np.arange(f.min_ratio, f.max_ratio + 0.5 * step, step)
     plant = plant_model(params, case.mass, case.damping, case.leg_scale, extreme_base_poses(params)[case.pose])
-    timing = {"delay": 1 if case.timing == "delay" else 0, "lag": LAG if case.timing == "lag" else 0.0}
+    delay, lag = (1 if case.timing == "delay" else 0), (LAG if case.timing == "lag" else 0.0)
     monodromy: np.ndarray | None = None
     log_scale, samples = 0.0, 0
     for r in [*levels, *levels[::-1]]:
-        Z = np.linalg.matrix_power(sampled_loop(_at(params, float(r)), K, rot, plant, **timing), dwell)
+        Z = np.linalg.matrix_power(sampled_loop(_at(params, float(r)), K, rot, plant, delay=delay, lag=lag), dwell)
         monodromy = Z if monodromy is None else Z @ monodromy
         norm = float(np.max(np.abs(monodromy)))
         monodromy /= norm  # keep the product representable; its scale is carried in log_scale
