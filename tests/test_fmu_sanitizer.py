@@ -27,7 +27,7 @@ from replay import recording, replay_fmi2
 from test_fmu_state_validation import CLOCK_CAP, COUNTERS, PARAMETERS, _Fmi2, _with
 
 from fmu import build
-from fmu.model_description import configuration_start_values
+from fmu.configuration_values import configuration_start_values
 
 pytestmark = pytest.mark.slow
 _LIBRARY = os.environ.get("STEWART_UBSAN_LIBRARY")

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from controller_fmu import ControllerFmu
 
+from fmu.configuration_values import configuration_start_values
 from fmu.frequency import FrequencyEstimator
-from fmu.model_description import configuration_start_values
 from fmu.reference import ReferenceController, _resonator_step
 from model import kinematics as kin
 from model.base_motion import PaperWaves, sample

@@ -17,6 +17,7 @@ field and the value)::
       - random: {seed: 1, count: 500, variables: [{path: [...], distribution: uniform, low: 0, high: 10}]}
       - cases:                        # named cases, each its own set of changes
           - {name: delay, labels: {varies: "1 step delay"}, set: [{path: [realism, measurement_delay_steps], value: 1}]}
+          - {name: lag, scenario: ../scenarios/robustness/actuator_lag_5ms.yaml}   # extends the base: its fields
     metrics: [rotation_attenuation, leg_force]   # metric names or groups of summary.json's metrics; default all
     outputs: {keep: false, plots: false, animation: false}
     worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 5}
@@ -37,8 +38,11 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
+from cosim.scenario.schema import folder_name_problem
+
 __all__ = [
     "BLOCK_KINDS",
+    "MAX_CASES",
     "METRIC_GROUPS",
     "PATH_FIELDS",
     "Axis",
@@ -55,6 +59,9 @@ __all__ = [
 ]
 
 PathItem = str | int
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+MAX_CASES = 1_000_000
+"""most cases a sweep may have; the count (the product of the blocks' sizes) is checked before any case is built."""
 METRIC_GROUPS = (
     "window",
     "translation_error",
@@ -70,7 +77,7 @@ METRIC_GROUPS = (
     "saturated_samples",
     "samples",
 )
-"""top-level names of a case's metrics (``cosim.metrics.reference.compute_metrics`` and the sweep's saturation count)."""
+"""top-level names of ``summary.json``'s ``metrics`` (the evaluation of ``cosim.metrics``, and the real-time factor)."""
 PATH_FIELDS = (("base_motion", "path"), ("controller", "fmu"))
 """scenario fields that name a file: made absolute when the sweep is loaded, hashed by content in a case's key."""
 
@@ -113,10 +120,10 @@ class Variable(_Strict):
     scale: list[float] | None = None
     name: str | None = None
     distribution: Literal["uniform", "normal", "log-uniform"]
-    low: float | None = None
-    high: float | None = None
-    mean: float | None = None
-    std: float | None = Field(None, gt=0)
+    low: Finite | None = None
+    high: Finite | None = None
+    mean: Finite | None = None
+    std: Finite | None = Field(None, gt=0)
 
     @model_validator(mode="after")
     def _parameters(self) -> Variable:
@@ -136,14 +143,23 @@ class Variable(_Strict):
 
 class RandomSpec(_Strict):
     seed: int = Field(ge=0)
-    count: int = Field(gt=0)
+    count: int = Field(gt=0, le=MAX_CASES)
     variables: list[Variable] = Field(min_length=1)
 
 
 class NamedCase(_Strict):
     name: str = Field(min_length=1)
     labels: dict[str, str] = Field(default_factory=dict, description="extra table columns, e.g. {varies: ...}")
+    scenario: str | None = Field(
+        None, description="a scenario file (relative to the sweep file) that extends the sweep's base: its fields are the case's changes"
+    )
     set: list[Setting] = Field(default_factory=list)
+
+    @model_validator(mode="after")
+    def _folder_name(self) -> NamedCase:
+        if (why := folder_name_problem(self.name)) is not None:
+            raise ValueError(f"case name {self.name!r}: {why}")
+        return self
 
 
 class GridBlock(_Strict):
@@ -167,6 +183,15 @@ class RandomBlock(_Strict):
 
 class CasesBlock(_Strict):
     cases: list[NamedCase] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _unique_names(self) -> CasesBlock:
+        seen: set[str] = set()
+        for c in self.cases:
+            if c.name in seen:
+                raise ValueError(f"case name {c.name!r} is given twice: each named case needs its own name")
+            seen.add(c.name)
+        return self
 
 
 BLOCK_KINDS = ("grid", "zip", "random", "cases")
@@ -209,6 +234,7 @@ class SweepFile(_Strict):
     """The validated file (before expansion)."""
 
     name: str | None = None
+
     description: str = ""
     base: str | dict[str, Any]
     set: list[Setting] = Field(default_factory=list)
@@ -220,6 +246,12 @@ class SweepFile(_Strict):
     outputs: SweepOutputs = SweepOutputs()
     worst: WorstSpec = WorstSpec()
     attempts: int = Field(3, ge=1, description="runs of a case whose worker dies before it is a row saying so")
+
+    @model_validator(mode="after")
+    def _name_is_a_folder_name(self) -> SweepFile:
+        if self.name is not None and (why := folder_name_problem(self.name)) is not None:
+            raise ValueError(f"name = {self.name!r}: {why} (the default results folder is runs/sweeps/<name>/)")
+        return self
 
 
 def _check_target(path: list | None, paths: list | None, scale: list | None, name: str | None) -> None:

@@ -1,8 +1,9 @@
-# Robustness set (issue 10, item 5; `python -m cosim.robustness` runs them all): a copy of the main job
-# (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller ramped in over 30 s, eq. (25) waves from
-# t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration mechanism) with ONE change, named below.
-# Plots on, animation off (keeps the run short). The controller FMU's gains are the committed design
-# (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the controller.
+# Robustness set (one case of ../../sweeps/robustness.yaml, which runs them all: python cosim/sweep.py
+# cosim/sweeps/robustness.yaml): the main job (../paper_controlled_multibody.yaml: +6.5 kg unknown to the controller
+# ramped in over 30 s, eq. (25) waves from t = 40 s ramped in over 5 s, metric windows 70-170 s, configuration
+# mechanism) with ONE change, the fields below. Animation off (keeps the run short). The controller FMU's gains are the
+# committed design (fmu/design/gains.json, designed at the default parameters): a plant change here is unknown to the
+# controller.
 #
 # Varies: Gaussian measurement noise on the controller's inputs (realism.noise, fixed seed). Reported, not pass/fail.
 # The standard deviations, from typical data sheets:
@@ -25,41 +26,24 @@
 #    table of 30 Jan 2013, https://www.scribd.com/document/495093435/1-MRU-5th-gen-PHF: MRU 5 roll/pitch 0.02 deg,
 #    heave 5 cm, acceleration 0.01 m/s^2): base acceleration 0.01 m/s^2 (that table's figure). Its angular rate comes
 #    from MEMS gyros; the table gives no rate figure, so a MEMS IMU's gyro noise density 0.007 deg/s/sqrt(Hz) (Xsens
-#    MTi-1 data sheet, gyroscope block) times sqrt(50 Hz, the controller's Nyquist band): 8.6e-4 rad/s. Angular acceleration: that rate differenced over T = 10 ms,
-#    sqrt(2) x 8.6e-4 / 0.01 = 0.12 rad/s^2. Velocity: no data-sheet figure either (an MRU integrates its
-#    accelerometers); taken as the acceleration accuracy over a 1 s integration, 0.01 m/s (an assumption).
+#    MTi-1 data sheet, gyroscope block) times sqrt(50 Hz, the controller's Nyquist band): 8.6e-4 rad/s. Angular
+#    acceleration: that rate differenced over T = 10 ms, sqrt(2) x 8.6e-4 / 0.01 = 0.12 rad/s^2. Velocity: no
+#    data-sheet figure either (an MRU integrates its accelerometers); taken as the acceleration accuracy over a 1 s
+#    integration, 0.01 m/s (an assumption).
+extends: ../paper_controlled_multibody.yaml
 description: "Robustness (reported): measurement noise on the controller's inputs (data-sheet levels, seed 20251)"
-duration: 170.0
-plant:
-  type: multibody
-  parameters:
-    payload: {mass: 6.5, ramp_time: 30.0}
-base_motion:
-  type: paper
-  translation_amplitude_mm: [0.0, 0.0, 5.0]
-  rotation_amplitude_rad: [0.125, 0.25, 0.1]
-  start: 40.0
-  ramp_time: 5.0
-controller:
-  type: fmu
-  configuration: mechanism  # stated explicitly: the set is for the mechanism-designed controller
-master:
-  communication_step: 0.01
 realism:
   noise:
     seed: 20251
-    top_position_m: 6.0e-6
-    top_rotation_rad: 3.0e-5
-    top_velocity_m_s: 8.5e-4
-    top_angular_velocity_rad_s: 1.7e-3
-    base_position_m: 1.0e-4
-    base_rotation_rad: 3.5e-4
-    base_velocity_m_s: 1.0e-2
-    base_angular_velocity_rad_s: 8.6e-4
-    base_acceleration_m_s2: 1.0e-2
+    top_position_m: 6.0e-06
+    top_rotation_rad: 3.0e-05
+    top_velocity_m_s: 0.00085
+    top_angular_velocity_rad_s: 0.0017
+    base_position_m: 0.0001
+    base_rotation_rad: 0.00035
+    base_velocity_m_s: 0.01
+    base_angular_velocity_rad_s: 0.00086
+    base_acceleration_m_s2: 0.01
     base_angular_acceleration_rad_s2: 0.12
-metrics:
-  settling_time: 25.0
 outputs:
-  plots: true
   animation: false
