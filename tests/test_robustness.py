@@ -71,7 +71,8 @@ def test_every_robustness_scenario_is_a_case_and_every_case_a_file() -> None:
 def test_scenario_is_the_main_job_with_one_change(path: Path) -> None:
     raw = yaml.safe_load(path.read_text())
     assert raw["extends"] == "../paper_controlled_multibody.yaml" and raw["outputs"] == {"animation": False}
-    assert len(path.read_text().split("\nextends:", 1)[1].splitlines()) <= 13, "only the few fields it changes"
+    lines = len(path.read_text().split("\nextends:", 1)[1].splitlines())
+    assert lines <= 17, "only the few fields it changes (the noise case: one line per channel, ten channels)"
     assert path.read_text().startswith("# Robustness set") and "# Varies:" in path.read_text()
     spec = load(path)
     assert spec.scenario.duration == 170.0 and spec.params.controller.configuration == "mechanism"
