@@ -19,7 +19,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fmu.design.loop_check import LAG, LoopCase, check_loop, extreme_base_poses, plant_model, sampled_loop, uncertainty_grid
+from fmu.design.loop_check import (
+    PAPER_UNCERTAINTY,
+    LoopCase,
+    UncertaintySet,
+    check_loop,
+    extreme_base_poses,
+    plant_model,
+    sampled_loop,
+    uncertainty_grid,
+)
 from fmu.design.rotation import RotationGains
 from model.parameters import StewartParameters
 
@@ -52,7 +61,13 @@ def frozen_grid(
 
 
 def swept_radius(
-    params: StewartParameters, K: np.ndarray, rot: RotationGains, case: LoopCase, rate: float | None = None, step: float = 0.005
+    params: StewartParameters,
+    K: np.ndarray,
+    rot: RotationGains,
+    case: LoopCase,
+    rate: float | None = None,
+    step: float = 0.005,
+    uncertainty: UncertaintySet = PAPER_UNCERTAINTY,
 ) -> float:
     """Per-sample spectral radius of the loop of ``case`` with the resonators swept over the estimator's range and back at
     ``rate`` [1/s] (default the estimator's ``max_rate``), periodically (module docstring)."""
@@ -61,8 +76,9 @@ def swept_radius(
     T = params.controller.sample_period
     dwell = max(1, round(step / (rate * T)))
     levels = np.arange(f.min_ratio, f.max_ratio + 0.5 * step, step)
-    plant = plant_model(params, case.mass, case.damping, case.leg_scale, extreme_base_poses(params)[case.pose])
-    delay, lag = (1 if case.timing == "delay" else 0), (LAG if case.timing == "lag" else 0.0)
+    plant = plant_model(params, case.mass, case.damping, case.leg_scale, extreme_base_poses(uncertainty)[case.pose])
+    delay = uncertainty.delay_steps if case.timing == "delay" else 0
+    lag = uncertainty.lag if case.timing == "lag" else 0.0
     monodromy: np.ndarray | None = None
     log_scale, samples = 0.0, 0
     for r in [*levels, *levels[::-1]]:
