@@ -297,6 +297,8 @@ class MultibodyPlant:
             q_B,
             twist[:3],
             twist[3:],
+            row[13:16].copy(),  # the deck's acceleration (world) and angular acceleration (body)
+            body_vector(row[3:7], row[16:19]),
             *legs,
             closure_residual=float(gap),
             deck_wrench=wrench,
