@@ -46,7 +46,7 @@ def _deck(b, r: np.ndarray = HOME) -> Deck:
 
 def _inputs(b, top_p: np.ndarray, top_q: np.ndarray, ref_p: np.ndarray = HOME) -> ControllerInputs:
     """The controller's inputs with the deck at ``b`` (base.omega in the base frame) and the top still at (top_p, top_q)."""
-    return ControllerInputs(top_p, top_q, np.zeros(3), np.zeros(3), b.p, b.q, b.v, b.R.T @ b.omega, ref_p)
+    return ControllerInputs(top_p, top_q, np.zeros(3), np.zeros(3), b.p, b.q, b.v, b.R.T @ b.omega, b.a, b.R.T @ b.alpha, ref_p)
 
 
 def _in_range(s: tuple[float, float], d: Deck, g: GovernorParameters = GOVERNOR) -> bool:

@@ -12,9 +12,10 @@ from pathlib import Path
 
 from cosim.scenario.base_csv import read_base_csv
 from cosim.scenario.design_fields import design_field_problems
-from cosim.scenario.schema import CsvBaseConfig, PaperWavesConfig, PlantType, Scenario, ScenarioError
+from cosim.scenario.schema import CsvBaseConfig, PaperWavesConfig, PlantType, Scenario, ScenarioError, SeaStateConfig
 from model.base_motion import BaseMotion, PaperWaves, StillBase
 from model.parameters import ParameterError, StewartParameters
+from model.sea_state import SeaStateError, sea_state_motion
 
 __all__ = ["DISK_PER_STEP", "MAX_STEPS", "MEMORY_PER_STEP", "ResolvedScenario", "resolve", "window_period"]
 
@@ -111,6 +112,9 @@ def _parameters(scenario: Scenario, source: Path) -> StewartParameters:
     return params.with_updates({"controller": {"configuration": name}})
 
 
+_AXES = ("x", "y", "z", "alpha", "beta", "gamma")
+
+
 def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, here: Path) -> tuple[BaseMotion, float, float, float]:
     """(motion, sigma_p [rad/s], metric window [s], time the waves are fully in [s])."""
     cfg = scenario.base_motion
@@ -125,14 +129,35 @@ def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, he
             rotation_ratio=cfg.rotation_ratio,
             start=cfg.start,
             ramp_time=cfg.ramp_time,
+            frequency_drift=cfg.frequency_drift,
+            drift_time=max(scenario.duration - cfg.start, 1e-9),
+            tones=tuple((_AXES.index(t.axis), t.amplitude, 2 * math.pi / t.period_s / sigma) for t in cfg.tones),
         )
         amplitudes = cfg.translation_amplitude_mm + cfg.rotation_amplitude_rad
         ratios = [r for a, r in zip(amplitudes, cfg.translation_ratio + cfg.rotation_ratio, strict=True) if a != 0.0]
+        ratios += [2 * math.pi / t.period_s / sigma for t in cfg.tones if t.amplitude != 0.0]
         try:
             period = window_period(sigma, ratios)
         except ValueError as exc:
             raise ScenarioError(f"{source}: base_motion.*_ratio = {ratios}: {exc}") from None
         return motion, sigma, period, cfg.start + cfg.ramp_time
+    if isinstance(cfg, SeaStateConfig):
+        try:
+            motion = sea_state_motion(
+                cfg.seed,
+                hs=cfg.hs_m,
+                tp=cfg.tp_s,
+                gamma=cfg.gamma,
+                heading_deg=cfg.heading_deg,
+                duration=scenario.duration,
+                start=cfg.start,
+                ramp_time=cfg.ramp_time,
+                max_excursion=cfg.max_leg_excursion_mm * 1e-3,
+                params=params,
+            )
+        except SeaStateError as exc:
+            raise ScenarioError(f"{source}: base_motion: {exc}") from None
+        return motion, params.sigma_p, window_period(params.sigma_p, []), cfg.start + cfg.ramp_time
     if isinstance(cfg, CsvBaseConfig):
         try:
             motion = read_base_csv(here / cfg.path, scenario.duration, cfg.scale)  # the rows the run needs

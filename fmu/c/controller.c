@@ -1,6 +1,9 @@
 /* The decoupled controller at T; see controller.h and fmu/CONTROLLER.md. */
 #include "controller.h"
 
+#include "feedforward.h"
+#include "frequency.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -20,7 +23,7 @@ int controller_all_finite(const double *x, int n) {
 static int inputs_finite(const ControllerInputs *in) {
     return all_finite(in->top_p, 3) && all_finite(in->top_q, 4) && all_finite(in->top_v, 3) && all_finite(in->top_omega, 3) &&
            all_finite(in->base_p, 3) && all_finite(in->base_q, 4) && all_finite(in->base_v, 3) && all_finite(in->base_omega, 3) &&
-           all_finite(in->ref_p, 3);
+           all_finite(in->base_a, 3) && all_finite(in->base_omega_dot, 3) && all_finite(in->ref_p, 3);
 }
 
 /* Unit quaternion from q, or 0 when | |q| - 1 | > CONTROLLER_QUAT_TOL. */
@@ -247,6 +250,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
                                    ControllerOutputs *out, ControllerSample *sample) {
     double q_T[4], q_B[4], q_e[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
     LegGeometry legs;
+    DeckMotion deck;
     int piv[N], i, j, c;
     double sign_eta, cond, fmax_abs;
     const double *ref_p;
@@ -310,21 +314,26 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
 
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
     for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
-    if (p->ff_damping > 0.0 && p->base_twist_source != 0) {
-        double v_B[3], w_B[3];
-        base_twist(p, state, in, q_B, R_B, v_B, w_B);
+    base_twist(p, state, in, q_B, R_B, deck.v, deck.w);
+    if (p->base_twist_source != 0 && (p->ff_damping > 0.0 || p->freq_track)) { /* the rates also drive step 12 */
         for (i = 0; i < N; i++) {
             double m[3];
             cross(legs.a_B[i], legs.n[i], m);
-            sample->ldot_B[i] = -dot(legs.n[i], v_B) - dot(m, w_B);
-            w[i] += p->ff_damping * sample->ldot_B[i];
+            sample->ldot_B[i] = -dot(legs.n[i], deck.v) - dot(m, deck.w);
+            if (p->ff_damping > 0.0) w[i] += p->ff_damping * sample->ldot_B[i];
         }
     }
 
-    /* step 7c: f -= J_T^{-T} W_legs, the leg forces that carry the legs' own weight at the top */
+    /* steps 7c, 7d: f -= J_T^{-T} W_legs, the leg forces that carry the legs' own weight (and inertia) at the top */
     if (p->ff_cylinder_mass > 0.0 || p->ff_piston_mass > 0.0) {
         double W[N];
         legs_gravity_wrench(p, &legs, W);
+        if (p->ff_leg_inertia) {
+            for (j = 0; j < 3; j++) deck.a[j] = in->base_a[j];
+            mat_vec(R_B, in->base_omega_dot, deck.alpha);
+            feedforward_add_inertia_wrench(p, (const double(*)[3])legs.n, legs.length, (const double(*)[3])legs.a_T,
+                                           (const double(*)[3])legs.a_B, &deck, W);
+        }
         lu_solve(A, piv, W);
         for (i = 0; i < N; i++) w[i] -= W[i];
     }
@@ -367,23 +376,37 @@ static void resonator_step(double x[2], double wr, double T, double e) {
 
 void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample) {
     const double gain = sample->saturated ? 0.0 : 1.0; /* anti-windup: drop the input terms */
+    const double sigma = frequency_current(p, state); /* p->sigma_r unless the resonators follow the deck (step 12) */
     int axis, h;
     for (h = 1; h <= 2; h++) {
-        for (axis = 0; axis < 3; axis++) resonator_step(state->x + 4 * axis + 2 * (h - 1), h * p->sigma_r, p->T, gain * sample->e[axis]);
+        for (axis = 0; axis < 3; axis++) resonator_step(state->x + 4 * axis + 2 * (h - 1), h * sigma, p->T, gain * sample->e[axis]);
     }
     for (axis = 0; axis < 3; axis++) state->x[12 + axis] += gain * p->T * sample->e[axis];
     if (p->internal_model) {
         for (axis = 0; axis < 3; axis++) {
             for (h = 0; h < CONTROLLER_RESONATORS; h++)
-                resonator_step(state->x_rot[axis] + 2 * h, p->rot_ratio[h] * p->sigma_r, p->T, gain * sample->e_rot[axis]);
+                resonator_step(state->x_rot[axis] + 2 * h, p->rot_ratio[h] * sigma, p->T, gain * sample->e_rot[axis]);
         }
     }
+    frequency_advance(p, state, sample->ldot_B);
     if (p->base_twist_source == 1) {
         for (axis = 0; axis < 3; axis++) state->prev_base_p[axis] = sample->base_p[axis];
         for (h = 0; h < 4; h++) state->prev_base_q[h] = sample->base_q[h];
         state->prev_base_valid = 1;
     }
-    state->ws = sample->ws.next; /* step 12 */
+    state->ws = sample->ws.next; /* step 13 */
+}
+
+int controller_tracked_resonators_below_nyquist(const ControllerParams *p, int *bad) {
+    const double pi = 3.14159265358979323846;
+    int h;
+    for (h = 0; h < CONTROLLER_RESONATORS; h++) {
+        if (!(p->rot_ratio[h] * p->freq_max_ratio * p->sigma_r < pi / p->T)) {
+            *bad = h;
+            return 0;
+        }
+    }
+    return 1;
 }
 
 int controller_resonators_below_nyquist(const ControllerParams *p, int *bad) {

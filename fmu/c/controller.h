@@ -38,6 +38,16 @@ typedef struct {
     double ff_piston_mass;    /* [kg] estimate of each leg's piston mass m_p (step 7c) */
     double ff_cylinder_com_from_base[CONTROLLER_LEGS]; /* [m] d_c,i: the cylinder's CoM from B_i along the leg */
     double ff_piston_com_from_top[CONTROLLER_LEGS];   /* [m] e_p,i: the piston's CoM from T_i along the leg (d_p,i = l_i - e_p,i) */
+    int ff_leg_inertia;       /* nonzero (with a leg mass > 0): the legs' inertia under the deck's motion fed forward too (step 7d) */
+    double ff_cylinder_inertia; /* [kg m^2] estimate of the cylinder's inertia across the leg, about its CoM (step 7d) */
+    double ff_piston_inertia;   /* [kg m^2] estimate of the piston's inertia across the leg, about its CoM (step 7d) */
+    int freq_track;           /* nonzero: the resonators follow the estimated deck frequency (step 12); 0: sigma_r, fixed */
+    double freq_min_ratio;    /* lower bound of the estimate, in multiples of sigma_r */
+    double freq_max_ratio;    /* upper bound of the estimate, in multiples of sigma_r */
+    double freq_gain;         /* frequency-locked loop's adaptation gain [-] */
+    double freq_bandwidth;    /* band-pass damping of each leg's generalised integrator [-] */
+    double freq_max_rate;     /* [1/s] largest rate of change of sigma_hat / sigma_r */
+    double freq_min_amplitude; /* [m/s] leg-rate amplitude below which the loop stops adapting (its normalisation floor) */
     double m_design;          /* [kg] design mass for the gravity feedforward */
     double g;                 /* [m/s^2] gravity */
     int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
@@ -57,6 +67,8 @@ typedef struct {
     double base_q[4];    /* scalar first */
     double base_v[3];    /* [m/s] world */
     double base_omega[3]; /* [rad/s] base body frame */
+    double base_a[3];    /* [m/s^2] base (deck) acceleration, world */
+    double base_omega_dot[3]; /* [rad/s^2] base angular acceleration, base body frame */
     double ref_p[3];     /* [m] world */
 } ControllerInputs;
 
@@ -72,14 +84,20 @@ typedef struct {
 
 /* x, order of eq. (16): per axis x, y, z the resonant pair at sigma_r then the pair at 2 sigma_r
  * (indices 4j .. 4j+3), then the three integrators (12 .. 14). x_rot[j]: the rotation
- * resonators of axis j, (x, x') per ratio. prev_base_*: the last sample's base pose (source 1).
+ * resonators of axis j, (x, x') per ratio. prev_base_*: the last sample's base pose (source 1). freq_sogi: per leg
+ * the band-passed deck leg rate and its quadrature (step 12); freq_dk_fll: the loop's frequency offset (its frequency
+ * is sigma_r (1 + freq_dk_fll)); freq_dk: the resonators' offset, rate-limited towards freq_dk_fll (sigma_hat =
+ * sigma_r (1 + freq_dk)); the field list bounds them by the schema's widest ratios, model_check_state by the FMU's own.
  * Declared from its field list (state_fields.h): each field with the range a restored state must respect. */
 #define CONTROLLER_STATE_FIELDS(X)                                                 \
     X(double, x, [CONTROLLER_STATES], FIELD_REAL, -DBL_MAX, DBL_MAX)               \
     X(double, x_rot, [3][CONTROLLER_ROT_STATES], FIELD_REAL, -DBL_MAX, DBL_MAX)    \
     X(double, prev_base_p, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                     \
     X(double, prev_base_q, [4], FIELD_REAL, -1.0, 1.0) /* unit (0 before source 1 ran) */ \
-    X(int, prev_base_valid, , FIELD_INT, 0, 1)
+    X(int, prev_base_valid, , FIELD_INT, 0, 1)                                     \
+    X(double, freq_sogi, [CONTROLLER_LEGS][2], FIELD_REAL, -DBL_MAX, DBL_MAX)      \
+    X(double, freq_dk_fll, , FIELD_REAL, -1.0, 100.0)                              \
+    X(double, freq_dk, , FIELD_REAL, -1.0, 100.0)
 typedef struct {
     CONTROLLER_STATE_FIELDS(STATE_MEMBER)
     WorkspaceState ws; /* the governor's fractions and rates, from their own list (workspace.h); last (stewart_model.c) */
@@ -139,5 +157,8 @@ int controller_all_finite(const double *x, int n);
 
 /* 0 if rot.ratio[h] sigma_r is at or above pi / T (Nyquist); *bad = the 0-based ratio. */
 int controller_resonators_below_nyquist(const ControllerParams *p, int *bad);
+
+/* The same at the top of the deck-frequency estimate's range, rot.ratio[h] freq.max_ratio sigma_r < pi / T. */
+int controller_tracked_resonators_below_nyquist(const ControllerParams *p, int *bad);
 
 #endif
