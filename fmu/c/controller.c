@@ -3,6 +3,7 @@
 
 #include "feedforward.h"
 #include "frequency.h"
+#include "linear_solve.h"
 
 #include <math.h>
 #include <string.h>
@@ -10,6 +11,9 @@
 #include "portable_math.h"
 
 #define N CONTROLLER_LEGS
+
+/* J_T is square: the six legs' forces against the top's six-axis wrench (a negative array size if they differ). */
+typedef char legs_match_linear_solve[N == LINEAR_SOLVE_N ? 1 : -1];
 
 int controller_all_finite(const double *x, int n) {
     int i;
@@ -154,84 +158,7 @@ static void legs_gravity_wrench(const ControllerParams *p, const LegGeometry *le
     }
 }
 
-/* In-place LU with partial pivoting of A (N x N); 0 if a pivot vanishes. */
-static int lu_factor(double A[N][N], int piv[N]) {
-    int i, j, k;
-    for (k = 0; k < N; k++) {
-        int best = k;
-        for (i = k + 1; i < N; i++) {
-            if (fabs(A[i][k]) > fabs(A[best][k])) best = i;
-        }
-        piv[k] = best;
-        if (!(A[best][k] != 0.0) || !isfinite(A[best][k])) return 0;
-        if (best != k) {
-            for (j = 0; j < N; j++) {
-                double t = A[k][j];
-                A[k][j] = A[best][j];
-                A[best][j] = t;
-            }
-        }
-        for (i = k + 1; i < N; i++) {
-            double l = A[i][k] / A[k][k];
-            A[i][k] = l;
-            for (j = k + 1; j < N; j++) A[i][j] -= l * A[k][j];
-        }
-    }
-    return 1;
-}
-
-static void lu_solve(double LU[N][N], const int piv[N], double b[N]) {
-    int i, j;
-    for (i = 0; i < N; i++) {
-        double t = b[i];
-        b[i] = b[piv[i]];
-        b[piv[i]] = t;
-    }
-    for (i = 1; i < N; i++) {
-        for (j = 0; j < i; j++) b[i] -= LU[i][j] * b[j];
-    }
-    for (i = N - 1; i >= 0; i--) {
-        for (j = i + 1; j < N; j++) b[i] -= LU[i][j] * b[j];
-        b[i] /= LU[i][i];
-    }
-}
-
-/* ||A||_inf = max row sum of |A|. With A = J_T^T: ||J_T||_1 = ||A||_inf, ||J_T^-1||_1 = ||A^-1||_inf. */
-static double norm_inf(double A[N][N]) {
-    double best = 0.0;
-    int i, j;
-    for (i = 0; i < N; i++) {
-        double s = 0.0;
-        for (j = 0; j < N; j++) s += fabs(A[i][j]);
-        if (s > best) best = s;
-    }
-    return best;
-}
-
 void controller_quat_to_rot(const double q[4], double R[3][3]) { quat_to_rot(q, R); }
-
-/* The 1-norm condition number through an LU of A = J^T: ||J||_1 = ||A||_inf, ||J^-1||_1 = ||A^-1||_inf. */
-static double condition_of_transpose(double A[N][N], int piv[N], double Ainv[N][N]) {
-    const double norm_A = norm_inf(A);
-    int i, j;
-    if (!lu_factor(A, piv)) return INFINITY;
-    for (j = 0; j < N; j++) {
-        double col[N];
-        for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
-        lu_solve(A, piv, col);
-        for (i = 0; i < N; i++) Ainv[i][j] = col[i];
-    }
-    return norm_A * norm_inf(Ainv);
-}
-
-double controller_condition_1(double J[N][N]) {
-    double A[N][N], Ainv[N][N];
-    int piv[N], i, j;
-    for (i = 0; i < N; i++) {
-        for (j = 0; j < N; j++) A[i][j] = J[j][i];
-    }
-    return condition_of_transpose(A, piv, Ainv);
-}
 
 /* Step 0: the workspace governor's reference pose (fmu/c/workspace.c), from the deck and the set reference. */
 static void governed_reference(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, const double q_B[4],
@@ -302,7 +229,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (i = 0; i < N; i++) {
         for (j = 0; j < N; j++) A[i][j] = J[j][i];
     }
-    cond = condition_of_transpose(A, piv, Ainv);
+    cond = linear_solve_condition_of_transpose(A, piv, Ainv);
     sample->cond = cond;
     if (!isfinite(cond)) return CONTROLLER_SINGULAR_JACOBIAN;
     if (cond > p->cond_max) return CONTROLLER_ILL_CONDITIONED_JACOBIAN;
@@ -310,7 +237,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 7: f = J_T^{-T} [u_F; R_T u_tau] */
     for (j = 0; j < 3; j++) w[j] = out->u_F[j];
     mat_vec(R_T, out->u_tau, w + 3);
-    lu_solve(A, piv, w);
+    linear_solve_lu(A, piv, w);
 
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
     for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
@@ -334,7 +261,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
             feedforward_add_inertia_wrench(p, (const double(*)[3])legs.n, legs.length, (const double(*)[3])legs.a_T,
                                            (const double(*)[3])legs.a_B, &deck, W);
         }
-        lu_solve(A, piv, W);
+        linear_solve_lu(A, piv, W);
         for (i = 0; i < N; i++) w[i] -= W[i];
     }
 

@@ -149,9 +149,6 @@ void controller_advance(const ControllerParams *p, ControllerState *state, const
 /* R of eq. (6) for a unit scalar-first quaternion. */
 void controller_quat_to_rot(const double q[4], double R[3][3]);
 
-/* ||J||_1 ||J^-1||_1 (INFINITY if J is singular). */
-double controller_condition_1(double J[CONTROLLER_LEGS][CONTROLLER_LEGS]);
-
 /* 1 if every element of x[0..n-1] is finite. */
 int controller_all_finite(const double *x, int n);
 

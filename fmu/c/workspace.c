@@ -4,6 +4,7 @@
 #include <math.h>
 
 #include "controller.h"
+#include "linear_solve.h"
 
 #define N WORKSPACE_LEGS
 
@@ -172,7 +173,7 @@ static int admissible(const Governor *g, const double s[2]) {
         }
     }
     {
-        const double cond = controller_condition_1(J);
+        const double cond = linear_solve_condition_1(J);
         if (!(isfinite(cond) && cond <= ws->cond_limit)) return 0;
     }
     if (ws->look_ahead > 0.0) {

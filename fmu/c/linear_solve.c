@@ -1,0 +1,83 @@
+/* The 6x6 linear algebra of step 6-7 (J_T's LU and condition number); see linear_solve.h. */
+#include "linear_solve.h"
+
+#include <math.h>
+
+#define N LINEAR_SOLVE_N
+
+/* In-place LU with partial pivoting of A (N x N); 0 if a pivot vanishes. */
+int linear_solve_factor(double A[N][N], int piv[N]) {
+    int i, j, k;
+    for (k = 0; k < N; k++) {
+        int best = k;
+        for (i = k + 1; i < N; i++) {
+            if (fabs(A[i][k]) > fabs(A[best][k])) best = i;
+        }
+        piv[k] = best;
+        if (!(A[best][k] != 0.0) || !isfinite(A[best][k])) return 0;
+        if (best != k) {
+            for (j = 0; j < N; j++) {
+                double t = A[k][j];
+                A[k][j] = A[best][j];
+                A[best][j] = t;
+            }
+        }
+        for (i = k + 1; i < N; i++) {
+            double l = A[i][k] / A[k][k];
+            A[i][k] = l;
+            for (j = k + 1; j < N; j++) A[i][j] -= l * A[k][j];
+        }
+    }
+    return 1;
+}
+
+void linear_solve_lu(double LU[N][N], const int piv[N], double b[N]) {
+    int i, j;
+    for (i = 0; i < N; i++) {
+        double t = b[i];
+        b[i] = b[piv[i]];
+        b[piv[i]] = t;
+    }
+    for (i = 1; i < N; i++) {
+        for (j = 0; j < i; j++) b[i] -= LU[i][j] * b[j];
+    }
+    for (i = N - 1; i >= 0; i--) {
+        for (j = i + 1; j < N; j++) b[i] -= LU[i][j] * b[j];
+        b[i] /= LU[i][i];
+    }
+}
+
+/* ||A||_inf = max row sum of |A|. With A = J_T^T: ||J_T||_1 = ||A||_inf, ||J_T^-1||_1 = ||A^-1||_inf. */
+static double norm_inf(double A[N][N]) {
+    double best = 0.0;
+    int i, j;
+    for (i = 0; i < N; i++) {
+        double s = 0.0;
+        for (j = 0; j < N; j++) s += fabs(A[i][j]);
+        if (s > best) best = s;
+    }
+    return best;
+}
+
+/* The 1-norm condition number through an LU of A = J^T: ||J||_1 = ||A||_inf, ||J^-1||_1 = ||A^-1||_inf. */
+double linear_solve_condition_of_transpose(double A[N][N], int piv[N], double Ainv[N][N]) {
+    const double norm_A = norm_inf(A);
+    int i, j;
+    if (!linear_solve_factor(A, piv)) return INFINITY;
+    for (j = 0; j < N; j++) {
+        double col[N];
+        for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
+        linear_solve_lu(A, piv, col);
+        for (i = 0; i < N; i++) Ainv[i][j] = col[i];
+    }
+    return norm_A * norm_inf(Ainv);
+}
+
+double linear_solve_condition_1(double J[N][N]) {
+    double A[N][N], Ainv[N][N];
+    int piv[N], i, j;
+    for (i = 0; i < N; i++) {
+        for (j = 0; j < N; j++) A[i][j] = J[j][i];
+    }
+    return linear_solve_condition_of_transpose(A, piv, Ainv);
+}
