@@ -29,19 +29,22 @@ from fmu.design.rotation import RotationGains
 from fmu.feedforward import leg_inertia_estimates, legs_inertia_wrench
 from fmu.frequency import FrequencyEstimator
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
-from fmu.variables import check_parameter
+from fmu.reference_checks import (
+    QUATERNION_TOLERANCE,
+    ControllerInputError,
+    check_all,
+    check_nyquist,
+    check_value,
+    checked_workspace,
+    leg_values,
+    validated_inputs,
+)
 from fmu.workspace import GovernorParameters, deck, govern, start_values, workspace_used
 from model import kinematics as kin
 from model.parameters import RESONATORS, FrequencyTracking, RotationDesign, StewartParameters
-from model.signals import INPUTS, OUTPUTS, ControllerInputs
+from model.signals import OUTPUTS, ControllerInputs
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
-
-QUATERNION_TOLERANCE = kin.UNIT_QUATERNION_TOLERANCE  # | |q| - 1 | accepted (and renormalised) at the inputs
-
-
-class ControllerInputError(ValueError):
-    """An input the controller cannot use; the message names the FMU variable and its value."""
 
 
 @dataclass(frozen=True)
@@ -61,56 +64,6 @@ class ControllerOutputs:
     def vector(self) -> np.ndarray:
         """Every output in the FMU's value-reference order (:data:`model.signals.OUTPUTS`)."""
         return np.concatenate([np.atleast_1d(getattr(self, g.attr)) for g in OUTPUTS])
-
-
-def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:
-    """Step 1: finite values of the right size; quaternions renormalised within the tolerance."""
-    out = {}
-    for g in INPUTS:
-        attr, name, size = g.attr, g.name, g.size
-        try:
-            x = np.asarray(getattr(inputs, attr), dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ControllerInputError(f"{name}: not a vector of numbers: {getattr(inputs, attr)!r}") from None
-        if x.size != size:
-            raise ControllerInputError(f"{name}: expected {size} values, got {x.size}: {x.tolist()}")
-        bad = np.flatnonzero(~np.isfinite(x))
-        if bad.size:
-            raise ControllerInputError(f"{name}[{bad[0] + 1}] = {x[bad[0]]} is not finite ({name} = {x.tolist()})")
-        if g.quaternion:
-            norm = float(np.linalg.norm(x))
-            if abs(norm - 1.0) > QUATERNION_TOLERANCE:
-                raise ControllerInputError(
-                    f"{name} = {x.tolist()} has norm {norm:.6g}; a unit quaternion within {QUATERNION_TOLERANCE:g} is required"
-                )
-            x = x / norm
-        out[attr] = x
-    return out
-
-
-def _check_value(name: str, x: float) -> None:
-    """The FMU's own range check of a parameter (fmi2SetReal / fmi2SetInteger, :data:`fmu.variables.PARAMETER_RANGES`),
-    with its wording."""
-    try:
-        check_parameter(name, x)
-    except ValueError as exc:
-        raise ControllerInputError(str(exc)) from None
-
-
-def _check_all(name: str, values: np.ndarray) -> None:
-    """:func:`_check_value` of every element of a parameter group, named as in the FMU (``K[2,7]``, ``anchor.top[3,1]``)."""
-    values = np.asarray(values, dtype=float)
-    for index in np.ndindex(values.shape):
-        _check_value(f"{name}[{','.join(str(i + 1) for i in index)}]", float(values[index]))
-
-
-def _leg_values(name: str, values: np.ndarray) -> np.ndarray:
-    """Six per-leg values of the parameter group ``name``, each checked as the FMU does."""
-    x = np.asarray(values, dtype=float).reshape(-1)
-    if x.size != 6:
-        raise ControllerInputError(f"{name}: expected 6 values (one per leg), got {x.size}: {x.tolist()}")
-    _check_all(name, x)
-    return x
 
 
 class ReferenceController:
@@ -162,17 +115,17 @@ class ReferenceController:
         self.T = c.sample_period
         self.k1 = np.asarray(rotation.k1, dtype=float).reshape(3)
         self.k2 = np.asarray(rotation.k2, dtype=float).reshape(3)
-        _check_all("K", K)
-        _check_value("T", self.T)
-        _check_value("sigma_r", params.sigma_r)
-        _check_value("f_max", params.legs.force_limit)
-        _check_value("cond_max", c.jacobian_cond_max)
-        _check_value("m_design", params.top.mass)
-        _check_value("g", params.gravity)
-        _check_all("anchor.top", params.top_anchors)
-        _check_all("anchor.base", params.base_anchors)
-        _check_all("k1", self.k1)
-        _check_all("k2", self.k2)
+        check_all("K", K)
+        check_value("T", self.T)
+        check_value("sigma_r", params.sigma_r)
+        check_value("f_max", params.legs.force_limit)
+        check_value("cond_max", c.jacobian_cond_max)
+        check_value("m_design", params.top.mass)
+        check_value("g", params.gravity)
+        check_all("anchor.top", params.top_anchors)
+        check_all("anchor.base", params.base_anchors)
+        check_all("k1", self.k1)
+        check_all("k2", self.k2)
         self.internal_model = bool(rotation.internal_model if internal_model is None else internal_model)
         if rotation.ratios:
             self.ratios = tuple(float(r) for r in rotation.ratios)
@@ -181,11 +134,11 @@ class ReferenceController:
             self.ratios, self.K_rot = tuple(RotationDesign().ratios), np.zeros((3, 2 * RESONATORS))
         if len(self.ratios) != RESONATORS or self.K_rot.shape != (3, 2 * RESONATORS):
             raise ControllerInputError(f"rotation: expected {RESONATORS} ratios and a 3 x {2 * RESONATORS} K_res, got {self.ratios}")
-        _check_all("rot.ratio", np.asarray(self.ratios))
-        _check_all("rot.K", self.K_rot)
-        self._check_nyquist(params.sigma_r)
+        check_all("rot.ratio", np.asarray(self.ratios))
+        check_all("rot.K", self.K_rot)
+        check_nyquist(self.T, self.ratios, params.sigma_r)
         self.ff_damping = float(ff.damping if ff_damping is None else ff_damping)
-        _check_value("ff.damping", self.ff_damping)
+        check_value("ff.damping", self.ff_damping)
         source = ff.base_twist_source if base_twist_source is None else base_twist_source
         if isinstance(source, str) and source in BASE_TWIST_SOURCES:
             source = BASE_TWIST_SOURCES.index(source)
@@ -194,27 +147,27 @@ class ReferenceController:
         self.base_twist_source = int(source)
         self.ff_cylinder_mass = float(ff.cylinder_mass if ff_cylinder_mass is None else ff_cylinder_mass)
         self.ff_piston_mass = float(ff.piston_mass if ff_piston_mass is None else ff_piston_mass)
-        _check_value("ff.cylinder_mass", self.ff_cylinder_mass)
-        _check_value("ff.piston_mass", self.ff_piston_mass)
+        check_value("ff.cylinder_mass", self.ff_cylinder_mass)
+        check_value("ff.piston_mass", self.ff_piston_mass)
         d_c, e_p = leg_com_distances(params)
-        self.ff_cylinder_com_from_base = _leg_values(
+        self.ff_cylinder_com_from_base = leg_values(
             "ff.cylinder_com_from_base", d_c if ff_cylinder_com_from_base is None else ff_cylinder_com_from_base
         )
-        self.ff_piston_com_from_top = _leg_values(
+        self.ff_piston_com_from_top = leg_values(
             "ff.piston_com_from_top", e_p if ff_piston_com_from_top is None else ff_piston_com_from_top
         )
-        self.workspace = self._checked_workspace(GovernorParameters.from_fmu(start_values(params)) if workspace is None else workspace)
+        self.workspace = checked_workspace(GovernorParameters.from_fmu(start_values(params)) if workspace is None else workspace)
         self.ff_leg_inertia = bool(ff.leg_inertia if ff_leg_inertia is None else ff_leg_inertia)
         inertias = leg_inertia_estimates(params, self.ff_cylinder_mass, self.ff_piston_mass) if ff_inertias is None else ff_inertias
         self.ff_inertias = (float(inertias[0]), float(inertias[1]))
-        _check_value("ff.cylinder_inertia", self.ff_inertias[0])
-        _check_value("ff.piston_inertia", self.ff_inertias[1])
+        check_value("ff.cylinder_inertia", self.ff_inertias[0])
+        check_value("ff.piston_inertia", self.ff_inertias[1])
         tracking = c.frequency if frequency is None else frequency
         for name in ("min_ratio", "max_ratio", "gain", "bandwidth", "max_rate", "min_amplitude"):
-            _check_value(f"freq.{name}", float(getattr(tracking, name)))
+            check_value(f"freq.{name}", float(getattr(tracking, name)))
         self.frequency = FrequencyEstimator(params.sigma_r, self.T, tracking)
         if tracking.track:
-            self._check_nyquist(tracking.max_ratio * params.sigma_r)
+            check_nyquist(self.T, self.ratios, tracking.max_ratio * params.sigma_r)
         self._ldot_B = np.zeros(6)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
@@ -226,37 +179,6 @@ class ReferenceController:
         self._saturated = False
         self.ws_s, self.ws_rate = (0.0, 0.0), (0.0, 0.0)
         self._ws_next = (self.ws_s, self.ws_rate)
-
-    @staticmethod
-    def _checked_workspace(g: GovernorParameters) -> GovernorParameters:
-        """The governor's parameters, each checked as the FMU does, and the rule across them (a usable range left)."""
-        _check_value("ws.priority", g.priority)
-        _check_all("ws.length_min", g.length_min)
-        _check_all("ws.length_max", g.length_max)
-        for name in ("margin", "look_ahead", "rate", "acceleration", "cond_limit", "velocity_limit"):
-            _check_value(f"ws.{name}", getattr(g, name))
-        for i in range(6):
-            if not g.length_min[i] + g.margin < g.length_max[i] - g.margin:
-                raise ControllerInputError(
-                    f"ws.length_min[{i + 1}] = {g.length_min[i]:.16g} m and ws.length_max[{i + 1}] = {g.length_max[i]:.16g} m leave no "
-                    f"usable range with ws.margin = {g.margin:.16g} m"
-                )
-        return g
-
-    def _check_nyquist(self, sigma_r: float) -> None:
-        """sigma_r <= 0.5 pi / T and rot.ratio[h] sigma_r < pi / T (the FMU's checks at fmi2ExitInitializationMode, same wording)."""
-        nyquist = math.pi / self.T
-        if not sigma_r <= 0.5 * math.pi / self.T:
-            raise ControllerInputError(
-                f"sigma_r = {sigma_r:.16g} rad/s must be <= 0.5 pi / T = {0.5 * math.pi / self.T:.16g} rad/s: the resonator at "
-                f"2 sigma_r would be above the Nyquist frequency (T = {self.T:.16g} s)"
-            )
-        for h, r in enumerate(self.ratios):
-            if not r * sigma_r < nyquist:
-                raise ControllerInputError(
-                    f"rot.ratio[{h + 1}] = {r:.16g}: rot.ratio[{h + 1}] * sigma_r = {r * sigma_r:.16g} rad/s is at or above the Nyquist "
-                    f"frequency pi / T = {nyquist:.16g} rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {self.T:.16g} s)"
-                )
 
     def reset(self) -> None:
         """Back to zero internal states, no previous base pose; the next call must be :meth:`sample`."""
@@ -272,7 +194,7 @@ class ReferenceController:
 
     def sample(self, inputs: ControllerInputs) -> ControllerOutputs:
         """Steps 1-8 of CONTROLLER.md at a sample instant."""
-        x = _validated(inputs)
+        x = validated_inputs(inputs)
         p, q, v, omega = x["top_p"], x["top_q"], x["top_v"], x["top_omega"]
         p_B, q_B = x["base_p"], x["base_q"]
         governed = govern(

@@ -18,7 +18,8 @@ from fmpy.fmi2 import fmi2Error
 from fmu.configuration_values import configuration_start_values
 from fmu.design.gains import rotation_gains
 from fmu.design.rotation import RotationGains
-from fmu.reference import ControllerInputError, ReferenceController, _validated
+from fmu.reference import ControllerInputError, ReferenceController
+from fmu.reference_checks import validated_inputs
 from model import kinematics as kin
 from model.parameters import StewartParameters
 from model.signals import ControllerInputs, home_inputs
@@ -66,11 +67,11 @@ V_B, W_B = np.array([0.05, -0.03, 0.02]), np.array([0.2, -0.4, 0.3])
 def test_twist_from_consecutive_poses_is_the_constant_twist(params):
     """Source 1: the pose difference over T recovers (v_B, w_B) of a base at a constant twist (none at the first sample)."""
     ctrl = ReferenceController(params, ff_damping=2.0, base_twist_source=1)
-    first = ctrl.base_twist(_validated(_constant_twist_inputs(params, 0, V_B, W_B)))
+    first = ctrl.base_twist(validated_inputs(_constant_twist_inputs(params, 0, V_B, W_B)))
     assert not np.any(first[0]) and not np.any(first[1])
     for k in range(6):
         inputs = _constant_twist_inputs(params, k, V_B, W_B)
-        v, w = ctrl.base_twist(_validated(inputs))
+        v, w = ctrl.base_twist(validated_inputs(inputs))
         if k > 0:
             np.testing.assert_allclose(v, V_B, rtol=1e-9, atol=1e-12)
             np.testing.assert_allclose(w, W_B, rtol=1e-9, atol=1e-12)

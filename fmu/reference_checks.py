@@ -1,0 +1,114 @@
+"""The reference controller's checks, worded as the FMU words them (fmu/CONTROLLER.md, "Parameter checks"): the inputs at a
+sample (step 1) and the parameters, each against :data:`fmu.variables.PARAMETER_RANGES`, with the rules across them that the
+FMU applies at fmi2ExitInitializationMode (a usable leg range, the resonators below the Nyquist frequency)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from fmu.variables import check_parameter
+from fmu.workspace import GovernorParameters
+from model import kinematics as kin
+from model.signals import INPUTS, ControllerInputs
+
+__all__ = [
+    "QUATERNION_TOLERANCE",
+    "ControllerInputError",
+    "check_all",
+    "check_nyquist",
+    "check_value",
+    "checked_workspace",
+    "leg_values",
+    "validated_inputs",
+]
+
+QUATERNION_TOLERANCE = kin.UNIT_QUATERNION_TOLERANCE  # | |q| - 1 | accepted (and renormalised) at the inputs
+
+
+class ControllerInputError(ValueError):
+    """An input the controller cannot use; the message names the FMU variable and its value."""
+
+
+def validated_inputs(inputs: ControllerInputs) -> dict[str, np.ndarray]:
+    """Step 1: finite values of the right size; quaternions renormalised within the tolerance."""
+    out = {}
+    for g in INPUTS:
+        attr, name, size = g.attr, g.name, g.size
+        try:
+            x = np.asarray(getattr(inputs, attr), dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ControllerInputError(f"{name}: not a vector of numbers: {getattr(inputs, attr)!r}") from None
+        if x.size != size:
+            raise ControllerInputError(f"{name}: expected {size} values, got {x.size}: {x.tolist()}")
+        bad = np.flatnonzero(~np.isfinite(x))
+        if bad.size:
+            raise ControllerInputError(f"{name}[{bad[0] + 1}] = {x[bad[0]]} is not finite ({name} = {x.tolist()})")
+        if g.quaternion:
+            norm = float(np.linalg.norm(x))
+            if abs(norm - 1.0) > QUATERNION_TOLERANCE:
+                raise ControllerInputError(
+                    f"{name} = {x.tolist()} has norm {norm:.6g}; a unit quaternion within {QUATERNION_TOLERANCE:g} is required"
+                )
+            x = x / norm
+        out[attr] = x
+    return out
+
+
+def check_value(name: str, x: float) -> None:
+    """The FMU's own range check of a parameter (fmi2SetReal / fmi2SetInteger, :data:`fmu.variables.PARAMETER_RANGES`),
+    with its wording."""
+    try:
+        check_parameter(name, x)
+    except ValueError as exc:
+        raise ControllerInputError(str(exc)) from None
+
+
+def check_all(name: str, values: np.ndarray) -> None:
+    """:func:`check_value` of every element of a parameter group, named as in the FMU (``K[2,7]``, ``anchor.top[3,1]``)."""
+    values = np.asarray(values, dtype=float)
+    for index in np.ndindex(values.shape):
+        check_value(f"{name}[{','.join(str(i + 1) for i in index)}]", float(values[index]))
+
+
+def leg_values(name: str, values: np.ndarray) -> np.ndarray:
+    """Six per-leg values of the parameter group ``name``, each checked as the FMU does."""
+    x = np.asarray(values, dtype=float).reshape(-1)
+    if x.size != 6:
+        raise ControllerInputError(f"{name}: expected 6 values (one per leg), got {x.size}: {x.tolist()}")
+    check_all(name, x)
+    return x
+
+
+def checked_workspace(g: GovernorParameters) -> GovernorParameters:
+    """The governor's parameters, each checked as the FMU does, and the rule across them (a usable range left)."""
+    check_value("ws.priority", g.priority)
+    check_all("ws.length_min", g.length_min)
+    check_all("ws.length_max", g.length_max)
+    for name in ("margin", "look_ahead", "rate", "acceleration", "cond_limit", "velocity_limit"):
+        check_value(f"ws.{name}", getattr(g, name))
+    for i in range(6):
+        if not g.length_min[i] + g.margin < g.length_max[i] - g.margin:
+            raise ControllerInputError(
+                f"ws.length_min[{i + 1}] = {g.length_min[i]:.16g} m and ws.length_max[{i + 1}] = {g.length_max[i]:.16g} m leave no "
+                f"usable range with ws.margin = {g.margin:.16g} m"
+            )
+    return g
+
+
+def check_nyquist(T: float, ratios: Sequence[float], sigma_r: float) -> None:
+    """sigma_r <= 0.5 pi / T and rot.ratio[h] sigma_r < pi / T (the FMU's checks at fmi2ExitInitializationMode, same wording)."""
+    nyquist = math.pi / T
+    if not sigma_r <= 0.5 * math.pi / T:
+        raise ControllerInputError(
+            f"sigma_r = {sigma_r:.16g} rad/s must be <= 0.5 pi / T = {0.5 * math.pi / T:.16g} rad/s: the resonator at "
+            f"2 sigma_r would be above the Nyquist frequency (T = {T:.16g} s)"
+        )
+    for h, r in enumerate(ratios):
+        if not r * sigma_r < nyquist:
+            raise ControllerInputError(
+                f"rot.ratio[{h + 1}] = {r:.16g}: rot.ratio[{h + 1}] * sigma_r = {r * sigma_r:.16g} rad/s is at or above the Nyquist "
+                f"frequency pi / T = {nyquist:.16g} rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {T:.16g} s)"
+            )
