@@ -119,6 +119,50 @@ def test_a_run_that_needs_more_rows_than_the_limit_is_refused(tmp_path: Path, mo
     assert read_base_csv(path, 5.0)._t1 < 6.0
 
 
+@pytest.mark.parametrize("newline", ["\n", "\r\n"])
+def test_the_row_count_found_before_parsing_agrees_with_the_reading(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, newline: str) -> None:
+    """Around the limit (files one row short of it to beyond it, run ends around the decisive row's time), the check
+    made before parsing (newlines counted, one time read) refuses exactly the runs the block-by-block reading refuses;
+    with blank lines it leaves the decision to the reading."""
+    monkeypatch.setattr(base_csv, "MAX_ROWS", 1000)
+    monkeypatch.setattr(base_csv, "_SCAN_BYTES", 4096)  # many blocks: lines cut across their ends
+    decisive = 0.01 * (1000 - base_csv.ROWS_PAST_END - 1)  # the time of data row MAX_ROWS - ROWS_PAST_END
+    for rows in (999, 1000, 1001, 1002, 1200):
+        path = tmp_path / f"{rows}.csv"
+        t = 0.01 * np.arange(rows)
+        body = "".join(f"{x:.2f},0,0,0,0,0,0{newline}" for x in t)
+        path.write_bytes(f"t,x,y,z,alpha,beta,gamma{newline}{body}".encode())
+        for t_end in (decisive - 0.015, decisive - 0.005, decisive, decisive + 0.005, decisive + 0.015, 100.0):
+            fast = base_csv._needs_too_many_rows(path, 0, t_end) is not None
+            with monkeypatch.context() as m:
+                m.setattr(base_csv, "_needs_too_many_rows", lambda *_: None)
+                try:
+                    read_base_csv(path, t_end)
+                    reading = False
+                except ValueError as exc:
+                    assert "needs more than 1000 rows" in str(exc)
+                    reading = True
+            assert fast == reading, (rows, t_end)
+    blank = tmp_path / "blank.csv"
+    blank.write_bytes((tmp_path / "1200.csv").read_bytes().replace(b"0.50,", newline.encode() + b"0.50,", 1))
+    assert base_csv._needs_too_many_rows(blank, 0, 100.0) is None
+    with pytest.raises(ValueError, match="needs more than 1000 rows"):
+        read_base_csv(blank, 100.0)
+
+
+def test_a_csv_far_too_long_is_refused_without_parsing_a_row(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    path = tmp_path / "long.csv"
+    _write_csv(path, 30_000)
+    monkeypatch.setattr(base_csv, "MAX_ROWS", 10_000)
+
+    def no_parsing(*_: object) -> None:
+        raise AssertionError("a row was parsed")
+
+    monkeypatch.setattr(base_csv, "_parse", no_parsing)
+    with pytest.raises(ValueError, match=r"needs more than 10000 rows of it \(data row 9950 is at t = 99.49 s\)"):
+        read_base_csv(path, 200.0)
+
+
 def test_a_csv_line_without_end_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "one.csv"
     path.write_text("t,x,y,z,alpha,beta,gamma\n" + "0," * 10_000)

@@ -7,7 +7,9 @@ about 0.27 per knot, so the rows left out change the motion inside the run by fa
 
 Refused, each with the file and the row named: more than :data:`MAX_ROWS` rows needed (the spline's construction
 holds several copies of the table), a line longer than :data:`MAX_LINE_CHARS`, fewer than two rows, a value that is
-not finite or not a number.
+not finite or not a number. The first of these is found before any parsing (:func:`_needs_too_many_rows`: newlines
+counted in blocks of bytes, one time value read), so a file far too long for its run is refused at the cost of reading
+its first :data:`MAX_ROWS` lines, not of parsing them.
 """
 
 from __future__ import annotations
@@ -27,6 +29,63 @@ ROWS_PAST_END = 50
 """rows read beyond the first one past the run's end (the spline's end conditions stay outside the run)."""
 MAX_LINE_CHARS = 4096
 _BLOCK = 20_000  # lines parsed by numpy at a time
+_SCAN_BYTES = 1 << 20  # bytes read at a time while counting lines
+
+
+def _nth_newline(chunk: bytes, n: int) -> int:
+    """The index in ``chunk`` of its ``n``-th newline (1-based; the caller knows there are that many)."""
+    pos = -1
+    for _ in range(n):
+        pos = chunk.find(b"\n", pos + 1)
+    return pos
+
+
+def _scan_lines(path: Path, keep: int, want: int) -> tuple[bytes | None, bool, bool]:
+    """(file line ``keep`` (0-based, the header is line 0), whether file line ``want`` > ``keep`` has any byte, whether a
+    blank line came before it), found by counting newlines in blocks of bytes: nothing is parsed, memory stays a block."""
+    seen = 0  # newlines before this chunk
+    kept: bytes | None = None
+    capture: bytes | None = None  # the start of line ``keep`` while its end is in a later chunk
+    tail = b""
+    blank = False
+    with path.open("rb") as fh:
+        while chunk := fh.read(_SCAN_BYTES):
+            blank = blank or b"\n\n" in tail + chunk or b"\n\r\n" in tail + chunk
+            tail = chunk[-2:]
+            if capture is not None:
+                end = chunk.find(b"\n")
+                capture += chunk if end < 0 else chunk[:end]
+                if end >= 0 or len(capture) > MAX_LINE_CHARS:
+                    kept, capture = capture[: MAX_LINE_CHARS + 1], None
+            n = chunk.count(b"\n")
+            if seen < keep <= seen + n:
+                rest = chunk[_nth_newline(chunk, keep - seen) + 1 :]
+                end = rest.find(b"\n")
+                kept, capture = (rest[:end], None) if end >= 0 else (None, rest)
+            if seen < want <= seen + n:
+                after = _nth_newline(chunk, want - seen) + 1
+                return kept, after < len(chunk) or bool(fh.read(1)), blank
+            seen += n
+    return kept, False, blank
+
+
+def _needs_too_many_rows(path: Path, t_col: int, t_end: float) -> float | None:
+    """The time of the data row that shows the run needs more than :data:`MAX_ROWS` rows, or None (not shown).
+
+    The reading below keeps the rows up to the first one past ``t_end`` and :data:`ROWS_PAST_END` more, at most all of
+    them: more than MAX_ROWS exactly when the file has more than MAX_ROWS data rows and data row
+    ``MAX_ROWS - ROWS_PAST_END`` (1-based) is not past the end (the times increase; a file whose times do not is
+    refused anyway). A file with blank lines (not rows, so lines are not rows) is left to the reading.
+    """
+    keep = MAX_ROWS - ROWS_PAST_END
+    line, more, blank = _scan_lines(path, keep, MAX_ROWS + 1)
+    if not more or blank or line is None:
+        return None
+    try:
+        t = float(line.split(b",")[t_col])
+    except (IndexError, ValueError):
+        return None  # the reading names the row
+    return t if t <= t_end else None
 
 
 def _header(fh: object, path: Path) -> list[int]:
@@ -53,6 +112,13 @@ def _parse(lines: list[str], first_row: int, path: Path, width: int) -> np.ndarr
     return block
 
 
+def _too_many(path: Path, t_end: float, why: str) -> str:
+    return (
+        f"base-motion CSV {path}: the run (to t = {t_end:g} s) needs more than {MAX_ROWS} rows of it{why}; "
+        f"at most {MAX_ROWS} (cosim.scenario.base_csv.MAX_ROWS): shorten the run or resample the file"
+    )
+
+
 def read_base_csv(path: Path, t_end: float) -> TabulatedBaseMotion:
     """The base motion of ``path`` over ``[t_0, t_end]`` (and :data:`ROWS_PAST_END` rows beyond); raises ValueError naming the file."""
     blocks: list[np.ndarray] = []
@@ -61,6 +127,8 @@ def read_base_csv(path: Path, t_end: float) -> TabulatedBaseMotion:
     try:
         with path.open(encoding="utf-8", newline="") as fh:
             cols = _header(fh, path)
+            if (t_row := _needs_too_many_rows(path, cols[0], t_end)) is not None:
+                raise ValueError(_too_many(path, t_end, f" (data row {MAX_ROWS - ROWS_PAST_END} is at t = {t_row:g} s)"))
             width = max(cols) + 1
             while past_end is None or past_end > 0:
                 lines: list[str] = []
@@ -84,10 +152,7 @@ def read_base_csv(path: Path, t_end: float) -> TabulatedBaseMotion:
                 blocks.append(block)
                 rows += len(block)
                 if rows > MAX_ROWS:
-                    raise ValueError(
-                        f"base-motion CSV {path}: the run (to t = {t_end:g} s) needs more than {MAX_ROWS} rows of it; "
-                        f"at most {MAX_ROWS} (cosim.scenario.base_csv.MAX_ROWS): shorten the run or resample the file"
-                    )
+                    raise ValueError(_too_many(path, t_end, ""))
     except OSError as exc:
         raise ValueError(f"cannot read base-motion CSV {path}: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
