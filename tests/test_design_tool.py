@@ -63,9 +63,9 @@ def test_the_paper_platform_gives_the_committed_gains(paper_dir: Path) -> None:
 
 def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: Path) -> None:
     manifest = json.loads((paper_dir / MANIFEST).read_text())
-    assert set(OUTPUTS) <= set(manifest["files"])
-    for name in manifest["files"]:
-        assert (paper_dir / name).stat().st_size > 0, name
+    assert set(OUTPUTS) <= set(manifest["entries"])
+    for name in manifest["entries"]:
+        assert (paper_dir / name).is_dir() or (paper_dir / name).stat().st_size > 0, name
     gains = json.loads((paper_dir / "gains.json").read_text())
     with zipfile.ZipFile(paper_dir / "StewartController.fmu") as zf:
         root = ET.fromstring(zf.read("modelDescription.xml"))
@@ -147,10 +147,74 @@ def test_a_previous_outputs_files_not_written_again_are_removed(paper_dir: Path,
     shutil.copytree(paper_dir, out)
     (out / "plots" / "old.png").write_bytes(b"old")
     manifest = json.loads((out / MANIFEST).read_text())
-    (out / MANIFEST).write_text(json.dumps({**manifest, "files": [*manifest["files"], "plots/old.png"]}))
+    (out / MANIFEST).write_text(json.dumps({**manifest, "entries": [*manifest["entries"], "plots/old.png"]}))
     assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
     assert not (out / "plots" / "old.png").exists()
-    assert json.loads((out / MANIFEST).read_text())["files"] == manifest["files"]
+    assert json.loads((out / MANIFEST).read_text())["entries"] == manifest["entries"]
+
+
+def test_an_output_of_the_earlier_manifest_format_is_still_ours(paper_dir: Path, tmp_path: Path) -> None:
+    """A DIR that an earlier version wrote (``.stewart-design.json`` listing its files) is replaced, not refused."""
+    out = tmp_path / "older"
+    shutil.copytree(paper_dir, out)
+    files = [e for e in json.loads((out / MANIFEST).read_text())["entries"] if (out / e).is_file()]
+    (out / MANIFEST).unlink()
+    (out / ".stewart-design.json").write_text(json.dumps({"tool": "stewart-design", "files": files}))
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
+    assert (out / MANIFEST).is_file() and not (out / ".stewart-design.json").exists()
+
+
+def _tree(folder: Path) -> dict[str, bytes | None]:
+    return {p.relative_to(folder).as_posix(): None if p.is_dir() else p.read_bytes() for p in sorted(folder.rglob("*"))}
+
+
+def test_a_rerun_swaps_the_new_outputs_in_whole(paper_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """While the new outputs are written DIR is still the previous output, byte for byte (they go into a staging folder
+    beside it); then DIR is the new output, the previous one's files gone, nothing left beside it."""
+    from fmu.design import report
+
+    out = tmp_path / "swapped"
+    shutil.copytree(paper_dir, out)
+    (out / "report.md").write_text("the previous report")
+    before = _tree(out)
+    seen: list[dict[str, bytes | None]] = []
+    original = report.write_report
+
+    def watching(*args: object) -> list[str]:
+        seen.append(_tree(out))
+        return original(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(report, "write_report", watching)
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
+    assert seen == [before], "DIR changed while the new outputs were written"
+    assert (out / "report.md").read_text() == (paper_dir / "report.md").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["swapped"]
+
+
+def test_a_dir_holding_a_users_file_beside_a_previous_output_is_refused_and_left_alone(
+    paper_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "mixed"
+    shutil.copytree(paper_dir, out)
+    (out / "plots" / "my_notes.txt").write_text("mine")
+    before = _tree(out)
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(out / "plots" / "my_notes.txt") in err and "Traceback" not in err
+    assert _tree(out) == before and sorted(p.name for p in tmp_path.iterdir()) == ["mixed"]
+
+
+@pytest.mark.parametrize("where", ["its folder", "above it"])
+def test_a_dir_holding_the_platform_file_is_refused(tmp_path: Path, where: str, capsys: pytest.CaptureFixture[str]) -> None:
+    project = tmp_path / "project"
+    project.mkdir()
+    platform = project / "platform.yaml"
+    shutil.copyfile(PAPER, platform)
+    out = project if where == "its folder" else tmp_path
+    assert main([str(platform), "--out", str(out), "--grid", "2", "--quiet"]) == 2
+    assert f"holds the run's input {platform}" in capsys.readouterr().err
+    assert sorted(p.name for p in project.iterdir()) == ["platform.yaml"] and platform.read_bytes() == PAPER.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["project"]
 
 
 def test_a_write_that_fails_leaves_the_previous_output_and_no_staging(

@@ -4,9 +4,9 @@ A folder written by a staged run (``cosim.execution.folder``) holds a manifest, 
 ``entries`` are the relative paths (files and folders) the run wrote. A run folder of an earlier version (``COMPLETE``
 holding a process id) owns what its ``summary.json`` files list (and its ``compare`` sub-folders theirs).
 
-The rules every command that writes an output folder follows (``stewart-run``, ``stewart-sweep``; ``stewart-design``
-takes :func:`real_folder` and the folder's lock, its own manifest ``.stewart-design.json`` plays the part of
-``COMPLETE``):
+The rules every command that writes an output folder follows (``stewart-run``, ``stewart-sweep``, ``stewart-design``:
+the design tool writes its DIR as a staged run too, with this manifest; the older ``.stewart-design.json`` that
+earlier versions of it wrote, listing ``files``, is read as a manifest):
 
 - :func:`real_folder`: ``--out`` is followed through symbolic links (the link's target is the folder written; the link
   stays); a dangling link, a link loop or a file is refused.
@@ -43,6 +43,7 @@ __all__ = [
 
 MANIFEST = "COMPLETE"
 _KIND = "stewart-stabiliser output folder"
+_LEGACY_DESIGN = ".stewart-design.json"
 
 
 class OwnershipError(ValueError):
@@ -83,6 +84,18 @@ def _listed_in_summary(folder: Path, prefix: str) -> set[str]:
     return {prefix + f["name"] for f in files if isinstance(f, dict) and isinstance(f.get("name"), str)}
 
 
+def _legacy_design_entries(folder: Path) -> set[str] | None:
+    """What an earlier version of ``stewart-design`` wrote: its manifest's ``files`` and the folders holding them."""
+    try:
+        files = json.loads((folder / _LEGACY_DESIGN).read_text(encoding="utf-8"))["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    if not isinstance(files, list):
+        return None
+    owned = {_LEGACY_DESIGN} | {f for f in files if isinstance(f, str)}
+    return owned | {p.as_posix() for f in owned for p in Path(f).parents if p != Path(".")}
+
+
 def owned_entries(folder: Path) -> set[str] | None:
     """The relative paths ``folder``'s own run wrote (its manifest), or None when it is not a run folder of ours."""
     folder = Path(folder)
@@ -90,7 +103,7 @@ def owned_entries(folder: Path) -> set[str] | None:
     if doc is not None:
         return {str(e) for e in doc["entries"]} | {MANIFEST}
     if not (folder / MANIFEST).is_file():
-        return None
+        return _legacy_design_entries(folder)
     owned = {MANIFEST} | _listed_in_summary(folder, "")  # a run folder of an earlier version: its summary's files
     with contextlib.suppress(OSError):
         for sub in folder.iterdir():

@@ -3,6 +3,8 @@
 :func:`install_early` is the first thing a command does (before its heavy imports): a signal that arrives while
 Python still imports numpy, pinocchio or the FMU tools is remembered, and the :class:`StopSignals` entered later
 starts with that request (the run then stops before its first step: nothing written, exit status 1).
+A command with no step loop to poll (``stewart-design``) uses :class:`RaiseOnStop` instead: the signal raises
+:class:`Stopped` at once, until the command holds it off for its swap.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import sys
 from collections.abc import Iterator
 from types import FrameType
 
-__all__ = ["SIGNALS", "StopSignals", "early_reason", "install_early"]
+__all__ = ["SIGNALS", "RaiseOnStop", "StopSignals", "Stopped", "early_reason", "install_early"]
 
 SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
 _early: list[int] = []
@@ -98,3 +100,51 @@ class StopSignals:
         finally:
             if old is not None:
                 signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+class Stopped(BaseException):
+    """A stop signal raised at once (:class:`RaiseOnStop`); a BaseException, like KeyboardInterrupt, so that no library's
+    ``except Exception`` takes it for an error of its own."""
+
+
+class RaiseOnStop:
+    """SIGINT, SIGTERM and SIGHUP raise :class:`Stopped` at once (a signal during start-up too, on entering), for a
+    command whose work has no step loop that could poll a request (a controller design: one long computation).
+
+    After the first signal, or from :meth:`hold` on (the swap of the outputs), a signal is only remembered
+    (``reason``): the clean-up, or the swap, runs to its end.
+    """
+
+    def __init__(self) -> None:
+        self.reason: str | None = None
+        self.held = False
+        self._previous: dict[int, object] = {}
+
+    def _handler(self, signum: int, frame: FrameType | None) -> None:
+        first = self.reason is None
+        if first:
+            self.reason = f"stopped by {signal.Signals(signum).name}"
+        if first and not self.held:
+            self.held = True
+            raise Stopped(self.reason)
+
+    def hold(self) -> None:
+        """From now on a signal is only remembered (``reason``), not raised."""
+        self.held = True
+
+    def __enter__(self) -> RaiseOnStop:
+        import threading
+
+        if threading.current_thread() is threading.main_thread():  # signals reach the main thread only
+            for s in SIGNALS:
+                self._previous[s] = signal.signal(s, self._handler)
+        early = early_reason()
+        if early is not None:
+            self.__exit__()
+            raise Stopped(early)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for s, h in self._previous.items():
+            signal.signal(s, h)  # type: ignore[arg-type]
+        self._previous.clear()

@@ -3,31 +3,34 @@
 DIR receives ``StewartController.fmu`` (FMI 2.0, this design's start values), ``StewartController3.fmu`` (FMI 3.0),
 ``StewartController.ssp`` with the design's ``mechanism.ssv`` beside it, ``gains.json``, ``loop_check.csv``,
 ``stewart.urdf``, ``stewart.xml``, ``report.md`` with its plots (``plots/``), ``main.yaml`` and ``robustness.yaml``
-(:mod:`fmu.design.scenarios`), and a manifest, ``.stewart-design.json``, listing them. DIR may be missing, empty, or
-hold a previous output of the tool (every file in it listed in its manifest); anything else is refused before
-anything is written. The design (the slow part) is cached by content (:func:`cached_design`, ``model.artefacts``):
-the validated platform, the design's sources and the solver's versions make its key.
+(:mod:`fmu.design.scenarios`), and the manifest ``COMPLETE`` listing them. DIR is written as a run folder is
+(:mod:`cosim.execution.folder`, :mod:`cosim.execution.ownership`): the files go into a staging folder beside DIR,
+swapped in whole when complete, and only a previous output's own files are replaced. The design (the slow part) is
+cached by content (:func:`cached_design`, ``model.artefacts``): the validated platform, the design's sources and the
+solver's versions make its key.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import zipfile
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from cosim.execution.ownership import MANIFEST
 from fmu.design.gains import json_default
 from fmu.design.platform import Platform, PlatformError
 
-__all__ = ["MANIFEST", "OUTPUTS", "DirectoryError", "cached_design", "check_out_dir", "write_outputs"]
+if TYPE_CHECKING:
+    from cosim.execution.folder import StagedRun
 
-MANIFEST = ".stewart-design.json"
+__all__ = ["MANIFEST", "OUTPUTS", "DirectoryError", "cached_design", "write_outputs"]
+
 OUTPUTS = (
     "StewartController.fmu",
     "StewartController3.fmu",
@@ -45,28 +48,7 @@ _SOURCES = ("fmu/design", "fmu/leg_gravity.py", "model/parameters.py", "model/ki
 
 
 class DirectoryError(PlatformError):
-    """DIR holds files the tool did not write (or cannot be written)."""
-
-
-def check_out_dir(out: Path) -> None:
-    """Refuse a DIR that holds anything but a previous output of the tool (its manifest lists every file)."""
-    if not out.exists():
-        return
-    if not out.is_dir():
-        raise DirectoryError(f"--out {out}: exists and is not a directory")
-    present = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
-    if not present:
-        return
-    try:
-        listed = set(json.loads((out / MANIFEST).read_text())["files"])
-    except (OSError, ValueError, KeyError, TypeError):
-        raise DirectoryError(
-            f"--out {out}: holds {len(present)} file(s) stewart-design did not write (no readable {MANIFEST}), e.g. {present[0]}; "
-            "give an empty or new directory"
-        ) from None
-    foreign = [p for p in present if not p.startswith(MANIFEST) and p not in listed]  # MANIFEST.<pid>.tmp: its own, cut short
-    if foreign:
-        raise DirectoryError(f"--out {out}: {foreign[0]} was not written by stewart-design ({len(foreign)} such file(s)); nothing written")
+    """DIR's outputs could not be written (a full disk, a folder made read-only meanwhile)."""
 
 
 def _source_digest() -> str:
@@ -116,51 +98,12 @@ def _write_loop_csv(path: Path, rows: list[list[str]]) -> None:
         w.writerows(rows)
 
 
-def _manifest_files(out: Path) -> set[str]:
+def write_outputs(platform: Platform, record: dict[str, Any], run: StagedRun, progress: Callable[[str], None]) -> list[str]:
+    """Write every output into ``run``'s staging folder; returns the files written (relative). The caller commits."""
     try:
-        return set(json.loads((out / MANIFEST).read_text())["files"])
-    except (OSError, ValueError, KeyError, TypeError):
-        return set()
-
-
-def _write_manifest(out: Path, platform: Platform, files: Iterable[str]) -> None:
-    manifest = {"tool": "stewart-design", "platform": str(platform.source), "files": sorted(files)}
-    partial = out / f"{MANIFEST}.{os.getpid()}.tmp"
-    partial.write_text(json.dumps(manifest, indent=1) + "\n")
-    os.replace(partial, out / MANIFEST)
-
-
-def write_outputs(platform: Platform, record: dict[str, Any], out: Path, progress: Callable[[str], None]) -> list[str]:
-    """Write every output into ``out``; returns the files written (relative).
-
-    The files are made in a staging folder beside ``out`` (removed again, also on an error or an interrupt), then moved
-    in. The manifest lists the old and the new files while they are moved, then the new ones; a previous output's files
-    that this one does not write are deleted (only those its manifest lists). An interrupted write therefore leaves
-    ``out`` as the tool's own: the next run accepts it.
-    """
-    check_out_dir(out)
-    staging = out.parent / f".{out.name}.stewart-design-{os.getpid()}"
-    shutil.rmtree(staging, ignore_errors=True)
-    try:
-        try:
-            staging.mkdir(parents=True)
-        except OSError as exc:
-            raise DirectoryError(f"--out {out}: cannot write beside it ({staging}): {exc.strerror}") from None
-        written = _write_files(platform, record, staging, progress)
-        out.mkdir(parents=True, exist_ok=True)
-        old = _manifest_files(out)
-        _write_manifest(out, platform, old | set(written))
-        for name in written:
-            (out / name).parent.mkdir(parents=True, exist_ok=True)
-            os.replace(staging / name, out / name)
-        _write_manifest(out, platform, written)
-        for name in sorted(old - set(written)):
-            (out / name).unlink(missing_ok=True)
+        return _write_files(platform, record, run.staging, progress)
     except OSError as exc:  # a full disk, a folder made read-only meanwhile: the outputs could not be written
-        raise DirectoryError(f"--out {out}: writing the outputs failed: {exc}") from None
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-    return written
+        raise DirectoryError(f"--out {run.target}: writing the outputs failed: {exc}") from None
 
 
 def _write_files(platform: Platform, record: dict[str, Any], out: Path, progress: Callable[[str], None]) -> list[str]:

@@ -2,19 +2,30 @@
 
 Reads and validates the platform file (:mod:`fmu.design.platform`), checks it can hold its top in its sea
 (:mod:`fmu.design.feasibility`), designs and verifies the controller (:mod:`fmu.design.platform_design`, cached by
-content) and writes DIR (:mod:`fmu.design.export`). Exit status: 0 written; 2 the platform file is invalid, the
-platform infeasible, no design passes the verification, DIR holds files the tool did not write, or the outputs could
-not be written (a message naming the field and the numbers; DIR unchanged, or after a failed write still the tool's
-own); 3 internal error (one line; the traceback with ``--traceback``).
+content) and writes DIR (:mod:`fmu.design.export`) under the run folders' rules, from their one home
+(:mod:`cosim.execution.ownership`, :mod:`cosim.execution.folder`): a link is followed, the lock ``DIR.lock`` is taken
+before anything else, DIR must be new, empty or a previous output of ours (files that no run of ours wrote are named
+and refused, and DIR may not hold the platform file), and the outputs are staged beside DIR and swapped in whole.
+
+Exit status: 0 written; 1 stopped by SIGINT, SIGTERM or SIGHUP before the outputs were swapped in (DIR unchanged; a
+signal during the swap lets it finish); 2 the platform file is invalid, the platform infeasible, no design passes the
+verification, DIR is refused or busy, or the outputs could not be written (a message naming the field and the
+numbers; DIR unchanged); 3 internal error (one line; the traceback with ``--traceback``).
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
+from pathlib import Path
+
+from cosim.execution.stop import install_early
+
+if Path(sys.argv[0]).name == "stewart-design":  # python -m fmu.design: its __main__ installs it
+    install_early()  # before the heavy imports: a stop signal from here on is a clean exit 1, never a traceback
+
+import argparse
 import time
 import traceback
-from pathlib import Path
 
 from fmu.design.platform import PlatformError, load_platform
 
@@ -37,29 +48,39 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quiet:
             print(f"[{time.perf_counter() - t0:6.1f} s] {message}", flush=True)
 
-    from cosim.execution.folder import FolderLock
-    from cosim.execution.ownership import OwnershipError, real_folder
+    from cosim.execution.folder import FolderLock, StagedRun
+    from cosim.execution.ownership import OwnershipError, check_out_folder, real_folder
+    from cosim.execution.stop import RaiseOnStop, Stopped
     from cosim.scenario.schema import ScenarioError
-    from fmu.design.export import cached_design, check_out_dir, write_outputs
+    from fmu.design.export import cached_design, write_outputs
 
     try:
-        # the run folders' rules (cosim.execution.ownership, .folder): a symbolic link is followed (its target is
-        # written, the link stays), the sibling <out>.lock is taken before anything else (a second stewart-design or
-        # a run into the same folder is refused at once, naming the holder; removed again)
-        out = real_folder(args.out)
-        with FolderLock(out):
-            platform = load_platform(args.platform)
-            check_out_dir(out)
-            record = cached_design(platform, args.grid, progress)
-            written = write_outputs(platform, record, out, progress)
-    except (PlatformError, OwnershipError, ScenarioError) as exc:  # ScenarioError: the folder is busy
+        with RaiseOnStop() as stop:
+            out = real_folder(args.out)
+            with FolderLock(out) as lock:
+                check_out_folder(args.out, inputs=[args.platform])
+                platform = load_platform(args.platform)
+                record = cached_design(platform, args.grid, progress)
+                with StagedRun(out, lock) as run:
+                    written = write_outputs(platform, record, run, progress)
+                    stop.hold()  # the swap runs to its end; a signal now is only reported
+                    run.commit()
+    except Stopped as exc:
+        print(f"{exc}: nothing written, --out {args.out} unchanged", file=sys.stderr)
+        return 1
+    except (PlatformError, OwnershipError, ScenarioError) as exc:  # ScenarioError: the folder is busy or cannot be written
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # the staging folder beside DIR cannot be made
+        print(f"error: --out {args.out}: cannot write beside it: {exc}", file=sys.stderr)
         return 2
     except Exception as exc:  # a bug, or the FMU's compiler failing: one line, never a traceback unless asked
         if args.traceback:
             traceback.print_exc()
         print(f"internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 3
+    if stop.reason is not None:
+        print(f"{stop.reason} during the swap: it was finished, --out {args.out} holds the new outputs", file=sys.stderr)
     loop = record["gains"]["report"]["loop_check"]
     print(
         f"wrote {len(written)} files into {args.out} in {time.perf_counter() - t0:.1f} s: worst loop case {loop['worst_radius']:.6f} "
