@@ -202,6 +202,9 @@ def test_a_dir_holding_a_users_file_beside_a_previous_output_is_refused_and_left
     err = capsys.readouterr().err
     assert str(out / "plots" / "my_notes.txt") in err and "Traceback" not in err
     assert _tree(out) == before and sorted(p.name for p in tmp_path.iterdir()) == ["mixed"]
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet", "--force"]) == 0
+    assert (out / "plots" / "my_notes.txt").read_text() == "mine", "--force keeps the user's file"
+    assert "plots/my_notes.txt" not in json.loads((out / MANIFEST).read_text())["entries"], "and it is still not ours"
 
 
 @pytest.mark.parametrize("where", ["its folder", "above it"])

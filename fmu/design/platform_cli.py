@@ -5,7 +5,8 @@ Reads and validates the platform file (:mod:`fmu.design.platform`), checks it ca
 content) and writes DIR (:mod:`fmu.design.export`) under the run folders' rules, from their one home
 (:mod:`cosim.execution.ownership`, :mod:`cosim.execution.folder`): a link is followed, the lock ``DIR.lock`` is taken
 before anything else, DIR must be new, empty or a previous output of ours (files that no run of ours wrote are named
-and refused, and DIR may not hold the platform file), and the outputs are staged beside DIR and swapped in whole.
+and refused, or with ``--force`` kept; DIR may not hold the platform file), and the outputs are staged beside DIR and
+swapped in whole.
 
 Exit status: 0 written; 1 stopped by SIGINT, SIGTERM or SIGHUP before the outputs were swapped in (DIR unchanged; a
 signal during the swap lets it finish); 2 the platform file is invalid, the platform infeasible, no design passes the
@@ -36,6 +37,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="stewart-design", description=__doc__.splitlines()[0])
     ap.add_argument("platform", type=Path, help="the platform file (YAML: sections platform, sea, design)")
     ap.add_argument("--out", type=Path, required=True, help="the directory to write (new, empty, or a previous output)")
+    ap.add_argument(
+        "--force",
+        action="store_true",
+        help="write into a DIR holding files no run of ours wrote: they are kept (moved into the new DIR, still not ours)",
+    )
     ap.add_argument("--grid", type=int, default=5, help="values per uncertain quantity in the loop check (default 5)")
     ap.add_argument("--quiet", action="store_true", help="no progress messages")
     ap.add_argument("--traceback", action="store_true", help="print the traceback of an internal error")
@@ -58,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         with RaiseOnStop() as stop:
             out = real_folder(args.out)
             with FolderLock(out) as lock:
-                check_out_folder(args.out, inputs=[args.platform])
+                check_out_folder(args.out, inputs=[args.platform], force=args.force)
                 platform = load_platform(args.platform)
                 record = cached_design(platform, args.grid, progress)
                 with StagedRun(out, lock) as run:
