@@ -361,7 +361,8 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None) -> lis
         [c.jacobian_cond_max],
         1,
         None,
-        "largest accepted 1-norm condition number of J_T; above it the FMU reports an error",
+        "largest accepted 1-norm condition number of J_T with its rotation columns over the anchors' mean radius "
+        "(dimensionless); above it the FMU reports an error",
     )
     t.add(
         "anchor.top",

@@ -29,6 +29,7 @@ from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
 from fmu.model_description import BASE_TWIST_SOURCES, check_parameter
 from model import kinematics as kin
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
+from model.scale import dimensionless_jacobian
 from model.signals import INPUTS, ControllerInputs
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
@@ -286,14 +287,15 @@ class ReferenceController:
     def _checked_jacobian(self, p: np.ndarray, q: np.ndarray, p_B: np.ndarray, q_B: np.ndarray) -> np.ndarray:
         J = kin.top_jacobian(self.params, p, q, p_B, q_B)
         try:
-            cond = float(np.linalg.norm(J, 1) * np.linalg.norm(np.linalg.inv(J), 1))
+            J_s = dimensionless_jacobian(J, self.params)  # the FMU's lever: its anchor parameters are the params' anchors
+            cond = float(np.linalg.norm(J_s, 1) * np.linalg.norm(np.linalg.inv(J_s), 1))
         except np.linalg.LinAlgError:
             cond = math.inf
         cond_max = self.params.controller.jacobian_cond_max
         if not (math.isfinite(cond) and cond <= cond_max):
             raise ControllerInputError(
                 f"J_T is singular or ill-conditioned at top.p = {p.tolist()}, top.q = {q.tolist()}, base.p = {p_B.tolist()}, "
-                f"base.q = {q_B.tolist()}: 1-norm condition number {cond:.4g} > cond_max = {cond_max:g}"
+                f"base.q = {q_B.tolist()}: 1-norm condition number {cond:.4g} (dimensionless J_T) > cond_max = {cond_max:g}"
             )
         return J
 

@@ -12,7 +12,8 @@ projections (a Moreau-type time stepping of a unilateral contact with restitutio
    (adhesion) is released, a leg pushed outward by the others' impulses is added, until neither happens.
 
 Without a leg past its stop nothing is computed beyond one comparison per leg, so a plant that never
-reaches its stops pays nothing for them. The stops are internal to each leg (cylinder on piston): they
+reaches its stops pays nothing for them. Every tolerance is a fraction of the platform's own scales (:mod:`model.scale`),
+so the stops work alike on a centimetre hexapod and a metre one. The stops are internal to each leg (cylinder on piston): they
 do not act on the deck, which only sees their effect on the motion.
 """
 
@@ -22,11 +23,24 @@ import numpy as np
 
 from model import kinematics as kin
 from model.parameters import StewartParameters
+from model.scale import platform_scale
 
-__all__ = ["CONTACT_TOLERANCE", "any_beyond", "clamped_lengths", "inelastic_impulse", "stopped_pose"]
+__all__ = ["CONTACT_FRACTION", "any_beyond", "clamped_lengths", "contact_tolerance", "inelastic_impulse", "stopped_pose"]
 
-CONTACT_TOLERANCE = 1e-9
-"""[m] a leg within this distance of its stop is on it (forward kinematics puts it there to ~1e-12 m)."""
+CONTACT_FRACTION = 5e-9
+"""a leg within this fraction of the mean home leg length of its stop is on it: far above the rounding of a leg's length
+(~1e-16 of it), where :func:`stopped_pose` puts it, and far below any stroke."""
+POSE_FRACTION = 5e-13
+""":func:`stopped_pose` has converged when the stopped legs are on their stops to this fraction of the mean leg length."""
+STEP_FRACTION = 1.0 / 6.0
+""":func:`stopped_pose`'s steps move the top's centre by at most this fraction of the stroke."""
+RATE_FRACTION = 1e-11
+"""[1/s] a leg rate below this fraction of the mean leg length per second is no motion (:func:`inelastic_impulse`)."""
+
+
+def contact_tolerance(params: StewartParameters) -> float:
+    """[m] a leg within this distance of its stop is on it (:data:`CONTACT_FRACTION` of the platform's size)."""
+    return CONTACT_FRACTION * platform_scale(params).length
 
 
 def any_beyond(lengths: np.ndarray, params: StewartParameters) -> bool:
@@ -53,25 +67,28 @@ def stopped_pose(
     l0, stroke = params.home_leg_lengths, params.legs.stroke
     past = np.abs(lengths - l0) > stroke
     target = clamped_lengths(lengths, params)[past]
+    scale = platform_scale(params)
+    tolerance, largest_step = POSE_FRACTION * scale.length, STEP_FRACTION * stroke
     p, R = np.asarray(p_T, dtype=float).copy(), kin.quat_to_rot(q_T)
     for _ in range(60):
         q = kin.rot_to_quat(R)
         residual = kin.leg_lengths(params, p, q, p_B, q_B)[past] - target
-        if np.max(np.abs(residual)) < 1e-13:
+        if np.max(np.abs(residual)) < tolerance:
             break
         J = kin.top_jacobian(params, p, q, p_B, q_B)[past]
-        # damped least squares (the damping 1e-6 only matters at a singular pose), each step at most 10 mm / 0.1 rad
+        # damped least squares (J J^T's entries are 1 + O(r_T^2): the damping 1e-12 only matters at a singular pose, at
+        # any scale), each step at most STEP_FRACTION of the stroke and 0.1 rad
         dx = J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(J.shape[0]), -residual)
-        dx *= min(1.0, 0.01 / max(float(np.linalg.norm(dx[:3])), 1e-300), 0.1 / max(float(np.linalg.norm(dx[3:])), 1e-300))
+        dx *= min(1.0, largest_step / max(float(np.linalg.norm(dx[:3])), 1e-300), 0.1 / max(float(np.linalg.norm(dx[3:])), 1e-300))
         p = p + dx[:3]
         R = kin.exp_so3(dx[3:]) @ R
     return p, kin.rot_to_quat(R)
 
 
 def _sides(lengths: np.ndarray, params: StewartParameters) -> np.ndarray:
-    """+1 for a leg on its upper stop, -1 on its lower one, 0 between (within :data:`CONTACT_TOLERANCE`)."""
+    """+1 for a leg on its upper stop, -1 on its lower one, 0 between (within :func:`contact_tolerance`)."""
     dl = lengths - params.home_leg_lengths
-    on = np.abs(dl) >= params.legs.stroke - CONTACT_TOLERANCE
+    on = np.abs(dl) >= params.legs.stroke - contact_tolerance(params)
     return np.where(on, np.sign(dl), 0.0)
 
 
@@ -96,6 +113,7 @@ def inelastic_impulse(
     the impulse ``-mu`` on the stopped legs (it must push a leg away from its stop: sign opposite to its side).
     """
     side = _sides(lengths, params)
+    rate_tolerance = RATE_FRACTION * platform_scale(params).length
     rates = D @ x + d0
     active = (side != 0) & (rates * side > 0)
     stopped = np.zeros(6, dtype=bool)
@@ -111,14 +129,32 @@ def inelastic_impulse(
         rhs[n + k :] = -rates[active]
         # least squares: at a singular pose of the mechanism the stopped legs' rows depend on the closures' (or the mass
         # matrix loses rank, a universal joint at its quarter turn), where a plain solve would return an unbounded impulse
-        sol = np.linalg.lstsq(K, rhs, rcond=1e-8)[0]
+        sol = _equilibrated_lstsq(K, rhs, n)
         x_new, impulse = x + sol[:n], np.zeros(6)
         impulse[active] = -sol[n + k :]
         new_rates = D @ x_new + d0
         adhesive = active & (impulse * side > 0)
-        entering = (side != 0) & ~active & (new_rates * side > 1e-12)
+        entering = (side != 0) & ~active & (new_rates * side > rate_tolerance)
         stopped = active.copy()
         if not adhesive.any() and not entering.any():
             return x_new, stopped
         active = (active & ~adhesive) | entering
     return x_new, stopped
+
+
+def _equilibrated_lstsq(K: np.ndarray, rhs: np.ndarray, n: int) -> np.ndarray:
+    """The least-squares solution of the KKT system ``K y = rhs`` (mass block ``K[:n, :n]``), truncated at 1e-8 of the
+    largest singular value after a symmetric diagonal scaling: the mass block to a unit diagonal, then each constraint
+    row to unit norm.
+
+    The KKT matrix mixes masses (kg, kg m^2: from grams on a bench hexapod to tonnes on a gangway) with the constraints'
+    dimensionless and metre rows: unscaled, its singular values spread with the platform's mass and size, and a fixed
+    rcond would drop genuine directions on some platforms and keep rounding noise on others.
+    """
+    d = np.diag(K)[:n]
+    s = np.ones(K.shape[0])
+    s[:n] = 1.0 / np.sqrt(np.where(d > 0.0, d, 1.0))
+    rows = np.linalg.norm(K[n:, :n] * s[None, :n], axis=1)
+    s[n:] = 1.0 / np.where(rows > 0.0, rows, 1.0)
+    y = np.linalg.lstsq(s[:, None] * K * s[None, :], s * rhs, rcond=1e-8)[0]
+    return s * y

@@ -21,10 +21,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from model.scale import jacobian_condition, platform_scale
+
 if TYPE_CHECKING:
     from model.parameters import StewartParameters
 
 __all__ = [
+    "FK_TOLERANCE",
+    "SINGULAR_CONDITION",
     "UNIT_QUATERNION_TOLERANCE",
     "KinematicsError",
     "cross",
@@ -49,6 +53,10 @@ ArrayLike = np.ndarray | tuple | list
 
 
 UNIT_QUATERNION_TOLERANCE = 1e-3
+FK_TOLERANCE = 5e-12
+"""forward kinematics' default convergence: the legs' lengths to this fraction of the mean home leg length."""
+SINGULAR_CONDITION = 1e8
+"""condition number of the dimensionless J_T (:func:`model.scale.jacobian_condition`) taken as singular."""
 """DESIGN.md: a quaternion input within this of unit norm is renormalised; further off is an error."""
 
 
@@ -207,20 +215,23 @@ def forward_kinematics(
     p_B: ArrayLike = (0.0, 0.0, 0.0),
     q_B: ArrayLike = (1.0, 0.0, 0.0, 0.0),
     guess: tuple[ArrayLike, ArrayLike] | None = None,
-    tol: float = 1e-12,
+    tol: float | None = None,
     max_iter: int = 30,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Top pose ``(p_T, q_T)`` whose legs have ``lengths``, by Newton's method.
 
     The step uses J_T (world angular columns) and updates the rotation on the left,
     ``R <- exp(S(dphi)) R``, so each iteration is exact to first order. ``guess`` defaults
-    to the home pose carried by the base. Raises :class:`KinematicsError` when the
+    to the home pose carried by the base; ``tol`` [m] on the legs' lengths defaults to
+    :data:`FK_TOLERANCE` times the platform's size (:mod:`model.scale`). Raises :class:`KinematicsError` when the
     iteration does not converge (pose outside the workspace) or the Jacobian is singular.
     """
     lengths = np.asarray(lengths, dtype=float)
     if lengths.shape != (6,) or not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
         raise KinematicsError(f"leg lengths must be 6 positive finite numbers, got {lengths}")
     R_B = quat_to_rot(q_B)
+    if tol is None:
+        tol = FK_TOLERANCE * platform_scale(params).length
     if guess is None:
         p = np.asarray(p_B, dtype=float) + R_B @ np.asarray(params.home_position)
         R = R_B.copy()
@@ -232,8 +243,9 @@ def forward_kinematics(
         if np.max(np.abs(residual)) < tol:
             return p, q
         J = top_jacobian(params, p, q, p_B, q_B)
-        if np.linalg.cond(J) > 1e8:
-            raise KinematicsError(f"forward kinematics hit a singular Jacobian (cond {np.linalg.cond(J):.3g}) for lengths {lengths}")
+        cond = jacobian_condition(J, params)
+        if cond > SINGULAR_CONDITION:
+            raise KinematicsError(f"forward kinematics hit a singular Jacobian (cond {cond:.3g}, dimensionless J_T) for lengths {lengths}")
         dx = np.linalg.solve(J, -residual)
         p = p + dx[:3]
         R = exp_so3(dx[3:]) @ R

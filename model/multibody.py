@@ -400,5 +400,5 @@ class MultibodyPlant:
             return None
         actuators = None if mech.locked else (mech.prismatic_q, mech.prismatic_v, mech.leg_offsets, self.params.legs.damping)
         anchors = (self.params.base_anchors, self.params.top_anchors)
-        stops = None if mech.locked else (self.params.home_leg_lengths, self.params.legs.stroke, end_stops.CONTACT_TOLERANCE)
+        stops = None if mech.locked else (self.params.home_leg_lengths, self.params.legs.stroke, end_stops.contact_tolerance(self.params))
         return CompiledStepper(mech, self._baumgarte, self.method, anchors, actuators, stops)

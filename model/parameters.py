@@ -215,7 +215,9 @@ class ControllerDesign(_Frozen):
     theta: float = Field(math.radians(70.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
     design_payload: float = Field(6.5, ge=0, description="[kg] added mass the robust design must hold (paper section IV-B: 6.5 kg)")
     gravity_feedforward: bool = True
-    jacobian_cond_max: float = Field(1.0e3, gt=1, description="largest 1-norm condition number of J_T accepted")
+    jacobian_cond_max: float = Field(
+        1.0e3, gt=1, description="largest 1-norm condition number of the dimensionless J_T accepted (model.scale)"
+    )
     K: tuple[tuple[float, ...], ...] | None = None
     configurations: dict[str, ControllerConfiguration] = Field(default_factory=lambda: dict(CONFIGURATIONS))
     configuration: str = Field(DEFAULT_CONFIGURATION, description="the configuration the FMU's start values take")
@@ -255,7 +257,7 @@ class StewartParameters(_Frozen):
 
     @model_validator(mode="after")
     def _reachable_home(self) -> StewartParameters:
-        from model import kinematics  # local: kinematics imports this module
+        from model import kinematics, scale  # local: both type their arguments with this module's classes
 
         l0 = self.home_leg_lengths
         if np.any(l0 <= 2 * self.legs.stroke):
@@ -267,7 +269,7 @@ class StewartParameters(_Frozen):
                 limit = rod / math.sqrt(3)
                 raise ValueError(f"legs.{name} = {r!r} m: a {rod:.4f} m leg rod cannot be thicker than {limit:.4f} m (rod / sqrt(3))")
         J = kinematics.top_jacobian(self, self.home_position, (1.0, 0.0, 0.0, 0.0), (0, 0, 0), (1.0, 0.0, 0.0, 0.0))
-        cond = np.linalg.cond(J)
+        cond = scale.jacobian_condition(J, self)  # dimensionless: the same for a platform of any size
         if not np.isfinite(cond) or cond > 1e6:
             raise ValueError(f"home Jacobian J_T is singular (cond = {cond:.3g}): check top/base radius and anchor_gap")
         return self

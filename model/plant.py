@@ -14,6 +14,7 @@ from typing import Protocol
 
 import numpy as np
 
+from model.end_stops import contact_tolerance
 from model.parameters import StewartParameters
 from model.signals import PlantOutputs
 
@@ -80,12 +81,12 @@ def split_step(H: float, substep: float) -> tuple[int, float]:
 
 
 class EndStopMonitor:
-    """Marks the legs on their end stop (``|l - l0| >= stroke - 1e-9 m``: the plants put a leg that passes it back on it,
-    :mod:`model.end_stops`) and counts the entries onto a stop."""
+    """Marks the legs on their end stop (``|l - l0| >= stroke - tolerance``, :func:`model.end_stops.contact_tolerance`: the
+    plants put a leg that passes it back on it, :mod:`model.end_stops`) and counts the entries onto a stop."""
 
     def __init__(self, params: StewartParameters) -> None:
         self._l0 = params.home_leg_lengths.tolist()
-        self._stroke = params.legs.stroke - 1e-9  # model.end_stops.CONTACT_TOLERANCE (a leg held on its stop sits there to ~1e-12 m)
+        self._stroke = params.legs.stroke - contact_tolerance(params)
         self._now = [False] * 6
         self.active = np.zeros(6, dtype=bool)
         self.hits = 0

@@ -67,9 +67,10 @@ def test_an_overflowing_input_is_an_error_naming_it_and_the_outputs_stay_the_las
 def test_a_rejected_jacobian_leaves_every_output_of_the_previous_sample(built_fmu, built_fmu3, home_inputs):
     """After a sample refused for an ill-conditioned J_T, f, u_F and u_tau all equal the previous sample's (FMI 3)."""
     from model.kinematics import top_jacobian
+    from model.scale import jacobian_condition
 
     p = built_fmu.params
-    cond = np.linalg.cond(top_jacobian(p, p.home_position, [1, 0, 0, 0], [0, 0, 0], [1, 0, 0, 0]), 1)
+    cond = jacobian_condition(top_jacobian(p, p.home_position, [1, 0, 0, 0], [0, 0, 0], [1, 0, 0, 0]), p, 1)
     fmu = Fmu3(*built_fmu3, name="cond").start({"cond_max": cond * 1.0001})
     _set(fmu, home_inputs)
     fmu.slave.doStep(0.0, T)

@@ -71,14 +71,15 @@ def test_singular_jacobian_is_an_error(fmu, built_fmu):
 
 
 def test_ill_conditioned_jacobian_is_an_error(built_fmu):
-    """cond_1(J_T) above cond_max: fmi2Error with the condition number and the limit (here the home pose against cond_max = 2)."""
+    """cond_1(J_T D) (J_T made dimensionless) above cond_max: fmi2Error with the condition number and the limit (home, cond_max = 2)."""
     from model.kinematics import top_jacobian
+    from model.scale import jacobian_condition
 
     p = built_fmu.params
-    cond = np.linalg.cond(top_jacobian(p, p.home_position, [1, 0, 0, 0], [0, 0, 0], [1, 0, 0, 0]), 1)
+    cond = jacobian_condition(top_jacobian(p, p.home_position, [1, 0, 0, 0], [0, 0, 0], [1, 0, 0, 0]), p, 1)
     fmu = ControllerFmu(built_fmu, "cond").start(parameters={"cond_max": 2.0})
     message = _error(fmu.all_outputs, fmu)
-    got = float(message.split("cond_1(J_T) = ")[1].split()[0])
+    got = float(message.split("cond_1(J_T D) = ")[1].split()[0])
     assert got == pytest.approx(cond, rel=1e-5) and "> cond_max = 2" in message
     fmu.free()
     relaxed = ControllerFmu(built_fmu, "relaxed").start(parameters={"cond_max": cond * 1.001})

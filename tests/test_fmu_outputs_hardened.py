@@ -61,9 +61,10 @@ def test_a_rejected_jacobian_leaves_every_output_of_the_previous_sample(built_fm
     """The issue's half-updated outputs: after a sample refused for an ill-conditioned J_T, f, u_F and u_tau all equal the previous
     sample's (not f old and u_F new)."""
     from model.kinematics import top_jacobian
+    from model.scale import jacobian_condition
 
     p = built_fmu.params
-    cond = np.linalg.cond(top_jacobian(p, p.home_position, [1, 0, 0, 0], [0, 0, 0], [1, 0, 0, 0]), 1)
+    cond = jacobian_condition(top_jacobian(p, p.home_position, [1, 0, 0, 0], [0, 0, 0], [1, 0, 0, 0]), p, 1)
     fmu = ControllerFmu(built_fmu, "cond").start(parameters={"cond_max": cond * 1.0001})
     fmu.set(home_inputs)
     fmu.step(0.0, fmu.T)

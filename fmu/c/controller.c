@@ -202,6 +202,15 @@ static double norm_inf(double A[N][N]) {
     return best;
 }
 
+/* [m] the mean distance of the twelve anchors from their platform's centre: J_T's rotation columns over it are
+ * dimensionless, so the condition number is the same for a platform of any size (model/scale.py, anchor_lever). */
+static double anchor_lever(const ControllerParams *p) {
+    double s = 0.0;
+    int i;
+    for (i = 0; i < N; i++) s += sqrt(dot(p->anchor_top[i], p->anchor_top[i])) + sqrt(dot(p->anchor_base[i], p->anchor_base[i]));
+    return s / (2.0 * N);
+}
+
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample) {
     double q_T[4], q_B[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
@@ -241,7 +250,8 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (j = 0; j < 3; j++) sample->base_p[j] = in->base_p[j];
     for (j = 0; j < 4; j++) sample->base_q[j] = q_B[j];
 
-    /* step 6: J_T and its 1-norm condition number, through an LU of A = J_T^T */
+    /* step 6: J_T and the 1-norm condition number of J_T D, D = diag(1, 1, 1, 1/lever, 1/lever, 1/lever), through an LU of
+     * A = J_T^T: (D A)^-1 = A^-1 D^-1 */
     quat_to_rot(q_T, R_T);
     quat_to_rot(q_B, R_B);
     if (!top_jacobian(p, R_T, R_B, in, J, &legs)) {
@@ -252,7 +262,12 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
         for (j = 0; j < N; j++) A[i][j] = J[j][i];
     }
     {
-        double norm_A = norm_inf(A);
+        const double lever = anchor_lever(p);
+        double norm_A;
+        for (i = 0; i < N; i++) {
+            for (j = 0; j < N; j++) Ainv[i][j] = i < 3 ? A[i][j] : A[i][j] / lever; /* D A, for its norm */
+        }
+        norm_A = norm_inf(Ainv);
         if (!lu_factor(A, piv)) {
             sample->cond = INFINITY;
             return CONTROLLER_SINGULAR_JACOBIAN;
@@ -261,7 +276,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
             double col[N];
             for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
             lu_solve(A, piv, col);
-            for (i = 0; i < N; i++) Ainv[i][j] = col[i];
+            for (i = 0; i < N; i++) Ainv[i][j] = j < 3 ? col[i] : col[i] * lever;
         }
         cond = norm_A * norm_inf(Ainv);
     }

@@ -37,7 +37,7 @@ typedef struct {
     double g;                 /* [m/s^2] gravity */
     int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
     double f_max;             /* [N] actuator force limit */
-    double cond_max;          /* largest accepted 1-norm condition number of J_T */
+    double cond_max;          /* largest accepted 1-norm condition number of the dimensionless J_T (controller.c, step 6) */
     double anchor_top[CONTROLLER_LEGS][3];  /* [m] T_i in the top frame */
     double anchor_base[CONTROLLER_LEGS][3]; /* [m] B_i in the base frame */
 } ControllerParams;

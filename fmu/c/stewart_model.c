@@ -24,7 +24,7 @@ static void log_jacobian(const ModelInstance *inst, const ModelData *d, const Co
     if (singular)
         snprintf(what, sizeof what, "the top Jacobian J_T is singular");
     else
-        snprintf(what, sizeof what, "the top Jacobian J_T is ill-conditioned: cond_1(J_T) = %.6g > cond_max = %.6g", sample->cond,
+        snprintf(what, sizeof what, "the top Jacobian J_T is ill-conditioned: cond_1(J_T D) = %.6g > cond_max = %.6g", sample->cond,
                  d->params.cond_max);
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
             "%s at t = %.16g: top.p = [%.9g, %.9g, %.9g], top.q = [%.9g, %.9g, %.9g, %.9g], base.p = [%.9g, %.9g, %.9g], "
