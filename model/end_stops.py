@@ -19,11 +19,13 @@ do not act on the deck, which only sees their effect on the motion.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from model import kinematics as kin
 from model.parameters import StewartParameters
-from model.scale import platform_scale
+from model.scale import dimensionless_jacobian, platform_scale
 
 __all__ = ["CONTACT_FRACTION", "any_beyond", "clamped_lengths", "contact_tolerance", "inelastic_impulse", "stopped_pose"]
 
@@ -34,8 +36,9 @@ POSE_FRACTION = 5e-13
 """:func:`stopped_pose` has converged when the stopped legs are on their stops to this fraction of the mean leg length."""
 STEP_FRACTION = 1.0 / 6.0
 """:func:`stopped_pose`'s steps move the top's centre by at most this fraction of the stroke."""
-RATE_FRACTION = 1e-11
-"""[1/s] a leg rate below this fraction of the mean leg length per second is no motion (:func:`inelastic_impulse`)."""
+RATE_FRACTION = 1e-12
+"""a leg rate below this fraction of the platform's speed scale ``sqrt(g l)`` (l the mean home leg length) is no motion
+(:func:`inelastic_impulse`)."""
 
 
 def contact_tolerance(params: StewartParameters) -> float:
@@ -75,10 +78,13 @@ def stopped_pose(
         residual = kin.leg_lengths(params, p, q, p_B, q_B)[past] - target
         if np.max(np.abs(residual)) < tolerance:
             break
-        J = kin.top_jacobian(params, p, q, p_B, q_B)[past]
-        # damped least squares (J J^T's entries are 1 + O(r_T^2): the damping 1e-12 only matters at a singular pose, at
-        # any scale), each step at most STEP_FRACTION of the stroke and 0.1 rad
+        # damped least squares on the dimensionless J_T (the top's rotation as the lever's arc): "nearest" weighs a
+        # turn as the displacement it gives the anchors, the same on a platform of any size, and the damping 1e-12 is
+        # relative to rows of unit size (it only matters at a singular pose); each step at most STEP_FRACTION of the
+        # stroke and 0.1 rad
+        J = dimensionless_jacobian(kin.top_jacobian(params, p, q, p_B, q_B), params)[past]
         dx = J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(J.shape[0]), -residual)
+        dx[3:] /= scale.lever
         dx *= min(1.0, largest_step / max(float(np.linalg.norm(dx[:3])), 1e-300), 0.1 / max(float(np.linalg.norm(dx[3:])), 1e-300))
         p = p + dx[:3]
         R = kin.exp_so3(dx[3:]) @ R
@@ -113,7 +119,7 @@ def inelastic_impulse(
     the impulse ``-mu`` on the stopped legs (it must push a leg away from its stop: sign opposite to its side).
     """
     side = _sides(lengths, params)
-    rate_tolerance = RATE_FRACTION * platform_scale(params).length
+    rate_tolerance = RATE_FRACTION * math.sqrt(params.gravity * platform_scale(params).length)
     rates = D @ x + d0
     active = (side != 0) & (rates * side > 0)
     stopped = np.zeros(6, dtype=bool)
