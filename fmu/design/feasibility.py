@@ -9,7 +9,7 @@ home), from the inverse kinematics alone (:mod:`model.kinematics`):
   factor, statically ``f = J_T^-T ([0; 0; m g; c x m_p g] - W_legs)`` (eq. 10, :func:`fmu.leg_gravity.legs_gravity_wrench`),
   plus the actuators' damping at the sea's leg rates ``c_max |l_i'|``, times :data:`FORCE_MARGIN` (headroom for
   the controller's dynamic forces), must stay within ``legs.force_limit``;
-* **J_T**: its 1-norm condition number (the one the FMU computes at every sample) must stay within
+* **J_T**: its dimensionless 1-norm condition number (the one the FMU computes at every sample) must stay within
   ``controller.jacobian_cond_max``, where the FMU would refuse the pose.
 
 Each failure is a line naming the field and the numbers (:class:`InfeasiblePlatformError`).
@@ -26,6 +26,7 @@ from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
 from model import kinematics as kin
 from model.base_motion import PaperWaves
 from model.parameters import StewartParameters
+from model.scale import jacobian_condition
 
 __all__ = ["FORCE_MARGIN", "STROKE_USE_MAX", "Feasibility", "InfeasiblePlatformError", "check_feasibility", "sea_motion"]
 
@@ -81,10 +82,9 @@ def sea_period(motion: PaperWaves) -> float:
     return 2 * np.pi / motion.sigma_p * lcm(*(f.denominator for f in ratios))
 
 
-def _cond_1(J: np.ndarray) -> float:
-    """The FMU's figure: 1-norm condition number of ``J_T^T``."""
-    A = J.T
-    return float(np.linalg.norm(A, 1) * np.linalg.norm(np.linalg.inv(A), 1))
+def _cond_1(J: np.ndarray, params: StewartParameters) -> float:
+    """The FMU's figure: 1-norm condition number of the dimensionless J_T (:func:`model.scale.jacobian_condition`)."""
+    return jacobian_condition(J, params, 1)
 
 
 def check_feasibility(platform: Platform, params: StewartParameters | None = None) -> Feasibility:
@@ -108,7 +108,7 @@ def check_feasibility(platform: Platform, params: StewartParameters | None = Non
         lengths[k] = kin.leg_lengths(params, home, _IDENTITY, p_B, q_B)
         w_legs = legs_gravity_wrench(params, home, _IDENTITY, p_B, q_B, factor * legs.cylinder_mass, factor * legs.piston_mass, d_c, e_p)
         holding[k] = np.linalg.solve(J.T, weight - w_legs)
-        cond[k] = _cond_1(J)
+        cond[k] = _cond_1(J, params)
     rates = np.gradient(lengths, times, axis=0)
     force = np.abs(holding) + d.damping_range[1] * np.abs(rates)
     out = Feasibility(times, lengths - l0, holding, force, cond, legs.stroke, legs.force_limit, params.controller.jacobian_cond_max)
