@@ -5,26 +5,27 @@
 # - geometry: a 40 mm top ring on a 56 mm base ring (the r_B / r_T = 1.4 and anchor gaps of the paper's co-author's
 #   later hexapod), 60 mm high; the top an aluminium disc of about 0.25 kg (I = m r^2 / 4 about x and y, m r^2 / 2 about z
 #   for a 50 mm radius).
-# - actuators: moving-coil (voice-coil) linear actuators of the 2-5 N continuous-force class with a +-4 mm to +-10 mm
-#   stroke; we take 4 N and +-8 mm. Their coil and rod masses are grams to tens of grams; their back-EMF damping
-#   with a shorted driver is of the order of 1 N s/m.
-# - sea: a 1:50 Froude-scaled ship model in a wave tank. Froude scaling keeps angles, divides lengths by 50 and
-#   multiplies frequencies by sqrt(50) ~ 7: a full-scale sea state 4 (heave ~0.25 m, roll ~0.03 rad at a peak period
-#   of ~10 s, 0.6 rad/s) becomes 5 mm of heave at ~4.2 rad/s.
-# - design uncertainty: a payload up to 0.15 kg (a small camera and its mount), the coils' damping from a driver
-#   with a fraction of an ohm to a few ohms of output resistance, leg masses +-25 %.
+# - actuators: moving-coil (voice-coil) linear actuators of the 2-5 N continuous-force class with a +-5 mm to +-12 mm
+#   stroke; we take 4 N and +-10 mm. Their coil and rod masses are grams to tens of grams. Driven in current (force)
+#   control the driver cancels the coil's back-EMF; what damping remains is the bearings' and the eddy currents',
+#   ~0.1-0.5 N s/m.
+# - sea: a 1:17 Froude-scaled ship model in a wave tank. Froude scaling keeps angles, divides lengths by 17 and
+#   multiplies frequencies by sqrt(17) ~ 4.1: a full-scale sea state 3 (heave ~0.085 m, roll ~0.03 rad at a peak
+#   period of ~10 s, 0.6 rad/s) becomes 5 mm of heave at 2.5 rad/s.
+# - design uncertainty: a payload up to 0.15 kg (a small camera and its mount), the bearings' damping from new to worn,
+#   leg masses +-25 %.
 platform:
   gravity: 9.81
   home_position: [0.0, 0.0, 0.06]
   top: {mass: 0.25, inertia: [1.6e-4, 1.6e-4, 3.1e-4], radius: 0.04, anchor_gap: 1.5708, thickness: 0.004}
   base: {radius: 0.056, anchor_gap: 0.5236, thickness: 0.005}
-  legs: {cylinder_mass: 0.02, piston_mass: 0.008, damping: 1.0, stroke: 0.008,
+  legs: {cylinder_mass: 0.02, piston_mass: 0.008, damping: 0.2, stroke: 0.010,
          force_limit: 4.0, cylinder_radius: 0.004, piston_radius: 0.0025}
 sea:
-  sigma_p: 4.2
+  sigma_p: 2.5
   translation_amplitude_m: [0.0, 0.0, 0.005]
   rotation_amplitude_rad: [0.03, 0.02, 0.01]
 design:
   payload_max: 0.15
-  damping_range: [0.5, 2.0]
+  damping_range: [0.1, 0.5]
   leg_mass_factor: [0.75, 1.25]
