@@ -60,19 +60,19 @@ LOG_CATEGORIES: tuple[tuple[str, str], ...] = (
 
 PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "T": (1e-5, 1.0),
-    "K": (-1e9, 1e9),
+    "K": (-1e15, 1e15),
     "sigma_r": (1e-3, 0.5 * math.pi / 1e-5),
-    "k1": (0.0, 1e9),
-    "k2": (0.0, 1e9),
+    "k1": (0.0, 1e15),
+    "k2": (0.0, 1e15),
     "rot.ratio": (1e-3, 1e3),
-    "rot.K": (-1e9, 1e9),
-    "ff.damping": (0.0, 1e9),
+    "rot.K": (-1e15, 1e15),
+    "ff.damping": (0.0, 1e12),
     "base_twist_source": (0, 2),
-    "ff.cylinder_mass": (0.0, 1e4),
-    "ff.piston_mass": (0.0, 1e4),
+    "ff.cylinder_mass": (0.0, 1e6),
+    "ff.piston_mass": (0.0, 1e6),
     "ff.cylinder_com_from_base": (0.0, 100.0),
     "ff.piston_com_from_top": (0.0, 100.0),
-    "m_design": (1e-3, 1e4),
+    "m_design": (1e-3, 1e6),
     "g": (0.0, 100.0),
     "f_max": (1e-3, 1e9),
     "cond_max": (1.0, 1e12),
@@ -83,10 +83,13 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
 fmi2SetReal/fmi2SetInteger and fmi2DeSerializeFMUstate (fmu/CONTROLLER.md, "Parameter checks").
 
 Practical bounds, wide enough for any Stewart platform from a desk model to a ship's gangway, that keep every step of the
-algorithm finite: ``T`` and ``sigma_r`` bounded away from 0 (the resonator update divides by (r sigma_r)^2), ``m_design g``
-far from overflow, ``f_max > 0`` (the saturation scale divides by it). ``sigma_r``'s max is ``0.5 pi / T`` at the smallest
-``T``; the rule ``sigma_r <= 0.5 pi / T`` for the actual ``T`` (and ``rot.ratio[h] sigma_r < pi / T``) is checked across
-parameters.
+algorithm finite. The gains grow with the platform's mass and inertia and with the loop's speed (a 3.5 t gangway's rotation
+resonator gains reach ~1e9 at T = 10 ms), so their bounds leave many orders of magnitude above that and stay far below
+overflow (a gain times any state the FMU accepts is caught by its output checks, never a NaN with fmi2OK); the masses'
+bounds are 200 times the 5 t the pipeline is designed for. ``T`` and ``sigma_r`` are bounded away from 0 (the resonator
+update divides by (r sigma_r)^2), ``m_design g`` far from overflow, ``f_max > 0`` (the saturation scale divides by it).
+``sigma_r``'s max is ``0.5 pi / T`` at the smallest ``T``; the rule ``sigma_r <= 0.5 pi / T`` for the actual ``T`` (and
+``rot.ratio[h] sigma_r < pi / T``) is checked across parameters.
 """
 
 
