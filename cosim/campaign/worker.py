@@ -163,7 +163,18 @@ def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
 
     data = dict(task.data)
     if task.fmu_sha256 is not None and fmu is not None:
-        data["controller"] = {**data.get("controller", {}), "fmu": str(_fmu_file(task.fmu_sha256, fmu))}
+        controller = dict(data.get("controller", {}))
+        if controller.get("fmu") is None:  # the project's own FMU, sent as bytes: its configuration's values, as the runner sets them
+            from fmu.model_description import configuration_start_values
+
+            own = resolve(Scenario.model_validate(data), Path(task.source))
+            values = configuration_start_values(own.params, own.scenario.controller.configuration)
+            controller["parameters"] = {
+                **{k: float(v) if isinstance(v, int) and not isinstance(v, bool) else v for k, v in values.items()},
+                **controller.get("parameters", {}),
+            }
+        controller["fmu"] = str(_fmu_file(task.fmu_sha256, fmu))
+        data["controller"] = controller
     spec = resolve(Scenario.model_validate(data), Path(task.source))
     if task.keep_folder is None:
         return run_in_memory(spec)

@@ -35,6 +35,7 @@ from cosim.metrics.online import MetricPlan
 from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
 from cosim.report.tables import csv_rows, library_versions, timeseries_header, write_summary, write_tables, write_timeseries_rows
+from cosim.report.units import FORCE, LENGTH, with_prefix
 from cosim.scenario.schema import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, ScenarioError, load_scenario, resolve
 from model.plant import Plant, PlantInputError
 
@@ -153,7 +154,10 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     path = _fmu_path(spec)
     from fmu.model_description import configuration_start_values  # the FMU's side of the named configurations
 
-    parameters = {**configuration_start_values(spec.params, cfg.configuration), **cfg.parameters}  # explicit values win
+    # the named configuration's values go only into the FMU the project builds from its own gains: an FMU the scenario
+    # names (e.g. one stewart-design wrote for another platform) runs its own start values; explicit values win in both
+    named = configuration_start_values(spec.params, cfg.configuration) if cfg.fmu is None else {}
+    parameters = {**named, **cfg.parameters}
     try:
         root = check_fmu_file(path)
         check_parameter_types(root, cfg.parameters)
@@ -551,10 +555,10 @@ def crash_report(exc: BaseException) -> Path:
 
 
 # ---- the summary text ------------------------------------------------------------------------
-def _fmt(x: Any, scale: float = 1.0, unit: str = "", digits: int = 3) -> str:
+def _fmt(x: Any, unit: str = "", digits: int = 3) -> str:
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
         return "n/a"
-    return f"{x * scale:.{digits}g}{unit}"
+    return f"{x:.{digits}g}{unit}"
 
 
 def _times(ratio: float | None) -> str:
@@ -581,10 +585,10 @@ def summary_text(outcome: RunOutcome) -> str:
             else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
             "time-domain figures over what there is, no spectral split"
         ),
-        f"  translation error: RMS {_fmt(tr['rms_m'], 1e3, ' mm')}, peak {_fmt(tr['peak_m'], 1e3, ' mm')}"
+        f"  translation error: RMS {with_prefix(tr['rms_m'], LENGTH)}, peak {with_prefix(tr['peak_m'], LENGTH)}"
         + (
-            f"; at 0 / sigma_p / 2 sigma_p: max {_fmt(tr['internal_model_components_max_m'], 1e3, ' mm')}, "
-            f"residual RMS {_fmt(tr['residual_rms_m'], 1e3, ' mm')}"
+            f"; at 0 / sigma_p / 2 sigma_p: max {with_prefix(tr['internal_model_components_max_m'], LENGTH)}, "
+            f"residual RMS {with_prefix(tr['residual_rms_m'], LENGTH)}"
             if "residual_rms_m" in tr
             else ""
         ),
@@ -594,11 +598,11 @@ def summary_text(outcome: RunOutcome) -> str:
         (
             "  leg forces: none commanded (legs locked; their reaction forces are not recorded)"
             if s["controller"] == "uncontrolled"
-            else f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
-            f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}"
+            else f"  leg forces (window): peak {with_prefix(lf['peak_N'], FORCE)}, RMS {with_prefix(lf['rms_N'], FORCE)}; "
+            f"whole run peak {with_prefix(lf['peak_whole_run_N'], FORCE)}"
         ),
         f"  end-stop hits {m['end_stop_hits']}; max cond(J_T) {_fmt(m['max_jacobian_cond'])}; "
-        f"max closure residual {_fmt(m['max_closure_residual_m'], unit=' m')}",
+        f"max closure residual {with_prefix(m['max_closure_residual_m'], LENGTH)}",
         f"  outputs: {outcome.folder}",
     ]
     return "\n".join(lines)
