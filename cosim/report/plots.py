@@ -1,7 +1,7 @@
 """PNG figures in the layout of the paper's Fig. 3 (uncontrolled), Fig. 4 (controlled) and Fig. 5 (leg forces).
 
-Fig. 3/4: position errors e1..e3 (``e = ref - p``, shown in mm) and the top's Euler angles
-alpha, beta, gamma [rad] against time; Fig. 5: the six leg forces [N]. :func:`plot_run` writes
+Fig. 3/4: position errors e1..e3 (``e = ref - p``, in m, mm or um by their size: ``cosim.report.units``) and the top's
+Euler angles alpha, beta, gamma [rad] against time; Fig. 5: the six leg forces [N or kN]. :func:`plot_run` writes
 a run folder's figures (fig3_uncontrolled.png, and for a controlled run fig4_controlled.png and
 fig5_leg_forces.png, its fig3 then being the kinematic baseline); :func:`plot_comparison` the
 runs of a ``compare`` scenario overlaid (comparison.png). Matplotlib with the Agg backend (no
@@ -28,6 +28,7 @@ from cosim.execution.folder import atomic_path
 from cosim.metrics.reference import Baseline
 from cosim.recorder import RunRecord, RunSeries, chunked, to_euler
 from cosim.report.envelope import MAX_PLOT_POINTS, PlotData, plot_data_of
+from cosim.report.units import FORCE, LENGTH, axis_unit
 
 matplotlib.rcParams["agg.path.chunksize"] = 1000  # Agg rasterises long jagged paths in pieces: its memory stays small
 
@@ -87,12 +88,13 @@ _ANGLE_LABELS = (r"$\alpha$", r"$\beta$", r"$\gamma$")
 
 
 def plot_states(t: np.ndarray, e: np.ndarray, euler: np.ndarray, title: str, path: Path) -> Path:
-    """Fig. 3 / Fig. 4 layout: e [m] plotted in mm (top), Euler angles [rad] (bottom)."""
+    """Fig. 3 / Fig. 4 layout: e [m] plotted in the unit its size calls for (top), Euler angles [rad] (bottom)."""
     fig, (ax_e, ax_r) = plt.subplots(2, 1, sharex=True, figsize=(8, 6), constrained_layout=True)
+    factor, unit = axis_unit(e, LENGTH)
     for k in range(3):
-        ax_e.plot(*envelope(t, 1e3 * e[:, k]), lw=0.9, label=_E_LABELS[k])
+        ax_e.plot(*envelope(t, e[:, k] / factor), lw=0.9, label=_E_LABELS[k])
         ax_r.plot(*envelope(t, euler[:, k]), lw=0.9, label=_ANGLE_LABELS[k])
-    ax_e.set_ylabel("position error [mm]")
+    ax_e.set_ylabel(f"position error [{unit}]")
     ax_r.set_ylabel("angle [rad]")
     ax_r.set_xlabel("t [s]")
     for ax in (ax_e, ax_r):
@@ -103,12 +105,13 @@ def plot_states(t: np.ndarray, e: np.ndarray, euler: np.ndarray, title: str, pat
 
 
 def plot_leg_forces(t: np.ndarray, f: np.ndarray, title: str, path: Path) -> Path:
-    """Fig. 5 layout: the six leg forces [N] (positive extends the leg)."""
+    """Fig. 5 layout: the six leg forces [N or kN] (positive extends the leg)."""
     fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
+    factor, unit = axis_unit(f, FORCE)
     for i in range(6):
-        ax.plot(*envelope(t, f[:, i]), lw=0.8, label=f"$f_{i + 1}$")
+        ax.plot(*envelope(t, f[:, i] / factor), lw=0.8, label=f"$f_{i + 1}$")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("leg force [N]")
+    ax.set_ylabel(f"leg force [{unit}]")
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", ncol=6, fontsize=8)
@@ -156,18 +159,20 @@ def plot_comparison(runs: dict[str, PlotData], ref_p: np.ndarray, path: Path) ->
     """The same scenario on several plants: each run's e [m], Euler angles [rad] and leg forces [N] overlaid, one panel per
     quantity (each line the min/max envelope of the whole run, :meth:`cosim.report.envelope.PlotData.line`)."""
     fig, axes = plt.subplots(4, 3, sharex=True, figsize=(12, 9), constrained_layout=True)
+    e_factor, e_unit = axis_unit(np.concatenate([(ref_p - pd.top_p).ravel() for pd in runs.values()]), LENGTH)
+    f_factor, f_unit = axis_unit(np.concatenate([pd.f_cmd.ravel() for pd in runs.values()]), FORCE)
     for name, pd in runs.items():
         e = ref_p - pd.top_p
         for k in range(3):
-            axes[0, k].plot(*pd.line(1e3 * e[:, k]), lw=0.8, label=name)
+            axes[0, k].plot(*pd.line(e[:, k] / e_factor), lw=0.8, label=name)
             axes[1, k].plot(*pd.line(pd.euler[:, k]), lw=0.8, label=name)
-            axes[2, k].plot(*pd.line(pd.f_cmd[:, k]), lw=0.8, label=name)
-            axes[3, k].plot(*pd.line(pd.f_cmd[:, k + 3]), lw=0.8, label=name)
+            axes[2, k].plot(*pd.line(pd.f_cmd[:, k] / f_factor), lw=0.8, label=name)
+            axes[3, k].plot(*pd.line(pd.f_cmd[:, k + 3] / f_factor), lw=0.8, label=name)
     for k in range(3):
-        axes[0, k].set_title(f"{_E_LABELS[k]} [mm]")
+        axes[0, k].set_title(f"{_E_LABELS[k]} [{e_unit}]")
         axes[1, k].set_title(f"{_ANGLE_LABELS[k]} [rad]")
-        axes[2, k].set_title(f"$f_{k + 1}$ [N]")
-        axes[3, k].set_title(f"$f_{k + 4}$ [N]")
+        axes[2, k].set_title(f"$f_{k + 1}$ [{f_unit}]")
+        axes[3, k].set_title(f"$f_{k + 4}$ [{f_unit}]")
         axes[3, k].set_xlabel("t [s]")
     for ax in axes.flat:
         ax.grid(True, alpha=0.3)
