@@ -229,3 +229,19 @@ def test_the_rigid_plant_holds_home_under_gravity_compensation(name: str) -> Non
     out = plant.outputs()
     assert np.linalg.norm(out.top_p - params.home_position) < 1e-9 * platform_scale(params).length  # rounding, grown: unstable
     assert out.deck_wrench[2] == pytest.approx(-weight, rel=1e-12) and out.end_stop_hits == 0
+
+
+def test_report_units_follow_the_magnitude() -> None:
+    """The summary's and plots' units: a bench hexapod's micrometres and newtons, a gangway's millimetres and kilonewtons."""
+    from cosim.report.units import FORCE, LENGTH, axis_unit, with_prefix
+
+    assert with_prefix(6.9e-5, LENGTH) == "69 um" and with_prefix(0.0048, LENGTH) == "4.8 mm" and with_prefix(0.5, LENGTH) == "500 mm"
+    assert with_prefix(1.2, LENGTH) == "1.2 m" and with_prefix(1.6e-8, LENGTH) == "16 nm" and with_prefix(-2e-3, LENGTH) == "-2 mm"
+    assert with_prefix(19635.7, FORCE) == "19.6 kN" and with_prefix(0.862, FORCE) == "0.862 N"
+    assert with_prefix(None, FORCE) == "n/a" and with_prefix(float("nan"), LENGTH) == "n/a" and with_prefix(0.0, LENGTH) == "0 m"
+    assert axis_unit([0.0, -0.45, 0.2], LENGTH) == (1e-3, "mm") and axis_unit([3e-5, float("nan")], LENGTH) == (1e-6, "um")
+    assert (
+        axis_unit(np.array([[1.2e4, -4.5e4]]), FORCE) == (1e3, "kN")
+        and axis_unit([], FORCE) == (1.0, "N")
+        and axis_unit([0.0], LENGTH) == (1.0, "m")
+    )

@@ -22,7 +22,10 @@ FORCE: tuple[tuple[float, str], ...] = ((1e6, "MN"), (1e3, "kN"), (1.0, "N"))
 
 
 def _choose(magnitude: float, units: tuple[tuple[float, str], ...]) -> tuple[float, str]:
-    """The largest (factor, unit) with ``magnitude / factor >= 1``; the smallest when none is (zero, tiny values)."""
+    """The largest (factor, unit) with ``magnitude / factor >= 1``; the SI unit itself for zero, the smallest prefix for a
+    value below all of them."""
+    if magnitude == 0.0:
+        return next(((f, u) for f, u in units if f == 1.0), units[-1])
     for factor, unit in units:
         if magnitude >= factor:
             return factor, unit
