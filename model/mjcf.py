@@ -17,8 +17,9 @@ URDF cannot say:
 * **Universal joints**: the two hinges ``leg{i}_u1`` (x) then ``leg{i}_u2`` (y) sit in the body
   ``leg{i}_cylinder`` (MuJoCo composes a body's joints in order: R = R_frame Rx(u1) Ry(u2), the URDF's
   chain); the URDF's massless ``leg{i}_cross`` link is not needed (MuJoCo rejects massless moving bodies).
-* **Base (prescribed motion)**: ``base`` has a free joint ``base_joint`` with armature :data:`BASE_ARMATURE`
-  on its six dofs, so the mechanism cannot push it measurably (~30 N / 1e8 = 3e-7 m/s^2). Drive it with
+* **Base (prescribed motion)**: ``base`` has a free joint ``base_joint`` with armature :func:`base_armature`
+  on its six dofs, :data:`BASE_ARMATURE_RATIO` times the mechanism's mass, so the mechanism cannot push it measurably
+  at any scale (its weight over the armature: ~3e-7 m/s^2). Drive it with
   :func:`drive_base` before every ``mj_step``: it writes the deck pose and twist into qpos/qvel and
   ``qfrc_applied = armature * qacc_desired``, so within the step the base moves with the prescribed
   acceleration (free joint: world linear acceleration, body-frame angular acceleration ``R^T alpha``).
@@ -46,16 +47,18 @@ from model.base_motion import BaseKinematics
 from model.kinematics import skew
 from model.parameters import StewartParameters
 from model.payload import top_with_payload
+from model.scale import platform_scale
 from model.urdf import BASE_MASS, base_plate_inertia, closure_frame_pairs, closure_names, leg_frame, leg_rod_inertia
 from model.visuals import MATERIALS, leg_visual, plate_radius
 
 __all__ = [
-    "BASE_ARMATURE",
+    "BASE_ARMATURE_RATIO",
     "CLOSURE_IMPEDANCE",
     "CLOSURE_TIMECONST",
     "DEFAULT_PATH",
     "INTEGRATOR",
     "TIMESTEP",
+    "base_armature",
     "drive_base",
     "mjcf_string",
     "write_mjcf",
@@ -69,8 +72,16 @@ CLOSURE_TIMECONST = 2 * TIMESTEP
 """[s] solref time constant of the closures (MuJoCo advises at least two timesteps)."""
 CLOSURE_IMPEDANCE = 0.9999
 """solimp impedance of the closures, at any violation (MuJoCo's mjMAXIMP: the stiffest soft constraint)."""
-BASE_ARMATURE = 1e8
-"""[kg, kg m^2] armature on the base's six dofs: the deck is infinitely heavier than the mechanism."""
+BASE_ARMATURE_RATIO = 3e7
+"""the armature on the base's six dofs [kg, kg m^2] per kilogram of the mechanism (top, payload, legs): the deck is
+infinitely heavier than the mechanism, on a bench hexapod as on a gangway."""
+
+
+def base_armature(params: StewartParameters) -> float:
+    """[kg, kg m^2] the base joint's armature: :data:`BASE_ARMATURE_RATIO` times the mechanism's mass, rounded to one
+    significant figure (a readable number in the file)."""
+    value = BASE_ARMATURE_RATIO * platform_scale(params).mass
+    return float(f"{value:.0e}")
 
 
 def _f(x: float) -> str:
@@ -146,7 +157,7 @@ def mjcf_string(params: StewartParameters) -> str:
     out += '    <light pos="0 0 1.5" dir="0 0 -1" directional="true"/>\n'
     out += "    <!-- the deck: prescribed motion, drive with model.mjcf.drive_base (qpos, qvel, qfrc_applied = armature * qacc) -->\n"
     out += '    <body name="base">\n'
-    out += f'      <joint name="base_joint" type="free" armature="{_f(BASE_ARMATURE)}"/>\n'
+    out += f'      <joint name="base_joint" type="free" armature="{_f(base_armature(params))}"/>\n'
     diag = _vec((base_inertia, base_inertia, base_axial))
     out += f'      <inertial pos="0 0 {_f(-base.thickness / 2)}" mass="{_f(BASE_MASS)}" diaginertia="{diag}"/>\n'
     out += f"      {_cylinder(plate_radius(base), base.thickness, -base.thickness / 2, 'deck')}\n"

@@ -143,7 +143,7 @@ def test_stabilised_trajectory_agrees_with_the_plant(params: StewartParameters, 
     1 ms): :func:`model.mjcf.drive_base` holds the base's acceleration over each MuJoCo step, where the plant
     imposes it at every Runge-Kutta node. The closures' softness adds less (their residual stays ~1e-8 m, the soft
     holding forces differ by 1e-4 relative from a PD whose stiffness keeps that small), as does the base armature
-    (1e6 instead of 1e8: same result). Tolerance 5e-6 m and 5e-6 rad: ~6x the measured difference.
+    (1e6 instead of 9e7: same result). Tolerance 5e-6 m and 5e-6 rad: ~6x the measured difference.
     """
     waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=0.5)
     H, seconds, kp, kd = 1e-3, 1.5, 2000.0, 40.0

@@ -18,7 +18,7 @@
     <light pos="0 0 1.5" dir="0 0 -1" directional="true"/>
     <!-- the deck: prescribed motion, drive with model.mjcf.drive_base (qpos, qvel, qfrc_applied = armature * qacc) -->
     <body name="base">
-      <joint name="base_joint" type="free" armature="100000000.0"/>
+      <joint name="base_joint" type="free" armature="90000000.0"/>
       <inertial pos="0 0 -0.006" mass="1.0" diaginertia="0.009037000000000002 0.009037000000000002 0.01805"/>
       <geom type="cylinder" size="0.19 0.006" pos="0 0 -0.006" material="deck"/>
       <site name="base_anchor_1" pos="0.12374368670764582 0.1237436867076458 0"/>
