@@ -168,7 +168,7 @@ def test_com_distance_parameters_are_used(built_fmu, params):
 BAD = [
     ("ff.cylinder_mass", -0.1, "must be >= 0"),
     ("ff.piston_mass", -1e-3, "must be >= 0"),
-    ("ff.piston_mass", 2e4, "must be <= 10000"),
+    ("ff.piston_mass", 2e6, "must be <= 1000000"),
     ("ff.cylinder_com_from_base[3]", -0.05, "must be >= 0"),
     ("ff.piston_com_from_top[6]", 101.0, "must be <= 100"),
     ("ff.cylinder_mass", math.nan, "is not finite"),
