@@ -46,9 +46,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
+from fmu.model_description import check_parameter
 from model.parameters import BasePlatform, LegParameters, ParameterError, StewartParameters, TopPlatform
 
 __all__ = ["DesignSection", "Platform", "PlatformError", "SeaSection", "load_platform", "parse_platform"]
@@ -299,8 +301,29 @@ def parse_platform(data: Any, source: Path) -> Platform:
     except ValidationError as exc:
         raise PlatformError(_format(source, exc, data)) from None
     platform = Platform(source, spec.platform, spec.sea, spec.design)
-    platform.parameters()  # the checks across the mechanism's fields (reachable home, rods, J_T at home)
+    _within_fmu_ranges(platform, platform.parameters())  # parameters(): the checks across fields (home, rods, J_T)
     return platform
+
+
+def _within_fmu_ranges(platform: Platform, params: StewartParameters) -> None:
+    """The mechanism's values the controller FMU takes as parameters must lie in its ranges (``PARAMETER_RANGES``): refused
+    here, naming the platform file's field, rather than after the synthesis when the FMU is built."""
+    legs = params.legs
+    fields = [
+        ("platform.top.mass", "m_design", params.top.mass),
+        ("platform.gravity", "g", params.gravity),
+        ("platform.legs.force_limit", "f_max", legs.force_limit),
+        ("platform.legs.cylinder_mass", "ff.cylinder_mass", legs.cylinder_mass),
+        ("platform.legs.piston_mass", "ff.piston_mass", legs.piston_mass),
+        ("platform.controller.sample_period", "T", params.controller.sample_period),
+        ("platform.top.radius", "anchor.top", float(np.max(np.abs(params.top_anchors)))),
+        ("platform.base.radius", "anchor.base", float(np.max(np.abs(params.base_anchors)))),
+    ]
+    for name, fmu_name, value in fields:
+        try:
+            check_parameter(fmu_name, value)
+        except ValueError as exc:
+            raise PlatformError(f"{platform.source}: {name} = {value:.6g}: outside the controller FMU's range ({exc})") from None
 
 
 def load_platform(path: str | Path) -> Platform:
