@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fmu.design import feasibility
-from fmu.design.feasibility import FORCE_MARGIN, STROKE_USE_MAX, Feasibility, check_feasibility
+from fmu.design.feasibility import FORCE_MARGIN, STROKE_USE_MAX, Feasibility, check_feasibility, sea_motion, sea_period
 from fmu.design.platform import Platform, PlatformError, load_platform, parse_platform
 from fmu.design.platform_cli import main
 from model import kinematics as kin
@@ -60,6 +60,15 @@ def test_each_example_is_feasible_with_room_to_spare(name: str) -> None:
     assert f.force_needed < f.force_limit and f.stroke_used < STROKE_USE_MAX
     assert 0.3 < f.stroke_used  # the sea does use the stroke: the platform is not trivially oversized
     assert float(np.max(f.cond)) < 0.1 * f.cond_max
+
+
+@pytest.mark.parametrize("name", ("paper", *EXAMPLES))
+def test_each_shipped_sea_repeats_on_the_sample_grid(name: str) -> None:
+    """The sea's whole period is a whole number of sample periods: main.yaml's metric window then holds whole periods on
+    exact DFT bins (the attenuations at the sea's frequencies), not the time-domain fall-back."""
+    platform = load_platform(PLATFORMS / f"{name}.yaml")
+    steps = sea_period(sea_motion(platform)) / platform.mechanism.controller.sample_period
+    assert steps == pytest.approx(round(steps), abs=1e-6)
 
 
 def test_the_feasibility_condition_is_the_fmus_dimensionless_one() -> None:

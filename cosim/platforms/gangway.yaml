@@ -19,7 +19,7 @@ platform:
   legs: {cylinder_mass: 250.0, piston_mass: 120.0, damping: 3000.0, stroke: 0.9,
          force_limit: 60000.0, cylinder_radius: 0.15, piston_radius: 0.07}
 sea:
-  sigma_p: 0.7
+  sigma_p: 0.6981317007977318          # 2 pi / 9 s: the sea's whole period 90 s, a multiple of T
   translation_amplitude_m: [0.1, 0.1, 0.5]
   rotation_amplitude_rad: [0.05, 0.035, 0.015]
 design:

@@ -10,7 +10,7 @@ platform:
   legs: {cylinder_mass: 1.5, piston_mass: 0.5, damping: 25.0, stroke: 0.08,
          force_limit: 30.0, cylinder_radius: 0.03, piston_radius: 0.012}
 sea:
-  sigma_p: 0.9
+  sigma_p: 0.8975979010256552          # 2 pi / 7 s
   translation_amplitude_m: [0.01, 0.01, 0.03]
   rotation_amplitude_rad: [0.08, 0.05, 0.02]
 design:

@@ -11,7 +11,7 @@
 #   ~0.1-0.5 N s/m.
 # - sea: a 1:17 Froude-scaled ship model in a wave tank. Froude scaling keeps angles, divides lengths by 17 and
 #   multiplies frequencies by sqrt(17) ~ 4.1: a full-scale sea state 3 (heave ~0.085 m, roll ~0.03 rad at a peak
-#   period of ~10 s, 0.6 rad/s) becomes 5 mm of heave at 2.5 rad/s.
+#   period of ~10 s, 0.6 rad/s) becomes 5 mm of heave at 0.8 pi = 2.51 rad/s.
 # - design uncertainty: a payload up to 0.15 kg (a small camera and its mount), the bearings' damping from new to worn,
 #   leg masses +-25 %.
 platform:
@@ -22,7 +22,7 @@ platform:
   legs: {cylinder_mass: 0.02, piston_mass: 0.008, damping: 0.2, stroke: 0.010,
          force_limit: 4.0, cylinder_radius: 0.004, piston_radius: 0.0025}
 sea:
-  sigma_p: 2.5
+  sigma_p: 2.5132741228718345          # 0.8 pi: the sea's whole period (10 fundamentals) 25 s, a multiple of T
   translation_amplitude_m: [0.0, 0.0, 0.005]
   rotation_amplitude_rad: [0.03, 0.02, 0.01]
 design:
