@@ -68,7 +68,8 @@ def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: P
 
 def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     """Fields of main.yaml against paper.yaml, through the project's own scenario loader."""
-    from cosim.scenario.schema import load_scenario, resolve
+    from cosim.scenario.loading import load_scenario
+    from cosim.scenario.resolve import resolve
 
     platform = load_platform(PAPER)
     scenario = load_scenario(paper_dir / "main.yaml")
@@ -77,7 +78,7 @@ def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     assert spec.fmu_path is not None and spec.fmu_path.resolve() == (paper_dir / "StewartController.fmu").resolve()
     p = spec.params
     assert p.top == platform.mechanism.top and p.legs == platform.mechanism.legs and p.base == platform.mechanism.base
-    assert p.sigma_p == platform.sea.sigma_p and p.controller.sample_period == platform.mechanism.controller.sample_period
+    assert p.sigma_p == platform.sea.sigma_p and scenario.master.communication_step == platform.mechanism.controller.sample_period
     assert (p.payload.mass, p.payload.ramp_time) == (platform.design.payload_max, platform.design.payload_ramp_time)
     bm = scenario.base_motion
     assert bm.sigma_p == platform.sea.sigma_p

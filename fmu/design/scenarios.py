@@ -49,7 +49,10 @@ def main_timeline(platform: Platform, params: StewartParameters) -> dict[str, fl
 
 
 def _plant_parameters(platform: Platform) -> dict[str, Any]:
-    return {**platform.parameter_updates(), "payload": platform.payload()}
+    """The plant's side of the platform: the sample period is the FMU's own (its ``T`` start value) and the run's
+    ``master.communication_step``; a scenario naming an FMU may not set design fields under ``plant.parameters``."""
+    updates = {key: value for key, value in platform.parameter_updates().items() if key != "controller"}
+    return {**updates, "payload": platform.payload()}
 
 
 def main_scenario(platform: Platform, params: StewartParameters) -> str:
