@@ -41,6 +41,7 @@ from model.mechanism import Mechanism
 from model.parameters import StewartParameters
 from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, check_forces, check_step, split_step
 from model.plant_state import assemble, carried_twist, holding_forces, stop_legs
+from model.scale import jacobian_condition
 from model.signals import PlantOutputs
 
 __all__ = ["BACKENDS", "BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]
@@ -281,7 +282,7 @@ class MultibodyPlant:
             wrench, energy = mech.deck_wrench(node, q, v, a), mech.energy(node, q, v)
             p_T, q_T, v_T, omega_T = mech.top_world(node, q, v)
             base = node.kinematics
-            cond = np.linalg.cond(kin.top_jacobian(self.params, p_T, q_T, base.p, base.q))
+            cond = jacobian_condition(kin.top_jacobian(self.params, p_T, q_T, base.p, base.q), self.params)
             p_B, q_B = row[0:3].copy(), row[3:7].copy()
             legs = self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v].copy()
         return PlantOutputs(

@@ -22,6 +22,7 @@ from model.base_motion import BaseKinematics, BaseMotion, PaperWaves
 from model.parameters import StewartParameters
 from model.payload import top_with_payload
 from model.plant import EndStopMonitor, PlantInputError, check_forces, check_step, split_step
+from model.scale import jacobian_condition
 from model.signals import PlantOutputs
 
 __all__ = ["DEFAULT_SUBSTEP", "RigidPlant"]
@@ -154,7 +155,7 @@ class RigidPlant:
             closure_residual=0.0,
             deck_wrench=J[:, 6:].T @ self._forces,
             energy=float(energy),
-            jacobian_cond=float(np.linalg.cond(J[:, :6])),
+            jacobian_cond=jacobian_condition(J[:, :6], self.params),
             end_stop=self._stops.active.copy(),
             end_stop_hits=self._stops.hits,
         )

@@ -132,7 +132,7 @@ class PlantOutputs:
     closure_residual: float
     deck_wrench: np.ndarray
     energy: float
-    jacobian_cond: float
+    jacobian_cond: float  # 2-norm condition number of the dimensionless J_T (model.scale)
     end_stop: np.ndarray
     end_stop_hits: int
 

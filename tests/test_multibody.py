@@ -17,6 +17,7 @@ from model.multibody import MultibodyPlant
 from model.parameters import StewartParameters
 from model.plant import PlantInputError
 from model.rigid import RigidPlant
+from model.scale import anchor_lever
 
 Q0 = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -276,7 +277,9 @@ def test_outputs_are_consistent(params: StewartParameters) -> None:
     # leg rates are the prismatic joint velocities: they differ from J twist only by the velocity-level closure drift
     np.testing.assert_allclose(out.leg_rates, J @ twist, rtol=0, atol=1e-6)
     assert out.closure_residual == pytest.approx(plant.closure_residual(), abs=1e-15)
-    assert out.jacobian_cond == pytest.approx(np.linalg.cond(J[:, :6]))
+    # the dimensionless J_T's (rotation columns over the anchors' lever: model.scale), not the raw one of m and rad columns
+    lever = anchor_lever(params.top_anchors, params.base_anchors)
+    assert out.jacobian_cond == pytest.approx(np.linalg.cond(J[:, :6] @ np.diag([1, 1, 1, 1 / lever, 1 / lever, 1 / lever])))
     assert abs(np.linalg.norm(out.top_q) - 1) < 1e-12 and out.end_stop_hits == 0
 
 

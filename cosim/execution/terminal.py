@@ -60,7 +60,7 @@ def summary_text(outcome: RunOutcome) -> str:
             else f"  leg forces (window): peak {with_prefix(lf['peak_N'], FORCE)}, RMS {with_prefix(lf['rms_N'], FORCE)}; "
             f"whole run peak {with_prefix(lf['peak_whole_run_N'], FORCE)}"
         ),
-        f"  end-stop hits {m['end_stop_hits']}; max cond(J_T) {_fmt(m['max_jacobian_cond'])}; "
+        f"  end-stop hits {m['end_stop_hits']}; max cond(J_T), dimensionless {_fmt(m['max_jacobian_cond'])}; "
         f"max closure residual {with_prefix(m['max_closure_residual_m'], LENGTH)}",
         f"  outputs: {outcome.folder}",
     ]

@@ -289,14 +289,17 @@ double mechanical_energy(Stepper& s) {
   return kinetic + potential;
 }
 
-// 2-norm condition number of J_T (rows [n_i, (R_T a_i) x n_i], world angular columns: model.kinematics.top_jacobian),
-// from the eigenvalues of J^T J (a fraction of a 6 x 6 SVD's cost; relative error ~ eps cond^2, 1e-14 here).
+// 2-norm condition number of the dimensionless J_T (rows [n_i, (R_T a_i) x n_i / lever], world angular columns:
+// model.kinematics.top_jacobian; lever the anchors' mean distance from their frame's origin, model.scale: the same
+// figure for a platform and its scaled copy), from the eigenvalues of J^T J (a fraction of a 6 x 6 SVD's cost;
+// relative error ~ eps cond^2, 1e-14 here).
 double jacobian_cond(const Stepper& s, const pin::SE3& oMt) {
+  const double lever = (s.top_anchors.colwise().norm().sum() + s.base_anchors.colwise().norm().sum()) / 12.0;
   Eigen::Matrix<double, 6, 6> J;
   for (int i = 0; i < 6; ++i) {
     const Eigen::Vector3d w = oMt.rotation() * s.top_anchors.col(i);
     const Eigen::Vector3d n = (oMt.translation() + w - s.oMb.act(Eigen::Vector3d(s.base_anchors.col(i)))).normalized();
-    J.row(i) << n.transpose(), w.cross(n).transpose();
+    J.row(i) << n.transpose(), w.cross(n).transpose() / lever;
   }
   const Eigen::Matrix<double, 6, 6> JtJ = J.transpose() * J;
   const Eigen::Matrix<double, 6, 1> ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(JtJ, Eigen::EigenvaluesOnly).eigenvalues();
