@@ -1,7 +1,7 @@
 """SSP 1.0 parameter sets of the controller's configurations and an ``.ssp`` around the FMI 2.0 FMU: ``python -m fmu.ssp``.
 
 The named controller configurations (``paper``, ``mechanism``; :data:`model.parameters.CONFIGURATIONS`) differ only in
-parameter values (:func:`fmu.model_description.configuration_start_values`), so one FMU serves both: each becomes an SSP
+parameter values (:func:`fmu.configuration_values.configuration_start_values`), so one FMU serves both: each becomes an SSP
 1.0 parameter-value file (``<name>.ssv``, an ``ssv:ParameterSet`` of the FMU's variable names), and
 ``StewartController.ssp`` holds the FMU (``resources/StewartController.fmu``), both ``.ssv`` files and a
 ``SystemStructure.ssd`` whose one component, the controller, binds one of them (``--configuration``, default the
@@ -18,8 +18,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from fmu.archive import write_reproducible_zip
+from fmu.configuration_values import configuration_start_values
 from fmu.design.gains import GAINS_FILE
-from fmu.model_description import MODEL_IDENTIFIER, configuration_start_values
+from fmu.variables import MODEL_IDENTIFIER
 from model.parameters import StewartParameters
 from model.signals import INPUTS, OUTPUTS
 
@@ -102,9 +103,8 @@ def build_ssp(
     ssd = system_structure_xml(bound, names)  # refuses an unknown configuration before anything is written
     members = [("SystemStructure.ssd", ssd.encode())]
     for name in names:
-        text = parameter_set_xml(
-            name, configuration_start_values(params, name, gains_file), f"controller configuration {name} (model/parameters.py)"
-        )
+        values = configuration_start_values(params, name, gains_file)
+        text = parameter_set_xml(name, values, f"controller configuration {name} (model/parameters.py)")
         members.append((f"resources/{name}.ssv", text.encode()))
     members.append((FMU_RESOURCE, Path(fmu).read_bytes()))  # the FMU's own bytes, unchanged
     return write_reproducible_zip(out, members)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -23,11 +24,25 @@ from fmu.design.platform_cli import main
 from fmu.design.platform_design import DesignError, design_platform
 from fmu.design.scenarios import main_timeline
 
+ROOT = Path(__file__).resolve().parents[1]
+_TOOL_CACHES = {".git", ".mypy_cache", ".pytest_cache", ".ruff_cache", "__pycache__"}
+
+
+def _source_tree() -> dict[str, int]:
+    """Every file of the checkout with its modification time (the tools' own caches left out)."""
+    return {
+        str(p.relative_to(ROOT)): p.stat().st_mtime_ns
+        for p in ROOT.rglob("*")
+        if p.is_file() and not _TOOL_CACHES.intersection(p.relative_to(ROOT).parts)
+    }
+
 
 @pytest.fixture(scope="module")
 def paper_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("design") / "paper"
+    before = _source_tree()
     assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
+    assert _source_tree() == before, "stewart-design wrote into the source tree"
     return out
 
 
@@ -84,10 +99,26 @@ def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     assert bm.sigma_p == platform.sea.sigma_p
     assert bm.translation_amplitude_mm == pytest.approx([1000 * a for a in platform.sea.translation_amplitude_m])
     assert bm.rotation_amplitude_rad == platform.sea.rotation_amplitude_rad
-    tl = main_timeline(platform, p)
+    tl = main_timeline(platform, platform.parameters())
     assert scenario.duration == pytest.approx(bm.start + bm.ramp_time + scenario.metrics.settling_time + 2 * spec.window_period)
     assert tl["period"] == pytest.approx(spec.window_period)
     assert scenario.duration == 170.0  # the paper platform's main job: 40 s + 5 s + 25 s + 2 x 50 s
+    assert "controller" not in scenario.plant.parameters  # the FMU carries the design, T included
+
+
+def test_a_named_fmus_own_sample_period_sets_the_communication_step(paper_dir: Path, tmp_path: Path) -> None:
+    """T = 3 ms on stewart-design's FMU with H = 3 ms: the scenario's (default, 10 ms) T is not the FMU's and is not checked."""
+    from cosim.scenario.loading import load_scenario
+    from cosim.scenario.resolve import resolve
+
+    data = yaml.safe_load((paper_dir / "main.yaml").read_text())
+    data["controller"] = {"type": "fmu", "fmu": str(paper_dir / "StewartController.fmu"), "parameters": {"T": 0.003}}
+    data["master"] = {"communication_step": 0.003}
+    data["duration"] = 0.3
+    path = tmp_path / "fast.yaml"
+    path.write_text(yaml.safe_dump(data))
+    spec = resolve(load_scenario(path), path)
+    assert spec.steps == 100 and spec.params.controller.sample_period == 0.01
 
 
 def test_robustness_yaml_is_a_sweep_over_the_uncertainty_set(paper_dir: Path) -> None:
@@ -108,6 +139,35 @@ def test_a_rerun_into_its_own_output_is_allowed_and_gives_the_same_files(paper_d
     before = {n: (paper_dir / n).read_bytes() for n in ("gains.json", "loop_check.csv", "main.yaml", "report.md")}
     assert main([str(PAPER), "--out", str(paper_dir), "--grid", "2", "--quiet"]) == 0
     assert {n: (paper_dir / n).read_bytes() for n in before} == before
+
+
+def test_a_previous_outputs_files_not_written_again_are_removed(paper_dir: Path, tmp_path: Path) -> None:
+    """Only what the old manifest lists: a file an older version of the tool wrote goes, the manifest lists the new set."""
+    out = tmp_path / "again"
+    shutil.copytree(paper_dir, out)
+    (out / "plots" / "old.png").write_bytes(b"old")
+    manifest = json.loads((out / MANIFEST).read_text())
+    (out / MANIFEST).write_text(json.dumps({**manifest, "files": [*manifest["files"], "plots/old.png"]}))
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
+    assert not (out / "plots" / "old.png").exists()
+    assert json.loads((out / MANIFEST).read_text())["files"] == manifest["files"]
+
+
+def test_a_write_that_fails_leaves_the_previous_output_and_no_staging(
+    paper_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "kept"
+    shutil.copytree(paper_dir, out)
+    (out / "report.md").write_text("the previous report")
+
+    def broken(*_: object) -> list[str]:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr("fmu.design.report.write_report", broken)
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 2
+    assert f"--out {out}: writing the outputs failed: [Errno 28] No space left on device" in capsys.readouterr().err
+    assert (out / "report.md").read_text() == "the previous report"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept"]
 
 
 def test_a_dir_holding_other_files_is_refused_and_left_alone(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -148,3 +208,51 @@ def test_a_design_outside_the_bound_names_the_worst_case_and_its_margin(monkeypa
     margin = float(msg.rsplit("margin ", 1)[1])
     assert margin < 0 and "delay" in msg.rsplit("worst case of the last:", 1)[1]
     assert math.isfinite(margin)
+
+
+def test_a_scenario_naming_an_fmu_runs_its_start_values_and_explicit_values_still_win(paper_dir: Path, tmp_path: Path) -> None:
+    """A named configuration (here ``paper``, eq. 22's k1 = 1.1 N m) goes only into the project's own FMU: DIR's FMU keeps
+    its designed start values; ``controller.parameters`` set it explicitly."""
+    from cosim.execution.prepare import prepare
+    from cosim.scenario.loading import load_scenario
+    from cosim.scenario.resolve import resolve
+
+    data = yaml.safe_load((paper_dir / "main.yaml").read_text())
+    data["controller"] = {"type": "fmu", "fmu": str(paper_dir / "StewartController.fmu")}
+    named = tmp_path / "named.yaml"
+    named.write_text(yaml.safe_dump(data))
+    own = tmp_path / "own.yaml"
+    own.write_text(yaml.safe_dump({**data, "controller": {"type": "fmu", "configuration": "paper"}}))
+    explicit = tmp_path / "explicit.yaml"
+    explicit.write_text(yaml.safe_dump({**data, "controller": {**data["controller"], "parameters": {"k1[1]": 2.5}}}))
+
+    def parameters(path: Path) -> dict[str, float | bool]:
+        run = prepare(resolve(load_scenario(path), path))
+        try:
+            return dict(run.controller.parameters)  # type: ignore[attr-defined]
+        finally:
+            run.controller.close()
+
+    assert parameters(named) == {}  # DIR's FMU: its own start values, nothing set over them
+    assert parameters(own)["k1[1]"] == pytest.approx(1.1)  # the project's FMU: the named configuration's
+    assert parameters(explicit) == {"k1[1]": 2.5}
+
+
+@pytest.mark.slow
+def test_the_paper_platform_through_stewart_design_runs_the_main_jobs_figures(tmp_path: Path) -> None:
+    """The full loop-check grid, then DIR/main.yaml against the shipped main job (the project's FMU and gains): two runs of
+    the same physics with gains re-solved by the tool, so their metrics agree to the LMI solver's noise."""
+    from cosim.execution.runner import run_in_memory
+    from cosim.scenario.loading import load_scenario
+    from cosim.scenario.resolve import resolve
+
+    out = tmp_path / "paper"
+    assert main([str(PAPER), "--out", str(out), "--quiet"]) == 0
+    loop = json.loads((out / "gains.json").read_text())["report"]["loop_check"]
+    assert loop["cases"] == 1125 and loop["margin"] > 0
+    shipped = ROOT / "cosim" / "scenarios" / "paper_controlled_multibody.yaml"
+    ours, theirs = (run_in_memory(resolve(load_scenario(p), p))[0]["metrics"] for p in (out / "main.yaml", shipped))
+    assert ours["end_stop_hits"] == theirs["end_stop_hits"] == 0
+    for key in ("rotation_attenuation", "translation_attenuation"):
+        assert ours[key] == pytest.approx(theirs[key], rel=0.02), key
+    assert ours["leg_force"]["peak_N"] == pytest.approx(theirs["leg_force"]["peak_N"], rel=0.01)

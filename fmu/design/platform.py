@@ -50,7 +50,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
-from fmu.model_description import check_parameter
+from fmu.variables import check_parameter
 from model.parameters import BasePlatform, LegParameters, ParameterError, StewartParameters, TopPlatform
 
 __all__ = ["DesignSection", "Platform", "PlatformError", "SeaSection", "load_platform", "parse_platform"]
