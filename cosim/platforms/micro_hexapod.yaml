@@ -12,6 +12,8 @@
 # - sea: a 1:17 Froude-scaled ship model in a wave tank. Froude scaling keeps angles, divides lengths by 17 and
 #   multiplies frequencies by sqrt(17) ~ 4.1: a full-scale sea state 3 (heave ~0.085 m, roll ~0.03 rad at a peak
 #   period of ~10 s, 0.6 rad/s) becomes 5 mm of heave at 0.8 pi = 2.51 rad/s.
+# - controller: sampled at 200 Hz (5 ms), as bench hexapod controllers easily run; the wave-tank sea is twice the paper's
+#   frequency.
 # - design uncertainty: a payload up to 0.15 kg (a small camera and its mount), the bearings' damping from new to worn,
 #   leg masses +-25 %.
 platform:
@@ -19,6 +21,7 @@ platform:
   home_position: [0.0, 0.0, 0.06]
   top: {mass: 0.25, inertia: [1.6e-4, 1.6e-4, 3.1e-4], radius: 0.04, anchor_gap: 1.5708, thickness: 0.004}
   base: {radius: 0.056, anchor_gap: 0.5236, thickness: 0.005}
+  controller: {sample_period: 0.005}   # 200 Hz: a bench controller's rate; at 10 ms the 2.5 rad/s sea's rotation is attenuated ~800x
   legs: {cylinder_mass: 0.02, piston_mass: 0.008, damping: 0.2, stroke: 0.010,
          force_limit: 4.0, cylinder_radius: 0.004, piston_radius: 0.0025}
 sea:
