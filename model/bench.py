@@ -8,7 +8,9 @@ stand-in leg law below excluded) and the real-time factor; the multibody plant w
 backend (compiled integration loop and Python loop, :mod:`model.compiled_stepper`). It also prints the
 cost of the pieces a multibody step is made of: one ``pinocchio.constraintDynamics`` call,
 one evaluation of the base motion, one ``outputs()``; and the cost of the enforced end stops without
-contact (against the same plant with the stops only counted). ``--sweep`` adds integrators and
+contact (against the same plant with the stops only counted); where a compiled step's time goes (the C++ call, Python
+around it) and, on a line of its own, the formulation's limit: the step's dynamics solves and its end evaluation, timed
+inside the library in the same run, so the step's ratio to it holds on any machine. ``--sweep`` adds integrators and
 substeps against a fine reference (accuracy vs cost).
 
 Leg forces: on the multibody plant the legs are servoed to the lengths that hold the top at
@@ -39,7 +41,7 @@ from model.base_motion import PaperWaves, StillBase
 from model.compiled_stepper import load_library
 from model.multibody import DEFAULT_INTEGRATOR, DEFAULT_SUBSTEP, INTEGRATORS, MultibodyPlant
 from model.parameters import StewartParameters
-from model.plant import Plant
+from model.plant import Plant, split_step
 from model.rigid import DEFAULT_SUBSTEP as RIGID_SUBSTEP
 from model.rigid import RigidPlant
 from model.signals import PlantOutputs
@@ -230,6 +232,12 @@ def main(argv: list[str] | None = None) -> None:
         print(
             f"where a step of the compiled loop goes (force-controlled legs, one run): the C++ call {inside:.1f} us, "
             f"Python around it {total - inside:.1f} us, of {total:.1f} us"
+        )
+        derivatives, limit = stepper.limit(parts, split_step(H, fast.substep)[0])
+        print(
+            f"limit of the formulation (measured in this run): {derivatives} derivatives of {parts['derivative']:.1f} us and one "
+            f"evaluation of {parts['evaluate']:.1f} us, {limit:.1f} us a step, real-time factor: {H * 1e6 / limit:.1f}; "
+            f"the compiled step above: {total / limit:.2f}x the limit"
         )
     print(f"load average at the end: {_load()}")
     if args.sweep:
