@@ -67,9 +67,10 @@ def test_a_sea_beyond_the_stroke_is_named_with_the_percentage_used(tmp_path: Pat
 
 
 def test_an_ill_conditioned_jacobian_is_named_with_the_fmus_limit(tmp_path: Path) -> None:
-    """The FMU refuses a pose whose cond_1(J_T) exceeds controller.jacobian_cond_max: the check uses the same figure."""
+    """The FMU refuses a pose whose cond_1 of the dimensionless J_T exceeds controller.jacobian_cond_max: the check uses
+    the same figure (the paper platform's is 12.6 .. 14.1 over its sea)."""
     p = load_platform(PAPER)
-    tight = p.parameters({"jacobian_cond_max": 20.0})
+    tight = p.parameters({"jacobian_cond_max": 13.0})
     f = check_feasibility(p, tight)
-    assert f.cond.max() > 20.0
-    assert any("controller.jacobian_cond_max = 20" in m and "cond_1 = " in m for m in f.problems)
+    assert f.cond.max() > 13.0
+    assert any("controller.jacobian_cond_max = 13" in m and "cond_1 = " in m for m in f.problems)
