@@ -13,6 +13,7 @@ import numpy as np
 
 from fmu.design.gains import GAINS_FILE, rotation_gains
 from fmu.design.rotation import RotationGains
+from fmu.feedforward import leg_inertia_estimates
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 
 __all__ = ["BASE_TWIST_SOURCES", "configuration_start_values", "rotation_parameter_values"]
@@ -66,4 +67,7 @@ def configuration_start_values(
     rotation = rotation_gains(params, name, gains_file)
     ff = params.controller.configurations[name].feed_forward
     source = BASE_TWIST_SOURCES.index(ff.base_twist_source)
-    return rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
+    values = rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
+    values["ff.leg_inertia"] = bool(ff.leg_inertia)
+    values["ff.cylinder_inertia"], values["ff.piston_inertia"] = leg_inertia_estimates(params, ff.cylinder_mass, ff.piston_mass)
+    return values

@@ -34,19 +34,27 @@ MODEL_IDENTIFIER = "StewartController"
 
 PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "T": (1e-5, 1.0),
-    "K": (-1e9, 1e9),
+    "K": (-1e15, 1e15),
     "sigma_r": (1e-3, 0.5 * math.pi / 1e-5),
-    "k1": (0.0, 1e9),
-    "k2": (0.0, 1e9),
+    "k1": (0.0, 1e15),
+    "k2": (0.0, 1e15),
     "rot.ratio": (1e-3, 1e3),
-    "rot.K": (-1e9, 1e9),
-    "ff.damping": (0.0, 1e9),
+    "rot.K": (-1e15, 1e15),
+    "ff.damping": (0.0, 1e12),
     "base_twist_source": (0, 2),
-    "ff.cylinder_mass": (0.0, 1e4),
-    "ff.piston_mass": (0.0, 1e4),
+    "ff.cylinder_mass": (0.0, 1e6),
+    "ff.piston_mass": (0.0, 1e6),
     "ff.cylinder_com_from_base": (0.0, 100.0),
     "ff.piston_com_from_top": (0.0, 100.0),
-    "m_design": (1e-3, 1e4),
+    "ff.cylinder_inertia": (0.0, 1e6),
+    "ff.piston_inertia": (0.0, 1e6),
+    "freq.min_ratio": (0.01, 1.0),
+    "freq.max_ratio": (1.0, 100.0),
+    "freq.gain": (0.0, 100.0),
+    "freq.bandwidth": (1e-3, 10.0),
+    "freq.max_rate": (0.0, 10.0),
+    "freq.min_amplitude": (1e-9, 1e3),
+    "m_design": (1e-3, 1e6),
     "g": (0.0, 100.0),
     "f_max": (1e-3, 1e9),
     "cond_max": (1.0, 1e12),
@@ -57,10 +65,13 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
 fmi2SetReal/fmi2SetInteger and fmi2DeSerializeFMUstate (fmu/CONTROLLER.md, "Parameter checks").
 
 Practical bounds, wide enough for any Stewart platform from a desk model to a ship's gangway, that keep every step of the
-algorithm finite: ``T`` and ``sigma_r`` bounded away from 0 (the resonator update divides by (r sigma_r)^2), ``m_design g``
-far from overflow, ``f_max > 0`` (the saturation scale divides by it). ``sigma_r``'s max is ``0.5 pi / T`` at the smallest
-``T``; the rule ``sigma_r <= 0.5 pi / T`` for the actual ``T`` (and ``rot.ratio[h] sigma_r < pi / T``) is checked across
-parameters.
+algorithm finite. The gains grow with the platform's mass and inertia and with the loop's speed (a 3.5 t gangway's rotation
+resonator gains reach ~1e9 at T = 10 ms), so their bounds leave many orders of magnitude above that and stay far below
+overflow (a gain times any state the FMU accepts is caught by its output checks, never a NaN with fmi2OK); the masses'
+bounds are 200 times the 5 t the pipeline is designed for. ``T`` and ``sigma_r`` are bounded away from 0 (the resonator
+update divides by (r sigma_r)^2), ``m_design g`` far from overflow, ``f_max > 0`` (the saturation scale divides by it).
+``sigma_r``'s max is ``0.5 pi / T`` at the smallest ``T``; the rule ``sigma_r <= 0.5 pi / T`` for the actual ``T`` (and
+``rot.ratio[h] sigma_r < pi / T``) is checked across parameters.
 """
 
 
@@ -138,6 +149,25 @@ class _Table:
                 check_parameter(full, start)
             row = FmuVariable(full, len(self.rows), kind, causality, field, element, start, unit, description, lower, False, upper)
             self.rows.append(row)
+
+
+_FREQUENCY: dict[str, tuple[str | None, str]] = {
+    "min_ratio": (None, "lower bound of the deck-frequency estimate, in multiples of sigma_r"),
+    "max_ratio": (None, "upper bound of the deck-frequency estimate, in multiples of sigma_r"),
+    "gain": (None, "the frequency-locked loop's adaptation gain"),
+    "bandwidth": (None, "band-pass damping of each leg's generalised integrator in the frequency-locked loop"),
+    "max_rate": ("1/s", "largest rate of change of the resonators' frequency, in multiples of sigma_r per second"),
+    "min_amplitude": ("m/s", "deck leg-rate amplitude below which the frequency-locked loop stops adapting"),
+}
+
+
+def _add_frequency_tracking(t: _Table, params: StewartParameters) -> None:
+    """The deck-frequency estimator's parameters (fmu/CONTROLLER.md, step 12)."""
+    f = params.controller.frequency
+    description = "the resonators follow the deck frequency estimated from base.v, base.omega (0: sigma_r, fixed)"
+    t.add("freq.track", "parameter", "params.freq_track", [1.0 if f.track else 0.0], 1, None, description, kind="Boolean")
+    for name, (unit, text) in _FREQUENCY.items():
+        t.add(f"freq.{name}", "parameter", f"params.freq_{name}", [float(getattr(f, name))], 1, unit, text)
 
 
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
@@ -235,12 +265,33 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None, gains_
     )
     t.add("ff.cylinder_mass", "parameter", "params.ff_cylinder_mass", [cfg["ff.cylinder_mass"]], 1, "kg", _FF_MASS.format("cylinder"))
     t.add("ff.piston_mass", "parameter", "params.ff_piston_mass", [cfg["ff.piston_mass"]], 1, "kg", _FF_MASS.format("piston"))
+    t.add(
+        "ff.leg_inertia",
+        "parameter",
+        "params.ff_leg_inertia",
+        [1.0 if cfg["ff.leg_inertia"] else 0.0],
+        1,
+        None,
+        "with a leg mass > 0: feed forward the legs' inertia too, from the deck's twist and base.a, base.omega_dot",
+        kind="Boolean",
+    )
+    for inertia in ("cylinder", "piston"):
+        t.add(
+            f"ff.{inertia}_inertia",
+            "parameter",
+            f"params.ff_{inertia}_inertia",
+            [cfg[f"ff.{inertia}_inertia"]],
+            1,
+            "kg.m2",
+            f"estimate of the {inertia}'s inertia across the leg about its CoM (legs' inertia feed-forward)",
+        )
     d_c, e_p = leg_com_distances(params)
     for name, field, values, where in (
         ("ff.cylinder_com_from_base", "params.ff_cylinder_com_from_base", d_c, "cylinder's CoM from the base anchor B_i"),
         ("ff.piston_com_from_top", "params.ff_piston_com_from_top", e_p, "piston's CoM from the top anchor T_i"),
     ):
         t.add(name, "parameter", field, values, 6, "m", f"leg-mass feed-forward: distance along leg i of the {where}", shape=(6,))
+    _add_frequency_tracking(t, params)
     t.add(
         "m_design",
         "parameter",
@@ -277,7 +328,8 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None, gains_
         [c.jacobian_cond_max],
         1,
         None,
-        "largest accepted 1-norm condition number of J_T; above it the FMU reports an error",
+        "largest accepted 1-norm condition number of J_T with its rotation columns over the anchors' mean radius "
+        "(dimensionless); above it the FMU reports an error",
     )
     t.add(
         "anchor.top",

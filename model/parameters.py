@@ -26,6 +26,7 @@ __all__ = [
     "ControllerConfiguration",
     "ControllerDesign",
     "FeedForward",
+    "FrequencyTracking",
     "LegParameters",
     "PaperRotation",
     "ParameterError",
@@ -154,11 +155,12 @@ class RotationDesign(_Frozen):
 
 
 class FeedForward(_Frozen):
-    """Optional feed-forwards of the legs' dynamics, off by default (fmu/CONTROLLER.md, steps 7b and 7c).
+    """Feed-forwards of the legs' dynamics (fmu/CONTROLLER.md, steps 7b, 7c and 7d); all off unless set.
 
     Step 7b: the actuators' damping of the leg rates the deck's own motion causes. Step 7c: the legs' own weight carried by
     the top, from estimates of the cylinder and piston masses (their CoMs from :class:`LegParameters`' fractions and the
-    home leg lengths); 0 and 0 = off.
+    home leg lengths); 0 and 0 = off. Step 7d (``leg_inertia``): the legs' inertia as the deck's measured twist and
+    acceleration swing them, with the thin-rod inertias of those mass estimates (:func:`fmu.feedforward.leg_inertia_estimates`).
     """
 
     damping: float = Field(0.0, ge=0, description="[N s/m] estimate of the actuators' viscous damping; 0 = off")
@@ -167,12 +169,28 @@ class FeedForward(_Frozen):
     )
     cylinder_mass: float = Field(0.0, ge=0, allow_inf_nan=False, description="[kg] estimate of each leg's cylinder mass; 0 = off")
     piston_mass: float = Field(0.0, ge=0, allow_inf_nan=False, description="[kg] estimate of each leg's piston mass; 0 = off")
+    leg_inertia: bool = Field(False, description="with a leg mass > 0: the legs' inertia under the deck's measured motion too (step 7d)")
 
     @model_validator(mode="after")
     def _source_when_on(self) -> FeedForward:
         if self.damping > 0 and self.base_twist_source == "off":
             raise ValueError("feed_forward.damping > 0 needs a base_twist_source ('poses' or 'inputs')")
         return self
+
+
+class FrequencyTracking(_Frozen):
+    """The internal model that follows the sea (fmu/CONTROLLER.md, step 12; :mod:`fmu.frequency`): a frequency-locked loop on
+    the deck's leg rates re-tunes the translation and rotation resonators at every sample, within a design range of
+    sigma_r and at a bounded rate. ``track = False`` keeps the fixed sigma_r (bit for bit the fixed-frequency controller).
+    The loop needs the deck's twist (a configuration's ``base_twist_source``); without one it stays at sigma_r."""
+
+    track: bool = Field(True, description="re-tune the resonators to the estimated deck frequency")
+    min_ratio: float = Field(0.7, ge=0.01, le=1.0, description="lower bound of the estimate, in multiples of sigma_r")
+    max_ratio: float = Field(1.35, ge=1.0, le=100.0, description="upper bound of the estimate, in multiples of sigma_r")
+    gain: float = Field(0.2, ge=0.0, le=100.0, description="the frequency-locked loop's adaptation gain")
+    bandwidth: float = Field(0.3, ge=1e-3, le=10.0, description="band-pass damping k of each leg's generalised integrator")
+    max_rate: float = Field(0.03, ge=0.0, le=10.0, description="[1/s] largest rate of change of sigma_hat / sigma_r")
+    min_amplitude: float = Field(2e-3, ge=1e-9, le=1e3, description="[m/s] leg-rate amplitude below which the loop stops adapting")
 
 
 class ControllerConfiguration(_Frozen):
@@ -189,8 +207,16 @@ CONFIGURATIONS: dict[str, ControllerConfiguration] = {
         rotation=PaperRotation(),
     ),
     "mechanism": ControllerConfiguration(
-        description="designed on the mechanism: per-axis PD on the legs' effective inertia with resonators at 0.2, 0.5, 1, 2 sigma_r",
+        description="designed on the mechanism: per-axis PD on the legs' effective inertia with resonators at 0.2, 0.5, 1, 2 sigma_r, "
+        "and the legs' damping, weight and inertia fed forward from the deck's measured motion",
         rotation=RotationDesign(),
+        feed_forward=FeedForward(
+            damping=LegParameters().damping,
+            base_twist_source="inputs",
+            cylinder_mass=LegParameters().cylinder_mass,
+            piston_mass=LegParameters().piston_mass,
+            leg_inertia=True,
+        ),
     ),
 }
 """The shipped configurations, defined once; the FMU's start values are :data:`DEFAULT_CONFIGURATION`'s."""
@@ -215,10 +241,13 @@ class ControllerDesign(_Frozen):
     theta: float = Field(math.radians(70.0), gt=0, lt=math.pi / 2, description="[rad] D-region conic sector half-angle")
     design_payload: float = Field(6.5, ge=0, description="[kg] added mass the robust design must hold (paper section IV-B: 6.5 kg)")
     gravity_feedforward: bool = True
-    jacobian_cond_max: float = Field(1.0e3, gt=1, description="largest 1-norm condition number of J_T accepted")
+    jacobian_cond_max: float = Field(
+        1.0e3, gt=1, description="largest 1-norm condition number of the dimensionless J_T accepted (model.scale)"
+    )
     K: tuple[tuple[float, ...], ...] | None = None
     configurations: dict[str, ControllerConfiguration] = Field(default_factory=lambda: dict(CONFIGURATIONS))
     configuration: str = Field(DEFAULT_CONFIGURATION, description="the configuration the FMU's start values take")
+    frequency: FrequencyTracking = FrequencyTracking()
 
     @model_validator(mode="after")
     def _known_configuration(self) -> ControllerDesign:
@@ -255,7 +284,7 @@ class StewartParameters(_Frozen):
 
     @model_validator(mode="after")
     def _reachable_home(self) -> StewartParameters:
-        from model import kinematics  # local: kinematics imports this module
+        from model import kinematics, scale  # local: both type their arguments with this module's classes
 
         l0 = self.home_leg_lengths
         if np.any(l0 <= 2 * self.legs.stroke):
@@ -267,7 +296,7 @@ class StewartParameters(_Frozen):
                 limit = rod / math.sqrt(3)
                 raise ValueError(f"legs.{name} = {r!r} m: a {rod:.4f} m leg rod cannot be thicker than {limit:.4f} m (rod / sqrt(3))")
         J = kinematics.top_jacobian(self, self.home_position, (1.0, 0.0, 0.0, 0.0), (0, 0, 0), (1.0, 0.0, 0.0, 0.0))
-        cond = np.linalg.cond(J)
+        cond = scale.jacobian_condition(J, self)  # dimensionless: the same for a platform of any size
         if not np.isfinite(cond) or cond > 1e6:
             raise ValueError(f"home Jacobian J_T is singular (cond = {cond:.3g}): check top/base radius and anchor_gap")
         return self

@@ -31,7 +31,9 @@ def _shown(value: Any) -> str:
 
 def _without_tags(loc: tuple[Any, ...]) -> tuple[Any, ...]:
     """pydantic puts the discriminator tag of a tagged union into the location: drop it."""
-    return tuple(item for i, item in enumerate(loc) if not (i > 0 and loc[i - 1] == "base_motion" and item in ("paper", "csv", "still")))
+    return tuple(
+        item for i, item in enumerate(loc) if not (i > 0 and loc[i - 1] == "base_motion" and item in ("paper", "sea_state", "csv", "still"))
+    )
 
 
 def _field_path(loc: tuple[Any, ...]) -> str:

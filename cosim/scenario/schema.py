@@ -33,7 +33,9 @@ __all__ = [
     "RealismConfig",
     "Scenario",
     "ScenarioError",
+    "SeaStateConfig",
     "StillBaseConfig",
+    "ToneConfig",
 ]
 
 
@@ -46,6 +48,7 @@ def _no_bool(value: Any) -> Any:
 
 # every number of the schema: finite (no inf / nan, also not as the strings 'inf', 'nan') and not a boolean
 FiniteFloat = Annotated[float, BeforeValidator(_no_bool), Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[float, BeforeValidator(_no_bool), Field(allow_inf_nan=False, gt=0)]
 StrictInt = Annotated[int, BeforeValidator(_no_bool)]
 PlantType = Literal["multibody", "rigid"]
 Vec3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
@@ -98,6 +101,14 @@ class PlantConfig(_Strict):
         return self
 
 
+class ToneConfig(_Strict):
+    """One sinusoid added to eq. (25): ``amplitude`` in m (x, y, z) or rad (alpha, beta, gamma) at ``period_s``."""
+
+    axis: Literal["x", "y", "z", "alpha", "beta", "gamma"]
+    amplitude: FiniteFloat
+    period_s: PositiveFloat
+
+
 class PaperWavesConfig(_Strict):
     """Paper eq. (25) on the base (defaults are the paper's amplitudes and frequency ratios)."""
 
@@ -109,6 +120,24 @@ class PaperWavesConfig(_Strict):
     sigma_p: FiniteFloat | None = Field(None, gt=0, description="[rad/s] fundamental; None = the parameters' sigma_p")
     start: FiniteFloat = Field(0.0, ge=0, description="[s] time the waves start")
     ramp_time: FiniteFloat = Field(0.0, ge=0, description="[s] smooth ramp-in of the wave amplitude")
+    frequency_drift: tuple[PositiveFloat, PositiveFloat] = Field(
+        (1.0, 1.0), description="[k_start, k_end]: every frequency scaled linearly from k_start to k_end from start to the run's end"
+    )
+    tones: list[ToneConfig] = Field(default_factory=list, description="components beyond eq. (25), e.g. a machinery heave")
+
+
+class SeaStateConfig(_Strict):
+    """An irregular sea: JONSWAP through the ship-like response of ``model.sea_state``, scaled to a leg excursion."""
+
+    type: Literal["sea_state"]
+    hs_m: PositiveFloat = Field(2.5, description="[m] significant wave height")
+    tp_s: PositiveFloat = Field(8.0, description="[s] peak period")
+    gamma: FiniteFloat = Field(3.3, ge=1, description="JONSWAP peak enhancement (1 = Pierson-Moskowitz)")
+    heading_deg: FiniteFloat = Field(135.0, description="[deg] waves relative to the bow, 180 = head seas")
+    seed: Annotated[int, BeforeValidator(_no_bool)] = Field(1, ge=0, description="random phases (numpy Generator seed)")
+    start: FiniteFloat = Field(40.0, ge=0, description="[s] quiet until then")
+    ramp_time: FiniteFloat = Field(5.0, ge=0, description="[s] smooth ramp-in")
+    max_leg_excursion_mm: PositiveFloat = Field(45.0, description="[mm] largest leg excursion with the top held at home")
 
 
 class CsvBaseConfig(_Strict):
@@ -124,7 +153,7 @@ class StillBaseConfig(_Strict):
     type: Literal["still"]
 
 
-BaseMotionConfig = Annotated[PaperWavesConfig | CsvBaseConfig | StillBaseConfig, Field(discriminator="type")]
+BaseMotionConfig = Annotated[PaperWavesConfig | SeaStateConfig | CsvBaseConfig | StillBaseConfig, Field(discriminator="type")]
 
 
 class ControllerConfig(_Strict):
@@ -158,6 +187,10 @@ class NoiseConfig(_Strict):
     top_angular_velocity_rad_s: FiniteFloat = Field(0.0, ge=0)
     base_position_m: FiniteFloat = Field(0.0, ge=0)
     base_rotation_rad: FiniteFloat = Field(0.0, ge=0)
+    base_velocity_m_s: FiniteFloat = Field(0.0, ge=0, description="on base.v (world)")
+    base_angular_velocity_rad_s: FiniteFloat = Field(0.0, ge=0, description="on base.omega (body)")
+    base_acceleration_m_s2: FiniteFloat = Field(0.0, ge=0, description="on base.a (world)")
+    base_angular_acceleration_rad_s2: FiniteFloat = Field(0.0, ge=0, description="on base.omega_dot (body)")
 
 
 class RealismConfig(_Strict):

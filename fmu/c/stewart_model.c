@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "fmu_model.h"
+#include "frequency.h"
 
 double model_sample_period(const ModelData *data) { return data->params.T; }
 
@@ -24,7 +25,7 @@ static void log_jacobian(const ModelInstance *inst, const ModelData *d, const Co
     if (singular)
         snprintf(what, sizeof what, "the top Jacobian J_T is singular");
     else
-        snprintf(what, sizeof what, "the top Jacobian J_T is ill-conditioned: cond_1(J_T) = %.6g > cond_max = %.6g", sample->cond,
+        snprintf(what, sizeof what, "the top Jacobian J_T is ill-conditioned: cond_1(J_T D) = %.6g > cond_max = %.6g", sample->cond,
                  d->params.cond_max);
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
             "%s at t = %.16g: top.p = [%.9g, %.9g, %.9g], top.q = [%.9g, %.9g, %.9g, %.9g], base.p = [%.9g, %.9g, %.9g], "
@@ -53,6 +54,13 @@ static FmuStatus check_rules(ModelInstance *inst, const char *function, const Mo
                 function, p->sigma_r, 0.5 * PI / p->T, p->T);
         return FMU_ERROR;
     }
+    if (p->freq_track && !(p->freq_max_ratio * p->sigma_r <= 0.5 * PI / p->T && controller_tracked_resonators_below_nyquist(p, &h))) {
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
+                "%s: freq.max_ratio = %.16g: the resonators at freq.max_ratio * sigma_r = %.16g rad/s (times 2 and rot.ratio[h]) must "
+                "stay below the Nyquist frequency pi / T = %.16g rad/s (T = %.16g s)",
+                function, p->freq_max_ratio, p->freq_max_ratio * p->sigma_r, PI / p->T, p->T);
+        return FMU_ERROR;
+    }
     if (controller_resonators_below_nyquist(p, &h)) return FMU_OK;
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
             "%s: rot.ratio[%d] = %.16g: rot.ratio[%d] * sigma_r = %.16g rad/s is at or above the Nyquist frequency pi / T = %.16g rad/s "
@@ -67,6 +75,7 @@ FmuStatus model_check_parameters(ModelInstance *inst, const char *function, cons
         const size_t ratio = offsetof(ModelData, params.rot_ratio);
         const size_t o = changed->offset;
         const int relevant = o == offsetof(ModelData, params.T) || o == offsetof(ModelData, params.sigma_r) ||
+                             o == offsetof(ModelData, params.freq_track) || o == offsetof(ModelData, params.freq_max_ratio) ||
                              (o >= ratio && o < ratio + sizeof(((ControllerParams *)0)->rot_ratio));
         if (!relevant) return FMU_OK;
     }
@@ -86,8 +95,10 @@ FmuStatus model_check_state(ModelInstance *inst, const char *function, const Mod
     if (check_rules(inst, function, d) >= FMU_ERROR) return FMU_ERROR;
     if (state_fields_valid(STATE_TABLE, ROWS(STATE_TABLE), &d->state, "state.", why, sizeof why) &&
         state_fields_valid(SAMPLE_TABLE, ROWS(SAMPLE_TABLE), &d->sample, "sample.", why, sizeof why) &&
-        state_fields_valid(HISTORY_TABLE, ROWS(HISTORY_TABLE), d, "", why, sizeof why))
-        return FMU_OK;
+        state_fields_valid(HISTORY_TABLE, ROWS(HISTORY_TABLE), d, "", why, sizeof why)) {
+        if (frequency_state_valid(&d->params, &d->state)) return FMU_OK;
+        snprintf(why, sizeof why, "state.freq_dk_fll, state.freq_dk (deck-frequency estimator) outside freq.min_ratio .. freq.max_ratio");
+    }
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: %s", function, why);
     return FMU_ERROR;
 }
