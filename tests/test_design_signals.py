@@ -65,3 +65,26 @@ def test_a_stop_leaves_the_previous_output_and_exits_1(previous: Path, tmp_path:
     assert "Traceback" not in err and f"stopped by {name}: nothing written" in err, err
     assert _tree(out) == before
     assert sorted(p.name for p in work.iterdir()) == ["out"], "a staging folder or the lock left beside DIR"
+
+
+def test_raise_on_stop_raises_once_then_only_remembers_and_hold_lets_the_swap_finish() -> None:
+    """The handler stewart-design uses: the first signal raises Stopped at once, a second one while cleaning up only is
+    remembered; after hold() (the swap) a signal is remembered, never raised; the previous handlers come back on exit."""
+    from cosim.execution.stop import RaiseOnStop, Stopped
+
+    before = signal.getsignal(signal.SIGTERM)
+    cleaned = False
+    with pytest.raises(Stopped, match="stopped by SIGTERM"), RaiseOnStop() as stop:
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            pytest.fail("SIGTERM did not raise")
+        finally:
+            os.kill(os.getpid(), signal.SIGHUP)  # while cleaning up: remembered, the clean-up goes on
+            cleaned = True
+    assert cleaned and stop.reason == "stopped by SIGTERM"
+    with RaiseOnStop() as stop:
+        stop.hold()
+        os.kill(os.getpid(), signal.SIGINT)
+        swapped = True
+    assert swapped and stop.reason == "stopped by SIGINT"
+    assert signal.getsignal(signal.SIGTERM) == before
