@@ -43,6 +43,8 @@ def test_fmu_inputs_read_back_equal_the_plant_outputs_on_a_tilted_moving_deck(tm
             base_q=y.base_q,
             base_v=y.base_v,
             base_omega=y.base_omega,
+            base_a=y.base_a,
+            base_omega_dot=y.base_omega_dot,
             ref_p=ref,
         )
         seen.append((s.t, expected, controller.held_inputs()))
@@ -58,5 +60,5 @@ def test_fmu_inputs_read_back_equal_the_plant_outputs_on_a_tilted_moving_deck(tm
         np.testing.assert_allclose(held.base_q, pose[3:7], rtol=0, atol=1e-12, err_msg=f"base.q at t = {t}")
         if abs(held.base_q[1]) > 1e-3 and abs(held.base_q[2]) > 1e-3 and abs(held.base_q[3]) > 1e-3:
             tilted += 1
-        moving += bool(np.linalg.norm(held.base_v) > 1e-5 and np.linalg.norm(held.base_omega) > 1e-3)
+        moving += bool(min(np.linalg.norm(held.base_v), np.linalg.norm(held.base_a)) > 1e-5 and np.linalg.norm(held.base_omega) > 1e-3)
     assert tilted > len(seen) // 2 and moving > len(seen) // 2  # most samples on a deck tilted about all three axes, moving
