@@ -6,16 +6,18 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from cosim.report.units import FORCE, LENGTH, with_prefix
+
 if TYPE_CHECKING:
     from cosim.execution.runner import RunOutcome
 
 __all__ = ["summary_text"]
 
 
-def _fmt(x: Any, scale: float = 1.0, unit: str = "", digits: int = 3) -> str:
+def _fmt(x: Any, unit: str = "", digits: int = 3) -> str:
     if x is None or (isinstance(x, float) and not np.isfinite(x)):
         return "n/a"
-    return f"{x * scale:.{digits}g}{unit}"
+    return f"{x:.{digits}g}{unit}"
 
 
 def _times(ratio: float | None) -> str:
@@ -29,7 +31,7 @@ def _governor_line(g: dict[str, Any] | None) -> str:
         return "  workspace: not reported by the controller"
     ride = g["peak_ride"]
     return (
-        f"  workspace: peak {_fmt(g['peak_workspace'], 100, ' %', 3)} of the stroke; governed {g['time_governed_s']:.2f} s "
+        f"  workspace: peak {_fmt(100 * g['peak_workspace'], ' %', 3)} of the stroke; governed {g['time_governed_s']:.2f} s "
         f"(peak riding fractions: translation {_fmt(ride[0])}, rotation {_fmt(ride[1])})"
     )
 
@@ -56,10 +58,10 @@ def summary_text(outcome: RunOutcome) -> str:
             else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
             "time-domain figures over what there is, no spectral split"
         ),
-        f"  translation error: RMS {_fmt(tr['rms_m'], 1e3, ' mm')}, peak {_fmt(tr['peak_m'], 1e3, ' mm')}"
+        f"  translation error: RMS {with_prefix(tr['rms_m'], LENGTH)}, peak {with_prefix(tr['peak_m'], LENGTH)}"
         + (
-            f"; at 0 / sigma_p / 2 sigma_p: max {_fmt(tr['internal_model_components_max_m'], 1e3, ' mm')}, "
-            f"residual RMS {_fmt(tr['residual_rms_m'], 1e3, ' mm')}"
+            f"; at 0 / sigma_p / 2 sigma_p: max {with_prefix(tr['internal_model_components_max_m'], LENGTH)}, "
+            f"residual RMS {with_prefix(tr['residual_rms_m'], LENGTH)}"
             if "residual_rms_m" in tr
             else ""
         ),
@@ -69,12 +71,12 @@ def summary_text(outcome: RunOutcome) -> str:
         (
             "  leg forces: none commanded (legs locked; their reaction forces are not recorded)"
             if s["controller"] == "uncontrolled"
-            else f"  leg forces (window): peak {_fmt(lf['peak_N'], unit=' N')}, RMS {_fmt(lf['rms_N'], unit=' N')}; "
-            f"whole run peak {_fmt(lf['peak_whole_run_N'], unit=' N')}"
+            else f"  leg forces (window): peak {with_prefix(lf['peak_N'], FORCE)}, RMS {with_prefix(lf['rms_N'], FORCE)}; "
+            f"whole run peak {with_prefix(lf['peak_whole_run_N'], FORCE)}"
         ),
         _governor_line(m.get("governor")),
-        f"  end-stop hits {m['end_stop_hits']}; max cond(J_T) {_fmt(m['max_jacobian_cond'])}; "
-        f"max closure residual {_fmt(m['max_closure_residual_m'], unit=' m')}",
+        f"  end-stop hits {m['end_stop_hits']}; max cond(J_T), dimensionless {_fmt(m['max_jacobian_cond'])}; "
+        f"max closure residual {with_prefix(m['max_closure_residual_m'], LENGTH)}",
         f"  outputs: {outcome.folder}",
     ]
     return "\n".join(lines)

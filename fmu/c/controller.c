@@ -173,6 +173,15 @@ static void governed_reference(const ControllerParams *p, const ControllerState 
     workspace_govern(&p->ws, p->anchor_top, p->anchor_base, p->T, &deck, &state->ws, &sample->ws);
 }
 
+/* [m] the mean distance of the twelve anchors from their platform's centre: J_T's rotation columns over it are
+ * dimensionless, so the condition number is the same for a platform of any size (model/scale.py, anchor_lever). */
+static double anchor_lever(const ControllerParams *p) {
+    double s = 0.0;
+    int i;
+    for (i = 0; i < N; i++) s += sqrt(dot(p->anchor_top[i], p->anchor_top[i])) + sqrt(dot(p->anchor_base[i], p->anchor_base[i]));
+    return s / (2.0 * N);
+}
+
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample) {
     double q_T[4], q_B[4], q_e[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
@@ -219,7 +228,8 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (j = 0; j < 3; j++) sample->base_p[j] = in->base_p[j];
     for (j = 0; j < 4; j++) sample->base_q[j] = q_B[j];
 
-    /* step 6: J_T and its 1-norm condition number, through an LU of A = J_T^T */
+    /* step 6: J_T and the 1-norm condition number of J_T D, D = diag(1, 1, 1, 1/lever, 1/lever, 1/lever), through an LU of
+     * A = J_T^T: (D A)^-1 = A^-1 D^-1 */
     quat_to_rot(q_T, R_T);
     quat_to_rot(q_B, R_B);
     if (!top_jacobian(p, R_T, R_B, in, J, &legs)) {
@@ -229,7 +239,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (i = 0; i < N; i++) {
         for (j = 0; j < N; j++) A[i][j] = J[j][i];
     }
-    cond = linear_solve_condition_of_transpose(A, piv, Ainv);
+    cond = linear_solve_condition_of_transpose(A, piv, Ainv, anchor_lever(p));
     sample->cond = cond;
     if (!isfinite(cond)) return CONTROLLER_SINGULAR_JACOBIAN;
     if (cond > p->cond_max) return CONTROLLER_ILL_CONDITIONED_JACOBIAN;

@@ -59,16 +59,21 @@ static double norm_inf(double A[N][N]) {
     return best;
 }
 
-/* The 1-norm condition number through an LU of A = J^T: ||J||_1 = ||A||_inf, ||J^-1||_1 = ||A^-1||_inf. */
-double linear_solve_condition_of_transpose(double A[N][N], int piv[N], double Ainv[N][N]) {
-    const double norm_A = norm_inf(A);
+/* The 1-norm condition number of J D through an LU of A = J^T, D = diag(1, 1, 1, 1/lever, 1/lever, 1/lever):
+ * ||J D||_1 = ||D A||_inf, ||(J D)^-1||_1 = ||A^-1 D^-1||_inf (rows 3-5 of A are J_T's rotation columns). */
+double linear_solve_condition_of_transpose(double A[N][N], int piv[N], double Ainv[N][N], double lever) {
+    double norm_A;
     int i, j;
+    for (i = 0; i < N; i++) {
+        for (j = 0; j < N; j++) Ainv[i][j] = i < 3 ? A[i][j] : A[i][j] / lever; /* D A, for its norm */
+    }
+    norm_A = norm_inf(Ainv);
     if (!linear_solve_factor(A, piv)) return INFINITY;
     for (j = 0; j < N; j++) {
         double col[N];
         for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
         linear_solve_lu(A, piv, col);
-        for (i = 0; i < N; i++) Ainv[i][j] = col[i];
+        for (i = 0; i < N; i++) Ainv[i][j] = j < 3 ? col[i] : col[i] * lever;
     }
     return norm_A * norm_inf(Ainv);
 }
@@ -79,5 +84,5 @@ double linear_solve_condition_1(double J[N][N]) {
     for (i = 0; i < N; i++) {
         for (j = 0; j < N; j++) A[i][j] = J[j][i];
     }
-    return linear_solve_condition_of_transpose(A, piv, Ainv);
+    return linear_solve_condition_of_transpose(A, piv, Ainv, 1.0);
 }
