@@ -23,6 +23,7 @@ from fmu.design.platform import load_platform
 from fmu.design.platform_cli import main
 from fmu.design.platform_design import DesignError, design_platform
 from fmu.design.scenarios import main_timeline
+from fmu.feedforward import leg_inertia_estimates
 
 ROOT = Path(__file__).resolve().parents[1]
 _TOOL_CACHES = {".git", ".mypy_cache", ".pytest_cache", ".ruff_cache", "__pycache__"}
@@ -58,7 +59,7 @@ def test_the_paper_platform_gives_the_committed_gains(paper_dir: Path) -> None:
     mine, shipped = ours["configurations"]["mechanism"], committed["configurations"]["mechanism"]
     for key in ("k1", "k2", "K_res", "ratios"):
         np.testing.assert_allclose(mine[key], shipped[key], rtol=1e-8, err_msg=key)
-    assert ours["feed_forward_estimates"] == {"cylinder_mass": 0.2, "piston_mass": 0.1, "damping": 2.0, "on": False}
+    assert ours["feed_forward_estimates"] == {"cylinder_mass": 0.2, "piston_mass": 0.1, "damping": 2.0, "leg_inertia": True, "on": True}
 
 
 def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: Path) -> None:
@@ -72,11 +73,30 @@ def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: P
     starts = {
         v.get("name"): float(v[0].get("start", "nan"))
         for v in root.iter("ScalarVariable")
-        if v.get("causality") == "parameter" and v[0].tag == "Real"
+        if v.get("causality") == "parameter" and v[0].tag in ("Real", "Integer")
     }
+    flags = {v.get("name"): v[0].get("start") for v in root.iter("ScalarVariable") if v[0].tag == "Boolean"}
     assert starts["K[1,1]"] == pytest.approx(gains["K"][0][0], rel=1e-12)
     assert starts["k1[3]"] == pytest.approx(gains["configurations"]["mechanism"]["k1"][2], rel=1e-12)
-    assert starts["ff.cylinder_mass"] == 0.0  # the feed-forward estimates are written in gains.json but off
+    # the legs' feed-forwards on, with the nominal legs' estimates (the platform file's, not the parameter defaults')
+    legs = load_platform(PAPER).mechanism.legs
+    params = load_platform(PAPER).parameters()
+    assert (starts["ff.damping"], starts["ff.cylinder_mass"], starts["ff.piston_mass"]) == (
+        legs.damping,
+        legs.cylinder_mass,
+        legs.piston_mass,
+    )
+    assert starts["base_twist_source"] == 2 and flags["ff.leg_inertia"] == "true"
+    inertias = leg_inertia_estimates(params, legs.cylinder_mass, legs.piston_mass)
+    assert (starts["ff.cylinder_inertia"], starts["ff.piston_inertia"]) == pytest.approx(inertias, rel=1e-12)
+    assert min(inertias) > 0
+    # the estimator's range from sea.frequency_range (paper.yaml: the shipped 0.7 ... 1.35 sigma_p)
+    lo, hi = load_platform(PAPER).sea.band
+    assert flags["freq.track"] == "true"
+    assert starts["freq.min_ratio"] == pytest.approx(lo / params.sigma_p, rel=1e-12) == 0.7
+    assert starts["freq.max_ratio"] == pytest.approx(hi / params.sigma_p, rel=1e-12) == 1.35
+    assert [p["ratio"] for p in gains["report"]["frozen_frequencies"]] == pytest.approx([0.7, 0.85, 1.175, 1.35])
+    assert all(p["worst_radius"] < 1.0 for p in gains["report"]["frozen_frequencies"])
     report = (paper_dir / "report.md").read_text()
     assert "six-axis sampled loop" in report.lower() and (paper_dir / "plots" / "margins.png").is_file()
 

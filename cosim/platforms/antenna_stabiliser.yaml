@@ -23,6 +23,7 @@ platform:
          force_limit: 800.0, cylinder_radius: 0.03, piston_radius: 0.012}
 sea:
   sigma_p: 0.8975979010256552          # 2 pi / 7 s: the sea's whole period 70 s, a multiple of T
+  frequency_range: [0.628319, 1.256637]   # -30 % ... +40 % of sigma_p: the deck-frequency estimator's range
   translation_amplitude_m: [0.01, 0.01, 0.03]
   rotation_amplitude_rad: [0.08, 0.05, 0.02]
 design:

@@ -20,6 +20,7 @@ platform:
          force_limit: 60000.0, cylinder_radius: 0.15, piston_radius: 0.07}
 sea:
   sigma_p: 0.6981317007977318          # 2 pi / 9 s: the sea's whole period 90 s, a multiple of T
+  frequency_range: [0.488692, 0.977384]   # -30 % ... +40 % of sigma_p: the deck-frequency estimator's range
   translation_amplitude_m: [0.1, 0.1, 0.5]
   rotation_amplitude_rad: [0.05, 0.035, 0.015]
 design:

@@ -49,13 +49,18 @@ def _at(params: StewartParameters, ratio: float) -> StewartParameters:
 
 
 def frozen_grid(
-    params: StewartParameters, K: np.ndarray, rot: RotationGains, ratios: list[float], cases: list[LoopCase] | None = None
+    params: StewartParameters,
+    K: np.ndarray,
+    rot: RotationGains,
+    ratios: list[float],
+    cases: list[LoopCase] | None = None,
+    uncertainty: UncertaintySet = PAPER_UNCERTAINTY,
 ) -> list[FrozenPoint]:
-    """The worst spectral radius over ``cases`` (default the whole uncertainty set) at each frozen ratio."""
-    cases = uncertainty_grid(params) if cases is None else cases
+    """The worst spectral radius over ``cases`` (default the whole ``uncertainty`` set) at each frozen ratio."""
+    cases = uncertainty_grid(params, uncertainty=uncertainty) if cases is None else cases
     out = []
     for r in ratios:
-        case, radius = check_loop(_at(params, r), K, rot, cases).worst
+        case, radius = check_loop(_at(params, r), K, rot, cases, uncertainty).worst
         out.append(FrozenPoint(r, case, radius))
     return out
 

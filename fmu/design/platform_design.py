@@ -13,8 +13,11 @@
    (:func:`uncertainty_set`): every case within the bound ``exp(-alpha T)`` or :class:`DesignError` naming the worst
    case and its margin.
 
-The legs' feed-forward estimates (fmu/CONTROLLER.md, steps 7b and 7c) are the nominal legs', recorded in gains.json and
-left off in the FMU, as in the shipped ``mechanism`` configuration.
+The legs' feed-forwards (fmu/CONTROLLER.md, steps 7b, 7c and 7d: damping, weight, inertia) are on in the FMU with the
+nominal legs' estimates, as in the shipped ``mechanism`` configuration, and recorded in gains.json. The deck-frequency
+estimator's range comes from ``sea.frequency_range`` (:mod:`fmu.design.tracking_rule`; a point range: tracking off);
+with tracking on, step 4 also holds at each frozen frequency of the range (:func:`fmu.design.frequency_check.frozen_grid`
+at the range's ends and its middle, over a sampled grid: :data:`FROZEN_GRID_POINTS`).
 """
 
 from __future__ import annotations
@@ -28,14 +31,16 @@ import numpy as np
 from fmu.design.configurations import ConfigurationDesign
 from fmu.design.effective_inertia import legs_effective_inertia, mass_range
 from fmu.design.feasibility import Feasibility, InfeasiblePlatformError, check_feasibility
+from fmu.design.frequency_check import FrozenPoint, frozen_grid
 from fmu.design.gains import rotation_gains_to_json
 from fmu.design.loop_check import UncertaintySet, check_loop, uncertainty_grid
 from fmu.design.platform import Platform, PlatformError
 from fmu.design.region_rule import d_region_rule
-from fmu.design.rotation import design_rotation
+from fmu.design.rotation import RotationGains, design_rotation
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
+from fmu.design.tracking_rule import frequency_tracking
 from fmu.design.verification import TranslationCheck, translation_check
-from model.parameters import RotationDesign, StewartParameters
+from model.parameters import FeedForward, RotationDesign, StewartParameters
 
 __all__ = [
     "ROTATION_BANDWIDTH",
@@ -53,6 +58,9 @@ ROTATION_SLOWDOWNS = (1.0, 0.75, 0.5, 0.35, 0.25)
 """factors on the rotation's natural frequency tried in turn until the six-axis check passes."""
 ROTATION_DAMPING_RATIO = 0.95
 ROTATION_RATIOS = (0.2, 0.5, 1.0, 2.0)
+FROZEN_GRID_POINTS = 3
+"""grid points per axis of the uncertainty set at each frozen frequency of the estimator's range (a sample of the full
+grid, which the design frequency gets, to keep the tool within minutes)."""
 
 
 class DesignError(PlatformError):
@@ -73,6 +81,7 @@ class PlatformDesign:
     rotation_spec: RotationDesign
     uncertainty: UncertaintySet
     tried: list[tuple[float, float]]  # (natural frequency [rad/s], worst spectral radius) of each rotation design tried
+    frozen: list[FrozenPoint]  # the loop at frozen frequencies of the estimator's range (none with tracking off)
 
     def gains_data(self) -> dict[str, Any]:
         """The content of gains.json (the format :mod:`fmu.design.gains` reads)."""
@@ -92,7 +101,8 @@ class PlatformDesign:
                 "cylinder_mass": legs.cylinder_mass,
                 "piston_mass": legs.piston_mass,
                 "damping": legs.damping,
-                "on": False,
+                "leg_inertia": True,
+                "on": True,
             },
             "report": {
                 "platform": str(self.platform.source),
@@ -109,6 +119,8 @@ class PlatformDesign:
                     "margin": chk.bound - worst,
                     "worst_case": worst_case.describe(),
                 },
+                "frequency_tracking": self.params.controller.frequency.model_dump(mode="json"),
+                "frozen_frequencies": [{"ratio": p.ratio, "worst_radius": p.radius, "worst_case": p.case.describe()} for p in self.frozen],
                 "rotation_designs_tried": [{"natural_frequency": w, "worst_radius": r} for w, r in self.tried],
                 "stroke_used": self.feasibility.stroke_used,
                 "force_needed_N": self.feasibility.force_needed,
@@ -144,11 +156,27 @@ def _region(platform: Platform) -> tuple[DRegion, str]:
 
 
 def design_parameters(platform: Platform, region: DRegion, spec: RotationDesign) -> StewartParameters:
-    """The platform's parameter object with this region and one configuration, ``mechanism``, designed as ``spec``."""
-    base = platform.parameters({"alpha": region.alpha, "rho": region.rho, "theta": region.theta})
+    """The platform's parameter object with this region and one configuration, ``mechanism``, designed as ``spec``: the
+    legs' damping, weight and inertia fed forward with the nominal legs' estimates (as the shipped ``mechanism``), the
+    deck-frequency estimator set from the sea (:func:`fmu.design.tracking_rule.frequency_tracking`)."""
+    tracking = frequency_tracking(platform, check_feasibility(platform))
+    base = platform.parameters({"alpha": region.alpha, "rho": region.rho, "theta": region.theta, "frequency": tracking.model_dump()})
     data = base.model_dump()
-    description = f"designed by stewart-design for {platform.source.name}: per-axis PD on the mechanism with resonators"
-    data["controller"]["configurations"] = {"mechanism": {"description": description, "rotation": spec.model_dump()}}
+    legs = base.legs
+    description = (
+        f"designed by stewart-design for {platform.source.name}: per-axis PD on the mechanism with resonators, "
+        "the legs' damping, weight and inertia fed forward from the deck's measured motion"
+    )
+    feed_forward = FeedForward(
+        damping=legs.damping,
+        base_twist_source="inputs",
+        cylinder_mass=legs.cylinder_mass,
+        piston_mass=legs.piston_mass,
+        leg_inertia=True,
+    )
+    data["controller"]["configurations"] = {
+        "mechanism": {"description": description, "rotation": spec.model_dump(), "feed_forward": feed_forward.model_dump()}
+    }
     data["controller"]["configuration"] = "mechanism"
     return StewartParameters.model_validate(data)
 
@@ -190,16 +218,43 @@ def design_platform(platform: Platform, grid_points: int = 5, progress: Callable
         cases = uncertainty_grid(params, grid_points, uncertainty)
         progress(f"{src}: rotation at {spec.natural_frequency:.4g} rad/s, six-axis loop over {len(cases)} cases")
         loop = check_loop(params, res.K, gains, cases, uncertainty)
-        tried.append((spec.natural_frequency, loop.worst[1]))
-        if loop.passed:
+        frozen = _frozen_range(params, res.K, gains, grid_points, uncertainty, lambda m: progress(f"{src}: {m}")) if loop.passed else []
+        tried.append((spec.natural_frequency, max([loop.worst[1], *(p.radius for p in frozen)])))
+        if loop.passed and all(p.radius < 1.0 for p in frozen):
             rotation = ConfigurationDesign("mechanism", gains, loop, designed=True)
-            return PlatformDesign(platform, params, feasibility, source, res, check, rotation, spec, uncertainty, tried)
+            return PlatformDesign(platform, params, feasibility, source, res, check, rotation, spec, uncertainty, tried, frozen)
     case, radius = loop.worst
+    if loop.passed:  # the design frequency passed; a frozen frequency of the estimator's range did not
+        point = max(frozen, key=lambda p: p.radius)
+        raise DesignError(
+            f"{src}: verification: the six-axis loop with the resonators frozen at {point.ratio:.4g} sigma_p "
+            f"(sea.frequency_range) is unstable: spectral radius {point.radius:.6f} at {point.case.describe()} "
+            f"(natural frequencies tried {', '.join(f'{w:.4g}' for w, _ in tried)} rad/s)"
+        )
     raise DesignError(
         f"{src}: verification: no rotation design keeps the six-axis loop within the bound {loop.bound:.6f} "
         f"(natural frequencies tried {', '.join(f'{w:.4g}' for w, _ in tried)} rad/s); worst case of the last: "
         f"{case.describe()}, spectral radius {radius:.6f}, margin {loop.bound - radius:+.6f}"
     )
+
+
+def _frozen_range(
+    params: StewartParameters,
+    K: np.ndarray,
+    gains: RotationGains,
+    grid_points: int,
+    uncertainty: UncertaintySet,
+    progress: Callable[[str], None],
+) -> list[FrozenPoint]:
+    """With tracking on: the loop at the range's ends and its middle (below and above 1), each over a grid of at most
+    :data:`FROZEN_GRID_POINTS` (the design frequency itself has the full grid); none with tracking off."""
+    f = params.controller.frequency
+    if not f.track:
+        return []
+    ratios = sorted({f.min_ratio, 0.5 * (f.min_ratio + 1.0), 0.5 * (1.0 + f.max_ratio), f.max_ratio} - {1.0})
+    cases = uncertainty_grid(params, min(grid_points, FROZEN_GRID_POINTS), uncertainty)
+    progress(f"the six-axis loop frozen at {', '.join(f'{r:.3g}' for r in ratios)} x sigma_r, {len(cases)} cases each")
+    return frozen_grid(params, K, gains, ratios, cases, uncertainty)
 
 
 def uncertainty_summary(design: PlatformDesign) -> dict[str, Any]:

@@ -158,7 +158,8 @@ def write_report(platform: Platform, params: StewartParameters, gains: dict[str,
         f"(from the {gains['region_source']}); H-inf bound mu = {gains['mu']:.4g}; max |K| = {np.abs(np.asarray(gains['K'])).max():.4g}",
         f"- rotation (`mechanism`): k1 = {[round(x, 6) for x in rot['k1']]} N m, k2 = {[round(x, 6) for x in rot['k2']]} N m s, "
         f"resonators at {rot['ratios']} x sigma_p; natural frequency {gains['rotation_design']['natural_frequency']:.4g} rad/s",
-        f"- leg feed-forward estimates (off in the FMU): {gains['feed_forward_estimates']}",
+        f"- the legs' damping, weight and inertia fed forward (on in the FMU), nominal legs' estimates: {gains['feed_forward_estimates']}",
+        _tracking_line(rep),
         "- lowest attenuation of the deck's drag between 0.1 and 3 sigma_p, nominal case (x, y, z, roll, pitch, yaw): "
         + ", ".join(f"{a:.3g}" for a in at_sea)
         + " — `plots/sensitivity.png`",
@@ -181,3 +182,16 @@ def write_report(platform: Platform, params: StewartParameters, gains: dict[str,
     ]
     (out / "report.md").write_text("\n".join(text))
     return [*written, "report.md"]
+
+
+def _tracking_line(rep: dict[str, Any]) -> str:
+    """The deck-frequency estimator's settings and, with tracking on, the loop frozen over its range."""
+    f = rep["frequency_tracking"]
+    if not f["track"]:
+        return "- deck-frequency tracking off (sea.frequency_range is the point sigma_p): the resonators stay at sigma_p"
+    frozen = ", ".join(f"{p['ratio']:.3g}: {p['worst_radius']:.6f}" for p in rep["frozen_frequencies"])
+    return (
+        f"- deck-frequency tracking on over {f['min_ratio']:.4g}-{f['max_ratio']:.4g} x sigma_p (sea.frequency_range), "
+        f"gain {f['gain']:.4g} 1/s, rate bound {f['max_rate']:.4g} 1/s, floor {f['min_amplitude']:.4g} m/s; "
+        f"the six-axis loop frozen at each ratio, worst spectral radius (must be < 1): {frozen}"
+    )
