@@ -26,7 +26,7 @@ platform:
          force_limit: 4.0, cylinder_radius: 0.004, piston_radius: 0.0025}
 sea:
   sigma_p: 2.5132741228718345          # 0.8 pi: the sea's whole period (10 fundamentals) 25 s, a multiple of T
-  frequency_range: [1.759292, 3.518584]   # -30 % ... +40 % of sigma_p: the deck-frequency estimator's range
+  frequency_range: [2.261947, 3.518584]   # -10 % ... +40 % of sigma_p: stewart-design refuses -30 % (the loop frozen at 0.85 sigma_p or below is unstable with the delay at the lightest mass)
   translation_amplitude_m: [0.0, 0.0, 0.005]
   rotation_amplitude_rad: [0.03, 0.02, 0.01]
 design:
