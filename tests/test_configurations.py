@@ -31,13 +31,31 @@ def test_paper_configuration_on_the_rigid_plant(tmp_path: Path) -> None:
 
 
 def test_mechanism_configuration_on_the_multibody_plant(tmp_path: Path) -> None:
-    """The main job: >= 100x rotation, translation >= 509x, its internal-model components vanish."""
+    """The main job: >= 100x rotation, translation >= 509x. Its resonators follow the deck-frequency estimate, which eq. (25)'s
+    other tones (roll at 0.5 sigma_p, outside the estimate's range) move about sigma_p: the error's components at 0, sigma_p
+    and 2 sigma_p are no longer round-off but stay below its broadband residual (at fixed frequencies they vanish, below)."""
     m = _run("paper_controlled_multibody.yaml", tmp_path)
     assert m["rotation_attenuation"] >= 100.0
     assert m["translation_attenuation"] >= 509.0
-    assert m["translation_error"]["internal_model_components_max_m"] < 1e-9  # 0, sigma_p, 2 sigma_p: round-off
+    tr = m["translation_error"]
+    assert tr["internal_model_components_max_m"] < tr["residual_rms_m"]
     assert m["end_stop_hits"] == 0
     assert m["leg_force"]["peak_whole_run_N"] < 200.0  # never saturated
+
+
+def test_mechanism_configuration_at_fixed_frequencies_rejects_its_internal_model_components(tmp_path: Path) -> None:
+    """The same with freq.track off (resonators at sigma_r = sigma_p exactly): the internal-model principle, the error's
+    components at 0, sigma_p and 2 sigma_p vanish to round-off."""
+    scenario = tmp_path / "fixed.yaml"
+    scenario.write_text(
+        f"extends: {SCENARIOS / 'paper_controlled_multibody.yaml'}\n"
+        "controller: {parameters: {freq.track: false}}\noutputs: {plots: false, animation: false}\n"
+    )
+    (outcome,) = run_scenario_file(scenario, tmp_path / "out", animation=False, progress=False)
+    assert outcome.result.completed, outcome.result.stop_reason
+    m = outcome.metrics
+    assert m["rotation_attenuation"] >= 100.0
+    assert m["translation_error"]["internal_model_components_max_m"] < 1e-9  # 0, sigma_p, 2 sigma_p: round-off
 
 
 @pytest.mark.parametrize("name", ["paper_controlled_rigid.yaml", "compare_rigid_multibody.yaml"])
