@@ -202,7 +202,7 @@ class ReferenceController:
             _check_value(f"freq.{name}", float(getattr(tracking, name)))
         self.frequency = FrequencyEstimator(params.sigma_r, self.T, tracking)
         if tracking.track:
-            self._check_nyquist(tracking.max_ratio * params.sigma_r)
+            self._check_tracked_nyquist(params.sigma_r, tracking.max_ratio)
         self._ldot_B = np.zeros(6)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
@@ -226,6 +226,23 @@ class ReferenceController:
                 raise ControllerInputError(
                     f"rot.ratio[{h + 1}] = {r:.16g}: rot.ratio[{h + 1}] * sigma_r = {r * sigma_r:.16g} rad/s is at or above the Nyquist "
                     f"frequency pi / T = {nyquist:.16g} rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {self.T:.16g} s)"
+                )
+
+    def _check_tracked_nyquist(self, sigma_r: float, max_ratio: float) -> None:
+        """The same rules at the top of the deck-frequency estimate's range, ``freq.max_ratio * sigma_r`` (the FMU's wording)."""
+        top, nyquist = max_ratio * sigma_r, math.pi / self.T
+        if not top <= 0.5 * nyquist:
+            raise ControllerInputError(
+                f"freq.max_ratio = {max_ratio:.16g}: freq.max_ratio * sigma_r = {top:.16g} rad/s must be <= 0.5 pi / T = "
+                f"{0.5 * nyquist:.16g} rad/s: the resonator at 2 freq.max_ratio sigma_r would be above the Nyquist frequency "
+                f"(sigma_r = {sigma_r:.16g} rad/s, T = {self.T:.16g} s)"
+            )
+        for h, r in enumerate(self.ratios):
+            if not r * max_ratio * sigma_r < nyquist:
+                raise ControllerInputError(
+                    f"rot.ratio[{h + 1}] = {r:.16g} with freq.max_ratio = {max_ratio:.16g}: rot.ratio[{h + 1}] * freq.max_ratio * "
+                    f"sigma_r = {r * max_ratio * sigma_r:.16g} rad/s is at or above the Nyquist frequency pi / T = {nyquist:.16g} "
+                    f"rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {self.T:.16g} s)"
                 )
 
     def reset(self) -> None:

@@ -190,26 +190,72 @@ def test_base_twist_source_outside_0_to_2_is_refused(built_fmu, value, rule):
 
 
 def test_resonator_at_nyquist_is_refused_when_set(built_fmu):
-    """rot.ratio[h] sigma_r >= pi / T: fmi2Error at fmi2SetReal, naming the ratio, its value and pi / T; just below is accepted."""
+    """Resonators at fixed frequencies (freq.track off): rot.ratio[h] sigma_r >= pi / T is refused with fmi2Error at
+    fmi2SetReal, naming the ratio, its value and pi / T; just below is accepted."""
     p = built_fmu.params
     limit = math.pi / p.controller.sample_period / p.sigma_r
-    ok = ControllerFmu(built_fmu, "below").start(parameters={"rot.ratio[3]": 0.999 * limit})
+    fixed = {"freq.track": False}
+    ok = ControllerFmu(built_fmu, "below").start(parameters={**fixed, "rot.ratio[3]": 0.999 * limit})
     ok.free()
     fmu = ControllerFmu(built_fmu, "nyquist")
+    fmu.set_parameters(fixed)
     message = _refused(lambda: fmu.set({"rot.ratio[3]": limit * 1.0000001}), fmu)
     assert message.startswith(f"fmi2SetReal: rot.ratio[3] = {limit * 1.0000001:.16g}: rot.ratio[3] * sigma_r = ")
     assert "at or above the Nyquist frequency pi / T" in message
     fmu.free()
 
 
+def test_tracked_resonator_at_nyquist_is_refused_naming_the_ratio_and_the_range(built_fmu, params):
+    """Resonators following the deck (freq.track, the default): they reach rot.ratio[h] freq.max_ratio sigma_r, so that must
+    stay below pi / T; just below is accepted, just above refused naming the ratio and freq.max_ratio, in the reference's
+    words; freq.track switched on over such a ratio is refused too."""
+    limit = math.pi / params.controller.sample_period / params.sigma_r / params.controller.frequency.max_ratio
+    ok = ControllerFmu(built_fmu, "tracked-below").start(parameters={"rot.ratio[4]": 0.999 * limit})
+    ok.free()
+    fmu = ControllerFmu(built_fmu, "tracked-nyquist")
+    message = _refused(lambda: fmu.set({"rot.ratio[4]": limit * 1.0000001}), fmu)
+    assert message.startswith(f"fmi2SetReal: rot.ratio[4] = {limit * 1.0000001:.16g} with freq.max_ratio = ")
+    with pytest.raises(ControllerInputError) as info:
+        ReferenceController(params, rotation=_gains(ratios=(0.2, 0.5, 1.0, limit * 1.0000001)))
+    assert message == "fmi2SetReal: " + str(info.value)
+    fmu.free()
+    fmu = ControllerFmu(built_fmu, "tracked-switch")
+    fmu.set_parameters({"freq.track": False})
+    fmu.set({"rot.ratio[4]": 0.999 * limit * params.controller.frequency.max_ratio})
+    with pytest.raises(FMICallException):
+        fmu.slave.setBoolean([fmu.vr["freq.track"]], [True])
+    assert fmu.log.messages("logStatusError")[-1].startswith("fmi2SetBoolean: rot.ratio[4] = ")
+    fmu.free()
+
+
+@pytest.mark.parametrize("first", ["sigma_r", "freq.max_ratio"])
+def test_tracked_range_pushing_the_translation_resonator_past_nyquist_is_refused(built_fmu, params, first):
+    """With tracking, 2 freq.max_ratio sigma_r <= pi / T: sigma_r = 60 rad/s and freq.max_ratio = 3, each allowed alone, are
+    refused together, whichever is set last, naming freq.max_ratio in the reference's words."""
+    values = {"sigma_r": 60.0, "freq.max_ratio": 3.0}
+    last = "freq.max_ratio" if first == "sigma_r" else "sigma_r"
+    fmu = ControllerFmu(built_fmu, f"range-{first}")
+    fmu.set({"rot.ratio[4]": 1.0, first: values[first]})  # every ratio * 3 * 60 rad/s below pi / T
+    message = _refused(lambda: fmu.set({last: values[last]}), fmu)
+    assert message.startswith("fmi2SetReal: freq.max_ratio = 3: freq.max_ratio * sigma_r = 180 rad/s must be <= 0.5 pi / T")
+    fmu.free()
+    tracking = params.controller.frequency.model_copy(update={"max_ratio": 3.0})
+    with pytest.raises(ControllerInputError) as info:
+        ReferenceController(
+            params.with_updates({"controller": {"sigma_r": 60.0}}), rotation=_gains(ratios=(0.2, 0.5, 1.0, 1.0)), frequency=tracking
+        )
+    assert message == "fmi2SetReal: " + str(info.value)
+
+
 @pytest.mark.parametrize(("name", "value"), [("T", 0.6), ("sigma_r", 70.0)])
 def test_sample_period_or_sigma_r_pushing_a_resonator_past_nyquist_is_refused(built_fmu, name, value):
     """Changing T or sigma_r re-checks every ratio: the message names the resonator now at or above pi / T
-    (rot.ratio[4] = 5 first, so that the resonator passes Nyquist while sigma_r <= 0.5 pi / T still holds)."""
+    (rot.ratio[4] = 5 first, so that the resonator passes Nyquist while sigma_r <= 0.5 pi / T still holds); the fixed-frequency
+    rule is checked, and named, before the tracked range's."""
     fmu = ControllerFmu(built_fmu, f"nyq-{name}")
     fmu.set({"rot.ratio[4]": 5.0})
     message = _refused(lambda: fmu.set({name: value}), fmu)
-    assert message.startswith("fmi2SetReal: rot.ratio[") and "Nyquist" in message
+    assert message.startswith("fmi2SetReal: rot.ratio[4] = 5: rot.ratio[4] * sigma_r = ") and "Nyquist" in message
     fmu.free()
 
 

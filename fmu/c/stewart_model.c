@@ -43,9 +43,12 @@ static void log_quaternion(const ModelInstance *inst, const char *name, const do
 static const double PI = 3.14159265358979323846;
 
 /* The rules across parameters, for data: 2 sigma_r <= pi / T (the translation resonator at 2 sigma_r at most at Nyquist)
- * and every rot.ratio[h] sigma_r < pi / T. */
+ * and every rot.ratio[h] sigma_r < pi / T; with the resonators following the deck (freq.track) the same at the top of the
+ * estimate's range, freq.max_ratio sigma_r. The fixed-frequency rules first, so that a ratio, sigma_r or T past them is
+ * named as such; the messages are fmu/reference.py's, word for word. */
 static FmuStatus check_rules(ModelInstance *inst, const char *function, const ModelData *d) {
     const ControllerParams *p = &d->params;
+    const double top = p->freq_max_ratio * p->sigma_r;
     int h;
     if (!(p->sigma_r <= 0.5 * PI / p->T)) {
         fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
@@ -54,18 +57,27 @@ static FmuStatus check_rules(ModelInstance *inst, const char *function, const Mo
                 function, p->sigma_r, 0.5 * PI / p->T, p->T);
         return FMU_ERROR;
     }
-    if (p->freq_track && !(p->freq_max_ratio * p->sigma_r <= 0.5 * PI / p->T && controller_tracked_resonators_below_nyquist(p, &h))) {
+    if (!controller_resonators_below_nyquist(p, &h)) {
         fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
-                "%s: freq.max_ratio = %.16g: the resonators at freq.max_ratio * sigma_r = %.16g rad/s (times 2 and rot.ratio[h]) must "
-                "stay below the Nyquist frequency pi / T = %.16g rad/s (T = %.16g s)",
-                function, p->freq_max_ratio, p->freq_max_ratio * p->sigma_r, PI / p->T, p->T);
+                "%s: rot.ratio[%d] = %.16g: rot.ratio[%d] * sigma_r = %.16g rad/s is at or above the Nyquist frequency pi / T = %.16g "
+                "rad/s (sigma_r = %.16g rad/s, T = %.16g s)",
+                function, h + 1, p->rot_ratio[h], h + 1, p->rot_ratio[h] * p->sigma_r, PI / p->T, p->sigma_r, p->T);
         return FMU_ERROR;
     }
-    if (controller_resonators_below_nyquist(p, &h)) return FMU_OK;
+    if (!p->freq_track) return FMU_OK;
+    if (!(top <= 0.5 * PI / p->T)) {
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
+                "%s: freq.max_ratio = %.16g: freq.max_ratio * sigma_r = %.16g rad/s must be <= 0.5 pi / T = %.16g rad/s: the "
+                "resonator at 2 freq.max_ratio sigma_r would be above the Nyquist frequency (sigma_r = %.16g rad/s, T = %.16g s)",
+                function, p->freq_max_ratio, top, 0.5 * PI / p->T, p->sigma_r, p->T);
+        return FMU_ERROR;
+    }
+    if (controller_tracked_resonators_below_nyquist(p, &h)) return FMU_OK;
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
-            "%s: rot.ratio[%d] = %.16g: rot.ratio[%d] * sigma_r = %.16g rad/s is at or above the Nyquist frequency pi / T = %.16g rad/s "
-            "(sigma_r = %.16g rad/s, T = %.16g s)",
-            function, h + 1, p->rot_ratio[h], h + 1, p->rot_ratio[h] * p->sigma_r, PI / p->T, p->sigma_r, p->T);
+            "%s: rot.ratio[%d] = %.16g with freq.max_ratio = %.16g: rot.ratio[%d] * freq.max_ratio * sigma_r = %.16g rad/s is at or "
+            "above the Nyquist frequency pi / T = %.16g rad/s (sigma_r = %.16g rad/s, T = %.16g s)",
+            function, h + 1, p->rot_ratio[h], p->freq_max_ratio, h + 1, p->rot_ratio[h] * p->freq_max_ratio * p->sigma_r, PI / p->T,
+            p->sigma_r, p->T);
     return FMU_ERROR;
 }
 
