@@ -179,34 +179,82 @@ def test_fmi3_windows_dll_under_wine_matches_linux(built_fmu, built_fmu3, wine_h
     assert ulps == 0
 
 
+def _tracked_scale(values: dict[str, float | bool | int]) -> float:
+    """How far above sigma_r the resonators may go: freq.max_ratio with the deck-frequency estimator on, else 1."""
+    return float(values["freq.max_ratio"]) if values["freq.track"] else 1.0
+
+
 def random_parameter_sets(md, T: float, n: int, seed: int = 21) -> list[dict[str, float | bool | int]]:
     """n parameter sets within the XML's ranges and the FMU's rules across parameters: sigma_r and rot.ratio (the arguments
-    of the resonators' cos and sin) log-uniform over all they may be (2 sigma_r <= pi / T, ratio sigma_r < pi / T), the
-    switches (internal model, gravity feed-forward, twist source: 2 and 1 exercise atan2) at random, gains, masses,
-    limits scaled at random about their start values, clipped to the XML's ranges; T stays the recording's step."""
+    of the resonators' cos and sin) log-uniform over all they may be (2 s sigma_r <= pi / T, ratio s sigma_r < pi / T, s =
+    freq.max_ratio with the deck-frequency estimator on, which re-tunes them up to s sigma_r, else 1), the switches (internal
+    model, gravity feed-forward, frequency tracking, twist source: 2 and 1 exercise atan2) at random, gains, masses, limits
+    scaled at random about their start values, clipped to the XML's ranges; T stays the recording's step. Each set is in the
+    order to set it: the switch and freq.max_ratio, then sigma_r, then the ratios, so that every rule holds at every step."""
     rng = np.random.default_rng(seed)
     real = [v for v in md.modelVariables if v.causality == "parameter" and v.type == "Real" and v.name != "T"]
+
+    def scaled(v) -> float:
+        lower = float(v.min) if v.min is not None else -np.inf
+        upper = float(v.max) if v.max is not None else np.inf
+        start = float(v.start)
+        x = start * float(np.exp(rng.uniform(np.log(0.3), np.log(3.0)))) if start != 0.0 else float(rng.uniform(0.0, 10.0))
+        return float(np.clip(x, lower, upper))
+
+    max_ratio = next(v for v in real if v.name == "freq.max_ratio")
     sets = []
     for _ in range(n):
-        sigma = float(np.exp(rng.uniform(np.log(1e-3), np.log(0.5 * np.pi / T * (1 - 1e-9)))))
-        values: dict[str, float | bool | int] = {"sigma_r": sigma}
-        top = min(1000.0, np.pi / (T * sigma) * (1 - 1e-9))
+        values: dict[str, float | bool | int] = {"freq.track": bool(rng.integers(2)), "freq.max_ratio": scaled(max_ratio)}
+        scale = _tracked_scale(values)
+        sigma = float(np.exp(rng.uniform(np.log(1e-3), np.log(0.5 * np.pi / (T * scale) * (1 - 1e-9)))))
+        values["sigma_r"] = sigma
+        top = min(1000.0, np.pi / (T * sigma * scale) * (1 - 1e-9))
         for h in range(1, 5):
             values[f"rot.ratio[{h}]"] = float(np.exp(rng.uniform(np.log(1e-3), np.log(top))))
         for v in real:
             if v.name in values or v.name.startswith(("anchor", "ff.cylinder_com", "ff.piston_com")):
                 continue  # the geometry stays the mechanism's: a random one is mostly singular
-            lower = float(v.min) if v.min is not None else -np.inf
-            upper = float(v.max) if v.max is not None else np.inf
-            start = float(v.start)
-            x = start * float(np.exp(rng.uniform(np.log(0.3), np.log(3.0)))) if start != 0.0 else float(rng.uniform(0.0, 10.0))
-            values[v.name] = float(np.clip(x, lower, upper))
+            values[v.name] = scaled(v)
         values["cond_max"] = max(float(values["cond_max"]), 1e3)  # J_T's condition number on the recording stays below
         values["rot.internal_model"] = bool(rng.integers(2))
         values["gravity_feedforward"] = bool(rng.integers(2))
         values["base_twist_source"] = int(rng.integers(3))
         sets.append(values)
     return sets
+
+
+def test_random_parameter_sets_pushed_past_the_nyquist_rules_are_refused(built_fmu):
+    """The rules random_parameter_sets respects are the FMU's: 40 of its sets, each pushed just past one of them (a ratio
+    to pi / (T s sigma_r), or sigma_r to 0.5 pi / (T s)), are every one refused with fmi2Error and a message naming Nyquist,
+    while the sets themselves are accepted."""
+    from controller_fmu import ControllerFmu
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import fmi2Error
+
+    md = built_fmu.model_description
+    T = float(next(v.start for v in md.modelVariables if v.name == "T"))
+    base = configuration_start_values(built_fmu.params)
+    rng = np.random.default_rng(5)
+    refused, kinds = 0, set()
+    for i, values in enumerate(random_parameter_sets(md, T, 40)):
+        ok = ControllerFmu(built_fmu, f"ok{i}").start(parameters={**values, **{n: x for n, x in base.items() if n not in values}})
+        ok.free()
+        scale, pushed = _tracked_scale(values), dict(values)
+        h = int(rng.integers(1, 5))
+        limit = np.pi / (T * float(values["sigma_r"]) * scale)
+        if rng.integers(2) and limit * (1 + 1e-6) <= 1000.0:  # within the ratio's XML range: only the rule is broken
+            pushed[f"rot.ratio[{h}]"], kind = limit * (1 + 1e-6), "ratio"
+        else:
+            pushed["sigma_r"], kind = 0.5 * np.pi / (T * scale) * (1 + 1e-6), "sigma_r"
+        fmu = ControllerFmu(built_fmu, f"past{i}")
+        with pytest.raises(FMICallException) as info:
+            fmu.start(parameters={**pushed, **{n: x for n, x in base.items() if n not in pushed}})
+        assert info.value.status == fmi2Error
+        message = fmu.log.messages("logStatusError")[-1]
+        assert "Nyquist" in message, message
+        fmu.free()
+        refused, kinds = refused + 1, kinds | {(kind, bool(values["freq.track"]))}
+    assert refused == 40 and len(kinds) == 4  # both rules, with and without the tracked range
 
 
 def test_win64_dll_under_wine_matches_linux64_bit_for_bit_over_random_parameter_sets(built_fmu, wine_host, native_host, tmp_path):
