@@ -42,7 +42,7 @@ FIELDS: list[tuple[str, str, float]] = [
     ("have_good_sample", "int", -1),
     ("good_time", "double", NAN),
     ("data.params.T", "double", 0.0),
-    ("data.params.K[1][3]", "double", 1e10),
+    ("data.params.K[1][3]", "double", 1e16),  # past PARAMETER_RANGES["K"] (+-1e15)
     ("data.params.sigma_r", "double", 1e-170),
     ("data.params.sigma_r", "double", 160.0),  # in its own range but 2 sigma_r above pi / T
     ("data.params.k1[0]", "double", INF),
