@@ -106,6 +106,7 @@ def test_random_extreme_parameters_and_inputs_never_give_non_finite_outputs_with
     ok = errors = 0
     for trial in range(200):
         fmu = ControllerFmu(built_fmu, f"fuzz{trial}")
+        fmu.set_parameters({"freq.track": False})  # the tracked range's Nyquist rules aside until its bound is drawn (below)
         T = _log_uniform(rng, *PARAMETER_RANGES["T"])
         values = {f"rot.ratio[{h}]": 1e-3 for h in range(1, 5)}  # out of the way of the Nyquist rules while T and sigma_r change
         values["T"] = T
@@ -114,11 +115,15 @@ def test_random_extreme_parameters_and_inputs_never_give_non_finite_outputs_with
             if group in ("T", "rot.ratio", "anchor.top", "anchor.base") or rng.random() < 0.5:
                 continue
             values[name] = _log_uniform(rng, *PARAMETER_RANGES[group])
-        values["sigma_r"] = min(values.get("sigma_r", 1.0), 0.5 * math.pi / T)
+        track = bool(rng.random() < 0.5)  # the resonators then reach freq.max_ratio sigma_r: the rules hold up to there
+        scale = values.get("freq.max_ratio", float(built_fmu.params.controller.frequency.max_ratio)) if track else 1.0
+        # (1 - 1e-12) when tracking: scale * (0.5 pi / T / scale) may round one ulp above 0.5 pi / T
+        values["sigma_r"] = min(values.get("sigma_r", 1.0), 0.5 * math.pi / T / scale * (1.0 - 1e-12 if track else 1.0))
         fmu.set_parameters(values)
         fmu.set_parameters(
-            {f"rot.ratio[{h}]": min(_log_uniform(rng, 1e-3, 1e3), 0.99 * math.pi / T / values["sigma_r"]) for h in range(1, 5)}
+            {f"rot.ratio[{h}]": min(_log_uniform(rng, 1e-3, 1e3), 0.99 * math.pi / T / values["sigma_r"] / scale) for h in range(1, 5)}
         )
+        fmu.set_parameters({"freq.track": track})
         fmu.slave.setBoolean([fmu.vr["rot.internal_model"]], [bool(rng.random() < 0.5)])
         fmu.slave.setInteger([fmu.vr["base_twist_source"]], [int(rng.integers(0, 3))])
         fmu.slave.setupExperiment(startTime=0.0)
@@ -148,7 +153,8 @@ def test_every_parameter_declares_its_practical_range_and_the_fmu_checks_the_sam
     """Each Real and Integer parameter has min and max in the XML equal to PARAMETER_RANGES; at the bound it is accepted, one ulp
     beyond it is refused naming the bound (rules across parameters made slack first where a bound would break one)."""
     md = built_fmu.model_description
-    slack = {"sigma_r": {"T": 1e-5, "rot.ratio[4]": 1.0}, "rot.ratio": {"T": 1e-5}, "T": {}}
+    fixed = {"freq.track": False}  # the tracked range's rules (freq.max_ratio sigma_r) aside: fixed-frequency resonators
+    slack = {"sigma_r": {**fixed, "T": 1e-5, "rot.ratio[4]": 1.0}, "rot.ratio": {"T": 1e-5}, "T": fixed}
     seen = set()
     for v in md.modelVariables:
         if v.causality != "parameter" or v.type == "Boolean":
