@@ -23,6 +23,7 @@ from fmu.design.platform import load_platform
 from fmu.design.platform_cli import main
 from fmu.design.platform_design import DesignError, design_platform
 from fmu.design.scenarios import main_timeline
+from fmu.feedforward import leg_inertia_estimates
 
 ROOT = Path(__file__).resolve().parents[1]
 _TOOL_CACHES = {".git", ".mypy_cache", ".pytest_cache", ".ruff_cache", "__pycache__"}
@@ -58,25 +59,44 @@ def test_the_paper_platform_gives_the_committed_gains(paper_dir: Path) -> None:
     mine, shipped = ours["configurations"]["mechanism"], committed["configurations"]["mechanism"]
     for key in ("k1", "k2", "K_res", "ratios"):
         np.testing.assert_allclose(mine[key], shipped[key], rtol=1e-8, err_msg=key)
-    assert ours["feed_forward_estimates"] == {"cylinder_mass": 0.2, "piston_mass": 0.1, "damping": 2.0, "on": False}
+    assert ours["feed_forward_estimates"] == {"cylinder_mass": 0.2, "piston_mass": 0.1, "damping": 2.0, "leg_inertia": True, "on": True}
 
 
 def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: Path) -> None:
     manifest = json.loads((paper_dir / MANIFEST).read_text())
-    assert set(OUTPUTS) <= set(manifest["files"])
-    for name in manifest["files"]:
-        assert (paper_dir / name).stat().st_size > 0, name
+    assert set(OUTPUTS) <= set(manifest["entries"])
+    for name in manifest["entries"]:
+        assert (paper_dir / name).is_dir() or (paper_dir / name).stat().st_size > 0, name
     gains = json.loads((paper_dir / "gains.json").read_text())
     with zipfile.ZipFile(paper_dir / "StewartController.fmu") as zf:
         root = ET.fromstring(zf.read("modelDescription.xml"))
     starts = {
         v.get("name"): float(v[0].get("start", "nan"))
         for v in root.iter("ScalarVariable")
-        if v.get("causality") == "parameter" and v[0].tag == "Real"
+        if v.get("causality") == "parameter" and v[0].tag in ("Real", "Integer")
     }
+    flags = {v.get("name"): v[0].get("start") for v in root.iter("ScalarVariable") if v[0].tag == "Boolean"}
     assert starts["K[1,1]"] == pytest.approx(gains["K"][0][0], rel=1e-12)
     assert starts["k1[3]"] == pytest.approx(gains["configurations"]["mechanism"]["k1"][2], rel=1e-12)
-    assert starts["ff.cylinder_mass"] == 0.0  # the feed-forward estimates are written in gains.json but off
+    # the legs' feed-forwards on, with the nominal legs' estimates (the platform file's, not the parameter defaults')
+    legs = load_platform(PAPER).mechanism.legs
+    params = load_platform(PAPER).parameters()
+    assert (starts["ff.damping"], starts["ff.cylinder_mass"], starts["ff.piston_mass"]) == (
+        legs.damping,
+        legs.cylinder_mass,
+        legs.piston_mass,
+    )
+    assert starts["base_twist_source"] == 2 and flags["ff.leg_inertia"] == "true"
+    inertias = leg_inertia_estimates(params, legs.cylinder_mass, legs.piston_mass)
+    assert (starts["ff.cylinder_inertia"], starts["ff.piston_inertia"]) == pytest.approx(inertias, rel=1e-12)
+    assert min(inertias) > 0
+    # the estimator's range from sea.frequency_range (paper.yaml: the shipped 0.7 ... 1.35 sigma_p)
+    lo, hi = load_platform(PAPER).sea.band
+    assert flags["freq.track"] == "true"
+    assert starts["freq.min_ratio"] == pytest.approx(lo / params.sigma_p, rel=1e-12) == 0.7
+    assert starts["freq.max_ratio"] == pytest.approx(hi / params.sigma_p, rel=1e-12) == 1.35
+    assert [p["ratio"] for p in gains["report"]["frozen_frequencies"]] == pytest.approx([0.7, 0.85, 1.175, 1.35])
+    assert all(p["worst_radius"] < 1.0 for p in gains["report"]["frozen_frequencies"])
     report = (paper_dir / "report.md").read_text()
     assert "six-axis sampled loop" in report.lower() and (paper_dir / "plots" / "margins.png").is_file()
 
@@ -147,10 +167,77 @@ def test_a_previous_outputs_files_not_written_again_are_removed(paper_dir: Path,
     shutil.copytree(paper_dir, out)
     (out / "plots" / "old.png").write_bytes(b"old")
     manifest = json.loads((out / MANIFEST).read_text())
-    (out / MANIFEST).write_text(json.dumps({**manifest, "files": [*manifest["files"], "plots/old.png"]}))
+    (out / MANIFEST).write_text(json.dumps({**manifest, "entries": [*manifest["entries"], "plots/old.png"]}))
     assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
     assert not (out / "plots" / "old.png").exists()
-    assert json.loads((out / MANIFEST).read_text())["files"] == manifest["files"]
+    assert json.loads((out / MANIFEST).read_text())["entries"] == manifest["entries"]
+
+
+def test_an_output_of_the_earlier_manifest_format_is_still_ours(paper_dir: Path, tmp_path: Path) -> None:
+    """A DIR that an earlier version wrote (``.stewart-design.json`` listing its files) is replaced, not refused."""
+    out = tmp_path / "older"
+    shutil.copytree(paper_dir, out)
+    files = [e for e in json.loads((out / MANIFEST).read_text())["entries"] if (out / e).is_file()]
+    (out / MANIFEST).unlink()
+    (out / ".stewart-design.json").write_text(json.dumps({"tool": "stewart-design", "files": files}))
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
+    assert (out / MANIFEST).is_file() and not (out / ".stewart-design.json").exists()
+
+
+def _tree(folder: Path) -> dict[str, bytes | None]:
+    return {p.relative_to(folder).as_posix(): None if p.is_dir() else p.read_bytes() for p in sorted(folder.rglob("*"))}
+
+
+def test_a_rerun_swaps_the_new_outputs_in_whole(paper_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """While the new outputs are written DIR is still the previous output, byte for byte (they go into a staging folder
+    beside it); then DIR is the new output, the previous one's files gone, nothing left beside it."""
+    from fmu.design import report
+
+    out = tmp_path / "swapped"
+    shutil.copytree(paper_dir, out)
+    (out / "report.md").write_text("the previous report")
+    before = _tree(out)
+    seen: list[dict[str, bytes | None]] = []
+    original = report.write_report
+
+    def watching(*args: object) -> list[str]:
+        seen.append(_tree(out))
+        return original(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(report, "write_report", watching)
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 0
+    assert seen == [before], "DIR changed while the new outputs were written"
+    assert (out / "report.md").read_text() == (paper_dir / "report.md").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["swapped"]
+
+
+def test_a_dir_holding_a_users_file_beside_a_previous_output_is_refused_and_left_alone(
+    paper_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "mixed"
+    shutil.copytree(paper_dir, out)
+    (out / "plots" / "my_notes.txt").write_text("mine")
+    before = _tree(out)
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert str(out / "plots" / "my_notes.txt") in err and "Traceback" not in err
+    assert _tree(out) == before and sorted(p.name for p in tmp_path.iterdir()) == ["mixed"]
+    assert main([str(PAPER), "--out", str(out), "--grid", "2", "--quiet", "--force"]) == 0
+    assert (out / "plots" / "my_notes.txt").read_text() == "mine", "--force keeps the user's file"
+    assert "plots/my_notes.txt" not in json.loads((out / MANIFEST).read_text())["entries"], "and it is still not ours"
+
+
+@pytest.mark.parametrize("where", ["its folder", "above it"])
+def test_a_dir_holding_the_platform_file_is_refused(tmp_path: Path, where: str, capsys: pytest.CaptureFixture[str]) -> None:
+    project = tmp_path / "project"
+    project.mkdir()
+    platform = project / "platform.yaml"
+    shutil.copyfile(PAPER, platform)
+    out = project if where == "its folder" else tmp_path
+    assert main([str(platform), "--out", str(out), "--grid", "2", "--quiet"]) == 2
+    assert f"holds the run's input {platform}" in capsys.readouterr().err
+    assert sorted(p.name for p in project.iterdir()) == ["platform.yaml"] and platform.read_bytes() == PAPER.read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["project"]
 
 
 def test_a_write_that_fails_leaves_the_previous_output_and_no_staging(
