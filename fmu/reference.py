@@ -34,6 +34,7 @@ from fmu.reference_checks import (
     ControllerInputError,
     check_all,
     check_nyquist,
+    check_tracked_nyquist,
     check_value,
     checked_workspace,
     leg_values,
@@ -168,7 +169,7 @@ class ReferenceController:
             check_value(f"freq.{name}", float(getattr(tracking, name)))
         self.frequency = FrequencyEstimator(params.sigma_r, self.T, tracking)
         if tracking.track:
-            check_nyquist(self.T, self.ratios, tracking.max_ratio * params.sigma_r)
+            check_tracked_nyquist(self.T, self.ratios, params.sigma_r, tracking.max_ratio)
         self._ldot_B = np.zeros(6)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)

@@ -19,6 +19,7 @@ __all__ = [
     "ControllerInputError",
     "check_all",
     "check_nyquist",
+    "check_tracked_nyquist",
     "check_value",
     "checked_workspace",
     "leg_values",
@@ -111,4 +112,22 @@ def check_nyquist(T: float, ratios: Sequence[float], sigma_r: float) -> None:
             raise ControllerInputError(
                 f"rot.ratio[{h + 1}] = {r:.16g}: rot.ratio[{h + 1}] * sigma_r = {r * sigma_r:.16g} rad/s is at or above the Nyquist "
                 f"frequency pi / T = {nyquist:.16g} rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {T:.16g} s)"
+            )
+
+
+def check_tracked_nyquist(T: float, ratios: Sequence[float], sigma_r: float, max_ratio: float) -> None:
+    """The same rules at the top of the deck-frequency estimate's range, ``freq.max_ratio * sigma_r`` (the FMU's wording)."""
+    top, nyquist = max_ratio * sigma_r, math.pi / T
+    if not top <= 0.5 * nyquist:
+        raise ControllerInputError(
+            f"freq.max_ratio = {max_ratio:.16g}: freq.max_ratio * sigma_r = {top:.16g} rad/s must be <= 0.5 pi / T = "
+            f"{0.5 * nyquist:.16g} rad/s: the resonator at 2 freq.max_ratio sigma_r would be above the Nyquist frequency "
+            f"(sigma_r = {sigma_r:.16g} rad/s, T = {T:.16g} s)"
+        )
+    for h, r in enumerate(ratios):
+        if not r * max_ratio * sigma_r < nyquist:
+            raise ControllerInputError(
+                f"rot.ratio[{h + 1}] = {r:.16g} with freq.max_ratio = {max_ratio:.16g}: rot.ratio[{h + 1}] * freq.max_ratio * "
+                f"sigma_r = {r * max_ratio * sigma_r:.16g} rad/s is at or above the Nyquist frequency pi / T = {nyquist:.16g} "
+                f"rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {T:.16g} s)"
             )

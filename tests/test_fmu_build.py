@@ -150,11 +150,16 @@ def test_binary_keeps_every_variable_in_its_own_field(built_fmu):
     assert got == [float(v.start) for v in reals]
     assert fmu.slave.getBoolean([fmu.vr["gravity_feedforward"]]) == [True]
     integers = [v for v in md.modelVariables if v.type == "Integer"]
-    assert [v.name for v in integers] == ["base_twist_source"]
+    assert [v.name for v in integers] == ["base_twist_source", "ws.priority"]
     assert fmu.slave.getInteger([v.valueReference for v in integers]) == [int(v.start) for v in integers]
-    fmu.slave.setInteger([integers[0].valueReference], [2])
-    assert fmu.slave.getInteger([integers[0].valueReference]) == [2]
-    values = [1.0 + 0.001 * i for i in range(len(reals))]  # valid for every range (T > 0, cond_max >= 1, ...)
+    other = [(int(v.start) + 1) % 3 if v.name == "base_twist_source" else 1 - int(v.start) for v in integers]  # not the starts
+    fmu.slave.setInteger([v.valueReference for v in integers], other)
+    assert fmu.slave.getInteger([v.valueReference for v in integers]) == other
+    values = [1.0 + 0.001 * i for i in range(len(reals))]  # valid for most ranges (cond_max >= 1, ...) and distinct
+    # T and the estimator's lower bound below 1, still distinct: freq.min_ratio <= 1, and with T = 1 s the tracked range's
+    # 2 freq.max_ratio sigma_r (about 2.2 rad/s here) would pass pi / T (the FMU's rules across parameters).
+    special = {"T": 0.25, "freq.min_ratio": 0.5}
+    values = [special.get(v.name, x) for v, x in zip(reals, values, strict=True)]
     fmu.slave.setReal([v.valueReference for v in reals], values)
     assert fmu.slave.getReal([v.valueReference for v in reals]) == values
     fmu.free()
