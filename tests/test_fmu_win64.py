@@ -212,8 +212,8 @@ def random_parameter_sets(md, T: float, n: int, seed: int = 21) -> list[dict[str
         for h in range(1, 5):
             values[f"rot.ratio[{h}]"] = float(np.exp(rng.uniform(np.log(1e-3), np.log(top))))
         for v in real:
-            if v.name in values or v.name.startswith(("anchor", "ff.cylinder_com", "ff.piston_com")):
-                continue  # the geometry stays the mechanism's: a random one is mostly singular
+            if v.name in values or v.name.startswith(("anchor", "ff.cylinder_com", "ff.piston_com", "ws.length_")):
+                continue  # the geometry (and the legs' usable range) stays the mechanism's: a random one is mostly singular
             values[v.name] = scaled(v)
         values["cond_max"] = max(float(values["cond_max"]), 1e3)  # J_T's condition number on the recording stays below
         values["rot.internal_model"] = bool(rng.integers(2))
