@@ -24,13 +24,23 @@ import weakref
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import BinaryIO, Protocol, TypeVar
+from typing import Any, BinaryIO, Protocol, TypeVar
 
 import numpy as np
 
 from cosim.master import StepSample
 
-__all__ = ["CHANNEL_WIDTHS", "CHUNK_ROWS", "SPILL_DTYPE", "ChunkSink", "Recorder", "RunRecord", "RunSeries", "StreamingRecorder"]
+__all__ = [
+    "CHANNEL_WIDTHS",
+    "CHUNK_ROWS",
+    "SPILL_DTYPE",
+    "ChunkSink",
+    "Recorder",
+    "RunRecord",
+    "RunSeries",
+    "StreamingRecorder",
+    "governor_figures",
+]
 
 CHUNK_ROWS = 2048
 
@@ -73,9 +83,27 @@ class RunRecord:
     end_stop_hits: np.ndarray
     deck_wrench: np.ndarray
     energy: np.ndarray
+    ref_used_p: np.ndarray | None = None
+    ref_used_q: np.ndarray | None = None
+    ride: np.ndarray | None = None
+    workspace: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.t.shape[0])
+
+    def governor_extremes(self) -> tuple[int, np.ndarray, float]:
+        """Rows with a riding fraction above 0, the peak riding fractions and the peak workspace used (NaN where the
+        controller does not report them)."""
+        if self.ride is None or self.workspace is None or not len(self):
+            return 0, np.full(2, np.nan), np.nan
+        governed = int(np.count_nonzero(np.any(self.ride > 0.0, axis=1)))
+        ride_peak = np.nanmax(self.ride, axis=0) if np.any(np.isfinite(self.ride)) else np.full(2, np.nan)
+        workspace_peak = float(np.nanmax(self.workspace)) if np.any(np.isfinite(self.workspace)) else np.nan
+        return governed, ride_peak, workspace_peak
+
+    def governor(self, H: float) -> dict[str, Any]:
+        """The workspace governor over the whole run (:func:`governor_figures`)."""
+        return governor_figures(*self.governor_extremes(), H)
 
     @property
     def max_jacobian_cond(self) -> float:
@@ -88,6 +116,22 @@ class RunRecord:
     @property
     def final_end_stop_hits(self) -> int:
         return int(self.end_stop_hits[-1]) if len(self) else 0
+
+
+def governor_figures(governed_rows: int, ride_peak: np.ndarray, workspace_peak: float, H: float) -> dict[str, Any]:
+    """The summary's ``metrics.governor``: time governed [s] (communication points with a riding fraction above 0, times H),
+    the peak riding fractions (translation, rotation) and the peak workspace used (max_i |l_i - mid_i| / half_i, 1 = an end
+    stop); None where the controller does not report them."""
+
+    def number(x: float) -> float | None:
+        return float(x) if np.isfinite(x) else None
+
+    reported = np.isfinite(workspace_peak)
+    return {
+        "time_governed_s": governed_rows * H if reported else None,
+        "peak_ride": [number(float(v)) for v in ride_peak],
+        "peak_workspace": number(workspace_peak),
+    }
 
 
 SPILL_DTYPE = np.dtype([("p", "<f8", (3,)), ("q", "<f8", (4,)), ("f", "<f4", (6,))])
@@ -118,6 +162,7 @@ class RunSeries:
         self.frames, self.frame_stride = frames, frame_stride
         self._spill, self._sinks = spill, sinks
         self._finalizer = weakref.finalize(self, spill.close)
+        self.governor = governor_figures(0, np.full(2, np.nan), np.nan, H)  # the streaming recorder sets the run's
 
     def __len__(self) -> int:
         return self._n
@@ -198,6 +243,9 @@ class StreamingRecorder:
         self._cond = -np.inf
         self._residual = -np.inf
         self._hits = 0
+        self._governed = 0
+        self._ride_peak = np.full(2, np.nan)
+        self._workspace_peak = np.nan
         self.rows_written = 0
 
     def __call__(self, s: StepSample) -> None:
@@ -221,6 +269,10 @@ class StreamingRecorder:
             finite = rec.closure_residual[np.isfinite(rec.closure_residual)]
             self._residual = max(self._residual, float(finite.max()) if finite.size else -np.inf)
             self._hits = int(rec.end_stop_hits[-1])
+            governed, ride_peak, workspace_peak = rec.governor_extremes()
+            self._governed += governed
+            self._ride_peak = np.fmax(self._ride_peak, ride_peak)
+            self._workspace_peak = float(np.fmax(self._workspace_peak, workspace_peak))
             self._write_chunk(self._fh, rec)
             k0 = self.rows_written
             rows = np.empty(len(rec), dtype=SPILL_DTYPE)
@@ -254,7 +306,9 @@ class StreamingRecorder:
         frames = {k: v[:nf] for k, v in self._frames.items()}
         nan = float("nan")
         extremes = (self._cond if np.isfinite(self._cond) else nan, self._residual if np.isfinite(self._residual) else nan, self._hits)
-        return RunSeries(self._t0, self._H, n, extremes, frames, self._stride, self._spill, self._sinks)
+        out = RunSeries(self._t0, self._H, n, extremes, frames, self._stride, self._spill, self._sinks)
+        out.governor = governor_figures(self._governed, self._ride_peak, self._workspace_peak, self._H)
+        return out
 
 
 CHANNEL_WIDTHS = {
@@ -276,6 +330,10 @@ CHANNEL_WIDTHS = {
     "end_stop_hits": 0,
     "deck_wrench": 6,
     "energy": 0,
+    "ref_used_p": 3,
+    "ref_used_q": 4,
+    "ride": 2,
+    "workspace": 0,
 }
 """Columns of each :class:`RunRecord` channel (0: a scalar per row)."""
 
@@ -307,6 +365,10 @@ class Recorder:
         a["end_stop_hits"][i] = y.end_stop_hits
         a["deck_wrench"][i] = y.deck_wrench
         a["energy"][i] = y.energy
+        a["ref_used_p"][i] = s.command.ref_used_p
+        a["ref_used_q"][i] = s.command.ref_used_q
+        a["ride"][i] = s.command.ride
+        a["workspace"][i] = s.command.workspace[0]
         self._n = i + 1
 
     def record(self) -> RunRecord:

@@ -14,6 +14,7 @@ import numpy as np
 from fmu.design.gains import GAINS_FILE, rotation_gains
 from fmu.design.rotation import RotationGains
 from fmu.feedforward import leg_inertia_estimates
+from fmu.workspace import start_values as workspace_start_values
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 
 __all__ = ["BASE_TWIST_SOURCES", "configuration_start_values", "rotation_parameter_values"]
@@ -60,8 +61,9 @@ def configuration_start_values(
 ) -> dict[str, float | bool | int]:
     """Every configuration-dependent FMU parameter by name for ``configuration`` (default ``params.controller.configuration``).
 
-    The rotation gains of ``gains_file`` (:func:`fmu.design.gains.rotation_gains`; default the committed design) and the
-    configuration's feed-forward; pass the result as parameter values to run another configuration on the same FMU.
+    The rotation gains of ``gains_file`` (:func:`fmu.design.gains.rotation_gains`; default the committed design), the
+    configuration's feed-forward and its workspace management (:func:`fmu.workspace.start_values`); pass the result as
+    parameter values to run another configuration on the same FMU.
     """
     name = params.controller.configuration if configuration is None else configuration
     rotation = rotation_gains(params, name, gains_file)
@@ -70,4 +72,4 @@ def configuration_start_values(
     values = rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
     values["ff.leg_inertia"] = bool(ff.leg_inertia)
     values["ff.cylinder_inertia"], values["ff.piston_inertia"] = leg_inertia_estimates(params, ff.cylinder_mass, ff.piston_mass)
-    return values
+    return {**values, **workspace_start_values(params, name)}

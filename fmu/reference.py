@@ -29,79 +29,43 @@ from fmu.design.rotation import RotationGains
 from fmu.feedforward import leg_inertia_estimates, legs_inertia_wrench
 from fmu.frequency import FrequencyEstimator
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
-from fmu.variables import check_parameter
+from fmu.reference_checks import (
+    QUATERNION_TOLERANCE,
+    ControllerInputError,
+    check_all,
+    check_nyquist,
+    check_tracked_nyquist,
+    check_value,
+    checked_workspace,
+    leg_values,
+    validated_inputs,
+)
+from fmu.workspace import GovernorParameters, deck, govern, start_values, workspace_used
 from model import kinematics as kin
 from model.parameters import RESONATORS, FrequencyTracking, RotationDesign, StewartParameters
 from model.scale import dimensionless_jacobian
-from model.signals import INPUTS, ControllerInputs
+from model.signals import OUTPUTS, ControllerInputs
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
-
-QUATERNION_TOLERANCE = kin.UNIT_QUATERNION_TOLERANCE  # | |q| - 1 | accepted (and renormalised) at the inputs
-
-
-class ControllerInputError(ValueError):
-    """An input the controller cannot use; the message names the FMU variable and its value."""
 
 
 @dataclass(frozen=True)
 class ControllerOutputs:
-    """f [N] leg forces, u_F [N] world force, u_tau [N m] body torque (after saturation scaling)."""
+    """f [N] leg forces, u_F [N] world force, u_tau [N m] body torque (after saturation scaling); the reference used
+    (ref_used_p [m], ref_used_q), the governor's riding fractions and the workspace used (step 0)."""
 
     f: np.ndarray
     u_F: np.ndarray
     u_tau: np.ndarray
     saturated: bool
+    ref_used_p: np.ndarray
+    ref_used_q: np.ndarray
+    ride: np.ndarray
+    workspace: np.ndarray
 
-
-def _validated(inputs: ControllerInputs) -> dict[str, np.ndarray]:
-    """Step 1: finite values of the right size; quaternions renormalised within the tolerance."""
-    out = {}
-    for g in INPUTS:
-        attr, name, size = g.attr, g.name, g.size
-        try:
-            x = np.asarray(getattr(inputs, attr), dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise ControllerInputError(f"{name}: not a vector of numbers: {getattr(inputs, attr)!r}") from None
-        if x.size != size:
-            raise ControllerInputError(f"{name}: expected {size} values, got {x.size}: {x.tolist()}")
-        bad = np.flatnonzero(~np.isfinite(x))
-        if bad.size:
-            raise ControllerInputError(f"{name}[{bad[0] + 1}] = {x[bad[0]]} is not finite ({name} = {x.tolist()})")
-        if g.quaternion:
-            norm = float(np.linalg.norm(x))
-            if abs(norm - 1.0) > QUATERNION_TOLERANCE:
-                raise ControllerInputError(
-                    f"{name} = {x.tolist()} has norm {norm:.6g}; a unit quaternion within {QUATERNION_TOLERANCE:g} is required"
-                )
-            x = x / norm
-        out[attr] = x
-    return out
-
-
-def _check_value(name: str, x: float) -> None:
-    """The FMU's own range check of a parameter (fmi2SetReal / fmi2SetInteger, :data:`fmu.variables.PARAMETER_RANGES`),
-    with its wording."""
-    try:
-        check_parameter(name, x)
-    except ValueError as exc:
-        raise ControllerInputError(str(exc)) from None
-
-
-def _check_all(name: str, values: np.ndarray) -> None:
-    """:func:`_check_value` of every element of a parameter group, named as in the FMU (``K[2,7]``, ``anchor.top[3,1]``)."""
-    values = np.asarray(values, dtype=float)
-    for index in np.ndindex(values.shape):
-        _check_value(f"{name}[{','.join(str(i + 1) for i in index)}]", float(values[index]))
-
-
-def _leg_values(name: str, values: np.ndarray) -> np.ndarray:
-    """Six per-leg values of the parameter group ``name``, each checked as the FMU does."""
-    x = np.asarray(values, dtype=float).reshape(-1)
-    if x.size != 6:
-        raise ControllerInputError(f"{name}: expected 6 values (one per leg), got {x.size}: {x.tolist()}")
-    _check_all(name, x)
-    return x
+    def vector(self) -> np.ndarray:
+        """Every output in the FMU's value-reference order (:data:`model.signals.OUTPUTS`)."""
+        return np.concatenate([np.atleast_1d(getattr(self, g.attr)) for g in OUTPUTS])
 
 
 class ReferenceController:
@@ -130,6 +94,7 @@ class ReferenceController:
         ff_piston_mass: float | None = None,
         ff_cylinder_com_from_base: np.ndarray | None = None,
         ff_piston_com_from_top: np.ndarray | None = None,
+        workspace: GovernorParameters | None = None,
         ff_leg_inertia: bool | None = None,
         ff_inertias: tuple[float, float] | None = None,
         frequency: FrequencyTracking | None = None,
@@ -152,17 +117,17 @@ class ReferenceController:
         self.T = c.sample_period
         self.k1 = np.asarray(rotation.k1, dtype=float).reshape(3)
         self.k2 = np.asarray(rotation.k2, dtype=float).reshape(3)
-        _check_all("K", K)
-        _check_value("T", self.T)
-        _check_value("sigma_r", params.sigma_r)
-        _check_value("f_max", params.legs.force_limit)
-        _check_value("cond_max", c.jacobian_cond_max)
-        _check_value("m_design", params.top.mass)
-        _check_value("g", params.gravity)
-        _check_all("anchor.top", params.top_anchors)
-        _check_all("anchor.base", params.base_anchors)
-        _check_all("k1", self.k1)
-        _check_all("k2", self.k2)
+        check_all("K", K)
+        check_value("T", self.T)
+        check_value("sigma_r", params.sigma_r)
+        check_value("f_max", params.legs.force_limit)
+        check_value("cond_max", c.jacobian_cond_max)
+        check_value("m_design", params.top.mass)
+        check_value("g", params.gravity)
+        check_all("anchor.top", params.top_anchors)
+        check_all("anchor.base", params.base_anchors)
+        check_all("k1", self.k1)
+        check_all("k2", self.k2)
         self.internal_model = bool(rotation.internal_model if internal_model is None else internal_model)
         if rotation.ratios:
             self.ratios = tuple(float(r) for r in rotation.ratios)
@@ -171,11 +136,11 @@ class ReferenceController:
             self.ratios, self.K_rot = tuple(RotationDesign().ratios), np.zeros((3, 2 * RESONATORS))
         if len(self.ratios) != RESONATORS or self.K_rot.shape != (3, 2 * RESONATORS):
             raise ControllerInputError(f"rotation: expected {RESONATORS} ratios and a 3 x {2 * RESONATORS} K_res, got {self.ratios}")
-        _check_all("rot.ratio", np.asarray(self.ratios))
-        _check_all("rot.K", self.K_rot)
-        self._check_nyquist(params.sigma_r)
+        check_all("rot.ratio", np.asarray(self.ratios))
+        check_all("rot.K", self.K_rot)
+        check_nyquist(self.T, self.ratios, params.sigma_r)
         self.ff_damping = float(ff.damping if ff_damping is None else ff_damping)
-        _check_value("ff.damping", self.ff_damping)
+        check_value("ff.damping", self.ff_damping)
         source = ff.base_twist_source if base_twist_source is None else base_twist_source
         if isinstance(source, str) and source in BASE_TWIST_SOURCES:
             source = BASE_TWIST_SOURCES.index(source)
@@ -184,26 +149,27 @@ class ReferenceController:
         self.base_twist_source = int(source)
         self.ff_cylinder_mass = float(ff.cylinder_mass if ff_cylinder_mass is None else ff_cylinder_mass)
         self.ff_piston_mass = float(ff.piston_mass if ff_piston_mass is None else ff_piston_mass)
-        _check_value("ff.cylinder_mass", self.ff_cylinder_mass)
-        _check_value("ff.piston_mass", self.ff_piston_mass)
+        check_value("ff.cylinder_mass", self.ff_cylinder_mass)
+        check_value("ff.piston_mass", self.ff_piston_mass)
         d_c, e_p = leg_com_distances(params)
-        self.ff_cylinder_com_from_base = _leg_values(
+        self.ff_cylinder_com_from_base = leg_values(
             "ff.cylinder_com_from_base", d_c if ff_cylinder_com_from_base is None else ff_cylinder_com_from_base
         )
-        self.ff_piston_com_from_top = _leg_values(
+        self.ff_piston_com_from_top = leg_values(
             "ff.piston_com_from_top", e_p if ff_piston_com_from_top is None else ff_piston_com_from_top
         )
+        self.workspace = checked_workspace(GovernorParameters.from_fmu(start_values(params)) if workspace is None else workspace)
         self.ff_leg_inertia = bool(ff.leg_inertia if ff_leg_inertia is None else ff_leg_inertia)
         inertias = leg_inertia_estimates(params, self.ff_cylinder_mass, self.ff_piston_mass) if ff_inertias is None else ff_inertias
         self.ff_inertias = (float(inertias[0]), float(inertias[1]))
-        _check_value("ff.cylinder_inertia", self.ff_inertias[0])
-        _check_value("ff.piston_inertia", self.ff_inertias[1])
+        check_value("ff.cylinder_inertia", self.ff_inertias[0])
+        check_value("ff.piston_inertia", self.ff_inertias[1])
         tracking = c.frequency if frequency is None else frequency
         for name in ("min_ratio", "max_ratio", "gain", "bandwidth", "max_rate", "min_amplitude"):
-            _check_value(f"freq.{name}", float(getattr(tracking, name)))
+            check_value(f"freq.{name}", float(getattr(tracking, name)))
         self.frequency = FrequencyEstimator(params.sigma_r, self.T, tracking)
         if tracking.track:
-            self._check_tracked_nyquist(params.sigma_r, tracking.max_ratio)
+            check_tracked_nyquist(self.T, self.ratios, params.sigma_r, tracking.max_ratio)
         self._ldot_B = np.zeros(6)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
@@ -213,38 +179,8 @@ class ReferenceController:
         self._e_rot = np.zeros(3)
         self._base_pose: tuple[np.ndarray, np.ndarray] | None = None
         self._saturated = False
-
-    def _check_nyquist(self, sigma_r: float) -> None:
-        """sigma_r <= 0.5 pi / T and rot.ratio[h] sigma_r < pi / T (the FMU's checks at fmi2ExitInitializationMode, same wording)."""
-        nyquist = math.pi / self.T
-        if not sigma_r <= 0.5 * math.pi / self.T:
-            raise ControllerInputError(
-                f"sigma_r = {sigma_r:.16g} rad/s must be <= 0.5 pi / T = {0.5 * math.pi / self.T:.16g} rad/s: the resonator at "
-                f"2 sigma_r would be above the Nyquist frequency (T = {self.T:.16g} s)"
-            )
-        for h, r in enumerate(self.ratios):
-            if not r * sigma_r < nyquist:
-                raise ControllerInputError(
-                    f"rot.ratio[{h + 1}] = {r:.16g}: rot.ratio[{h + 1}] * sigma_r = {r * sigma_r:.16g} rad/s is at or above the Nyquist "
-                    f"frequency pi / T = {nyquist:.16g} rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {self.T:.16g} s)"
-                )
-
-    def _check_tracked_nyquist(self, sigma_r: float, max_ratio: float) -> None:
-        """The same rules at the top of the deck-frequency estimate's range, ``freq.max_ratio * sigma_r`` (the FMU's wording)."""
-        top, nyquist = max_ratio * sigma_r, math.pi / self.T
-        if not top <= 0.5 * nyquist:
-            raise ControllerInputError(
-                f"freq.max_ratio = {max_ratio:.16g}: freq.max_ratio * sigma_r = {top:.16g} rad/s must be <= 0.5 pi / T = "
-                f"{0.5 * nyquist:.16g} rad/s: the resonator at 2 freq.max_ratio sigma_r would be above the Nyquist frequency "
-                f"(sigma_r = {sigma_r:.16g} rad/s, T = {self.T:.16g} s)"
-            )
-        for h, r in enumerate(self.ratios):
-            if not r * max_ratio * sigma_r < nyquist:
-                raise ControllerInputError(
-                    f"rot.ratio[{h + 1}] = {r:.16g} with freq.max_ratio = {max_ratio:.16g}: rot.ratio[{h + 1}] * freq.max_ratio * "
-                    f"sigma_r = {r * max_ratio * sigma_r:.16g} rad/s is at or above the Nyquist frequency pi / T = {nyquist:.16g} "
-                    f"rad/s (sigma_r = {sigma_r:.16g} rad/s, T = {self.T:.16g} s)"
-                )
+        self.ws_s, self.ws_rate = (0.0, 0.0), (0.0, 0.0)
+        self._ws_next = (self.ws_s, self.ws_rate)
 
     def reset(self) -> None:
         """Back to zero internal states, no previous base pose; the next call must be :meth:`sample`."""
@@ -254,21 +190,28 @@ class ReferenceController:
         self._e = None
         self._base_pose = None
         self._saturated = False
+        self.ws_s, self.ws_rate = (0.0, 0.0), (0.0, 0.0)
+        self._ws_next = (self.ws_s, self.ws_rate)
         self.frequency.reset()
 
     def sample(self, inputs: ControllerInputs) -> ControllerOutputs:
         """Steps 1-8 of CONTROLLER.md at a sample instant."""
-        x = _validated(inputs)
+        x = validated_inputs(inputs)
         p, q, v, omega = x["top_p"], x["top_q"], x["top_v"], x["top_omega"]
-        e = x["ref_p"] - p  # step 2
-        x_a = np.concatenate([p - x["ref_p"], v, self.state])  # step 3
+        p_B, q_B = x["base_p"], x["base_q"]
+        governed = govern(
+            self.params, self.workspace, self.T, deck(p_B, q_B, x["base_v"], x["base_omega"], x["ref_p"]), self.ws_s, self.ws_rate
+        )  # step 0
+        r = governed.ref_p
+        e = r - p  # step 2
+        x_a = np.concatenate([p - r, v - governed.ref_v, self.state])  # step 3 (the reference's velocity 0 unless governed)
         u_F = self.K @ x_a + self._gff  # step 4
-        sgn = 1.0 if q[0] >= 0.0 else -1.0  # step 5
-        e_rot = -sgn * q[1:]
-        u_tau = -self.k1 * sgn * q[1:] - self.k2 * omega
+        q_e = q if governed.s[1] == 0.0 else kin.quat_multiply(governed.ref_q * np.array([1.0, -1.0, -1.0, -1.0]), q)
+        sgn = 1.0 if q_e[0] >= 0.0 else -1.0  # step 5, on the attitude relative to the reference's
+        e_rot = -sgn * q_e[1:]
+        u_tau = -self.k1 * sgn * q_e[1:] - self.k2 * (omega - governed.ref_w)
         if self.internal_model:
             u_tau = u_tau + np.array([self.K_rot[j] @ self.rot_state[j] for j in range(3)])
-        p_B, q_B = x["base_p"], x["base_q"]
         J = self._checked_jacobian(p, q, p_B, q_B)  # step 6
         f = np.linalg.solve(J.T, np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau]))  # step 7
         ldot_B = np.zeros(6)
@@ -291,8 +234,10 @@ class ReferenceController:
             )
         self._e, self._e_rot, self._saturated = e, e_rot, saturated
         self._base_pose = (p_B, q_B)
+        self._ws_next = (governed.s, governed.rate)
         self._ldot_B = ldot_B
-        return ControllerOutputs(f=f, u_F=u_F, u_tau=u_tau, saturated=saturated)
+        used = workspace_used(kin.leg_lengths(self.params, p, q, p_B, q_B), self.workspace)
+        return ControllerOutputs(f, u_F, u_tau, saturated, r, governed.ref_q, np.array(governed.s), np.array([used]))
 
     def base_twist(self, x: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Step 7b: the deck's twist (v_B, w_B), world frame, from the validated inputs ``x`` and the chosen source."""
@@ -376,6 +321,7 @@ class ReferenceController:
                     )
         if self.base_twist_source == 1:  # step 11
             self._prev_base = self._base_pose
+        self.ws_s, self.ws_rate = self._ws_next  # step 13
         self.frequency.advance(self._ldot_B)  # step 12
 
 

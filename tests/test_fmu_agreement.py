@@ -14,6 +14,7 @@ import pytest
 from controller_fmu import ControllerFmu
 
 from fmu.reference import ControllerOutputs, ReferenceController
+from fmu.workspace import GovernorParameters
 from model.kinematics import quat_multiply, quat_to_rot, top_jacobian
 from model.signals import ControllerInputs
 
@@ -51,9 +52,19 @@ def _random_inputs(rng: np.random.Generator, params, far_reference: bool, rotati
     )
 
 
+GOVERNED_TOLERANCE = 1e-7
+"""Relative, at samples where the workspace governor moves the reference (a riding fraction above 0): the reference's twist
+there is a difference quotient over 1 ms of two least-squares fits (LAPACK in the reference, hand-written in C), so the
+fits' round-off reaches the forces multiplied by 1e3 and the velocity gains."""
+
+
 def _worst(fmu_out: np.ndarray, ref: ControllerOutputs) -> float:
-    expected = np.concatenate([ref.f, ref.u_F, ref.u_tau])
-    return float(np.max(np.abs(fmu_out - expected) / (np.abs(expected) + 1.0)))
+    """The largest relative difference, in units of the tolerance that applies (TOLERANCE, or GOVERNED_TOLERANCE where
+    governed) times TOLERANCE."""
+    expected = ref.vector()
+    governed = bool(np.any(ref.ride > 0.0))
+    scale = TOLERANCE / GOVERNED_TOLERANCE if governed else 1.0
+    return scale * float(np.max(np.abs(fmu_out - expected) / (np.abs(expected) + 1.0)))
 
 
 @pytest.mark.parametrize(("divisor", "multiple", "points"), [(1, 1, 4), (2, 1, 6), (1, 5, 2)], ids=["H=T", "H=T/2", "H=5T"])
@@ -114,6 +125,7 @@ def _configuration(params, name: str) -> tuple[dict, dict]:
         base_twist_source=values["base_twist_source"],
         ff_cylinder_mass=values["ff.cylinder_mass"],
         ff_piston_mass=values["ff.piston_mass"],
+        workspace=GovernorParameters.from_fmu(values),
         ff_leg_inertia=values["ff.leg_inertia"],
         ff_inertias=(values["ff.cylinder_inertia"], values["ff.piston_inertia"]),
     )

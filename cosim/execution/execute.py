@@ -14,7 +14,7 @@ from cosim.execution.folder import StopSignals
 from cosim.execution.prepare import PreparedRun
 from cosim.master import RunResult, run_cosimulation
 from cosim.metrics.online import MetricAccumulator, MetricPlan
-from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline
+from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline, withhold_window_figures
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
 from cosim.report.envelope import EnvelopeAccumulator
 from cosim.report.tables import timeseries_header, write_timeseries_rows
@@ -116,6 +116,12 @@ def evaluate(
     metrics = compute_metrics(
         record, run.settings.H, ref_p, spec.sigma_p, spec.window_period, spec.settled_at, baseline, force_limit=force_limit
     )
+    if not result.completed and not metrics["window"]["count"]:  # stopped before one whole period after settling
+        metrics = withhold_window_figures(
+            metrics,
+            f"the run stopped at t = {result.t_end:.6g} s (stop_reason says why) before its metric window (whole "
+            f"{spec.window_period:.6g} s periods after settling at {spec.settled_at:.6g} s) had one whole period",
+        )
     metrics["real_time_factor"] = result.real_time_factor
     timings["baseline_and_metrics"] = time.perf_counter() - a
     return baseline, metrics

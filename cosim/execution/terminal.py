@@ -25,6 +25,17 @@ def _times(ratio: float | None) -> str:
     return "n/a" if ratio is None else f"{_fmt(ratio)}x"
 
 
+def _governor_line(g: dict[str, Any] | None) -> str:
+    """The workspace governor's line of the summary: time governed, peak riding fractions, peak workspace used."""
+    if not g or g.get("peak_workspace") is None:
+        return "  workspace: not reported by the controller"
+    ride = g["peak_ride"]
+    return (
+        f"  workspace: peak {_fmt(100 * g['peak_workspace'], ' %', 3)} of the stroke; governed {g['time_governed_s']:.2f} s "
+        f"(peak riding fractions: translation {_fmt(ride[0])}, rotation {_fmt(ride[1])})"
+    )
+
+
 def summary_text(outcome: RunOutcome) -> str:
     """The one-screen summary printed at the end of a run."""
     s, m = outcome.summary, outcome.metrics
@@ -40,7 +51,10 @@ def summary_text(outcome: RunOutcome) -> str:
         f"{s['real_time_factor_end_to_end']['with_rendering']:.1f}x with plots and animation",
         (
             f"  metric window: {w['count']} x {w['period_s']:.4g} s from t = {w['start_s']:.2f} s"
-            if w["complete"]
+            + ("" if s["completed"] else " (the run stopped: the whole periods it ran)")
+            if w["count"]
+            else f"  metric window not reached: {w['reason']}; no window figures"
+            if w.get("reason")
             else f"  metric window: no whole {w['period_s']:.4g} s period after settling at {w['settled_at_s']:.1f} s: "
             "time-domain figures over what there is, no spectral split"
         ),
@@ -60,6 +74,7 @@ def summary_text(outcome: RunOutcome) -> str:
             else f"  leg forces (window): peak {with_prefix(lf['peak_N'], FORCE)}, RMS {with_prefix(lf['rms_N'], FORCE)}; "
             f"whole run peak {with_prefix(lf['peak_whole_run_N'], FORCE)}"
         ),
+        _governor_line(m.get("governor")),
         f"  end-stop hits {m['end_stop_hits']}; max cond(J_T), dimensionless {_fmt(m['max_jacobian_cond'])}; "
         f"max closure residual {with_prefix(m['max_closure_residual_m'], LENGTH)}",
         f"  outputs: {outcome.folder}",

@@ -229,7 +229,7 @@ class MetricAccumulator:
             raise ValueError(f"MetricAccumulator.result: {self.rows} rows added, the plan has {self.plan.steps}")
         plan, w = self.plan, self.window
         metrics: dict[str, Any] = {
-            "window": w.as_dict(lambda k: plan.t0 + k * plan.H, plan.H, plan.settled_at),
+            "window": w.as_dict(lambda k: plan.t0 + k * plan.H, plan.H, plan.settled_at) | {"reason": None},
             "translation_error": self._translation(),
             "rotation": self._rotation(),
             "leg_force": self._leg_force(),
@@ -274,5 +274,6 @@ def streamed_metrics(
         "end_stop_hits": series.final_end_stop_hits,
         "max_jacobian_cond": series.max_jacobian_cond,
         "max_closure_residual_m": series.max_closure_residual,
+        "governor": series.governor,
     }
     return acc.result(baseline, extras)

@@ -27,7 +27,17 @@ from cosim.metrics.window import Window, metric_window
 from cosim.recorder import RunRecord, RunSeries
 from model.kinematics import rotation_angle, to_euler
 
-__all__ = ["Baseline", "Window", "baseline_figures", "compute_metrics", "locked_leg_baseline", "metric_window", "spectral_components"]
+__all__ = [
+    "WINDOW_FIGURES",
+    "Baseline",
+    "Window",
+    "baseline_figures",
+    "compute_metrics",
+    "locked_leg_baseline",
+    "metric_window",
+    "spectral_components",
+    "withhold_window_figures",
+]
 
 
 def _translation(e: np.ndarray, H: float, sigma_p: float, spectral: bool) -> dict[str, Any]:
@@ -100,7 +110,7 @@ def compute_metrics(
     rotation = _rotation_stats(record.top_q[rows])
     f = record.f_cmd[rows]
     metrics: dict[str, Any] = {
-        "window": win.as_dict(lambda k: float(t[k]), H, settled_at),
+        "window": win.as_dict(lambda k: float(t[k]), H, settled_at) | {"reason": None},
         "translation_error": _translation(e, H, sigma_p, spectral=win.complete and win.stop > win.start),
         "rotation": rotation,
         "leg_force": {
@@ -114,9 +124,35 @@ def compute_metrics(
         "max_closure_residual_m": record.max_closure_residual,
         "saturated_samples": saturated_count(record.f_cmd, force_limit),
         "samples": len(t),
+        "governor": record.governor(H),
     }
     metrics |= _attenuation(t, record, rows, ref_p, baseline)
     return metrics
+
+
+WINDOW_FIGURES = ("translation_error", "rotation", "leg_force", "uncontrolled_baseline", "translation_attenuation", "rotation_attenuation")
+"""The metrics over the metric window (``leg_force.peak_whole_run_N`` excepted): null when the window was not reached."""
+
+
+def _nulled(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _nulled(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_nulled(v) for v in value]
+    return None
+
+
+def withhold_window_figures(metrics: dict[str, Any], reason: str) -> dict[str, Any]:
+    """``metrics`` of a run whose metric window was not reached (it stopped early): every window figure null (the same keys,
+    numbers or null), the reason in ``window.reason``, the window's rows (what there was) kept."""
+    out = dict(metrics)
+    for key in WINDOW_FIGURES:
+        if key in out:
+            out[key] = _nulled(out[key])
+    if isinstance(out.get("leg_force"), dict):
+        out["leg_force"]["peak_whole_run_N"] = metrics["leg_force"]["peak_whole_run_N"]
+    out["window"] = {**metrics["window"], "complete": False, "reason": reason}
+    return out
 
 
 def _attenuation(t: np.ndarray, record: RunRecord, rows: slice, ref_p: np.ndarray, baseline: Baseline | None) -> dict[str, Any]:

@@ -119,8 +119,9 @@ def _too_many(path: Path, t_end: float, why: str) -> str:
     )
 
 
-def read_base_csv(path: Path, t_end: float) -> TabulatedBaseMotion:
-    """The base motion of ``path`` over ``[t_0, t_end]`` (and :data:`ROWS_PAST_END` rows beyond); raises ValueError naming the file."""
+def read_base_csv(path: Path, t_end: float, scale: float = 1.0) -> TabulatedBaseMotion:
+    """The base motion of ``path`` over ``[t_0, t_end]`` (and :data:`ROWS_PAST_END` rows beyond), every pose column times
+    ``scale``; raises ValueError naming the file."""
     blocks: list[np.ndarray] = []
     rows = 0
     past_end: int | None = None  # rows still to read once a row is past the end
@@ -161,6 +162,6 @@ def read_base_csv(path: Path, t_end: float) -> TabulatedBaseMotion:
     if data.shape[0] < 2:
         raise ValueError(f"base-motion CSV {path}: {data.shape[0]} data row(s) under the header; need at least 2")
     try:
-        return TabulatedBaseMotion(data[:, 0], data[:, 1:])
+        return TabulatedBaseMotion(data[:, 0], scale * data[:, 1:])
     except ValueError as exc:
         raise ValueError(f"base-motion CSV {path}: {exc}") from None

@@ -160,7 +160,7 @@ def _base_motion(scenario: Scenario, source: Path, params: StewartParameters, he
         return motion, params.sigma_p, window_period(params.sigma_p, []), cfg.start + cfg.ramp_time
     if isinstance(cfg, CsvBaseConfig):
         try:
-            motion = read_base_csv(here / cfg.path, scenario.duration)  # the rows the run needs
+            motion = read_base_csv(here / cfg.path, scenario.duration, cfg.scale)  # the rows the run needs
         except ValueError as exc:
             raise ScenarioError(f"{source}: base_motion.path = '{cfg.path}': {exc}") from None
         return motion, params.sigma_p, window_period(params.sigma_p, []), 0.0

@@ -145,6 +145,7 @@ class CsvBaseConfig(_Strict):
 
     type: Literal["csv"]
     path: Path
+    scale: FiniteFloat = Field(1.0, gt=0, description="multiplies every pose column: the same sea, bigger or smaller")
 
 
 class StillBaseConfig(_Strict):

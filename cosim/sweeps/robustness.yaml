@@ -12,9 +12,9 @@
 name: robustness
 description: "Main job and the robustness set (one change each), configuration mechanism"
 base: ../scenarios/paper_controlled_multibody.yaml
-metrics: [rotation_attenuation, translation_attenuation, leg_force, end_stop_hits, saturated_samples, samples, window, translation_error, rotation]
+metrics: [rotation_attenuation, translation_attenuation, leg_force, end_stop_hits, saturated_samples, samples, window, translation_error, rotation, governor]
 plot_metrics: [rotation_attenuation, translation_attenuation, leg_force.peak_whole_run_N, saturated_samples]
-worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 12}
+worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 17}
 axes:
   - cases:
       - {name: main, labels: {set: checked, varies: "main job (damping 2 N s/m, legs x1, +6.5 kg)"}}
@@ -29,3 +29,8 @@ axes:
       - {name: measurement_noise, labels: {set: reported, varies: "measurement noise (data-sheet levels)"}, scenario: ../scenarios/robustness/measurement_noise.yaml}
       - {name: frequency_off_2pct, labels: {set: reported, varies: "deck frequency +2 % vs internal model"}, scenario: ../scenarios/robustness/frequency_off_2pct.yaml}
       - {name: irregular_sea, labels: {set: reported, varies: "irregular sea (JONSWAP, ship-like)"}, scenario: ../scenarios/robustness/irregular_sea.yaml}
+      - {name: waves_x1p2, labels: {set: reported, varies: "eq. (25) x1.2 (workspace limit)"}, scenario: ../scenarios/robustness/waves_x1p2.yaml}
+      - {name: waves_x1p5, labels: {set: reported, varies: "eq. (25) x1.5 (workspace limit)"}, scenario: ../scenarios/robustness/waves_x1p5.yaml}
+      - {name: waves_x2, labels: {set: reported, varies: "eq. (25) x2 (workspace limit)"}, scenario: ../scenarios/robustness/waves_x2.yaml}
+      - {name: rotation_only_x2, labels: {set: reported, varies: "eq. (25) rotation alone x2 (workspace limit)"}, scenario: ../scenarios/robustness/rotation_only_x2.yaml}
+      - {name: irregular_sea_x1p6, labels: {set: reported, varies: "irregular sea x1.6, 119 % of the stroke"}, scenario: ../scenarios/robustness/irregular_sea_x1p6.yaml}

@@ -3,12 +3,17 @@
 
 #include "feedforward.h"
 #include "frequency.h"
+#include "linear_solve.h"
 
 #include <math.h>
+#include <string.h>
 
 #include "portable_math.h"
 
 #define N CONTROLLER_LEGS
+
+/* J_T is square: the six legs' forces against the top's six-axis wrench (a negative array size if they differ). */
+typedef char legs_match_linear_solve[N == LINEAR_SOLVE_N ? 1 : -1];
 
 int controller_all_finite(const double *x, int n) {
     int i;
@@ -153,58 +158,19 @@ static void legs_gravity_wrench(const ControllerParams *p, const LegGeometry *le
     }
 }
 
-/* In-place LU with partial pivoting of A (N x N); 0 if a pivot vanishes. */
-static int lu_factor(double A[N][N], int piv[N]) {
-    int i, j, k;
-    for (k = 0; k < N; k++) {
-        int best = k;
-        for (i = k + 1; i < N; i++) {
-            if (fabs(A[i][k]) > fabs(A[best][k])) best = i;
-        }
-        piv[k] = best;
-        if (!(A[best][k] != 0.0) || !isfinite(A[best][k])) return 0;
-        if (best != k) {
-            for (j = 0; j < N; j++) {
-                double t = A[k][j];
-                A[k][j] = A[best][j];
-                A[best][j] = t;
-            }
-        }
-        for (i = k + 1; i < N; i++) {
-            double l = A[i][k] / A[k][k];
-            A[i][k] = l;
-            for (j = k + 1; j < N; j++) A[i][j] -= l * A[k][j];
-        }
-    }
-    return 1;
-}
+void controller_quat_to_rot(const double q[4], double R[3][3]) { quat_to_rot(q, R); }
 
-static void lu_solve(double LU[N][N], const int piv[N], double b[N]) {
-    int i, j;
-    for (i = 0; i < N; i++) {
-        double t = b[i];
-        b[i] = b[piv[i]];
-        b[piv[i]] = t;
-    }
-    for (i = 1; i < N; i++) {
-        for (j = 0; j < i; j++) b[i] -= LU[i][j] * b[j];
-    }
-    for (i = N - 1; i >= 0; i--) {
-        for (j = i + 1; j < N; j++) b[i] -= LU[i][j] * b[j];
-        b[i] /= LU[i][i];
-    }
-}
-
-/* ||A||_inf = max row sum of |A|. With A = J_T^T: ||J_T||_1 = ||A||_inf, ||J_T^-1||_1 = ||A^-1||_inf. */
-static double norm_inf(double A[N][N]) {
-    double best = 0.0;
-    int i, j;
-    for (i = 0; i < N; i++) {
-        double s = 0.0;
-        for (j = 0; j < N; j++) s += fabs(A[i][j]);
-        if (s > best) best = s;
-    }
-    return best;
+/* Step 0: the workspace governor's reference pose (fmu/c/workspace.c), from the deck and the set reference. */
+static void governed_reference(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, const double q_B[4],
+                               ControllerSample *sample) {
+    WorkspaceDeck deck;
+    memcpy(deck.p, in->base_p, sizeof deck.p);
+    memcpy(deck.v, in->base_v, sizeof deck.v);
+    memcpy(deck.r, in->ref_p, sizeof deck.r);
+    memcpy(deck.q, q_B, sizeof deck.q);
+    quat_to_rot(q_B, deck.R);
+    mat_vec(deck.R, in->base_omega, deck.w);
+    workspace_govern(&p->ws, p->anchor_top, p->anchor_base, p->T, &deck, &state->ws, &sample->ws);
 }
 
 /* [m] the mean distance of the twelve anchors from their platform's centre: J_T's rotation columns over it are
@@ -218,22 +184,28 @@ static double anchor_lever(const ControllerParams *p) {
 
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample) {
-    double q_T[4], q_B[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
+    double q_T[4], q_B[4], q_e[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
     LegGeometry legs;
     DeckMotion deck;
     int piv[N], i, j, c;
     double sign_eta, cond, fmax_abs;
+    const double *ref_p;
 
     if (!inputs_finite(in)) return CONTROLLER_NONFINITE_INPUT;
     /* step 1: quaternions renormalised within tolerance */
     if (!normalised_quaternion(in->top_q, q_T, &sample->norm_top_q)) return CONTROLLER_BAD_TOP_QUATERNION;
     if (!normalised_quaternion(in->base_q, q_B, &sample->norm_base_q)) return CONTROLLER_BAD_BASE_QUATERNION;
 
+    /* step 0: the reference actually used */
+    governed_reference(p, state, in, q_B, sample);
+    ref_p = sample->ws.ref_p;
+    workspace_relative_attitude(&sample->ws, q_T, q_e);
+
     /* steps 2-4: u_F = K x_a (+ gravity feedforward), x_a in eq. (16) order */
     for (j = 0; j < 3; j++) {
-        sample->e[j] = in->ref_p[j] - in->top_p[j];
-        x_a[j] = in->top_p[j] - in->ref_p[j];
-        x_a[3 + j] = in->top_v[j];
+        sample->e[j] = ref_p[j] - in->top_p[j];
+        x_a[j] = in->top_p[j] - ref_p[j];
+        x_a[3 + j] = in->top_v[j] - sample->ws.ref_v[j]; /* the reference's velocity: 0 unless governed */
     }
     for (j = 0; j < CONTROLLER_STATES; j++) x_a[6 + j] = state->x[j];
     for (i = 0; i < 3; i++) {
@@ -244,10 +216,10 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     if (p->gravity_feedforward) out->u_F[2] += p->m_design * p->g;
 
     /* step 5: eq. (22) per axis plus the resonators, body torque, sgn(0) = +1 */
-    sign_eta = q_T[0] >= 0.0 ? 1.0 : -1.0;
+    sign_eta = q_e[0] >= 0.0 ? 1.0 : -1.0;
     for (j = 0; j < 3; j++) {
-        double u = -p->k1[j] * sign_eta * q_T[1 + j] - p->k2[j] * in->top_omega[j];
-        sample->e_rot[j] = -sign_eta * q_T[1 + j];
+        double u = -p->k1[j] * sign_eta * q_e[1 + j] - p->k2[j] * (in->top_omega[j] - sample->ws.ref_w[j]);
+        sample->e_rot[j] = -sign_eta * q_e[1 + j];
         if (p->internal_model) {
             for (c = 0; c < CONTROLLER_ROT_STATES; c++) u += p->rot_K[j][c] * state->x_rot[j][c];
         }
@@ -267,25 +239,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (i = 0; i < N; i++) {
         for (j = 0; j < N; j++) A[i][j] = J[j][i];
     }
-    {
-        const double lever = anchor_lever(p);
-        double norm_A;
-        for (i = 0; i < N; i++) {
-            for (j = 0; j < N; j++) Ainv[i][j] = i < 3 ? A[i][j] : A[i][j] / lever; /* D A, for its norm */
-        }
-        norm_A = norm_inf(Ainv);
-        if (!lu_factor(A, piv)) {
-            sample->cond = INFINITY;
-            return CONTROLLER_SINGULAR_JACOBIAN;
-        }
-        for (j = 0; j < N; j++) {
-            double col[N];
-            for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
-            lu_solve(A, piv, col);
-            for (i = 0; i < N; i++) Ainv[i][j] = j < 3 ? col[i] : col[i] * lever;
-        }
-        cond = norm_A * norm_inf(Ainv);
-    }
+    cond = linear_solve_condition_of_transpose(A, piv, Ainv, anchor_lever(p));
     sample->cond = cond;
     if (!isfinite(cond)) return CONTROLLER_SINGULAR_JACOBIAN;
     if (cond > p->cond_max) return CONTROLLER_ILL_CONDITIONED_JACOBIAN;
@@ -293,7 +247,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 7: f = J_T^{-T} [u_F; R_T u_tau] */
     for (j = 0; j < 3; j++) w[j] = out->u_F[j];
     mat_vec(R_T, out->u_tau, w + 3);
-    lu_solve(A, piv, w);
+    linear_solve_lu(A, piv, w);
 
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
     for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
@@ -317,7 +271,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
             feedforward_add_inertia_wrench(p, (const double(*)[3])legs.n, legs.length, (const double(*)[3])legs.a_T,
                                            (const double(*)[3])legs.a_B, &deck, W);
         }
-        lu_solve(A, piv, W);
+        linear_solve_lu(A, piv, W);
         for (i = 0; i < N; i++) w[i] -= W[i];
     }
 
@@ -340,6 +294,10 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
         }
     }
     for (i = 0; i < N; i++) out->f[i] = w[i];
+    for (j = 0; j < 3; j++) out->ref_used_p[j] = ref_p[j];
+    for (j = 0; j < 4; j++) out->ref_used_q[j] = sample->ws.ref_q[j];
+    for (j = 0; j < 2; j++) out->ride[j] = sample->ws.next.s[j];
+    out->workspace[0] = workspace_used(&p->ws, legs.length);
     if (!all_finite(out->f, N) || !all_finite(out->u_F, 3) || !all_finite(out->u_tau, 3)) return CONTROLLER_NONFINITE_OUTPUT;
     return CONTROLLER_OK;
 }
@@ -373,6 +331,7 @@ void controller_advance(const ControllerParams *p, ControllerState *state, const
         for (h = 0; h < 4; h++) state->prev_base_q[h] = sample->base_q[h];
         state->prev_base_valid = 1;
     }
+    state->ws = sample->ws.next; /* step 13 */
 }
 
 int controller_tracked_resonators_below_nyquist(const ControllerParams *p, int *bad) {

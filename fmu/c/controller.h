@@ -14,6 +14,7 @@
 #include <float.h>
 
 #include "state_fields.h"
+#include "workspace.h"
 
 #define CONTROLLER_LEGS 6
 #define CONTROLLER_AUGMENTED 21 /* eq. (16): x1 (6), resonant (12), integrators (3) */
@@ -54,6 +55,7 @@ typedef struct {
     double cond_max;          /* largest accepted 1-norm condition number of the dimensionless J_T (controller.c, step 6) */
     double anchor_top[CONTROLLER_LEGS][3];  /* [m] T_i in the top frame */
     double anchor_base[CONTROLLER_LEGS][3]; /* [m] B_i in the base frame */
+    WorkspaceParams ws;       /* the workspace governor (step 0) */
 } ControllerParams;
 
 typedef struct {
@@ -74,6 +76,10 @@ typedef struct {
     double f[CONTROLLER_LEGS]; /* [N] leg forces, positive extends the leg */
     double u_F[3];             /* [N] world force */
     double u_tau[3];           /* [N m] body torque */
+    double ref_used_p[3];      /* [m] reference position used (step 0) */
+    double ref_used_q[4];      /* reference attitude used */
+    double ride[2];            /* the governor's riding fractions (translation, rotation) */
+    double workspace[1];       /* max_i |l_i - mid_i| / half_i at the measured pose */
 } ControllerOutputs;
 
 /* x, order of eq. (16): per axis x, y, z the resonant pair at sigma_r then the pair at 2 sigma_r
@@ -94,6 +100,7 @@ typedef struct {
     X(double, freq_dk, , FIELD_REAL, -1.0, 100.0)
 typedef struct {
     CONTROLLER_STATE_FIELDS(STATE_MEMBER)
+    WorkspaceState ws; /* the governor's fractions and rates, from their own list (workspace.h); last (stewart_model.c) */
 } ControllerState;
 
 /* What one sample leaves for the state update and for diagnostics (all 0 before the first sample):
@@ -116,6 +123,7 @@ typedef struct {
     X(double, norm_base_q, , FIELD_REAL, 0.0, 1.0 + 2.0 * CONTROLLER_QUAT_TOL)
 typedef struct {
     CONTROLLER_SAMPLE_FIELDS(STATE_MEMBER)
+    WorkspaceResult ws; /* the governor's sample (its state to commit), from its own lists (workspace.h); last */
 } ControllerSample;
 
 typedef enum {
@@ -137,6 +145,9 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
  * of eq. 14-15); at a saturated sample the input terms are dropped (anti-windup). Keeps the
  * sample's base pose for the next pose difference (source 1). */
 void controller_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample);
+
+/* R of eq. (6) for a unit scalar-first quaternion. */
+void controller_quat_to_rot(const double q[4], double R[3][3]);
 
 /* 1 if every element of x[0..n-1] is finite. */
 int controller_all_finite(const double *x, int n);

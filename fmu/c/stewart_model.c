@@ -81,6 +81,17 @@ static FmuStatus check_rules(ModelInstance *inst, const char *function, const Mo
     return FMU_ERROR;
 }
 
+/* Every leg keeps a usable range, ws.length_min + ws.margin < ws.length_max - ws.margin. */
+static FmuStatus check_workspace_range(ModelInstance *inst, const char *function, const ModelData *d) {
+    const WorkspaceParams *ws = &d->params.ws;
+    int i;
+    if (workspace_range_usable(ws, &i)) return FMU_OK;
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
+            "%s: ws.length_min[%d] = %.16g m and ws.length_max[%d] = %.16g m leave no usable range with ws.margin = %.16g m", function, i + 1,
+            ws->length_min[i], i + 1, ws->length_max[i], ws->margin);
+    return FMU_ERROR;
+}
+
 /* Checked when a ratio, sigma_r or T is set and at the end of initialisation (T and sigma_r may be set after the ratios). */
 FmuStatus model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed) {
     if (changed != NULL) {
@@ -90,7 +101,10 @@ FmuStatus model_check_parameters(ModelInstance *inst, const char *function, cons
                              o == offsetof(ModelData, params.freq_track) || o == offsetof(ModelData, params.freq_max_ratio) ||
                              (o >= ratio && o < ratio + sizeof(((ControllerParams *)0)->rot_ratio));
         if (!relevant) return FMU_OK;
+        return check_rules(inst, function, fmu_data(inst));
     }
+    /* the usable leg range only at the end of initialisation: its ends and the margin may be set in any order */
+    if (check_workspace_range(inst, function, fmu_data(inst)) >= FMU_ERROR) return FMU_ERROR;
     return check_rules(inst, function, fmu_data(inst));
 }
 
@@ -102,11 +116,24 @@ static const StateField SAMPLE_TABLE[] = {CONTROLLER_SAMPLE_FIELDS(SAMPLE_ROW)};
 static const StateField HISTORY_TABLE[] = {MODEL_HISTORY_FIELDS(HISTORY_ROW)};
 #define ROWS(table) (sizeof table / sizeof table[0])
 
+#define WS_STATE_ROW(type, name, dims, kind, lower, upper) STATE_FIELD_ROW(WorkspaceState, type, name, kind, lower, upper)
+#define WS_RESULT_ROW(type, name, dims, kind, lower, upper) STATE_FIELD_ROW(WorkspaceResult, type, name, kind, lower, upper)
+static const StateField WS_STATE_TABLE[] = {WORKSPACE_STATE_FIELDS(WS_STATE_ROW)};
+static const StateField WS_RESULT_TABLE[] = {WORKSPACE_RESULT_FIELDS(WS_RESULT_ROW)};
+/* The governor's structs are the last members of the state and the sample, checked by their own tables: nothing may
+ * follow them outside a field list (a negative array size if something does). */
+typedef char ws_last_in_state[sizeof(ControllerState) == offsetof(ControllerState, ws) + sizeof(WorkspaceState) ? 1 : -1];
+typedef char ws_last_in_sample[sizeof(ControllerSample) == offsetof(ControllerSample, ws) + sizeof(WorkspaceResult) ? 1 : -1];
+typedef char ws_next_first[offsetof(WorkspaceResult, next) == 0 && offsetof(WorkspaceResult, target) == sizeof(WorkspaceState) ? 1 : -1];
+
 FmuStatus model_check_state(ModelInstance *inst, const char *function, const ModelData *d) {
     char why[512];
-    if (check_rules(inst, function, d) >= FMU_ERROR) return FMU_ERROR;
+    if (check_rules(inst, function, d) >= FMU_ERROR || check_workspace_range(inst, function, d) >= FMU_ERROR) return FMU_ERROR;
     if (state_fields_valid(STATE_TABLE, ROWS(STATE_TABLE), &d->state, "state.", why, sizeof why) &&
+        state_fields_valid(WS_STATE_TABLE, ROWS(WS_STATE_TABLE), &d->state.ws, "state.ws.", why, sizeof why) &&
         state_fields_valid(SAMPLE_TABLE, ROWS(SAMPLE_TABLE), &d->sample, "sample.", why, sizeof why) &&
+        state_fields_valid(WS_STATE_TABLE, ROWS(WS_STATE_TABLE), &d->sample.ws.next, "sample.ws.next.", why, sizeof why) &&
+        state_fields_valid(WS_RESULT_TABLE, ROWS(WS_RESULT_TABLE), &d->sample.ws, "sample.ws.", why, sizeof why) &&
         state_fields_valid(HISTORY_TABLE, ROWS(HISTORY_TABLE), d, "", why, sizeof why)) {
         if (frequency_state_valid(&d->params, &d->state)) return FMU_OK;
         snprintf(why, sizeof why, "state.freq_dk_fll, state.freq_dk (deck-frequency estimator) outside freq.min_ratio .. freq.max_ratio");
