@@ -2,7 +2,7 @@
 
 For each platform file, one at a time: ``stewart-design PLATFORM.yaml --out DIR/<name>`` (timed: the design time, a
 minute or two from a cold cache, seconds when the design is cached by content), then its ``main.yaml`` on the multibody
-plant (``cosim/run.py ... --out DIR/<name>/run``); then one Markdown row per platform from the files they wrote: the
+plant (``cosim/run.py ... --out DIR/<name>_run``); then one Markdown row per platform from the files they wrote: the
 design's margins (gains.json's report: the six-axis loop's worst spectral radius against its bound, the force and
 stroke the sea needs at the feasibility check), the run's attenuations against the locked legs, peak leg force against
 the limit, end-stop hits, saturated samples (a leg force at the limit) and the stroke used (the largest
@@ -59,7 +59,7 @@ def platform_row(path: Path, out: Path, reuse: bool) -> str:
     """Design, run and tabulate one platform file (module docstring)."""
     platform = load_platform(path)
     params = platform.parameters()
-    design_dir, run_dir = out / path.stem, out / path.stem / "run"
+    design_dir, run_dir = out / path.stem, out / f"{path.stem}_run"  # beside it: a run folder may not sit inside another output
     design_time = "-"
     if not reuse:
         design_time = f"{_run([sys.executable, '-m', 'fmu.design', str(path), '--out', str(design_dir), '--quiet']):.0f} s"
