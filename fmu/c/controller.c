@@ -100,7 +100,7 @@ static int top_jacobian(const ControllerParams *p, double R_T[3][3], double R_B[
 }
 
 /* Rotation vector of the unit quaternion dq (the one with a non-negative scalar part). */
-static void quat_log(const double dq[4], double phi[3]) {
+void controller_quat_log(const double dq[4], double phi[3]) {
     const double sign = dq[0] >= 0.0 ? 1.0 : -1.0;
     const double w = sign * dq[0];
     const double v[3] = {sign * dq[1], sign * dq[2], sign * dq[3]};
@@ -127,7 +127,7 @@ static void base_twist(const ControllerParams *p, const ControllerState *state, 
         dq[1] = -a[0] * b[1] + a[1] * b[0] - a[2] * b[3] + a[3] * b[2];
         dq[2] = -a[0] * b[2] + a[1] * b[3] + a[2] * b[0] - a[3] * b[1];
         dq[3] = -a[0] * b[3] - a[1] * b[2] + a[2] * b[1] + a[3] * b[0];
-        quat_log(dq, phi);
+        controller_quat_log(dq, phi);
         for (k = 0; k < 3; k++) {
             v_B[k] = (in->base_p[k] - state->prev_base_p[k]) / p->T;
             w_B[k] = phi[k] / p->T;

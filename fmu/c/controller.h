@@ -149,6 +149,9 @@ void controller_advance(const ControllerParams *p, ControllerState *state, const
 /* R of eq. (6) for a unit scalar-first quaternion. */
 void controller_quat_to_rot(const double q[4], double R[3][3]);
 
+/* The rotation vector of the unit quaternion q (the one with a non-negative scalar part): 2 atan2(|v|, w) v / |v|. */
+void controller_quat_log(const double q[4], double phi[3]);
+
 /* 1 if every element of x[0..n-1] is finite. */
 int controller_all_finite(const double *x, int n);
 

@@ -5,13 +5,13 @@
 
 #include "controller.h"
 #include "linear_solve.h"
+#include "portable_math.h"
 
 #define N WORKSPACE_LEGS
 
-/* The governor's trigonometry, in one place (a portable implementation can replace libm here). */
-static double ws_sin(double x) { return sin(x); }
-static double ws_cos(double x) { return cos(x); }
-static double ws_atan2(double y, double x) { return atan2(y, x); }
+/* The governor's trigonometry: the FMU's own (portable_math.c), the same bits on every platform. */
+static double ws_sin(double x) { return portable_sin(x); }
+static double ws_cos(double x) { return portable_cos(x); }
 
 static void cross3(const double a[3], const double b[3], double out[3]) {
     out[0] = a[1] * b[2] - a[2] * b[1];
@@ -23,17 +23,6 @@ static void cross3(const double a[3], const double b[3], double out[3]) {
 static void rotate(const double *R, const double v[3], double out[3]) {
     int i;
     for (i = 0; i < 3; i++) out[i] = R[3 * i] * v[0] + R[3 * i + 1] * v[1] + R[3 * i + 2] * v[2];
-}
-
-/* log of the unit quaternion q (its non-negative scalar form) as a rotation vector. */
-static void rotation_vector(const double q[4], double phi[3]) {
-    const double sign = q[0] >= 0.0 ? 1.0 : -1.0;
-    const double w = sign * q[0];
-    const double v[3] = {sign * q[1], sign * q[2], sign * q[3]};
-    const double n = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-    const double factor = n < 1e-12 ? 2.0 / w : 2.0 * ws_atan2(n, w) / n;
-    int k;
-    for (k = 0; k < 3; k++) phi[k] = factor * v[k];
 }
 
 /* exp(s phi / 2): the attitude a fraction s of the way from level to the rotation vector phi. */
@@ -78,7 +67,7 @@ static void deck_pose(const Governor *g, const double p[3], const double q[4], c
         out->w[k] = w[k];
     }
     controller_quat_to_rot(out->q, out->R);
-    rotation_vector(out->q, out->phi);
+    controller_quat_log(out->q, out->phi);
     for (i = 0; i < N; i++) rotate(&out->R[0][0], g->anchor_base[i], out->a_B[i]);
 }
 
