@@ -30,7 +30,7 @@ def recording() -> dict:
 
 
 def replay_fmi2(fmu, parameters: Parameters, rec: dict, name: str = "replay2", library: Path | None = None) -> np.ndarray:
-    """(N, 12) outputs of the FMI 2.0 FMU (a ``BuiltFmu``) with these parameter values on the recorded inputs."""
+    """(N, number of outputs) outputs of the FMI 2.0 FMU (a ``BuiltFmu``) with these parameter values on the recorded inputs."""
     from controller_fmu import ControllerFmu
 
     c = ControllerFmu(fmu, name, library=library).start(parameters, start_time=float(rec["t"][0]))
@@ -117,7 +117,7 @@ def extract(path: Path, folder: Path) -> Path:
 
 
 def replay_fmi3(fmu3: Fmu3, parameters: Parameters, rec: dict) -> np.ndarray:
-    """(N, 12) outputs of the FMI 3.0 variant with these parameter values on the recorded inputs (arrays set whole)."""
+    """(N, number of outputs) outputs of the FMI 3.0 variant with these parameter values on the recorded inputs (arrays set whole)."""
     c = fmu3.start(parameters, start_time=float(rec["t"][0]))
     in_vr = [c.vars[g.name].valueReference for g in INPUTS]
     out_vr = [c.vars[g.name].valueReference for g in OUTPUTS]

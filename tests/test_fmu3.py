@@ -90,12 +90,12 @@ def test_serialized_state_round_trips_and_refuses_a_changed_byte(built_fmu3):
         s.setFloat64(in_vr, list(u))
         s.doStep(float(t), rec["H"])
     blob = s.serializeFMUState(s.getFMUState())
-    before = s.getFloat64(out_vr, 12)
+    before = s.getFloat64(out_vr, sum(g.size for g in OUTPUTS))
     for t, u in zip(rec["t"][50:80], rec["inputs"][50:80], strict=True):
         s.setFloat64(in_vr, list(u))
         s.doStep(float(t), rec["H"])
     s.setFMUState(s.deserializeFMUState(blob))
-    assert s.getFloat64(out_vr, 12) == before
+    assert s.getFloat64(out_vr, sum(g.size for g in OUTPUTS)) == before
     corrupt = bytearray(blob)
     corrupt[len(corrupt) // 2] ^= 0x40
     with pytest.raises(FMICallException):

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from controller_fmu import ControllerFmu
+from controller_fmu import OUTPUT_GROUPS, ControllerFmu
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Error, fmi2OK, fmi2Warning
 
@@ -18,13 +18,15 @@ from fmu.variables import PARAMETER_RANGES
 
 
 def _outputs_status(fmu: ControllerFmu) -> tuple[int, np.ndarray]:
-    """fmi2GetReal of all 12 outputs through the low layer: (status, values), without fmpy raising."""
+    """fmi2GetReal of every output (the forces and the governor's) through the low layer: (status, values), without fmpy
+    raising."""
     import ctypes
 
-    names = [f"{g}[{i + 1}]" for g, n in (("f", 6), ("u_F", 3), ("u_tau", 3)) for i in range(n)]
-    vr = (ctypes.c_uint * 12)(*[fmu.vr[n] for n in names])
-    values = (ctypes.c_double * 12)()
-    status = fmu.slave.dll.fmi2GetReal(fmu.slave.component, vr, ctypes.c_size_t(12), values)  # bare ctypes: fmpy would raise
+    names = [f"{g}[{i + 1}]" for g, n in OUTPUT_GROUPS.items() for i in range(n)]
+    n = len(names)
+    vr = (ctypes.c_uint * n)(*[fmu.vr[name] for name in names])
+    values = (ctypes.c_double * n)()
+    status = fmu.slave.dll.fmi2GetReal(fmu.slave.component, vr, ctypes.c_size_t(n), values)  # bare ctypes: fmpy would raise
     return int(status), np.array(values)
 
 
@@ -98,7 +100,7 @@ def _log_uniform(rng: np.random.Generator, lower: float, upper: float) -> float:
 
 def test_random_extreme_parameters_and_inputs_never_give_non_finite_outputs_with_ok(built_fmu, home_inputs):
     """200 instances with parameters drawn over their whole ranges (log-uniform) and inputs up to 1e308: every sample either
-    returns fmi2OK with 12 finite outputs or fmi2Error; none gives a NaN or inf with fmi2OK."""
+    returns fmi2OK with finite outputs or fmi2Error; none gives a NaN or inf with fmi2OK."""
     rng = np.random.default_rng(2024)
     md = built_fmu.model_description
     reals = [v.name for v in md.modelVariables if v.causality == "parameter" and v.type == "Real"]
@@ -112,7 +114,9 @@ def test_random_extreme_parameters_and_inputs_never_give_non_finite_outputs_with
         values["T"] = T
         for name in reals:
             group = name.split("[")[0]
-            if group in ("T", "rot.ratio", "anchor.top", "anchor.base") or rng.random() < 0.5:
+            # the geometry and the legs' usable range stay the mechanism's (a random range mostly leaves none: refused at
+            # initialisation, as tests/test_fmu_win64.py's random sets keep it too)
+            if group in ("T", "rot.ratio", "anchor.top", "anchor.base", "ws.length_min", "ws.length_max") or rng.random() < 0.5:
                 continue
             values[name] = _log_uniform(rng, *PARAMETER_RANGES[group])
         track = bool(rng.random() < 0.5)  # the resonators then reach freq.max_ratio sigma_r: the rules hold up to there
@@ -128,7 +132,13 @@ def test_random_extreme_parameters_and_inputs_never_give_non_finite_outputs_with
         fmu.slave.setInteger([fmu.vr["base_twist_source"]], [int(rng.integers(0, 3))])
         fmu.slave.setupExperiment(startTime=0.0)
         fmu.slave.enterInitializationMode()
-        fmu.slave.exitInitializationMode()
+        try:
+            fmu.slave.exitInitializationMode()
+        except FMICallException:  # a combination the FMU refuses at initialisation (e.g. a margin that leaves no leg range)
+            assert fmu.log.messages("logStatusError"), "refused without saying why"
+            errors += 1
+            fmu.free()
+            continue
         fmu.set(home_inputs)
         for k in range(3):
             fmu.set({name: float(rng.choice([-1, 1]) * 10.0 ** rng.uniform(-3, 308)) for name in rng.choice(inputs, 3, replace=False)})

@@ -166,8 +166,7 @@ def test_fmu_agrees_with_the_reference_with_everything_on(built_fmu):
     ctrl = ReferenceController(params)
     worst = 0.0
     for k, x in enumerate(seq):
-        o = ctrl.sample(x)
-        expected = np.concatenate([o.f, o.u_F, o.u_tau])
+        expected = ctrl.sample(x).vector()  # every output, the governor's too
         worst = max(worst, float(np.max(np.abs(fmu[k] - expected) / (np.abs(expected) + 1.0))))
         ctrl.advance()
     assert ctrl.frequency.sigma / params.sigma_r > 1.2  # the estimate did move
