@@ -45,10 +45,9 @@ def _files(tmp: Path) -> tuple[Path, dict[Path, str]]:
     return path, planted
 
 
-def _signal_sweep(path: Path, out: Path, sig: signal.Signals, delays: list[float], group: bool) -> subprocess.CompletedProcess:
-    """Start the sweep in its own session, send ``sig`` after each of ``delays`` (seconds from its stop handlers being in
-    place: the script's first statement) to its process or its process group; its output."""
-    proc = subprocess.Popen(
+def _start_sweep(path: Path, out: Path) -> subprocess.Popen:
+    """The sweep on one worker in its own session (so a signal can go to its whole process group), output piped."""
+    return subprocess.Popen(
         [*SWEEP, str(path), "--out", str(out), "--workers", "1", "--no-progress"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -56,6 +55,12 @@ def _signal_sweep(path: Path, out: Path, sig: signal.Signals, delays: list[float
         env={**os.environ, "PYTHONPATH": str(REPO)},
         start_new_session=True,
     )
+
+
+def _signal_sweep(path: Path, out: Path, sig: signal.Signals, delays: list[float], group: bool) -> subprocess.CompletedProcess:
+    """Start the sweep in its own session, send ``sig`` after each of ``delays`` (seconds from its stop handlers being in
+    place: the script's first statement) to its process or its process group; its output."""
+    proc = _start_sweep(path, out)
     wait_for_stop_handlers(proc)
     start = time.monotonic()
     for d in delays:
@@ -111,14 +116,7 @@ def test_a_second_sigterm_while_stopping_keeps_the_rows_and_writes_results_csv(t
     path, planted = _files(tmp_path)
     out = tmp_path / "runs" / "out"
     # wait for some rows, then two SIGTERMs to the group 0.2 s apart
-    proc = subprocess.Popen(
-        [*SWEEP, str(path), "--out", str(out), "--workers", "1", "--no-progress"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-        start_new_session=True,
-    )
+    proc = _start_sweep(path, out)
     deadline = time.monotonic() + 120
     while _rows(out) < 3 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
