@@ -59,10 +59,8 @@ def remove_stale_extractions() -> None:
 
 
 # FMU variable groups (model.signals, DESIGN.md "Conventions"): base name -> number of elements; inputs in the order of
-# ControllerInputs.vector(), the leg forces required, the wrench outputs used if present
+# ControllerInputs.vector(); of the outputs the leg forces are required, the others used if present
 INPUT_LAYOUT: tuple[tuple[str, int], ...] = tuple((g.name, g.size) for g in INPUTS)
-FORCE_OUTPUT = (OUTPUTS[0].name, OUTPUTS[0].size)
-OPTIONAL_OUTPUTS = tuple((g.name, g.size) for g in OUTPUTS[1:])
 
 
 class FMUController:
@@ -93,16 +91,21 @@ class FMUController:
         self._fmu: FMU2Slave | None = None  # the live instance, between start() and close()
         self.log: deque[str] = deque(maxlen=500)
         self._in_vr = self._vrs([f"{base}[{i}]" for base, n in INPUT_LAYOUT for i in range(1, n + 1)])
-        present = [o for o in OPTIONAL_OUTPUTS if f"{o[0]}[1]" in self._variables]
-        outs = [FORCE_OUTPUT, *present]
-        self._has_wrench = [o[0] for o in present[:2]] == ["u_F", "u_tau"]
-        self._has_governor = len(present) == len(OPTIONAL_OUTPUTS)
-        self._out_vr = self._vrs([f"{base}[{i}]" for base, n in outs for i in range(1, n + 1)])
+        # the outputs the FMU has (the leg forces, then whichever of the optional groups it declares), read into one
+        # ctypes array and copied to their places in the command's vector (model.signals.OUTPUTS' order, NaN where absent)
+        present = [g for g in OUTPUTS[1:] if f"{g.name}[1]" in self._variables]
+        outs = [OUTPUTS[0], *present]
+        self._out_vr = self._vrs([n for g in outs for n in g.names])
+        layout = Command.LAYOUT
+        places = [i for g in outs for i in range(layout[g.attr].start, layout[g.attr].stop)]
+        self._out_places: slice | np.ndarray = (
+            slice(0, len(places)) if places == list(range(len(places))) else np.array(places, dtype=np.intp)
+        )
         self._in_values = (ctypes.c_double * len(self._in_vr))()
         self._out_values = (ctypes.c_double * len(self._out_vr))()
         self._in_view = np.ctypeslib.as_array(self._in_values)
         self._out_view = np.ctypeslib.as_array(self._out_values)
-        self._nan3 = np.full(3, np.nan)
+        self._command = np.full(Command.SIZE, np.nan)
 
     def _vrs(self, names: list[str]) -> ctypes.Array:
         return (ctypes.c_uint * len(names))(*[self._variables[n].valueReference for n in names])
@@ -158,6 +161,8 @@ class FMUController:
             self._call(f"set parameter {name} = {value!r}", lambda: fmu.setReal([v.valueReference], [float(value)]))
 
     def outputs(self, measured: ControllerInputs) -> Command:
+        """Set the inputs and read the outputs (``fmi2SetReal``, ``fmi2GetReal`` on preallocated arrays); the command is a
+        new vector (the NaN of the outputs the FMU lacks kept)."""
         self._in_view[:] = measured.vector()
         c = self._instance("outputs").component
         status = self._set_real(c, self._in_vr, self._n_in, self._in_values)
@@ -166,12 +171,9 @@ class FMUController:
         status = self._get_real(c, self._out_vr, self._n_out, self._out_values)
         if status > 1:
             self._check("fmi2GetReal(outputs)", "fmi2GetReal", status)
-        out = self._out_view.copy()
-        if self._has_governor:  # f, u_F, u_tau, ref_used.p, ref_used.q, ride, workspace (model.signals.OUTPUTS)
-            return Command(out[:6], out[6:9], out[9:12], out[12:15], out[15:19], out[19:21], out[21:22])
-        if self._has_wrench:
-            return Command(out[:6], out[6:9], out[9:12])
-        return Command(out[:6], self._nan3, self._nan3)
+        command = self._command.copy()
+        command[self._out_places] = self._out_view
+        return Command.of_vector(command)
 
     def read_reals(self, names: list[str]) -> np.ndarray:
         """The live instance's values of the Real variables ``names``, through its ``fmi2GetReal``."""

@@ -30,7 +30,18 @@ import numpy as np
 
 from model import kinematics as kin
 from model.plant import Plant, PlantInputError
-from model.signals import ControllerInputs, PlantOutputs
+from model.signals import (
+    INPUT_SIZE,
+    INPUTS,
+    OUTPUT_SIZE,
+    OUTPUTS,
+    PLANT_TO_INPUTS,
+    ControllerInputs,
+    PlantOutputs,
+    Segment,
+    SignalRecord,
+    record_layout,
+)
 
 __all__ = [
     "RUN_STOPPING_ERRORS",
@@ -84,30 +95,39 @@ def advance(controller: Controller, t: float, H: float) -> None:
 
 
 # ---- what flows between controller and plant (the inputs, ControllerInputs, and PlantOutputs live in model.signals) ----
-@dataclass(frozen=True)
-class Command:
-    """Controller outputs: leg forces [N]; u_F [N] (world) and u_tau [N m] (body) when the controller reports them (else NaN);
-    the workspace governor's outputs (model.signals: ``ref_used.p`` [m], ``ref_used.q``, ``ride``, ``workspace``) when it has one."""
+class Command(SignalRecord):
+    """Controller outputs, one vector in :data:`model.signals.OUTPUTS`' order: leg forces ``f`` [N]; ``u_F`` [N] (world) and
+    ``u_tau`` [N m] (body) when the controller reports them (else NaN); the workspace governor's outputs (model.signals:
+    ``ref_used_p`` [m], ``ref_used_q``, ``ride``, ``workspace``) when it has one (else NaN). ``Command(f, u_F, u_tau, ...)``
+    builds one (the fields after ``f`` default to NaN); :meth:`of_vector` wraps a controller's own vector."""
 
-    f: np.ndarray
-    u_F: np.ndarray
-    u_tau: np.ndarray
-    ref_used_p: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
-    ref_used_q: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
-    ride: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
-    workspace: np.ndarray = field(default_factory=lambda: np.full(1, np.nan))
+    __slots__ = ()
+    LAYOUT = record_layout(tuple((g.attr, g.size) for g in OUTPUTS))
+    SIZE = OUTPUT_SIZE
+
+    f = Segment()
+    u_F = Segment()
+    u_tau = Segment()
+    ref_used_p = Segment()
+    ref_used_q = Segment()
+    ride = Segment()
+    workspace = Segment()
+
+    @classmethod
+    def _defaults(cls) -> dict[str, object]:
+        return {name: np.full(part.stop - part.start, np.nan) for name, part in cls.LAYOUT.items() if name != "f"}
 
 
-@dataclass(frozen=True)
 class StepSample:
-    """What the observer sees at ``t_k``: plant outputs, the measured inputs, the command, the force applied over the step."""
+    """What the observer sees at ``t_k``: plant outputs, the measured inputs, the command, the force applied over the step.
 
-    k: int
-    t: float
-    plant: PlantOutputs
-    measured: ControllerInputs
-    command: Command
-    applied: np.ndarray
+    Valid during the observer's call only: the measured inputs and the command are views of buffers the next step
+    overwrites (an observer keeps copies of what it needs)."""
+
+    __slots__ = ("applied", "command", "k", "measured", "plant", "t")
+
+    def __init__(self, k: int, t: float, plant: PlantOutputs, measured: ControllerInputs, command: Command, applied: np.ndarray) -> None:
+        self.k, self.t, self.plant, self.measured, self.command, self.applied = k, t, plant, measured, command, applied
 
 
 class Controller(Protocol):
@@ -165,35 +185,44 @@ class MeasurementChannel:
         self.delay_steps = int(delay_steps)
         self.noise = noise or NoiseLevels()
         self._rng = np.random.default_rng(seed)
-        self._buffer: deque[ControllerInputs] = deque(maxlen=self.delay_steps + 1)
+        self._buffer: deque[np.ndarray] = deque(maxlen=self.delay_steps + 1)
 
     def __call__(self, m: ControllerInputs) -> ControllerInputs:
+        if not self.delay_steps and not self.noise.any:
+            return m
+        v = m.vector().copy()  # the caller's vector is overwritten next step (the master's buffer)
         if not self._buffer:
-            self._buffer.extend([m] * (self.delay_steps + 1))
+            self._buffer.extend([v] * (self.delay_steps + 1))
         else:
-            self._buffer.append(m)
+            self._buffer.append(v)
         out = self._buffer[0]
-        return self._noisy(out) if self.noise.any else out
+        return self._noisy(out) if self.noise.any else ControllerInputs.of_vector(out)
 
-    def _noisy(self, m: ControllerInputs) -> ControllerInputs:
-        n, rng = self.noise, self._rng
+    def _noisy(self, v: np.ndarray) -> ControllerInputs:
+        """The inputs with each plant group's noise added, group by group in table order (the generator's draws in that order)."""
+        n, rng, x = self.noise, self._rng, v.copy()
+        for attr, level in _NOISE_LEVELS:
+            sigma = getattr(n, level)
+            if sigma > 0:
+                part = ControllerInputs.LAYOUT[attr]
+                x[part] = _perturb_rotation(x[part], sigma, rng) if attr in _ROTATIONS else x[part] + rng.normal(0.0, sigma, x[part].shape)
+        return ControllerInputs.of_vector(x)
 
-        def jitter(x: np.ndarray, s: float) -> np.ndarray:
-            return x + rng.normal(0.0, s, x.shape) if s > 0 else x
 
-        return ControllerInputs(
-            top_p=jitter(m.top_p, n.top_position_m),
-            top_q=_perturb_rotation(m.top_q, n.top_rotation_rad, rng) if n.top_rotation_rad > 0 else m.top_q,
-            top_v=jitter(m.top_v, n.top_velocity_m_s),
-            top_omega=jitter(m.top_omega, n.top_angular_velocity_rad_s),
-            base_p=jitter(m.base_p, n.base_position_m),
-            base_q=_perturb_rotation(m.base_q, n.base_rotation_rad, rng) if n.base_rotation_rad > 0 else m.base_q,
-            base_v=jitter(m.base_v, n.base_velocity_m_s),
-            base_omega=jitter(m.base_omega, n.base_angular_velocity_rad_s),
-            base_a=jitter(m.base_a, n.base_acceleration_m_s2),
-            base_omega_dot=jitter(m.base_omega_dot, n.base_angular_acceleration_rad_s2),
-            ref_p=m.ref_p,
-        )
+_NOISE_LEVELS = (
+    ("top_p", "top_position_m"),
+    ("top_q", "top_rotation_rad"),
+    ("top_v", "top_velocity_m_s"),
+    ("top_omega", "top_angular_velocity_rad_s"),
+    ("base_p", "base_position_m"),
+    ("base_q", "base_rotation_rad"),
+    ("base_v", "base_velocity_m_s"),
+    ("base_omega", "base_angular_velocity_rad_s"),
+    ("base_a", "base_acceleration_m_s2"),
+    ("base_omega_dot", "base_angular_acceleration_rad_s2"),
+)
+"""(input, its NoiseLevels field), in the inputs' table order."""
+_ROTATIONS = {g.attr for g in INPUTS if g.quaternion}
 
 
 class ActuatorLag:
@@ -229,13 +258,13 @@ class ZeroForces:
     ``plant.lock_legs``; a locked plant ignores the forces), so this only keeps the loop's shape."""
 
     def __init__(self) -> None:
-        self._nan3 = np.full(3, np.nan)
+        self._command = Command(np.zeros(6))
 
     def start(self, t0: float) -> None:
         pass
 
     def outputs(self, measured: ControllerInputs) -> Command:
-        return Command(np.zeros(6), self._nan3, self._nan3)
+        return self._command
 
     def advance(self, t: float, H: float) -> None:
         pass
@@ -309,7 +338,11 @@ def run_cosimulation(
     before every step: a string (e.g. ``"stopped by SIGTERM"``) stops the loop there with that reason.
     """
     H, t0 = settings.H, settings.t0
-    ref = np.asarray(settings.ref_p, dtype=float)
+    # the controller's inputs in one preallocated vector: the plant's part copied in each step (one slice), the reference once
+    inputs = np.empty(INPUT_SIZE)
+    inputs[PLANT_TO_INPUTS.reference] = np.asarray(settings.ref_p, dtype=float)
+    source, target = PLANT_TO_INPUTS.source, PLANT_TO_INPUTS.target
+    sensed = ControllerInputs.of_vector(inputs)
     channel = MeasurementChannel(settings.measurement_delay_steps, settings.noise, settings.noise_seed)
     lag = ActuatorLag(settings.actuator_time_constant)
     timings = {"plant": 0.0, "controller": 0.0, "recording": 0.0}
@@ -327,7 +360,8 @@ def run_cosimulation(
             a = clock()
             y = plant.outputs()
             b = clock()
-            measured = channel(ControllerInputs.from_plant(y, ref))
+            inputs[target] = y.vector()[source]
+            measured = channel(sensed)
             command = controller.outputs(measured)
             applied = lag(command.f, H)
             c = clock()

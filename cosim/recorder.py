@@ -28,7 +28,8 @@ from typing import Any, BinaryIO, Protocol, TypeVar
 
 import numpy as np
 
-from cosim.master import StepSample
+from cosim.master import Command, StepSample
+from model.signals import PlantOutputs
 
 __all__ = [
     "CHANNEL_WIDTHS",
@@ -338,39 +339,51 @@ CHANNEL_WIDTHS = {
 """Columns of each :class:`RunRecord` channel (0: a scalar per row)."""
 
 
+_PLANT = slice(1, 1 + PlantOutputs.SIZE)
+_COMMAND = slice(_PLANT.stop, _PLANT.stop + Command.SIZE)
+_APPLIED = slice(_COMMAND.stop, _COMMAND.stop + 6)
+_ROW_SIZE = _APPLIED.stop
+"""a :class:`Recorder` row: the master's t, the plant's vector (:data:`model.signals.PLANT_FIELDS`), the command's
+(:data:`model.signals.OUTPUTS`), the applied forces."""
+
+
+def _columns() -> dict[str, int | slice]:
+    """Where each :class:`RunRecord` channel sits in a :class:`Recorder` row (an index for a scalar channel)."""
+
+    def place(part: slice, offset: int, width: int) -> int | slice:
+        return part.start + offset if width == 0 else slice(part.start + offset, part.stop + offset)
+
+    out: dict[str, int | slice] = {"t": 0, "f_applied": _APPLIED}
+    for name, width in CHANNEL_WIDTHS.items():
+        if name in out:
+            continue
+        if name in PlantOutputs.LAYOUT:
+            out[name] = place(PlantOutputs.LAYOUT[name], _PLANT.start, width)
+        else:
+            out[name] = place(Command.LAYOUT["f" if name == "f_cmd" else name], _COMMAND.start, width)
+    return out
+
+
+_COLUMNS = _columns()
+
+
 class Recorder:
-    """Observer for the master loop: stores every :class:`StepSample` (up to ``capacity`` rows)."""
+    """Observer for the master loop: stores every :class:`StepSample` (up to ``capacity`` rows) as one row of a
+    preallocated array (the plant's, the command's and the applied forces' vectors copied in: a few slice copies a step)."""
 
     def __init__(self, capacity: int) -> None:
         self._n = 0
-        self._a = {name: np.full((capacity, w) if w else capacity, np.nan) for name, w in CHANNEL_WIDTHS.items()}
+        self._rows = np.full((capacity, _ROW_SIZE), np.nan)
 
     def __call__(self, s: StepSample) -> None:
-        a, i, y = self._a, self._n, s.plant
-        a["t"][i] = s.t
-        a["base_p"][i] = y.base_p
-        a["base_q"][i] = y.base_q
-        a["top_p"][i] = y.top_p
-        a["top_q"][i] = y.top_q
-        a["top_v"][i] = y.top_v
-        a["top_omega"][i] = y.top_omega
-        a["leg_lengths"][i] = y.leg_lengths
-        a["leg_rates"][i] = y.leg_rates
-        a["f_cmd"][i] = s.command.f
-        a["f_applied"][i] = s.applied
-        a["u_F"][i] = s.command.u_F
-        a["u_tau"][i] = s.command.u_tau
-        a["closure_residual"][i] = y.closure_residual
-        a["jacobian_cond"][i] = y.jacobian_cond
-        a["end_stop_hits"][i] = y.end_stop_hits
-        a["deck_wrench"][i] = y.deck_wrench
-        a["energy"][i] = y.energy
-        a["ref_used_p"][i] = s.command.ref_used_p
-        a["ref_used_q"][i] = s.command.ref_used_q
-        a["ride"][i] = s.command.ride
-        a["workspace"][i] = s.command.workspace[0]
-        self._n = i + 1
+        row = self._rows[self._n]
+        row[0] = s.t
+        row[_PLANT] = s.plant.vector()
+        row[_COMMAND] = s.command.vector()
+        row[_APPLIED] = s.applied
+        self._n += 1
 
     def record(self) -> RunRecord:
         """The rows recorded so far (copies)."""
-        return RunRecord(**{f.name: self._a[f.name][: self._n].copy() for f in fields(RunRecord)})
+        rows = self._rows[: self._n]
+        return RunRecord(**{f.name: rows[:, _COLUMNS[f.name]].copy() for f in fields(RunRecord)})

@@ -21,7 +21,7 @@ from model.integrators import Tableau
 from model.parameters import StewartParameters
 from model.payload import payload_fraction
 
-__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "body_vector", "body_vectors", "node_row"]
+__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "base_part", "body_vector", "body_vectors", "node_row"]
 
 NODE_SIZE = 20
 """numbers per node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
@@ -74,7 +74,7 @@ class NodeGrid:
         self.fractions = np.array(fractions).reshape(-1)
         self.rows_per_substep = method.stages + 1
         self._batches: dict[int, np.ndarray] = {}
-        self._twists = np.zeros((0, 6))  # start_twist()'s of the batch in _batches
+        self._bases = np.zeros((0, 12))  # start_base()'s of the batch in _batches
 
     def time(self, k: int) -> float:
         """[s] the grid's time at step k."""
@@ -93,16 +93,20 @@ class NodeGrid:
             rows[..., 19] = payload_shares(self.params, times)
             rows.setflags(write=False)
             self._batches[batch] = rows
-            starts = rows[:, 0]  # each step's first row: its base twist for the outputs, for the whole batch at once
-            self._twists = np.concatenate((starts[:, 7:10], body_vectors(starts[:, 3:7], starts[:, 10:13])), axis=1)
-            self._twists.setflags(write=False)
+            starts = rows[:, 0]  # each step's first row: its base twist and acceleration for the outputs, the batch at once
+            quat = starts[:, 3:7]
+            self._bases = np.concatenate(
+                (starts[:, 7:10], body_vectors(quat, starts[:, 10:13]), starts[:, 13:16], body_vectors(quat, starts[:, 16:19])), axis=1
+            )
+            self._bases.setflags(write=False)
         return rows[i]
 
-    def start_twist(self, k: int) -> np.ndarray:
-        """The base's twist at the grid's time of step k: world velocity and body angular velocity, ``row[7:10]`` and
-        ``body_vector(row[3:7], row[10:13])`` of :meth:`start` (the same bits, evaluated for a batch at once; read-only)."""
+    def start_base(self, k: int) -> np.ndarray:
+        """The base's twist and acceleration at the grid's time of step k, :func:`base_part` of :meth:`start` (the same bits,
+        evaluated for a batch at once; read-only): world velocity, body angular velocity, world acceleration, body angular
+        acceleration."""
         self.block(k)
-        return self._twists[k % BATCH_STEPS]
+        return self._bases[k % BATCH_STEPS]
 
     def start(self, k: int) -> np.ndarray:
         """The row at the grid's time of step k (the first node of that step)."""
@@ -122,6 +126,13 @@ def body_vectors(quat: np.ndarray, x: np.ndarray) -> np.ndarray:
     u0, u1, u2 = -a, -b, -c
     t0, t1, t2 = 2.0 * (u1 * x2 - u2 * x1), 2.0 * (u2 * x0 - u0 * x2), 2.0 * (u0 * x1 - u1 * x0)
     return np.stack((x0 + w * t0 + u1 * t2 - u2 * t1, x1 + w * t1 + u2 * t0 - u0 * t2, x2 + w * t2 + u0 * t1 - u1 * t0), axis=1)
+
+
+def base_part(row: np.ndarray) -> np.ndarray:
+    """The base's twist and acceleration of a node row as the plant reports them (12 numbers): world velocity
+    ``row[7:10]``, body angular velocity, world acceleration ``row[13:16]``, body angular acceleration."""
+    quat = row[3:7]
+    return np.concatenate((row[7:10], body_vector(quat, row[10:13]), row[13:16], body_vector(quat, row[16:19])))
 
 
 def body_vector(quat: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -34,7 +34,7 @@ from model import end_stops
 from model import kinematics as kin
 from model.backend import BACKENDS, choose_backend
 from model.base_motion import BaseMotion, PaperWaves
-from model.base_nodes import BaseNode, NodeGrid, body_vector, node_row
+from model.base_nodes import BaseNode, NodeGrid, base_part, node_row
 from model.compiled_stepper import CompiledStepper
 from model.integrators import TABLEAUX, Tableau, lie_rk_step, tableau
 from model.mechanism import Mechanism
@@ -42,7 +42,7 @@ from model.parameters import StewartParameters
 from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, check_forces, check_step, split_step
 from model.plant_state import assemble, carried_twist, holding_forces, stop_legs
 from model.scale import jacobian_condition
-from model.signals import PlantOutputs
+from model.signals import PLANT_FIELDS, PlantOutputs
 
 __all__ = ["BACKENDS", "BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]
 
@@ -55,6 +55,30 @@ BAUMGARTE_STEPS_RATE = 0.2
 INTEGRATORS = tuple(TABLEAUX)
 LegForceHook = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """``hook(t, leg_lengths, leg_rates) -> extra leg forces [N]``, evaluated at every dynamics evaluation."""
+
+
+def _run(first: str, last: str) -> slice:
+    """The plant vector's part from field ``first`` to field ``last`` (both included)."""
+    layout = PlantOutputs.LAYOUT
+    return slice(layout[first].start, layout[last].stop)
+
+
+# where the compiled evaluation's numbers go in the plant's vector: the poses, then the wrench to the leg rates, each one
+# run in the same order on both sides (checked here, so a reordered table fails at import rather than mislabels a column)
+_POSES, _EVAL_POSES = _run("top_p", "base_q"), slice(cs.POSE[0].start, cs.POSE[-1].stop)
+_REST, _EVAL_REST = _run("deck_wrench", "leg_rates"), slice(cs.WRENCH.start, cs.OUTPUT_SIZE + 12)
+_REST_SCALARS, _EVAL_REST_SCALARS = _run("deck_wrench", "jacobian_cond"), slice(cs.WRENCH.start, cs.COND + 1)
+_BASE, _LEGS, _RATES = _run("base_v", "base_omega_dot"), _run("leg_lengths", "leg_lengths"), _run("leg_rates", "leg_rates")
+_STOPS = _run("end_stop", "end_stop_hits")
+if (
+    [PlantOutputs.LAYOUT[n].stop - PlantOutputs.LAYOUT[n].start for n in ("top_p", "top_q", "top_v", "top_omega", "base_p", "base_q")]
+    != [x.stop - x.start for x in cs.POSE]
+    or [n for n, _ in PLANT_FIELDS].index("deck_wrench") + 3 != [n for n, _ in PLANT_FIELDS].index("jacobian_cond")
+    or (cs.WRENCH.stop, cs.GAP + 1, cs.ENERGY + 1) != (cs.GAP, cs.ENERGY, cs.COND)
+    or _POSES.stop - _POSES.start != _EVAL_POSES.stop - _EVAL_POSES.start
+    or _REST.stop - _REST.start != _EVAL_REST.stop - _EVAL_REST.start
+):
+    raise ImportError("model.multibody: the compiled evaluation's order differs from model.signals.PLANT_FIELDS")
 
 
 class MultibodyPlant:
@@ -171,10 +195,10 @@ class MultibodyPlant:
     # ---- Plant interface ------------------------------------------------------------
     def step(self, forces: np.ndarray, H: float) -> None:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
-        self._forces = check_forces(forces).copy()
-        H = check_step(H)
+        self._forces = check_forces(np.array(forces, dtype=float))  # a copy: the caller may reuse its array
         grid = self._grid
-        if grid is None or H != grid.H:
+        if grid is None or H != grid.H:  # the step checked once per grid (a NaN or a non-number differs from every H)
+            H = check_step(H)
             n, _ = split_step(H, self.substep)
             self._t0, self._k = self.t, 0
             grid = self._grid = NodeGrid(self.base_motion, self.params, self.method, self._t0, H, n)
@@ -262,50 +286,58 @@ class MultibodyPlant:
         self._stops.update(self._l0 + self.q[self.free.prismatic_q])
 
     def outputs(self) -> PlantOutputs:
-        """The plant's outputs at t (on the compiled backend from the evaluation the last step ended with, if still valid)."""
-        grid, row = self._grid, self._row()
-        # the base's twist (world v, body omega): the grid's, evaluated for a batch of steps at once (the same bits)
-        twist = grid.start_twist(self._k).copy() if grid is not None else np.concatenate((row[7:10], body_vector(row[3:7], row[10:13])))
-        if self._stepper is not None:
-            if self._evaluated is None:
-                self._evaluated = self._stepper.evaluate(*self._active(), self._held_forces(), row)
-            o = self._evaluated.copy()  # the outputs' arrays are views of o: a caller writing one leaves the cache intact
-            p_T, q_T, v_T, omega_T, p_B, q_B = map(o.__getitem__, cs.POSE)
-            wrench, (gap, energy, cond) = o[cs.WRENCH], o[cs.GAP : cs.COND + 1].tolist()
-            legs: tuple[np.ndarray, np.ndarray]
-            if self._locked is None:
-                legs = o[cs.OUTPUT_SIZE : cs.OUTPUT_SIZE + 6], o[cs.OUTPUT_SIZE + 6 : cs.OUTPUT_SIZE + 12]
-            else:
-                legs = self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v].copy()
+        """The plant's outputs at t (on the compiled backend from the evaluation the last step ended with, if still valid):
+        one new vector, filled by slices (:data:`model.signals.PLANT_FIELDS`)."""
+        stepper, grid = self._stepper, self._grid
+        if stepper is None:
+            return self._outputs_python()
+        y = np.empty(PlantOutputs.SIZE)
+        o = self._evaluated
+        if o is None or grid is None:
+            row = self._row()
+            if o is None:
+                o = self._evaluated = stepper.evaluate(*self._active(), self._held_forces(), row)
+            y[_BASE] = base_part(row)
         else:
-            node, mech = BaseNode(row, self.params.gravity), self.mechanism
-            q, v = self._active()
-            a = mech.acceleration(node, q, v, self._tau(mech, self.t, q, v, self._forces))
-            gap = mech.closure_gap()
-            wrench, energy = mech.deck_wrench(node, q, v, a), mech.energy(node, q, v)
-            p_T, q_T, v_T, omega_T = mech.top_world(node, q, v)
-            base = node.kinematics
-            cond = jacobian_condition(kin.top_jacobian(self.params, p_T, q_T, base.p, base.q), self.params)
-            p_B, q_B = row[0:3].copy(), row[3:7].copy()
-            legs = self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v].copy()
+            y[_BASE] = grid.start_base(self._k)  # the grid's, evaluated for a batch of steps at once (the same bits)
+        y[0] = self.t
+        y[_POSES] = o[_EVAL_POSES]
+        if self._locked is None:
+            y[_REST] = o[_EVAL_REST]
+        else:
+            y[_REST_SCALARS] = o[_EVAL_REST_SCALARS]
+            y[_LEGS] = self._l0 + self.q[self.free.prismatic_q]
+            y[_RATES] = self.v[self.free.prismatic_v]
+        y[_STOPS] = self._stops.outputs
+        return PlantOutputs.of_vector(y)
+
+    def _outputs_python(self) -> PlantOutputs:
+        """outputs() on the Python backend: one solve at the current state for the deck wrench."""
+        row = self._row()
+        node, mech = BaseNode(row, self.params.gravity), self.mechanism
+        q, v = self._active()
+        a = mech.acceleration(node, q, v, self._tau(mech, self.t, q, v, self._forces))
+        wrench, energy = mech.deck_wrench(node, q, v, a), mech.energy(node, q, v)
+        p_T, q_T, v_T, omega_T = mech.top_world(node, q, v)
+        base = node.kinematics
+        cond = jacobian_condition(kin.top_jacobian(self.params, p_T, q_T, base.p, base.q), self.params)
+        twist_and_acceleration = base_part(row)
         return PlantOutputs(
             self.t,
             p_T,
             q_T,
             v_T,
             omega_T,
-            p_B,
-            q_B,
-            twist[:3],
-            twist[3:],
-            row[13:16].copy(),  # the deck's acceleration (world) and angular acceleration (body)
-            body_vector(row[3:7], row[16:19]),
-            *legs,
-            closure_residual=float(gap),
+            row[0:3],
+            row[3:7],
+            *np.split(twist_and_acceleration, 4),
             deck_wrench=wrench,
+            closure_residual=float(mech.closure_gap()),
             energy=float(energy),
             jacobian_cond=float(cond),
-            end_stop=self._stops.active.copy(),
+            leg_lengths=self._l0 + self.q[self.free.prismatic_q],
+            leg_rates=self.v[self.free.prismatic_v],
+            end_stop=self._stops.active,
             end_stop_hits=self._stops.hits,
         )
 

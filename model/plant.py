@@ -90,6 +90,8 @@ class EndStopMonitor:
         self._now = [False] * 6
         self.active = np.zeros(6, dtype=bool)
         self.hits = 0
+        self.outputs = np.zeros(7)
+        """the flags (1.0 on a stop) then the count, as the plant's outputs hold them (:data:`model.signals.PLANT_FIELDS`)."""
 
     @property
     def any_active(self) -> bool:
@@ -104,3 +106,4 @@ class EndStopMonitor:
             self.hits += sum(1 for a, b in zip(now, before, strict=True) if a and not b)
             self._now = now
             self.active = np.array(now)
+            self.outputs = np.array([*now, self.hits], dtype=float)

@@ -12,8 +12,8 @@ struct member and the controller code that uses it).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-from typing import Literal
+from dataclasses import dataclass
+from typing import ClassVar, Literal, TypeVar, overload
 
 import numpy as np
 
@@ -23,10 +23,20 @@ __all__ = [
     "INPUTS",
     "INPUT_SIZE",
     "OUTPUTS",
+    "OUTPUT_SIZE",
+    "PLANT_FIELDS",
+    "PLANT_TO_INPUTS",
     "ControllerInputs",
+    "CountSegment",
+    "FlagSegment",
+    "FloatSegment",
+    "InputMap",
     "PlantOutputs",
+    "Segment",
     "SignalGroup",
+    "SignalRecord",
     "home_inputs",
+    "record_layout",
 ]
 
 StartSource = Literal["home", "zero", "identity"]
@@ -111,79 +121,254 @@ OUTPUTS: tuple[SignalGroup, ...] = (
 """The FMU's outputs in value-reference order; ``f`` is the one a controller must have."""
 
 INPUT_SIZE = sum(g.size for g in INPUTS)
+OUTPUT_SIZE = sum(g.size for g in OUTPUTS)
 
 
-@dataclass(frozen=True)
-class PlantOutputs:
-    """What a plant reports at time t. Vectors in the world frame unless stated.
+PLANT_FIELDS: tuple[tuple[str, int], ...] = (
+    ("t", 1),
+    ("top_p", 3),
+    ("top_q", 4),
+    ("top_v", 3),
+    ("top_omega", 3),
+    ("base_p", 3),
+    ("base_q", 4),
+    ("base_v", 3),
+    ("base_omega", 3),
+    ("base_a", 3),
+    ("base_omega_dot", 3),
+    ("deck_wrench", 6),
+    ("closure_residual", 1),
+    ("energy", 1),
+    ("jacobian_cond", 1),
+    ("leg_lengths", 6),
+    ("leg_rates", 6),
+    ("end_stop", 6),
+    ("end_stop_hits", 1),
+)
+"""The plant's outputs as one vector: (name, size) in order. The plant-sourced controller inputs (top.p ... base.omega_dot)
+are one contiguous run of it in :data:`INPUTS`' order, so the master copies them in one slice; the compiled plant's
+evaluation (:mod:`model.compiled_stepper`) gives the top and base poses, then the wrench to the leg rates, in this order."""
+
+
+def record_layout(names_sizes: tuple[tuple[str, int], ...]) -> dict[str, slice]:
+    """Each name's slice of a vector holding the named parts (name, size) one after the other."""
+    out, at = {}, 0
+    for name, size in names_sizes:
+        out[name] = slice(at, at + size)
+        at += size
+    return out
+
+
+class SignalRecord:
+    """Named parts of one float vector (:attr:`LAYOUT`: name -> slice), read through :class:`Segment` descriptors.
+
+    ``Record(*values, **named)`` builds the vector from the parts in layout order (a copy); :meth:`of_vector` wraps an
+    existing vector without copying (what the step path does: one array a step, no per-field objects).
+    """
+
+    __slots__ = ("_v",)
+    LAYOUT: ClassVar[dict[str, slice]] = {}
+    SIZE: ClassVar[int] = 0
+
+    def __init__(self, *values: object, **named: object) -> None:
+        names = list(self.LAYOUT)
+        if len(values) > len(names):
+            raise TypeError(f"{type(self).__name__}: {len(values)} values for {len(names)} fields")
+        given = dict(zip(names, values, strict=False))
+        for name, value in named.items():
+            if name not in self.LAYOUT:
+                raise TypeError(f"{type(self).__name__}: no field {name!r}")
+            if name in given:
+                raise TypeError(f"{type(self).__name__}: field {name!r} given twice")
+            given[name] = value
+        missing = [n for n in names if n not in given and n not in self._defaults()]
+        if missing:
+            raise TypeError(f"{type(self).__name__}: missing field(s) {missing}")
+        v = np.empty(self.SIZE)
+        for name, part in self.LAYOUT.items():
+            value = given[name] if name in given else self._defaults()[name]
+            v[part] = np.asarray(value, dtype=float).reshape(part.stop - part.start)
+        self._v = v
+
+    @classmethod
+    def _defaults(cls) -> dict[str, object]:
+        return {}
+
+    @classmethod
+    def of_vector(cls: type[RecordT], vector: np.ndarray) -> RecordT:
+        """A record on ``vector`` (float, :attr:`SIZE` numbers), not copied: its fields are views of it."""
+        out = cls.__new__(cls)
+        out._v = vector
+        return out
+
+    def vector(self) -> np.ndarray:
+        """The record's own vector in layout order (not a copy: do not write it)."""
+        return self._v
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({', '.join(f'{n}={getattr(self, n)!r}' for n in self.LAYOUT)})"
+
+
+RecordT = TypeVar("RecordT", bound=SignalRecord)
+
+
+class Segment:
+    """A field of a :class:`SignalRecord`, named by the attribute it is bound to: a view of its part of the vector
+    (subclasses: a float, an int, bool flags)."""
+
+    def __init__(self) -> None:
+        self.part = slice(0)
+        self.index = 0
+
+    def __set_name__(self, owner: type[SignalRecord], name: str) -> None:
+        if name not in owner.LAYOUT:
+            raise TypeError(f"{owner.__name__}.{name}: not in its layout")
+        self.part = owner.LAYOUT[name]
+        self.index = self.part.start
+
+    @overload
+    def __get__(self, obj: None, owner: type) -> Segment: ...
+    @overload
+    def __get__(self, obj: SignalRecord, owner: type) -> np.ndarray: ...
+    def __get__(self, obj: SignalRecord | None, owner: type) -> Segment | np.ndarray:
+        return self if obj is None else obj._v[self.part]
+
+
+class FloatSegment(Segment):
+    """A one-number field read as a float."""
+
+    @overload  # type: ignore[override]
+    def __get__(self, obj: None, owner: type) -> Segment: ...
+    @overload
+    def __get__(self, obj: SignalRecord, owner: type) -> float: ...
+    def __get__(self, obj: SignalRecord | None, owner: type) -> Segment | float:
+        return self if obj is None else float(obj._v[self.index])
+
+
+class CountSegment(Segment):
+    """A one-number field read as an int."""
+
+    @overload  # type: ignore[override]
+    def __get__(self, obj: None, owner: type) -> Segment: ...
+    @overload
+    def __get__(self, obj: SignalRecord, owner: type) -> int: ...
+    def __get__(self, obj: SignalRecord | None, owner: type) -> Segment | int:
+        return self if obj is None else int(obj._v[self.index])
+
+
+class FlagSegment(Segment):
+    """A field of flags (stored 0 or 1) read as a new bool array."""
+
+    def __get__(self, obj: SignalRecord | None, owner: type) -> Segment | np.ndarray:  # type: ignore[override]
+        return self if obj is None else obj._v[self.part] != 0.0
+
+
+class PlantOutputs(SignalRecord):
+    """What a plant reports at time t. Vectors in the world frame unless stated; one vector (:data:`PLANT_FIELDS`).
 
     top_q and base_q are scalar-first; top_omega is in the top's body frame, base_omega and base_omega_dot
     in the base's (base_v and base_a are world);
     deck_wrench is ``[F; tau]`` exerted by the mechanism on the deck, torque about the
     base origin; end_stop marks legs beyond +-stroke now; end_stop_hits counts entries
     into an end stop since the start; closure_residual [m] is the largest loop-closure
-    gap (0 on the rigid plant, whose legs are ideal).
+    gap (0 on the rigid plant, whose legs are ideal); jacobian_cond the 2-norm condition number of the dimensionless
+    J_T (:mod:`model.scale`).
     """
 
-    t: float
-    top_p: np.ndarray
-    top_q: np.ndarray
-    top_v: np.ndarray
-    top_omega: np.ndarray
-    base_p: np.ndarray
-    base_q: np.ndarray
-    base_v: np.ndarray
-    base_omega: np.ndarray
-    base_a: np.ndarray
-    base_omega_dot: np.ndarray
-    leg_lengths: np.ndarray
-    leg_rates: np.ndarray
-    closure_residual: float
-    deck_wrench: np.ndarray
-    energy: float
-    jacobian_cond: float  # 2-norm condition number of the dimensionless J_T (model.scale)
-    end_stop: np.ndarray
-    end_stop_hits: int
+    __slots__ = ()
+    LAYOUT = record_layout(PLANT_FIELDS)
+    SIZE = sum(size for _, size in PLANT_FIELDS)
+
+    t = FloatSegment()
+    top_p = Segment()
+    top_q = Segment()
+    top_v = Segment()
+    top_omega = Segment()
+    base_p = Segment()
+    base_q = Segment()
+    base_v = Segment()
+    base_omega = Segment()
+    base_a = Segment()
+    base_omega_dot = Segment()
+    deck_wrench = Segment()
+    closure_residual = FloatSegment()
+    energy = FloatSegment()
+    jacobian_cond = FloatSegment()
+    leg_lengths = Segment()
+    leg_rates = Segment()
+    end_stop = FlagSegment()
+    end_stop_hits = CountSegment()
 
 
-@dataclass(frozen=True)
-class ControllerInputs:
-    """What a controller is given at a sample instant: one attribute per group of :data:`INPUTS`, in its order.
+class ControllerInputs(SignalRecord):
+    """What a controller is given at a sample instant: one attribute per group of :data:`INPUTS`, in its order (one vector,
+    the FMU's value-reference order).
 
     The plant's top and base pose (world, scalar-first q), the top's and the base's twist (v world,
     omega body), the base's acceleration (a world, omega_dot body) and the reference position: top_p [m], top_q, top_v [m/s],
     top_omega [rad/s], base_p [m], base_q, base_v [m/s], base_omega [rad/s], base_a [m/s^2], base_omega_dot [rad/s^2], ref_p [m].
     """
 
-    top_p: np.ndarray
-    top_q: np.ndarray
-    top_v: np.ndarray
-    top_omega: np.ndarray
-    base_p: np.ndarray
-    base_q: np.ndarray
-    base_v: np.ndarray
-    base_omega: np.ndarray
-    base_a: np.ndarray
-    base_omega_dot: np.ndarray
-    ref_p: np.ndarray
+    __slots__ = ()
+    LAYOUT = record_layout(tuple((g.attr, g.size) for g in INPUTS))
+    SIZE = INPUT_SIZE
+
+    top_p = Segment()
+    top_q = Segment()
+    top_v = Segment()
+    top_omega = Segment()
+    base_p = Segment()
+    base_q = Segment()
+    base_v = Segment()
+    base_omega = Segment()
+    base_a = Segment()
+    base_omega_dot = Segment()
+    ref_p = Segment()
 
     @classmethod
     def from_plant(cls, y: PlantOutputs, ref_p: np.ndarray) -> ControllerInputs:
         """The plant's outputs of the same names, and the reference."""
-        return cls(*[ref_p if from_reference else getattr(y, attr) for attr, from_reference in _FROM_PLANT])
+        v = np.empty(INPUT_SIZE)
+        PLANT_TO_INPUTS.copy(y.vector(), v)
+        v[PLANT_TO_INPUTS.reference] = ref_p
+        return cls.of_vector(v)
 
     @classmethod
     def from_groups(cls, values: dict[str, np.ndarray]) -> ControllerInputs:
         """From FMI group names (``{"top.p": ..., ...}``), every group given."""
-        return cls(**{g.attr: np.asarray(values[g.name], dtype=float) for g in INPUTS})
+        return cls(**{g.attr: values[g.name] for g in INPUTS})
 
     def groups(self) -> dict[str, np.ndarray]:
         """The values by FMI group name, in the FMU's order."""
         return {g.name: getattr(self, g.attr) for g in INPUTS}
 
-    def vector(self) -> np.ndarray:
-        """The inputs in the FMU's value-reference order (:data:`INPUTS`)."""
-        return np.concatenate([getattr(self, attr) for attr in _ATTRS])
+
+class InputMap:
+    """Where the plant-sourced inputs sit in the plant's vector: one slice when they are one run in the same order
+    (:data:`PLANT_FIELDS`), else an index array; ``reference`` the inputs' reference part."""
+
+    def __init__(self) -> None:
+        plant, inputs = PlantOutputs.LAYOUT, ControllerInputs.LAYOUT
+        src = [i for g in INPUTS if g.source == "plant" for i in range(plant[g.attr].start, plant[g.attr].stop)]
+        dst = [i for g in INPUTS if g.source == "plant" for i in range(inputs[g.attr].start, inputs[g.attr].stop)]
+        ref = [i for g in INPUTS if g.source == "reference" for i in range(inputs[g.attr].start, inputs[g.attr].stop)]
+        self.reference: slice | np.ndarray = _as_slice(ref)
+        self.source: slice | np.ndarray = _as_slice(src)
+        self.target: slice | np.ndarray = _as_slice(dst)
+
+    def copy(self, plant_vector: np.ndarray, inputs_vector: np.ndarray) -> None:
+        """Write the plant-sourced inputs of ``plant_vector`` into ``inputs_vector``."""
+        inputs_vector[self.target] = plant_vector[self.source]
+
+
+def _as_slice(indices: list[int]) -> slice | np.ndarray:
+    if indices and indices == list(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return np.array(indices, dtype=np.intp)
+
+
+PLANT_TO_INPUTS = InputMap()
+"""The plant-sourced inputs' place in the plant's vector and in the inputs' (:class:`InputMap`)."""
 
 
 def home_inputs(params: StewartParameters) -> ControllerInputs:
@@ -191,9 +376,7 @@ def home_inputs(params: StewartParameters) -> ControllerInputs:
     return ControllerInputs(**{g.attr: g.start_values(params) for g in INPUTS})
 
 
-_ATTRS = tuple(g.attr for g in INPUTS)
-_FROM_PLANT = tuple((g.attr, g.source == "reference") for g in INPUTS)
-
-# the dataclass and the table must name the same inputs in the same order (an import-time check, so a half-done edit fails at once)
-if tuple(f.name for f in fields(ControllerInputs)) != _ATTRS:
-    raise ImportError("model.signals: ControllerInputs' fields differ from INPUTS (same names, same order)")
+# the records and their tables must name the same fields (an import-time check, so a half-done edit fails at once)
+for _record in (PlantOutputs, ControllerInputs):
+    if sorted(n for n, x in vars(_record).items() if isinstance(x, Segment)) != sorted(_record.LAYOUT):
+        raise ImportError(f"model.signals: {_record.__name__}'s fields differ from its table (same names)")

@@ -91,16 +91,21 @@ def test_time_is_counted_not_accumulated(params: StewartParameters) -> None:
 
 
 def test_the_grids_base_twists_are_the_rows_own_bit_for_bit(params: StewartParameters) -> None:
-    """The outputs' base twist, evaluated for a batch of steps at once, equals the per-row formula bit for bit (across a
-    batch boundary, on a rolling, heaving base), and a rotation of omega into the base frame within rounding."""
-    from model.base_nodes import BATCH_STEPS, NodeGrid, body_vector
+    """The outputs' base twist and acceleration, evaluated for a batch of steps at once, equal the per-row formula bit for
+    bit (across a batch boundary, on a rolling, heaving base), and a rotation into the base frame within rounding."""
+    from model.base_nodes import BATCH_STEPS, NodeGrid, base_part, body_vector
     from model.integrators import tableau
     from model.kinematics import quat_to_rot
 
     grid = NodeGrid(PaperWaves(sigma_p=params.sigma_p), params, tableau("rk3"), 0.37, 0.01, 2)
     for k in (0, 1, BATCH_STEPS - 1, BATCH_STEPS, 3 * BATCH_STEPS + 17):
-        row, twist = grid.start(k), grid.start_twist(k)
+        row, base = grid.start(k), grid.start_base(k)
+        assert base.tobytes() == base_part(row).tobytes()
+        twist = base[:6]
         assert twist[:3].tobytes() == row[7:10].tobytes()
         assert twist[3:].tobytes() == body_vector(row[3:7], row[10:13]).tobytes()
+        assert base[6:9].tobytes() == row[13:16].tobytes()
+        assert base[9:].tobytes() == body_vector(row[3:7], row[16:19]).tobytes()
         assert np.allclose(twist[3:], quat_to_rot(row[3:7]).T @ row[10:13], rtol=0, atol=1e-15)
+        assert np.allclose(base[9:], quat_to_rot(row[3:7]).T @ row[16:19], rtol=0, atol=1e-15)
         assert np.linalg.norm(row[10:13]) > 1e-4 or k == 0  # a base that turns: the rotation is not the identity
