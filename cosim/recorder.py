@@ -204,13 +204,24 @@ class RunSeries:
         return next((s for s in self._sinks if isinstance(s, kind)), None)
 
 
+class RowSink(Protocol):
+    """Where a streamed run's table rows go (timeseries.csv, ``cosim.report.csv_stream``): blocks of rows (N x columns),
+    then :meth:`finish` (everything written and on disk) or :meth:`abort`."""
+
+    def write(self, data: np.ndarray) -> None: ...
+
+    def finish(self) -> None: ...
+
+    def abort(self) -> None: ...
+
+
 class StreamingRecorder:
     """Observer for the master loop that streams every channel to ``path`` (timeseries.csv) in chunks.
 
-    ``write_chunk(fh, record)`` writes a :class:`RunRecord` of up to ``chunk_rows`` rows to the open
-    file (``cosim.report.tables.write_timeseries_rows``); ``header`` is written first. The file is
-    ``<path>`` only after :meth:`finish` (before, a temporary name in the same folder). Each chunk also
-    goes to each of ``sinks`` (:class:`ChunkSink`) and to the spill file of :class:`RunSeries`.
+    ``open_rows(tmp)`` opens the file's :class:`RowSink` at a temporary name in the same folder (its header written);
+    ``table(record)`` turns a :class:`RunRecord` of up to ``chunk_rows`` rows into the rows written (None: nothing but the
+    header; ``cosim.report.tables.timeseries_table``). The file is ``<path>`` only after :meth:`finish`. Each chunk
+    also goes to each of ``sinks`` (:class:`ChunkSink`) and to the spill file of :class:`RunSeries`.
     """
 
     def __init__(
@@ -219,8 +230,8 @@ class StreamingRecorder:
         capacity: int,
         t0: float,
         H: float,
-        header: str,
-        write_chunk: Callable[[object, RunRecord], None],
+        open_rows: Callable[[Path], RowSink],
+        table: Callable[[RunRecord], np.ndarray | None],
         frame_stride: int = 1,
         chunk_rows: int = CHUNK_ROWS,
         sinks: tuple[ChunkSink, ...] = (),
@@ -228,9 +239,9 @@ class StreamingRecorder:
         self.path = Path(path)
         self._tmp = self.path.with_name(f".{self.path.stem}.tmp-{os.getpid()}{self.path.suffix}")
         self._spill = tempfile.TemporaryFile(dir=self.path.parent)  # unnamed where the OS allows: gone when closed
-        self._fh = self._tmp.open("w", encoding="utf-8", newline="\n")
-        self._fh.write(header + "\n")
-        self._write_chunk = write_chunk
+        self._rows = open_rows(self._tmp)
+        self._open = True
+        self._table = table
         self._chunk = Recorder(chunk_rows)
         self._chunk_rows = chunk_rows
         self._t0, self._H = t0, H
@@ -274,7 +285,9 @@ class StreamingRecorder:
             self._governed += governed
             self._ride_peak = np.fmax(self._ride_peak, ride_peak)
             self._workspace_peak = float(np.fmax(self._workspace_peak, workspace_peak))
-            self._write_chunk(self._fh, rec)
+            data = self._table(rec)
+            if data is not None:
+                self._rows.write(data)
             k0 = self.rows_written
             rows = np.empty(len(rec), dtype=SPILL_DTYPE)
             rows["p"], rows["q"], rows["f"] = rec.top_p, rec.top_q, rec.f_cmd
@@ -287,17 +300,17 @@ class StreamingRecorder:
     def finish(self) -> RunSeries:
         """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`."""
         self._flush()
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
-        self._fh.close()
+        self._open = False
+        self._rows.finish()  # written, flushed and fsynced
         os.replace(self._tmp, self.path)
         self._spill.flush()
         return self.series()
 
     def abandon(self) -> None:
         """Close and remove the temporary files (an error before :meth:`finish`)."""
-        if not self._fh.closed:
-            self._fh.close()
+        if self._open:
+            self._open = False
+            self._rows.abort()
         self._tmp.unlink(missing_ok=True)
         self._spill.close()
 

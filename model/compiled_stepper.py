@@ -318,6 +318,7 @@ class CompiledStepper:
         self._lengths = np.zeros((n, self.n_actuators))
         buffers = (self._q, self._v, self._forces, self._nodes, self._q_end, self._v_end, self._lengths, self._out, self._flags)
         self._lib.stepper_bind(self._handle, *(x.ctypes.data for x in buffers))
+        self._node_rows = self._nodes.reshape(n * (self.stages + 1), NODE_SIZE)
         self._lengths_view, self._out_view = self._lengths.view(), self._out.view()  # what advance() hands out, read-only
         for x in (self._lengths_view, self._out_view):
             x.setflags(write=False)
@@ -352,18 +353,25 @@ class CompiledStepper:
         an actuator passed its stop after some substep, 2 when one came within the tolerance of it. Raises
         :class:`model.plant.PlantDivergedError` when the state becomes non-finite.
         """
-        if nodes.size != n * (self.stages + 1) * NODE_SIZE:  # the C++ side reads exactly that many
-            raise ValueError(f"nodes: expected {n} x {self.stages + 1} rows of {NODE_SIZE} numbers, got {nodes.size} numbers")
         if n != self._n:
             self._resize(n)
-        self._load(q, v, forces)
-        self._nodes[:] = nodes.reshape(-1)
+        rows = self._node_rows
+        if nodes.shape != rows.shape:  # the C++ side reads exactly n (stages + 1) rows
+            if nodes.size != rows.size:
+                raise ValueError(f"nodes: expected {n} x {self.stages + 1} rows of {NODE_SIZE} numbers, got {nodes.size} numbers")
+            nodes = nodes.reshape(rows.shape)
+        self._q[:] = q
+        self._v[:] = v
+        if forces is not self._loaded_forces:  # the plant's force array is a new object when it changes (never rewritten in place)
+            self._forces[:] = forces
+            self._loaded_forces = forces
+        rows[:] = nodes
         status = self._lib.stepper_step(self._handle, h, n, self._err, _ERR_LEN)
-        if status == -2:
-            raise PlantDivergedError(self._err.value.decode())
-        if status != 0:
+        if status:
+            if status == -2:
+                raise PlantDivergedError(self._err.value.decode())
             raise RuntimeError(self._err.value.decode())
-        return self._q_end.copy(), self._v_end.copy(), self._lengths_view, self._out_view, int(self._flags[0])
+        return self._q_end.copy(), self._v_end.copy(), self._lengths_view, self._out_view, self._flags.item()
 
     def time_parts(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, nodes: np.ndarray, repeat: int = 2000) -> dict[str, float]:
         """[us] per call, measured inside the library at (q, v, forces) and the first node of ``nodes`` (one substep's rows):

@@ -16,8 +16,9 @@ from cosim.master import RunResult, run_cosimulation
 from cosim.metrics.online import MetricAccumulator, MetricPlan
 from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline, withhold_window_figures
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
+from cosim.report.csv_stream import open_rows
 from cosim.report.envelope import EnvelopeAccumulator
-from cosim.report.tables import timeseries_header, write_timeseries_rows
+from cosim.report.tables import timeseries_header, timeseries_table
 
 __all__ = ["ANIMATION_MAX_FRAMES", "BASELINE_SPACING", "evaluate", "frame_stride", "simulate"]
 
@@ -86,8 +87,9 @@ def simulate(
         steps,
         t0,
         H,
-        timeseries_header(ref_p),
-        (lambda fh, rec: write_timeseries_rows(fh, rec, ref_p)) if write else (lambda fh, rec: None),
+        # the rows formatted by a child process beside the loop (cosim.report.csv_stream); only the header with write=False
+        lambda tmp: open_rows(tmp, timeseries_header(ref_p), child=None if write else False),
+        (lambda rec: timeseries_table(rec, ref_p)[1]) if write else (lambda rec: None),
         frame_stride=frame_stride(run)[0],
         sinks=(MetricAccumulator(plan), EnvelopeAccumulator(steps, t0, H)),  # the metrics and the figures, filled as the run goes
     )

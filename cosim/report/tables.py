@@ -27,6 +27,7 @@ import numpy as np
 from cosim.metrics.reference import Baseline
 from cosim.recorder import CHANNEL_WIDTHS, RunRecord
 from cosim.report.atomic_file import atomic_path, write_text_atomic
+from cosim.report.csv_stream import write_csv_rows
 from model.kinematics import to_euler
 
 __all__ = [
@@ -36,7 +37,6 @@ __all__ = [
     "timeseries_table",
     "write_baseline_csv",
     "write_controller_log",
-    "write_csv_rows",
     "write_summary",
     "write_tables",
     "write_timeseries",
@@ -103,20 +103,7 @@ def timeseries_header(ref_p: np.ndarray) -> str:
 
 def write_timeseries_rows(fh: Any, record: RunRecord, ref_p: np.ndarray) -> None:
     """Append ``record``'s rows to an open timeseries.csv (the header already written)."""
-    _, data = timeseries_table(record, ref_p)
-    write_csv_rows(fh, data)
-
-
-def write_csv_rows(fh: Any, data: np.ndarray, rows: int = 1024) -> None:
-    """The rows of ``data`` (N x columns) as ``np.savetxt(fh, data, delimiter=",", fmt="%.10g")`` writes them, the same
-    bytes, formatted ``rows`` rows at a time in one ``%`` operation on plain floats (savetxt formats row by row from numpy
-    scalars: several times slower)."""
-    if data.ndim != 2 or not data.shape[0]:
-        return
-    line = ",".join(["%.10g"] * data.shape[1]) + "\n"
-    for k0 in range(0, data.shape[0], rows):
-        block = data[k0 : k0 + rows]
-        fh.write((line * block.shape[0]) % tuple(block.ravel().tolist()))
+    write_csv_rows(fh, timeseries_table(record, ref_p)[1])
 
 
 def write_timeseries(path: Path, record: RunRecord, ref_p: np.ndarray) -> Path:

@@ -1,0 +1,159 @@
+"""timeseries.csv's rows as text: formatted as ``np.savetxt(fmt="%.10g", delimiter=",")`` writes them (the same bytes), in
+this process or in a child process that formats and writes them off the run's loop.
+
+Formatting is what a streamed row costs (about 0.8 us a number for ``%.10g``, some 50 us a row of 80 columns on
+the reference machine, more than the FMU's calls); the numbers themselves are cheap. :class:`RowFile` writes them
+in this process; :class:`RowWriterProcess` hands each block (raw float64) through a pipe to a child process running
+this file as a script (it imports numpy only), which formats and writes them while the run goes on, on another core.
+Both write the header line first and, when finished, flush and fsync the file; the bytes are the same either way
+(``tests/test_recorder_stream.py``).
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import subprocess
+import sys
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+__all__ = ["RowFile", "RowWriterProcess", "open_rows", "write_csv_rows"]
+
+_BLOCK = struct.Struct("<qq")
+"""a block's head on the pipe: rows, columns (rows < 0: the end); then rows x columns little-endian float64."""
+
+
+def write_csv_rows(fh: IO[str] | Any, data: np.ndarray, rows: int = 1024) -> None:
+    """The rows of ``data`` (N x columns) as ``np.savetxt(fh, data, delimiter=",", fmt="%.10g")`` writes them, the same
+    bytes, formatted ``rows`` rows at a time in one ``%`` operation on plain floats (savetxt formats row by row from numpy
+    scalars)."""
+    if data.ndim != 2 or not data.shape[0]:
+        return
+    line = ",".join(["%.10g"] * data.shape[1]) + "\n"
+    for k0 in range(0, data.shape[0], rows):
+        block = data[k0 : k0 + rows]
+        fh.write((line * block.shape[0]) % tuple(block.ravel().tolist()))
+
+
+class RowFile:
+    """The rows written in this process: ``path`` opened with ``header`` as its first line."""
+
+    def __init__(self, path: Path, header: str) -> None:
+        self._fh = Path(path).open("w", encoding="utf-8", newline="\n")
+        self._fh.write(header + "\n")
+
+    def write(self, data: np.ndarray) -> None:
+        write_csv_rows(self._fh, data)
+
+    def finish(self) -> None:
+        """Flush, fsync and close the file."""
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self._fh.close()
+
+    def abort(self) -> None:
+        if not self._fh.closed:
+            self._fh.close()
+
+
+class RowWriterProcess:
+    """The rows written by a child process (this file run as a script): ``write`` sends a block's numbers through a pipe
+    (it waits only while the child is still formatting an earlier block), ``finish`` waits for the child to have written and
+    fsynced everything; a failure of the child (a full disk) is an OSError with its message, at the next call."""
+
+    def __init__(self, path: Path, header: str) -> None:
+        self.path = Path(path)
+        self._proc = subprocess.Popen(
+            [sys.executable, "-I", str(Path(__file__).resolve()), str(self.path)],
+            stdin=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+        head = header.encode("utf-8")
+        self._send(struct.pack("<q", len(head)) + head)
+
+    def _send(self, payload: bytes | memoryview) -> None:
+        stdin = self._proc.stdin
+        assert stdin is not None  # Popen(stdin=PIPE)
+        try:
+            stdin.write(payload)
+        except (BrokenPipeError, OSError):
+            self._failed()
+
+    def write(self, data: np.ndarray) -> None:
+        data = np.ascontiguousarray(data, dtype="<f8")
+        if data.ndim != 2 or not data.shape[0]:
+            return
+        self._send(_BLOCK.pack(*data.shape))
+        self._send(data.tobytes())  # one copy a chunk (2048 rows, ~1.3 MB): the pipe gets bytes
+
+    def finish(self) -> None:
+        """Send the end, wait for the child (it flushes, fsyncs and closes the file)."""
+        self._send(_BLOCK.pack(-1, 0))
+        stdin = self._proc.stdin
+        assert stdin is not None
+        try:
+            stdin.close()
+        except (BrokenPipeError, OSError):
+            pass
+        if self._proc.wait() != 0:
+            self._failed()
+
+    def abort(self) -> None:
+        """Stop the child (the caller removes the file)."""
+        if self._proc.poll() is None:
+            self._proc.kill()
+        self._proc.wait()
+        for stream in (self._proc.stdin, self._proc.stderr):
+            if stream is not None:
+                try:
+                    stream.close()
+                except OSError:
+                    pass
+
+    def _failed(self) -> None:
+        self.abort()
+        message = self._proc.stderr.read().decode(errors="replace").strip() if self._proc.stderr and not self._proc.stderr.closed else ""
+        raise OSError(f"writing {self.path} failed (the CSV writer process exited with {self._proc.returncode}): {message or 'no message'}")
+
+
+def open_rows(path: Path, header: str, child: bool | None = None) -> RowFile | RowWriterProcess:
+    """Where a run's rows go: a child process when ``child`` (default: when this process may use more than one CPU, so the
+    formatting runs beside the loop), else this process; a child that cannot be started falls back to this process."""
+    if child is None:
+        child = len(os.sched_getaffinity(0)) > 1 if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1) > 1
+    if child:
+        try:
+            return RowWriterProcess(path, header)
+        except OSError:
+            pass
+    return RowFile(path, header)
+
+
+def _child(path: str) -> int:
+    """The child's side: the header, then blocks until the end; flush, fsync, close."""
+    source = sys.stdin.buffer
+    (size,) = struct.unpack("<q", source.read(8))
+    out = RowFile(Path(path), source.read(size).decode("utf-8"))
+    while True:
+        head = source.read(_BLOCK.size)
+        if len(head) < _BLOCK.size:
+            print("the run's process closed the pipe before the end", file=sys.stderr)
+            out.abort()
+            return 1
+        rows, cols = _BLOCK.unpack(head)
+        if rows < 0:
+            out.finish()
+            return 0
+        raw = source.read(rows * cols * 8)
+        out.write(np.frombuffer(raw, dtype="<f8").reshape(rows, cols))
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(_child(sys.argv[1]))
+    except OSError as exc:
+        print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
+        sys.exit(1)
