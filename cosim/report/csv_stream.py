@@ -100,6 +100,8 @@ class RowWriterProcess:
             pass
         if self._proc.wait() != 0:
             self._failed()
+        if self._proc.stderr is not None:
+            self._proc.stderr.close()
 
     def abort(self) -> None:
         """Stop the child (the caller removes the file)."""

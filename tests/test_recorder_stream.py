@@ -1,0 +1,122 @@
+"""The step path on preallocated vectors writes what the per-field path wrote: timeseries.csv's rows formatted in blocks
+(and by a child process) are np.savetxt's bytes, a streamed run's file equals the in-memory record written by savetxt,
+and the plant's outputs vector holds each field where the tables say."""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.execution.execute import simulate
+from cosim.execution.prepare import load, prepare
+from cosim.master import Command, StepSample, run_cosimulation
+from cosim.recorder import CHANNEL_WIDTHS, RunRecord
+from cosim.report.csv_stream import RowFile, RowWriterProcess, write_csv_rows
+from cosim.report.tables import timeseries_header, timeseries_table
+from model.signals import PLANT_FIELDS, PLANT_TO_INPUTS, ControllerInputs, PlantOutputs
+
+SCENARIO = Path(__file__).resolve().parents[1] / "cosim" / "scenarios" / "paper_controlled_multibody.yaml"
+
+
+def _awkward(rows: int, cols: int) -> np.ndarray:
+    """Numbers whose %.10g text is awkward: every magnitude, ties at the 11th digit, NaN, infinities, -0, subnormals."""
+    rng = np.random.default_rng(7)
+    data = rng.normal(size=(rows, cols)) * 10.0 ** rng.integers(-300, 300, size=(rows, cols))
+    flat = data.reshape(-1)
+    specials = [np.nan, np.inf, -np.inf, -0.0, 0.0, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, 12345678905.0, 0.5]
+    flat[: len(specials)] = specials
+    flat[len(specials) : len(specials) + 50] = rng.integers(0, 10**10, 50) * 10.0 + 5.0  # exact ties at the 11th digit
+    return data
+
+
+def test_block_formatting_is_savetxts_bytes() -> None:
+    data = _awkward(2500, 80)
+    expected, got = io.StringIO(), io.StringIO()
+    np.savetxt(expected, data, delimiter=",", fmt="%.10g")
+    write_csv_rows(got, data, rows=333)  # blocks that do not divide the rows
+    assert got.getvalue() == expected.getvalue()
+    assert "nan" in got.getvalue() and "-inf" in got.getvalue()
+
+
+def test_the_writer_process_writes_the_same_file(tmp_path: Path) -> None:
+    blocks = [_awkward(n, 80) for n in (2048, 1, 777)]
+    here, there = RowFile(tmp_path / "here.csv", "a,b"), RowWriterProcess(tmp_path / "there.csv", "a,b")
+    for block in blocks:
+        here.write(block)
+        there.write(block)
+    here.finish()
+    there.finish()
+    expected = io.StringIO()
+    np.savetxt(expected, np.vstack(blocks), delimiter=",", fmt="%.10g", header="a,b", comments="")
+    assert (tmp_path / "there.csv").read_bytes() == (tmp_path / "here.csv").read_bytes() == expected.getvalue().encode()
+
+
+def test_a_failing_writer_process_is_an_oserror_naming_the_file(tmp_path: Path) -> None:
+    target = tmp_path / "missing-folder" / "timeseries.csv"
+    writer = RowWriterProcess(target, "a,b")
+    with pytest.raises(OSError, match=r"missing-folder.*(No such file|exited)"):
+        for _ in range(200):  # the child fails at its start: a write or the finish meets it
+            writer.write(np.zeros((2048, 80)))
+        writer.finish()
+
+
+def _per_field_record(samples: list[dict[str, np.ndarray]]) -> RunRecord:
+    return RunRecord(**{name: np.array([s[name] for s in samples], dtype=float) for name in CHANNEL_WIDTHS})
+
+
+def test_a_streamed_run_writes_the_per_field_records_savetxt_bytes(tmp_path: Path) -> None:
+    """The run's streamed timeseries.csv (the recorder's preallocated rows, chunks, a child process) equals, byte for byte,
+    a second run of the same scenario whose every channel is copied field by field by name at each step (as the recorder
+    did before its rows were vectors) and written by np.savetxt: the columns, their order and their text are unchanged."""
+    spec = load(SCENARIO, duration=2.5, animation=False)
+    result, _, rows = simulate(prepare(spec), tmp_path, progress=False, stop=None)
+    assert result.completed
+    run = prepare(spec)
+    samples: list[dict[str, np.ndarray]] = []
+
+    def observe(s: StepSample) -> None:
+        y, c = s.plant, s.command
+        fields = {"t": s.t, "f_cmd": c.f, "f_applied": s.applied, "workspace": c.workspace[0]}
+        for name in CHANNEL_WIDTHS:
+            if name not in fields:
+                fields[name] = getattr(y, name) if hasattr(y, name) else getattr(c, name)
+        samples.append({k: np.array(v, dtype=float) for k, v in fields.items()})
+
+    assert run_cosimulation(run.plant, run.controller, run.settings, observer=observe).completed
+    ref_p = np.asarray(run.settings.ref_p)
+    expected = io.StringIO()
+    table = timeseries_table(_per_field_record(samples), ref_p)[1]
+    np.savetxt(expected, table, delimiter=",", fmt="%.10g", header=timeseries_header(ref_p), comments="")
+    assert (tmp_path / "timeseries.csv").read_bytes() == expected.getvalue().encode()
+    assert len(samples) == run.settings.steps == rows
+
+
+def test_the_vectors_hold_each_field_where_the_tables_say() -> None:
+    rng = np.random.default_rng(3)
+    fields = {name: rng.normal(size=size) for name, size in PLANT_FIELDS}
+    fields["end_stop"] = np.array([1.0, 0, 0, 1, 0, 0])
+    fields["end_stop_hits"] = np.array([4.0])
+    y = PlantOutputs(**{n: v if v.size > 1 or n in ("end_stop",) else float(v[0]) for n, v in fields.items()})
+    at = 0
+    for name, size in PLANT_FIELDS:
+        assert y.vector()[at : at + size].tolist() == fields[name].tolist(), name
+        at += size
+    assert y.end_stop.tolist() == [True, False, False, True, False, False] and y.end_stop_hits == 4 and isinstance(y.t, float)
+    assert PlantOutputs.of_vector(y.vector()).top_q.tolist() == fields["top_q"].tolist()
+    ref = rng.normal(size=3)
+    x = ControllerInputs.from_plant(y, ref)  # the master's one-slice copy, checked group by group
+    inputs = np.empty(ControllerInputs.SIZE)
+    PLANT_TO_INPUTS.copy(y.vector(), inputs)
+    inputs[PLANT_TO_INPUTS.reference] = ref
+    assert inputs.tolist() == x.vector().tolist()
+    for name in ControllerInputs.LAYOUT:
+        assert getattr(x, name).tolist() == (ref if name == "ref_p" else fields[name]).tolist(), name
+    c = Command(np.arange(6.0))
+    assert c.f.tolist() == list(range(6)) and np.isnan(c.u_F).all() and np.isnan(c.workspace).all()
+    with pytest.raises(TypeError, match="no field"):
+        Command(np.zeros(6), thrust=1.0)
+    with pytest.raises(TypeError, match="missing"):
+        PlantOutputs(t=0.0)
