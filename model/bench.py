@@ -124,6 +124,26 @@ def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartPar
     return spent[0] / round(seconds / H) * 1e6, total
 
 
+def timer_cost(n: int, repeat: int = 5) -> float:
+    """CPU us a step that the split's timing adds to its Python figure: :func:`run`'s timer reads and
+    :func:`compiled_split`'s wrapper around the C++ call, in the same pattern with nothing between the reads (a no-op in
+    the wrapper; what the wrapper counts inside is left out, as it is counted as the C++ call), best of ``repeat``.
+    CPU-time reads are system calls of about a microsecond each."""
+    clock, wall = time.process_time, time.perf_counter
+    best_us = float("inf")
+    for _ in range(repeat):
+        cpu, spent = 0.0, 0.0
+        for _ in range(n):
+            cpu0, _w0 = clock(), wall()
+            cpu1, _w1 = clock(), wall()
+            cpu2, _w2 = clock(), wall()
+            t0 = clock()  # the wrapper's reads, around nothing
+            spent += clock() - t0
+            cpu += (clock() - cpu2) + (cpu1 - cpu0)
+        best_us = min(best_us, (cpu - spent) / n * 1e6)
+    return best_us
+
+
 def _load() -> str:
     """The 1/5/15-minute load averages (how many jobs shared the cores while this ran)."""
     try:
@@ -228,10 +248,13 @@ def main(argv: list[str] | None = None) -> None:
             + " (reference derivative: rnea_full, rnea_fixed and constraintDynamics, the Python loop's route; derivative: rnea_full "
             "and the reduced system by hand, the compiled loop's)"
         )
-        inside, total = compiled_split(make_mb, args.seconds, params)
+        inside, measured = compiled_split(make_mb, args.seconds, params)
+        timers = timer_cost(round(args.seconds / H))
+        total = measured - timers
         print(
             f"where a step of the compiled loop goes (force-controlled legs, one run): the C++ call {inside:.1f} us, "
-            f"Python around it {total - inside:.1f} us, of {total:.1f} us"
+            f"Python around it {total - inside:.1f} us, of {total:.1f} us (Python's share {100 * (total - inside) / total:.0f} %; "
+            f"the benchmark's own timer reads, {timers:.1f} us a step measured alone, not counted)"
         )
         derivatives, limit = stepper.limit(parts, split_step(H, fast.substep)[0])
         print(

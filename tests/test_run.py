@@ -217,7 +217,7 @@ class _NaNAfter(RigidPlant):
     def outputs(self):  # type: ignore[override]
         y = super().outputs()
         if self.t >= 0.05 - 1e-12:
-            object.__setattr__(y, "top_p", np.full(3, np.nan))
+            y.top_p[:] = np.nan  # a view of the outputs' vector, the plant's new one each call
         return y
 
 

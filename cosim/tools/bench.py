@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         f"rendering, separately: plots {tm.get('plots', 0.0):.2f} s, animation {tm.get('animation', 0.0):.2f} s "
         f"(real-time factor including rendering: {sim / total:.1f}x)"
     )
+    print(f"load average (1, 5, 15 min) at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if not outcome.result.completed:
         print(f"WARNING: the run did not complete: {outcome.result.stop_reason}")
         return 1
