@@ -187,7 +187,10 @@ class SignalRecord:
         v = np.empty(self.SIZE)
         for name, part in self.LAYOUT.items():
             value = given[name] if name in given else self._defaults()[name]
-            v[part] = np.asarray(value, dtype=float).reshape(part.stop - part.start)
+            x = np.asarray(value, dtype=float).reshape(-1)
+            if x.size != part.stop - part.start:
+                raise ValueError(f"{type(self).__name__}.{name}: expected {part.stop - part.start} values, got {x.size}: {x.tolist()}")
+            v[part] = x
         self._v = v
 
     @classmethod
@@ -204,6 +207,10 @@ class SignalRecord:
     def vector(self) -> np.ndarray:
         """The record's own vector in layout order (not a copy: do not write it)."""
         return self._v
+
+    def replace(self: RecordT, **changes: object) -> RecordT:
+        """A new record (a copy of the vector) with the named fields changed."""
+        return type(self)(**{name: changes.get(name, self._v[part]) for name, part in self.LAYOUT.items()})
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({', '.join(f'{n}={getattr(self, n)!r}' for n in self.LAYOUT)})"

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import gc
 
 import numpy as np
@@ -16,7 +15,7 @@ from model.signals import home_inputs
 
 def _bad_sample(controller: FMUController) -> ControllerError:
     """Feed a non-finite input: the FMU refuses it with an error it logs."""
-    bad = dataclasses.replace(home_inputs(StewartParameters()), top_p=np.array([np.nan, 0.0, 0.18]))
+    bad = home_inputs(StewartParameters()).replace(top_p=np.array([np.nan, 0.0, 0.18]))
     with pytest.raises(ControllerError) as err:
         controller.outputs(bad)
     return err.value

@@ -170,7 +170,7 @@ def test_internal_model_off_keeps_the_rotation_states_at_zero(params):
     ctrl = ReferenceController(params, internal_model=False)
     inputs = home_inputs(params)
     q = np.array([math.cos(0.05), math.sin(0.05), 0.0, 0.0])
-    x = ControllerInputs(**{**inputs.__dict__, "top_q": q})
+    x = inputs.replace(top_q=q)
     for _ in range(20):
         out = ctrl.sample(x)
         ctrl.advance()

@@ -336,8 +336,8 @@ def test_bad_inputs_name_the_variable(params):
         ctrl.sample(_inputs(params, v=(0.0, math.nan, 0.0)))
     with pytest.raises(ControllerInputError, match=r"base\.q = .*norm 1\.01"):
         ctrl.sample(_inputs(params, base_q=np.array([1.01, 0.0, 0.0, 0.0])))
-    with pytest.raises(ControllerInputError, match=r"ref\.p: expected 3 values"):
-        ctrl.sample(_inputs(params, ref_p=np.zeros(2)))
+    with pytest.raises(ValueError, match=r"ref_p: expected 3 values"):  # the inputs' vector has each group's size
+        _inputs(params, ref_p=np.zeros(2))
     with pytest.raises(ControllerInputError, match=r"J_T is singular or ill-conditioned at top\.p"):
         ctrl.sample(_inputs(params, top_p=np.zeros(3)))  # top in the base plane: no leg can push vertically
     with pytest.raises(ControllerInputError, match="K: expected"):
