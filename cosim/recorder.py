@@ -362,18 +362,12 @@ _ROW_SIZE = _APPLIED.stop
 
 def _columns() -> dict[str, int | slice]:
     """Where each :class:`RunRecord` channel sits in a :class:`Recorder` row (an index for a scalar channel)."""
-
-    def place(part: slice, offset: int, width: int) -> int | slice:
-        return part.start + offset if width == 0 else slice(part.start + offset, part.stop + offset)
-
     out: dict[str, int | slice] = {"t": 0, "f_applied": _APPLIED}
-    for name, width in CHANNEL_WIDTHS.items():
-        if name in out:
-            continue
-        if name in PlantOutputs.LAYOUT:
-            out[name] = place(PlantOutputs.LAYOUT[name], _PLANT.start, width)
-        else:
-            out[name] = place(Command.LAYOUT["f" if name == "f_cmd" else name], _COMMAND.start, width)
+    for name, width in ((n, w) for n, w in CHANNEL_WIDTHS.items() if n not in out):
+        plant = name in PlantOutputs.LAYOUT  # else the command's (a KeyError for a channel of neither)
+        part = PlantOutputs.LAYOUT[name] if plant else Command.LAYOUT["f" if name == "f_cmd" else name]
+        at = _PLANT.start if plant else _COMMAND.start
+        out[name] = part.start + at if width == 0 else slice(part.start + at, part.stop + at)
     return out
 
 

@@ -35,6 +35,7 @@ from model import kinematics as kin
 from model.backend import BACKENDS, choose_backend
 from model.base_motion import BaseMotion, PaperWaves
 from model.base_nodes import BaseNode, NodeGrid, base_part, node_row
+from model.compiled_outputs import fill_outputs
 from model.compiled_stepper import CompiledStepper
 from model.integrators import TABLEAUX, Tableau, lie_rk_step, tableau
 from model.mechanism import Mechanism
@@ -42,7 +43,7 @@ from model.parameters import StewartParameters
 from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, check_forces, check_step, split_step
 from model.plant_state import assemble, carried_twist, holding_forces, stop_legs
 from model.scale import jacobian_condition
-from model.signals import PLANT_FIELDS, PlantOutputs
+from model.signals import PlantOutputs
 
 __all__ = ["BACKENDS", "BAUMGARTE_STEPS_RATE", "DEFAULT_INTEGRATOR", "DEFAULT_SUBSTEP", "INTEGRATORS", "LegForceHook", "MultibodyPlant"]
 
@@ -55,30 +56,6 @@ BAUMGARTE_STEPS_RATE = 0.2
 INTEGRATORS = tuple(TABLEAUX)
 LegForceHook = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """``hook(t, leg_lengths, leg_rates) -> extra leg forces [N]``, evaluated at every dynamics evaluation."""
-
-
-def _run(first: str, last: str) -> slice:
-    """The plant vector's part from field ``first`` to field ``last`` (both included)."""
-    layout = PlantOutputs.LAYOUT
-    return slice(layout[first].start, layout[last].stop)
-
-
-# where the compiled evaluation's numbers go in the plant's vector: the poses, then the wrench to the leg rates, each one
-# run in the same order on both sides (checked here, so a reordered table fails at import rather than mislabels a column)
-_POSES, _EVAL_POSES = _run("top_p", "base_q"), slice(cs.POSE[0].start, cs.POSE[-1].stop)
-_REST, _EVAL_REST = _run("deck_wrench", "leg_rates"), slice(cs.WRENCH.start, cs.OUTPUT_SIZE + 12)
-_REST_SCALARS, _EVAL_REST_SCALARS = _run("deck_wrench", "jacobian_cond"), slice(cs.WRENCH.start, cs.COND + 1)
-_BASE, _LEGS, _RATES = _run("base_v", "base_omega_dot"), _run("leg_lengths", "leg_lengths"), _run("leg_rates", "leg_rates")
-_STOPS = _run("end_stop", "end_stop_hits")
-if (
-    [PlantOutputs.LAYOUT[n].stop - PlantOutputs.LAYOUT[n].start for n in ("top_p", "top_q", "top_v", "top_omega", "base_p", "base_q")]
-    != [x.stop - x.start for x in cs.POSE]
-    or [n for n, _ in PLANT_FIELDS].index("deck_wrench") + 3 != [n for n, _ in PLANT_FIELDS].index("jacobian_cond")
-    or (cs.WRENCH.stop, cs.GAP + 1, cs.ENERGY + 1) != (cs.GAP, cs.ENERGY, cs.COND)
-    or _POSES.stop - _POSES.start != _EVAL_POSES.stop - _EVAL_POSES.start
-    or _REST.stop - _REST.start != _EVAL_REST.stop - _EVAL_REST.start
-):
-    raise ImportError("model.multibody: the compiled evaluation's order differs from model.signals.PLANT_FIELDS")
 
 
 class MultibodyPlant:
@@ -291,25 +268,16 @@ class MultibodyPlant:
         stepper, grid = self._stepper, self._grid
         if stepper is None:
             return self._outputs_python()
-        y = np.empty(PlantOutputs.SIZE)
         o = self._evaluated
         if o is None or grid is None:
             row = self._row()
             if o is None:
                 o = self._evaluated = stepper.evaluate(*self._active(), self._held_forces(), row)
-            y[_BASE] = base_part(row)
+            base = base_part(row)
         else:
-            y[_BASE] = grid.start_base(self._k)  # the grid's, evaluated for a batch of steps at once (the same bits)
-        y[0] = self.t
-        y[_POSES] = o[_EVAL_POSES]
-        if self._locked is None:
-            y[_REST] = o[_EVAL_REST]
-        else:
-            y[_REST_SCALARS] = o[_EVAL_REST_SCALARS]
-            y[_LEGS] = self._l0 + self.q[self.free.prismatic_q]
-            y[_RATES] = self.v[self.free.prismatic_v]
-        y[_STOPS] = self._stops.outputs
-        return PlantOutputs.of_vector(y)
+            base = grid.start_base(self._k)  # the grid's, evaluated for a batch of steps at once (the same bits)
+        legs = None if self._locked is None else (self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v])
+        return fill_outputs(self.t, o, base, self._stops.outputs, legs)
 
     def _outputs_python(self) -> PlantOutputs:
         """outputs() on the Python backend: one solve at the current state for the deck wrench."""
