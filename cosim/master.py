@@ -186,9 +186,10 @@ class MeasurementChannel:
         self.noise = noise or NoiseLevels()
         self._rng = np.random.default_rng(seed)
         self._buffer: deque[np.ndarray] = deque(maxlen=self.delay_steps + 1)
+        self._passthrough = not self.delay_steps and not self.noise.any
 
     def __call__(self, m: ControllerInputs) -> ControllerInputs:
-        if not self.delay_steps and not self.noise.any:
+        if self._passthrough:
             return m
         v = m.vector().copy()  # the caller's vector is overwritten next step (the master's buffer)
         if not self._buffer:

@@ -71,6 +71,7 @@ class RowWriterProcess:
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
         )
+        self._pipe_size = _widen(self._proc.stdin)
         head = header.encode("utf-8")
         self._send(struct.pack("<q", len(head)) + head)
 
@@ -86,8 +87,11 @@ class RowWriterProcess:
         data = np.ascontiguousarray(data, dtype="<f8")
         if data.ndim != 2 or not data.shape[0]:
             return
-        self._send(_BLOCK.pack(*data.shape))
-        self._send(data.tobytes())  # one copy a chunk (2048 rows, ~1.3 MB): the pipe gets bytes
+        # in blocks that fit the pipe: a write returns at once while the child keeps up (no wait for it to be scheduled)
+        rows = max(1, (self._pipe_size - 64) // (8 * data.shape[1]))
+        for k0 in range(0, data.shape[0], rows):
+            block = data[k0 : k0 + rows]
+            self._send(_BLOCK.pack(*block.shape) + block.tobytes())
 
     def finish(self) -> None:
         """Send the end, wait for the child (it flushes, fsyncs and closes the file)."""
@@ -119,6 +123,18 @@ class RowWriterProcess:
         self.abort()
         message = self._proc.stderr.read().decode(errors="replace").strip() if self._proc.stderr and not self._proc.stderr.closed else ""
         raise OSError(f"writing {self.path} failed (the CSV writer process exited with {self._proc.returncode}): {message or 'no message'}")
+
+
+def _widen(pipe: IO[bytes] | None) -> int:
+    """The pipe's buffer widened to the system's limit where it can be (Linux: 1 MiB by default; else 64 KiB): its size."""
+    try:
+        import fcntl
+
+        fd = pipe.fileno() if pipe is not None else -1
+        limit = int(Path("/proc/sys/fs/pipe-max-size").read_text())
+        return int(fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, limit))
+    except (ImportError, AttributeError, OSError, ValueError):
+        return 1 << 16
 
 
 def open_rows(path: Path, header: str, child: bool | None = None) -> RowFile | RowWriterProcess:
