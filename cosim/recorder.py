@@ -35,6 +35,7 @@ __all__ = [
     "CHANNEL_WIDTHS",
     "CHUNK_ROWS",
     "SPILL_DTYPE",
+    "TABLE_ROWS",
     "ChunkSink",
     "Recorder",
     "RunRecord",
@@ -44,6 +45,9 @@ __all__ = [
 ]
 
 CHUNK_ROWS = 2048
+"""rows a streamed run hands its sinks at once (their sums run chunk by chunk: the size is part of their rounding)."""
+TABLE_ROWS = 256
+"""rows a streamed run hands its table (timeseries.csv) at once."""
 
 
 class ChunkSink(Protocol):
@@ -235,15 +239,14 @@ class StreamingRecorder:
         frame_stride: int = 1,
         chunk_rows: int = CHUNK_ROWS,
         sinks: tuple[ChunkSink, ...] = (),
+        table_rows: int = TABLE_ROWS,
     ) -> None:
         self.path = Path(path)
         self._tmp = self.path.with_name(f".{self.path.stem}.tmp-{os.getpid()}{self.path.suffix}")
         self._spill = tempfile.TemporaryFile(dir=self.path.parent)  # unnamed where the OS allows: gone when closed
-        self._rows = open_rows(self._tmp)
-        self._open = True
-        self._table = table
-        self._chunk = Recorder(chunk_rows)
-        self._chunk_rows = chunk_rows
+        self._rows, self._open, self._table = open_rows(self._tmp), True, table
+        self._table_rows, self._tabled = max(1, int(table_rows)), 0  # rows of the chunk already handed to the table
+        self._chunk, self._chunk_rows = Recorder(chunk_rows), chunk_rows
         self._t0, self._H = t0, H
         self._sinks = tuple(sinks)
         self._stride = max(1, int(frame_stride))
@@ -251,14 +254,9 @@ class StreamingRecorder:
         self._frames = {
             k: np.empty((n_frames, w) if w else n_frames) for k, w in (("t", 0), ("base_p", 3), ("base_q", 4), ("top_p", 3), ("top_q", 4))
         }
-        self._n = 0
-        self._cond = -np.inf
-        self._residual = -np.inf
-        self._hits = 0
-        self._governed = 0
-        self._ride_peak = np.full(2, np.nan)
-        self._workspace_peak = np.nan
-        self.rows_written = 0
+        self._n = self._hits = self._governed = self.rows_written = 0
+        self._cond = self._residual = -np.inf
+        self._ride_peak, self._workspace_peak = np.full(2, np.nan), np.nan
 
     def __call__(self, s: StepSample) -> None:
         i, y = self._n, s.plant
@@ -271,8 +269,21 @@ class StreamingRecorder:
             fr["top_p"][j] = y.top_p
             fr["top_q"][j] = y.top_q
         self._n = i + 1
-        if self._chunk._n == self._chunk_rows:
+        filled = self._chunk._n
+        if filled == self._chunk_rows:
             self._flush()
+        elif filled - self._tabled == self._table_rows:
+            self._write_table()
+
+    def _write_table(self) -> None:
+        """The chunk's rows not yet in the table, to it (more often than the sinks: what is left to write after the
+        loop, in a writer process, is at most that many rows)."""
+        filled = self._chunk._n
+        if filled > self._tabled:
+            data = self._table(self._chunk.record(self._tabled, filled))
+            if data is not None:
+                self._rows.write(data)
+        self._tabled = filled
 
     def _flush(self) -> None:
         rec = self._chunk.record()
@@ -285,9 +296,7 @@ class StreamingRecorder:
             self._governed += governed
             self._ride_peak = np.fmax(self._ride_peak, ride_peak)
             self._workspace_peak = float(np.fmax(self._workspace_peak, workspace_peak))
-            data = self._table(rec)
-            if data is not None:
-                self._rows.write(data)
+            self._write_table()
             k0 = self.rows_written
             rows = np.empty(len(rec), dtype=SPILL_DTYPE)
             rows["p"], rows["q"], rows["f"] = rec.top_p, rec.top_q, rec.f_cmd
@@ -295,7 +304,7 @@ class StreamingRecorder:
             for sink in self._sinks:
                 sink.add(k0, rows["p"], rows["q"], rows["f"])
             self.rows_written += len(rec)
-        self._chunk._n = 0
+        self._chunk._n = self._tabled = 0
 
     def finish(self) -> RunSeries:
         """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`."""
@@ -325,30 +334,13 @@ class StreamingRecorder:
         return out
 
 
+# fmt: off
 CHANNEL_WIDTHS = {
-    "t": 0,
-    "base_p": 3,
-    "base_q": 4,
-    "top_p": 3,
-    "top_q": 4,
-    "top_v": 3,
-    "top_omega": 3,
-    "leg_lengths": 6,
-    "leg_rates": 6,
-    "f_cmd": 6,
-    "f_applied": 6,
-    "u_F": 3,
-    "u_tau": 3,
-    "closure_residual": 0,
-    "jacobian_cond": 0,
-    "end_stop_hits": 0,
-    "deck_wrench": 6,
-    "energy": 0,
-    "ref_used_p": 3,
-    "ref_used_q": 4,
-    "ride": 2,
-    "workspace": 0,
+    "t": 0, "base_p": 3, "base_q": 4, "top_p": 3, "top_q": 4, "top_v": 3, "top_omega": 3, "leg_lengths": 6, "leg_rates": 6,
+    "f_cmd": 6, "f_applied": 6, "u_F": 3, "u_tau": 3, "closure_residual": 0, "jacobian_cond": 0, "end_stop_hits": 0,
+    "deck_wrench": 6, "energy": 0, "ref_used_p": 3, "ref_used_q": 4, "ride": 2, "workspace": 0,
 }
+# fmt: on
 """Columns of each :class:`RunRecord` channel (0: a scalar per row)."""
 
 
@@ -390,7 +382,7 @@ class Recorder:
         row[_APPLIED] = s.applied
         self._n += 1
 
-    def record(self) -> RunRecord:
-        """The rows recorded so far (copies)."""
-        rows = self._rows[: self._n]
+    def record(self, start: int = 0, stop: int | None = None) -> RunRecord:
+        """The rows recorded so far (copies; rows ``start`` to ``stop`` of them if given)."""
+        rows = self._rows[start : self._n if stop is None else min(stop, self._n)]
         return RunRecord(**{f.name: rows[:, _COLUMNS[f.name]].copy() for f in fields(RunRecord)})

@@ -31,7 +31,7 @@ class _Progress:
     """tqdm bar over simulated time with the real-time factor; updated once per simulated second."""
 
     def __init__(self, run: PreparedRun, enabled: bool) -> None:
-        from tqdm import tqdm
+        from tqdm import tqdm  # only for a bar that is shown (its import costs ~0.1 s of a run)
 
         H = run.settings.H
         self._every = max(1, round(1.0 / H))
@@ -93,7 +93,7 @@ def simulate(
         frame_stride=frame_stride(run)[0],
         sinks=(MetricAccumulator(plan), EnvelopeAccumulator(steps, t0, H)),  # the metrics and the figures, filled as the run goes
     )
-    bar = _Progress(run, progress)
+    bar = _Progress(run, progress) if progress else None
     try:
         result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar, should_stop=stop)
         series = recorder.finish()
@@ -101,7 +101,8 @@ def simulate(
         recorder.abandon()
         raise
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     return result, series, recorder.rows_written
 
 

@@ -18,6 +18,7 @@ import json
 import math
 import platform
 import sys
+from functools import cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -149,7 +150,13 @@ def write_tables(
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of python and the libraries a result depends on."""
+    """Versions of python and the libraries a result depends on (looked up once a process: the metadata search costs
+    tens of milliseconds of a run; each caller gets its own dict)."""
+    return dict(_versions())
+
+
+@cache
+def _versions() -> dict[str, str]:
     out = {"python": platform.python_version(), "platform": sys.platform}
     for dist in ("numpy", "scipy", "pin", "fmpy", "pydantic", "matplotlib", "meshcat", "stewart-stabiliser"):
         try:
