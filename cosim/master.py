@@ -346,7 +346,8 @@ def run_cosimulation(
     sensed = ControllerInputs.of_vector(inputs)
     channel = MeasurementChannel(settings.measurement_delay_steps, settings.noise, settings.noise_seed)
     lag = ActuatorLag(settings.actuator_time_constant)
-    timings = {"plant": 0.0, "controller": 0.0, "recording": 0.0}
+    held = lag.tau == 0.0  # the command passes through (the lag's call skipped)
+    in_plant = in_controller = in_recording = 0.0  # [s] local sums: a dict update a step costs more
     clock = time.perf_counter
     wall0 = clock()
     k = 0
@@ -364,7 +365,7 @@ def run_cosimulation(
             inputs[target] = y.vector()[source]
             measured = channel(sensed)
             command = controller.outputs(measured)
-            applied = lag(command.f, H)
+            applied = command.f if held else lag(command.f, H)
             c = clock()
             plant.step(applied, H)
             d = clock()
@@ -372,9 +373,9 @@ def run_cosimulation(
             e = clock()
             if observer is not None:
                 observer(StepSample(k, t, y, measured, command, applied))
-            timings["plant"] += (b - a) + (d - c)
-            timings["controller"] += (c - b) + (e - d)
-            timings["recording"] += clock() - e
+            in_plant += (b - a) + (d - c)
+            in_controller += (c - b) + (e - d)
+            in_recording += clock() - e
             if progress is not None:
                 progress(k, t)
         else:
@@ -389,5 +390,6 @@ def run_cosimulation(
         log = list(getattr(controller, "log", []))
         controller.close()
     wall = clock() - wall0
+    timings = {"plant": in_plant, "controller": in_controller, "recording": in_recording}
     timings["other"] = max(wall - sum(timings.values()), 0.0)
     return RunResult(reason == "completed", reason, k, t0 + k * H, wall, timings, log, k * H)
