@@ -46,7 +46,7 @@ __all__ = [
 
 CHUNK_ROWS = 2048
 """rows a streamed run hands its sinks at once (their sums run chunk by chunk: the size is part of their rounding)."""
-TABLE_ROWS = 256
+TABLE_ROWS = 512
 """rows a streamed run hands its table (timeseries.csv) at once."""
 
 

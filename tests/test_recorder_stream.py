@@ -71,7 +71,7 @@ def test_a_streamed_run_writes_the_per_field_records_savetxt_bytes(tmp_path: Pat
     """The run's streamed timeseries.csv (the recorder's preallocated rows, chunks, a child process) equals, byte for byte,
     a second run of the same scenario whose every channel is copied field by field by name at each step (as the recorder
     did before its rows were vectors) and written by np.savetxt: the columns, their order and their text are unchanged."""
-    spec = load(SCENARIO, duration=21.0, animation=False)  # past a chunk of the sinks (2048 rows), in table blocks of 256
+    spec = load(SCENARIO, duration=21.0, animation=False)  # past a chunk of the sinks (2048 rows), in table blocks of 512
     result, _, rows = simulate(prepare(spec), tmp_path, progress=False, stop=None)
     assert result.completed
     run = prepare(spec)

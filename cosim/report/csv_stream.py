@@ -12,9 +12,11 @@ Both write the header line first and, when finished, flush and fsync the file; t
 from __future__ import annotations
 
 import os
+import queue
 import struct
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import IO, Any
 
@@ -22,6 +24,9 @@ import numpy as np
 
 __all__ = ["RowFile", "RowWriterProcess", "open_rows", "write_csv_rows"]
 
+QUEUED = 128
+"""payloads (a block's head, then its rows: 512 rows are ~330 kB) that may wait for the writer process; a writer further
+behind holds the loop back."""
 _BLOCK = struct.Struct("<qq")
 """a block's head on the pipe: rows, columns (rows < 0: the end); then rows x columns little-endian float64."""
 
@@ -60,9 +65,10 @@ class RowFile:
 
 
 class RowWriterProcess:
-    """The rows written by a child process (this file run as a script): ``write`` sends a block's numbers through a pipe
-    (it waits only while the child is still formatting an earlier block), ``finish`` waits for the child to have written and
-    fsynced everything; a failure of the child (a full disk) is an OSError with its message, at the next call."""
+    """The rows written by a child process (this file run as a script). ``write`` queues a block's numbers for a feeder
+    thread that writes them into the pipe (the pipe's waits, while the child formats, are the thread's, not the loop's;
+    at most :data:`QUEUED` blocks wait); ``finish`` waits for the child to have written and fsynced everything. A failure
+    of the child (a full disk) is an OSError with its message, at the next call."""
 
     def __init__(self, path: Path, header: str) -> None:
         self.path = Path(path)
@@ -71,57 +77,67 @@ class RowWriterProcess:
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
         )
-        self._pipe_size = _widen(self._proc.stdin)
+        _widen(self._proc.stdin)
+        self._queue: queue.Queue[bytes | np.ndarray | None] = queue.Queue(maxsize=QUEUED)
+        self._error: OSError | None = None
+        self._feeder = threading.Thread(target=self._feed, name=f"rows of {self.path.name}", daemon=True)
+        self._feeder.start()
         head = header.encode("utf-8")
-        self._send(struct.pack("<q", len(head)) + head)
+        self._queue.put(struct.pack("<q", len(head)) + head)
 
-    def _send(self, payload: bytes | memoryview) -> None:
+    def _feed(self) -> None:
+        """The feeder thread: the queued payloads into the pipe, in order, until None (after an error it only drains)."""
         stdin = self._proc.stdin
         assert stdin is not None  # Popen(stdin=PIPE)
-        try:
-            stdin.write(payload)
-        except (BrokenPipeError, OSError):
-            self._failed()
-
-    def write(self, data: np.ndarray) -> None:
-        data = np.ascontiguousarray(data, dtype="<f8")
-        if data.ndim != 2 or not data.shape[0]:
-            return
-        # in blocks that fit the pipe: a write returns at once while the child keeps up (no wait for it to be scheduled)
-        rows = max(1, (self._pipe_size - 64) // (8 * data.shape[1]))
-        for k0 in range(0, data.shape[0], rows):
-            block = data[k0 : k0 + rows]
-            self._send(_BLOCK.pack(*block.shape) + block.tobytes())
-
-    def finish(self) -> None:
-        """Send the end, wait for the child (it flushes, fsyncs and closes the file)."""
-        self._send(_BLOCK.pack(-1, 0))
-        stdin = self._proc.stdin
-        assert stdin is not None
+        while (payload := self._queue.get()) is not None:
+            if self._error is None:
+                try:
+                    stdin.write(payload if isinstance(payload, bytes) else payload.data)
+                except OSError as exc:  # the child has gone (BrokenPipeError): said at the next call
+                    self._error = exc
         try:
             stdin.close()
-        except (BrokenPipeError, OSError):
-            pass
-        if self._proc.wait() != 0:
+        except OSError as exc:
+            self._error = self._error or exc
+
+    def write(self, data: np.ndarray) -> None:
+        if self._error is not None:
+            self._failed()
+        if data.ndim == 2 and data.shape[0]:
+            # the caller's array itself (a new table each call, never written again): no copy in the loop
+            self._queue.put(_BLOCK.pack(*data.shape))
+            self._queue.put(np.ascontiguousarray(data, dtype="<f8"))
+
+    def finish(self) -> None:
+        """Send the end, wait for the feeder and the child (it flushes, fsyncs and closes the file)."""
+        self._queue.put(_BLOCK.pack(-1, 0))
+        self._queue.put(None)
+        self._feeder.join()
+        if self._proc.wait() != 0 or self._error is not None:
             self._failed()
         if self._proc.stderr is not None:
             self._proc.stderr.close()
 
     def abort(self) -> None:
-        """Stop the child (the caller removes the file)."""
+        """Stop the child and the feeder (the caller removes the file)."""
+        self._stop()
+        if self._proc.stderr is not None:
+            self._proc.stderr.close()
+
+    def _stop(self) -> None:
         if self._proc.poll() is None:
             self._proc.kill()
         self._proc.wait()
-        for stream in (self._proc.stdin, self._proc.stderr):
-            if stream is not None:
-                try:
-                    stream.close()
-                except OSError:
-                    pass
+        if self._feeder.is_alive():  # its writes fail at once now: it drains the queue and ends at the None
+            self._queue.put(None)
+            self._feeder.join()
 
     def _failed(self) -> None:
-        self.abort()
-        message = self._proc.stderr.read().decode(errors="replace").strip() if self._proc.stderr and not self._proc.stderr.closed else ""
+        self._stop()
+        stderr = self._proc.stderr
+        message = stderr.read().decode(errors="replace").strip() if stderr is not None and not stderr.closed else ""
+        if stderr is not None:
+            stderr.close()
         raise OSError(f"writing {self.path} failed (the CSV writer process exited with {self._proc.returncode}): {message or 'no message'}")
 
 
