@@ -88,9 +88,13 @@ class NodeGrid:
             self._batches = {}  # one batch at a time: the plant moves forward
             steps = np.arange(batch * BATCH_STEPS, (batch + 1) * BATCH_STEPS)
             times = self.t0 + (steps[:, None] + self.fractions[None, :]) * self.H
+            # each distinct instant evaluated once: a substep's end is the next one's start (the same float), and with
+            # Kutta's RK3 the last stage's instant is the end's; elementwise numpy gives an instant the same bits wherever
+            # it sits in the array
+            instants, where = np.unique(times, return_inverse=True)
             rows = np.empty((*times.shape, NODE_SIZE))
-            rows[..., :19] = sample(self.motion, times.reshape(-1)).reshape(*times.shape, 19)
-            rows[..., 19] = payload_shares(self.params, times)
+            rows[..., :19] = sample(self.motion, instants)[where.reshape(-1)].reshape(*times.shape, 19)
+            rows[..., 19] = payload_shares(self.params, instants)[where.reshape(times.shape)]
             rows.setflags(write=False)
             self._batches[batch] = rows
             starts = rows[:, 0]  # each step's first row: its base twist and acceleration for the outputs, the batch at once

@@ -109,3 +109,19 @@ def test_the_grids_base_twists_are_the_rows_own_bit_for_bit(params: StewartParam
         assert np.allclose(twist[3:], quat_to_rot(row[3:7]).T @ row[10:13], rtol=0, atol=1e-15)
         assert np.allclose(base[9:], quat_to_rot(row[3:7]).T @ row[16:19], rtol=0, atol=1e-15)
         assert np.linalg.norm(row[10:13]) > 1e-4 or k == 0  # a base that turns: the rotation is not the identity
+
+
+def test_the_grids_rows_are_each_instants_own_bit_for_bit(params: StewartParameters) -> None:
+    """The grid evaluates each distinct instant of a batch once (a substep's end is the next one's start; RK3's last stage
+    is at the end): every row equals the base motion evaluated at its own instant alone, across batch boundaries, for a
+    method whose stages fall inside the substep (RK4) too."""
+    from model.base_nodes import BATCH_STEPS, NodeGrid, node_row
+    from model.integrators import tableau
+
+    motion = PaperWaves(sigma_p=params.sigma_p)
+    for method, n in (("rk3", 2), ("rk4", 1)):
+        grid = NodeGrid(motion, params, tableau(method), 0.37, 0.01, n)
+        for k in (0, 1, BATCH_STEPS - 1, BATCH_STEPS, 3 * BATCH_STEPS + 17):
+            instants = grid.t0 + (k + grid.fractions) * grid.H
+            for row, t in zip(grid.block(k), instants.tolist(), strict=True):
+                assert row.tobytes() == node_row(motion, params, t).tobytes(), (method, k, t)
