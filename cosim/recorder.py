@@ -223,9 +223,10 @@ class StreamingRecorder:
     """Observer for the master loop that streams every channel to ``path`` (timeseries.csv) in chunks.
 
     ``open_rows(tmp)`` opens the file's :class:`RowSink` at a temporary name in the same folder (its header written);
-    ``table(record)`` turns a :class:`RunRecord` of up to ``chunk_rows`` rows into the rows written (None: nothing but the
-    header; ``cosim.report.tables.timeseries_table``). The file is ``<path>`` only after :meth:`finish`. Each chunk
-    also goes to each of ``sinks`` (:class:`ChunkSink`) and to the spill file of :class:`RunSeries`.
+    ``table(record)`` turns a :class:`RunRecord` of up to ``table_rows`` rows into the rows written (``table`` None:
+    nothing but the header; ``cosim.report.tables.timeseries_table``). The file is ``<path>`` only after
+    :meth:`finish`. Each chunk of ``chunk_rows`` also goes to each of ``sinks`` (:class:`ChunkSink`) and to the spill
+    file of :class:`RunSeries`.
     """
 
     def __init__(
@@ -235,7 +236,7 @@ class StreamingRecorder:
         t0: float,
         H: float,
         open_rows: Callable[[Path], RowSink],
-        table: Callable[[RunRecord], np.ndarray | None],
+        table: Callable[[RunRecord], np.ndarray] | None,
         frame_stride: int = 1,
         chunk_rows: int = CHUNK_ROWS,
         sinks: tuple[ChunkSink, ...] = (),
@@ -279,10 +280,8 @@ class StreamingRecorder:
         """The chunk's rows not yet in the table, to it (more often than the sinks: what is left to write after the
         loop, in a writer process, is at most that many rows)."""
         filled = self._chunk._n
-        if filled > self._tabled:
-            data = self._table(self._chunk.record(self._tabled, filled))
-            if data is not None:
-                self._rows.write(data)
+        if filled > self._tabled and self._table is not None:
+            self._rows.write(self._table(self._chunk.record(self._tabled, filled)))
         self._tabled = filled
 
     def _flush(self) -> None:

@@ -89,7 +89,7 @@ def simulate(
         H,
         # the rows formatted by a child process beside the loop (cosim.report.csv_stream); only the header with write=False
         lambda tmp: open_rows(tmp, timeseries_header(ref_p), child=None if write else False),
-        (lambda rec: timeseries_table(rec, ref_p)[1]) if write else (lambda rec: None),
+        (lambda rec: timeseries_table(rec, ref_p)[1]) if write else None,
         frame_stride=frame_stride(run)[0],
         sinks=(MetricAccumulator(plan), EnvelopeAccumulator(steps, t0, H)),  # the metrics and the figures, filled as the run goes
     )
