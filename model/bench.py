@@ -9,8 +9,9 @@ backend (compiled integration loop and Python loop, :mod:`model.compiled_stepper
 cost of the pieces a multibody step is made of: one ``pinocchio.constraintDynamics`` call,
 one evaluation of the base motion, one ``outputs()``; and the cost of the enforced end stops without
 contact (against the same plant with the stops only counted); where a compiled step's time goes (the C++ call, Python
-around it) and, on a line of its own, the formulation's limit: the step's dynamics solves and its end evaluation, timed
-inside the library in the same run, so the step's ratio to it holds on any machine. ``--sweep`` adds integrators and
+around it, the benchmark's own timer reads measured alone and left out) and, on a line of its own, the formulation's
+limit: the step's dynamics solves and its end evaluation, timed inside the library in the same run, so the step's ratio
+to it holds on any machine. ``--sweep`` adds integrators and
 substeps against a fine reference (accuracy vs cost).
 
 Leg forces: on the multibody plant the legs are servoed to the lengths that hold the top at
