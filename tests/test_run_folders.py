@@ -420,6 +420,31 @@ def test_signal_stops_the_run_with_its_outputs(tmp_path: Path, sig: signal.Signa
     assert not list(tmp_path.glob("out.staging-*"))
 
 
+def test_ctrl_c_to_the_terminals_process_group_stops_the_run_with_every_row(tmp_path: Path) -> None:
+    """A Ctrl-C reaches every process of the terminal's group: the run's rows, formatted by a writer process of its own
+    (cosim.report.csv_stream), are all written all the same (the writer is in a session of its own)."""
+    scenario = _scenario(tmp_path, "duration: 600.0\n" + RIGID_FMU_RUN)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [*RUN, str(scenario), "--out", str(out), "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=scenario.parent,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        start_new_session=True,  # the run leads its own group, as a shell's foreground job does
+    )
+    _wait_running(out, proc)
+    time.sleep(0.2)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1, stderr
+    assert "Traceback" not in stderr and "STOPPED EARLY" in stdout
+    s = _summary(out)
+    assert s["stop_reason"].startswith("stopped by SIGINT at t = ")
+    assert len((out / "timeseries.csv").read_text().splitlines()) == s["steps_done"] + 1 > 1
+
+
 def test_second_signal_while_stopping_does_not_corrupt(tmp_path: Path) -> None:
     scenario = _scenario(tmp_path, "duration: 600.0\n" + FAST)
     out = tmp_path / "out"

@@ -76,6 +76,9 @@ class RowWriterProcess:
             [sys.executable, "-I", str(Path(__file__).resolve()), str(self.path)],
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
+            # its own session: a Ctrl-C or a hang-up of the terminal is the run's stop request, never the writer's end (the
+            # run stops at its next step and writes its rows); the child ends when the pipe does
+            start_new_session=True,
         )
         _widen(self._proc.stdin)
         self._queue: queue.Queue[bytes | np.ndarray | None] = queue.Queue(maxsize=QUEUED)
@@ -186,6 +189,11 @@ def _child(path: str) -> int:
 
 
 if __name__ == "__main__":
+    import signal
+
+    for _name in ("SIGINT", "SIGTERM", "SIGHUP"):  # the run decides when the file ends (the end of the pipe)
+        if hasattr(signal, _name):
+            signal.signal(getattr(signal, _name), signal.SIG_IGN)
     try:
         sys.exit(_child(sys.argv[1]))
     except OSError as exc:
