@@ -8,6 +8,10 @@ and the C ``ModelData`` field. The variable table (:mod:`fmu.variables`, the mod
 C variable table (:mod:`fmu.build`), the reference controller, the master's FMU adapter
 and the tests all read these tables, so adding an input is a change here (plus the C
 struct member and the controller code that uses it).
+
+Each record is one float vector with named views (:class:`SignalRecord`; :data:`PLANT_FIELDS` for the plant's, the
+tables' order for the inputs and ``cosim.master.Command``): the step path moves vectors (a plant fills one, the master
+copies its input part in one slice, :data:`PLANT_TO_INPUTS`), no object per field.
 """
 
 from __future__ import annotations
