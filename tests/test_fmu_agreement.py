@@ -67,9 +67,13 @@ def _worst(fmu_out: np.ndarray, ref: ControllerOutputs) -> float:
     return scale * float(np.max(np.abs(fmu_out - expected) / (np.abs(expected) + 1.0)))
 
 
-@pytest.mark.parametrize(("divisor", "multiple", "points"), [(1, 1, 4), (2, 1, 6), (1, 5, 2)], ids=["H=T", "H=T/2", "H=5T"])
-def test_fmu_agrees_with_reference(built_fmu, random_rotation, divisor, multiple, points):
-    """1000 random sequences per step size; every output at every communication point within 1e-9 (|value| + 1)."""
+# The control law's random coverage is H = T's 1000 sequences; the other step sizes check the time grid (held outputs
+# between samples, several samples in one step), which a few hundred sequences exercise as well.
+@pytest.mark.parametrize(
+    ("divisor", "multiple", "points", "sequences"), [(1, 1, 4, SEQUENCES), (2, 1, 6, 300), (1, 5, 2, 200)], ids=["H=T", "H=T/2", "H=5T"]
+)
+def test_fmu_agrees_with_reference(built_fmu, random_rotation, divisor, multiple, points, sequences):
+    """Random sequences per step size; every output at every communication point within 1e-9 (|value| + 1)."""
     params, K = built_fmu.params, built_fmu.K
     rng = np.random.default_rng(20240 + 10 * divisor + multiple)
     fmu = ControllerFmu(built_fmu, f"agree-{divisor}-{multiple}")
@@ -77,7 +81,7 @@ def test_fmu_agrees_with_reference(built_fmu, random_rotation, divisor, multiple
     T = params.controller.sample_period
     H = multiple * T / divisor
     worst, saturated = 0.0, 0
-    for n in range(SEQUENCES):
+    for n in range(sequences):
         fmu.slave.reset()
         fmu.start()
         reference.reset()

@@ -101,8 +101,12 @@ def _run_host_many(wine_host, library: Path, replays: list[Path], n_out: int) ->
     wine, exe, env = wine_host
     cmd = [wine, str(exe), str(library), *pairs]
     result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200, check=False)
-    if result.returncode not in (0, 1, 2):  # Wine itself failed (the host exits 1 or 2 on its own errors)
-        warnings.warn(f"the host under Wine failed to start ({result.returncode}: {result.stderr[-300:]}); retried once", stacklevel=1)
+    for attempt in (1, 2):
+        # the host names itself on every error it exits with ("fmu_host: ..."); an exit without that is Wine's own
+        # (seen under load: exit 1, nothing on stderr), and the run is repeated
+        if result.returncode == 0 or "fmu_host:" in result.stderr:
+            break
+        warnings.warn(f"Wine failed to run the host ({result.returncode}: {result.stderr[-300:]!r}); retry {attempt} of 2", stacklevel=1)
         result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200, check=False)
     assert result.returncode == 0, f"host under Wine failed ({result.returncode}): {result.stderr[-2000:]}"
     return [np.fromfile(r.with_suffix(".out"), dtype="<f8").reshape(-1, n_out) for r in replays]
