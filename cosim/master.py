@@ -121,8 +121,8 @@ class Command(SignalRecord):
 class StepSample:
     """What the observer sees at ``t_k``: plant outputs, the measured inputs, the command, the force applied over the step.
 
-    Valid during the observer's call only: the measured inputs and the command are views of buffers the next step
-    overwrites (an observer keeps copies of what it needs)."""
+    Valid during the observer's call only: the master refills the one sample each step, and the measured inputs are
+    views of a buffer the next step overwrites (an observer keeps copies of what it needs)."""
 
     __slots__ = ("applied", "command", "k", "measured", "plant", "t")
 
@@ -344,6 +344,7 @@ def run_cosimulation(
     inputs[PLANT_TO_INPUTS.reference] = np.asarray(settings.ref_p, dtype=float)
     source, target = PLANT_TO_INPUTS.source, PLANT_TO_INPUTS.target
     sensed = ControllerInputs.of_vector(inputs)
+    sample = StepSample(0, t0, PlantOutputs.of_vector(np.full(PlantOutputs.SIZE, np.nan)), sensed, Command(np.zeros(6)), np.zeros(6))
     channel = MeasurementChannel(settings.measurement_delay_steps, settings.noise, settings.noise_seed)
     lag = ActuatorLag(settings.actuator_time_constant)
     held = lag.tau == 0.0  # the command passes through (the lag's call skipped)
@@ -371,8 +372,9 @@ def run_cosimulation(
             d = clock()
             advance(controller, t, H)
             e = clock()
-            if observer is not None:
-                observer(StepSample(k, t, y, measured, command, applied))
+            if observer is not None:  # one sample object, refilled each step (valid during the call, as its views)
+                sample.k, sample.t, sample.plant, sample.measured, sample.command, sample.applied = k, t, y, measured, command, applied
+                observer(sample)
             in_plant += (b - a) + (d - c)
             in_controller += (c - b) + (e - d)
             in_recording += clock() - e
