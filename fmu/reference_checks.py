@@ -88,7 +88,7 @@ def checked_workspace(g: GovernorParameters) -> GovernorParameters:
     check_value("ws.priority", g.priority)
     check_all("ws.length_min", g.length_min)
     check_all("ws.length_max", g.length_max)
-    for name in ("margin", "look_ahead", "rate", "acceleration", "cond_limit", "velocity_limit"):
+    for name in ("margin", "look_ahead", "rate", "release_rate", "acceleration", "cond_limit", "velocity_limit"):
         check_value(f"ws.{name}", getattr(g, name))
     for i in range(6):
         if not g.length_min[i] + g.margin < g.length_max[i] - g.margin:

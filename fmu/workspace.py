@@ -68,7 +68,8 @@ RATE_STEP = 1e-3
 @dataclass(frozen=True)
 class GovernorParameters:
     """The FMU's ``ws.*`` parameters: on/off, priority code, usable leg range [m], margin [m], look-ahead [s],
-    the fractions' rate [1/s] and acceleration [1/s^2] limits, the condition limit and the leg velocity limit [m/s] (0 = none)."""
+    the fractions' rate limits rising and falling [1/s] and acceleration limit [1/s^2], the condition limit and the leg velocity
+    limit [m/s] (0 = none)."""
 
     enabled: bool
     priority: int
@@ -77,6 +78,7 @@ class GovernorParameters:
     margin: float
     look_ahead: float
     rate: float
+    release_rate: float
     acceleration: float
     cond_limit: float
     velocity_limit: float
@@ -92,6 +94,7 @@ class GovernorParameters:
             margin=float(values["ws.margin"]),
             look_ahead=float(values["ws.look_ahead"]),
             rate=float(values["ws.rate"]),
+            release_rate=float(values["ws.release_rate"]),
             acceleration=float(values["ws.acceleration"]),
             cond_limit=float(values["ws.cond_limit"]),
             velocity_limit=float(values["ws.velocity_limit"]),
@@ -112,6 +115,7 @@ def start_values(params: StewartParameters, configuration: str | None = None) ->
             "ws.margin": ws.margin,
             "ws.look_ahead": ws.look_ahead,
             "ws.rate": ws.rate,
+            "ws.release_rate": ws.release_rate,
             "ws.acceleration": ws.acceleration,
             "ws.cond_limit": ws.cond_limit,
             "ws.velocity_limit": 0.0 if params.legs.velocity_limit is None else params.legs.velocity_limit,
@@ -291,7 +295,8 @@ def search_target(
 
 def limit_step(s: float, rate: float, target: float, g: GovernorParameters, T: float) -> tuple[float, float]:
     """One sample of the second-order limiter: the rate toward ``target`` that can still stop there under the acceleration
-    limit in whole samples (and reaches it in one step at most), itself limited to ``g.rate``, changed by at most ``g.acceleration T``;
+    limit in whole samples (and reaches it in one step at most), itself limited to ``g.rate`` toward a higher target and to
+    ``g.release_rate`` toward a lower one, changed by at most ``g.acceleration T``;
     the fraction stays in [0, 1] and lands on the target exactly once within one step's change of it."""
     d = target - s
     a_T = g.acceleration * T
@@ -299,7 +304,7 @@ def limit_step(s: float, rate: float, target: float, g: GovernorParameters, T: f
         return target, 0.0
     # braking by a T per step from n a T covers a T^2 n (n + 1) / 2: the largest n that stops within |d|
     stopping = a_T * (math.sqrt(0.25 + 2.0 * abs(d) / (a_T * T)) - 0.5)
-    wanted = math.copysign(min(g.rate, stopping, abs(d) / T), d)
+    wanted = math.copysign(min(g.rate if d > 0.0 else g.release_rate, stopping, abs(d) / T), d)
     new_rate = rate + min(max(wanted - rate, -a_T), a_T)
     new_s = min(max(s + new_rate * T, 0.0), 1.0)
     return new_s, (new_s - s) / T

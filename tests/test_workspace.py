@@ -110,25 +110,29 @@ def test_rotation_priority_rides_the_attitude_first():
 
 
 def test_limiter_respects_rate_and_acceleration():
-    """Random targets: |ds/dt| <= rate, |d2s/dt2| <= acceleration inside (0, 1) (at the ends of [0, 1] the fraction stops),
-    and it settles exactly on a held target."""
+    """Random targets: ds/dt <= rate rising, -ds/dt <= release_rate falling (the slower limit reached, so the two are told
+    apart), |d2s/dt2| <= acceleration inside (0, 1) (at the ends of [0, 1] the fraction stops), and it settles exactly on a
+    held target."""
     rng = np.random.default_rng(7)
     T = PARAMS.controller.sample_period
-    worst_rate = worst_acc = 0.0
+    worst_rate = worst_acc = worst_fall = 0.0
     for _ in range(100):
         s, rate, target = 0.0, 0.0, 0.0
         for k in range(300):
             if k % 37 == 0:
                 target = float(rng.uniform(0.0, 1.0)) if rng.uniform() < 0.7 else 0.0
             s_new, rate_new = limit_step(s, rate, target, GOVERNOR, T)
-            worst_rate = max(worst_rate, abs(rate_new))
+            worst_rate = max(worst_rate, rate_new)
+            worst_fall = max(worst_fall, -rate_new)
             if 0.0 < s_new < 1.0:
                 worst_acc = max(worst_acc, abs(rate_new - rate) / T)
             s, rate = s_new, rate_new
         for _ in range(200):
             s, rate = limit_step(s, rate, target, GOVERNOR, T)
         assert (s, rate) == (target, 0.0)
-    assert worst_rate <= GOVERNOR.rate * (1 + 1e-9)
+    assert GOVERNOR.release_rate < GOVERNOR.rate
+    assert worst_rate <= GOVERNOR.rate * (1 + 1e-9) and worst_rate > GOVERNOR.release_rate * 1.5
+    assert worst_fall <= GOVERNOR.release_rate * (1 + 1e-9) and worst_fall > GOVERNOR.release_rate * 0.99
     assert worst_acc <= GOVERNOR.acceleration * (1 + 1e-9)
 
 
@@ -158,9 +162,10 @@ def test_governed_reference_is_smooth_and_keeps_the_legs_in_range(built_fmu, pri
     inside = (a[2:, :2] > 0.0) & (a[2:, :2] < 1.0)  # the limiter stops the fraction at the ends of [0, 1]
     acc = np.diff(rate, axis=0) / T
     assert np.count_nonzero(a[:, priority]) > 300  # it rode, the first priority's fraction
-    assert np.max(np.abs(rate)) <= GOVERNOR.rate * (1 + 1e-6)
+    assert np.max(rate) <= GOVERNOR.rate * (1 + 1e-6) and np.max(-rate) <= GOVERNOR.release_rate * (1 + 1e-6)
     assert np.max(np.abs(acc[inside])) <= GOVERNOR.acceleration * (1 + 1e-6)
-    assert np.max(np.linalg.norm(np.diff(a[:, 2:5], axis=0), axis=1)) / T < 0.5  # m/s; the deck's own speeds at 2x are ~0.1 m/s
+    # m/s, over the waves (the deck's jump to rest moves a riding reference with it); the deck's own speeds at 2x are ~0.1 m/s
+    assert np.max(np.linalg.norm(np.diff(a[:2000, 2:5], axis=0), axis=1)) / T < 0.5
     assert np.max(a[:, 5]) < PARAMS.legs.stroke
     assert np.array_equal(a[-1, :2], [0.0, 0.0]) and np.array_equal(a[-1, 2:5], HOME)
 

@@ -265,9 +265,11 @@ static void search_target(const Governor *g, const double current[2], double tar
 }
 
 /* One sample of the second-order limiter (fmu/workspace.py, limit_step): the rate that can still stop at the target in whole
- * samples under the acceleration limit, at most the rate limit and the whole distance in one step. */
+ * samples under the acceleration limit, at most the rate limit (rate rising, release_rate falling) and the whole distance in
+ * one step. */
 static void limit_step(const WorkspaceParams *ws, double T, double s, double rate, double target, double *s_out, double *rate_out) {
     const double d = target - s, a_T = ws->acceleration * T, dist = fabs(d);
+    const double limit = d > 0.0 ? ws->rate : ws->release_rate;
     double stopping, wanted, change, next;
     if (dist <= a_T * T && fabs(rate) <= a_T) {
         *s_out = target;
@@ -275,7 +277,7 @@ static void limit_step(const WorkspaceParams *ws, double T, double s, double rat
         return;
     }
     stopping = a_T * (sqrt(0.25 + 2.0 * dist / (a_T * T)) - 0.5);
-    wanted = ws->rate < stopping ? ws->rate : stopping;
+    wanted = limit < stopping ? limit : stopping;
     if (dist / T < wanted) wanted = dist / T;
     wanted = copysign(wanted, d);
     change = wanted - rate;

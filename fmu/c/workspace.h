@@ -28,7 +28,8 @@ typedef struct {
     double length_max[WORKSPACE_LEGS];    /* [m] usable leg range, upper end */
     double margin;                        /* [m] kept from each end */
     double look_ahead;                    /* [s] horizon of the leg-length prediction */
-    double rate;                          /* [1/s] largest rate of a fraction */
+    double rate;                          /* [1/s] largest rate of a fraction while it rises */
+    double release_rate;                  /* [1/s] largest rate of a fraction while it falls */
     double acceleration;                  /* [1/s^2] largest acceleration of a fraction */
     double cond_limit;                    /* largest cond_1(J_T) at the governed pose */
     double velocity_limit;                /* [m/s] largest leg rate (0 = none) */
