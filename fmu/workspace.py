@@ -30,6 +30,7 @@ import numpy as np
 
 from model import kinematics as kin
 from model.parameters import StewartParameters
+from model.scale import anchor_lever
 
 __all__ = [
     "BISECTION_STEPS",
@@ -206,7 +207,7 @@ def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tup
         length, n, a_T, _ = _legs(params, d, p, kin.quat_to_rot(q))
         if not _lengths_in_range(length, g):
             return False
-        J = np.column_stack([n, kin.cross(a_T, n)])
+        J = np.column_stack([n, kin.cross(a_T, n) / anchor_lever(params.top_anchors, params.base_anchors)])
         cond = float(np.linalg.norm(J, 1) * np.linalg.norm(np.linalg.inv(J), 1))
         if not (math.isfinite(cond) and cond <= g.cond_limit):
             return False

@@ -183,9 +183,10 @@ class FeedForward(_Frozen):
 class WorkspaceManagement(_Frozen):
     """The reference governor that keeps every leg off its end stops (fmu/CONTROLLER.md, step 0; fmu/workspace.py).
 
-    The usable leg range is the home length +- ``legs.stroke`` less ``margin``; the governor also keeps cond_1(J_T) of the
-    reference pose below ``cond_limit`` and, with ``legs.velocity_limit``, the leg rates below it. ``priority``: which part
-    of the reference rides with the deck first (the other only when that alone cannot keep the legs in range).
+    The usable leg range is the home length +- ``legs.stroke`` less ``margin``; the governor also keeps cond_1 of the
+    dimensionless J_T (as the FMU's own check) at the reference pose below ``cond_limit`` and, with ``legs.velocity_limit``,
+    the leg rates below it. ``priority``: which part of the reference rides with the deck first (the other only when that
+    alone cannot keep the legs in range). Its fractions rise at up to ``rate`` and fall at up to ``release_rate``.
     """
 
     enabled: bool = Field(True, description="the governor is on")
@@ -201,10 +202,12 @@ class WorkspaceManagement(_Frozen):
     )
     acceleration: float = Field(40.0, gt=0, description="[1/s^2] largest acceleration of the riding fractions")
     cond_limit: float = Field(
-        60.0,
+        18.0,
         gt=1,
-        description="largest cond_1(J_T) accepted at the governed reference pose: beyond about 65 the held load's geometric "
-        "stiffness there takes the six-axis loop out of its checked bound (fmu/DESIGN_NOTES.md, 'Workspace management')",
+        description="largest cond_1 of the dimensionless J_T (the FMU's own conditioning, model.scale) accepted at the governed "
+        "reference pose, the same for a platform of any size: on the paper platform (12.7 at home) beyond about 19 the held "
+        "load's geometric stiffness there takes the six-axis loop out of its checked bound (fmu/DESIGN_NOTES.md, 'Workspace "
+        "management')",
     )
     priority: Literal["translation", "rotation"] = Field("translation", description="what rides with the deck first")
 

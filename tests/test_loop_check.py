@@ -15,6 +15,7 @@ from fmu.design.configurations import ConfigurationDesign, configuration_gains
 from fmu.design.effective_inertia import mass_range
 from fmu.design.gains import rotation_gains, translation_gain
 from fmu.design.loop_check import (
+    PAPER_UNCERTAINTY,
     LoopCase,
     PlantModel,
     check_loop,
@@ -29,6 +30,7 @@ from fmu.design.rotation_verification import sampled_rotation_matrix
 from fmu.design.verification import sampled_translation_matrix
 from model import kinematics as kin
 from model.parameters import StewartParameters
+from model.scale import jacobian_condition
 
 
 @pytest.fixture(scope="module")
@@ -185,10 +187,55 @@ def test_the_governors_reference_poses_pass_the_loop_check(params: StewartParame
     assert _worst_radius(params, K, poses) <= radius_bound(params)
 
 
+def _corner_radius(params: StewartParameters, K: np.ndarray, poses: list[tuple[Any, ...]], mass: float, timing: str) -> float:
+    """The worst spectral radius at ``poses`` over the uncertainty grid's corners (damping 0 / 8 N s/m, legs x0.5 / x1.5) at
+    ``mass`` [kg] in ``timing`` (the paper set's one sample of delay, its 5 ms lag)."""
+    rot = rotation_gains(params, "mechanism")
+    return max(
+        spectral_radius(
+            sampled_loop(
+                params,
+                K,
+                rot,
+                plant_model(params, mass, damping, scale, base, top=top),
+                attitude=kin.quat_to_rot(top[1]),
+                delay=1 if timing == "delay" else 0,
+                lag=PAPER_UNCERTAINTY.lag if timing == "lag" else 0.0,
+            )
+        )
+        for base, top, _ in poses
+        for damping in (0.0, 8.0)
+        for scale in (0.5, 1.5)
+    )
+
+
+@pytest.mark.slow
+def test_what_the_loop_check_holds_at_governed_poses_beyond_the_nominal_plant(params: StewartParameters, K: np.ndarray) -> None:
+    """The documented bound (fmu/DESIGN_NOTES.md, "Workspace management"): at the poses the governor picks for eq. (25)'s
+    peaks x1.2 and x1.5 every corner of the uncertainty grid in the FMU's own timing and with the 5 ms actuator lag is within
+    the bound; the one-sample measurement delay at the heaviest payload is not, already at x1.2 where the governor moves the
+    translation alone and the dimensionless condition stays far below its limit (so no condition limit could keep it: it is
+    the governed shift itself, the plant's linearisation away from home). With the top held at home over the same decks the
+    delay family stays stable: the loss is the governor's, measured, not hidden."""
+    lo, hi = mass_range(params)
+    for factor in (1.2, 1.5):
+        poses = _governed_poses(params, factor)
+        for timing in ("fmu", "lag"):
+            for mass in (lo, hi):
+                assert _corner_radius(params, K, poses, mass, timing) <= radius_bound(params), (factor, timing, mass)
+    poses = _governed_poses(params, 1.2)
+    assert all(s[1] == 0.0 for _, _, s in poses)
+    worst_cond = max(jacobian_condition(kin.top_jacobian(params, *top, *base), params, 1) for base, top, _ in poses)
+    assert worst_cond < 0.85 * params.controller.configurations["mechanism"].workspace.cond_limit
+    assert _corner_radius(params, K, poses, hi, "delay") > 1.0
+    home = [(base, (np.asarray(params.home_position, dtype=float), np.array([1.0, 0.0, 0.0, 0.0])), s) for base, _, s in poses]
+    assert _corner_radius(params, K, home, hi, "delay") < 1.0
+
+
 def test_without_the_condition_limit_the_governed_poses_leave_the_checked_loop(params: StewartParameters, K: np.ndarray) -> None:
-    """What the condition limit is for: at a limit of 200 the governor shifts the top further (translation alone) into poses
-    where the held load's geometric stiffness takes the loop past 1 (unstable)."""
-    poses = _governed_poses(params, 2.0, cond_limit=200.0)
+    """What the condition limit is for: at a limit of 40 (the dimensionless J_T's, 12.7 at home) the governor shifts the top
+    further (translation alone) into poses where the held load's geometric stiffness takes the loop past 1 (unstable)."""
+    poses = _governed_poses(params, 2.0, cond_limit=40.0)
     assert all(s[1] == 0.0 for _, _, s in poses)
     assert _worst_radius(params, K, poses) > 1.0
 

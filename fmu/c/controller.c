@@ -173,12 +173,12 @@ static void governed_reference(const ControllerParams *p, const ControllerState 
     workspace_govern(&p->ws, p->anchor_top, p->anchor_base, p->T, &deck, &state->ws, &sample->ws);
 }
 
-/* [m] the mean distance of the twelve anchors from their platform's centre: J_T's rotation columns over it are
- * dimensionless, so the condition number is the same for a platform of any size (model/scale.py, anchor_lever). */
-static double anchor_lever(const ControllerParams *p) {
+/* J_T's rotation columns over the anchors' lever are dimensionless, so the condition number is the same for a platform of
+ * any size. */
+double controller_anchor_lever(const double anchor_top[N][3], const double anchor_base[N][3]) {
     double s = 0.0;
     int i;
-    for (i = 0; i < N; i++) s += sqrt(dot(p->anchor_top[i], p->anchor_top[i])) + sqrt(dot(p->anchor_base[i], p->anchor_base[i]));
+    for (i = 0; i < N; i++) s += sqrt(dot(anchor_top[i], anchor_top[i])) + sqrt(dot(anchor_base[i], anchor_base[i]));
     return s / (2.0 * N);
 }
 
@@ -239,7 +239,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (i = 0; i < N; i++) {
         for (j = 0; j < N; j++) A[i][j] = J[j][i];
     }
-    cond = linear_solve_condition_of_transpose(A, piv, Ainv, anchor_lever(p));
+    cond = linear_solve_condition_of_transpose(A, piv, Ainv, controller_anchor_lever(p->anchor_top, p->anchor_base));
     sample->cond = cond;
     if (!isfinite(cond)) return CONTROLLER_SINGULAR_JACOBIAN;
     if (cond > p->cond_max) return CONTROLLER_ILL_CONDITIONED_JACOBIAN;

@@ -152,6 +152,10 @@ void controller_quat_to_rot(const double q[4], double R[3][3]);
 /* The rotation vector of the unit quaternion q (the one with a non-negative scalar part): 2 atan2(|v|, w) v / |v|. */
 void controller_quat_log(const double q[4], double phi[3]);
 
+/* [m] the mean distance of the twelve anchors (top and base, in their platform's frame) from their platform's centre:
+ * J_T's rotation columns over it are dimensionless (model/scale.py, anchor_lever). */
+double controller_anchor_lever(const double anchor_top[CONTROLLER_LEGS][3], const double anchor_base[CONTROLLER_LEGS][3]);
+
 /* 1 if every element of x[0..n-1] is finite. */
 int controller_all_finite(const double *x, int n);
 

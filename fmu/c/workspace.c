@@ -48,6 +48,7 @@ typedef struct {
     const double (*anchor_top)[3];
     const double (*anchor_base)[3];
     const double *r; /* the set reference */
+    double lever;    /* [m] the anchors' lever: J_T's rotation columns over it are dimensionless */
     DeckPose now, ahead, soon; /* the deck now, look_ahead on, RATE_STEP on */
 } Governor;
 
@@ -144,8 +145,8 @@ static int lengths_in_range(const WorkspaceParams *ws, const double length[N]) {
     return 1;
 }
 
-/* Every leg in range less the margin now and on the deck look_ahead on, cond_1(J_T) below cond_limit, the legs' rates below
- * the velocity limit (fmu/workspace.py, admissible). */
+/* Every leg in range less the margin now and on the deck look_ahead on, cond_1 of the dimensionless J_T below cond_limit, the
+ * legs' rates below the velocity limit (fmu/workspace.py, admissible). */
 static int admissible(const Governor *g, const double s[2]) {
     const WorkspaceParams *ws = g->ws;
     double p[3], q[4], R[3][3], J[N][N], length[N], n[N][3], a_T[N][3], later[N];
@@ -158,7 +159,7 @@ static int admissible(const Governor *g, const double s[2]) {
         cross3(a_T[i], n[i], m);
         for (k = 0; k < 3; k++) {
             J[i][k] = n[i][k];
-            J[i][3 + k] = m[k];
+            J[i][3 + k] = m[k] / g->lever; /* the FMU's own dimensionless J_T (step 6) */
         }
     }
     {
@@ -327,6 +328,7 @@ void workspace_govern(const WorkspaceParams *ws, const double anchor_top[N][3], 
     g.anchor_top = anchor_top;
     g.anchor_base = anchor_base;
     g.r = deck->r;
+    g.lever = controller_anchor_lever(anchor_top, anchor_base);
     deck_pose(&g, deck->p, deck->q, deck->v, deck->w, 0.0, &g.now);
     if (ws->look_ahead > 0.0) deck_pose(&g, deck->p, deck->q, deck->v, deck->w, ws->look_ahead, &g.ahead);
     deck_pose(&g, deck->p, deck->q, deck->v, deck->w, WORKSPACE_RATE_STEP, &g.soon);

@@ -40,7 +40,6 @@ from fmu.design.rotation import RotationGains, design_rotation
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
 from fmu.design.tracking_rule import frequency_tracking
 from fmu.design.verification import TranslationCheck, translation_check
-from fmu.design.workspace_rule import governor_cond_limit
 from model.parameters import FeedForward, RotationDesign, StewartParameters, WorkspaceManagement
 
 __all__ = [
@@ -160,7 +159,8 @@ def design_parameters(platform: Platform, region: DRegion, spec: RotationDesign)
     """The platform's parameter object with this region and one configuration, ``mechanism``, designed as ``spec``: the
     legs' damping, weight and inertia fed forward with the nominal legs' estimates (as the shipped ``mechanism``), the
     deck-frequency estimator set from the sea (:func:`fmu.design.tracking_rule.frequency_tracking`), the workspace governor's
-    condition limit from the mechanism (:func:`fmu.design.workspace_rule.governor_cond_limit`)."""
+    defaults (its ranges from the platform's home lengths and stroke, its condition limit on the dimensionless J_T: the same
+    for a platform of any size)."""
     tracking = frequency_tracking(platform, check_feasibility(platform))
     base = platform.parameters({"alpha": region.alpha, "rho": region.rho, "theta": region.theta, "frequency": tracking.model_dump()})
     data = base.model_dump()
@@ -176,7 +176,7 @@ def design_parameters(platform: Platform, region: DRegion, spec: RotationDesign)
         piston_mass=legs.piston_mass,
         leg_inertia=True,
     )
-    workspace = WorkspaceManagement(cond_limit=governor_cond_limit(base))
+    workspace = WorkspaceManagement()
     data["controller"]["configurations"] = {
         "mechanism": {
             "description": description,
