@@ -18,6 +18,7 @@ import json
 import math
 import platform
 import sys
+from functools import cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,7 @@ import numpy as np
 from cosim.metrics.reference import Baseline
 from cosim.recorder import CHANNEL_WIDTHS, RunRecord
 from cosim.report.atomic_file import atomic_path, write_text_atomic
+from cosim.report.csv_stream import write_csv_rows
 from model.kinematics import to_euler
 
 __all__ = [
@@ -102,8 +104,7 @@ def timeseries_header(ref_p: np.ndarray) -> str:
 
 def write_timeseries_rows(fh: Any, record: RunRecord, ref_p: np.ndarray) -> None:
     """Append ``record``'s rows to an open timeseries.csv (the header already written)."""
-    _, data = timeseries_table(record, ref_p)
-    np.savetxt(fh, data, delimiter=",", fmt="%.10g")
+    write_csv_rows(fh, timeseries_table(record, ref_p)[1])
 
 
 def write_timeseries(path: Path, record: RunRecord, ref_p: np.ndarray) -> Path:
@@ -149,7 +150,13 @@ def write_tables(
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of python and the libraries a result depends on."""
+    """Versions of python and the libraries a result depends on (looked up once a process: the metadata search costs
+    tens of milliseconds of a run; each caller gets its own dict)."""
+    return dict(_versions())
+
+
+@cache
+def _versions() -> dict[str, str]:
     out = {"python": platform.python_version(), "platform": sys.platform}
     for dist in ("numpy", "scipy", "pin", "fmpy", "pydantic", "matplotlib", "meshcat", "stewart-stabiliser"):
         try:
