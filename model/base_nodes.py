@@ -97,11 +97,7 @@ class NodeGrid:
             rows[..., 19] = payload_shares(self.params, instants)[where.reshape(times.shape)]
             rows.setflags(write=False)
             self._batches[batch] = rows
-            starts = rows[:, 0]  # each step's first row: its base twist and acceleration for the outputs, the batch at once
-            quat = starts[:, 3:7]
-            self._bases = np.concatenate(
-                (starts[:, 7:10], body_vectors(quat, starts[:, 10:13]), starts[:, 13:16], body_vectors(quat, starts[:, 16:19])), axis=1
-            )
+            self._bases = base_parts(rows[:, 0])  # each step's first row: its base twist and acceleration for the outputs
             self._bases.setflags(write=False)
         return rows[i]
 
@@ -112,6 +108,15 @@ class NodeGrid:
         self.block(k)
         return self._bases[k % BATCH_STEPS]
 
+    def run_batch(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Step k's batch at once (:mod:`model.compiled_run`): its steps' rows (:meth:`block` of each, one contiguous array),
+        each step's end time (:meth:`time` of the next step, the same bits) and the base's twist and acceleration there
+        (:func:`base_part` of the step's end row: the next step's :meth:`start_base`, the same instant)."""
+        self.block(k)
+        rows = self._batches[k // BATCH_STEPS]
+        steps = np.arange(rows.shape[0]) + (k // BATCH_STEPS * BATCH_STEPS + 1)
+        return rows, self.t0 + steps * self.H, base_parts(rows[:, -1])
+
     def start(self, k: int) -> np.ndarray:
         """The row at the grid's time of step k (the first node of that step)."""
         return self.block(k)[0]
@@ -120,6 +125,12 @@ class NodeGrid:
         """The rows of substep j of step k: its stages' then its end."""
         m = self.rows_per_substep
         return self.block(k)[j * m : (j + 1) * m]
+
+
+def base_parts(rows: np.ndarray) -> np.ndarray:
+    """:func:`base_part` of each of ``rows`` (m x :data:`NODE_SIZE`) at once, the same bits (elementwise arithmetic)."""
+    quat = rows[:, 3:7]
+    return np.concatenate((rows[:, 7:10], body_vectors(quat, rows[:, 10:13]), rows[:, 13:16], body_vectors(quat, rows[:, 16:19])), axis=1)
 
 
 def body_vectors(quat: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -104,24 +104,31 @@ def best(make: Callable[[], P], seconds: float, locked: bool, params: StewartPar
 
 
 def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartParameters) -> tuple[float, float]:
-    """(CPU us in the compiled stepper's C++ call, CPU us in all) per step of one :func:`run` with force-controlled legs.
+    """(CPU us in the compiled stepper's C++ calls, CPU us in all) per step of one :func:`run` with force-controlled legs.
 
-    The library's ``stepper_step`` is wrapped with a timer for that run (the wrapper's own ~1 us counts as Python).
+    The library's step functions (``stepper_run``, the in-place step, and ``stepper_step``, a step redone substep by
+    substep at an end stop) are wrapped with a timer for that run (the wrapper's own ~1 us counts as Python).
     """
     lib = load_library()
-    original, spent = lib.stepper_step, [0.0]
+    names, spent = ("stepper_run", "stepper_step"), [0.0]
 
-    def timed(*args: object) -> int:
-        t0 = time.process_time()
-        status = original(*args)
-        spent[0] += time.process_time() - t0
-        return status
+    def timed(original: Callable[..., int]) -> Callable[..., int]:
+        def call(*args: object) -> int:
+            t0 = time.process_time()
+            status = original(*args)
+            spent[0] += time.process_time() - t0
+            return status
 
-    lib.stepper_step = timed  # type: ignore[assignment]  # a timing wrapper stands in for the ctypes function for this run
+        return call
+
+    originals = {name: getattr(lib, name) for name in names}
+    for name in names:  # a timing wrapper stands in for the ctypes function for this run
+        setattr(lib, name, timed(originals[name]))
     try:
         total = run(make, seconds, False, params)[0]
     finally:
-        lib.stepper_step = original
+        for name in names:
+            setattr(lib, name, originals[name])
     return spent[0] / round(seconds / H) * 1e6, total
 
 

@@ -12,15 +12,13 @@ step's first stage. The base motion stays in Python (:class:`model.base_nodes.No
 ``tests/test_compiled_stepper.py`` holds it to the Python loop step by step; the cost figures are
 ``python -m model.bench``'s.
 
-Build: on first use, with the system C++ compiler (``$CXX``, else ``c++``/``g++``/``clang++``), the
-headers and libraries of the ``pin`` wheel (``cmeel.prefix``) and Eigen's headers (``cmeel-eigen``);
-about 2.5 minutes and 4.2 GB of memory, once per machine. The library lives in the project's artefact cache
-(:mod:`model.artefacts`: ``$STEWART_CACHE_DIR/stepper/``, else the user cache folder) under a hash of the source,
-the compiler's ``--version``, the flags, the ``pin``/``cmeel-eigen``/``cmeel-boost`` versions and the CPU
-(``-march=native``) -- no paths, so a moved checkout or a non-editable install reuses it; concurrent processes
-compile it once (the others wait), written atomically.
-:func:`load_library` raises :class:`CompiledStepperError` (why, and the compiler's output)
-when it cannot be built; the plant then falls back to its Python loop with a warning.
+Build: on first use, with the system C++ compiler (``$CXX``, else ``c++``/``g++``/``clang++``), the headers and libraries
+of the ``pin`` wheel (``cmeel.prefix``) and Eigen's headers (``cmeel-eigen``); about 2.5 minutes and 4.2 GB of memory,
+once per machine, into the project's artefact cache (:mod:`model.artefacts`: ``$STEWART_CACHE_DIR/stepper/``, else the
+user cache folder) under a hash of the source, the compiler's ``--version``, the flags, the wheels' versions and the CPU
+(``-march=native``), no paths; concurrent processes compile it once (the others wait), written atomically.
+:func:`load_library` raises :class:`CompiledStepperError` (why, and the compiler's output) when it cannot be built; the
+plant then falls back to its Python loop with a warning. :mod:`model.compiled_run` steps it with the state in place.
 """
 
 from __future__ import annotations
@@ -159,6 +157,9 @@ class StepperLibrary(ctypes.CDLL):
     stepper_step: CFuncPtr
     stepper_eval: CFuncPtr
     stepper_time_parts: CFuncPtr
+    stepper_bind_run: CFuncPtr
+    stepper_bind_batch: CFuncPtr
+    stepper_run: CFuncPtr
 
 
 def load_library() -> StepperLibrary:
@@ -212,10 +213,8 @@ def _load() -> StepperLibrary:
         raise CompiledStepperError(f"loading {library} failed: {exc}") from None
     dp, ip, vp, cp = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_long), ctypes.c_void_p, ctypes.c_char_p
     i, d = ctypes.c_int, ctypes.c_double
-    lib.stepper_create.argtypes = [cp, cp, i, ip, dp, d, d, ctypes.c_long, d, dp, dp, cp, i]
-    lib.stepper_create.restype = vp
-    lib.stepper_destroy.argtypes = [vp]
-    lib.stepper_destroy.restype = None
+    lib.stepper_create.argtypes, lib.stepper_create.restype = [cp, cp, i, ip, dp, d, d, ctypes.c_long, d, dp, dp, cp, i], vp
+    lib.stepper_destroy.argtypes, lib.stepper_destroy.restype = [vp], None
     lib.stepper_set_method.argtypes = [vp, i, dp, dp]
     lib.stepper_dimensions.argtypes = [vp, *[ctypes.POINTER(i)] * 4]
     # per-step calls take buffer addresses (plain ints): numpy's ctypes conversions cost ~3-5 us per array
@@ -227,6 +226,8 @@ def _load() -> StepperLibrary:
     lib.stepper_step.argtypes = [vp, d, i, cp, i]
     lib.stepper_eval.argtypes = [vp, cp, i]
     lib.stepper_time_parts.argtypes = [vp, i, dp, cp, i]
+    lib.stepper_bind_run.argtypes, lib.stepper_bind_batch.argtypes = [vp, vp, vp, vp, i, i, i, cp, i], [vp, vp, vp, vp, d, i]
+    lib.stepper_run.argtypes = [vp, i]  # model.compiled_run: one argument besides the handle, everything else bound
     return lib
 
 
@@ -298,11 +299,10 @@ class CompiledStepper:
             )
         self.nq, self.nv, self.n_rows = nq.value, nv.value, rows.value
         self._err = err
-        # persistent buffers at fixed addresses, bound once (stepper_bind): inputs are copied in, results copied out
-        self._q, self._q_end = np.zeros(self.nq), np.zeros(self.nq)
-        self._v, self._v_end = np.zeros(self.nv), np.zeros(self.nv)
-        self._forces = np.zeros(self.n_actuators)
-        self._out = np.zeros(n_out.value)
+        # persistent buffers at fixed addresses, bound once (stepper_bind); the state's are its input and its output
+        # (stepper_advance reads them before it writes them), so the state stays in place between run() calls
+        self._q, self._v = self._q_end, self._v_end = np.zeros(self.nq), np.zeros(self.nv)
+        self._forces, self._out = np.zeros(self.n_actuators), np.zeros(n_out.value)
         self._flags = np.zeros(1, dtype=np.int32)
         self._loaded_forces: np.ndarray | None = None
         self._resize(1)

@@ -8,18 +8,16 @@ one), Baumgarte-stabilised: ``e'' + Kd e' + Kp e = 0``, ``Kp = w^2``, ``Kd = 2 w
 default ``BAUMGARTE_STEPS_RATE / substep``.
 
 Time is a grid: the plant counts its steps k since the last change of the communication step H, and its time is
-``t0 + k H`` (:mod:`model.base_nodes`, whose rows of the base at every Runge-Kutta node are keyed by k).
-Integration: an explicit Runge-Kutta :class:`model.integrators.Tableau` on the Lie group (Munthe-Kaas on the top),
-the same tableau in the plain Python reference loop (:func:`model.integrators.lie_rk_step`) and in the compiled loop
-(:mod:`model.compiled_stepper`), which agree to rounding. Why RK3 at 10 ms is the default: cosim/RESULTS.md, "Speed".
-
-End stops: a leg that passes its stroke during a substep is put back on its stop at the substep's end with an
-inelastic impulse (:mod:`model.end_stops`); the compiled loop then redoes the step one substep at a time.
-Locked legs (the paper's uncontrolled baseline): :meth:`MultibodyPlant.lock_legs` re-assembles the mechanism at the
-requested leg lengths and switches to the reduced model (prismatic joints frozen); ``lock_legs(None)`` releases them.
-Outputs (:class:`model.signals.PlantOutputs`): the deck wrench is the mechanism's wrench on the base (world frame,
-torque about the base origin), the energy is that of top, legs and payload. Pinocchio's ``[x, y, z, w]`` quaternions
-stay inside the model modules.
+``t0 + k H`` (:mod:`model.base_nodes`). Integration: an explicit Runge-Kutta :class:`model.integrators.Tableau` on the Lie
+group (Munthe-Kaas on the top), the same in the Python reference loop (:func:`model.integrators.lie_rk_step`) and the
+compiled one (:mod:`model.compiled_stepper`, stepped in place: :mod:`model.compiled_run`), which agree to rounding. Why RK3
+at 10 ms is the default: cosim/RESULTS.md, "Speed". End stops: a leg that passes its stroke in a substep is put back on
+its stop at the substep's end with an inelastic impulse (:mod:`model.end_stops`); the compiled loop then redoes the step
+one substep at a time. Locked legs (the paper's uncontrolled baseline): :meth:`MultibodyPlant.lock_legs` re-assembles
+the mechanism at the requested leg lengths on the reduced model (prismatic joints frozen); ``lock_legs(None)`` releases
+them. Outputs (:class:`model.signals.PlantOutputs`): the deck wrench is the mechanism's wrench on the base (world,
+torque about the base origin), the energy that of top, legs and payload. Pinocchio's ``[x, y, z, w]`` quaternions stay
+inside the model modules.
 """
 
 from __future__ import annotations
@@ -27,7 +25,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-import pinocchio as pin
 
 from model import compiled_stepper as cs
 from model import end_stops
@@ -35,13 +32,13 @@ from model import kinematics as kin
 from model.backend import BACKENDS, choose_backend
 from model.base_motion import BaseMotion, PaperWaves
 from model.base_nodes import BaseNode, NodeGrid, base_part, node_row
-from model.compiled_outputs import fill_outputs
-from model.compiled_stepper import CompiledStepper
+from model.compiled_outputs import STOPS, fill_outputs
+from model.compiled_run import InPlaceStepper
 from model.integrators import TABLEAUX, Tableau, lie_rk_step, tableau
 from model.mechanism import Mechanism
 from model.parameters import StewartParameters
 from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, check_forces, check_step, split_step
-from model.plant_state import assemble, carried_twist, holding_forces, stop_legs
+from model.plant_state import assemble, carried_twist, holding_forces, locked_state, stop_legs, top_accelerations
 from model.scale import jacobian_condition
 from model.signals import PlantOutputs
 
@@ -107,14 +104,16 @@ class MultibodyPlant:
         self._stepper = self._make_stepper(self.free)
         self._l0 = self.free.leg_offsets
         self._locked: np.ndarray | None = None
-        # the free mechanism's q, v indices kept while the legs are locked (set by lock_legs, unused while they are free)
-        self._keep_q: np.ndarray = np.zeros(0, dtype=np.intp)
-        self._keep_v: np.ndarray = np.zeros(0, dtype=np.intp)
+        self._keep_q = self._keep_v = np.zeros(0, dtype=np.intp)  # the free mechanism's q, v indices kept while locked
         self._stops = EndStopMonitor(params)
         self._t0, self._k = float(t0), 0  # time = t0 + k H on the current grid
         self._grid: NodeGrid | None = None
         self._forces = np.zeros(6)
         self._evaluated: np.ndarray | None = None  # the compiled stepper's evaluation at the current state, if still valid
+        self._qa: np.ndarray | None = None  # the state's arrays (q, v): None while it lives in the stepper only (in place)
+        self._va: np.ndarray | None = None
+        # the stepper's state buffers hold the state (its last step was an in-place one); its outputs vector holds the outputs
+        self._in_place = self._y_valid = False
         node = self.node()
         p_T = node.kinematics.p + node.R @ np.asarray(params.home_position)
         twist = carried_twist(params, node.kinematics, p_T, node.kinematics.q)
@@ -139,12 +138,28 @@ class MultibodyPlant:
         """The base's node row at :attr:`t` (:mod:`model.base_nodes`)."""
         return self._grid.start(self._k) if self._grid is not None else node_row(self.base_motion, self.params, self._t0)
 
+    @property
+    def q(self) -> np.ndarray:
+        """The fixed model's configuration (read-only; a new array after each step, made when first read)."""
+        return self._state()[0]
+
+    @property
+    def v(self) -> np.ndarray:
+        """The fixed model's velocity (read-only; a new array after each step, made when first read)."""
+        return self._state()[1]
+
+    def _state(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._qa is None or self._va is None:  # in place: the arrays made from the stepper's buffers on first read
+            assert self._stepper is not None
+            self._qa, self._va = self._stepper.state_copy()
+        return self._qa, self._va
+
     def _set_state(self, q: np.ndarray, v: np.ndarray, fresh: bool = False) -> None:
         """The new state (copied unless ``fresh``: arrays nobody else holds), read-only; the compiled evaluation invalidated."""
-        self.q, self.v = (q, v) if fresh else (np.array(q, dtype=float), np.array(v, dtype=float))
-        self.q.setflags(write=False)
-        self.v.setflags(write=False)
-        self._evaluated = None
+        self._qa, self._va = (q, v) if fresh else (np.array(q, dtype=float), np.array(v, dtype=float))
+        self._qa.setflags(write=False)
+        self._va.setflags(write=False)
+        self._evaluated, self._in_place, self._y_valid = None, False, False
 
     def _active(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of the mechanism in use."""
@@ -161,7 +176,7 @@ class MultibodyPlant:
         self._set_state(q, v, fresh=True)
 
     @property
-    def compiled_stepper(self) -> CompiledStepper | None:
+    def compiled_stepper(self) -> InPlaceStepper | None:
         """The compiled stepper of the mechanism in use (None on the Python backend)."""
         return self._stepper
 
@@ -203,31 +218,39 @@ class MultibodyPlant:
         self._k += 1
         self._store(q, v)
 
-    def _step_compiled(self, grid: NodeGrid, stepper: CompiledStepper) -> None:
+    def _step_compiled(self, grid: NodeGrid, stepper: InPlaceStepper) -> None:
         """The whole step in one call of the compiled stepper (the mechanism's in use), which also evaluates the end (the next
-        outputs())."""
-        q, v = self._active()
-        rows, n, h = grid.block(self._k), grid.n, grid.H / grid.n
-        forces = self._held_forces()
-        self._evaluated = None  # advance() writes the buffer it refers to (and may fail half-way)
-        q_end, v_end, lengths, out, flags = stepper.advance(q, v, forces, h, n, rows)
-        if self._locked is None and self.end_stops and flags & cs.PAST_STOP:
-            # a leg went past its stop: the step again one substep at a time, each put back on its stops (model.end_stops)
-            for j in range(n):
-                if j > 0 or n > 1:
-                    q, v, _, out, _ = stepper.advance(q, v, forces, h, 1, grid.substep(self._k, j))
-                else:
-                    q, v = q_end, v_end
-                q, v = self._stop(q, v, BaseNode(grid.substep(self._k, j)[-1], self.params.gravity))
+        outputs()); with free legs in place (:mod:`model.compiled_run`: the state stays in the stepper, which fills the outputs)."""
+        n, h, forces = grid.n, grid.H / grid.n, self._held_forces()
+        self._evaluated, self._y_valid = None, False  # the stepper writes the buffers they refer to (and may fail half-way)
+        if self._locked is not None:
+            q_end, v_end, _, out, _ = stepper.advance(*self._active(), forces, h, n, grid.block(self._k))
             self._k += 1
-            self._store(q, v)  # its end evaluation is made by outputs()
+            self._store(q_end, v_end)
+            self._evaluated = out
             return
-        if self._locked is None and (flags & cs.ON_STOP or self._stops.any_active):  # the monitor only changes near a stop
-            for row in lengths:  # after each substep
-                self._stops.update(row)
+        if not (self._in_place and stepper.in_place):  # the state into the stepper (unless it holds it from its last step)
+            stepper.load_state(*self._state())
+            self._in_place = True
+        flags = stepper.step(grid, self._k, forces)
+        if not (self.end_stops and flags & cs.PAST_STOP):
+            if flags & cs.ON_STOP or self._stops.any_active:  # the monitor only changes near a stop
+                for row in stepper.lengths:  # after each substep
+                    self._stops.update(row)
+            self._k += 1
+            self._qa = self._va = None  # the new state is the stepper's
+            self._evaluated, self._y_valid = stepper.evaluation, True
+            return
+        # a leg went past its stop: the step again one substep at a time, each put back on its stops (model.end_stops)
+        q, v = stepper.start_state()
+        for j in range(n):
+            if j > 0 or n > 1:
+                q, v, _, _, _ = stepper.advance(q, v, forces, h, 1, grid.substep(self._k, j))
+            else:
+                q, v = (x.copy() for x in stepper.state)
+            q, v = self._stop(q, v, BaseNode(grid.substep(self._k, j)[-1], self.params.gravity))
         self._k += 1
-        self._store(q_end, v_end)
-        self._evaluated = out
+        self._store(q, v)  # its end evaluation is made by outputs()
 
     def _stop(self, q: np.ndarray, v: np.ndarray, node: BaseNode) -> tuple[np.ndarray, np.ndarray]:
         if self.end_stops:
@@ -237,24 +260,14 @@ class MultibodyPlant:
 
     def lock_legs(self, lengths: np.ndarray | None) -> None:
         """Hold the legs at ``lengths`` [m] (re-assembling the mechanism there), or release them with None."""
+        self._set_state(*self._state(), fresh=True)  # out of the stepper about to be replaced
         if lengths is None:
             self._locked = None
             self.mechanism = self.free
             self._stepper = self._make_stepper(self.free)
-            self._evaluated = None
             return
         lengths = np.asarray(lengths, dtype=float)
-        if lengths.shape != (6,) or not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
-            raise PlantInputError(f"lengths: expected 6 positive finite leg lengths [m], got {lengths}")
-        node = self.node()
-        base = node.kinematics
-        p_T, q_T = self.top_pose()
-        try:
-            p_T, q_T = kin.forward_kinematics(self.params, lengths, base.p, base.q, guess=(p_T, q_T))
-        except kin.KinematicsError as exc:
-            raise PlantInputError(f"lengths: cannot lock the legs at {np.round(lengths, 6).tolist()} m: {exc}") from None
-        twist = carried_twist(self.params, base, p_T, q_T)
-        self._set_state(*assemble(self.free, self.params, node, p_T, q_T, twist[:3], kin.quat_to_rot(q_T).T @ twist[3:]))
+        self._set_state(*locked_state(self.free, self.params, self.node(), lengths, self.top_pose()))
         self.mechanism = Mechanism(self.params, self._baumgarte, locked=self.q)
         self._keep_q = np.setdiff1d(np.arange(self.free.fixed.nq), self.free.prismatic_q)
         self._keep_v = np.setdiff1d(np.arange(self.free.fixed.nv), self.free.prismatic_v)
@@ -268,6 +281,10 @@ class MultibodyPlant:
         stepper, grid = self._stepper, self._grid
         if stepper is None:
             return self._outputs_python()
+        if self._y_valid:  # the stepper's vector, all but the end stops' part
+            y = stepper.y.copy()
+            y[STOPS] = self._stops.outputs
+            return PlantOutputs.of_vector(y)
         o = self._evaluated
         if o is None or grid is None:
             row = self._row()
@@ -353,14 +370,7 @@ class MultibodyPlant:
         mech = self.free
         node = BaseNode(node_row(self.base_motion, self.params, t), self.params.gravity)
         qq, vv = self.assemble(node, p, q, v, omega)
-        a = mech.acceleration(node, qq, vv, self._tau(mech, t, qq, vv, forces))
-        qf, vf = mech.world_state(node, qq, vv)
-        pin.forwardKinematics(mech.full, mech.full_data, qf, vf, np.concatenate((node.a, a)))
-        top = mech.top_joint + 1
-        a_top, v_top = mech.full_data.a[top], mech.full_data.v[top]
-        R = kin.quat_to_rot(q / np.linalg.norm(q))
-        # Pinocchio's spatial acceleration (body frame): classical = dv + w x v
-        return R @ (a_top.linear + np.cross(v_top.angular, v_top.linear)), a_top.angular.copy()
+        return top_accelerations(mech, node, qq, vv, mech.acceleration(node, qq, vv, self._tau(mech, t, qq, vv, forces)), q)
 
     def holding_forces(self) -> np.ndarray:
         """[N] leg forces that hold the current configuration at rest (zero velocities, base still): g(q) = S f + J_c^T lambda."""
@@ -381,10 +391,10 @@ class MultibodyPlant:
     def _held_forces(self) -> np.ndarray:
         return self._forces if self._locked is None else np.zeros(0)
 
-    def _make_stepper(self, mech: Mechanism) -> CompiledStepper | None:
+    def _make_stepper(self, mech: Mechanism) -> InPlaceStepper | None:
         if self.backend != "compiled":
             return None
         actuators = None if mech.locked else (mech.prismatic_q, mech.prismatic_v, mech.leg_offsets, self.params.legs.damping)
         anchors = (self.params.base_anchors, self.params.top_anchors)
         stops = None if mech.locked else (self.params.home_leg_lengths, self.params.legs.stroke, end_stops.contact_tolerance(self.params))
-        return CompiledStepper(mech, self._baumgarte, self.method, anchors, actuators, stops)
+        return InPlaceStepper(mech, self._baumgarte, self.method, anchors, actuators, stops)

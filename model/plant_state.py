@@ -15,6 +15,7 @@ from model.base_motion import BaseKinematics
 from model.base_nodes import BaseNode
 from model.mechanism import Mechanism
 from model.parameters import StewartParameters
+from model.plant import PlantInputError
 
 __all__ = ["assemble", "carried_twist", "holding_forces", "stop_legs"]
 
@@ -93,3 +94,33 @@ def stop_legs(mech: Mechanism, params: StewartParameters, node: BaseNode, q: np.
     lengths = mech.leg_offsets + q[mech.prismatic_q]
     v, _ = end_stops.inelastic_impulse(mech.mass_matrix(q), mech.closure_jacobian(q), D, np.zeros(6), v, lengths, params)
     return q, v
+
+
+def top_accelerations(
+    mech: Mechanism, node: BaseNode, q: np.ndarray, v: np.ndarray, a: np.ndarray, q_T: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(world acceleration of the top centre, body angular acceleration) at the fixed model's (q, v) with its acceleration a,
+    the base at ``node``; ``q_T`` the top's quaternion (scalar first, normalised here)."""
+    qf, vf = mech.world_state(node, q, v)
+    pin.forwardKinematics(mech.full, mech.full_data, qf, vf, np.concatenate((node.a, a)))
+    top = mech.top_joint + 1
+    a_top, v_top = mech.full_data.a[top], mech.full_data.v[top]
+    R = kin.quat_to_rot(q_T / np.linalg.norm(q_T))
+    # Pinocchio's spatial acceleration (body frame): classical = dv + w x v
+    return R @ (a_top.linear + np.cross(v_top.angular, v_top.linear)), a_top.angular.copy()
+
+
+def locked_state(
+    mech: Mechanism, params: StewartParameters, node: BaseNode, lengths: np.ndarray, guess: tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """(q, v) of the free mechanism with the legs at ``lengths`` [m] (the top where they put it, from ``guess``: its pose
+    now) moving with the base at ``node``, or a :class:`model.plant.PlantInputError` when no pose has those lengths."""
+    if lengths.shape != (6,) or not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+        raise PlantInputError(f"lengths: expected 6 positive finite leg lengths [m], got {lengths}")
+    base = node.kinematics
+    try:
+        p_T, q_T = kin.forward_kinematics(params, lengths, base.p, base.q, guess=guess)
+    except kin.KinematicsError as exc:
+        raise PlantInputError(f"lengths: cannot lock the legs at {np.round(lengths, 6).tolist()} m: {exc}") from None
+    twist = carried_twist(params, base, p_T, q_T)
+    return assemble(mech, params, node, p_T, q_T, twist[:3], kin.quat_to_rot(q_T).T @ twist[3:])

@@ -206,6 +206,49 @@ __attribute__((visibility("default"))) int stepper_eval(void* handle, char* err,
   return stepper_evaluate(handle, s->in_q, s->in_v, s->in_forces, s->in_nodes, s->out_eval, err, errlen);
 }
 
+// stepper_run's buffers, bound once: the start state's copy (q, v: what a step started from, for a caller that redoes it),
+// the plant's outputs vector y and where the evaluation's poses, the base's twist and acceleration and the evaluation's
+// rest (wrench to the actuators' rates) go in it (model/signals.py: PLANT_FIELDS), the error message's buffer.
+__attribute__((visibility("default"))) int stepper_bind_run(void* handle, double* q_start, double* v_start, double* y, int pose_at,
+                                                            int base_at, int rest_at, char* err, int errlen) {
+  auto* s = static_cast<Stepper*>(handle);
+  s->run_q_start = q_start, s->run_v_start = v_start, s->run_y = y;
+  s->y_pose_at = pose_at, s->y_base_at = base_at, s->y_rest_at = rest_at;
+  s->run_err = err, s->run_errlen = errlen;
+  return 0;
+}
+
+// A batch of steps for stepper_run: per step, its node rows (n substeps of length h, as stepper_advance reads them), its
+// end's time and the base's twist and acceleration there (12 numbers, model/base_nodes.py: base_part), the caller's.
+__attribute__((visibility("default"))) int stepper_bind_batch(void* handle, const double* nodes, const double* times, const double* bases,
+                                                              double h, int n) {
+  auto* s = static_cast<Stepper*>(handle);
+  s->batch_nodes = nodes, s->batch_times = times, s->batch_bases = bases;
+  s->run_h = h, s->run_n = n;
+  return 0;
+}
+
+// Step i of the bound batch with the state kept in place (the bound q and v buffers are its input and its output, the
+// state it started from copied aside first) and the plant's outputs vector filled at its end (its time, the end
+// evaluation's parts and the base's; the end stops' part is the caller's). Returns the stop flags (>= 0) or
+// stepper_advance's error status (< 0: the bound state then holds the start state or, on -1, possibly the end's).
+__attribute__((visibility("default"))) int stepper_run(void* handle, int i) {
+  auto* s = static_cast<Stepper*>(handle);
+  const int nq = s->model.nq, nv = s->model.nv, n_out = kOutSize + 2 * static_cast<int>(s->act_q.size());
+  std::copy(s->in_q, s->in_q + nq, s->run_q_start);
+  std::copy(s->in_v, s->in_v + nv, s->run_v_start);
+  const double* nodes = s->batch_nodes + static_cast<size_t>(i) * s->run_n * (s->stages + 1) * kNodeSize;
+  const int status = stepper_advance(handle, s->in_q, s->in_v, s->in_forces, s->run_h, s->run_n, nodes, s->out_q, s->out_v,
+                                     s->out_lengths, s->out_eval, s->out_flags, s->run_err, s->run_errlen);
+  if (status != 0) return status;
+  double* y = s->run_y;
+  y[0] = s->batch_times[i];
+  std::copy(s->out_eval, s->out_eval + 20, y + s->y_pose_at);  // top p, q, v, omega, base p, q
+  std::copy(s->batch_bases + 12 * static_cast<size_t>(i), s->batch_bases + 12 * static_cast<size_t>(i) + 12, y + s->y_base_at);
+  std::copy(s->out_eval + 20, s->out_eval + n_out, y + s->y_rest_at);
+  return *s->out_flags;
+}
+
 }  // extern "C"
 
 #include "stepper_timing.hpp"

@@ -92,6 +92,13 @@ struct Stepper {
   const double *in_q = nullptr, *in_v = nullptr, *in_forces = nullptr, *in_nodes = nullptr;
   double *out_q = nullptr, *out_v = nullptr, *out_lengths = nullptr, *out_eval = nullptr;
   int* out_flags = nullptr;
+  // stepper_run's buffers (stepper_bind_run, stepper_bind_batch): the start state's copy, the plant's outputs vector and
+  // where its parts go, the current batch of steps' node rows, end times and end base twists, the step's h and n
+  double *run_q_start = nullptr, *run_v_start = nullptr, *run_y = nullptr;
+  int y_pose_at = 0, y_base_at = 0, y_rest_at = 0, run_n = 0, run_errlen = 0;
+  char* run_err = nullptr;
+  const double *batch_nodes = nullptr, *batch_times = nullptr, *batch_bases = nullptr;
+  double run_h = 0.0;
   // the reduced system of the last solve (solve()): M's and the Schur complement's Cholesky factors, J, the largest gap
   double kp = 0.0, kd = 0.0;
   Eigen::MatrixXd M, J, Y, S, Jc1, Jc2;

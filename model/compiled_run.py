@@ -1,0 +1,119 @@
+"""The compiled stepper driven with its state kept in place: what a free-legs plant's communication step costs in Python
+reduced to loading the held forces and one ctypes call of one argument (``stepper_run``, the step's index in its batch).
+
+The stepper's state buffers are the step's input and its output (the state never leaves the C++ side between steps);
+the base motion's node rows are handed over once per batch of :data:`model.base_nodes.BATCH_STEPS` steps
+(:meth:`model.base_nodes.NodeGrid.run_batch`), with each step's end time and the base's twist and acceleration there;
+the C++ side fills the plant's outputs vector (:data:`model.signals.PLANT_FIELDS`) at the step's end, all but its end
+stops' part, which the plant's monitor owns. Every number is copied, never recomputed: the outputs are those of
+:func:`model.compiled_outputs.fill_outputs` bit for bit (``tests/test_compiled_stepper.py``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from model.base_nodes import BATCH_STEPS, NodeGrid
+from model.compiled_outputs import BASE, POSES, REST
+from model.compiled_stepper import NODE_SIZE, POSE, CompiledStepper
+from model.plant import PlantDivergedError
+from model.signals import PlantOutputs
+
+__all__ = ["InPlaceStepper"]
+
+_POSE_SIZE, _BASE_SIZE = POSE[-1].stop, BASE.stop - BASE.start
+
+
+class InPlaceStepper(CompiledStepper):
+    """A :class:`model.compiled_stepper.CompiledStepper` that also steps in place (:meth:`step`), its outputs vector
+    :attr:`y` filled by the C++ side. :meth:`advance` and :meth:`evaluate` still work (they use the same state buffers)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._q_start, self._v_start = np.zeros(self.nq), np.zeros(self.nv)
+        self.state = (self._q.view(), self._v.view())
+        """the state :meth:`step` advances in place (q, v: read-only views of the stepper's buffers)."""
+        for x in self.state:
+            x.setflags(write=False)
+        self.y = np.zeros(PlantOutputs.SIZE)
+        """the plant's outputs at the last :meth:`step`'s end (the stepper's buffer: copy it; its end stops' part is not written)."""
+        self._runs = self._out.size - _POSE_SIZE == REST.stop - REST.start  # the free legs' stepper: the legs' lengths and rates too
+        if self._runs:
+            args_run = (self._q_start.ctypes.data, self._v_start.ctypes.data, self.y.ctypes.data, POSES.start, BASE.start, REST.start)
+            self._lib.stepper_bind_run(self._handle, *args_run, self._err, len(self._err))
+        self._batch: tuple[np.ndarray, ...] = ()
+        self._grid: NodeGrid | None = None
+        self._batch_no = -1
+        self.in_place = False
+        """True while :attr:`state` is what the last :meth:`step` left (no :meth:`advance` or :meth:`evaluate` since)."""
+
+    def evaluate(self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, node: np.ndarray) -> np.ndarray:
+        self.in_place = False  # it loads (q, v) into the state buffers
+        return super().evaluate(q, v, forces, node)
+
+    def advance(
+        self, q: np.ndarray, v: np.ndarray, forces: np.ndarray, h: float, n: int, nodes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        self.in_place = False  # it advances the state buffers from (q, v)
+        return super().advance(q, v, forces, h, n, nodes)
+
+    @property
+    def evaluation(self) -> np.ndarray:
+        """The last end evaluation (:meth:`evaluate`'s order; read-only, the stepper's buffer, valid until its next call)."""
+        return self._out_view
+
+    @property
+    def lengths(self) -> np.ndarray:
+        """The actuators' lengths after each substep of the last step (read-only, valid until the next call)."""
+        return self._lengths_view
+
+    def load_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Put (q, v) into :attr:`state` (the next :meth:`step` starts from it)."""
+        self._q[:] = q
+        self._v[:] = v
+        self.in_place = True
+
+    def state_copy(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) of :attr:`state` as new read-only arrays."""
+        q, v = self._q.copy(), self._v.copy()
+        q.setflags(write=False)
+        v.setflags(write=False)
+        return q, v
+
+    def start_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) the last :meth:`step` started from (new arrays)."""
+        return self._q_start.copy(), self._v_start.copy()
+
+    def step(self, grid: NodeGrid, k: int, forces: np.ndarray) -> int:
+        """Step k of ``grid`` from :attr:`state` (advanced in place) with the actuator ``forces`` held; fills :attr:`y`.
+
+        Returns :meth:`advance`'s stop flags (the lengths after each substep: :attr:`lengths`). On an error the state is
+        put back to the start state and :class:`model.plant.PlantDivergedError` (a non-finite state) or RuntimeError raised.
+        """
+        if not self._runs:
+            raise RuntimeError("InPlaceStepper.step: only a stepper with an actuator per leg fills the plant's outputs")
+        batch, i = divmod(k, BATCH_STEPS)
+        if grid is not self._grid or batch != self._batch_no:
+            self._bind_batch(grid, k)
+        if grid.n != self._n:  # advance() of another n (a step redone substep by substep) resized the lengths' buffer
+            self._resize(grid.n)
+        if forces is not self._loaded_forces:  # the plant's force array is a new object when it changes (never rewritten in place)
+            self._forces[:] = forces
+            self._loaded_forces = forces
+        status: int = self._lib.stepper_run(self._handle, i)
+        if status < 0:
+            self._q[:], self._v[:] = self._q_start, self._v_start
+            raise (PlantDivergedError if status == -2 else RuntimeError)(self._err.value.decode())
+        return status
+
+    def _bind_batch(self, grid: NodeGrid, k: int) -> None:
+        nodes, times, bases = grid.run_batch(k)
+        steps, rows = times.size, grid.n * (self.stages + 1)
+        for x, size in ((nodes, steps * rows * NODE_SIZE), (bases, steps * _BASE_SIZE), (times, steps)):
+            if x.dtype != np.float64 or not x.flags.c_contiguous or x.size != size:  # what the C++ side reads, exactly
+                raise ValueError(f"the node grid's batch: expected {size} contiguous floats, got {x.dtype} of {x.size}")
+        self._batch = (nodes, times, bases)  # kept alive while the C++ side holds their addresses
+        self._lib.stepper_bind_batch(self._handle, *(x.ctypes.data for x in self._batch), grid.H / grid.n, grid.n)
+        self._grid, self._batch_no = grid, k // BATCH_STEPS
