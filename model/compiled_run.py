@@ -39,6 +39,8 @@ class InPlaceStepper(CompiledStepper):
             x.setflags(write=False)
         self.y = np.zeros(PlantOutputs.SIZE)
         """the plant's outputs at the last :meth:`step`'s end (the stepper's buffer: copy it; its end stops' part is not written)."""
+        self.y_stops: np.ndarray | None = None
+        """the caller's: what it last wrote into the end stops' part of :attr:`y` (the C++ side leaves that part alone)."""
         self._runs = self._out.size - _POSE_SIZE == REST.stop - REST.start  # the free legs' stepper: the legs' lengths and rates too
         if self._runs:
             args_run = (self._q_start.ctypes.data, self._v_start.ctypes.data, self.y.ctypes.data, POSES.start, BASE.start, REST.start)

@@ -221,10 +221,9 @@ class MultibodyPlant:
     def _step_compiled(self, grid: NodeGrid, stepper: InPlaceStepper) -> None:
         """The whole step in one call of the compiled stepper (the mechanism's in use), which also evaluates the end (the next
         outputs()); with free legs in place (:mod:`model.compiled_run`: the state stays in the stepper, which fills the outputs)."""
-        n, h, forces = grid.n, grid.H / grid.n, self._held_forces()
         self._evaluated, self._y_valid = None, False  # the stepper writes the buffers they refer to (and may fail half-way)
         if self._locked is not None:
-            q_end, v_end, _, out, _ = stepper.advance(*self._active(), forces, h, n, grid.block(self._k))
+            q_end, v_end, _, out, _ = stepper.advance(*self._active(), np.zeros(0), grid.H / grid.n, grid.n, grid.block(self._k))
             self._k += 1
             self._store(q_end, v_end)
             self._evaluated = out
@@ -232,7 +231,7 @@ class MultibodyPlant:
         if not (self._in_place and stepper.in_place):  # the state into the stepper (unless it holds it from its last step)
             stepper.load_state(*self._state())
             self._in_place = True
-        flags = stepper.step(grid, self._k, forces)
+        flags = stepper.step(grid, self._k, self._forces)
         if not (self.end_stops and flags & cs.PAST_STOP):
             if flags & cs.ON_STOP or self._stops.any_active:  # the monitor only changes near a stop
                 for row in stepper.lengths:  # after each substep
@@ -243,6 +242,7 @@ class MultibodyPlant:
             return
         # a leg went past its stop: the step again one substep at a time, each put back on its stops (model.end_stops)
         q, v = stepper.start_state()
+        n, h, forces = grid.n, grid.H / grid.n, self._forces
         for j in range(n):
             if j > 0 or n > 1:
                 q, v, _, _, _ = stepper.advance(q, v, forces, h, 1, grid.substep(self._k, j))
@@ -281,10 +281,10 @@ class MultibodyPlant:
         stepper, grid = self._stepper, self._grid
         if stepper is None:
             return self._outputs_python()
-        if self._y_valid:  # the stepper's vector, all but the end stops' part
-            y = stepper.y.copy()
-            y[STOPS] = self._stops.outputs
-            return PlantOutputs.of_vector(y)
+        if self._y_valid:  # the stepper's vector; its end stops' part (not the C++ side's) rewritten when the monitor changed
+            if stepper.y_stops is not self._stops.outputs:  # a new array at each change
+                stepper.y[STOPS] = stepper.y_stops = self._stops.outputs
+            return PlantOutputs.of_vector(stepper.y.copy())
         o = self._evaluated
         if o is None or grid is None:
             row = self._row()

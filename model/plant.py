@@ -88,6 +88,7 @@ class EndStopMonitor:
         self._l0 = params.home_leg_lengths.tolist()
         self._stroke = params.legs.stroke - contact_tolerance(params)
         self._now = [False] * 6
+        self._any = False
         self.active = np.zeros(6, dtype=bool)
         self.hits = 0
         self.outputs = np.zeros(7)
@@ -96,7 +97,7 @@ class EndStopMonitor:
     @property
     def any_active(self) -> bool:
         """True while some leg is marked on its stop."""
-        return any(self._now)
+        return self._any
 
     def update(self, lengths: np.ndarray) -> None:
         # plain floats: called at every substep, where six numpy calls on 6-vectors cost several times the arithmetic
@@ -104,6 +105,6 @@ class EndStopMonitor:
         now = [abs(x - x0) >= stroke for x, x0 in zip(lengths.tolist(), self._l0, strict=True)]
         if now != before:
             self.hits += sum(1 for a, b in zip(now, before, strict=True) if a and not b)
-            self._now = now
+            self._now, self._any = now, any(now)
             self.active = np.array(now)
             self.outputs = np.array([*now, self.hits], dtype=float)
