@@ -302,9 +302,22 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     return CONTROLLER_OK;
 }
 
-/* The exact update of one resonator pair x'' = -w^2 x + e with e held over T (eq. 14-15). */
-static void resonator_step(double x[2], double wr, double T, double e) {
-    const double c = portable_cos(wr * T), s = portable_sin(wr * T);
+/* The exact update of one resonator pair x'' = -w^2 x + e with e held over T (eq. 14-15); c, s: cos and sin of wr T
+ * (resonator_trig: the three axes of a harmonic share them, so they are computed once a sample per harmonic). */
+typedef struct {
+    double wr, c, s;
+} ResonatorTrig;
+
+static ResonatorTrig resonator_trig(double wr, double T) {
+    ResonatorTrig r;
+    r.wr = wr;
+    r.c = portable_cos(wr * T);
+    r.s = portable_sin(wr * T);
+    return r;
+}
+
+static void resonator_step(double x[2], const ResonatorTrig *r, double e) {
+    const double wr = r->wr, c = r->c, s = r->s;
     const double x1 = c * x[0] + (s / wr) * x[1] + ((1.0 - c) / (wr * wr)) * e;
     const double x2 = -wr * s * x[0] + c * x[1] + (s / wr) * e;
     x[0] = x1;
@@ -316,13 +329,15 @@ void controller_advance(const ControllerParams *p, ControllerState *state, const
     const double sigma = frequency_current(p, state); /* p->sigma_r unless the resonators follow the deck (step 12) */
     int axis, h;
     for (h = 1; h <= 2; h++) {
-        for (axis = 0; axis < 3; axis++) resonator_step(state->x + 4 * axis + 2 * (h - 1), h * sigma, p->T, gain * sample->e[axis]);
+        const ResonatorTrig r = resonator_trig(h * sigma, p->T);
+        for (axis = 0; axis < 3; axis++) resonator_step(state->x + 4 * axis + 2 * (h - 1), &r, gain * sample->e[axis]);
     }
     for (axis = 0; axis < 3; axis++) state->x[12 + axis] += gain * p->T * sample->e[axis];
     if (p->internal_model) {
+        ResonatorTrig r[CONTROLLER_RESONATORS];
+        for (h = 0; h < CONTROLLER_RESONATORS; h++) r[h] = resonator_trig(p->rot_ratio[h] * sigma, p->T);
         for (axis = 0; axis < 3; axis++) {
-            for (h = 0; h < CONTROLLER_RESONATORS; h++)
-                resonator_step(state->x_rot[axis] + 2 * h, p->rot_ratio[h] * sigma, p->T, gain * sample->e_rot[axis]);
+            for (h = 0; h < CONTROLLER_RESONATORS; h++) resonator_step(state->x_rot[axis] + 2 * h, &r[h], gain * sample->e_rot[axis]);
         }
     }
     frequency_advance(p, state, sample->ldot_B);
