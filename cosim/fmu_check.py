@@ -28,7 +28,7 @@ from pathlib import Path
 
 from model.signals import INPUTS, OUTPUTS
 
-__all__ = ["FmuFileError", "fmu_binary_path", "fmu_check", "sha256"]
+__all__ = ["FmuFileError", "file_check", "fmu_binary_path", "fmu_check", "parameter_problems", "sha256"]
 
 _GUID = re.compile(rb"\{[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}\}")
 
@@ -59,11 +59,23 @@ def sha256(path: Path) -> str:
 
 def fmu_check(path: Path, parameters: Mapping[str, float | bool] | None = None) -> list[str]:
     """Every problem of the FMU at ``path`` with these parameter overrides (none: it can be used)."""
+    root, problems = file_check(path)
+    return problems if root is None else problems + parameter_problems(root, parameters)
+
+
+def file_check(path: Path) -> tuple[ET.Element | None, list[str]]:
+    """The file's and the controller interface's checks of :func:`fmu_check` (the costly part: the archive read, the binary
+    loaded): (modelDescription's root, or None when the file itself is unusable; the problems found)."""
     try:
         root = _read_file(Path(path))
     except FmuFileError as exc:
-        return exc.problems
-    return _interface_problems(root, Path(path)) + _parameter_problems(root, dict(parameters or {}))
+        return None, exc.problems
+    return root, _interface_problems(root, Path(path))
+
+
+def parameter_problems(root: ET.Element, parameters: Mapping[str, float | bool] | None) -> list[str]:
+    """The parameter overrides' checks of :func:`fmu_check` on a modelDescription root that :func:`file_check` read."""
+    return _parameter_problems(root, dict(parameters or {}))
 
 
 def _read_file(path: Path) -> ET.Element:

@@ -8,11 +8,7 @@ controller FMU with the same interface drops in. FMI status codes above warning 
 
 from __future__ import annotations
 
-import atexit
 import ctypes
-import os
-import shutil
-import tempfile
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
@@ -20,42 +16,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cosim.fmu_check import FmuFileError, fmu_check
+from cosim.fmu_check import FmuFileError
 from cosim.fmu_log import LOG_ROUTER, formatted
+from cosim.fmu_unpacked import UnpackedFMU
 from cosim.master import Command, CommunicationStepError, ControllerError, advance
 from model.signals import INPUTS, OUTPUTS, ControllerInputs
 
 if TYPE_CHECKING:  # fmpy is imported where it is used (a module that only names FMUController needs no fmpy)
     from fmpy.fmi2 import FMU2Slave
 
-__all__ = ["INPUT_LAYOUT", "FMUController", "remove_stale_extractions"]
-
-# Extracted FMUs live in <tmp>/stewart-fmu-<pid>-*: removed by close(), at exit (atexit) for any left open, and, after a
-# SIGKILL, by the next run (remove_stale_extractions: those of processes that no longer exist)
-_EXTRACT_PREFIX = "stewart-fmu-"
-_EXTRACTED: set[str] = set()
-
-
-@atexit.register
-def _remove_extracted() -> None:
-    for d in list(_EXTRACTED):
-        shutil.rmtree(d, ignore_errors=True)
-    _EXTRACTED.clear()
-
-
-def remove_stale_extractions() -> None:
-    """Remove the extracted FMUs of processes that have died (a SIGKILL leaves them)."""
-    root = Path(tempfile.gettempdir())
-    for d in root.glob(f"{_EXTRACT_PREFIX}*-*"):
-        pid = d.name[len(_EXTRACT_PREFIX) :].split("-", 1)[0]
-        if not pid.isdigit() or int(pid) == os.getpid():
-            continue
-        try:
-            os.kill(int(pid), 0)
-        except ProcessLookupError:
-            shutil.rmtree(d, ignore_errors=True)
-        except PermissionError:
-            pass
+__all__ = ["INPUT_LAYOUT", "FMUController"]
 
 
 # FMU variable groups (model.signals, DESIGN.md "Conventions"): base name -> number of elements; inputs in the order of
@@ -76,19 +46,27 @@ class FMUController:
     Any status above warning becomes a :class:`ControllerError` carrying the FMU's log.
     """
 
-    def __init__(self, path: str | Path, parameters: dict[str, float | bool] | None = None, instance_name: str = "controller") -> None:
-        from fmpy import extract, read_model_description
-
+    def __init__(
+        self,
+        path: str | Path,
+        parameters: dict[str, float | bool] | None = None,
+        instance_name: str = "controller",
+        unpacked: UnpackedFMU | None = None,
+    ) -> None:
         self.path = Path(path)
-        self.model_description = read_model_description(str(self.path))
-        self._variables = {v.name: v for v in self.model_description.modelVariables}
         self.parameters = dict(parameters or {})
-        problems = fmu_check(self.path, self.parameters)
+        # an UnpackedFMU handed in is shared (its owner closes it); otherwise this controller unpacks the FMU for itself
+        self._own = unpacked is None
+        self._unpacked = unpacked = UnpackedFMU(self.path) if unpacked is None else unpacked
+        problems = unpacked.check(self.parameters)
         if problems:
+            if self._own:
+                unpacked.close()
             raise FmuFileError(problems)
-        self._model_identifier = self.model_description.coSimulation.modelIdentifier  # type: ignore[union-attr]  # fmu_check: present
-        self._unzipdir = extract(str(self.path), tempfile.mkdtemp(prefix=f"{_EXTRACT_PREFIX}{os.getpid()}-"))
-        _EXTRACTED.add(self._unzipdir)
+        self.model_description = unpacked.model_description
+        self._variables = unpacked.variables
+        self._model_identifier = unpacked.model_identifier
+        self._unzipdir = unpacked.unzipdir
         self._instance_name = LOG_ROUTER.unique_name(instance_name)
         self._fmu: FMU2Slave | None = None  # the live instance, between start() and close()
         self.log: deque[str] = deque(maxlen=500)
@@ -238,8 +216,8 @@ class FMUController:
             self._fmu = None
 
     def close(self) -> None:
-        """Terminate and free the instance (best effort after an error), remove the extracted FMU."""
+        """Terminate and free the instance (best effort after an error); remove the extracted FMU unless it is shared."""
         self._free_instance()
         LOG_ROUTER.forget(self._instance_name)
-        shutil.rmtree(self._unzipdir, ignore_errors=True)
-        _EXTRACTED.discard(self._unzipdir)
+        if self._own:
+            self._unpacked.close()

@@ -101,23 +101,30 @@ class MultibodyPlant:
         self.backend = choose_backend(backend, self.leg_force_hook is not None)
         self.free = Mechanism(params, self._baumgarte)
         """the mechanism with free legs (its fixed model is the one of :attr:`q`, :attr:`v`)."""
-        self.mechanism = self.free
+        self.mechanism: Mechanism = self.free
         """the mechanism in use: :attr:`free`, or the reduced one while the legs are locked."""
-        self._stepper = self._make_stepper(self.free)
         self._l0 = self.free.leg_offsets
+        self._start = float(t0)
+        node = BaseNode(node_row(self.base_motion, params, self._start), params.gravity)
+        p_T = node.kinematics.p + node.R @ np.asarray(params.home_position)
+        twist = carried_twist(params, node.kinematics, p_T, node.kinematics.q)
+        self._initial = assemble(self.free, params, node, p_T, node.kinematics.q, twist[:3], node.R.T @ twist[3:])
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the constructed state: t0, the legs free at the home pose carried by the base, no end-stop entries, a new
+        compiled stepper and node grid (nothing of an earlier run kept: the same bits as a new plant)."""
+        self.mechanism = self.free
+        self._stepper = self._make_stepper(self.free)
         self._locked: np.ndarray | None = None
         # the free mechanism's q, v indices kept while the legs are locked (set by lock_legs, unused while they are free)
         self._keep_q: np.ndarray = np.zeros(0, dtype=np.intp)
         self._keep_v: np.ndarray = np.zeros(0, dtype=np.intp)
-        self._stops = EndStopMonitor(params)
-        self._t0, self._k = float(t0), 0  # time = t0 + k H on the current grid
+        self._stops = EndStopMonitor(self.params)
+        self._t0, self._k = self._start, 0  # time = t0 + k H on the current grid
         self._grid: NodeGrid | None = None
         self._forces = np.zeros(6)
-        self._evaluated: np.ndarray | None = None  # the compiled stepper's evaluation at the current state, if still valid
-        node = self.node()
-        p_T = node.kinematics.p + node.R @ np.asarray(params.home_position)
-        twist = carried_twist(params, node.kinematics, p_T, node.kinematics.q)
-        self._set_state(*assemble(self.free, params, node, p_T, node.kinematics.q, twist[:3], node.R.T @ twist[3:]))
+        self._set_state(*self._initial)  # copies; the compiled stepper's evaluation (none yet) invalidated
 
     # ---- time and state --------------------------------------------------------------
     @property
@@ -143,7 +150,7 @@ class MultibodyPlant:
         self.q, self.v = (q, v) if fresh else (np.array(q, dtype=float), np.array(v, dtype=float))
         self.q.setflags(write=False)
         self.v.setflags(write=False)
-        self._evaluated = None
+        self._evaluated: np.ndarray | None = None
 
     def _active(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of the mechanism in use."""

@@ -3,7 +3,7 @@
 A plant holds its state at time ``t``; the master reads :meth:`Plant.outputs`, computes
 leg forces, and calls :meth:`Plant.step` to integrate ``[t, t + H]`` with the forces
 held. ``lock_legs`` switches to the paper's uncontrolled baseline (legs held at a
-length), ``lock_legs(None)`` back to force control. The signals themselves
+length), ``lock_legs(None)`` back to force control; ``reset`` returns to the constructed state. The signals themselves
 (:class:`model.signals.PlantOutputs`, ...) live in :mod:`model.signals`.
 """
 
@@ -53,6 +53,11 @@ class Plant(Protocol):
     def step(self, forces: np.ndarray, H: float) -> None: ...
 
     def lock_legs(self, lengths: np.ndarray | None) -> None: ...
+
+    def reset(self) -> None:
+        """Back to the state the constructor left: its start time, the legs free, no end-stop entries, nothing of an
+        earlier run kept (a campaign runs its next case with the same plant on it)."""
+        ...
 
 
 def check_forces(forces: object) -> np.ndarray:

@@ -84,17 +84,22 @@ class RigidPlant:
         self.end_stops = end_stops
         self.base_motion = base_motion if base_motion is not None else PaperWaves(sigma_p=params.sigma_p)
         self.substep = check_step(substep)
-        self.t = float(t0)
+        self._start = float(t0)
+        self._g = np.array([0.0, 0.0, -params.gravity])
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the constructed state: t0, the top at its home pose carried by the base, the legs free, no end-stop entries."""
+        self.t = self._start
         base = self.base_motion(self.t)
         R_B = base.R
-        self.p = base.p + R_B @ np.asarray(params.home_position)
+        self.p = base.p + R_B @ np.asarray(self.params.home_position)
         self.q = kin.rot_to_quat(R_B)
-        self.v = base.v + kin.cross(base.omega, R_B @ np.asarray(params.home_position))
+        self.v = base.v + kin.cross(base.omega, R_B @ np.asarray(self.params.home_position))
         self.omega = R_B.T @ base.omega
-        self._g = np.array([0.0, 0.0, -params.gravity])
         self._locked: np.ndarray | None = None
         self._forces = np.zeros(6)
-        self._stops = EndStopMonitor(params)
+        self._stops = EndStopMonitor(self.params)
         self._nodes: dict[float, _Node] = {}
 
     # ---- Plant interface ------------------------------------------------------------

@@ -3,9 +3,10 @@
 A case arrives as a :class:`CaseTask` (the complete scenario mapping, its key, the FMU's SHA-256) plus the FMU's bytes
 (sent once per FMU, ``cosim.campaign.cluster.fmu_payloads``); :func:`run_case` writes the bytes to a worker-local file named by their hash
 (checked), runs the scenario through :func:`cosim.execution.runner.run_in_memory` (or :func:`cosim.execution.runner.run_prepared` into
-a run folder when the sweep keeps outputs) and returns a row: status, stop reason, metrics, wall time, worker. A case
-never raises: a stopped run, a refused scenario and an exception are rows saying so (only a dying worker is left to
-the scheduler, which runs the case again elsewhere).
+a run folder when the sweep keeps outputs) on the worker's :func:`worker_reuse` (each FMU unpacked and loaded once per
+worker, the plant reset instead of rebuilt for a case with the same plant key: ``cosim.execution.reuse``) and returns a
+row: status, stop reason, metrics, wall time, worker. A case never raises: a stopped run, a refused scenario and an
+exception are rows saying so (only a dying worker is left to the scheduler, which runs the case again elsewhere).
 
 The hashes here key a case's results (:func:`source_hash`): the project's sources (what the pre-flight compares between
 the client and every worker), the plant's (``model/``) and the modules of ``cosim`` that compute a case's figures.
@@ -23,11 +24,14 @@ import traceback
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-__all__ = ["CaseTask", "PreflightError", "flatten", "preflight", "run_case", "source_hash"]
+if TYPE_CHECKING:
+    from cosim.execution.reuse import RunReuse
+
+__all__ = ["CaseTask", "PreflightError", "flatten", "preflight", "run_case", "source_hash", "worker_reuse"]
 
 ROOT = Path(__file__).resolve().parents[2]
 _SUFFIXES = (".py", ".cpp", ".c", ".h", ".json")
@@ -143,7 +147,16 @@ def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
+@cache
+def worker_reuse() -> RunReuse:
+    """This process's :class:`cosim.execution.reuse.RunReuse`: the FMUs unpacked once, the plant reset between cases that
+    share its key (the same bits as a fresh run; ``tests/test_campaign_reuse.py``)."""
+    from cosim.execution.reuse import RunReuse
+
+    return RunReuse()
+
+
+def _run(task: CaseTask, fmu: bytes | None, reuse: RunReuse | None) -> tuple[dict[str, Any], Any]:
     from cosim.execution.runner import run_in_memory, run_prepared
     from cosim.scenario.resolve import resolve
     from cosim.scenario.schema import Scenario
@@ -153,15 +166,18 @@ def _run(task: CaseTask, fmu: bytes | None) -> tuple[dict[str, Any], Any]:
         local = _fmu_file(task.fmu_sha256, fmu)
         spec = dataclasses.replace(spec, fmu_path=local) if spec.fmu_path is not None else dataclasses.replace(spec, built_fmu=local)
     if task.keep_folder is None:
-        return run_in_memory(spec)
+        return run_in_memory(spec, reuse=reuse)
     from cosim.execution.prepare import prepare
 
-    outcome = run_prepared(prepare(spec), Path(task.keep_folder), progress=False)
+    outcome = run_prepared(prepare(spec, reuse), Path(task.keep_folder), progress=False)
     return outcome.summary, outcome.record
 
 
-def run_case(task: CaseTask, fmu: bytes | None = None) -> dict[str, Any]:
-    """Run one case; its row (``status``: completed, stopped, invalid, error or preflight) and, when it ran, its summary."""
+def run_case(task: CaseTask, fmu: bytes | None = None, reuse: bool = True) -> dict[str, Any]:
+    """Run one case; its row (``status``: completed, stopped, invalid, error or preflight) and, when it ran, its summary.
+
+    ``reuse`` (the default): on this process's :func:`worker_reuse`; False builds everything afresh (the reference the
+    reuse test compares with)."""
     from cosim.scenario.schema import ScenarioError
 
     started = time.perf_counter()
@@ -169,7 +185,7 @@ def run_case(task: CaseTask, fmu: bytes | None = None) -> dict[str, Any]:
     summary = None
     try:
         _ready(task.expected_sources, task.needs_compiled_plant)
-        summary, _ = _run(task, fmu)
+        summary, _ = _run(task, fmu, worker_reuse() if reuse else None)
         row.update(
             status="completed" if summary["completed"] else "stopped",
             stop_reason=summary["stop_reason"],

@@ -1,5 +1,7 @@
 """Preparing a run: the plant, the controller FMU (built with ``fmu.build.ensure_fmu`` if missing or stale, checked,
-probed) and the master settings, every problem a ``ScenarioError``; nothing is written."""
+probed) and the master settings, every problem a ``ScenarioError``; nothing is written. With a
+:class:`cosim.execution.reuse.RunReuse` (a sweep's worker) the FMU is unpacked once per content and the plant reset
+instead of rebuilt where the plant key allows."""
 
 from __future__ import annotations
 
@@ -8,8 +10,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cosim.execution.reuse import RunReuse
 from cosim.fmu_check import FmuFileError, fmu_check, sha256
 from cosim.fmu_controller import FMUController
+from cosim.fmu_unpacked import UnpackedFMU
 from cosim.master import CommunicationStepError, Controller, ControllerError, MasterSettings, NoiseLevels, ZeroForces
 from cosim.scenario.loading import load_scenario
 from cosim.scenario.resolve import DISK_PER_STEP, MEMORY_PER_STEP, ResolvedScenario, resolve
@@ -78,22 +82,31 @@ def controller_fmu_path(spec: ResolvedScenario) -> Path:
         raise ScenarioError(f"{spec.source}: building the controller FMU failed: {type(exc).__name__}: {exc}") from None
 
 
-def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
+def _make_controller(spec: ResolvedScenario, reuse: RunReuse | None) -> tuple[Controller, Path | None, str | None]:
     cfg = spec.scenario.controller
     if cfg.type == "uncontrolled":
-        return ZeroForces(), None
+        return ZeroForces(), None, None
     path = controller_fmu_path(spec)
     from fmu.configuration_values import configuration_start_values  # the FMU's side of the named configurations
 
     parameters = dict(cfg.parameters)  # a named FMU runs its own start values, under the explicit ones only
     if spec.fmu_path is None:  # the FMU the project builds from its own gains: the configuration's values, explicit ones win
         parameters = {**configuration_start_values(spec.params, cfg.configuration), **cfg.parameters}
-    problems = fmu_check(path, cfg.parameters)
+    where = f"controller.fmu = '{cfg.fmu}'" if cfg.fmu is not None else "the built controller FMU"
+    sha = sha256(path)
+    unpacked: UnpackedFMU | None = None
+    if reuse is None:
+        problems = fmu_check(path, cfg.parameters)
+    else:  # the file checked once, when first unpacked; the parameters every time
+        try:
+            unpacked = reuse.unpacked(path, sha)
+        except FmuFileError as exc:
+            raise ScenarioError(f"{spec.source}: {where}: {'; '.join(exc.problems)}") from None
+        problems = unpacked.check(cfg.parameters)
     if problems:
-        where = f"controller.fmu = '{cfg.fmu}'" if cfg.fmu is not None else "the built controller FMU"
         raise ScenarioError(f"{spec.source}: {where}: {'; '.join(problems)}")
     try:
-        controller = FMUController(path, parameters, instance_name=spec.name)
+        controller = FMUController(path, parameters, instance_name=spec.name, unpacked=unpacked)
     except (FmuFileError, ValueError) as exc:
         raise ScenarioError(f"{spec.source}: {exc}") from None
     try:
@@ -104,11 +117,12 @@ def _make_controller(spec: ResolvedScenario) -> tuple[Controller, Path | None]:
     except ControllerError as exc:
         controller.close()
         raise ScenarioError(f"{spec.source}: controller.parameters = {cfg.parameters!r}: the FMU refused them: {exc}") from None
-    return controller, path
+    return controller, path, sha
 
 
-def prepare(spec: ResolvedScenario) -> PreparedRun:
-    """Build plant, controller and master settings for one run (raises :class:`ScenarioError`)."""
+def prepare(spec: ResolvedScenario, reuse: RunReuse | None = None) -> PreparedRun:
+    """Build plant, controller and master settings for one run (raises :class:`ScenarioError`); with ``reuse``, on the FMUs
+    and the plant it keeps (the same bits as a fresh run)."""
     sc = spec.scenario
     noise = sc.realism.noise
     settings = MasterSettings(
@@ -120,10 +134,10 @@ def prepare(spec: ResolvedScenario) -> PreparedRun:
         noise_seed=noise.seed,
         actuator_time_constant=sc.realism.actuator_time_constant,
     )
-    plant = _make_plant(spec)
+    plant = _make_plant(spec) if reuse is None else reuse.plant(spec, _make_plant)
     _lock_for_baseline(spec, plant)
-    controller, path = _make_controller(spec)
-    return PreparedRun(spec, plant, controller, settings, path, sha256(path) if path is not None else None)
+    controller, path, sha = _make_controller(spec, reuse)
+    return PreparedRun(spec, plant, controller, settings, path, sha)
 
 
 def prepare_all(specs: list[ResolvedScenario]) -> list[PreparedRun]:

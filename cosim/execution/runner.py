@@ -28,7 +28,8 @@ from cosim.execution.folder import FolderLock, StagedRun, StopSignals, check_out
 from cosim.execution.outputs import file_table, summary_content, write_files
 from cosim.execution.ownership import check_out_folder, real_folder
 from cosim.execution.prepare import PreparedRun, check_memory, estimate, load, prepare, prepare_all
-from cosim.fmu_controller import remove_stale_extractions
+from cosim.execution.reuse import RunReuse
+from cosim.fmu_unpacked import remove_stale_extractions
 from cosim.master import RunResult
 from cosim.recorder import RunRecord, RunSeries
 from cosim.report.tables import write_summary
@@ -86,14 +87,17 @@ def run_prepared(run: PreparedRun, folder: Path, progress: bool = True, stop: St
     return outcome
 
 
-def run_in_memory(spec: ResolvedScenario, progress: bool = False, stop: StopSignals | None = None) -> tuple[dict[str, Any], RunSeries]:
+def run_in_memory(
+    spec: ResolvedScenario, progress: bool = False, stop: StopSignals | None = None, reuse: RunReuse | None = None
+) -> tuple[dict[str, Any], RunSeries]:
     """Prepare and run one resolved scenario without a run folder: (summary.json's content, the in-memory series).
 
     The same master loop, baseline and metrics as :func:`run_prepared` (so the same ``metrics``), but no time series,
     plots or animation are written (the recorder gets a throw-away folder for its CSV header only); what a sweep's
-    case (``cosim.campaign.worker``) calls. ``summary["files"]`` is empty. Raises :class:`ScenarioError` like :func:`prepare`.
+    case (``cosim.campaign.worker``) calls, with the worker's ``reuse`` (``cosim.execution.reuse``). ``summary["files"]`` is
+    empty. Raises :class:`ScenarioError` like :func:`prepare`.
     """
-    run = prepare(spec)
+    run = prepare(spec, reuse)
     started = time.perf_counter()
     try:
         with tempfile.TemporaryDirectory(prefix="stewart-case-") as tmp:

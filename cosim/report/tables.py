@@ -14,6 +14,7 @@ scalar first (``_q_eta``, ``_q_eps1..3``); Euler angles ``[alpha, beta, gamma]``
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import platform
@@ -149,14 +150,20 @@ def write_tables(
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of python and the libraries a result depends on."""
+    """Versions of python and the libraries a result depends on (read once per process: a sweep's worker writes them into
+    every case's summary, and the installed versions do not change under a running process)."""
+    return dict(_versions())
+
+
+@functools.cache
+def _versions() -> tuple[tuple[str, str], ...]:
     out = {"python": platform.python_version(), "platform": sys.platform}
     for dist in ("numpy", "scipy", "pin", "fmpy", "pydantic", "matplotlib", "meshcat", "stewart-stabiliser"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
-    return out
+    return tuple(out.items())
 
 
 def jsonable(x: Any) -> Any:
