@@ -35,7 +35,16 @@ __all__ = ["CaseTask", "PreflightError", "flatten", "preflight", "run_case", "so
 
 ROOT = Path(__file__).resolve().parents[2]
 _SUFFIXES = (".py", ".cpp", ".c", ".h", ".json")
-EVALUATION_MODULES = ("master.py", "metrics", "recorder.py", "execution", "scenario", "fmu_controller.py", "campaign/worker.py")
+EVALUATION_MODULES = (
+    "master.py",
+    "metrics",
+    "recorder.py",
+    "execution",
+    "scenario",
+    "fmu_controller.py",
+    "fmu_unpacked.py",
+    "campaign/worker.py",
+)
 """the modules and packages of cosim/ whose code gives a case's figures: part of a case's key with model/ (the plant)."""
 
 
