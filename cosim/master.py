@@ -28,9 +28,10 @@ from typing import Protocol
 
 import numpy as np
 
+from cosim.input_noise import InputNoise
 from model import kinematics as kin
 from model.plant import Plant, PlantInputError
-from model.signals import ControllerInputs, PlantOutputs
+from model.signals import INPUTS, ControllerInputs, PlantOutputs
 
 __all__ = [
     "RUN_STOPPING_ERRORS",
@@ -143,15 +144,6 @@ class NoiseLevels:
         return any(v > 0.0 for v in self.__dict__.values())
 
 
-def _perturb_rotation(q: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
-    """q * exp(dphi / 2) with dphi ~ N(0, sigma^2 I) in the body frame; stays a unit quaternion."""
-    dphi = rng.normal(0.0, sigma, 3)
-    angle = float(np.linalg.norm(dphi))
-    dq = np.concatenate([[math.cos(angle / 2)], (math.sin(angle / 2) / angle if angle > 0 else 0.5) * dphi])
-    out = kin.quat_multiply(q, dq)
-    return out / np.linalg.norm(out)
-
-
 class MeasurementChannel:
     """The path from plant outputs to controller inputs: a delay of whole steps, then seeded Gaussian noise.
 
@@ -165,6 +157,7 @@ class MeasurementChannel:
         self.delay_steps = int(delay_steps)
         self.noise = noise or NoiseLevels()
         self._rng = np.random.default_rng(seed)
+        self._noise = InputNoise(_noise_groups(self.noise), self._rng)
         self._buffer: deque[ControllerInputs] = deque(maxlen=self.delay_steps + 1)
 
     def __call__(self, m: ControllerInputs) -> ControllerInputs:
@@ -176,24 +169,34 @@ class MeasurementChannel:
         return self._noisy(out) if self.noise.any else out
 
     def _noisy(self, m: ControllerInputs) -> ControllerInputs:
-        n, rng = self.noise, self._rng
+        """The inputs with each noisy group's noise (``cosim.input_noise``: the generator's draws in the inputs' order)."""
+        v = self._noise.apply(m.vector())
+        return ControllerInputs(*[v[part] for part in _PARTS])
 
-        def jitter(x: np.ndarray, s: float) -> np.ndarray:
-            return x + rng.normal(0.0, s, x.shape) if s > 0 else x
 
-        return ControllerInputs(
-            top_p=jitter(m.top_p, n.top_position_m),
-            top_q=_perturb_rotation(m.top_q, n.top_rotation_rad, rng) if n.top_rotation_rad > 0 else m.top_q,
-            top_v=jitter(m.top_v, n.top_velocity_m_s),
-            top_omega=jitter(m.top_omega, n.top_angular_velocity_rad_s),
-            base_p=jitter(m.base_p, n.base_position_m),
-            base_q=_perturb_rotation(m.base_q, n.base_rotation_rad, rng) if n.base_rotation_rad > 0 else m.base_q,
-            base_v=jitter(m.base_v, n.base_velocity_m_s),
-            base_omega=jitter(m.base_omega, n.base_angular_velocity_rad_s),
-            base_a=jitter(m.base_a, n.base_acceleration_m_s2),
-            base_omega_dot=jitter(m.base_omega_dot, n.base_angular_acceleration_rad_s2),
-            ref_p=m.ref_p,
-        )
+_NOISE_LEVELS = {
+    "top_p": "top_position_m",
+    "top_q": "top_rotation_rad",
+    "top_v": "top_velocity_m_s",
+    "top_omega": "top_angular_velocity_rad_s",
+    "base_p": "base_position_m",
+    "base_q": "base_rotation_rad",
+    "base_v": "base_velocity_m_s",
+    "base_omega": "base_angular_velocity_rad_s",
+    "base_a": "base_acceleration_m_s2",
+    "base_omega_dot": "base_angular_acceleration_rad_s2",
+}
+"""each noisy input's NoiseLevels field."""
+_PARTS = [slice(a - g.size, a) for g, a in zip(INPUTS, np.cumsum([g.size for g in INPUTS]).tolist(), strict=True)]
+
+
+def _noise_groups(levels: NoiseLevels) -> list[tuple[slice, float, bool]]:
+    groups, at = [], 0
+    for g in INPUTS:
+        if g.attr in _NOISE_LEVELS:
+            groups.append((slice(at, at + g.size), getattr(levels, _NOISE_LEVELS[g.attr]), g.quaternion))
+        at += g.size
+    return groups
 
 
 class ActuatorLag:

@@ -23,7 +23,7 @@ PENDING_SPLIT: dict[str, str] = {}
 
 # cosim/'s layers, first to last (cosim/__init__.py's docstring): a module may import from its own layer and those before it
 COSIM_LAYERS = (
-    ("cosim.master",),
+    ("cosim.input_noise", "cosim.master"),
     ("cosim.fmu_check", "cosim.fmu_log", "cosim.fmu_unpacked", "cosim.fmu_controller"),
     ("cosim.recorder",),
     ("cosim.scenario",),
