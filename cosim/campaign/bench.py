@@ -6,12 +6,14 @@ worker processes (``OMP_NUM_THREADS=1``, ``OPENBLAS_NUM_THREADS=1``), then as a 
 :func:`cosim.campaign.worker.run_case` in this process. Excluded from the timings: the cluster's start, the pre-flight and
 each worker's first case (a warm-up case pinned to every worker: imports, FMU extraction, the compiled plant's load).
 Printed: cases per second with 1 and 2 workers and their ratio (the goal on a 2-core machine is >= 1.8x; reported, not
-checked), and Dask's per-case overhead: the 1-worker time per case minus the plain loop's.
+checked), Dask's per-case overhead: the 1-worker time per case minus the plain loop's, and a case's setup (plant and FMU
+prepared) fresh and on a worker's reuse (``cosim.execution.reuse``).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import tempfile
 import time
 from pathlib import Path
@@ -23,6 +25,7 @@ from cosim.campaign.cluster import WORKER_ENV, build_fmus, fmu_payloads, local_c
 from cosim.campaign.results import case_key
 from cosim.campaign.spec import load_sweep
 from cosim.campaign.worker import CaseTask, run_case, source_hash
+from cosim.execution.prepare import controller_fmu_path
 
 __all__ = ["main"]
 
@@ -78,6 +81,32 @@ def _on_cluster(workers: int, warm: list[CaseTask], measured: list[CaseTask], bl
             return time.perf_counter() - a, rows
 
 
+def _setup_ms(sweep: Any, fmu: Path) -> tuple[float, float, float]:
+    """[ms] a case's preparation (plant, FMU checked, unpacked, loaded and probed) fresh, on a worker's reuse with the plant
+    rebuilt (another damping), and on it with the plant reset (the same plant key): the median over the bench's cases."""
+    from statistics import median
+
+    from cosim.execution.prepare import prepare
+    from cosim.execution.reuse import RunReuse
+
+    specs = [dataclasses.replace(c.spec, built_fmu=fmu) for c in sweep.cases]
+
+    def timed(spec: Any, reuse: RunReuse | None) -> float:
+        a = time.perf_counter()
+        prepare(spec, reuse).controller.close()
+        return 1e3 * (time.perf_counter() - a)
+
+    reuse = RunReuse()
+    try:
+        timed(specs[0], None), timed(specs[0], reuse)  # warm-up: imports, the FMU unpacked
+        fresh = median(timed(s, None) for s in specs)
+        rebuilt = median(timed(s, reuse) for s in specs[1:])
+        reset = median(timed(specs[0], reuse) for _ in specs)
+    finally:
+        reuse.close()
+    return fresh, rebuilt, reset
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cosim.campaign.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=8, help="measured cases per configuration (default 8)")
@@ -105,6 +134,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"scaling 2 vs 1 worker: {times[1] / times[2]:.2f}x (goal >= 1.8x on 2 cores; the machine may be shared: see the load)")
     overhead = 1e3 * (times[1] - loop) / n
     print(f"Dask per-case overhead (1 worker vs plain loop): {overhead:.0f} ms per case ({times[1] / n:.2f} s vs {loop / n:.2f} s)")
+    fresh, rebuilt, reset = _setup_ms(sweep, controller_fmu_path(sweep.cases[0].spec))
+    print(
+        f"per-case setup (plant and FMU prepared and probed): fresh {fresh:.0f} ms, on a worker's reuse {rebuilt:.0f} ms "
+        f"(the FMU unpacked once, the plant rebuilt: another damping), {reset:.0f} ms (the plant reset: the same plant key)"
+    )
     try:
         import os
 
