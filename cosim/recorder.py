@@ -28,12 +28,14 @@ from typing import Any, BinaryIO, Protocol, TypeVar
 
 import numpy as np
 
-from cosim.master import StepSample
+from cosim.master import Command, StepSample
+from model.signals import PlantOutputs
 
 __all__ = [
     "CHANNEL_WIDTHS",
     "CHUNK_ROWS",
     "SPILL_DTYPE",
+    "TABLE_ROWS",
     "ChunkSink",
     "Recorder",
     "RunRecord",
@@ -43,6 +45,9 @@ __all__ = [
 ]
 
 CHUNK_ROWS = 2048
+"""rows a streamed run hands its sinks at once (their sums run chunk by chunk: the size is part of their rounding)."""
+TABLE_ROWS = 512
+"""rows a streamed run hands its table (timeseries.csv) at once."""
 
 
 class ChunkSink(Protocol):
@@ -203,13 +208,25 @@ class RunSeries:
         return next((s for s in self._sinks if isinstance(s, kind)), None)
 
 
+class RowSink(Protocol):
+    """Where a streamed run's table rows go (timeseries.csv, ``cosim.report.csv_stream``): blocks of rows (N x columns),
+    then :meth:`finish` (everything written and on disk) or :meth:`abort`."""
+
+    def write(self, data: np.ndarray) -> None: ...
+
+    def finish(self) -> None: ...
+
+    def abort(self) -> None: ...
+
+
 class StreamingRecorder:
     """Observer for the master loop that streams every channel to ``path`` (timeseries.csv) in chunks.
 
-    ``write_chunk(fh, record)`` writes a :class:`RunRecord` of up to ``chunk_rows`` rows to the open
-    file (``cosim.report.tables.write_timeseries_rows``); ``header`` is written first. The file is
-    ``<path>`` only after :meth:`finish` (before, a temporary name in the same folder). Each chunk also
-    goes to each of ``sinks`` (:class:`ChunkSink`) and to the spill file of :class:`RunSeries`.
+    ``open_rows(tmp)`` opens the file's :class:`RowSink` at a temporary name in the same folder (its header written);
+    ``table(record)`` turns a :class:`RunRecord` of up to ``table_rows`` rows into the rows written (``table`` None:
+    nothing but the header; ``cosim.report.tables.timeseries_table``). The file is ``<path>`` only after
+    :meth:`finish`. Each chunk of ``chunk_rows`` also goes to each of ``sinks`` (:class:`ChunkSink`) and to the spill
+    file of :class:`RunSeries`.
     """
 
     def __init__(
@@ -218,20 +235,19 @@ class StreamingRecorder:
         capacity: int,
         t0: float,
         H: float,
-        header: str,
-        write_chunk: Callable[[object, RunRecord], None],
+        open_rows: Callable[[Path], RowSink],
+        table: Callable[[RunRecord], np.ndarray] | None,
         frame_stride: int = 1,
         chunk_rows: int = CHUNK_ROWS,
         sinks: tuple[ChunkSink, ...] = (),
+        table_rows: int = TABLE_ROWS,
     ) -> None:
         self.path = Path(path)
         self._tmp = self.path.with_name(f".{self.path.stem}.tmp-{os.getpid()}{self.path.suffix}")
         self._spill = tempfile.TemporaryFile(dir=self.path.parent)  # unnamed where the OS allows: gone when closed
-        self._fh = self._tmp.open("w", encoding="utf-8", newline="\n")
-        self._fh.write(header + "\n")
-        self._write_chunk = write_chunk
-        self._chunk = Recorder(chunk_rows)
-        self._chunk_rows = chunk_rows
+        self._rows, self._open, self._table = open_rows(self._tmp), True, table
+        self._table_rows, self._tabled = max(1, int(table_rows)), 0  # rows of the chunk already handed to the table
+        self._chunk, self._chunk_rows = Recorder(chunk_rows), chunk_rows
         self._t0, self._H = t0, H
         self._sinks = tuple(sinks)
         self._stride = max(1, int(frame_stride))
@@ -239,14 +255,9 @@ class StreamingRecorder:
         self._frames = {
             k: np.empty((n_frames, w) if w else n_frames) for k, w in (("t", 0), ("base_p", 3), ("base_q", 4), ("top_p", 3), ("top_q", 4))
         }
-        self._n = 0
-        self._cond = -np.inf
-        self._residual = -np.inf
-        self._hits = 0
-        self._governed = 0
-        self._ride_peak = np.full(2, np.nan)
-        self._workspace_peak = np.nan
-        self.rows_written = 0
+        self._n = self._hits = self._governed = self.rows_written = 0
+        self._cond = self._residual = -np.inf
+        self._ride_peak, self._workspace_peak = np.full(2, np.nan), np.nan
 
     def __call__(self, s: StepSample) -> None:
         i, y = self._n, s.plant
@@ -259,8 +270,19 @@ class StreamingRecorder:
             fr["top_p"][j] = y.top_p
             fr["top_q"][j] = y.top_q
         self._n = i + 1
-        if self._chunk._n == self._chunk_rows:
+        filled = self._chunk._n
+        if filled == self._chunk_rows:
             self._flush()
+        elif filled - self._tabled == self._table_rows:
+            self._write_table()
+
+    def _write_table(self) -> None:
+        """The chunk's rows not yet in the table, to it (more often than the sinks: what is left to write after the
+        loop, in a writer process, is at most that many rows)."""
+        filled = self._chunk._n
+        if filled > self._tabled and self._table is not None:
+            self._rows.write(self._table(self._chunk.record(self._tabled, filled)))
+        self._tabled = filled
 
     def _flush(self) -> None:
         rec = self._chunk.record()
@@ -273,7 +295,7 @@ class StreamingRecorder:
             self._governed += governed
             self._ride_peak = np.fmax(self._ride_peak, ride_peak)
             self._workspace_peak = float(np.fmax(self._workspace_peak, workspace_peak))
-            self._write_chunk(self._fh, rec)
+            self._write_table()
             k0 = self.rows_written
             rows = np.empty(len(rec), dtype=SPILL_DTYPE)
             rows["p"], rows["q"], rows["f"] = rec.top_p, rec.top_q, rec.f_cmd
@@ -281,22 +303,22 @@ class StreamingRecorder:
             for sink in self._sinks:
                 sink.add(k0, rows["p"], rows["q"], rows["f"])
             self.rows_written += len(rec)
-        self._chunk._n = 0
+        self._chunk._n = self._tabled = 0
 
     def finish(self) -> RunSeries:
         """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`."""
         self._flush()
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
-        self._fh.close()
+        self._open = False
+        self._rows.finish()  # written, flushed and fsynced
         os.replace(self._tmp, self.path)
         self._spill.flush()
         return self.series()
 
     def abandon(self) -> None:
         """Close and remove the temporary files (an error before :meth:`finish`)."""
-        if not self._fh.closed:
-            self._fh.close()
+        if self._open:
+            self._open = False
+            self._rows.abort()
         self._tmp.unlink(missing_ok=True)
         self._spill.close()
 
@@ -311,66 +333,55 @@ class StreamingRecorder:
         return out
 
 
+# fmt: off
 CHANNEL_WIDTHS = {
-    "t": 0,
-    "base_p": 3,
-    "base_q": 4,
-    "top_p": 3,
-    "top_q": 4,
-    "top_v": 3,
-    "top_omega": 3,
-    "leg_lengths": 6,
-    "leg_rates": 6,
-    "f_cmd": 6,
-    "f_applied": 6,
-    "u_F": 3,
-    "u_tau": 3,
-    "closure_residual": 0,
-    "jacobian_cond": 0,
-    "end_stop_hits": 0,
-    "deck_wrench": 6,
-    "energy": 0,
-    "ref_used_p": 3,
-    "ref_used_q": 4,
-    "ride": 2,
-    "workspace": 0,
+    "t": 0, "base_p": 3, "base_q": 4, "top_p": 3, "top_q": 4, "top_v": 3, "top_omega": 3, "leg_lengths": 6, "leg_rates": 6,
+    "f_cmd": 6, "f_applied": 6, "u_F": 3, "u_tau": 3, "closure_residual": 0, "jacobian_cond": 0, "end_stop_hits": 0,
+    "deck_wrench": 6, "energy": 0, "ref_used_p": 3, "ref_used_q": 4, "ride": 2, "workspace": 0,
 }
+# fmt: on
 """Columns of each :class:`RunRecord` channel (0: a scalar per row)."""
 
 
+_PLANT = slice(1, 1 + PlantOutputs.SIZE)
+_COMMAND = slice(_PLANT.stop, _PLANT.stop + Command.SIZE)
+_APPLIED = slice(_COMMAND.stop, _COMMAND.stop + 6)
+_ROW_SIZE = _APPLIED.stop
+"""a :class:`Recorder` row: the master's t, the plant's vector (:data:`model.signals.PLANT_FIELDS`), the command's
+(:data:`model.signals.OUTPUTS`), the applied forces."""
+
+
+def _columns() -> dict[str, int | slice]:
+    """Where each :class:`RunRecord` channel sits in a :class:`Recorder` row (an index for a scalar channel)."""
+    out: dict[str, int | slice] = {"t": 0, "f_applied": _APPLIED}
+    for name, width in ((n, w) for n, w in CHANNEL_WIDTHS.items() if n not in out):
+        plant = name in PlantOutputs.LAYOUT  # else the command's (a KeyError for a channel of neither)
+        part = PlantOutputs.LAYOUT[name] if plant else Command.LAYOUT["f" if name == "f_cmd" else name]
+        at = _PLANT.start if plant else _COMMAND.start
+        out[name] = part.start + at if width == 0 else slice(part.start + at, part.stop + at)
+    return out
+
+
+_COLUMNS = _columns()
+
+
 class Recorder:
-    """Observer for the master loop: stores every :class:`StepSample` (up to ``capacity`` rows)."""
+    """Observer for the master loop: stores every :class:`StepSample` (up to ``capacity`` rows) as one row of a
+    preallocated array (the plant's, the command's and the applied forces' vectors copied in: a few slice copies a step)."""
 
     def __init__(self, capacity: int) -> None:
         self._n = 0
-        self._a = {name: np.full((capacity, w) if w else capacity, np.nan) for name, w in CHANNEL_WIDTHS.items()}
+        self._rows = np.full((capacity, _ROW_SIZE), np.nan)
 
     def __call__(self, s: StepSample) -> None:
-        a, i, y = self._a, self._n, s.plant
-        a["t"][i] = s.t
-        a["base_p"][i] = y.base_p
-        a["base_q"][i] = y.base_q
-        a["top_p"][i] = y.top_p
-        a["top_q"][i] = y.top_q
-        a["top_v"][i] = y.top_v
-        a["top_omega"][i] = y.top_omega
-        a["leg_lengths"][i] = y.leg_lengths
-        a["leg_rates"][i] = y.leg_rates
-        a["f_cmd"][i] = s.command.f
-        a["f_applied"][i] = s.applied
-        a["u_F"][i] = s.command.u_F
-        a["u_tau"][i] = s.command.u_tau
-        a["closure_residual"][i] = y.closure_residual
-        a["jacobian_cond"][i] = y.jacobian_cond
-        a["end_stop_hits"][i] = y.end_stop_hits
-        a["deck_wrench"][i] = y.deck_wrench
-        a["energy"][i] = y.energy
-        a["ref_used_p"][i] = s.command.ref_used_p
-        a["ref_used_q"][i] = s.command.ref_used_q
-        a["ride"][i] = s.command.ride
-        a["workspace"][i] = s.command.workspace[0]
-        self._n = i + 1
+        row = self._rows[self._n]
+        row[0] = s.t
+        row[_PLANT] = s.plant.vector()
+        row[_COMMAND] = s.command.vector()
+        row[_APPLIED] = s.applied
+        self._n += 1
 
-    def record(self) -> RunRecord:
-        """The rows recorded so far (copies)."""
-        return RunRecord(**{f.name: self._a[f.name][: self._n].copy() for f in fields(RunRecord)})
+    def record(self, start: int = 0, stop: int | None = None) -> RunRecord:
+        """The rows recorded so far (copies; rows ``start`` to ``stop`` of them if given)."""
+        rows = self._rows[start : self._n if stop is None else min(stop, self._n)]
+        return RunRecord(**{f.name: rows[:, _COLUMNS[f.name]].copy() for f in fields(RunRecord)})

@@ -16,8 +16,9 @@ from cosim.master import RunResult, run_cosimulation
 from cosim.metrics.online import MetricAccumulator, MetricPlan
 from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseline, withhold_window_figures
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
+from cosim.report.csv_stream import open_rows
 from cosim.report.envelope import EnvelopeAccumulator
-from cosim.report.tables import timeseries_header, write_timeseries_rows
+from cosim.report.tables import timeseries_header, timeseries_table
 
 __all__ = ["ANIMATION_MAX_FRAMES", "BASELINE_SPACING", "evaluate", "frame_stride", "simulate"]
 
@@ -30,7 +31,7 @@ class _Progress:
     """tqdm bar over simulated time with the real-time factor; updated once per simulated second."""
 
     def __init__(self, run: PreparedRun, enabled: bool) -> None:
-        from tqdm import tqdm
+        from tqdm import tqdm  # only for a bar that is shown (its import costs ~0.1 s of a run)
 
         H = run.settings.H
         self._every = max(1, round(1.0 / H))
@@ -86,12 +87,13 @@ def simulate(
         steps,
         t0,
         H,
-        timeseries_header(ref_p),
-        (lambda fh, rec: write_timeseries_rows(fh, rec, ref_p)) if write else (lambda fh, rec: None),
+        # the rows formatted by a child process beside the loop (cosim.report.csv_stream); only the header with write=False
+        lambda tmp: open_rows(tmp, timeseries_header(ref_p), child=None if write else False),
+        (lambda rec: timeseries_table(rec, ref_p)[1]) if write else None,
         frame_stride=frame_stride(run)[0],
         sinks=(MetricAccumulator(plan), EnvelopeAccumulator(steps, t0, H)),  # the metrics and the figures, filled as the run goes
     )
-    bar = _Progress(run, progress)
+    bar = _Progress(run, progress) if progress else None
     try:
         result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar, should_stop=stop)
         series = recorder.finish()
@@ -99,7 +101,8 @@ def simulate(
         recorder.abandon()
         raise
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     return result, series, recorder.rows_written
 
 

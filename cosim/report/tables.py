@@ -14,11 +14,11 @@ scalar first (``_q_eta``, ``_q_eps1..3``); Euler angles ``[alpha, beta, gamma]``
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import platform
 import sys
+from functools import cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -28,6 +28,7 @@ import numpy as np
 from cosim.metrics.reference import Baseline
 from cosim.recorder import CHANNEL_WIDTHS, RunRecord
 from cosim.report.atomic_file import atomic_path, write_text_atomic
+from cosim.report.csv_stream import write_csv_rows
 from model.kinematics import to_euler
 
 __all__ = [
@@ -103,8 +104,7 @@ def timeseries_header(ref_p: np.ndarray) -> str:
 
 def write_timeseries_rows(fh: Any, record: RunRecord, ref_p: np.ndarray) -> None:
     """Append ``record``'s rows to an open timeseries.csv (the header already written)."""
-    _, data = timeseries_table(record, ref_p)
-    np.savetxt(fh, data, delimiter=",", fmt="%.10g")
+    write_csv_rows(fh, timeseries_table(record, ref_p)[1])
 
 
 def write_timeseries(path: Path, record: RunRecord, ref_p: np.ndarray) -> Path:
@@ -150,20 +150,20 @@ def write_tables(
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of python and the libraries a result depends on (read once per process: a sweep's worker writes them into
-    every case's summary, and the installed versions do not change under a running process)."""
+    """Versions of python and the libraries a result depends on (looked up once a process: the metadata search costs
+    tens of milliseconds of a run; each caller gets its own dict)."""
     return dict(_versions())
 
 
-@functools.cache
-def _versions() -> tuple[tuple[str, str], ...]:
+@cache
+def _versions() -> dict[str, str]:
     out = {"python": platform.python_version(), "platform": sys.platform}
     for dist in ("numpy", "scipy", "pin", "fmpy", "pydantic", "matplotlib", "meshcat", "stewart-stabiliser"):
         try:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
-    return tuple(out.items())
+    return out
 
 
 def jsonable(x: Any) -> Any:
