@@ -1,4 +1,5 @@
-"""Scaling of a sweep on Dask: ``python -m cosim.campaign.bench [--cases N] [--duration S]`` (also ``python -m cosim.tools.bench --sweep``).
+"""Scaling of a sweep on Dask: ``python -m cosim.campaign.bench [--cases N] [--duration S]`` (also ``python -m cosim.tools.bench --sweep``);
+``--monte-carlo N``: the CPU time of the Monte Carlo's cases instead.
 
 The same sweep (the main job's plant and controller on the eq. (25) waves from t = 0, ``--duration`` s simulated, default
 5 s, leg damping varied so that every case is another scenario) runs on a LocalCluster of 1 and of 2 single-threaded
@@ -107,11 +108,48 @@ def _setup_ms(sweep: Any, fmu: Path) -> tuple[float, float, float]:
     return fresh, rebuilt, reset
 
 
+MONTE_CARLO = Path(__file__).resolve().parents[1] / "sweeps" / "monte_carlo.yaml"
+
+
+def _monte_carlo(cases: int) -> None:
+    """The Monte Carlo's first ``cases`` cases as a worker runs them (``run_case`` on this process's reuse, after a 1 s
+    warm-up case): CPU time a case (this thread's), its loop's phases, and the 500 cases' extrapolation to 2 workers."""
+    sweep = load_sweep(MONTE_CARLO)
+    tasks, blobs = _tasks(dataclasses.replace(sweep, cases=sweep.cases[:cases]))
+    warm = dataclasses.replace(tasks[0], data={**tasks[0].data, "duration": 1.0})
+    run_case(warm, blobs.get(warm.fmu_sha256 or ""))
+    cpu, wall, phases = 0.0, 0.0, {"plant": 0.0, "controller": 0.0, "recording": 0.0}
+    for t in tasks:
+        c, w = time.thread_time(), time.perf_counter()
+        row = run_case(t, blobs.get(t.fmu_sha256 or ""))
+        cpu, wall = cpu + time.thread_time() - c, wall + time.perf_counter() - w
+        if row["status"] != "completed":
+            print(f"WARNING: case {t.index}: {row['status']}: {row['stop_reason']}")
+        for k in phases:
+            phases[k] += row["summary"]["timings_s"][f"loop_{k}"] if row["summary"] else 0.0
+    n = len(tasks)
+    split = ", ".join(f"{k} {v / n:.2f} s" for k, v in phases.items())
+    duration = tasks[0].data["duration"]
+    print(f"Monte Carlo case ({MONTE_CARLO.name}, {duration:g} s simulated, {n} cases in this process on a worker's reuse):")
+    print(f"  CPU {cpu / n:.2f} s a case (wall {wall / n:.2f} s; the loop's phases, wall: {split})")
+    minutes = len(sweep.cases) * cpu / n / 2 / 60
+    print(f"  {len(sweep.cases)} cases on 2 workers at this CPU a case: {minutes:.1f} min (the goal: <= 10, 8), Dask's overhead excluded")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m cosim.campaign.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=8, help="measured cases per configuration (default 8)")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds per case (default 5)")
+    parser.add_argument(
+        "--monte-carlo", type=int, default=None, metavar="N", help="instead: the Monte Carlo's first N cases in this process, CPU a case"
+    )
     args = parser.parse_args(argv)
+    if args.monte_carlo is not None:
+        if args.monte_carlo < 1:
+            parser.error(f"--monte-carlo {args.monte_carlo}: must be >= 1")
+        _monte_carlo(args.monte_carlo)
+        _load()
+        return 0
     with tempfile.TemporaryDirectory(prefix="sweep-bench-") as tmp:
         sweep = _sweep(Path(tmp), args.duration, args.cases + 2)
         tasks, blobs = _tasks(sweep)
@@ -139,13 +177,17 @@ def main(argv: list[str] | None = None) -> int:
         f"per-case setup (plant and FMU prepared and probed): fresh {fresh:.0f} ms, on a worker's reuse {rebuilt:.0f} ms "
         f"(the FMU unpacked once, the plant rebuilt: another damping), {reset:.0f} ms (the plant reset: the same plant key)"
     )
+    _load()
+    return 0
+
+
+def _load() -> None:
     try:
         import os
 
         print(f"load average at the end (1, 5, 15 min): {', '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
     except OSError:
         pass
-    return 0
 
 
 if __name__ == "__main__":
