@@ -154,3 +154,16 @@ def test_the_sweeps_case_path_on_the_workers_reuse_equals_a_fresh_case(fresh: tu
     assert reuse.counts["plants_reset"] >= before["plants_reset"] + 1  # the stopped case's plant, reset
     assert row["status"] == reference["status"] == "completed"
     assert comparable(row) == comparable(reference)
+
+
+def test_each_thread_has_its_own_reuse() -> None:
+    """A worker running several cases at once (a cluster's multi-threaded worker) gives each its own plant."""
+    import threading
+
+    here = worker_reuse()
+    assert worker_reuse() is here
+    other: list[RunReuse] = []
+    t = threading.Thread(target=lambda: other.append(worker_reuse()))
+    t.start()
+    t.join()
+    assert other and other[0] is not here

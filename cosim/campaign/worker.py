@@ -19,6 +19,7 @@ import hashlib
 import os
 import socket
 import tempfile
+import threading
 import time
 import traceback
 from dataclasses import dataclass
@@ -156,13 +157,19 @@ def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-@cache
-def worker_reuse() -> RunReuse:
-    """This process's :class:`cosim.execution.reuse.RunReuse`: the FMUs unpacked once, the plant reset between cases that
-    share its key (the same bits as a fresh run; ``tests/test_campaign_reuse.py``)."""
-    from cosim.execution.reuse import RunReuse
+_THREAD = threading.local()
 
-    return RunReuse()
+
+def worker_reuse() -> RunReuse:
+    """This thread's :class:`cosim.execution.reuse.RunReuse`: the FMUs unpacked once, the plant reset between cases that
+    share its key (the same bits as a fresh run; ``tests/test_campaign_reuse.py``). One per thread: a worker of a cluster
+    given by ``--scheduler`` may run several cases at once, each on its own plant."""
+    reuse = getattr(_THREAD, "reuse", None)
+    if reuse is None:
+        from cosim.execution.reuse import RunReuse
+
+        reuse = _THREAD.reuse = RunReuse()
+    return reuse
 
 
 def _run(task: CaseTask, fmu: bytes | None, reuse: RunReuse | None) -> tuple[dict[str, Any], Any]:
