@@ -58,11 +58,8 @@ class InputNoise:
         self._rng = rng
         self._block = np.zeros((0, self._sigmas.size))
         self._row = 0
-
-    @property
-    def any(self) -> bool:
+        self.any = bool(self._sigmas.size)
         """True when some group is noisy."""
-        return bool(self._sigmas.size)
 
     def apply(self, v: np.ndarray) -> np.ndarray:
         """A copy of the inputs' vector ``v`` with this step's noise."""

@@ -191,7 +191,7 @@ class MeasurementChannel:
         else:
             self._buffer.append(v)
         out = self._buffer[0]
-        return self._noisy(out) if self.noise.any else ControllerInputs.of_vector(out)
+        return self._noisy(out) if self._noise.any else ControllerInputs.of_vector(out)  # any: decided once, at construction
 
     def _noisy(self, v: np.ndarray) -> ControllerInputs:
         """The inputs with each noisy group's noise, group by group in table order (``cosim.input_noise``: the generator's
