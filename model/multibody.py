@@ -38,7 +38,7 @@ from model.integrators import TABLEAUX, Tableau, lie_rk_step, tableau
 from model.mechanism import Mechanism
 from model.parameters import StewartParameters
 from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, check_forces, check_step, split_step
-from model.plant_state import assemble, carried_twist, holding_forces, locked_state, stop_legs, top_accelerations
+from model.plant_state import assemble, carried_home, holding_forces, locked_state, stop_legs, top_accelerations
 from model.scale import jacobian_condition
 from model.signals import PlantOutputs
 
@@ -99,25 +99,27 @@ class MultibodyPlant:
         self.backend = choose_backend(backend, self.leg_force_hook is not None)
         self.free = Mechanism(params, self._baumgarte)
         """the mechanism with free legs (its fixed model is the one of :attr:`q`, :attr:`v`)."""
-        self.mechanism = self.free
+        self.mechanism: Mechanism = self.free
         """the mechanism in use: :attr:`free`, or the reduced one while the legs are locked."""
-        self._stepper = self._make_stepper(self.free)
         self._l0 = self.free.leg_offsets
+        self._start = float(t0)
+        self._initial = carried_home(self.free, params, BaseNode(node_row(self.base_motion, params, self._start), params.gravity))
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the constructed state: t0, the legs free at the home pose carried by the base, no end-stop entries, a new
+        compiled stepper and node grid (nothing of an earlier run kept: the same bits as a new plant)."""
+        self.mechanism = self.free
+        self._stepper = self._make_stepper(self.free)
         self._locked: np.ndarray | None = None
         self._keep_q = self._keep_v = np.zeros(0, dtype=np.intp)  # the free mechanism's q, v indices kept while locked
-        self._stops = EndStopMonitor(params)
-        self._t0, self._k = float(t0), 0  # time = t0 + k H on the current grid
+        self._stops = EndStopMonitor(self.params)
+        self._t0, self._k = self._start, 0  # time = t0 + k H on the current grid
         self._grid: NodeGrid | None = None
         self._forces = np.zeros(6)
-        self._evaluated: np.ndarray | None = None  # the compiled stepper's evaluation at the current state, if still valid
         self._qa: np.ndarray | None = None  # the state's arrays (q, v): None while it lives in the stepper only (in place)
         self._va: np.ndarray | None = None
-        # the stepper's state buffers hold the state (its last step was an in-place one); its outputs vector holds the outputs
-        self._in_place = self._y_valid = False
-        node = self.node()
-        p_T = node.kinematics.p + node.R @ np.asarray(params.home_position)
-        twist = carried_twist(params, node.kinematics, p_T, node.kinematics.q)
-        self._set_state(*assemble(self.free, params, node, p_T, node.kinematics.q, twist[:3], node.R.T @ twist[3:]))
+        self._set_state(*self._initial)  # copies; the compiled stepper's evaluation (none yet) invalidated
 
     # ---- time and state --------------------------------------------------------------
     @property
@@ -159,7 +161,9 @@ class MultibodyPlant:
         self._qa, self._va = (q, v) if fresh else (np.array(q, dtype=float), np.array(v, dtype=float))
         self._qa.setflags(write=False)
         self._va.setflags(write=False)
-        self._evaluated, self._in_place, self._y_valid = None, False, False
+        self._evaluated: np.ndarray | None = None  # the compiled stepper's evaluation at the current state, if still valid
+        # the stepper's state buffers hold the state (its last step was an in-place one); its outputs vector holds the outputs
+        self._in_place = self._y_valid = False
 
     def _active(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of the mechanism in use."""
@@ -219,8 +223,7 @@ class MultibodyPlant:
         self._store(q, v)
 
     def _step_compiled(self, grid: NodeGrid, stepper: InPlaceStepper) -> None:
-        """The whole step in one call of the compiled stepper (the mechanism's in use), which also evaluates the end (the next
-        outputs()); with free legs in place (:mod:`model.compiled_run`: the state stays in the stepper, which fills the outputs)."""
+        """The step in one call of the compiled stepper, its end evaluated too (free legs: in place, :mod:`model.compiled_run`)."""
         self._evaluated, self._y_valid = None, False  # the stepper writes the buffers they refer to (and may fail half-way)
         if self._locked is not None:
             q_end, v_end, _, out, _ = stepper.advance(*self._active(), np.zeros(0), grid.H / grid.n, grid.n, grid.block(self._k))
@@ -240,8 +243,7 @@ class MultibodyPlant:
             self._qa = self._va = None  # the new state is the stepper's
             self._evaluated, self._y_valid = stepper.evaluation, True
             return
-        # a leg went past its stop: the step again one substep at a time, each put back on its stops (model.end_stops)
-        q, v = stepper.start_state()
+        q, v = stepper.start_state()  # past a stop: the step again substep by substep, each put back on its stops (end_stops)
         n, h, forces = grid.n, grid.H / grid.n, self._forces
         for j in range(n):
             if j > 0 or n > 1:
@@ -289,7 +291,8 @@ class MultibodyPlant:
         if o is None or grid is None:
             row = self._row()
             if o is None:
-                o = self._evaluated = stepper.evaluate(*self._active(), self._held_forces(), row)
+                forces = self._forces if self._locked is None else np.zeros(0)  # the locked legs' stepper has no actuators
+                o = self._evaluated = stepper.evaluate(*self._active(), forces, row)
             base = base_part(row)
         else:
             base = grid.start_base(self._k)  # the grid's, evaluated for a batch of steps at once (the same bits)
@@ -387,9 +390,6 @@ class MultibodyPlant:
         if self.leg_force_hook is not None:
             tau[legs] += np.asarray(self.leg_force_hook(t, self._l0 + q[mech.prismatic_q], v[legs]), dtype=float)
         return tau
-
-    def _held_forces(self) -> np.ndarray:
-        return self._forces if self._locked is None else np.zeros(0)
 
     def _make_stepper(self, mech: Mechanism) -> InPlaceStepper | None:
         if self.backend != "compiled":

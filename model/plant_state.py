@@ -57,6 +57,13 @@ def assemble(
     return q, v
 
 
+def carried_home(mech: Mechanism, params: StewartParameters, node: BaseNode) -> tuple[np.ndarray, np.ndarray]:
+    """(q, v) of the free mechanism with the top at its home pose over the base at ``node``, carried by the base's motion."""
+    p_T = node.kinematics.p + node.R @ np.asarray(params.home_position)
+    twist = carried_twist(params, node.kinematics, p_T, node.kinematics.q)
+    return assemble(mech, params, node, p_T, node.kinematics.q, twist[:3], node.R.T @ twist[3:])
+
+
 def carried_twist(params: StewartParameters, base: BaseKinematics, p_T: np.ndarray, q_T: np.ndarray) -> np.ndarray:
     """World twist [v; w] of the top that keeps every leg length constant while the base moves (-J_T^-1 J_B twist_B)."""
     J = kin.jacobian(params, p_T, q_T, base.p, base.q)
