@@ -298,14 +298,16 @@ def limit_step(s: float, rate: float, target: float, g: GovernorParameters, T: f
     """One sample of the second-order limiter: the rate toward ``target`` that can still stop there under the acceleration
     limit in whole samples (and reaches it in one step at most), itself limited to ``g.rate`` toward a higher target and to
     ``g.release_rate`` toward a lower one, changed by at most ``g.acceleration T``;
-    the fraction stays in [0, 1] and lands on the target exactly once within one step's change of it."""
+    the fraction stays in [0, 1] and lands on the target exactly once within one step's change of it (a change the rate
+    limit allows too)."""
     d = target - s
     a_T = g.acceleration * T
-    if abs(d) <= a_T * T and abs(rate) <= a_T:
+    limit = g.rate if d > 0.0 else g.release_rate
+    if abs(d) <= min(a_T, limit) * T and abs(rate) <= a_T:
         return target, 0.0
     # braking by a T per step from n a T covers a T^2 n (n + 1) / 2: the largest n that stops within |d|
     stopping = a_T * (math.sqrt(0.25 + 2.0 * abs(d) / (a_T * T)) - 0.5)
-    wanted = math.copysign(min(g.rate if d > 0.0 else g.release_rate, stopping, abs(d) / T), d)
+    wanted = math.copysign(min(limit, stopping, abs(d) / T), d)
     new_rate = rate + min(max(wanted - rate, -a_T), a_T)
     new_s = min(max(s + new_rate * T, 0.0), 1.0)
     return new_s, (new_s - s) / T

@@ -192,7 +192,7 @@ class WorkspaceManagement(_Frozen):
     enabled: bool = Field(True, description="the governor is on")
     margin: float = Field(0.003, ge=0, description="[m] kept from each end of the usable leg range")
     look_ahead: float = Field(0.2, ge=0, description="[s] horizon of the leg-length prediction from the deck's twist")
-    rate: float = Field(2.0, gt=0, description="[1/s] largest rate of a riding fraction while it rises (the reference rides more)")
+    rate: float = Field(4.0, gt=0, description="[1/s] largest rate of a riding fraction while it rises (the reference rides more)")
     release_rate: float = Field(
         0.5,
         gt=0,
@@ -200,7 +200,7 @@ class WorkspaceManagement(_Frozen):
         "release sweeps the reference across the whole ride, where a fast one outruns the top's tracking (fmu/DESIGN_NOTES.md, "
         "'Workspace management')",
     )
-    acceleration: float = Field(40.0, gt=0, description="[1/s^2] largest acceleration of the riding fractions")
+    acceleration: float = Field(80.0, gt=0, description="[1/s^2] largest acceleration of the riding fractions")
     cond_limit: float = Field(
         18.0,
         gt=1,

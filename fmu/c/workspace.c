@@ -272,7 +272,7 @@ static void limit_step(const WorkspaceParams *ws, double T, double s, double rat
     const double d = target - s, a_T = ws->acceleration * T, dist = fabs(d);
     const double limit = d > 0.0 ? ws->rate : ws->release_rate;
     double stopping, wanted, change, next;
-    if (dist <= a_T * T && fabs(rate) <= a_T) {
+    if (dist <= (a_T < limit ? a_T : limit) * T && fabs(rate) <= a_T) { /* the landing step within both limits */
         *s_out = target;
         *rate_out = 0.0;
         return;
