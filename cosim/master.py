@@ -28,6 +28,7 @@ from typing import Protocol
 
 import numpy as np
 
+from cosim.input_noise import InputNoise
 from model import kinematics as kin
 from model.plant import Plant, PlantInputError
 from model.signals import (
@@ -163,15 +164,6 @@ class NoiseLevels:
         return any(v > 0.0 for v in self.__dict__.values())
 
 
-def _perturb_rotation(q: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
-    """q * exp(dphi / 2) with dphi ~ N(0, sigma^2 I) in the body frame; stays a unit quaternion."""
-    dphi = rng.normal(0.0, sigma, 3)
-    angle = float(np.linalg.norm(dphi))
-    dq = np.concatenate([[math.cos(angle / 2)], (math.sin(angle / 2) / angle if angle > 0 else 0.5) * dphi])
-    out = kin.quat_multiply(q, dq)
-    return out / np.linalg.norm(out)
-
-
 class MeasurementChannel:
     """The path from plant outputs to controller inputs: a delay of whole steps, then seeded Gaussian noise.
 
@@ -185,6 +177,8 @@ class MeasurementChannel:
         self.delay_steps = int(delay_steps)
         self.noise = noise or NoiseLevels()
         self._rng = np.random.default_rng(seed)
+        groups = [(ControllerInputs.LAYOUT[attr], getattr(self.noise, level), attr in _ROTATIONS) for attr, level in _NOISE_LEVELS]
+        self._noise = InputNoise(groups, self._rng)
         self._buffer: deque[np.ndarray] = deque(maxlen=self.delay_steps + 1)
         self._passthrough = not self.delay_steps and not self.noise.any
 
@@ -197,17 +191,12 @@ class MeasurementChannel:
         else:
             self._buffer.append(v)
         out = self._buffer[0]
-        return self._noisy(out) if self.noise.any else ControllerInputs.of_vector(out)
+        return self._noisy(out) if self._noise.any else ControllerInputs.of_vector(out)  # any: decided once, at construction
 
     def _noisy(self, v: np.ndarray) -> ControllerInputs:
-        """The inputs with each plant group's noise added, group by group in table order (the generator's draws in that order)."""
-        n, rng, x = self.noise, self._rng, v.copy()
-        for attr, level in _NOISE_LEVELS:
-            sigma = getattr(n, level)
-            if sigma > 0:
-                part = ControllerInputs.LAYOUT[attr]
-                x[part] = _perturb_rotation(x[part], sigma, rng) if attr in _ROTATIONS else x[part] + rng.normal(0.0, sigma, x[part].shape)
-        return ControllerInputs.of_vector(x)
+        """The inputs with each noisy group's noise, group by group in table order (``cosim.input_noise``: the generator's
+        draws in that order, a block of steps at a time)."""
+        return ControllerInputs.of_vector(self._noise.apply(v))
 
 
 _NOISE_LEVELS = (
