@@ -96,18 +96,25 @@ def _run_host(wine_host, library: Path, replay: Path, n_out: int) -> np.ndarray:
 
 
 def _run_host_many(wine_host, library: Path, replays: list[Path], n_out: int) -> list[np.ndarray]:
-    """Outputs of each replay, all in one process of the host under Wine."""
-    pairs = [str(x) for r in replays for x in (r, r.with_suffix(".out"))]
+    """Outputs of each replay, all in one process of the host under Wine.
+
+    The replays are named relative to their folder (the host's working directory): a Windows command line holds at most
+    32 767 characters, which 400 absolute paths in a test worker's temporary folder exceed, and Wine then exits 1 without
+    a word."""
+    folder = replays[0].parent
+    assert all(r.parent == folder for r in replays), "the replays of one host run share a folder"
+    pairs = [x.name for r in replays for x in (r, r.with_suffix(".out"))]
     wine, exe, env = wine_host
     cmd = [wine, str(exe), str(library), *pairs]
-    result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200, check=False)
+    assert sum(len(a) + 1 for a in cmd[1:]) < 32_767, "the host's command line exceeds Windows' limit: fewer replays a run"
+    result = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=folder, timeout=1200, check=False)
     for attempt in (1, 2):
         # the host names itself on every error it exits with ("fmu_host: ..."); an exit without that is Wine's own
-        # (seen under load: exit 1, nothing on stderr), and the run is repeated
+        # (a first start under load), and the run is repeated
         if result.returncode == 0 or "fmu_host:" in result.stderr:
             break
         warnings.warn(f"Wine failed to run the host ({result.returncode}: {result.stderr[-300:]!r}); retry {attempt} of 2", stacklevel=1)
-        result = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=1200, check=False)
+        result = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=folder, timeout=1200, check=False)
     assert result.returncode == 0, f"host under Wine failed ({result.returncode}): {result.stderr[-2000:]}"
     return [np.fromfile(r.with_suffix(".out"), dtype="<f8").reshape(-1, n_out) for r in replays]
 
