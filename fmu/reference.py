@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmu.adaptation import ADAPTED, EstimateAdaptation
 from fmu.configuration_values import BASE_TWIST_SOURCES
 from fmu.design.rotation import RotationGains
 from fmu.feedforward import leg_inertia_estimates, legs_inertia_wrench
@@ -42,8 +43,8 @@ from fmu.reference_checks import (
 )
 from fmu.workspace import GovernorParameters, deck, govern, start_values, workspace_used
 from model import kinematics as kin
-from model.parameters import RESONATORS, FrequencyTracking, RotationDesign, StewartParameters
-from model.scale import dimensionless_jacobian
+from model.parameters import RESONATORS, FeedForwardAdaptation, FrequencyTracking, RotationDesign, StewartParameters
+from model.scale import anchor_lever, dimensionless_jacobian
 from model.signals import OUTPUTS, ControllerInputs
 
 __all__ = ["QUATERNION_TOLERANCE", "ControllerInputError", "ControllerOutputs", "ReferenceController"]
@@ -98,6 +99,7 @@ class ReferenceController:
         ff_leg_inertia: bool | None = None,
         ff_inertias: tuple[float, float] | None = None,
         frequency: FrequencyTracking | None = None,
+        adaptation: FeedForwardAdaptation | None = None,
     ) -> None:
         if K is None:
             from fmu.design.gains import translation_gain
@@ -170,6 +172,12 @@ class ReferenceController:
         self.frequency = FrequencyEstimator(params.sigma_r, self.T, tracking)
         if tracking.track:
             check_tracked_nyquist(self.T, self.ratios, params.sigma_r, tracking.max_ratio)
+        adapt = c.adaptation if adaptation is None else adaptation
+        for name in ("gain", "cutoff", "min_ratio", "max_ratio", "min_excitation"):
+            check_value(f"adapt.{name}", float(getattr(adapt, name)))
+        self.adaptation = EstimateAdaptation(self.T, adapt)
+        self._lever = anchor_lever(params.top_anchors, params.base_anchors)
+        self._adapt_in: tuple[np.ndarray, np.ndarray] = (np.zeros((ADAPTED, 6)), np.zeros(6))
         self._ldot_B = np.zeros(6)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
@@ -193,6 +201,7 @@ class ReferenceController:
         self.ws_s, self.ws_rate = (0.0, 0.0), (0.0, 0.0)
         self._ws_next = (self.ws_s, self.ws_rate)
         self.frequency.reset()
+        self.adaptation.reset()
 
     def sample(self, inputs: ControllerInputs) -> ControllerOutputs:
         """Steps 1-8 of CONTROLLER.md at a sample instant."""
@@ -213,7 +222,8 @@ class ReferenceController:
         if self.internal_model:
             u_tau = u_tau + np.array([self.K_rot[j] @ self.rot_state[j] for j in range(3)])
         J = self._checked_jacobian(p, q, p_B, q_B)  # step 6
-        f = np.linalg.solve(J.T, np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau]))  # step 7
+        W_fb = np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau])
+        f = np.linalg.solve(J.T, W_fb)  # step 7
         ldot_B = np.zeros(6)
         if self.base_twist_source != 0 and (self.ff_damping > 0.0 or self.frequency.tracking.track):  # step 7b (and 12's input)
             ldot_B = self.deck_leg_rates(p, q, p_B, q_B, *self.base_twist(x))
@@ -224,6 +234,12 @@ class ReferenceController:
             if self.ff_leg_inertia:
                 W = W + self.legs_inertia_wrench((p, q, p_B, q_B), x)
             f = f - np.linalg.solve(J.T, W)
+        if self.adaptation.settings.enabled:  # step 14
+            phi = self.adaptation_regressor(J, ldot_B, (p, q, p_B, q_B), x)
+            W_adapt = self.adaptation.correction(phi, self._lever)
+            if W_adapt is not None:
+                f = f + np.linalg.solve(J.T, W_adapt)
+            self._adapt_in = (phi, np.concatenate([W_fb[:3], W_fb[3:] / self._lever]))
         s = float(np.max(np.abs(f))) / self.params.legs.force_limit  # step 8
         saturated = s > 1.0
         if saturated:
@@ -287,6 +303,25 @@ class ReferenceController:
             self.ff_piston_com_from_top,
         )
 
+    def adaptation_regressor(
+        self, J: np.ndarray, ldot_B: np.ndarray, pose: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], x: dict[str, np.ndarray]
+    ) -> np.ndarray:
+        """Step 14's regressor (2 x 6, torques over the anchors' lever): the wrench of step 7b at the design damping, and
+        that of steps 7c-7d at the design masses and inertias, negated (``f -= J_T^-T W_legs``)."""
+        phi = np.zeros((ADAPTED, 6))
+        for j in range(6):  # J_T^T (c ldot_B) in the C code's order
+            s = 0.0
+            for i in range(6):
+                s += float(J[i, j]) * self.ff_damping * float(ldot_B[i])
+            phi[0, j] = s
+        if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:
+            W = self.legs_gravity_wrench(*pose)
+            if self.ff_leg_inertia:
+                W = W + self.legs_inertia_wrench(pose, x)
+            phi[1] = -W
+        phi[:, 3:] /= self._lever
+        return phi
+
     def _checked_jacobian(self, p: np.ndarray, q: np.ndarray, p_B: np.ndarray, q_B: np.ndarray) -> np.ndarray:
         J = kin.top_jacobian(self.params, p, q, p_B, q_B)
         try:
@@ -323,6 +358,7 @@ class ReferenceController:
             self._prev_base = self._base_pose
         self.ws_s, self.ws_rate = self._ws_next  # step 13
         self.frequency.advance(self._ldot_B)  # step 12
+        self.adaptation.advance(*self._adapt_in, self._saturated)  # step 14
 
 
 def _resonator_step(x: np.ndarray, w: float, T: float, e: float) -> np.ndarray:

@@ -54,6 +54,11 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "freq.bandwidth": (1e-3, 10.0),
     "freq.max_rate": (0.0, 10.0),
     "freq.min_amplitude": (1e-9, 1e3),
+    "adapt.gain": (0.0, 100.0),
+    "adapt.cutoff": (1e-9, 1e3),
+    "adapt.min_ratio": (1e-9, 1.0),
+    "adapt.max_ratio": (1.0, 100.0),
+    "adapt.min_excitation": (1e-12, 1e9),
     "m_design": (1e-3, 1e6),
     "g": (0.0, 100.0),
     "f_max": (1e-3, 1e9),
@@ -194,6 +199,24 @@ def _add_frequency_tracking(t: _Table, params: StewartParameters) -> None:
         t.add(f"freq.{name}", "parameter", f"params.freq_{name}", [float(getattr(f, name))], 1, unit, text)
 
 
+_ADAPTATION: dict[str, tuple[str | None, str]] = {
+    "gain": ("1/s", "rate of the feed-forward estimates' adaptation for a well-excited estimate"),
+    "cutoff": ("rad/s", "corner of the high-pass on the adaptation's regressor and feedback wrench"),
+    "min_ratio": (None, "lower bound of each adapted leg estimate, in multiples of its design value"),
+    "max_ratio": (None, "upper bound of each adapted leg estimate, in multiples of its design value"),
+    "min_excitation": ("N", "regressor amplitude below which the feed-forward estimates stop adapting"),
+}
+
+
+def _add_adaptation(t: _Table, params: StewartParameters) -> None:
+    """The feed-forward estimates' adaptation (fmu/CONTROLLER.md, step 14)."""
+    a = params.controller.adaptation
+    description = "the feed-forward's leg estimates adapt online from the feedback (0: the ff.* design values)"
+    t.add("adapt.enabled", "parameter", "params.adapt", [1.0 if a.enabled else 0.0], 1, None, description, kind="Boolean")
+    for name, (unit, text) in _ADAPTATION.items():
+        t.add(f"adapt.{name}", "parameter", f"params.adapt_{name}", [float(getattr(a, name))], 1, unit, text)
+
+
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
 
 
@@ -316,6 +339,7 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None, gains_
     ):
         t.add(name, "parameter", field, values, 6, "m", f"leg-mass feed-forward: distance along leg i of the {where}", shape=(6,))
     _add_frequency_tracking(t, params)
+    _add_adaptation(t, params)
     t.add(
         "m_design",
         "parameter",

@@ -26,6 +26,7 @@ __all__ = [
     "ControllerConfiguration",
     "ControllerDesign",
     "FeedForward",
+    "FeedForwardAdaptation",
     "FrequencyTracking",
     "LegParameters",
     "PaperRotation",
@@ -217,6 +218,20 @@ class FrequencyTracking(_Frozen):
     min_amplitude: float = Field(2e-3, ge=1e-9, le=1e3, description="[m/s] leg-rate amplitude below which the loop stops adapting")
 
 
+class FeedForwardAdaptation(_Frozen):
+    """The feed-forward's leg estimates adapted online (fmu/CONTROLLER.md, step 14; :mod:`fmu.adaptation`): the damping, the
+    cylinder and piston masses and the legs' inertia of steps 7b-7d each scaled by a ratio that a gradient law on the
+    high-passed feedback wrench drives towards the plant's, within ``[min_ratio, max_ratio]`` of the design estimate.
+    ``enabled = False`` (or ``gain = 0``) keeps the design estimates (bit for bit the fixed feed-forward)."""
+
+    enabled: bool = Field(True, description="adapt the feed-forward's leg estimates online")
+    gain: float = Field(0.1, ge=0.0, le=100.0, description="[1/s] the adaptation's rate for a well-excited estimate")
+    cutoff: float = Field(0.5, gt=0.0, le=1e3, description="[rad/s] corner of the high-pass on the regressor and the feedback")
+    min_ratio: float = Field(0.25, gt=0.0, le=1.0, description="lower bound of each estimate, in multiples of its design value")
+    max_ratio: float = Field(4.0, ge=1.0, le=100.0, description="upper bound of each estimate, in multiples of its design value")
+    min_excitation: float = Field(0.03, ge=1e-12, le=1e9, description="[N] regressor amplitude below which the estimates stop adapting")
+
+
 class ControllerConfiguration(_Frozen):
     """A named set of controller settings (selected by ``controller.configuration`` in a scenario)."""
 
@@ -274,6 +289,7 @@ class ControllerDesign(_Frozen):
     configurations: dict[str, ControllerConfiguration] = Field(default_factory=lambda: dict(CONFIGURATIONS))
     configuration: str = Field(DEFAULT_CONFIGURATION, description="the configuration the FMU's start values take")
     frequency: FrequencyTracking = FrequencyTracking()
+    adaptation: FeedForwardAdaptation = FeedForwardAdaptation()
 
     @model_validator(mode="after")
     def _known_configuration(self) -> ControllerDesign:

@@ -91,6 +91,17 @@ FIELDS: list[tuple[str, str, float]] = [
     ("data.state.prev_base_q[3]", "double", -1.01),
     ("good_time", "double", 1e6),  # a good sample after the clock's time
     ("clock.m", "int", -3),
+    ("data.params.adapt", "int", 2),
+    ("data.params.adapt_gain", "double", -1.0),
+    ("data.params.adapt_min_ratio", "double", 0.0),
+    ("data.state.adapt_dr[0]", "double", 3.5),  # in the field list's range, past adapt.max_ratio - 1 = 3
+    ("data.state.adapt_dr[1]", "double", NAN),
+    ("data.state.adapt_lp[2][5][1]", "double", INF),
+    ("data.state.adapt_power[0]", "double", -1.0),
+    ("data.state.adapt_phi0[1][3]", "double", NAN),
+    ("data.state.adapt_primed", "int", 2),
+    ("data.sample.adapt_phi[1][2]", "double", NAN),
+    ("data.sample.adapt_fb[4]", "double", INF),
 ]
 # every counter at its largest value (sealed by the CRC): each refused before a doStep could overflow it
 LARGEST = 2**63 - 1

@@ -1,6 +1,7 @@
 /* The decoupled controller at T; see controller.h and fmu/CONTROLLER.md. */
 #include "controller.h"
 
+#include "adaptation.h"
 #include "feedforward.h"
 #include "frequency.h"
 #include "linear_solve.h"
@@ -135,29 +136,6 @@ static void base_twist(const ControllerParams *p, const ControllerState *state, 
     }
 }
 
-/* Step 7c: the wrench W_legs = sum_i [F_i; a_T,i x F_i] (world, about the top centre) that the legs' own weight puts on the
- * held top, F_i = m_p (g . n_i) n_i + ((m_c d_c,i + m_p d_p,i) / l_i) (g - (g . n_i) n_i), d_p,i = l_i - e_p,i, g = (0, 0, -g):
- * the part across the leg from the moments about B_i (the universal joint carries no moment in statics), the part along it
- * from the piston's balance (fmu/leg_gravity.py). */
-static void legs_gravity_wrench(const ControllerParams *p, const LegGeometry *legs, double W[N]) {
-    const double g[3] = {0.0, 0.0, -p->g};
-    int i, k;
-    for (k = 0; k < N; k++) W[k] = 0.0;
-    for (i = 0; i < N; i++) {
-        const double *n = legs->n[i];
-        const double l = legs->length[i], gn = dot(g, n);
-        const double moment = p->ff_cylinder_mass * p->ff_cylinder_com_from_base[i] + p->ff_piston_mass * (l - p->ff_piston_com_from_top[i]);
-        const double swing = moment / l; /* (m_c d_c,i + m_p d_p,i) / l_i */
-        double F[3], m[3];
-        for (k = 0; k < 3; k++) F[k] = p->ff_piston_mass * gn * n[k] + swing * (g[k] - gn * n[k]);
-        cross(legs->a_T[i], F, m);
-        for (k = 0; k < 3; k++) {
-            W[k] += F[k];
-            W[3 + k] += m[k];
-        }
-    }
-}
-
 void controller_quat_to_rot(const double q[4], double R[3][3]) { quat_to_rot(q, R); }
 
 /* Step 0: the workspace governor's reference pose (fmu/c/workspace.c), from the deck and the set reference. */
@@ -188,7 +166,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     LegGeometry legs;
     DeckMotion deck;
     int piv[N], i, j, c;
-    double sign_eta, cond, fmax_abs;
+    double sign_eta, cond, fmax_abs, lever;
     const double *ref_p;
 
     if (!inputs_finite(in)) return CONTROLLER_NONFINITE_INPUT;
@@ -239,7 +217,8 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (i = 0; i < N; i++) {
         for (j = 0; j < N; j++) A[i][j] = J[j][i];
     }
-    cond = linear_solve_condition_of_transpose(A, piv, Ainv, anchor_lever(p));
+    lever = anchor_lever(p);
+    cond = linear_solve_condition_of_transpose(A, piv, Ainv, lever);
     sample->cond = cond;
     if (!isfinite(cond)) return CONTROLLER_SINGULAR_JACOBIAN;
     if (cond > p->cond_max) return CONTROLLER_ILL_CONDITIONED_JACOBIAN;
@@ -247,6 +226,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 7: f = J_T^{-T} [u_F; R_T u_tau] */
     for (j = 0; j < 3; j++) w[j] = out->u_F[j];
     mat_vec(R_T, out->u_tau, w + 3);
+    for (j = 0; j < N; j++) sample->adapt_fb[j] = j < 3 ? w[j] : w[j] / lever; /* step 14: the feedback's wrench, in forces */
     linear_solve_lu(A, piv, w);
 
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
@@ -262,18 +242,30 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     }
 
     /* steps 7c, 7d: f -= J_T^{-T} W_legs, the leg forces that carry the legs' own weight (and inertia) at the top */
+    for (j = 0; j < 3; j++) deck.a[j] = in->base_a[j];
+    mat_vec(R_B, in->base_omega_dot, deck.alpha);
     if (p->ff_cylinder_mass > 0.0 || p->ff_piston_mass > 0.0) {
         double W[N];
-        legs_gravity_wrench(p, &legs, W);
-        if (p->ff_leg_inertia) {
-            for (j = 0; j < 3; j++) deck.a[j] = in->base_a[j];
-            mat_vec(R_B, in->base_omega_dot, deck.alpha);
-            feedforward_add_inertia_wrench(p, (const double(*)[3])legs.n, legs.length, (const double(*)[3])legs.a_T,
-                                           (const double(*)[3])legs.a_B, &deck, W);
-        }
+        for (j = 0; j < N; j++) W[j] = 0.0;
+        feedforward_add_gravity_wrench(p, p->ff_cylinder_mass, p->ff_piston_mass, (const double(*)[3])legs.n, legs.length,
+                                       (const double(*)[3])legs.a_T, W);
+        if (p->ff_leg_inertia)
+            feedforward_add_inertia_wrench(p, p->ff_cylinder_mass, p->ff_piston_mass, p->ff_cylinder_inertia + p->ff_piston_inertia, (const double(*)[3])legs.n,
+                                           legs.length, (const double(*)[3])legs.a_T, (const double(*)[3])legs.a_B, &deck, W);
         linear_solve_lu(A, piv, W);
         for (i = 0; i < N; i++) w[i] -= W[i];
     }
+    /* step 14: each estimate's share of steps 7b-7d as a wrench, and the adapted estimates' correction of them */
+    if (p->adapt) {
+        double W[N];
+        adaptation_regressor(p, (const double(*)[3])legs.n, legs.length, (const double(*)[3])legs.a_T, (const double(*)[3])legs.a_B,
+                             (const double(*)[N])J, sample->ldot_B, &deck, lever, sample->adapt_phi);
+        if (adaptation_correction(state, (const double(*)[N])sample->adapt_phi, lever, W)) {
+            linear_solve_lu(A, piv, W);
+            for (i = 0; i < N; i++) w[i] += W[i];
+        }
+    } else
+        memset(sample->adapt_phi, 0, sizeof sample->adapt_phi);
 
     /* step 8: direction-preserving saturation (of f with 7b and 7c) */
     fmax_abs = 0.0;
@@ -326,6 +318,7 @@ void controller_advance(const ControllerParams *p, ControllerState *state, const
         }
     }
     frequency_advance(p, state, sample->ldot_B);
+    adaptation_advance(p, state, sample);
     if (p->base_twist_source == 1) {
         for (axis = 0; axis < 3; axis++) state->prev_base_p[axis] = sample->base_p[axis];
         for (h = 0; h < 4; h++) state->prev_base_q[h] = sample->base_q[h];

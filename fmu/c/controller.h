@@ -22,6 +22,7 @@
 #define CONTROLLER_QUAT_TOL 1e-3 /* | |q| - 1 | above this is an error, below it q is renormalised */
 #define CONTROLLER_RESONATORS 4  /* rotation resonators per axis (rot.ratio[1..4]) */
 #define CONTROLLER_ROT_STATES (2 * CONTROLLER_RESONATORS) /* per axis: (x, x') per ratio */
+#define CONTROLLER_ADAPTED 2     /* adapted leg estimates (step 14): the damping; the legs' masses and inertias together */
 
 typedef struct {
     double T;                 /* [s] sample period */
@@ -48,6 +49,12 @@ typedef struct {
     double freq_bandwidth;    /* band-pass damping of each leg's generalised integrator [-] */
     double freq_max_rate;     /* [1/s] largest rate of change of sigma_hat / sigma_r */
     double freq_min_amplitude; /* [m/s] leg-rate amplitude below which the loop stops adapting (its normalisation floor) */
+    int adapt;                /* nonzero: the feed-forward's leg estimates adapt online (step 14); 0: the design values */
+    double adapt_gain;        /* [1/s] the adaptation's rate for a well-excited estimate */
+    double adapt_cutoff;      /* [rad/s] corner of the high-pass on the regressor and the feedback (and of the power's low-pass) */
+    double adapt_min_ratio;   /* lower bound of each estimate, in multiples of its design value */
+    double adapt_max_ratio;   /* upper bound of each estimate, in multiples of its design value */
+    double adapt_min_excitation; /* [N] regressor amplitude below which the estimates stop adapting (normalisation floor) */
     double m_design;          /* [kg] design mass for the gravity feedforward */
     double g;                 /* [m/s^2] gravity */
     int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
@@ -97,7 +104,12 @@ typedef struct {
     X(int, prev_base_valid, , FIELD_INT, 0, 1)                                     \
     X(double, freq_sogi, [CONTROLLER_LEGS][2], FIELD_REAL, -DBL_MAX, DBL_MAX)      \
     X(double, freq_dk_fll, , FIELD_REAL, -1.0, 100.0)                              \
-    X(double, freq_dk, , FIELD_REAL, -1.0, 100.0)
+    X(double, freq_dk, , FIELD_REAL, -1.0, 100.0)                              \
+    X(double, adapt_dr, [CONTROLLER_ADAPTED], FIELD_REAL, -1.0, 100.0)         \
+    X(double, adapt_lp, [CONTROLLER_ADAPTED + 1][CONTROLLER_LEGS][2], FIELD_REAL, -DBL_MAX, DBL_MAX) \
+    X(double, adapt_power, [CONTROLLER_ADAPTED], FIELD_REAL, 0.0, DBL_MAX)                         \
+    X(double, adapt_phi0, [CONTROLLER_ADAPTED][CONTROLLER_LEGS], FIELD_REAL, -DBL_MAX, DBL_MAX)     \
+    X(int, adapt_primed, , FIELD_INT, 0, 1)
 typedef struct {
     CONTROLLER_STATE_FIELDS(STATE_MEMBER)
     WorkspaceState ws; /* the governor's fractions and rates, from their own list (workspace.h); last (stewart_model.c) */
@@ -120,7 +132,9 @@ typedef struct {
     X(int, worst_leg, , FIELD_INT, 0, CONTROLLER_LEGS - 1)                                 \
     X(double, cond, , FIELD_REAL, 0.0, DBL_MAX)                                            \
     X(double, norm_top_q, , FIELD_REAL, 0.0, 1.0 + 2.0 * CONTROLLER_QUAT_TOL)              \
-    X(double, norm_base_q, , FIELD_REAL, 0.0, 1.0 + 2.0 * CONTROLLER_QUAT_TOL)
+    X(double, norm_base_q, , FIELD_REAL, 0.0, 1.0 + 2.0 * CONTROLLER_QUAT_TOL)              \
+    X(double, adapt_phi, [CONTROLLER_ADAPTED][CONTROLLER_LEGS], FIELD_REAL, -DBL_MAX, DBL_MAX) \
+    X(double, adapt_fb, [CONTROLLER_LEGS], FIELD_REAL, -DBL_MAX, DBL_MAX)
 typedef struct {
     CONTROLLER_SAMPLE_FIELDS(STATE_MEMBER)
     WorkspaceResult ws; /* the governor's sample (its state to commit), from its own lists (workspace.h); last */

@@ -1,4 +1,4 @@
-/* Step 7d of fmu/CONTROLLER.md: the legs' inertia with the top held still (see feedforward.h). */
+/* Steps 7c and 7d of fmu/CONTROLLER.md: the legs' weight and inertia with the top held still (see feedforward.h). */
 #include "feedforward.h"
 
 #define N CONTROLLER_LEGS
@@ -31,9 +31,27 @@ static void anchor_motion(const DeckMotion *deck, const double r[3], double vb[3
     }
 }
 
-void feedforward_add_inertia_wrench(const ControllerParams *p, const double n[N][3], const double length[N], const double a_T[N][3],
-                                    const double a_B[N][3], const DeckMotion *deck, double W[N]) {
-    const double J = p->ff_cylinder_inertia + p->ff_piston_inertia;
+void feedforward_add_gravity_wrench(const ControllerParams *p, double m_c, double m_p, const double n[N][3], const double length[N],
+                                    const double a_T[N][3], double W[N]) {
+    const double g[3] = {0.0, 0.0, -p->g};
+    int i, k;
+    for (i = 0; i < N; i++) {
+        const double *u = n[i];
+        const double l = length[i], gn = ff_dot(g, u);
+        const double moment = m_c * p->ff_cylinder_com_from_base[i] + m_p * (l - p->ff_piston_com_from_top[i]);
+        const double swing = moment / l; /* (m_c d_c,i + m_p d_p,i) / l_i */
+        double F[3], m[3];
+        for (k = 0; k < 3; k++) F[k] = m_p * gn * u[k] + swing * (g[k] - gn * u[k]);
+        ff_cross(a_T[i], F, m);
+        for (k = 0; k < 3; k++) {
+            W[k] += F[k];
+            W[3 + k] += m[k];
+        }
+    }
+}
+
+void feedforward_add_inertia_wrench(const ControllerParams *p, double m_c, double m_p, double J, const double n[N][3], const double length[N],
+                                    const double a_T[N][3], const double a_B[N][3], const DeckMotion *deck, double W[N]) {
     int i, k;
     for (i = 0; i < N; i++) {
         const double *u = n[i];
@@ -57,8 +75,7 @@ void feedforward_add_inertia_wrench(const ControllerParams *p, const double n[N]
         across(nddot, u, n_perp);
         a_p_along = ff_dot(a_p, u);
         for (k = 0; k < 3; k++)
-            F[k] = -p->ff_piston_mass * a_p_along * u[k] -
-                   (p->ff_cylinder_mass * d_c * c_perp[k] + p->ff_piston_mass * d_p * p_perp[k] + J * n_perp[k]) / l;
+            F[k] = -m_p * a_p_along * u[k] - (m_c * d_c * c_perp[k] + m_p * d_p * p_perp[k] + J * n_perp[k]) / l;
         ff_cross(a_T[i], F, m);
         for (k = 0; k < 3; k++) {
             W[k] += F[k];

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "fmu_model.h"
+#include "adaptation.h"
 #include "frequency.h"
 
 double model_sample_period(const ModelData *data) { return data->params.T; }
@@ -135,8 +136,12 @@ FmuStatus model_check_state(ModelInstance *inst, const char *function, const Mod
         state_fields_valid(WS_STATE_TABLE, ROWS(WS_STATE_TABLE), &d->sample.ws.next, "sample.ws.next.", why, sizeof why) &&
         state_fields_valid(WS_RESULT_TABLE, ROWS(WS_RESULT_TABLE), &d->sample.ws, "sample.ws.", why, sizeof why) &&
         state_fields_valid(HISTORY_TABLE, ROWS(HISTORY_TABLE), d, "", why, sizeof why)) {
-        if (frequency_state_valid(&d->params, &d->state)) return FMU_OK;
-        snprintf(why, sizeof why, "state.freq_dk_fll, state.freq_dk (deck-frequency estimator) outside freq.min_ratio .. freq.max_ratio");
+        if (!frequency_state_valid(&d->params, &d->state))
+            snprintf(why, sizeof why, "state.freq_dk_fll, state.freq_dk (deck-frequency estimator) outside freq.min_ratio .. freq.max_ratio");
+        else if (!adaptation_state_valid(&d->params, &d->state))
+            snprintf(why, sizeof why, "state.adapt_dr (adapted feed-forward estimates) outside adapt.min_ratio - 1 .. adapt.max_ratio - 1");
+        else
+            return FMU_OK;
     }
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: corrupt state: %s", function, why);
     return FMU_ERROR;

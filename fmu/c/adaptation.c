@@ -1,0 +1,112 @@
+/* Step 14 of fmu/CONTROLLER.md: the feed-forward's leg estimates adapted online (see adaptation.h). */
+#include "adaptation.h"
+#include <math.h>
+
+#define N CONTROLLER_LEGS
+#define K CONTROLLER_ADAPTED
+
+static double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
+
+int adaptation_correction(const ControllerState *state, const double phi[K][N], double lever, double W[N]) {
+    int k, j, any = 0;
+    for (k = 0; k < K; k++) any |= state->adapt_dr[k] != 0.0;
+    if (!any || !state->adapt_primed) return 0;
+    for (j = 0; j < N; j++) {
+        W[j] = 0.0;
+        for (k = 0; k < K; k++) W[j] += state->adapt_dr[k] * (phi[k][j] - state->adapt_phi0[k][j]);
+        if (j >= 3) W[j] *= lever;
+    }
+    return 1;
+}
+
+void adaptation_regressor(const ControllerParams *p, const double n[N][3], const double length[N], const double a_T[N][3],
+                          const double a_B[N][3], const double J[N][N], const double ldot_B[N], const DeckMotion *deck, double lever,
+                          double phi[K][N]) {
+    const int masses = p->ff_cylinder_mass > 0.0 || p->ff_piston_mass > 0.0;
+    int i, j, k;
+    for (k = 0; k < K; k++) {
+        for (j = 0; j < N; j++) phi[k][j] = 0.0;
+    }
+    for (j = 0; j < N; j++) {
+        for (i = 0; i < N; i++) phi[0][j] += J[i][j] * p->ff_damping * ldot_B[i];
+    }
+    if (masses) {
+        feedforward_add_gravity_wrench(p, p->ff_cylinder_mass, p->ff_piston_mass, n, length, a_T, phi[1]);
+        if (p->ff_leg_inertia)
+            feedforward_add_inertia_wrench(p, p->ff_cylinder_mass, p->ff_piston_mass, p->ff_cylinder_inertia + p->ff_piston_inertia, n,
+                                           length, a_T, a_B, deck, phi[1]);
+    }
+    for (k = 0; k < K; k++) {
+        for (j = 0; j < N; j++) {
+            if (k > 0) phi[k][j] = -phi[k][j];
+            if (j >= 3) phi[k][j] /= lever;
+        }
+    }
+}
+
+/* x through two first-order high-passes in cascade (each x - its low-pass, the low-pass advanced by forward Euler at the
+ * cut-off): a ramp (a payload's weight or a sag coming in) leaves nothing behind. */
+static double high_pass(double lp[2], double x, double a) {
+    const double h1 = x - lp[0];
+    double h2;
+    lp[0] += a * h1;
+    h2 = h1 - lp[1];
+    lp[1] += a * h2;
+    return h2;
+}
+
+void adaptation_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample) {
+    const double a = p->adapt_cutoff * p->T;
+    const double floor = p->adapt_min_excitation * p->adapt_min_excitation;
+    double Z[N], E[N], psi[K][N], rho[K], bound = 0.0;
+    int k, j;
+    if (!p->adapt) return;
+    /* Z = W_fb + sum_k (Phi_k + dr_k (Phi_k - Phi_k,0)), the wrench the legs were asked for: the plant's legs need about
+     * sum_k rho_k* Phi_k of it, besides constants (the high-pass removes them) */
+    for (k = 0; k < K; k++) rho[k] = 1.0 + state->adapt_dr[k];
+    for (j = 0; j < N; j++) {
+        Z[j] = sample->adapt_fb[j];
+        for (k = 0; k < K; k++) Z[j] += sample->adapt_phi[k][j] + state->adapt_dr[k] * (sample->adapt_phi[k][j] - state->adapt_phi0[k][j]);
+    }
+    if (!state->adapt_primed) { /* the filters start from the first sample's values, as if it had always been so */
+        for (j = 0; j < N; j++) {
+            state->adapt_lp[K][j][0] = Z[j];
+            for (k = 0; k < K; k++) state->adapt_lp[k][j][0] = state->adapt_phi0[k][j] = sample->adapt_phi[k][j];
+        }
+        state->adapt_primed = 1;
+        return;
+    }
+    for (j = 0; j < N; j++) E[j] = high_pass(state->adapt_lp[K][j], Z[j], a);
+    for (k = 0; k < K; k++) {
+        double power = 0.0;
+        for (j = 0; j < N; j++) {
+            psi[k][j] = high_pass(state->adapt_lp[k][j], sample->adapt_phi[k][j], a);
+            power += psi[k][j] * psi[k][j];
+        }
+        state->adapt_power[k] += a * (power - state->adapt_power[k]);
+        bound += state->adapt_power[k];
+    }
+    /* the prediction error, each element bounded by what the legs at the largest estimates could explain (and the floor): a
+     * larger error is not the legs' (a load coming in) and would only drag the estimates */
+    bound = p->adapt_max_ratio * sqrt(bound) + p->adapt_min_excitation;
+    for (j = 0; j < N; j++) {
+        double eps = E[j];
+        for (k = 0; k < K; k++) eps -= rho[k] * psi[k][j];
+        E[j] = clamp(eps, -bound, bound);
+    }
+    if (sample->saturated) return; /* a saturated sample's forces were not the ones asked for: no step (the filters ran) */
+    for (k = 0; k < K; k++) {
+        double corr = 0.0;
+        for (j = 0; j < N; j++) corr += psi[k][j] * E[j];
+        state->adapt_dr[k] = clamp(state->adapt_dr[k] + p->adapt_gain * p->T * corr / (state->adapt_power[k] + floor),
+                                   p->adapt_min_ratio - 1.0, p->adapt_max_ratio - 1.0);
+    }
+}
+
+int adaptation_state_valid(const ControllerParams *p, const ControllerState *state) {
+    int k; /* finiteness: the state's field list */
+    for (k = 0; k < K; k++) {
+        if (!(state->adapt_dr[k] >= p->adapt_min_ratio - 1.0 && state->adapt_dr[k] <= p->adapt_max_ratio - 1.0)) return 0;
+    }
+    return 1;
+}
