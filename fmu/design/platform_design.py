@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from fmu.design.adaptation_rule import feed_forward_adaptation
 from fmu.design.configurations import ConfigurationDesign
 from fmu.design.effective_inertia import legs_effective_inertia, mass_range
 from fmu.design.feasibility import Feasibility, InfeasiblePlatformError, check_feasibility
@@ -121,6 +122,7 @@ class PlatformDesign:
                     "worst_case": worst_case.describe(),
                 },
                 "frequency_tracking": self.params.controller.frequency.model_dump(mode="json"),
+                "feed_forward_adaptation": self.params.controller.adaptation.model_dump(mode="json"),
                 "frozen_frequencies": [{"ratio": p.ratio, "worst_radius": p.radius, "worst_case": p.case.describe()} for p in self.frozen],
                 "rotation_designs_tried": [{"natural_frequency": w, "worst_radius": r} for w, r in self.tried],
                 "stroke_used": self.feasibility.stroke_used,
@@ -159,10 +161,19 @@ def _region(platform: Platform) -> tuple[DRegion, str]:
 def design_parameters(platform: Platform, region: DRegion, spec: RotationDesign) -> StewartParameters:
     """The platform's parameter object with this region and one configuration, ``mechanism``, designed as ``spec``: the
     legs' damping, weight and inertia fed forward with the nominal legs' estimates (as the shipped ``mechanism``), the
-    deck-frequency estimator set from the sea (:func:`fmu.design.tracking_rule.frequency_tracking`), the workspace governor's
+    deck-frequency estimator set from the sea (:func:`fmu.design.tracking_rule.frequency_tracking`), the feed-forward
+    estimates' adaptation (:func:`fmu.design.adaptation_rule.feed_forward_adaptation`), the workspace governor's
     condition limit from the mechanism (:func:`fmu.design.workspace_rule.governor_cond_limit`)."""
     tracking = frequency_tracking(platform, check_feasibility(platform))
-    base = platform.parameters({"alpha": region.alpha, "rho": region.rho, "theta": region.theta, "frequency": tracking.model_dump()})
+    adaptation = feed_forward_adaptation(platform).model_dump()
+    controller = {
+        "alpha": region.alpha,
+        "rho": region.rho,
+        "theta": region.theta,
+        "frequency": tracking.model_dump(),
+        "adaptation": adaptation,
+    }
+    base = platform.parameters(controller)
     data = base.model_dump()
     legs = base.legs
     description = (
