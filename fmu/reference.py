@@ -37,6 +37,7 @@ from fmu.reference_checks import (
     check_nyquist,
     check_tracked_nyquist,
     check_value,
+    check_velocity_blend,
     checked_workspace,
     leg_values,
     validated_inputs,
@@ -178,6 +179,11 @@ class ReferenceController:
         self.adaptation = EstimateAdaptation(self.T, adapt)
         self._lever = anchor_lever(params.top_anchors, params.base_anchors)
         self._adapt_in: tuple[np.ndarray, np.ndarray] = (np.zeros((ADAPTED, 6)), np.zeros(6))
+        self.deck_velocity_blend = float(c.deck_velocity_blend)
+        check_value("ff.velocity_blend", self.deck_velocity_blend)
+        check_velocity_blend(self.T, self.deck_velocity_blend)
+        self._deck_v: np.ndarray | None = None  # step 7a's prediction of the deck's velocity for this sample
+        self._deck_next: tuple[np.ndarray, np.ndarray] | None = None
         self._ldot_B = np.zeros(6)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
@@ -202,6 +208,7 @@ class ReferenceController:
         self._ws_next = (self.ws_s, self.ws_rate)
         self.frequency.reset()
         self.adaptation.reset()
+        self._deck_v = self._deck_next = None
 
     def sample(self, inputs: ControllerInputs) -> ControllerOutputs:
         """Steps 1-8 of CONTROLLER.md at a sample instant."""
@@ -225,8 +232,9 @@ class ReferenceController:
         W_fb = np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau])
         f = np.linalg.solve(J.T, W_fb)  # step 7
         ldot_B = np.zeros(6)
+        twist = self.base_twist(x)  # steps 7a, 7b (7a's blend is kept for the next sample's prediction)
         if self.base_twist_source != 0 and (self.ff_damping > 0.0 or self.frequency.tracking.track):  # step 7b (and 12's input)
-            ldot_B = self.deck_leg_rates(p, q, p_B, q_B, *self.base_twist(x))
+            ldot_B = self.deck_leg_rates(p, q, p_B, q_B, *twist)
             if self.ff_damping > 0.0:
                 f = f + self.ff_damping * ldot_B
         if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:  # steps 7c, 7d
@@ -258,7 +266,11 @@ class ReferenceController:
     def base_twist(self, x: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Step 7b: the deck's twist (v_B, w_B), world frame, from the validated inputs ``x`` and the chosen source."""
         if self.base_twist_source == 2:
-            return x["base_v"], kin.quat_to_rot(x["base_q"]) @ x["base_omega"]
+            v = x["base_v"]
+            if self.deck_velocity_blend > 0.0 and self._deck_v is not None:  # step 7a
+                v = self._deck_v + self.deck_velocity_blend * self.T * (v - self._deck_v)
+            self._deck_next = (v, x["base_a"])
+            return v, kin.quat_to_rot(x["base_q"]) @ x["base_omega"]
         if self.base_twist_source == 1 and self._prev_base is not None:
             p_prev, q_prev = self._prev_base
             dq = kin.quat_multiply(x["base_q"], q_prev * np.array([1.0, -1.0, -1.0, -1.0]))  # R(dq) = R_B,k R_B,k-1^T
@@ -356,6 +368,9 @@ class ReferenceController:
                     )
         if self.base_twist_source == 1:  # step 11
             self._prev_base = self._base_pose
+        if self.base_twist_source == 2 and self.deck_velocity_blend > 0.0 and self._deck_next is not None:  # step 7a
+            v, a = self._deck_next
+            self._deck_v = v + self.T * a
         self.ws_s, self.ws_rate = self._ws_next  # step 13
         self.frequency.advance(self._ldot_B)  # step 12
         self.adaptation.advance(*self._adapt_in, self._saturated)  # step 14

@@ -99,6 +99,14 @@ def checked_workspace(g: GovernorParameters) -> GovernorParameters:
     return g
 
 
+def check_velocity_blend(T: float, blend: float) -> None:
+    """ff.velocity_blend T <= 1 (step 7a's blend takes at most the whole measurement; the FMU's check, same wording)."""
+    if not blend * T <= 1.0:
+        raise ControllerInputError(
+            f"ff.velocity_blend = {blend:.16g} rad/s: ff.velocity_blend * T = {blend * T:.16g} must be <= 1 (T = {T:.16g} s)"
+        )
+
+
 def check_nyquist(T: float, ratios: Sequence[float], sigma_r: float) -> None:
     """sigma_r <= 0.5 pi / T and rot.ratio[h] sigma_r < pi / T (the FMU's checks at fmi2ExitInitializationMode, same wording)."""
     nyquist = math.pi / T

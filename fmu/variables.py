@@ -24,6 +24,7 @@ import numpy as np
 
 from fmu.configuration_values import configuration_start_values
 from fmu.design.gains import GAINS_FILE, translation_gain
+from fmu.estimator_variables import estimator_parameters
 from fmu.leg_gravity import leg_com_distances
 from model.parameters import RESONATORS, StewartParameters
 from model.signals import INPUTS, OUTPUTS
@@ -54,6 +55,7 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "freq.bandwidth": (1e-3, 10.0),
     "freq.max_rate": (0.0, 10.0),
     "freq.min_amplitude": (1e-9, 1e3),
+    "ff.velocity_blend": (0.0, 1e3),
     "adapt.gain": (0.0, 100.0),
     "adapt.cutoff": (1e-9, 1e3),
     "adapt.min_ratio": (1e-9, 1.0),
@@ -180,43 +182,6 @@ _WORKSPACE: tuple[tuple[str, str, int, str | None, str, str], ...] = (
 """The workspace governor's parameters (fmu/CONTROLLER.md, step 0): FMU name, ControllerParams field, size, unit, type, description."""
 
 
-_FREQUENCY: dict[str, tuple[str | None, str]] = {
-    "min_ratio": (None, "lower bound of the deck-frequency estimate, in multiples of sigma_r"),
-    "max_ratio": (None, "upper bound of the deck-frequency estimate, in multiples of sigma_r"),
-    "gain": (None, "the frequency-locked loop's adaptation gain"),
-    "bandwidth": (None, "band-pass damping of each leg's generalised integrator in the frequency-locked loop"),
-    "max_rate": ("1/s", "largest rate of change of the resonators' frequency, in multiples of sigma_r per second"),
-    "min_amplitude": ("m/s", "deck leg-rate amplitude below which the frequency-locked loop stops adapting"),
-}
-
-
-def _add_frequency_tracking(t: _Table, params: StewartParameters) -> None:
-    """The deck-frequency estimator's parameters (fmu/CONTROLLER.md, step 12)."""
-    f = params.controller.frequency
-    description = "the resonators follow the deck frequency estimated from base.v, base.omega (0: sigma_r, fixed)"
-    t.add("freq.track", "parameter", "params.freq_track", [1.0 if f.track else 0.0], 1, None, description, kind="Boolean")
-    for name, (unit, text) in _FREQUENCY.items():
-        t.add(f"freq.{name}", "parameter", f"params.freq_{name}", [float(getattr(f, name))], 1, unit, text)
-
-
-_ADAPTATION: dict[str, tuple[str | None, str]] = {
-    "gain": ("1/s", "rate of the feed-forward estimates' adaptation for a well-excited estimate"),
-    "cutoff": ("rad/s", "corner of the high-pass on the adaptation's regressor and feedback wrench"),
-    "min_ratio": (None, "lower bound of each adapted leg estimate, in multiples of its design value"),
-    "max_ratio": (None, "upper bound of each adapted leg estimate, in multiples of its design value"),
-    "min_excitation": ("N", "regressor amplitude below which the feed-forward estimates stop adapting"),
-}
-
-
-def _add_adaptation(t: _Table, params: StewartParameters) -> None:
-    """The feed-forward estimates' adaptation (fmu/CONTROLLER.md, step 14)."""
-    a = params.controller.adaptation
-    description = "the feed-forward's leg estimates adapt online from the feedback (0: the ff.* design values)"
-    t.add("adapt.enabled", "parameter", "params.adapt", [1.0 if a.enabled else 0.0], 1, None, description, kind="Boolean")
-    for name, (unit, text) in _ADAPTATION.items():
-        t.add(f"adapt.{name}", "parameter", f"params.adapt_{name}", [float(getattr(a, name))], 1, unit, text)
-
-
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
 
 
@@ -338,8 +303,8 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None, gains_
         ("ff.piston_com_from_top", "params.ff_piston_com_from_top", e_p, "piston's CoM from the top anchor T_i"),
     ):
         t.add(name, "parameter", field, values, 6, "m", f"leg-mass feed-forward: distance along leg i of the {where}", shape=(6,))
-    _add_frequency_tracking(t, params)
-    _add_adaptation(t, params)
+    for name, field, start, unit, text, est_kind in estimator_parameters(params):
+        t.add(name, "parameter", field, [start], 1, unit, text, kind=est_kind)
     t.add(
         "m_design",
         "parameter",

@@ -157,8 +157,9 @@ def test_binary_keeps_every_variable_in_its_own_field(built_fmu):
     assert fmu.slave.getInteger([v.valueReference for v in integers]) == other
     values = [1.0 + 0.001 * i for i in range(len(reals))]  # valid for most ranges (cond_max >= 1, ...) and distinct
     # T and the estimator's lower bound below 1, still distinct: freq.min_ratio <= 1, and with T = 1 s the tracked range's
-    # 2 freq.max_ratio sigma_r (about 2.2 rad/s here) would pass pi / T (the FMU's rules across parameters).
-    special = {"T": 0.25, "freq.min_ratio": 0.5}
+    # 2 freq.max_ratio sigma_r (about 2.2 rad/s here) would pass pi / T (the FMU's rules across parameters); the
+    # adapted estimates' lower bound adapt.min_ratio <= 1 too.
+    special = {"T": 0.25, "freq.min_ratio": 0.5, "adapt.min_ratio": 0.75}
     values = [special.get(v.name, x) for v, x in zip(reals, values, strict=True)]
     fmu.slave.setReal([v.valueReference for v in reals], values)
     assert fmu.slave.getReal([v.valueReference for v in reals]) == values

@@ -232,6 +232,14 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
     for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
     base_twist(p, state, in, q_B, R_B, deck.v, deck.w);
+    /* step 7a: base.v blended with the prediction from base.a (a complementary filter: no lag on the deck's motion) */
+    if (p->base_twist_source == 2 && p->deck_velocity_blend > 0.0 && state->deck_v_valid) {
+        for (j = 0; j < 3; j++) deck.v[j] = state->deck_v[j] + p->deck_velocity_blend * p->T * (in->base_v[j] - state->deck_v[j]);
+    }
+    for (j = 0; j < 3; j++) {
+        sample->deck_v[j] = deck.v[j];
+        sample->base_a[j] = in->base_a[j];
+    }
     if (p->base_twist_source != 0 && (p->ff_damping > 0.0 || p->freq_track)) { /* the rates also drive step 12 */
         for (i = 0; i < N; i++) {
             double m[3];
@@ -316,6 +324,10 @@ void controller_advance(const ControllerParams *p, ControllerState *state, const
             for (h = 0; h < CONTROLLER_RESONATORS; h++)
                 resonator_step(state->x_rot[axis] + 2 * h, p->rot_ratio[h] * sigma, p->T, gain * sample->e_rot[axis]);
         }
+    }
+    if (p->base_twist_source == 2 && p->deck_velocity_blend > 0.0) { /* step 7a's prediction for the next sample */
+        for (axis = 0; axis < 3; axis++) state->deck_v[axis] = sample->deck_v[axis] + p->T * sample->base_a[axis];
+        state->deck_v_valid = 1;
     }
     frequency_advance(p, state, sample->ldot_B);
     adaptation_advance(p, state, sample);

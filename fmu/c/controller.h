@@ -35,6 +35,7 @@ typedef struct {
     double rot_K[3][CONTROLLER_ROT_STATES];         /* resonator gains, columns (x, x') per ratio */
     double ff_damping;        /* [N s/m] damping feed-forward gain (0 = off) */
     int base_twist_source;    /* 0 off, 1 consecutive base poses, 2 inputs base.v, base.omega */
+    double deck_velocity_blend; /* [rad/s] source 2: corner of the blend of base.v with the integrated base.a (0 = base.v as given) */
     double ff_cylinder_mass;  /* [kg] estimate of each leg's cylinder mass m_c (step 7c; 0 with ff_piston_mass 0 = off) */
     double ff_piston_mass;    /* [kg] estimate of each leg's piston mass m_p (step 7c) */
     double ff_cylinder_com_from_base[CONTROLLER_LEGS]; /* [m] d_c,i: the cylinder's CoM from B_i along the leg */
@@ -51,7 +52,7 @@ typedef struct {
     double freq_min_amplitude; /* [m/s] leg-rate amplitude below which the loop stops adapting (its normalisation floor) */
     int adapt;                /* nonzero: the feed-forward's leg estimates adapt online (step 14); 0: the design values */
     double adapt_gain;        /* [1/s] the adaptation's rate for a well-excited estimate */
-    double adapt_cutoff;      /* [rad/s] corner of the high-pass on the regressor and the feedback (and of the power's low-pass) */
+    double adapt_cutoff;      /* [rad/s] corner of the high-pass on the regressor and the asked wrench (and of the power's low-pass) */
     double adapt_min_ratio;   /* lower bound of each estimate, in multiples of its design value */
     double adapt_max_ratio;   /* upper bound of each estimate, in multiples of its design value */
     double adapt_min_excitation; /* [N] regressor amplitude below which the estimates stop adapting (normalisation floor) */
@@ -102,6 +103,8 @@ typedef struct {
     X(double, prev_base_p, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                     \
     X(double, prev_base_q, [4], FIELD_REAL, -1.0, 1.0) /* unit (0 before source 1 ran) */ \
     X(int, prev_base_valid, , FIELD_INT, 0, 1)                                     \
+    X(double, deck_v, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                          \
+    X(int, deck_v_valid, , FIELD_INT, 0, 1)                                        \
     X(double, freq_sogi, [CONTROLLER_LEGS][2], FIELD_REAL, -DBL_MAX, DBL_MAX)      \
     X(double, freq_dk_fll, , FIELD_REAL, -1.0, 100.0)                              \
     X(double, freq_dk, , FIELD_REAL, -1.0, 100.0)                              \
@@ -127,6 +130,8 @@ typedef struct {
     X(double, base_p, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                                  \
     X(double, base_q, [4], FIELD_REAL, -1.0, 1.0)                                          \
     X(double, ldot_B, [CONTROLLER_LEGS], FIELD_REAL, -DBL_MAX, DBL_MAX)                    \
+    X(double, deck_v, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                                  \
+    X(double, base_a, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                                  \
     X(int, saturated, , FIELD_INT, 0, 1)                                                   \
     X(double, scale, , FIELD_REAL, 0.0, DBL_MAX)                                           \
     X(int, worst_leg, , FIELD_INT, 0, CONTROLLER_LEGS - 1)                                 \

@@ -45,7 +45,7 @@ static const double PI = 3.14159265358979323846;
 
 /* The rules across parameters, for data: 2 sigma_r <= pi / T (the translation resonator at 2 sigma_r at most at Nyquist)
  * and every rot.ratio[h] sigma_r < pi / T; with the resonators following the deck (freq.track) the same at the top of the
- * estimate's range, freq.max_ratio sigma_r. The fixed-frequency rules first, so that a ratio, sigma_r or T past them is
+ * estimate's range, freq.max_ratio sigma_r; ff.velocity_blend T <= 1. The fixed-frequency rules first, so that a ratio, sigma_r or T past them is
  * named as such; the messages are fmu/reference.py's, word for word. */
 static FmuStatus check_rules(ModelInstance *inst, const char *function, const ModelData *d) {
     const ControllerParams *p = &d->params;
@@ -63,6 +63,11 @@ static FmuStatus check_rules(ModelInstance *inst, const char *function, const Mo
                 "%s: rot.ratio[%d] = %.16g: rot.ratio[%d] * sigma_r = %.16g rad/s is at or above the Nyquist frequency pi / T = %.16g "
                 "rad/s (sigma_r = %.16g rad/s, T = %.16g s)",
                 function, h + 1, p->rot_ratio[h], h + 1, p->rot_ratio[h] * p->sigma_r, PI / p->T, p->sigma_r, p->T);
+        return FMU_ERROR;
+    }
+    if (!(p->deck_velocity_blend * p->T <= 1.0)) {
+        fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR, "%s: ff.velocity_blend = %.16g rad/s: ff.velocity_blend * T = %.16g must be <= 1 (T = %.16g s)",
+                function, p->deck_velocity_blend, p->deck_velocity_blend * p->T, p->T);
         return FMU_ERROR;
     }
     if (!p->freq_track) return FMU_OK;
@@ -100,6 +105,7 @@ FmuStatus model_check_parameters(ModelInstance *inst, const char *function, cons
         const size_t o = changed->offset;
         const int relevant = o == offsetof(ModelData, params.T) || o == offsetof(ModelData, params.sigma_r) ||
                              o == offsetof(ModelData, params.freq_track) || o == offsetof(ModelData, params.freq_max_ratio) ||
+                             o == offsetof(ModelData, params.deck_velocity_blend) ||
                              (o >= ratio && o < ratio + sizeof(((ControllerParams *)0)->rot_ratio));
         if (!relevant) return FMU_OK;
         return check_rules(inst, function, fmu_data(inst));
