@@ -17,7 +17,8 @@ bounded by ``max_ratio sqrt(sum_k P_k) + F`` (what the legs at the largest estim
 correction the controller adds is ``sum_k dr_k (Phi_k - Phi_k,0)``: the legs' weight at the start pose stays the design
 feed-forward's (its constant is the integrators', as any load's), so an estimate on the move does not shift the top.
 
-Forward Euler at T in the C code's order (the filters, then the power, then the step; no step at a saturated sample).
+Forward Euler at T in the C code's order (the filters, then the power, then the step; no step at a saturated sample nor
+while the workspace governor rides, when the top moves with the deck and its own inertia is in ``Z``).
 With ``dr = 0`` (``adapt.gain = 0``, or before the deck moves) the correction is skipped: the design feed-forward bit for
 bit.
 """
@@ -70,8 +71,9 @@ class EstimateAdaptation:
             W[j] = s * lever if j >= 3 else s
         return W
 
-    def advance(self, phi: np.ndarray, fb: np.ndarray, saturated: bool) -> None:
-        """One period from this sample's regressor ``phi`` (2 x 6) and feedback wrench ``fb`` (6,), torques over the lever."""
+    def advance(self, phi: np.ndarray, fb: np.ndarray, hold: bool) -> None:
+        """One period from this sample's regressor ``phi`` (2 x 6) and feedback wrench ``fb`` (6,), torques over the lever;
+        ``hold``: no step (a saturated sample, or the workspace governor riding: the top then moves with the deck)."""
         s = self.settings
         if not s.enabled:
             return
@@ -105,7 +107,7 @@ class EstimateAdaptation:
             for k in range(ADAPTED):
                 eps -= (1.0 + dr[k]) * psi[k, j]
             E[j] = min(max(eps, -bound), bound)
-        if saturated:
+        if hold:
             return
         for k in range(ADAPTED):
             corr = 0.0

@@ -373,7 +373,8 @@ class ReferenceController:
             self._deck_v = v + self.T * a
         self.ws_s, self.ws_rate = self._ws_next  # step 13
         self.frequency.advance(self._ldot_B)  # step 12
-        self.adaptation.advance(*self._adapt_in, self._saturated)  # step 14
+        riding = any(float(x) != 0.0 for x in self._ws_next[0])  # the governor rides: no step (step 14)
+        self.adaptation.advance(*self._adapt_in, self._saturated or riding)
 
 
 def _resonator_step(x: np.ndarray, w: float, T: float, e: float) -> np.ndarray:

@@ -39,7 +39,7 @@ def _run(rho_true: np.ndarray, seconds: float) -> EstimateAdaptation:
         phi = _regressor(t)
         given = phi + est.dr[:, None] * (phi - est.phi0) if est.primed else phi
         fb = (rho_true[:, None] * phi - given).sum(axis=0) + 40.0  # the legs' need less what the feed-forward gave
-        est.advance(phi, fb, saturated=False)
+        est.advance(phi, fb, hold=False)
     return est
 
 
@@ -64,7 +64,7 @@ def test_still_deck_and_a_load_coming_in_leave_the_estimates_alone():
     est = EstimateAdaptation(T, FeedForwardAdaptation(gain=5.0))
     phi = _regressor(0.0)
     for k in range(6000):
-        est.advance(phi, np.full(6, 64.0 * min(k * T / 30.0, 1.0)), saturated=False)
+        est.advance(phi, np.full(6, 64.0 * min(k * T / 30.0, 1.0)), hold=False)
     assert np.all(est.dr == 0.0)
 
 
@@ -74,7 +74,7 @@ def test_no_step_at_a_saturated_sample():
     est = EstimateAdaptation(T, FeedForwardAdaptation())
     for k in range(2000):
         phi = _regressor(k * T)
-        est.advance(phi, ((rho[:, None] - 1.0) * phi).sum(axis=0), saturated=True)
+        est.advance(phi, ((rho[:, None] - 1.0) * phi).sum(axis=0), hold=True)
     assert np.all(est.dr == 0.0) and np.all(est.power > 0.0)
     assert np.all(_run(rho, 20.0).dr > 0.5)
 

@@ -108,7 +108,8 @@ def test_random_extreme_parameters_and_inputs_never_give_non_finite_outputs_with
     ok = errors = 0
     for trial in range(200):
         fmu = ControllerFmu(built_fmu, f"fuzz{trial}")
-        fmu.set_parameters({"freq.track": False})  # the tracked range's Nyquist rules aside until its bound is drawn (below)
+        # the tracked range's Nyquist rules aside until its bound is drawn (below); step 7a's blend off while T changes (k T <= 1)
+        fmu.set_parameters({"freq.track": False, "ff.velocity_blend": 0.0})
         T = _log_uniform(rng, *PARAMETER_RANGES["T"])
         values = {f"rot.ratio[{h}]": 1e-3 for h in range(1, 5)}  # out of the way of the Nyquist rules while T and sigma_r change
         values["T"] = T
@@ -123,6 +124,8 @@ def test_random_extreme_parameters_and_inputs_never_give_non_finite_outputs_with
         scale = values.get("freq.max_ratio", float(built_fmu.params.controller.frequency.max_ratio)) if track else 1.0
         # (1 - 1e-12) when tracking: scale * (0.5 pi / T / scale) may round one ulp above 0.5 pi / T
         values["sigma_r"] = min(values.get("sigma_r", 1.0), 0.5 * math.pi / T / scale * (1.0 - 1e-12 if track else 1.0))
+        if "ff.velocity_blend" in values:  # the blend drawn within its rule with this T (set after T: the dict's order)
+            values["ff.velocity_blend"] = min(values["ff.velocity_blend"], 1.0 / T)
         fmu.set_parameters(values)
         fmu.set_parameters(
             {f"rot.ratio[{h}]": min(_log_uniform(rng, 1e-3, 1e3), 0.99 * math.pi / T / values["sigma_r"] / scale) for h in range(1, 5)}
@@ -164,7 +167,13 @@ def test_every_parameter_declares_its_practical_range_and_the_fmu_checks_the_sam
     beyond it is refused naming the bound (rules across parameters made slack first where a bound would break one)."""
     md = built_fmu.model_description
     fixed = {"freq.track": False}  # the tracked range's rules (freq.max_ratio sigma_r) aside: fixed-frequency resonators
-    slack = {"sigma_r": {**fixed, "T": 1e-5, "rot.ratio[4]": 1.0}, "rot.ratio": {"T": 1e-5}, "T": fixed}
+    blend_off = {"ff.velocity_blend": 0.0}  # step 7a's rule k T <= 1 aside
+    slack = {
+        "sigma_r": {**fixed, "T": 1e-5, "rot.ratio[4]": 1.0},
+        "rot.ratio": {"T": 1e-5},
+        "T": {**fixed, **blend_off},
+        "ff.velocity_blend": {"T": 1e-5},
+    }
     seen = set()
     for v in md.modelVariables:
         if v.causality != "parameter" or v.type == "Boolean":

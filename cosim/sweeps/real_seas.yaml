@@ -1,7 +1,7 @@
 # Real seas: the main job (../scenarios/paper_controlled_multibody.yaml, configuration mechanism: the legs' damping,
 # weight and inertia fed forward, the resonators following the deck-frequency estimate) on seas other than eq. (25) at
 # its design frequencies, crossed with the feed-forwards' estimates (design values x0.5, x1, x1.5: the estimates off the
-# plant, so the internal model has to carry its share).
+# plant; the adaptation of step 14 starts from them and the internal model carries what is left).
 #
 #   python cosim/sweep.py cosim/sweeps/real_seas.yaml --out runs/sweeps/real_seas --workers 1
 #

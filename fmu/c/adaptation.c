@@ -94,7 +94,9 @@ void adaptation_advance(const ControllerParams *p, ControllerState *state, const
         for (k = 0; k < K; k++) eps -= rho[k] * psi[k][j];
         E[j] = clamp(eps, -bound, bound);
     }
-    if (sample->saturated) return; /* a saturated sample's forces were not the ones asked for: no step (the filters ran) */
+    /* no step (the filters ran) at a saturated sample, whose forces were not the ones asked for, nor while the governor
+     * rides: the top then moves with the deck and its own inertia is in Z */
+    if (sample->saturated || sample->ws.next.s[0] != 0.0 || sample->ws.next.s[1] != 0.0) return;
     for (k = 0; k < K; k++) {
         double corr = 0.0;
         for (j = 0; j < N; j++) corr += psi[k][j] * E[j];
