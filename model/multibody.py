@@ -34,7 +34,8 @@ from model import end_stops
 from model import kinematics as kin
 from model.backend import BACKENDS, choose_backend
 from model.base_motion import BaseMotion, PaperWaves
-from model.base_nodes import BaseNode, NodeGrid, body_vector, node_row
+from model.base_nodes import BaseNode, NodeGrid, base_part, node_row
+from model.compiled_outputs import fill_outputs
 from model.compiled_stepper import CompiledStepper
 from model.integrators import TABLEAUX, Tableau, lie_rk_step, tableau
 from model.mechanism import Mechanism
@@ -101,23 +102,30 @@ class MultibodyPlant:
         self.backend = choose_backend(backend, self.leg_force_hook is not None)
         self.free = Mechanism(params, self._baumgarte)
         """the mechanism with free legs (its fixed model is the one of :attr:`q`, :attr:`v`)."""
-        self.mechanism = self.free
+        self.mechanism: Mechanism = self.free
         """the mechanism in use: :attr:`free`, or the reduced one while the legs are locked."""
-        self._stepper = self._make_stepper(self.free)
         self._l0 = self.free.leg_offsets
+        self._start = float(t0)
+        node = BaseNode(node_row(self.base_motion, params, self._start), params.gravity)
+        p_T = node.kinematics.p + node.R @ np.asarray(params.home_position)
+        twist = carried_twist(params, node.kinematics, p_T, node.kinematics.q)
+        self._initial = assemble(self.free, params, node, p_T, node.kinematics.q, twist[:3], node.R.T @ twist[3:])
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the constructed state: t0, the legs free at the home pose carried by the base, no end-stop entries, a new
+        compiled stepper and node grid (nothing of an earlier run kept: the same bits as a new plant)."""
+        self.mechanism = self.free
+        self._stepper = self._make_stepper(self.free)
         self._locked: np.ndarray | None = None
         # the free mechanism's q, v indices kept while the legs are locked (set by lock_legs, unused while they are free)
         self._keep_q: np.ndarray = np.zeros(0, dtype=np.intp)
         self._keep_v: np.ndarray = np.zeros(0, dtype=np.intp)
-        self._stops = EndStopMonitor(params)
-        self._t0, self._k = float(t0), 0  # time = t0 + k H on the current grid
+        self._stops = EndStopMonitor(self.params)
+        self._t0, self._k = self._start, 0  # time = t0 + k H on the current grid
         self._grid: NodeGrid | None = None
         self._forces = np.zeros(6)
-        self._evaluated: np.ndarray | None = None  # the compiled stepper's evaluation at the current state, if still valid
-        node = self.node()
-        p_T = node.kinematics.p + node.R @ np.asarray(params.home_position)
-        twist = carried_twist(params, node.kinematics, p_T, node.kinematics.q)
-        self._set_state(*assemble(self.free, params, node, p_T, node.kinematics.q, twist[:3], node.R.T @ twist[3:]))
+        self._set_state(*self._initial)  # copies; the compiled stepper's evaluation (none yet) invalidated
 
     # ---- time and state --------------------------------------------------------------
     @property
@@ -143,7 +151,7 @@ class MultibodyPlant:
         self.q, self.v = (q, v) if fresh else (np.array(q, dtype=float), np.array(v, dtype=float))
         self.q.setflags(write=False)
         self.v.setflags(write=False)
-        self._evaluated = None
+        self._evaluated: np.ndarray | None = None
 
     def _active(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of the mechanism in use."""
@@ -171,10 +179,10 @@ class MultibodyPlant:
     # ---- Plant interface ------------------------------------------------------------
     def step(self, forces: np.ndarray, H: float) -> None:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
-        self._forces = check_forces(forces).copy()
-        H = check_step(H)
+        self._forces = check_forces(np.array(forces, dtype=float))  # a copy: the caller may reuse its array
         grid = self._grid
-        if grid is None or H != grid.H:
+        if grid is None or H != grid.H:  # the step checked once per grid (a NaN or a non-number differs from every H)
+            H = check_step(H)
             n, _ = split_step(H, self.substep)
             self._t0, self._k = self.t, 0
             grid = self._grid = NodeGrid(self.base_motion, self.params, self.method, self._t0, H, n)
@@ -262,50 +270,49 @@ class MultibodyPlant:
         self._stops.update(self._l0 + self.q[self.free.prismatic_q])
 
     def outputs(self) -> PlantOutputs:
-        """The plant's outputs at t (on the compiled backend from the evaluation the last step ended with, if still valid)."""
-        grid, row = self._grid, self._row()
-        # the base's twist (world v, body omega): the grid's, evaluated for a batch of steps at once (the same bits)
-        twist = grid.start_twist(self._k).copy() if grid is not None else np.concatenate((row[7:10], body_vector(row[3:7], row[10:13])))
-        if self._stepper is not None:
-            if self._evaluated is None:
-                self._evaluated = self._stepper.evaluate(*self._active(), self._held_forces(), row)
-            o = self._evaluated.copy()  # the outputs' arrays are views of o: a caller writing one leaves the cache intact
-            p_T, q_T, v_T, omega_T, p_B, q_B = map(o.__getitem__, cs.POSE)
-            wrench, (gap, energy, cond) = o[cs.WRENCH], o[cs.GAP : cs.COND + 1].tolist()
-            legs: tuple[np.ndarray, np.ndarray]
-            if self._locked is None:
-                legs = o[cs.OUTPUT_SIZE : cs.OUTPUT_SIZE + 6], o[cs.OUTPUT_SIZE + 6 : cs.OUTPUT_SIZE + 12]
-            else:
-                legs = self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v].copy()
+        """The plant's outputs at t (on the compiled backend from the evaluation the last step ended with, if still valid):
+        one new vector, filled by slices (:data:`model.signals.PLANT_FIELDS`)."""
+        stepper, grid = self._stepper, self._grid
+        if stepper is None:
+            return self._outputs_python()
+        o = self._evaluated
+        if o is None or grid is None:
+            row = self._row()
+            if o is None:
+                o = self._evaluated = stepper.evaluate(*self._active(), self._held_forces(), row)
+            base = base_part(row)
         else:
-            node, mech = BaseNode(row, self.params.gravity), self.mechanism
-            q, v = self._active()
-            a = mech.acceleration(node, q, v, self._tau(mech, self.t, q, v, self._forces))
-            gap = mech.closure_gap()
-            wrench, energy = mech.deck_wrench(node, q, v, a), mech.energy(node, q, v)
-            p_T, q_T, v_T, omega_T = mech.top_world(node, q, v)
-            base = node.kinematics
-            cond = jacobian_condition(kin.top_jacobian(self.params, p_T, q_T, base.p, base.q), self.params)
-            p_B, q_B = row[0:3].copy(), row[3:7].copy()
-            legs = self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v].copy()
+            base = grid.start_base(self._k)  # the grid's, evaluated for a batch of steps at once (the same bits)
+        legs = None if self._locked is None else (self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v])
+        return fill_outputs(self.t, o, base, self._stops.outputs, legs)
+
+    def _outputs_python(self) -> PlantOutputs:
+        """outputs() on the Python backend: one solve at the current state for the deck wrench."""
+        row = self._row()
+        node, mech = BaseNode(row, self.params.gravity), self.mechanism
+        q, v = self._active()
+        a = mech.acceleration(node, q, v, self._tau(mech, self.t, q, v, self._forces))
+        wrench, energy = mech.deck_wrench(node, q, v, a), mech.energy(node, q, v)
+        p_T, q_T, v_T, omega_T = mech.top_world(node, q, v)
+        base = node.kinematics
+        cond = jacobian_condition(kin.top_jacobian(self.params, p_T, q_T, base.p, base.q), self.params)
+        twist_and_acceleration = base_part(row)
         return PlantOutputs(
             self.t,
             p_T,
             q_T,
             v_T,
             omega_T,
-            p_B,
-            q_B,
-            twist[:3],
-            twist[3:],
-            row[13:16].copy(),  # the deck's acceleration (world) and angular acceleration (body)
-            body_vector(row[3:7], row[16:19]),
-            *legs,
-            closure_residual=float(gap),
+            row[0:3],
+            row[3:7],
+            *np.split(twist_and_acceleration, 4),
             deck_wrench=wrench,
+            closure_residual=float(mech.closure_gap()),
             energy=float(energy),
             jacobian_cond=float(cond),
-            end_stop=self._stops.active.copy(),
+            leg_lengths=self._l0 + self.q[self.free.prismatic_q],
+            leg_rates=self.v[self.free.prismatic_v],
+            end_stop=self._stops.active,
             end_stop_hits=self._stops.hits,
         )
 

@@ -3,7 +3,7 @@
 A plant holds its state at time ``t``; the master reads :meth:`Plant.outputs`, computes
 leg forces, and calls :meth:`Plant.step` to integrate ``[t, t + H]`` with the forces
 held. ``lock_legs`` switches to the paper's uncontrolled baseline (legs held at a
-length), ``lock_legs(None)`` back to force control. The signals themselves
+length), ``lock_legs(None)`` back to force control; ``reset`` returns to the constructed state. The signals themselves
 (:class:`model.signals.PlantOutputs`, ...) live in :mod:`model.signals`.
 """
 
@@ -54,6 +54,11 @@ class Plant(Protocol):
 
     def lock_legs(self, lengths: np.ndarray | None) -> None: ...
 
+    def reset(self) -> None:
+        """Back to the state the constructor left: its start time, the legs free, no end-stop entries, nothing of an
+        earlier run kept (a campaign runs its next case with the same plant on it)."""
+        ...
+
 
 def check_forces(forces: object) -> np.ndarray:
     """The leg forces as a float array of shape (6,), or a :class:`PlantInputError`."""
@@ -90,6 +95,8 @@ class EndStopMonitor:
         self._now = [False] * 6
         self.active = np.zeros(6, dtype=bool)
         self.hits = 0
+        self.outputs = np.zeros(7)
+        """the flags (1.0 on a stop) then the count, as the plant's outputs hold them (:data:`model.signals.PLANT_FIELDS`)."""
 
     @property
     def any_active(self) -> bool:
@@ -104,3 +111,4 @@ class EndStopMonitor:
             self.hits += sum(1 for a, b in zip(now, before, strict=True) if a and not b)
             self._now = now
             self.active = np.array(now)
+            self.outputs = np.array([*now, self.hits], dtype=float)
