@@ -303,8 +303,8 @@ def limit_step(s: float, rate: float, target: float, g: GovernorParameters, T: f
     d = target - s
     a_T = g.acceleration * T
     limit = g.rate if d > 0.0 else g.release_rate
-    if abs(d) <= min(a_T, limit) * T and abs(rate) <= a_T:
-        return target, 0.0
+    if abs(d) <= min(a_T, limit) * T and abs(d / T - rate) <= a_T:
+        return target, d / T  # the landing step's own rate: the next sample's stop is within the acceleration limit too
     # braking by a T per step from n a T covers a T^2 n (n + 1) / 2: the largest n that stops within |d|
     stopping = a_T * (math.sqrt(0.25 + 2.0 * abs(d) / (a_T * T)) - 0.5)
     wanted = math.copysign(min(limit, stopping, abs(d) / T), d)

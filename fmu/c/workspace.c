@@ -272,9 +272,11 @@ static void limit_step(const WorkspaceParams *ws, double T, double s, double rat
     const double d = target - s, a_T = ws->acceleration * T, dist = fabs(d);
     const double limit = d > 0.0 ? ws->rate : ws->release_rate;
     double stopping, wanted, change, next;
-    if (dist <= (a_T < limit ? a_T : limit) * T && fabs(rate) <= a_T) { /* the landing step within both limits */
+    /* the landing step within both limits, its own rate kept: the next sample's stop is then an acceleration the limit
+     * allows too (a rate reset to zero here let the next step change the fraction's rate by up to 1.6 a T) */
+    if (dist <= (a_T < limit ? a_T : limit) * T && fabs(d / T - rate) <= a_T) {
         *s_out = target;
-        *rate_out = 0.0;
+        *rate_out = d / T;
         return;
     }
     stopping = a_T * (sqrt(0.25 + 2.0 * dist / (a_T * T)) - 0.5);
