@@ -216,8 +216,8 @@ class ReferenceController:
         p, q, v, omega = x["top_p"], x["top_q"], x["top_v"], x["top_omega"]
         p_B, q_B = x["base_p"], x["base_q"]
         governed = govern(
-            self.params, self.workspace, self.T, deck(p_B, q_B, x["base_v"], x["base_omega"], x["ref_p"]), self.ws_s, self.ws_rate
-        )  # step 0
+            self.params, self.workspace, self.T, deck(p_B, q_B, self.deck_velocity(x), x["base_omega"], x["ref_p"]), self.ws_s, self.ws_rate
+        )  # step 0, on step 7a's deck velocity (the look-ahead does not extrapolate the velocity's noise)
         r = governed.ref_p
         e = r - p  # step 2
         x_a = np.concatenate([p - r, v - governed.ref_v, self.state])  # step 3 (the reference's velocity 0 unless governed)
@@ -263,12 +263,18 @@ class ReferenceController:
         used = workspace_used(kin.leg_lengths(self.params, p, q, p_B, q_B), self.workspace)
         return ControllerOutputs(f, u_F, u_tau, saturated, r, governed.ref_q, np.array(governed.s), np.array([used]))
 
+    def deck_velocity(self, x: dict[str, np.ndarray]) -> np.ndarray:
+        """Step 7a: base.v blended with the prediction from base.a (a complementary filter); base.v itself where the blend
+        is off or has no prediction yet."""
+        v = x["base_v"]
+        if self.base_twist_source == 2 and self.deck_velocity_blend > 0.0 and self._deck_v is not None:
+            v = self._deck_v + self.deck_velocity_blend * self.T * (v - self._deck_v)
+        return v
+
     def base_twist(self, x: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Step 7b: the deck's twist (v_B, w_B), world frame, from the validated inputs ``x`` and the chosen source."""
         if self.base_twist_source == 2:
-            v = x["base_v"]
-            if self.deck_velocity_blend > 0.0 and self._deck_v is not None:  # step 7a
-                v = self._deck_v + self.deck_velocity_blend * self.T * (v - self._deck_v)
+            v = self.deck_velocity(x)
             self._deck_next = (v, x["base_a"])
             return v, kin.quat_to_rot(x["base_q"]) @ x["base_omega"]
         if self.base_twist_source == 1 and self._prev_base is not None:

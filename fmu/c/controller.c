@@ -138,12 +138,21 @@ static void base_twist(const ControllerParams *p, const ControllerState *state, 
 
 void controller_quat_to_rot(const double q[4], double R[3][3]) { quat_to_rot(q, R); }
 
-/* Step 0: the workspace governor's reference pose (fmu/c/workspace.c), from the deck and the set reference. */
+/* Step 7a: base.v blended with the prediction from base.a (a complementary filter: no lag on the deck's motion); base.v
+ * itself where the blend is off or has no prediction yet. */
+static void deck_velocity(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, double v[3]) {
+    int j;
+    const int blend = p->base_twist_source == 2 && p->deck_velocity_blend > 0.0 && state->deck_v_valid;
+    for (j = 0; j < 3; j++) v[j] = blend ? state->deck_v[j] + p->deck_velocity_blend * p->T * (in->base_v[j] - state->deck_v[j]) : in->base_v[j];
+}
+
+/* Step 0: the workspace governor's reference pose (fmu/c/workspace.c), from the deck and the set reference; the deck's
+ * velocity is step 7a's, so that the look-ahead does not extrapolate the velocity's measurement noise. */
 static void governed_reference(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, const double q_B[4],
                                ControllerSample *sample) {
     WorkspaceDeck deck;
     memcpy(deck.p, in->base_p, sizeof deck.p);
-    memcpy(deck.v, in->base_v, sizeof deck.v);
+    deck_velocity(p, state, in, deck.v);
     memcpy(deck.r, in->ref_p, sizeof deck.r);
     memcpy(deck.q, q_B, sizeof deck.q);
     quat_to_rot(q_B, deck.R);
@@ -232,10 +241,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
     for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
     base_twist(p, state, in, q_B, R_B, deck.v, deck.w);
-    /* step 7a: base.v blended with the prediction from base.a (a complementary filter: no lag on the deck's motion) */
-    if (p->base_twist_source == 2 && p->deck_velocity_blend > 0.0 && state->deck_v_valid) {
-        for (j = 0; j < 3; j++) deck.v[j] = state->deck_v[j] + p->deck_velocity_blend * p->T * (in->base_v[j] - state->deck_v[j]);
-    }
+    if (p->base_twist_source == 2) deck_velocity(p, state, in, deck.v); /* step 7a */
     for (j = 0; j < 3; j++) {
         sample->deck_v[j] = deck.v[j];
         sample->base_a[j] = in->base_a[j];
