@@ -44,12 +44,13 @@ def test_mechanism_configuration_on_the_multibody_plant(tmp_path: Path) -> None:
 
 
 def test_mechanism_configuration_at_fixed_frequencies_rejects_its_internal_model_components(tmp_path: Path) -> None:
-    """The same with freq.track off (resonators at sigma_r = sigma_p exactly): the internal-model principle, the error's
-    components at 0, sigma_p and 2 sigma_p vanish to round-off."""
+    """The same with freq.track off (resonators at sigma_r = sigma_p exactly) and the feed-forward's estimates fixed (their
+    adaptation makes the loop time-varying): the internal-model principle, the error's components at 0, sigma_p and 2 sigma_p
+    vanish to round-off."""
     scenario = tmp_path / "fixed.yaml"
     scenario.write_text(
         f"extends: {SCENARIOS / 'paper_controlled_multibody.yaml'}\n"
-        "controller: {parameters: {freq.track: false}}\noutputs: {plots: false, animation: false}\n"
+        "controller: {parameters: {freq.track: false, adapt.enabled: false}}\noutputs: {plots: false, animation: false}\n"
     )
     (outcome,) = run_scenario_file(scenario, tmp_path / "out", animation=False, progress=False)
     assert outcome.result.completed, outcome.result.stop_reason

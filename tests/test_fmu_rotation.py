@@ -87,13 +87,14 @@ def test_feed_forward_term_is_c_times_the_base_jacobian_twist(built_fmu, source)
     c = 3.0
     # The damping term alone: the legs' weight and inertia feed-forwards off (their velocity-product terms follow the twist
     # too), and the resonators at sigma_r (the deck-frequency estimator, driven by the same twist, would re-tune them in one
-    # controller and not the other).
-    others_off = {"ff.cylinder_mass": 0.0, "ff.piston_mass": 0.0, "ff.leg_inertia": False, "freq.track": False}
+    # controller and not the other), the estimates' adaptation off (it corrects the damping estimate in one and not the other).
+    others_off = {"ff.cylinder_mass": 0.0, "ff.piston_mass": 0.0, "ff.leg_inertia": False, "freq.track": False, "adapt.enabled": False}
     values = {**configuration_start_values(params), **others_off}
     with_ff = ControllerFmu(built_fmu, f"ff-{source}").start(parameters={**values, "ff.damping": c, "base_twist_source": source})
     without = ControllerFmu(built_fmu, f"noff-{source}").start(parameters={**values, "ff.damping": 0.0, "base_twist_source": 0})
     fixed = params.controller.frequency.model_copy(update={"track": False})
-    ref_off = {"ff_cylinder_mass": 0.0, "ff_piston_mass": 0.0, "ff_leg_inertia": False, "frequency": fixed}
+    no_adaptation = params.controller.adaptation.model_copy(update={"enabled": False})
+    ref_off = {"ff_cylinder_mass": 0.0, "ff_piston_mass": 0.0, "ff_leg_inertia": False, "frequency": fixed, "adaptation": no_adaptation}
     ref_with = ReferenceController(params, ff_damping=c, base_twist_source=source, **ref_off)
     ref_without = ReferenceController(params, ff_damping=0.0, base_twist_source=0, **ref_off)
     T = params.controller.sample_period
