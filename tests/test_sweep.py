@@ -140,12 +140,15 @@ def _local_with(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_a_lost_worker_case_is_run_again_and_a_killer_case_becomes_a_row(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     _local_with(tmp_path, monkeypatch)
-    sweep = load_sweep(_sweep_file(tmp_path, GRID, attempts=2))
-    first = sweep_cli.run_sweep(sweep, tmp_path / "a", workers=2, progress=False, case_function=die_first_time)
+    # three attempts for the case killed once: on 2 busy cores (the test run's other worker beside the two Dask workers) Dask
+    # once counted a second death of case 0's worker (KilledWorker "on 2 different workers"), cause not found
+    first_sweep = load_sweep(_sweep_file(tmp_path, GRID, attempts=3))
+    first = sweep_cli.run_sweep(first_sweep, tmp_path / "a", workers=2, progress=False, case_function=die_first_time)
     assert (tmp_path / "died-0").is_file(), "case 0 killed its worker once"
     assert [r["status"] for r in first.rows] == ["completed", "completed"], "and ran again on a live worker"
     # one worker: case 0 runs before the killer (submission order), so it is never on the worker the killer takes down
     # while running (with two, the scheduler may place both on one worker, and a killer takes the case running beside it)
+    sweep = load_sweep(_sweep_file(tmp_path, GRID, attempts=2))
     second = sweep_cli.run_sweep(sweep, tmp_path / "b", workers=1, progress=False, case_function=die_always, fresh=True)
     assert second.rows[0]["status"] == "completed", second.rows[0]["stop_reason"]
     assert second.rows[1]["status"] == "killed" and "2 in all" in second.rows[1]["stop_reason"]
