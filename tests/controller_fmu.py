@@ -129,3 +129,16 @@ class ControllerFmu:
 
     def free(self) -> None:
         self.slave.freeInstance()
+
+
+def run_sequence(built_fmu: BuiltFmu, values: Mapping[str, float | bool | int], inputs: Sequence, name: str, T: float) -> np.ndarray:
+    """Every output at each sample of ``inputs`` (ControllerInputs, one a step of ``T``) on a fresh instance started with
+    ``values``: one row a sample."""
+    fmu = ControllerFmu(built_fmu, name).start(parameters=values)
+    rows = []
+    for k, x in enumerate(inputs):
+        fmu.set(x.groups())
+        rows.append(fmu.all_outputs())
+        fmu.step(k * T, T)
+    fmu.free()
+    return np.array(rows)

@@ -10,7 +10,7 @@ feed-forward's outputs bit for bit (FMU and reference), and the FMU agrees with 
 from __future__ import annotations
 
 import numpy as np
-from controller_fmu import ControllerFmu
+from controller_fmu import run_sequence
 
 from fmu.adaptation import ADAPTED, EstimateAdaptation
 from fmu.configuration_values import configuration_start_values
@@ -96,14 +96,7 @@ def _sequence(params: StewartParameters, n: int) -> list[ControllerInputs]:
 
 
 def _fmu_run(built_fmu, values: dict, inputs: list[ControllerInputs], name: str) -> np.ndarray:
-    fmu = ControllerFmu(built_fmu, name).start(parameters=values)
-    out = []
-    for k, x in enumerate(inputs):
-        fmu.set(x.groups())
-        out.append(fmu.all_outputs())
-        fmu.step(k * T, T)
-    fmu.free()
-    return np.array(out)
+    return run_sequence(built_fmu, values, inputs, name, T)
 
 
 def _reference(

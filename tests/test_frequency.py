@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from controller_fmu import ControllerFmu
+from controller_fmu import run_sequence
 
 from fmu.configuration_values import configuration_start_values
 from fmu.frequency import FrequencyEstimator
@@ -118,14 +118,7 @@ def _deck_inputs(params: StewartParameters, motion: PaperWaves, t: float, rng: n
 
 
 def _fmu_run(built_fmu, values: dict, inputs: list[ControllerInputs], name: str) -> np.ndarray:
-    fmu = ControllerFmu(built_fmu, name).start(parameters=values)
-    out = []
-    for k, x in enumerate(inputs):
-        fmu.set(x.groups())
-        out.append(fmu.all_outputs())
-        fmu.step(k * T, T)
-    fmu.free()
-    return np.array(out)
+    return run_sequence(built_fmu, values, inputs, name, T)
 
 
 def _sequence(params: StewartParameters, factor: float, n: int) -> list[ControllerInputs]:
