@@ -127,6 +127,19 @@ class ControllerFmu:
     def step(self, t: float, H: float) -> None:
         self.slave.doStep(currentCommunicationPoint=t, communicationStepSize=H)
 
+    def serialized_state(self) -> bytes:
+        """The instance's FMU state now, serialised (fmi2GetFMUstate, fmi2SerializeFMUstate; the state freed after)."""
+        state = self.slave.getFMUstate()
+        blob = bytes(self.slave.serializeFMUstate(state))
+        self.slave.freeFMUstate(state)
+        return blob
+
+    def restore_state(self, blob: bytes) -> None:
+        """Set the instance to a state :meth:`serialized_state` gave (fmi2DeSerializeFMUstate, fmi2SetFMUstate; freed after)."""
+        restored = self.slave.deSerializeFMUstate(blob)
+        self.slave.setFMUstate(restored)
+        self.slave.freeFMUstate(restored)
+
     def free(self) -> None:
         self.slave.freeInstance()
 

@@ -160,9 +160,7 @@ def test_fmu_agrees_with_reference_in_every_configuration(built_fmu, random_rota
         saved = blob = None
         for k, inputs in enumerate(sequence):
             if k == split:
-                state = fmu.slave.getFMUstate()
-                blob = fmu.slave.serializeFMUstate(state)
-                fmu.slave.freeFMUstate(state)
+                blob = fmu.serialized_state()
                 saved = copy.deepcopy(reference)
             fmu.set(inputs.groups())
             out = reference.sample(inputs)
@@ -170,9 +168,7 @@ def test_fmu_agrees_with_reference_in_every_configuration(built_fmu, random_rota
             worst = max(worst, _worst(fmu.all_outputs(), out))
             fmu.step(k * T, T)
             reference.advance()
-        restored = fmu.slave.deSerializeFMUstate(blob)
-        fmu.slave.setFMUstate(restored)
-        fmu.slave.freeFMUstate(restored)
+        fmu.restore_state(blob)
         for k, inputs in enumerate(sequence[split:], start=split):
             fmu.set(inputs.groups())
             out = saved.sample(inputs)

@@ -232,9 +232,7 @@ def test_fmu_agrees_with_reference_while_governed(built_fmu):
     worst, governed, saved, blob = 0.0, 0, None, None
     for k, inputs in enumerate(sequence):
         if k == 250:
-            state = fmu.slave.getFMUstate()
-            blob = fmu.slave.serializeFMUstate(state)
-            fmu.slave.freeFMUstate(state)
+            blob = fmu.serialized_state()
             saved = copy.deepcopy(reference)
         fmu.set(inputs.groups())
         out = reference.sample(inputs)
@@ -243,9 +241,7 @@ def test_fmu_agrees_with_reference_while_governed(built_fmu):
         worst = max(worst, float(np.max(np.abs(fmu.all_outputs() - expected) / (np.abs(expected) + 1.0))))
         fmu.step(k * T, T)
         reference.advance()
-    restored = fmu.slave.deSerializeFMUstate(blob)
-    fmu.slave.setFMUstate(restored)
-    fmu.slave.freeFMUstate(restored)
+    fmu.restore_state(blob)
     for k, inputs in enumerate(sequence[250:], start=250):
         fmu.set(inputs.groups())
         expected = saved.sample(inputs).vector()
