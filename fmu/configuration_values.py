@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from fmu.design.gains import GAINS_FILE, rotation_gains
-from fmu.design.rotation import RotationGains
+from fmu.design.rotation import SCHEDULE_NODES, RotationGains
 from fmu.feedforward import leg_inertia_estimates
 from fmu.workspace import start_values as workspace_start_values
 from model.parameters import RESONATORS, RotationDesign, StewartParameters
 
-__all__ = ["BASE_TWIST_SOURCES", "configuration_start_values", "rotation_parameter_values"]
+__all__ = ["BASE_TWIST_SOURCES", "configuration_start_values", "rotation_parameter_values", "schedule_parameter_values"]
 
 BASE_TWIST_SOURCES: tuple[str, ...] = ("off", "poses", "inputs")
 """``FeedForward.base_twist_source`` by its FMU code: ``base_twist_source`` = 0, 1, 2 (fmu/CONTROLLER.md, step 7b)."""
@@ -49,10 +49,25 @@ def rotation_parameter_values(
     values["rot.internal_model"] = bool(rotation.internal_model if internal_model is None else internal_model)
     values.update({f"rot.ratio[{h + 1}]": float(ratios[h]) for h in range(RESONATORS)})
     values.update({f"rot.K[{i + 1},{j + 1}]": float(K_res[i, j]) for i in range(3) for j in range(2 * RESONATORS)})
+    values.update(schedule_parameter_values(rotation))
     values["ff.damping"] = float(ff_damping)
     values["base_twist_source"] = int(base_twist_source)
     values["ff.cylinder_mass"] = float(ff_cylinder_mass)
     values["ff.piston_mass"] = float(ff_piston_mass)
+    return values
+
+
+def schedule_parameter_values(rotation: RotationGains) -> dict[str, float | bool | int]:
+    """``rot.schedule_nodes``, ``rot.schedule_ratio[m]``, ``rot.schedule_K[m,c]`` (``c`` over rot.K's elements, row-major)
+    for the gains' schedule over the deck frequency (fmu/CONTROLLER.md, step 5); unused nodes at ratio 1 with zero gains."""
+    n = len(rotation.schedule_ratios) if rotation.schedule_K is not None else 0
+    ratios = [*rotation.schedule_ratios[:n], *([1.0] * (SCHEDULE_NODES - n))]
+    K = np.zeros((SCHEDULE_NODES, 3 * 2 * RESONATORS))
+    if n:
+        K[:n] = np.asarray(rotation.schedule_K, dtype=float).reshape(n, -1)
+    values: dict[str, float | bool | int] = {"rot.schedule_nodes": n}
+    values.update({f"rot.schedule_ratio[{m + 1}]": float(ratios[m]) for m in range(SCHEDULE_NODES)})
+    values.update({f"rot.schedule_K[{m + 1},{c + 1}]": float(K[m, c]) for m in range(SCHEDULE_NODES) for c in range(K.shape[1])})
     return values
 
 

@@ -29,7 +29,21 @@ import numpy as np
 
 from model.parameters import FrequencyTracking
 
-__all__ = ["FrequencyEstimator"]
+__all__ = ["FrequencyEstimator", "scheduled_gains"]
+
+
+def scheduled_gains(ratios: tuple[float, ...], K_nodes: np.ndarray, x: float) -> np.ndarray:
+    """The rotation resonators' gains (3 x 2n) at ``x`` sigma_r from a schedule: ``K_nodes[m]`` designed at ``ratios[m]``
+    (strictly ascending), interpolated linearly and held at the end nodes, as ``(1 - t) a + t b`` so that a node's own
+    ratio gives its gains to the bit (the C code's arithmetic, ``frequency_rotation_gains``)."""
+    n = len(ratios)
+    if n < 2:
+        return np.array(K_nodes[0], dtype=float)
+    i = 0
+    while i < n - 2 and x > ratios[i + 1]:
+        i += 1
+    t = min(max((x - ratios[i]) / (ratios[i + 1] - ratios[i]), 0.0), 1.0)
+    return (1.0 - t) * K_nodes[i] + t * K_nodes[i + 1]
 
 
 @dataclass
@@ -52,6 +66,13 @@ class FrequencyEstimator:
     def sigma(self) -> float:
         """[rad/s] the frequency the resonators use at this sample."""
         return self.sigma_r * (1.0 + self.dk) if self.tracking.track else self.sigma_r
+
+    def rotation_gains(self, K_rot: np.ndarray, ratios: tuple[float, ...], K_nodes: np.ndarray | None) -> np.ndarray:
+        """The rotation resonators' gains at this sample: ``K_rot`` unless tracking with a schedule (``ratios``,
+        ``K_nodes``), else the schedule at ``1 + dk`` (:func:`scheduled_gains`)."""
+        if not self.tracking.track or K_nodes is None or not ratios:
+            return K_rot
+        return scheduled_gains(ratios, K_nodes, 1.0 + self.dk)
 
     def advance(self, ldot_B: np.ndarray) -> None:
         """One period of the FLL driven by this sample's deck leg rates ``ldot_B`` [m/s] (six)."""

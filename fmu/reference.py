@@ -38,6 +38,7 @@ from fmu.reference_checks import (
     check_tracked_nyquist,
     check_value,
     check_velocity_blend,
+    checked_schedule,
     checked_workspace,
     leg_values,
     validated_inputs,
@@ -142,6 +143,7 @@ class ReferenceController:
         check_all("rot.ratio", np.asarray(self.ratios))
         check_all("rot.K", self.K_rot)
         check_nyquist(self.T, self.ratios, params.sigma_r)
+        self.schedule = checked_schedule(rotation.schedule_ratios, rotation.schedule_K)  # step 5's gains over the frequency
         self.ff_damping = float(ff.damping if ff_damping is None else ff_damping)
         check_value("ff.damping", self.ff_damping)
         source = ff.base_twist_source if base_twist_source is None else base_twist_source
@@ -227,7 +229,8 @@ class ReferenceController:
         e_rot = -sgn * q_e[1:]
         u_tau = -self.k1 * sgn * q_e[1:] - self.k2 * (omega - governed.ref_w)
         if self.internal_model:
-            u_tau = u_tau + np.array([self.K_rot[j] @ self.rot_state[j] for j in range(3)])
+            K_rot = self.frequency.rotation_gains(self.K_rot, *self.schedule)
+            u_tau = u_tau + np.array([K_rot[j] @ self.rot_state[j] for j in range(3)])
         J = self._checked_jacobian(p, q, p_B, q_B)  # step 6
         W_fb = np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau])
         f = np.linalg.solve(J.T, W_fb)  # step 7

@@ -21,6 +21,7 @@ __all__ = [
     "check_nyquist",
     "check_tracked_nyquist",
     "check_value",
+    "checked_schedule",
     "checked_workspace",
     "leg_values",
     "validated_inputs",
@@ -97,6 +98,24 @@ def checked_workspace(g: GovernorParameters) -> GovernorParameters:
                 f"usable range with ws.margin = {g.margin:.16g} m"
             )
     return g
+
+
+def checked_schedule(ratios: Sequence[float], K_nodes: np.ndarray | None) -> tuple[tuple[float, ...], np.ndarray | None]:
+    """The rotation gains' schedule (fmu/CONTROLLER.md, step 5), each value checked as the FMU does and its nodes ascending
+    strictly (the FMU's rule at fmi2ExitInitializationMode, same wording); ((), None) without one."""
+    if K_nodes is None or not len(ratios):
+        return (), None
+    K = np.asarray(K_nodes, dtype=float).reshape(len(ratios), 3, -1)
+    check_all("rot.schedule_ratio", np.asarray(ratios, dtype=float))
+    check_all("rot.schedule_K", K.reshape(len(ratios), -1))
+    check_value("rot.schedule_nodes", len(ratios))
+    for i in range(1, len(ratios)):
+        if not ratios[i] > ratios[i - 1]:
+            raise ControllerInputError(
+                f"rot.schedule_ratio[{i + 1}] = {ratios[i]:.16g} must be above rot.schedule_ratio[{i}] = {ratios[i - 1]:.16g}: the "
+                f"schedule's {len(ratios)} nodes must ascend strictly"
+            )
+    return tuple(float(r) for r in ratios), K
 
 
 def check_velocity_blend(T: float, blend: float) -> None:

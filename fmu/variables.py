@@ -24,6 +24,7 @@ import numpy as np
 
 from fmu.configuration_values import configuration_start_values
 from fmu.design.gains import GAINS_FILE, translation_gain
+from fmu.design.rotation import SCHEDULE_NODES
 from fmu.estimator_variables import estimator_parameters
 from fmu.leg_gravity import leg_com_distances
 from model.parameters import RESONATORS, StewartParameters
@@ -41,6 +42,9 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "k2": (0.0, 1e15),
     "rot.ratio": (1e-3, 1e3),
     "rot.K": (-1e15, 1e15),
+    "rot.schedule_nodes": (0, SCHEDULE_NODES),
+    "rot.schedule_ratio": (1e-3, 1e3),
+    "rot.schedule_K": (-1e15, 1e15),
     "ff.damping": (0.0, 1e12),
     "base_twist_source": (0, 2),
     "ff.cylinder_mass": (0.0, 1e6),
@@ -258,6 +262,14 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None, gains_
         "rotation resonator gains: row = torque axis x, y, z; columns (x, x') of ratio 1, then ratio 2, ...",
         shape=(3, 2 * RESONATORS),
     )
+    schedule_K = SCHEDULE_NODES * 3 * 2 * RESONATORS
+    for name, size, shape, kind, text in (
+        ("nodes", 1, None, "Integer", "nodes used of the resonator gains' schedule over the tracked frequency (0: rot.K throughout)"),
+        ("ratio", SCHEDULE_NODES, (SCHEDULE_NODES,), "Real", "the schedule's nodes in multiples of sigma_r, ascending strictly"),
+        ("K", schedule_K, (SCHEDULE_NODES, 6 * RESONATORS), "Real", "resonator gains at node (row) m: rot.K's elements, row-major"),
+    ):
+        schedule = [float(cfg["rot.schedule_nodes"])] if size == 1 else starts(f"rot.schedule_{name}")
+        t.add(f"rot.schedule_{name}", "parameter", f"params.rot_schedule_{name}", schedule, size, None, text, shape=shape, kind=kind)  # type: ignore[arg-type]
     t.add(
         "ff.damping",
         "parameter",

@@ -20,7 +20,7 @@ class FrequencyTracking(_Settings):
 
     track: bool = Field(True, description="re-tune the resonators to the estimated deck frequency")
     min_ratio: float = Field(0.7, ge=0.01, le=1.0, description="lower bound of the estimate, in multiples of sigma_r")
-    max_ratio: float = Field(1.35, ge=1.0, le=100.0, description="upper bound of the estimate, in multiples of sigma_r")
+    max_ratio: float = Field(1.4, ge=1.0, le=100.0, description="upper bound of the estimate, in multiples of sigma_r")
     gain: float = Field(0.2, ge=0.0, le=100.0, description="the frequency-locked loop's adaptation gain")
     bandwidth: float = Field(0.3, ge=1e-3, le=10.0, description="band-pass damping k of each leg's generalised integrator")
     max_rate: float = Field(0.03, ge=0.0, le=10.0, description="[1/s] largest rate of change of sigma_hat / sigma_r")

@@ -53,9 +53,9 @@ def _waves(params: StewartParameters, factor: float) -> PaperWaves:
     return PaperWaves(sigma_p=params.sigma_p * factor, start=0.0, ramp_time=5.0)
 
 
-@pytest.mark.parametrize("factor", [0.7, 0.85, 1.0, 1.2, 1.35])
+@pytest.mark.parametrize("factor", [0.7, 0.85, 1.0, 1.2, 1.4])
 def test_estimate_converges_to_the_deck_frequency_in_the_design_range(factor):
-    """Eq. (25) at factor x sigma_p over the estimate's range (0.7 ... 1.35): within 1 % of the deck's fundamental after 40 s, and
+    """Eq. (25) at factor x sigma_p over the estimate's range (0.7 ... 1.4): within 1 % of the deck's fundamental after 40 s, and
     stays there (30 s more; the other tones of eq. 25 leave a small ripple)."""
     params = StewartParameters()
     t = np.arange(0.0, 70.0, T)
@@ -64,7 +64,7 @@ def test_estimate_converges_to_the_deck_frequency_in_the_design_range(factor):
     assert np.max(np.abs(settled / factor - 1.0)) < 0.01
 
 
-@pytest.mark.parametrize(("factor", "bound"), [(0.5, 0.7), (1.8, 1.35)])
+@pytest.mark.parametrize(("factor", "bound"), [(0.5, 0.7), (1.8, 1.4)])
 def test_estimate_stays_in_the_design_range(factor, bound):
     """A deck outside the range: the estimate ends at its bound and never leaves [min_ratio, max_ratio]."""
     params = StewartParameters()

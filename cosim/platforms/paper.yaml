@@ -1,6 +1,6 @@
 # The paper's laboratory hexapod (Table I) with the project's documented choices (DESIGN.md: base ring, leg masses,
 # damping, stroke, force limit) and the paper's sea (eq. 25 at sigma_p = 0.4 pi rad/s, followed over the shipped
-# estimator's range 0.7-1.35 sigma_p). Its design section fixes the D-region the shipped design uses (alpha 0.5 1/s,
+# estimator's range 0.7-1.4 sigma_p). Its design section fixes the D-region the shipped design uses (alpha 0.5 1/s,
 # rho 80 rad/s, theta 70 deg) and the uncertainty set the shipped
 # gains were checked over (+6.5 kg payload, damping 0-8 N s/m, leg masses x0.5-1.5, one sample of delay, a 5 ms lag).
 #
@@ -18,7 +18,7 @@ sea:
   sigma_p: 1.2566370614359172          # 0.4 pi
   translation_amplitude_m: [0.0, 0.0, 0.005]
   rotation_amplitude_rad: [0.125, 0.25, 0.1]
-  frequency_range: [0.879645943005142, 1.6964600329384885]   # 0.7 ... 1.35 sigma_p: the shipped estimator's range
+  frequency_range: [0.879645943005142, 1.759291886010284]   # 0.7 ... 1.4 sigma_p: the shipped estimator's range
 design:
   payload_max: 6.5
   damping_range: [0.0, 8.0]

@@ -175,7 +175,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     LegGeometry legs;
     DeckMotion deck;
     int piv[N], i, j, c;
-    double sign_eta, cond, fmax_abs, lever;
+    double sign_eta, cond, fmax_abs, lever, rot_K[3][CONTROLLER_ROT_STATES];
     const double *ref_p;
 
     if (!inputs_finite(in)) return CONTROLLER_NONFINITE_INPUT;
@@ -204,11 +204,12 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
 
     /* step 5: eq. (22) per axis plus the resonators, body torque, sgn(0) = +1 */
     sign_eta = q_e[0] >= 0.0 ? 1.0 : -1.0;
+    if (p->internal_model) frequency_rotation_gains(p, state, rot_K); /* rot_K itself unless scheduled over the frequency (step 12) */
     for (j = 0; j < 3; j++) {
         double u = -p->k1[j] * sign_eta * q_e[1 + j] - p->k2[j] * (in->top_omega[j] - sample->ws.ref_w[j]);
         sample->e_rot[j] = -sign_eta * q_e[1 + j];
         if (p->internal_model) {
-            for (c = 0; c < CONTROLLER_ROT_STATES; c++) u += p->rot_K[j][c] * state->x_rot[j][c];
+            for (c = 0; c < CONTROLLER_ROT_STATES; c++) u += rot_K[j][c] * state->x_rot[j][c];
         }
         out->u_tau[j] = u;
     }

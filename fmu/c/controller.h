@@ -22,6 +22,7 @@
 #define CONTROLLER_QUAT_TOL 1e-3 /* | |q| - 1 | above this is an error, below it q is renormalised */
 #define CONTROLLER_RESONATORS 4  /* rotation resonators per axis (rot.ratio[1..4]) */
 #define CONTROLLER_ROT_STATES (2 * CONTROLLER_RESONATORS) /* per axis: (x, x') per ratio */
+#define CONTROLLER_SCHEDULE 8    /* nodes of the rotation resonators' gains over the deck frequency (rot.schedule_*) */
 #define CONTROLLER_ADAPTED 2     /* adapted leg estimates (step 14): the damping; the legs' masses and inertias together */
 
 typedef struct {
@@ -33,6 +34,9 @@ typedef struct {
     int internal_model;       /* nonzero: rotation resonators on */
     double rot_ratio[CONTROLLER_RESONATORS];        /* resonator frequencies, multiples of sigma_r */
     double rot_K[3][CONTROLLER_ROT_STATES];         /* resonator gains, columns (x, x') per ratio */
+    int rot_schedule_nodes;   /* nodes used of the gains' schedule over the tracked frequency (step 12; 0: rot_K throughout) */
+    double rot_schedule_ratio[CONTROLLER_SCHEDULE]; /* the nodes' frequencies in multiples of sigma_r, strictly ascending */
+    double rot_schedule_K[CONTROLLER_SCHEDULE][3][CONTROLLER_ROT_STATES]; /* the resonator gains designed at each node */
     double ff_damping;        /* [N s/m] damping feed-forward gain (0 = off) */
     int base_twist_source;    /* 0 off, 1 consecutive base poses, 2 inputs base.v, base.omega */
     double deck_velocity_blend; /* [rad/s] source 2: corner of the blend of base.v with the integrated base.a (0 = base.v as given) */

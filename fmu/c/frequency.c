@@ -33,6 +33,39 @@ void frequency_advance(const ControllerParams *p, ControllerState *state, const 
     state->freq_dk += clamp(state->freq_dk_fll - state->freq_dk, -p->freq_max_rate * T, p->freq_max_rate * T);
 }
 
+void frequency_rotation_gains(const ControllerParams *p, const ControllerState *state, double K[3][CONTROLLER_ROT_STATES]) {
+    const int n = p->rot_schedule_nodes;
+    const double x = 1.0 + state->freq_dk; /* not sigma_hat / sigma_r: at dk = 0 exactly 1, a node's own ratio */
+    const double *r = p->rot_schedule_ratio;
+    double t;
+    int i = 0, j, c;
+    if (!p->freq_track || n <= 0) {
+        for (j = 0; j < 3; j++) {
+            for (c = 0; c < CONTROLLER_ROT_STATES; c++) K[j][c] = p->rot_K[j][c];
+        }
+        return;
+    }
+    while (i < n - 2 && x > r[i + 1]) i++;
+    t = n < 2 ? 0.0 : clamp((x - r[i]) / (r[i + 1] - r[i]), 0.0, 1.0);
+    /* (1 - t) a + t b: a node's gains to the bit at t = 0 and at t = 1 */
+    for (j = 0; j < 3; j++) {
+        for (c = 0; c < CONTROLLER_ROT_STATES; c++) {
+            K[j][c] = n < 2 ? p->rot_schedule_K[0][j][c] : (1.0 - t) * p->rot_schedule_K[i][j][c] + t * p->rot_schedule_K[i + 1][j][c];
+        }
+    }
+}
+
+int frequency_schedule_ascending(const ControllerParams *p, int *bad) {
+    int i;
+    for (i = 1; i < p->rot_schedule_nodes; i++) {
+        if (!(p->rot_schedule_ratio[i] > p->rot_schedule_ratio[i - 1])) {
+            *bad = i;
+            return 0;
+        }
+    }
+    return 1;
+}
+
 int frequency_state_valid(const ControllerParams *p, const ControllerState *state) {
     const double lo = p->freq_min_ratio - 1.0, hi = p->freq_max_ratio - 1.0;
     if (!controller_all_finite(&state->freq_sogi[0][0], 2 * N)) return 0;

@@ -98,6 +98,17 @@ static FmuStatus check_workspace_range(ModelInstance *inst, const char *function
     return FMU_ERROR;
 }
 
+/* The rotation gains' schedule's used nodes ascend strictly (so that 1 + dk falls in one interval). */
+static FmuStatus check_schedule(ModelInstance *inst, const char *function, const ModelData *d) {
+    const ControllerParams *p = &d->params;
+    int i;
+    if (frequency_schedule_ascending(p, &i)) return FMU_OK;
+    fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
+            "%s: rot.schedule_ratio[%d] = %.16g must be above rot.schedule_ratio[%d] = %.16g: the schedule's %d nodes must ascend strictly",
+            function, i + 1, p->rot_schedule_ratio[i], i, p->rot_schedule_ratio[i - 1], p->rot_schedule_nodes);
+    return FMU_ERROR;
+}
+
 /* Checked when a ratio, sigma_r or T is set and at the end of initialisation (T and sigma_r may be set after the ratios). */
 FmuStatus model_check_parameters(ModelInstance *inst, const char *function, const ModelVariable *changed) {
     if (changed != NULL) {
@@ -112,6 +123,7 @@ FmuStatus model_check_parameters(ModelInstance *inst, const char *function, cons
     }
     /* the usable leg range only at the end of initialisation: its ends and the margin may be set in any order */
     if (check_workspace_range(inst, function, fmu_data(inst)) >= FMU_ERROR) return FMU_ERROR;
+    if (check_schedule(inst, function, fmu_data(inst)) >= FMU_ERROR) return FMU_ERROR;
     return check_rules(inst, function, fmu_data(inst));
 }
 

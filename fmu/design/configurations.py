@@ -17,6 +17,7 @@ import numpy as np
 
 from fmu.design.loop_check import LoopCheck, check_loop, radius_bound
 from fmu.design.rotation import RotationGains, design_rotation
+from fmu.design.rotation_schedule import design_schedule
 from model.parameters import PaperRotation, RotationDesign, StewartParameters
 
 __all__ = [
@@ -49,7 +50,7 @@ def configuration_gains(params: StewartParameters, name: str) -> RotationGains:
     rotation = params.controller.configurations[name].rotation
     if isinstance(rotation, PaperRotation):
         return RotationGains(np.full(3, rotation.k1), np.full(3, rotation.k2), np.zeros((3, 0)), ())
-    return design_rotation(params, rotation)
+    return design_schedule(params, rotation, design_rotation(params, rotation))
 
 
 def design_configurations(params: StewartParameters, K: np.ndarray) -> dict[str, ConfigurationDesign]:

@@ -1,10 +1,12 @@
 """The six-axis loop check over the deck-frequency estimator's range (fmu/CONTROLLER.md, step 12; fmu/DESIGN_NOTES.md).
 
-The resonators follow ``sigma_hat`` in ``[min_ratio, max_ratio] sigma_r`` with the designed gains K and K_rot unchanged, so
-the loop of :mod:`fmu.design.loop_check` is checked twice over that range:
+The resonators follow ``sigma_hat`` in ``[min_ratio, max_ratio] sigma_r`` with the translation gain K unchanged and the
+rotation resonators' gains from their schedule (:mod:`fmu.design.rotation_schedule`, interpolated at the ratio as the FMU
+does; ``K_res`` throughout without one), so the loop of :mod:`fmu.design.loop_check` is checked twice over that range:
 
 * frozen: at each ratio of a grid, every case of the uncertainty set with the resonators at ``ratio * sigma_r``
-  (:func:`frozen_grid`): the worst spectral radius must stay below 1;
+  (:func:`frozen_grid`): the worst spectral radius must stay below 1; the grid should be finer than the schedule's
+  nodes, since between them the gains are interpolated, not designed;
 * moving: a frozen-stable loop can still be destabilised by a fast enough variation. The estimator's rate bound
   ``max_rate`` caps it, and the check is the worst such variation it allows, repeated for ever: a triangle sweep
   ``min_ratio -> max_ratio -> min_ratio`` at exactly ``max_rate`` (quantised in steps of ``step`` with the matching
@@ -60,7 +62,7 @@ def frozen_grid(
     cases = uncertainty_grid(params, uncertainty=uncertainty) if cases is None else cases
     out = []
     for r in ratios:
-        case, radius = check_loop(_at(params, r), K, rot, cases, uncertainty).worst
+        case, radius = check_loop(_at(params, r), K, rot.at(r), cases, uncertainty).worst
         out.append(FrozenPoint(r, case, radius))
     return out
 
@@ -87,7 +89,7 @@ def swept_radius(
     monodromy: np.ndarray | None = None
     log_scale, samples = 0.0, 0
     for r in [*levels, *levels[::-1]]:
-        Z = np.linalg.matrix_power(sampled_loop(_at(params, float(r)), K, rot, plant, delay=delay, lag=lag), dwell)
+        Z = np.linalg.matrix_power(sampled_loop(_at(params, float(r)), K, rot.at(float(r)), plant, delay=delay, lag=lag), dwell)
         monodromy = Z if monodromy is None else Z @ monodromy
         norm = float(np.max(np.abs(monodromy)))
         monodromy /= norm  # keep the product representable; its scale is carried in log_scale

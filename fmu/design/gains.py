@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from fmu.design.rotation import RotationGains
+from fmu.design.rotation import SCHEDULE_NODES, RotationGains
 from model.parameters import RESONATORS, StewartParameters
 
 __all__ = ["GAINS_FILE", "GainsError", "load_gains_file", "rotation_gains", "rotation_gains_to_json", "translation_gain"]
@@ -51,7 +51,10 @@ def translation_gain(params: StewartParameters, path: Path = GAINS_FILE) -> np.n
 
 def rotation_gains_to_json(gains: RotationGains) -> dict[str, Any]:
     """The ``configurations`` entry of one configuration in gains.json."""
-    return {"k1": gains.k1.tolist(), "k2": gains.k2.tolist(), "K_res": gains.K_res.tolist(), "ratios": list(gains.ratios)}
+    entry = {"k1": gains.k1.tolist(), "k2": gains.k2.tolist(), "K_res": gains.K_res.tolist(), "ratios": list(gains.ratios)}
+    if gains.schedule_K is not None:
+        entry.update(schedule_ratios=list(gains.schedule_ratios), schedule_K=gains.schedule_K.tolist())
+    return entry
 
 
 def rotation_gains(params: StewartParameters, configuration: str | None = None, path: Path = GAINS_FILE) -> RotationGains:
@@ -72,7 +75,13 @@ def rotation_gains(params: StewartParameters, configuration: str | None = None, 
         or not all(np.all(np.isfinite(x)) for x in (k1, k2, K_res))
     ):
         raise GainsError(f"{path}: configuration {name!r} has malformed rotation gains")
-    return RotationGains(k1, k2, K_res, ratios)
+    if "schedule_K" not in entry:
+        return RotationGains(k1, k2, K_res, ratios)
+    nodes = tuple(float(x) for x in entry["schedule_ratios"])
+    K_nodes = np.asarray(entry["schedule_K"], dtype=float)
+    if not 1 <= len(nodes) <= SCHEDULE_NODES or K_nodes.shape != (len(nodes), *K_res.shape) or not np.all(np.isfinite(K_nodes)):
+        raise GainsError(f"{path}: configuration {name!r} has a malformed schedule (schedule_ratios, schedule_K)")
+    return RotationGains(k1, k2, K_res, ratios, nodes, K_nodes)
 
 
 def json_default(x: object) -> object:

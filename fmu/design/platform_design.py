@@ -17,11 +17,12 @@ The legs' feed-forwards (fmu/CONTROLLER.md, steps 7b, 7c and 7d: damping, weight
 nominal legs' estimates, as in the shipped ``mechanism`` configuration, and recorded in gains.json. The deck-frequency
 estimator's range comes from ``sea.frequency_range`` (:mod:`fmu.design.tracking_rule`; a point range: tracking off);
 with tracking on, step 4 also holds at each frozen frequency of the range (:func:`fmu.design.frequency_check.frozen_grid`
-at the range's ends and its middle, over a sampled grid: :data:`FROZEN_GRID_POINTS`).
+at the range's ends and half-way between the rotation schedule's nodes, over a sampled grid: :data:`FROZEN_GRID_POINTS`).
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -38,6 +39,7 @@ from fmu.design.loop_check import UncertaintySet, check_loop, uncertainty_grid
 from fmu.design.platform import Platform, PlatformError
 from fmu.design.region_rule import d_region_rule
 from fmu.design.rotation import RotationGains, design_rotation
+from fmu.design.rotation_schedule import design_schedule
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
 from fmu.design.tracking_rule import frequency_tracking
 from fmu.design.verification import TranslationCheck, translation_check
@@ -233,7 +235,7 @@ def design_platform(platform: Platform, grid_points: int = 5, progress: Callable
     for slowdown in ROTATION_SLOWDOWNS:
         spec = _rotation_spec(params, region, slowdown)
         params = design_parameters(platform, region, spec)
-        gains = design_rotation(params, spec)
+        gains = design_schedule(params, spec, design_rotation(params, spec))
         cases = uncertainty_grid(params, grid_points, uncertainty)
         progress(f"{src}: rotation at {spec.natural_frequency:.4g} rad/s, six-axis loop over {len(cases)} cases")
         loop = check_loop(params, res.K, gains, cases, uncertainty)
@@ -265,12 +267,14 @@ def _frozen_range(
     uncertainty: UncertaintySet,
     progress: Callable[[str], None],
 ) -> list[FrozenPoint]:
-    """With tracking on: the loop at the range's ends and its middle (below and above 1), each over a grid of at most
+    """With tracking on: the loop at the range's ends and half-way between the schedule's nodes (where its gains are
+    interpolated, not designed; without one, half-way to 1 on each side), each over a grid of at most
     :data:`FROZEN_GRID_POINTS` (the design frequency itself has the full grid); none with tracking off."""
     f = params.controller.frequency
     if not f.track:
         return []
-    ratios = sorted({f.min_ratio, 0.5 * (f.min_ratio + 1.0), 0.5 * (1.0 + f.max_ratio), f.max_ratio} - {1.0})
+    nodes = gains.schedule_ratios or (f.min_ratio, 1.0, f.max_ratio)
+    ratios = sorted({f.min_ratio, f.max_ratio, *(0.5 * (a + b) for a, b in itertools.pairwise(nodes))} - {1.0})
     cases = uncertainty_grid(params, min(grid_points, FROZEN_GRID_POINTS), uncertainty)
     progress(f"the six-axis loop frozen at {', '.join(f'{r:.3g}' for r in ratios)} x sigma_r, {len(cases)} cases each")
     return frozen_grid(params, K, gains, ratios, cases, uncertainty)

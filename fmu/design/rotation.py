@@ -28,9 +28,13 @@ from scipy.linalg import expm
 from scipy.signal import place_poles
 
 from fmu.design.effective_inertia import leg_damping_matrix, legs_effective_inertia
+from fmu.frequency import scheduled_gains
 from model.parameters import RotationDesign, StewartParameters
 
-__all__ = ["RotationGains", "axis_model", "design_rotation", "mechanism_axes", "resonator_chain"]
+__all__ = ["SCHEDULE_NODES", "RotationGains", "axis_model", "design_rotation", "mechanism_axes", "resonator_chain"]
+
+SCHEDULE_NODES = 8
+"""Most nodes of the resonator gains' schedule over the deck frequency (the C code's ``CONTROLLER_SCHEDULE``)."""
 
 
 @dataclass(frozen=True)
@@ -39,17 +43,27 @@ class RotationGains:
 
     ``k1`` [N m] on sgn(eta) eps, ``k2`` [N m s] on the body rate, ``K_res`` 3 x 2n [N m, N m s per
     resonator state] on the resonator states ordered (x, x') per ratio, ``ratios`` the resonator
-    frequencies in multiples of sigma_r (empty: eq. 22 alone).
+    frequencies in multiples of sigma_r (empty: eq. 22 alone). ``schedule_ratios`` and ``schedule_K`` (nodes x 3 x 2n):
+    the resonator gains designed at each of those multiples of sigma_r, which the resonators use, interpolated, while they
+    follow the deck frequency (:mod:`fmu.design.rotation_schedule`; none: ``K_res`` at every frequency).
     """
 
     k1: np.ndarray
     k2: np.ndarray
     K_res: np.ndarray
     ratios: tuple[float, ...]
+    schedule_ratios: tuple[float, ...] = ()
+    schedule_K: np.ndarray | None = None
 
     @property
     def internal_model(self) -> bool:
         return bool(self.ratios)
+
+    def at(self, ratio: float) -> RotationGains:
+        """These gains with the resonators' at ``ratio`` sigma_r as the FMU interpolates them (``K_res`` unscheduled)."""
+        if self.schedule_K is None or not self.schedule_ratios:
+            return self
+        return RotationGains(self.k1, self.k2, scheduled_gains(self.schedule_ratios, self.schedule_K, ratio), self.ratios)
 
 
 def resonator_chain(omegas: list[float] | tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
