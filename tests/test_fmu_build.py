@@ -150,9 +150,10 @@ def test_binary_keeps_every_variable_in_its_own_field(built_fmu):
     assert got == [float(v.start) for v in reals]
     assert fmu.slave.getBoolean([fmu.vr["gravity_feedforward"]]) == [True]
     integers = [v for v in md.modelVariables if v.type == "Integer"]
-    assert [v.name for v in integers] == ["base_twist_source", "ws.priority"]
+    assert [v.name for v in integers] == ["rot.schedule_nodes", "base_twist_source", "ws.priority"]
     assert fmu.slave.getInteger([v.valueReference for v in integers]) == [int(v.start) for v in integers]
-    other = [(int(v.start) + 1) % 3 if v.name == "base_twist_source" else 1 - int(v.start) for v in integers]  # not the starts
+    cycle = {"base_twist_source": 3, "rot.schedule_nodes": 9}  # their ranges 0..2, 0..8; ws.priority 0..1
+    other = [(int(v.start) + 1) % cycle.get(v.name, 2) for v in integers]  # not the starts
     fmu.slave.setInteger([v.valueReference for v in integers], other)
     assert fmu.slave.getInteger([v.valueReference for v in integers]) == other
     values = [1.0 + 0.001 * i for i in range(len(reals))]  # valid for most ranges (cond_max >= 1, ...) and distinct

@@ -116,8 +116,9 @@ def test_random_extreme_parameters_and_inputs_never_give_non_finite_outputs_with
         for name in reals:
             group = name.split("[")[0]
             # the geometry and the legs' usable range stay the mechanism's (a random range mostly leaves none: refused at
-            # initialisation, as tests/test_fmu_win64.py's random sets keep it too)
-            if group in ("T", "rot.ratio", "anchor.top", "anchor.base", "ws.length_min", "ws.length_max") or rng.random() < 0.5:
+            # initialisation, as tests/test_fmu_win64.py's random sets keep it too); the schedule's nodes stay ascending
+            skip = ("T", "rot.ratio", "rot.schedule_ratio", "anchor.top", "anchor.base", "ws.length_min", "ws.length_max")
+            if group in skip or rng.random() < 0.5:
                 continue
             values[name] = _log_uniform(rng, *PARAMETER_RANGES[group])
         track = bool(rng.random() < 0.5)  # the resonators then reach freq.max_ratio sigma_r: the rules hold up to there

@@ -226,6 +226,8 @@ def random_parameter_sets(md, T: float, n: int, seed: int = 21) -> list[dict[str
             if v.name in values or v.name.startswith(("anchor", "ff.cylinder_com", "ff.piston_com", "ws.length_")):
                 continue  # the geometry (and the legs' usable range) stays the mechanism's: a random one is mostly singular
             values[v.name] = scaled(v)
+        nodes = sorted(float(values[f"rot.schedule_ratio[{m}]"]) for m in range(1, 9))  # the FMU's rule: ascending strictly
+        values.update({f"rot.schedule_ratio[{m}]": x for m, x in enumerate(nodes, 1)})
         values["cond_max"] = max(float(values["cond_max"]), 1e3)  # J_T's condition number on the recording stays below
         values["rot.internal_model"] = bool(rng.integers(2))
         values["gravity_feedforward"] = bool(rng.integers(2))

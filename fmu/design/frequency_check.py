@@ -98,3 +98,36 @@ def swept_radius(
     assert monodromy is not None
     radius = float(np.max(np.abs(np.linalg.eigvals(monodromy))))
     return math.exp((log_scale + math.log(radius)) / samples)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m fmu.design.frequency_check [--step S]``: the shipped design's frozen check on a grid of step ``S`` over
+    the estimator's range (every case of the uncertainty set, the schedule's nodes and the points between them), then
+    the swept check of the worst frozen case at the rate bound; exit 1 if either is not stable."""
+    import argparse
+
+    from fmu.design.gains import rotation_gains, translation_gain
+
+    parser = argparse.ArgumentParser(prog="python -m fmu.design.frequency_check", description=main.__doc__)
+    parser.add_argument("--step", type=float, default=0.025, help="grid step in multiples of sigma_r (default 0.025)")
+    args = parser.parse_args(argv)
+    if not 0.0 < args.step <= 1.0:
+        parser.error(f"--step = {args.step}: must be in (0, 1]")
+    params = StewartParameters()
+    K, rot = translation_gain(params), rotation_gains(params, "mechanism")
+    f = params.controller.frequency
+    ratios = sorted({*np.linspace(f.min_ratio, f.max_ratio, 1 + math.ceil((f.max_ratio - f.min_ratio) / args.step)), *rot.schedule_ratios})
+    cases = uncertainty_grid(params)
+    print(f"frozen: {len(ratios)} ratios of sigma_r x {len(cases)} cases; schedule nodes {[round(r, 4) for r in rot.schedule_ratios]}")
+    points = []
+    for r in ratios:
+        points.extend(frozen_grid(params, K, rot, [float(r)], cases))
+        print(f"  {r:.4f}: {points[-1].radius:.6f} at {points[-1].case.describe()}", flush=True)
+    worst = max(points, key=lambda p: p.radius)
+    swept = swept_radius(params, K, rot, worst.case)
+    print(f"worst frozen {worst.radius:.6f} at {worst.ratio:.4f} sigma_r; swept at {f.max_rate} 1/s: {swept:.6f} per sample")
+    return 0 if worst.radius < 1.0 and swept < 1.0 else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
