@@ -35,6 +35,7 @@ EXPECTED_CHANGES = {
     "delay_1_step": {"realism.measurement_delay_steps": 1},
     "actuator_lag_5ms": {"realism.actuator_time_constant": 0.005},
     "measurement_noise": {"realism.noise.*": None},
+    "measurement_noise_delay": {"realism.noise.*": None, "realism.measurement_delay_steps": 1},
     "frequency_off_2pct": {"base_motion.sigma_p": 1.02 * 0.4 * math.pi},
     "irregular_sea": {"base_motion.*": None, "metrics.settling_time": 40.0},
     "waves_x1p2": {"base_motion.translation_amplitude_mm": [0.0, 0.0, 6.0], "base_motion.rotation_amplitude_rad": [0.15, 0.3, 0.12]},
@@ -77,7 +78,7 @@ def test_scenario_is_the_main_job_with_one_change(path: Path) -> None:
     raw = yaml.safe_load(path.read_text())
     assert raw["extends"] == "../paper_controlled_multibody.yaml" and raw["outputs"] == {"animation": False}
     lines = len(path.read_text().split("\nextends:", 1)[1].splitlines())
-    assert lines <= 17, "only the few fields it changes (the noise case: one line per channel, ten channels)"
+    assert lines <= 18, "only the few fields it changes (the noise cases: one line per channel, ten channels; and the delay)"
     assert path.read_text().startswith("# Robustness set") and "# Varies:" in path.read_text()
     spec = load(path)
     assert spec.scenario.duration == 170.0 and spec.params.controller.configuration == "mechanism"

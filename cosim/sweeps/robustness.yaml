@@ -14,7 +14,7 @@ description: "Main job and the robustness set (one change each), configuration m
 base: ../scenarios/paper_controlled_multibody.yaml
 metrics: [rotation_attenuation, translation_attenuation, leg_force, end_stop_hits, saturated_samples, samples, window, translation_error, rotation, governor]
 plot_metrics: [rotation_attenuation, translation_attenuation, leg_force.peak_whole_run_N, saturated_samples]
-worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 17}
+worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 18}
 axes:
   - cases:
       - {name: main, labels: {set: checked, varies: "main job (damping 2 N s/m, legs x1, +6.5 kg)"}}
@@ -27,6 +27,7 @@ axes:
       - {name: delay_1_step, labels: {set: checked, varies: "1 step (10 ms) measurement delay"}, scenario: ../scenarios/robustness/delay_1_step.yaml}
       - {name: actuator_lag_5ms, labels: {set: checked, varies: "5 ms actuator lag"}, scenario: ../scenarios/robustness/actuator_lag_5ms.yaml}
       - {name: measurement_noise, labels: {set: reported, varies: "measurement noise (data-sheet levels)"}, scenario: ../scenarios/robustness/measurement_noise.yaml}
+      - {name: measurement_noise_delay, labels: {set: reported, varies: "measurement noise plus 1 step of delay"}, scenario: ../scenarios/robustness/measurement_noise_delay.yaml}
       - {name: frequency_off_2pct, labels: {set: reported, varies: "deck frequency +2 % vs internal model"}, scenario: ../scenarios/robustness/frequency_off_2pct.yaml}
       - {name: irregular_sea, labels: {set: reported, varies: "irregular sea (JONSWAP, ship-like)"}, scenario: ../scenarios/robustness/irregular_sea.yaml}
       - {name: waves_x1p2, labels: {set: reported, varies: "eq. (25) x1.2 (workspace limit)"}, scenario: ../scenarios/robustness/waves_x1p2.yaml}

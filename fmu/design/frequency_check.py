@@ -116,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     params = StewartParameters()
     K, rot = translation_gain(params), rotation_gains(params, "mechanism")
     f = params.controller.frequency
-    ratios = sorted({*np.linspace(f.min_ratio, f.max_ratio, 1 + math.ceil((f.max_ratio - f.min_ratio) / args.step)), *rot.schedule_ratios})
+    grid = np.linspace(f.min_ratio, f.max_ratio, 1 + math.ceil((f.max_ratio - f.min_ratio) / args.step))
+    ratios = sorted({*(float(r) for r in grid if min(abs(r - x) for x in (*rot.schedule_ratios, 1e9)) > 1e-9), *rot.schedule_ratios})
     cases = uncertainty_grid(params)
     print(f"frozen: {len(ratios)} ratios of sigma_r x {len(cases)} cases; schedule nodes {[round(r, 4) for r in rot.schedule_ratios]}")
     points = []
