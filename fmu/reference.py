@@ -26,6 +26,7 @@ import numpy as np
 
 from fmu.adaptation import ADAPTED, EstimateAdaptation
 from fmu.configuration_values import BASE_TWIST_SOURCES
+from fmu.deck_blend import DeckBlend
 from fmu.design.rotation import RotationGains
 from fmu.feedforward import leg_inertia_estimates, legs_inertia_wrench
 from fmu.frequency import FrequencyEstimator
@@ -184,8 +185,8 @@ class ReferenceController:
         self.deck_velocity_blend = float(c.deck_velocity_blend)
         check_value("ff.velocity_blend", self.deck_velocity_blend)
         check_velocity_blend(self.T, self.deck_velocity_blend)
-        self._deck_v: np.ndarray | None = None  # step 7a's prediction of the deck's velocity for this sample
-        self._deck_next: tuple[np.ndarray, np.ndarray] | None = None
+        self.deck = DeckBlend(self.T, self.deck_velocity_blend, self.base_twist_source == 2)  # step 7a
+        self._deck_next: tuple[np.ndarray, ...] | None = None
         self._ldot_B = np.zeros(6)
         self._gff = np.array([0.0, 0.0, params.top.mass * params.gravity]) if c.gravity_feedforward else np.zeros(3)
         self.state = np.zeros(15)
@@ -210,16 +211,18 @@ class ReferenceController:
         self._ws_next = (self.ws_s, self.ws_rate)
         self.frequency.reset()
         self.adaptation.reset()
-        self._deck_v = self._deck_next = None
+        self.deck.reset()
+        self._deck_next = None
 
     def sample(self, inputs: ControllerInputs) -> ControllerOutputs:
         """Steps 1-8 of CONTROLLER.md at a sample instant."""
         x = validated_inputs(inputs)
+        x["base_q"] = self.deck.attitude(x["base_q"])  # step 7a on the deck's attitude: every later step takes the blend
         p, q, v, omega = x["top_p"], x["top_q"], x["top_v"], x["top_omega"]
         p_B, q_B = x["base_p"], x["base_q"]
-        governed = govern(
-            self.params, self.workspace, self.T, deck(p_B, q_B, self.deck_velocity(x), x["base_omega"], x["ref_p"]), self.ws_s, self.ws_rate
-        )  # step 0, on step 7a's deck velocity (the look-ahead does not extrapolate the velocity's noise)
+        # step 0, on step 7a's deck velocity (the look-ahead does not extrapolate the velocity's noise)
+        seen = deck(p_B, q_B, self.deck.velocity(x["base_v"]), x["base_omega"], x["ref_p"])
+        governed = govern(self.params, self.workspace, self.T, seen, self.ws_s, self.ws_rate)
         r = governed.ref_p
         e = r - p  # step 2
         x_a = np.concatenate([p - r, v - governed.ref_v, self.state])  # step 3 (the reference's velocity 0 unless governed)
@@ -266,19 +269,11 @@ class ReferenceController:
         used = workspace_used(kin.leg_lengths(self.params, p, q, p_B, q_B), self.workspace)
         return ControllerOutputs(f, u_F, u_tau, saturated, r, governed.ref_q, np.array(governed.s), np.array([used]))
 
-    def deck_velocity(self, x: dict[str, np.ndarray]) -> np.ndarray:
-        """Step 7a: base.v blended with the prediction from base.a (a complementary filter); base.v itself where the blend
-        is off or has no prediction yet."""
-        v = x["base_v"]
-        if self.base_twist_source == 2 and self.deck_velocity_blend > 0.0 and self._deck_v is not None:
-            v = self._deck_v + self.deck_velocity_blend * self.T * (v - self._deck_v)
-        return v
-
     def base_twist(self, x: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Step 7b: the deck's twist (v_B, w_B), world frame, from the validated inputs ``x`` and the chosen source."""
         if self.base_twist_source == 2:
-            v = self.deck_velocity(x)
-            self._deck_next = (v, x["base_a"])
+            v = self.deck.velocity(x["base_v"])
+            self._deck_next = (v, x["base_a"], x["base_q"], x["base_omega"], x["base_omega_dot"])
             return v, kin.quat_to_rot(x["base_q"]) @ x["base_omega"]
         if self.base_twist_source == 1 and self._prev_base is not None:
             p_prev, q_prev = self._prev_base
@@ -377,9 +372,8 @@ class ReferenceController:
                     )
         if self.base_twist_source == 1:  # step 11
             self._prev_base = self._base_pose
-        if self.base_twist_source == 2 and self.deck_velocity_blend > 0.0 and self._deck_next is not None:  # step 7a
-            v, a = self._deck_next
-            self._deck_v = v + self.T * a
+        if self._deck_next is not None:  # step 7a's predictions
+            self.deck.predict(*self._deck_next)
         self.ws_s, self.ws_rate = self._ws_next  # step 13
         self.frequency.advance(self._ldot_B)  # step 12
         riding = any(float(x) != 0.0 for x in self._ws_next[0])  # the governor rides: no step (step 14)

@@ -57,8 +57,9 @@ def test_the_paper_platform_gives_the_committed_gains(paper_dir: Path) -> None:
     assert ours["masses"] == pytest.approx(committed["masses"], rel=1e-12)
     assert ours["region"] == committed["region"] and ours["region_source"] == "file"
     mine, shipped = ours["configurations"]["mechanism"], committed["configurations"]["mechanism"]
-    for key in ("k1", "k2", "K_res", "ratios"):
+    for key in ("k1", "k2", "K_res", "ratios", "schedule_ratios"):
         np.testing.assert_allclose(mine[key], shipped[key], rtol=1e-8, err_msg=key)
+    np.testing.assert_allclose(mine["schedule_K"], shipped["schedule_K"], rtol=1e-8, atol=1e-8, err_msg="schedule_K")
     assert ours["feed_forward_estimates"] == {"cylinder_mass": 0.2, "piston_mass": 0.1, "damping": 2.0, "leg_inertia": True, "on": True}
 
 
@@ -90,12 +91,15 @@ def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: P
     inertias = leg_inertia_estimates(params, legs.cylinder_mass, legs.piston_mass)
     assert (starts["ff.cylinder_inertia"], starts["ff.piston_inertia"]) == pytest.approx(inertias, rel=1e-12)
     assert min(inertias) > 0
-    # the estimator's range from sea.frequency_range (paper.yaml: the shipped 0.7 ... 1.35 sigma_p)
+    # the estimator's range from sea.frequency_range (paper.yaml: the shipped 0.7 ... 1.4 sigma_p)
     lo, hi = load_platform(PAPER).sea.band
     assert flags["freq.track"] == "true"
     assert starts["freq.min_ratio"] == pytest.approx(lo / params.sigma_p, rel=1e-12) == 0.7
-    assert starts["freq.max_ratio"] == pytest.approx(hi / params.sigma_p, rel=1e-12) == 1.35
-    assert [p["ratio"] for p in gains["report"]["frozen_frequencies"]] == pytest.approx([0.7, 0.85, 1.175, 1.35])
+    assert starts["freq.max_ratio"] == pytest.approx(hi / params.sigma_p, rel=1e-12) == 1.4
+    # the range's ends and half-way between the rotation schedule's nodes 0.7, 0.8, ..., 1.4
+    frozen = [0.7, 0.75, 0.85, 0.95, 1.05, 1.15, 1.25, 1.35, 1.4]
+    assert [p["ratio"] for p in gains["report"]["frozen_frequencies"]] == pytest.approx(frozen)
+    assert starts["rot.schedule_nodes"] == 8
     assert all(p["worst_radius"] < 1.0 for p in gains["report"]["frozen_frequencies"])
     report = (paper_dir / "report.md").read_text()
     assert "six-axis sampled loop" in report.lower() and (paper_dir / "plots" / "margins.png").is_file()

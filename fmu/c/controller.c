@@ -2,6 +2,7 @@
 #include "controller.h"
 
 #include "adaptation.h"
+#include "deck_attitude.h"
 #include "feedforward.h"
 #include "frequency.h"
 #include "linear_solve.h"
@@ -182,6 +183,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 1: quaternions renormalised within tolerance */
     if (!normalised_quaternion(in->top_q, q_T, &sample->norm_top_q)) return CONTROLLER_BAD_TOP_QUATERNION;
     if (!normalised_quaternion(in->base_q, q_B, &sample->norm_base_q)) return CONTROLLER_BAD_BASE_QUATERNION;
+    deck_attitude_blend(p, state, q_B); /* step 7a on the deck's attitude: every later step takes the blend */
 
     /* step 0: the reference actually used */
     governed_reference(p, state, in, q_B, sample);
@@ -247,6 +249,7 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
         sample->deck_v[j] = deck.v[j];
         sample->base_a[j] = in->base_a[j];
     }
+    if (p->base_twist_source == 2) deck_attitude_predict(p, q_B, in->base_omega, in->base_omega_dot, sample->deck_q_next);
     if (p->base_twist_source != 0 && (p->ff_damping > 0.0 || p->freq_track)) { /* the rates also drive step 12 */
         for (i = 0; i < N; i++) {
             double m[3];
@@ -349,6 +352,7 @@ void controller_advance(const ControllerParams *p, ControllerState *state, const
     }
     if (p->base_twist_source == 2 && p->deck_velocity_blend > 0.0) { /* step 7a's prediction for the next sample */
         for (axis = 0; axis < 3; axis++) state->deck_v[axis] = sample->deck_v[axis] + p->T * sample->base_a[axis];
+        for (h = 0; h < 4; h++) state->deck_q[h] = sample->deck_q_next[h];
         state->deck_v_valid = 1;
     }
     frequency_advance(p, state, sample->ldot_B);

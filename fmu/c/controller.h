@@ -109,6 +109,7 @@ typedef struct {
     X(int, prev_base_valid, , FIELD_INT, 0, 1)                                     \
     X(double, deck_v, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                          \
     X(int, deck_v_valid, , FIELD_INT, 0, 1)                                        \
+    X(double, deck_q, [4], FIELD_REAL, -1.0, 1.0) /* step 7a's predicted deck attitude (unit; 0 before) */ \
     X(double, freq_sogi, [CONTROLLER_LEGS][2], FIELD_REAL, -DBL_MAX, DBL_MAX)      \
     X(double, freq_dk_fll, , FIELD_REAL, -1.0, 100.0)                              \
     X(double, freq_dk, , FIELD_REAL, -1.0, 100.0)                              \
@@ -136,6 +137,7 @@ typedef struct {
     X(double, ldot_B, [CONTROLLER_LEGS], FIELD_REAL, -DBL_MAX, DBL_MAX)                    \
     X(double, deck_v, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                                  \
     X(double, base_a, [3], FIELD_REAL, -DBL_MAX, DBL_MAX)                                  \
+    X(double, deck_q_next, [4], FIELD_REAL, -1.0, 1.0)                                     \
     X(int, saturated, , FIELD_INT, 0, 1)                                                   \
     X(double, scale, , FIELD_REAL, 0.0, DBL_MAX)                                           \
     X(int, worst_leg, , FIELD_INT, 0, CONTROLLER_LEGS - 1)                                 \
