@@ -63,7 +63,8 @@ def estimator_parameters(params: StewartParameters) -> list[EstimatorParameter]:
             "params.deck_velocity_blend",
             float(c.deck_velocity_blend),
             "rad/s",
-            "base_twist_source 2: corner of the blend of base.v with the integrated base.a (0 = base.v as given)",
+            "base_twist_source 2: corner of the blends of base.v with the integrated base.a and base.q with the integrated "
+            "base.omega (0 = both as given)",
             "Real",
         )
     )

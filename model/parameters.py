@@ -273,7 +273,7 @@ class ControllerDesign(_Frozen):
     configuration: str = Field(DEFAULT_CONFIGURATION, description="the configuration the FMU's start values take")
     frequency: FrequencyTracking = FrequencyTracking()
     adaptation: FeedForwardAdaptation = FeedForwardAdaptation()
-    deck_velocity_blend: float = Field(2.0, ge=0.0, le=1e3, description="[rad/s] step 7a's blend of base.v with base.a; 0 = off")
+    deck_velocity_blend: float = Field(2.0, ge=0.0, le=1e3, description="[rad/s] step 7a's corner (deck velocity, attitude); 0 = off")
 
     @model_validator(mode="after")
     def _known_configuration(self) -> ControllerDesign:

@@ -39,7 +39,7 @@ typedef struct {
     double rot_schedule_K[CONTROLLER_SCHEDULE][3][CONTROLLER_ROT_STATES]; /* the resonator gains designed at each node */
     double ff_damping;        /* [N s/m] damping feed-forward gain (0 = off) */
     int base_twist_source;    /* 0 off, 1 consecutive base poses, 2 inputs base.v, base.omega */
-    double deck_velocity_blend; /* [rad/s] source 2: corner of the blend of base.v with the integrated base.a (0 = base.v as given) */
+    double deck_velocity_blend; /* [rad/s] source 2: corner of the blends of base.v with the integrated base.a, base.q with base.omega (0 = off) */
     double ff_cylinder_mass;  /* [kg] estimate of each leg's cylinder mass m_c (step 7c; 0 with ff_piston_mass 0 = off) */
     double ff_piston_mass;    /* [kg] estimate of each leg's piston mass m_p (step 7c) */
     double ff_cylinder_com_from_base[CONTROLLER_LEGS]; /* [m] d_c,i: the cylinder's CoM from B_i along the leg */
