@@ -110,14 +110,22 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(prog="python -m fmu.design.frequency_check", description=main.__doc__)
     parser.add_argument("--step", type=float, default=0.025, help="grid step in multiples of sigma_r (default 0.025)")
+    parser.add_argument("--ratios", type=str, default=None, help="comma-separated ratios to check instead of the grid")
     args = parser.parse_args(argv)
     if not 0.0 < args.step <= 1.0:
         parser.error(f"--step = {args.step}: must be in (0, 1]")
+    try:
+        chosen = None if args.ratios is None else [float(r) for r in args.ratios.split(",")]
+    except ValueError:
+        parser.error(f"--ratios = {args.ratios!r}: must be numbers separated by commas")
+    if chosen is not None and not all(0.0 < r <= 10.0 for r in chosen):
+        parser.error(f"--ratios = {args.ratios!r}: each must be in (0, 10]")
     params = StewartParameters()
     K, rot = translation_gain(params), rotation_gains(params, "mechanism")
     f = params.controller.frequency
     grid = np.linspace(f.min_ratio, f.max_ratio, 1 + math.ceil((f.max_ratio - f.min_ratio) / args.step))
     ratios = sorted({*(float(r) for r in grid if min(abs(r - x) for x in (*rot.schedule_ratios, 1e9)) > 1e-9), *rot.schedule_ratios})
+    ratios = ratios if chosen is None else sorted(chosen)
     cases = uncertainty_grid(params)
     print(f"frozen: {len(ratios)} ratios of sigma_r x {len(cases)} cases; schedule nodes {[round(r, 4) for r in rot.schedule_ratios]}")
     points = []
