@@ -174,7 +174,7 @@ _WORKSPACE: tuple[tuple[str, str, int, str | None, str, str], ...] = (
     ("ws.length_min", "ws.length_min", 6, "m", "Real", "usable leg length range, lower end (leg i)"),
     ("ws.length_max", "ws.length_max", 6, "m", "Real", "usable leg length range, upper end (leg i)"),
     ("ws.margin", "ws.margin", 1, "m", "Real", "kept from each end of the usable leg range"),
-    ("ws.look_ahead", "ws.look_ahead", 1, "s", "Real", "horizon of the leg-length prediction from the deck's twist (base.v, base.omega)"),
+    ("ws.look_ahead", "ws.look_ahead", 1, "s", "Real", "horizon of the leg-length prediction from the deck's twist and acceleration"),
     ("ws.rate", "ws.rate", 1, None, "Real", "largest rate [1/s] of a riding fraction while it rises"),
     ("ws.release_rate", "ws.release_rate", 1, None, "Real", "largest rate [1/s] of a riding fraction while it falls"),
     ("ws.acceleration", "ws.acceleration", 1, None, "Real", "largest acceleration [1/s^2] of the riding fractions"),

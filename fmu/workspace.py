@@ -4,8 +4,9 @@ The Python twin of ``fmu/c/workspace.c``; the two agree to round-off (tests/test
 
 At each sample the governor looks at the deck (its measured pose and twist) and the set reference (``ref.p``, attitude
 level). A pose of the top is *admissible* when every leg length stays inside its usable range less the margin, now and on the
-deck extrapolated ``look_ahead`` seconds on at its present twist, cond_1(J_T) stays below ``cond_limit`` and the legs' rates
-below the velocity limit (if any). Between the set reference and riding with the deck the governor moves two fractions
+deck predicted over ``look_ahead`` seconds (:func:`horizon`: from its twist and, the less the reference rides the more, its
+acceleration), cond_1(J_T) stays below ``cond_limit`` and the legs' rates below the velocity limit (if any). Between the
+set reference and riding with the deck the governor moves two fractions
 ``s = (s_t, s_r)``: the attitude ``q(s_r) = exp(s_r log q_B)``, and the position whose legs best fit (least squares) the
 lengths ``l_set + s_t (mid - l_set)``, each leg's length moving straight from where the set reference (at attitude q) puts it
 toward the middle of its range. At ``s = (1, 1)`` the top rides with the deck (for ``r`` at home, exactly: every leg at its
@@ -24,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -35,6 +36,7 @@ from model.scale import anchor_lever
 __all__ = [
     "BISECTION_STEPS",
     "GAUSS_NEWTON_STEPS",
+    "HORIZON_POINTS",
     "PRIORITIES",
     "RATE_STEP",
     "SCAN_STEPS",
@@ -44,6 +46,7 @@ __all__ = [
     "deck_ahead",
     "govern",
     "governed_pose",
+    "horizon",
     "limit_step",
     "reference_twist",
     "search_target",
@@ -61,6 +64,10 @@ BISECTION_STEPS = 14
 
 GAUSS_NEWTON_STEPS = 4
 """Gauss-Newton steps of the governed position's least-squares fit (:func:`governed_pose`)."""
+
+HORIZON_POINTS = 2
+"""The look-ahead's checks: the deck predicted at ``look_ahead k / HORIZON_POINTS``, k = 1 ... (a second-order prediction
+can peak inside the horizon: two points miss at most |l''| look_ahead^2 / 32 of a leg's peak)."""
 
 RATE_STEP = 1e-3
 """[s] the deck's extrapolation for the legs' rates (a difference) under the velocity limit."""
@@ -127,7 +134,8 @@ def start_values(params: StewartParameters, configuration: str | None = None) ->
 
 @dataclass(frozen=True)
 class Deck:
-    """The measured deck at a sample: pose (p_B, R_B), twist (v_B, w_B world), rotation vector of q_B, the set reference r."""
+    """The measured deck at a sample: pose (p_B, R_B), twist (v_B, w_B world), rotation vector of q_B, the set reference r,
+    acceleration (a_B, alpha_B world; zero: the deck's prediction from its twist alone)."""
 
     p: np.ndarray
     R: np.ndarray
@@ -136,12 +144,25 @@ class Deck:
     w: np.ndarray
     phi: np.ndarray
     r: np.ndarray
+    a: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    alpha: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
-def deck(base_p: np.ndarray, base_q: np.ndarray, base_v: np.ndarray, base_omega: np.ndarray, ref_p: np.ndarray) -> Deck:
-    """The deck from the validated inputs (``base_q`` unit, ``base_omega`` in the base frame)."""
+def deck(
+    base_p: np.ndarray,
+    base_q: np.ndarray,
+    base_v: np.ndarray,
+    base_omega: np.ndarray,
+    ref_p: np.ndarray,
+    base_a: np.ndarray | None = None,
+    base_omega_dot: np.ndarray | None = None,
+) -> Deck:
+    """The deck from the validated inputs (``base_q`` unit, ``base_omega`` and ``base_omega_dot`` in the base frame; no
+    acceleration given: zero)."""
     R = kin.quat_to_rot(base_q)
-    return Deck(base_p, R, base_q, base_v, R @ base_omega, rotation_vector(base_q), ref_p)
+    a = np.zeros(3) if base_a is None else base_a
+    alpha = np.zeros(3) if base_omega_dot is None else R @ base_omega_dot
+    return Deck(base_p, R, base_q, base_v, R @ base_omega, rotation_vector(base_q), ref_p, a, alpha)
 
 
 def rotation_vector(q: np.ndarray) -> np.ndarray:
@@ -169,10 +190,22 @@ def _legs(params: StewartParameters, d: Deck, p: np.ndarray, R: np.ndarray) -> t
     return length, L / length[:, None], a_T, a_B
 
 
-def deck_ahead(d: Deck, tau: float) -> Deck:
-    """The deck extrapolated ``tau`` seconds on at its present twist: ``p_B + tau v_B``, ``exp(tau w_B) q_B``."""
-    q = kin.quat_multiply(_exp(d.w, tau), d.q)
-    return Deck(d.p + tau * d.v, kin.quat_to_rot(q), q, d.v, d.w, rotation_vector(q), d.r)
+def deck_ahead(d: Deck, tau: float, keep: float = 0.0) -> Deck:
+    """The deck extrapolated ``tau`` seconds on from its present twist and ``keep`` times its acceleration (0: the twist
+    alone): ``p_B + tau v_B + keep tau^2 a_B / 2``, ``exp(tau w_B + keep tau^2 alpha_B / 2) q_B``."""
+    theta = tau * d.w + 0.5 * tau * tau * (keep * d.alpha)
+    q = kin.quat_multiply(_exp(theta, 1.0), d.q)
+    return Deck(d.p + tau * d.v + 0.5 * tau * tau * (keep * d.a), kin.quat_to_rot(q), q, d.v, d.w, rotation_vector(q), d.r)
+
+
+def horizon(g: GovernorParameters, d: Deck, s: tuple[float, float]) -> list[Deck]:
+    """The decks the pose at the fractions ``s`` is checked on over the look-ahead: at ``look_ahead k / HORIZON_POINTS``,
+    extrapolated with the deck's acceleration times ``1 - max(s)``. From the set reference the prediction is second order
+    (a short wave turns within the horizon, where the twist alone runs on straight); the further the reference rides, the
+    more of the straight-line prediction it keeps, the lead a large ride needs (the top lags a reference moving with the
+    deck); at a whole ride (either fraction 1) the twist alone."""
+    keep = 1.0 - max(s)
+    return [deck_ahead(d, g.look_ahead * (k + 1) / HORIZON_POINTS, keep) for k in range(HORIZON_POINTS)]
 
 
 def governed_pose(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -199,8 +232,8 @@ def _lengths_in_range(length: np.ndarray, g: GovernorParameters) -> bool:
 
 
 def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> bool:
-    """Whether the pose at the fractions ``s`` keeps every leg in range less the margin, now and on the deck extrapolated
-    ``look_ahead`` on (same fractions), cond_1(J_T) below ``cond_limit`` and, with a velocity limit, the legs' rates (a
+    """Whether the pose at the fractions ``s`` keeps every leg in range less the margin, now and on the decks of
+    :func:`horizon` (same fractions), cond_1(J_T) below ``cond_limit`` and, with a velocity limit, the legs' rates (a
     difference over :data:`RATE_STEP` of the extrapolated deck) below it. False where the pose is undefined."""
     try:
         p, q = governed_pose(params, g, d, s)
@@ -212,10 +245,10 @@ def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tup
         if not (math.isfinite(cond) and cond <= g.cond_limit):
             return False
         if g.look_ahead > 0.0:
-            ahead = deck_ahead(d, g.look_ahead)
-            p, q = governed_pose(params, g, ahead, s)
-            if not _lengths_in_range(_legs(params, ahead, p, kin.quat_to_rot(q))[0], g):
-                return False
+            for ahead in horizon(g, d, s):
+                p, q = governed_pose(params, g, ahead, s)
+                if not _lengths_in_range(_legs(params, ahead, p, kin.quat_to_rot(q))[0], g):
+                    return False
         if g.velocity_limit > 0.0:
             soon = deck_ahead(d, RATE_STEP)
             p, q = governed_pose(params, g, soon, s)

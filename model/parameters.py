@@ -194,7 +194,9 @@ class WorkspaceManagement(_Frozen):
 
     enabled: bool = Field(True, description="the governor is on")
     margin: float = Field(0.003, ge=0, description="[m] kept from each end of the usable leg range")
-    look_ahead: float = Field(0.2, ge=0, description="[s] horizon of the leg-length prediction from the deck's twist")
+    look_ahead: float = Field(
+        0.2, ge=0, description="[s] horizon of the leg-length prediction from the deck's twist and acceleration (fmu/CONTROLLER.md, step 0)"
+    )
     rate: float = Field(4.0, gt=0, description="[1/s] largest rate of a riding fraction while it rises (the reference rides more)")
     release_rate: float = Field(
         0.5,

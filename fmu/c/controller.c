@@ -157,6 +157,8 @@ static void governed_reference(const ControllerParams *p, const ControllerState 
     memcpy(deck.q, q_B, sizeof deck.q);
     quat_to_rot(q_B, deck.R);
     mat_vec(deck.R, in->base_omega, deck.w);
+    memcpy(deck.a, in->base_a, sizeof deck.a);
+    mat_vec(deck.R, in->base_omega_dot, deck.alpha);
     workspace_govern(&p->ws, p->anchor_top, p->anchor_base, p->T, &deck, &state->ws, &sample->ws);
 }
 

@@ -9,6 +9,8 @@
 
 #define N WORKSPACE_LEGS
 
+static const double still[3] = {0.0, 0.0, 0.0}; /* no acceleration: the deck extrapolated at its twist alone */
+
 /* The governor's trigonometry: the FMU's own (portable_math.c), the same bits on every platform. */
 static double ws_sin(double x) { return portable_sin(x); }
 static double ws_cos(double x) { return portable_cos(x); }
@@ -49,21 +51,24 @@ typedef struct {
     const double (*anchor_base)[3];
     const double *r; /* the set reference */
     double lever;    /* [m] the anchors' lever: J_T's rotation columns over it are dimensionless */
-    DeckPose now, ahead, soon; /* the deck now, look_ahead on, RATE_STEP on */
+    const WorkspaceDeck *deck; /* the measured deck */
+    DeckPose now, soon;        /* the deck now and RATE_STEP on */
 } Governor;
 
-/* The deck extrapolated tau on at its present twist: p_B + tau v_B, exp(tau w_B) q_B (fmu/workspace.py, deck_ahead). */
-static void deck_pose(const Governor *g, const double p[3], const double q[4], const double v[3], const double w[3], double tau,
-                      DeckPose *out) {
-    double dq[4];
+/* The deck extrapolated tau on from its present twist and acceleration (a, alpha world; zero for the twist alone):
+ * p_B + tau v_B + tau^2 a_B / 2, exp(tau w_B + tau^2 alpha_B / 2) q_B (fmu/workspace.py, deck_ahead). */
+static void deck_pose(const Governor *g, const double p[3], const double q[4], const double v[3], const double w[3], const double a[3],
+                      const double alpha[3], double tau, DeckPose *out) {
+    double dq[4], theta[3];
     int i, k;
-    fraction_of_rotation(w, tau, dq);
+    for (k = 0; k < 3; k++) theta[k] = tau * w[k] + 0.5 * tau * tau * alpha[k];
+    fraction_of_rotation(theta, 1.0, dq);
     out->q[0] = dq[0] * q[0] - dq[1] * q[1] - dq[2] * q[2] - dq[3] * q[3];
     out->q[1] = dq[0] * q[1] + dq[1] * q[0] + dq[2] * q[3] - dq[3] * q[2];
     out->q[2] = dq[0] * q[2] - dq[1] * q[3] + dq[2] * q[0] + dq[3] * q[1];
     out->q[3] = dq[0] * q[3] + dq[1] * q[2] - dq[2] * q[1] + dq[3] * q[0];
     for (k = 0; k < 3; k++) {
-        out->p[k] = p[k] + tau * v[k];
+        out->p[k] = p[k] + tau * v[k] + 0.5 * tau * tau * a[k];
         out->v[k] = v[k];
         out->w[k] = w[k];
     }
@@ -167,9 +172,20 @@ static int admissible(const Governor *g, const double s[2]) {
         if (!(isfinite(cond) && cond <= ws->cond_limit)) return 0;
     }
     if (ws->look_ahead > 0.0) {
-        if (!governed_pose(g, &g->ahead, s, p, q, R)) return 0;
-        legs_at(g, &g->ahead, p, &R[0][0], later, n, a_T);
-        if (!lengths_in_range(ws, later)) return 0;
+        const double keep = 1.0 - (s[0] > s[1] ? s[0] : s[1]);
+        double a[3], alpha[3];
+        DeckPose ahead;
+        int j;
+        for (k = 0; k < 3; k++) {
+            a[k] = keep * g->deck->a[k];
+            alpha[k] = keep * g->deck->alpha[k];
+        }
+        for (j = 0; j < WORKSPACE_HORIZON_POINTS; j++) {
+            deck_pose(g, g->deck->p, g->deck->q, g->deck->v, g->deck->w, a, alpha, ws->look_ahead * (j + 1) / WORKSPACE_HORIZON_POINTS, &ahead);
+            if (!governed_pose(g, &ahead, s, p, q, R)) return 0;
+            legs_at(g, &ahead, p, &R[0][0], later, n, a_T);
+            if (!lengths_in_range(ws, later)) return 0;
+        }
     }
     if (ws->velocity_limit > 0.0) {
         if (!governed_pose(g, &g->soon, s, p, q, R)) return 0;
@@ -331,9 +347,9 @@ void workspace_govern(const WorkspaceParams *ws, const double anchor_top[N][3], 
     g.anchor_base = anchor_base;
     g.r = deck->r;
     g.lever = controller_anchor_lever(anchor_top, anchor_base);
-    deck_pose(&g, deck->p, deck->q, deck->v, deck->w, 0.0, &g.now);
-    if (ws->look_ahead > 0.0) deck_pose(&g, deck->p, deck->q, deck->v, deck->w, ws->look_ahead, &g.ahead);
-    deck_pose(&g, deck->p, deck->q, deck->v, deck->w, WORKSPACE_RATE_STEP, &g.soon);
+    deck_pose(&g, deck->p, deck->q, deck->v, deck->w, still, still, 0.0, &g.now);
+    g.deck = deck;
+    deck_pose(&g, deck->p, deck->q, deck->v, deck->w, still, still, WORKSPACE_RATE_STEP, &g.soon);
     search_target(&g, state->s, out->target);
     for (k = 0; k < 2; k++) limit_step(ws, T, state->s[k], state->rate[k], out->target[k], &out->next.s[k], &out->next.rate[k]);
     if (!governed_pose(&g, &g.now, out->next.s, out->ref_p, out->ref_q, R)) { /* the legs' directions do not span space */

@@ -4,7 +4,8 @@
  * From the measured deck (pose and twist) and the set reference, two riding fractions s = (s_t, s_r) move the reference
  * pose from the set one (s = 0) toward riding with the deck (s = 1): q = exp(s_r log q_B), p = r + s_t (p*(q) - r), p*(q)
  * the position that keeps the legs nearest mid-range (least squares) at attitude q.
- * The target fractions are the smallest that keep every leg in its usable range less the margin (now and look_ahead on),
+ * The target fractions are the smallest that keep every leg in its usable range less the margin (now and over the look-ahead,
+ * the deck predicted from its twist and, times 1 - max(s), its acceleration),
  * below the velocity limit and cond_1(J_T) below cond_limit, searched in the priority's order by a scan and a bisection; the fractions
  * follow them through a rate- and acceleration-limited filter. The Python twin is fmu/workspace.py.
  */
@@ -19,6 +20,7 @@
 #define WORKSPACE_SCAN_STEPS 32
 #define WORKSPACE_BISECTION_STEPS 14
 #define WORKSPACE_GAUSS_NEWTON_STEPS 4
+#define WORKSPACE_HORIZON_POINTS 2 /* the deck's prediction checked at look_ahead k / 2, k = 1, 2 */
 #define WORKSPACE_RATE_STEP 1e-3 /* [s] the deck's extrapolation for the legs' rates under the velocity limit */
 
 typedef struct {
@@ -51,6 +53,8 @@ typedef struct {
     double R[3][3]; /* R_B */
     double v[3];    /* [m/s] base.v, world */
     double w[3];    /* [rad/s] R_B base.omega, world */
+    double a[3];    /* [m/s^2] base.a, world */
+    double alpha[3]; /* [rad/s^2] R_B base.omega_dot, world */
     double r[3];    /* [m] ref.p, the set reference */
 } WorkspaceDeck;
 
