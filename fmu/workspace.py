@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fmu.workspace_parameters import PRIORITIES, GovernorParameters, start_values
 from model import kinematics as kin
 from model.parameters import StewartParameters
 from model.scale import anchor_lever
@@ -40,6 +41,7 @@ __all__ = [
     "PRIORITIES",
     "RATE_STEP",
     "SCAN_STEPS",
+    "STEADY_SLACK",
     "GovernorParameters",
     "GovernorResult",
     "admissible",
@@ -51,10 +53,8 @@ __all__ = [
     "reference_twist",
     "search_target",
     "start_values",
+    "steady",
 ]
-
-PRIORITIES: tuple[str, ...] = ("translation", "rotation")
-"""``WorkspaceManagement.priority`` by its FMU code ``ws.priority`` = 0, 1: what rides with the deck first."""
 
 SCAN_STEPS = 32
 """Steps per unit fraction of the target search's walk (admissible gaps or sets narrower than 1/32 may be passed over)."""
@@ -71,65 +71,6 @@ can peak inside the horizon: two points miss at most |l''| look_ahead^2 / 32 of 
 
 RATE_STEP = 1e-3
 """[s] the deck's extrapolation for the legs' rates (a difference) under the velocity limit."""
-
-
-@dataclass(frozen=True)
-class GovernorParameters:
-    """The FMU's ``ws.*`` parameters: on/off, priority code, usable leg range [m], margin [m], look-ahead [s],
-    the fractions' rate limits rising and falling [1/s] and acceleration limit [1/s^2], the condition limit and the leg velocity
-    limit [m/s] (0 = none)."""
-
-    enabled: bool
-    priority: int
-    length_min: np.ndarray
-    length_max: np.ndarray
-    margin: float
-    look_ahead: float
-    rate: float
-    release_rate: float
-    acceleration: float
-    cond_limit: float
-    velocity_limit: float
-
-    @classmethod
-    def from_fmu(cls, values: dict[str, float | bool | int]) -> GovernorParameters:
-        """From FMU names (:func:`start_values`' keys)."""
-        return cls(
-            enabled=bool(values["ws.enabled"]),
-            priority=int(values["ws.priority"]),
-            length_min=np.array([float(values[f"ws.length_min[{i + 1}]"]) for i in range(6)]),
-            length_max=np.array([float(values[f"ws.length_max[{i + 1}]"]) for i in range(6)]),
-            margin=float(values["ws.margin"]),
-            look_ahead=float(values["ws.look_ahead"]),
-            rate=float(values["ws.rate"]),
-            release_rate=float(values["ws.release_rate"]),
-            acceleration=float(values["ws.acceleration"]),
-            cond_limit=float(values["ws.cond_limit"]),
-            velocity_limit=float(values["ws.velocity_limit"]),
-        )
-
-
-def start_values(params: StewartParameters, configuration: str | None = None) -> dict[str, float | bool | int]:
-    """The governor's FMU parameters for ``configuration`` (default ``params.controller.configuration``): the usable range is
-    the home leg length +- ``legs.stroke``, the velocity limit ``legs.velocity_limit`` (0 when there is none)."""
-    name = params.controller.configuration if configuration is None else configuration
-    ws = params.controller.configurations[name].workspace
-    l0, stroke = params.home_leg_lengths, params.legs.stroke
-    values: dict[str, float | bool | int] = {"ws.enabled": ws.enabled, "ws.priority": PRIORITIES.index(ws.priority)}
-    values.update({f"ws.length_min[{i + 1}]": float(l0[i] - stroke) for i in range(6)})
-    values.update({f"ws.length_max[{i + 1}]": float(l0[i] + stroke) for i in range(6)})
-    values.update(
-        {
-            "ws.margin": ws.margin,
-            "ws.look_ahead": ws.look_ahead,
-            "ws.rate": ws.rate,
-            "ws.release_rate": ws.release_rate,
-            "ws.acceleration": ws.acceleration,
-            "ws.cond_limit": ws.cond_limit,
-            "ws.velocity_limit": 0.0 if params.legs.velocity_limit is None else params.legs.velocity_limit,
-        }
-    )
-    return values
 
 
 @dataclass(frozen=True)
@@ -208,6 +149,29 @@ def horizon(g: GovernorParameters, d: Deck, s: tuple[float, float]) -> list[Deck
     return [deck_ahead(d, g.look_ahead * (k + 1) / HORIZON_POINTS, keep) for k in range(HORIZON_POINTS)]
 
 
+STEADY_SLACK = 1e-6
+"""[m] kept beyond the margin by :func:`steady`'s bound, for the round-off of the lengths it bounds."""
+
+
+def steady(params: StewartParameters, g: GovernorParameters, d: Deck) -> bool:
+    """Whether the legs at the set reference stay inside the range less the margin (and :data:`STEADY_SLACK`) on every deck
+    of :func:`horizon` at ``s = 0``, by a bound that needs no prediction: within ``t <= look_ahead`` the predicted deck moves
+    its anchor ``B_i`` by at most ``|t v + t^2 a / 2| + |t w + t^2 alpha / 2| |B_i|`` (a chord is no longer than its arc), at
+    most ``tau |v| + tau^2 |a| / 2 + (tau |w| + tau^2 |alpha| / 2) |B_i|``, and a leg's length changes by at most as much as
+    its anchor moves (the set reference's pose does not depend on the deck). Where it holds, :func:`admissible` at ``s = 0``
+    skips the prediction with the same answer."""
+    tau = g.look_ahead
+    move = tau * _norm(d.v) + 0.5 * tau * tau * _norm(d.a)
+    turn = tau * _norm(d.w) + 0.5 * tau * tau * _norm(d.alpha)
+    length = _legs(params, d, d.r, np.eye(3))[0]
+    reach = move + turn * np.sqrt(np.sum(params.base_anchors * params.base_anchors, axis=1)) + STEADY_SLACK
+    return bool(np.all((length - reach >= g.length_min + g.margin) & (length + reach <= g.length_max - g.margin)))
+
+
+def _norm(v: np.ndarray) -> float:
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
 def governed_pose(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """The reference pose at the fractions ``s = (s_t, s_r)``: ``q = exp(s_r log q_B)``; at ``s_t = 0`` the set position ``r``,
     else the least-squares position (:data:`GAUSS_NEWTON_STEPS` Gauss-Newton steps from ``r``) whose leg lengths are nearest
@@ -244,7 +208,7 @@ def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tup
         cond = float(np.linalg.norm(J, 1) * np.linalg.norm(np.linalg.inv(J), 1))
         if not (math.isfinite(cond) and cond <= g.cond_limit):
             return False
-        if g.look_ahead > 0.0:
+        if g.look_ahead > 0.0 and not (s == (0.0, 0.0) and steady(params, g, d)):
             for ahead in horizon(g, d, s):
                 p, q = governed_pose(params, g, ahead, s)
                 if not _lengths_in_range(_legs(params, ahead, p, kin.quat_to_rot(q))[0], g):

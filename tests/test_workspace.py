@@ -1,6 +1,7 @@
 """The workspace governor (fmu/workspace.py, fmu/c/workspace.c): its projection against a brute-force search, the limiter's
-rate and acceleration bounds, no engagement where the stroke suffices (bit-equal FMU outputs with it on and off), and the
-FMU and the reference agreeing while it governs."""
+rate and acceleration bounds, its prediction on a short wave and the bound that lets it skip the prediction, no engagement
+where the stroke suffices (bit-equal FMU outputs with it on and off), and the FMU and the reference agreeing while it
+governs."""
 
 from __future__ import annotations
 
@@ -19,10 +20,12 @@ from fmu.workspace import (
     GovernorParameters,
     admissible,
     governed_pose,
+    horizon,
     limit_step,
     rotation_vector,
     search_target,
     start_values,
+    steady,
 )
 from model import kinematics as kin
 from model.base_motion import PaperWaves
@@ -40,8 +43,11 @@ def _waves(scale: float, translation: bool = True) -> PaperWaves:
     return PaperWaves(translation_amplitude=(0.0, 0.0, heave), rotation_amplitude=(0.125 * scale, 0.25 * scale, 0.1 * scale))
 
 
-def _deck(b, r: np.ndarray = HOME) -> Deck:
-    return Deck(b.p, b.R, b.q, b.v, b.omega, rotation_vector(b.q), r)
+def _deck(b, r: np.ndarray = HOME, accelerated: bool = True) -> Deck:
+    """The governor's deck at the base state ``b`` (with its acceleration, or not: the straight-line prediction)."""
+    if not accelerated:
+        return Deck(b.p, b.R, b.q, b.v, b.omega, rotation_vector(b.q), r)
+    return Deck(b.p, b.R, b.q, b.v, b.omega, rotation_vector(b.q), r, b.a, b.alpha)
 
 
 def _inputs(b, top_p: np.ndarray, top_q: np.ndarray, ref_p: np.ndarray = HOME) -> ControllerInputs:
@@ -95,6 +101,55 @@ def test_projection_is_the_least_riding_admissible_pose(scale):
     assert governed > 10
     if scale <= 1.5:
         assert rode_rotation == 0  # the translation alone covers 1.5x
+
+
+def _heave_waves() -> PaperWaves:
+    """Eq. (25) plus a 1 s, 5 mm heave (5 sigma_p): the legs at 95 % of the stroke, past the margin by 0.1 mm only."""
+    return PaperWaves(tones=((2, 0.005, 5.0),))
+
+
+def test_a_short_wave_is_not_taken_for_a_large_one():
+    """Eq. (25) plus a 1 s heave, two periods of the heave around each of eq. (25)'s 16 largest leg excursions: the
+    second-order prediction (the deck's acceleration) rides at most half as far as the straight line from the twist alone,
+    which runs on past the heave's turning points; at a whole ride both predictions are the straight line's."""
+    motion = _heave_waves()
+    t = np.arange(0.0, 50.0, 0.05)
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    excursion = [float(np.max(np.abs(kin.leg_lengths(PARAMS, HOME, level, b.p, b.q) - PARAMS.home_leg_lengths))) for b in map(motion, t)]
+    peaks = t[np.argsort(excursion)[-16:]]
+    second = straight = 0.0
+    for t0 in peaks:
+        for tk in t0 + np.arange(-1.0, 1.0, 0.02):
+            b = motion(float(tk))
+            second = max(second, search_target(PARAMS, GOVERNOR, _deck(b))[0])
+            straight = max(straight, search_target(PARAMS, GOVERNOR, _deck(b, accelerated=False))[0])
+    assert straight > 0.0
+    assert second <= 0.5 * straight, (second, straight)
+    b = motion(float(peaks[-1]))
+    for whole in [(1.0, 0.0), (1.0, 0.3)]:
+        for ahead, line in zip(horizon(GOVERNOR, _deck(b), whole), horizon(GOVERNOR, _deck(b, accelerated=False), whole), strict=True):
+            assert np.array_equal(ahead.p, line.p) and np.array_equal(ahead.q, line.q)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1.5, 2.0])
+def test_steady_bound_holds(scale):
+    """Wherever :func:`steady` says the set reference's legs stay inside over the look-ahead (and admissible() therefore skips
+    the prediction at s = 0), the legs computed independently (kinematics.leg_lengths) on every predicted deck are inside
+    the range less the margin: the bound is safe; and it is not empty: on the main job's deck it holds most of the time."""
+    amplitudes = {"translation_amplitude": (0.0, 0.0, 0.005 * scale), "rotation_amplitude": (0.125 * scale, 0.25 * scale, 0.1 * scale)}
+    motion = PaperWaves(**amplitudes, tones=((2, 0.005, 5.0),))
+    held = 0
+    times = np.arange(0.0, 50.0, 0.1)
+    for t in times:
+        d = _deck(motion(float(t)))
+        if not steady(PARAMS, GOVERNOR, d):
+            continue
+        held += 1
+        for ahead in horizon(GOVERNOR, d, (0.0, 0.0)):
+            length = kin.leg_lengths(PARAMS, HOME, [1.0, 0.0, 0.0, 0.0], ahead.p, ahead.q)
+            assert np.all(length >= GOVERNOR.length_min + GOVERNOR.margin) and np.all(length <= GOVERNOR.length_max - GOVERNOR.margin)
+    if scale == 1.0:
+        assert held > 0.5 * len(times)
 
 
 def test_rotation_priority_rides_the_attitude_first():

@@ -6,6 +6,7 @@
 #include "controller.h"
 #include "linear_solve.h"
 #include "portable_math.h"
+#include "workspace_limiter.h"
 
 #define N WORKSPACE_LEGS
 
@@ -53,6 +54,7 @@ typedef struct {
     double lever;    /* [m] the anchors' lever: J_T's rotation columns over it are dimensionless */
     const WorkspaceDeck *deck; /* the measured deck */
     DeckPose now, soon;        /* the deck now and RATE_STEP on */
+    int steady;                /* the set reference's legs inside the range less the margin over the whole look-ahead */
 } Governor;
 
 /* The deck extrapolated tau on from its present twist and acceleration (a, alpha world; zero for the twist alone):
@@ -171,7 +173,7 @@ static int admissible(const Governor *g, const double s[2]) {
         const double cond = linear_solve_condition_1(J);
         if (!(isfinite(cond) && cond <= ws->cond_limit)) return 0;
     }
-    if (ws->look_ahead > 0.0) {
+    if (ws->look_ahead > 0.0 && !(g->steady && s[0] == 0.0 && s[1] == 0.0)) {
         const double keep = 1.0 - (s[0] > s[1] ? s[0] : s[1]);
         double a[3], alpha[3];
         DeckPose ahead;
@@ -193,6 +195,29 @@ static int admissible(const Governor *g, const double s[2]) {
         for (i = 0; i < N; i++) {
             if (!(fabs((later[i] - length[i]) / WORKSPACE_RATE_STEP) <= ws->velocity_limit)) return 0;
         }
+    }
+    return 1;
+}
+
+static double norm3(const double v[3]) { return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]); }
+
+/* Whether the legs at the set reference stay inside the range less the margin (and a micrometre for round-off) on every
+ * deck of the look-ahead, by a bound that needs no prediction (fmu/workspace.py, steady): within t <= tau the predicted deck
+ * moves its anchor B_i by at most |t v + t^2 a / 2| + |t w + t^2 alpha / 2| |B_i| <= tau |v| + tau^2 |a| / 2 + (tau |w| +
+ * tau^2 |alpha| / 2) |B_i| (a chord is no longer than its arc), and a leg's length changes by at most as much as its anchor
+ * moves; the set reference's pose does not depend on the deck. Then admissible() needs no prediction at s = 0. */
+static int set_reference_steady(const Governor *g) {
+    const WorkspaceParams *ws = g->ws;
+    const double tau = ws->look_ahead, slack = 1e-6, zero[2] = {0.0, 0.0};
+    const double move = tau * norm3(g->deck->v) + 0.5 * tau * tau * norm3(g->deck->a);
+    const double turn = tau * norm3(g->deck->w) + 0.5 * tau * tau * norm3(g->deck->alpha);
+    double p[3], q[4], R[3][3], length[N], n[N][3], a_T[N][3];
+    int i;
+    if (!governed_pose(g, &g->now, zero, p, q, R)) return 0;
+    legs_at(g, &g->now, p, &R[0][0], length, n, a_T);
+    for (i = 0; i < N; i++) {
+        const double reach = move + turn * norm3(g->anchor_base[i]) + slack;
+        if (!(length[i] - reach >= ws->length_min[i] + ws->margin && length[i] + reach <= ws->length_max[i] - ws->margin)) return 0;
     }
     return 1;
 }
@@ -281,34 +306,6 @@ static void search_target(const Governor *g, const double current[2], double tar
     pair(priority, 1.0, y >= 0.0 ? y : 1.0, target);
 }
 
-/* One sample of the second-order limiter (fmu/workspace.py, limit_step): the rate that can still stop at the target in whole
- * samples under the acceleration limit, at most the rate limit (rate rising, release_rate falling) and the whole distance in
- * one step. */
-static void limit_step(const WorkspaceParams *ws, double T, double s, double rate, double target, double *s_out, double *rate_out) {
-    const double d = target - s, a_T = ws->acceleration * T, dist = fabs(d);
-    const double limit = d > 0.0 ? ws->rate : ws->release_rate;
-    double stopping, wanted, change, next;
-    /* the landing step within both limits, its own rate kept: the next sample's stop is then an acceleration the limit
-     * allows too (a rate reset to zero here let the next step change the fraction's rate by up to 1.6 a T) */
-    if (dist <= (a_T < limit ? a_T : limit) * T && fabs(d / T - rate) <= a_T) {
-        *s_out = target;
-        *rate_out = d / T;
-        return;
-    }
-    stopping = a_T * (sqrt(0.25 + 2.0 * dist / (a_T * T)) - 0.5);
-    wanted = limit < stopping ? limit : stopping;
-    if (dist / T < wanted) wanted = dist / T;
-    wanted = copysign(wanted, d);
-    change = wanted - rate;
-    if (change > a_T) change = a_T;
-    if (change < -a_T) change = -a_T;
-    next = s + (rate + change) * T;
-    if (next < 0.0) next = 0.0;
-    if (next > 1.0) next = 1.0;
-    *s_out = next;
-    *rate_out = (next - s) / T;
-}
-
 /* The governed reference's twist: a difference over WORKSPACE_RATE_STEP of the pose on the deck extrapolated at its twist with
  * the fractions moving at their rates (fmu/workspace.py, reference_twist); zero at s = 0 at rest, and where undefined. */
 static void reference_twist(const Governor *g, const WorkspaceState *st, WorkspaceResult *out) {
@@ -349,13 +346,17 @@ void workspace_govern(const WorkspaceParams *ws, const double anchor_top[N][3], 
     g.lever = controller_anchor_lever(anchor_top, anchor_base);
     deck_pose(&g, deck->p, deck->q, deck->v, deck->w, still, still, 0.0, &g.now);
     g.deck = deck;
-    deck_pose(&g, deck->p, deck->q, deck->v, deck->w, still, still, WORKSPACE_RATE_STEP, &g.soon);
+    /* the deck RATE_STEP on: for the velocity limit, and for the reference's twist where it rides or moves */
+    if (ws->velocity_limit > 0.0) deck_pose(&g, deck->p, deck->q, deck->v, deck->w, still, still, WORKSPACE_RATE_STEP, &g.soon);
+    g.steady = ws->look_ahead > 0.0 && state->s[0] == 0.0 && state->s[1] == 0.0 && set_reference_steady(&g);
     search_target(&g, state->s, out->target);
-    for (k = 0; k < 2; k++) limit_step(ws, T, state->s[k], state->rate[k], out->target[k], &out->next.s[k], &out->next.rate[k]);
+    for (k = 0; k < 2; k++) workspace_limit_step(ws, T, state->s[k], state->rate[k], out->target[k], &out->next.s[k], &out->next.rate[k]);
     if (!governed_pose(&g, &g.now, out->next.s, out->ref_p, out->ref_q, R)) { /* the legs' directions do not span space */
         for (k = 0; k < 3; k++) out->ref_p[k] = deck->r[k];
         return;
     }
+    if (!(ws->velocity_limit > 0.0) && !(out->next.s[0] == 0.0 && out->next.s[1] == 0.0 && out->next.rate[0] == 0.0 && out->next.rate[1] == 0.0))
+        deck_pose(&g, deck->p, deck->q, deck->v, deck->w, still, still, WORKSPACE_RATE_STEP, &g.soon);
     reference_twist(&g, &out->next, out);
 }
 
