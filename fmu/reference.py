@@ -215,14 +215,8 @@ class ReferenceController:
         x = validated_inputs(inputs)
         p, q, v, omega = x["top_p"], x["top_q"], x["top_v"], x["top_omega"]
         p_B, q_B = x["base_p"], x["base_q"]
-        governed = govern(
-            self.params,
-            self.workspace,
-            self.T,
-            deck(p_B, q_B, self.deck_velocity(x), x["base_omega"], x["ref_p"], x["base_a"], x["base_omega_dot"]),
-            self.ws_s,
-            self.ws_rate,
-        )  # step 0, on step 7a's deck velocity (the look-ahead does not extrapolate the velocity's noise)
+        d = deck(p_B, q_B, self.deck_velocity(x), x["base_omega"], x["ref_p"], x["base_a"], x["base_omega_dot"])
+        governed = govern(self.params, self.workspace, self.T, d, self.ws_s, self.ws_rate)  # step 0, on step 7a's deck velocity
         r = governed.ref_p
         e = r - p  # step 2
         x_a = np.concatenate([p - r, v - governed.ref_v, self.state])  # step 3 (the reference's velocity 0 unless governed)
