@@ -42,6 +42,7 @@ EXPECTED_CHANGES = {
     "waves_x2": {"base_motion.translation_amplitude_mm": [0.0, 0.0, 10.0], "base_motion.rotation_amplitude_rad": [0.25, 0.5, 0.2]},
     "rotation_only_x2": {"base_motion.translation_amplitude_mm": [0.0, 0.0, 0.0], "base_motion.rotation_amplitude_rad": [0.25, 0.5, 0.2]},
     "irregular_sea_x1p6": {"base_motion.*": None, "metrics.settling_time": 40.0},
+    "heave_1s": {"base_motion.tones": None},
 }
 LEG_MASS_DEFAULTS = {"cylinder_mass": LegParameters().cylinder_mass, "piston_mass": LegParameters().piston_mass}
 
@@ -89,6 +90,8 @@ def test_scenario_is_the_main_job_with_one_change(path: Path) -> None:
             assert any(k.startswith(key[:-1]) for k in changes), f"{key} must differ from the main job"
             continue
         assert key in changes, f"{key} must differ from the main job"
+        if value is None:  # a structured field (a list): that it differs is the check
+            continue
         if key.startswith("plant.parameters.legs.") and key.endswith("_mass"):
             value = value * LEG_MASS_DEFAULTS[key.rsplit(".", 1)[1]]  # a factor of model/parameters.py's default
         assert changes[key][1] == pytest.approx(value, rel=1e-12)

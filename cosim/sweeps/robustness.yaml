@@ -14,7 +14,7 @@ description: "Main job and the robustness set (one change each), configuration m
 base: ../scenarios/paper_controlled_multibody.yaml
 metrics: [rotation_attenuation, translation_attenuation, leg_force, end_stop_hits, saturated_samples, samples, window, translation_error, rotation, governor]
 plot_metrics: [rotation_attenuation, translation_attenuation, leg_force.peak_whole_run_N, saturated_samples]
-worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 17}
+worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 18}
 axes:
   - cases:
       - {name: main, labels: {set: checked, varies: "main job (damping 2 N s/m, legs x1, +6.5 kg)"}}
@@ -34,3 +34,4 @@ axes:
       - {name: waves_x2, labels: {set: reported, varies: "eq. (25) x2 (workspace limit)"}, scenario: ../scenarios/robustness/waves_x2.yaml}
       - {name: rotation_only_x2, labels: {set: reported, varies: "eq. (25) rotation alone x2 (workspace limit)"}, scenario: ../scenarios/robustness/rotation_only_x2.yaml}
       - {name: irregular_sea_x1p6, labels: {set: reported, varies: "irregular sea x1.6, 119 % of the stroke"}, scenario: ../scenarios/robustness/irregular_sea_x1p6.yaml}
+      - {name: heave_1s, labels: {set: reported, varies: "eq. (25) plus a 1 s, 5 mm heave (95 % of the stroke)"}, scenario: ../scenarios/robustness/heave_1s.yaml}
