@@ -18,24 +18,26 @@ from collections.abc import Sequence
 
 import numpy as np
 
-__all__ = ["BLOCK_STEPS", "InputNoise", "perturbed"]
+__all__ = ["BLOCK_STEPS", "InputNoise", "perturbed", "rotation", "turned"]
 
 BLOCK_STEPS = 256
 """steps whose draws are made in one call of the generator."""
 
 
-def perturbed(q: np.ndarray, dphi: np.ndarray) -> list[float]:
-    """``q exp(dphi / 2)``, normalised: the scalar-first unit quaternion ``q`` turned by the body-frame small rotation ``dphi``.
-
-    The operations, in order, of ``dq = [cos(|dphi| / 2), sin(|dphi| / 2) / |dphi| dphi]`` (``|dphi|`` the 2-norm),
-    ``model.kinematics.quat_multiply(q, dq)`` and the division by its norm, on plain floats: numpy's 2-norm and dot
-    product of these short vectors add the squares and products left to right, as here (the test checks the bits)."""
-    d0, d1, d2 = dphi.tolist()
+def rotation(d0: float, d1: float, d2: float) -> tuple[float, float, float, float]:
+    """``dq = exp(dphi / 2) = [cos(|dphi| / 2), sin(|dphi| / 2) / |dphi| dphi]`` of the body-frame small rotation ``dphi``
+    (``|dphi|`` the 2-norm, its squares added left to right as numpy's 2-norm of a 3-vector adds them), in plain floats."""
     angle = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
     c = math.cos(angle / 2)
     k = math.sin(angle / 2) / angle if angle > 0 else 0.5
-    b1, b2, b3 = k * d0, k * d1, k * d2
-    a0, a1, a2, a3 = q.tolist()
+    return c, k * d0, k * d1, k * d2
+
+
+def turned(q: list[float], dq: tuple[float, float, float, float]) -> list[float]:
+    """``q dq`` normalised: ``model.kinematics.quat_multiply(q, dq)`` and the division by its norm, the operations in
+    numpy's order (its dot products of these short vectors add left to right, as here), on plain floats."""
+    c, b1, b2, b3 = dq
+    a0, a1, a2, a3 = q
     w = a0 * c - (a1 * b1 + a2 * b2 + a3 * b3)
     x = a0 * b1 + c * a1 + (a2 * b3 - a3 * b2)
     y = a0 * b2 + c * a2 + (a3 * b1 - a1 * b3)
@@ -44,33 +46,57 @@ def perturbed(q: np.ndarray, dphi: np.ndarray) -> list[float]:
     return [w / n, x / n, y / n, z / n]
 
 
+def perturbed(q: np.ndarray, dphi: np.ndarray) -> list[float]:
+    """``q exp(dphi / 2)``, normalised: the scalar-first unit quaternion ``q`` turned by the body-frame small rotation ``dphi``
+    (:func:`rotation`, then :func:`turned`; the test checks the bits against numpy's norm and quaternion product)."""
+    return turned(q.tolist(), rotation(*dphi.tolist()))
+
+
 class InputNoise:
     """The noise of the groups ``(part, sigma, rotation)`` of an inputs' vector, in draw order: ``part`` the group's slice
-    (3 numbers, or 4 for a quaternion), ``sigma`` its level (groups with 0 draw nothing), ``rotation`` True for a quaternion."""
+    (3 numbers, or 4 for a quaternion), ``sigma`` its level (groups with 0 draw nothing), ``rotation`` True for a quaternion.
+
+    A block's draws are arranged once for its steps: the vector groups' draws at their places in a row as wide as the
+    inputs' vector, -0.0 elsewhere (``x + -0.0`` is ``x`` for every ``x``, -0.0 and NaN included: one vector addition a
+    step, each noisy element's one IEEE addition as group by group), the quaternions' rotations ``dq`` computed for the
+    whole block (:func:`rotation`; the same operations on the same draws as step by step)."""
 
     def __init__(self, groups: Sequence[tuple[slice, float, bool]], rng: np.random.Generator) -> None:
         noisy = [(part, sigma, rotation) for part, sigma, rotation in groups if sigma > 0]
         self._sigmas = np.repeat([sigma for _, sigma, _ in noisy], 3)  # the draws' columns: 3 per noisy group, in order
-        # the vector groups' elements and their columns (one gather and add a step), the quaternions' one by one
-        self._add_at = np.array([i for part, _, rot in noisy if not rot for i in range(part.start, part.stop)], dtype=np.intp)
-        self._add_cols = np.array([3 * j + i for j, (_, _, rot) in enumerate(noisy) if not rot for i in range(3)], dtype=np.intp)
-        self._rotations = [(part, slice(3 * j, 3 * j + 3)) for j, (part, _, rot) in enumerate(noisy) if rot]
+        self._add_at = [i for part, _, rot in noisy if not rot for i in range(part.start, part.stop)]
+        self._add_cols = [3 * j + i for j, (_, _, rot) in enumerate(noisy) if not rot for i in range(3)]
+        self._width = max((part.stop for part, _, _ in groups), default=0)
+        self._rotations = [(part.start, 3 * j) for j, (part, _, rot) in enumerate(noisy) if rot]
         self._rng = rng
-        self._block = np.zeros((0, self._sigmas.size))
+        self._block = self._adds = np.zeros((0, self._sigmas.size))
+        self._turns: list[list[tuple[float, float, float, float]]] = []
         self._row = 0
         self.any = bool(self._sigmas.size)
         """True when some group is noisy."""
 
+    def _draw(self) -> None:
+        """The next block's draws, arranged for its steps."""
+        self._block = block = 0.0 + self._rng.standard_normal((BLOCK_STEPS, self._sigmas.size)) * self._sigmas
+        self._arrange(self._width)
+        self._turns = [[rotation(*d) for d in block[:, c : c + 3].tolist()] for _, c in self._rotations]
+        self._row = 0
+
+    def _arrange(self, width: int) -> None:
+        """The vector groups' draws of the block at their places in rows of ``width`` (the inputs' vector's length)."""
+        self._width = width
+        self._adds = np.full((len(self._block), width), -0.0)
+        self._adds[:, self._add_at] = self._block[:, self._add_cols]
+
     def apply(self, v: np.ndarray) -> np.ndarray:
         """A copy of the inputs' vector ``v`` with this step's noise."""
-        if self._row == len(self._block):
-            self._block = 0.0 + self._rng.standard_normal((BLOCK_STEPS, self._sigmas.size)) * self._sigmas
-            self._row = 0
-        draws = self._block[self._row]
-        self._row += 1
-        x = v.copy()
-        if self._add_at.size:
-            x[self._add_at] += draws[self._add_cols]  # elementwise: each element's one IEEE addition, as group by group
-        for part, cols in self._rotations:
-            x[part] = perturbed(x[part], draws[cols])
+        if self._row == len(self._adds):
+            self._draw()
+        if v.size != self._width:  # a longer vector than the groups (the reference after them): its rows widened
+            self._arrange(v.size)
+        row = self._row
+        self._row = row + 1
+        x = v + self._adds[row] if self._add_at else v.copy()
+        for (at, _), turns in zip(self._rotations, self._turns, strict=True):
+            x[at : at + 4] = turned(x[at : at + 4].tolist(), turns[row])
         return x

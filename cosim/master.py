@@ -185,6 +185,8 @@ class MeasurementChannel:
     def __call__(self, m: ControllerInputs) -> ControllerInputs:
         if self._passthrough:
             return m
+        if not self.delay_steps:  # noise only: the noise's copy is the only one needed
+            return self._noisy(m.vector())
         v = m.vector().copy()  # the caller's vector is overwritten next step (the master's buffer)
         if not self._buffer:
             self._buffer.extend([v] * (self.delay_steps + 1))

@@ -83,3 +83,17 @@ def test_no_noisy_group_draws_nothing_and_leaves_the_vector_unchanged() -> None:
     v = _states(np.random.default_rng(1), 1)[0]
     assert noise.apply(v).tobytes() == v.tobytes()
     assert rng.bit_generator.state == state  # nothing drawn
+
+
+def test_the_elements_without_noise_keep_their_bits_negative_zero_and_nan_included() -> None:
+    """The vector groups' draws are added as one row with -0.0 where nothing is drawn: ``x + -0.0`` must be ``x`` itself."""
+    parts = _layout()
+    noise = InputNoise([(p, s, rot) for p, s, (_, rot) in zip(parts, MONTE_CARLO, GROUPS, strict=True)], np.random.default_rng(1))
+    v = _states(np.random.default_rng(4), 1)[0]
+    quiet = [i for p, s in zip(parts, MONTE_CARLO, strict=True) if s == 0 for i in range(p.start, p.stop)]
+    quiet += list(range(parts[-1].stop, v.size))
+    v[quiet] = np.resize([-0.0, 0.0, np.nan, -np.inf, 5e-324, -1.5], len(quiet))
+    for _ in range(BLOCK_STEPS + 3):
+        got = noise.apply(v)
+        assert got[quiet].tobytes() == v[quiet].tobytes()
+        assert np.signbit(got[quiet]).tolist() == np.signbit(v[quiet]).tolist()
