@@ -9,10 +9,11 @@ controller FMU with the same interface drops in. FMI status codes above warning 
 from __future__ import annotations
 
 import ctypes
+import functools
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn, cast
 
 import numpy as np
 
@@ -84,6 +85,12 @@ class FMUController:
         self._in_view = np.ctypeslib.as_array(self._in_values)
         self._out_view = np.ctypeslib.as_array(self._out_values)
         self._command = np.full(Command.SIZE, np.nan)
+        self._out_whole = places == list(range(Command.SIZE))  # the FMU has every output: its array is the command
+        # the per-step calls, bound to the live instance by start() (:meth:`_unbind`: without one)
+        self._set_inputs: Callable[[], int]
+        self._get_outputs: Callable[[], int]
+        self._do_step: Callable[[float, float, int], int]
+        self._unbind()
 
     def _vrs(self, names: list[str]) -> ctypes.Array:
         return (ctypes.c_uint * len(names))(*[self._variables[n].valueReference for n in names])
@@ -119,15 +126,17 @@ class FMUController:
         self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
         self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
         # the per-step calls on the FMU's own functions (fmpy's loader found them), without fmpy's Python wrapper around
-        # each: the status is checked here (:meth:`_check`)
-        real = ctypes.CFUNCTYPE(
-            ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.POINTER(ctypes.c_double)
-        )
-        step = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
-        self._set_real = real(("fmi2SetReal", fmu.dll))
-        self._get_real = real(("fmi2GetReal", fmu.dll))
-        self._do_step = step(("fmi2DoStep", fmu.dll))
-        self._n_in, self._n_out = len(self._in_vr), len(self._out_vr)
+        # each, on function objects of their own (``dll[name]``: fmpy's, from ``dll.name``, keep their prototypes) with
+        # their arguments converted once: the instance, the value references, their count, the values' arrays (the
+        # status is checked here, :meth:`_check`)
+        dll, component = fmu.dll, ctypes.c_void_p(cast(int, fmu.component))  # an int at run time (a c_void_p restype)
+        set_real, get_real, do_step = dll["fmi2SetReal"], dll["fmi2GetReal"], dll["fmi2DoStep"]
+        for fn in (set_real, get_real, do_step):
+            fn.restype = ctypes.c_int
+        do_step.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+        self._set_inputs = functools.partial(set_real, component, self._in_vr, ctypes.c_size_t(len(self._in_vr)), self._in_values)
+        self._get_outputs = functools.partial(get_real, component, self._out_vr, ctypes.c_size_t(len(self._out_vr)), self._out_values)
+        self._do_step = functools.partial(do_step, component)
 
     def _set_parameter(self, fmu: FMU2Slave, name: str, value: float | bool) -> None:
         v = self._variables[name]
@@ -142,13 +151,14 @@ class FMUController:
         """Set the inputs and read the outputs (``fmi2SetReal``, ``fmi2GetReal`` on preallocated arrays); the command is a
         new vector (the NaN of the outputs the FMU lacks kept)."""
         self._in_view[:] = measured.vector()
-        c = self._instance("outputs").component
-        status = self._set_real(c, self._in_vr, self._n_in, self._in_values)
+        status = self._set_inputs()
         if status > 1:
             self._check("fmi2SetReal(inputs)", "fmi2SetReal", status)
-        status = self._get_real(c, self._out_vr, self._n_out, self._out_values)
+        status = self._get_outputs()
         if status > 1:
             self._check("fmi2GetReal(outputs)", "fmi2GetReal", status)
+        if self._out_whole:
+            return Command.of_vector(self._out_view.copy())
         command = self._command.copy()
         command[self._out_places] = self._out_view
         return Command.of_vector(command)
@@ -172,7 +182,7 @@ class FMUController:
         return ControllerInputs.from_groups(groups)
 
     def advance(self, t: float, H: float) -> None:
-        status = self._do_step(self._instance("advance").component, t, H, 1)
+        status = self._do_step(t, H, 1)
         if status > 1:
             self._check(f"fmi2DoStep(t = {t:.16g}, H = {H:.16g})", "fmi2DoStep", status)
 
@@ -180,8 +190,11 @@ class FMUController:
         """The live FMU instance; a RuntimeError if there is none (``what`` called before start() or after close())."""
         fmu = self._fmu
         if fmu is None:
-            raise RuntimeError(f"{self.path.name}: {what}() needs a started instance: call start() first (and not after close())")
+            self._not_started(what)
         return fmu
+
+    def _not_started(self, what: str) -> NoReturn:
+        raise RuntimeError(f"{self.path.name}: {what}() needs a started instance: call start() first (and not after close())")
 
     def _check(self, what: str, function: str, status: int) -> None:
         """A per-step call's status above warning as a :class:`ControllerError` (fmpy's wording, the FMU's log attached)."""
@@ -216,6 +229,12 @@ class FMUController:
                 except (FMICallException, OSError):
                     pass
             self._fmu = None
+        self._unbind()
+
+    def _unbind(self) -> None:
+        """The per-step calls without a live instance: each a RuntimeError saying so (:meth:`_instance`)."""
+        self._set_inputs = self._get_outputs = lambda: self._not_started("outputs")
+        self._do_step = lambda t, H, last: self._not_started("advance")
 
     def close(self) -> None:
         """Terminate and free the instance (best effort after an error); remove the extracted FMU unless it is shared."""
