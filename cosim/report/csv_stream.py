@@ -29,6 +29,8 @@ QUEUED = 128
 behind holds the loop back."""
 _BLOCK = struct.Struct("<qq")
 """a block's head on the pipe: rows, columns (rows < 0: the end); then rows x columns little-endian float64."""
+_DONE = b"\x06"
+"""the child's one byte on its stdout once the file is written, fsynced and closed."""
 
 
 def write_csv_rows(fh: IO[str] | Any, data: np.ndarray, rows: int = 1024) -> None:
@@ -75,6 +77,7 @@ class RowWriterProcess:
         self._proc = subprocess.Popen(
             [sys.executable, "-I", str(Path(__file__).resolve()), str(self.path)],
             stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,  # its one byte, _DONE: the file written, fsynced and closed
             stderr=subprocess.PIPE,
             # its own session: a Ctrl-C or a hang-up of the terminal is the run's stop request, never the writer's end (the
             # run stops at its next step and writes its rows); the child ends when the pipe does
@@ -112,20 +115,27 @@ class RowWriterProcess:
             self._queue.put(np.ascontiguousarray(data, dtype="<f8"))
 
     def finish(self) -> None:
-        """Send the end, wait for the feeder and the child (it flushes, fsyncs and closes the file)."""
+        """Send the end, wait for the feeder and for the child's word that the file is written, fsynced and closed (its
+        interpreter's exit, some tens of milliseconds with numpy loaded, is left to a thread that reaps it)."""
         self._queue.put(_BLOCK.pack(-1, 0))
         self._queue.put(None)
         self._feeder.join()
-        if self._proc.wait() != 0 or self._error is not None:
+        stdout = self._proc.stdout
+        done = stdout.read(1) if stdout is not None else b""
+        if done != _DONE or self._error is not None:
+            self._proc.wait()
             self._failed()
-        if self._proc.stderr is not None:
-            self._proc.stderr.close()
+        for pipe in (stdout, self._proc.stderr):
+            if pipe is not None:
+                pipe.close()
+        threading.Thread(target=self._proc.wait, name=f"end of the writer of {self.path.name}", daemon=True).start()
 
     def abort(self) -> None:
         """Stop the child and the feeder (the caller removes the file)."""
         self._stop()
-        if self._proc.stderr is not None:
-            self._proc.stderr.close()
+        for pipe in (self._proc.stdout, self._proc.stderr):
+            if pipe is not None:
+                pipe.close()
 
     def _stop(self) -> None:
         if self._proc.poll() is None:
@@ -139,8 +149,9 @@ class RowWriterProcess:
         self._stop()
         stderr = self._proc.stderr
         message = stderr.read().decode(errors="replace").strip() if stderr is not None and not stderr.closed else ""
-        if stderr is not None:
-            stderr.close()
+        for pipe in (stderr, self._proc.stdout):
+            if pipe is not None:
+                pipe.close()
         raise OSError(f"writing {self.path} failed (the CSV writer process exited with {self._proc.returncode}): {message or 'no message'}")
 
 
@@ -183,6 +194,8 @@ def _child(path: str) -> int:
         rows, cols = _BLOCK.unpack(head)
         if rows < 0:
             out.finish()
+            sys.stdout.buffer.write(_DONE)
+            sys.stdout.buffer.flush()
             return 0
         raw = source.read(rows * cols * 8)
         out.write(np.frombuffer(raw, dtype="<f8").reshape(rows, cols))
