@@ -281,11 +281,11 @@ class StreamingRecorder:
         loop, in a writer process, is at most that many rows)."""
         filled = self._chunk._n
         if filled > self._tabled and self._table is not None:
-            self._rows.write(self._table(self._chunk.record(self._tabled, filled)))
+            self._rows.write(self._table(self._chunk.record(self._tabled, filled, copy=False)))  # the table: new arrays
         self._tabled = filled
 
     def _flush(self) -> None:
-        rec = self._chunk.record()
+        rec = self._chunk.record(copy=False)  # views: read before the chunk's rows are written again
         if len(rec):
             self._cond = max(self._cond, float(np.nanmax(rec.jacobian_cond)) if np.any(np.isfinite(rec.jacobian_cond)) else -np.inf)
             finite = rec.closure_residual[np.isfinite(rec.closure_residual)]
@@ -363,6 +363,7 @@ def _columns() -> dict[str, int | slice]:
 
 
 _COLUMNS = _columns()
+_RECORD_COLUMNS = tuple((f.name, _COLUMNS[f.name]) for f in fields(RunRecord))
 
 
 class Recorder:
@@ -381,7 +382,10 @@ class Recorder:
         row[_APPLIED] = s.applied
         self._n += 1
 
-    def record(self, start: int = 0, stop: int | None = None) -> RunRecord:
-        """The rows recorded so far (copies; rows ``start`` to ``stop`` of them if given)."""
+    def record(self, start: int = 0, stop: int | None = None, copy: bool = True) -> RunRecord:
+        """The rows recorded so far (rows ``start`` to ``stop`` of them if given): copies, or with ``copy=False`` views of
+        the rows, valid until the recorder's rows are written again (what a streamed run's chunk reads at once)."""
         rows = self._rows[start : self._n if stop is None else min(stop, self._n)]
-        return RunRecord(**{f.name: rows[:, _COLUMNS[f.name]].copy() for f in fields(RunRecord)})
+        if not copy:
+            return RunRecord(**{name: rows[:, at] for name, at in _RECORD_COLUMNS})
+        return RunRecord(**{name: rows[:, at].copy() for name, at in _RECORD_COLUMNS})
