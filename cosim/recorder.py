@@ -260,16 +260,8 @@ class StreamingRecorder:
         self._ride_peak, self._workspace_peak = np.full(2, np.nan), np.nan
 
     def __call__(self, s: StepSample) -> None:
-        i, y = self._n, s.plant
         self._chunk(s)
-        if i % self._stride == 0:
-            j, fr = i // self._stride, self._frames
-            fr["t"][j] = s.t
-            fr["base_p"][j] = y.base_p
-            fr["base_q"][j] = y.base_q
-            fr["top_p"][j] = y.top_p
-            fr["top_q"][j] = y.top_q
-        self._n = i + 1
+        self._n += 1
         filled = self._chunk._n
         if filled == self._chunk_rows:
             self._flush()
@@ -297,6 +289,7 @@ class StreamingRecorder:
             self._workspace_peak = float(np.fmax(self._workspace_peak, workspace_peak))
             self._write_table()
             k0 = self.rows_written
+            self._take_frames(k0, len(rec))
             rows = np.empty(len(rec), dtype=SPILL_DTYPE)
             rows["p"], rows["q"], rows["f"] = rec.top_p, rec.top_q, rec.f_cmd
             self._spill.write(rows.tobytes())
@@ -304,6 +297,17 @@ class StreamingRecorder:
                 sink.add(k0, rows["p"], rows["q"], rows["f"])
             self.rows_written += len(rec)
         self._chunk._n = self._tabled = 0
+
+    def _take_frames(self, k0: int, n: int) -> None:
+        """The animation's frames among the chunk's ``n`` rows (run rows ``k0 ...``): every ``frame_stride``-th row's
+        t, deck pose and top pose, copied from the chunk as it is flushed."""
+        first = -k0 % self._stride  # the chunk's first row on the stride
+        rows = self._chunk._rows[first : n : self._stride]
+        j0 = (k0 + first) // self._stride
+        fr = self._frames
+        fr["t"][j0 : j0 + len(rows)] = rows[:, 0]
+        for name in ("base_p", "base_q", "top_p", "top_q"):
+            fr[name][j0 : j0 + len(rows)] = rows[:, _COLUMNS[name]]
 
     def finish(self) -> RunSeries:
         """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`."""

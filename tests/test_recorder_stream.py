@@ -120,3 +120,30 @@ def test_the_vectors_hold_each_field_where_the_tables_say() -> None:
         Command(np.zeros(6), thrust=1.0)
     with pytest.raises(TypeError, match="missing"):
         PlantOutputs(t=0.0)
+
+
+@pytest.mark.parametrize(("stride", "chunk", "steps"), [(3, 10, 47), (7, 2048, 2503), (1, 16, 33), (5, 5, 5)])
+def test_the_animation_frames_are_every_stride_th_step_across_chunks(tmp_path: Path, stride: int, chunk: int, steps: int) -> None:
+    """The frames are taken from each chunk as it is flushed: the same values as every ``stride``-th step's sample, whatever
+    the chunk size and where its boundaries fall against the stride."""
+    from cosim.recorder import StreamingRecorder
+
+    rng = np.random.default_rng(stride * 1000 + chunk)
+    recorder = StreamingRecorder(
+        tmp_path / "t.csv", steps, 0.0, 0.01, lambda tmp: RowFile(tmp, "h"), None, frame_stride=stride, chunk_rows=chunk
+    )
+    expected: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "base_p", "base_q", "top_p", "top_q")}
+    for k in range(steps):
+        y = PlantOutputs.of_vector(rng.normal(size=PlantOutputs.SIZE))
+        sample = StepSample(
+            k, 0.01 * k + rng.normal() * 1e-9, y, None, Command.of_vector(rng.normal(size=Command.SIZE)), rng.normal(size=6)
+        )  # type: ignore[arg-type]
+        recorder(sample)
+        if k % stride == 0:
+            expected["t"].append(np.array(sample.t))
+            for name in ("base_p", "base_q", "top_p", "top_q"):
+                expected[name].append(getattr(y, name).copy())
+    frames = recorder.finish().frames
+    for name, values in expected.items():
+        assert frames[name].tobytes() == np.array(values).tobytes(), name
+    assert len(frames["t"]) == (steps - 1) // stride + 1
