@@ -19,10 +19,8 @@ int adaptation_correction(const ControllerState *state, const double phi[K][N], 
     return 1;
 }
 
-void adaptation_regressor(const ControllerParams *p, const double n[N][3], const double length[N], const double a_T[N][3],
-                          const double a_B[N][3], const double J[N][N], const double ldot_B[N], const DeckMotion *deck, double lever,
-                          double phi[K][N]) {
-    const int masses = p->ff_cylinder_mass > 0.0 || p->ff_piston_mass > 0.0;
+void adaptation_regressor(const ControllerParams *p, const double legs_wrench[N], const double J[N][N], const double ldot_B[N],
+                          double lever, double phi[K][N]) {
     int i, j, k;
     for (k = 0; k < K; k++) {
         for (j = 0; j < N; j++) phi[k][j] = 0.0;
@@ -30,11 +28,8 @@ void adaptation_regressor(const ControllerParams *p, const double n[N][3], const
     for (j = 0; j < N; j++) {
         for (i = 0; i < N; i++) phi[0][j] += J[i][j] * p->ff_damping * ldot_B[i];
     }
-    if (masses) {
-        feedforward_add_gravity_wrench(p, p->ff_cylinder_mass, p->ff_piston_mass, n, length, a_T, phi[1]);
-        if (p->ff_leg_inertia)
-            feedforward_add_inertia_wrench(p, p->ff_cylinder_mass, p->ff_piston_mass, p->ff_cylinder_inertia + p->ff_piston_inertia, n,
-                                           length, a_T, a_B, deck, phi[1]);
+    if (legs_wrench != NULL) {
+        for (j = 0; j < N; j++) phi[1][j] = legs_wrench[j];
     }
     for (k = 0; k < K; k++) {
         for (j = 0; j < N; j++) {

@@ -23,12 +23,11 @@ int adaptation_correction(const ControllerState *state, const double phi[CONTROL
                           double W[CONTROLLER_LEGS]);
 
 /* phi[k] (world, about the top centre, torques over lever [m]): the wrench of steps 7b-7d with estimate k alone at its
- * design value, phi[0] = J_T^T (c ldot_B), phi[1..3] = -W_legs of m_c, m_p and the inertias alone (phi[3] is 0 without
- * step 7d). J: J_T's rows [n_i, a_T,i x n_i]; ldot_B: step 7b's deck leg rates; the rest as feedforward.h. */
-void adaptation_regressor(const ControllerParams *p, const double n[CONTROLLER_LEGS][3], const double length[CONTROLLER_LEGS],
-                          const double a_T[CONTROLLER_LEGS][3], const double a_B[CONTROLLER_LEGS][3],
-                          const double J[CONTROLLER_LEGS][CONTROLLER_LEGS], const double ldot_B[CONTROLLER_LEGS], const DeckMotion *deck,
-                          double lever, double phi[CONTROLLER_ADAPTED][CONTROLLER_LEGS]);
+ * design value, phi[0] = J_T^T (c ldot_B), phi[1] = -W_legs, legs_wrench: steps 7c-7d's wrench of the legs' masses and
+ * inertias at their design values (feedforward.h, as the controller computed it this sample; NULL without leg masses: 0).
+ * J: J_T's rows [n_i, a_T,i x n_i]; ldot_B: step 7b's deck leg rates. */
+void adaptation_regressor(const ControllerParams *p, const double legs_wrench[CONTROLLER_LEGS], const double J[CONTROLLER_LEGS][CONTROLLER_LEGS],
+                          const double ldot_B[CONTROLLER_LEGS], double lever, double phi[CONTROLLER_ADAPTED][CONTROLLER_LEGS]);
 
 /* One period T of the adaptation from this sample's regressor and feedback wrench (sample->adapt_phi, adapt_fb). */
 void adaptation_advance(const ControllerParams *p, ControllerState *state, const ControllerSample *sample);

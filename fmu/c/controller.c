@@ -111,15 +111,11 @@ void controller_quat_log(const double dq[4], double phi[3]) {
     for (k = 0; k < 3; k++) phi[k] = factor * v[k];
 }
 
-/* Step 7b: the deck's twist (world) from the chosen source. */
+/* Step 7b: the deck's twist (world) from source 0 (none) or 1 (differenced poses); source 2's, the measured one, is step 7a's
+ * velocity and R_B base.omega, computed once a sample in controller_sample. */
 static void base_twist(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, const double q_B[4],
-                       double R_B[3][3], double v_B[3], double w_B[3]) {
+                       double v_B[3], double w_B[3]) {
     int k;
-    if (p->base_twist_source == 2) {
-        for (k = 0; k < 3; k++) v_B[k] = in->base_v[k];
-        mat_vec(R_B, in->base_omega, w_B);
-        return;
-    }
     for (k = 0; k < 3; k++) v_B[k] = w_B[k] = 0.0;
     if (p->base_twist_source == 1 && state->prev_base_valid) {
         const double *a = q_B, *b = state->prev_base_q; /* dq = q_B,k q_B,k-1^*, R(dq) = R_B,k R_B,k-1^T */
@@ -146,17 +142,18 @@ static void deck_velocity(const ControllerParams *p, const ControllerState *stat
     for (j = 0; j < 3; j++) v[j] = blend ? state->deck_v[j] + p->deck_velocity_blend * p->T * (in->base_v[j] - state->deck_v[j]) : in->base_v[j];
 }
 
-/* Step 0: the workspace governor's reference pose (fmu/c/workspace.c), from the deck and the set reference; the deck's
- * velocity is step 7a's, so that the look-ahead does not extrapolate the velocity's measurement noise. */
+/* Step 0: the workspace governor's reference pose (fmu/c/workspace.c), from the deck (R_B, its velocity v_B and rate w_B
+ * [world], as step 7 uses them) and the set reference; the deck's velocity is step 7a's, so that the look-ahead does not
+ * extrapolate the velocity's measurement noise. */
 static void governed_reference(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in, const double q_B[4],
-                               ControllerSample *sample) {
+                               double R_B[3][3], const double v_B[3], const double w_B[3], ControllerSample *sample) {
     WorkspaceDeck deck;
     memcpy(deck.p, in->base_p, sizeof deck.p);
-    deck_velocity(p, state, in, deck.v);
+    memcpy(deck.v, v_B, sizeof deck.v);
     memcpy(deck.r, in->ref_p, sizeof deck.r);
     memcpy(deck.q, q_B, sizeof deck.q);
-    quat_to_rot(q_B, deck.R);
-    mat_vec(deck.R, in->base_omega, deck.w);
+    memcpy(deck.R, R_B, sizeof deck.R);
+    memcpy(deck.w, w_B, sizeof deck.w);
     workspace_govern(&p->ws, p->anchor_top, p->anchor_base, p->T, &deck, &state->ws, &sample->ws);
 }
 
@@ -172,9 +169,10 @@ double controller_anchor_lever(const double anchor_top[N][3], const double ancho
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample) {
     double q_T[4], q_B[4], q_e[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
+    double v_B[3], w_B[3], W_legs[N];
     LegGeometry legs;
     DeckMotion deck;
-    int piv[N], i, j, c;
+    int piv[N], i, j, c, legs_wrench = 0;
     double sign_eta, cond, fmax_abs, lever;
     const double *ref_p;
 
@@ -183,8 +181,11 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     if (!normalised_quaternion(in->top_q, q_T, &sample->norm_top_q)) return CONTROLLER_BAD_TOP_QUATERNION;
     if (!normalised_quaternion(in->base_q, q_B, &sample->norm_base_q)) return CONTROLLER_BAD_BASE_QUATERNION;
 
-    /* step 0: the reference actually used */
-    governed_reference(p, state, in, q_B, sample);
+    /* step 0: the reference actually used, from the deck's rotation, step 7a's velocity and the deck's rate (world) */
+    quat_to_rot(q_B, R_B);
+    deck_velocity(p, state, in, v_B);
+    mat_vec(R_B, in->base_omega, w_B);
+    governed_reference(p, state, in, q_B, R_B, v_B, w_B, sample);
     ref_p = sample->ws.ref_p;
     workspace_relative_attitude(&sample->ws, q_T, q_e);
 
@@ -218,7 +219,6 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     /* step 6: J_T and the 1-norm condition number of J_T D, D = diag(1, 1, 1, 1/lever, 1/lever, 1/lever), through an LU of
      * A = J_T^T: (D A)^-1 = A^-1 D^-1 */
     quat_to_rot(q_T, R_T);
-    quat_to_rot(q_B, R_B);
     if (!top_jacobian(p, R_T, R_B, in, J, &legs)) {
         sample->cond = INFINITY;
         return CONTROLLER_SINGULAR_JACOBIAN;
@@ -240,8 +240,11 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
 
     /* step 7b: f_i += c_ff ldot_B,i, ldot_B,i = -n_i . v_B - ((R_B B_i) x n_i) . w_B */
     for (i = 0; i < N; i++) sample->ldot_B[i] = 0.0;
-    base_twist(p, state, in, q_B, R_B, deck.v, deck.w);
-    if (p->base_twist_source == 2) deck_velocity(p, state, in, deck.v); /* step 7a */
+    if (p->base_twist_source == 2) { /* the measured twist, the velocity step 7a's (step 0's) */
+        memcpy(deck.v, v_B, sizeof deck.v);
+        memcpy(deck.w, w_B, sizeof deck.w);
+    } else
+        base_twist(p, state, in, q_B, deck.v, deck.w);
     for (j = 0; j < 3; j++) {
         sample->deck_v[j] = deck.v[j];
         sample->base_a[j] = in->base_a[j];
@@ -266,14 +269,15 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
         if (p->ff_leg_inertia)
             feedforward_add_inertia_wrench(p, p->ff_cylinder_mass, p->ff_piston_mass, p->ff_cylinder_inertia + p->ff_piston_inertia, (const double(*)[3])legs.n,
                                            legs.length, (const double(*)[3])legs.a_T, (const double(*)[3])legs.a_B, &deck, W);
+        memcpy(W_legs, W, sizeof W_legs); /* step 14's regressor is this wrench */
+        legs_wrench = 1;
         linear_solve_lu(A, piv, W);
         for (i = 0; i < N; i++) w[i] -= W[i];
     }
     /* step 14: each estimate's share of steps 7b-7d as a wrench, and the adapted estimates' correction of them */
     if (p->adapt) {
         double W[N];
-        adaptation_regressor(p, (const double(*)[3])legs.n, legs.length, (const double(*)[3])legs.a_T, (const double(*)[3])legs.a_B,
-                             (const double(*)[N])J, sample->ldot_B, &deck, lever, sample->adapt_phi);
+        adaptation_regressor(p, legs_wrench ? W_legs : NULL, (const double(*)[N])J, sample->ldot_B, lever, sample->adapt_phi);
         if (adaptation_correction(state, (const double(*)[N])sample->adapt_phi, lever, W)) {
             linear_solve_lu(A, piv, W);
             for (i = 0; i < N; i++) w[i] += W[i];

@@ -55,8 +55,13 @@ int fmu_in_range(const ModelInstance *inst, const char *function, const ModelVar
 static int store(ModelInstance *inst, const char *function, const ModelVariable *v, const void *value, size_t size) {
     char *field = (char *)&inst->s.data + v->offset;
     char old[sizeof(double)];
-    memcpy(old, field, size);
-    memcpy(field, value, size);
+    if (size == sizeof(double)) { /* the sizes as constants: each copy a move, not a call (35 inputs a step) */
+        memcpy(old, field, sizeof(double));
+        memcpy(field, value, sizeof(double));
+    } else {
+        memcpy(old, field, sizeof(int));
+        memcpy(field, value, sizeof(int));
+    }
     if (v->causality == CAUSALITY_PARAMETER && model_check_parameters(inst, function, v) >= FMU_ERROR) {
         memcpy(field, old, size);
         return 0;

@@ -2,6 +2,7 @@
 #include "linear_solve.h"
 
 #include <math.h>
+#include <string.h>
 
 #define N LINEAR_SOLVE_N
 
@@ -47,6 +48,42 @@ void linear_solve_lu(double LU[N][N], const int piv[N], double b[N]) {
     }
 }
 
+/* X <- A^-1 from the LU and pivots of linear_solve_factor: linear_solve_lu on the six unit vectors at once, column c of X
+ * the solve of e_c (each column's operations those of linear_solve_lu, in its order: the same bits, with the loop over the
+ * columns innermost). */
+static void inverse(double LU[N][N], const int piv[N], double X[N][N]) {
+    int i, k, c;
+    for (i = 0; i < N; i++) {
+        for (c = 0; c < N; c++) X[i][c] = (i == c) ? 1.0 : 0.0;
+    }
+    for (i = 0; i < N; i++) {
+        for (c = 0; c < N; c++) {
+            double t = X[i][c];
+            X[i][c] = X[piv[i]][c];
+            X[piv[i]][c] = t;
+        }
+    }
+    for (i = 1; i < N; i++) { /* row i in a local copy: the compiler need not reload it after each store to X */
+        double x[N];
+        memcpy(x, X[i], sizeof x);
+        for (k = 0; k < i; k++) {
+            const double l = LU[i][k];
+            for (c = 0; c < N; c++) x[c] -= l * X[k][c];
+        }
+        memcpy(X[i], x, sizeof x);
+    }
+    for (i = N - 1; i >= 0; i--) {
+        const double d = LU[i][i];
+        double x[N];
+        memcpy(x, X[i], sizeof x);
+        for (k = i + 1; k < N; k++) {
+            const double u = LU[i][k];
+            for (c = 0; c < N; c++) x[c] -= u * X[k][c];
+        }
+        for (c = 0; c < N; c++) X[i][c] = x[c] / d;
+    }
+}
+
 /* ||A||_inf = max row sum of |A|. With A = J_T^T: ||J_T||_1 = ||A||_inf, ||J_T^-1||_1 = ||A^-1||_inf. */
 static double norm_inf(double A[N][N]) {
     double best = 0.0;
@@ -69,11 +106,9 @@ double linear_solve_condition_of_transpose(double A[N][N], int piv[N], double Ai
     }
     norm_A = norm_inf(Ainv);
     if (!linear_solve_factor(A, piv)) return INFINITY;
-    for (j = 0; j < N; j++) {
-        double col[N];
-        for (i = 0; i < N; i++) col[i] = (i == j) ? 1.0 : 0.0;
-        linear_solve_lu(A, piv, col);
-        for (i = 0; i < N; i++) Ainv[i][j] = j < 3 ? col[i] : col[i] * lever;
+    inverse(A, piv, Ainv);
+    for (i = 0; i < N; i++) {
+        for (j = 3; j < N; j++) Ainv[i][j] *= lever; /* A^-1 D^-1 */
     }
     return norm_A * norm_inf(Ainv);
 }
