@@ -180,6 +180,9 @@ class RunSeries:
         t += self.t0
         return t
 
+    def wait_written(self) -> None:
+        """The run's timeseries.csv complete on disk (``StreamingRecorder.finish(wait=False)`` left it to this; else nothing)."""
+
     def close(self) -> None:
         """Delete the spill file (:meth:`blocks` then fails)."""
         self._finalizer()
@@ -210,9 +213,12 @@ class RunSeries:
 
 class RowSink(Protocol):
     """Where a streamed run's table rows go (timeseries.csv, ``cosim.report.csv_stream``): blocks of rows (N x columns),
-    then :meth:`finish` (everything written and on disk) or :meth:`abort`."""
+    then :meth:`end` (no more blocks: a writer process goes on formatting), :meth:`finish` (everything written and on
+    disk) or :meth:`abort`."""
 
     def write(self, data: np.ndarray) -> None: ...
+
+    def end(self) -> None: ...
 
     def finish(self) -> None: ...
 
@@ -309,14 +315,26 @@ class StreamingRecorder:
         for name in ("base_p", "base_q", "top_p", "top_q"):
             fr[name][j0 : j0 + len(rows)] = rows[:, _COLUMNS[name]]
 
-    def finish(self) -> RunSeries:
-        """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`."""
+    def finish(self, wait: bool = True) -> RunSeries:
+        """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`. ``wait=False``: the last rows are
+        handed over and the file completed later, by the series' :meth:`RunSeries.wait_written` (a writer process formats
+        its last block meanwhile); until then ``path`` does not exist."""
         self._flush()
-        self._open = False
-        self._rows.finish()  # written, flushed and fsynced
-        os.replace(self._tmp, self.path)
+        self._rows.end()
         self._spill.flush()
-        return self.series()
+        series = self.series()
+        if wait:
+            self.written()
+        else:
+            series.wait_written = self.written  # type: ignore[method-assign]
+        return series
+
+    def written(self) -> None:
+        """timeseries.csv complete: every row written, flushed and fsynced, renamed to ``path`` (once; then nothing)."""
+        if self._open:
+            self._open = False
+            self._rows.finish()
+            os.replace(self._tmp, self.path)
 
     def abandon(self) -> None:
         """Close and remove the temporary files (an error before :meth:`finish`)."""

@@ -65,10 +65,11 @@ def frame_stride(run: PreparedRun) -> tuple[int, float]:
 
 
 def simulate(
-    run: PreparedRun, folder: Path, progress: bool, stop: StopSignals | None, write: bool = True
+    run: PreparedRun, folder: Path, progress: bool, stop: StopSignals | None, write: bool = True, wait: bool = True
 ) -> tuple[RunResult, RunSeries, int]:
     """The master's loop, timeseries.csv streamed into ``folder`` (only its header with ``write=False``); (result, in-memory series,
-    rows written)."""
+    rows written). ``wait=False``: the file is completed by the series' ``wait_written()`` (its writer process formats the
+    last rows meanwhile), which the caller must call."""
     ref_p = np.asarray(run.settings.ref_p)
     steps, t0, H = run.settings.steps, run.settings.t0, run.settings.H
     plan = MetricPlan(
@@ -96,7 +97,7 @@ def simulate(
     bar = _Progress(run, progress) if progress else None
     try:
         result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar, should_stop=stop)
-        series = recorder.finish()
+        series = recorder.finish(wait)
     except BaseException:
         recorder.abandon()
         raise

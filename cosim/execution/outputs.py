@@ -28,6 +28,7 @@ def write_files(
     outputs = run.spec.scenario.outputs
     a = time.perf_counter()
     files = [folder / "timeseries.csv", *write_tables(folder, None, baseline, np.asarray(run.settings.ref_p), result.controller_log)]
+    record.wait_written()  # timeseries.csv complete (its last rows formatted meanwhile by the writer process)
     timings["write_csv"] = time.perf_counter() - a
     # the animation before the plots: matplotlib keeps some memory once used, so their peaks do not add up
     if outputs.animation and len(record) > 1:

@@ -66,10 +66,15 @@ def _run_into(run: PreparedRun, folder: Path, final: Path, progress: bool, stop:
     """Run the master and write one run's files into ``folder`` (a staging folder that becomes ``final``)."""
     started = time.perf_counter()
     folder.mkdir(parents=True, exist_ok=True)
-    result, series, rows = simulate(run, folder, progress, stop)
-    timings: dict[str, float] = {f"loop_{k}": v for k, v in result.timings.items()}
-    baseline, metrics = evaluate(run, series, result, timings)
-    files = write_files(run, folder, series, baseline, result, timings)
+    # timeseries.csv's last rows are formatted by its writer process while the baseline, the metrics and the other tables
+    # are computed; write_files waits for it before the rendering (and the finally, on an error before)
+    result, series, rows = simulate(run, folder, progress, stop, wait=False)
+    try:
+        timings: dict[str, float] = {f"loop_{k}": v for k, v in result.timings.items()}
+        baseline, metrics = evaluate(run, series, result, timings)
+        files = write_files(run, folder, series, baseline, result, timings)
+    finally:
+        series.wait_written()
     summary = summary_content(run, result, metrics, timings, file_table(folder, files, rows, baseline), time.perf_counter() - started)
     files.append(write_summary(folder / "summary.json", summary))
     return RunOutcome(final, result, series, metrics, summary, [final / f.name for f in files])

@@ -55,6 +55,9 @@ class RowFile:
     def write(self, data: np.ndarray) -> None:
         write_csv_rows(self._fh, data)
 
+    def end(self) -> None:
+        """Nothing: this process writes each block as it comes (:meth:`finish` flushes)."""
+
     def finish(self) -> None:
         """Flush, fsync and close the file."""
         self._fh.flush()
@@ -86,6 +89,7 @@ class RowWriterProcess:
         _widen(self._proc.stdin)
         self._queue: queue.Queue[bytes | np.ndarray | None] = queue.Queue(maxsize=QUEUED)
         self._error: OSError | None = None
+        self._ended = False
         self._feeder = threading.Thread(target=self._feed, name=f"rows of {self.path.name}", daemon=True)
         self._feeder.start()
         head = header.encode("utf-8")
@@ -114,11 +118,17 @@ class RowWriterProcess:
             self._queue.put(_BLOCK.pack(*data.shape))
             self._queue.put(np.ascontiguousarray(data, dtype="<f8"))
 
+    def end(self) -> None:
+        """Send the end (no more blocks): the child formats what it has left while the caller goes on; :meth:`finish` waits."""
+        if not self._ended:
+            self._ended = True
+            self._queue.put(_BLOCK.pack(-1, 0))
+            self._queue.put(None)
+
     def finish(self) -> None:
-        """Send the end, wait for the feeder and for the child's word that the file is written, fsynced and closed (its
-        interpreter's exit, some tens of milliseconds with numpy loaded, is left to a thread that reaps it)."""
-        self._queue.put(_BLOCK.pack(-1, 0))
-        self._queue.put(None)
+        """Send the end (:meth:`end`), wait for the feeder and for the child's word that the file is written, fsynced and
+        closed (its interpreter's exit, some tens of milliseconds with numpy loaded, is left to a thread that reaps it)."""
+        self.end()
         self._feeder.join()
         stdout = self._proc.stdout
         done = stdout.read(1) if stdout is not None else b""
