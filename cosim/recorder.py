@@ -180,6 +180,9 @@ class RunSeries:
         t += self.t0
         return t
 
+    def wait_written(self) -> None:
+        """The run's timeseries.csv complete on disk (``StreamingRecorder.finish(wait=False)`` left it to this; else nothing)."""
+
     def close(self) -> None:
         """Delete the spill file (:meth:`blocks` then fails)."""
         self._finalizer()
@@ -210,9 +213,12 @@ class RunSeries:
 
 class RowSink(Protocol):
     """Where a streamed run's table rows go (timeseries.csv, ``cosim.report.csv_stream``): blocks of rows (N x columns),
-    then :meth:`finish` (everything written and on disk) or :meth:`abort`."""
+    then :meth:`end` (no more blocks: a writer process goes on formatting), :meth:`finish` (everything written and on
+    disk) or :meth:`abort`."""
 
     def write(self, data: np.ndarray) -> None: ...
+
+    def end(self) -> None: ...
 
     def finish(self) -> None: ...
 
@@ -260,16 +266,8 @@ class StreamingRecorder:
         self._ride_peak, self._workspace_peak = np.full(2, np.nan), np.nan
 
     def __call__(self, s: StepSample) -> None:
-        i, y = self._n, s.plant
         self._chunk(s)
-        if i % self._stride == 0:
-            j, fr = i // self._stride, self._frames
-            fr["t"][j] = s.t
-            fr["base_p"][j] = y.base_p
-            fr["base_q"][j] = y.base_q
-            fr["top_p"][j] = y.top_p
-            fr["top_q"][j] = y.top_q
-        self._n = i + 1
+        self._n += 1
         filled = self._chunk._n
         if filled == self._chunk_rows:
             self._flush()
@@ -281,11 +279,11 @@ class StreamingRecorder:
         loop, in a writer process, is at most that many rows)."""
         filled = self._chunk._n
         if filled > self._tabled and self._table is not None:
-            self._rows.write(self._table(self._chunk.record(self._tabled, filled)))
+            self._rows.write(self._table(self._chunk.record(self._tabled, filled, copy=False)))  # the table: new arrays
         self._tabled = filled
 
     def _flush(self) -> None:
-        rec = self._chunk.record()
+        rec = self._chunk.record(copy=False)  # views: read before the chunk's rows are written again
         if len(rec):
             self._cond = max(self._cond, float(np.nanmax(rec.jacobian_cond)) if np.any(np.isfinite(rec.jacobian_cond)) else -np.inf)
             finite = rec.closure_residual[np.isfinite(rec.closure_residual)]
@@ -297,6 +295,7 @@ class StreamingRecorder:
             self._workspace_peak = float(np.fmax(self._workspace_peak, workspace_peak))
             self._write_table()
             k0 = self.rows_written
+            self._take_frames(k0, len(rec))
             rows = np.empty(len(rec), dtype=SPILL_DTYPE)
             rows["p"], rows["q"], rows["f"] = rec.top_p, rec.top_q, rec.f_cmd
             self._spill.write(rows.tobytes())
@@ -305,14 +304,37 @@ class StreamingRecorder:
             self.rows_written += len(rec)
         self._chunk._n = self._tabled = 0
 
-    def finish(self) -> RunSeries:
-        """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`."""
+    def _take_frames(self, k0: int, n: int) -> None:
+        """The animation's frames among the chunk's ``n`` rows (run rows ``k0 ...``): every ``frame_stride``-th row's
+        t, deck pose and top pose, copied from the chunk as it is flushed."""
+        first = -k0 % self._stride  # the chunk's first row on the stride
+        rows = self._chunk._rows[first : n : self._stride]
+        j0 = (k0 + first) // self._stride
+        fr = self._frames
+        fr["t"][j0 : j0 + len(rows)] = rows[:, 0]
+        for name in ("base_p", "base_q", "top_p", "top_q"):
+            fr[name][j0 : j0 + len(rows)] = rows[:, _COLUMNS[name]]
+
+    def finish(self, wait: bool = True) -> RunSeries:
+        """Write the last chunk, fsync, rename to ``path``; the run's :class:`RunSeries`. ``wait=False``: the last rows are
+        handed over and the file completed later, by the series' :meth:`RunSeries.wait_written` (a writer process formats
+        its last block meanwhile); until then ``path`` does not exist."""
         self._flush()
-        self._open = False
-        self._rows.finish()  # written, flushed and fsynced
-        os.replace(self._tmp, self.path)
+        self._rows.end()
         self._spill.flush()
-        return self.series()
+        series = self.series()
+        if wait:
+            self.written()
+        else:
+            series.wait_written = self.written  # type: ignore[method-assign]
+        return series
+
+    def written(self) -> None:
+        """timeseries.csv complete: every row written, flushed and fsynced, renamed to ``path`` (once; then nothing)."""
+        if self._open:
+            self._open = False
+            self._rows.finish()
+            os.replace(self._tmp, self.path)
 
     def abandon(self) -> None:
         """Close and remove the temporary files (an error before :meth:`finish`)."""
@@ -363,6 +385,7 @@ def _columns() -> dict[str, int | slice]:
 
 
 _COLUMNS = _columns()
+_RECORD_COLUMNS = tuple((f.name, _COLUMNS[f.name]) for f in fields(RunRecord))
 
 
 class Recorder:
@@ -381,7 +404,10 @@ class Recorder:
         row[_APPLIED] = s.applied
         self._n += 1
 
-    def record(self, start: int = 0, stop: int | None = None) -> RunRecord:
-        """The rows recorded so far (copies; rows ``start`` to ``stop`` of them if given)."""
+    def record(self, start: int = 0, stop: int | None = None, copy: bool = True) -> RunRecord:
+        """The rows recorded so far (rows ``start`` to ``stop`` of them if given): copies, or with ``copy=False`` views of
+        the rows, valid until the recorder's rows are written again (what a streamed run's chunk reads at once)."""
         rows = self._rows[start : self._n if stop is None else min(stop, self._n)]
-        return RunRecord(**{f.name: rows[:, _COLUMNS[f.name]].copy() for f in fields(RunRecord)})
+        if not copy:
+            return RunRecord(**{name: rows[:, at] for name, at in _RECORD_COLUMNS})
+        return RunRecord(**{name: rows[:, at].copy() for name, at in _RECORD_COLUMNS})
