@@ -221,7 +221,7 @@ class ReferenceController:
         p, q, v, omega = x["top_p"], x["top_q"], x["top_v"], x["top_omega"]
         p_B, q_B = x["base_p"], x["base_q"]
         # step 0, on step 7a's deck velocity (the look-ahead does not extrapolate the velocity's noise)
-        seen = deck(p_B, q_B, self.deck.velocity(x["base_v"]), x["base_omega"], x["ref_p"])
+        seen = deck(p_B, q_B, self.deck.velocity(x["base_v"]), x["base_omega"], x["ref_p"], x["base_a"], x["base_omega_dot"])
         governed = govern(self.params, self.workspace, self.T, seen, self.ws_s, self.ws_rate)
         r = governed.ref_p
         e = r - p  # step 2
