@@ -144,6 +144,7 @@ def test_rotation_resonators_are_the_exact_solution(built_fmu, params, column):
     values = configuration_start_values(params)
     values.update({f"rot.K[{i},{j}]": 0.0 for i in range(1, 4) for j in range(1, 9)})
     values.update({"k1[1]": 0.0, "k2[1]": 0.0, f"rot.K[1,{column}]": 1.0})
+    values["rot.schedule_nodes"] = 0  # rot.K itself (the schedule over the tracked frequency would replace it)
     fmu = ControllerFmu(built_fmu, f"res-{column}").start(parameters=values)
     ctrl = ReferenceController(params)
     inputs = home_inputs(params).groups()
