@@ -33,6 +33,7 @@ from model.kinematics import to_euler
 
 __all__ = [
     "csv_rows",
+    "distribution_version",
     "library_versions",
     "timeseries_header",
     "timeseries_table",
@@ -160,10 +161,23 @@ def _versions() -> dict[str, str]:
     out = {"python": platform.python_version(), "platform": sys.platform}
     for dist in ("numpy", "scipy", "pin", "fmpy", "pydantic", "matplotlib", "meshcat", "stewart-stabiliser"):
         try:
-            out[dist] = metadata.version(dist)
+            out[dist] = distribution_version(metadata.distribution(dist))
         except metadata.PackageNotFoundError:
             out[dist] = "not installed"
     return out
+
+
+def distribution_version(dist: metadata.Distribution) -> str:
+    """``dist.version``, read from the metadata's ``Version:`` header line instead of parsing the whole file with the email
+    parser (which ``metadata.version`` does: most of the lookup's time, for a long description); the parser's answer
+    where no such line heads the file."""
+    text = dist.read_text("METADATA") or dist.read_text("PKG-INFO") or ""
+    for line in text.splitlines():
+        if not line.strip():  # the end of the headers
+            break
+        if line.startswith("Version:"):
+            return line[len("Version:") :].strip()
+    return dist.version
 
 
 def jsonable(x: Any) -> Any:
