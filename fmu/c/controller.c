@@ -154,6 +154,8 @@ static void governed_reference(const ControllerParams *p, const ControllerState 
     memcpy(deck.q, q_B, sizeof deck.q);
     memcpy(deck.R, R_B, sizeof deck.R);
     memcpy(deck.w, w_B, sizeof deck.w);
+    memcpy(deck.a, in->base_a, sizeof deck.a);
+    mat_vec(deck.R, in->base_omega_dot, deck.alpha);
     workspace_govern(&p->ws, p->anchor_top, p->anchor_base, p->T, &deck, &state->ws, &sample->ws);
 }
 
