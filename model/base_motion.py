@@ -238,6 +238,17 @@ class PaperWaves:
         p = x[:3] + np.asarray(self.position_offset)[:, None]
         return np.column_stack((*p, *q, *dx[:3], *omega, *ddx[:3], *alpha))
 
+    def compiled_parameters(self) -> np.ndarray:
+        """The constants of :meth:`sample` for the compiled stepper's copy of it (``model/cpp/stepper_base.hpp``), each one
+        the float :meth:`sample` computes: start, ramp time and its square, the drift's start factor and rate, half the
+        rate, the position offset (3), the amplitudes A_k (6), the frequencies w_k (6); then per tone its axis, A, w and
+        w times the rate."""
+        k0, rate = self._drift
+        head = [self.start, self.ramp_time, self.ramp_time**2, k0, rate, 0.5 * rate, *self.position_offset]
+        waves = [A for A, _ in self._components] + [w for _, w in self._components]
+        tones = [x for axis, A, w in self._tones for x in (axis, A, w, w * rate)]
+        return np.array(head + waves + tones, dtype=float)
+
 
 @dataclass(frozen=True)
 class StillBase:

@@ -21,7 +21,7 @@ from model.integrators import Tableau
 from model.parameters import StewartParameters
 from model.payload import payload_fraction
 
-__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "base_part", "body_vector", "body_vectors", "node_row"]
+__all__ = ["BATCH_STEPS", "NODE_SIZE", "BaseNode", "NodeGrid", "base_part", "body_vector", "body_vectors", "node_row", "payload_law"]
 
 NODE_SIZE = 20
 """numbers per node row: p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share."""
@@ -34,6 +34,15 @@ def payload_shares(params: StewartParameters, times: np.ndarray) -> np.ndarray:
     if params.payload.mass <= 0:
         return np.zeros_like(times)
     return payload_fraction(params, times)
+
+
+def payload_law(params: StewartParameters) -> tuple[int, float]:
+    """:func:`payload_shares` as the compiled stepper's waves take it: (0, 0) no payload (share 0), (1, 0) attached at once
+    (share 1), (2, ramp) a linear ramp over ``ramp`` [s] (:func:`model.payload.payload_fraction`)."""
+    if params.payload.mass <= 0:
+        return 0, 0.0
+    ramp = float(params.payload.ramp_time)
+    return (1, 0.0) if ramp <= 0.0 else (2, ramp)
 
 
 def node_row(motion: BaseMotion, params: StewartParameters, t: float) -> np.ndarray:

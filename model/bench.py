@@ -106,11 +106,12 @@ def best(make: Callable[[], P], seconds: float, locked: bool, params: StewartPar
 def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartParameters) -> tuple[float, float]:
     """(CPU us in the compiled stepper's C++ calls, CPU us in all) per step of one :func:`run` with force-controlled legs.
 
-    The library's step functions (``stepper_run``, the in-place step, and ``stepper_step``, a step redone substep by
-    substep at an end stop) are wrapped with a timer for that run (the wrapper's own ~1 us counts as Python).
+    The library's step functions (``stepper_run_at``, the in-place step with the paper's waves evaluated in it,
+    ``stepper_run``, the same on rows handed over by Python, and ``stepper_step``, a step redone substep by substep at an
+    end stop) are wrapped with a timer for that run (the wrapper's own ~1 us counts as Python).
     """
     lib = load_library()
-    names, spent = ("stepper_run", "stepper_step"), [0.0]
+    names, spent = ("stepper_run_at", "stepper_run", "stepper_step"), [0.0]
 
     def timed(original: Callable[..., int]) -> Callable[..., int]:
         def call(*args: object) -> int:

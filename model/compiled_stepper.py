@@ -8,7 +8,8 @@ their arithmetic. The C++ loop runs a whole communication step in one call (:met
 moving frame's generalised force from the full model), payload ramp and Baumgarte closures on the same two Pinocchio
 models (serialised from Python, never rebuilt), then one evaluation at the step's end that gives what ``outputs()``
 reports (pose and twist of the top, base pose, deck wrench, closure gap, energy, cond(J_T)) and is reused as the next
-step's first stage. The base motion stays in Python (:class:`model.base_nodes.NodeGrid`, rows keyed by step).
+step's first stage. The base motion's rows come from Python (:class:`model.base_nodes.NodeGrid`, keyed by step) or, for
+the paper's waves, from the C++ side (``stepper_base.hpp``, :mod:`model.compiled_run`).
 ``tests/test_compiled_stepper.py`` holds it to the Python loop step by step; the cost figures are
 ``python -m model.bench``'s.
 
@@ -65,8 +66,8 @@ __all__ = [
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
 """the library's one translation unit; it includes :data:`INCLUDED` (beside it) and nothing else of the project's."""
-INCLUDED = ("stepper_loop.hpp", "stepper_timing.hpp")
-"""the files ``stepper.cpp`` includes: the integration loop and the timing harness (their bytes key the library too)."""
+INCLUDED = ("stepper_loop.hpp", "stepper_base.hpp", "stepper_timing.hpp")
+"""the files ``stepper.cpp`` includes: the loop, the waves' base motion, the timing harness (their bytes key the library too)."""
 OUTPUT_SIZE = 29
 """numbers of one evaluation (:meth:`CompiledStepper.evaluate`) before the actuators' lengths and rates."""
 POSE = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16), slice(16, 20))
@@ -157,9 +158,6 @@ class StepperLibrary(ctypes.CDLL):
     stepper_step: CFuncPtr
     stepper_eval: CFuncPtr
     stepper_time_parts: CFuncPtr
-    stepper_bind_run: CFuncPtr
-    stepper_bind_batch: CFuncPtr
-    stepper_run: CFuncPtr
 
 
 def load_library() -> StepperLibrary:
@@ -182,11 +180,8 @@ _FAILURE: CompiledStepperError | None = None
 
 def _compile(library: Path) -> None:
     """Compile :data:`SOURCE` to ``library`` (the artefact cache's temporary name); a failure leaves no file."""
-    print(
-        f"compiling the multibody stepper ({SOURCE.name} into the artefact cache {library.parent}; once, about 2.5 minutes)...",
-        file=sys.stderr,
-        flush=True,
-    )
+    message = f"compiling the multibody stepper ({SOURCE.name} into the artefact cache {library.parent}; once, about 2.5 minutes)..."
+    print(message, file=sys.stderr, flush=True)
     command = _command(library)
     try:
         library.parent.mkdir(parents=True, exist_ok=True)
@@ -226,8 +221,11 @@ def _load() -> StepperLibrary:
     lib.stepper_step.argtypes = [vp, d, i, cp, i]
     lib.stepper_eval.argtypes = [vp, cp, i]
     lib.stepper_time_parts.argtypes = [vp, i, dp, cp, i]
-    lib.stepper_bind_run.argtypes, lib.stepper_bind_batch.argtypes = [vp, vp, vp, vp, i, i, i, cp, i], [vp, vp, vp, vp, d, i]
-    lib.stepper_run.argtypes = [vp, i]  # model.compiled_run: one argument besides the handle, everything else bound
+    # model.compiled_run's in-place step (declared here, before anything wraps them): one argument a step besides the handle
+    lib.stepper_bind_run.argtypes, lib.stepper_bind_batch.argtypes = [vp, vp, vp, vp, i, i, i, vp, cp, i], [vp, vp, vp, vp, d, i]
+    lib.stepper_run.argtypes, lib.stepper_run_at.argtypes = [vp, i], [vp, ctypes.c_long]
+    lib.stepper_bind_waves.argtypes = [vp, vp, i, i, d, d, d, i, vp, i, cp, i]
+    lib.stepper_wave_rows.argtypes, lib.stepper_wave_rows.restype = [vp, ctypes.c_long, vp, vp], d
     return lib
 
 

@@ -191,6 +191,11 @@ class MultibodyPlant:
     # ---- Plant interface ------------------------------------------------------------
     def step(self, forces: np.ndarray, H: float) -> None:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
+        grid, stepper = self._grid, self._stepper
+        if stepper is not None and stepper.waves is grid is not None and H == grid.H and self._in_place and stepper.in_place:
+            status = stepper.run_at(self._k, forces)  # the common step: the forces checked (finite: by the C++ side) and held there
+            self._forces = stepper.held_forces
+            return self._stepped(grid, stepper, status)
         self._forces = check_forces(np.array(forces, dtype=float))  # a copy: the caller may reuse its array
         grid = self._grid
         if grid is None or H != grid.H:  # the step checked once per grid (a NaN or a non-number differs from every H)
@@ -234,7 +239,14 @@ class MultibodyPlant:
         if not (self._in_place and stepper.in_place):  # the state into the stepper (unless it holds it from its last step)
             stepper.load_state(*self._state())
             self._in_place = True
-        flags = stepper.step(grid, self._k, self._forces)
+        self._stepped(grid, stepper, stepper.step(grid, self._k, self._forces))
+
+    def _stepped(self, grid: NodeGrid, stepper: InPlaceStepper, flags: int) -> None:
+        """After an in-place step with these stop flags (< 0: it failed, the state kept): the end stops' monitor and the
+        outputs from the stepper's, or the step redone substep by substep when a leg passed its stop."""
+        if flags < 0:
+            self._evaluated, self._y_valid = None, False
+            raise stepper.failure(flags)
         if not (self.end_stops and flags & cs.PAST_STOP):
             if flags & cs.ON_STOP or self._stops.any_active:  # the monitor only changes near a stop
                 for row in stepper.lengths:  # after each substep
@@ -309,25 +321,9 @@ class MultibodyPlant:
         p_T, q_T, v_T, omega_T = mech.top_world(node, q, v)
         base = node.kinematics
         cond = jacobian_condition(kin.top_jacobian(self.params, p_T, q_T, base.p, base.q), self.params)
-        twist_and_acceleration = base_part(row)
-        return PlantOutputs(
-            self.t,
-            p_T,
-            q_T,
-            v_T,
-            omega_T,
-            row[0:3],
-            row[3:7],
-            *np.split(twist_and_acceleration, 4),
-            deck_wrench=wrench,
-            closure_residual=float(mech.closure_gap()),
-            energy=float(energy),
-            jacobian_cond=float(cond),
-            leg_lengths=self._l0 + self.q[self.free.prismatic_q],
-            leg_rates=self.v[self.free.prismatic_v],
-            end_stop=self._stops.active,
-            end_stop_hits=self._stops.hits,
-        )
+        legs = (self._l0 + self.q[self.free.prismatic_q], self.v[self.free.prismatic_v])
+        evaluation = np.concatenate((p_T, q_T, v_T, omega_T, row[0:7], wrench, [mech.closure_gap(), energy, cond], *legs))
+        return fill_outputs(self.t, evaluation, base_part(row), self._stops.outputs)  # the compiled evaluation's order
 
     # ---- state and physics queries ---------------------------------------------------
     def top_pose(self) -> tuple[np.ndarray, np.ndarray]:

@@ -5,6 +5,30 @@
 // crosses the C API.
 #include "stepper_loop.hpp"
 
+extern "C" int stepper_advance(void* handle, const double* q_in, const double* v_in, const double* forces, double h, int n,
+                               const double* nodes, double* q_out, double* v_out, double* lengths_out, double* out, int* flags_out,
+                               char* err, int errlen);
+
+namespace {
+
+// One step of stepper_run or stepper_run_at: its node rows, its end's time and the base's twist and acceleration there.
+int run_step(Stepper* s, const double* nodes, double t_end, const double* base) {
+  const int nq = s->model.nq, nv = s->model.nv, n_out = kOutSize + 2 * static_cast<int>(s->act_q.size());
+  std::copy(s->in_q, s->in_q + nq, s->run_q_start);
+  std::copy(s->in_v, s->in_v + nv, s->run_v_start);
+  const int status = stepper_advance(s, s->in_q, s->in_v, s->in_forces, s->run_h, s->run_n, nodes, s->out_q, s->out_v, s->out_lengths,
+                                     s->out_eval, s->out_flags, s->run_err, s->run_errlen);
+  if (status != 0) return status;
+  double* y = s->run_y;
+  y[0] = t_end;
+  std::copy(s->out_eval, s->out_eval + 20, y + s->y_pose_at);  // top p, q, v, omega, base p, q
+  std::copy(base, base + 12, y + s->y_base_at);
+  std::copy(s->out_eval + 20, s->out_eval + n_out, y + s->y_rest_at);
+  return *s->out_flags;
+}
+
+}  // namespace
+
 extern "C" {
 
 // fixed_text, full_text: the two models (Pinocchio's text serialisation); the full model's joints after its first (the
@@ -136,10 +160,12 @@ __attribute__((visibility("default"))) int stepper_advance(void* handle, const d
   try {
     const int nq = s->model.nq, nv = s->model.nv, rows = (s->stages + 1) * kNodeSize;
     const size_t n_act = s->act_q.size();
-    VectorXd q = Eigen::Map<const VectorXd>(q_in, nq), v = Eigen::Map<const VectorXd>(v_in, nv);
+    VectorXd &q = s->adv_q, &v = s->adv_v, &a0 = s->adv_a0;  // copies of the inputs (q_in may be q_out)
+    q = Eigen::Map<const VectorXd>(q_in, nq);
+    v = Eigen::Map<const VectorXd>(v_in, nv);
     s->forces = Eigen::Map<const VectorXd>(forces, static_cast<Eigen::Index>(n_act));
-    std::vector<double> lengths(n * n_act);
-    VectorXd a0;
+    std::vector<double>& lengths = s->adv_lengths;
+    lengths.resize(n * n_act);  // every entry written below
     int flags = 0;  // 1: an actuator past its stop after some substep; 2: one within stop_tol of it
     for (int k = 0; k < n; ++k) {
       const double* block = nodes + k * rows;
@@ -208,11 +234,12 @@ __attribute__((visibility("default"))) int stepper_eval(void* handle, char* err,
 
 // stepper_run's buffers, bound once: the start state's copy (q, v: what a step started from, for a caller that redoes it),
 // the plant's outputs vector y and where the evaluation's poses, the base's twist and acceleration and the evaluation's
-// rest (wrench to the actuators' rates) go in it (model/signals.py: PLANT_FIELDS), the error message's buffer.
+// rest (wrench to the actuators' rates) go in it (model/signals.py: PLANT_FIELDS), the forces' staging buffer of
+// stepper_run_at, the error message's buffer.
 __attribute__((visibility("default"))) int stepper_bind_run(void* handle, double* q_start, double* v_start, double* y, int pose_at,
-                                                            int base_at, int rest_at, char* err, int errlen) {
+                                                            int base_at, int rest_at, const double* forces_in, char* err, int errlen) {
   auto* s = static_cast<Stepper*>(handle);
-  s->run_q_start = q_start, s->run_v_start = v_start, s->run_y = y;
+  s->run_q_start = q_start, s->run_v_start = v_start, s->run_y = y, s->run_forces_in = forces_in;
   s->y_pose_at = pose_at, s->y_base_at = base_at, s->y_rest_at = rest_at;
   s->run_err = err, s->run_errlen = errlen;
   return 0;
@@ -234,19 +261,73 @@ __attribute__((visibility("default"))) int stepper_bind_batch(void* handle, cons
 // stepper_advance's error status (< 0: the bound state then holds the start state or, on -1, possibly the end's).
 __attribute__((visibility("default"))) int stepper_run(void* handle, int i) {
   auto* s = static_cast<Stepper*>(handle);
-  const int nq = s->model.nq, nv = s->model.nv, n_out = kOutSize + 2 * static_cast<int>(s->act_q.size());
-  std::copy(s->in_q, s->in_q + nq, s->run_q_start);
-  std::copy(s->in_v, s->in_v + nv, s->run_v_start);
   const double* nodes = s->batch_nodes + static_cast<size_t>(i) * s->run_n * (s->stages + 1) * kNodeSize;
-  const int status = stepper_advance(handle, s->in_q, s->in_v, s->in_forces, s->run_h, s->run_n, nodes, s->out_q, s->out_v,
-                                     s->out_lengths, s->out_eval, s->out_flags, s->run_err, s->run_errlen);
-  if (status != 0) return status;
-  double* y = s->run_y;
-  y[0] = s->batch_times[i];
-  std::copy(s->out_eval, s->out_eval + 20, y + s->y_pose_at);  // top p, q, v, omega, base p, q
-  std::copy(s->batch_bases + 12 * static_cast<size_t>(i), s->batch_bases + 12 * static_cast<size_t>(i) + 12, y + s->y_base_at);
-  std::copy(s->out_eval + 20, s->out_eval + n_out, y + s->y_rest_at);
-  return *s->out_flags;
+  return run_step(s, nodes, s->batch_times[i], s->batch_bases + 12 * static_cast<size_t>(i));
+}
+
+// The paper's waves for stepper_run_at, evaluated here (stepper_base.hpp): waves, size numbers as
+// model/base_motion.py: PaperWaves.compiled_parameters lays them out; the payload's share (payload 0: none, 1: all of it,
+// 2: ramped over payload_ramp); the grid t0 + (k + f) H with the fractions f of its node rows (model/base_nodes.py:
+// NodeGrid.fractions, n substeps of h = H / n). size 0 unbinds them.
+__attribute__((visibility("default"))) int stepper_bind_waves(void* handle, const double* waves, int size, int payload, double payload_ramp,
+                                                              double t0, double H, int n, const double* fractions, int n_fractions,
+                                                              char* err, int errlen) {
+  auto* s = static_cast<Stepper*>(handle);
+  BaseWaves& w = s->waves;
+  w = BaseWaves();
+  if (size == 0) return 0;
+  if (size < 21 || (size - 21) % 4 != 0 || n_fractions != n * (s->stages + 1) || payload < 0 || payload > 2) {
+    set_error(err, errlen, "stepper_bind_waves: the waves' parameters or the grid's fractions have the wrong size");
+    return -1;
+  }
+  w.start = waves[0], w.ramp = waves[1], w.ramp_sq = waves[2], w.k0 = waves[3], w.rate = waves[4], w.half_rate = waves[5];
+  std::copy(waves + 6, waves + 9, w.offset);
+  std::copy(waves + 9, waves + 15, w.amp);
+  std::copy(waves + 15, waves + 21, w.omega);
+  for (int i = 21; i < size; i += 4) {
+    w.tone_axis.push_back(static_cast<int>(waves[i]));
+    w.tone_amp.push_back(waves[i + 1]);
+    w.tone_omega.push_back(waves[i + 2]);
+    w.tone_omega_rate.push_back(waves[i + 3]);
+  }
+  w.payload = payload, w.payload_ramp = payload_ramp;
+  w.t0 = t0, w.H = H;
+  w.fractions.assign(fractions, fractions + n_fractions);
+  s->wave_rows.assign(static_cast<size_t>(n_fractions) * kNodeSize, 0.0);
+  s->run_h = H / n, s->run_n = n;
+  w.bound = true;
+  return 0;
+}
+
+// The node rows of step k of the bound waves' grid and its end time (for a check against the Python evaluation).
+__attribute__((visibility("default"))) double stepper_wave_rows(void* handle, long k, double* rows, double* base) {
+  auto* s = static_cast<Stepper*>(handle);
+  const double t_end = wave_step_rows(s->waves, k, rows);
+  base_part(rows + s->waves.fractions.size() * kNodeSize - kNodeSize, base);
+  return t_end;
+}
+
+// Step k of the bound waves' grid, as stepper_run with the base evaluated here, the held forces first taken from the
+// staging buffer (stepper_bind_run) when all are finite: else -3, and nothing changed.
+__attribute__((visibility("default"))) int stepper_run_at(void* handle, long k) {
+  auto* s = static_cast<Stepper*>(handle);
+  if (!s->waves.bound) {
+    set_error(s->run_err, s->run_errlen, "stepper_run_at: no waves bound (stepper_bind_waves)");
+    return -1;
+  }
+  const size_t n_act = s->act_q.size();
+  for (size_t i = 0; i < n_act; ++i) {
+    if (!std::isfinite(s->run_forces_in[i])) {
+      set_error(s->run_err, s->run_errlen, "non-finite leg force(s)");
+      return -3;
+    }
+  }
+  std::copy(s->run_forces_in, s->run_forces_in + n_act, const_cast<double*>(s->in_forces));  // the caller's writable buffer
+  double* rows = s->wave_rows.data();
+  const double t_end = wave_step_rows(s->waves, k, rows);
+  double base[12];
+  base_part(rows + s->wave_rows.size() - kNodeSize, base);
+  return run_step(s, rows, t_end, base);
 }
 
 }  // extern "C"

@@ -19,7 +19,8 @@
 // b = rnea_full([q_B; q], [v_B; v], [a_B; 0])_r (so rnea_fixed cancels) and the closures' rows J a = rhs exactly as
 // constraintDynamics builds them for CONTACT_3D LOCAL constraints with Baumgarte terms, solved through the Schur
 // complement of M's Cholesky factor (an exact solve, as the reference's mu = 0 KKT).
-// The base's motion is evaluated in Python and passed as one row per Runge-Kutta node:
+// The base's motion comes as one row per Runge-Kutta node, evaluated in Python (a batch of steps at a time) or, for the
+// paper's waves, here (stepper_base.hpp):
 //   p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share k   (20 numbers)
 #pragma once
 
@@ -48,6 +49,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "stepper_base.hpp"
 
 namespace pin = pinocchio;
 using Eigen::VectorXd;
@@ -99,6 +102,13 @@ struct Stepper {
   char* run_err = nullptr;
   const double *batch_nodes = nullptr, *batch_times = nullptr, *batch_bases = nullptr;
   double run_h = 0.0;
+  // stepper_run_at: the waves and the grid evaluated here, the step's rows, the forces' staging buffer (checked, then held)
+  BaseWaves waves;
+  std::vector<double> wave_rows;
+  const double* run_forces_in = nullptr;
+  // stepper_advance's work buffers (no allocation per step)
+  VectorXd adv_q, adv_v, adv_a0;
+  std::vector<double> adv_lengths;
   // the reduced system of the last solve (solve()): M's and the Schur complement's Cholesky factors, J, the largest gap
   double kp = 0.0, kd = 0.0;
   Eigen::MatrixXd M, J, Y, S, Jc1, Jc2;
