@@ -103,8 +103,9 @@ def best(make: Callable[[], P], seconds: float, locked: bool, params: StewartPar
     return cpu, wall, runs[-1][2]
 
 
-def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartParameters) -> tuple[float, float]:
-    """(CPU us in the compiled stepper's C++ calls, CPU us in all) per step of one :func:`run` with force-controlled legs.
+def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartParameters, repeat: int = 1) -> tuple[float, float]:
+    """(CPU us in the compiled stepper's C++ calls, CPU us in all) per step of a :func:`run` with force-controlled legs: of
+    the fastest of ``repeat`` runs (the least disturbed by other jobs, as the other figures' best of runs).
 
     The library's step functions (``stepper_run_at``, the in-place step with the paper's waves evaluated in it,
     ``stepper_run``, the same on rows handed over by Python, and ``stepper_step``, a step redone substep by substep at an
@@ -125,12 +126,16 @@ def compiled_split(make: Callable[[], Plant], seconds: float, params: StewartPar
     originals = {name: getattr(lib, name) for name in names}
     for name in names:  # a timing wrapper stands in for the ctypes function for this run
         setattr(lib, name, timed(originals[name]))
+    runs = []
     try:
-        total = run(make, seconds, False, params)[0]
+        for _ in range(repeat):
+            spent[0] = 0.0
+            total = run(make, seconds, False, params)[0]
+            runs.append((spent[0] / round(seconds / H) * 1e6, total))
     finally:
         for name in names:
             setattr(lib, name, originals[name])
-    return spent[0] / round(seconds / H) * 1e6, total
+    return min(runs, key=lambda r: r[1])
 
 
 def timer_cost(n: int, repeat: int = 5) -> float:
@@ -257,11 +262,11 @@ def main(argv: list[str] | None = None) -> None:
             + " (reference derivative: rnea_full, rnea_fixed and constraintDynamics, the Python loop's route; derivative: rnea_full "
             "and the reduced system by hand, the compiled loop's)"
         )
-        inside, measured = compiled_split(make_mb, args.seconds, params)
+        inside, measured = compiled_split(make_mb, args.seconds, params, args.repeat)
         timers = timer_cost(round(args.seconds / H))
         total = measured - timers
         print(
-            f"where a step of the compiled loop goes (force-controlled legs, one run): the C++ call {inside:.1f} us, "
+            f"where a step of the compiled loop goes (force-controlled legs, best of {args.repeat} runs): the C++ call {inside:.1f} us, "
             f"Python around it {total - inside:.1f} us, of {total:.1f} us (Python's share {100 * (total - inside) / total:.0f} %; "
             f"the benchmark's own timer reads, {timers:.1f} us a step measured alone, not counted)"
         )
