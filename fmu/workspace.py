@@ -4,8 +4,9 @@ The Python twin of ``fmu/c/workspace.c``; the two agree to round-off (tests/test
 
 At each sample the governor looks at the deck (its measured pose and twist) and the set reference (``ref.p``, attitude
 level). A pose of the top is *admissible* when every leg length stays inside its usable range less the margin, now and on the
-deck extrapolated ``look_ahead`` seconds on at its present twist, cond_1(J_T) stays below ``cond_limit`` and the legs' rates
-below the velocity limit (if any). Between the set reference and riding with the deck the governor moves two fractions
+deck predicted over ``look_ahead`` seconds (:func:`horizon`: from its twist and, the less the reference rides the more, its
+acceleration), cond_1(J_T) stays below ``cond_limit`` and the legs' rates below the velocity limit (if any). Between the
+set reference and riding with the deck the governor moves two fractions
 ``s = (s_t, s_r)``: the attitude ``q(s_r) = exp(s_r log q_B)``, and the position whose legs best fit (least squares) the
 lengths ``l_set + s_t (mid - l_set)``, each leg's length moving straight from where the set reference (at attitude q) puts it
 toward the middle of its range. At ``s = (1, 1)`` the top rides with the deck (for ``r`` at home, exactly: every leg at its
@@ -24,10 +25,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from fmu.workspace_parameters import PRIORITIES, GovernorParameters, start_values
 from model import kinematics as kin
 from model.parameters import StewartParameters
 from model.scale import anchor_lever
@@ -35,23 +37,24 @@ from model.scale import anchor_lever
 __all__ = [
     "BISECTION_STEPS",
     "GAUSS_NEWTON_STEPS",
+    "HORIZON_POINTS",
     "PRIORITIES",
     "RATE_STEP",
     "SCAN_STEPS",
+    "STEADY_SLACK",
     "GovernorParameters",
     "GovernorResult",
     "admissible",
     "deck_ahead",
     "govern",
     "governed_pose",
+    "horizon",
     "limit_step",
     "reference_twist",
     "search_target",
     "start_values",
+    "steady",
 ]
-
-PRIORITIES: tuple[str, ...] = ("translation", "rotation")
-"""``WorkspaceManagement.priority`` by its FMU code ``ws.priority`` = 0, 1: what rides with the deck first."""
 
 SCAN_STEPS = 32
 """Steps per unit fraction of the target search's walk (admissible gaps or sets narrower than 1/32 may be passed over)."""
@@ -62,72 +65,18 @@ BISECTION_STEPS = 14
 GAUSS_NEWTON_STEPS = 4
 """Gauss-Newton steps of the governed position's least-squares fit (:func:`governed_pose`)."""
 
+HORIZON_POINTS = 2
+"""The look-ahead's checks: the deck predicted at ``look_ahead k / HORIZON_POINTS``, k = 1 ... (a second-order prediction
+can peak inside the horizon: two points miss at most |l''| look_ahead^2 / 32 of a leg's peak)."""
+
 RATE_STEP = 1e-3
 """[s] the deck's extrapolation for the legs' rates (a difference) under the velocity limit."""
 
 
 @dataclass(frozen=True)
-class GovernorParameters:
-    """The FMU's ``ws.*`` parameters: on/off, priority code, usable leg range [m], margin [m], look-ahead [s],
-    the fractions' rate limits rising and falling [1/s] and acceleration limit [1/s^2], the condition limit and the leg velocity
-    limit [m/s] (0 = none)."""
-
-    enabled: bool
-    priority: int
-    length_min: np.ndarray
-    length_max: np.ndarray
-    margin: float
-    look_ahead: float
-    rate: float
-    release_rate: float
-    acceleration: float
-    cond_limit: float
-    velocity_limit: float
-
-    @classmethod
-    def from_fmu(cls, values: dict[str, float | bool | int]) -> GovernorParameters:
-        """From FMU names (:func:`start_values`' keys)."""
-        return cls(
-            enabled=bool(values["ws.enabled"]),
-            priority=int(values["ws.priority"]),
-            length_min=np.array([float(values[f"ws.length_min[{i + 1}]"]) for i in range(6)]),
-            length_max=np.array([float(values[f"ws.length_max[{i + 1}]"]) for i in range(6)]),
-            margin=float(values["ws.margin"]),
-            look_ahead=float(values["ws.look_ahead"]),
-            rate=float(values["ws.rate"]),
-            release_rate=float(values["ws.release_rate"]),
-            acceleration=float(values["ws.acceleration"]),
-            cond_limit=float(values["ws.cond_limit"]),
-            velocity_limit=float(values["ws.velocity_limit"]),
-        )
-
-
-def start_values(params: StewartParameters, configuration: str | None = None) -> dict[str, float | bool | int]:
-    """The governor's FMU parameters for ``configuration`` (default ``params.controller.configuration``): the usable range is
-    the home leg length +- ``legs.stroke``, the velocity limit ``legs.velocity_limit`` (0 when there is none)."""
-    name = params.controller.configuration if configuration is None else configuration
-    ws = params.controller.configurations[name].workspace
-    l0, stroke = params.home_leg_lengths, params.legs.stroke
-    values: dict[str, float | bool | int] = {"ws.enabled": ws.enabled, "ws.priority": PRIORITIES.index(ws.priority)}
-    values.update({f"ws.length_min[{i + 1}]": float(l0[i] - stroke) for i in range(6)})
-    values.update({f"ws.length_max[{i + 1}]": float(l0[i] + stroke) for i in range(6)})
-    values.update(
-        {
-            "ws.margin": ws.margin,
-            "ws.look_ahead": ws.look_ahead,
-            "ws.rate": ws.rate,
-            "ws.release_rate": ws.release_rate,
-            "ws.acceleration": ws.acceleration,
-            "ws.cond_limit": ws.cond_limit,
-            "ws.velocity_limit": 0.0 if params.legs.velocity_limit is None else params.legs.velocity_limit,
-        }
-    )
-    return values
-
-
-@dataclass(frozen=True)
 class Deck:
-    """The measured deck at a sample: pose (p_B, R_B), twist (v_B, w_B world), rotation vector of q_B, the set reference r."""
+    """The measured deck at a sample: pose (p_B, R_B), twist (v_B, w_B world), rotation vector of q_B, the set reference r,
+    acceleration (a_B, alpha_B world; zero: the deck's prediction from its twist alone)."""
 
     p: np.ndarray
     R: np.ndarray
@@ -136,12 +85,25 @@ class Deck:
     w: np.ndarray
     phi: np.ndarray
     r: np.ndarray
+    a: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    alpha: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
 
-def deck(base_p: np.ndarray, base_q: np.ndarray, base_v: np.ndarray, base_omega: np.ndarray, ref_p: np.ndarray) -> Deck:
-    """The deck from the validated inputs (``base_q`` unit, ``base_omega`` in the base frame)."""
+def deck(
+    base_p: np.ndarray,
+    base_q: np.ndarray,
+    base_v: np.ndarray,
+    base_omega: np.ndarray,
+    ref_p: np.ndarray,
+    base_a: np.ndarray | None = None,
+    base_omega_dot: np.ndarray | None = None,
+) -> Deck:
+    """The deck from the validated inputs (``base_q`` unit, ``base_omega`` and ``base_omega_dot`` in the base frame; no
+    acceleration given: zero)."""
     R = kin.quat_to_rot(base_q)
-    return Deck(base_p, R, base_q, base_v, R @ base_omega, rotation_vector(base_q), ref_p)
+    a = np.zeros(3) if base_a is None else base_a
+    alpha = np.zeros(3) if base_omega_dot is None else R @ base_omega_dot
+    return Deck(base_p, R, base_q, base_v, R @ base_omega, rotation_vector(base_q), ref_p, a, alpha)
 
 
 def rotation_vector(q: np.ndarray) -> np.ndarray:
@@ -169,10 +131,45 @@ def _legs(params: StewartParameters, d: Deck, p: np.ndarray, R: np.ndarray) -> t
     return length, L / length[:, None], a_T, a_B
 
 
-def deck_ahead(d: Deck, tau: float) -> Deck:
-    """The deck extrapolated ``tau`` seconds on at its present twist: ``p_B + tau v_B``, ``exp(tau w_B) q_B``."""
-    q = kin.quat_multiply(_exp(d.w, tau), d.q)
-    return Deck(d.p + tau * d.v, kin.quat_to_rot(q), q, d.v, d.w, rotation_vector(q), d.r)
+def deck_ahead(d: Deck, tau: float, keep: float = 0.0) -> Deck:
+    """The deck extrapolated ``tau`` seconds on from its present twist and ``keep`` times its acceleration (0: the twist
+    alone): ``p_B + tau v_B + keep tau^2 a_B / 2``, ``exp(tau w_B + keep tau^2 alpha_B / 2) q_B``."""
+    theta = tau * d.w + 0.5 * tau * tau * (keep * d.alpha)
+    q = kin.quat_multiply(_exp(theta, 1.0), d.q)
+    return Deck(d.p + tau * d.v + 0.5 * tau * tau * (keep * d.a), kin.quat_to_rot(q), q, d.v, d.w, rotation_vector(q), d.r)
+
+
+def horizon(g: GovernorParameters, d: Deck, s: tuple[float, float]) -> list[Deck]:
+    """The decks the pose at the fractions ``s`` is checked on over the look-ahead: at ``look_ahead k / HORIZON_POINTS``,
+    extrapolated with the deck's acceleration times ``1 - max(s)``. From the set reference the prediction is second order
+    (a short wave turns within the horizon, where the twist alone runs on straight); the further the reference rides, the
+    more of the straight-line prediction it keeps, the lead a large ride needs (the top lags a reference moving with the
+    deck); at a whole ride (either fraction 1) the twist alone."""
+    keep = 1.0 - max(s)
+    return [deck_ahead(d, g.look_ahead * (k + 1) / HORIZON_POINTS, keep) for k in range(HORIZON_POINTS)]
+
+
+STEADY_SLACK = 1e-6
+"""[m] kept beyond the margin by :func:`steady`'s bound, for the round-off of the lengths it bounds."""
+
+
+def steady(params: StewartParameters, g: GovernorParameters, d: Deck) -> bool:
+    """Whether the legs at the set reference stay inside the range less the margin (and :data:`STEADY_SLACK`) on every deck
+    of :func:`horizon` at ``s = 0``, by a bound that needs no prediction: within ``t <= look_ahead`` the predicted deck moves
+    its anchor ``B_i`` by at most ``|t v + t^2 a / 2| + |t w + t^2 alpha / 2| |B_i|`` (a chord is no longer than its arc), at
+    most ``tau |v| + tau^2 |a| / 2 + (tau |w| + tau^2 |alpha| / 2) |B_i|``, and a leg's length changes by at most as much as
+    its anchor moves (the set reference's pose does not depend on the deck). Where it holds, :func:`admissible` at ``s = 0``
+    skips the prediction with the same answer."""
+    tau = g.look_ahead
+    move = tau * _norm(d.v) + 0.5 * tau * tau * _norm(d.a)
+    turn = tau * _norm(d.w) + 0.5 * tau * tau * _norm(d.alpha)
+    length = _legs(params, d, d.r, np.eye(3))[0]
+    reach = move + turn * np.sqrt(np.sum(params.base_anchors * params.base_anchors, axis=1)) + STEADY_SLACK
+    return bool(np.all((length - reach >= g.length_min + g.margin) & (length + reach <= g.length_max - g.margin)))
+
+
+def _norm(v: np.ndarray) -> float:
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 
 
 def governed_pose(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
@@ -199,8 +196,8 @@ def _lengths_in_range(length: np.ndarray, g: GovernorParameters) -> bool:
 
 
 def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tuple[float, float]) -> bool:
-    """Whether the pose at the fractions ``s`` keeps every leg in range less the margin, now and on the deck extrapolated
-    ``look_ahead`` on (same fractions), cond_1(J_T) below ``cond_limit`` and, with a velocity limit, the legs' rates (a
+    """Whether the pose at the fractions ``s`` keeps every leg in range less the margin, now and on the decks of
+    :func:`horizon` (same fractions), cond_1(J_T) below ``cond_limit`` and, with a velocity limit, the legs' rates (a
     difference over :data:`RATE_STEP` of the extrapolated deck) below it. False where the pose is undefined."""
     try:
         p, q = governed_pose(params, g, d, s)
@@ -211,11 +208,11 @@ def admissible(params: StewartParameters, g: GovernorParameters, d: Deck, s: tup
         cond = float(np.linalg.norm(J, 1) * np.linalg.norm(np.linalg.inv(J), 1))
         if not (math.isfinite(cond) and cond <= g.cond_limit):
             return False
-        if g.look_ahead > 0.0:
-            ahead = deck_ahead(d, g.look_ahead)
-            p, q = governed_pose(params, g, ahead, s)
-            if not _lengths_in_range(_legs(params, ahead, p, kin.quat_to_rot(q))[0], g):
-                return False
+        if g.look_ahead > 0.0 and not (s == (0.0, 0.0) and steady(params, g, d)):
+            for ahead in horizon(g, d, s):
+                p, q = governed_pose(params, g, ahead, s)
+                if not _lengths_in_range(_legs(params, ahead, p, kin.quat_to_rot(q))[0], g):
+                    return False
         if g.velocity_limit > 0.0:
             soon = deck_ahead(d, RATE_STEP)
             p, q = governed_pose(params, g, soon, s)
