@@ -192,8 +192,9 @@ class MultibodyPlant:
     def step(self, forces: np.ndarray, H: float) -> None:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
         grid, stepper = self._grid, self._stepper
-        if stepper is not None and stepper.waves is grid is not None and H == grid.H and self._in_place and stepper.in_place:
-            status = stepper.run_at(self._k, forces)  # the common step: the forces checked (finite: by the C++ side) and held there
+        if grid is not None and stepper is not None and stepper.waves is grid and H == grid.H and self._in_place and stepper.in_place:
+            # the common step (the paper's waves, evaluated by the C++ side): the forces checked there (finite) and held there
+            status = stepper.run_at(self._k, forces)
             self._forces = stepper.held_forces
             return self._stepped(grid, stepper, status)
         self._forces = check_forces(np.array(forces, dtype=float))  # a copy: the caller may reuse its array
