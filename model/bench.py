@@ -265,8 +265,9 @@ def main(argv: list[str] | None = None) -> None:
         inside, measured = compiled_split(make_mb, args.seconds, params, args.repeat)
         timers = timer_cost(round(args.seconds / H))
         total = measured - timers
+        runs = f"{args.repeat} runs" if args.repeat != 1 else "1 run"
         print(
-            f"where a step of the compiled loop goes (force-controlled legs, best of {args.repeat} runs): the C++ call {inside:.1f} us, "
+            f"where a step of the compiled loop goes (force-controlled legs, best of {runs}): the C++ call {inside:.1f} us, "
             f"Python around it {total - inside:.1f} us, of {total:.1f} us (Python's share {100 * (total - inside) / total:.0f} %; "
             f"the benchmark's own timer reads, {timers:.1f} us a step measured alone, not counted)"
         )
