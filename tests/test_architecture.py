@@ -25,7 +25,7 @@ PENDING_SPLIT: dict[str, str] = {}
 COSIM_LAYERS = (
     ("cosim.input_noise", "cosim.master"),
     ("cosim.fmu_check", "cosim.fmu_log", "cosim.fmu_unpacked", "cosim.fmu_controller"),
-    ("cosim.recorder",),
+    ("cosim.run_record", "cosim.recorder"),
     ("cosim.scenario",),
     ("cosim.metrics",),
     ("cosim.report",),
