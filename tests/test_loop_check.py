@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-import itertools
 from typing import Any
 
 import numpy as np
@@ -14,8 +12,8 @@ from scipy.optimize import linear_sum_assignment
 from fmu.design.configurations import ConfigurationDesign, configuration_gains
 from fmu.design.effective_inertia import mass_range
 from fmu.design.gains import rotation_gains, translation_gain
+from fmu.design.governed_check import governed_poses
 from fmu.design.loop_check import (
-    PAPER_UNCERTAINTY,
     LoopCase,
     PlantModel,
     check_loop,
@@ -30,7 +28,6 @@ from fmu.design.rotation_verification import sampled_rotation_matrix
 from fmu.design.verification import sampled_translation_matrix
 from model import kinematics as kin
 from model.parameters import StewartParameters
-from model.scale import jacobian_condition
 
 
 @pytest.fixture(scope="module")
@@ -140,22 +137,8 @@ def test_spectral_radius_of_a_known_matrix() -> None:
 def _governed_poses(params: StewartParameters, factor: float, cond_limit: float | None = None, random: int = 0) -> list[tuple[Any, ...]]:
     """(base, top, fractions) where the workspace governor (default priority, deck at rest) puts the reference with the deck
     at eq. (25)'s peaks times ``factor``, every combination of signs of heave, roll, pitch and yaw, then at ``random`` poses
-    drawn uniformly within those peaks."""
-    from fmu.workspace import GovernorParameters, deck, governed_pose, search_target, start_values
-
-    g = GovernorParameters.from_fmu(start_values(params, "mechanism"))
-    g = g if cond_limit is None else dataclasses.replace(g, cond_limit=cond_limit)
-    r = np.asarray(params.home_position, dtype=float)
-    peak = factor * np.array([0.005, 0.125, 0.25, 0.1])
-    rng = np.random.default_rng(3)
-    out = []
-    for c in [*itertools.product((-1.0, 1.0), repeat=4), *rng.uniform(-1.0, 1.0, (random, 4))]:
-        x = peak * np.asarray(c)
-        p_B, q_B = np.array([0.0, 0.0, x[0]]), kin.rot_to_quat(kin.euler_to_rot(x[1:]))
-        d = deck(p_B, q_B, np.zeros(3), np.zeros(3), r)
-        s = search_target(params, g, d)
-        out.append(((p_B, q_B), governed_pose(params, g, d, s), s))
-    return out
+    drawn uniformly within those peaks (:func:`fmu.design.governed_check.governed_poses`)."""
+    return [(p.base, p.top, p.fractions) for p in governed_poses(params, factor, cond_limit=cond_limit, random=random)]
 
 
 def _worst_radius(params: StewartParameters, K: np.ndarray, poses: list[tuple[Any, ...]]) -> float:
@@ -179,57 +162,12 @@ def test_the_governors_reference_poses_pass_the_loop_check(params: StewartParame
     tracking error obeys the checked loop linearised at the reference pose instead of home (fmu/DESIGN_NOTES.md,
     "Workspace management"). At every pose it picks with the deck at eq. (25)'s peaks times ``factor``, and at random poses
     within them, the six-axis loop on the main job's plant is within the shipped bound. (The whole uncertainty grid is not:
-    the design notes give its worst radius at these poses.)"""
+    tests/test_governed_check.py.)"""
     poses = _governed_poses(params, factor, random=8)
     assert sum(s != (0.0, 0.0) for _, _, s in poses) >= 8, "the check is at poses the governor moved"
     if factor == 2.0:
         assert any(s[1] > 0.0 for _, _, s in poses), "and some with the attitude riding too (the check's body frame)"
     assert _worst_radius(params, K, poses) <= radius_bound(params)
-
-
-def _corner_radius(params: StewartParameters, K: np.ndarray, poses: list[tuple[Any, ...]], mass: float, timing: str) -> float:
-    """The worst spectral radius at ``poses`` over the uncertainty grid's corners (damping 0 / 8 N s/m, legs x0.5 / x1.5) at
-    ``mass`` [kg] in ``timing`` (the paper set's one sample of delay, its 5 ms lag)."""
-    rot = rotation_gains(params, "mechanism")
-    return max(
-        spectral_radius(
-            sampled_loop(
-                params,
-                K,
-                rot,
-                plant_model(params, mass, damping, scale, base, top=top),
-                attitude=kin.quat_to_rot(top[1]),
-                delay=1 if timing == "delay" else 0,
-                lag=PAPER_UNCERTAINTY.lag if timing == "lag" else 0.0,
-            )
-        )
-        for base, top, _ in poses
-        for damping in (0.0, 8.0)
-        for scale in (0.5, 1.5)
-    )
-
-
-@pytest.mark.slow
-def test_what_the_loop_check_holds_at_governed_poses_beyond_the_nominal_plant(params: StewartParameters, K: np.ndarray) -> None:
-    """The documented bound (fmu/DESIGN_NOTES.md, "Workspace management"): at the poses the governor picks for eq. (25)'s
-    peaks x1.2 and x1.5 every corner of the uncertainty grid in the FMU's own timing and with the 5 ms actuator lag is within
-    the bound; the one-sample measurement delay at the heaviest payload is not, already at x1.2 where the governor moves the
-    translation alone and the dimensionless condition stays far below its limit (so no condition limit could keep it: it is
-    the governed shift itself, the plant's linearisation away from home). With the top held at home over the same decks the
-    delay family stays stable: the loss is the governor's, measured, not hidden."""
-    lo, hi = mass_range(params)
-    for factor in (1.2, 1.5):
-        poses = _governed_poses(params, factor)
-        for timing in ("fmu", "lag"):
-            for mass in (lo, hi):
-                assert _corner_radius(params, K, poses, mass, timing) <= radius_bound(params), (factor, timing, mass)
-    poses = _governed_poses(params, 1.2)
-    assert all(s[1] == 0.0 for _, _, s in poses)
-    worst_cond = max(jacobian_condition(kin.top_jacobian(params, *top, *base), params, 1) for base, top, _ in poses)
-    assert worst_cond < 0.85 * params.controller.configurations["mechanism"].workspace.cond_limit
-    assert _corner_radius(params, K, poses, hi, "delay") > 1.0
-    home = [(base, (np.asarray(params.home_position, dtype=float), np.array([1.0, 0.0, 0.0, 0.0])), s) for base, _, s in poses]
-    assert _corner_radius(params, K, home, hi, "delay") < 1.0
 
 
 def test_without_the_condition_limit_the_governed_poses_leave_the_checked_loop(params: StewartParameters, K: np.ndarray) -> None:

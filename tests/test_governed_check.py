@@ -1,0 +1,130 @@
+"""The six-axis loop at the workspace governor's poses over the uncertainty set's corners (fmu/design/governed_check.py):
+what it holds, what it does not, and why (fmu/DESIGN_NOTES.md, "Workspace management")."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from fmu import workspace
+from fmu.design.effective_inertia import mass_range
+from fmu.design.gains import rotation_gains, translation_gain
+from fmu.design.governed_check import (
+    GovernedCase,
+    GovernedPose,
+    governed_check,
+    governed_poses,
+    governed_radius,
+    stiffness_ablation,
+)
+from fmu.design.loop_check import PAPER_UNCERTAINTY, plant_model, radius_bound
+from fmu.design.rotation import RotationGains
+from model.parameters import StewartParameters
+
+
+@pytest.fixture(scope="module")
+def params() -> StewartParameters:
+    return StewartParameters()
+
+
+@pytest.fixture(scope="module")
+def gains(params: StewartParameters) -> tuple[np.ndarray, RotationGains]:
+    return translation_gain(params), rotation_gains(params, "mechanism")
+
+
+def _worst_delay_case(
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains], factor: float
+) -> tuple[GovernedPose, GovernedCase, float]:
+    """The governed pose of ``factor`` where the heaviest, undamped, legs x1.5 case with one sample of delay is worst."""
+    K, rot = gains
+    hi = mass_range(params)[1]
+    poses = [p for p in governed_poses(params, factor) if p.governed]
+    radii = [governed_radius(params, K, rot, p, hi, 0.0, 1.5, "delay") for p in poses]
+    k = int(np.argmax(radii))
+    return poses[k], GovernedCase(factor, k, poses[k].fractions, hi, 0.0, 1.5, "delay"), radii[k]
+
+
+def test_the_governed_poses_are_admissible_and_move_the_translation_alone_at_1p2(params: StewartParameters) -> None:
+    """The poses are the governor's own targets: each keeps every leg in range less the margin (fmu.workspace.admissible),
+    and at 1.2x the sea's peaks most of them are governed, by the translation alone (the attitude stays level)."""
+    g = workspace.GovernorParameters.from_fmu(workspace.start_values(params, "mechanism"))
+    poses = governed_poses(params, 1.2)
+    assert len(poses) == 16 and sum(p.governed for p in poses) >= 8
+    r = np.asarray(params.home_position, dtype=float)
+    for p in poses:
+        assert p.fractions[1] == 0.0
+        d = workspace.deck(*p.base, np.zeros(3), np.zeros(3), r)
+        assert workspace.admissible(params, g, d, p.fractions)
+
+
+def test_the_governed_shift_reaches_the_loop_through_the_held_loads_geometric_stiffness(
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
+) -> None:
+    """At 1.2x the heaviest undamped case with one sample of delay is unstable at the governor's pose. Taking the legs'
+    inertia, their damping or the rotation law's attitude at home instead changes nothing that matters; taking the held load's
+    geometric stiffness alone at home makes the loop stable within the bound, and everything but it at home leaves it unstable:
+    the geometric stiffness of the sheared legs is what the shift changes (its roll entry grows by half)."""
+    K, rot = gains
+    pose, case, radius = _worst_delay_case(params, gains, 1.2)
+    parts = stiffness_ablation(params, K, rot, pose, case)
+    assert parts["governed"] == pytest.approx(radius) and radius > 1.0
+    for part in ("inertia", "damping", "attitude"):
+        assert parts[f"{part} at home"] > 1.0, part
+    assert parts["stiffness at home"] <= radius_bound(params)
+    assert parts["all but the stiffness at home"] > 1.0
+    governed = plant_model(params, case.mass, 0.0, 1.5, pose.base, top=pose.top).K_g
+    home = plant_model(params, case.mass, 0.0, 1.5, pose.base).K_g
+    assert governed[3, 3] > 1.4 * home[3, 3] > 0.0  # roll: the tilting legs' tension gains lever (fmu.design.geometric_stiffness)
+
+
+def test_every_corner_in_the_fmus_timing_and_with_the_lag_holds_at_the_governed_poses_of_1p2_and_1p5(
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
+) -> None:
+    """The fast part of the governed check: every corner of the uncertainty set but the measurement delay (mass, damping and
+    leg-mass ends, the FMU's own timing and the 5 ms lag) is within the shipped bound at every governed pose of 1.2x and 1.5x."""
+    K, rot = gains
+    without_delay = dataclasses.replace(PAPER_UNCERTAINTY, delay_steps=0)
+    check = governed_check(params, K, rot, factors=(1.2, 1.5), uncertainty=without_delay)
+    assert {c.timing for c in check.cases} == {"fmu", "lag"} and len(check.cases) >= 300
+    assert check.passed, check.worst[0].describe()
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="the one-sample-delay corners at 10.1 kg fail from 1.2x, and at 2x the heavy undamped corners in every timing: the "
+    "held load's geometric stiffness at the governed poses (fmu/DESIGN_NOTES.md, 'Workspace management')",
+)
+def test_every_corner_of_the_uncertainty_set_holds_at_every_governed_pose(
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
+) -> None:
+    """The claim the governor's loop would need: every corner in every timing within the bound at every governed pose of
+    1.2x, 1.5x and 2x, and at random decks within them. Strict: a change that makes it hold turns this into an error until
+    the expectation is removed."""
+    K, rot = gains
+    check = governed_check(params, K, rot, random=8)
+    assert check.passed, check.worst[0].describe()
+
+
+@pytest.mark.slow
+def test_what_the_loop_check_holds_at_governed_poses_beyond_the_nominal_plant(
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
+) -> None:
+    """The documented boundary (fmu/DESIGN_NOTES.md): at 1.2x the delay corners are stable (not within the bound) up to the
+    main job's 7.86 kg and unstable at the heaviest mass, where the same decks with the top held at home stay stable; at 2x the
+    heaviest undamped corner leaves already in the FMU's own timing."""
+    K, rot = gains
+    poses = [p for p in governed_poses(params, 1.2) if p.governed]
+    corners = [(c, s) for c in PAPER_UNCERTAINTY.damping for s in PAPER_UNCERTAINTY.leg_mass_factor]
+    main_job = max(governed_radius(params, K, rot, p, 7.86, c, s, "delay") for p in poses for c, s in corners)
+    assert radius_bound(params) < main_job < 1.0
+    _, case, heavy = _worst_delay_case(params, gains, 1.2)
+    assert heavy > 1.0
+    home = [
+        GovernedPose(p.base, (np.asarray(params.home_position, dtype=float), np.array([1.0, 0.0, 0.0, 0.0])), p.fractions) for p in poses
+    ]
+    assert max(governed_radius(params, K, rot, p, case.mass, c, s, "delay") for p in home for c, s in corners) < 1.0
+    two = [p for p in governed_poses(params, 2.0) if p.governed]
+    assert max(governed_radius(params, K, rot, p, case.mass, 0.0, s, "fmu") for p in two for s in (0.5, 1.5)) > 1.0
