@@ -22,7 +22,9 @@ import argparse
 import dataclasses
 import itertools
 import math
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -255,11 +257,14 @@ def main(argv: list[str] | None = None) -> int:
     from fmu.design.gains import rotation_gains, translation_gain
 
     parser = argparse.ArgumentParser(prog="python -m fmu.design.governed_check", description=main.__doc__)
+    parser.add_argument("platforms", nargs="*", type=Path, help="platform files: designed as stewart-design does, then checked")
     parser.add_argument("--random", type=int, default=0, help="random decks within the peaks, besides the sign combinations")
     parser.add_argument(
         "--redesign", action="store_true", help="instead: the worst heavy undamped case per factor and timing for other rotation designs"
     )
     args = parser.parse_args(argv)
+    if args.platforms:
+        return _platforms(args.platforms, args.random)
     params = StewartParameters()
     K, rot = translation_gain(params), rotation_gains(params, "mechanism")
     if args.redesign:
@@ -275,6 +280,25 @@ def main(argv: list[str] | None = None) -> int:
             pose = governed_poses(params, case.factor)[case.pose]
             parts = stiffness_ablation(params, K, rot, pose, case)
             print("    " + ", ".join(f"{k} {v:.5f}" for k, v in parts.items()))
+    return 0
+
+
+def _platforms(paths: list[Path], random: int) -> int:
+    """Each platform file designed (:func:`fmu.design.platform_design.design_platform`) and checked over its own set."""
+    from fmu.design.platform import PlatformError, load_platform
+    from fmu.design.platform_design import design_platform
+
+    for path in paths:
+        try:
+            design = design_platform(load_platform(path), progress=lambda _: None)
+        except PlatformError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        check = governed_check(design.params, design.synthesis.K, design.rotation.gains, uncertainty=design.uncertainty, random=random)
+        verdict = "every case within the bound" if check.passed else ("stable, not within the bound" if check.stable else "unstable")
+        print(f"{path}: bound {check.bound:.6f}; {len(check.cases)} cases at governed poses: {verdict}")
+        for (factor, timing), (case, r) in sorted(check.worst_by("factor", "timing").items()):
+            print(f"  x{factor:g} {timing:5s}: worst {r:.5f} at {case.describe()}")
     return 0
 
 
