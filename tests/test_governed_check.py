@@ -21,6 +21,7 @@ from fmu.design.governed_check import (
 )
 from fmu.design.loop_check import PAPER_UNCERTAINTY, plant_model, radius_bound
 from fmu.design.rotation import RotationGains
+from fmu.workspace_parameters import GovernorParameters, start_values
 from model.parameters import StewartParameters
 
 
@@ -49,7 +50,7 @@ def _worst_delay_case(
 def test_the_governed_poses_are_admissible_and_move_the_translation_alone_at_1p2(params: StewartParameters) -> None:
     """The poses are the governor's own targets: each keeps every leg in range less the margin (fmu.workspace.admissible),
     and at 1.2x the sea's peaks most of them are governed, by the translation alone (the attitude stays level)."""
-    g = workspace.GovernorParameters.from_fmu(workspace.start_values(params, "mechanism"))
+    g = GovernorParameters.from_fmu(start_values(params, "mechanism"))
     poses = governed_poses(params, 1.2)
     assert len(poses) == 16 and sum(p.governed for p in poses) >= 8
     r = np.asarray(params.home_position, dtype=float)

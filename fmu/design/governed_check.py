@@ -32,7 +32,8 @@ from fmu.design.effective_inertia import mass_range
 from fmu.design.loop_check import PAPER_UNCERTAINTY, PlantModel, UncertaintySet, plant_model, radius_bound, sampled_loop, spectral_radius
 from fmu.design.rotation import RotationGains
 from fmu.design.verification import largest_stable
-from fmu.workspace import GovernorParameters, deck, governed_pose, search_target, start_values
+from fmu.workspace import deck, governed_pose, search_target
+from fmu.workspace_parameters import GovernorParameters, start_values
 from model import kinematics as kin
 from model.parameters import StewartParameters
 
