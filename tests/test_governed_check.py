@@ -4,6 +4,8 @@ what it holds, what it does not, and why (fmu/DESIGN_NOTES.md, "Workspace manage
 from __future__ import annotations
 
 import dataclasses
+import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,9 +22,13 @@ from fmu.design.governed_check import (
     stiffness_ablation,
 )
 from fmu.design.loop_check import PAPER_UNCERTAINTY, plant_model, radius_bound
+from fmu.design.platform import load_platform
+from fmu.design.platform_design import uncertainty_set
 from fmu.design.rotation import RotationGains
 from fmu.workspace_parameters import GovernorParameters, start_values
 from model.parameters import StewartParameters
+
+PLATFORMS = Path(__file__).resolve().parents[1] / "cosim" / "platforms"
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +64,22 @@ def test_the_governed_poses_are_admissible_and_move_the_translation_alone_at_1p2
         assert p.fractions[1] == 0.0
         d = workspace.deck(*p.base, np.zeros(3), np.zeros(3), r)
         assert workspace.admissible(params, g, d, p.fractions)
+
+
+def test_the_poses_follow_a_platforms_own_sea() -> None:
+    """On a platform file (the metre-scale gangway, whose sea moves all six axes) the poses are every sign combination of
+    its own sea's six peaks, each admissible for the governor stewart-design gives it, and at 2x the governor moves some."""
+    platform = load_platform(PLATFORMS / "gangway.yaml")
+    params = platform.parameters()
+    g = GovernorParameters.from_fmu(start_values(params, "mechanism"))
+    poses = governed_poses(params, 2.0, uncertainty_set(platform))
+    assert len(poses) == 64 and any(p.governed for p in poses)
+    r = np.asarray(params.home_position, dtype=float)
+    peaks = 2.0 * np.array(platform.sea.translation_amplitude_m)
+    assert {tuple(np.sign(p.base[0])) for p in poses} == {tuple(s) for s in itertools.product((-1.0, 1.0), repeat=3)}
+    for p in poses:
+        np.testing.assert_allclose(np.abs(p.base[0]), peaks)
+        assert workspace.admissible(params, g, workspace.deck(*p.base, np.zeros(3), np.zeros(3), r), p.fractions)
 
 
 def test_the_governed_shift_reaches_the_loop_through_the_held_loads_geometric_stiffness(
