@@ -13,18 +13,14 @@ corners do not survive. :func:`stiffness_ablation` shows it: the same case with 
 :func:`governed_poses` gives the poses (the governor's own search, :mod:`fmu.workspace`, deck at rest at the sea's peaks
 times a factor, every sign combination, optionally random poses within them); :func:`governed_check` the spectral radius
 of every corner of the uncertainty set at each; :func:`largest_stable_mass` how much of the supported-mass range each
-timing keeps stable there. ``python -m fmu.design.governed_check`` prints them for the paper platform.
+timing keeps stable there. ``python -m fmu.design.governed_study`` prints them (:mod:`fmu.design.governed_study`).
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import itertools
-import math
-import sys
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -32,7 +28,7 @@ from fmu.design.effective_inertia import mass_range
 from fmu.design.loop_check import PAPER_UNCERTAINTY, PlantModel, UncertaintySet, plant_model, radius_bound, sampled_loop, spectral_radius
 from fmu.design.rotation import RotationGains
 from fmu.design.verification import largest_stable
-from fmu.workspace import deck, governed_pose, search_target
+from fmu.workspace import Deck, admissible, deck, governed_pose, search_target
 from fmu.workspace_parameters import GovernorParameters, start_values
 from model import kinematics as kin
 from model.parameters import StewartParameters
@@ -46,6 +42,7 @@ __all__ = [
     "governed_poses",
     "governed_radius",
     "largest_stable_mass",
+    "least_riding",
     "stiffness_ablation",
 ]
 
@@ -253,79 +250,25 @@ def stiffness_ablation(
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Print the governed-pose check of the shipped controller on the paper platform (figures of fmu/DESIGN_NOTES.md)."""
-    from fmu.design.gains import rotation_gains, translation_gain
-
-    parser = argparse.ArgumentParser(prog="python -m fmu.design.governed_check", description=main.__doc__)
-    parser.add_argument("platforms", nargs="*", type=Path, help="platform files: designed as stewart-design does, then checked")
-    parser.add_argument("--random", type=int, default=0, help="random decks within the peaks, besides the sign combinations")
-    parser.add_argument(
-        "--redesign", action="store_true", help="instead: the worst heavy undamped case per factor and timing for other rotation designs"
-    )
-    args = parser.parse_args(argv)
-    if args.platforms:
-        return _platforms(args.platforms, args.random)
-    params = StewartParameters()
-    K, rot = translation_gain(params), rotation_gains(params, "mechanism")
-    if args.redesign:
-        _redesigns(params, K)
-        return 0
-    check = governed_check(params, K, rot, random=args.random)
-    print(f"bound {check.bound:.6f}; {len(check.cases)} cases at governed poses")
-    for (factor, timing), (case, r) in sorted(check.worst_by("factor", "timing").items()):
-        mass = largest_stable_mass(params, K, rot, float(factor), str(timing))  # type: ignore[arg-type]
-        kept = "the whole range" if mass >= mass_range(params)[1] else ("none" if math.isnan(mass) else f"up to {mass:.3g} kg")
-        print(f"x{factor:g} {timing:5s}: worst {r:.5f} at {case.describe()}; stable mass {kept}")
-        if r >= 1.0:
-            pose = governed_poses(params, case.factor)[case.pose]
-            parts = stiffness_ablation(params, K, rot, pose, case)
-            print("    " + ", ".join(f"{k} {v:.5f}" for k, v in parts.items()))
-    return 0
-
-
-def _platforms(paths: list[Path], random: int) -> int:
-    """Each platform file designed (:func:`fmu.design.platform_design.design_platform`) and checked over its own set."""
-    from fmu.design.platform import PlatformError, load_platform
-    from fmu.design.platform_design import design_platform
-
-    for path in paths:
-        try:
-            design = design_platform(load_platform(path), progress=lambda _: None)
-        except PlatformError as exc:
-            print(f"error: {exc}", file=sys.stderr)
-            return 2
-        check = governed_check(design.params, design.synthesis.K, design.rotation.gains, uncertainty=design.uncertainty, random=random)
-        verdict = "every case within the bound" if check.passed else ("stable, not within the bound" if check.stable else "unstable")
-        print(f"{path}: bound {check.bound:.6f}; {len(check.cases)} cases at governed poses: {verdict}")
-        for (factor, timing), (case, r) in sorted(check.worst_by("factor", "timing").items()):
-            print(f"  x{factor:g} {timing:5s}: worst {r:.5f} at {case.describe()}")
-    return 0
-
-
-def _redesigns(params: StewartParameters, K: np.ndarray) -> None:
-    """The mechanism's rotation designed at other natural frequencies and damping ratios (fmu.design.rotation): the worst
-    heaviest undamped case (legs x0.5 and x1.5) at the governed poses, per factor, with one sample of delay and in the FMU's
-    timing."""
-    from fmu.design.rotation import design_rotation
-    from model.parameters import RotationDesign
-
-    spec = params.controller.configurations["mechanism"].rotation
-    assert isinstance(spec, RotationDesign)
-    hi = mass_range(params)[1]
-    poses = {f: [p for p in governed_poses(params, f) if p.governed] for f in FACTORS}
-    for wn, zeta in ((12.0, 0.95), (15.0, 0.95), (20.0, 0.95), (20.0, 0.99), (25.0, 0.95), (30.0, 0.95), (30.0, 0.8)):
-        rot = design_rotation(params, spec.model_copy(update={"natural_frequency": wn, "damping_ratio": zeta}))
-        row = [
-            max(governed_radius(params, K, rot, p, hi, 0.0, s, timing) for p in poses[f] for s in (0.5, 1.5))
-            for f in FACTORS
-            for timing in ("delay", "fmu")
-        ]
-        print(
-            f"wn {wn:g} rad/s, zeta {zeta:g}: "
-            + ", ".join(f"x{f:g} {t} {r:.4f}" for (f, t), r in zip(itertools.product(FACTORS, ("delay", "fmu")), row, strict=True))
-        )
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def least_riding(
+    params: StewartParameters,
+    K: np.ndarray,
+    rot: RotationGains,
+    d: Deck,
+    failing: list[tuple[float, float, float, str]],
+    step: float = 0.05,
+    limit: float = 0.999,
+) -> float:
+    """The least attitude fraction s_r (on a grid of ``step``) at which some translation fraction (same grid) is admissible
+    for the governor on the deck ``d`` and keeps every case of ``failing`` (mass, damping, leg factor, timing) below
+    ``limit``: what an admissible set defined by the loop check would make the attitude ride (1 where none is found)."""
+    g = GovernorParameters.from_fmu(start_values(params, "mechanism"))
+    grid = np.arange(0.0, 1.0 + 0.5 * step, step)
+    for s_r in grid:
+        for s_t in grid:
+            s = (float(s_t), float(s_r))
+            if admissible(params, g, d, s):
+                pose = GovernedPose((d.p, d.q), governed_pose(params, g, d, s), s)
+                if all(governed_radius(params, K, rot, pose, *case) < limit for case in failing):
+                    return float(s_r)
+    return 1.0
