@@ -68,6 +68,9 @@ class FMUController:
         self._unzipdir = unpacked.unzipdir
         self._instance_name = LOG_ROUTER.unique_name(instance_name)
         self._fmu: FMU2Slave | None = None  # the live instance, between start() and close()
+        # the FMU's library loaded without an instance (after probe()): start() instantiates on it, not loading it again
+        # (fmpy's loader binds every FMI function in Python: tens of milliseconds a run); close() unloads it
+        self._loaded: FMU2Slave | None = None
         self.log: deque[str] = deque(maxlen=500)
         self._in_vr = self._vrs([f"{base}[{i}]" for base, n in INPUT_LAYOUT for i in range(1, n + 1)])
         # the outputs the FMU has (the leg forces, then whichever of the optional groups it declares), read into one
@@ -109,12 +112,13 @@ class FMUController:
         md = self.model_description
         log = self.log  # the router keeps the sink, not the controller
         self._callbacks = LOG_ROUTER.callbacks(self._instance_name, lambda *record: log.append(formatted(*record)))
-        fmu = self._fmu = FMU2Slave(
+        fmu = self._fmu = self._loaded or FMU2Slave(
             guid=md.guid,
             unzipDirectory=self._unzipdir,
             modelIdentifier=self._model_identifier,
             instanceName=self._instance_name,
         )
+        self._loaded = None
         # logging off except the error, warning and saturation categories: per-call logging would cost a Python callback per call
         self._call("fmi2Instantiate", lambda: fmu.instantiate(callbacks=self._callbacks, loggingOn=False))
         categories = [c.name for c in md.logCategories if any(k in c.name.lower() for k in ("error", "warning", "saturation"))]
@@ -216,19 +220,27 @@ class FMUController:
                 except ControllerError:
                     pass  # a refusal of the inputs, not of the step: the run meets it again and reports it with what it recorded
         finally:
-            self._free_instance()
+            self._free_instance(keep_library=True)
 
-    def _free_instance(self) -> None:
+    def _free_instance(self, keep_library: bool = False) -> None:
+        """Terminate and free the live instance (best effort); ``keep_library``: the library stays loaded for the next
+        start() (an FMI 2.0 library may instantiate again after fmi2FreeInstance), else it is unloaded too."""
         from fmpy.fmi1 import FMICallException
 
         fmu = self._fmu
         if fmu is not None:
-            for fn in (fmu.terminate, fmu.freeInstance):
+            free = (lambda: fmu.fmi2FreeInstance(fmu.component)) if keep_library else fmu.freeInstance
+            for fn in (fmu.terminate, free):
                 try:
                     fn()
                 except (FMICallException, OSError):
                     pass
             self._fmu = None
+            if keep_library:
+                self._loaded = fmu
+        if not keep_library and self._loaded is not None:
+            self._loaded.freeLibrary()
+            self._loaded = None
         self._unbind()
 
     def _unbind(self) -> None:

@@ -84,9 +84,12 @@ def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], n
         (["workspace"], _or_nan(record.workspace, len(record), 0)[:, None]),
     ]
     header = [name for names, _ in blocks for name in names]
-    if not len(record):
-        return header, np.empty((0, len(header)))
-    data = np.hstack([np.asarray(a, dtype=float).reshape(len(record), -1) for _, a in blocks])
+    n = len(record)
+    data = np.empty((n, len(header)))
+    at = 0
+    for names, a in blocks:  # each block copied into its columns (one array, no hstack of temporaries)
+        data[:, at : at + len(names)] = np.reshape(a, (n, len(names)))
+        at += len(names)
     return header, data
 
 
