@@ -63,3 +63,27 @@ def test_stepping_without_a_live_instance_names_the_problem(built_fmu) -> None:
         controller.close()
     with pytest.raises(RuntimeError, match=r"advance\(\) needs a started instance"):
         controller.advance(1e-3, 1e-3)
+
+
+def test_a_probed_instance_starts_afresh_on_the_library_the_probe_loaded(built_fmu) -> None:
+    """probe() keeps the FMU's library loaded for start(): the run after a probe (whose step changed the probed instance's
+    state) gives the same forces, bit for bit, as a controller never probed, and its log still receives the FMU's messages."""
+    inputs = home_inputs(StewartParameters()).replace(top_p=np.array([0.004, -0.002, 0.18]))
+    forces = []
+    for probed in (False, True):
+        controller = FMUController(built_fmu.path)
+        try:
+            if probed:
+                controller.probe(0.0, 1e-3)
+            controller.start(0.0)
+            steps = []
+            for k in range(5):
+                steps.append(controller.outputs(inputs).f.copy())
+                controller.advance(k * 1e-3, 1e-3)
+            forces.append(np.array(steps))
+            if probed:
+                assert any("top.p" in line for line in _bad_sample(controller).log)
+        finally:
+            controller.close()
+    assert np.any(forces[0] != 0.0)
+    assert np.array_equal(forces[0], forces[1])
