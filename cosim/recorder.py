@@ -46,8 +46,9 @@ __all__ = [
 
 CHUNK_ROWS = 2048
 """rows a streamed run hands its sinks at once (their sums run chunk by chunk: the size is part of their rounding)."""
-TABLE_ROWS = 512
-"""rows a streamed run hands its table (timeseries.csv) at once."""
+TABLE_ROWS = 256
+"""rows a streamed run hands its table (timeseries.csv) at once: what its writer process has left to format after the
+loop (the run waits for it) is about one such block; the bytes do not depend on it."""
 
 
 class ChunkSink(Protocol):
