@@ -25,7 +25,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmu.design.effective_inertia import mass_range
-from fmu.design.loop_check import PAPER_UNCERTAINTY, PlantModel, UncertaintySet, plant_model, radius_bound, sampled_loop, spectral_radius
+from fmu.design.loop_check import (
+    PAPER_UNCERTAINTY,
+    PlantModel,
+    UncertaintySet,
+    plant_model,
+    radius_bound,
+    sampled_loop,
+    spectral_radius,
+    worst_per_key,
+)
 from fmu.design.rotation import RotationGains
 from fmu.design.verification import largest_stable
 from fmu.workspace import Deck, admissible, deck, governed_pose, search_target
@@ -179,12 +188,7 @@ class GovernedCheck:
 
     def worst_by(self, *attributes: str) -> dict[tuple[object, ...], tuple[GovernedCase, float]]:
         """The worst case for each combination of values of ``attributes`` of :class:`GovernedCase`."""
-        out: dict[tuple[object, ...], tuple[GovernedCase, float]] = {}
-        for case, r in zip(self.cases, self.radii, strict=True):
-            key = tuple(getattr(case, a) for a in attributes)
-            if key not in out or r > out[key][1]:
-                out[key] = (case, float(r))
-        return out
+        return worst_per_key(self.cases, self.radii, lambda case: tuple(getattr(case, a) for a in attributes))
 
 
 def governed_check(

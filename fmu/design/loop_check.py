@@ -28,8 +28,10 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cache
+from typing import TypeVar
 
 import numpy as np
 from scipy.linalg import block_diag
@@ -55,9 +57,12 @@ __all__ = [
     "sampled_loop",
     "spectral_radius",
     "uncertainty_grid",
+    "worst_per_key",
 ]
 
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+CaseT = TypeVar("CaseT")
+KeyT = TypeVar("KeyT")
 TIMINGS = ("fmu", "delay", "lag")
 """the FMU's own timing (outputs from the inputs at t_k), samples of measurement delay, a first-order actuator lag."""
 
@@ -294,12 +299,19 @@ class LoopCheck:
 
     def worst_by(self, attribute: str) -> dict[object, tuple[LoopCase, float]]:
         """The worst case for each value of one attribute of :class:`LoopCase` (a margin per case family)."""
-        out: dict[object, tuple[LoopCase, float]] = {}
-        for case, r in zip(self.cases, self.radii, strict=True):
-            key = getattr(case, attribute)
-            if key not in out or r > out[key][1]:
-                out[key] = (case, float(r))
-        return out
+        return worst_per_key(self.cases, self.radii, lambda case: getattr(case, attribute))
+
+
+def worst_per_key(
+    cases: Sequence[CaseT], radii: Sequence[float] | np.ndarray, key: Callable[[CaseT], KeyT]
+) -> dict[KeyT, tuple[CaseT, float]]:
+    """The case of largest spectral radius (and that radius) for each value of ``key(case)``."""
+    out: dict[KeyT, tuple[CaseT, float]] = {}
+    for case, r in zip(cases, radii, strict=True):
+        k = key(case)
+        if k not in out or r > out[k][1]:
+            out[k] = (case, float(r))
+    return out
 
 
 def check_loop(
