@@ -102,6 +102,8 @@ FIELDS: list[tuple[str, str, float]] = [
     ("data.state.adapt_primed", "int", 2),
     ("data.sample.adapt_phi[1][2]", "double", NAN),
     ("data.sample.adapt_fb[4]", "double", INF),
+    ("data.state.deck_q[0]", "double", 0.5),  # in the field list's range, not a unit quaternion (nor zero)
+    ("data.sample.deck_q_next[2]", "double", 0.9),
 ]
 # every counter at its largest value (sealed by the CRC): each refused before a doStep could overflow it
 LARGEST = 2**63 - 1

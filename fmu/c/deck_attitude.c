@@ -44,3 +44,17 @@ void deck_attitude_predict(const ControllerParams *p, const double q[4], const d
     const double phi[3] = {T * w[0] + 0.5 * T * T * w_dot[0], T * w[1] + 0.5 * T * T * w_dot[1], T * w[2] + 0.5 * T * T * w_dot[2]};
     turned(q, phi, next);
 }
+
+/* 1 for a unit quaternion (within the inputs' renormalisation tolerance), 0 for all zeros, -1 otherwise. */
+static int attitude_kind(const double q[4]) {
+    const double norm = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (norm == 0.0) return 0;
+    return fabs(norm - 1.0) <= CONTROLLER_QUAT_TOL ? 1 : -1;
+}
+
+int deck_attitude_state_valid(const ControllerParams *p, const ControllerState *state, const double next[4]) {
+    const int blends = p->base_twist_source == 2 && p->deck_velocity_blend > 0.0 && state->deck_v_valid;
+    const int kind = attitude_kind(state->deck_q);
+    if (attitude_kind(next) < 0 || kind < 0) return 0;
+    return !blends || kind == 1;
+}

@@ -6,6 +6,7 @@
 
 #include "fmu_model.h"
 #include "adaptation.h"
+#include "deck_attitude.h"
 #include "frequency.h"
 
 double model_sample_period(const ModelData *data) { return data->params.T; }
@@ -156,6 +157,8 @@ FmuStatus model_check_state(ModelInstance *inst, const char *function, const Mod
         state_fields_valid(HISTORY_TABLE, ROWS(HISTORY_TABLE), d, "", why, sizeof why)) {
         if (!frequency_state_valid(&d->params, &d->state))
             snprintf(why, sizeof why, "state.freq_dk_fll, state.freq_dk (deck-frequency estimator) outside freq.min_ratio .. freq.max_ratio");
+        else if (!deck_attitude_state_valid(&d->params, &d->state, d->sample.deck_q_next))
+            snprintf(why, sizeof why, "state.deck_q, sample.deck_q_next (step 7a's deck attitude) not unit quaternions (or zero before the first)");
         else if (!adaptation_state_valid(&d->params, &d->state))
             snprintf(why, sizeof why, "state.adapt_dr (adapted feed-forward estimates) outside adapt.min_ratio - 1 .. adapt.max_ratio - 1");
         else
