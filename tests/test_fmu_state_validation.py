@@ -104,6 +104,7 @@ FIELDS: list[tuple[str, str, float]] = [
     ("data.sample.adapt_fb[4]", "double", INF),
     ("data.state.deck_q[0]", "double", 0.5),  # in the field list's range, not a unit quaternion (nor zero)
     ("data.sample.deck_q_next[2]", "double", 0.9),
+    ("data.params.rot_schedule_ratio[3]", "double", 0.5),  # the schedule's nodes no longer ascending
 ]
 # every counter at its largest value (sealed by the CRC): each refused before a doStep could overflow it
 LARGEST = 2**63 - 1

@@ -148,7 +148,9 @@ typedef char ws_next_first[offsetof(WorkspaceResult, next) == 0 && offsetof(Work
 
 FmuStatus model_check_state(ModelInstance *inst, const char *function, const ModelData *d) {
     char why[512];
-    if (check_rules(inst, function, d) >= FMU_ERROR || check_workspace_range(inst, function, d) >= FMU_ERROR) return FMU_ERROR;
+    if (check_rules(inst, function, d) >= FMU_ERROR || check_workspace_range(inst, function, d) >= FMU_ERROR ||
+        check_schedule(inst, function, d) >= FMU_ERROR)
+        return FMU_ERROR;
     if (state_fields_valid(STATE_TABLE, ROWS(STATE_TABLE), &d->state, "state.", why, sizeof why) &&
         state_fields_valid(WS_STATE_TABLE, ROWS(WS_STATE_TABLE), &d->state.ws, "state.ws.", why, sizeof why) &&
         state_fields_valid(SAMPLE_TABLE, ROWS(SAMPLE_TABLE), &d->sample, "sample.", why, sizeof why) &&
