@@ -243,13 +243,14 @@ class ReferenceController:
             ldot_B = self.deck_leg_rates(p, q, p_B, q_B, *twist)
             if self.ff_damping > 0.0:
                 f = f + self.ff_damping * ldot_B
+        W_legs = None
         if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:  # steps 7c, 7d
-            W = self.legs_gravity_wrench(p, q, p_B, q_B)
+            W_legs = self.legs_gravity_wrench(p, q, p_B, q_B)
             if self.ff_leg_inertia:
-                W = W + self.legs_inertia_wrench((p, q, p_B, q_B), x)
-            f = f - np.linalg.solve(J.T, W)
+                W_legs = W_legs + self.legs_inertia_wrench((p, q, p_B, q_B), x, twist)
+            f = f - np.linalg.solve(J.T, W_legs)
         if self.adaptation.settings.enabled:  # step 14
-            phi = self.adaptation_regressor(J, ldot_B, (p, q, p_B, q_B), x)
+            phi = self.adaptation_regressor(J, ldot_B, W_legs)
             W_adapt = self.adaptation.correction(phi, self._lever)
             if W_adapt is not None:
                 f = f + np.linalg.solve(J.T, W_adapt)
@@ -304,10 +305,15 @@ class ReferenceController:
             self.ff_piston_com_from_top,
         )
 
-    def legs_inertia_wrench(self, pose: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], x: dict[str, np.ndarray]) -> np.ndarray:
-        """Step 7d: the wrench the legs' inertia puts on the held top, from the deck's twist (step 7b's source) and the inputs
-        ``base.a``, ``base.omega_dot`` (:func:`fmu.feedforward.legs_inertia_wrench`)."""
-        v_B, w_B = self.base_twist(x)
+    def legs_inertia_wrench(
+        self,
+        pose: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+        x: dict[str, np.ndarray],
+        twist: tuple[np.ndarray, np.ndarray],
+    ) -> np.ndarray:
+        """Step 7d: the wrench the legs' inertia puts on the held top, from the deck's twist ``(v_B, w_B)`` (step 7b's) and
+        the inputs ``base.a``, ``base.omega_dot`` (:func:`fmu.feedforward.legs_inertia_wrench`)."""
+        v_B, w_B = twist
         alpha_B = kin.quat_to_rot(x["base_q"]) @ x["base_omega_dot"]
         return legs_inertia_wrench(
             self.params,
@@ -319,22 +325,18 @@ class ReferenceController:
             self.ff_piston_com_from_top,
         )
 
-    def adaptation_regressor(
-        self, J: np.ndarray, ldot_B: np.ndarray, pose: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], x: dict[str, np.ndarray]
-    ) -> np.ndarray:
+    def adaptation_regressor(self, J: np.ndarray, ldot_B: np.ndarray, W_legs: np.ndarray | None) -> np.ndarray:
         """Step 14's regressor (2 x 6, torques over the anchors' lever): the wrench of step 7b at the design damping, and
-        that of steps 7c-7d at the design masses and inertias, negated (``f -= J_T^-T W_legs``)."""
+        ``W_legs``, that of steps 7c-7d at the design masses and inertias as the sample computed it (None: no leg mass),
+        negated (``f -= J_T^-T W_legs``)."""
         phi = np.zeros((ADAPTED, 6))
         for j in range(6):  # J_T^T (c ldot_B) in the C code's order
             s = 0.0
             for i in range(6):
                 s += float(J[i, j]) * self.ff_damping * float(ldot_B[i])
             phi[0, j] = s
-        if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:
-            W = self.legs_gravity_wrench(*pose)
-            if self.ff_leg_inertia:
-                W = W + self.legs_inertia_wrench(pose, x)
-            phi[1] = -W
+        if W_legs is not None:
+            phi[1] = -W_legs
         phi[:, 3:] /= self._lever
         return phi
 
