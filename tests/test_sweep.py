@@ -147,11 +147,13 @@ def test_a_lost_worker_case_is_run_again_and_a_killer_case_becomes_a_row(tmp_pat
     assert (tmp_path / "died-0").is_file(), "case 0 killed its worker once"
     assert [r["status"] for r in first.rows] == ["completed", "completed"], "and ran again on a live worker"
     # one worker: case 0 runs before the killer (submission order), so it is never on the worker the killer takes down
-    # while running (with two, the scheduler may place both on one worker, and a killer takes the case running beside it)
-    sweep = load_sweep(_sweep_file(tmp_path, GRID, attempts=2))
+    # while running (with two, the scheduler may place both on one worker, and a killer takes the case running beside it);
+    # three attempts: Dask counts a death against the case waiting on that worker too (cosim.campaign.cluster's
+    # local_cluster_config), and on a fresh-clone CI run case 0 was once counted twice so
+    sweep = load_sweep(_sweep_file(tmp_path, GRID, attempts=3))
     second = sweep_cli.run_sweep(sweep, tmp_path / "b", workers=1, progress=False, case_function=die_always, fresh=True)
     assert second.rows[0]["status"] == "completed", second.rows[0]["stop_reason"]
-    assert second.rows[1]["status"] == "killed" and "2 in all" in second.rows[1]["stop_reason"]
+    assert second.rows[1]["status"] == "killed" and "3 in all" in second.rows[1]["stop_reason"]
     # the same case's metrics whichever worker ran it
     assert _results(first.rows[0]) == _results(second.rows[0])
 
