@@ -87,4 +87,5 @@ def configuration_start_values(
     values = rotation_parameter_values(rotation, rotation.internal_model, ff.damping, source, ff.cylinder_mass, ff.piston_mass)
     values["ff.leg_inertia"] = bool(ff.leg_inertia)
     values["ff.cylinder_inertia"], values["ff.piston_inertia"] = leg_inertia_estimates(params, ff.cylinder_mass, ff.piston_mass)
+    values["jacobian_lead"] = float(params.controller.configurations[name].jacobian_lead)
     return {**values, **workspace_start_values(params, name)}

@@ -23,14 +23,6 @@ from model import kinematics as kin
 __all__ = ["DeckBlend"]
 
 
-def _turned(q: np.ndarray, phi: np.ndarray) -> np.ndarray:
-    """``q exp(phi / 2)`` renormalised: ``q`` turned by the body rotation vector ``phi``."""
-    angle = math.sqrt(float(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]))
-    s = 0.5 if angle < 1e-12 else math.sin(0.5 * angle) / angle
-    out = kin.quat_multiply(q, np.array([1.0 if angle < 1e-12 else math.cos(0.5 * angle), *(s * phi)]))
-    return out / math.sqrt(float(out @ out))
-
-
 class DeckBlend:
     """Step 7a's state: the predictions for the next sample (module docstring)."""
 
@@ -57,11 +49,11 @@ class DeckBlend:
         sign = 1.0 if error[0] >= 0.0 else -1.0  # the rotation vector of the short way round
         n = math.sqrt(float(error[1:] @ error[1:]))
         factor = 2.0 / (sign * error[0]) if n < 1e-12 else 2.0 * math.atan2(n, sign * error[0]) / n
-        return _turned(self.q_pred, self.corner * self.T * factor * sign * error[1:])
+        return kin.quat_turned(self.q_pred, self.corner * self.T * factor * sign * error[1:])
 
     def predict(self, v: np.ndarray, a: np.ndarray, q: np.ndarray, w: np.ndarray, w_dot: np.ndarray) -> None:
         """The next sample's predictions from this sample's blended ``v``, ``q`` and the measured ``base.a``, body rates."""
         if self.on:
             T = self.T
             self.v_pred = v + T * a
-            self.q_pred = _turned(q, T * w + 0.5 * T * T * w_dot)
+            self.q_pred = kin.quat_turned(q, T * w + 0.5 * T * T * w_dot)

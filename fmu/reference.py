@@ -1,12 +1,11 @@
 """Python reference of the controller FMU: fmu/CONTROLLER.md, step by step.
 
-The C FMU implements the same algorithm and is tested against this class to round-off, so
-the code follows CONTROLLER.md's numbered steps literally. Translation: ``u_F = K x_a``
-(eq. 20, state order of eq. 16) plus the gravity feed-forward; rotation: the quaternion PD
-law eq. (22) per axis plus optional resonators on the rotation error; leg forces
-``f = J_T^{-T} [u_F; R_T u_tau]`` (eq. 10 with world-frame angular columns, so the body torque
-is rotated to the world frame first) plus optional feed-forwards of the actuators' damping
-of the deck's motion (step 7b) and of the legs' own weight (step 7c, :mod:`fmu.leg_gravity`).
+The C FMU implements the same algorithm and is tested against this class to round-off, so the code follows
+CONTROLLER.md's numbered steps literally. Translation: ``u_F = K x_a`` (eq. 20, state order of eq. 16) plus the gravity
+feed-forward; rotation: the quaternion PD law eq. (22) per axis plus optional resonators on the rotation error; leg forces
+``f = J_T^{-T} [u_F; R_T u_tau]`` (eq. 10 with world-frame angular columns, so the body torque is rotated to the world
+frame first; at step 6's pose, :mod:`fmu.hold_pose`) plus optional feed-forwards of the actuators' damping of the deck's
+motion (step 7b) and of the legs' own weight (step 7c, :mod:`fmu.leg_gravity`).
 The resonant (eq. 14-15) and integral states are advanced exactly over T with the errors held;
 at a saturated sample their inputs are dropped (conditional integration anti-windup).
 
@@ -30,6 +29,7 @@ from fmu.deck_blend import DeckBlend
 from fmu.design.rotation import RotationGains
 from fmu.feedforward import leg_inertia_estimates, legs_inertia_wrench
 from fmu.frequency import FrequencyEstimator
+from fmu.hold_pose import hold_pose
 from fmu.leg_gravity import leg_com_distances, legs_gravity_wrench
 from fmu.reference_checks import (
     QUATERNION_TOLERANCE,
@@ -82,8 +82,8 @@ class ReferenceController:
     :func:`fmu.design.gains.rotation_gains` of the default configuration, ``internal_model`` to whether
     ``rotation`` has resonators, ``ff_damping`` [N s/m] and ``base_twist_source`` (0, 1, 2 or
     ``"off"``, ``"poses"``, ``"inputs"``), ``ff_cylinder_mass`` and ``ff_piston_mass`` [kg] to the default configuration's
-    feed-forward: the FMU's start values. ``ff_cylinder_com_from_base`` and ``ff_piston_com_from_top`` [m] (six each) default
-    to :func:`fmu.leg_gravity.leg_com_distances`, as in the FMU.
+    feed-forward and ``jacobian_lead`` [samples] to its step 6 pose's: the FMU's start values. ``ff_cylinder_com_from_base`` and
+    ``ff_piston_com_from_top`` [m] (six each) default to :func:`fmu.leg_gravity.leg_com_distances`, as in the FMU.
     """
 
     def __init__(
@@ -103,6 +103,7 @@ class ReferenceController:
         ff_inertias: tuple[float, float] | None = None,
         frequency: FrequencyTracking | None = None,
         adaptation: FeedForwardAdaptation | None = None,
+        jacobian_lead: float | None = None,
     ) -> None:
         if K is None:
             from fmu.design.gains import translation_gain
@@ -127,6 +128,8 @@ class ReferenceController:
         check_value("sigma_r", params.sigma_r)
         check_value("f_max", params.legs.force_limit)
         check_value("cond_max", c.jacobian_cond_max)
+        self.jacobian_lead = float(c.active.jacobian_lead if jacobian_lead is None else jacobian_lead)
+        check_value("jacobian_lead", self.jacobian_lead)
         check_value("m_design", params.top.mass)
         check_value("g", params.gravity)
         check_all("anchor.top", params.top_anchors)
@@ -234,6 +237,7 @@ class ReferenceController:
         if self.internal_model:
             K_rot = self.frequency.rotation_gains(self.K_rot, *self.schedule)
             u_tau = u_tau + np.array([K_rot[j] @ self.rot_state[j] for j in range(3)])
+        p, q = hold_pose(self.jacobian_lead, self.T, p, q, v, omega)  # steps 6-7d at the hold pose
         J = self._checked_jacobian(p, q, p_B, q_B)  # step 6
         W_fb = np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau])
         f = np.linalg.solve(J.T, W_fb)  # step 7

@@ -69,6 +69,7 @@ PARAMETER_RANGES: dict[str, tuple[float, float]] = {
     "g": (0.0, 100.0),
     "f_max": (1e-3, 1e9),
     "cond_max": (1.0, 1e12),
+    "jacobian_lead": (0.0, 2.0),
     "anchor.top": (-100.0, 100.0),
     "anchor.base": (-100.0, 100.0),
     "ws.priority": (0, 1),
@@ -188,6 +189,7 @@ _WORKSPACE: tuple[tuple[str, str, int, str | None, str, str], ...] = (
 """The workspace governor's parameters (fmu/CONTROLLER.md, step 0): FMU name, ControllerParams field, size, unit, type, description."""
 
 
+_LEAD = "samples: J_T and the legs' geometry (steps 6-7d) at the measured top pose advanced along the measured twist by this"
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
 
 
@@ -358,6 +360,7 @@ def fmu_variables(params: StewartParameters, K: np.ndarray | None = None, gains_
         "largest accepted 1-norm condition number of J_T with its rotation columns over the anchors' mean radius "
         "(dimensionless); above it the FMU reports an error",
     )
+    t.add("jacobian_lead", "parameter", "params.jacobian_lead", [cfg["jacobian_lead"]], 1, None, _LEAD)
     t.add(
         "anchor.top",
         "parameter",

@@ -43,6 +43,7 @@ __all__ = [
     "leg_vectors",
     "quat_multiply",
     "quat_to_rot",
+    "quat_turned",
     "rot_to_euler",
     "rot_to_quat",
     "rotation_angle",
@@ -131,6 +132,15 @@ def quat_multiply(a: ArrayLike, b: ArrayLike) -> np.ndarray:
     a0, av = a[0], np.asarray(a[1:], dtype=float)
     b0, bv = b[0], np.asarray(b[1:], dtype=float)
     return np.concatenate([[a0 * b0 - av @ bv], a0 * bv + b0 * av + cross(av, bv)])
+
+
+def quat_turned(q: ArrayLike, phi: ArrayLike) -> np.ndarray:
+    """``q exp(phi / 2)`` renormalised: the unit quaternion ``q`` turned by the body rotation vector ``phi`` [rad]."""
+    phi = np.asarray(phi, dtype=float)
+    angle = math.sqrt(float(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]))
+    s = 0.5 if angle < 1e-12 else math.sin(0.5 * angle) / angle
+    out = quat_multiply(q, np.array([1.0 if angle < 1e-12 else math.cos(0.5 * angle), *(s * phi)]))
+    return out / math.sqrt(float(out @ out))
 
 
 def euler_to_rot(r: ArrayLike) -> np.ndarray:

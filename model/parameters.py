@@ -224,6 +224,9 @@ class ControllerConfiguration(_Frozen):
     rotation: PaperRotation | RotationDesign = Field(discriminator="kind")
     feed_forward: FeedForward = FeedForward()
     workspace: WorkspaceManagement = WorkspaceManagement()
+    jacobian_lead: float = Field(
+        0.0, ge=0.0, le=2.0, description="[samples] step 6's pose: the measured top pose advanced along its twist (fmu/hold_pose.py)"
+    )
 
 
 CONFIGURATIONS: dict[str, ControllerConfiguration] = {
@@ -243,6 +246,7 @@ CONFIGURATIONS: dict[str, ControllerConfiguration] = {
             piston_mass=LegParameters().piston_mass,
             leg_inertia=True,
         ),
+        jacobian_lead=0.75,
     ),
 }
 """The shipped configurations, defined once; the FMU's start values are :data:`DEFAULT_CONFIGURATION`'s."""

@@ -132,6 +132,7 @@ def _configuration(params, name: str) -> tuple[dict, dict]:
         workspace=GovernorParameters.from_fmu(values),
         ff_leg_inertia=values["ff.leg_inertia"],
         ff_inertias=(values["ff.cylinder_inertia"], values["ff.piston_inertia"]),
+        jacobian_lead=values["jacobian_lead"],
     )
     return values, kwargs
 

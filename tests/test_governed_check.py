@@ -42,15 +42,20 @@ def gains(params: StewartParameters) -> tuple[np.ndarray, RotationGains]:
 
 
 def _worst_delay_case(
-    params: StewartParameters, gains: tuple[np.ndarray, RotationGains], factor: float
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains], factor: float, legs: float = 0.5
 ) -> tuple[GovernedPose, GovernedCase, float]:
-    """The governed pose of ``factor`` where the heaviest, undamped, legs x1.5 case with one sample of delay is worst."""
+    """The governed pose of ``factor`` where the heaviest, undamped case (legs x ``legs``) with one sample of delay is worst."""
     K, rot = gains
     hi = mass_range(params)[1]
     poses = [p for p in governed_poses(params, factor) if p.governed]
-    radii = [governed_radius(params, K, rot, p, hi, 0.0, 1.5, "delay") for p in poses]
+    radii = [governed_radius(params, K, rot, p, hi, 0.0, legs, "delay") for p in poses]
     k = int(np.argmax(radii))
-    return poses[k], GovernedCase(factor, k, poses[k].fractions, hi, 0.0, 1.5, "delay"), radii[k]
+    return poses[k], GovernedCase(factor, k, poses[k].fractions, hi, 0.0, legs, "delay"), radii[k]
+
+
+def _without_lead(params: StewartParameters) -> StewartParameters:
+    """The same parameters with J_T at the measured pose (fmu/hold_pose.py: ``jacobian_lead`` 0)."""
+    return params.with_updates({"controller": {"configurations": {"mechanism": {"jacobian_lead": 0.0}}}})
 
 
 def test_the_governed_poses_are_admissible_and_move_the_translation_alone_at_1p2(params: StewartParameters) -> None:
@@ -85,40 +90,56 @@ def test_the_poses_follow_a_platforms_own_sea() -> None:
 def test_the_governed_shift_reaches_the_loop_through_the_held_loads_geometric_stiffness(
     params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
 ) -> None:
-    """At 1.2x the heaviest undamped case with one sample of delay is unstable at the governor's pose. Taking the legs'
-    inertia, their damping or the rotation law's attitude at home instead changes nothing that matters; taking the held load's
+    """At 1.5x the heaviest undamped case with one sample of delay is unstable at the governor's pose. Taking the legs'
+    inertia, their damping or the rotation law's attitude at home instead leaves it unstable; taking the held load's
     geometric stiffness alone at home makes the loop stable within the bound, and everything but it at home leaves it unstable:
-    the geometric stiffness of the sheared legs is what the shift changes (its roll entry grows by half)."""
+    the geometric stiffness of the sheared legs is what the shift changes (its roll entry grows more than threefold)."""
     K, rot = gains
-    pose, case, radius = _worst_delay_case(params, gains, 1.2)
+    pose, case, radius = _worst_delay_case(params, gains, 1.5)
     parts = stiffness_ablation(params, K, rot, pose, case)
     assert parts["governed"] == pytest.approx(radius) and radius > 1.0
     for part in ("inertia", "damping", "attitude"):
         assert parts[f"{part} at home"] > 1.0, part
     assert parts["stiffness at home"] <= radius_bound(params)
     assert parts["all but the stiffness at home"] > 1.0
-    governed = plant_model(params, case.mass, 0.0, 1.5, pose.base, top=pose.top).K_g
-    home = plant_model(params, case.mass, 0.0, 1.5, pose.base).K_g
-    assert governed[3, 3] > 1.4 * home[3, 3] > 0.0  # roll: the tilting legs' tension gains lever (fmu.design.geometric_stiffness)
+    governed = plant_model(params, case.mass, 0.0, case.leg_scale, pose.base, top=pose.top).K_g
+    home = plant_model(params, case.mass, 0.0, case.leg_scale, pose.base).K_g
+    assert governed[3, 3] > 3.0 * home[3, 3] > 0.0  # roll: the tilting legs' tension gains lever (fmu.design.geometric_stiffness)
 
 
-def test_every_corner_in_the_fmus_timing_and_with_the_lag_holds_at_the_governed_poses_of_1p2_and_1p5(
+def test_every_corner_without_the_delay_holds_at_the_governed_poses_up_to_2x_and_with_it_at_1p2(
     params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
 ) -> None:
-    """The fast part of the governed check: every corner of the uncertainty set but the measurement delay (mass, damping and
-    leg-mass ends, the FMU's own timing and the 5 ms lag) is within the shipped bound at every governed pose of 1.2x and 1.5x."""
+    """The fast part of the governed check: every corner of the uncertainty set (mass, damping and leg-mass ends) in the
+    FMU's own timing and with the 5 ms lag is within the shipped bound at every governed pose of 1.2x, 1.5x and 2x, and with
+    one sample of measurement delay too at 1.2x."""
     K, rot = gains
     without_delay = dataclasses.replace(PAPER_UNCERTAINTY, delay_steps=0)
-    check = governed_check(params, K, rot, factors=(1.2, 1.5), uncertainty=without_delay)
-    assert {c.timing for c in check.cases} == {"fmu", "lag"} and len(check.cases) >= 300
+    check = governed_check(params, K, rot, uncertainty=without_delay)
+    assert {c.timing for c in check.cases} == {"fmu", "lag"} and {c.factor for c in check.cases} == {1.2, 1.5, 2.0}
+    assert len(check.cases) >= 600
     assert check.passed, check.worst[0].describe()
+    delayed = governed_check(params, K, rot, factors=(1.2,))
+    assert "delay" in {c.timing for c in delayed.cases} and delayed.passed, delayed.worst[0].describe()
+
+
+def test_the_hold_pose_is_what_keeps_the_heavy_corners_at_2x(params: StewartParameters, gains: tuple[np.ndarray, RotationGains]) -> None:
+    """J_T at the measured pose (``jacobian_lead`` 0) loses the heaviest undamped corner at the 2x governed poses in the
+    FMU's own timing: the weight held through a J_T a hold old acts on the top's drift over the hold (fmu/hold_pose.py). The
+    shipped lead keeps the same cases within the bound, and changes nothing at home (the loop check's own grid)."""
+    K, rot = gains
+    hi = mass_range(params)[1]
+    two = [p for p in governed_poses(params, 2.0) if p.governed]
+    cases = [(p, s) for p in two for s in PAPER_UNCERTAINTY.leg_mass_factor]
+    assert max(governed_radius(_without_lead(params), K, rot, p, hi, 0.0, s, "fmu") for p, s in cases) > 1.0
+    assert max(governed_radius(params, K, rot, p, hi, 0.0, s, "fmu") for p, s in cases) <= radius_bound(params)
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the one-sample-delay corners at 10.1 kg fail from 1.2x, and at 2x the heavy undamped corners in every timing: the "
-    "held load's geometric stiffness at the governed poses (fmu/DESIGN_NOTES.md, 'Workspace management')",
+    reason="the one-sample-delay corners fail at the 1.5x and 2x governed poses (heavy, undamped): the held load's geometric "
+    "stiffness there over a sample of delay (fmu/DESIGN_NOTES.md, 'Workspace management')",
 )
 def test_every_corner_of_the_uncertainty_set_holds_at_every_governed_pose(
     params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
@@ -132,22 +153,20 @@ def test_every_corner_of_the_uncertainty_set_holds_at_every_governed_pose(
 
 
 @pytest.mark.slow
-def test_what_the_loop_check_holds_at_governed_poses_beyond_the_nominal_plant(
+def test_what_the_loop_check_holds_at_governed_poses_with_a_sample_of_delay(
     params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
 ) -> None:
-    """The documented boundary (fmu/DESIGN_NOTES.md): at 1.2x the delay corners are stable (not within the bound) up to the
-    main job's 7.86 kg and unstable at the heaviest mass, where the same decks with the top held at home stay stable; at 2x the
-    heaviest undamped corner leaves already in the FMU's own timing."""
+    """The documented boundary (fmu/DESIGN_NOTES.md): at 1.5x the delay corners are stable up to 6 kg supported and unstable
+    at the heaviest mass, where the same decks with the top held at home stay stable; without the hold pose's lead they
+    were unstable from 3.3 kg."""
     K, rot = gains
-    poses = [p for p in governed_poses(params, 1.2) if p.governed]
+    poses = [p for p in governed_poses(params, 1.5) if p.governed]
     corners = [(c, s) for c in PAPER_UNCERTAINTY.damping for s in PAPER_UNCERTAINTY.leg_mass_factor]
-    main_job = max(governed_radius(params, K, rot, p, 7.86, c, s, "delay") for p in poses for c, s in corners)
-    assert radius_bound(params) < main_job < 1.0
-    _, case, heavy = _worst_delay_case(params, gains, 1.2)
+    assert max(governed_radius(params, K, rot, p, 6.0, c, s, "delay") for p in poses for c, s in corners) < 1.0
+    assert max(governed_radius(_without_lead(params), K, rot, p, 4.0, c, s, "delay") for p in poses for c, s in corners) > 1.0
+    _, case, heavy = _worst_delay_case(params, gains, 1.5)
     assert heavy > 1.0
     home = [
         GovernedPose(p.base, (np.asarray(params.home_position, dtype=float), np.array([1.0, 0.0, 0.0, 0.0])), p.fractions) for p in poses
     ]
     assert max(governed_radius(params, K, rot, p, case.mass, c, s, "delay") for p in home for c, s in corners) < 1.0
-    two = [p for p in governed_poses(params, 2.0) if p.governed]
-    assert max(governed_radius(params, K, rot, p, case.mass, 0.0, s, "fmu") for p in two for s in (0.5, 1.5)) > 1.0

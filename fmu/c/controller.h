@@ -65,6 +65,7 @@ typedef struct {
     int gravity_feedforward;  /* nonzero: add m_design g e_z to u_F */
     double f_max;             /* [N] actuator force limit */
     double cond_max;          /* largest accepted 1-norm condition number of the dimensionless J_T (controller.c, step 6) */
+    double jacobian_lead;     /* samples: step 6's pose, the measured one advanced along the measured twist (hold_pose.h) */
     double anchor_top[CONTROLLER_LEGS][3];  /* [m] T_i in the top frame */
     double anchor_base[CONTROLLER_LEGS][3]; /* [m] B_i in the base frame */
     WorkspaceParams ws;       /* the workspace governor (step 0) */

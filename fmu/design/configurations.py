@@ -58,7 +58,8 @@ def design_configurations(params: StewartParameters, K: np.ndarray) -> dict[str,
     out = {}
     for name, config in params.controller.configurations.items():
         gains = configuration_gains(params, name)
-        out[name] = ConfigurationDesign(name, gains, check_loop(params, K, gains), not isinstance(config.rotation, PaperRotation))
+        check = check_loop(params, K, gains, lead=config.jacobian_lead)
+        out[name] = ConfigurationDesign(name, gains, check, not isinstance(config.rotation, PaperRotation))
     return out
 
 

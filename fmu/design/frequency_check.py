@@ -86,10 +86,11 @@ def swept_radius(
     plant = plant_model(params, case.mass, case.damping, case.leg_scale, extreme_base_poses(uncertainty)[case.pose])
     delay = uncertainty.delay_steps if case.timing == "delay" else 0
     lag = uncertainty.lag if case.timing == "lag" else 0.0
+    lead = params.controller.active.jacobian_lead
     monodromy: np.ndarray | None = None
     log_scale, samples = 0.0, 0
     for r in [*levels, *levels[::-1]]:
-        Z = np.linalg.matrix_power(sampled_loop(_at(params, float(r)), K, rot.at(float(r)), plant, delay=delay, lag=lag), dwell)
+        Z = np.linalg.matrix_power(sampled_loop(_at(params, float(r)), K, rot.at(float(r)), plant, delay=delay, lag=lag, lead=lead), dwell)
         monodromy = Z if monodromy is None else Z @ monodromy
         norm = float(np.max(np.abs(monodromy)))
         monodromy /= norm  # keep the product representable; its scale is carried in log_scale

@@ -141,7 +141,8 @@ def _radius(
 ) -> float:
     delay = uncertainty.delay_steps if timing == "delay" else 0
     lag = uncertainty.lag if timing == "lag" else 0.0
-    return spectral_radius(sampled_loop(params, K, rot, plant, delay=delay, lag=lag, attitude=attitude))
+    lead = params.controller.active.jacobian_lead
+    return spectral_radius(sampled_loop(params, K, rot, plant, delay=delay, lag=lag, attitude=attitude, lead=lead))
 
 
 @dataclass(frozen=True)

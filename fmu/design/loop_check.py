@@ -206,10 +206,12 @@ def sampled_loop(
     delay: int = 0,
     lag: float = 0.0,
     attitude: np.ndarray | None = None,
+    lead: float = 0.0,
 ) -> np.ndarray:
     """Transition over T of the closed loop: plant (12 or 18), delayed copies (12 per sample of ``delay``), translation (15),
     rotation states. ``attitude``: the rotation matrix of the top (and reference) attitude linearised about, default level;
-    the rotation law acts in its body frame (errors ``R^T dphi / 2``, ``R^T omega``; torque ``R u_tau``)."""
+    the rotation law acts in its body frame (errors ``R^T dphi / 2``, ``R^T omega``; torque ``R u_tau``). ``lead``
+    [samples]: step 6's pose (:mod:`fmu.hold_pose`), ``x_s`` = the pose seen advanced by ``lead T`` along the twist seen."""
     R0 = np.eye(3) if attitude is None else np.asarray(attitude, dtype=float)
     if not (isinstance(delay, int) and delay >= 0):
         raise ValueError(f"delay must be a whole number of samples >= 0, got {delay}")
@@ -235,7 +237,8 @@ def sampled_loop(
     Z = np.zeros((n, n))
     Z[:nX] = Gam_w @ wrench
     Z[:nX, :nX] += Phi_p
-    Z[:nX] -= Gam_g @ (plant.K_g @ seen[[0, 1, 2, 3, 4, 5]])  # held load on x - x_s, x_s the pose J_T was computed at
+    x_s = seen[[0, 1, 2, 3, 4, 5]] + lead * T * seen[[6, 7, 8, 9, 10, 11]]  # the pose J_T was computed at
+    Z[:nX] -= Gam_g @ (plant.K_g @ x_s)  # held load on x - x_s
     for k in range(delay):  # copy k holds x_(k-1-k): the newest from the plant, each older from the one before
         Z[iD + 12 * k : iD + 12 * (k + 1), (iD + 12 * (k - 1) if k else 0) : (iD + 12 * k if k else 12)] = np.eye(12)
     Z[iT:iR, iT:iR] = Phi_T
@@ -249,7 +252,7 @@ def disturbance_response(params: StewartParameters, K: np.ndarray, rot: Rotation
     """(len(omegas), 6, 6): the top's displacement ``x`` per unit disturbance wrench on it, at each frequency [rad/s],
     through the closed sampled loop (FMU timing; the wrench held over each T, ``x`` at the samples)."""
     T = params.controller.sample_period
-    Z = sampled_loop(params, K, rot, plant)
+    Z = sampled_loop(params, K, rot, plant, lead=params.controller.active.jacobian_lead)
     _, _, Gam_g = _plant_transition(plant, T, 0.0)
     E = np.zeros((Z.shape[0], 6))
     E[: Gam_g.shape[0]] = Gam_g
@@ -320,9 +323,11 @@ def check_loop(
     rot: RotationGains,
     cases: list[LoopCase] | None = None,
     uncertainty: UncertaintySet = PAPER_UNCERTAINTY,
+    lead: float | None = None,
 ) -> LoopCheck:
     """Spectral radius of :func:`sampled_loop` for every case (default :func:`uncertainty_grid`), and the rigid plant's;
-    the delay and lag cases take ``uncertainty``'s delay steps and lag."""
+    the delay and lag cases take ``uncertainty``'s delay steps and lag; ``lead`` defaults to the active configuration's."""
+    lead = params.controller.active.jacobian_lead if lead is None else lead
     cases = uncertainty_grid(params, uncertainty=uncertainty) if cases is None else cases
     poses = extreme_base_poses(uncertainty)
 
@@ -333,17 +338,17 @@ def check_loop(
     radii = np.array([
         spectral_radius(sampled_loop(params, K, rot, model(c.mass, c.damping, c.leg_scale, c.pose),
                                      delay=uncertainty.delay_steps if c.timing == "delay" else 0,
-                                     lag=uncertainty.lag if c.timing == "lag" else 0.0))
+                                     lag=uncertainty.lag if c.timing == "lag" else 0.0, lead=lead))
         for c in cases
     ])  # fmt: skip
-    return LoopCheck(radius_bound(params), cases, radii, rigid_radius=rigid_radius(params, K, rot))
+    return LoopCheck(radius_bound(params), cases, radii, rigid_radius=rigid_radius(params, K, rot, lead))
 
 
-def rigid_radius(params: StewartParameters, K: np.ndarray, rot: RotationGains) -> float:
+def rigid_radius(params: StewartParameters, K: np.ndarray, rot: RotationGains, lead: float = 0.0) -> float:
     """Worst spectral radius on the rigid plant of eq. (3) (bare top, massless undamped legs) over the supported masses."""
     out = 0.0
     for mass in np.linspace(*mass_range(params), 5):
         plant = PlantModel(block_diag(mass * np.eye(3), np.diag(params.top.inertia)), np.zeros((6, 6)),
                            _holding_stiffness(params, (np.zeros(3), _IDENTITY), mass * params.gravity))  # fmt: skip
-        out = max(out, spectral_radius(sampled_loop(params, K, rot, plant)))
+        out = max(out, spectral_radius(sampled_loop(params, K, rot, plant, lead=lead)))
     return out
