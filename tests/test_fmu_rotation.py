@@ -18,6 +18,7 @@ from fmpy.fmi2 import fmi2Error
 from fmu.configuration_values import configuration_start_values
 from fmu.design.gains import rotation_gains
 from fmu.design.rotation import RotationGains
+from fmu.hold_pose import hold_pose
 from fmu.reference import ControllerInputError, ReferenceController
 from fmu.reference_checks import validated_inputs
 from model import kinematics as kin
@@ -81,8 +82,8 @@ def test_twist_from_consecutive_poses_is_the_constant_twist(params):
 
 @pytest.mark.parametrize("source", [1, 2])
 def test_feed_forward_term_is_c_times_the_base_jacobian_twist(built_fmu, source):
-    """ff.damping = c: f(with) - f(without) = c J_B [v_B; w_B] (model.kinematics.jacobian's base columns), on the FMU and the
-    reference, for both twist sources; source 1 adds nothing at the first sample after initialisation."""
+    """ff.damping = c: f(with) - f(without) = c J_B [v_B; w_B] (model.kinematics.jacobian's base columns at step 6's hold pose),
+    on the FMU and the reference, for both twist sources; source 1 adds nothing at the first sample after initialisation."""
     params = built_fmu.params
     c = 3.0
     # The damping term alone: the legs' weight and inertia feed-forwards off (their velocity-product terms follow the twist
@@ -100,7 +101,8 @@ def test_feed_forward_term_is_c_times_the_base_jacobian_twist(built_fmu, source)
     T = params.controller.sample_period
     for k in range(5):
         inputs = _constant_twist_inputs(params, k, V_B, W_B)
-        J_B = kin.jacobian(params, inputs.top_p, inputs.top_q, inputs.base_p, inputs.base_q)[:, 6:]
+        pose = hold_pose(params.controller.active.jacobian_lead, T, inputs.top_p, inputs.top_q, inputs.top_v, inputs.top_omega)
+        J_B = kin.jacobian(params, *pose, inputs.base_p, inputs.base_q)[:, 6:]  # at step 6's pose, as steps 7-7d
         expected = c * J_B @ np.concatenate([V_B, W_B]) if (source == 2 or k > 0) else np.zeros(6)
         assert np.max(np.abs(expected)) > 0.05 or (k == 0 and source == 1)
         for fmu in (with_ff, without):

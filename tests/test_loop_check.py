@@ -72,9 +72,11 @@ def test_held_load_matches_the_per_axis_model(params: StewartParameters, K: np.n
 def test_delay_makes_the_paper_gains_unstable_where_the_simulation_diverges(params: StewartParameters, K: np.ndarray) -> None:
     """Eq. (22)'s gains on the mechanism: stable at the default damping; unstable without damping and with one sample of delay."""
     paper = configuration_gains(params, "paper")
+    lead = params.controller.configurations["paper"].jacobian_lead  # eq. (10) at the measured pose
     loaded = 1.36 + 6.5
-    ok = check_loop(params, K, paper, [LoopCase(loaded, 2.0, 1.0, "home", "fmu")])
-    bad = check_loop(params, K, paper, [LoopCase(loaded, 0.0, 1.0, "home", "fmu"), LoopCase(loaded, 2.0, 1.0, "home", "delay")])
+    ok = check_loop(params, K, paper, [LoopCase(loaded, 2.0, 1.0, "home", "fmu")], lead=lead)
+    cases = [LoopCase(loaded, 0.0, 1.0, "home", "fmu"), LoopCase(loaded, 2.0, 1.0, "home", "delay")]
+    bad = check_loop(params, K, paper, cases, lead=lead)
     assert ok.radii[0] < 1.0
     assert np.all(bad.radii > 1.0)
     assert not bad.passed
@@ -94,7 +96,8 @@ def test_an_unstable_design_is_rejected(params: StewartParameters, K: np.ndarray
     shipped = check_loop(params, K, configuration_gains(params, "mechanism"), case)
     assert shipped.passed and shipped.radii[0] <= shipped.bound
     paper_gains = configuration_gains(fast, "paper")
-    paper = ConfigurationDesign("paper", paper_gains, check_loop(fast, K, paper_gains, case), designed=False)
+    paper_check = check_loop(fast, K, paper_gains, case, lead=fast.controller.configurations["paper"].jacobian_lead)
+    paper = ConfigurationDesign("paper", paper_gains, paper_check, designed=False)
     assert not paper.check.passed and paper.ships  # fixed gains: reported, not gated
 
 
@@ -143,13 +146,18 @@ def _governed_poses(params: StewartParameters, factor: float, cond_limit: float 
 
 def _worst_radius(params: StewartParameters, K: np.ndarray, poses: list[tuple[Any, ...]]) -> float:
     """The worst spectral radius at ``poses`` on the main job's plant: the top with its 6.5 kg payload, the default damping
-    and leg masses, the FMU's own timing (the plant of every workspace-limit scenario)."""
+    and leg masses, the FMU's own timing (the plant of every workspace-limit scenario), step 6's shipped hold pose."""
     rot = rotation_gains(params, "mechanism")
     mass = params.top.mass + 6.5
     return max(
         spectral_radius(
             sampled_loop(
-                params, K, rot, plant_model(params, mass, params.legs.damping, 1.0, base, top=top), attitude=kin.quat_to_rot(top[1])
+                params,
+                K,
+                rot,
+                plant_model(params, mass, params.legs.damping, 1.0, base, top=top),
+                attitude=kin.quat_to_rot(top[1]),
+                lead=params.controller.active.jacobian_lead,
             )
         )
         for base, top, _ in poses
@@ -170,12 +178,18 @@ def test_the_governors_reference_poses_pass_the_loop_check(params: StewartParame
     assert _worst_radius(params, K, poses) <= radius_bound(params)
 
 
-def test_without_the_condition_limit_the_governed_poses_leave_the_checked_loop(params: StewartParameters, K: np.ndarray) -> None:
-    """What the condition limit is for: at a limit of 40 (the dimensionless J_T's, 12.7 at home) the governor shifts the top
-    further (translation alone) into poses where the held load's geometric stiffness takes the loop past 1 (unstable)."""
+def test_without_the_condition_limit_the_hold_pose_keeps_the_governed_poses_in_the_checked_loop(
+    params: StewartParameters, K: np.ndarray
+) -> None:
+    """At a condition limit of 40 (the dimensionless J_T's, 12.7 at home) the governor shifts the top further (translation
+    alone) into poses where the held load's geometric stiffness, acting on the top's drift over the hold, takes the loop
+    with J_T at the measured pose past 1 (unstable); step 6's shipped hold pose (fmu/hold_pose.py) keeps the same poses
+    within the bound."""
     poses = _governed_poses(params, 2.0, cond_limit=40.0)
     assert all(s[1] == 0.0 for _, _, s in poses)
-    assert _worst_radius(params, K, poses) > 1.0
+    measured = params.with_updates({"controller": {"configurations": {"mechanism": {"jacobian_lead": 0.0}}}})
+    assert _worst_radius(measured, K, poses) > 1.0
+    assert _worst_radius(params, K, poses) <= radius_bound(params)
 
 
 def test_plant_model_at_home_is_the_default(params: StewartParameters) -> None:

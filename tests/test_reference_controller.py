@@ -11,6 +11,7 @@ from fmu.design.gains import rotation_gains
 from fmu.design.rotation import RotationGains
 from fmu.design.rotation_verification import sampled_rotation_matrix
 from fmu.design.verification import sampled_translation_matrix
+from fmu.hold_pose import hold_pose
 from fmu.reference import ControllerInputError, ReferenceController
 from model import kinematics as kin
 from model.base_motion import StillBase
@@ -22,6 +23,7 @@ UNIT_Q = np.array([1.0, 0.0, 0.0, 0.0])
 PAPER = StewartParameters().controller.configurations["paper"].rotation  # eq. (22)'s k1, k2 on the bare top
 
 NO_FF = {"ff_damping": 0.0, "ff_cylinder_mass": 0.0, "ff_piston_mass": 0.0}
+PAPER_LAW = {"jacobian_lead": 0.0}  # eq. (10) at the measured pose, as the paper configuration (fmu/hold_pose.py)
 """the legs' feed-forwards off: the rigid plant's legs are massless, and these checks are of the feedback laws"""
 
 
@@ -169,7 +171,7 @@ def test_quaternion_law_brings_a_30_degree_tilt_to_rest_on_the_rigid_plant(param
     axis = np.array([1.0, 1.0, 0.0]) / math.sqrt(2)
     half = math.radians(30.0) / 2
     plant.q = np.concatenate([[math.cos(half)], math.sin(half) * axis])
-    ctrl = ReferenceController(params, **NO_FF, rotation=rotation_gains(params, "paper"))
+    ctrl = ReferenceController(params, **NO_FF, **PAPER_LAW, rotation=rotation_gains(params, "paper"))
     tilt = []
     for _ in range(round(6.0 / T)):
         tilt.append(2 * math.asin(min(1.0, np.linalg.norm(plant.q[1:]))))
@@ -188,7 +190,7 @@ def _small_roll_error(params: StewartParameters, theta0: float = 0.01, steps: in
     T = params.controller.sample_period
     plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4)
     plant.q = np.array([math.cos(theta0 / 2), math.sin(theta0 / 2), 0.0, 0.0])
-    ctrl = ReferenceController(params, **NO_FF, rotation=_paper_gains())
+    ctrl = ReferenceController(params, **NO_FF, **PAPER_LAW, rotation=_paper_gains())
     M = sampled_rotation_matrix(params.top.inertia[0], PAPER.k1, PAPER.k2, T)
     x = np.array([theta0, 0.0])
     worst = 0.0
@@ -223,7 +225,7 @@ def _small_yaw_run(params: StewartParameters, theta0: float = 0.005, steps: int 
     # the loop's own dynamics, unbounded: a diverging yaw would otherwise end on the end stops (model.end_stops)
     plant = RigidPlant(params, base_motion=StillBase(), substep=T / 4, end_stops=False)
     plant.q = np.array([math.cos(theta0 / 2), 0.0, 0.0, math.sin(theta0 / 2)])
-    ctrl = ReferenceController(params, **NO_FF, rotation=_paper_gains() if rotation is None else rotation)
+    ctrl = ReferenceController(params, **NO_FF, **PAPER_LAW, rotation=_paper_gains() if rotation is None else rotation)
     yaw = np.empty(steps)
     for k in range(steps):
         o = plant.outputs()
@@ -271,7 +273,7 @@ def test_held_load_yaw_on_the_rigid_plant_follows_the_sampled_model_with_kappa(p
 
 def test_quaternion_sign_ambiguity_gives_the_same_torque(params):
     """Eq. (22) with sgn(eta): q and -q (the same rotation) command the same u_tau and leg forces."""
-    ctrl = ReferenceController(params, **NO_FF, rotation=_paper_gains())
+    ctrl = ReferenceController(params, **NO_FF, **PAPER_LAW, rotation=_paper_gains())
     q = np.array([math.cos(0.2), math.sin(0.2), 0.0, 0.0])
     a = ctrl.sample(_inputs(params, q=q, omega=(0.1, -0.2, 0.3)))
     b = ctrl.sample(_inputs(params, q=-q, omega=(0.1, -0.2, 0.3)))
@@ -280,15 +282,23 @@ def test_quaternion_sign_ambiguity_gives_the_same_torque(params):
     np.testing.assert_allclose(a.u_tau, -PAPER.k1 * q[1:] - PAPER.k2 * np.array([0.1, -0.2, 0.3]))
 
 
-def test_leg_forces_produce_the_commanded_wrench(params):
-    """J_T^T f reproduces [u_F; R u_tau] at a tilted, displaced pose with a moved base (the Jacobian path)."""
-    ctrl = ReferenceController(params, **NO_FF)
+@pytest.mark.parametrize("lead", [0.0, 0.75])
+def test_leg_forces_produce_the_commanded_wrench(params, lead):
+    """J_T^T f reproduces [u_F; R u_tau] at a tilted, displaced pose with a moved base (the Jacobian path), at step 6's hold
+    pose: the measured one (lead 0) or that advanced along the top's twist (fmu/hold_pose.py), where the measured pose's
+    J_T no longer does."""
+    ctrl = ReferenceController(params, **NO_FF, jacobian_lead=lead)
     q = kin.rot_to_quat(kin.euler_to_rot([0.1, -0.05, 0.2]))
     q_B = kin.rot_to_quat(kin.euler_to_rot([0.05, 0.1, 0.0]))
     inp = _inputs(params, dp=(0.01, -0.005, 0.003), q=q, omega=(0.2, 0.0, -0.1), base_p=np.array([0.0, 0.0, 0.004]), base_q=q_B)
     out = ctrl.sample(inp)
-    J = kin.top_jacobian(params, inp.top_p, q, inp.base_p, q_B)
-    np.testing.assert_allclose(J.T @ out.f, np.concatenate([out.u_F, kin.quat_to_rot(q) @ out.u_tau]), rtol=1e-10, atol=1e-10)
+    p_s, q_s = hold_pose(lead, params.controller.sample_period, inp.top_p, q, inp.top_v, inp.top_omega)
+    J = kin.top_jacobian(params, p_s, q_s, inp.base_p, q_B)
+    wrench = np.concatenate([out.u_F, kin.quat_to_rot(q_s) @ out.u_tau])
+    np.testing.assert_allclose(J.T @ out.f, wrench, rtol=1e-10, atol=1e-10)
+    if lead:
+        measured = kin.top_jacobian(params, inp.top_p, q, inp.base_p, q_B)
+        assert np.max(np.abs(measured.T @ out.f - wrench)) > 1e-6
 
 
 # ---- anti-windup ------------------------------------------------------------------------------

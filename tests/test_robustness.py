@@ -44,6 +44,15 @@ EXPECTED_CHANGES = {
     "rotation_only_x2": {"base_motion.translation_amplitude_mm": [0.0, 0.0, 0.0], "base_motion.rotation_amplitude_rad": [0.25, 0.5, 0.2]},
     "irregular_sea_x1p6": {"base_motion.*": None, "metrics.settling_time": 40.0},
     "heave_1s": {"base_motion.tones": None},
+    "heavy_undamped_x1p5_delay": {
+        "base_motion.translation_amplitude_mm": [0.0, 0.0, 7.5],
+        "base_motion.rotation_amplitude_rad": [0.1875, 0.375, 0.15],
+        "plant.parameters.payload.mass": 8.74,
+        "plant.parameters.legs.damping": 0.0,
+        "plant.parameters.legs.cylinder_mass": 0.5,
+        "plant.parameters.legs.piston_mass": 0.5,
+        "realism.measurement_delay_steps": 1,
+    },
 }
 LEG_MASS_DEFAULTS = {"cylinder_mass": LegParameters().cylinder_mass, "piston_mass": LegParameters().piston_mass}
 

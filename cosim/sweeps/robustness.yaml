@@ -36,3 +36,4 @@ axes:
       - {name: rotation_only_x2, labels: {set: reported, varies: "eq. (25) rotation alone x2 (workspace limit)"}, scenario: ../scenarios/robustness/rotation_only_x2.yaml}
       - {name: irregular_sea_x1p6, labels: {set: reported, varies: "irregular sea x1.6, 119 % of the stroke"}, scenario: ../scenarios/robustness/irregular_sea_x1p6.yaml}
       - {name: heave_1s, labels: {set: reported, varies: "eq. (25) plus a 1 s, 5 mm heave (95 % of the stroke)"}, scenario: ../scenarios/robustness/heave_1s.yaml}
+      - {name: heavy_undamped_x1p5_delay, labels: {set: reported, varies: "eq. (25) x1.5, 10.1 kg, undamped, legs x0.5, 1 step delay"}, scenario: ../scenarios/robustness/heavy_undamped_x1p5_delay.yaml}

@@ -176,11 +176,10 @@ static int sample_ok(const ModelData *d, const ControllerInputs *in, const Contr
     return controller_sample(&d->params, state, in, &out, &sample) == CONTROLLER_OK;
 }
 
-/* Non-finite outputs: name the input (or else the parameter) which, alone at its start value, makes the sample finite; else
- * the internal states if zeroing them does; else say that no single variable explains it. */
-static void log_nonfinite(ModelInstance *inst, const ModelData *d, const ControllerOutputs *bad) {
-    const double t = fmu_time(inst);
-    const char *what = !controller_all_finite(bad->f, CONTROLLER_LEGS) ? "f" : !controller_all_finite(bad->u_F, 3) ? "u_F" : "u_tau";
+/* A sample that failed (failure: what went wrong, e.g. "the outputs at t = ... would not be finite (f)"): name the input (or
+ * else the parameter) which, alone at its start value, makes the sample good; else the internal states if zeroing them
+ * does; else say that no single variable explains it. */
+static void log_culprit(ModelInstance *inst, const ModelData *d, const char *failure) {
     size_t i;
     int pass;
     for (pass = 0; pass < 2; pass++) {
@@ -195,9 +194,9 @@ static void log_nonfinite(ModelInstance *inst, const ModelData *d, const Control
             memcpy((char *)&trial + v->offset, &v->start, sizeof(double));
             if (sample_ok(&trial, &trial.inputs, &trial.state)) {
                 fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
-                        "the outputs at t = %.16g would not be finite (%s): %s %s = %.16g is too large for the controller (with it at its "
-                        "start value %.16g the sample is finite); the sample is rejected, the outputs stay those of the last good sample",
-                        t, what, pass == 0 ? "input" : "parameter", v->name, value, v->start);
+                        "%s: %s %s = %.16g is too large for the controller (with it at its start value %.16g the sample is good); "
+                        "the sample is rejected, the outputs stay those of the last good sample",
+                        failure, pass == 0 ? "input" : "parameter", v->name, value, v->start);
                 return;
             }
         }
@@ -207,16 +206,44 @@ static void log_nonfinite(ModelInstance *inst, const ModelData *d, const Control
         memset(&zero, 0, sizeof zero);
         if (sample_ok(d, &d->inputs, &zero)) {
             fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
-                    "the outputs at t = %.16g would not be finite (%s): the controller's internal states (resonators, integrators) have "
-                    "grown too large (ref.p - top.p held too long?); the sample is rejected, the outputs stay those of the last good sample",
-                    t, what);
+                    "%s: the controller's internal states (resonators, integrators) have grown too large (ref.p - top.p held too "
+                    "long?); the sample is rejected, the outputs stay those of the last good sample",
+                    failure);
             return;
         }
     }
     fmu_log(inst, FMU_ERROR, LOG_STATUS_ERROR,
-            "the outputs at t = %.16g would not be finite (%s): no single input or parameter explains it (several are too large); the "
-            "sample is rejected, the outputs stay those of the last good sample",
-            t, what);
+            "%s: no single input or parameter explains it (several are too large); the sample is rejected, the outputs stay "
+            "those of the last good sample",
+            failure);
+}
+
+static void log_nonfinite(ModelInstance *inst, const ModelData *d, const ControllerOutputs *bad) {
+    const char *what = !controller_all_finite(bad->f, CONTROLLER_LEGS) ? "f" : !controller_all_finite(bad->u_F, 3) ? "u_F" : "u_tau";
+    char failure[160];
+    snprintf(failure, sizeof failure, "the outputs at t = %.16g would not be finite (%s)", fmu_time(inst), what);
+    log_culprit(inst, d, failure);
+}
+
+/* J_T singular or ill-conditioned: where only step 6's hold pose is (J_T fine at the measured pose), the twist that moved it
+ * is named as an overflowing input is; otherwise the pose. */
+static void log_jacobian_failure(ModelInstance *inst, const ModelData *d, const ControllerSample *sample, int singular) {
+    ModelData measured = *d;
+    ControllerOutputs out;
+    ControllerSample at_measured;
+    ControllerResult result;
+    char failure[224];
+    measured.params.jacobian_lead = 0.0;
+    result = controller_sample(&measured.params, &measured.state, &measured.inputs, &out, &at_measured);
+    if (d->params.jacobian_lead == 0.0 || result == CONTROLLER_SINGULAR_JACOBIAN || result == CONTROLLER_ILL_CONDITIONED_JACOBIAN) {
+        log_jacobian(inst, d, sample, singular);
+        return;
+    }
+    snprintf(failure, sizeof failure,
+             "the top Jacobian J_T at t = %.16g is %s at step 6's hold pose (top.p, top.q advanced by jacobian_lead T along top.v, "
+             "top.omega), not at the measured one",
+             fmu_time(inst), singular ? "singular" : "ill-conditioned");
+    log_culprit(inst, d, failure);
 }
 
 FmuStatus model_sample(ModelInstance *inst) {
@@ -240,10 +267,10 @@ FmuStatus model_sample(ModelInstance *inst) {
         log_quaternion(inst, "base.q", d->inputs.base_q, sample.norm_base_q);
         return FMU_ERROR;
     case CONTROLLER_SINGULAR_JACOBIAN:
-        log_jacobian(inst, d, &sample, 1);
+        log_jacobian_failure(inst, d, &sample, 1);
         return FMU_ERROR;
     case CONTROLLER_ILL_CONDITIONED_JACOBIAN:
-        log_jacobian(inst, d, &sample, 0);
+        log_jacobian_failure(inst, d, &sample, 0);
         return FMU_ERROR;
     case CONTROLLER_NONFINITE_OUTPUT:
     default:

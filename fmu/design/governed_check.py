@@ -53,6 +53,7 @@ __all__ = [
     "largest_stable_mass",
     "least_riding",
     "stiffness_ablation",
+    "trajectory_growth",
 ]
 
 FACTORS = (1.2, 1.5, 2.0)
@@ -277,3 +278,35 @@ def least_riding(
                 if all(governed_radius(params, K, rot, pose, *case) < limit for case in failing):
                     return float(s_r)
     return 1.0
+
+
+def trajectory_growth(
+    params: StewartParameters,
+    K: np.ndarray,
+    rot: RotationGains,
+    bases: np.ndarray,
+    tops: np.ndarray,
+    case: tuple[float, float, float, str],
+    uncertainty: UncertaintySet = PAPER_UNCERTAINTY,
+) -> float:
+    """The loop's mean growth per sample along a governed trajectory: ``(rho(Z_n ... Z_1))^(1/n)``, the product of the
+    frozen-pose transitions at each sample (``bases``: n x 7 deck poses ``[p_B, q_B]``, ``tops``: n x 7 reference poses
+    ``[p, q]``), for one ``case`` (mass [kg], damping [N s/m], leg-mass factor, timing). Below 1: the time-varying
+    linearised loop decays along that trajectory though some of its frozen poses may not (:func:`governed_check` takes
+    every pose as if held)."""
+    mass, damping, scale, timing = case
+    delay = uncertainty.delay_steps if timing == "delay" else 0
+    lag = uncertainty.lag if timing == "lag" else 0.0
+    lead = params.controller.active.jacobian_lead
+    log, P = 0.0, None
+    for b, x in zip(np.asarray(bases, dtype=float), np.asarray(tops, dtype=float), strict=True):
+        q_B, q = b[3:] / np.linalg.norm(b[3:]), x[3:] / np.linalg.norm(x[3:])
+        plant = plant_model(params, mass, damping, scale, (b[:3], q_B), top=(x[:3], q))
+        Z = sampled_loop(params, K, rot, plant, delay=delay, lag=lag, attitude=kin.quat_to_rot(q), lead=lead)
+        P = Z if P is None else Z @ P
+        norm = float(np.max(np.abs(P)))
+        P /= norm  # the product kept representable; its scale carried in log
+        log += np.log(norm)
+    if P is None:
+        raise ValueError("trajectory_growth: empty trajectory")
+    return float(np.exp((log + np.log(spectral_radius(P))) / len(tops)))

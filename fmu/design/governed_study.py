@@ -1,11 +1,14 @@
 """``python -m fmu.design.governed_study``: the figures of the six-axis loop at the workspace governor's poses
 (fmu/DESIGN_NOTES.md, "Workspace management"; :mod:`fmu.design.governed_check`).
 
-Without arguments: the paper platform's worst case per sea factor and timing, the largest supported mass each timing keeps
-stable, and for the unstable ones the ablation of :func:`~fmu.design.governed_check.stiffness_ablation`. With platform
-files: each designed as ``stewart-design`` does and checked over its own set. ``--redesign``: the heavy undamped corners
-for other rotation designs. ``--replay RUN/timeseries.csv``: the attitude an admissible set defined by the loop check
-would make the governor ride over a recorded run's deck, and the rotation attenuation it would leave.
+Without arguments: the paper platform's worst case per sea factor and timing, the largest supported mass each timing
+keeps stable, and for the unstable ones the ablation of :func:`~fmu.design.governed_check.stiffness_ablation`. With
+platform files: each designed as ``stewart-design`` does and checked over its own set. ``--redesign``: the heavy
+undamped corners for other rotation designs. ``--leads L...``: the check at other leads of step 6's hold pose
+(fmu/hold_pose.py). ``--trajectory RUN/timeseries.csv``: the heavy corners' growth along a run's governed trajectory
+(:func:`~fmu.design.governed_check.trajectory_growth`). ``--replay RUN/timeseries.csv``: the attitude an admissible set
+defined by the loop check would make the governor ride over a recorded run's deck, and the rotation attenuation it would
+leave.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from fmu.design.governed_check import (
     least_riding,
     stiffness_ablation,
 )
+from fmu.design.loop_check import check_loop
 from fmu.design.rotation import RotationGains
 from fmu.workspace import deck, rotation_vector
 from model import kinematics as kin
@@ -37,15 +41,20 @@ from model.parameters import StewartParameters
 __all__ = ["main"]
 
 
-def _replay(params: StewartParameters, K: np.ndarray, rot: RotationGains, path: Path, every: int) -> None:
-    """:func:`least_riding` at every ``every``-th governed sample of a run's timeseries.csv (the deck from its base pose, the
-    twist by central differences), and the rotation attenuation that riding would leave over the last 50 s at best."""
+def _read_run(path: Path) -> tuple[list[str], np.ndarray]:
+    """A run's timeseries.csv: its header and its rows as numbers."""
     import csv
 
     with path.open() as f:
         rows = csv.reader(f)
         head = next(rows)
-        data = np.array([[float(x) for x in row] for row in rows])
+        return head, np.array([[float(x) for x in row] for row in rows])
+
+
+def _replay(params: StewartParameters, K: np.ndarray, rot: RotationGains, path: Path, every: int) -> None:
+    """:func:`least_riding` at every ``every``-th governed sample of a run's timeseries.csv (the deck from its base pose, the
+    twist by central differences), and the rotation attenuation that riding would leave over the last 50 s at best."""
+    head, data = _read_run(path)
 
     def cols(*names: str) -> np.ndarray:
         return data[:, [head.index(n) for n in names]]
@@ -92,8 +101,19 @@ def main(argv: list[str] | None = None) -> int:
         "--redesign", action="store_true", help="instead: the worst heavy undamped case per factor and timing for other rotation designs"
     )
     parser.add_argument("--replay", type=Path, nargs="+", help="instead: least_riding over these runs' timeseries.csv")
+    parser.add_argument(
+        "--trajectory", type=Path, nargs="+", help="instead: the heavy corners' growth along these runs' governed trajectories"
+    )
+    parser.add_argument("--window", type=float, nargs=2, default=(120.0, 140.0), help="with --trajectory: the time window [s]")
+    parser.add_argument(
+        "--leads", type=float, nargs="+", help="instead: the worst case per factor and timing, and at home, for each step-6 lead [samples]"
+    )
     parser.add_argument("--every", type=int, default=100, help="with --replay: every n-th governed sample (default 100)")
     args = parser.parse_args(argv)
+    if args.trajectory:
+        for path in args.trajectory:
+            _trajectory(StewartParameters(), path, args.window)
+        return 0
     if args.replay:
         K, rot = translation_gain(StewartParameters()), rotation_gains(StewartParameters(), "mechanism")
         for path in args.replay:
@@ -105,6 +125,9 @@ def main(argv: list[str] | None = None) -> int:
     K, rot = translation_gain(params), rotation_gains(params, "mechanism")
     if args.redesign:
         _redesigns(params, K)
+        return 0
+    if args.leads:
+        _leads(params, K, rot, args.leads)
         return 0
     check = governed_check(params, K, rot, random=args.random)
     print(f"bound {check.bound:.6f}; {len(check.cases)} cases at governed poses")
@@ -160,6 +183,34 @@ def _redesigns(params: StewartParameters, K: np.ndarray) -> None:
             f"wn {wn:g} rad/s, zeta {zeta:g}: "
             + ", ".join(f"x{f:g} {t} {r:.4f}" for (f, t), r in zip(itertools.product(FACTORS, ("delay", "fmu")), row, strict=True))
         )
+
+
+def _trajectory(params: StewartParameters, path: Path, window: tuple[float, float]) -> None:
+    """:func:`trajectory_growth` over a recorded run's deck and governed reference in ``window`` for the heavy corners."""
+    from fmu.design.governed_check import trajectory_growth
+
+    K, rot = translation_gain(params), rotation_gains(params, "mechanism")
+    head, data = _read_run(path)
+    data = data[(data[:, 0] >= window[0]) & (data[:, 0] < window[1])]
+    base = data[:, [head.index(n) for n in ("base_x_m", "base_y_m", "base_z_m", "base_q_eta", "base_q_eps1", "base_q_eps2", "base_q_eps3")]]
+    names = ("ref_used_x_m", "ref_used_y_m", "ref_used_z_m", "ref_used_q_eta", "ref_used_q_eps1", "ref_used_q_eps2", "ref_used_q_eps3")
+    top = data[:, [head.index(n) for n in names]]
+    hi = mass_range(params)[1]
+    print(f"{path}: {len(data)} samples from t = {window[0]:g} s")
+    for case in ((hi, 0.0, 0.5, "delay"), (hi, 0.0, 1.5, "delay"), (hi, 0.0, 0.5, "fmu"), (hi, 0.0, 0.5, "lag")):
+        g = trajectory_growth(params, K, rot, base, top, case)
+        print(f"  mass {case[0]:.3g} kg, damping {case[1]:g} N s/m, legs x{case[2]:g}, {case[3]}: growth {g:.5f} a sample")
+
+
+def _leads(params: StewartParameters, K: np.ndarray, rot: RotationGains, leads: list[float]) -> None:
+    """The whole governed check and the loop check at home with the mechanism's ``jacobian_lead`` set to each of ``leads``
+    (fmu/hold_pose.py): the worst radius per timing at home and per factor and timing at the governed poses."""
+    for lead in leads:
+        at = params.with_updates({"controller": {"configurations": {"mechanism": {"jacobian_lead": lead}}}})
+        home = check_loop(at, K, rot).worst_by("timing")
+        worst = governed_check(at, K, rot).worst_by("factor", "timing")
+        cells = [f"home {t} {home[t][1]:.5f}" for t in sorted(home)] + [f"x{f:g} {t} {r:.5f}" for (f, t), (_, r) in sorted(worst.items())]
+        print(f"lead {lead:g}: " + ", ".join(cells))
 
 
 if __name__ == "__main__":
