@@ -20,6 +20,7 @@ from fmu.design.governed_check import (
     governed_poses,
     governed_radius,
     stiffness_ablation,
+    trajectory_growth,
 )
 from fmu.design.loop_check import PAPER_UNCERTAINTY, plant_model, radius_bound
 from fmu.design.platform import load_platform
@@ -51,6 +52,11 @@ def _worst_delay_case(
     radii = [governed_radius(params, K, rot, p, hi, 0.0, legs, "delay") for p in poses]
     k = int(np.argmax(radii))
     return poses[k], GovernedCase(factor, k, poses[k].fractions, hi, 0.0, legs, "delay"), radii[k]
+
+
+def _row(pose: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """A pose (p, q) as trajectory_growth's row [p, q]."""
+    return np.concatenate([pose[0], pose[1]])
 
 
 def _without_lead(params: StewartParameters) -> StewartParameters:
@@ -133,6 +139,24 @@ def test_the_hold_pose_is_what_keeps_the_heavy_corners_at_2x(params: StewartPara
     cases = [(p, s) for p in two for s in PAPER_UNCERTAINTY.leg_mass_factor]
     assert max(governed_radius(_without_lead(params), K, rot, p, hi, 0.0, s, "fmu") for p, s in cases) > 1.0
     assert max(governed_radius(params, K, rot, p, hi, 0.0, s, "fmu") for p, s in cases) <= radius_bound(params)
+
+
+def test_the_growth_along_a_trajectory_that_holds_one_pose_is_that_poses_spectral_radius(
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
+) -> None:
+    """trajectory_growth multiplies the frozen transitions along a trajectory: held at one pose it is that pose's radius
+    (the product of n equal matrices has the n-th power of its radius), stable or not; alternating a stable and an
+    unstable pose it lies between their radii."""
+    K, rot = gains
+    hi = mass_range(params)[1]
+    pose, case, radius = _worst_delay_case(params, gains, 1.5)
+    at_rest = GovernedPose(pose.base, (np.asarray(params.home_position, dtype=float), np.array([1.0, 0.0, 0.0, 0.0])), (0.0, 0.0))
+    corner = (hi, 0.0, case.leg_scale, "delay")
+    held = trajectory_growth(params, K, rot, np.array([_row(pose.base)] * 40), np.array([_row(pose.top)] * 40), corner)
+    assert held == pytest.approx(radius, rel=1e-6) and held > 1.0
+    home = governed_radius(params, K, rot, at_rest, hi, 0.0, case.leg_scale, "delay")
+    bases, tops = np.array([_row(pose.base)] * 40), np.array([_row(p.top) for p in [pose, at_rest] * 20])
+    assert home < trajectory_growth(params, K, rot, bases, tops, corner) < radius
 
 
 @pytest.mark.slow
