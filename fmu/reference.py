@@ -237,21 +237,22 @@ class ReferenceController:
         if self.internal_model:
             K_rot = self.frequency.rotation_gains(self.K_rot, *self.schedule)
             u_tau = u_tau + np.array([K_rot[j] @ self.rot_state[j] for j in range(3)])
-        p, q = hold_pose(self.jacobian_lead, self.T, p, q, v, omega)  # steps 6-7d at the hold pose
-        J = self._checked_jacobian(p, q, p_B, q_B)  # step 6
+        p, q = hold_pose(self.jacobian_lead, self.T, p, q, v, omega)  # steps 6-7d at the hold poses, the deck's by step 7a
+        p_Bs, q_Bs = hold_pose(self.jacobian_lead, self.T, p_B, q_B, seen.v, x["base_omega"])
+        J = self._checked_jacobian(p, q, p_Bs, q_Bs)  # step 6
         W_fb = np.concatenate([u_F, kin.quat_to_rot(q) @ u_tau])
         f = np.linalg.solve(J.T, W_fb)  # step 7
         ldot_B = np.zeros(6)
         twist = self.base_twist(x)  # steps 7a, 7b (7a's blend is kept for the next sample's prediction)
         if self.base_twist_source != 0 and (self.ff_damping > 0.0 or self.frequency.tracking.track):  # step 7b (and 12's input)
-            ldot_B = self.deck_leg_rates(p, q, p_B, q_B, *twist)
+            ldot_B = self.deck_leg_rates(p, q, p_Bs, q_Bs, *twist)
             if self.ff_damping > 0.0:
                 f = f + self.ff_damping * ldot_B
         W_legs = None
         if self.ff_cylinder_mass > 0.0 or self.ff_piston_mass > 0.0:  # steps 7c, 7d
-            W_legs = self.legs_gravity_wrench(p, q, p_B, q_B)
+            W_legs = self.legs_gravity_wrench(p, q, p_Bs, q_Bs)
             if self.ff_leg_inertia:
-                W_legs = W_legs + self.legs_inertia_wrench((p, q, p_B, q_B), x, twist)
+                W_legs = W_legs + self.legs_inertia_wrench((p, q, p_Bs, q_Bs), x, twist)
             f = f - np.linalg.solve(J.T, W_legs)
         if self.adaptation.settings.enabled:  # step 14
             phi = self.adaptation_regressor(J, ldot_B, W_legs)
@@ -271,7 +272,7 @@ class ReferenceController:
         self._base_pose = (p_B, q_B)
         self._ws_next = (governed.s, governed.rate)
         self._ldot_B = ldot_B
-        used = workspace_used(kin.leg_lengths(self.params, p, q, p_B, q_B), self.workspace)
+        used = workspace_used(kin.leg_lengths(self.params, p, q, p_Bs, q_Bs), self.workspace)
         return ControllerOutputs(f, u_F, u_tau, saturated, r, governed.ref_q, np.array(governed.s), np.array([used]))
 
     def base_twist(self, x: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -297,17 +298,8 @@ class ReferenceController:
 
     def legs_gravity_wrench(self, p: np.ndarray, q: np.ndarray, p_B: np.ndarray, q_B: np.ndarray) -> np.ndarray:
         """Step 7c: ``W_legs``, the wrench (world, about the top centre) the legs' weight puts on the held top, from the estimates."""
-        return legs_gravity_wrench(
-            self.params,
-            p,
-            q,
-            p_B,
-            q_B,
-            self.ff_cylinder_mass,
-            self.ff_piston_mass,
-            self.ff_cylinder_com_from_base,
-            self.ff_piston_com_from_top,
-        )
+        masses = (self.ff_cylinder_mass, self.ff_piston_mass)
+        return legs_gravity_wrench(self.params, p, q, p_B, q_B, *masses, self.ff_cylinder_com_from_base, self.ff_piston_com_from_top)
 
     def legs_inertia_wrench(
         self,

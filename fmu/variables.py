@@ -189,7 +189,7 @@ _WORKSPACE: tuple[tuple[str, str, int, str | None, str, str], ...] = (
 """The workspace governor's parameters (fmu/CONTROLLER.md, step 0): FMU name, ControllerParams field, size, unit, type, description."""
 
 
-_LEAD = "samples: J_T and the legs' geometry (steps 6-7d) at the measured top pose advanced along the measured twist by this"
+_LEAD = "samples: J_T and the legs' geometry (steps 6-7d) at the measured top and deck poses advanced along their twists by this"
 _FF_MASS = "estimate of each leg's {} mass for the feed-forward of the legs' weight (0 with the other leg mass 0 = off)"
 
 

@@ -225,7 +225,10 @@ class ControllerConfiguration(_Frozen):
     feed_forward: FeedForward = FeedForward()
     workspace: WorkspaceManagement = WorkspaceManagement()
     jacobian_lead: float = Field(
-        0.0, ge=0.0, le=2.0, description="[samples] step 6's pose: the measured top pose advanced along its twist (fmu/hold_pose.py)"
+        0.0,
+        ge=0.0,
+        le=2.0,
+        description="[samples] step 6's poses: the top and deck advanced along their twists (fmu/hold_pose.py)",
     )
 
 

@@ -55,8 +55,8 @@ def test_an_overflowing_input_is_an_error_naming_it_and_the_outputs_stay_the_las
     assert status == fmi3Error
     message = fmu.logged("logStatusError")[-1]
     assert f"input {name} = {value:.16g} is too large" in message
-    # the velocity reaches J_T through step 6's hold pose first (fmu/hold_pose.py), the others the outputs
-    assert ("at step 6's hold pose" if name.startswith("top.v") else "would not be finite") in message
+    # the velocities reach J_T through step 6's hold poses first (fmu/hold_pose.py), ref.p the outputs
+    assert ("at step 6's hold poses" if ".v[" in name else "would not be finite") in message
     status, held = _outputs_status(fmu)
     assert status == fmi3Warning and held.tobytes() == good.tobytes()
     assert (

@@ -101,8 +101,10 @@ def test_feed_forward_term_is_c_times_the_base_jacobian_twist(built_fmu, source)
     T = params.controller.sample_period
     for k in range(5):
         inputs = _constant_twist_inputs(params, k, V_B, W_B)
-        pose = hold_pose(params.controller.active.jacobian_lead, T, inputs.top_p, inputs.top_q, inputs.top_v, inputs.top_omega)
-        J_B = kin.jacobian(params, *pose, inputs.base_p, inputs.base_q)[:, 6:]  # at step 6's pose, as steps 7-7d
+        lead = params.controller.active.jacobian_lead
+        pose = hold_pose(lead, T, inputs.top_p, inputs.top_q, inputs.top_v, inputs.top_omega)
+        deck = hold_pose(lead, T, inputs.base_p, inputs.base_q, inputs.base_v, inputs.base_omega)  # base.v constant: step 7a's too
+        J_B = kin.jacobian(params, *pose, *deck)[:, 6:]  # at step 6's poses, as steps 7-7d
         expected = c * J_B @ np.concatenate([V_B, W_B]) if (source == 2 or k > 0) else np.zeros(6)
         assert np.max(np.abs(expected)) > 0.05 or (k == 0 and source == 1)
         for fmu in (with_ff, without):

@@ -285,15 +285,22 @@ def test_quaternion_sign_ambiguity_gives_the_same_torque(params):
 @pytest.mark.parametrize("lead", [0.0, 0.75])
 def test_leg_forces_produce_the_commanded_wrench(params, lead):
     """J_T^T f reproduces [u_F; R u_tau] at a tilted, displaced pose with a moved base (the Jacobian path), at step 6's hold
-    pose: the measured one (lead 0) or that advanced along the top's twist (fmu/hold_pose.py), where the measured pose's
-    J_T no longer does."""
+    poses: the measured ones (lead 0) or those advanced along the top's and the deck's twists (fmu/hold_pose.py), where
+    the measured poses' J_T no longer does."""
     ctrl = ReferenceController(params, **NO_FF, jacobian_lead=lead)
     q = kin.rot_to_quat(kin.euler_to_rot([0.1, -0.05, 0.2]))
     q_B = kin.rot_to_quat(kin.euler_to_rot([0.05, 0.1, 0.0]))
-    inp = _inputs(params, dp=(0.01, -0.005, 0.003), q=q, omega=(0.2, 0.0, -0.1), base_p=np.array([0.0, 0.0, 0.004]), base_q=q_B)
+    deck = {
+        "base_p": np.array([0.0, 0.0, 0.004]),
+        "base_q": q_B,
+        "base_v": np.array([0.02, -0.01, 0.03]),
+        "base_omega": np.array([0.3, -0.2, 0.1]),
+    }
+    inp = _inputs(params, dp=(0.01, -0.005, 0.003), q=q, omega=(0.2, 0.0, -0.1), **deck)
     out = ctrl.sample(inp)
-    p_s, q_s = hold_pose(lead, params.controller.sample_period, inp.top_p, q, inp.top_v, inp.top_omega)
-    J = kin.top_jacobian(params, p_s, q_s, inp.base_p, q_B)
+    T = params.controller.sample_period
+    p_s, q_s = hold_pose(lead, T, inp.top_p, q, inp.top_v, inp.top_omega)
+    J = kin.top_jacobian(params, p_s, q_s, *hold_pose(lead, T, inp.base_p, q_B, inp.base_v, inp.base_omega))
     wrench = np.concatenate([out.u_F, kin.quat_to_rot(q_s) @ out.u_tau])
     np.testing.assert_allclose(J.T @ out.f, wrench, rtol=1e-10, atol=1e-10)
     if lead:

@@ -81,14 +81,14 @@ typedef struct {
 /* Rows [n_i^T, ((R_T T_i) x n_i)^T] (eq. 9-10, world angular columns) and the legs' geometry.
  * Returns 0 if a leg has zero length. */
 static int top_jacobian(const ControllerParams *p, double R_T[3][3], double R_B[3][3], const double top_p[3],
-                        const ControllerInputs *in, double J[N][N], LegGeometry *legs) {
+                        const double base_p[3], double J[N][N], LegGeometry *legs) {
     int i, k;
     for (i = 0; i < N; i++) {
         double L[3], m[3], len;
         double *n = legs->n[i], *a_T = legs->a_T[i], *a_B = legs->a_B[i];
         mat_vec(R_T, p->anchor_top[i], a_T);
         mat_vec(R_B, p->anchor_base[i], a_B);
-        for (k = 0; k < 3; k++) L[k] = a_T[k] + top_p[k] - a_B[k] - in->base_p[k];
+        for (k = 0; k < 3; k++) L[k] = a_T[k] + top_p[k] - a_B[k] - base_p[k];
         len = sqrt(L[0] * L[0] + L[1] * L[1] + L[2] * L[2]);
         legs->length[i] = len;
         if (!(len > 0.0)) return 0;
@@ -173,7 +173,7 @@ double controller_anchor_lever(const double anchor_top[N][3], const double ancho
 ControllerResult controller_sample(const ControllerParams *p, const ControllerState *state, const ControllerInputs *in,
                                    ControllerOutputs *out, ControllerSample *sample) {
     double q_T[4], q_B[4], q_e[4], R_T[3][3], R_B[3][3], J[N][N], A[N][N], Ainv[N][N], x_a[CONTROLLER_AUGMENTED], w[N];
-    double v_B[3], w_B[3], W_legs[N], p_s[3], q_s[4];
+    double v_B[3], w_B[3], W_legs[N], p_s[3], q_s[4], p_Bs[3], q_Bs[4], R_Bs[3][3];
     LegGeometry legs;
     DeckMotion deck;
     int piv[N], i, j, c, legs_wrench = 0;
@@ -222,11 +222,13 @@ ControllerResult controller_sample(const ControllerParams *p, const ControllerSt
     for (j = 0; j < 3; j++) sample->base_p[j] = in->base_p[j];
     for (j = 0; j < 4; j++) sample->base_q[j] = q_B[j];
 
-    /* step 6, at the hold pose (hold_pose.h): J_T and the 1-norm condition number of J_T D, D = diag(1, 1, 1, 1/lever,
+    /* step 6, at the hold poses (hold_pose.h): J_T and the 1-norm condition number of J_T D, D = diag(1, 1, 1, 1/lever,
      * 1/lever, 1/lever), through an LU of A = J_T^T: (D A)^-1 = A^-1 D^-1 */
-    hold_pose(p, in, q_T, p_s, q_s);
+    hold_pose(p, in->top_p, q_T, in->top_v, in->top_omega, p_s, q_s);
+    hold_pose(p, in->base_p, q_B, v_B, in->base_omega, p_Bs, q_Bs);
     quat_to_rot(q_s, R_T);
-    if (!top_jacobian(p, R_T, R_B, p_s, in, J, &legs)) {
+    quat_to_rot(q_Bs, R_Bs);
+    if (!top_jacobian(p, R_T, R_Bs, p_s, p_Bs, J, &legs)) {
         sample->cond = INFINITY;
         return CONTROLLER_SINGULAR_JACOBIAN;
     }

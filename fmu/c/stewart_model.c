@@ -225,8 +225,8 @@ static void log_nonfinite(ModelInstance *inst, const ModelData *d, const Control
     log_culprit(inst, d, failure);
 }
 
-/* J_T singular or ill-conditioned: where only step 6's hold pose is (J_T fine at the measured pose), the twist that moved it
- * is named as an overflowing input is; otherwise the pose. */
+/* J_T singular or ill-conditioned: where only at step 6's hold poses (J_T fine at the measured ones), the twist that moved
+ * them is named as an overflowing input is; otherwise the pose. */
 static void log_jacobian_failure(ModelInstance *inst, const ModelData *d, const ControllerSample *sample, int singular) {
     ModelData measured = *d;
     ControllerOutputs out;
@@ -240,8 +240,8 @@ static void log_jacobian_failure(ModelInstance *inst, const ModelData *d, const 
         return;
     }
     snprintf(failure, sizeof failure,
-             "the top Jacobian J_T at t = %.16g is %s at step 6's hold pose (top.p, top.q advanced by jacobian_lead T along top.v, "
-             "top.omega), not at the measured one",
+             "the top Jacobian J_T at t = %.16g is %s at step 6's hold poses (the top's and the deck's advanced by jacobian_lead T "
+             "along their twists), not at the measured ones",
              fmu_time(inst), singular ? "singular" : "ill-conditioned");
     log_culprit(inst, d, failure);
 }

@@ -43,7 +43,7 @@ from fmu.design.rotation_schedule import design_schedule
 from fmu.design.synthesis import DRegion, SynthesisInfeasibleError, SynthesisResult, synthesize
 from fmu.design.tracking_rule import frequency_tracking
 from fmu.design.verification import TranslationCheck, translation_check
-from model.parameters import FeedForward, RotationDesign, StewartParameters, WorkspaceManagement
+from model.parameters import CONFIGURATIONS, FeedForward, RotationDesign, StewartParameters, WorkspaceManagement
 
 __all__ = [
     "ROTATION_BANDWIDTH",
@@ -196,6 +196,7 @@ def design_parameters(platform: Platform, region: DRegion, spec: RotationDesign)
             "rotation": spec.model_dump(),
             "feed_forward": feed_forward.model_dump(),
             "workspace": workspace.model_dump(),
+            "jacobian_lead": CONFIGURATIONS["mechanism"].jacobian_lead,
         }
     }
     data["controller"]["configuration"] = "mechanism"
