@@ -72,6 +72,7 @@ def _inputs(params: StewartParameters, motion: PaperWaves, t: float, p_T: np.nda
 def _feed_forward(params: StewartParameters, inputs: ControllerInputs, inertia: bool = True) -> np.ndarray:
     """The reference's feed-forward alone: its forces with the true leg parameters as estimates minus with none."""
     legs = params.legs
+    at_the_instant = {"jacobian_lead": 0.0}  # the inverse dynamics at the sampled poses (not step 6's hold poses)
     on = ReferenceController(
         params,
         ff_damping=legs.damping,
@@ -79,8 +80,9 @@ def _feed_forward(params: StewartParameters, inputs: ControllerInputs, inertia: 
         ff_cylinder_mass=legs.cylinder_mass,
         ff_piston_mass=legs.piston_mass,
         ff_leg_inertia=inertia,
+        **at_the_instant,
     )
-    off = ReferenceController(params, ff_damping=0.0, ff_cylinder_mass=0.0, ff_piston_mass=0.0, ff_leg_inertia=False)
+    off = ReferenceController(params, ff_damping=0.0, ff_cylinder_mass=0.0, ff_piston_mass=0.0, ff_leg_inertia=False, **at_the_instant)
     return on.sample(inputs).f - off.sample(inputs).f
 
 
