@@ -13,7 +13,7 @@ import functools
 from collections import deque
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, NoReturn, cast
+from typing import TYPE_CHECKING, NamedTuple, NoReturn, cast
 
 import numpy as np
 
@@ -26,12 +26,30 @@ from model.signals import INPUTS, OUTPUTS, ControllerInputs
 if TYPE_CHECKING:  # fmpy is imported where it is used (a module that only names FMUController needs no fmpy)
     from fmpy.fmi2 import FMU2Slave
 
-__all__ = ["INPUT_LAYOUT", "FMUController"]
+__all__ = ["INPUT_LAYOUT", "FMUController", "FmiStepCalls"]
 
 
 # FMU variable groups (model.signals, DESIGN.md "Conventions"): base name -> number of elements; inputs in the order of
 # ControllerInputs.vector(); of the outputs the leg forces are required, the others used if present
 INPUT_LAYOUT: tuple[tuple[str, int], ...] = tuple((g.name, g.size) for g in INPUTS)
+_STEP_FUNCTIONS = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep")
+
+
+class FmiStepCalls(NamedTuple):
+    """A live FMU instance's per-step calls for a compiled loop: the instance, the addresses of its ``fmi2SetReal``,
+    ``fmi2GetReal`` and ``fmi2DoStep``, the inputs' and outputs' value references and value arrays (ctypes arrays the
+    controller owns), where each output goes in the command's vector, and that vector before they are placed (NaN)."""
+
+    component: int
+    set_real: int
+    get_real: int
+    do_step: int
+    in_vr: ctypes.Array
+    in_values: ctypes.Array
+    out_vr: ctypes.Array
+    out_values: ctypes.Array
+    out_places: np.ndarray
+    command_fill: np.ndarray
 
 
 class FMUController:
@@ -132,7 +150,7 @@ class FMUController:
         # the per-step calls on the FMU's own functions (fmpy's loader found them), without fmpy's Python wrapper around
         # each, on function objects of their own (``dll[name]``: fmpy's, from ``dll.name``, keep their prototypes) with
         # their arguments converted once: the instance, the value references, their count, the values' arrays (the
-        # status is checked here, :meth:`_check`)
+        # status is checked here, :meth:`call_error`)
         dll, component = fmu.dll, ctypes.c_void_p(cast(int, fmu.component))  # an int at run time (a c_void_p restype)
         set_real, get_real, do_step = dll["fmi2SetReal"], dll["fmi2GetReal"], dll["fmi2DoStep"]
         for fn in (set_real, get_real, do_step):
@@ -157,10 +175,10 @@ class FMUController:
         self._in_view[:] = measured.vector()
         status = self._set_inputs()
         if status > 1:
-            self._check("fmi2SetReal(inputs)", "fmi2SetReal", status)
+            raise self.call_error("set", status)
         status = self._get_outputs()
         if status > 1:
-            self._check("fmi2GetReal(outputs)", "fmi2GetReal", status)
+            raise self.call_error("get", status)
         if self._out_whole:
             return Command.of_vector(self._out_view.copy())
         command = self._command.copy()
@@ -188,7 +206,27 @@ class FMUController:
     def advance(self, t: float, H: float) -> None:
         status = self._do_step(t, H, 1)
         if status > 1:
-            self._check(f"fmi2DoStep(t = {t:.16g}, H = {H:.16g})", "fmi2DoStep", status)
+            raise self.call_error("step", status, t, H)
+
+    def step_calls(self) -> FmiStepCalls:
+        """The live instance's per-step calls for a compiled master loop (the same functions, value references and value
+        arrays as :meth:`outputs` and :meth:`advance`; a status above warning turned into their error by :meth:`call_error`)."""
+        fmu = self._instance("step_calls")
+        dll = fmu.dll
+        set_real, get_real, do_step = (cast(int, ctypes.cast(dll[name], ctypes.c_void_p).value) for name in _STEP_FUNCTIONS)
+        places = np.arange(Command.SIZE, dtype=np.int64)[self._out_places]
+        calls = (set_real, get_real, do_step, self._in_vr, self._in_values, self._out_vr, self._out_values)
+        return FmiStepCalls(cast(int, fmu.component), *calls, places, self._command)  # _command: NaN, never written
+
+    def call_error(self, call: str, status: int, t: float = 0.0, H: float = 0.0) -> ControllerError:
+        """The error of a per-step call (``call``: ``"set"`` the inputs, ``"get"`` the outputs, ``"step"`` of H at t) that
+        returned ``status`` above warning: fmpy's wording, the FMU's log attached."""
+        what = {"set": "fmi2SetReal(inputs)", "get": "fmi2GetReal(outputs)", "step": f"fmi2DoStep(t = {t:.16g}, H = {H:.16g})"}[call]
+        function = _STEP_FUNCTIONS[("set", "get", "step").index(call)]
+        label = ["OK", "warning", "discard", "error", "fatal", "pending"][status] if 0 <= status <= 5 else str(status)
+        return ControllerError(
+            f"{self.path.name}: {what}: {function} failed with status {status} ({label}).", status=status, log=list(self.log)
+        )
 
     def _instance(self, what: str) -> FMU2Slave:
         """The live FMU instance; a RuntimeError if there is none (``what`` called before start() or after close())."""
@@ -199,13 +237,6 @@ class FMUController:
 
     def _not_started(self, what: str) -> NoReturn:
         raise RuntimeError(f"{self.path.name}: {what}() needs a started instance: call start() first (and not after close())")
-
-    def _check(self, what: str, function: str, status: int) -> None:
-        """A per-step call's status above warning as a :class:`ControllerError` (fmpy's wording, the FMU's log attached)."""
-        label = ["OK", "warning", "discard", "error", "fatal", "pending"][status] if 0 <= status <= 5 else str(status)
-        raise ControllerError(
-            f"{self.path.name}: {what}: {function} failed with status {status} ({label}).", status=status, log=list(self.log)
-        )
 
     def probe(self, t0: float = 0.0, H: float | None = None) -> None:
         """Instantiate, set the parameter overrides, initialise, take one step of ``H`` (if given), and free again: bad values

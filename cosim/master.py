@@ -21,19 +21,17 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 
-from cosim.input_noise import InputNoise
+from cosim.realism import ActuatorLag, MeasurementChannel, NoiseLevels
 from model import kinematics as kin
 from model.plant import Plant, PlantInputError
 from model.signals import (
     INPUT_SIZE,
-    INPUTS,
     OUTPUT_SIZE,
     OUTPUTS,
     PLANT_TO_INPUTS,
@@ -55,9 +53,11 @@ __all__ = [
     "MeasurementChannel",
     "NoiseLevels",
     "RunResult",
+    "StepBlocks",
     "StepSample",
     "ZeroForces",
     "advance",
+    "refused",
     "run_cosimulation",
 ]
 
@@ -87,12 +87,16 @@ def advance(controller: Controller, t: float, H: float) -> None:
     try:
         controller.advance(t, H)
     except ControllerError as exc:
-        if exc.status != FMI_DISCARD:
-            raise
-        head = str(exc).splitlines()[0]
-        raise CommunicationStepError(
-            f"master.communication_step = {H!r} s: the controller refused the step at t = {t:.16g} s ({head})", exc.status, exc.log
-        ) from None
+        raise refused(exc, t, H) from None
+
+
+def refused(exc: ControllerError, t: float, H: float) -> ControllerError:
+    """A controller's error of its step at t: ``exc``, or for a refusal (fmi2Discard) the :class:`CommunicationStepError`."""
+    if exc.status != FMI_DISCARD:
+        return exc
+    head = str(exc).splitlines()[0]
+    message = f"master.communication_step = {H!r} s: the controller refused the step at t = {t:.16g} s ({head})"
+    return CommunicationStepError(message, exc.status, exc.log)
 
 
 # ---- what flows between controller and plant (the inputs, ControllerInputs, and PlantOutputs live in model.signals) ----
@@ -141,107 +145,6 @@ class Controller(Protocol):
     def advance(self, t: float, H: float) -> None: ...
 
     def close(self) -> None: ...
-
-
-# ---- realism --------------------------------------------------------------------------
-@dataclass(frozen=True)
-class NoiseLevels:
-    """Standard deviations of Gaussian noise on the controller's inputs (0 = none). Rotations are body-frame small angles."""
-
-    top_position_m: float = 0.0
-    top_rotation_rad: float = 0.0
-    top_velocity_m_s: float = 0.0
-    top_angular_velocity_rad_s: float = 0.0
-    base_position_m: float = 0.0
-    base_rotation_rad: float = 0.0
-    base_velocity_m_s: float = 0.0
-    base_angular_velocity_rad_s: float = 0.0
-    base_acceleration_m_s2: float = 0.0
-    base_angular_acceleration_rad_s2: float = 0.0
-
-    @property
-    def any(self) -> bool:
-        return any(v > 0.0 for v in self.__dict__.values())
-
-
-class MeasurementChannel:
-    """The path from plant outputs to controller inputs: a delay of whole steps, then seeded Gaussian noise.
-
-    Until ``delay_steps`` outputs have been seen, the first one is repeated (the controller
-    sees the initial state, as a sensor pipeline filled at start-up would deliver).
-    """
-
-    def __init__(self, delay_steps: int = 0, noise: NoiseLevels | None = None, seed: int = 0) -> None:
-        if delay_steps < 0:
-            raise ValueError(f"delay_steps: must be >= 0, got {delay_steps}")
-        self.delay_steps = int(delay_steps)
-        self.noise = noise or NoiseLevels()
-        self._rng = np.random.default_rng(seed)
-        groups = [(ControllerInputs.LAYOUT[attr], getattr(self.noise, level), attr in _ROTATIONS) for attr, level in _NOISE_LEVELS]
-        self._noise = InputNoise(groups, self._rng)
-        self._buffer: deque[np.ndarray] = deque(maxlen=self.delay_steps + 1)
-        self._passthrough = not self.delay_steps and not self.noise.any
-
-    def __call__(self, m: ControllerInputs) -> ControllerInputs:
-        if self._passthrough:
-            return m
-        if not self.delay_steps:  # noise only: the noise's copy is the only one needed
-            return self._noisy(m.vector())
-        v = m.vector().copy()  # the caller's vector is overwritten next step (the master's buffer)
-        if not self._buffer:
-            self._buffer.extend([v] * (self.delay_steps + 1))
-        else:
-            self._buffer.append(v)
-        out = self._buffer[0]
-        return self._noisy(out) if self._noise.any else ControllerInputs.of_vector(out)  # any: decided once, at construction
-
-    def _noisy(self, v: np.ndarray) -> ControllerInputs:
-        """The inputs with each noisy group's noise, group by group in table order (``cosim.input_noise``: the generator's
-        draws in that order, a block of steps at a time)."""
-        return ControllerInputs.of_vector(self._noise.apply(v))
-
-
-_NOISE_LEVELS = (
-    ("top_p", "top_position_m"),
-    ("top_q", "top_rotation_rad"),
-    ("top_v", "top_velocity_m_s"),
-    ("top_omega", "top_angular_velocity_rad_s"),
-    ("base_p", "base_position_m"),
-    ("base_q", "base_rotation_rad"),
-    ("base_v", "base_velocity_m_s"),
-    ("base_omega", "base_angular_velocity_rad_s"),
-    ("base_a", "base_acceleration_m_s2"),
-    ("base_omega_dot", "base_angular_acceleration_rad_s2"),
-)
-"""(input, its NoiseLevels field), in the inputs' table order."""
-_ROTATIONS = {g.attr for g in INPUTS if g.quaternion}
-
-
-class ActuatorLag:
-    """First-order lag ``tau df/dt = f_cmd - f`` between the controller's force and the plant's.
-
-    Discretised exactly for a command held over the step (zero-order hold): the lag state
-    goes ``f <- f_cmd + (f - f_cmd) exp(-H / tau)``, and the plant, which takes one force
-    held over the step, gets the *mean* of the exact response over the step,
-    ``f_cmd + (f - f_cmd) (tau / H) (1 - exp(-H / tau))``, so the impulse it receives is
-    exact. ``tau = 0`` passes the command through. The lag starts at the first command.
-    """
-
-    def __init__(self, tau: float) -> None:
-        if not (math.isfinite(tau) and tau >= 0):
-            raise ValueError(f"tau: actuator time constant must be >= 0 s, got {tau}")
-        self.tau = float(tau)
-        self._f: np.ndarray | None = None
-
-    def __call__(self, f_cmd: np.ndarray, H: float) -> np.ndarray:
-        if self.tau == 0.0:
-            return f_cmd
-        if self._f is None:
-            self._f = f_cmd.copy()
-        decay = math.exp(-H / self.tau)
-        mean = f_cmd + (self._f - f_cmd) * (self.tau / H) * (1.0 - decay)
-        self._f = f_cmd + (self._f - f_cmd) * decay
-        return mean
 
 
 # ---- controllers ----------------------------------------------------------------------
@@ -310,6 +213,18 @@ class RunResult:
         return self.simulated / self.wall_time if self.wall_time > 0 else math.inf
 
 
+class StepBlocks(Protocol):
+    """Blocks of steps run elsewhere (compiled: ``cosim.compiled_loop``) in the order above, with the same results.
+
+    ``run(k, stop)`` runs steps k, k + 1, ... (< stop) while it can and returns the next step's index and the error that
+    ended it (raised by the master, as the step's own); no step (the same k, no error): the master takes the step itself.
+    ``timings``: seconds spent (plant, controller, recording) so far."""
+
+    timings: tuple[float, float, float]
+
+    def run(self, k: int, stop: int) -> tuple[int, Exception | None]: ...
+
+
 # Failures that end a run cleanly (anything else is a bug and propagates)
 RUN_STOPPING_ERRORS: tuple[type[BaseException], ...] = (ControllerError, PlantInputError, kin.KinematicsError, FloatingPointError)
 
@@ -321,13 +236,15 @@ def run_cosimulation(
     observer: Callable[[StepSample], None] | None = None,
     progress: Callable[[int, float], None] | None = None,
     should_stop: Callable[[], str | None] | None = None,
+    blocks: StepBlocks | None = None,
 ) -> RunResult:
     """Run ``settings.steps`` communication steps (ordering in the module docstring).
 
     ``observer`` is called at every ``t_k`` with the step's :class:`StepSample`;
     ``progress(k, t_k)`` after every step. Errors in :data:`RUN_STOPPING_ERRORS` (and
     Ctrl-C) stop the loop; the returned :class:`RunResult` says why. ``should_stop()`` is polled
-    before every step: a string (e.g. ``"stopped by SIGTERM"``) stops the loop there with that reason.
+    before every step: a string (e.g. ``"stopped by SIGTERM"``) stops the loop there with that reason. ``blocks`` runs what
+    steps it can (:class:`StepBlocks`; observer, progress and should_stop then see its block at once).
     """
     H, t0 = settings.H, settings.t0
     # the controller's inputs in one preallocated vector: the plant's part copied in each step (one slice), the reference once
@@ -346,11 +263,20 @@ def run_cosimulation(
     reason = "completed"
     try:
         controller.start(t0)
-        for k in range(settings.steps):
+        while k < settings.steps:
             t = t0 + k * H
             if should_stop is not None and (why := should_stop()):
                 reason = f"{why} at t = {t:.4f} s"
                 break
+            if blocks is not None:
+                k_next, error = blocks.run(k, settings.steps)
+                k, ran = k_next, k_next > k
+                if error is not None:
+                    raise error
+                if ran:
+                    if progress is not None:
+                        progress(k - 1, t0 + (k - 1) * H)
+                    continue
             a = clock()
             y = plant.outputs()
             b = clock()
@@ -371,8 +297,7 @@ def run_cosimulation(
             in_recording += clock() - e
             if progress is not None:
                 progress(k, t)
-        else:
-            k = settings.steps
+            k += 1
         if should_stop is not None and reason == "completed" and settings.steps == 0 and (why := should_stop()):
             reason = f"{why} at t = {t0:.4f} s"
     except RUN_STOPPING_ERRORS as exc:
@@ -383,6 +308,10 @@ def run_cosimulation(
         log = list(getattr(controller, "log", []))
         controller.close()
     wall = clock() - wall0
+    if blocks is not None:
+        in_plant, in_controller, in_recording = (
+            x + y for x, y in zip((in_plant, in_controller, in_recording), blocks.timings, strict=True)
+        )
     timings = {"plant": in_plant, "controller": in_controller, "recording": in_recording}
     timings["other"] = max(wall - sum(timings.values()), 0.0)
     return RunResult(reason == "completed", reason, k, t0 + k * H, wall, timings, log, k * H)

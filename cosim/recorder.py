@@ -35,6 +35,7 @@ from model.signals import PlantOutputs
 __all__ = [
     "CHANNEL_WIDTHS",
     "CHUNK_ROWS",
+    "ROW_COLUMNS",
     "SPILL_DTYPE",
     "TABLE_ROWS",
     "ChunkSink",
@@ -190,7 +191,21 @@ class StreamingRecorder:
 
     def __call__(self, s: StepSample) -> None:
         self._chunk(s)
-        self._n += 1
+        self._added(1)
+
+    def rows_ahead(self) -> tuple[np.ndarray, int]:
+        """Where the next rows go (a view of the chunk's rows, :data:`ROW_COLUMNS`) and how many may be written there before
+        :meth:`commit` must act on them (the chunk full, or a table block): for a loop that writes rows itself."""
+        rows, room = self._chunk.rows_ahead()
+        return rows, min(room, self._tabled + self._table_rows - self._chunk._n)
+
+    def commit(self, n: int) -> None:
+        """The next ``n`` rows (at most :meth:`rows_ahead`'s room) written into its view: recorded as ``n`` calls would."""
+        self._chunk.commit(n)
+        self._added(n)
+
+    def _added(self, n: int) -> None:
+        self._n += n
         filled = self._chunk._n
         if filled == self._chunk_rows:
             self._flush()
@@ -294,6 +309,8 @@ _APPLIED = slice(_COMMAND.stop, _COMMAND.stop + 6)
 _ROW_SIZE = _APPLIED.stop
 """a :class:`Recorder` row: the master's t, the plant's vector (:data:`model.signals.PLANT_FIELDS`), the command's
 (:data:`model.signals.OUTPUTS`), the applied forces."""
+ROW_COLUMNS = {"t": slice(0, 1), "plant": _PLANT, "command": _COMMAND, "applied": _APPLIED}
+"""where a :class:`Recorder` row holds each part (:meth:`Recorder.rows_ahead`)."""
 
 
 def _columns() -> dict[str, int | slice]:
@@ -326,6 +343,14 @@ class Recorder:
         row[_COMMAND] = s.command.vector()
         row[_APPLIED] = s.applied
         self._n += 1
+
+    def rows_ahead(self) -> tuple[np.ndarray, int]:
+        """The rows not yet written (a view, :data:`ROW_COLUMNS`) and how many there are (for a loop that writes them)."""
+        return self._rows[self._n :], len(self._rows) - self._n
+
+    def commit(self, n: int) -> None:
+        """The next ``n`` rows written into :meth:`rows_ahead`'s view: recorded."""
+        self._n += n
 
     def record(self, start: int = 0, stop: int | None = None, copy: bool = True) -> RunRecord:
         """The rows recorded so far (rows ``start`` to ``stop`` of them if given): copies, or with ``copy=False`` views of

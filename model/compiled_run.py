@@ -13,6 +13,7 @@ which the plant's monitor owns. Every number is copied, never recomputed: the ou
 
 from __future__ import annotations
 
+import ctypes
 from typing import Any
 
 import numpy as np
@@ -136,11 +137,22 @@ class InPlaceStepper(CompiledStepper):
         if f.shape != self.forces_in.shape:
             raise PlantInputError(f"forces: expected shape {self.forces_in.shape}, got {f.shape}")
         self.forces_in[:] = f
-        self._loaded_forces = None  # the C++ side writes the held forces' buffer
-        status: int = self._lib.stepper_run_at(self._handle, k)
+        return self.ran(self._lib.stepper_run_at(self._handle, k))
+
+    def run_call(self) -> tuple[int, int]:
+        """(address of ``int stepper_run_at(void* handle, long k)``, the handle): :meth:`run_at`'s C++ call for a compiled
+        caller's loop, which stages the forces in :attr:`forces_in` and then hands each status to :meth:`ran`."""
+        address = ctypes.cast(self._lib.stepper_run_at, ctypes.c_void_p).value
+        assert address is not None and self._handle is not None
+        return address, self._handle
+
+    def ran(self, status: int) -> int:
+        """After ``stepper_run_at`` with :attr:`forces_in` staged (:meth:`run_at`, or a compiled caller's, :meth:`run_call`):
+        the status, a non-finite force's :class:`model.plant.PlantInputError` raised, a failed step's state put back."""
+        self._loaded_forces = None  # the C++ side wrote the held forces' buffer
         if status < 0:
             if status == -3:
-                raise PlantInputError(f"forces: non-finite leg force(s) {f.tolist()}")
+                raise PlantInputError(f"forces: non-finite leg force(s) {self.forces_in.tolist()}")
             self._q[:], self._v[:] = self._q_start, self._v_start
         return status
 

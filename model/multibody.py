@@ -36,9 +36,10 @@ from model.compiled_outputs import STOPS, fill_outputs
 from model.compiled_run import InPlaceStepper
 from model.integrators import TABLEAUX, Tableau, lie_rk_step, tableau
 from model.mechanism import Mechanism
+from model.multibody_queries import FreeMechanismQueries
 from model.parameters import StewartParameters
 from model.plant import EndStopMonitor, PlantDivergedError, PlantInputError, check_forces, check_step, split_step
-from model.plant_state import assemble, carried_home, holding_forces, locked_state, stop_legs, top_accelerations
+from model.plant_state import carried_home, locked_state, stop_legs, top_accelerations
 from model.scale import jacobian_condition
 from model.signals import PlantOutputs
 
@@ -55,7 +56,7 @@ LegForceHook = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 """``hook(t, leg_lengths, leg_rates) -> extra leg forces [N]``, evaluated at every dynamics evaluation."""
 
 
-class MultibodyPlant:
+class MultibodyPlant(FreeMechanismQueries):
     """Closed-chain Pinocchio plant with the :class:`model.plant.Plant` interface.
 
     ``substep`` [s] is the fixed integration step inside a communication step; ``integrator`` one of
@@ -184,10 +185,6 @@ class MultibodyPlant:
         """The compiled stepper of the mechanism in use (None on the Python backend)."""
         return self._stepper
 
-    def world_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) of the free mechanism's full model (base free-flyer first, world frame) at the current state."""
-        return self.free.world_state(self.node(), self.q, self.v)
-
     # ---- Plant interface ------------------------------------------------------------
     def step(self, forces: np.ndarray, H: float) -> None:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
@@ -242,9 +239,10 @@ class MultibodyPlant:
             self._in_place = True
         self._stepped(grid, stepper, stepper.step(grid, self._k, self._forces))
 
-    def _stepped(self, grid: NodeGrid, stepper: InPlaceStepper, flags: int) -> None:
+    def _stepped(self, grid: NodeGrid, stepper: InPlaceStepper, flags: int, steps: int = 1) -> None:
         """After an in-place step with these stop flags (< 0: it failed, the state kept): the end stops' monitor and the
-        outputs from the stepper's, or the step redone substep by substep when a leg passed its stop."""
+        outputs from the stepper's, or the step redone substep by substep when a leg passed its stop (``steps``: as many
+        routine steps, flags 0 and no leg on its stop, at once)."""
         if flags < 0:
             self._evaluated, self._y_valid = None, False
             raise stepper.failure(flags)
@@ -252,7 +250,7 @@ class MultibodyPlant:
             if flags & cs.ON_STOP or self._stops.any_active:  # the monitor only changes near a stop
                 for row in stepper.lengths:  # after each substep
                     self._stops.update(row)
-            self._k += 1
+            self._k += steps
             self._qa = self._va = None  # the new state is the stepper's
             self._evaluated, self._y_valid = stepper.evaluation, True
             return
@@ -266,6 +264,32 @@ class MultibodyPlant:
             q, v = self._stop(q, v, BaseNode(grid.substep(self._k, j)[-1], self.params.gravity))
         self._k += 1
         self._store(q, v)  # its end evaluation is made by outputs()
+
+    def in_place_block(self, H: float) -> InPlaceStepper | None:
+        """The compiled stepper when the next steps of H may be its ``stepper_run_at`` calls made by a compiled loop
+        (:meth:`InPlaceStepper.run_call`: the C++ waves' grid, the state in place, its outputs vector ``y`` current with its
+        end stops' part, no leg on its stop), else None; the plant is then told of them by :meth:`stepped_in_place`."""
+        grid, stepper = self._grid, self._stepper
+        if grid is None or stepper is None or stepper.waves is not grid or H != grid.H or self._stops.any_active:
+            return None
+        if not (self._in_place and stepper.in_place and self._y_valid):
+            return None
+        if stepper.y_stops is not self._stops.outputs:  # as outputs() does
+            stepper.y[STOPS] = stepper.y_stops = self._stops.outputs
+        return stepper
+
+    def stepped_in_place(self, n: int, status: int | None = None) -> None:
+        """After ``n`` calls of :meth:`in_place_block`'s stepper that returned 0 and, with ``status``, one more that returned
+        it: the plant as :meth:`step` leaves it (for that last one the end stops' monitor, a redo or the failure raised)."""
+        grid, stepper = self._grid, self._stepper
+        assert grid is not None and stepper is not None
+        if n:  # the routine case, n times
+            self._forces = stepper.held_forces
+            self._stepped(grid, stepper, stepper.ran(0), n)
+        if status is not None:
+            status = stepper.ran(status)
+            self._forces = stepper.held_forces
+            self._stepped(grid, stepper, status)
 
     def _stop(self, q: np.ndarray, v: np.ndarray, node: BaseNode) -> tuple[np.ndarray, np.ndarray]:
         if self.end_stops:
@@ -327,10 +351,6 @@ class MultibodyPlant:
         return fill_outputs(self.t, evaluation, base_part(row), self._stops.outputs)  # the compiled evaluation's order
 
     # ---- state and physics queries ---------------------------------------------------
-    def top_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """Top centre position [m] and scalar-first quaternion (world)."""
-        return self.free.top_world(self.node(), self.q, self.v)[:2]
-
     def set_top_state(self, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray) -> None:
         """Put the top at pose (p, q) with world velocity v of its centre and body angular velocity omega; legs follow.
 
@@ -339,25 +359,6 @@ class MultibodyPlant:
         if self._locked is not None:
             raise PlantInputError("set_top_state: the legs are locked; release them with lock_legs(None) first")
         self._set_state(*self.assemble(self.node(), p, q, v, omega))
-
-    def assemble(
-        self, node: BaseNode, p_T: np.ndarray, q_T: np.ndarray, v_T: np.ndarray, omega_T: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) of the free mechanism with the base at ``node`` and the top at the given world pose and twist, closures
-        satisfied (:func:`model.plant_state.assemble`)."""
-        return assemble(self.free, self.params, node, p_T, q_T, v_T, omega_T)
-
-    def closure_residual(self) -> float:
-        """[m] largest distance between a piston tip and its top anchor."""
-        return self.free.closure_residual(self.q)
-
-    def energy(self) -> float:
-        """[J] kinetic + gravity potential energy of top, legs and payload (the base excluded)."""
-        return self.free.energy(self.node(), self.q, self.v)
-
-    def momentum(self) -> np.ndarray:
-        """[kg m/s] world linear momentum of top, legs and payload."""
-        return self.free.momentum(self.node(), self.q, self.v)
 
     def accelerations(
         self, t: float, p: np.ndarray, q: np.ndarray, v: np.ndarray, omega: np.ndarray, forces: np.ndarray
@@ -371,10 +372,6 @@ class MultibodyPlant:
         node = BaseNode(node_row(self.base_motion, self.params, t), self.params.gravity)
         qq, vv = self.assemble(node, p, q, v, omega)
         return top_accelerations(mech, node, qq, vv, mech.acceleration(node, qq, vv, self._tau(mech, t, qq, vv, forces)), q)
-
-    def holding_forces(self) -> np.ndarray:
-        """[N] leg forces that hold the current configuration at rest (zero velocities, base still): g(q) = S f + J_c^T lambda."""
-        return holding_forces(self.free, self.node(), self.q)
 
     # ---- internals ------------------------------------------------------------------
     def _tau(self, mech: Mechanism, t: float, q: np.ndarray, v: np.ndarray, forces: np.ndarray) -> np.ndarray:

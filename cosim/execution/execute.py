@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.compiled_loop import compiled_blocks
 from cosim.execution.folder import StopSignals
 from cosim.execution.prepare import PreparedRun
 from cosim.master import RunResult, run_cosimulation
@@ -96,7 +97,8 @@ def simulate(
     )
     bar = _Progress(run, progress) if progress else None
     try:
-        result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar, should_stop=stop)
+        blocks = compiled_blocks(run.plant, run.controller, recorder, run.settings)  # None: the Python loop takes every step
+        result = run_cosimulation(run.plant, run.controller, run.settings, recorder, bar, stop, blocks)
         series = recorder.finish(wait)
     except BaseException:
         recorder.abandon()
