@@ -13,7 +13,9 @@ The loop is thin: the controller is any object with the :class:`Controller` inte
 only through its modelDescription variable names; :class:`ZeroForces` stands in for it in the
 uncontrolled baseline, whose locked legs are a plant mode the runner sets: ``Plant.lock_legs``),
 recording is an observer called once per step, and every setting is in one
-:class:`MasterSettings`. A controller or plant failure stops the run cleanly: the
+:class:`MasterSettings`. Where a run's parts allow it, its routine steps run in blocks of a compiled loop
+(:class:`StepBlocks`, ``cosim.compiled_loop``): this order in C, the same results bit for bit, the observer's rows
+written by it, ``progress`` and ``should_stop`` between blocks; any other step is this loop's. A controller or plant failure stops the run cleanly: the
 :class:`RunResult` says why, and everything recorded so far is kept.
 """
 
@@ -174,7 +176,7 @@ class MasterSettings:
     """Everything the loop needs besides the plant and the controller.
 
     ``H`` [s] communication step; ``steps`` number of steps (the run covers ``[t0, t0 + steps H]``);
-    ``ref_p`` [m] the reference position handed to the controller; realism as above.
+    ``ref_p`` [m] the reference position handed to the controller; realism: :mod:`cosim.realism`.
     """
 
     H: float

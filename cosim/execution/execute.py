@@ -36,7 +36,7 @@ class _Progress:
 
         H = run.settings.H
         self._every = max(1, round(1.0 / H))
-        self._H = H
+        self._H, self._shown = H, 0
         self._t0 = time.perf_counter()
         fmt = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]"
         self._bar = tqdm(
@@ -48,8 +48,11 @@ class _Progress:
         )
 
     def __call__(self, k: int, t: float) -> None:
-        if (k + 1) % self._every == 0:
-            self._bar.update(self._every * self._H)
+        """After step k (per step, or after a block of steps: the whole seconds since the last call shown at once)."""
+        seconds = (k + 1) // self._every
+        if seconds > self._shown:
+            self._bar.update((seconds - self._shown) * self._every * self._H)
+            self._shown = seconds
             wall = time.perf_counter() - self._t0
             self._bar.set_postfix_str(f"{(k + 1) * self._H / wall:.1f}x real time")
 
