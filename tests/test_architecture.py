@@ -23,9 +23,9 @@ PENDING_SPLIT: dict[str, str] = {}
 
 # cosim/'s layers, first to last (cosim/__init__.py's docstring): a module may import from its own layer and those before it
 COSIM_LAYERS = (
-    ("cosim.input_noise", "cosim.master"),
+    ("cosim.input_noise", "cosim.realism", "cosim.master"),
     ("cosim.fmu_check", "cosim.fmu_log", "cosim.fmu_unpacked", "cosim.fmu_controller"),
-    ("cosim.run_record", "cosim.recorder"),
+    ("cosim.run_record", "cosim.recorder", "cosim.compiled_loop"),
     ("cosim.scenario",),
     ("cosim.metrics",),
     ("cosim.report",),
