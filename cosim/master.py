@@ -15,8 +15,8 @@ uncontrolled baseline, whose locked legs are a plant mode the runner sets: ``Pla
 recording is an observer called once per step, and every setting is in one
 :class:`MasterSettings`. Where a run's parts allow it, its routine steps run in blocks of a compiled loop
 (:class:`StepBlocks`, ``cosim.compiled_loop``): this order in C, the same results bit for bit, the observer's rows
-written by it, ``progress`` and ``should_stop`` between blocks; any other step is this loop's. A controller or plant failure stops the run cleanly: the
-:class:`RunResult` says why, and everything recorded so far is kept.
+written by it, ``progress`` and ``should_stop`` between blocks; any other step is this loop's. A controller or plant
+failure stops the run cleanly: the :class:`RunResult` says why, and everything recorded so far is kept.
 """
 
 from __future__ import annotations
