@@ -4,8 +4,9 @@
 Python loop then takes every step, as before): a plant that steps in place through a C function
 (:meth:`model.multibody.MultibodyPlant.in_place_block`: the compiled multibody plant on the C++-evaluated waves), an
 :class:`cosim.fmu_controller.FMUController` (its FMU's own ``fmi2SetReal``/``fmi2GetReal``/``fmi2DoStep``), a recorder
-whose rows the loop can write (:meth:`cosim.recorder.StreamingRecorder.rows_ahead`), no measurement delay or noise and
-no actuator lag. A block is each step of the master's order (:mod:`cosim.master`) in C: the same copies, the same calls
+whose rows the loop can write (:meth:`cosim.recorder.StreamingRecorder.rows_ahead`), no measurement delay and no
+actuator lag (measurement noise is added in the loop: :meth:`cosim.input_noise.InputNoise.ahead`'s draws, ``apply``'s
+operations). A block is each step of the master's order (:mod:`cosim.master`) in C: the same copies, the same calls
 with the same arguments, ``t_k = t0 + k H``: the Python loop's results bit for bit (``tests/test_compiled_loop.py``).
 It runs up to the recorder's next block boundary (a table block of 256 rows: ~20 ms; the progress bar and the stop
 request polled between blocks) and hands back at the first step that is not routine: an FMI status above warning
@@ -32,7 +33,7 @@ from typing import Protocol
 import numpy as np
 
 from cosim.fmu_controller import FMUController
-from cosim.master import Controller, MasterSettings, advance, refused
+from cosim.master import Controller, MasterSettings, MeasurementChannel, advance, refused
 from cosim.recorder import ROW_COLUMNS
 from model.artefacts import ArtefactError, cached_artefact, compiler_identity
 from model.signals import INPUT_SIZE, PLANT_TO_INPUTS, PlantOutputs
@@ -43,6 +44,7 @@ SOURCE = Path(__file__).with_name("c") / "block_loop.c"
 BLOCK_STEPS = 256
 """the most steps of a block (the recorder's room may end it earlier)."""
 _FLAGS = ("-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off", "-fno-fast-math")
+_LIBS = ("-lm",)
 _CALLS = {1: "set", 2: "get", 4: "step"}
 """the block's phase of an FMI call that stopped it -> FMUController.call_error's name of it (3: the plant's step)."""
 
@@ -86,6 +88,8 @@ class _Block(ctypes.Structure):
         ("plant_k", ctypes.c_long),
         *[(n, ctypes.c_void_p) for n in ("inputs", "source", "target")],
         ("n_map", ctypes.c_long),
+        *[(n, ctypes.c_void_p) for n in ("noise_adds", "turns", "rot_at")],
+        *[(n, ctypes.c_long) for n in ("n_rot", "turn_row", "turn_stride")],
         *[(n, ctypes.c_void_p) for n in ("set_real", "get_real", "do_step", "component", "in_vr", "in_values")],
         ("n_in", ctypes.c_long),
         *[(n, ctypes.c_void_p) for n in ("out_vr", "out_values")],
@@ -109,7 +113,8 @@ def _compile(output: Path) -> None:
     compiler = _compiler()
     if compiler is None:
         raise ArtefactError("no C compiler")
-    result = subprocess.run([compiler, *_FLAGS, str(SOURCE), "-o", str(output)], capture_output=True, text=True, check=False)
+    command = [compiler, *_FLAGS, str(SOURCE), "-o", str(output), *_LIBS]
+    result = subprocess.run(command, capture_output=True, text=True, check=False)
     if result.returncode != 0:
         output.unlink(missing_ok=True)
         raise ArtefactError(f"compiling {SOURCE.name} failed:\n{result.stderr[-2000:]}")
@@ -125,7 +130,12 @@ def load_library() -> ctypes.CDLL | None:
     compiler = _compiler()
     if compiler is None:
         return None
-    parts: list[bytes | str] = [SOURCE.read_bytes(), compiler_identity(compiler), " ".join(_FLAGS), f"{sys.platform} {platform.machine()}"]
+    parts: list[bytes | str] = [
+        SOURCE.read_bytes(),
+        compiler_identity(compiler),
+        " ".join(_FLAGS + _LIBS),
+        f"{sys.platform} {platform.machine()}",
+    ]
     try:
         lib = ctypes.CDLL(str(cached_artefact("block_loop", parts, _compile, ".so")))
     except (ArtefactError, OSError) as exc:
@@ -137,7 +147,7 @@ def load_library() -> ctypes.CDLL | None:
 
 def compiled_blocks(plant: object, controller: Controller, recorder: object, settings: MasterSettings) -> CompiledBlocks | None:
     """The run's :class:`CompiledBlocks` if its parts allow them (the module docstring), else None."""
-    plain = settings.measurement_delay_steps == 0 and not settings.noise.any and settings.actuator_time_constant == 0.0
+    plain = settings.measurement_delay_steps == 0 and settings.actuator_time_constant == 0.0  # noise: added in the loop
     fits = all(hasattr(plant, n) for n in ("in_place_block", "stepped_in_place", "steps"))
     if not (plain and fits and isinstance(controller, FMUController) and hasattr(recorder, "rows_ahead")):
         return None
@@ -165,6 +175,7 @@ class CompiledBlocks:
         self._block: _Block | None = None
         self._stepper: StepperCall | None = None
         self._keep: tuple[object, ...] = ()  # what the block's addresses point into
+        self._noise_keep: tuple[object, ...] = ()
 
     def _bind(self, stepper: StepperCall) -> _Block:
         """The block's fields for this stepper and the controller's live instance."""
@@ -191,10 +202,12 @@ class CompiledBlocks:
         self._keep, self._stepper = (fmi, places, fill, stepper), stepper
         return b
 
-    def run(self, k: int, stop: int) -> tuple[int, Exception | None]:
-        """Steps k ... (< stop) up to the recorder's room and :data:`BLOCK_STEPS` (:class:`cosim.master.StepBlocks`)."""
+    def run(self, k: int, stop: int, channel: MeasurementChannel) -> tuple[int, Exception | None]:
+        """Steps k ... (< stop) up to the recorder's room, the noise's drawn steps and :data:`BLOCK_STEPS`
+        (:class:`cosim.master.StepBlocks`)."""
         plant = self._plant
-        stepper = plant.in_place_block(self._H)
+        noise = channel.input_noise
+        stepper = plant.in_place_block(self._H) if noise is not None or channel.passthrough else None
         if stepper is None:
             return k, None
         rows, room = self._recorder.rows_ahead()
@@ -204,6 +217,13 @@ class CompiledBlocks:
         b = self._block if self._block is not None and stepper is self._stepper else self._bind(stepper)
         self._block = b
         b.rows, b.row_size, b.plant_k = rows.ctypes.data, rows.shape[1], plant.steps
+        b.noise_adds = None
+        if noise is not None:
+            adds, places, turns, row, drawn = noise.ahead(INPUT_SIZE)
+            n = min(n, drawn)
+            b.noise_adds, b.turns, b.rot_at = adds.ctypes.data, turns.ctypes.data, places.ctypes.data
+            b.n_rot, b.turn_row, b.turn_stride = places.size, row, turns.shape[1] if turns.ndim == 3 else 0
+            self._noise_keep = (adds, places, turns)
         before = (b.in_plant, b.in_controller)
         self._lib.block_run(ctypes.byref(b), k, n)
         clock = time.perf_counter
@@ -225,6 +245,8 @@ class CompiledBlocks:
                 done += 1
         except Exception as exc:  # the step's error: the master raises it as its own, as in the Python loop
             error = exc
+        if noise is not None:  # the steps that took their noise: those done and the one that stopped the block
+            noise.advance(b.done + (b.phase != 0))
         c = clock()
         self._recorder.commit(done)
         in_recording = clock() - c

@@ -71,6 +71,7 @@ class InputNoise:
         self._rng = rng
         self._block = self._adds = np.zeros((0, self._sigmas.size))
         self._turns: list[list[tuple[float, float, float, float]]] = []
+        self._turn_array: np.ndarray | None = None
         self._row = 0
         self.any = bool(self._sigmas.size)
         """True when some group is noisy."""
@@ -80,6 +81,7 @@ class InputNoise:
         self._block = block = 0.0 + self._rng.standard_normal((BLOCK_STEPS, self._sigmas.size)) * self._sigmas
         self._arrange(self._width)
         self._turns = [[rotation(*d) for d in block[:, c : c + 3].tolist()] for _, c in self._rotations]
+        self._turn_array = None  # the same rotations as one array, made when a compiled loop asks
         self._row = 0
 
     def _arrange(self, width: int) -> None:
@@ -87,6 +89,24 @@ class InputNoise:
         self._width = width
         self._adds = np.full((len(self._block), width), -0.0)
         self._adds[:, self._add_at] = self._block[:, self._add_cols]
+
+    def ahead(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, int]:
+        """For a loop that adds the noise itself, as :meth:`apply` would at this step and the next ones (inputs' vectors of
+        ``width``): the block's additions from this step on (rows of ``width``, -0.0 where nothing is added), the quaternion
+        groups' places, their rotations ``dq`` (groups x :data:`BLOCK_STEPS` x 4, each the float of :func:`rotation`'s
+        tuple), this step's row in them and how many steps are drawn; :meth:`advance` then counts the steps it took."""
+        if self._row == len(self._adds):
+            self._draw()
+        if width != self._width:
+            self._arrange(width)
+        if self._turn_array is None:
+            self._turn_array = np.array(self._turns, dtype=float).reshape(len(self._turns), len(self._adds), 4)
+        places = np.array([at for at, _ in self._rotations], dtype=np.int64)
+        return self._adds[self._row :], places, self._turn_array, self._row, len(self._adds) - self._row
+
+    def advance(self, n: int) -> None:
+        """``n`` steps' noise taken by the caller of :meth:`ahead` (at most its count)."""
+        self._row += n
 
     def apply(self, v: np.ndarray) -> np.ndarray:
         """A copy of the inputs' vector ``v`` with this step's noise."""

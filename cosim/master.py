@@ -218,13 +218,13 @@ class RunResult:
 class StepBlocks(Protocol):
     """Blocks of steps run elsewhere (compiled: ``cosim.compiled_loop``) in the order above, with the same results.
 
-    ``run(k, stop)`` runs steps k, k + 1, ... (< stop) while it can and returns the next step's index and the error that
-    ended it (raised by the master, as the step's own); no step (the same k, no error): the master takes the step itself.
-    ``timings``: seconds spent (plant, controller, recording) so far."""
+    ``run(k, stop, channel)`` runs steps k, k + 1, ... (< stop; the inputs through the master's ``channel``) while it can
+    and returns the next step's index and the error that ended it (raised by the master, as the step's own); no step (the
+    same k, no error): the master takes the step itself. ``timings``: seconds spent (plant, controller, recording)."""
 
     timings: tuple[float, float, float]
 
-    def run(self, k: int, stop: int) -> tuple[int, Exception | None]: ...
+    def run(self, k: int, stop: int, channel: MeasurementChannel) -> tuple[int, Exception | None]: ...
 
 
 # Failures that end a run cleanly (anything else is a bug and propagates)
@@ -271,7 +271,7 @@ def run_cosimulation(
                 reason = f"{why} at t = {t:.4f} s"
                 break
             if blocks is not None:
-                k_next, error = blocks.run(k, settings.steps)
+                k_next, error = blocks.run(k, settings.steps, channel)
                 k, ran = k_next, k_next > k
                 if error is not None:
                     raise error

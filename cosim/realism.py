@@ -66,6 +66,17 @@ class MeasurementChannel:
         out = self._buffer[0]
         return self._noisy(out) if self._noise.any else ControllerInputs.of_vector(out)  # any: decided once, at construction
 
+    @property
+    def input_noise(self) -> InputNoise | None:
+        """The noise a loop may add itself (:meth:`cosim.input_noise.InputNoise.ahead`) when that is all the channel does
+        (no delay, some noise), else None."""
+        return self._noise if self._noise.any and not self.delay_steps else None
+
+    @property
+    def passthrough(self) -> bool:
+        """The channel hands the inputs on as they are (no delay, no noise)."""
+        return self._passthrough
+
     def _noisy(self, v: np.ndarray) -> ControllerInputs:
         """The inputs with each noisy group's noise, group by group in table order (``cosim.input_noise``: the generator's
         draws in that order, a block of steps at a time)."""

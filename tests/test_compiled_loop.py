@@ -1,7 +1,8 @@
 """The compiled master loop (``cosim.compiled_loop``) against the master's Python loop: the same recorded rows, table
 blocks, chunks and frames bit for bit and the same RunResult (completed, stop reason, steps, end time, the FMU's log), on a
 normal run, on runs whose FMU fails mid-run in each of its three per-step calls (a status stubbed into the FMU's own
-functions, as the loop calls them), and on a run whose legs reach their end stops (the plant's hand-back to Python)."""
+functions, as the loop calls them), on a run whose legs reach their end stops (the plant's hand-back to Python), and on
+a run with measurement noise (added by the loop)."""
 
 from __future__ import annotations
 
@@ -87,8 +88,8 @@ def _run(run: PreparedRun, tmp: Path, compiled: bool, stub: Any = None) -> tuple
             stub(run.controller)
         run_block = blocks.run
 
-        def counted(k: int, stop: int) -> tuple[int, Exception | None]:
-            k_next, error = run_block(k, stop)
+        def counted(k: int, stop: int, channel: Any) -> tuple[int, Exception | None]:
+            k_next, error = run_block(k, stop, channel)
             taken[0] += k_next - k
             return k_next, error
 
@@ -186,3 +187,19 @@ def test_a_run_reaching_the_end_stops_hands_those_steps_back_and_is_the_python_l
     assert rec_p == rec_c
     assert rec_c["hits"] >= 1
     assert 0 < taken < compiled.steps_done - 10  # some steps handed back
+
+
+def test_a_run_with_measurement_noise_adds_the_python_loops_noise_bit_for_bit(tmp_path: Path) -> None:
+    """Noise on positions, a velocity and both attitudes (the Monte Carlo's kind): the loop adds the channel's draws and
+    turns the quaternions as ``cosim.input_noise`` does, block by block of the noise's draws; the same bytes (the main
+    job's first 6 s)."""
+    levels = {"top_position_m": 1e-5, "top_rotation_rad": 3e-5, "base_rotation_rad": 3e-4, "top_velocity_m_s": 1e-4}
+    spec = {"extends": str(SCENARIO), "duration": 6.0, "outputs": {"plots": False, "animation": False}}
+    path = _scenario(tmp_path, "noise", {**spec, "realism": {"noise": {"seed": 11, **levels}}})
+    python, rec_p, _ = _run(prepare(load(path)), tmp_path, False)
+    compiled, rec_c, taken = _run(prepare(load(path)), tmp_path, True)
+    _, rec_q, _ = _run(prepare(load(_scenario(tmp_path, "quiet", spec))), tmp_path, False)
+    _same(python, compiled)
+    assert rec_p == rec_c
+    assert rec_c["spill"] != rec_q["spill"], "the noise changed the run"
+    assert taken == 599  # every step but the first in blocks, across the noise's blocks of 256 draws

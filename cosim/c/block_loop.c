@@ -1,7 +1,8 @@
 /* A block of the co-simulation master's steps in C (cosim/compiled_loop.py drives it; cosim/master.py documents the
  * algorithm). Per step k, in the master's order: the plant's outputs vector copied into the recorder's row, the
- * controller's inputs taken from it by an index map, the FMU's fmi2SetReal and fmi2GetReal (its outputs placed into the
- * command's vector, NaN where the FMU has none), the plant's step with the command's first forces held, the FMU's
+ * controller's inputs taken from it by an index map (the measurement noise added, if any), the FMU's fmi2SetReal and
+ * fmi2GetReal (its outputs placed into the command's vector, NaN where the FMU has none), the plant's step with the
+ * command's first forces held, the FMU's
  * fmi2DoStep(t_k, H), the row's time and applied forces. t_k = t0 + k H, the Python loop's expression (built without FMA
  * contraction: the same bits). Nothing here knows the plant or the FMU beyond function pointers, buffers and the
  * index maps it is given.
@@ -9,6 +10,7 @@
  * The block hands back to Python at the first step that is not routine: an FMI status above warning (the Python loop
  * raises there), a plant step whose status is not 0 (end-stop contact, a failure: the Python plant handles it), or the
  * requested number of steps done. */
+#include <math.h>
 #include <stddef.h>
 #include <string.h>
 #include <time.h>
@@ -33,6 +35,13 @@ typedef struct {
   const long *source;
   const long *target;
   long n_map;
+  /* the measurement noise, if any (noise_adds NULL: none), as cosim/input_noise.py's InputNoise.apply adds it: per step a
+   * row of n_in additions (-0.0 where none), then each quaternion group at rot_at[g] turned by its rotation dq, the
+   * group's 4 numbers at turns + 4 (g turn_stride + turn_row + step) */
+  const double *noise_adds;
+  const double *turns;
+  const long *rot_at;
+  long n_rot, turn_row, turn_stride;
   /* the FMU */
   set_real_fn set_real;
   get_real_fn get_real;
@@ -65,6 +74,25 @@ static double now(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* The inputs with step i's noise into in_values: InputNoise.apply's additions, then turned() of each quaternion group
+ * (the same operations in the same order on the same doubles, no FMA contraction: the same bits). */
+static void add_noise(Block *b, long i) {
+  const double *adds = b->noise_adds + i * b->n_in;
+  for (long j = 0; j < b->n_in; ++j) b->in_values[j] = b->inputs[j] + adds[j];
+  for (long g = 0; g < b->n_rot; ++g) {
+    double *q = b->in_values + b->rot_at[g];
+    const double *dq = b->turns + 4 * (g * b->turn_stride + b->turn_row + i);
+    const double c = dq[0], b1 = dq[1], b2 = dq[2], b3 = dq[3];
+    const double a0 = q[0], a1 = q[1], a2 = q[2], a3 = q[3];
+    const double w = a0 * c - (a1 * b1 + a2 * b2 + a3 * b3);
+    const double x = a0 * b1 + c * a1 + (a2 * b3 - a3 * b2);
+    const double y = a0 * b2 + c * a2 + (a3 * b1 - a1 * b3);
+    const double z = a0 * b3 + c * a3 + (a1 * b2 - a2 * b1);
+    const double norm = sqrt(w * w + x * x + y * y + z * z);
+    q[0] = w / norm, q[1] = x / norm, q[2] = y / norm, q[3] = z / norm;
+  }
+}
+
 /* Steps k0 .. k0 + n - 1 (fewer when one hands back: b->phase says why). */
 __attribute__((visibility("default"))) void block_run(Block *b, long k0, long n) {
   b->done = b->plant_done = 0;
@@ -78,7 +106,11 @@ __attribute__((visibility("default"))) void block_run(Block *b, long k0, long n)
     const double t_b = now();
     const double *y = row + b->plant_at;
     for (long i = 0; i < b->n_map; ++i) b->inputs[b->target[i]] = y[b->source[i]];
-    memcpy(b->in_values, b->inputs, (size_t)b->n_in * sizeof(double));
+    if (b->noise_adds == NULL) {
+      memcpy(b->in_values, b->inputs, (size_t)b->n_in * sizeof(double));
+    } else {
+      add_noise(b, b->done);
+    }
     int status = b->set_real(b->component, b->in_vr, (size_t)b->n_in, b->in_values);
     if (status > 1) {
       b->phase = 1, b->status = status;
