@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.compiled_loop import compiled_blocks
 from cosim.execution.folder import StopSignals
 from cosim.execution.prepare import PreparedRun
 from cosim.master import RunResult, run_cosimulation
@@ -35,7 +36,7 @@ class _Progress:
 
         H = run.settings.H
         self._every = max(1, round(1.0 / H))
-        self._H = H
+        self._H, self._shown = H, 0
         self._t0 = time.perf_counter()
         fmt = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]"
         self._bar = tqdm(
@@ -47,8 +48,11 @@ class _Progress:
         )
 
     def __call__(self, k: int, t: float) -> None:
-        if (k + 1) % self._every == 0:
-            self._bar.update(self._every * self._H)
+        """After step k (per step, or after a block of steps: the whole seconds since the last call shown at once)."""
+        seconds = (k + 1) // self._every
+        if seconds > self._shown:
+            self._bar.update((seconds - self._shown) * self._every * self._H)
+            self._shown = seconds
             wall = time.perf_counter() - self._t0
             self._bar.set_postfix_str(f"{(k + 1) * self._H / wall:.1f}x real time")
 
@@ -96,7 +100,8 @@ def simulate(
     )
     bar = _Progress(run, progress) if progress else None
     try:
-        result = run_cosimulation(run.plant, run.controller, run.settings, observer=recorder, progress=bar, should_stop=stop)
+        blocks = compiled_blocks(run.plant, run.controller, recorder, run.settings)  # None: the Python loop takes every step
+        result = run_cosimulation(run.plant, run.controller, run.settings, recorder, bar, stop, blocks)
         series = recorder.finish(wait)
     except BaseException:
         recorder.abandon()
