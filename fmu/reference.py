@@ -4,7 +4,7 @@ The C FMU implements the same algorithm and is tested against this class to roun
 CONTROLLER.md's numbered steps literally. Translation: ``u_F = K x_a`` (eq. 20, state order of eq. 16) plus the gravity
 feed-forward; rotation: the quaternion PD law eq. (22) per axis plus optional resonators on the rotation error; leg forces
 ``f = J_T^{-T} [u_F; R_T u_tau]`` (eq. 10 with world-frame angular columns, so the body torque is rotated to the world
-frame first; at step 6's pose, :mod:`fmu.hold_pose`) plus optional feed-forwards of the actuators' damping of the deck's
+frame first; at step 6's poses, :mod:`fmu.hold_pose`) plus optional feed-forwards of the actuators' damping of the deck's
 motion (step 7b) and of the legs' own weight (step 7c, :mod:`fmu.leg_gravity`).
 The resonant (eq. 14-15) and integral states are advanced exactly over T with the errors held;
 at a saturated sample their inputs are dropped (conditional integration anti-windup).

@@ -1,4 +1,4 @@
-/* Step 6's pose (see hold_pose.h). */
+/* Step 6's poses (see hold_pose.h). */
 #include "hold_pose.h"
 
 #include <string.h>

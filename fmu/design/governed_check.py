@@ -5,10 +5,11 @@ linearised at the reference pose instead of home (fmu/DESIGN_NOTES.md, "Workspac
 :func:`fmu.design.loop_check.plant_model` is the legs' effective inertia and damping at the shifted pose, the attitude the
 rotation law acts in, and the held load's geometric stiffness ``K_g`` (:mod:`fmu.design.geometric_stiffness`). The last is
 the one that matters: a governed shift shears the legs over the tilted deck, and the rotation block of ``K_g`` (roll and
-pitch, proportional to the weight held) grows with it. The FMU recomputes the holding forces from ``J_T`` at each measured
-pose, so in its own timing ``K_g`` acts only on the drift within one hold; with a sample of measurement delay it acts on
-the motion since the previous sample, a negative damping and stiffness on the rotation modes that the heavy, undamped
-corners do not survive. :func:`stiffness_ablation` shows it: the same case with ``K_g`` alone taken at home is stable.
+pitch, proportional to the weight held) grows with it. The FMU recomputes the holding forces from ``J_T`` at each sample,
+at the measured pose advanced along its twist (step 6's hold pose, :mod:`fmu.hold_pose`), so in its own timing ``K_g``
+acts only on what that prediction misses of the drift within one hold; with a sample of measurement delay it acts on the
+motion over the extra sample, a negative damping and stiffness on the rotation modes that the heavy, undamped corners at
+1.5x and 2x do not survive. :func:`stiffness_ablation` shows it: the same case with ``K_g`` alone taken at home is stable.
 
 :func:`governed_poses` gives the poses (the governor's own search, :mod:`fmu.workspace`, deck at rest at the sea's peaks
 times a factor, every sign combination, optionally random poses within them); :func:`governed_check` the spectral radius
