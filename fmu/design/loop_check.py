@@ -17,7 +17,8 @@ the translation ``u_F = K x_a`` with its resonant and integral states, the rotat
 :mod:`fmu.design.rotation` with its resonators, all advanced over T with the errors held. Timing
 as the FMU: outputs at t_k from the inputs at t_k (no delay); the extra cases add one sample of
 measurement delay (the controller sees ``x_(k-1)``, and its ``J_T`` is that pose's, so ``x_s = x_(k-1)``;
-several samples chain several copies) or a first-order actuator lag. The uncertainty set (:class:`UncertaintySet`) is the
+several samples chain several copies) or a first-order actuator lag. ``x_s`` is the pose seen advanced by step 6's
+lead along the twist seen (:mod:`fmu.hold_pose`; ``lead`` of :func:`sampled_loop`). The uncertainty set (:class:`UncertaintySet`) is the
 platform's: :data:`PAPER_UNCERTAINTY` for the paper platform, ``fmu.design.platform`` for a platform file.
 
 A case is stable when the spectral radius of the closed loop's transition over T is below 1;
