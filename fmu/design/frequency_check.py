@@ -27,6 +27,7 @@ from fmu.design.loop_check import (
     UncertaintySet,
     check_loop,
     extreme_base_poses,
+    mean_growth,
     plant_model,
     sampled_loop,
     uncertainty_grid,
@@ -84,21 +85,13 @@ def swept_radius(
     dwell = max(1, round(step / (rate * T)))
     levels = np.arange(f.min_ratio, f.max_ratio + 0.5 * step, step)
     plant = plant_model(params, case.mass, case.damping, case.leg_scale, extreme_base_poses(uncertainty)[case.pose])
-    delay = uncertainty.delay_steps if case.timing == "delay" else 0
-    lag = uncertainty.lag if case.timing == "lag" else 0.0
+    delay, lag = uncertainty.delay_and_lag(case.timing)
     lead = params.controller.active.jacobian_lead
-    monodromy: np.ndarray | None = None
-    log_scale, samples = 0.0, 0
-    for r in [*levels, *levels[::-1]]:
-        Z = np.linalg.matrix_power(sampled_loop(_at(params, float(r)), K, rot.at(float(r)), plant, delay=delay, lag=lag, lead=lead), dwell)
-        monodromy = Z if monodromy is None else Z @ monodromy
-        norm = float(np.max(np.abs(monodromy)))
-        monodromy /= norm  # keep the product representable; its scale is carried in log_scale
-        log_scale += math.log(norm)
-        samples += dwell
-    assert monodromy is not None
-    radius = float(np.max(np.abs(np.linalg.eigvals(monodromy))))
-    return math.exp((log_scale + math.log(radius)) / samples)
+
+    def held(r: float) -> tuple[np.ndarray, int]:
+        return np.linalg.matrix_power(sampled_loop(_at(params, r), K, rot.at(r), plant, delay=delay, lag=lag, lead=lead), dwell), dwell
+
+    return mean_growth(held(float(r)) for r in [*levels, *levels[::-1]])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,6 +30,7 @@ from fmu.design.loop_check import (
     PAPER_UNCERTAINTY,
     PlantModel,
     UncertaintySet,
+    mean_growth,
     plant_model,
     radius_bound,
     sampled_loop,
@@ -141,8 +142,7 @@ def _radius(
     timing: str,
     uncertainty: UncertaintySet,
 ) -> float:
-    delay = uncertainty.delay_steps if timing == "delay" else 0
-    lag = uncertainty.lag if timing == "lag" else 0.0
+    delay, lag = uncertainty.delay_and_lag(timing)
     lead = params.controller.active.jacobian_lead
     return spectral_radius(sampled_loop(params, K, rot, plant, delay=delay, lag=lag, attitude=attitude, lead=lead))
 
@@ -296,18 +296,13 @@ def trajectory_growth(
     linearised loop decays along that trajectory though some of its frozen poses may not (:func:`governed_check` takes
     every pose as if held)."""
     mass, damping, scale, timing = case
-    delay = uncertainty.delay_steps if timing == "delay" else 0
-    lag = uncertainty.lag if timing == "lag" else 0.0
+    delay, lag = uncertainty.delay_and_lag(timing)
     lead = params.controller.active.jacobian_lead
-    log, P = 0.0, None
-    for b, x in zip(np.asarray(bases, dtype=float), np.asarray(tops, dtype=float), strict=True):
+
+    def transition(b: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int]:
         q_B, q = b[3:] / np.linalg.norm(b[3:]), x[3:] / np.linalg.norm(x[3:])
         plant = plant_model(params, mass, damping, scale, (b[:3], q_B), top=(x[:3], q))
-        Z = sampled_loop(params, K, rot, plant, delay=delay, lag=lag, attitude=kin.quat_to_rot(q), lead=lead)
-        P = Z if P is None else Z @ P
-        norm = float(np.max(np.abs(P)))
-        P /= norm  # the product kept representable; its scale carried in log
-        log += np.log(norm)
-    if P is None:
-        raise ValueError("trajectory_growth: empty trajectory")
-    return float(np.exp((log + np.log(spectral_radius(P))) / len(tops)))
+        return sampled_loop(params, K, rot, plant, delay=delay, lag=lag, attitude=kin.quat_to_rot(q), lead=lead), 1
+
+    pairs = zip(np.asarray(bases, dtype=float), np.asarray(tops, dtype=float), strict=True)
+    return mean_growth(transition(b, x) for b, x in pairs)

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from typing import TypeVar
@@ -53,6 +53,7 @@ __all__ = [
     "check_loop",
     "disturbance_response",
     "extreme_base_poses",
+    "mean_growth",
     "plant_model",
     "radius_bound",
     "sampled_loop",
@@ -87,6 +88,10 @@ class UncertaintySet:
     def timings(self) -> tuple[str, ...]:
         """The timings with cases: the FMU's always, the delay and the lag when they are not zero."""
         return tuple(t for t in TIMINGS if t == "fmu" or (t == "delay" and self.delay_steps) or (t == "lag" and self.lag > 0))
+
+    def delay_and_lag(self, timing: str) -> tuple[int, float]:
+        """(samples of measurement delay, actuator lag [s]) of a case in ``timing`` (one of :data:`TIMINGS`)."""
+        return (self.delay_steps if timing == "delay" else 0), (self.lag if timing == "lag" else 0.0)
 
 
 PAPER_UNCERTAINTY = UncertaintySet(
@@ -265,6 +270,22 @@ def spectral_radius(Z: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(Z))))
 
 
+def mean_growth(transitions: Iterable[tuple[np.ndarray, int]]) -> float:
+    """Mean growth per sample of a time-varying sampled loop: ``rho(Z_m ... Z_1)^(1 / n)`` for the transitions ``Z_j``, each
+    over ``n_j`` samples (``n`` their sum); the product is normalised as it goes, its scale carried in logarithms."""
+    product: np.ndarray | None = None
+    log_scale, samples = 0.0, 0
+    for Z, n in transitions:
+        product = Z if product is None else Z @ product
+        norm = float(np.max(np.abs(product)))
+        product = product / norm
+        log_scale += math.log(norm)
+        samples += n
+    if product is None:
+        raise ValueError("mean_growth: no transitions")
+    return math.exp((log_scale + math.log(spectral_radius(product))) / samples)
+
+
 def radius_bound(params: StewartParameters) -> float:
     """The largest spectral radius that ships: ``exp(-alpha T)``, the decay the translation's D-region already demands."""
     return math.exp(-params.controller.alpha * params.controller.sample_period)
@@ -338,8 +359,7 @@ def check_loop(
 
     radii = np.array([
         spectral_radius(sampled_loop(params, K, rot, model(c.mass, c.damping, c.leg_scale, c.pose),
-                                     delay=uncertainty.delay_steps if c.timing == "delay" else 0,
-                                     lag=uncertainty.lag if c.timing == "lag" else 0.0, lead=lead))
+                                     *uncertainty.delay_and_lag(c.timing), lead=lead))
         for c in cases
     ])  # fmt: skip
     return LoopCheck(radius_bound(params), cases, radii, rigid_radius=rigid_radius(params, K, rot, lead))
