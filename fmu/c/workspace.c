@@ -6,6 +6,7 @@
 #include "controller.h"
 #include "linear_solve.h"
 #include "portable_math.h"
+#include "quaternion.h"
 #include "workspace_limiter.h"
 
 #define N WORKSPACE_LEGS
@@ -65,10 +66,7 @@ static void deck_pose(const Governor *g, const double p[3], const double q[4], c
     int i, k;
     for (k = 0; k < 3; k++) theta[k] = tau * w[k] + 0.5 * tau * tau * alpha[k];
     fraction_of_rotation(theta, 1.0, dq);
-    out->q[0] = dq[0] * q[0] - dq[1] * q[1] - dq[2] * q[2] - dq[3] * q[3];
-    out->q[1] = dq[0] * q[1] + dq[1] * q[0] + dq[2] * q[3] - dq[3] * q[2];
-    out->q[2] = dq[0] * q[2] - dq[1] * q[3] + dq[2] * q[0] + dq[3] * q[1];
-    out->q[3] = dq[0] * q[3] + dq[1] * q[2] - dq[2] * q[1] + dq[3] * q[0];
+    quat_mul(dq, q, out->q);
     for (k = 0; k < 3; k++) {
         out->p[k] = p[k] + tau * v[k] + 0.5 * tau * tau * a[k];
         out->v[k] = v[k];
