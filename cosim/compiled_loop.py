@@ -20,9 +20,7 @@ Build: ``cc`` (or ``$CC``) on first use, without FMA contraction, into the artef
 from __future__ import annotations
 
 import ctypes
-import os
 import platform
-import shutil
 import subprocess
 import sys
 import time
@@ -35,7 +33,7 @@ import numpy as np
 from cosim.fmu_controller import FMUController
 from cosim.master import Controller, MasterSettings, MeasurementChannel, advance, refused
 from cosim.recorder import ROW_COLUMNS
-from model.artefacts import ArtefactError, cached_artefact, compiler_identity
+from model.artefacts import C_COMPILERS, ArtefactError, cached_artefact, compiler_identity, find_compiler
 from model.signals import INPUT_SIZE, PLANT_TO_INPUTS, PlantOutputs
 
 __all__ = ["BLOCK_STEPS", "SOURCE", "CompiledBlocks", "InPlacePlant", "RowWriter", "compiled_blocks", "load_library"]
@@ -121,7 +119,7 @@ def _compile(output: Path) -> None:
 
 
 def _compiler() -> str | None:
-    return shutil.which(os.environ.get("CC") or "cc") or shutil.which("gcc") or shutil.which("clang")
+    return find_compiler("CC", C_COMPILERS)[0]
 
 
 @cache

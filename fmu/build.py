@@ -48,6 +48,7 @@ from fmu.design.gains import GAINS_FILE, translation_gain
 from fmu.fmi2 import LOG_CATEGORIES, model_description_xml
 from fmu.fmi3 import build_description_xml, fmi3_variables, model_description3_xml, variables3_source
 from fmu.variables import MODEL_IDENTIFIER, FmuVariable, fmu_variables
+from model.artefacts import C_COMPILERS, find_compiler
 from model.parameters import StewartParameters
 
 __all__ = [
@@ -108,12 +109,10 @@ def fmi_headers_dir() -> Path:
 
 def find_c_compiler() -> str:
     """``$CC`` or the first of cc, gcc, clang on PATH."""
-    candidates = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
-    for name in candidates:
-        found = shutil.which(name)
-        if found:
-            return found
-    raise FmuBuildError(f"no C compiler found (tried {', '.join(candidates)}): install gcc or clang, or set CC")
+    found, candidates = find_compiler("CC", C_COMPILERS)
+    if found is None:
+        raise FmuBuildError(f"no C compiler found (tried {', '.join(candidates)}): install gcc or clang, or set CC")
+    return found
 
 
 def find_windows_compiler() -> str | None:

@@ -27,6 +27,7 @@ import hashlib
 import importlib.metadata
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -37,6 +38,7 @@ from pathlib import Path
 
 __all__ = [
     "APP_NAME",
+    "C_COMPILERS",
     "ENV_VAR",
     "PRUNE_AFTER_DAYS",
     "ArtefactError",
@@ -45,6 +47,7 @@ __all__ = [
     "cached_artefact",
     "compiler_identity",
     "cpu_identity",
+    "find_compiler",
     "package_versions",
 ]
 
@@ -86,6 +89,16 @@ def artefact_key(key_parts: Iterable[bytes | str]) -> str:
             raise ValueError(f"an artefact key part holds an absolute path (keys must not depend on where files live): {part!r}")
         digest.update(len(data).to_bytes(8, "little") + data)
     return digest.hexdigest()[:_KEY_LENGTH]
+
+
+C_COMPILERS = ("cc", "gcc", "clang")
+"""The C compilers looked for, in order, where ``$CC`` is not set."""
+
+
+def find_compiler(variable: str, names: tuple[str, ...]) -> tuple[str | None, list[str]]:
+    """(the compiler found, the names tried): ``$variable`` alone if it is set, else the first of ``names`` on PATH."""
+    candidates = [os.environ[variable]] if os.environ.get(variable) else list(names)
+    return next((found for name in candidates if (found := shutil.which(name))), None), candidates
 
 
 @cache
