@@ -25,9 +25,7 @@ plant then falls back to its Python loop with a warning. :mod:`model.compiled_ru
 from __future__ import annotations
 
 import ctypes
-import os
 import platform
-import shutil
 import subprocess
 import sys
 from functools import cache
@@ -37,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from model.artefacts import ArtefactError, cached_artefact, compiler_identity, cpu_identity, package_versions
+from model.artefacts import ArtefactError, cached_artefact, compiler_identity, cpu_identity, find_compiler, package_versions
 from model.base_nodes import NODE_SIZE
 from model.integrators import Tableau
 from model.mechanism import Mechanism
@@ -104,11 +102,10 @@ def _prefix() -> Path:
 
 
 def _compiler() -> str:
-    candidates = [os.environ["CXX"]] if os.environ.get("CXX") else ["c++", "g++", "clang++"]
-    for name in candidates:
-        if shutil.which(name):
-            return name
-    raise CompiledStepperError(f"no C++ compiler found (tried {', '.join(candidates)}): install g++, or set CXX")
+    found, candidates = find_compiler("CXX", ("c++", "g++", "clang++"))
+    if found is None:
+        raise CompiledStepperError(f"no C++ compiler found (tried {', '.join(candidates)}): install g++, or set CXX")
+    return found
 
 
 _FLAGS = ("-std=c++17", "-O3", "-march=native", "-fPIC", "-shared", "-fvisibility=hidden", "-Wno-deprecated-declarations", *_DEFINES)
