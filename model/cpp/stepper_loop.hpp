@@ -189,10 +189,27 @@ void closure_rows(Stepper& s, const VectorXd& q, const VectorXd& v) {
   }
 }
 
+// pinocchio::crba (its default, local convention: src/algorithm/crba.hxx) at the q of closure_rows' forwardKinematics,
+// without crba's first pass: that pass calls each joint's calc(q) and forms liMi = jointPlacements * M, which the
+// kinematics pass has just done with the same calc at the same q (its calc(q, v) calls calc(q)), so the placements in
+// data are already those bits; what is left is the pass's Ycrb = inertias and crba's backward pass and armature, as
+// there. Mimic joints (none in this mechanism) take pinocchio::crba itself.
+void mass_matrix(Stepper& s, const VectorXd& q) {
+  if (!s.model.mimicking_joints.empty()) {
+    pin::crba(s.model, s.data, q);
+    return;
+  }
+  using Backward = pin::impl::CrbaLocalConventionBackwardStep<double, 0, pin::JointCollectionDefaultTpl>;
+  const auto n = static_cast<pin::JointIndex>(s.model.njoints);
+  for (pin::JointIndex i = 1; i < n; ++i) s.data.Ycrb[i] = s.model.inertias[i];
+  for (pin::JointIndex i = n - 1; i > 0; --i) Backward::run(s.model.joints[i], s.data.joints[i], Backward::ArgsType(s.model, s.data));
+  s.data.M.diagonal() += s.model.armature;
+}
+
 // Joint accelerations of M a + b = tau + J^T lambda, J a = rhs (tau_minus_b = tau - b); factors kept for acceleration_change.
 const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const VectorXd& tau_minus_b) {
   closure_rows(s, q, v);
-  pin::crba(s.model, s.data, q);
+  mass_matrix(s, q);
   s.M = s.data.M;
   s.M.triangularView<Eigen::StrictlyLower>() = s.M.transpose().triangularView<Eigen::StrictlyLower>();
   s.M.diagonal() += s.model.armature;
