@@ -114,6 +114,7 @@ struct Stepper {
   Eigen::MatrixXd M, J, Y, S, Jc1, Jc2;
   Eigen::LLT<Eigen::MatrixXd> llt_M, llt_S;
   VectorXd rhs_c, lambda, zero_v, acc;
+  VectorXd change_tau, change_a, change_lambda, change_rhs;  // add_acceleration_change's work vectors (no allocation a step)
   double gap = 0.0;
   // work vectors, sized by stepper_set_method (no allocation per step)
   std::vector<VectorXd> du, dv;
@@ -224,11 +225,15 @@ const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const Ve
   return s.acc;
 }
 
-// The change of the accelerations of the last solve() for a change dtau of the joint forces (the system is affine in tau).
-VectorXd acceleration_change(const Stepper& s, const VectorXd& dtau) {
-  const VectorXd a = s.llt_M.solve(dtau);
-  const VectorXd dlambda = s.llt_S.solve(-(s.J * a));
-  return a + s.llt_M.solve(s.J.transpose() * dlambda);
+// a0 plus the change of the accelerations of the last solve() for a change dtau (s.change_tau) of the joint forces (the
+// system is affine in tau): a + M^-1 J^T dlambda with a = M^-1 dtau, dlambda = S^-1 (-J a); the same products and solves
+// as the same expressions into new vectors, here into the stepper's.
+void add_acceleration_change(Stepper& s, VectorXd& a0) {
+  s.change_a = s.llt_M.solve(s.change_tau);
+  s.change_lambda = s.llt_S.solve(-(s.J * s.change_a));
+  s.change_rhs.noalias() = s.J.transpose() * s.change_lambda;
+  s.change_a += s.llt_M.solve(s.change_rhs);
+  a0 += s.change_a;
 }
 
 // Joint accelerations at (node, q, v) with the held forces (joint forces left in tau).
@@ -365,8 +370,8 @@ bool reused_start(Stepper& s, const VectorXd& q, const VectorXd& v, const double
   if (!(s.last_valid && q == s.last_q && v == s.last_v && std::equal(s.last_node.begin(), s.last_node.end(), node))) return false;
   joint_forces(s, v, s.tau);
   a0 = s.last_a;
-  const VectorXd dtau = s.tau - s.last_tau;
-  if (!dtau.isZero(0.0)) a0 += acceleration_change(s, dtau);
+  s.change_tau = s.tau - s.last_tau;
+  if (!s.change_tau.isZero(0.0)) add_acceleration_change(s, a0);
   return true;
 }
 
