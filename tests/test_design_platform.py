@@ -88,6 +88,8 @@ def test_the_issues_example_loads_with_its_fields_and_the_documented_defaults(tm
         ({"platform": {"sigma_p": 0.8}}, "sigma_p is not accepted under platform: the sea's frequency is sea.sigma_p"),
         ({"platform": {"payload": {"mass": 1.0}}}, "payload is not accepted under platform"),
         ({"platform": {"controller": {"alpha": 0.5}}}, "controller.alpha is not accepted under platform: it is design.alpha"),
+        ({"platform": {"controller": {"gain": 2.0}}}, "only controller.sample_period and controller.workspace_priority are"),
+        ({"platform": {"controller": {"workspace_priority": "heave"}}}, "platform.controller.workspace_priority = 'heave'"),
         ({"design": {"damping_range": [5000.0, 1000.0]}}, "design.damping_range = [5000.0, 1000.0]: the low end must not exceed"),
         ({"design": {"payload_max": True}}, "design.payload_max = True: a boolean is not a number"),
         ({"design": {"delay_steps": 1.5}}, "design.delay_steps = 1.5"),
@@ -135,3 +137,20 @@ def test_the_plate_thickness_default_follows_the_radius_and_an_explicit_one_is_k
     p = load_platform(_write(tmp_path, _with({"platform": {"base": {"thickness": 0.05}}}))).parameters()
     assert p.base.thickness == 0.05
     assert np.isclose(p.top.thickness, 0.08 * p.top.radius)
+
+
+@pytest.mark.parametrize(("priority", "code"), [(None, 0), ("translation", 0), ("rotation", 1)])
+def test_the_workspace_priority_reaches_the_governors_start_values(tmp_path: Path, priority: str | None, code: int) -> None:
+    """``platform.controller.workspace_priority`` (default translation) is the designed configuration's governor priority,
+    and so the FMU's ``ws.priority`` start value (fmu/CONTROLLER.md, step 0)."""
+    from fmu.configuration_values import configuration_start_values
+    from fmu.design.platform_design import design_parameters
+    from fmu.design.synthesis import DRegion
+    from model.parameters import RotationDesign
+
+    change = {} if priority is None else {"platform": {"controller": {"workspace_priority": priority}}}
+    platform = load_platform(_write(tmp_path, _with(change)))
+    params = design_parameters(platform, DRegion(0.5, 80.0, 1.2), RotationDesign())
+    assert params.controller.active.workspace.priority == (priority or "translation")
+    assert configuration_start_values(params)["ws.priority"] == code
+    assert platform.parameters().model_dump() == load_platform(_write(tmp_path, _with({}))).parameters().model_dump()

@@ -105,6 +105,25 @@ def test_dir_holds_every_output_and_the_fmu_starts_from_this_design(paper_dir: P
     assert "six-axis sampled loop" in report.lower() and (paper_dir / "plots" / "margins.png").is_file()
 
 
+def test_the_report_gives_the_loop_at_the_governors_poses_and_what_the_other_priority_holds(paper_dir: Path) -> None:
+    """Beyond the design sea (fmu/design/governed_verification.py): on the paper platform the translation-first governor
+    keeps every corner within the bound but the delay's at 1.5x and 2x, where it names the supported mass each keeps stable
+    (less at 2x, where the legs shear more); the attitude riding first holds every corner, and the report says so."""
+    governed = json.loads((paper_dir / "gains.json").read_text())["report"]["governed_poses"]
+    assert governed["priority"] == "translation" and not governed["passed"]
+    failing = {(r["factor"], r["timing"]): r for r in governed["rows"] if r["worst_radius"] > governed["bound"]}
+    assert set(failing) == {(1.5, "delay"), (2.0, "delay")}
+    lo, hi = (float(m) for m in json.loads((paper_dir / "gains.json").read_text())["report"]["mass_range_verified_kg"])
+    light, heavy = failing[(2.0, "delay")]["stable_up_to_kg"], failing[(1.5, "delay")]["stable_up_to_kg"]
+    assert lo < light < heavy < hi
+    other = governed["other_priority"]
+    assert other["priority"] == "rotation" and other["passed"] and other["other_priority"] is None
+    assert {(r["factor"], r["timing"]) for r in other["rows"]} == {(f, t) for f in (1.2, 1.5, 2.0) for t in ("fmu", "delay", "lag")}
+    report = (paper_dir / "report.md").read_text()
+    assert "## Beyond the design sea" in report and "platform.controller.workspace_priority: rotation" in report
+    assert f"stable up to {heavy:.3g} kg supported" in report
+
+
 def test_main_yaml_is_the_platform_file_as_a_scenario(paper_dir: Path) -> None:
     """Fields of main.yaml against paper.yaml, through the project's own scenario loader."""
     from cosim.scenario.loading import load_scenario

@@ -22,6 +22,7 @@ from fmu.design.governed_check import (
     stiffness_ablation,
     trajectory_growth,
 )
+from fmu.design.governed_verification import with_priority
 from fmu.design.loop_check import PAPER_UNCERTAINTY, plant_model, radius_bound
 from fmu.design.platform import load_platform
 from fmu.design.platform_design import uncertainty_set
@@ -162,8 +163,9 @@ def test_the_growth_along_a_trajectory_that_holds_one_pose_is_that_poses_spectra
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the one-sample-delay corners fail at the 1.5x and 2x governed poses (heavy, undamped): the held load's geometric "
-    "stiffness there over a sample of delay (fmu/DESIGN_NOTES.md, 'Workspace management')",
+    reason="with the translation riding first (the default priority) the one-sample-delay corners fail at the 1.5x and 2x "
+    "governed poses (heavy, undamped): the held load's geometric stiffness there over a sample of delay; the attitude "
+    "riding first holds them (fmu/DESIGN_NOTES.md, 'Workspace management')",
 )
 def test_every_corner_of_the_uncertainty_set_holds_at_every_governed_pose(
     params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
@@ -194,3 +196,33 @@ def test_what_the_loop_check_holds_at_governed_poses_with_a_sample_of_delay(
         GovernedPose(p.base, (np.asarray(params.home_position, dtype=float), np.array([1.0, 0.0, 0.0, 0.0])), p.fractions) for p in poses
     ]
     assert max(governed_radius(params, K, rot, p, case.mass, c, s, "delay") for p in home for c, s in corners) < 1.0
+
+
+def test_with_the_attitude_riding_first_the_heavy_delay_corners_hold_at_1p5_and_2x(
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
+) -> None:
+    """The corners the translation-first governor loses (heaviest, undamped, a sample of delay, at the 1.5x and 2x poses) are
+    within the bound when the attitude rides first (``priority: rotation``): the position stays at the set reference, the
+    legs are not sheared, and the held load's geometric stiffness stays near its value at home. Those poses ride the attitude
+    (the position only once the attitude rides whole)."""
+    K, rot = gains
+    first = with_priority(params, "rotation")
+    hi, bound = mass_range(params)[1], radius_bound(params)
+    for factor in (1.5, 2.0):
+        poses = [p for p in governed_poses(first, factor) if p.governed]
+        assert poses and all(p.fractions[1] > 0.0 and (p.fractions[0] == 0.0 or p.fractions[1] == 1.0) for p in poses)
+        worst = max(governed_radius(first, K, rot, p, hi, 0.0, s, "delay") for p in poses for s in PAPER_UNCERTAINTY.leg_mass_factor)
+        assert worst <= bound, factor
+        assert _worst_delay_case(params, gains, factor)[2] > 1.0  # translation first: the same corners unstable
+
+
+@pytest.mark.slow
+def test_with_the_attitude_riding_first_every_corner_holds_at_every_governed_pose(
+    params: StewartParameters, gains: tuple[np.ndarray, RotationGains]
+) -> None:
+    """The whole claim for ``priority: rotation``: every corner of the set in every timing within the bound at every governed
+    pose of 1.2x, 1.5x and 2x and at random decks within them where they are governed (what stewart-design reports beside
+    the default priority)."""
+    K, rot = gains
+    check = governed_check(with_priority(params, "rotation"), K, rot, random=8)
+    assert len(check.cases) >= 900 and check.passed, check.worst[0].describe()

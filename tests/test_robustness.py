@@ -53,6 +53,16 @@ EXPECTED_CHANGES = {
         "plant.parameters.legs.piston_mass": 0.5,
         "realism.measurement_delay_steps": 1,
     },
+    "heavy_undamped_x2_delay_rotation_first": {
+        "base_motion.translation_amplitude_mm": [0.0, 0.0, 10.0],
+        "base_motion.rotation_amplitude_rad": [0.25, 0.5, 0.2],
+        "plant.parameters.payload.mass": 8.74,
+        "plant.parameters.legs.damping": 0.0,
+        "plant.parameters.legs.cylinder_mass": 0.5,
+        "plant.parameters.legs.piston_mass": 0.5,
+        "realism.measurement_delay_steps": 1,
+        "controller.parameters.ws.priority": 1,
+    },
 }
 LEG_MASS_DEFAULTS = {"cylinder_mass": LegParameters().cylinder_mass, "piston_mass": LegParameters().piston_mass}
 

@@ -14,7 +14,7 @@ description: "Main job and the robustness set (one change each), configuration m
 base: ../scenarios/paper_controlled_multibody.yaml
 metrics: [rotation_attenuation, translation_attenuation, leg_force, end_stop_hits, saturated_samples, samples, window, translation_error, rotation, governor]
 plot_metrics: [rotation_attenuation, translation_attenuation, leg_force.peak_whole_run_N, saturated_samples]
-worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 19}
+worst: {metric: rotation_attenuation, lowest_is_worst: true, count: 20}
 axes:
   - cases:
       - {name: main, labels: {set: checked, varies: "main job (damping 2 N s/m, legs x1, +6.5 kg)"}}
@@ -37,3 +37,4 @@ axes:
       - {name: irregular_sea_x1p6, labels: {set: reported, varies: "irregular sea x1.6, 119 % of the stroke"}, scenario: ../scenarios/robustness/irregular_sea_x1p6.yaml}
       - {name: heave_1s, labels: {set: reported, varies: "eq. (25) plus a 1 s, 5 mm heave (95 % of the stroke)"}, scenario: ../scenarios/robustness/heave_1s.yaml}
       - {name: heavy_undamped_x1p5_delay, labels: {set: reported, varies: "eq. (25) x1.5, 10.1 kg, undamped, legs x0.5, 1 step delay"}, scenario: ../scenarios/robustness/heavy_undamped_x1p5_delay.yaml}
+      - {name: heavy_undamped_x2_delay_rotation_first, labels: {set: reported, varies: "eq. (25) x2, 10.1 kg, undamped, legs x0.5, 1 step delay, attitude rides first"}, scenario: ../scenarios/robustness/heavy_undamped_x2_delay_rotation_first.yaml}

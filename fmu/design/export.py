@@ -44,7 +44,19 @@ OUTPUTS = (
     "main.yaml",
     "robustness.yaml",
 )
-_SOURCES = ("fmu/design", "fmu/leg_gravity.py", "model/parameters.py", "model/kinematics.py", "model/base_motion.py")
+_SOURCES = (
+    "fmu/design",
+    "fmu/frequency.py",
+    "fmu/leg_gravity.py",
+    "fmu/variables.py",
+    "fmu/workspace.py",
+    "fmu/workspace_parameters.py",
+    "model/base_motion.py",
+    "model/kinematics.py",
+    "model/parameters.py",
+    "model/scale.py",
+)
+"""What the design's record depends on (fmu/design and the modules it imports from elsewhere): part of its cache key."""
 
 
 class DirectoryError(PlatformError):

@@ -5,7 +5,8 @@ Without arguments: the paper platform's worst case per sea factor and timing, th
 keeps stable, and for the unstable ones the ablation of :func:`~fmu.design.governed_check.stiffness_ablation`. With
 platform files: each designed as ``stewart-design`` does and checked over its own set. ``--redesign``: the heavy
 undamped corners for other rotation designs. ``--leads L...``: the check at other leads of step 6's hold pose
-(fmu/hold_pose.py). ``--trajectory RUN/timeseries.csv``: the heavy corners' growth along a run's governed trajectory
+(fmu/hold_pose.py). ``--priority rotation``: the default study and ``--leads`` with the attitude riding first.
+``--trajectory RUN/timeseries.csv``: the heavy corners' growth along a run's governed trajectory
 (:func:`~fmu.design.governed_check.trajectory_growth`). ``--replay RUN/timeseries.csv``: the attitude an admissible set
 defined by the loop check would make the governor ride over a recorded run's deck, and the rotation attenuation it would
 leave.
@@ -32,6 +33,7 @@ from fmu.design.governed_check import (
     least_riding,
     stiffness_ablation,
 )
+from fmu.design.governed_verification import with_priority
 from fmu.design.loop_check import check_loop
 from fmu.design.rotation import RotationGains
 from fmu.workspace import deck, rotation_vector
@@ -109,6 +111,12 @@ def main(argv: list[str] | None = None) -> int:
         "--leads", type=float, nargs="+", help="instead: the worst case per factor and timing, and at home, for each step-6 lead [samples]"
     )
     parser.add_argument("--every", type=int, default=100, help="with --replay: every n-th governed sample (default 100)")
+    parser.add_argument(
+        "--priority",
+        choices=("translation", "rotation"),
+        default="translation",
+        help="the paper platform's governor priority for the default study and --leads (default translation, as shipped)",
+    )
     args = parser.parse_args(argv)
     if args.trajectory:
         for path in args.trajectory:
@@ -121,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.platforms:
         return _platforms(args.platforms, args.random)
-    params = StewartParameters()
+    params = with_priority(StewartParameters(), args.priority)
     K, rot = translation_gain(params), rotation_gains(params, "mechanism")
     if args.redesign:
         _redesigns(params, K)

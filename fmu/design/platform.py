@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -92,9 +92,15 @@ class _Strict(BaseModel):
 
 
 class ControllerSection(_Strict):
-    """The controller's sample period, the one controller field a platform has."""
+    """The controller's sample period and what its workspace governor lets ride with the deck first."""
 
     sample_period: Positive = Field(0.01, description="[s] T")
+    workspace_priority: Literal["translation", "rotation"] = Field(
+        "translation",
+        description="what the workspace governor lets ride with the deck first when the sea asks for more stroke than the "
+        "legs have (fmu/CONTROLLER.md, step 0): 'translation' keeps the attitude compensated; 'rotation' keeps the position "
+        "and is what the report's check at the governor's poses may show to hold more of the uncertainty set",
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -102,8 +108,9 @@ class ControllerSection(_Strict):
         for key in data if isinstance(data, dict) else ():
             if key in _CONTROLLER_ELSEWHERE:
                 raise ValueError(f"controller.{key} is not accepted under platform: it is {_CONTROLLER_ELSEWHERE[key]}")
-            if key != "sample_period":
-                raise ValueError(f"controller.{key} is not accepted under platform: only controller.sample_period is")
+            if key not in cls.model_fields:
+                accepted = " and ".join(f"controller.{name}" for name in cls.model_fields)
+                raise ValueError(f"controller.{key} is not accepted under platform: only {accepted} are")
         return data
 
 

@@ -87,9 +87,11 @@ def main(argv: list[str] | None = None) -> int:
         return 3
     if stop.reason is not None:
         print(f"{stop.reason} during the swap: it was finished, --out {args.out} holds the new outputs", file=sys.stderr)
-    loop = record["gains"]["report"]["loop_check"]
+    report = record["gains"]["report"]
+    loop = report["loop_check"]
     print(
         f"wrote {len(written)} files into {args.out} in {time.perf_counter() - t0:.1f} s: worst loop case {loop['worst_radius']:.6f} "
         f"(margin {loop['margin']:+.6f}); run it: python cosim/run.py {args.out / 'main.yaml'}"
     )
+    print(f"beyond the design sea, at the workspace governor's poses (report.md): {report['governed_poses']['summary']}")
     return 0

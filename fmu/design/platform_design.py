@@ -11,7 +11,10 @@
    at ``2 alpha``; if the six-axis check fails, the same design at the slower :data:`ROTATION_SLOWDOWNS` in turn;
 4. the six-axis sampled loop (:func:`fmu.design.loop_check.check_loop`) over the platform's uncertainty set
    (:func:`uncertainty_set`): every case within the bound ``exp(-alpha T)`` or :class:`DesignError` naming the worst
-   case and its margin.
+   case and its margin;
+5. the same loop at the workspace governor's poses, the sea's peaks times 1.2, 1.5 and 2
+   (:func:`fmu.design.governed_verification.verify_governed`): reported, not a gate; where the platform's priority leaves
+   a case outside the bound, the other priority's check is reported beside it.
 
 The legs' feed-forwards (fmu/CONTROLLER.md, steps 7b, 7c and 7d: damping, weight, inertia) are on in the FMU with the
 nominal legs' estimates, as in the shipped ``mechanism`` configuration, and recorded in gains.json. The deck-frequency
@@ -35,6 +38,7 @@ from fmu.design.effective_inertia import legs_effective_inertia, mass_range
 from fmu.design.feasibility import Feasibility, InfeasiblePlatformError, check_feasibility
 from fmu.design.frequency_check import FrozenPoint, frozen_grid
 from fmu.design.gains import rotation_gains_to_json
+from fmu.design.governed_verification import GovernedVerdict, verify_governed
 from fmu.design.loop_check import UncertaintySet, check_loop, uncertainty_grid
 from fmu.design.platform import Platform, PlatformError
 from fmu.design.region_rule import d_region_rule
@@ -85,6 +89,7 @@ class PlatformDesign:
     uncertainty: UncertaintySet
     tried: list[tuple[float, float]]  # (natural frequency [rad/s], worst spectral radius) of each rotation design tried
     frozen: list[FrozenPoint]  # the loop at frozen frequencies of the estimator's range (none with tracking off)
+    governed: GovernedVerdict  # the loop at the workspace governor's poses beyond the design sea
 
     def gains_data(self) -> dict[str, Any]:
         """The content of gains.json (the format :mod:`fmu.design.gains` reads)."""
@@ -126,6 +131,7 @@ class PlatformDesign:
                 "feed_forward_adaptation": self.params.controller.adaptation.model_dump(mode="json"),
                 "frozen_frequencies": [{"ratio": p.ratio, "worst_radius": p.radius, "worst_case": p.case.describe()} for p in self.frozen],
                 "rotation_designs_tried": [{"natural_frequency": w, "worst_radius": r} for w, r in self.tried],
+                "governed_poses": self.governed.as_dict() | {"summary": self.governed.summary()},
                 "stroke_used": self.feasibility.stroke_used,
                 "force_needed_N": self.feasibility.force_needed,
                 "force_limit_N": self.feasibility.force_limit,
@@ -165,7 +171,7 @@ def design_parameters(platform: Platform, region: DRegion, spec: RotationDesign)
     deck-frequency estimator set from the sea (:func:`fmu.design.tracking_rule.frequency_tracking`), the feed-forward
     estimates' adaptation (:func:`fmu.design.adaptation_rule.feed_forward_adaptation`), the workspace governor's
     defaults (its ranges from the platform's home lengths and stroke, its condition limit on the dimensionless J_T: the same
-    for a platform of any size)."""
+    for a platform of any size) with the platform's ``controller.workspace_priority``."""
     tracking = frequency_tracking(platform, check_feasibility(platform))
     adaptation = feed_forward_adaptation(platform).model_dump()
     controller = {
@@ -189,7 +195,7 @@ def design_parameters(platform: Platform, region: DRegion, spec: RotationDesign)
         piston_mass=legs.piston_mass,
         leg_inertia=True,
     )
-    workspace = WorkspaceManagement()
+    workspace = WorkspaceManagement(priority=platform.mechanism.controller.workspace_priority)
     data["controller"]["configurations"] = {
         "mechanism": {
             "description": description,
@@ -244,7 +250,8 @@ def design_platform(platform: Platform, grid_points: int = 5, progress: Callable
         tried.append((spec.natural_frequency, max([loop.worst[1], *(p.radius for p in frozen)])))
         if loop.passed and all(p.radius < 1.0 for p in frozen):
             rotation = ConfigurationDesign("mechanism", gains, loop, designed=True)
-            return PlatformDesign(platform, params, feasibility, source, res, check, rotation, spec, uncertainty, tried, frozen)
+            governed = verify_governed(params, res.K, gains, uncertainty, lambda m: progress(f"{src}: {m}"))
+            return PlatformDesign(platform, params, feasibility, source, res, check, rotation, spec, uncertainty, tried, frozen, governed)
     case, radius = loop.worst
     if loop.passed:  # the design frequency passed; a frozen frequency of the estimator's range did not
         point = max(frozen, key=lambda p: p.radius)

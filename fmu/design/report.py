@@ -171,6 +171,7 @@ def write_report(platform: Platform, params: StewartParameters, gains: dict[str,
         "",
         *_worst_table(rows),
         "",
+        *_governed_section(rep["governed_poses"]),
         "## Files",
         "",
         "- `StewartController.fmu` (FMI 2.0; start values = this design), `StewartController3.fmu` (FMI 3.0)",
@@ -182,6 +183,35 @@ def write_report(platform: Platform, params: StewartParameters, gains: dict[str,
     ]
     (out / "report.md").write_text("\n".join(text))
     return [*written, "report.md"]
+
+
+def _governed_section(governed: dict[str, Any]) -> list[str]:
+    """The loop at the workspace governor's poses (:mod:`fmu.design.governed_verification`), per priority checked."""
+    lines = [
+        "## Beyond the design sea: the same loop at the workspace governor's poses",
+        "",
+        "When the sea asks for more stroke than the legs have, the governor moves the reference (part of the top rides with "
+        "the deck; `platform.controller.workspace_priority` says which part first). The loop is then linearised at its poses, "
+        "the deck at rest at every sign combination of the sea's peaks times the factor, every corner of the uncertainty set "
+        "(supported mass: the top, the payload and the legs' share). Within the bound, every mode decays as fast as the "
+        "translation's D-region asks; above 1, that corner is unstable at that pose (held there).",
+        "",
+        f"Verdict: {governed['summary']}.",
+        "",
+    ]
+    verdict: dict[str, Any] | None = governed
+    while verdict is not None:
+        lines += [
+            f"`{verdict['priority']}` first (bound {verdict['bound']:.6f}):",
+            "",
+            "| sea | timing | worst spectral radius | case | verdict |",
+            "|---|---|---|---|---|",
+        ]
+        for r in verdict["rows"]:
+            lines.append(f"| x{r['factor']:g} | {r['timing']} | {r['worst_radius']:.6f} | {r['worst_case']} | {r['verdict']} |")
+        lines.append("")
+        verdict = verdict["other_priority"]
+    return lines
 
 
 def _tracking_line(rep: dict[str, Any]) -> str:
