@@ -79,10 +79,9 @@ __attribute__((visibility("default"))) void* stepper_create(const char* fixed_te
     s->lambda.setZero(rows);
     s->zero_v.setZero(nv);
     s->acc.setZero(nv);
+    s->solve_rhs.setZero(nv);
     for (VectorXd* x : {&s->change_tau, &s->change_a, &s->change_rhs}) x->setZero(nv);
     s->change_lambda.setZero(rows);
-    s->llt_M.compute(Eigen::MatrixXd::Identity(nv, nv));
-    s->llt_S.compute(Eigen::MatrixXd::Identity(rows, rows));
     s->qf = pin::neutral(s->full);
     s->vf.setZero(full.nv);
     s->af.setZero(full.nv);

@@ -111,9 +111,8 @@ struct Stepper {
   std::vector<double> adv_lengths;
   // the reduced system of the last solve (solve()): M's and the Schur complement's Cholesky factors, J, the largest gap
   double kp = 0.0, kd = 0.0;
-  Eigen::MatrixXd M, J, Y, S, Jc1, Jc2;
-  Eigen::LLT<Eigen::MatrixXd> llt_M, llt_S;
-  VectorXd rhs_c, lambda, zero_v, acc;
+  Eigen::MatrixXd M, J, Y, S, Jc1, Jc2;  // M and S hold their Cholesky factors after solve() (cholesky_in_place)
+  VectorXd rhs_c, lambda, zero_v, acc, solve_rhs;
   VectorXd change_tau, change_a, change_lambda, change_rhs;  // add_acceleration_change's work vectors (no allocation a step)
   double gap = 0.0;
   // work vectors, sized by stepper_set_method (no allocation per step)
@@ -207,6 +206,19 @@ void mass_matrix(Stepper& s, const VectorXd& q) {
   s.data.M.diagonal() += s.model.armature;
 }
 
+// Eigen::LLT<MatrixXd> (lower) on the stepper's own matrix, factored in place: its blocked factorisation and, in
+// cholesky_solve_in_place, its solve's two triangular solves on the same views (Eigen/src/Cholesky/LLT.h: LLT_Traits,
+// _solve_impl_transposed), without LLT::compute's copy of the matrix and its L1 norm (kept for rcond(), never asked here).
+// Only the lower triangle is read and written.
+void cholesky_in_place(Eigen::MatrixXd& m) { Eigen::internal::llt_inplace<double, Eigen::Lower>::blocked(m); }
+
+// x = (L L^T)^-1 x for the factor L in the lower triangle of factor (LLT::solve: L, then L^T as the adjoint's upper view).
+template <typename Dst>
+void cholesky_solve_in_place(const Eigen::MatrixXd& factor, Dst& x) {
+  factor.triangularView<Eigen::Lower>().solveInPlace(x);
+  factor.adjoint().triangularView<Eigen::Upper>().solveInPlace(x);
+}
+
 // Joint accelerations of M a + b = tau + J^T lambda, J a = rhs (tau_minus_b = tau - b); factors kept for acceleration_change.
 const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const VectorXd& tau_minus_b) {
   closure_rows(s, q, v);
@@ -214,25 +226,32 @@ const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const Ve
   s.M = s.data.M;
   s.M.triangularView<Eigen::StrictlyLower>() = s.M.transpose().triangularView<Eigen::StrictlyLower>();
   s.M.diagonal() += s.model.armature;
-  s.llt_M.compute(s.M);
+  cholesky_in_place(s.M);
+  const Eigen::MatrixXd& L = s.M;
   s.Y = s.J.transpose();
-  s.llt_M.matrixL().solveInPlace(s.Y);
+  L.triangularView<Eigen::Lower>().solveInPlace(s.Y);
   s.S.noalias() = s.Y.transpose() * s.Y;
-  s.llt_S.compute(s.S);
-  s.acc = s.llt_M.solve(tau_minus_b);
-  s.lambda = s.llt_S.solve(s.rhs_c - s.J * s.acc);
-  s.acc += s.llt_M.solve(s.J.transpose() * s.lambda);
+  cholesky_in_place(s.S);
+  s.acc = tau_minus_b;
+  cholesky_solve_in_place(s.M, s.acc);
+  s.lambda = s.rhs_c - s.J * s.acc;
+  cholesky_solve_in_place(s.S, s.lambda);
+  s.solve_rhs = s.J.transpose() * s.lambda;
+  cholesky_solve_in_place(s.M, s.solve_rhs);
+  s.acc += s.solve_rhs;
   return s.acc;
 }
 
 // a0 plus the change of the accelerations of the last solve() for a change dtau (s.change_tau) of the joint forces (the
-// system is affine in tau): a + M^-1 J^T dlambda with a = M^-1 dtau, dlambda = S^-1 (-J a); the same products and solves
-// as the same expressions into new vectors, here into the stepper's.
+// system is affine in tau): a + M^-1 J^T dlambda with a = M^-1 dtau, dlambda = S^-1 (-J a), through solve()'s factors.
 void add_acceleration_change(Stepper& s, VectorXd& a0) {
-  s.change_a = s.llt_M.solve(s.change_tau);
-  s.change_lambda = s.llt_S.solve(-(s.J * s.change_a));
+  s.change_a = s.change_tau;
+  cholesky_solve_in_place(s.M, s.change_a);
+  s.change_lambda = -(s.J * s.change_a);
+  cholesky_solve_in_place(s.S, s.change_lambda);
   s.change_rhs.noalias() = s.J.transpose() * s.change_lambda;
-  s.change_a += s.llt_M.solve(s.change_rhs);
+  cholesky_solve_in_place(s.M, s.change_rhs);
+  s.change_a += s.change_rhs;
   a0 += s.change_a;
 }
 
