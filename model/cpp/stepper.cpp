@@ -73,8 +73,7 @@ __attribute__((visibility("default"))) void* stepper_create(const char* fixed_te
     s->J.setZero(rows, nv);
     s->Y.setZero(nv, rows);
     s->S.setZero(rows, rows);
-    s->Jc1.setZero(6, nv);
-    s->Jc2.setZero(6, nv);
+    s->closure_jacobians.assign(2 * static_cast<size_t>(n_closures), Eigen::MatrixXd::Zero(6, nv));
     s->rhs_c.setZero(rows);
     s->lambda.setZero(rows);
     s->zero_v.setZero(nv);

@@ -36,7 +36,6 @@
 #include <pinocchio/serialization.hpp>
 #include <pinocchio/spatial.hpp>
 
-#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 
@@ -51,6 +50,7 @@
 #include <vector>
 
 #include "stepper_base.hpp"
+#include "stepper_cholesky.hpp"
 
 namespace pin = pinocchio;
 using Eigen::VectorXd;
@@ -111,7 +111,10 @@ struct Stepper {
   std::vector<double> adv_lengths;
   // the reduced system of the last solve (solve()): M's and the Schur complement's Cholesky factors, J, the largest gap
   double kp = 0.0, kd = 0.0;
-  Eigen::MatrixXd M, J, Y, S, Jc1, Jc2;  // M and S hold their Cholesky factors after solve() (cholesky_in_place)
+  Eigen::MatrixXd M, J, Y, S;  // M and S hold their Cholesky factors after solve() (cholesky_in_place)
+  // the closures' frame Jacobians (two per closure, 6 x nv): getFrameJacobian writes a frame's supporting joints' columns
+  // only, the same ones at every call, so the others stay the zeros they were made with (no zeroing per solve)
+  std::vector<Eigen::MatrixXd> closure_jacobians;
   VectorXd rhs_c, lambda, zero_v, acc, solve_rhs;
   VectorXd change_tau, change_a, change_lambda, change_rhs;  // add_acceleration_change's work vectors (no allocation a step)
   double gap = 0.0;
@@ -180,11 +183,10 @@ void closure_rows(Stepper& s, const VectorXd& q, const VectorXd& v) {
     const Eigen::Vector3d acc2 =
         oMc1.rotation().transpose() * (oa2.linear() + oa2.angular().cross(p2) + ov2.angular().cross(ov2.linear() + ov2.angular().cross(p2)));
     s.rhs_c.segment<3>(3 * static_cast<Eigen::Index>(k)) = -acc1 + acc2 - s.kp * e_p - s.kd * e_v;
-    s.Jc1.setZero();
-    s.Jc2.setZero();
-    pin::getFrameJacobian(s.model, s.data, j1, cm.joint1_placement, pin::LOCAL_WORLD_ALIGNED, s.Jc1);
-    pin::getFrameJacobian(s.model, s.data, j2, cm.joint2_placement, pin::LOCAL_WORLD_ALIGNED, s.Jc2);
-    s.J.middleRows<3>(3 * static_cast<Eigen::Index>(k)).noalias() = oMc1.rotation().transpose() * (s.Jc1.topRows<3>() - s.Jc2.topRows<3>());
+    Eigen::MatrixXd &Jc1 = s.closure_jacobians[2 * k], &Jc2 = s.closure_jacobians[2 * k + 1];
+    pin::getFrameJacobian(s.model, s.data, j1, cm.joint1_placement, pin::LOCAL_WORLD_ALIGNED, Jc1);
+    pin::getFrameJacobian(s.model, s.data, j2, cm.joint2_placement, pin::LOCAL_WORLD_ALIGNED, Jc2);
+    s.J.middleRows<3>(3 * static_cast<Eigen::Index>(k)).noalias() = oMc1.rotation().transpose() * (Jc1.topRows<3>() - Jc2.topRows<3>());
     s.gap = std::max(s.gap, c1Mc2.translation().norm());
   }
 }
@@ -204,19 +206,6 @@ void mass_matrix(Stepper& s, const VectorXd& q) {
   for (pin::JointIndex i = 1; i < n; ++i) s.data.Ycrb[i] = s.model.inertias[i];
   for (pin::JointIndex i = n - 1; i > 0; --i) Backward::run(s.model.joints[i], s.data.joints[i], Backward::ArgsType(s.model, s.data));
   s.data.M.diagonal() += s.model.armature;
-}
-
-// Eigen::LLT<MatrixXd> (lower) on the stepper's own matrix, factored in place: its blocked factorisation and, in
-// cholesky_solve_in_place, its solve's two triangular solves on the same views (Eigen/src/Cholesky/LLT.h: LLT_Traits,
-// _solve_impl_transposed), without LLT::compute's copy of the matrix and its L1 norm (kept for rcond(), never asked here).
-// Only the lower triangle is read and written.
-void cholesky_in_place(Eigen::MatrixXd& m) { Eigen::internal::llt_inplace<double, Eigen::Lower>::blocked(m); }
-
-// x = (L L^T)^-1 x for the factor L in the lower triangle of factor (LLT::solve: L, then L^T as the adjoint's upper view).
-template <typename Dst>
-void cholesky_solve_in_place(const Eigen::MatrixXd& factor, Dst& x) {
-  factor.triangularView<Eigen::Lower>().solveInPlace(x);
-  factor.adjoint().triangularView<Eigen::Upper>().solveInPlace(x);
 }
 
 // Joint accelerations of M a + b = tau + J^T lambda, J a = rhs (tau_minus_b = tau - b); factors kept for acceleration_change.
