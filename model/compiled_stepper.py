@@ -64,9 +64,9 @@ __all__ = [
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
 """the library's one translation unit; it includes :data:`INCLUDED` (beside it) and nothing else of the project's."""
-INCLUDED = ("stepper_loop.hpp", "stepper_base.hpp", "stepper_cholesky.hpp", "stepper_timing.hpp")
-"""the files ``stepper.cpp`` includes: the loop, the waves' base motion, the in-place Cholesky solves, the timing harness (their
-bytes key the library too)."""
+INCLUDED = ("stepper_loop.hpp", "stepper_base.hpp", "stepper_cholesky.hpp", "stepper_rnea.hpp", "stepper_timing.hpp")
+"""the files ``stepper.cpp`` includes: the loop, the waves' base motion, the in-place Cholesky solves, the deck wrench's second
+RNEA, the timing harness (their bytes key the library too)."""
 OUTPUT_SIZE = 29
 """numbers of one evaluation (:meth:`CompiledStepper.evaluate`) before the actuators' lengths and rates."""
 POSE = (slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16), slice(16, 20))

@@ -51,6 +51,7 @@
 
 #include "stepper_base.hpp"
 #include "stepper_cholesky.hpp"
+#include "stepper_rnea.hpp"
 
 namespace pin = pinocchio;
 using Eigen::VectorXd;
@@ -359,7 +360,7 @@ void evaluate(Stepper& s, const VectorXd& q, const VectorXd& v, const double* no
   full_state(s, q, v);
   s.af.head<6>() = s.a_base.toVector();
   s.af.tail(s.model.nv) = s.last_a;
-  const VectorXd& tau_full = pin::rnea(s.full, s.full_data, s.qf, s.vf, s.af);
+  const VectorXd& tau_full = rnea_new_acceleration(s.full, s.full_data, s.af);  // derivative()'s rnea was at (qf, vf)
   deck_force = -(s.Rb * tau_full.segment<3>(0));
   deck_torque = -(s.Rb * tau_full.segment<3>(3));
   out[26] = s.gap;
