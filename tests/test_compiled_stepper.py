@@ -110,6 +110,26 @@ def test_reused_solve_is_exact_in_the_compiled_stepper(params: StewartParameters
     np.testing.assert_allclose(read.v, unread.v, rtol=0, atol=1e-11)
 
 
+def test_an_evaluation_does_not_depend_on_the_steppers_earlier_work(params: StewartParameters) -> None:
+    """The stepper's evaluation reuses work inside itself (the deck wrench's RNEA runs on what the solve's RNEA left at the
+    same state; the closures' Jacobians keep their zero columns; the Cholesky factors overwrite their matrices): at a
+    state, after other evaluations and steps, it gives a fresh stepper's numbers bit for bit."""
+    waves = PaperWaves(sigma_p=params.sigma_p, ramp_time=0.2)
+    used, fresh = (MultibodyPlant(params, waves, t0=0.5, backend="compiled") for _ in range(2))
+    f0 = used.holding_forces()
+    start = (used.q.copy(), used.v.copy(), used.node().row.copy())
+    for k in range(10):
+        used.step(f0 + np.sin(np.arange(6) + k), 0.01)
+    state, forces = (used.q.copy(), used.v.copy(), used.node().row.copy()), f0 + np.cos(np.arange(6))
+    stepper, other = used.compiled_stepper, fresh.compiled_stepper
+    assert stepper is not None and other is not None
+    stepper.evaluate(start[0], start[1], f0, start[2])  # somewhere else first
+    again = stepper.evaluate(state[0], state[1], forces, state[2])
+    first = other.evaluate(state[0], state[1], forces, state[2])
+    assert np.abs(first[compiled_stepper.WRENCH]).max() > 1.0  # the deck carries the platform's weight
+    assert np.array_equal(again, first)
+
+
 def test_backend_choice_and_errors(params: StewartParameters, monkeypatch: pytest.MonkeyPatch) -> None:
     def spring(t: float, lengths: np.ndarray, rates: np.ndarray) -> np.ndarray:
         return np.zeros(6)
