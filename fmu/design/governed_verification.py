@@ -53,7 +53,7 @@ class GovernedVerdict:
     priority: str
     bound: float
     mass_max: float
-    rows: tuple[GovernedRow, ...]
+    rows: tuple[GovernedRow, ...]  # none for a sea factor where the governor never engages (the stroke suffices)
     other: GovernedVerdict | None = None
 
     @property
@@ -74,8 +74,11 @@ class GovernedVerdict:
         return text
 
     def _holds(self) -> str:
+        engaged = sorted({r.factor for r in self.rows})
+        if not engaged:
+            return f"the governor never engages up to {max(FACTORS):g}x the sea's peaks (the stroke suffices)"
         if self.passed:
-            return f"every corner within the bound at the governor's poses up to {max(FACTORS):g}x the sea's peaks"
+            return f"every corner within the bound at the governor's poses at {', '.join(f'{f:g}x' for f in engaged)} the sea's peaks"
         return "outside the bound at " + ", ".join(f"{r.factor:g}x {r.timing} ({r.worst:.4g}; {self._verdict(r)})" for r in self.failing())
 
     def as_dict(self) -> dict[str, Any]:
@@ -83,6 +86,7 @@ class GovernedVerdict:
             "priority": self.priority,
             "bound": self.bound,
             "passed": self.passed,
+            "factors_engaged": sorted({r.factor for r in self.rows}),
             "rows": [r.as_dict() | {"verdict": self._verdict(r)} for r in self.rows],
             "other_priority": None if self.other is None else self.other.as_dict(),
         }

@@ -200,7 +200,7 @@ def _governed_section(governed: dict[str, Any]) -> list[str]:
         "",
     ]
     verdict: dict[str, Any] | None = governed
-    while verdict is not None:
+    while verdict is not None and verdict["rows"]:
         lines += [
             f"`{verdict['priority']}` first (bound {verdict['bound']:.6f}):",
             "",
