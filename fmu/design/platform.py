@@ -98,8 +98,8 @@ class ControllerSection(_Strict):
     workspace_priority: Literal["translation", "rotation"] = Field(
         "translation",
         description="what the workspace governor lets ride with the deck first when the sea asks for more stroke than the "
-        "legs have (fmu/CONTROLLER.md, step 0): 'translation' keeps the attitude compensated; 'rotation' keeps the position "
-        "and is what the report's check at the governor's poses may show to hold more of the uncertainty set",
+        "legs have (fmu/CONTROLLER.md, step 0): 'translation' keeps the attitude compensated, 'rotation' the position; "
+        "report.md's check at the governor's poses says which corners of the uncertainty set each holds",
     )
 
     @model_validator(mode="before")
