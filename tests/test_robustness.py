@@ -25,6 +25,14 @@ ROBUSTNESS = REPO / "cosim" / "scenarios" / "robustness"
 SCENARIO_FILES = sorted(ROBUSTNESS.glob("*.yaml"))
 
 # the one change of each scenario (dotted paths into the validated scenario), beyond its description and the animation
+HARDEST_CORNER = {
+    "plant.parameters.payload.mass": 8.74,
+    "plant.parameters.legs.damping": 0.0,
+    "plant.parameters.legs.cylinder_mass": 0.5,
+    "plant.parameters.legs.piston_mass": 0.5,
+    "realism.measurement_delay_steps": 1,
+}
+"""The uncertainty set's hardest corner at the governor's poses: the heaviest supported mass, undamped, legs x0.5, a delay."""
 EXPECTED_CHANGES = {
     "damping_0": {"plant.parameters.legs.damping": 0.0},
     "damping_0p5": {"plant.parameters.legs.damping": 0.5},
@@ -47,20 +55,12 @@ EXPECTED_CHANGES = {
     "heavy_undamped_x1p5_delay": {
         "base_motion.translation_amplitude_mm": [0.0, 0.0, 7.5],
         "base_motion.rotation_amplitude_rad": [0.1875, 0.375, 0.15],
-        "plant.parameters.payload.mass": 8.74,
-        "plant.parameters.legs.damping": 0.0,
-        "plant.parameters.legs.cylinder_mass": 0.5,
-        "plant.parameters.legs.piston_mass": 0.5,
-        "realism.measurement_delay_steps": 1,
+        **HARDEST_CORNER,
     },
     "heavy_undamped_x2_delay_rotation_first": {
         "base_motion.translation_amplitude_mm": [0.0, 0.0, 10.0],
         "base_motion.rotation_amplitude_rad": [0.25, 0.5, 0.2],
-        "plant.parameters.payload.mass": 8.74,
-        "plant.parameters.legs.damping": 0.0,
-        "plant.parameters.legs.cylinder_mass": 0.5,
-        "plant.parameters.legs.piston_mass": 0.5,
-        "realism.measurement_delay_steps": 1,
+        **HARDEST_CORNER,
         "controller.parameters.ws.priority": 1,
     },
 }
