@@ -214,8 +214,8 @@ const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const Ve
   closure_rows(s, q, v);
   mass_matrix(s, q);
   s.M = s.data.M;
+  // the armature is in already (mass_matrix, as pinocchio::crba): the Python reference's M = crba(q) adds it once too
   s.M.triangularView<Eigen::StrictlyLower>() = s.M.transpose().triangularView<Eigen::StrictlyLower>();
-  s.M.diagonal() += s.model.armature;
   cholesky_in_place(s.M);
   const Eigen::MatrixXd& L = s.M;
   s.Y = s.J.transpose();
