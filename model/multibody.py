@@ -188,8 +188,8 @@ class MultibodyPlant(FreeMechanismQueries):
     # ---- Plant interface ------------------------------------------------------------
     def step(self, forces: np.ndarray, H: float) -> None:
         """Integrate [t, t + H] with the leg forces held (ignored while the legs are locked)."""
-        grid, stepper = self._grid, self._stepper
-        if grid is not None and stepper is not None and stepper.waves is grid and H == grid.H and self._in_place and stepper.in_place:
+        grid, stepper = self._grid, self._routine(H)
+        if grid is not None and stepper is not None:
             # the common step (the paper's waves, evaluated by the C++ side): the forces checked there (finite) and held there
             status = stepper.run_at(self._k, forces)
             self._forces = stepper.held_forces
@@ -266,17 +266,24 @@ class MultibodyPlant(FreeMechanismQueries):
         self._store(q, v)  # its end evaluation is made by outputs()
 
     def in_place_block(self, H: float) -> InPlaceStepper | None:
-        """The compiled stepper when the next steps of H may be its ``stepper_run_at`` calls made by a compiled loop
-        (:meth:`InPlaceStepper.run_call`: the C++ waves' grid, the state in place, its outputs vector ``y`` current with its
-        end stops' part, no leg on its stop), else None; the plant is then told of them by :meth:`stepped_in_place`."""
-        grid, stepper = self._grid, self._stepper
-        if grid is None or stepper is None or stepper.waves is not grid or H != grid.H or self._stops.any_active:
+        """The compiled stepper when the next steps of H may be its routine calls made by a compiled loop (:meth:`InPlaceStepper.run_call`;
+        ``y`` current with its end stops' part, no leg on its stop), else None; told of them by :meth:`stepped_in_place`."""
+        stepper = self._routine(H)
+        if stepper is None or self._stops.any_active or not self._y_valid:
             return None
-        if not (self._in_place and stepper.in_place and self._y_valid):
-            return None
-        if stepper.y_stops is not self._stops.outputs:  # as outputs() does
-            stepper.y[STOPS] = stepper.y_stops = self._stops.outputs
+        self._current_stops(stepper)
         return stepper
+
+    def _routine(self, H: float) -> InPlaceStepper | None:
+        """The compiled stepper when a step of H is its routine ``stepper_run_at`` (its own waves' grid, state in place)."""
+        grid, stepper = self._grid, self._stepper
+        routine = grid is not None and stepper is not None and stepper.waves is grid and H == grid.H and stepper.in_place
+        return stepper if routine and self._in_place else None
+
+    def _current_stops(self, stepper: InPlaceStepper) -> None:
+        """The stepper's outputs vector with the end stops' part (the monitor's, not the C++ side's; a new array at a change)."""
+        if stepper.y_stops is not self._stops.outputs:
+            stepper.y[STOPS] = stepper.y_stops = self._stops.outputs
 
     def stepped_in_place(self, n: int, status: int | None = None) -> None:
         """After ``n`` calls of :meth:`in_place_block`'s stepper that returned 0 and, with ``status``, one more that returned
@@ -320,9 +327,8 @@ class MultibodyPlant(FreeMechanismQueries):
         stepper, grid = self._stepper, self._grid
         if stepper is None:
             return self._outputs_python()
-        if self._y_valid:  # the stepper's vector; its end stops' part (not the C++ side's) rewritten when the monitor changed
-            if stepper.y_stops is not self._stops.outputs:  # a new array at each change
-                stepper.y[STOPS] = stepper.y_stops = self._stops.outputs
+        if self._y_valid:  # the stepper's vector; its end stops' part rewritten when the monitor changed
+            self._current_stops(stepper)
             return PlantOutputs.of_vector(stepper.y.copy())
         o = self._evaluated
         if o is None or grid is None:
