@@ -24,7 +24,7 @@ import platform
 import subprocess
 import sys
 import time
-from functools import cache
+from functools import cache, partial
 from pathlib import Path
 from typing import Protocol
 
@@ -107,10 +107,7 @@ class _Block(ctypes.Structure):
     ]
 
 
-def _compile(output: Path) -> None:
-    compiler = _compiler()
-    if compiler is None:
-        raise ArtefactError("no C compiler")
+def _compile(compiler: str, output: Path) -> None:
     command = [compiler, *_FLAGS, str(SOURCE), "-o", str(output), *_LIBS]
     result = subprocess.run(command, capture_output=True, text=True, check=False)
     if result.returncode != 0:
@@ -118,14 +115,10 @@ def _compile(output: Path) -> None:
         raise ArtefactError(f"compiling {SOURCE.name} failed:\n{result.stderr[-2000:]}")
 
 
-def _compiler() -> str | None:
-    return find_compiler("CC", C_COMPILERS)[0]
-
-
 @cache
 def load_library() -> ctypes.CDLL | None:
     """The compiled block loop (built on first use into the artefact cache), or None where it cannot be built or loaded."""
-    compiler = _compiler()
+    compiler = find_compiler("CC", C_COMPILERS)[0]
     if compiler is None:
         return None
     parts: list[bytes | str] = [
@@ -135,7 +128,7 @@ def load_library() -> ctypes.CDLL | None:
         f"{sys.platform} {platform.machine()}",
     ]
     try:
-        lib = ctypes.CDLL(str(cached_artefact("block_loop", parts, _compile, ".so")))
+        lib = ctypes.CDLL(str(cached_artefact("block_loop", parts, partial(_compile, compiler), ".so")))  # built by the keyed compiler
     except (ArtefactError, OSError) as exc:
         print(f"warning: the compiled master loop is not available ({exc}); the Python loop takes every step", file=sys.stderr)
         return None

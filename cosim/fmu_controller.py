@@ -222,7 +222,7 @@ class FMUController:
         """The error of a per-step call (``call``: ``"set"`` the inputs, ``"get"`` the outputs, ``"step"`` of H at t) that
         returned ``status`` above warning: fmpy's wording, the FMU's log attached."""
         what = {"set": "fmi2SetReal(inputs)", "get": "fmi2GetReal(outputs)", "step": f"fmi2DoStep(t = {t:.16g}, H = {H:.16g})"}[call]
-        function = _STEP_FUNCTIONS[("set", "get", "step").index(call)]
+        function = what.split("(", 1)[0]
         label = ["OK", "warning", "discard", "error", "fatal", "pending"][status] if 0 <= status <= 5 else str(status)
         return ControllerError(
             f"{self.path.name}: {what}: {function} failed with status {status} ({label}).", status=status, log=list(self.log)

@@ -217,8 +217,8 @@ def _leads(params: StewartParameters, K: np.ndarray, rot: RotationGains, leads: 
         at = params.with_updates({"controller": {"configurations": {"mechanism": {"jacobian_lead": lead}}}})
         home = check_loop(at, K, rot).worst_by("timing")
         worst = governed_check(at, K, rot).worst_by("factor", "timing")
-        cells = [f"home {t} {r:.5f}" for t, (_, r) in sorted(home.items(), key=lambda item: str(item[0]))]
-        cells += [f"x{f:g} {t} {r:.5f}" for (f, t), (_, r) in sorted(worst.items(), key=lambda item: str(item[0]))]
+        cells = [f"home {t} {r:.5f}" for t, (_, r) in sorted(home.items())]
+        cells += [f"x{f:g} {t} {r:.5f}" for (f, t), (_, r) in sorted(worst.items())]
         print(f"lead {lead:g}: " + ", ".join(cells))
 
 

@@ -117,8 +117,7 @@ def verify_governed(
     progress(f"the six-axis loop at the governor's poses ({priority} first), the sea x{', x'.join(f'{f:g}' for f in FACTORS)}")
     check = governed_check(params, K, rot, uncertainty=uncertainty)
     rows = []
-    worst = check.worst_by("factor", "timing")
-    for (factor, timing), (case, radius) in sorted(worst.items(), key=lambda item: (float(item[0][0]), str(item[0][1]))):  # type: ignore[arg-type]
+    for (factor, timing), (case, radius) in sorted(check.worst_by("factor", "timing").items()):  # by factor, then timing
         stable = None
         if radius > check.bound:
             stable = largest_stable_mass(params, K, rot, float(factor), str(timing), uncertainty)  # type: ignore[arg-type]
