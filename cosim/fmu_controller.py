@@ -143,8 +143,7 @@ class FMUController:
         if categories:
             self._call("fmi2SetDebugLogging", lambda: fmu.setDebugLogging(True, categories))
         self._call("fmi2SetupExperiment", lambda: fmu.setupExperiment(startTime=t0))
-        for name, value in self.parameters.items():
-            self._set_parameter(fmu, name, value)
+        self._set_parameters(fmu)
         self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode)
         self._call("fmi2ExitInitializationMode", fmu.exitInitializationMode)
         # the per-step calls on the FMU's own functions (fmpy's loader found them), without fmpy's Python wrapper around
@@ -160,14 +159,24 @@ class FMUController:
         self._get_outputs = functools.partial(get_real, component, self._out_vr, ctypes.c_size_t(len(self._out_vr)), self._out_values)
         self._do_step = functools.partial(do_step, component)
 
-    def _set_parameter(self, fmu: FMU2Slave, name: str, value: float | bool) -> None:
-        v = self._variables[name]
-        if v.type == "Boolean":
-            self._call(f"set parameter {name} = {value!r}", lambda: fmu.setBoolean([v.valueReference], [bool(value)]))
-        elif v.type == "Integer":
-            self._call(f"set parameter {name} = {value!r}", lambda: fmu.setInteger([v.valueReference], [int(value)]))
-        else:
-            self._call(f"set parameter {name} = {value!r}", lambda: fmu.setReal([v.valueReference], [float(value)]))
+    def _set_parameters(self, fmu: FMU2Slave) -> None:
+        """The parameters' values in their order, one ``fmi2Set<Type>`` call for each run of parameters of one type (the
+        FMU sets a call's values in order, checking each as it comes, as it would one call a value; fmpy's wrapper costs
+        tens of microseconds a call). A refusal names the call's parameters; the FMU's log, in the error, names the value."""
+        runs: list[tuple[str, list[str]]] = []
+        for name in self.parameters:
+            kind = self._variables[name].type
+            if runs and runs[-1][0] == kind:
+                runs[-1][1].append(name)
+            else:
+                runs.append((kind, [name]))
+        for kind, names in runs:
+            setter, convert = {"Boolean": (fmu.setBoolean, bool), "Integer": (fmu.setInteger, int)}.get(kind, (fmu.setReal, float))
+            vrs = [self._variables[n].valueReference for n in names]
+            values = [convert(self.parameters[n]) for n in names]
+            shown = ", ".join(f"{n} = {self.parameters[n]!r}" for n in names[:3])
+            shown += f" and {len(names) - 3} more" if len(names) > 3 else ""
+            self._call(f"set parameter(s) {shown}", lambda setter=setter, vrs=vrs, values=values: setter(vrs, values))
 
     def outputs(self, measured: ControllerInputs) -> Command:
         """Set the inputs and read the outputs (``fmi2SetReal``, ``fmi2GetReal`` on preallocated arrays); the command is a

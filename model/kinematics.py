@@ -165,15 +165,20 @@ def to_euler(q: np.ndarray) -> np.ndarray:
     """[rad] (N, 3) Euler angles ``[alpha, beta, gamma]`` (R = Rz Ry Rx) of (N, 4) scalar-first quaternions.
 
     Vectorised :func:`rot_to_euler` of :func:`quat_to_rot`, with the five matrix entries it needs written out from eq. (6).
+    The components are copied to contiguous rows first: a recorder's quaternions are strided views of its wide rows.
     """
     q = np.asarray(q, dtype=float).reshape(-1, 4)
-    w, x, y, z = q.T
+    w, x, y, z = np.ascontiguousarray(q.T)
     r00 = 1.0 - 2.0 * (y * y + z * z)
     r10 = 2.0 * (x * y + w * z)
     r20 = 2.0 * (x * z - w * y)
     r21 = 2.0 * (y * z + w * x)
     r22 = 1.0 - 2.0 * (x * x + y * y)
-    return np.column_stack([np.arctan2(r21, r22), -np.arcsin(np.clip(r20, -1.0, 1.0)), np.arctan2(r10, r00)])
+    out = np.empty((q.shape[0], 3))
+    np.arctan2(r21, r22, out=out[:, 0])
+    np.negative(np.arcsin(np.minimum(np.maximum(r20, -1.0), 1.0)), out=out[:, 1])  # np.clip's values, at a fraction of its cost
+    np.arctan2(r10, r00, out=out[:, 2])
+    return out
 
 
 def rotation_angle(q: np.ndarray) -> np.ndarray:

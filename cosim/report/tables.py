@@ -114,8 +114,15 @@ def write_timeseries_rows(fh: Any, record: RunRecord, ref_p: np.ndarray) -> None
 def write_timeseries(path: Path, record: RunRecord, ref_p: np.ndarray) -> Path:
     """timeseries.csv: one header row, one row per communication point (world frame unless the name says body)."""
     header, data = timeseries_table(record, ref_p)
-    with atomic_path(path) as tmp:
-        np.savetxt(tmp, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
+    return write_csv(path, header, data)
+
+
+def write_csv(path: Path, header: list[str], data: np.ndarray) -> Path:
+    """A CSV file written atomically: the header line, then the rows as ``np.savetxt(fmt="%.10g", delimiter=",")``
+    writes them (the same bytes, formatted in blocks: :func:`cosim.report.csv_stream.write_csv_rows`)."""
+    with atomic_path(path) as tmp, tmp.open("w", encoding="utf-8", newline="\n") as fh:
+        fh.write(",".join(header) + "\n")
+        write_csv_rows(fh, data)
     return path
 
 
@@ -129,9 +136,7 @@ def write_baseline_csv(path: Path, baseline: Baseline, ref_p: np.ndarray) -> Pat
     """uncontrolled_baseline.csv: forward kinematics of the home leg lengths (legs locked) on the same base motion."""
     header = ["t_s", "e_x_m", "e_y_m", "e_z_m", *_cols("top_", _EULER)]
     data = np.hstack([baseline.t[:, None], np.asarray(ref_p)[None, :] - baseline.top_p, to_euler(baseline.top_q)])
-    with atomic_path(path) as tmp:
-        np.savetxt(tmp, data, delimiter=",", header=",".join(header), comments="", fmt="%.10g")
-    return path
+    return write_csv(path, header, data)
 
 
 def write_controller_log(path: Path, lines: list[str]) -> Path | None:
