@@ -24,7 +24,8 @@ and gravity enter exactly through two RNEA passes. The deck wrench is the base j
 :meth:`Mechanism.acceleration` (the Python reference loop) takes that route with ``rnea_fixed`` and
 ``constraintDynamics``; the compiled loop (``model/cpp/stepper.cpp``) builds the same reduced system by hand
 (``M = crba_fixed``, ``b = rnea_full(...)_r``, the closures' rows as constraintDynamics forms them) and solves it through
-a Schur complement, which measures faster (``python -m model.bench``); the two agree to rounding.
+a Schur complement, M block by block (each branch off the base is its own block: ``model/cpp/stepper_blocks.hpp``),
+which measures faster (``python -m model.bench``); the two agree to rounding.
 """
 
 from __future__ import annotations

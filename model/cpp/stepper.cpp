@@ -69,9 +69,10 @@ __attribute__((visibility("default"))) void* stepper_create(const char* fixed_te
     s->kp = kp;
     s->kd = kd;
     const int rows = 3 * n_closures, nv = fixed.nv;
-    s->M.setZero(nv, nv);
+    std::vector<std::pair<int, int>> closure_joints;
+    for (const auto& cm : s->constraint_models) closure_joints.emplace_back(static_cast<int>(cm.joint1_id), static_cast<int>(cm.joint2_id));
+    s->blocks = mass_blocks(std::vector<int>(fixed.parents.begin(), fixed.parents.end()), fixed.idx_vs, fixed.nvs, closure_joints, 3);
     s->J.setZero(rows, nv);
-    s->Y.setZero(nv, rows);
     s->S.setZero(rows, rows);
     s->closure_jacobians.assign(2 * static_cast<size_t>(n_closures), Eigen::MatrixXd::Zero(6, nv));
     s->rhs_c.setZero(rows);
@@ -328,6 +329,25 @@ __attribute__((visibility("default"))) int stepper_run_at(void* handle, long k) 
   double base[12];
   base_part(rows + s->wave_rows.size() - kNodeSize, base);
   return run_step(s, rows, t_end, base);
+}
+
+// The blocks of M that the stepper of a tree solves by (stepper_blocks.hpp: mass_blocks), for a check of their layout:
+// n_joints joints' parents, first velocity indices and velocity counts (joint 0 the universe), n_closures pairs of
+// joints. Writes per block its start, size, number of rows and those rows into out (at most max_out numbers); returns
+// the numbers written, or -1 when out is too short.
+__attribute__((visibility("default"))) int stepper_mass_blocks(int n_joints, const long* parents, const long* idx_v, const long* nv,
+                                                               int n_closures, const long* joints, long* out, int max_out) {
+  std::vector<std::pair<int, int>> closure_joints;
+  for (int k = 0; k < n_closures; ++k) closure_joints.emplace_back(static_cast<int>(joints[2 * k]), static_cast<int>(joints[2 * k + 1]));
+  const auto blocks = mass_blocks(std::vector<int>(parents, parents + n_joints), std::vector<int>(idx_v, idx_v + n_joints),
+                                  std::vector<int>(nv, nv + n_joints), closure_joints, 3);
+  int at = 0;
+  for (const MassBlock& b : blocks) {
+    if (at + 3 + static_cast<int>(b.rows.size()) > max_out) return -1;
+    out[at++] = static_cast<long>(b.start), out[at++] = static_cast<long>(b.size), out[at++] = static_cast<long>(b.rows.size());
+    for (const Eigen::Index r : b.rows) out[at++] = static_cast<long>(r);
+  }
+  return at;
 }
 
 }  // extern "C"

@@ -18,7 +18,7 @@
 // pinocchio::constraintDynamics: stepper_time_parts): M a + b = tau + J^T lambda with M = crba_fixed(q),
 // b = rnea_full([q_B; q], [v_B; v], [a_B; 0])_r (so rnea_fixed cancels) and the closures' rows J a = rhs exactly as
 // constraintDynamics builds them for CONTACT_3D LOCAL constraints with Baumgarte terms, solved through the Schur
-// complement of M's Cholesky factor (an exact solve, as the reference's mu = 0 KKT).
+// complement of M's Cholesky factors, block by block (stepper_blocks.hpp: an exact solve, as the reference's mu = 0 KKT).
 // The base's motion comes as one row per Runge-Kutta node, evaluated in Python (a batch of steps at a time) or, for the
 // paper's waves, here (stepper_base.hpp):
 //   p[3], q[4] (scalar first), v[3], omega[3], a[3], alpha[3] (world), payload share k   (20 numbers)
@@ -50,6 +50,7 @@
 #include <vector>
 
 #include "stepper_base.hpp"
+#include "stepper_blocks.hpp"
 #include "stepper_cholesky.hpp"
 #include "stepper_rnea.hpp"
 
@@ -110,9 +111,11 @@ struct Stepper {
   // stepper_advance's work buffers (no allocation per step)
   VectorXd adv_q, adv_v, adv_a0;
   std::vector<double> adv_lengths;
-  // the reduced system of the last solve (solve()): M's and the Schur complement's Cholesky factors, J, the largest gap
+  // the reduced system of the last solve (solve()): M's blocks with their Cholesky factors (stepper_blocks.hpp), J, the
+  // Schur complement's Cholesky factor, the largest gap
   double kp = 0.0, kd = 0.0;
-  Eigen::MatrixXd M, J, Y, S;  // M and S hold their Cholesky factors after solve() (cholesky_in_place)
+  std::vector<MassBlock> blocks;
+  Eigen::MatrixXd J, S;  // S holds its Cholesky factor after solve() (factor_blocks)
   // the closures' frame Jacobians (two per closure, 6 x nv): getFrameJacobian writes a frame's supporting joints' columns
   // only, the same ones at every call, so the others stay the zeros they were made with (no zeroing per solve)
   std::vector<Eigen::MatrixXd> closure_jacobians;
@@ -212,22 +215,14 @@ void mass_matrix(Stepper& s, const VectorXd& q) {
 // Joint accelerations of M a + b = tau + J^T lambda, J a = rhs (tau_minus_b = tau - b); factors kept for acceleration_change.
 const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const VectorXd& tau_minus_b) {
   closure_rows(s, q, v);
-  mass_matrix(s, q);
-  s.M = s.data.M;
-  // the armature is in already (mass_matrix, as pinocchio::crba): the Python reference's M = crba(q) adds it once too
-  s.M.triangularView<Eigen::StrictlyLower>() = s.M.transpose().triangularView<Eigen::StrictlyLower>();
-  cholesky_in_place(s.M);
-  const Eigen::MatrixXd& L = s.M;
-  s.Y = s.J.transpose();
-  L.triangularView<Eigen::Lower>().solveInPlace(s.Y);
-  s.S.noalias() = s.Y.transpose() * s.Y;
-  cholesky_in_place(s.S);
+  mass_matrix(s, q);  // the armature in (as pinocchio::crba): the Python reference's M = crba(q) has it once too
+  factor_blocks(s.blocks, s.data.M, s.J, s.S);
   s.acc = tau_minus_b;
-  cholesky_solve_in_place(s.M, s.acc);
+  solve_blocks(s.blocks, s.acc);
   s.lambda = s.rhs_c - s.J * s.acc;
   cholesky_solve_in_place(s.S, s.lambda);
   s.solve_rhs = s.J.transpose() * s.lambda;
-  cholesky_solve_in_place(s.M, s.solve_rhs);
+  solve_blocks(s.blocks, s.solve_rhs);
   s.acc += s.solve_rhs;
   return s.acc;
 }
@@ -236,11 +231,11 @@ const VectorXd& solve(Stepper& s, const VectorXd& q, const VectorXd& v, const Ve
 // system is affine in tau): a + M^-1 J^T dlambda with a = M^-1 dtau, dlambda = S^-1 (-J a), through solve()'s factors.
 void add_acceleration_change(Stepper& s, VectorXd& a0) {
   s.change_a = s.change_tau;
-  cholesky_solve_in_place(s.M, s.change_a);
+  solve_blocks(s.blocks, s.change_a);
   s.change_lambda = -(s.J * s.change_a);
   cholesky_solve_in_place(s.S, s.change_lambda);
   s.change_rhs.noalias() = s.J.transpose() * s.change_lambda;
-  cholesky_solve_in_place(s.M, s.change_rhs);
+  solve_blocks(s.blocks, s.change_rhs);
   s.change_a += s.change_rhs;
   a0 += s.change_a;
 }
