@@ -28,7 +28,6 @@ import ctypes
 import platform
 import subprocess
 import sys
-from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -61,7 +60,6 @@ __all__ = [
     "CompiledStepperError",
     "StepperLibrary",
     "load_library",
-    "mass_blocks",
 ]
 
 SOURCE = Path(__file__).with_name("cpp") / "stepper.cpp"
@@ -227,31 +225,8 @@ def _load() -> StepperLibrary:
     lib.stepper_run.argtypes, lib.stepper_run_at.argtypes = [vp, i], [vp, ctypes.c_long]
     lib.stepper_bind_waves.argtypes = [vp, vp, i, i, d, d, d, i, vp, i, cp, i]
     lib.stepper_wave_rows.argtypes, lib.stepper_wave_rows.restype = [vp, ctypes.c_long, vp, vp], d
-    lib.stepper_mass_blocks.argtypes = [i, ip, ip, ip, i, ip, ip, i]
+    lib.stepper_mass_blocks.argtypes = [i, vp, vp, vp, i, vp, vp, i]  # model.mass_blocks
     return lib
-
-
-def mass_blocks(
-    parents: Sequence[int], idx_v: Sequence[int], nv: Sequence[int], closures: Sequence[tuple[int, int]]
-) -> list[tuple[int, int, tuple[int, ...]]]:
-    """The diagonal blocks of the mass matrix that the compiled stepper solves a tree's reduced system by
-    (``model/cpp/stepper_blocks.hpp``), per block (first velocity, velocities, the closures' rows of J that touch it): one
-    per subtree of the universe when each subtree's velocities are contiguous, else one of them all. The tree as
-    Pinocchio's ``model.parents``, ``model.idx_vs``, ``model.nvs`` (joint 0 the universe); ``closures``: each closure's two
-    joints (its three rows follow the closures' order)."""
-    lib = load_library()
-    tree = [np.asarray(x, dtype=np.int64) for x in (parents, idx_v, nv)]
-    joints = np.asarray(closures, dtype=np.int64).reshape(-1)
-    out = np.zeros(max(len(tree[0]), 1) * (3 + 3 * len(closures)), dtype=np.int64)  # at most a block a joint
-    n = lib.stepper_mass_blocks(len(tree[0]), *map(_long_ptr, tree), len(closures), _long_ptr(joints), _long_ptr(out), out.size)
-    if n < 0:
-        raise CompiledStepperError(f"stepper_mass_blocks: {out.size} numbers are too few for the blocks of {len(tree[0])} joints")
-    blocks, at = [], 0
-    while at < n:
-        start, size, rows = (int(x) for x in out[at : at + 3])
-        blocks.append((start, size, tuple(int(r) for r in out[at + 3 : at + 3 + rows])))
-        at += 3 + rows
-    return blocks
 
 
 def _ptr(a: np.ndarray) -> ctypes._Pointer:

@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from model.base_motion import StillBase
-from model.compiled_stepper import mass_blocks
+from model.mass_blocks import mass_blocks
 from model.mechanism import Mechanism
 from model.multibody import MultibodyPlant
 from model.parameters import StewartParameters
