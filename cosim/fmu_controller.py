@@ -165,18 +165,22 @@ class FMUController:
         tens of microseconds a call). A refusal names the call's parameters; the FMU's log, in the error, names the value."""
         runs: list[tuple[str, list[str]]] = []
         for name in self.parameters:
-            kind = self._variables[name].type
+            kind: str = self._variables[name].type
             if runs and runs[-1][0] == kind:
                 runs[-1][1].append(name)
             else:
                 runs.append((kind, [name]))
-        for kind, names in runs:
-            setter, convert = {"Boolean": (fmu.setBoolean, bool), "Integer": (fmu.setInteger, int)}.get(kind, (fmu.setReal, float))
+        setters: dict[str, tuple[Callable[[list[int], list], object], type]] = {
+            "Boolean": (fmu.setBoolean, bool),
+            "Integer": (fmu.setInteger, int),
+        }
+        for type_name, names in runs:
+            setter, convert = setters.get(type_name, (fmu.setReal, float))
             vrs = [self._variables[n].valueReference for n in names]
             values = [convert(self.parameters[n]) for n in names]
             shown = ", ".join(f"{n} = {self.parameters[n]!r}" for n in names[:3])
             shown += f" and {len(names) - 3} more" if len(names) > 3 else ""
-            self._call(f"set parameter(s) {shown}", lambda setter=setter, vrs=vrs, values=values: setter(vrs, values))
+            self._call(f"set parameter(s) {shown}", functools.partial(setter, vrs, values))
 
     def outputs(self, measured: ControllerInputs) -> Command:
         """Set the inputs and read the outputs (``fmi2SetReal``, ``fmi2GetReal`` on preallocated arrays); the command is a

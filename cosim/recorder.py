@@ -44,6 +44,7 @@ __all__ = [
     "RunSeries",
     "StreamingRecorder",
     "governor_figures",
+    "row_columns",
 ]
 
 CHUNK_ROWS = 2048
@@ -217,7 +218,11 @@ class StreamingRecorder:
         loop, in a writer process, is at most that many rows)."""
         filled = self._chunk._n
         if filled > self._tabled and self._table is not None:
-            self._rows.write(self._table(self._chunk.record(self._tabled, filled, copy=False)))  # the table: new arrays
+            of_rows = getattr(self._table, "of_rows", None)  # a table of the rows themselves, without a record of views
+            if of_rows is not None:
+                self._rows.write(of_rows(self._chunk._rows[self._tabled : filled]))
+            else:
+                self._rows.write(self._table(self._chunk.record(self._tabled, filled, copy=False)))  # the table: new arrays
         self._tabled = filled
 
     def _flush(self) -> None:
@@ -326,6 +331,12 @@ def _columns() -> dict[str, int | slice]:
 
 _COLUMNS = _columns()
 _RECORD_COLUMNS = tuple((f.name, _COLUMNS[f.name]) for f in fields(RunRecord))
+
+
+def row_columns(channel: str) -> list[int]:
+    """The columns of a :class:`Recorder` row that hold a :class:`RunRecord` channel."""
+    at = _COLUMNS[channel]
+    return [at] if isinstance(at, int) else list(range(at.start, at.stop))
 
 
 class Recorder:

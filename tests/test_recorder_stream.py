@@ -147,3 +147,28 @@ def test_the_animation_frames_are_every_stride_th_step_across_chunks(tmp_path: P
     for name, values in expected.items():
         assert frames[name].tobytes() == np.array(values).tobytes(), name
     assert len(frames["t"]) == (steps - 1) // stride + 1
+
+
+def test_the_table_of_a_recorders_rows_is_the_table_of_their_record() -> None:
+    """TimeseriesTable.of_rows (one gather from the recorder's rows, the Euler angles and the error beside it) gives
+    timeseries_table's numbers of the same rows' record bit for bit, NaN, infinities and -0 included; the header is the
+    record path's."""
+    from cosim.recorder import Recorder
+    from cosim.report.tables import TimeseriesTable
+
+    recorder = Recorder(300)
+    rows, room = recorder.rows_ahead()
+    rows[:] = _awkward(room, rows.shape[1])
+    rows[::3, 1 : 1 + PlantOutputs.SIZE] = np.random.default_rng(3).normal(size=(len(rows[::3]), PlantOutputs.SIZE))  # plain numbers too
+    recorder.commit(room)
+    ref_p = np.array([0.1, -0.2, 0.35])
+    table = TimeseriesTable(ref_p)
+    record = recorder.record(20, 277, copy=False)
+    with np.errstate(all="ignore"):  # the Euler angles of quaternions with components of 1e300
+        header, expected = timeseries_table(record, ref_p)
+        got = table.of_rows(rows[20:277])
+        again = table(record)
+    assert got.shape == expected.shape == (257, len(header))
+    assert np.array_equal(got.view(np.int64), expected.view(np.int64))  # the same bits (NaN payloads and -0 too)
+    assert np.array_equal(again.view(np.int64), expected.view(np.int64))
+    assert header == timeseries_header(ref_p).split(",")

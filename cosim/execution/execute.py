@@ -19,7 +19,7 @@ from cosim.metrics.reference import Baseline, compute_metrics, locked_leg_baseli
 from cosim.recorder import RunRecord, RunSeries, StreamingRecorder
 from cosim.report.csv_stream import open_rows
 from cosim.report.envelope import EnvelopeAccumulator
-from cosim.report.tables import timeseries_header, timeseries_table
+from cosim.report.tables import TimeseriesTable, timeseries_header
 
 __all__ = ["ANIMATION_MAX_FRAMES", "BASELINE_SPACING", "evaluate", "frame_stride", "simulate"]
 
@@ -94,7 +94,7 @@ def simulate(
         H,
         # the rows formatted by a child process beside the loop (cosim.report.csv_stream); only the header with write=False
         lambda tmp: open_rows(tmp, timeseries_header(ref_p), child=None if write else False),
-        (lambda rec: timeseries_table(rec, ref_p)[1]) if write else None,
+        TimeseriesTable(ref_p) if write else None,
         frame_stride=frame_stride(run)[0],
         sinks=(MetricAccumulator(plan), EnvelopeAccumulator(steps, t0, H)),  # the metrics and the figures, filled as the run goes
     )

@@ -18,6 +18,7 @@ import json
 import math
 import platform
 import sys
+from collections.abc import Callable
 from functools import cache
 from importlib import metadata
 from pathlib import Path
@@ -26,12 +27,13 @@ from typing import Any
 import numpy as np
 
 from cosim.metrics.reference import Baseline
-from cosim.recorder import CHANNEL_WIDTHS, RunRecord
+from cosim.recorder import CHANNEL_WIDTHS, RunRecord, row_columns
 from cosim.report.atomic_file import atomic_path, write_text_atomic
 from cosim.report.csv_stream import write_csv_rows
 from model.kinematics import to_euler
 
 __all__ = [
+    "TimeseriesTable",
     "csv_rows",
     "distribution_version",
     "library_versions",
@@ -53,44 +55,35 @@ def _cols(prefix: str, names: tuple[str, ...] | list[str]) -> list[str]:
     return [f"{prefix}{n}" for n in names]
 
 
-def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """Header and (N, columns) data of timeseries.csv."""
-    legs = range(1, 7)
-    blocks: list[tuple[list[str], np.ndarray]] = [
-        (["t_s"], record.t[:, None]),
-        (_cols("base_", ["x_m", "y_m", "z_m"]), record.base_p),
-        (_cols("base_", _Q), record.base_q),
-        (_cols("base_", _EULER), to_euler(record.base_q)),
-        (_cols("top_", ["x_m", "y_m", "z_m"]), record.top_p),
-        (_cols("top_", _Q), record.top_q),
-        (["e_x_m", "e_y_m", "e_z_m"], np.asarray(ref_p)[None, :] - record.top_p),
-        (_cols("top_", _EULER), to_euler(record.top_q)),
-        (_cols("top_", ["vx_m_s", "vy_m_s", "vz_m_s"]), record.top_v),
-        (_cols("top_", ["wx_rad_s", "wy_rad_s", "wz_rad_s"]), record.top_omega),
-        ([f"leg{i}_length_m" for i in legs], record.leg_lengths),
-        ([f"leg{i}_rate_m_s" for i in legs], record.leg_rates),
-        ([f"f{i}_cmd_N" for i in legs], record.f_cmd),
-        ([f"f{i}_N" for i in legs], record.f_applied),
-        (["u_F_x_N", "u_F_y_N", "u_F_z_N"], record.u_F),
-        (["u_tau_x_Nm", "u_tau_y_Nm", "u_tau_z_Nm"], record.u_tau),
-        (["closure_residual_m"], record.closure_residual[:, None]),
-        (["jacobian_cond"], record.jacobian_cond[:, None]),
-        (["end_stop_hits"], record.end_stop_hits[:, None]),
-        (["deck_Fx_N", "deck_Fy_N", "deck_Fz_N", "deck_tx_Nm", "deck_ty_Nm", "deck_tz_Nm"], record.deck_wrench),
-        (["energy_J"], record.energy[:, None]),
-        (["ref_used_x_m", "ref_used_y_m", "ref_used_z_m"], _or_nan(record.ref_used_p, len(record), 3)),
-        (_cols("ref_used_", _Q), _or_nan(record.ref_used_q, len(record), 4)),
-        (["ride_translation", "ride_rotation"], _or_nan(record.ride, len(record), 2)),
-        (["workspace"], _or_nan(record.workspace, len(record), 0)[:, None]),
-    ]
-    header = [name for names, _ in blocks for name in names]
-    n = len(record)
-    data = np.empty((n, len(header)))
-    at = 0
-    for names, a in blocks:  # each block copied into its columns (one array, no hstack of temporaries)
-        data[:, at : at + len(names)] = np.reshape(a, (n, len(names)))
-        at += len(names)
-    return header, data
+_SOURCES: tuple[tuple[tuple[str, ...], str | Callable[[Any, np.ndarray], np.ndarray]], ...] = (
+    # timeseries.csv's column groups, in order: (names, the record's channel, or its function of the record and ref_p)
+    (("t_s",), "t"),
+    (tuple(_cols("base_", ["x_m", "y_m", "z_m"])), "base_p"),
+    (tuple(_cols("base_", _Q)), "base_q"),
+    (tuple(_cols("base_", _EULER)), lambda r, ref_p: to_euler(r.base_q)),
+    (tuple(_cols("top_", ["x_m", "y_m", "z_m"])), "top_p"),
+    (tuple(_cols("top_", _Q)), "top_q"),
+    (("e_x_m", "e_y_m", "e_z_m"), lambda r, ref_p: np.asarray(ref_p)[None, :] - r.top_p),
+    (tuple(_cols("top_", _EULER)), lambda r, ref_p: to_euler(r.top_q)),
+    (tuple(_cols("top_", ["vx_m_s", "vy_m_s", "vz_m_s"])), "top_v"),
+    (tuple(_cols("top_", ["wx_rad_s", "wy_rad_s", "wz_rad_s"])), "top_omega"),
+    (tuple(f"leg{i}_length_m" for i in range(1, 7)), "leg_lengths"),
+    (tuple(f"leg{i}_rate_m_s" for i in range(1, 7)), "leg_rates"),
+    (tuple(f"f{i}_cmd_N" for i in range(1, 7)), "f_cmd"),
+    (tuple(f"f{i}_N" for i in range(1, 7)), "f_applied"),
+    (("u_F_x_N", "u_F_y_N", "u_F_z_N"), "u_F"),
+    (("u_tau_x_Nm", "u_tau_y_Nm", "u_tau_z_Nm"), "u_tau"),
+    (("closure_residual_m",), "closure_residual"),
+    (("jacobian_cond",), "jacobian_cond"),
+    (("end_stop_hits",), "end_stop_hits"),
+    (("deck_Fx_N", "deck_Fy_N", "deck_Fz_N", "deck_tx_Nm", "deck_ty_Nm", "deck_tz_Nm"), "deck_wrench"),
+    (("energy_J",), "energy"),
+    (("ref_used_x_m", "ref_used_y_m", "ref_used_z_m"), "ref_used_p"),
+    (tuple(_cols("ref_used_", _Q)), "ref_used_q"),
+    (("ride_translation", "ride_rotation"), "ride"),
+    (("workspace",), "workspace"),
+)
+_HEADER = [name for names, _ in _SOURCES for name in names]
 
 
 def _or_nan(x: np.ndarray | None, n: int, width: int) -> np.ndarray:
@@ -98,6 +91,63 @@ def _or_nan(x: np.ndarray | None, n: int, width: int) -> np.ndarray:
     if x is not None:
         return x
     return np.full((n, width) if width else n, np.nan)
+
+
+def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """Header and (N, columns) data of timeseries.csv."""
+    n = len(record)
+    data = np.empty((n, len(_HEADER)))
+    at = 0
+    for names, source in _SOURCES:  # each group copied into its columns (one array, no hstack of temporaries)
+        a = source(record, ref_p) if callable(source) else _or_nan(getattr(record, source), n, CHANNEL_WIDTHS[source])
+        data[:, at : at + len(names)] = np.reshape(a, (n, len(names)))
+        at += len(names)
+    return list(_HEADER), data
+
+
+class _RowChannels:
+    """A record's channels as views of a :class:`cosim.recorder.Recorder`'s rows (what :data:`_SOURCES`' functions read)."""
+
+    def __init__(self, rows: np.ndarray) -> None:
+        self._rows = rows
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        return self._rows[:, row_columns(name)]
+
+
+def _row_plan() -> tuple[np.ndarray, list[tuple[slice, Callable[[Any, np.ndarray], np.ndarray]]]]:
+    """Where each column of timeseries.csv comes from in a recorder's row (the computed groups' columns take column 0,
+    then are written over), and the computed groups."""
+    source_columns, computed, at = [], [], 0
+    for names, source in _SOURCES:
+        if callable(source):
+            source_columns += [0] * len(names)
+            computed.append((slice(at, at + len(names)), source))
+        else:
+            source_columns += row_columns(source)
+        at += len(names)
+    return np.array(source_columns, dtype=np.intp), computed
+
+
+class TimeseriesTable:
+    """timeseries.csv's rows, the table a :class:`cosim.recorder.StreamingRecorder` streams: of a record
+    (:func:`timeseries_table`), or of a recorder's rows themselves (:meth:`of_rows`: one gather of the channels' columns
+    and the computed groups beside it, the same numbers without a record's views; ``tests/test_recorder_stream.py``)."""
+
+    def __init__(self, ref_p: np.ndarray) -> None:
+        self.ref_p = np.asarray(ref_p, dtype=float)
+        self._columns, self._computed = _row_plan()
+
+    def __call__(self, record: RunRecord) -> np.ndarray:
+        return timeseries_table(record, self.ref_p)[1]
+
+    def of_rows(self, rows: np.ndarray) -> np.ndarray:
+        """The table of a recorder's rows (:data:`cosim.recorder.ROW_COLUMNS`; N x its row size)."""
+        data = np.take(rows, self._columns, axis=1)
+        channels = _RowChannels(rows)
+        for columns, source in self._computed:
+            data[:, columns] = source(channels, self.ref_p)
+        return data
 
 
 def timeseries_header(ref_p: np.ndarray) -> str:
