@@ -155,9 +155,10 @@ class StreamingRecorder:
 
     ``open_rows(tmp)`` opens the file's :class:`RowSink` at a temporary name in the same folder (its header written);
     ``table(record)`` turns a :class:`RunRecord` of up to ``table_rows`` rows into the rows written (``table`` None:
-    nothing but the header; ``cosim.report.tables.timeseries_table``). The file is ``<path>`` only after
-    :meth:`finish`. Each chunk of ``chunk_rows`` also goes to each of ``sinks`` (:class:`ChunkSink`) and to the spill
-    file of :class:`RunSeries`.
+    nothing but the header; ``cosim.report.tables.timeseries_table``); a table with an ``of_rows(rows)`` method is
+    handed the chunk's rows themselves instead (:data:`ROW_COLUMNS`; ``cosim.report.tables.TimeseriesTable``). The file
+    is ``<path>`` only after :meth:`finish`. Each chunk of ``chunk_rows`` also goes to each of ``sinks``
+    (:class:`ChunkSink`) and to the spill file of :class:`RunSeries`.
     """
 
     def __init__(

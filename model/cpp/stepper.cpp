@@ -71,7 +71,8 @@ __attribute__((visibility("default"))) void* stepper_create(const char* fixed_te
     const int rows = 3 * n_closures, nv = fixed.nv;
     std::vector<std::pair<int, int>> closure_joints;
     for (const auto& cm : s->constraint_models) closure_joints.emplace_back(static_cast<int>(cm.joint1_id), static_cast<int>(cm.joint2_id));
-    s->blocks = mass_blocks(std::vector<int>(fixed.parents.begin(), fixed.parents.end()), fixed.idx_vs, fixed.nvs, closure_joints, 3);
+    s->blocks = mass_blocks(std::vector<int>(fixed.parents.begin(), fixed.parents.end()), fixed.idx_vs, fixed.nvs, closure_joints, 3,
+                            !fixed.mimicking_joints.empty());  // a mimic joint may couple two branches (as mass_matrix, crba itself)
     s->J.setZero(rows, nv);
     s->S.setZero(rows, rows);
     s->closure_jacobians.assign(2 * static_cast<size_t>(n_closures), Eigen::MatrixXd::Zero(6, nv));

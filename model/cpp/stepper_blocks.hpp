@@ -29,9 +29,10 @@ struct MassBlock {
 };
 
 // The blocks of a model's mass matrix: one per subtree of the universe when each subtree's velocities are contiguous,
-// else one block of all of them. closure_joints: per closure its two joints (0: the universe) and rows_per_closure rows.
+// else (or with one_block: a model whose mimic joints couple its branches) one block of all of them. closure_joints: per
+// closure its two joints (0: the universe) and rows_per_closure rows.
 std::vector<MassBlock> mass_blocks(const std::vector<int>& parents, const std::vector<int>& idx_v, const std::vector<int>& nv_joint,
-                                   const std::vector<std::pair<int, int>>& closure_joints, int rows_per_closure) {
+                                   const std::vector<std::pair<int, int>>& closure_joints, int rows_per_closure, bool one_block = false) {
   const int n_joints = static_cast<int>(parents.size());
   std::vector<int> root(static_cast<size_t>(n_joints), 0);
   for (int j = 1; j < n_joints; ++j) root[j] = parents[j] == 0 ? j : root[parents[j]];  // parents come first
@@ -51,7 +52,7 @@ std::vector<MassBlock> mass_blocks(const std::vector<int>& parents, const std::v
     roots.push_back(j);
     contiguous = contiguous && hi[j] - lo[j] == total[j];
   }
-  if (!contiguous || roots.empty()) {  // one dense block: the whole of M
+  if (one_block || !contiguous || roots.empty()) {  // one dense block: the whole of M
     roots.assign(1, 0);
     std::fill(root.begin(), root.end(), 0);
     lo[0] = 0, total[0] = nv;
