@@ -106,7 +106,7 @@ def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], n
 
 
 class _RowChannels:
-    """A record's channels as views of a :class:`cosim.recorder.Recorder`'s rows (what :data:`_SOURCES`' functions read)."""
+    """A record's channels taken from a :class:`cosim.recorder.Recorder`'s rows (what :data:`_SOURCES`' functions read)."""
 
     def __init__(self, rows: np.ndarray) -> None:
         self._rows = rows
