@@ -30,6 +30,9 @@ __all__ = ["UnpackedFMU", "remove_stale_extractions"]
 
 _EXTRACT_PREFIX = "stewart-fmu-"
 _EXTRACTED: set[str] = set()
+_NOT_RUN = ("sources/", "documentation/")
+"""the archive's folders that running a binary FMU never reads, left unextracted (an FMU's C sources are most of its
+files, each extracted and removed again)."""
 
 
 @atexit.register
@@ -70,7 +73,8 @@ class UnpackedFMU:
         self.model_description = read_model_description(str(self.path))
         self.variables = {v.name: v for v in self.model_description.modelVariables}
         self.model_identifier: str = self.model_description.coSimulation.modelIdentifier  # type: ignore[union-attr,assignment]  # checked above
-        self.unzipdir: str = extract(str(self.path), tempfile.mkdtemp(prefix=f"{_EXTRACT_PREFIX}{os.getpid()}-"))
+        unzipdir = tempfile.mkdtemp(prefix=f"{_EXTRACT_PREFIX}{os.getpid()}-")
+        self.unzipdir: str = extract(str(self.path), unzipdir, include=lambda name: not name.startswith(_NOT_RUN))
         _EXTRACTED.add(self.unzipdir)
         self._library: Any = None
 
