@@ -124,8 +124,22 @@ def die_first_time(task: Any, fmu: Any = None) -> dict[str, Any]:
 
 
 def die_always(task: Any, fmu: Any = None) -> dict[str, Any]:
-    """Kill this worker process whenever case 1 runs."""
+    """Kill this worker process whenever case 1 runs, once case 0's row is written (in the sweep's folder ``b``).
+
+    A worker's tasks all count as running on it when it dies, and the scheduler may hand the worker case 1 before case 0
+    (each becomes ready when the FMU's payload does; the worker starts whichever arrives first), which took case 0 down
+    with it on every attempt in a fresh-clone CI run. So case 1 first leaves the worker's one thread to case 0
+    (``secede``) and waits for its row: the sweep has then received case 0's result."""
     if task.index == 1:
+        import time
+
+        from distributed import secede
+
+        secede()
+        rows = Path(os.environ["SWEEP_TEST_MARKERS"]) / "b"
+        deadline = time.monotonic() + 120.0  # case 0 failing is the test's failure, not a hang
+        while not any(rows.glob("**/cases/*.json")) and time.monotonic() < deadline:
+            time.sleep(0.05)
         os._exit(1)
     return run_case(task, fmu)
 
@@ -146,9 +160,9 @@ def test_a_lost_worker_case_is_run_again_and_a_killer_case_becomes_a_row(tmp_pat
     first = sweep_cli.run_sweep(first_sweep, tmp_path / "a", workers=2, progress=False, case_function=die_first_time)
     assert (tmp_path / "died-0").is_file(), "case 0 killed its worker once"
     assert [r["status"] for r in first.rows] == ["completed", "completed"], "and ran again on a live worker"
-    # one worker: case 0 runs before the killer (submission order), so it is never on the worker the killer takes down
-    # while running (with two, the scheduler may place both on one worker, and a killer takes the case running beside it);
-    # three attempts: Dask counts a death against the case waiting on that worker too (cosim.campaign.cluster's
+    # one worker, and the killer dies only once case 0's row is written (die_always), so case 0 is never on the worker
+    # the killer takes down (with two workers the scheduler may place both on one, and a killer takes the case running
+    # beside it); three attempts: Dask counts a death against the case waiting on that worker too (cosim.campaign.cluster's
     # local_cluster_config), and on a fresh-clone CI run case 0 was once counted twice so
     sweep = load_sweep(_sweep_file(tmp_path, GRID, attempts=3))
     second = sweep_cli.run_sweep(sweep, tmp_path / "b", workers=1, progress=False, case_function=die_always, fresh=True)
