@@ -63,6 +63,11 @@ class GovernedVerdict:
     def failing(self) -> list[GovernedRow]:
         return [r for r in self.rows if r.worst > self.bound]
 
+    @property
+    def factors_engaged(self) -> list[float]:
+        """The sea factors at which the governor engages (those with rows), in order."""
+        return sorted({r.factor for r in self.rows})
+
     def _verdict(self, row: GovernedRow) -> str:
         return "within the bound" if row.worst <= self.bound else _kept(row.stable_mass, self.mass_max)
 
@@ -74,7 +79,7 @@ class GovernedVerdict:
         return text
 
     def _holds(self) -> str:
-        engaged = sorted({r.factor for r in self.rows})
+        engaged = self.factors_engaged
         if not engaged:
             return f"the governor never engages up to {max(FACTORS):g}x the sea's peaks (the stroke suffices)"
         if self.passed:
@@ -86,7 +91,7 @@ class GovernedVerdict:
             "priority": self.priority,
             "bound": self.bound,
             "passed": self.passed,
-            "factors_engaged": sorted({r.factor for r in self.rows}),
+            "factors_engaged": self.factors_engaged,
             "rows": [r.as_dict() | {"verdict": self._verdict(r)} for r in self.rows],
             "other_priority": None if self.other is None else self.other.as_dict(),
         }
