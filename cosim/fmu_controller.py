@@ -151,7 +151,7 @@ class FMUController:
         # their arguments converted once: the instance, the value references, their count, the values' arrays (the
         # status is checked here, :meth:`call_error`)
         dll, component = fmu.dll, ctypes.c_void_p(cast(int, fmu.component))  # an int at run time (a c_void_p restype)
-        set_real, get_real, do_step = dll["fmi2SetReal"], dll["fmi2GetReal"], dll["fmi2DoStep"]
+        set_real, get_real, do_step = (dll[name] for name in _STEP_FUNCTIONS)
         for fn in (set_real, get_real, do_step):
             fn.restype = ctypes.c_int
         do_step.argtypes = (ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
