@@ -162,8 +162,7 @@ def test_a_lost_worker_case_is_run_again_and_a_killer_case_becomes_a_row(tmp_pat
     assert [r["status"] for r in first.rows] == ["completed", "completed"], "and ran again on a live worker"
     # one worker, and the killer dies only once case 0's row is written (die_always), so case 0 is never on the worker
     # the killer takes down (with two workers the scheduler may place both on one, and a killer takes the case running
-    # beside it); three attempts: Dask counts a death against the case waiting on that worker too (cosim.campaign.cluster's
-    # local_cluster_config), and on a fresh-clone CI run case 0 was once counted twice so
+    # beside it); three attempts, each of which the killer's row counts ("3 in all")
     sweep = load_sweep(_sweep_file(tmp_path, GRID, attempts=3))
     second = sweep_cli.run_sweep(sweep, tmp_path / "b", workers=1, progress=False, case_function=die_always, fresh=True)
     assert second.rows[0]["status"] == "completed", second.rows[0]["stop_reason"]
