@@ -111,10 +111,15 @@ def _sibling(target: Path, kind: str, pid: int | str) -> Path:
 
 
 def _siblings(target: Path, kind: str) -> list[Path]:
-    if not target.parent.is_dir():
-        return []
+    """The folders ``<target>.<kind>-*`` beside ``target``, oldest first (the names tested before any is stat-ed: a
+    parent of thousands of entries costs a run next to nothing)."""
     prefix = f"{target.name}.{kind}-"
-    return sorted((p for p in target.parent.iterdir() if p.name.startswith(prefix) and p.is_dir()), key=lambda p: p.stat().st_mtime)
+    try:
+        with os.scandir(target.parent) as entries:
+            found = [Path(e.path) for e in entries if e.name.startswith(prefix) and e.is_dir()]
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+    return sorted(found, key=lambda p: p.stat().st_mtime)
 
 
 def _discard(p: Path, target: Path) -> str:
