@@ -20,11 +20,9 @@ Build: ``cc`` (or ``$CC``) on first use, without FMA contraction, into the artef
 from __future__ import annotations
 
 import ctypes
-import platform
-import subprocess
 import sys
 import time
-from functools import cache, partial
+from functools import cache
 from pathlib import Path
 from typing import Protocol
 
@@ -33,7 +31,7 @@ import numpy as np
 from cosim.fmu_controller import FMUController
 from cosim.master import Controller, MasterSettings, MeasurementChannel, advance, refused
 from cosim.recorder import ROW_COLUMNS
-from model.artefacts import C_COMPILERS, ArtefactError, cached_artefact, compiler_identity, find_compiler
+from model.artefacts import ArtefactError, c_library
 from model.signals import INPUT_SIZE, PLANT_TO_INPUTS, PlantOutputs
 
 __all__ = ["BLOCK_STEPS", "SOURCE", "CompiledBlocks", "InPlacePlant", "RowWriter", "compiled_blocks", "load_library"]
@@ -107,32 +105,17 @@ class _Block(ctypes.Structure):
     ]
 
 
-def _compile(compiler: str, output: Path) -> None:
-    command = [compiler, *_FLAGS, str(SOURCE), "-o", str(output), *_LIBS]
-    result = subprocess.run(command, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        output.unlink(missing_ok=True)
-        raise ArtefactError(f"compiling {SOURCE.name} failed:\n{result.stderr[-2000:]}")
-
-
 @cache
 def load_library() -> ctypes.CDLL | None:
     """The compiled block loop (built on first use into the artefact cache), or None where it cannot be built or loaded."""
-    compiler = find_compiler("CC", C_COMPILERS)[0]
-    if compiler is None:
-        return None
-    parts: list[bytes | str] = [
-        SOURCE.read_bytes(),
-        compiler_identity(compiler),
-        " ".join(_FLAGS + _LIBS),
-        f"{sys.platform} {platform.machine()}",
-    ]
     try:
-        lib = ctypes.CDLL(str(cached_artefact("block_loop", parts, partial(_compile, compiler), ".so")))  # built by the keyed compiler
+        path = c_library("block_loop", SOURCE, _FLAGS, _LIBS)
+        lib = ctypes.CDLL(str(path)) if path is not None else None
     except (ArtefactError, OSError) as exc:
         print(f"warning: the compiled master loop is not available ({exc}); the Python loop takes every step", file=sys.stderr)
         return None
-    lib.block_run.argtypes, lib.block_run.restype = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long], None
+    if lib is not None:
+        lib.block_run.argtypes, lib.block_run.restype = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long], None
     return lib
 
 

@@ -43,6 +43,7 @@ __all__ = [
     "PRUNE_AFTER_DAYS",
     "ArtefactError",
     "artefact_key",
+    "c_library",
     "cache_dir",
     "cached_artefact",
     "compiler_identity",
@@ -222,3 +223,21 @@ def cached_artefact(kind: str, key_parts: Iterable[bytes | str], build: Callable
                 pass
         _prune(folder, kind, suffix, path)
     return path
+
+
+def c_library(kind: str, source: Path, flags: tuple[str, ...], libs: tuple[str, ...] = ()) -> Path | None:
+    """A shared library built from one C file by ``$CC`` (or the first of :data:`C_COMPILERS` on PATH) on first use,
+    cached as ``kind`` under a hash of the source, the compiler's identity, the flags and the platform; None without a
+    compiler. Raises :class:`ArtefactError` when the cache cannot be written or the compiler fails (its message)."""
+    compiler = find_compiler("CC", C_COMPILERS)[0]
+    if compiler is None:
+        return None
+    parts = [source.read_bytes(), compiler_identity(compiler), " ".join(flags + libs), f"{sys.platform} {platform.machine()}"]
+
+    def build(output: Path) -> None:
+        result = subprocess.run([compiler, *flags, str(source), "-o", str(output), *libs], capture_output=True, text=True, check=False)
+        if result.returncode != 0:
+            output.unlink(missing_ok=True)
+            raise ArtefactError(f"compiling {source.name} failed:\n{result.stderr[-2000:]}")
+
+    return cached_artefact(kind, parts, build, ".so")

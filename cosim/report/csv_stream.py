@@ -1,59 +1,127 @@
 """timeseries.csv's rows as text: formatted as ``np.savetxt(fmt="%.10g", delimiter=",")`` writes them (the same bytes), in
 this process or in a child process that formats and writes them off the run's loop.
 
-Formatting is what a streamed row costs (about 0.8 us a number for ``%.10g``, some 50 us a row of 80 columns on
-the reference machine, more than the FMU's calls); the numbers themselves are cheap. :class:`RowFile` writes them
-in this process; :class:`RowWriterProcess` hands each block (raw float64) through a pipe to a child process running
-this file as a script (it imports numpy only), which formats and writes them while the run goes on, on another core.
-Both write the header line first and, when finished, flush and fsync the file; the bytes are the same either way
-(``tests/test_recorder_stream.py``).
+Formatting is what a streamed row costs; the numbers themselves are cheap. Python's ``%`` takes about 0.3 us a number
+(a row of 80 columns: about as long as the plant's step), so the text comes from a compiled formatter
+(``cosim/c/number_format.c``, built on first use into the artefact cache, :func:`compiled_text`) that writes the same
+bytes several times faster, and from Python's ``%`` where no C compiler is found (:func:`python_text`).
+:class:`RowFile` writes them in this process; :class:`RowWriterProcess` hands each block (raw float64) through a pipe to
+a child process running this file as a script (it imports numpy only and loads the formatter the parent built), which
+formats and writes them while the run goes on, on another core. Both write the header line first and, when finished,
+flush and fsync the file; the bytes are the same either way (``tests/test_recorder_stream.py``,
+``tests/test_number_format.py``).
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import queue
 import struct
 import subprocess
 import sys
 import threading
+from collections.abc import Callable
+from functools import cache
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
-__all__ = ["RowFile", "RowWriterProcess", "open_rows", "write_csv_rows"]
+__all__ = ["CompiledText", "RowFile", "RowWriterProcess", "compiled_text", "open_rows", "python_text", "rows_text", "write_csv_rows"]
 
 QUEUED = 128
 """payloads (a block's head, then its rows: 512 rows are ~330 kB) that may wait for the writer process; a writer further
 behind holds the loop back."""
 _BLOCK = struct.Struct("<qq")
 """a block's head on the pipe: rows, columns (rows < 0: the end); then rows x columns little-endian float64."""
+SYNC_EVERY = 1 << 20
+"""the writer process syncs the file's data to disk each time about this many bytes more are written: a run's end then
+waits for the last part's writeback only, not the whole file's (some milliseconds a megabyte)."""
 _DONE = b"\x06"
 """the child's one byte on its stdout once the file is written, fsynced and closed."""
 
 
-def write_csv_rows(fh: IO[str] | Any, data: np.ndarray, rows: int = 1024) -> None:
-    """The rows of ``data`` (N x columns) as ``np.savetxt(fh, data, delimiter=",", fmt="%.10g")`` writes them, the same
-    bytes, formatted ``rows`` rows at a time in one ``%`` operation on plain floats (savetxt formats row by row from numpy
+_SOURCE = Path(__file__).resolve().parents[1] / "c" / "number_format.c"
+_FLAGS = ("-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-ffp-contract=off", "-fno-fast-math")
+
+Text = Callable[[np.ndarray], str]
+"""rows (N x columns float64) -> their CSV lines."""
+
+
+def python_text(block: np.ndarray) -> str:
+    """The lines of ``block`` by Python's ``%``: one operation on plain floats (savetxt formats row by row from numpy
     scalars)."""
+    line = ",".join(["%.10g"] * block.shape[1]) + "\n"
+    return (line * block.shape[0]) % tuple(block.ravel().tolist())
+
+
+class CompiledText:
+    """The lines of a block by the compiled formatter loaded from ``library`` (``cosim/c/number_format.c``)."""
+
+    def __init__(self, library: str) -> None:
+        self.library = library
+        self._lib = ctypes.CDLL(library)
+        self._lib.format_rows.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long, ctypes.c_void_p]
+        self._lib.format_rows.restype = ctypes.c_size_t
+        self._room = int(self._lib.max_chars())
+        self._out = np.empty(0, dtype=np.uint8)
+
+    def __call__(self, block: np.ndarray) -> str:
+        block = np.ascontiguousarray(block, dtype=np.float64)
+        if self._out.size < block.size * self._room:
+            self._out = np.empty(block.size * self._room, dtype=np.uint8)
+        n = self._lib.format_rows(block.ctypes.data, block.shape[0], block.shape[1], self._out.ctypes.data)
+        return self._out[:n].tobytes().decode("ascii")
+
+
+@cache
+def compiled_text() -> CompiledText | None:
+    """The compiled formatter (built on first use into the artefact cache), or None without a C compiler or where it
+    cannot be built or loaded (said once on stderr): the text is Python's then, the same bytes."""
+    from model.artefacts import ArtefactError, c_library  # not in the writer process: it is handed the library's path
+
+    try:
+        path = c_library("number_format", _SOURCE, _FLAGS, ("-lm",))
+        return CompiledText(str(path)) if path is not None else None
+    except (ArtefactError, OSError) as exc:
+        print(f"warning: the compiled CSV formatter is not available ({exc}); Python formats the numbers", file=sys.stderr)
+        return None
+
+
+def rows_text() -> Text:
+    """This process's formatter: the compiled one where it can be had, else Python's."""
+    return compiled_text() or python_text
+
+
+def write_csv_rows(fh: IO[str] | Any, data: np.ndarray, rows: int = 1024, text: Text | None = None) -> int:
+    """The rows of ``data`` (N x columns) as ``np.savetxt(fh, data, delimiter=",", fmt="%.10g")`` writes them, the same
+    bytes, formatted ``rows`` rows at a time by ``text`` (default :func:`rows_text`); the characters written."""
     if data.ndim != 2 or not data.shape[0]:
-        return
-    line = ",".join(["%.10g"] * data.shape[1]) + "\n"
-    for k0 in range(0, data.shape[0], rows):
-        block = data[k0 : k0 + rows]
-        fh.write((line * block.shape[0]) % tuple(block.ravel().tolist()))
+        return 0
+    text = text or rows_text()
+    return sum(fh.write(text(data[k0 : k0 + rows])) for k0 in range(0, data.shape[0], rows))
 
 
 class RowFile:
     """The rows written in this process: ``path`` opened with ``header`` as its first line."""
 
-    def __init__(self, path: Path, header: str) -> None:
+    def __init__(self, path: Path, header: str, text: Text | None = None, sync_every: int = 0) -> None:
+        self._text = text or rows_text()
         self._fh = Path(path).open("w", encoding="utf-8", newline="\n")
         self._fh.write(header + "\n")
+        self._sync_every, self._unsynced = sync_every, 0
 
     def write(self, data: np.ndarray) -> None:
-        write_csv_rows(self._fh, data)
+        """The rows appended; with ``sync_every``, the file's data synced to disk each time that many bytes more are
+        written (the writer process, idle between blocks: :meth:`finish` is left the last part's writeback)."""
+        written = write_csv_rows(self._fh, data, text=self._text)
+        if self._sync_every:
+            self._unsynced += written  # characters: bytes, the text being ASCII
+            if self._unsynced >= self._sync_every:
+                self._fh.flush()
+                getattr(os, "fdatasync", os.fsync)(self._fh.fileno())  # macOS has fsync only
+                self._unsynced = 0
 
     def end(self) -> None:
         """Nothing: this process writes each block as it comes (:meth:`finish` flushes)."""
@@ -77,8 +145,10 @@ class RowWriterProcess:
 
     def __init__(self, path: Path, header: str) -> None:
         self.path = Path(path)
+        formatter = compiled_text()  # built here: the child imports numpy only
+        library = [formatter.library] if formatter is not None else []
         self._proc = subprocess.Popen(
-            [sys.executable, "-I", str(Path(__file__).resolve()), str(self.path)],
+            [sys.executable, "-I", str(Path(__file__).resolve()), str(self.path), *library],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,  # its one byte, _DONE: the file written, fsynced and closed
             stderr=subprocess.PIPE,
@@ -190,11 +260,13 @@ def open_rows(path: Path, header: str, child: bool | None = None) -> RowFile | R
     return RowFile(path, header)
 
 
-def _child(path: str) -> int:
-    """The child's side: the header, then blocks until the end; flush, fsync, close."""
+def _child(path: str, library: str | None) -> int:
+    """The child's side: the header, then blocks until the end, formatted by the parent's compiled formatter (its
+    ``library``) or Python's; flush, fsync, close."""
+    text = CompiledText(library) if library else python_text
     source = sys.stdin.buffer
     (size,) = struct.unpack("<q", source.read(8))
-    out = RowFile(Path(path), source.read(size).decode("utf-8"))
+    out = RowFile(Path(path), source.read(size).decode("utf-8"), text, SYNC_EVERY)
     while True:
         head = source.read(_BLOCK.size)
         if len(head) < _BLOCK.size:
@@ -218,7 +290,7 @@ if __name__ == "__main__":
         if hasattr(signal, _name):
             signal.signal(getattr(signal, _name), signal.SIG_IGN)
     try:
-        sys.exit(_child(sys.argv[1]))
+        sys.exit(_child(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None))
     except OSError as exc:
         print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
         sys.exit(1)
