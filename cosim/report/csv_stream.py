@@ -35,7 +35,7 @@ QUEUED = 128
 behind holds the loop back."""
 _BLOCK = struct.Struct("<qq")
 """a block's head on the pipe: rows, columns (rows < 0: the end); then rows x columns little-endian float64."""
-SYNC_EVERY = 1 << 20
+SYNC_EVERY = 1 << 18
 """the writer process syncs the file's data to disk each time about this many bytes more are written: a run's end then
 waits for the last part's writeback only, not the whole file's (some milliseconds a megabyte)."""
 _DONE = b"\x06"
