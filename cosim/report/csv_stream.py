@@ -1,10 +1,10 @@
 """timeseries.csv's rows as text: formatted as ``np.savetxt(fmt="%.10g", delimiter=",")`` writes them (the same bytes), in
 this process or in a child process that formats and writes them off the run's loop.
 
-Formatting is what a streamed row costs; the numbers themselves are cheap. Python's ``%`` takes about 0.3 us a number
-(a row of 80 columns: about as long as the plant's step), so the text comes from a compiled formatter
-(``cosim/c/number_format.c``, built on first use into the artefact cache, :func:`compiled_text`) that writes the same
-bytes several times faster, and from Python's ``%`` where no C compiler is found (:func:`python_text`).
+Formatting is what a streamed row costs; the numbers themselves are cheap. With Python's ``%`` a row of 80 numbers
+costs a good part of a plant step, so the text comes from a compiled formatter (``cosim/c/number_format.c``, built on
+first use into the artefact cache, :func:`compiled_text`) that writes the same bytes several times faster, and from
+Python's ``%`` where no C compiler is found (:func:`python_text`; ``python -m cosim.bench`` shows what writing costs).
 :class:`RowFile` writes them in this process; :class:`RowWriterProcess` hands each block (raw float64) through a pipe to
 a child process running this file as a script (it imports numpy only and loads the formatter the parent built), which
 formats and writes them while the run goes on, on another core. Both write the header line first and, when finished,

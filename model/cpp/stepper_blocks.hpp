@@ -95,11 +95,12 @@ void factor_blocks(std::vector<MassBlock>& blocks, const Eigen::MatrixXd& M_uppe
         L(i, j) = x / d;
       }
     }
-    for (Eigen::Index c = 0; c < m; ++c) {  // Y = L^-1 J(rows, block)^T, forward substitution
-      for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index i = 0; i < n; ++i) {  // Y = L^-1 J(rows, block)^T, forward substitution, a row of Y at a time: the
+      const double d = L(i, i);             // columns' independent chains (a division each) overlap in the pipeline
+      for (Eigen::Index c = 0; c < m; ++c) {
         double x = J(b.rows[c], b.start + i);
         for (Eigen::Index k = 0; k < i; ++k) x -= L(i, k) * b.Y(k, c);
-        b.Y(i, c) = x / L(i, i);
+        b.Y(i, c) = x / d;
       }
     }
     for (Eigen::Index c2 = 0; c2 < m; ++c2) {  // S(rows, rows) += Y^T Y, lower triangle
