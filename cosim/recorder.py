@@ -139,7 +139,8 @@ class RunSeries:
 class RowSink(Protocol):
     """Where a streamed run's table rows go (timeseries.csv, ``cosim.report.csv_stream``): blocks of rows (N x columns),
     then :meth:`end` (no more blocks: a writer process goes on formatting), :meth:`finish` (everything written and on
-    disk) or :meth:`abort`."""
+    disk) or :meth:`abort`. A sink whose ``takes_rows`` is true computes the table itself: it is handed the recorder's
+    rows (:data:`ROW_COLUMNS`)."""
 
     def write(self, data: np.ndarray) -> None: ...
 
@@ -220,7 +221,9 @@ class StreamingRecorder:
         filled = self._chunk._n
         if filled > self._tabled and self._table is not None:
             of_rows = getattr(self._table, "of_rows", None)  # a table of the rows themselves, without a record of views
-            if of_rows is not None:
+            if getattr(self._rows, "takes_rows", False):  # the sink computes the table (its writer process, beside the loop)
+                self._rows.write(self._chunk._rows[self._tabled : filled])
+            elif of_rows is not None:
                 self._rows.write(of_rows(self._chunk._rows[self._tabled : filled]))
             else:
                 self._rows.write(self._table(self._chunk.record(self._tabled, filled, copy=False)))  # the table: new arrays

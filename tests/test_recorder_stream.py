@@ -172,3 +172,37 @@ def test_the_table_of_a_recorders_rows_is_the_table_of_their_record() -> None:
     assert np.array_equal(got.view(np.int64), expected.view(np.int64))  # the same bits (NaN payloads and -0 too)
     assert np.array_equal(again.view(np.int64), expected.view(np.int64))
     assert header == timeseries_header(ref_p).split(",")
+
+
+def test_a_writer_process_given_the_recorders_rows_writes_their_tables_bytes(tmp_path: Path) -> None:
+    """With the table's plan (cosim.report.row_table, sent as JSON), the writer process computes the table of the
+    recorder's rows itself: the same file as the in-process table written by savetxt, awkward numbers included; the rows
+    are copied when queued, so the recorder may write its chunk again at once."""
+    from cosim.recorder import Recorder
+    from cosim.report.row_table import RowTable
+    from cosim.report.tables import TimeseriesTable
+
+    recorder = Recorder(700)
+    rows, room = recorder.rows_ahead()
+    rows[:] = _awkward(room, rows.shape[1])
+    table = TimeseriesTable(np.array([0.1, -0.2, 0.35]))
+    assert RowTable.from_json(table.rows.as_json()).as_json() == table.rows.as_json()
+    there, here = RowWriterProcess(tmp_path / "there.csv", "h", table.rows), RowFile(tmp_path / "here.csv", "h", table=table.rows)
+    assert there.takes_rows and here.takes_rows
+    with np.errstate(all="ignore"):  # the Euler angles of quaternions with components of 1e300
+        for a, b in ((0, 256), (256, 700)):
+            there.write(rows[a:b])
+            here.write(rows[a:b])
+        expected = io.StringIO()
+        np.savetxt(expected, table.of_rows(rows.copy()), delimiter=",", fmt="%.10g", header="h", comments="")
+    rows[:] = 0.0  # the chunk written again: the queued rows were copies
+    there.finish()
+    here.finish()
+    assert (tmp_path / "there.csv").read_bytes() == (tmp_path / "here.csv").read_bytes() == expected.getvalue().encode()
+
+
+def test_a_table_with_an_unknown_computed_group_is_refused() -> None:
+    from cosim.report.row_table import RowTable
+
+    with pytest.raises(ValueError, match="unknown computed column group.*'spin'.*euler, error"):
+        RowTable([0, 0, 0], [(0, 3, "spin", [1, 2, 3])], np.zeros(3))

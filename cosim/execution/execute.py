@@ -87,14 +87,16 @@ def simulate(
         max(1, round(BASELINE_SPACING / H)),
         float(run.spec.params.legs.force_limit),
     )
+    table = TimeseriesTable(ref_p) if write else None
     recorder = StreamingRecorder(
         folder / "timeseries.csv",
         steps,
         t0,
         H,
-        # the rows formatted by a child process beside the loop (cosim.report.csv_stream); only the header with write=False
-        lambda tmp: open_rows(tmp, timeseries_header(ref_p), child=None if write else False),
-        TimeseriesTable(ref_p) if write else None,
+        # the rows' table computed and formatted by a child process beside the loop (cosim.report.csv_stream); only the
+        # header with write=False
+        lambda tmp: open_rows(tmp, timeseries_header(ref_p), child=None if write else False, table=table.rows if table else None),
+        table,
         frame_stride=frame_stride(run)[0],
         sinks=(MetricAccumulator(plan), EnvelopeAccumulator(steps, t0, H)),  # the metrics and the figures, filled as the run goes
     )

@@ -24,9 +24,12 @@ import threading
 from collections.abc import Callable
 from functools import cache
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from cosim.report.row_table import RowTable
 
 __all__ = ["CompiledText", "RowFile", "RowWriterProcess", "compiled_text", "open_rows", "python_text", "rows_text", "write_csv_rows"]
 
@@ -104,10 +107,13 @@ def write_csv_rows(fh: IO[str] | Any, data: np.ndarray, rows: int = 1024, text: 
 
 
 class RowFile:
-    """The rows written in this process: ``path`` opened with ``header`` as its first line."""
+    """The rows written in this process: ``path`` opened with ``header`` as its first line; with a ``table``
+    (:class:`cosim.report.row_table.RowTable`), :meth:`write` takes a recorder's rows and writes their table."""
 
-    def __init__(self, path: Path, header: str, text: Text | None = None, sync_every: int = 0) -> None:
+    def __init__(self, path: Path, header: str, text: Text | None = None, sync_every: int = 0, table: RowTable | None = None) -> None:
         self._text = text or rows_text()
+        self._table = table
+        self.takes_rows = table is not None
         self._fh = Path(path).open("w", encoding="utf-8", newline="\n")
         self._fh.write(header + "\n")
         self._sync_every, self._unsynced = sync_every, 0
@@ -115,6 +121,8 @@ class RowFile:
     def write(self, data: np.ndarray) -> None:
         """The rows appended; with ``sync_every``, the file's data synced to disk each time that many bytes more are
         written (the writer process, idle between blocks: :meth:`finish` is left the last part's writeback)."""
+        if self._table is not None:
+            data = self._table(data)
         written = write_csv_rows(self._fh, data, text=self._text)
         if self._sync_every:
             self._unsynced += written  # characters: bytes, the text being ASCII
@@ -141,10 +149,12 @@ class RowWriterProcess:
     """The rows written by a child process (this file run as a script). ``write`` queues a block's numbers for a feeder
     thread that writes them into the pipe (the pipe's waits, while the child formats, are the thread's, not the loop's;
     at most :data:`QUEUED` blocks wait); ``finish`` waits for the child to have written and fsynced everything. A failure
-    of the child (a full disk) is an OSError with its message, at the next call."""
+    of the child (a full disk) is an OSError with its message, at the next call. With a ``table``
+    (:class:`cosim.report.row_table.RowTable`), ``write`` takes a recorder's rows and the child computes their table too."""
 
-    def __init__(self, path: Path, header: str) -> None:
+    def __init__(self, path: Path, header: str, table: RowTable | None = None) -> None:
         self.path = Path(path)
+        self.takes_rows = table is not None
         formatter = compiled_text()  # built here: the child imports numpy only
         library = [formatter.library] if formatter is not None else []
         self._proc = subprocess.Popen(
@@ -162,8 +172,8 @@ class RowWriterProcess:
         self._ended = False
         self._feeder = threading.Thread(target=self._feed, name=f"rows of {self.path.name}", daemon=True)
         self._feeder.start()
-        head = header.encode("utf-8")
-        self._queue.put(struct.pack("<q", len(head)) + head)
+        head, plan = header.encode("utf-8"), table.as_json().encode("utf-8") if table is not None else b""
+        self._queue.put(struct.pack("<q", len(head)) + head + struct.pack("<q", len(plan)) + plan)
 
     def _feed(self) -> None:
         """The feeder thread: the queued payloads into the pipe, in order, until None (after an error it only drains)."""
@@ -184,9 +194,9 @@ class RowWriterProcess:
         if self._error is not None:
             self._failed()
         if data.ndim == 2 and data.shape[0]:
-            # the caller's array itself (a new table each call, never written again): no copy in the loop
             self._queue.put(_BLOCK.pack(*data.shape))
-            self._queue.put(np.ascontiguousarray(data, dtype="<f8"))
+            # a recorder's rows are its chunk's, written again later: a copy; a table is the caller's new array: none
+            self._queue.put(np.array(data, dtype="<f8", order="C") if self.takes_rows else np.ascontiguousarray(data, dtype="<f8"))
 
     def end(self) -> None:
         """Send the end (no more blocks): the child formats what it has left while the caller goes on; :meth:`finish` waits."""
@@ -247,26 +257,30 @@ def _widen(pipe: IO[bytes] | None) -> int:
         return 1 << 16
 
 
-def open_rows(path: Path, header: str, child: bool | None = None) -> RowFile | RowWriterProcess:
+def open_rows(path: Path, header: str, child: bool | None = None, table: RowTable | None = None) -> RowFile | RowWriterProcess:
     """Where a run's rows go: a child process when ``child`` (default: when this process may use more than one CPU, so the
-    formatting runs beside the loop), else this process; a child that cannot be started falls back to this process."""
+    formatting, and the ``table`` of a recorder's rows if one is given, run beside the loop), else this process; a child
+    that cannot be started falls back to this process."""
     if child is None:
         child = len(os.sched_getaffinity(0)) > 1 if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1) > 1
     if child:
         try:
-            return RowWriterProcess(path, header)
+            return RowWriterProcess(path, header, table)
         except OSError:
             pass
-    return RowFile(path, header)
+    return RowFile(path, header, table=table)
 
 
 def _child(path: str, library: str | None) -> int:
     """The child's side: the header, then blocks until the end, formatted by the parent's compiled formatter (its
     ``library``) or Python's; flush, fsync, close."""
     text = CompiledText(library) if library else python_text
+    np.seterr(all="ignore")  # a diverged run's non-finite numbers are its rows' to show, not warnings on this stderr
     source = sys.stdin.buffer
     (size,) = struct.unpack("<q", source.read(8))
-    out = RowFile(Path(path), source.read(size).decode("utf-8"), text, SYNC_EVERY)
+    header = source.read(size).decode("utf-8")
+    (size,) = struct.unpack("<q", source.read(8))
+    out = RowFile(Path(path), header, text, SYNC_EVERY, _table(source.read(size).decode("utf-8")) if size else None)
     while True:
         head = source.read(_BLOCK.size)
         if len(head) < _BLOCK.size:
@@ -281,6 +295,15 @@ def _child(path: str, library: str | None) -> int:
             return 0
         raw = source.read(rows * cols * 8)
         out.write(np.frombuffer(raw, dtype="<f8").reshape(rows, cols))
+
+
+def _table(plan: str) -> RowTable:
+    """The parent's table of its recorder's rows (``cosim.report.row_table``, found beside this file's package: this
+    process runs isolated, without the parent's path)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+    from cosim.report.row_table import RowTable
+
+    return RowTable.from_json(plan)
 
 
 if __name__ == "__main__":

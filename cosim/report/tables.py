@@ -18,7 +18,6 @@ import json
 import math
 import platform
 import sys
-from collections.abc import Callable
 from functools import cache
 from importlib import metadata
 from pathlib import Path
@@ -30,6 +29,7 @@ from cosim.metrics.reference import Baseline
 from cosim.recorder import CHANNEL_WIDTHS, RunRecord, row_columns
 from cosim.report.atomic_file import atomic_path, write_text_atomic
 from cosim.report.csv_stream import write_csv_rows
+from cosim.report.row_table import RowTable, computed
 from model.kinematics import to_euler
 
 __all__ = [
@@ -55,16 +55,17 @@ def _cols(prefix: str, names: tuple[str, ...] | list[str]) -> list[str]:
     return [f"{prefix}{n}" for n in names]
 
 
-_SOURCES: tuple[tuple[tuple[str, ...], str | Callable[[Any, np.ndarray], np.ndarray]], ...] = (
-    # timeseries.csv's column groups, in order: (names, the record's channel, or its function of the record and ref_p)
+_SOURCES: tuple[tuple[tuple[str, ...], str | tuple[str, str]], ...] = (
+    # timeseries.csv's column groups, in order: (names, the record's channel, or (a computed group's operation, the
+    # channel it reads): cosim.report.row_table.computed)
     (("t_s",), "t"),
     (tuple(_cols("base_", ["x_m", "y_m", "z_m"])), "base_p"),
     (tuple(_cols("base_", _Q)), "base_q"),
-    (tuple(_cols("base_", _EULER)), lambda r, ref_p: to_euler(r.base_q)),
+    (tuple(_cols("base_", _EULER)), ("euler", "base_q")),
     (tuple(_cols("top_", ["x_m", "y_m", "z_m"])), "top_p"),
     (tuple(_cols("top_", _Q)), "top_q"),
-    (("e_x_m", "e_y_m", "e_z_m"), lambda r, ref_p: np.asarray(ref_p)[None, :] - r.top_p),
-    (tuple(_cols("top_", _EULER)), lambda r, ref_p: to_euler(r.top_q)),
+    (("e_x_m", "e_y_m", "e_z_m"), ("error", "top_p")),
+    (tuple(_cols("top_", _EULER)), ("euler", "top_q")),
     (tuple(_cols("top_", ["vx_m_s", "vy_m_s", "vz_m_s"])), "top_v"),
     (tuple(_cols("top_", ["wx_rad_s", "wy_rad_s", "wz_rad_s"])), "top_omega"),
     (tuple(f"leg{i}_length_m" for i in range(1, 7)), "leg_lengths"),
@@ -98,56 +99,47 @@ def timeseries_table(record: RunRecord, ref_p: np.ndarray) -> tuple[list[str], n
     n = len(record)
     data = np.empty((n, len(_HEADER)))
     at = 0
+    ref = np.asarray(ref_p, dtype=float)
     for names, source in _SOURCES:  # each group copied into its columns (one array, no hstack of temporaries)
-        a = source(record, ref_p) if callable(source) else _or_nan(getattr(record, source), n, CHANNEL_WIDTHS[source])
+        if isinstance(source, tuple):
+            a = computed(source[0], getattr(record, source[1]), ref)
+        else:
+            a = _or_nan(getattr(record, source), n, CHANNEL_WIDTHS[source])
         data[:, at : at + len(names)] = np.reshape(a, (n, len(names)))
         at += len(names)
     return list(_HEADER), data
 
 
-class _RowChannels:
-    """A record's channels taken from a :class:`cosim.recorder.Recorder`'s rows (what :data:`_SOURCES`' functions read)."""
-
-    def __init__(self, rows: np.ndarray) -> None:
-        self._rows = rows
-
-    def __getattr__(self, name: str) -> np.ndarray:
-        return self._rows[:, row_columns(name)]
-
-
-def _row_plan() -> tuple[np.ndarray, list[tuple[slice, Callable[[Any, np.ndarray], np.ndarray]]]]:
-    """Where each column of timeseries.csv comes from in a recorder's row (the computed groups' columns take column 0,
-    then are written over), and the computed groups."""
-    source_columns, computed, at = [], [], 0
+def row_table(ref_p: np.ndarray) -> RowTable:
+    """timeseries.csv's table of a :class:`cosim.recorder.Recorder`'s rows (:data:`cosim.recorder.ROW_COLUMNS`): each
+    column gathered from its channel's, the computed groups' written over (their columns gather column 0 first)."""
+    columns: list[int] = []
+    groups: list[tuple[int, int, str, list[int]]] = []
     for names, source in _SOURCES:
-        if callable(source):
-            source_columns += [0] * len(names)
-            computed.append((slice(at, at + len(names)), source))
+        if isinstance(source, tuple):
+            groups.append((len(columns), len(columns) + len(names), source[0], row_columns(source[1])))
+            columns += [0] * len(names)
         else:
-            source_columns += row_columns(source)
-        at += len(names)
-    return np.array(source_columns, dtype=np.intp), computed
+            columns += row_columns(source)
+    return RowTable(columns, groups, ref_p)
 
 
 class TimeseriesTable:
     """timeseries.csv's rows, the table a :class:`cosim.recorder.StreamingRecorder` streams: of a record
-    (:func:`timeseries_table`), or of a recorder's rows themselves (:meth:`of_rows`: one gather of the channels' columns
-    and the computed groups beside it, the same numbers without a record's views; ``tests/test_recorder_stream.py``)."""
+    (:func:`timeseries_table`), or of a recorder's rows themselves (:attr:`rows`, a :func:`row_table`: one gather of the
+    channels' columns and the computed groups beside it, the same numbers without a record's views; a CSV writer process
+    applies it itself; ``tests/test_recorder_stream.py``)."""
 
     def __init__(self, ref_p: np.ndarray) -> None:
         self.ref_p = np.asarray(ref_p, dtype=float)
-        self._columns, self._computed = _row_plan()
+        self.rows = row_table(self.ref_p)
 
     def __call__(self, record: RunRecord) -> np.ndarray:
         return timeseries_table(record, self.ref_p)[1]
 
     def of_rows(self, rows: np.ndarray) -> np.ndarray:
-        """The table of a recorder's rows (:data:`cosim.recorder.ROW_COLUMNS`; N x its row size)."""
-        data = np.take(rows, self._columns, axis=1)
-        channels = _RowChannels(rows)
-        for columns, source in self._computed:
-            data[:, columns] = source(channels, self.ref_p)
-        return data
+        """The table of a recorder's rows (N x its row size)."""
+        return self.rows(rows)
 
 
 def timeseries_header(ref_p: np.ndarray) -> str:
