@@ -232,7 +232,8 @@ def c_library(kind: str, source: Path, flags: tuple[str, ...], libs: tuple[str, 
     compiler = find_compiler("CC", C_COMPILERS)[0]
     if compiler is None:
         return None
-    parts = [source.read_bytes(), compiler_identity(compiler), " ".join(flags + libs), f"{sys.platform} {platform.machine()}"]
+    parts: list[bytes | str] = [source.read_bytes(), compiler_identity(compiler), " ".join(flags + libs)]
+    parts.append(f"{sys.platform} {platform.machine()}")
 
     def build(output: Path) -> None:
         result = subprocess.run([compiler, *flags, str(source), "-o", str(output), *libs], capture_output=True, text=True, check=False)

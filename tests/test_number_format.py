@@ -16,7 +16,7 @@ from cosim.report.csv_stream import RowFile, RowWriterProcess, compiled_text, py
 
 
 def _python(values: np.ndarray) -> list[str]:
-    return ["%.10g" % x for x in values.tolist()]
+    return ["%.10g" % x for x in values.tolist()]  # noqa: UP031 (the reference: np.savetxt's % formatting)
 
 
 def _compiled(values: np.ndarray) -> list[str]:
@@ -44,9 +44,11 @@ def _cases() -> dict[str, np.ndarray]:
         "powers of ten": np.concatenate([powers, np.nextafter(powers, 0), np.nextafter(powers, np.inf)]),
         "millis": np.arange(-50_000, 50_000) * 1e-3,
         "specials": np.array(
-            [0.0, -0.0, np.nan, -np.nan, np.inf, -np.inf, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308]
-            + [1e-4, 9.9999999995e-5, 9.999999999e-5, 1e-5, 9999999999.5, 9999999999.4999, 999999999.95, 1e10, 1e22, 1e23]
-            + [1e-35, 1e-36, 1e32, 1e33, 0.1, 0.2, 0.3, 123456789012.0, 1234567890.5, 1234567891.5, 2.5, 0.5]
+            [
+                *(0.0, -0.0, np.nan, -np.nan, np.inf, -np.inf, 5e-324, 2.2250738585072014e-308, 1.7976931348623157e308),
+                *(1e-4, 9.9999999995e-5, 9.999999999e-5, 1e-5, 9999999999.5, 9999999999.4999, 999999999.95, 1e10, 1e22, 1e23),
+                *(1e-35, 1e-36, 1e32, 1e33, 0.1, 0.2, 0.3, 123456789012.0, 1234567890.5, 1234567891.5, 2.5, 0.5),
+            ]
         ),
     }
 
@@ -56,7 +58,7 @@ def test_the_compiled_text_is_pythons_byte_for_byte(case: str) -> None:
     values = _cases()[case]
     got, expected = _compiled(values), _python(values)
     assert len(got) == len(expected)
-    wrong = [(x, e, g) for x, e, g in zip(values.tolist(), expected, got) if e != g]
+    wrong = [(x, e, g) for x, e, g in zip(values.tolist(), expected, got, strict=True) if e != g]
     assert not wrong, f"{len(wrong)} of {len(values)} differ, e.g. (x, Python's, compiled) {wrong[:3]}"
 
 

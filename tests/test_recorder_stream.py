@@ -204,5 +204,5 @@ def test_a_writer_process_given_the_recorders_rows_writes_their_tables_bytes(tmp
 def test_a_table_with_an_unknown_computed_group_is_refused() -> None:
     from cosim.report.row_table import RowTable
 
-    with pytest.raises(ValueError, match="unknown computed column group.*'spin'.*euler, error"):
+    with pytest.raises(ValueError, match=r"unknown computed column group.*'spin'.*euler, error"):
         RowTable([0, 0, 0], [(0, 3, "spin", [1, 2, 3])], np.zeros(3))
