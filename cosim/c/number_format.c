@@ -3,11 +3,11 @@
  *
  * Why not snprintf alone: it costs about as much as Python's formatting, and a run's timeseries.csv has some 80 numbers a
  * step. The fast path scales |x| by an exact power of ten (or two: at most two roundings) to s in [1e9, 1e10), so that
- * the 10 significant digits are s rounded to an integer. s is within 2.3e-6 of the exact product (two roundings of at
- * most half an ulp of a number below 2^34), so where s's fraction is further than 1e-5 from one half its rounding is the
- * exact value's rounding. Elsewhere (a near tie, an exact tie: round half to even) and outside the powers' range, the
- * number goes to snprintf, whose digits are exact (glibc, macOS), like Python's. NaN is "nan" whatever its sign, as in
- * Python (snprintf would write "-nan"). */
+ * the 10 significant digits are s rounded to an integer. s is within 2.3e-6 of the exact product (at most two
+ * roundings, each of relative error 2^-53, of a number below 1e10), so where s's fraction is further than 1e-5 from one
+ * half its rounding is the exact value's rounding. Elsewhere (a near tie, an exact tie: round half to even) and outside
+ * the powers' range, the number goes to snprintf, whose digits are exact (glibc, macOS), like Python's. NaN is "nan"
+ * whatever its sign, as in Python (snprintf would write "-nan"). */
 #include <math.h>
 #include <stddef.h>
 #include <stdint.h>

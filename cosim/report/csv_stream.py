@@ -6,10 +6,10 @@ costs a good part of a plant step, so the text comes from a compiled formatter (
 first use into the artefact cache, :func:`compiled_text`) that writes the same bytes several times faster, and from
 Python's ``%`` where no C compiler is found (:func:`python_text`; ``python -m cosim.bench`` shows what writing costs).
 :class:`RowFile` writes them in this process; :class:`RowWriterProcess` hands each block (raw float64) through a pipe to
-a child process running this file as a script (it imports numpy only and loads the formatter the parent built), which
-formats and writes them while the run goes on, on another core. Both write the header line first and, when finished,
-flush and fsync the file; the bytes are the same either way (``tests/test_recorder_stream.py``,
-``tests/test_number_format.py``).
+a child process running this file as a script (it imports numpy, loads the formatter the parent built and, given a
+table of a recorder's rows, ``cosim.report.row_table``), which computes the table and formats and writes it while the
+run goes on, on another core. Both write the header line first and, when finished, flush and fsync the file; the bytes
+are the same either way (``tests/test_recorder_stream.py``, ``tests/test_number_format.py``).
 """
 
 from __future__ import annotations
@@ -155,7 +155,7 @@ class RowWriterProcess:
     def __init__(self, path: Path, header: str, table: RowTable | None = None) -> None:
         self.path = Path(path)
         self.takes_rows = table is not None
-        formatter = compiled_text()  # built here: the child imports numpy only
+        formatter = compiled_text()  # built here: the child is handed its path
         library = [formatter.library] if formatter is not None else []
         self._proc = subprocess.Popen(
             [sys.executable, "-I", str(Path(__file__).resolve()), str(self.path), *library],
@@ -314,6 +314,6 @@ if __name__ == "__main__":
             signal.signal(getattr(signal, _name), signal.SIG_IGN)
     try:
         sys.exit(_child(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None))
-    except OSError as exc:
+    except (OSError, ImportError) as exc:  # a full disk; a table's module that cannot be found beside this file
         print(f"{type(exc).__name__}: {exc}", file=sys.stderr)
         sys.exit(1)
