@@ -220,11 +220,12 @@ class StreamingRecorder:
         loop, in a writer process, is at most that many rows)."""
         filled = self._chunk._n
         if filled > self._tabled and self._table is not None:
+            rows = self._chunk._rows[self._tabled : filled]
             of_rows = getattr(self._table, "of_rows", None)  # a table of the rows themselves, without a record of views
             if getattr(self._rows, "takes_rows", False):  # the sink computes the table (its writer process, beside the loop)
-                self._rows.write(self._chunk._rows[self._tabled : filled])
+                self._rows.write(rows)
             elif of_rows is not None:
-                self._rows.write(of_rows(self._chunk._rows[self._tabled : filled]))
+                self._rows.write(of_rows(rows))
             else:
                 self._rows.write(self._table(self._chunk.record(self._tabled, filled, copy=False)))  # the table: new arrays
         self._tabled = filled

@@ -89,7 +89,7 @@ def test_a_streamed_run_writes_the_per_field_records_savetxt_bytes(tmp_path: Pat
     ref_p = np.asarray(run.settings.ref_p)
     expected = io.StringIO()
     table = timeseries_table(_per_field_record(samples), ref_p)[1]
-    np.savetxt(expected, table, delimiter=",", fmt="%.10g", header=timeseries_header(ref_p), comments="")
+    np.savetxt(expected, table, delimiter=",", fmt="%.10g", header=timeseries_header(), comments="")
     assert (tmp_path / "timeseries.csv").read_bytes() == expected.getvalue().encode()
     assert len(samples) == run.settings.steps == rows
 
@@ -171,7 +171,7 @@ def test_the_table_of_a_recorders_rows_is_the_table_of_their_record() -> None:
     assert got.shape == expected.shape == (257, len(header))
     assert np.array_equal(got.view(np.int64), expected.view(np.int64))  # the same bits (NaN payloads and -0 too)
     assert np.array_equal(again.view(np.int64), expected.view(np.int64))
-    assert header == timeseries_header(ref_p).split(",")
+    assert header == timeseries_header().split(",")
 
 
 def test_a_writer_process_given_the_recorders_rows_writes_their_tables_bytes(tmp_path: Path) -> None:

@@ -95,7 +95,7 @@ def simulate(
         H,
         # the rows' table computed and formatted by a child process beside the loop (cosim.report.csv_stream); only the
         # header with write=False
-        lambda tmp: open_rows(tmp, timeseries_header(ref_p), child=None if write else False, table=table.rows if table else None),
+        lambda tmp: open_rows(tmp, timeseries_header(), child=None if write else False, table=table.rows if table else None),
         table,
         frame_stride=frame_stride(run)[0],
         sinks=(MetricAccumulator(plan), EnvelopeAccumulator(steps, t0, H)),  # the metrics and the figures, filled as the run goes

@@ -10,24 +10,33 @@ the loop recorded. This module imports numpy and ``model.kinematics`` only: the 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 
 import numpy as np
 
 from model.kinematics import to_euler
 
-__all__ = ["OPERATIONS", "RowTable"]
+__all__ = ["OPERATIONS", "RowTable", "computed"]
 
-OPERATIONS = ("euler", "error")
-"""the computed groups: ``euler`` (N x 3 Euler angles of N x 4 scalar-first quaternions), ``error`` (``ref_p - x``)."""
+_OPERATIONS: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
+    "euler": lambda x, ref_p: to_euler(x),  # N x 3 Euler angles of N x 4 scalar-first quaternions
+    "error": lambda x, ref_p: ref_p[None, :] - x,  # the translation error ref_p - p
+}
+OPERATIONS = tuple(_OPERATIONS)
+"""the computed groups' operations: ``euler`` (the Euler angles of a quaternion), ``error`` (``ref_p - x``)."""
+
+
+def _operation(name: str) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The operation called ``name``; an unknown one is refused, naming it and the known."""
+    try:
+        return _OPERATIONS[name]
+    except KeyError:
+        raise ValueError(f"unknown computed column group {name!r} (expected one of {', '.join(OPERATIONS)})") from None
 
 
 def computed(operation: str, x: np.ndarray, ref_p: np.ndarray) -> np.ndarray:
     """A computed group's numbers from its channel's (``x``: N x 4 or N x 3)."""
-    if operation == "euler":
-        return to_euler(x)
-    if operation == "error":
-        return ref_p[None, :] - x
-    raise ValueError(f"unknown computed column group {operation!r} (expected one of {', '.join(OPERATIONS)})")
+    return _operation(operation)(x, ref_p)
 
 
 class RowTable:
@@ -39,9 +48,8 @@ class RowTable:
         self.columns = np.asarray(columns, dtype=np.intp)
         self.groups = [(int(a), int(b), str(op), [int(c) for c in read]) for a, b, op, read in groups]
         self.ref_p = np.asarray(ref_p, dtype=float)
-        unknown = [op for _, _, op, _ in self.groups if op not in OPERATIONS]
-        if unknown:
-            raise ValueError(f"unknown computed column group(s) {unknown} (expected {', '.join(OPERATIONS)})")
+        for _, _, op, _ in self.groups:  # refused here, not at the first rows (in the writer process)
+            _operation(op)
 
     def __call__(self, rows: np.ndarray) -> np.ndarray:
         """The table (N x its columns) of N recorder rows."""

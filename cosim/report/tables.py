@@ -30,7 +30,6 @@ from cosim.recorder import CHANNEL_WIDTHS, RunRecord, row_columns
 from cosim.report.atomic_file import atomic_path, write_text_atomic
 from cosim.report.csv_stream import write_csv_rows
 from cosim.report.row_table import RowTable, computed
-from model.kinematics import to_euler
 
 __all__ = [
     "TimeseriesTable",
@@ -142,10 +141,9 @@ class TimeseriesTable:
         return self.rows(rows)
 
 
-def timeseries_header(ref_p: np.ndarray) -> str:
+def timeseries_header() -> str:
     """timeseries.csv's header line (no newline)."""
-    empty = RunRecord(**{k: np.empty((0, w) if w else 0) for k, w in CHANNEL_WIDTHS.items()})
-    return ",".join(timeseries_table(empty, ref_p)[0])
+    return ",".join(_HEADER)
 
 
 def write_timeseries_rows(fh: Any, record: RunRecord, ref_p: np.ndarray) -> None:
@@ -177,7 +175,8 @@ def csv_rows(path: Path) -> int:
 def write_baseline_csv(path: Path, baseline: Baseline, ref_p: np.ndarray) -> Path:
     """uncontrolled_baseline.csv: forward kinematics of the home leg lengths (legs locked) on the same base motion."""
     header = ["t_s", "e_x_m", "e_y_m", "e_z_m", *_cols("top_", _EULER)]
-    data = np.hstack([baseline.t[:, None], np.asarray(ref_p)[None, :] - baseline.top_p, to_euler(baseline.top_q)])
+    ref = np.asarray(ref_p, dtype=float)
+    data = np.hstack([baseline.t[:, None], computed("error", baseline.top_p, ref), computed("euler", baseline.top_q, ref)])
     return write_csv(path, header, data)
 
 
